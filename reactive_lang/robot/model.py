@@ -1,0 +1,190 @@
+"""The controller's robot model: pinocchio built from the same MJCF that MuJoCo simulates.
+
+One file (``sim/assets/arm.xml``), two engines: MuJoCo integrates the plant, pinocchio gives the
+controller kinematics and dynamics.  ``tests/test_model.py`` checks that they agree.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from reactive_lang.paths import ARM_XML
+from reactive_lang.robot.friction import FrictionModel
+
+#: Frames every snapshot carries: tool centre point, elbow, eye-in-hand camera.
+DEFAULT_FRAMES = ("tcp", "elbow", "eye")
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Per-joint limits, each shape (n,).
+
+    Attributes:
+        q_min, q_max: position limits [rad].
+        qd_max: velocity limits [rad/s].
+        qdd_max: acceleration (deceleration) capability [rad/s^2].
+        tau_max: torque limits [N·m].
+    """
+
+    q_min: np.ndarray
+    q_max: np.ndarray
+    qd_max: np.ndarray
+    qdd_max: np.ndarray
+    tau_max: np.ndarray
+
+
+@dataclass(frozen=True)
+class FrameState:
+    """Kinematics of one frame, world-aligned (pinocchio LOCAL_WORLD_ALIGNED).
+
+    Attributes:
+        pos: origin position in the world [m], shape (3,).
+        rot: orientation, world_R_frame, shape (3, 3).
+        jac: Jacobian [linear; angular] of the origin, shape (6, n).
+        jdot_qdot: J̇q̇ [linear (classical) m/s^2; angular rad/s^2], shape (6,).
+    """
+
+    pos: np.ndarray
+    rot: np.ndarray
+    jac: np.ndarray
+    jdot_qdot: np.ndarray
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """Everything the controller needs about the robot at one cycle, computed once.
+
+    Attributes:
+        q, qd: joint positions [rad] and velocities [rad/s], shape (n,).
+        frames: name -> FrameState for every frame the constraints read.
+        mass: inertia matrix B(q) [kg·m^2], shape (n, n), symmetric.
+        bias: h(q, qd), Coriolis/centrifugal and gravity torques [N·m], shape (n,).
+        friction: modelled friction tau_f(q, qd) [N·m], shape (n,).
+        friction_min, friction_max: its variability bounds (eq. 28) [N·m], shape (n,).
+    """
+
+    q: np.ndarray
+    qd: np.ndarray
+    frames: dict[str, FrameState]
+    mass: np.ndarray
+    bias: np.ndarray
+    friction: np.ndarray
+    friction_min: np.ndarray
+    friction_max: np.ndarray
+
+    def frame(self, name: str) -> FrameState:
+        """The named frame's state; ``KeyError`` lists the available ones."""
+        try:
+            return self.frames[name]
+        except KeyError:
+            raise KeyError(f"frame {name!r} not in snapshot; have {sorted(self.frames)}") from None
+
+
+class RobotModel:
+    """Pinocchio model of the arm plus its limits and friction model.
+
+    Args:
+        mjcf: path of the robot-only MJCF (default: the packaged ``arm.xml``).
+        friction: the controller's friction model (default: ``FrictionModel()``).
+    """
+
+    def __init__(self, mjcf: str | Path = ARM_XML, friction: FrictionModel | None = None) -> None:
+        mjcf = str(mjcf)
+        self.model = pin.buildModelFromMJCF(mjcf)
+        self.data = self.model.createData()
+        self.nq = self.model.nq
+        self.friction_model = friction or FrictionModel()
+        mj = mujoco.MjModel.from_xml_path(mjcf)
+        self.joint_names = tuple(self.model.names[i] for i in range(1, self.model.njoints))
+        self._add_cameras(mj)
+        self.limits = self._read_limits(mj)
+        self._frame_ids = {f.name: i for i, f in enumerate(self.model.frames)}
+        self._zero = np.zeros(self.nq)
+
+    # ------------------------------------------------------------------ construction
+    def _add_cameras(self, mj: mujoco.MjModel) -> None:
+        """Add every MJCF camera as a pinocchio frame (the parser skips cameras).
+
+        The frame keeps MuJoCo's camera convention: it looks along its -z axis, y up.
+        """
+        for cam in range(mj.ncam):
+            name = mujoco.mj_id2name(mj, mujoco.mjtObj.mjOBJ_CAMERA, cam)
+            body = mujoco.mj_id2name(mj, mujoco.mjtObj.mjOBJ_BODY, int(mj.cam_bodyid[cam]))
+            parent = self.model.frames[self.model.getFrameId(body)]
+            w, x, y, z = mj.cam_quat[cam]
+            local = pin.SE3(pin.Quaternion(w, x, y, z).matrix(), mj.cam_pos[cam].copy())
+            self.model.addFrame(
+                pin.Frame(name, parent.parentJoint, self.model.getFrameId(body),
+                          parent.placement * local, pin.FrameType.OP_FRAME)
+            )
+        self.data = self.model.createData()
+
+    def _read_limits(self, mj: mujoco.MjModel) -> JointLimits:
+        def numeric(name: str) -> np.ndarray:
+            idx = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_NUMERIC, name)
+            if idx < 0:
+                raise ValueError(f"arm MJCF lacks <numeric name='{name}'>")
+            adr, size = mj.numeric_adr[idx], mj.numeric_size[idx]
+            return mj.numeric_data[adr : adr + size].copy()
+
+        tau = np.zeros(self.nq)
+        for a in range(mj.nu):
+            tau[mj.jnt_dofadr[mj.actuator_trnid[a, 0]]] = mj.actuator_ctrlrange[a, 1]
+        return JointLimits(
+            q_min=self.model.lowerPositionLimit.copy(),
+            q_max=self.model.upperPositionLimit.copy(),
+            qd_max=numeric("qd_max"),
+            qdd_max=numeric("qdd_max"),
+            tau_max=tau,
+        )
+
+    # ------------------------------------------------------------------ queries
+    def frame_id(self, name: str) -> int:
+        """Pinocchio frame index of ``name``; ``KeyError`` if the MJCF has no such site/camera."""
+        try:
+            return self._frame_ids[name]
+        except KeyError:
+            raise KeyError(f"robot has no frame {name!r}") from None
+
+    def snapshot(self, q: np.ndarray, qd: np.ndarray, frames: tuple[str, ...] = DEFAULT_FRAMES) -> Snapshot:
+        """Compute the cycle's kinematic and dynamic quantities at (q, qd).
+
+        Args:
+            q: joint positions [rad], shape (n,).
+            qd: joint velocities [rad/s], shape (n,).
+            frames: names of the frames to include.
+
+        Returns:
+            A Snapshot whose arrays are owned by it (safe to keep across cycles).
+        """
+        m, d = self.model, self.data
+        pin.computeAllTerms(m, d, q, qd)  # FK, joint Jacobians, M (upper), nle
+        pin.forwardKinematics(m, d, q, qd, self._zero)  # accelerations with u = 0 -> J̇q̇
+        pin.updateFramePlacements(m, d)
+        states = {}
+        for name in frames:
+            fid = self.frame_id(name)
+            oMf = d.oMf[fid]
+            jac = pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED)
+            acc = pin.getFrameClassicalAcceleration(m, d, fid, pin.LOCAL_WORLD_ALIGNED)
+            states[name] = FrameState(oMf.translation.copy(), oMf.rotation.copy(), jac.copy(),
+                                      np.concatenate([acc.linear, acc.angular]))
+        mass = np.triu(d.M) + np.triu(d.M, 1).T
+        tau_f, tau_min, tau_max = self.friction_model.bounds(qd)
+        return Snapshot(np.array(q, float), np.array(qd, float), states, mass, d.nle.copy(),
+                        tau_f, tau_min, tau_max)
+
+    def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """RNEA torques B(q) qdd + h(q, qd) [N·m], shape (n,), without friction."""
+        return pin.rnea(self.model, self.data, q, qd, qdd).copy()
+
+    def frame_pose(self, q: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """(position [m] (3,), rotation (3, 3)) of a frame at q."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        oMf = self.data.oMf[self.frame_id(name)]
+        return oMf.translation.copy(), oMf.rotation.copy()

@@ -1,0 +1,211 @@
+"""The simulated world: MuJoCo physics of the arm and the ball, the axis controller, pushes.
+
+Physics runs at ``physics_dt`` (1 ms), the controller at ``control_dt`` (4 ms).  Two axis-controller
+modes as in Fig. 2 of the paper:
+
+* ``torque``: the controller's tau_k is applied directly (Fig. 2a);
+* ``position``: a joint PD tracks the commanded q(k+1), qd(k+1), with tau_k as feed-forward
+  (Fig. 2b, the common industrial case).  Within a control period the reference follows the
+  constant-acceleration segment that ends at the command, so the PD sees a smooth reference.
+
+Motor torques saturate at the actuators' ``ctrlrange`` (the torque limits).  The plant has joint
+damping and dry friction (``arm.xml``, scaled by the scenario's ``friction_scale``) that the
+controller's model does not know.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from reactive_lang.paths import SCENE_XML
+from reactive_lang.sim.scenario import Scenario
+
+#: Bandwidth [rad/s] and damping ratio of the position-mode joint PD.
+PD_BANDWIDTH = 2 * math.pi * 20.0
+PD_DAMPING = 1.0
+
+
+class WorldError(RuntimeError):
+    """The simulation cannot continue (diverged physics, bad command)."""
+
+
+@dataclass(frozen=True)
+class WorldState:
+    """Measured robot state and ground truth at the start of a control cycle.
+
+    Attributes:
+        t: simulated time [s].
+        q, qd: joint positions [rad] and velocities [rad/s], shape (7,).
+        tau_applied: motor torques applied over the last period [N·m], shape (7,).
+        f_ext_true: true external wrench at the TCP [N, N·m], shape (6,) (force; torque about the TCP).
+        tcp_pos, elbow_pos: true site positions [m], shape (3,).
+        ball_pos: true ball position [m], shape (3,).
+    """
+
+    t: float
+    q: np.ndarray
+    qd: np.ndarray
+    tau_applied: np.ndarray
+    f_ext_true: np.ndarray
+    tcp_pos: np.ndarray
+    elbow_pos: np.ndarray
+    ball_pos: np.ndarray
+
+
+class World:
+    """MuJoCo world for one scenario.
+
+    Args:
+        scenario: the validated scenario.
+    """
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.model = mujoco.MjModel.from_xml_path(str(SCENE_XML))
+        self.model.opt.timestep = scenario.physics_dt
+        self.model.dof_damping[:] *= scenario.friction_scale
+        self.model.dof_frictionloss[:] *= scenario.friction_scale
+        ball = self.model.body("ball").id
+        self.model.body_pos[ball] = scenario.ball_pos
+        self.model.geom_size[self.model.geom("ball").id, 0] = scenario.ball_radius
+        self.data = mujoco.MjData(self.model)
+        self.nq = 7
+        self.substeps = int(round(scenario.control_dt / scenario.physics_dt))
+        self.tau_max = self.model.actuator_ctrlrange[:, 1].copy()
+        self._tcp = self.model.site("tcp").id
+        self._elbow = self.model.site("elbow").id
+        self._ball = ball
+        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+        self._tau_applied = np.zeros(self.nq)
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def reset(self, q0: np.ndarray | None = None) -> None:
+        """Put the arm at rest at ``q0`` (default: the scenario's) and time 0."""
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[: self.nq] = self.scenario.q0 if q0 is None else q0
+        mujoco.mj_forward(self.model, self.data)
+        mass = np.zeros((self.model.nv, self.model.nv))
+        mujoco.mj_fullM(self.model, self.data, mass)
+        diag = np.diag(mass)[: self.nq]
+        self.kp = diag * PD_BANDWIDTH**2
+        self.kd = diag * 2 * PD_DAMPING * PD_BANDWIDTH
+        self._tau_applied[:] = 0.0
+
+    @property
+    def t(self) -> float:
+        return float(self.data.time)
+
+    def state(self) -> WorldState:
+        """The measured state (exact joint encoders) and the ground truth for logging."""
+        d = self.data
+        return WorldState(
+            t=self.t,
+            q=d.qpos[: self.nq].copy(),
+            qd=d.qvel[: self.nq].copy(),
+            tau_applied=self._tau_applied.copy(),
+            f_ext_true=self.external_wrench_at_tcp(self.t),
+            tcp_pos=d.site_xpos[self._tcp].copy(),
+            elbow_pos=d.site_xpos[self._elbow].copy(),
+            ball_pos=d.xpos[self._ball].copy(),
+        )
+
+    # ------------------------------------------------------------------ pushes
+    def _push_point(self, push) -> tuple[np.ndarray, int]:
+        if push.site is not None:
+            sid = self.model.site(push.site).id
+            return self.data.site_xpos[sid].copy(), int(self.model.site_bodyid[sid])
+        bid = self.model.body(push.body).id
+        return self.data.xipos[bid].copy(), bid
+
+    def external_wrench_at_tcp(self, t: float) -> np.ndarray:
+        """Sum of the pushes active at t as a wrench at the TCP [N; N·m], shape (6,)."""
+        wrench = np.zeros(6)
+        tcp = self.data.site_xpos[self._tcp]
+        for push in self.scenario.pushes:
+            if push.active(t):
+                point, _ = self._push_point(push)
+                f = np.asarray(push.force)
+                wrench[:3] += f
+                wrench[3:] += np.asarray(push.torque) + np.cross(point - tcp, f)
+        return wrench
+
+    def _apply_pushes(self) -> None:
+        self.data.qfrc_applied[:] = 0.0
+        for push in self.scenario.pushes:
+            if push.active(self.t):
+                point, body = self._push_point(push)
+                mujoco.mj_applyFT(self.model, self.data, np.asarray(push.force, float),
+                                  np.asarray(push.torque, float), point, body, self.data.qfrc_applied)
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, q_next: np.ndarray, qd_next: np.ndarray, qdd: np.ndarray, tau_ff: np.ndarray,
+             mode: str | None = None) -> WorldState:
+        """Advance one control period under the axis controller.
+
+        Args:
+            q_next, qd_next: commanded joint position [rad] and velocity [rad/s] at k+1, shape (7,).
+            qdd: the commanded acceleration u_k over the period [rad/s^2], shape (7,).
+            tau_ff: the controller's torque tau_k [N·m], shape (7,).
+            mode: ``position`` or ``torque``; default the scenario's.
+
+        Returns:
+            The state at the start of the next cycle.
+
+        Raises:
+            WorldError: a non-finite command or diverged physics.
+        """
+        mode = mode or self.scenario.axis_mode
+        for arr in (q_next, qd_next, qdd, tau_ff):
+            if not np.all(np.isfinite(arr)):
+                raise WorldError("non-finite command sent to the axis controller")
+        d, n, h = self.data, self.nq, self.model.opt.timestep
+        period = self.substeps * h
+        applied = np.zeros(n)
+        for j in range(self.substeps):
+            if mode == "position":
+                rem = period - j * h  # time left to the end of the period at this substep's start
+                q_ref = q_next - qd_next * rem + 0.5 * qdd * rem * rem
+                qd_ref = qd_next - qdd * rem
+                tau = tau_ff + self.kp * (q_ref - d.qpos[:n]) + self.kd * (qd_ref - d.qvel[:n])
+            else:
+                tau = tau_ff
+            tau = np.clip(tau, -self.tau_max, self.tau_max)
+            d.ctrl[:n] = tau
+            applied += tau
+            self._apply_pushes()
+            mujoco.mj_step(self.model, d)
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            raise WorldError(f"physics diverged at t = {self.t:.3f} s")
+        self._tau_applied = applied / self.substeps
+        return self.state()
+
+    # ------------------------------------------------------------------ rendering
+    def renderer(self, width: int, height: int) -> mujoco.Renderer:
+        """An offscreen renderer with shadows, reflections, skybox and haze off (5 ms vs 46 ms)."""
+        key = (width, height)
+        if key not in self._renderers:
+            r = mujoco.Renderer(self.model, height=height, width=width)
+            for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION,
+                         mujoco.mjtRndFlag.mjRND_SKYBOX, mujoco.mjtRndFlag.mjRND_HAZE):
+                r.scene.flags[flag] = 0
+            self._renderers[key] = r
+        return self._renderers[key]
+
+    def render(self, camera: str = "eye", width: int = 320, height: int = 240) -> np.ndarray:
+        """RGB image (height, width, 3) uint8 from a camera, rows top to bottom."""
+        r = self.renderer(width, height)
+        r.update_scene(self.data, camera=camera)
+        for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION,
+                     mujoco.mjtRndFlag.mjRND_SKYBOX, mujoco.mjtRndFlag.mjRND_HAZE):
+            r.scene.flags[flag] = 0
+        return r.render()
+
+    def close(self) -> None:
+        for r in self._renderers.values():
+            r.close()
+        self._renderers.clear()

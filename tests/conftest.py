@@ -1,0 +1,14 @@
+"""Shared fixtures.  MUJOCO_GL must be chosen before mujoco is first imported."""
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import pytest  # noqa: E402
+
+from reactive_lang.robot.model import RobotModel  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def robot() -> RobotModel:
+    return RobotModel()

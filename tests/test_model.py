@@ -1,0 +1,107 @@
+"""Pinocchio (controller model) against MuJoCo (plant) on the same MJCF, and J̇q̇ against FD."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from reactive_lang.paths import ARM_XML, SCENE_XML
+from reactive_lang.robot.model import DEFAULT_FRAMES
+
+TOL = 1e-9
+
+
+@pytest.fixture(scope="module")
+def mj():
+    m = mujoco.MjModel.from_xml_path(str(SCENE_XML))
+    return m, mujoco.MjData(m)
+
+
+def random_states(robot, n=25, seed=0):
+    rng = np.random.default_rng(seed)
+    lim = robot.limits
+    for _ in range(n):
+        yield rng.uniform(lim.q_min, lim.q_max), rng.uniform(-lim.qd_max, lim.qd_max)
+
+
+def mj_frame(m, d, name):
+    """(pos, rot, jacp, jacr) of a site or camera in MuJoCo."""
+    jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    try:
+        sid = m.site(name).id
+        mujoco.mj_jacSite(m, d, jp, jr, sid)
+        return d.site_xpos[sid], d.site_xmat[sid].reshape(3, 3), jp, jr
+    except KeyError:
+        cid = m.camera(name).id
+        pos = d.cam_xpos[cid]
+        mujoco.mj_jac(m, d, jp, jr, pos, m.cam_bodyid[cid])
+        return pos, d.cam_xmat[cid].reshape(3, 3), jp, jr
+
+
+def test_arm_contract(robot):
+    assert robot.joint_names == tuple(f"joint{i}" for i in range(1, 8))
+    m = mujoco.MjModel.from_xml_path(str(ARM_XML))
+    assert m.site("tcp") and m.site("elbow") and m.camera("eye")
+    lim = robot.limits
+    np.testing.assert_allclose(lim.qd_max, [2.175] * 4 + [2.61] * 3)
+    np.testing.assert_allclose(lim.tau_max, [87] * 4 + [12] * 3)
+    assert np.all(lim.q_min < lim.q_max)
+
+
+def test_frames_and_jacobians_match_mujoco(robot, mj):
+    m, d = mj
+    for q, qd in random_states(robot):
+        d.qpos[:7], d.qvel[:7] = q, qd
+        mujoco.mj_forward(m, d)
+        snap = robot.snapshot(q, qd)
+        for name in DEFAULT_FRAMES:
+            pos, rot, jp, jr = mj_frame(m, d, name)
+            fs = snap.frame(name)
+            np.testing.assert_allclose(fs.pos, pos, atol=TOL)
+            np.testing.assert_allclose(fs.rot, rot, atol=TOL)
+            np.testing.assert_allclose(fs.jac[:3], jp[:, :7], atol=TOL)
+            np.testing.assert_allclose(fs.jac[3:], jr[:, :7], atol=TOL)
+
+
+def test_mass_matrix_and_bias_match_mujoco(robot, mj):
+    m, d = mj
+    for q, qd in random_states(robot, seed=1):
+        d.qpos[:7], d.qvel[:7] = q, qd
+        mujoco.mj_forward(m, d)
+        full = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, full)
+        snap = robot.snapshot(q, qd)
+        np.testing.assert_allclose(snap.mass, full[:7, :7], atol=TOL)
+        np.testing.assert_allclose(snap.bias, d.qfrc_bias[:7], atol=TOL)
+
+
+def test_rnea_matches_mj_inverse(robot, mj):
+    m0, _ = mj
+    m = mujoco.MjModel.from_xml_path(str(SCENE_XML))
+    m.dof_damping[:] = 0.0  # mj_inverse includes passive forces; pinocchio's RNEA has none
+    m.dof_frictionloss[:] = 0.0
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(2)
+    for q, qd in random_states(robot, seed=2):
+        qdd = rng.normal(0, 3, 7)
+        d.qpos[:7], d.qvel[:7], d.qacc[:7] = q, qd, qdd
+        mujoco.mj_inverse(m, d)
+        np.testing.assert_allclose(robot.inverse_dynamics(q, qd, qdd), d.qfrc_inverse[:7], atol=TOL)
+
+
+def test_jdot_qdot_against_finite_differences(robot):
+    """J̇q̇ = d/dt (J(q(t)) q̇) along q(t) = q + t q̇; central differences, h = 1e-6."""
+    h = 1e-6
+    for q, qd in random_states(robot, n=10, seed=3):
+        snap = robot.snapshot(q, qd)
+        plus = robot.snapshot(q + h * qd, qd)
+        minus = robot.snapshot(q - h * qd, qd)
+        for name in DEFAULT_FRAMES:
+            fd = (plus.frame(name).jac @ qd - minus.frame(name).jac @ qd) / (2 * h)
+            # central differences: truncation O(h^2 |q̇|^3) ~ 1e-11, round-off ~ 1e-16 / h = 1e-10
+            np.testing.assert_allclose(snap.frame(name).jdot_qdot, fd, atol=2e-7)
+
+
+def test_friction_bounds_bracket_nominal(robot):
+    qd = np.linspace(-2, 2, 7)
+    snap = robot.snapshot(np.zeros(7) + 0.1, qd)
+    assert np.all(snap.friction_min < snap.friction) and np.all(snap.friction < snap.friction_max)

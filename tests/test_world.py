@@ -1,0 +1,93 @@
+"""The simulated world: holding a pose, pushes, torque saturation, rendering, scenario validation."""
+
+import numpy as np
+import pytest
+
+from reactive_lang.sim.scenario import Push, Scenario, ScenarioError, load_scenario, parse_scenario
+from reactive_lang.sim.world import World, WorldError
+
+
+def hold(world, robot, seconds, mode=None):
+    q0 = np.array(world.scenario.q0)
+    for _ in range(int(seconds / world.scenario.control_dt)):
+        st = world.state()
+        g = robot.inverse_dynamics(st.q, np.zeros(7), np.zeros(7))
+        world.step(q0, np.zeros(7), np.zeros(7), g, mode=mode)
+    return world.state()
+
+
+def test_hold_pose_10s_position_mode(robot):
+    world = World(Scenario())
+    start = world.state()
+    end = hold(world, robot, 10.0)
+    assert end.t == pytest.approx(10.0, abs=1e-9)
+    assert np.linalg.norm(end.tcp_pos - start.tcp_pos) < 1e-3
+    assert np.max(np.abs(end.q - start.q)) < 1e-3
+
+
+def test_push_moves_tcp_and_is_reported(robot):
+    push = Push(start=0.0, duration=1.0, force=(0.0, -40.0, 0.0))
+    world = World(Scenario(pushes=(push,)))
+    start = world.state()
+    np.testing.assert_allclose(start.f_ext_true[:3], [0, -40, 0])
+    q0 = np.array(world.scenario.q0)
+    for _ in range(100):  # 0.4 s of pure gravity compensation (torque mode: nothing holds the arm)
+        st = world.state()
+        world.step(q0, np.zeros(7), np.zeros(7), robot.inverse_dynamics(st.q, st.qd * 0, np.zeros(7)),
+                   mode="torque")
+    end = world.state()
+    assert end.tcp_pos[1] < start.tcp_pos[1] - 0.01
+
+
+def test_torques_saturate_at_limits(robot):
+    world = World(Scenario())
+    st = world.step(np.array(world.scenario.q0), np.zeros(7), np.zeros(7), np.full(7, 1e4), mode="torque")
+    assert np.all(st.tau_applied <= world.tau_max + 1e-12)
+    np.testing.assert_allclose(st.tau_applied, world.tau_max)
+
+
+def test_non_finite_command_is_refused():
+    world = World(Scenario())
+    bad = np.full(7, np.nan)
+    with pytest.raises(WorldError):
+        world.step(bad, np.zeros(7), np.zeros(7), np.zeros(7))
+
+
+def test_eye_camera_sees_the_orange_ball():
+    world = World(Scenario())
+    img = world.render("eye", 320, 240)
+    assert img.shape == (240, 320, 3)
+    r, g, b = (img[..., i].astype(int) for i in range(3))
+    orange = (r > 180) & (g > 60) & (g < 170) & (b < 60)
+    assert orange.sum() > 50
+
+
+def test_scenario_defaults_and_file(tmp_path):
+    sc = load_scenario(None)
+    assert sc.control_dt == 0.004 and sc.physics_dt == 0.001 and sc.camera_rate_hz == 30.0
+    f = tmp_path / "s.toml"
+    f.write_text("seed = 3\n[ball]\npos = [0.5, 0.1, 0.05]\n[[push]]\nstart = 1\nduration = 2\nforce = [0, -20, 0]\n")
+    sc = load_scenario(f)
+    assert sc.seed == 3 and sc.ball_pos == (0.5, 0.1, 0.05)
+    assert sc.pushes[0].site == "tcp" and sc.pushes[0].active(1.5) and not sc.pushes[0].active(3.0)
+
+
+@pytest.mark.parametrize(
+    "text, needle",
+    [
+        ("[ball]\nradius = 'big'\n", "[ball] 'radius' = 'big' is invalid; expected a number"),
+        ("[ball]\ncolour = 1\n", "unknown key 'colour' in [ball]; allowed: pos, radius"),
+        ("[robot]\naxis_mode = 'velocity'\n", "expected one of 'position', 'torque'"),
+        ("[robot]\nq0 = [0, 0]\n", "expected a list of 7 numbers"),
+        ("[camera]\nrate_hz = -5\n", "'rate_hz' = -5 is invalid"),
+        ("[[push]]\nstart = 1\nforce = [0, 0, 1]\n", "missing required key 'duration'"),
+        ("[wind]\nspeed = 3\n", "unknown section 'wind'"),
+        ("[sim]\nphysics_dt = 0.003\n", "whole multiple"),
+        ("seed = [1\n", "not valid TOML"),
+    ],
+)
+def test_scenario_errors_name_file_key_and_allowed(text, needle):
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(text, "bad.toml")
+    assert str(info.value).startswith("bad.toml: ")
+    assert needle in str(info.value)
