@@ -1,0 +1,325 @@
+"""Robust invariant acceleration bounds (paper Section 5), one closed form for every constraint.
+
+A bounded scalar p (a joint angle, a wall coordinate, an image feature) with state pi = [p, ṗ]
+evolves, per control period T_s, as (eq. 20)
+
+    pi(k+1) = A (pi(k) + Delta(k)) + B p̈(k) + nu(k),   A = [[1, T_s], [0, 1]], B = [T_s²/2, T_s]
+
+with measurement error Delta in the box [-dp, dp] x [-dv, dv], modelling error nu in
+[-nu_p, nu_p] x [-nu_v, nu_v] and actuation error |delta p̈| <= da.  Each cycle we return the largest
+p̈_sup such that *every* admissible next state lies in an invariant set of the upper limit p_max:
+
+* ``variant="paper"``: the set I of eq. (18), {p + [ṗ>0] ṗ²/(2 p̈max) <= p_max}, with the
+  actuation error treated as in eq. (23).  Exact for measurement error, which does not accumulate;
+  *not* robustly invariant under a persistent modelling error nu.
+* ``variant="tightened"`` (default): the set I_r = {p + [ṗ>0] (ṗ + s)²/(2 A_e) <= p_max}, with
+  A_e = p̈max - nu_v/T_s - da, kappa = max(0, nu_p - T_s nu_v/2)/(T_s A_e) and s = A_e kappa,
+  robustly invariant under nu every step (while nu_p + T_s² da/2 <= T_s² p̈max/2).
+  Derived in ``docs/robust-bounds.md``; with zero uncertainty both variants coincide with (17)-(18).
+
+phi is nondecreasing in p and ṗ, so the worst case is the box corner that increases both; the
+condition is then one linear inequality (the next position) and one quadratic (the braking
+distance), solved in closed form.  Lower limits follow by symmetry (p -> -p).
+
+All public functions are vectorised (scalars or arrays, broadcast together).  The closed form is
+written once, as the scalar kernel ``_upper_kernel`` compiled with numba (the joint-space call for 7
+joints must stay well under 10 µs; numpy's per-operation overhead alone made it 135 µs).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+VARIANTS = ("tightened", "paper")
+
+
+@dataclass(frozen=True)
+class Uncertainty:
+    """Uncertainty box of one bounded quantity (all half-widths, >= 0; scalars or arrays).
+
+    Attributes:
+        dp: measurement error on p [unit of p].
+        dv: measurement error on ṗ [unit/s].
+        nu_p: modelling error on p per step [unit].
+        nu_v: modelling error on ṗ per step [unit/s].
+        da: actuation error on p̈ [unit/s²].
+    """
+
+    dp: float | np.ndarray = 0.0
+    dv: float | np.ndarray = 0.0
+    nu_p: float | np.ndarray = 0.0
+    nu_v: float | np.ndarray = 0.0
+    da: float | np.ndarray = 0.0
+
+    @classmethod
+    def symmetric(cls, pos: float, vel: float, da: float = 0.0) -> "Uncertainty":
+        """The paper's choice (Section 6.2.2): the same values for measurement and modelling error."""
+        return cls(dp=pos, dv=vel, nu_p=pos, nu_v=vel, da=da)
+
+
+NOMINAL = Uncertainty()
+
+
+class Bound(NamedTuple):
+    """One acceleration bound per element.
+
+    Attributes:
+        value: the bound on p̈ [unit/s²]; never NaN.  For an upper limit, p̈ <= value.
+        active: the limit, not the acceleration capability, sets the value.
+        inside: the worst-case current state lies in the robust set.
+        recoverable: some p̈ >= -p̈max keeps every admissible next state in the set; when False,
+            ``value`` is maximum braking (-p̈max) and the constraint may be violated.
+    """
+
+    value: np.ndarray
+    active: np.ndarray
+    inside: np.ndarray
+    recoverable: np.ndarray
+
+
+
+@njit(cache=True)
+def _tightening_kernel(a_max, T, nu_p, nu_v, da):
+    """(A_e, s, valid) of I_r for scalars; the actuation error is folded into the modelling error."""
+    nu_v = nu_v + T * da
+    nu_p = nu_p + 0.5 * T * T * da
+    a_e = a_max - nu_v / T
+    valid = a_e > 0 and nu_p <= 0.5 * T * T * a_max
+    return max(a_e, 1e-9 * a_max), max(0.0, nu_p - 0.5 * T * nu_v) / T, valid
+
+
+def tightening(a_max, T, unc: Uncertainty = NOMINAL):
+    """Parameters (A_e, s, valid) of the tightened set I_r (vectorised).
+
+    Args:
+        a_max: deceleration capability p̈max [unit/s²].
+        T: control period [s].
+        unc: the uncertainty box.
+
+    Returns:
+        A_e: effective deceleration p̈max - nu_v/T - da [unit/s²]; s: velocity offset A_e·kappa
+        [unit/s]; valid: whether I_r is robustly invariant for these bounds (A_e > 0 and
+        nu_p + T²da/2 <= T² p̈max/2).
+    """
+    out = np.vectorize(lambda a, p, v, d: _tightening_kernel(a, T, p, v, d))(a_max, unc.nu_p, unc.nu_v, unc.da)
+    return tuple(o[()] if np.ndim(o) == 0 else o for o in out)
+
+
+@njit(cache=True, fastmath=False)
+def _upper_kernel(p, v, p_max, a_max, T, dp, dv, nu_p, nu_v, da, paper):
+    """Scalar closed form of the robust upper bound: (value, active, inside, recoverable).
+
+    See the module docstring and docs/robust-bounds.md for the derivation.
+    """
+    # the commanded input stays in [-a_max, cap]; the actual one deviates by up to da
+    if paper:  # eq. (23): the worst actual input a + da must stay within the capability
+        a_dec, s, shift, cap = a_max, 0.0, da, a_max - da
+    else:
+        a_dec, s, _ = _tightening_kernel(a_max, T, nu_p, nu_v, da)
+        nu_v = nu_v + T * da  # actuation error folded into the modelling error
+        nu_p = nu_p + 0.5 * T * T * da
+        shift, cap = 0.0, a_max
+    if p_max == np.inf:
+        return cap, False, True, True
+    T2 = T * T
+    # worst corner of the next state without the input: p+ = P0 + T²/2 a', v+ = V0 + T a'
+    vw = v + dv
+    P0 = p + dp + T * vw + nu_p
+    V0 = vw + nu_v
+    a1 = 2.0 * (p_max - P0) / T2  # (i) next position inside
+    a0 = -V0 / T  # the input that gives v+ = 0
+    R = p_max - P0 + 0.5 * T * (V0 + s)
+    if a1 < a0:  # even stopping the velocity leaves p+ outside: the position row binds
+        a_star = a1
+    elif s * s / (2.0 * a_dec) + 0.5 * T * s > R:  # just above v+ = 0 the set's jump binds
+        a_star = a0
+    else:  # (ii) braking distance: w²/(2A) + T w/2 = R with w = v+ + s >= s
+        w = 2.0 * a_dec * R / (0.5 * a_dec * T + np.sqrt(0.25 * a_dec * a_dec * T2 + 2.0 * a_dec * R))
+        a_star = max((w - V0 - s) / T, a0)
+    a_star -= shift
+    value = min(max(a_star, -a_max), cap)
+    pc, vc = p + dp, v + dv
+    inside = pc + ((vc + s) ** 2 / (2.0 * a_dec) if vc > 0 else 0.0) <= p_max
+    return value, a_star < cap, inside, a_star >= -a_max
+
+
+@njit(cache=True)
+def _upper_many(p, v, p_max, a_max, T, dp, dv, nu_p, nu_v, da, paper, sign):
+    """Kernel over 1-D arrays of equal length; ``sign`` = -1 mirrors for a lower limit."""
+    n = p.shape[0]
+    value = np.empty(n)
+    flags = np.empty((3, n), dtype=np.bool_)
+    for i in range(n):
+        val, act, ins, rec = _upper_kernel(sign * p[i], sign * v[i], sign * p_max[i], a_max[i], T,
+                                           dp[i], dv[i], nu_p[i], nu_v[i], da[i], paper)
+        value[i] = sign * val
+        flags[0, i], flags[1, i], flags[2, i] = act, ins, rec
+    return value, flags
+
+
+def _call(sign, p, v, limit, a_max, T, unc: Uncertainty, variant: str) -> Bound:
+    if variant not in VARIANTS:
+        raise ValueError(f"unknown variant {variant!r}; choose one of {VARIANTS}")
+    arrays = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in
+                                   (p, v, limit, a_max, unc.dp, unc.dv, unc.nu_p, unc.nu_v, unc.da)))
+    shape = arrays[0].shape
+    flat = [np.ascontiguousarray(a).ravel() for a in arrays]
+    value, flags = _upper_many(flat[0], flat[1], flat[2], flat[3], float(T), *flat[4:],
+                               variant == "paper", float(sign))
+    out = (value.reshape(shape), *(f.reshape(shape) for f in flags))
+    return Bound(*(o[()] if shape == () else o for o in out))
+
+
+def upper_bound(p, v, p_max, a_max, T, unc: Uncertainty = NOMINAL, variant: str = "tightened") -> Bound:
+    """Robust bound p̈ <= value keeping p <= p_max (eqs. 17-23).
+
+    Args:
+        p, v: measured position [unit] and velocity [unit/s].
+        p_max: the limit [unit] (``np.inf`` for none).
+        a_max: deceleration capability p̈max [unit/s²] (> 0).
+        T: control period [s].
+        unc: uncertainty box.
+        variant: ``"tightened"`` (default) or ``"paper"``.
+    """
+    return _call(1.0, p, v, p_max, a_max, T, unc, variant)
+
+
+def lower_bound(p, v, p_min, a_max, T, unc: Uncertainty = NOMINAL, variant: str = "tightened") -> Bound:
+    """Robust bound p̈ >= value keeping p >= p_min: ``upper_bound`` mirrored (p -> -p)."""
+    return _call(-1.0, p, v, p_min, a_max, T, unc, variant)
+
+
+def position_bounds(p, v, p_min, p_max, a_max, T, unc: Uncertainty = NOMINAL,
+                    variant: str = "tightened") -> tuple[Bound, Bound]:
+    """(lower, upper) robust bounds keeping p_min <= p <= p_max; ``±np.inf`` for one side."""
+    return lower_bound(p, v, p_min, a_max, T, unc, variant), upper_bound(p, v, p_max, a_max, T, unc, variant)
+
+
+@njit(cache=True)
+def _velocity_kernel(v, v_max, a_max, T, dv, nu_v, da):
+    """(lo, hi, lo_ok, hi_ok) keeping |v+| <= v_max for the worst v+ = v ± (dv + nu_v) + T(a ± da)."""
+    margin = dv + nu_v
+    up = (v_max - v - margin) / T - da
+    down = (-v_max - v + margin) / T + da
+    return max(down, -a_max), min(up, a_max), down <= a_max, up >= -a_max
+
+
+def velocity_bounds(v, v_max, a_max, T, unc: Uncertainty = NOMINAL) -> tuple[np.ndarray, np.ndarray]:
+    """Robust acceleration interval (lo, hi) keeping |ṗ| <= v_max (eqs. 25-27).
+
+    {|v| <= v_max} is itself robustly invariant while nu_v + T da <= T a_max.  The interval may be
+    empty (lo > hi) only when the state is already beyond the limit by more than maximum braking
+    can undo in one step; ``joint_bounds`` resolves that by priority.
+
+    Args:
+        v: measured velocity [unit/s]; v_max: limit [unit/s]; a_max: capability [unit/s²];
+        T: period [s]; unc: uses dv, nu_v, da.
+    """
+    arrays = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (v, v_max, a_max, unc.dv, unc.nu_v, unc.da)))
+    flat = [np.ascontiguousarray(a).ravel() for a in arrays]
+    lo, hi = _velocity_many(flat[0], flat[1], flat[2], float(T), *flat[3:])
+    shape = arrays[0].shape
+    return (lo.reshape(shape)[()], hi.reshape(shape)[()]) if shape == () else (lo.reshape(shape), hi.reshape(shape))
+
+
+@njit(cache=True)
+def _velocity_many(v, v_max, a_max, T, dv, nu_v, da):
+    n = v.shape[0]
+    lo, hi = np.empty(n), np.empty(n)
+    for i in range(n):
+        lo[i], hi[i], _, _ = _velocity_kernel(v[i], v_max[i], a_max[i], T, dv[i], nu_v[i], da[i])
+    return lo, hi
+
+
+def torque_bounds(tau_max, tau_f_min, tau_f_max) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds on B u + h that keep |tau| <= tau_max for any friction in [tau_f_min, tau_f_max] (eq. 29).
+
+    Returns:
+        (tau_inf, tau_sup) = (-tau_max + tau_f_min, tau_max - tau_f_max) [N·m].
+    """
+    return -np.asarray(tau_max) + tau_f_min, np.asarray(tau_max) - tau_f_max
+
+
+class JointBounds(NamedTuple):
+    """Joint acceleration bounds u_inf <= u <= u_sup (eq. 3), each shape (n,).
+
+    Attributes:
+        lo, hi: the bounds [rad/s²]; lo <= hi always.
+        position_ok: both position constraints robustly recoverable (per joint).
+        velocity_ok: the velocity interval intersects the position one (per joint).
+    """
+
+    lo: np.ndarray
+    hi: np.ndarray
+    position_ok: np.ndarray
+    velocity_ok: np.ndarray
+
+
+@njit(cache=True)
+def _joint_kernel(q, qd, q_min, q_max, qd_max, qdd_max, T, dp, dv, nu_p, nu_v, da, vdv, vnu, vda, paper):
+    n = q.shape[0]
+    lo, hi = np.empty(n), np.empty(n)
+    pos_ok, vel_ok = np.empty(n, dtype=np.bool_), np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        h, _, _, hrec = _upper_kernel(q[i], qd[i], q_max[i], qdd_max[i], T, dp[i], dv[i], nu_p[i],
+                                      nu_v[i], da[i], paper)
+        m, _, _, lrec = _upper_kernel(-q[i], -qd[i], -q_min[i], qdd_max[i], T, dp[i], dv[i], nu_p[i],
+                                      nu_v[i], da[i], paper)
+        l = -m
+        if l > h:  # both sides unrecoverable at once (cannot happen with q_min < q_max)
+            l = h
+        vl, vh, _, _ = _velocity_kernel(qd[i], qd_max[i], qdd_max[i], T, vdv[i], vnu[i], vda[i])
+        a, b = max(l, vl), min(h, vh)
+        if a <= b:  # priority: position over velocity when they cannot both hold
+            l, h = a, b
+            vel_ok[i] = True
+        else:
+            vel_ok[i] = False
+        lo[i], hi[i], pos_ok[i] = l, h, hrec and lrec
+    return lo, hi, pos_ok, vel_ok
+
+
+class JointLimitBounds:
+    """Joint-space bounds (eq. 3) with the limits and uncertainty prepared once for the hot path.
+
+    Correct in discrete time: the position part is the invariant-set bound above for a
+    zero-order-hold acceleration over the period (exact kinematics, no continuous-time
+    approximation, cf. Del Prete, RA-L 2018).  Priority when the intervals cannot all hold:
+    position over velocity (the velocity limit is dropped for that joint and flagged).
+
+    Args:
+        q_min, q_max, qd_max, qdd_max: limits [rad], [rad/s], [rad/s²], shape (n,).
+        T: period [s].
+        unc: uncertainty of the position constraints; vel_unc: of the velocity constraints
+            (default: ``unc``).
+        variant: ``"tightened"`` (default) or ``"paper"``.
+    """
+
+    def __init__(self, q_min, q_max, qd_max, qdd_max, T, unc: Uncertainty = NOMINAL,
+                 vel_unc: Uncertainty | None = None, variant: str = "tightened") -> None:
+        if variant not in VARIANTS:
+            raise ValueError(f"unknown variant {variant!r}; choose one of {VARIANTS}")
+        vel_unc = vel_unc or unc
+        n = len(q_min)
+        self._limits = tuple(np.ascontiguousarray(np.broadcast_to(np.asarray(x, float), (n,)))
+                             for x in (q_min, q_max, qd_max, qdd_max))
+        self._unc = tuple(np.ascontiguousarray(np.broadcast_to(np.asarray(x, float), (n,)))
+                          for x in (unc.dp, unc.dv, unc.nu_p, unc.nu_v, unc.da,
+                                    vel_unc.dv, vel_unc.nu_v, vel_unc.da))
+        self._T = float(T)
+        self._paper = variant == "paper"
+
+    def __call__(self, q: np.ndarray, qd: np.ndarray) -> JointBounds:
+        """Bounds at the measured state (q [rad], qd [rad/s], shape (n,))."""
+        return JointBounds(*_joint_kernel(np.asarray(q, float), np.asarray(qd, float), *self._limits,
+                                          self._T, *self._unc, self._paper))
+
+
+def joint_bounds(q, qd, q_min, q_max, qd_max, qdd_max, T, unc: Uncertainty = NOMINAL,
+                 vel_unc: Uncertainty | None = None, variant: str = "tightened") -> JointBounds:
+    """One-off form of ``JointLimitBounds(...)(q, qd)``; see that class."""
+    return JointLimitBounds(q_min, q_max, qd_max, qdd_max, T, unc, vel_unc, variant)(q, qd)
