@@ -213,10 +213,17 @@ def test_velocity_bounds_are_robust():
         assert np.all(np.abs(v) <= vmax * (1 + REL))
 
 
-def test_torque_bounds_eq29():
-    lo, hi = torque_bounds(np.array([87.0, 12.0]), np.array([-1.0, 0.2]), np.array([1.5, 0.5]))
-    np.testing.assert_allclose(lo, [-88.0, -11.8])
+def test_torque_bounds_eq29_hold_for_every_friction_in_the_band():
+    rng = np.random.default_rng(2)
+    tau_max = np.array([87.0, 12.0])
+    f_min, f_max = np.array([-1.0, 0.2]), np.array([1.5, 0.5])
+    lo, hi = torque_bounds(tau_max, f_min, f_max)
+    np.testing.assert_allclose(lo, [-86.0, -12.2])
     np.testing.assert_allclose(hi, [85.5, 11.5])
+    for _ in range(1000):  # any B u + h in [lo, hi] plus any friction in the band is within limits
+        bu_h = rng.uniform(lo, hi)
+        tau = bu_h + rng.uniform(f_min, f_max)
+        assert np.all(np.abs(tau) <= tau_max + 1e-12)
 
 
 @settings(**SETTINGS)

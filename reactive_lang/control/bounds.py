@@ -109,6 +109,19 @@ def tightening(a_max, T, unc: Uncertainty = NOMINAL):
     return tuple(o[()] if np.ndim(o) == 0 else o for o in out)
 
 
+def effective_variant(a_max, T, unc: Uncertainty, variant: str = "tightened") -> str:
+    """The variant a constraint can honour: ``"paper"`` when the tightened set is invalid.
+
+    I_r needs nu_p + T²da/2 <= T²p̈max/2: braking must outrun one step of modelling error.  The
+    paper's own numbers (1 mm / 1 mm/s on walls, 8 px / 4 px/s on features, the same for nu) are
+    far beyond that when read as an error repeated every step (1 mm per 4 ms is a 0.25 m/s drift),
+    so they can only mean the one-step margin of eq. (22); for them this returns ``"paper"``.
+    """
+    if variant == "paper":
+        return variant
+    return "tightened" if bool(np.all(tightening(a_max, T, unc)[2])) else "paper"
+
+
 @njit(cache=True, fastmath=False)
 def _upper_kernel(p, v, p_max, a_max, T, dp, dv, nu_p, nu_v, da, paper):
     """Scalar closed form of the robust upper bound: (value, active, inside, recoverable).
@@ -159,6 +172,17 @@ def _upper_many(p, v, p_max, a_max, T, dp, dv, nu_p, nu_v, da, paper, sign):
         value[i] = sign * val
         flags[0, i], flags[1, i], flags[2, i] = act, ins, rec
     return value, flags
+
+
+def scalar_bound(sign: float, p: float, v: float, limit: float, a_max: float, T: float,
+                 unc: Uncertainty, paper: bool) -> tuple[float, bool, bool, bool]:
+    """Hot-path form for one scalar with float uncertainty: (value, active, inside, recoverable).
+
+    ``sign`` = 1 for an upper limit (p <= limit), -1 for a lower one (p >= limit).
+    """
+    val, act, ins, rec = _upper_kernel(sign * p, sign * v, sign * limit, a_max, T, unc.dp, unc.dv,
+                                       unc.nu_p, unc.nu_v, unc.da, paper)
+    return sign * val, act, ins, rec
 
 
 def _call(sign, p, v, limit, a_max, T, unc: Uncertainty, variant: str) -> Bound:
@@ -236,12 +260,18 @@ def _velocity_many(v, v_max, a_max, T, dv, nu_v, da):
 
 
 def torque_bounds(tau_max, tau_f_min, tau_f_max) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds on B u + h that keep |tau| <= tau_max for any friction in [tau_f_min, tau_f_max] (eq. 29).
+    """Bounds on B u + h that keep |tau| <= tau_max for any friction in [tau_f_min, tau_f_max].
+
+    With tau = B u + h + tau_f (eq. 1) the worst cases are tau_f,max for the upper and tau_f,min
+    for the lower limit:  -tau_max - tau_f,min <= B u + h <= tau_max - tau_f,max.  The paper's
+    eq. (29) writes the lower bound as -tau_max + tau_f,min, a sign slip (with a certain friction
+    tau_f it would give the asymmetric [-tau_max + tau_f, tau_max - tau_f]); we use the derivation.
 
     Returns:
-        (tau_inf, tau_sup) = (-tau_max + tau_f_min, tau_max - tau_f_max) [N·m].
+        (tau_inf, tau_sup) [N·m].
     """
-    return -np.asarray(tau_max) + tau_f_min, np.asarray(tau_max) - tau_f_max
+    tau_max = np.asarray(tau_max, float)
+    return -tau_max - tau_f_min, tau_max - tau_f_max
 
 
 class JointBounds(NamedTuple):

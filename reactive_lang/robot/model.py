@@ -105,6 +105,7 @@ class RobotModel:
         self.limits = self._read_limits(mj)
         self._frame_ids = {f.name: i for i, f in enumerate(self.model.frames)}
         self._zero = np.zeros(self.nq)
+        self._lower = np.tril_indices(self.nq, -1)
 
     # ------------------------------------------------------------------ construction
     def _add_cameras(self, mj: mujoco.MjModel) -> None:
@@ -174,7 +175,8 @@ class RobotModel:
             acc = pin.getFrameClassicalAcceleration(m, d, fid, pin.LOCAL_WORLD_ALIGNED)
             states[name] = FrameState(oMf.translation.copy(), oMf.rotation.copy(), jac.copy(),
                                       np.concatenate([acc.linear, acc.angular]))
-        mass = np.triu(d.M) + np.triu(d.M, 1).T
+        mass = d.M.copy()  # pinocchio fills the upper triangle
+        mass[self._lower] = mass.T[self._lower]
         tau_f, tau_min, tau_max = self.friction_model.bounds(qd)
         return Snapshot(np.array(q, float), np.array(qd, float), states, mass, d.nle.copy(),
                         tau_f, tau_min, tau_max)

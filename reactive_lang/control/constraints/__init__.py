@@ -1,0 +1,59 @@
+"""Constraint families.  Each returns its QP part as two-sided rows ``lo <= E u <= hi`` (``Rows``).
+
+Every family reads the cycle's ``RowContext`` (one kinematics snapshot, nothing recomputed) and
+owns nothing else; the QP is assembled from the rows in ``control/qp.py``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from reactive_lang.robot.model import Snapshot
+
+
+@dataclass(frozen=True)
+class Rows:
+    """Two-sided linear rows on the joint accelerations u [rad/s²].
+
+    Attributes:
+        E: shape (m, n).
+        lo, hi: shape (m,); ±inf for a one-sided row.
+        names: one label per row (for diagnostics and the active set).
+        margins: name -> current margin of the constrained quantity (SI units, >= 0 inside).
+        recoverable: False when a robust bound could not be kept from the current state.
+    """
+
+    E: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    names: tuple[str, ...]
+    margins: dict[str, float] = field(default_factory=dict)
+    recoverable: bool = True
+
+
+@dataclass(frozen=True)
+class RowContext:
+    """What a constraint may read in one cycle.
+
+    Attributes:
+        snapshot: the robot's kinematics and dynamics at (q_k, q̇_k).
+        period: control period T_s [s].
+        nominal: uncertainty bounds set to zero (``--nominal`` / ``\\nominal``).
+        features: measured image features and rates (None when no camera).
+    """
+
+    snapshot: Snapshot
+    period: float
+    nominal: bool = False
+    features: object | None = None
+
+
+class Constraint(Protocol):
+    """A constraint family instance: ``rows(ctx)`` gives its QP part for this cycle."""
+
+    name: str
+
+    def rows(self, ctx: RowContext) -> Rows: ...

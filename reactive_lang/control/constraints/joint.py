@@ -1,0 +1,59 @@
+"""Joint position/velocity/acceleration bounds (8e) and torque bounds (8d, 8f, eq. 29)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from reactive_lang.control.bounds import NOMINAL, JointLimitBounds, Uncertainty, torque_bounds
+from reactive_lang.control.constraints import RowContext, Rows
+from reactive_lang.robot.model import JointLimits
+
+
+class JointBox:
+    """u_inf <= u <= u_sup from the robust joint-space invariant bounds (eq. 3, Section 5).
+
+    Args:
+        limits: the robot's joint limits.
+        period: control period [s].
+        unc: uncertainty of the joint positions/velocities (encoders, discretisation).
+        variant: ``"tightened"`` or ``"paper"``.
+    """
+
+    name = "joint"
+
+    def __init__(self, limits: JointLimits, period: float, unc: Uncertainty, variant: str = "tightened"):
+        self.limits = limits
+        self._robust = JointLimitBounds(limits.q_min, limits.q_max, limits.qd_max, limits.qdd_max,
+                                        period, unc, variant=variant)
+        self._nominal = JointLimitBounds(limits.q_min, limits.q_max, limits.qd_max, limits.qdd_max,
+                                         period, NOMINAL, variant=variant)
+        n = len(limits.q_min)
+        self._names = tuple(f"joint{i + 1}" for i in range(n))
+        self._eye = np.eye(n)
+
+    def rows(self, ctx: RowContext) -> Rows:
+        s = ctx.snapshot
+        b = (self._nominal if ctx.nominal else self._robust)(s.q, s.qd)
+        margin = float(np.min(np.minimum(s.q - self.limits.q_min, self.limits.q_max - s.q)))
+        return Rows(self._eye, b.lo, b.hi, self._names, {"joint_position": margin},
+                    bool(np.all(b.position_ok)))
+
+
+class TorqueRows:
+    """-tau_max <= B u + h + tau_f <= tau_max for every friction in its band (eqs. 8d, 8f, 28).
+
+    The lower row is -tau_max - tau_f,min, not the paper's -tau_max + tau_f,min (see
+    ``bounds.torque_bounds``).
+    """
+
+    name = "torque"
+
+    def __init__(self, tau_max: np.ndarray):
+        self.tau_max = np.asarray(tau_max, float)
+        self._names = tuple(f"torque{i + 1}" for i in range(len(self.tau_max)))
+
+    def rows(self, ctx: RowContext) -> Rows:
+        s = ctx.snapshot
+        lo_f, hi_f = (s.friction, s.friction) if ctx.nominal else (s.friction_min, s.friction_max)
+        inf, sup = torque_bounds(self.tau_max, lo_f, hi_f)
+        return Rows(s.mass, inf - s.bias, sup - s.bias, self._names)

@@ -1,0 +1,314 @@
+"""The reactive controller (Algorithm 1): ``Controller.step(measurement, plan) -> Command``.
+
+One cycle: task state from the snapshot -> Ruckig re-plans from it (steps 2-3) -> every constraint
+family returns its rows (step 4) -> stage-1 QP (8) -> stage-2 QP (12) in the null space of J ->
+command (9).  ``step`` has no side effects on the run: all run state (last task acceleration,
+admittance filter, estimates) lives in the caller and arrives in the ``Measurement``.  It never
+raises for bad data: a NaN in the measurement or a failed/infeasible QP yields a safe stop (maximum
+deceleration the joint bounds allow, torques clipped to their limits) with a status and reason.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from enum import IntEnum
+
+import numpy as np
+import pinocchio as pin
+
+from reactive_lang.control.bounds import Uncertainty
+from reactive_lang.control.constraints import RowContext, Rows
+from reactive_lang.control.constraints.joint import JointBox, TorqueRows
+from reactive_lang.control.constraints.task_limits import TaskAcceleration, TaskVelocity
+from reactive_lang.control.otg import TrajectoryGenerator
+from reactive_lang.control.plan import Plan
+from reactive_lang.control.qp import QpError, QpProblem, assemble
+from reactive_lang.control.redundancy import resolve
+from reactive_lang.control.solvers import get_solver
+from reactive_lang.robot.model import RobotModel, Snapshot
+
+
+class Status(IntEnum):
+    """Cycle status, ordered by severity (a command reports the worst that applied)."""
+
+    OK = 0
+    OTG_FALLBACK = 1  #: Ruckig failed; braking reference used
+    SOLVER_FALLBACK = 2  #: primary QP backend failed; the fallback backend solved it
+    UNRECOVERABLE = 3  #: a robust constraint could not be kept from the current state
+    SAFE_STOP = 4  #: no QP solution; maximum-deceleration stop
+    INVALID_INPUT = 5  #: NaN/inf in the measurement; stop on the last finite data
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Tuning of the controller.
+
+    Attributes:
+        period: T_s [s].
+        q_p: weight of the next-step position error (Q_p = q_p I, paper: 0.1).
+        q_v: weight of the next-step velocity error (Q_v = rho I).  The cost divided by T² weighs
+            the position error by T²q_p/4 and the velocity error by q_v; with q_v = 1e-6 the two are
+            of the same order for a 4 ms period (a velocity error e_v accumulates a position error
+            T·e_v per step), so neither dominates.  The reference is re-planned from the measured
+            state, so both errors stay small; the balance matters when a constraint blocks the
+            reference: the velocity term then makes the arm follow the reference's direction
+            (sliding along a wall) rather than chase a point it cannot reach.
+        damping: Tikhonov term on u relative to the task weight (damped least squares: about 0.01
+            in singular value), keeping stage 1 strictly convex at and near singularities.
+        joint_unc: uncertainty of the joint-limit bounds (encoder and discretisation errors).
+        variant: robust set, ``"tightened"`` or ``"paper"``.
+        solver, fallback: QP backends.
+    """
+
+    period: float = 0.004
+    q_p: float = 0.1
+    q_v: float = 1e-6
+    damping: float = 1e-4
+    joint_unc: Uncertainty = field(default_factory=lambda: Uncertainty.symmetric(1e-4, 1e-3))
+    variant: str = "tightened"
+    solver: str = "daqp"
+    fallback: str = "clarabel"
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What the controller sees at cycle k.
+
+    Attributes:
+        snapshot: robot kinematics/dynamics at the measured (q, q̇).
+        task_acc: last commanded task acceleration (OTG start state), shape (6,) or (n,).
+        ref_offset: admittance displacement (Δx, Δẋ) of the reference (eq. 14), each (3,), or None.
+        features: camera features for the visibility constraint, or None.
+    """
+
+    snapshot: Snapshot
+    task_acc: np.ndarray
+    ref_offset: tuple[np.ndarray, np.ndarray] | None = None
+    features: object | None = None
+
+
+@dataclass(frozen=True)
+class Command:
+    """Output of one cycle (eq. 9) plus diagnostics.
+
+    Attributes:
+        q_next, qd_next: commanded joint state at k+1 [rad, rad/s], shape (n,).
+        u: joint acceleration [rad/s²], shape (n,).
+        tau: torque tau_k = B u + h + tau_f, clipped to the limits [N·m], shape (n,).
+        task_acc: commanded task acceleration J̇q̇ + J u (next cycle's OTG start), shape (6,)/(n,).
+        ref_pos, ref_vel: the reference actually tracked (OTG + admittance), task coordinates.
+        status: worst ``Status`` of the cycle; reason: human-readable cause ('' when OK).
+        active: names of the active constraints.
+        margins: constraint margins at k (SI units).
+        qp_size: (variables, constraints) of stage 1.
+        timings_us: per stage: otg, rows, qp1, qp2, total.
+        plan_duration: Ruckig's time to target from this cycle [s] (NaN on fallback).
+    """
+
+    q_next: np.ndarray
+    qd_next: np.ndarray
+    u: np.ndarray
+    tau: np.ndarray
+    task_acc: np.ndarray
+    ref_pos: np.ndarray
+    ref_vel: np.ndarray
+    status: Status
+    reason: str
+    active: tuple[str, ...]
+    margins: dict[str, float]
+    qp_size: tuple[int, int]
+    timings_us: dict[str, float]
+    plan_duration: float
+
+
+@dataclass(frozen=True)
+class TaskState:
+    """Tracked coordinates: x (m,), ẋ (m,), J (m, n), J̇q̇ (m,), target (m,)."""
+
+    x: np.ndarray
+    xd: np.ndarray
+    jac: np.ndarray
+    jdot_qdot: np.ndarray
+    target: np.ndarray
+
+
+def cartesian_task(snapshot: Snapshot, target_pos: np.ndarray, target_rot: np.ndarray,
+                   frame: str = "tcp") -> TaskState:
+    """TCP position and orientation error as planned coordinates.
+
+    Orientation is planned on θ = log(R Rtrgᵀ), the rotation vector (world frame) from the target to
+    the current orientation, re-expressed every cycle: minimal, singularity-free for |θ| < π, no
+    wrapping (unlike Euler angles); its target is 0.  Its rate is taken as the angular velocity ω
+    (exact at θ = 0; the re-planning from the measured θ every cycle absorbs the difference).
+    """
+    f = snapshot.frame(frame)
+    theta = pin.log3(f.rot @ target_rot.T)
+    x = np.concatenate([f.pos, theta])
+    return TaskState(x, f.jac @ snapshot.qd, f.jac, f.jdot_qdot,
+                     np.concatenate([target_pos, np.zeros(3)]))
+
+
+class Controller:
+    """Algorithm 1 for one robot.
+
+    Args:
+        robot: the controller's model (limits, dimensions).
+        config: tuning; defaults after the paper.
+    """
+
+    def __init__(self, robot: RobotModel, config: ControllerConfig | None = None) -> None:
+        self.robot = robot
+        self.config = cfg = config or ControllerConfig()
+        self.n = robot.nq
+        self.joint_box = JointBox(robot.limits, cfg.period, cfg.joint_unc, cfg.variant)
+        self.torque = TorqueRows(robot.limits.tau_max)
+        self._primary = get_solver(cfg.solver)
+        self._fallback = get_solver(cfg.fallback) if cfg.fallback and cfg.fallback != cfg.solver else None
+        self.otg_cartesian = TrajectoryGenerator(6, cfg.period)
+        self.otg_joint = TrajectoryGenerator(self.n, cfg.period)
+        self._eye = np.eye(self.n)
+        self._task_rows: dict[int, tuple[TaskVelocity, TaskAcceleration]] = {}
+
+    # ------------------------------------------------------------------ public
+    def step(self, meas: Measurement, plan: Plan) -> Command:
+        """One control cycle; never raises for bad data (see module docstring)."""
+        t0 = time.perf_counter()
+        snap = meas.snapshot
+        if not _finite(snap) or not np.isfinite(meas.task_acc.sum()):
+            return self._safe_stop(snap, None, Status.INVALID_INPUT, "non-finite measurement", t0)
+        cfg, T = self.config, self.config.period
+        status, reasons = Status.OK, []
+
+        # steps 1-3: task state and re-planned reference
+        if plan.is_cartesian:
+            task = cartesian_task(snap, plan.target.pos, plan.target.rot)
+            otg = self.otg_cartesian
+        else:
+            task = TaskState(snap.q, snap.qd, self._eye, np.zeros(self.n), plan.target.q)
+            otg = self.otg_joint
+        ref = otg.plan(task.x, task.xd, meas.task_acc, task.target, np.zeros_like(task.x), plan.limits)
+        if not ref.ok:
+            status, reasons = Status.OTG_FALLBACK, ["trajectory generation failed; braking reference"]
+        ref_pos, ref_vel = ref.pos, ref.vel
+        if meas.ref_offset is not None and plan.is_cartesian:
+            ref_pos = ref_pos.copy()
+            ref_vel = ref_vel.copy()
+            ref_pos[:3] += meas.ref_offset[0]
+            ref_vel[:3] += meas.ref_offset[1]
+        t1 = time.perf_counter()
+
+        # step 4: every family's rows
+        ctx = RowContext(snap, T, plan.nominal, meas.features)
+        box = self.joint_box.rows(ctx)
+        vel_rows, acc_rows = self._task_limit_rows(plan)
+        rows = [self.torque.rows(ctx), vel_rows.rows(ctx), acc_rows.rows(ctx)]
+        rows += [c.rows(ctx) for c in plan.constraints]
+        margins = dict(box.margins)
+        for r in rows:
+            margins.update(r.margins)
+        unrecoverable = [r.names[0] for r in [box, *rows] if not r.recoverable]
+        if unrecoverable:
+            status = max(status, Status.UNRECOVERABLE)
+            reasons.append("cannot robustly keep " + ", ".join(unrecoverable))
+        H, f = self._cost(task, ref_pos, ref_vel)
+        problem = assemble(H, f, box, rows)
+        t2 = time.perf_counter()
+
+        # step 5: stage 1
+        try:
+            sol, fell_back = self._solve(problem)
+        except QpError as exc:
+            return self._safe_stop(snap, box, Status.SAFE_STOP, f"QP failed: {exc}", t0, margins, problem)
+        if fell_back:
+            status = max(status, Status.SOLVER_FALLBACK)
+            reasons.append(f"{cfg.solver} failed; solved by {cfg.fallback}")
+        t3 = time.perf_counter()
+
+        # stage 2: redundancy in the null space of J
+        u = sol.u
+        if plan.is_cartesian:
+            u = resolve(problem, sol.u, task.jac, snap.qd, self.robot.limits.qd_max, T, self._primary)
+        t4 = time.perf_counter()
+
+        tau = snap.mass @ u + snap.bias + snap.friction
+        tau_max = self.robot.limits.tau_max
+        tau = np.minimum(np.maximum(tau, -tau_max), tau_max)
+        timings = {"otg": (t1 - t0) * 1e6, "rows": (t2 - t1) * 1e6, "qp1": (t3 - t2) * 1e6,
+                   "qp2": (t4 - t3) * 1e6, "total": (time.perf_counter() - t0) * 1e6}
+        return Command(
+            q_next=snap.q + T * snap.qd + 0.5 * T * T * u,
+            qd_next=snap.qd + T * u,
+            u=u,
+            tau=tau,
+            task_acc=task.jdot_qdot + task.jac @ u,
+            ref_pos=ref_pos,
+            ref_vel=ref_vel,
+            status=status,
+            reason="; ".join(reasons),
+            active=sol.active,
+            margins=margins,
+            qp_size=problem.size,
+            timings_us=timings,
+            plan_duration=ref.duration,
+        )
+
+    # ------------------------------------------------------------------ pieces
+    def _task_limit_rows(self, plan: Plan) -> tuple[TaskVelocity, TaskAcceleration]:
+        key = id(plan)
+        if key not in self._task_rows:
+            if len(self._task_rows) > 64:
+                self._task_rows.clear()
+            self._task_rows[key] = (TaskVelocity(plan.xd_max), TaskAcceleration(plan.xdd_max))
+        return self._task_rows[key]
+
+    def _cost(self, task: TaskState, ref_pos: np.ndarray, ref_vel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """H, f of the cost (10) on the next-step errors (8b)-(8c), divided by T² and normalised.
+
+        e_p = c_p + T²/2 J u, e_v = c_v + T J u with c_p = x + T ẋ + T²/2 J̇q̇ - x_ref,
+        c_v = ẋ + T J̇q̇ - ẋ_ref.
+        """
+        cfg, T = self.config, self.config.period
+        wp, wv = cfg.q_p, cfg.q_v
+        scale = 0.25 * T * T * wp + wv
+        c_p = task.x + T * task.xd + 0.5 * T * T * task.jdot_qdot - ref_pos
+        c_v = task.xd + T * task.jdot_qdot - ref_vel
+        g = (0.5 * wp * c_p + wv * c_v / T) / scale
+        J = task.jac
+        H = J.T @ J + cfg.damping * self._eye
+        return H, J.T @ g
+
+    def _solve(self, problem: QpProblem):
+        try:
+            return self._primary(problem), False
+        except QpError:
+            if self._fallback is None:
+                raise
+        sol = self._fallback(problem)
+        if problem.violation(sol.u) > 1e-6:
+            raise QpError("fallback solution violates the constraints", problem, self.config.fallback)
+        return sol, True
+
+    def _safe_stop(self, snap: Snapshot, box: Rows | None, status: Status, reason: str, t0: float,
+                   margins: dict | None = None, problem: QpProblem | None = None) -> Command:
+        """Maximum deceleration the joint bounds allow; torques within limits."""
+        T, lim = self.config.period, self.robot.limits
+        q = np.nan_to_num(snap.q)
+        qd = np.nan_to_num(snap.qd)
+        lo, hi = (box.lo, box.hi) if box is not None else (-lim.qdd_max, lim.qdd_max)
+        u = np.minimum(np.maximum(-qd / T, np.maximum(lo, -lim.qdd_max)), np.minimum(hi, lim.qdd_max))
+        if _finite(snap):
+            tau = snap.mass @ u + snap.bias + snap.friction
+        else:
+            tau = np.zeros(self.n)
+        tau = np.clip(np.nan_to_num(tau), -lim.tau_max, lim.tau_max)
+        total = (time.perf_counter() - t0) * 1e6
+        return Command(q + T * qd + 0.5 * T * T * u, qd + T * u, u, tau, np.zeros(6), np.zeros(6),
+                       np.zeros(6), status, reason, (), margins or {},
+                       problem.size if problem is not None else (self.n, 0),
+                       {"otg": 0.0, "rows": 0.0, "qp1": 0.0, "qp2": 0.0, "total": total}, float("nan"))
+
+
+def _finite(snap: Snapshot) -> bool:
+    """All measured and derived quantities finite (a sum is finite only if every term is)."""
+    return bool(np.isfinite(snap.q.sum() + snap.qd.sum() + snap.mass.sum() + snap.bias.sum()))

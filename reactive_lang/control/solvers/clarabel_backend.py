@@ -1,0 +1,28 @@
+"""Clarabel (interior point) through qpsolvers: slower, robust; the fallback backend."""
+
+from __future__ import annotations
+
+import numpy as np
+import qpsolvers
+
+from reactive_lang.control.qp import QpError, QpProblem, QpSolution
+
+_ACTIVE_TOL = 1e-7
+
+
+def solve(problem: QpProblem) -> QpSolution:
+    """Solve with clarabel; raise QpError when it returns no solution."""
+    A = problem.A
+    finite_hi, finite_lo = np.isfinite(problem.hi), np.isfinite(problem.lo)
+    G = np.vstack([A[finite_hi], -A[finite_lo]])
+    h = np.concatenate([problem.hi[finite_hi], -problem.lo[finite_lo]])
+    qp = qpsolvers.Problem(problem.H, problem.f, G, h, lb=problem.lb, ub=problem.ub)
+    sol = qpsolvers.solve_problem(qp, solver="clarabel")
+    if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
+        raise QpError("no solution found", problem, "clarabel", getattr(sol, "extras", None))
+    u = np.asarray(sol.x)
+    Au = A @ u
+    act_box = (u - problem.lb < _ACTIVE_TOL) | (problem.ub - u < _ACTIVE_TOL)
+    act_rows = (Au - problem.lo < _ACTIVE_TOL) | (problem.hi - Au < _ACTIVE_TOL)
+    flags = np.concatenate([act_box, act_rows])
+    return QpSolution(u, tuple(n for n, a in zip(problem.names, flags) if a), "clarabel")

@@ -1,0 +1,24 @@
+"""daqp (dual active set, the qpOASES family) through its native API."""
+
+from __future__ import annotations
+
+import daqp
+import numpy as np
+
+from reactive_lang.control.qp import QpError, QpInfeasible, QpProblem, QpSolution
+
+_BIG = 1e20  # daqp takes finite bounds; ±inf rows become ±1e20 (never active)
+
+
+def solve(problem: QpProblem) -> QpSolution:
+    """Solve with daqp; raise QpInfeasible / QpError on failure."""
+    upper = np.minimum(np.concatenate([problem.ub, problem.hi]), _BIG)
+    lower = np.maximum(np.concatenate([problem.lb, problem.lo]), -_BIG)
+    x, _, flag, info = daqp.solve(problem.H, problem.f, np.ascontiguousarray(problem.A), upper, lower)
+    if flag == -1:
+        raise QpInfeasible("constraints are infeasible", problem, "daqp", flag)
+    if flag < 1:
+        raise QpError(f"exit flag {flag}", problem, "daqp", flag)
+    names = problem.names
+    active = tuple(names[i] for i in np.flatnonzero(info["lam"]))
+    return QpSolution(np.asarray(x), active, "daqp", int(info["iterations"]))
