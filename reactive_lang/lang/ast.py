@@ -1,0 +1,160 @@
+"""The typed AST of rlang programs: frozen dataclasses, each node carrying its source ``Span``.
+
+Quantities are converted to SI at parse time (``units.py``); ``Quantity.dimension`` says what the
+unit was (``None`` for a bare number, whose meaning the compiler takes from the context).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields, is_dataclass
+from typing import Any, Union
+
+
+@dataclass(frozen=True)
+class Span:
+    """Source location: 1-based line/column of the first and last character."""
+
+    file: str
+    line: int
+    column: int
+    end_line: int
+    end_column: int
+
+
+@dataclass(frozen=True)
+class Quantity:
+    """A number with its unit converted to SI: ``value`` [SI], ``dimension`` (None: bare), ``text``."""
+
+    value: float
+    dimension: str | None
+    text: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class Name:
+    """An identifier (a let-bound pose, a scene object, a parameter value such as ``tcp``)."""
+
+    id: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class PoseLiteral:
+    """``pose(x, y, z[, rx, ry, rz])``: position and optional XYZ Euler angles."""
+
+    args: tuple[Quantity, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Offset:
+    """``base + (dx, dy, dz)`` (sign -1 for ``-``), world frame."""
+
+    base: "Target"
+    vector: tuple[Quantity, Quantity, Quantity]
+    sign: int
+    span: Span
+
+
+@dataclass(frozen=True)
+class Above:
+    """``above base by distance``: the base shifted up (world +z)."""
+
+    base: "Target"
+    distance: Quantity
+    span: Span
+
+
+Target = Union[Name, PoseLiteral, Offset, Above]
+Value = Union[Quantity, Name]
+
+
+@dataclass(frozen=True)
+class Arg:
+    """A modifier argument: ``key=value`` or a positional ``value`` (key None)."""
+
+    key: str | None
+    value: Value
+    span: Span
+
+
+@dataclass(frozen=True)
+class Condition:
+    """``>= value`` after a modifier, or ``force > 20N`` (``subject`` = ``force``)."""
+
+    op: str
+    value: Value
+    subject: str | None
+    span: Span
+
+
+@dataclass(frozen=True)
+class Modifier:
+    """``\\name(args) cond``."""
+
+    name: str
+    args: tuple[Arg, ...]
+    condition: Condition | None
+    span: Span
+
+
+@dataclass(frozen=True)
+class MoveTo:
+    target: Target
+    modifiers: tuple[Modifier, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class MoveJ:
+    joints: tuple[Quantity, ...]
+    modifiers: tuple[Modifier, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Wait:
+    duration: Quantity
+    modifiers: tuple[Modifier, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Stop:
+    span: Span
+
+
+@dataclass(frozen=True)
+class Let:
+    name: str
+    target: Target
+    span: Span
+
+
+@dataclass(frozen=True)
+class Always:
+    modifiers: tuple[Modifier, ...]
+    span: Span
+
+
+Statement = Union[MoveTo, MoveJ, Wait, Stop, Let, Always]
+
+
+@dataclass(frozen=True)
+class Program:
+    statements: tuple[Statement, ...]
+    file: str
+
+
+def to_json(node: Any) -> Any:
+    """A JSON-ready form of any AST node: dicts with a ``node`` key naming the class."""
+    if is_dataclass(node) and not isinstance(node, type):
+        out: dict[str, Any] = {"node": type(node).__name__}
+        for f in fields(node):
+            value = getattr(node, f.name)
+            out[f.name] = asdict(value) if isinstance(value, Span) else to_json(value)
+        return out
+    if isinstance(node, (tuple, list)):
+        return [to_json(x) for x in node]
+    return node

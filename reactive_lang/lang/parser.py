@@ -1,0 +1,269 @@
+"""Parse rlang source into the AST (Lark LALR, grammar loaded once and cached).
+
+Syntax errors are collected for the whole file: after an error the parser skips to the end of
+the offending statement (the next ``;``) and continues, so one run reports every statement that
+does not parse.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+from lark import Lark, Token, Transformer, Tree, v_args
+from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
+
+from reactive_lang.lang import ast
+from reactive_lang.lang.errors import Diagnostic, RlangError, did_you_mean
+from reactive_lang.lang.units import UNITS, convert, split_quantity
+from reactive_lang.paths import grammar_path
+
+KEYWORDS = ("MoveTo", "MoveJ", "Wait", "Stop", "let", "always", "with", "above", "by", "pose")
+STATEMENT_KEYWORDS = ("MoveTo", "MoveJ", "Wait", "Stop", "let", "always")
+
+_TOKEN_WORDS = {
+    "SEMICOLON": "';'", "COMMA": "','", "LPAR": "'('", "RPAR": "')'", "LSQB": "'['", "RSQB": "']'",
+    "PLUS": "'+'", "MINUS": "'-'", "EQUAL": "'='", "MODIFIER": "a modifier (\\name)",
+    "QUANTITY": "a number", "NAME": "a name", "COMPARATOR": "a comparison (>=, <=, >, <)",
+    "WITH": "'with'", "BY": "'by'", "ABOVE": "'above'", "POSE": "'pose'", "$END": "end of file",
+    "MOVETO": "MoveTo", "MOVEJ": "MoveJ", "WAIT": "Wait", "STOP": "Stop", "LET": "let",
+    "ALWAYS": "always",
+}
+
+
+@lru_cache(maxsize=1)
+def _parser() -> Lark:
+    return Lark(grammar_path().read_text(), parser="lalr", propagate_positions=True,
+                maybe_placeholders=False)
+
+
+class _SemanticErrors(Exception):
+    def __init__(self, diags: list[Diagnostic]):
+        self.diags = diags
+
+
+class _ToAst(Transformer):
+    """Lark tree -> frozen dataclasses, converting units as it goes."""
+
+    def __init__(self, file: str):
+        super().__init__()
+        self.file = file
+        self.errors: list[Diagnostic] = []
+
+    def _span(self, meta_or_token) -> ast.Span:
+        m = meta_or_token
+        return ast.Span(self.file, m.line, m.column, m.end_line, max(m.end_column - 1, m.column))
+
+    def QUANTITY(self, tok: Token) -> ast.Quantity:
+        span = self._span(tok)
+        value, unit = split_quantity(str(tok))
+        try:
+            si, dim = convert(value, unit)
+        except KeyError:
+            hint = did_you_mean(unit, list(UNITS)) or f"units: {', '.join(UNITS)}"
+            self.errors.append(Diagnostic(f"unknown unit '{unit}' in '{tok}'", span, hint))
+            si, dim = value, None
+        return ast.Quantity(si, dim, str(tok), span)
+
+    def NAME(self, tok: Token) -> ast.Name:
+        return ast.Name(str(tok), self._span(tok))
+
+    @v_args(meta=True)
+    def start(self, meta, items):
+        return ast.Program(tuple(items), self.file)
+
+    def _mods(self, items):
+        return tuple(items[0]) if items and isinstance(items[0], tuple) else ()
+
+    @v_args(meta=True)
+    def with_clause(self, meta, items):
+        return tuple(i for i in items if isinstance(i, ast.Modifier))
+
+    @v_args(meta=True)
+    def move_to(self, meta, items):
+        rest = [i for i in items if not isinstance(i, Token)]
+        return ast.MoveTo(rest[0], rest[1] if len(rest) > 1 else (), self._span(meta))
+
+    @v_args(meta=True)
+    def move_j(self, meta, items):
+        rest = [i for i in items if not isinstance(i, Token)]
+        return ast.MoveJ(rest[0], rest[1] if len(rest) > 1 else (), self._span(meta))
+
+    @v_args(meta=True)
+    def wait(self, meta, items):
+        rest = [i for i in items if not isinstance(i, Token)]
+        return ast.Wait(rest[0], rest[1] if len(rest) > 1 else (), self._span(meta))
+
+    @v_args(meta=True)
+    def stop(self, meta, items):
+        return ast.Stop(self._span(meta))
+
+    @v_args(meta=True)
+    def let(self, meta, items):
+        rest = [i for i in items if not isinstance(i, Token)]
+        return ast.Let(rest[0].id, rest[1], self._span(meta))
+
+    @v_args(meta=True)
+    def always(self, meta, items):
+        return ast.Always(tuple(i for i in items if isinstance(i, ast.Modifier)), self._span(meta))
+
+    @v_args(meta=True)
+    def named(self, meta, items):
+        return items[0]
+
+    @v_args(meta=True)
+    def pose(self, meta, items):
+        return ast.PoseLiteral(tuple(i for i in items if isinstance(i, ast.Quantity)), self._span(meta))
+
+    @v_args(meta=True)
+    def vector(self, meta, items):
+        return tuple(items)
+
+    @v_args(meta=True)
+    def joint_list(self, meta, items):
+        return tuple(items)
+
+    @v_args(meta=True)
+    def offset_plus(self, meta, items):
+        return ast.Offset(items[0], items[1], 1, self._span(meta))
+
+    @v_args(meta=True)
+    def offset_minus(self, meta, items):
+        return ast.Offset(items[0], items[1], -1, self._span(meta))
+
+    @v_args(meta=True)
+    def above(self, meta, items):
+        rest = [i for i in items if not isinstance(i, Token)]
+        return ast.Above(rest[0], rest[1], self._span(meta))
+
+    @v_args(meta=True)
+    def modifier(self, meta, items):
+        name = str(items[0])[1:]
+        args = next((i for i in items[1:] if isinstance(i, tuple)), ())
+        cond = next((i for i in items[1:] if isinstance(i, ast.Condition)), None)
+        return ast.Modifier(name, args, cond, self._span(meta))
+
+    @v_args(meta=True)
+    def args(self, meta, items):
+        return tuple(items)
+
+    @v_args(meta=True)
+    def keyword_arg(self, meta, items):
+        return ast.Arg(items[0].id, items[1], self._span(meta))
+
+    @v_args(meta=True)
+    def positional_arg(self, meta, items):
+        return ast.Arg(None, items[0], self._span(meta))
+
+    @v_args(meta=True)
+    def condition(self, meta, items):
+        return ast.Condition(str(items[0]), items[1], None, self._span(meta))
+
+    @v_args(meta=True)
+    def subject_condition(self, meta, items):
+        return ast.Condition(str(items[1]), items[2], items[0].id, self._span(meta))
+
+
+def _expected(exc: UnexpectedInput) -> list[str]:
+    allowed = getattr(exc, "expected", None) or getattr(exc, "allowed", None) or set()
+    return sorted({_TOKEN_WORDS.get(t, t.lower()) for t in allowed if not t.startswith("__")})
+
+
+def _describe(tok: Token) -> str:
+    if tok.type == "NAME":
+        return f"name '{tok}'"
+    if tok.type == "QUANTITY":
+        return f"number '{tok}'"
+    if tok.type == "MODIFIER":
+        return f"modifier '{tok}'"
+    return f"'{tok}'"
+
+
+def _syntax_diagnostic(exc: UnexpectedInput, source: str, file: str) -> Diagnostic:
+    line, col = exc.line, exc.column
+    if isinstance(exc, UnexpectedEOF) or (isinstance(exc, UnexpectedToken) and exc.token.type == "$END"):
+        lines = source.splitlines() or [""]
+        line = len(lines)
+        col = len(lines[-1]) + 1 if lines else 1
+        span = ast.Span(file, line, max(col - 1, 1), line, max(col - 1, 1))
+        return Diagnostic("unexpected end of file: a statement is not finished", span,
+                          "every statement ends with ';'")
+    if isinstance(exc, UnexpectedToken):
+        tok = exc.token
+        text = str(tok)
+        end_col = (tok.end_column or col + len(text)) - 1
+        span = ast.Span(file, line, col, tok.end_line or line, max(end_col, col))
+        hint = None
+        if tok.type == "NAME":
+            hint = did_you_mean(text, KEYWORDS)
+        expected = _expected(exc)
+        msg = f"unexpected {_describe(tok)}"
+        if "MoveTo" in expected:
+            msg += ": a statement starts with " + ", ".join(STATEMENT_KEYWORDS)
+        elif expected:
+            msg += "; expected " + ", ".join(expected)
+        if hint is None and tok.type in ("MOVETO", "MOVEJ", "WAIT", "STOP", "LET", "ALWAYS"):
+            hint = "is a ';' missing at the end of the previous statement?"
+        return Diagnostic(msg, span, hint)
+    assert isinstance(exc, UnexpectedCharacters)
+    ch = source[exc.pos_in_stream] if exc.pos_in_stream < len(source) else "?"
+    span = ast.Span(file, line, col, line, col)
+    hint = "modifiers start with a backslash, e.g. \\visibility" if ch == "/" else None
+    return Diagnostic(f"unexpected character {ch!r}", span, hint)
+
+
+def _blank_statement(source: str, pos: int) -> str:
+    """Replace the statement containing ``pos`` by spaces (newlines kept, positions preserved)."""
+    start = source.rfind(";", 0, pos) + 1
+    end = source.find(";", pos)
+    end = len(source) if end < 0 else end + 1
+    chunk = "".join(c if c == "\n" else " " for c in source[start:end])
+    return source[:start] + chunk + source[end:]
+
+
+def parse(source: str, file: str = "<input>") -> ast.Program:
+    """Parse a whole program.
+
+    Raises:
+        RlangError: with every syntax error of the file and every bad unit.
+    """
+    diags: list[Diagnostic] = []
+    text = source
+    tree = None
+    for _ in range(200):
+        try:
+            tree = _parser().parse(text)
+            break
+        except UnexpectedInput as exc:
+            diags.append(_syntax_diagnostic(exc, source, file))
+            pos = getattr(exc, "pos_in_stream", None)
+            if pos is None and isinstance(exc, UnexpectedToken):
+                pos = exc.token.start_pos
+            if pos is None or isinstance(exc, UnexpectedEOF) or (
+                    isinstance(exc, UnexpectedToken) and exc.token.type == "$END"):
+                break
+            new_text = _blank_statement(text, pos)
+            if new_text == text:
+                break
+            text = new_text
+    if tree is None:
+        raise RlangError(diags, source)
+    transformer = _ToAst(file)
+    program = transformer.transform(tree)
+    diags += transformer.errors
+    if diags:
+        diags.sort(key=lambda d: (d.span.line, d.span.column))
+        raise RlangError(diags, source)
+    return program
+
+
+def parse_file(path) -> ast.Program:
+    """Parse a file; unreadable files raise RlangError too (no traceback for bad input)."""
+    from pathlib import Path
+
+    p = Path(path)
+    try:
+        source = p.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        span = ast.Span(str(p), 1, 1, 1, 1)
+        raise RlangError([Diagnostic(f"cannot read program: {getattr(exc, 'strerror', None) or exc}", span)], None) from None
+    return parse(source, str(p))
