@@ -78,13 +78,15 @@ class Measurement:
     Attributes:
         snapshot: robot kinematics/dynamics at the measured (q, q̇).
         task_acc: last commanded task acceleration (OTG start state), shape (6,) or (n,).
-        ref_offset: admittance displacement (Δx, Δẋ) of the reference (eq. 14), each (3,), or None.
+        admittance: (Δẋ_k, Δx_{k+1}, Δẋ_{k+1}) of the admittance filter (eqs. 13-14), each (3,),
+            or None: Δẋ_k is removed from the OTG's start velocity (the part the plan owns), the
+            other two are added to the reference.
         features: camera features for the visibility constraint, or None.
     """
 
     snapshot: Snapshot
     task_acc: np.ndarray
-    ref_offset: tuple[np.ndarray, np.ndarray] | None = None
+    admittance: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
     features: object | None = None
 
 
@@ -98,6 +100,7 @@ class Command:
         tau: torque tau_k = B u + h + tau_f, clipped to the limits [N·m], shape (n,).
         task_acc: commanded task acceleration J̇q̇ + J u (next cycle's OTG start), shape (6,)/(n,).
         ref_pos, ref_vel: the reference actually tracked (OTG + admittance), task coordinates.
+        plan_vel: the OTG's own velocity at k+1 (without admittance), task coordinates.
         status: worst ``Status`` of the cycle; reason: human-readable cause ('' when OK).
         active: names of the active constraints.
         margins: constraint margins at k (SI units).
@@ -113,6 +116,7 @@ class Command:
     task_acc: np.ndarray
     ref_pos: np.ndarray
     ref_vel: np.ndarray
+    plan_vel: np.ndarray
     status: Status
     reason: str
     active: tuple[str, ...]
@@ -176,7 +180,8 @@ class Controller:
         t0 = time.perf_counter()
         snap = meas.snapshot
         if not _finite(snap) or not np.isfinite(meas.task_acc.sum()):
-            return self._safe_stop(snap, None, Status.INVALID_INPUT, "non-finite measurement", t0)
+            return self._safe_stop(snap, None, Status.INVALID_INPUT, "non-finite measurement", t0,
+                                   dofs=len(meas.task_acc))
         cfg, T = self.config, self.config.period
         status, reasons = Status.OK, []
 
@@ -187,15 +192,20 @@ class Controller:
         else:
             task = TaskState(snap.q, snap.qd, self._eye, np.zeros(self.n), plan.target.q)
             otg = self.otg_joint
-        ref = otg.plan(task.x, task.xd, meas.task_acc, task.target, np.zeros_like(task.x), plan.limits)
+        adm = meas.admittance if plan.is_cartesian else None
+        start_vel = task.xd
+        if adm is not None:
+            start_vel = task.xd.copy()
+            start_vel[:3] -= adm[0]
+        ref = otg.plan(task.x, start_vel, meas.task_acc, task.target, np.zeros_like(task.x), plan.limits)
         if not ref.ok:
             status, reasons = Status.OTG_FALLBACK, ["trajectory generation failed; braking reference"]
         ref_pos, ref_vel = ref.pos, ref.vel
-        if meas.ref_offset is not None and plan.is_cartesian:
+        if adm is not None:
             ref_pos = ref_pos.copy()
             ref_vel = ref_vel.copy()
-            ref_pos[:3] += meas.ref_offset[0]
-            ref_vel[:3] += meas.ref_offset[1]
+            ref_pos[:3] += adm[1]
+            ref_vel[:3] += adm[2]
         t1 = time.perf_counter()
 
         # step 4: every family's rows
@@ -219,7 +229,8 @@ class Controller:
         try:
             sol, fell_back = self._solve(problem)
         except QpError as exc:
-            return self._safe_stop(snap, box, Status.SAFE_STOP, f"QP failed: {exc}", t0, margins, problem)
+            return self._safe_stop(snap, box, Status.SAFE_STOP, f"QP failed: {exc}", t0, margins, problem,
+                                   dofs=len(task.x))
         if fell_back:
             status = max(status, Status.SOLVER_FALLBACK)
             reasons.append(f"{cfg.solver} failed; solved by {cfg.fallback}")
@@ -241,9 +252,10 @@ class Controller:
             qd_next=snap.qd + T * u,
             u=u,
             tau=tau,
-            task_acc=task.jdot_qdot + task.jac @ u,
+            task_acc=self._next_start_acc(ref, task.jdot_qdot + task.jac @ u, plan),
             ref_pos=ref_pos,
             ref_vel=ref_vel,
+            plan_vel=ref.vel,
             status=status,
             reason="; ".join(reasons),
             active=sol.active,
@@ -254,6 +266,20 @@ class Controller:
         )
 
     # ------------------------------------------------------------------ pieces
+    def _next_start_acc(self, ref, achieved: np.ndarray, plan: Plan) -> np.ndarray:
+        """Start acceleration for the next re-plan.
+
+        The QP realises a constant acceleration over the period, the average of the jerk-limited
+        profile's, so it lags the plan by about j T/2.  Re-planning from that lagged value every
+        cycle makes the time-optimal profile brake late and overshoot (seen: 5 cm on a 0.5 m move).
+        We start from the plan's own acceleration at k+1, limited to within one period of jerk of
+        what was achieved, so a blocked motion (a wall, a limit) still re-plans from what happened.
+        """
+        if not ref.ok:
+            return achieved
+        step = plan.limits.j_max * self.config.period
+        return np.minimum(np.maximum(ref.acc, achieved - step), achieved + step)
+
     def _task_limit_rows(self, plan: Plan) -> tuple[TaskVelocity, TaskAcceleration]:
         key = id(plan)
         if key not in self._task_rows:
@@ -290,7 +316,7 @@ class Controller:
         return sol, True
 
     def _safe_stop(self, snap: Snapshot, box: Rows | None, status: Status, reason: str, t0: float,
-                   margins: dict | None = None, problem: QpProblem | None = None) -> Command:
+                   margins: dict | None = None, problem: QpProblem | None = None, dofs: int = 6) -> Command:
         """Maximum deceleration the joint bounds allow; torques within limits."""
         T, lim = self.config.period, self.robot.limits
         q = np.nan_to_num(snap.q)
@@ -303,8 +329,9 @@ class Controller:
             tau = np.zeros(self.n)
         tau = np.clip(np.nan_to_num(tau), -lim.tau_max, lim.tau_max)
         total = (time.perf_counter() - t0) * 1e6
-        return Command(q + T * qd + 0.5 * T * T * u, qd + T * u, u, tau, np.zeros(6), np.zeros(6),
-                       np.zeros(6), status, reason, (), margins or {},
+        nan = np.full(dofs, np.nan)
+        return Command(q + T * qd + 0.5 * T * T * u, qd + T * u, u, tau, np.zeros(dofs), nan, nan,
+                       np.zeros(dofs), status, reason, (), margins or {},
                        problem.size if problem is not None else (self.n, 0),
                        {"otg": 0.0, "rows": 0.0, "qp1": 0.0, "qp2": 0.0, "total": total}, float("nan"))
 

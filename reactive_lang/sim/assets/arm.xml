@@ -83,10 +83,11 @@
                       <geom name="finger_right" type="box" size="0.01 0.008 0.027" pos="0 -0.03 0.08" rgba="0.3 0.3 0.32 1"/>
                       <site name="tcp" pos="0 0 0.1034" size="0.01" rgba="0.1 0.1 0.9 1"/>
                       <!-- eye-in-hand camera on the palm's side, looking along the approach
-                           direction (hand +z); MuJoCo cameras look along their -z, hence the half
+                           direction (hand +z), tilted 13.5 deg towards the TCP axis so that the two
+                           axes meet 0.25 m ahead; MuJoCo cameras look along their -z, hence the half
                            turn about x.  fovy 60 deg at 320x240 gives a focal length of 207.8 px. -->
                       <geom name="camera_body" type="box" size="0.02 0.015 0.012" pos="0.06 0 0.03" rgba="0.1 0.1 0.1 1"/>
-                      <camera name="eye" pos="0.06 0 0.045" quat="0 1 0 0" fovy="60" resolution="320 240"/>
+                      <camera name="eye" pos="0.06 0 0.045" quat="0 0.99307283 0 0.11750042" fovy="60" resolution="320 240"/>
                     </body>
                   </body>
                 </body>

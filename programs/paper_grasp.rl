@@ -1,0 +1,5 @@
+# The grasping task of Zanchettin & Rocco (2017), Section 6.3, verbatim.
+MoveTo object with
+  \compliant-behaviour
+  \visibility
+  \y-wall>=-0.4;

@@ -1,0 +1,71 @@
+"""Keep the object fully in the eye-in-hand image (Section 6.1, eqs. 30-33), robust per Section 5.
+
+For each feature coordinate ξ_i (e, f) the robust bounds keep it within
+[r + margin, size - r - margin] (r: the ball's apparent radius, so the *whole* ball stays in view),
+and |ξ̇_i| <= ξ̇max (a velocity-dependent constraint, eq. 27).  Both become one row
+P_i u in [ξ̈_inf - Ṗq̇, ξ̈_sup - Ṗq̇] (eq. 33); where the two intervals cannot both hold, the position
+interval wins.  Inactive (no rows) when the object is nearer than ``near_m`` (it is then between
+the fingers and the camera cannot see it whole) or when no detection exists yet.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from reactive_lang.control.bounds import NOMINAL, Uncertainty, effective_variant, scalar_bound, velocity_bounds
+from reactive_lang.control.constraints import RowContext, Rows
+from reactive_lang.vision.interaction import CameraModel, feature_kinematics
+
+_EMPTY = np.zeros((0, 7))
+
+
+class Visibility:
+    """The visibility rows.
+
+    Args:
+        cam: camera intrinsics.
+        margin_px: margin beyond the apparent radius [px].
+        unc_px, rate_unc_px: Δ and ν on features [px] and rates [px/s] (paper: 8, 4).
+        max_rate_px: |ξ̇| bound [px/s].
+        near_m: below this depth the constraint is inactive [m].
+        accel_px: feature deceleration the invariant set assumes [px/s²].
+        period: control period [s].
+        variant: robust set (``effective_variant`` decides what the uncertainty allows).
+    """
+
+    name = "visibility"
+
+    def __init__(self, cam: CameraModel, margin_px: float = 5.0, unc_px: float = 8.0,
+                 rate_unc_px: float = 4.0, max_rate_px: float = 150.0, near_m: float = 0.12,
+                 accel_px: float = 1000.0, period: float = 0.004, variant: str = "tightened"):
+        self.cam = cam
+        self.margin_px = margin_px
+        self.unc = Uncertainty.symmetric(unc_px, rate_unc_px)
+        self.max_rate_px = max_rate_px
+        self.near_m = near_m
+        self.accel_px = accel_px
+        self.period = period
+        self.paper = effective_variant(accel_px, period, self.unc, variant) == "paper"
+        self._size = np.array([cam.width, cam.height], float)
+
+    def rows(self, ctx: RowContext) -> Rows:
+        feats = ctx.features
+        if feats is None or not feats.valid or feats.depth < self.near_m:
+            return Rows(_EMPTY, np.zeros(0), np.zeros(0), ())
+        snap, T = ctx.snapshot, ctx.period
+        fk = feature_kinematics(self.cam, snap.frame("eye"), snap.qd, feats.point_c)
+        unc = NOMINAL if ctx.nominal else self.unc
+        edge = feats.radius_px + self.margin_px
+        lo, hi = np.empty(2), np.empty(2)
+        recoverable = True
+        vlo, vhi = velocity_bounds(fk.rate, self.max_rate_px, self.accel_px, T, unc)
+        for i in range(2):
+            p, v = float(feats.xi[i]), float(fk.rate[i])
+            l, _, _, rl = scalar_bound(-1.0, p, v, edge, self.accel_px, T, unc, self.paper)
+            h, _, _, rh = scalar_bound(1.0, p, v, self._size[i] - edge, self.accel_px, T, unc, self.paper)
+            recoverable &= rl and rh
+            a, b = max(l, vlo[i]), min(h, vhi[i])
+            lo[i], hi[i] = (a, b) if a <= b else (l, h)
+        margin = float(np.min(np.concatenate([feats.xi, self._size - feats.xi])) - feats.radius_px)
+        return Rows(fk.P, lo - fk.pdot_qdot, hi - fk.pdot_qdot, ("visibility_e", "visibility_f"),
+                    {"image": margin}, bool(recoverable))

@@ -1,0 +1,107 @@
+"""The run log (one row per control cycle) and the run summary, written atomically.
+
+Keys and shapes are the DESIGN.md contract; keys may be added, never renamed.  Rows are kept in
+fixed-size chunks (no per-cycle reallocation); ``write_npz`` writes to a temporary file in the
+same directory and renames it, so a crash never leaves a half-written log.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+#: key -> per-row shape
+SCHEMA: dict[str, tuple[int, ...]] = {
+    "t": (), "q": (7,), "qd": (7,), "u": (7,), "tau": (7,), "tau_applied": (7,),
+    "tcp_pos": (3,), "elbow_pos": (3,), "tcp_ref": (3,),
+    "features": (2,), "features_true": (2,), "f_ext_est": (6,), "f_ext_true": (6,),
+    "qp_time_us": (), "cycle_time_us": (), "status": (), "ball_pos": (3,), "statement": (),
+    "image_margin_true_px": (),
+}
+INT_KEYS = {"status", "statement"}
+CHUNK = 4096
+
+
+class RunLog:
+    """Append-only per-cycle log."""
+
+    def __init__(self) -> None:
+        self._chunks: dict[str, list[np.ndarray]] = {k: [] for k in SCHEMA}
+        self._n = 0  # rows in the last chunk
+        self.rows = 0
+        self._new_chunk()
+
+    def _new_chunk(self) -> None:
+        for k, shape in SCHEMA.items():
+            self._chunks[k].append(np.full((CHUNK, *shape), -1 if k in INT_KEYS else np.nan,
+                                           dtype=np.int32 if k in INT_KEYS else np.float64))
+        self._n = 0
+
+    def append(self, **row) -> None:
+        """Add one cycle; missing keys stay NaN (or -1 for integer keys)."""
+        if self._n == CHUNK:
+            self._new_chunk()
+        i = self._n
+        for k, v in row.items():
+            self._chunks[k][-1][i] = v
+        self._n += 1
+        self.rows += 1
+
+    def column(self, key: str) -> np.ndarray:
+        """All rows of one key, shape (K, *shape)."""
+        parts = self._chunks[key]
+        return np.concatenate(parts[:-1] + [parts[-1][: self._n]]) if parts else np.zeros((0,))
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: self.column(k) for k in SCHEMA}
+
+
+def _atomic_write(path: Path, write) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_npz(path: str | Path, arrays: dict[str, np.ndarray]) -> None:
+    """Write the log as ``.npz`` atomically."""
+    _atomic_write(Path(path), lambda fh: np.savez_compressed(fh, **arrays))
+
+
+def write_json(path: str | Path, data: dict) -> None:
+    """Write a JSON document atomically (NaN/inf written as null)."""
+
+    def clean(x):
+        if isinstance(x, dict):
+            return {k: clean(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [clean(v) for v in x]
+        if isinstance(x, (np.floating, float)):
+            return float(x) if np.isfinite(x) else None
+        if isinstance(x, np.integer):
+            return int(x)
+        if isinstance(x, np.bool_):
+            return bool(x)
+        return x
+
+    text = json.dumps(clean(data), indent=2) + "\n"
+    _atomic_write(Path(path), lambda fh: fh.write(text.encode()))
+
+
+def stats(values: np.ndarray) -> dict[str, float]:
+    """{"median", "p99", "max"} of the finite values (NaN when none)."""
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return {"median": float("nan"), "p99": float("nan"), "max": float("nan")}
+    return {"median": float(np.median(v)), "p99": float(np.percentile(v, 99)), "max": float(np.max(v))}

@@ -1,0 +1,434 @@
+"""The one interpreter behind ``rlang run``, the REPL and the benchmarks.
+
+A ``Session`` owns the run state: the simulated world, the camera pipeline, the force observer,
+the admittance filter, the last task acceleration and the log.  It loads programs (parse +
+compile against the world's start pose), executes statements cycle by cycle through the
+controller, and writes the log and summary (DESIGN.md contracts) — also when a run fails or is
+interrupted.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from reactive_lang.control.admittance import Admittance
+from reactive_lang.control.constraints.visibility import Visibility
+from reactive_lang.control.constraints.wall import Wall
+from reactive_lang.control.controller import Command, Controller, ControllerConfig, Measurement, Status
+from reactive_lang.control.plan import (
+    DEFAULT_ACCEL, DEFAULT_SPEED, JOINT_TOLERANCE, POS_TOLERANCE, ROT_TOLERANCE, CartesianTarget, JointTarget, Plan, cartesian_limits,
+    joint_motion_limits,
+)
+from reactive_lang.lang.compiler import CompiledProgram, CompiledStatement, StartState, compile_program
+from reactive_lang.lang.parser import parse
+from reactive_lang.robot.friction import FrictionModel
+from reactive_lang.robot.model import RobotModel
+from reactive_lang.robot.observer import MomentumObserver
+from reactive_lang.runtime.log import RunLog, stats, write_json, write_npz
+from reactive_lang.sim.scenario import Scenario
+from reactive_lang.sim.world import World, WorldError
+from reactive_lang.vision.camera import CameraPipeline
+from reactive_lang.vision.interaction import CameraModel, project
+
+#: Reach of the arm from its shoulder (joint 2) [m]: targets beyond are refused before motion.
+REACH_M = 0.855 + 0.107 + 0.1034
+SHOULDER = np.array([0.0, 0.0, 0.333])
+#: A move that has not come closer to its target for this long has stalled [s].
+STALL_S = 1.0
+SETTLE_SPEED = 0.01  # m/s: "at rest" for completion
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """How a program runs.
+
+    Attributes:
+        nominal: every uncertainty bound zero (the paper's experiment 1).
+        camera: render and process the eye camera (off: no vision, \\visibility unavailable).
+        solver: QP backend.
+        variant: robust set, ``tightened`` or ``paper``.
+        friction: the controller's friction model (e.g. identified), None for the default.
+    """
+
+    nominal: bool = False
+    camera: bool = True
+    solver: str = "daqp"
+    variant: str = "tightened"
+    friction: FrictionModel | None = None
+
+
+@dataclass
+class StatementResult:
+    """Outcome of one statement: ``completed`` or a failure (``failed``, ``timeout``, ``blocked``,
+    ``interrupted``)."""
+
+    kind: str
+    text: str
+    line: int
+    status: str
+    reason: str
+    start_s: float
+    duration_s: float
+
+
+@dataclass
+class RunResult:
+    status: str
+    reason: str
+    statements: list[StatementResult] = field(default_factory=list)
+
+
+class Session:
+    """A live simulated arm that executes rlang statements.
+
+    Args:
+        scenario: the world (default: built-in).
+        options: run options.
+    """
+
+    def __init__(self, scenario: Scenario | None = None, options: RunOptions | None = None):
+        self.scenario = scenario or Scenario()
+        self.options = options or RunOptions()
+        self.robot = RobotModel(friction=self.options.friction)
+        self.config = ControllerConfig(period=self.scenario.control_dt, solver=self.options.solver,
+                                       variant=self.options.variant)
+        self.controller = Controller(self.robot, self.config)
+        self.cam = CameraModel()
+        self._interrupt = False
+        self.reset()
+
+    # ------------------------------------------------------------------ lifecycle
+    def reset(self) -> None:
+        """Back to the scenario's start: world, estimators, log, events."""
+        self.world = World(self.scenario)
+        self.rng = np.random.default_rng(self.scenario.seed)
+        self.camera = None
+        if self.options.camera:
+            self.camera = CameraPipeline(lambda: self.world.render("eye", self.cam.width, self.cam.height),
+                                         self.cam, self.scenario.ball_radius, self.scenario.camera_rate_hz,
+                                         self.scenario.camera_latency_s, self.scenario.pixel_noise_px, self.rng)
+        self.observer = MomentumObserver(self.robot)
+        self.log = RunLog()
+        self.events: list[dict] = []
+        self.results: list[StatementResult] = []
+        self._task_acc: np.ndarray | None = None
+        self._last_cmd: Command | None = None
+        self._features = None
+        self._f_est = np.zeros(3)
+        self._statement_index = -1
+        self._qp_size = (0, 0)
+        self._ws = self.world.state()
+        self._occluded_event = False
+
+    def interrupt(self) -> None:
+        """Ask the running statement to brake to a stop and end (Ctrl-C, SIGTERM)."""
+        self._interrupt = True
+
+    def event(self, kind: str, detail: str) -> None:
+        self.events.append({"t": round(self.world.t, 4), "kind": kind, "detail": detail})
+
+    @property
+    def t(self) -> float:
+        return self.world.t
+
+    # ------------------------------------------------------------------ loading
+    def start_state(self) -> StartState:
+        s = self.robot.snapshot(self._ws.q, self._ws.qd)
+        return StartState({name: s.frame(name).pos for name in ("tcp", "elbow")})
+
+    def load(self, source: str, file: str = "<input>") -> CompiledProgram:
+        """Parse and compile against the current pose; raises ``RlangError``."""
+        return compile_program(parse(source, file), source, self.start_state())
+
+    # ------------------------------------------------------------------ execution
+    def run(self, program: CompiledProgram, progress: Callable[["Session", StatementResult | None], None] | None = None
+            ) -> RunResult:
+        """Execute every statement in order; stop at the first failure."""
+        for st in program.statements:
+            res = self.execute(st, progress)
+            if res.status != "completed":
+                return RunResult("failed", f"line {res.line}: {res.kind}: {res.reason}", self.results)
+            if st.kind == "Stop":
+                break
+        return RunResult("completed", "", self.results)
+
+    def execute(self, st: CompiledStatement, progress=None) -> StatementResult:
+        """Run one statement to its end; the result is also appended to ``self.results``."""
+        self._statement_index += 1
+        t0 = self.t
+        status, reason = self._execute(st, progress)
+        res = StatementResult(st.kind, st.text, st.span.line, status, reason, t0, self.t - t0)
+        self.results.append(res)
+        self.event("statement", f"line {st.span.line} {st.kind}: {status}" + (f" ({reason})" if reason else ""))
+        if progress:
+            progress(self, res)
+        return res
+
+    def _execute(self, st: CompiledStatement, progress) -> tuple[str, str]:
+        if self._interrupt:
+            return "interrupted", "interrupted before start"
+        snap = self.robot.snapshot(self._ws.q, self._ws.qd)
+        plan_or_error = self._plan(st, snap)
+        if isinstance(plan_or_error, str):
+            return "failed", plan_or_error
+        plan = plan_or_error
+        self._task_acc = np.zeros(6 if plan.is_cartesian else self.robot.nq)
+        adm = Admittance(plan.compliance, self.config.period) if plan.compliance is not None else None
+        vis = next((c for c in plan.constraints if isinstance(c, Visibility)), None)
+        lost_for = 0.0
+        best, best_t = math.inf, self.t
+        deadline = self.t + (st.duration_s if st.kind == "Wait" else st.timeout_s)
+        hard_deadline = self.t + st.timeout_s
+        stop_t = None
+        while True:
+            cmd = self._cycle(plan, adm)
+            if progress and self.log.rows % 25 == 0:
+                progress(self, None)
+            if cmd.status >= Status.SAFE_STOP:
+                self.event("safe_stop", cmd.reason)
+                if cmd.status == Status.INVALID_INPUT:
+                    return "failed", cmd.reason
+            # visibility lost: the object not fully seen for longer than the allowed time
+            if vis is not None and self.camera is not None:
+                near = self._features is not None and self._features.depth < vis.near_m
+                seen = self._features is not None and self._features.fully_visible
+                lost_for = 0.0 if (seen or near) else lost_for + self.config.period
+                if lost_for > st.visibility.lost_s:
+                    return "failed", "visibility lost"
+            if self._interrupt:
+                if stop_t is None:
+                    stop_t = self.t
+                    plan = self._hold_plan(plan)
+                if float(np.linalg.norm(self._ws.qd)) < 1e-3 or self.t - stop_t > 2.0:
+                    return "interrupted", "interrupted: arm brought to rest"
+                continue
+            if not np.all(np.isfinite(self._ws.q)):
+                return "failed", "non-finite robot state"
+            err = self._target_error(plan)
+            if st.until_force_n is not None and float(np.linalg.norm(self._f_est)) > st.until_force_n:
+                self.event("contact", f"estimated force {np.linalg.norm(self._f_est):.1f} N")
+                return "completed", f"contact: {np.linalg.norm(self._f_est):.1f} N"
+            if st.kind == "Wait":
+                if self.t >= deadline - 1e-9:
+                    return "completed", ""
+                continue
+            if st.kind == "Stop":
+                if float(np.linalg.norm(self._ws.qd)) < 1e-3:
+                    return "completed", ""
+                if self.t >= hard_deadline:
+                    return "failed", "could not come to rest"
+                continue
+            if err[0] and float(np.linalg.norm(self._ws.qd)) < 0.05:
+                return "completed", ""
+            if err[1] < best - 1e-4:
+                best, best_t = err[1], self.t
+            elif self.t - best_t > STALL_S and not (adm is not None and np.linalg.norm(self._f_est) > 0):
+                why = ", ".join(a for a in cmd.active if not a.startswith(("joint", "torque"))) or \
+                    ", ".join(cmd.active[:3]) or "no progress"
+                return "blocked", f"target not reachable under the constraints: stopped {1e3 * err[1]:.1f} mm " \
+                                  f"from it (active: {why})"
+            if self.t >= deadline - 1e-9:
+                return "timeout", f"not reached after {st.timeout_s:g} s ({1e3 * err[1]:.1f} mm away)"
+
+    def _target_error(self, plan: Plan) -> tuple[bool, float]:
+        """(reached, distance) for the plan's target."""
+        snap = self.robot.snapshot(self._ws.q, self._ws.qd, frames=("tcp",))
+        if plan.is_cartesian:
+            f = snap.frame("tcp")
+            d = float(np.linalg.norm(f.pos - plan.target.pos))
+            rot = float(np.linalg.norm(_rotvec(f.rot @ plan.target.rot.T)))
+            return d <= POS_TOLERANCE and rot <= ROT_TOLERANCE, d + 0.1 * rot
+        d = float(np.max(np.abs(self._ws.q - plan.target.q)))
+        return d <= JOINT_TOLERANCE, d
+
+    # ------------------------------------------------------------------ planning
+    def _hold_plan(self, plan: Plan) -> Plan:
+        snap = self.robot.snapshot(self._ws.q, self._ws.qd, frames=("tcp",))
+        f = snap.frame("tcp")
+        return Plan(CartesianTarget(f.pos.copy(), f.rot.copy()), plan.limits if plan.is_cartesian
+                    else cartesian_limits(), constraints=plan.constraints, nominal=plan.nominal)
+
+    def _plan(self, st: CompiledStatement, snap) -> Plan | str:
+        """The runtime plan for a statement, or the reason it cannot run."""
+        nominal = self.options.nominal or st.nominal
+        constraints: list = []
+        for w in st.walls:
+            for frame in w.frames:
+                constraints.append(Wall(frame, w.axis, w.side, w.value, unc=w.unc, variant=self.options.variant,
+                                        period=self.config.period))
+        if st.visibility is not None:
+            if self.camera is None:
+                return "\\visibility needs the camera (run without --no-camera)"
+            v = st.visibility
+            constraints.append(Visibility(self.cam, v.margin_px, v.unc_px, v.rate_unc_px, v.max_rate_px, v.near_m,
+                                          period=self.config.period, variant=self.options.variant))
+        common = dict(constraints=tuple(constraints), nominal=nominal, compliance=st.compliance)
+        spec = st.target
+        if st.kind in ("Wait", "Stop"):
+            f = snap.frame("tcp")
+            return Plan(CartesianTarget(f.pos.copy(), f.rot.copy()), cartesian_limits(), **common)
+        if spec.kind == "joints":
+            lim = self.robot.limits
+            bad = [i + 1 for i in range(self.robot.nq) if not lim.q_min[i] <= spec.q[i] <= lim.q_max[i]]
+            if bad:
+                return f"joint goal outside the joint limits (joint {', '.join(map(str, bad))})"
+            return Plan(JointTarget(spec.q.copy()), joint_motion_limits(lim.qd_max, lim.qdd_max), **common)
+        if spec.kind == "object":
+            pos = self._locate(snap)
+            if pos is None:
+                return f"'{spec.object_name}' is not visible: the camera found no object to go to"
+            self.event("located", f"{spec.object_name} at ({pos[0]:.3f}, {pos[1]:.3f}, {pos[2]:.3f}) m")
+        else:
+            pos = spec.pos
+        target = pos + spec.offset
+        if not np.all(np.isfinite(target)):
+            return "target position is not finite"
+        if np.linalg.norm(target - SHOULDER) > REACH_M:
+            return f"target ({target[0]:.3f}, {target[1]:.3f}, {target[2]:.3f}) m is out of reach " \
+                   f"({np.linalg.norm(target - SHOULDER):.2f} m from the shoulder, reach {REACH_M:.2f} m)"
+        limits = cartesian_limits(st.speed or DEFAULT_SPEED, st.accel or DEFAULT_ACCEL)
+        xd_max = np.array([max(1.0, 2 * (st.speed or DEFAULT_SPEED))] * 3 + [2.0] * 3)
+        return Plan(CartesianTarget(target, spec.rot.copy()), limits, xd_max=xd_max, **common)
+
+    def _locate(self, snap) -> np.ndarray | None:
+        if self.camera is None:
+            return np.asarray(self.world.state().ball_pos)  # no camera: the scene's known object pose
+        return self.camera.snapshot_now(self.t, snap.frame("eye"))
+
+    # ------------------------------------------------------------------ one cycle
+    def _occluded(self, t: float) -> bool:
+        return any(o.start <= t < o.start + o.duration for o in self.scenario.occlusions)
+
+    def _cycle(self, plan: Plan, adm: Admittance | None) -> Command:
+        c0 = time.perf_counter()
+        ws = self._ws
+        T = self.config.period
+        snap = self.robot.snapshot(ws.q, ws.qd)
+        eye = snap.frame("eye")
+        if self.camera is not None:
+            hidden = self._occluded(ws.t)
+            if hidden != self._occluded_event:
+                self._occluded_event = hidden
+                self.event("occlusion", "object hidden" if hidden else "object visible again")
+            self._features = self.camera.update(ws.t, eye, ws.qd, hidden)
+        # sensorless force estimate from the applied motor torques
+        self.observer.update(ws.q, ws.qd, ws.tau_applied, snap.mass, snap.friction, T)
+        self._f_est = self.observer.wrench(snap.frame("tcp").jac)
+        admittance = None
+        if adm is not None:
+            planned = self._last_cmd.plan_vel[:3] if (self._last_cmd is not None and
+                                                      len(self._last_cmd.plan_vel) == 6) else None
+            v_meas = snap.frame("tcp").jac[:3] @ ws.qd
+            adm.sync(v_meas, planned if planned is not None and np.all(np.isfinite(planned)) else None)
+            dv_now = adm.dv.copy()
+            dx, dv_next = adm.step(self._f_est)
+            admittance = (dv_now, dx, dv_next)
+        acc = self._task_acc
+        if acc is None or len(acc) != (6 if plan.is_cartesian else self.robot.nq):
+            acc = np.zeros(6 if plan.is_cartesian else self.robot.nq)
+        cmd = self.controller.step(Measurement(snap, acc, admittance, self._features), plan)
+        cycle_us = (time.perf_counter() - c0) * 1e6
+        self._task_acc = cmd.task_acc
+        self._last_cmd = cmd
+        self._qp_size = cmd.qp_size
+        true_xi, depth = project(self.cam, eye, ws.ball_pos)
+        size = np.array([self.cam.width, self.cam.height], float)
+        true_radius = self.cam.focal * self.scenario.ball_radius / max(depth, 1e-6)
+        true_margin = float(np.min(np.concatenate([true_xi, size - true_xi])) - true_radius) \
+            if depth > 0 else -np.inf
+        feats = self._features.xi if (self._features is not None and self._features.valid) else np.full(2, np.nan)
+        self.log.append(t=ws.t, q=ws.q, qd=ws.qd, u=cmd.u, tau=cmd.tau, tau_applied=ws.tau_applied,
+                        tcp_pos=ws.tcp_pos, elbow_pos=ws.elbow_pos, tcp_ref=cmd.ref_pos[:3] if plan.is_cartesian
+                        else snap.frame("tcp").pos, features=feats,
+                        features_true=true_xi if depth > 0 else np.full(2, np.nan),
+                        f_ext_est=np.concatenate([self._f_est, np.zeros(3)]), f_ext_true=ws.f_ext_true,
+                        qp_time_us=cmd.timings_us["qp1"], cycle_time_us=cycle_us, status=int(cmd.status),
+                        ball_pos=ws.ball_pos, statement=self._statement_index,
+                        image_margin_true_px=true_margin)
+        try:
+            self._ws = self.world.step(cmd.q_next, cmd.qd_next, cmd.u, cmd.tau)
+        except WorldError as exc:
+            self.event("world_error", str(exc))
+            self._ws = self.world.state()
+            raise
+        return cmd
+
+    # ------------------------------------------------------------------ reporting
+    def summary(self, result: RunResult) -> dict:
+        """The run summary (DESIGN.md keys)."""
+        a = self.log.arrays()
+        lim = self.robot.limits
+        walls_margin = math.inf
+        for st in self._compiled_walls:
+            for frame in st.frames:
+                pos = a["tcp_pos"] if frame == "tcp" else a["elbow_pos"]
+                if len(pos):
+                    i = "xyz".index(st.axis)
+                    m = (pos[:, i] - st.value) if st.side == ">=" else (st.value - pos[:, i])
+                    walls_margin = min(walls_margin, float(np.min(m)))
+        q = a["q"]
+        viol = 0.0
+        if len(q):
+            viol = float(max(np.max(lim.q_min - q), np.max(q - lim.q_max), 0.0))
+        tau_ratio = float(np.max(np.abs(a["tau_applied"]) / lim.tau_max)) if len(q) else 0.0
+        img = a["image_margin_true_px"]
+        vis_rows = np.isin(a["statement"], self._visibility_statements)
+        img_margin = float(np.min(img[vis_rows])) if np.any(vis_rows) and np.any(np.isfinite(img[vis_rows])) else None
+        return {
+            "status": result.status,
+            "reason": result.reason,
+            "sim_time_s": round(self.t, 6),
+            "cycles": self.log.rows,
+            "statements": [{"kind": r.kind, "line": r.line, "text": r.text, "status": r.status,
+                            "reason": r.reason, "duration_s": round(r.duration_s, 4)} for r in result.statements],
+            "cycle_time_us": stats(a["cycle_time_us"]),
+            "qp_time_us": stats(a["qp_time_us"]),
+            "qp_size": {"variables": self._qp_size[0], "constraints": self._qp_size[1]},
+            "min_wall_margin_m": walls_margin if math.isfinite(walls_margin) else None,
+            "min_image_margin_px": img_margin,
+            "max_joint_limit_violation": viol,
+            "max_torque_ratio": tau_ratio,
+            "max_joint_velocity_ratio": float(np.max(np.abs(a["qd"]) / lim.qd_max)) if len(q) else 0.0,
+            "final_tcp_pos": [round(float(x), 4) for x in self._ws.tcp_pos],
+            "scenario": self.scenario.source,
+            "nominal": self.options.nominal,
+            "events": self.events + [{"t": round(t, 4), "kind": k, "detail": d}
+                                     for t, k, d in (self.camera.events if self.camera else [])],
+        }
+
+    _compiled_walls: tuple = ()
+    _visibility_statements: list = []
+
+    def run_program(self, program: CompiledProgram, progress=None) -> RunResult:
+        """``run`` plus bookkeeping for the summary; never raises for a failing run."""
+        self._compiled_walls = tuple(w for st in program.statements for w in st.walls)
+        self._visibility_statements = [i for i, st in enumerate(program.statements) if st.visibility is not None]
+        try:
+            return self.run(program, progress)
+        except WorldError as exc:
+            return RunResult("failed", f"simulation error: {exc}", self.results)
+        except KeyboardInterrupt:
+            return RunResult("failed", "interrupted", self.results)
+
+    def write(self, result: RunResult, log_path: str | Path | None, summary_path: str | Path | None) -> dict:
+        """Write log and summary (atomically) and return the summary."""
+        summary = self.summary(result)
+        if log_path:
+            arrays = self.log.arrays()
+            arrays["image_size"] = np.array([self.cam.width, self.cam.height])
+            write_npz(log_path, arrays)
+        if summary_path:
+            write_json(summary_path, summary)
+        return summary
+
+
+def _rotvec(R: np.ndarray) -> np.ndarray:
+    import pinocchio as pin
+
+    return pin.log3(R)

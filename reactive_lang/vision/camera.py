@@ -1,0 +1,206 @@
+"""Eye-in-hand camera: MuJoCo renders ``eye``, OpenCV finds the orange ball in the pixels.
+
+Frames are taken at the scenario's rate (30 Hz) and their detections become available after its
+latency.  Between frames the features are extrapolated to the control rate with the robot's own
+motion: each detection is back-projected (centroid + depth from the apparent radius) through the
+camera pose *at capture time* into a world point, and every cycle that point is projected through
+the current camera pose.  For a static object this is the "simple extrapolation strategy" of
+Section 6.2 done with the kinematics the controller already has; feature rates are ξ̇ = P q̇.
+No ground truth reaches the controller: only what the detector measured.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from reactive_lang.robot.model import FrameState
+from reactive_lang.vision.interaction import CameraModel, camera_rotation, feature_kinematics, project
+
+#: HSV range of the orange ball (OpenCV hue 0-180).
+ORANGE_LO = np.array([5, 120, 80], np.uint8)
+ORANGE_HI = np.array([25, 255, 255], np.uint8)
+MIN_AREA_PX = 4.0
+#: The HSV threshold drops the antialiased rim of the blob; measured on MuJoCo's renders at
+#: 320×240 it is about half a pixel of radius, which biased distances by +3 % before correction.
+RIM_PX = 0.5
+
+
+@dataclass(frozen=True)
+class Detection:
+    """The ball in one image.
+
+    Attributes:
+        center: blob centroid (e, f) [px]; radius: enclosing-circle radius [px].
+        area: blob area [px²] (for the depth estimate).
+        touches_border: the blob reaches the image border (not fully visible).
+    """
+
+    center: np.ndarray
+    radius: float
+    area: float
+    touches_border: bool
+
+
+def detect_ball(image_rgb: np.ndarray) -> Detection | None:
+    """Largest orange connected region: centroid, size and whether it touches the border.
+
+    Args:
+        image_rgb: (H, W, 3) uint8, rows top to bottom.
+
+    Returns:
+        The detection, or None when no orange region of at least ``MIN_AREA_PX`` pixels exists.
+    """
+    if image_rgb is None or image_rgb.ndim != 3 or image_rgb.size == 0:
+        return None
+    hsv = cv2.cvtColor(image_rgb, cv2.COLOR_RGB2HSV)
+    mask = cv2.inRange(hsv, ORANGE_LO, ORANGE_HI)
+    n, _, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    if n < 2:
+        return None
+    k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    area = float(stats[k, cv2.CC_STAT_AREA])
+    if area < MIN_AREA_PX:
+        return None
+    x, y, w, h = (int(stats[k, c]) for c in (cv2.CC_STAT_LEFT, cv2.CC_STAT_TOP, cv2.CC_STAT_WIDTH,
+                                               cv2.CC_STAT_HEIGHT))
+    H, W = mask.shape
+    touches = x <= 0 or y <= 0 or x + w >= W or y + h >= H
+    # pixel centres sit at +0.5 in the continuous image coordinates of the projection model
+    center = centroids[k] + 0.5
+    return Detection(center, 0.5 * max(w, h), area, bool(touches))
+
+
+def distance_from_blob(cam: CameraModel, det: Detection, ball_radius: float) -> float:
+    """Distance to the sphere's centre [m] from the blob's area and position.
+
+    A sphere seen under half-angle α (sin α = R/d) off-axis by θ projects to an ellipse with
+    tangential semi-axis b = λ tan α / cos θ and radial semi-axis b / cos θ, so its area is
+    π b² / cos θ and tan α = r cos^1.5 θ / λ with r = sqrt(area/π) (+ the rim lost to thresholding).
+    """
+    x = (det.center - cam.center) / cam.focal
+    cos_t = 1.0 / math.sqrt(1.0 + float(x @ x))
+    tan_a = (math.sqrt(det.area / math.pi) + RIM_PX) * cos_t**1.5 / cam.focal
+    return ball_radius / math.sin(math.atan(max(tan_a, 1e-9)))
+
+
+@dataclass(frozen=True)
+class Features:
+    """What the controller gets from the camera at one cycle.
+
+    Attributes:
+        xi: feature (e, f) [px]; rate: ξ̇ = P q̇ [px/s].
+        depth: z_C of the point [m]; radius_px: apparent radius [px].
+        point_c: the estimated point in C [m] (for the interaction matrix).
+        fully_visible: the last detection saw the whole ball; age: time since that frame [s].
+        valid: a detection exists at all.
+    """
+
+    xi: np.ndarray
+    rate: np.ndarray
+    depth: float
+    radius_px: float
+    point_c: np.ndarray
+    fully_visible: bool
+    age: float
+    valid: bool
+
+
+class CameraPipeline:
+    """Frame timing, latency, detection, extrapolation.
+
+    Args:
+        render: function returning the current ``eye`` image (H, W, 3) uint8.
+        cam: intrinsics.
+        ball_radius: known object radius [m] (depth from apparent size).
+        rate_hz, latency_s: frame rate and detection latency.
+        pixel_noise_px: std of Gaussian noise added to the centroid [px].
+        rng: random generator (seeded by the scenario).
+    """
+
+    def __init__(self, render, cam: CameraModel, ball_radius: float, rate_hz: float, latency_s: float,
+                 pixel_noise_px: float, rng: np.random.Generator):
+        self.render = render
+        self.cam = cam
+        self.ball_radius = ball_radius
+        self.period = 1.0 / rate_hz
+        self.latency = latency_s
+        self.noise = pixel_noise_px
+        self.rng = rng
+        self._next_frame = 0.0
+        self._pending: deque = deque()  # (t_available, t_capture, Detection | None, R_C, o_C)
+        self._point_w: np.ndarray | None = None
+        self._radius = 0.0
+        self._visible = False
+        self._last_capture = -math.inf
+        self.frames = 0
+        self.dropped = 0
+        self.events: list[tuple[float, str, str]] = []
+
+    def _capture(self, t: float, eye: FrameState, hidden: bool) -> None:
+        img = self.render()
+        self.frames += 1
+        det = None
+        if img is None or not np.all(np.isfinite(img)) or img.size == 0:
+            self.dropped += 1
+            self.events.append((t, "frame_dropped", "empty or corrupt camera frame"))
+        elif not hidden:
+            det = detect_ball(img)
+        if det is not None and self.noise > 0:
+            det = Detection(det.center + self.rng.normal(0.0, self.noise, 2), det.radius, det.area,
+                            det.touches_border)
+        self._pending.append((t + self.latency, t, det, camera_rotation(eye).copy(), eye.pos.copy()))
+
+    def _deliver(self, t: float) -> None:
+        while self._pending and self._pending[0][0] <= t + 1e-9:
+            _, t_cap, det, R, o = self._pending.popleft()
+            self._last_capture = t_cap
+            if det is None or det.touches_border:
+                # a partial blob has a biased centroid and area: keep the last full estimate
+                self._visible = False
+                continue
+            d = distance_from_blob(self.cam, det, self.ball_radius)
+            ray = np.array([-(det.center[0] - self.cam.center[0]) / self.cam.focal,
+                            -(det.center[1] - self.cam.center[1]) / self.cam.focal, 1.0])
+            p_c = ray / np.linalg.norm(ray) * d
+            self._point_w = R @ p_c + o
+            self._radius = det.radius
+            self._visible = True
+
+    def update(self, t: float, eye: FrameState, qd: np.ndarray, hidden: bool = False) -> Features | None:
+        """Advance to time t: take a frame when due, deliver detections past their latency, and
+        return the extrapolated features (None before the first detection)."""
+        if t + 1e-9 >= self._next_frame:
+            self._capture(t, eye, hidden)
+            self._next_frame += self.period
+            if self._next_frame <= t:
+                self._next_frame = t + self.period
+        self._deliver(t)
+        if self._point_w is None:
+            return None
+        return self.features_of(self._point_w, eye, qd, t)
+
+    def features_of(self, point_w: np.ndarray, eye: FrameState, qd: np.ndarray, t: float) -> Features:
+        xi, depth = project(self.cam, eye, point_w)
+        p_c = camera_rotation(eye).T @ (point_w - eye.pos)
+        rate = feature_kinematics(self.cam, eye, qd, p_c).rate if depth > 1e-6 else np.zeros(2)
+        radius = self.cam.focal * self.ball_radius / max(math.sqrt(max(depth**2 - self.ball_radius**2, 1e-12)), 1e-6)
+        return Features(xi, rate, depth, radius, p_c, self._visible, t - self._last_capture, True)
+
+    def locate(self) -> np.ndarray | None:
+        """World position of the object from the latest delivered detection [m], or None."""
+        return None if self._point_w is None else self._point_w.copy()
+
+    def snapshot_now(self, t: float, eye: FrameState) -> np.ndarray | None:
+        """Take a picture now (no latency) and return the object's world position, or None."""
+        img = self.render()
+        det = detect_ball(img)
+        if det is None:
+            return None
+        self._pending.append((t, t, det, camera_rotation(eye).copy(), eye.pos.copy()))
+        self._deliver(t)
+        return self.locate()

@@ -1,0 +1,100 @@
+"""Point-feature image model of the eye-in-hand camera (Section 6.1, eqs. 30-31).
+
+Pixel convention of the paper: e = -λ x_C/z_C + e_max/2, f = -λ y_C/z_C + f_max/2, with z_C > 0 in
+front of the camera.  MuJoCo cameras look along their -z with y up, so the paper's frame C is
+MuJoCo's camera frame turned half a turn about y: x_C = -x_mj, y_C = y_mj, z_C = -z_mj.  Then e grows
+to the right and f downwards in the rendered image (row 0 at the top), as OpenCV indexes it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from reactive_lang.robot.model import FrameState
+
+#: MuJoCo camera frame -> paper camera frame C.
+R_MJ_C = np.diag([-1.0, 1.0, -1.0])
+
+
+@dataclass(frozen=True)
+class CameraModel:
+    """Intrinsics: image size [px] and focal length λ [px] (from the vertical field of view)."""
+
+    width: int = 320
+    height: int = 240
+    fovy_deg: float = 60.0
+
+    @property
+    def focal(self) -> float:
+        return 0.5 * self.height / math.tan(math.radians(self.fovy_deg) / 2)
+
+    @property
+    def center(self) -> np.ndarray:
+        return np.array([0.5 * self.width, 0.5 * self.height])
+
+
+def camera_rotation(eye: FrameState) -> np.ndarray:
+    """world_R_C of the paper's camera frame."""
+    return eye.rot @ R_MJ_C
+
+
+def project(cam: CameraModel, eye: FrameState, point_w: np.ndarray) -> tuple[np.ndarray, float]:
+    """Exact projection of a world point: (ξ = (e, f) [px], depth z_C [m])."""
+    p = camera_rotation(eye).T @ (point_w - eye.pos)
+    return cam.center - cam.focal * p[:2] / p[2], float(p[2])
+
+
+def interaction_matrix(cam: CameraModel, xi: np.ndarray, depth: float) -> np.ndarray:
+    """L (2×6): ξ̇ = L [v; ω] for the camera twist expressed in C, static point (eq. 30)."""
+    lam = cam.focal
+    x, y = -(xi - cam.center) / lam  # normalised coordinates x_C/z_C, y_C/z_C
+    z = depth
+    Ln = np.array([[-1 / z, 0.0, x / z, x * y, -(1 + x * x), y],
+                   [0.0, -1 / z, y / z, 1 + y * y, -x * y, -x]])
+    return -lam * Ln
+
+
+@dataclass(frozen=True)
+class FeatureKinematics:
+    """ξ̇ = P q̇ and ξ̈ = Ṗq̇ + P u for one point feature.
+
+    Attributes:
+        P: feature Jacobian L J_C [px/rad], shape (2, n).
+        pdot_qdot: Ṗq̇, the feature acceleration at u = 0 [px/s²], shape (2,).
+        rate: P q̇ [px/s], shape (2,).
+    """
+
+    P: np.ndarray
+    pdot_qdot: np.ndarray
+    rate: np.ndarray
+
+
+def feature_kinematics(cam: CameraModel, eye: FrameState, qd: np.ndarray, point_c: np.ndarray) -> FeatureKinematics:
+    """P, Ṗq̇ and ξ̇ for a static point at ``point_c`` (coordinates in C [m]).
+
+    P = L J_C with J_C the camera twist Jacobian in C.  Ṗq̇ is the exact second derivative of the
+    projection along q̈ = 0: with ω, v the camera's angular and linear velocity and a, ω̇ their
+    accelerations at q̈ = 0 (J̇q̇), all in C, the point moves as ṗ = -v - ω×p and
+    p̈ = -a + ω×v - ω̇×p - ω×ṗ; ë and f̈ follow from the quotient rule.
+    """
+    R = camera_rotation(eye)
+    Rt = R.T
+    J = eye.jac
+    Jc = np.vstack([Rt @ J[:3], Rt @ J[3:]])
+    lam = cam.focal
+    p = point_c
+    L = interaction_matrix(cam, cam.center - lam * p[:2] / p[2], p[2])
+    P = L @ Jc
+    tw = Jc @ qd
+    v, w = tw[:3], tw[3:]
+    a, wd = Rt @ eye.jdot_qdot[:3], Rt @ eye.jdot_qdot[3:]
+    pd = -v - np.cross(w, p)
+    pdd = -a + np.cross(w, v) - np.cross(wd, p) - np.cross(w, pd)
+    z, zd, zdd = p[2], pd[2], pdd[2]
+    xy, xyd, xydd = p[:2], pd[:2], pdd[:2]
+    first = (xyd * z - xy * zd) / z**2
+    second = (xydd * z - xy * zdd) / z**2 - 2 * zd * first / z
+    return FeatureKinematics(P, -lam * second, -lam * first)
