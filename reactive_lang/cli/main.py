@@ -1,21 +1,224 @@
-"""The ``rlang`` command line.  Exit codes: 0 completed, 1 run failed, 2 usage/parse/semantic error."""
+"""The ``rlang`` command line.  Exit codes: 0 completed, 1 run failed, 2 usage/parse/semantic error.
+
+All commands are thin front ends over ``runtime.session.Session``.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import signal
 import sys
+from pathlib import Path
 
 from reactive_lang import __version__
 
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # usage errors exit 2 with a one-line message, no traceback
+        self.print_usage(sys.stderr)
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
-        prog="rlang",
-        description="reactive_lang: declarative robot programs executed by a robust reactive controller.",
-    )
+    ap = _Parser(prog="rlang", description="reactive_lang: declarative robot programs executed by a "
+                                           "robust reactive controller (Zanchettin & Rocco 2017).")
     ap.add_argument("--version", action="version", version=f"rlang {__version__}")
-    ap.add_subparsers(dest="command", metavar="COMMAND")
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    run = sub.add_parser("run", help="run a program on the simulated arm")
+    run.add_argument("program", help="program file (.rl)")
+    run.add_argument("--scenario", help="scenario TOML (default: built-in)")
+    run.add_argument("--seed", type=int, help="random seed (overrides the scenario's)")
+    run.add_argument("--nominal", action="store_true", help="set every uncertainty bound to zero")
+    run.add_argument("--no-camera", action="store_true", help="no rendering or vision")
+    run.add_argument("--solver", default="daqp", help="QP backend: daqp (default) or clarabel")
+    run.add_argument("--variant", default="tightened", choices=("tightened", "paper"),
+                     help="robust invariant set (default: tightened)")
+    run.add_argument("--friction", help="friction model TOML from `rlang identify`")
+    run.add_argument("--log", help="write the per-cycle log (.npz); default out/<program>/log.npz")
+    run.add_argument("--summary", help="write the summary (.json); default out/<program>/summary.json")
+    run.add_argument("--plot", metavar="DIR", help="write figures (PNG) to DIR")
+    run.add_argument("--video", metavar="FILE", help="write an MP4 of the scene camera")
+    run.add_argument("--viewer", action="store_true", help="show the MuJoCo viewer (needs a display)")
+    run.add_argument("--quiet", action="store_true", help="no progress bar or table")
+
+    chk = sub.add_parser("check", help="parse and compile a program, report every error")
+    chk.add_argument("program")
+    chk.add_argument("--scenario", help="scenario for the start-pose checks")
+
+    astp = sub.add_parser("ast", help="print the program's AST as JSON")
+    astp.add_argument("program")
     return ap
+
+
+def _load_program(path: str, session=None):
+    """(source, compiled program) or raises RlangError."""
+    from reactive_lang.lang.errors import Diagnostic, RlangError
+    from reactive_lang.lang.ast import Span
+
+    p = Path(path)
+    try:
+        source = p.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise RlangError([Diagnostic(f"cannot read program: {getattr(exc, 'strerror', None) or exc}",
+                                     Span(str(p), 1, 1, 1, 1))]) from None
+    return source, (session.load(source, str(p)) if session is not None else None)
+
+
+def cmd_ast(args) -> int:
+    from reactive_lang.lang.ast import to_json
+    from reactive_lang.lang.errors import RlangError
+    from reactive_lang.lang.parser import parse_file
+
+    try:
+        program = parse_file(args.program)
+    except RlangError as exc:
+        print(exc.render(), file=sys.stderr)
+        return EXIT_USAGE
+    json.dump(to_json(program), sys.stdout, indent=2)
+    print()
+    return EXIT_OK
+
+
+def _scenario(path, seed=None):
+    from reactive_lang.sim.scenario import load_scenario
+
+    sc = load_scenario(path)
+    return sc.with_(seed=seed) if seed is not None else sc
+
+
+def cmd_check(args) -> int:
+    from reactive_lang.lang.errors import RlangError
+    from reactive_lang.runtime.session import RunOptions, Session
+    from reactive_lang.sim.scenario import ScenarioError
+
+    try:
+        session = Session(_scenario(args.scenario), RunOptions(camera=False))
+        _, program = _load_program(args.program, session)
+    except ScenarioError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except RlangError as exc:
+        print(exc.render(), file=sys.stderr)
+        n = len(exc.diagnostics)
+        print(f"{n} error{'s' if n != 1 else ''}", file=sys.stderr)
+        return EXIT_USAGE
+    print(f"{args.program}: ok, {len(program.statements)} statement(s)")
+    return EXIT_OK
+
+
+def cmd_run(args) -> int:
+    from reactive_lang.lang.errors import RlangError
+    from reactive_lang.robot.friction import FrictionModel
+    from reactive_lang.runtime.session import RunOptions, RunResult, Session
+    from reactive_lang.sim.scenario import ScenarioError
+    from reactive_lang.control.solvers import SOLVERS
+
+    from reactive_lang.cli.render import console, summary_table
+
+    out = console()
+    if args.solver not in SOLVERS:
+        print(f"rlang run: error: unknown solver {args.solver!r}; available: {', '.join(SOLVERS)}", file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        scenario = _scenario(args.scenario, args.seed)
+        friction = FrictionModel.from_toml(args.friction) if args.friction else None
+        options = RunOptions(nominal=args.nominal, camera=not args.no_camera, solver=args.solver,
+                             variant=args.variant, friction=friction)
+        session = Session(scenario, options)
+        _, program = _load_program(args.program, session)
+    except (ScenarioError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except RlangError as exc:
+        print(exc.render(), file=sys.stderr)
+        return EXIT_USAGE
+
+    stem = Path(args.program).stem
+    log_path = args.log or f"out/{stem}/log.npz"
+    summary_path = args.summary or f"out/{stem}/summary.json"
+
+    def on_signal(signum, frame):
+        session.interrupt()
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    recorder = None
+    if args.video:
+        from reactive_lang.runtime.video import VideoRecorder
+
+        recorder = VideoRecorder(session, args.video)
+    viewer = None
+    if args.viewer:
+        viewer = _open_viewer(session, out)
+    try:
+        result = _run_with_progress(session, program, out, args.quiet, recorder, viewer)
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        if recorder is not None:
+            recorder.close()
+        if viewer is not None:
+            viewer.close()
+    summary = session.write(result, log_path, summary_path)
+    if args.plot:
+        from reactive_lang.runtime.plots import write_figures
+
+        files = write_figures(session, summary, args.plot)
+        if not args.quiet:
+            out.print(f"figures: {', '.join(str(f) for f in files)}")
+    if not args.quiet:
+        out.print(summary_table(summary))
+        out.print(f"log: {log_path}   summary: {summary_path}")
+    return EXIT_OK if result.status == "completed" else EXIT_FAILED
+
+
+def _open_viewer(session, out):
+    import os
+
+    if not os.environ.get("DISPLAY") and sys.platform.startswith("linux"):
+        out.print("[yellow]--viewer: no display found; running headless[/]")
+        return None
+    try:
+        import mujoco.viewer
+
+        return mujoco.viewer.launch_passive(session.world.model, session.world.data)
+    except Exception as exc:  # the viewer is optional: any backend failure degrades to headless
+        out.print(f"[yellow]--viewer unavailable ({exc}); running headless[/]")
+        return None
+
+
+def _run_with_progress(session, program, out, quiet: bool, recorder, viewer):
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from reactive_lang.runtime.session import RunResult
+
+    hooks = [h for h in (recorder, viewer) if h is not None]
+    if quiet:
+        return session.run_program(program, _hook_progress(hooks, None, None))
+    horizon = sum(min(st.timeout_s, st.duration_s or st.timeout_s) for st in program.statements) or 1.0
+    with Progress(TextColumn("[bold]{task.fields[stmt]}"), BarColumn(), TextColumn("{task.fields[simt]}"),
+                  TextColumn("{task.fields[status]}"), TimeElapsedColumn(), console=out, transient=True) as bar:
+        task = bar.add_task("run", total=horizon, stmt="", simt="", status="")
+        return session.run_program(program, _hook_progress(hooks, bar, task, program))
+
+
+def _hook_progress(hooks, bar, task, program=None):
+    def progress(session, finished):
+        for h in hooks:
+            if hasattr(h, "sync"):
+                h.sync()
+            elif hasattr(h, "capture"):
+                h.capture()
+        if bar is not None:
+            i = max(session._statement_index, 0)
+            st = program.statements[min(i, len(program.statements) - 1)]
+            cmd = session._last_cmd
+            bar.update(task, completed=session.t, stmt=f"line {st.span.line} {st.kind}",
+                       simt=f"t = {session.t:5.2f} s", status=cmd.status.name if cmd is not None else "")
+    return progress
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -23,8 +226,9 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.command is None:
         ap.print_help()
-        return 2
-    return 2  # pragma: no cover - every subcommand returns before this
+        return EXIT_USAGE
+    handler = {"run": cmd_run, "check": cmd_check, "ast": cmd_ast}[args.command]
+    return handler(args)
 
 
 if __name__ == "__main__":

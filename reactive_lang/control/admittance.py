@@ -1,21 +1,23 @@
 """Admittance filter for compliant motion (Section 4.2, eqs. 13-14) with the paper's anti-windup.
 
-State: the velocity offset Δẋ (TCP translation).  Each cycle, with the estimated force μ,
+State: the admittance velocity Δẋ (TCP translation) and the plan's own velocity ẋ_plan.  Each
+cycle, with the estimated force μ,
 
     Δẋ_{k+1} = Δẋ_k + T M⁻¹ (μ_k - D Δẋ_k)                         (13)
     Δx_{k+1} = T Δẋ_k + ½ T² M⁻¹ (μ_k - D Δẋ_k)   (one-step displacement)
 
-and the reference becomes x̃_ref = x_ref + Δx, ẋ̃_ref = ẋ_ref + Δẋ (14).  Because the trajectory
-generator re-plans from the measured state, the displacement the push produced is already in that
-state: when the push ends the arm goes straight to the target from where it is, without returning.
-The OTG's start velocity is the measured one minus Δẋ, the part the plan itself owns.
+and the reference becomes x̃_ref = x_ref + Δx, ẋ̃_ref = ẋ_ref + Δẋ (14).  The trajectory generator
+re-plans every cycle from the measured *position* and the plan's own velocity ẋ_plan: the
+displacement a push produced is already in the measured position, so when the push ends the arm
+goes straight to the target from where it is, without returning (paper, Section 6.3).
 
 Anti-windup (paper: "the output of the direct kinematics is sent back to the admittance filter"):
-the filter's velocity is limited, per axis, to what the arm actually did beyond the plan,
-ẋ_k - ẋ_plan,k (plus a small tolerance for tracking error).  A motion blocked by a wall or a limit
-therefore does not wind up.  Overwriting Δẋ with that difference every cycle, the literal reading,
-turns the controller's own tracking lag into admittance velocity that the plan no longer owns:
-measured here, a 0.25 m move with no push overshot its target by 0.2 m.
+after each cycle the realised velocity ẋ_{k+1} (direct kinematics of the command) is reconciled with
+the reference ẋ_plan + Δẋ.  A shortfall first shrinks Δẋ towards zero (the push could not be
+followed: a wall, a limit), the rest goes to ẋ_plan within the plan's speed limit, so
+ẋ_plan + Δẋ tracks what the arm does and neither state winds up.  (Writing Δẋ = ẋ - ẋ_plan with ẋ_plan itself taken from ẋ - Δẋ is
+circular: it never reduces Δẋ, and a 25 N push held by a wall threw the arm 0.6 m past its hold
+pose on release.)
 """
 
 from __future__ import annotations
@@ -31,29 +33,18 @@ class Admittance:
     Args:
         params: M and D per axis.
         period: T_s [s].
+        plan_vel: the plan's velocity at the start [m/s] (3,), normally the measured one.
+        v_max: the plan's speed limit per axis [m/s] (3,).
     """
 
-    #: tracking error tolerated before the anti-windup limits Δẋ [m/s]
-    TOLERANCE = 0.02
-
-    def __init__(self, params: Compliance, period: float):
+    def __init__(self, params: Compliance, period: float, plan_vel: np.ndarray | None = None,
+                 v_max: np.ndarray | float = np.inf):
         self.minv = 1.0 / np.asarray(params.mass, float)
         self.damping = np.asarray(params.damping, float)
         self.period = period
         self.dv = np.zeros(3)
-
-    def reset(self) -> None:
-        self.dv = np.zeros(3)
-
-    def sync(self, measured_vel: np.ndarray, planned_vel: np.ndarray | None) -> None:
-        """Anti-windup: limit Δẋ to the velocity achieved beyond the plan (direct kinematics)."""
-        if planned_vel is None:
-            return
-        achieved = measured_vel - planned_vel
-        tol = self.TOLERANCE
-        up = np.maximum(achieved, 0.0) + tol
-        down = np.minimum(achieved, 0.0) - tol
-        self.dv = np.where(self.dv > 0, np.minimum(self.dv, up), np.maximum(self.dv, down))
+        self.plan_vel = np.zeros(3) if plan_vel is None else np.asarray(plan_vel, float).copy()
+        self.v_max = np.broadcast_to(np.asarray(v_max, float), (3,))
 
     def step(self, force: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Advance with the estimated force μ [N]; returns (Δx, Δẋ) for the reference [m, m/s]."""
@@ -62,3 +53,15 @@ class Admittance:
         dx = T * self.dv + 0.5 * T * T * acc
         self.dv = self.dv + T * acc
         return dx, self.dv.copy()
+
+    def reconcile(self, plan_vel_next: np.ndarray, realised_vel: np.ndarray) -> None:
+        """Anti-windup after a cycle: the OTG's velocity at k+1 and the commanded one [m/s] (3,)."""
+        if not (np.all(np.isfinite(plan_vel_next)) and np.all(np.isfinite(realised_vel))):
+            # a safe stop realised nothing of the reference: start over from what the arm does
+            self.dv = np.zeros(3)
+            self.plan_vel = np.nan_to_num(realised_vel)
+            return
+        short = realised_vel - (plan_vel_next + self.dv)
+        shrink = np.where(self.dv > 0, np.clip(short, -self.dv, 0.0), np.clip(short, 0.0, -self.dv))
+        self.dv = self.dv + shrink
+        self.plan_vel = np.clip(plan_vel_next + (short - shrink), -self.v_max, self.v_max)

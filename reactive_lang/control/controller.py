@@ -78,9 +78,9 @@ class Measurement:
     Attributes:
         snapshot: robot kinematics/dynamics at the measured (q, q̇).
         task_acc: last commanded task acceleration (OTG start state), shape (6,) or (n,).
-        admittance: (Δẋ_k, Δx_{k+1}, Δẋ_{k+1}) of the admittance filter (eqs. 13-14), each (3,),
-            or None: Δẋ_k is removed from the OTG's start velocity (the part the plan owns), the
-            other two are added to the reference.
+        admittance: (ẋ_plan, Δx_{k+1}, Δẋ_{k+1}) of the admittance filter (eqs. 13-14), each (3,),
+            or None: the OTG starts from the measured position with the plan's own linear velocity
+            ẋ_plan; the displacement and velocity offset are added to its reference.
         features: camera features for the visibility constraint, or None.
     """
 
@@ -101,6 +101,7 @@ class Command:
         task_acc: commanded task acceleration J̇q̇ + J u (next cycle's OTG start), shape (6,)/(n,).
         ref_pos, ref_vel: the reference actually tracked (OTG + admittance), task coordinates.
         plan_vel: the OTG's own velocity at k+1 (without admittance), task coordinates.
+        task_vel_next: the commanded task velocity at k+1, J q̇ + T (J̇q̇ + J u).
         status: worst ``Status`` of the cycle; reason: human-readable cause ('' when OK).
         active: names of the active constraints.
         margins: constraint margins at k (SI units).
@@ -117,6 +118,7 @@ class Command:
     ref_pos: np.ndarray
     ref_vel: np.ndarray
     plan_vel: np.ndarray
+    task_vel_next: np.ndarray
     status: Status
     reason: str
     active: tuple[str, ...]
@@ -196,7 +198,7 @@ class Controller:
         start_vel = task.xd
         if adm is not None:
             start_vel = task.xd.copy()
-            start_vel[:3] -= adm[0]
+            start_vel[:3] = adm[0]
         ref = otg.plan(task.x, start_vel, meas.task_acc, task.target, np.zeros_like(task.x), plan.limits)
         if not ref.ok:
             status, reasons = Status.OTG_FALLBACK, ["trajectory generation failed; braking reference"]
@@ -256,6 +258,7 @@ class Controller:
             ref_pos=ref_pos,
             ref_vel=ref_vel,
             plan_vel=ref.vel,
+            task_vel_next=task.xd + T * (task.jdot_qdot + task.jac @ u),
             status=status,
             reason="; ".join(reasons),
             active=sol.active,
@@ -285,7 +288,7 @@ class Controller:
         if key not in self._task_rows:
             if len(self._task_rows) > 64:
                 self._task_rows.clear()
-            self._task_rows[key] = (TaskVelocity(plan.xd_max), TaskAcceleration(plan.xdd_max))
+            self._task_rows[key] = (TaskVelocity(plan.xd_max, plan.xdd_max), TaskAcceleration(plan.xdd_max))
         return self._task_rows[key]
 
     def _cost(self, task: TaskState, ref_pos: np.ndarray, ref_vel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -331,7 +334,7 @@ class Controller:
         total = (time.perf_counter() - t0) * 1e6
         nan = np.full(dofs, np.nan)
         return Command(q + T * qd + 0.5 * T * T * u, qd + T * u, u, tau, np.zeros(dofs), nan, nan,
-                       np.zeros(dofs), status, reason, (), margins or {},
+                       np.zeros(dofs), np.full(dofs, np.nan), status, reason, (), margins or {},
                        problem.size if problem is not None else (self.n, 0),
                        {"otg": 0.0, "rows": 0.0, "qp1": 0.0, "qp2": 0.0, "total": total}, float("nan"))
 

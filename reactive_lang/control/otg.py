@@ -110,4 +110,4 @@ class TrajectoryGenerator:
     def _brake(self, x: np.ndarray, v: np.ndarray, limits: MotionLimits) -> OtgResult:
         T = self.period
         acc = np.clip(-v / T, -limits.a_max, limits.a_max)
-        return OtgResult(x + T * v + 0.5 * T * T * acc, v + T * acc, acc, float("nan"), False, None)
+        return OtgResult(x + T * v + 0.5 * T * T * acc, v + T * acc, acc, float("nan"), False)

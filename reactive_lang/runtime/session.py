@@ -41,7 +41,10 @@ REACH_M = 0.855 + 0.107 + 0.1034
 SHOULDER = np.array([0.0, 0.0, 0.333])
 #: A move that has not come closer to its target for this long has stalled [s].
 STALL_S = 1.0
-SETTLE_SPEED = 0.01  # m/s: "at rest" for completion
+#: Position mode: command-to-measurement deviation that triggers a re-synchronisation [rad].
+RESYNC_RAD = 0.05
+#: Every this many cycles the planned Ruckig trajectory is sampled for Fig. 10.
+PLAN_SAMPLE_CYCLES = 50
 
 
 @dataclass(frozen=True)
@@ -124,7 +127,9 @@ class Session:
         self._statement_index = -1
         self._qp_size = (0, 0)
         self._ws = self.world.state()
+        self._qc, self._qdc = self._ws.q.copy(), self._ws.qd.copy()
         self._occluded_event = False
+        self.planned: list[tuple[float, np.ndarray]] = []  # (t, (samples, 3)) for Fig. 10
 
     def interrupt(self) -> None:
         """Ask the running statement to brake to a stop and end (Ctrl-C, SIGTERM)."""
@@ -179,7 +184,10 @@ class Session:
             return "failed", plan_or_error
         plan = plan_or_error
         self._task_acc = np.zeros(6 if plan.is_cartesian else self.robot.nq)
-        adm = Admittance(plan.compliance, self.config.period) if plan.compliance is not None else None
+        adm = None
+        if plan.compliance is not None:
+            adm = Admittance(plan.compliance, self.config.period, snap.frame("tcp").jac[:3] @ self._ws.qd,
+                             plan.limits.v_max[:3])
         vis = next((c for c in plan.constraints if isinstance(c, Visibility)), None)
         lost_for = 0.0
         best, best_t = math.inf, self.t
@@ -188,7 +196,9 @@ class Session:
         stop_t = None
         while True:
             cmd = self._cycle(plan, adm)
-            if progress and self.log.rows % 25 == 0:
+            if self.log.rows % PLAN_SAMPLE_CYCLES == 0:
+                self._sample_plan(plan)
+            if progress and self.log.rows % 10 == 0:
                 progress(self, None)
             if cmd.status >= Status.SAFE_STOP:
                 self.event("safe_stop", cmd.reason)
@@ -235,6 +245,12 @@ class Session:
                                   f"from it (active: {why})"
             if self.t >= deadline - 1e-9:
                 return "timeout", f"not reached after {st.timeout_s:g} s ({1e3 * err[1]:.1f} mm away)"
+
+    def _sample_plan(self, plan: Plan) -> None:
+        if plan.is_cartesian:
+            pts = self.controller.otg_cartesian.sample_last_plan(40)
+            if pts is not None:
+                self.planned.append((self.t, pts[:, :3].copy()))
 
     def _target_error(self, plan: Plan) -> tuple[bool, float]:
         """(reached, distance) for the plan's target."""
@@ -305,34 +321,52 @@ class Session:
     def _occluded(self, t: float) -> bool:
         return any(o.start <= t < o.start + o.duration for o in self.scenario.occlusions)
 
+    def _control_state(self, ws) -> tuple[np.ndarray, np.ndarray]:
+        """The joint state Algorithm 1 runs on.
+
+        In ``position`` mode (Fig. 2b) it is the commanded state integrated by eq. (9): the axis
+        controller keeps the arm on it within its tracking error, which the robust bounds cover
+        (the paper's 1 mm / 1 mm/s on walls "due to the discrete time implementation").  Planning
+        from the encoder reading instead would leave the axis PD nothing to hold: a 25 N push then
+        drove joint 5 to twice its velocity limit.  If the arm is nevertheless displaced far from
+        the command (a collision), the state is re-synchronised to the measurement and an event
+        logged.  In ``torque`` mode (Fig. 2a) there is no inner loop: the measured state is used.
+        """
+        if self.scenario.axis_mode == "torque":
+            return ws.q, ws.qd
+        if float(np.max(np.abs(ws.q - self._qc))) > RESYNC_RAD:
+            self.event("resync", f"arm {np.max(np.abs(ws.q - self._qc)):.3f} rad off its command; "
+                                 "re-planning from the measured state")
+            self._qc, self._qdc = ws.q.copy(), ws.qd.copy()
+        return self._qc, self._qdc
+
     def _cycle(self, plan: Plan, adm: Admittance | None) -> Command:
         c0 = time.perf_counter()
         ws = self._ws
         T = self.config.period
-        snap = self.robot.snapshot(ws.q, ws.qd)
+        q, qd = self._control_state(ws)
+        snap = self.robot.snapshot(q, qd)
         eye = snap.frame("eye")
         if self.camera is not None:
             hidden = self._occluded(ws.t)
             if hidden != self._occluded_event:
                 self._occluded_event = hidden
                 self.event("occlusion", "object hidden" if hidden else "object visible again")
-            self._features = self.camera.update(ws.t, eye, ws.qd, hidden)
+            self._features = self.camera.update(ws.t, eye, hidden)
         # sensorless force estimate from the applied motor torques
         self.observer.update(ws.q, ws.qd, ws.tau_applied, snap.mass, snap.friction, T)
         self._f_est = self.observer.wrench(snap.frame("tcp").jac)
         admittance = None
         if adm is not None:
-            planned = self._last_cmd.plan_vel[:3] if (self._last_cmd is not None and
-                                                      len(self._last_cmd.plan_vel) == 6) else None
-            v_meas = snap.frame("tcp").jac[:3] @ ws.qd
-            adm.sync(v_meas, planned if planned is not None and np.all(np.isfinite(planned)) else None)
-            dv_now = adm.dv.copy()
+            plan_vel = adm.plan_vel.copy()
             dx, dv_next = adm.step(self._f_est)
-            admittance = (dv_now, dx, dv_next)
+            admittance = (plan_vel, dx, dv_next)
         acc = self._task_acc
         if acc is None or len(acc) != (6 if plan.is_cartesian else self.robot.nq):
             acc = np.zeros(6 if plan.is_cartesian else self.robot.nq)
         cmd = self.controller.step(Measurement(snap, acc, admittance, self._features), plan)
+        if adm is not None and plan.is_cartesian:
+            adm.reconcile(cmd.plan_vel[:3], cmd.task_vel_next[:3])
         cycle_us = (time.perf_counter() - c0) * 1e6
         self._task_acc = cmd.task_acc
         self._last_cmd = cmd
@@ -350,7 +384,8 @@ class Session:
                         f_ext_est=np.concatenate([self._f_est, np.zeros(3)]), f_ext_true=ws.f_ext_true,
                         qp_time_us=cmd.timings_us["qp1"], cycle_time_us=cycle_us, status=int(cmd.status),
                         ball_pos=ws.ball_pos, statement=self._statement_index,
-                        image_margin_true_px=true_margin)
+                        image_margin_true_px=true_margin, visibility_active=int("image" in cmd.margins))
+        self._qc, self._qdc = cmd.q_next, cmd.qd_next
         try:
             self._ws = self.world.step(cmd.q_next, cmd.qd_next, cmd.u, cmd.tau)
         except WorldError as exc:
@@ -378,8 +413,8 @@ class Session:
             viol = float(max(np.max(lim.q_min - q), np.max(q - lim.q_max), 0.0))
         tau_ratio = float(np.max(np.abs(a["tau_applied"]) / lim.tau_max)) if len(q) else 0.0
         img = a["image_margin_true_px"]
-        vis_rows = np.isin(a["statement"], self._visibility_statements)
-        img_margin = float(np.min(img[vis_rows])) if np.any(vis_rows) and np.any(np.isfinite(img[vis_rows])) else None
+        vis_rows = a["visibility_active"] == 1  # the constraint held rows (object beyond the near distance)
+        img_margin = float(np.min(img[vis_rows])) if np.any(vis_rows) else None
         return {
             "status": result.status,
             "reason": result.reason,
@@ -403,12 +438,10 @@ class Session:
         }
 
     _compiled_walls: tuple = ()
-    _visibility_statements: list = []
 
     def run_program(self, program: CompiledProgram, progress=None) -> RunResult:
         """``run`` plus bookkeeping for the summary; never raises for a failing run."""
         self._compiled_walls = tuple(w for st in program.statements for w in st.walls)
-        self._visibility_statements = [i for i, st in enumerate(program.statements) if st.visibility is not None]
         try:
             return self.run(program, progress)
         except WorldError as exc:

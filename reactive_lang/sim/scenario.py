@@ -12,7 +12,7 @@ Example::
     axis_mode = "position"                               # or "torque"
     friction_scale = 1.0                                 # plant friction x this
     [ball]
-    pos = [0.55, 0.0, 0.05]                              # m, world
+    pos = [0.45, 0.05, 0.05]                             # m, world
     radius = 0.03                                        # m
     [camera]
     rate_hz = 30.0
@@ -71,7 +71,7 @@ class Scenario:
     q0: tuple[float, ...] = HOME_Q
     axis_mode: str = "position"
     friction_scale: float = 1.0
-    ball_pos: tuple[float, float, float] = (0.55, 0.0, 0.05)
+    ball_pos: tuple[float, float, float] = (0.45, 0.05, 0.05)
     ball_radius: float = 0.03
     camera_rate_hz: float = 30.0
     camera_latency_s: float = 0.033

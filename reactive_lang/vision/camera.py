@@ -5,7 +5,8 @@ latency.  Between frames the features are extrapolated to the control rate with 
 motion: each detection is back-projected (centroid + depth from the apparent radius) through the
 camera pose *at capture time* into a world point, and every cycle that point is projected through
 the current camera pose.  For a static object this is the "simple extrapolation strategy" of
-Section 6.2 done with the kinematics the controller already has; feature rates are ξ̇ = P q̇.
+Section 6.2 done with the kinematics the controller already has; the visibility constraint takes
+the feature rates as ξ̇ = P q̇.
 No ground truth reaches the controller: only what the detector measured.
 """
 
@@ -19,7 +20,7 @@ import cv2
 import numpy as np
 
 from reactive_lang.robot.model import FrameState
-from reactive_lang.vision.interaction import CameraModel, camera_rotation, feature_kinematics, project
+from reactive_lang.vision.interaction import CameraModel, camera_rotation, project
 
 #: HSV range of the orange ball (OpenCV hue 0-180).
 ORANGE_LO = np.array([5, 120, 80], np.uint8)
@@ -93,7 +94,7 @@ class Features:
     """What the controller gets from the camera at one cycle.
 
     Attributes:
-        xi: feature (e, f) [px]; rate: ξ̇ = P q̇ [px/s].
+        xi: feature (e, f) [px].
         depth: z_C of the point [m]; radius_px: apparent radius [px].
         point_c: the estimated point in C [m] (for the interaction matrix).
         fully_visible: the last detection saw the whole ball; age: time since that frame [s].
@@ -101,7 +102,6 @@ class Features:
     """
 
     xi: np.ndarray
-    rate: np.ndarray
     depth: float
     radius_px: float
     point_c: np.ndarray
@@ -171,7 +171,7 @@ class CameraPipeline:
             self._radius = det.radius
             self._visible = True
 
-    def update(self, t: float, eye: FrameState, qd: np.ndarray, hidden: bool = False) -> Features | None:
+    def update(self, t: float, eye: FrameState, hidden: bool = False) -> Features | None:
         """Advance to time t: take a frame when due, deliver detections past their latency, and
         return the extrapolated features (None before the first detection)."""
         if t + 1e-9 >= self._next_frame:
@@ -182,14 +182,13 @@ class CameraPipeline:
         self._deliver(t)
         if self._point_w is None:
             return None
-        return self.features_of(self._point_w, eye, qd, t)
+        return self.features_of(self._point_w, eye, t)
 
-    def features_of(self, point_w: np.ndarray, eye: FrameState, qd: np.ndarray, t: float) -> Features:
+    def features_of(self, point_w: np.ndarray, eye: FrameState, t: float) -> Features:
         xi, depth = project(self.cam, eye, point_w)
         p_c = camera_rotation(eye).T @ (point_w - eye.pos)
-        rate = feature_kinematics(self.cam, eye, qd, p_c).rate if depth > 1e-6 else np.zeros(2)
         radius = self.cam.focal * self.ball_radius / max(math.sqrt(max(depth**2 - self.ball_radius**2, 1e-12)), 1e-6)
-        return Features(xi, rate, depth, radius, p_c, self._visible, t - self._last_capture, True)
+        return Features(xi, depth, radius, p_c, self._visible, t - self._last_capture, True)
 
     def locate(self) -> np.ndarray | None:
         """World position of the object from the latest delivered detection [m], or None."""

@@ -72,6 +72,11 @@ class FeatureKinematics:
     rate: np.ndarray
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """3-vector cross product (np.cross costs ~20 µs per call in its generic form)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def feature_kinematics(cam: CameraModel, eye: FrameState, qd: np.ndarray, point_c: np.ndarray) -> FeatureKinematics:
     """P, Ṗq̇ and ξ̇ for a static point at ``point_c`` (coordinates in C [m]).
 
@@ -91,8 +96,8 @@ def feature_kinematics(cam: CameraModel, eye: FrameState, qd: np.ndarray, point_
     tw = Jc @ qd
     v, w = tw[:3], tw[3:]
     a, wd = Rt @ eye.jdot_qdot[:3], Rt @ eye.jdot_qdot[3:]
-    pd = -v - np.cross(w, p)
-    pdd = -a + np.cross(w, v) - np.cross(wd, p) - np.cross(w, pd)
+    pd = -v - _cross(w, p)
+    pdd = -a + _cross(w, v) - _cross(wd, p) - _cross(w, pd)
     z, zd, zdd = p[2], pd[2], pdd[2]
     xy, xyd, xydd = p[:2], pd[:2], pdd[:2]
     first = (xyd * z - xy * zd) / z**2

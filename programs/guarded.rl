@@ -1,0 +1,3 @@
+# A guarded move (like RAPID SearchL): ends on contact, detected by the sensorless force estimate
+# (programs/scenarios/contact.toml pushes back on the tool during the descent).
+MoveTo pose(0.40, 0.0, 0.15) with \until force>8N \speed<=0.1 \timeout=10s;

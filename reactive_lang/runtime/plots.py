@@ -1,0 +1,137 @@
+"""Figures of a run (matplotlib, PNG), after the paper's Figs. 5-10, plus force and margins."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def write_figures(session, summary: dict, out_dir: str | Path) -> list[Path]:
+    """Write every figure the run has data for; returns the files."""
+    plt = _plt()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    a = session.log.arrays()
+    t = a["t"]
+    files: list[Path] = []
+
+    def save(fig, name):
+        path = out / name
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        files.append(path)
+
+    # Fig. 5: QP execution time
+    qp = a["qp_time_us"][np.isfinite(a["qp_time_us"])]
+    if qp.size:
+        fig, ax = plt.subplots(figsize=(6, 3.6))
+        ax.hist(qp, bins=60, color="tab:blue")
+        ax.axvline(np.mean(qp), color="k", ls="--", label=f"mean {np.mean(qp):.0f} µs")
+        ax.axvline(np.max(qp), color="r", ls=":", label=f"max {np.max(qp):.0f} µs")
+        ax.set_xlabel("stage-1 QP solve time [µs]")
+        ax.set_ylabel("cycles")
+        ax.set_title(f"QP execution time ({summary['qp_size']['variables']} variables × "
+                     f"{summary['qp_size']['constraints']} constraints)")
+        ax.legend()
+        save(fig, "fig5_qp_time.png")
+
+    # Fig. 6/8: bird's-eye view of TCP (blue) and elbow (green) paths with the walls
+    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    ax.plot(a["tcp_pos"][:, 0], a["tcp_pos"][:, 1], "b-", label="TCP")
+    ax.plot(a["elbow_pos"][:, 0], a["elbow_pos"][:, 1], "g-", label="elbow")
+    f = np.linalg.norm(a["f_ext_true"][:, :3], axis=1)
+    pushed = f > 0
+    if np.any(pushed):
+        i = int(np.argmax(pushed))
+        ax.plot(*a["tcp_pos"][i, :2], "ko")
+        ax.annotate("① push", a["tcp_pos"][i, :2], textcoords="offset points", xytext=(6, 6))
+        j = len(pushed) - 1 - int(np.argmax(pushed[::-1]))
+        ax.plot(*a["tcp_pos"][j, :2], "ks")
+        ax.annotate("② release", a["tcp_pos"][j, :2], textcoords="offset points", xytext=(6, -12))
+    ax.plot(*a["tcp_pos"][-1, :2], "r*", ms=12, label="③ end")
+    for w in session._compiled_walls:
+        if w.axis == "y":
+            ax.axhline(w.value, color="r", lw=2, label=f"wall y {w.side} {w.value:g} m")
+        elif w.axis == "x":
+            ax.axvline(w.value, color="r", lw=2, label=f"wall x {w.side} {w.value:g} m")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title("bird's-eye view")
+    ax.legend(loc="best", fontsize=8)
+    save(fig, "fig6_birdseye.png")
+
+    # Fig. 7/9: the object in the image
+    W, H = session.cam.width, session.cam.height
+    fig, ax = plt.subplots(figsize=(6, 4.8))
+    ax.plot(a["features_true"][:, 0], a["features_true"][:, 1], "-", color="tab:orange", label="true projection")
+    ax.plot(a["features"][:, 0], a["features"][:, 1], ".", ms=2, color="tab:blue", label="measured (extrapolated)")
+    ax.add_patch(_rect(plt, 0, 0, W, H, "k", "image border"))
+    m = 5.0 + session.cam.focal * session.scenario.ball_radius / 0.4
+    ax.add_patch(_rect(plt, m, m, W - 2 * m, H - 2 * m, "r", "margin (at 0.4 m)", ls="--"))
+    ax.set_xlim(-60, W + 60)
+    ax.set_ylim(H + 60, -60)
+    ax.set_xlabel("e [px]")
+    ax.set_ylabel("f [px]")
+    ax.set_title("object position in the camera image")
+    ax.legend(loc="lower right", fontsize=8)
+    save(fig, "fig7_image.png")
+
+    # Fig. 10: 3-D TCP trajectory with the planned trajectories
+    fig = plt.figure(figsize=(6, 5))
+    ax = fig.add_subplot(projection="3d")
+    for _, pts in session.planned:
+        ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], "r-", lw=0.6, alpha=0.7)
+    ax.plot(a["tcp_pos"][:, 0], a["tcp_pos"][:, 1], a["tcp_pos"][:, 2], "k-", lw=2, label="TCP")
+    ax.plot([], [], "r-", label="planned (Ruckig) at sampled cycles")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.legend(fontsize=8)
+    save(fig, "fig10_trajectory3d.png")
+
+    # force: estimated vs true
+    fig, ax = plt.subplots(figsize=(7, 3.4))
+    for i, c in enumerate("xyz"):
+        ax.plot(t, a["f_ext_true"][:, i], "-", lw=1, label=f"true F{c}")
+        ax.plot(t, a["f_ext_est"][:, i], "--", lw=1, label=f"estimated F{c}")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("force at TCP [N]")
+    ax.legend(ncol=3, fontsize=7)
+    ax.set_title("external force: sensorless estimate vs truth")
+    save(fig, "force.png")
+
+    # margins over time
+    fig, ax1 = plt.subplots(figsize=(7, 3.4))
+    for w in session._compiled_walls:
+        i = "xyz".index(w.axis)
+        sgn = 1 if w.side == ">=" else -1
+        ax1.plot(t, 1e3 * sgn * (a["tcp_pos"][:, i] - w.value), "b-", label=f"TCP to wall {w.axis}")
+        ax1.plot(t, 1e3 * sgn * (a["elbow_pos"][:, i] - w.value), "g-", label=f"elbow to wall {w.axis}")
+    ax1.set_xlabel("t [s]")
+    ax1.set_ylabel("wall margin [mm]")
+    ax2 = ax1.twinx()
+    ax2.plot(t, a["image_margin_true_px"], color="tab:orange", label="image margin (true)")
+    ax2.axhline(0, color="tab:orange", ls=":")
+    ax2.set_ylabel("image margin [px]")
+    h1, l1 = ax1.get_legend_handles_labels()
+    h2, l2 = ax2.get_legend_handles_labels()
+    ax1.legend(h1 + h2, l1 + l2, fontsize=7, loc="best")
+    ax1.set_title("constraint margins")
+    save(fig, "margins.png")
+    return files
+
+
+def _rect(plt, x, y, w, h, color, label, ls="-"):
+    return plt.Rectangle((x, y), w, h, fill=False, ec=color, ls=ls, label=label)
