@@ -12,3 +12,13 @@ from reactive_lang.robot.model import RobotModel  # noqa: E402
 @pytest.fixture(scope="session")
 def robot() -> RobotModel:
     return RobotModel()
+
+
+def pytest_addoption(parser):
+    parser.addoption("--update-goldens", action="store_true",
+                     help="rewrite tests/golden files from the current behaviour (review the diff!)")
+
+
+@pytest.fixture
+def update_goldens(request) -> bool:
+    return request.config.getoption("--update-goldens")

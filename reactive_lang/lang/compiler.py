@@ -378,14 +378,17 @@ class _Compiler:
                                    "leave no room", later.span)
         if first_motion and self.start is not None:
             for w in walls:
+                bad = []
                 for frame in w.frames:
                     p = self.start.frames.get(frame)
                     if p is None:
                         continue
                     x = p["xyz".index(w.axis)]
                     if (w.side == ">=" and x < w.value) or (w.side == "<=" and x > w.value):
-                        self.error(f"the robot's start already violates this wall: {frame} {w.axis} = {x:.3f} m",
-                                   w.span, "move the wall or start the arm on the allowed side")
+                        bad.append(f"{frame} {w.axis} = {x:.3f} m")
+                if bad:
+                    self.error("the robot's start already violates this wall: " + ", ".join(bad), w.span,
+                               "move the wall or start the arm on the allowed side")
 
     # -------------------------------------------------------------- statements
     def text(self, span: ast.Span) -> str:

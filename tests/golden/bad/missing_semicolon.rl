@@ -1,0 +1,2 @@
+MoveTo object
+Wait 2s;

@@ -1,0 +1,1 @@
+MoveTo object with \speed<=5;

@@ -1,0 +1,3 @@
+MoveTo object with \visibilty;
+MoveTo pose(1, 2);
+Wait 3m;

@@ -1,0 +1,1 @@
+MoveTo object with \compliant-behaviour(K=3);

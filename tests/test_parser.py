@@ -1,0 +1,104 @@
+"""Parser: every construct round-trips; syntax errors are located, all reported, with hints."""
+
+import dataclasses
+
+import pytest
+
+from reactive_lang.lang import ast
+from reactive_lang.lang.errors import RlangError
+from reactive_lang.lang.parser import parse
+from reactive_lang.lang.printer import format_program
+
+PAPER = r"""MoveTo object with
+  \compliant-behaviour
+  \visibility
+  \y-wall>=-0.4;
+"""
+
+CONSTRUCTS = [
+    PAPER,
+    "moveto object;",  # keywords are case-insensitive
+    "MoveTo pose(0.4, 0.1, 0.3);",
+    "MoveTo pose(400mm, 10cm, 0.3m, 180deg, 0, 0.5rad);",
+    "MoveTo object + (0, 0, 100mm);",
+    "MoveTo object - (1cm, 0, 0) + (0, 2cm, 0);",
+    "MoveTo above object by 10cm;",
+    "let a = pose(0.4, 0, 0.3); MoveTo a;",
+    "MoveJ [0, -45deg, 0, -135deg, 0, 90deg, 45deg] with \\timeout=10s;",
+    "Wait 2s with \\compliant-behaviour(M=2, D=30);",
+    "Wait 250ms;",
+    "Stop;",
+    "always \\x-wall<=0.8 \\speed<=0.2;",
+    "MoveTo object with \\visibility(margin=10px, uncertainty=8px, rate_uncertainty=4px/s);",
+    "MoveTo object with \\y-wall(links=tcp)>=-0.4 \\until force>20N \\nominal \\accel<=1m/s^2;",
+    "# a comment\nMoveTo object; # trailing comment\n",
+]
+
+
+def strip_spans(node):
+    """The AST with every Span replaced by None (for structural comparison)."""
+    if isinstance(node, ast.Span):
+        return None
+    if dataclasses.is_dataclass(node):
+        return type(node).__name__, tuple(strip_spans(getattr(node, f.name)) for f in dataclasses.fields(node)
+                                          if f.name != "file")
+    if isinstance(node, tuple):
+        return tuple(strip_spans(x) for x in node)
+    return node
+
+
+@pytest.mark.parametrize("source", CONSTRUCTS)
+def test_round_trip(source):
+    program = parse(source, "t.rl")
+    again = parse(format_program(program), "t.rl")
+    assert strip_spans(again) == strip_spans(program)
+
+
+def test_paper_program_structure_and_spans():
+    program = parse(PAPER, "paper.rl")
+    (st,) = program.statements
+    assert isinstance(st, ast.MoveTo) and st.target.id == "object"
+    assert [m.name for m in st.modifiers] == ["compliant-behaviour", "visibility", "y-wall"]
+    wall = st.modifiers[2]
+    assert wall.condition.op == ">=" and wall.condition.value.value == -0.4
+    assert wall.span.line == 4 and wall.span.column == 3
+    assert st.span.file == "paper.rl" and st.span.line == 1
+
+
+def test_units_convert_to_si():
+    program = parse("MoveTo pose(400mm, 10cm, 0.3, 90deg, 0, 0); Wait 250ms;", "t.rl")
+    pose = program.statements[0].target
+    assert [round(a.value, 9) for a in pose.args[:4]] == [0.4, 0.1, 0.3, round(3.141592653589793 / 2, 9)]
+    assert pose.args[0].dimension == "length" and pose.args[2].dimension is None
+    assert program.statements[1].duration.value == pytest.approx(0.25)
+
+
+def render(source):
+    with pytest.raises(RlangError) as info:
+        parse(source, "bad.rl")
+    return info.value.render()
+
+
+def test_unknown_keyword_has_location_caret_and_hint():
+    text = render("MovTo object;")
+    assert text.splitlines()[0] == ("bad.rl:1:1: error: unexpected name 'MovTo': a statement starts with "
+                                   "MoveTo, MoveJ, Wait, Stop, let, always")
+    assert text.splitlines()[2] == "  ^~~~~"
+    assert "hint: did you mean MoveTo?" in text
+
+
+def test_every_statement_error_is_reported():
+    text = render("MoveTo object with /visibility;\nWait 1s;\nMoveTo pose(1, 2 with \\x;\nWait 2s;\n")
+    lines = [l for l in text.splitlines() if ": error:" in l]
+    assert [l.split(":")[1] for l in lines] == ["1", "3"]
+    assert "modifiers start with a backslash" in text
+
+
+def test_missing_semicolon_and_end_of_file():
+    assert "is a ';' missing at the end of the previous statement?" in render("MoveTo object\nWait 2s;")
+    assert "unexpected end of file" in render("MoveTo object")
+
+
+def test_unknown_unit():
+    text = render("MoveTo object with \\y-wall>=3kg;")
+    assert "bad.rl:1:29: error: unknown unit 'kg' in '3kg'" in text
