@@ -115,7 +115,8 @@ class Session:
         if self.options.camera:
             self.camera = CameraPipeline(lambda: self.world.render("eye", self.cam.width, self.cam.height),
                                          self.cam, self.scenario.ball_radius, self.scenario.camera_rate_hz,
-                                         self.scenario.camera_latency_s, self.scenario.pixel_noise_px, self.rng)
+                                         self.scenario.camera_latency_s, self.scenario.pixel_noise_px, self.rng,
+                                         self.scenario.extrapolation)
         self.observer = MomentumObserver(self.robot)
         self.log = RunLog()
         self.events: list[dict] = []
@@ -236,9 +237,9 @@ class Session:
                 continue
             if err[0] and float(np.linalg.norm(self._ws.qd)) < 0.05:
                 return "completed", ""
-            if err[1] < best - 1e-4:
-                best, best_t = err[1], self.t
-            elif self.t - best_t > STALL_S and not (adm is not None and np.linalg.norm(self._f_est) > 0):
+            if err[1] < best - 1e-4 or (adm is not None and np.linalg.norm(self._f_est) > 0):
+                best, best_t = err[1], self.t  # progress, or yielding to a push
+            elif self.t - best_t > STALL_S:
                 why = ", ".join(a for a in cmd.active if not a.startswith(("joint", "torque"))) or \
                     ", ".join(cmd.active[:3]) or "no progress"
                 return "blocked", f"target not reachable under the constraints: stopped {1e3 * err[1]:.1f} mm " \

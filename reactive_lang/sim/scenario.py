@@ -18,6 +18,7 @@ Example::
     rate_hz = 30.0
     latency_s = 0.033
     pixel_noise_px = 0.5
+    extrapolation = "linear"                             # or "kinematic" (see vision/camera.py)
     [[push]]
     start = 1.0          # s
     duration = 2.0       # s
@@ -76,6 +77,7 @@ class Scenario:
     camera_rate_hz: float = 30.0
     camera_latency_s: float = 0.033
     pixel_noise_px: float = 0.0
+    extrapolation: str = "linear"
     pushes: tuple[Push, ...] = ()
     occlusions: tuple[Occlusion, ...] = ()
     physics_dt: float = 0.001
@@ -131,7 +133,7 @@ _SCHEMA: dict[str, dict[str, Callable]] = {
               "friction_scale": _number(0.0, 10.0)},
     "ball": {"pos": _vector(3, -3.0, 3.0), "radius": _number(0.005, 0.5)},
     "camera": {"rate_hz": _number(1.0, 250.0), "latency_s": _number(0.0, 1.0),
-               "pixel_noise_px": _number(0.0, 50.0)},
+               "pixel_noise_px": _number(0.0, 50.0), "extrapolation": _choice("linear", "kinematic")},
     "sim": {"physics_dt": _number(1e-4, 0.01), "control_dt": _number(1e-3, 0.05),
             "max_time_s": _number(0.0, 3600.0, open_lo=True)},
     "push": {"start": _number(0.0), "duration": _number(0.0, open_lo=True),
@@ -199,6 +201,8 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
                       ("pixel_noise_px", "pixel_noise_px")):
         if key in cam:
             kw[attr] = float(cam[key])
+    if "extrapolation" in cam:
+        kw["extrapolation"] = cam["extrapolation"]
     for key in ("physics_dt", "control_dt", "max_time_s"):
         if key in sim:
             kw[key] = float(sim[key])

@@ -1,12 +1,16 @@
 """Eye-in-hand camera: MuJoCo renders ``eye``, OpenCV finds the orange ball in the pixels.
 
 Frames are taken at the scenario's rate (30 Hz) and their detections become available after its
-latency.  Between frames the features are extrapolated to the control rate with the robot's own
-motion: each detection is back-projected (centroid + depth from the apparent radius) through the
-camera pose *at capture time* into a world point, and every cycle that point is projected through
-the current camera pose.  For a static object this is the "simple extrapolation strategy" of
-Section 6.2 done with the kinematics the controller already has; the visibility constraint takes
-the feature rates as ξ̇ = P q̇.
+latency.  Between frames the features are extrapolated to the control rate, two ways:
+
+* ``linear`` (default, the paper's "simple extrapolation strategy", Section 6.2): constant feature
+  velocity from the last two detections, extrapolated from the capture time of the latest one
+  (so the latency is bridged too), over at most ``MAX_EXTRAPOLATION_S``;
+* ``kinematic``: each detection is back-projected (centroid + depth from the apparent size)
+  through the camera pose *at capture time* into a world point, which is projected through the
+  current camera pose every cycle — exact for a static object up to the detection error.
+
+The visibility constraint takes the feature rates as ξ̇ = P q̇ from the interaction matrix.
 No ground truth reaches the controller: only what the detector measured.
 """
 
@@ -26,6 +30,9 @@ from reactive_lang.vision.interaction import CameraModel, camera_rotation, proje
 ORANGE_LO = np.array([5, 120, 80], np.uint8)
 ORANGE_HI = np.array([25, 255, 255], np.uint8)
 MIN_AREA_PX = 4.0
+#: Linear extrapolation never reaches further than this past the latest frame [s].
+MAX_EXTRAPOLATION_S = 0.2
+EXTRAPOLATIONS = ("linear", "kinematic")
 #: The HSV threshold drops the antialiased rim of the blob; measured on MuJoCo's renders at
 #: 320×240 it is about half a pixel of radius, which biased distances by +3 % before correction.
 RIM_PX = 0.5
@@ -120,10 +127,15 @@ class CameraPipeline:
         rate_hz, latency_s: frame rate and detection latency.
         pixel_noise_px: std of Gaussian noise added to the centroid [px].
         rng: random generator (seeded by the scenario).
+        extrapolation: ``linear`` or ``kinematic`` (module docstring).
     """
 
     def __init__(self, render, cam: CameraModel, ball_radius: float, rate_hz: float, latency_s: float,
-                 pixel_noise_px: float, rng: np.random.Generator):
+                 pixel_noise_px: float, rng: np.random.Generator, extrapolation: str = "linear"):
+        if extrapolation not in EXTRAPOLATIONS:
+            raise ValueError(f"unknown extrapolation {extrapolation!r}; choose one of {EXTRAPOLATIONS}")
+        self.extrapolation = extrapolation
+        self._tracks: deque = deque(maxlen=2)  # (t_capture, center (2,), distance)
         self.render = render
         self.cam = cam
         self.ball_radius = ball_radius
@@ -170,6 +182,7 @@ class CameraPipeline:
             self._point_w = R @ p_c + o
             self._radius = det.radius
             self._visible = True
+            self._tracks.append((t_cap, det.center.copy(), d))
 
     def update(self, t: float, eye: FrameState, hidden: bool = False) -> Features | None:
         """Advance to time t: take a frame when due, deliver detections past their latency, and
@@ -182,13 +195,35 @@ class CameraPipeline:
         self._deliver(t)
         if self._point_w is None:
             return None
+        if self.extrapolation == "linear":
+            return self._linear(t)
         return self.features_of(self._point_w, eye, t)
 
-    def features_of(self, point_w: np.ndarray, eye: FrameState, t: float) -> Features:
-        xi, depth = project(self.cam, eye, point_w)
-        p_c = camera_rotation(eye).T @ (point_w - eye.pos)
-        radius = self.cam.focal * self.ball_radius / max(math.sqrt(max(depth**2 - self.ball_radius**2, 1e-12)), 1e-6)
+    def _linear(self, t: float) -> Features:
+        t1, c1, d1 = self._tracks[-1]
+        rate, drate = np.zeros(2), 0.0
+        if len(self._tracks) == 2:
+            t0, c0, d0 = self._tracks[0]
+            if t1 - t0 > 1e-6:
+                rate, drate = (c1 - c0) / (t1 - t0), (d1 - d0) / (t1 - t0)
+        h = min(t - t1, MAX_EXTRAPOLATION_S)
+        xi = c1 + rate * h
+        dist = max(d1 + drate * h, 1e-3)
+        ray = np.array([-(xi[0] - self.cam.center[0]) / self.cam.focal,
+                        -(xi[1] - self.cam.center[1]) / self.cam.focal, 1.0])
+        p_c = ray / np.linalg.norm(ray) * dist
+        return self._features(xi, p_c, t)
+
+    def _features(self, xi: np.ndarray, p_c: np.ndarray, t: float) -> Features:
+        depth = float(p_c[2])
+        radius = self.cam.focal * self.ball_radius / max(math.sqrt(max(float(p_c @ p_c) - self.ball_radius**2,
+                                                                        1e-12)), 1e-6)
         return Features(xi, depth, radius, p_c, self._visible, t - self._last_capture, True)
+
+    def features_of(self, point_w: np.ndarray, eye: FrameState, t: float) -> Features:
+        """Kinematic extrapolation: the world point projected through the current camera pose."""
+        xi, _ = project(self.cam, eye, point_w)
+        return self._features(xi, camera_rotation(eye).T @ (point_w - eye.pos), t)
 
     def locate(self) -> np.ndarray | None:
         """World position of the object from the latest delivered detection [m], or None."""
