@@ -22,3 +22,13 @@ def pytest_addoption(parser):
 @pytest.fixture
 def update_goldens(request) -> bool:
     return request.config.getoption("--update-goldens")
+
+
+def run_source(source: str, scenario=None, **options):
+    """Run a program headless; returns (session, result, summary)."""
+    from reactive_lang.runtime.session import RunOptions, Session
+
+    session = Session(scenario, RunOptions(**options))
+    program = session.load(source, "test.rl")
+    result = session.run_program(program)
+    return session, result, session.summary(result)

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import qpsolvers
+from scipy import sparse
 
 from reactive_lang.control.qp import QpError, QpProblem, QpSolution
 
@@ -16,8 +19,11 @@ def solve(problem: QpProblem) -> QpSolution:
     finite_hi, finite_lo = np.isfinite(problem.hi), np.isfinite(problem.lo)
     G = np.vstack([A[finite_hi], -A[finite_lo]])
     h = np.concatenate([problem.hi[finite_hi], -problem.lo[finite_lo]])
-    qp = qpsolvers.Problem(problem.H, problem.f, G, h, lb=problem.lb, ub=problem.ub)
-    sol = qpsolvers.solve_problem(qp, solver="clarabel")
+    qp = qpsolvers.Problem(sparse.csc_matrix(problem.H), problem.f, sparse.csc_matrix(G), h,
+                           lb=problem.lb, ub=problem.ub)
+    with warnings.catch_warnings():  # an infeasible status is reported through QpError instead
+        warnings.simplefilter("ignore")
+        sol = qpsolvers.solve_problem(qp, solver="clarabel")
     if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
         raise QpError("no solution found", problem, "clarabel", getattr(sol, "extras", None))
     u = np.asarray(sol.x)

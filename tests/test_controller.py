@@ -1,0 +1,130 @@
+"""The reactive controller closed on the MuJoCo plant (whose friction the model does not know)."""
+
+import numpy as np
+import pytest
+
+from conftest import run_source
+from reactive_lang.control.constraints.wall import Wall
+from reactive_lang.control.controller import Controller, Measurement, Status
+from reactive_lang.control.plan import CartesianTarget, Plan, cartesian_limits
+from reactive_lang.control.redundancy import null_space
+from reactive_lang.lang.compiler import R_DOWN
+from reactive_lang.sim.scenario import Scenario
+
+STARTS = [
+    (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785),
+    (0.4, -0.3, 0.2, -2.0, 0.1, 1.8, 0.9),
+    (-0.5, -0.6, 0.0, -2.2, 0.0, 1.6, 0.285),
+]
+
+
+@pytest.mark.parametrize("q0", STARTS)
+@pytest.mark.parametrize("mode", ["position", "torque"])
+def test_reaches_pose_and_tracks_the_plan(q0, mode):
+    sc = Scenario(q0=q0, axis_mode=mode, friction_scale=1.3)
+    session, result, summary = run_source("MoveTo pose(0.45, 0.15, 0.30, 180deg, 0, 20deg);", sc, camera=False)
+    assert result.status == "completed", result.reason
+    a = session.log.arrays()
+    end = session._ws.tcp_pos  # the state after the last cycle
+    assert np.linalg.norm(end - [0.45, 0.15, 0.30]) <= 1e-3
+    # unconstrained: the TCP follows the re-planned Ruckig reference (x_ref(k+1) vs x(k+1))
+    err = np.linalg.norm(a["tcp_pos"][1:] - a["tcp_ref"][:-1], axis=1)
+    assert np.max(err) <= 1e-3
+    assert summary["max_joint_limit_violation"] == 0.0
+
+
+def test_joint_position_velocity_and_torque_limits_are_never_exceeded(robot):
+    lim = robot.limits
+    # a fast joint move that ends 0.02 rad from joint 4's upper limit and joint 6's lower limit
+    goal = [0.0, 0.3, 0.0, lim.q_max[3] - 0.02, 0.0, lim.q_min[5] + 0.02, 0.0]
+    src = "MoveJ [" + ", ".join(f"{g:.4f}" for g in goal) + "];"
+    session, result, summary = run_source(src, Scenario(friction_scale=1.5), camera=False)
+    a = session.log.arrays()
+    assert np.all(a["q"] <= lim.q_max) and np.all(a["q"] >= lim.q_min)
+    assert np.all(np.abs(a["qd"]) <= lim.qd_max * (1 + 1e-9))
+    assert np.all(np.abs(a["tau_applied"]) <= lim.tau_max + 1e-9)
+    assert summary["max_joint_velocity_ratio"] > 0.3  # the move was not trivially slow
+
+
+def test_wall_blocks_straight_path_arm_slides_and_stops():
+    session, result, summary = run_source(
+        "MoveTo pose(0.45, -0.35, 0.30) with \\y-wall>=-0.15 \\timeout=8s;", camera=False)
+    a = session.log.arrays()
+    assert result.status == "failed" and result.statements[0].status == "blocked"
+    assert "not reachable" in result.reason
+    assert np.min(a["tcp_pos"][:, 1]) >= -0.15 and np.min(a["elbow_pos"][:, 1]) >= -0.15
+    end = a["tcp_pos"][-1]
+    # slid along the wall to the closest reachable point: x, z reached, y at the wall
+    assert abs(end[0] - 0.45) < 2e-3 and abs(end[2] - 0.30) < 2e-3 and -0.15 <= end[1] < -0.14
+    # no oscillation at the wall: over the last half second the wall coordinate stays within half a
+    # millimetre (no bouncing) and the TCP has stopped but for a slow creep of the free axes
+    # (Ruckig's time synchronisation stretches them to the blocked one)
+    last = a["tcp_pos"][-125:]
+    assert np.ptp(last[:, 1]) < 5e-4
+    assert np.linalg.norm(last[-1] - last[0]) / 0.5 < 5e-3
+
+
+def test_target_outside_the_workspace_is_refused_before_motion():
+    session, result, _ = run_source("MoveTo pose(1.5, 0, 0.3);", camera=False)
+    assert result.status == "failed" and "out of reach" in result.reason
+    assert session.log.rows == 0
+
+
+def test_singular_target_slows_gracefully():
+    """Straight up over the base: the arm stretches towards the elbow singularity."""
+    session, result, summary = run_source("MoveTo pose(0.0, 0.0, 1.25) with \\timeout=6s;", camera=False)
+    a = session.log.arrays()
+    assert result.status == "failed"  # cannot be reached exactly, reported, no exception
+    assert summary["max_joint_limit_violation"] == 0.0
+    assert np.all(np.isfinite(a["u"]))
+    assert np.max(np.abs(np.diff(a["qd"], axis=0))) / 0.004 <= 20.0 + 1e-6  # within acceleration capability
+
+
+def test_infeasible_constraints_give_a_safe_stop_not_an_exception(robot):
+    ctl = Controller(robot)
+    q0 = np.array(Scenario().q0)
+    snap = robot.snapshot(q0, np.zeros(7))
+    # two walls on the TCP that cannot both hold: y >= 0.1 and y <= -0.1 (bypassing the compiler)
+    walls = (Wall("tcp", "y", ">=", 0.1), Wall("tcp", "y", "<=", -0.1))
+    plan = Plan(CartesianTarget(snap.frame("tcp").pos, R_DOWN), cartesian_limits(), constraints=walls)
+    cmd = ctl.step(Measurement(snap, np.zeros(6)), plan)
+    assert cmd.status == Status.SAFE_STOP and "QP failed" in cmd.reason
+    assert np.all(np.abs(cmd.tau) <= robot.limits.tau_max)
+    np.testing.assert_allclose(cmd.u, 0.0, atol=1e-12)  # at rest, the safe stop holds
+
+
+def test_nan_measurement_gives_a_safe_stop(robot):
+    ctl = Controller(robot)
+    q = np.array(Scenario().q0)
+    snap = robot.snapshot(q, np.zeros(7))
+    bad = robot.snapshot(q, np.array([np.nan] + [0.0] * 6))
+    plan = Plan(CartesianTarget(snap.frame("tcp").pos, R_DOWN), cartesian_limits())
+    cmd = ctl.step(Measurement(bad, np.zeros(6)), plan)
+    assert cmd.status == Status.INVALID_INPUT
+    assert np.all(np.isfinite(cmd.q_next)) and np.all(np.isfinite(cmd.tau))
+
+
+def test_stage2_preserves_task_acceleration_and_lowers_joint_velocity(robot):
+    ctl = Controller(robot)
+    rng = np.random.default_rng(0)
+    q = np.array(Scenario().q0) + rng.normal(0, 0.1, 7)
+    qd = rng.normal(0, 0.4, 7)
+    snap = robot.snapshot(q, qd)
+    f = snap.frame("tcp")
+    plan = Plan(CartesianTarget(f.pos + [0.1, 0.1, -0.1], R_DOWN), cartesian_limits())
+    cmd = ctl.step(Measurement(snap, np.zeros(6)), plan)
+    # stage 1 alone: re-solve and compare
+    from reactive_lang.control.constraints import RowContext
+    from reactive_lang.control.controller import cartesian_task
+    from reactive_lang.control.qp import assemble
+
+    task = cartesian_task(snap, plan.target.pos, plan.target.rot)
+    ctx = RowContext(snap, 0.004)
+    vel, acc = ctl._task_limit_rows(plan)
+    prob = assemble(*ctl._cost(task, cmd.ref_pos, cmd.ref_vel), ctl.joint_box.rows(ctx),
+                    [ctl.torque.rows(ctx), vel.rows(ctx), acc.rows(ctx)])
+    u0 = ctl._primary(prob).u
+    np.testing.assert_allclose(f.jac @ cmd.u, f.jac @ u0, atol=1e-9)
+    assert prob.violation(cmd.u) <= 1e-9
+    assert np.linalg.norm(qd + 0.004 * cmd.u) < np.linalg.norm(qd + 0.004 * u0)
+    assert null_space(f.jac).shape == (7, 1)
