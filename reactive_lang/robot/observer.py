@@ -19,7 +19,8 @@ import pinocchio as pin
 
 from reactive_lang.robot.model import RobotModel
 
-#: Force dead-band [N]: |F| below it reads as 0, above it the estimate is shrunk by it.
+#: Force dead-band [N]: |F| below it reads as 0; between it and twice it the estimate is blended in
+#: linearly, above that it passes unbiased.
 DEAD_BAND_N = 4.0
 
 
@@ -67,10 +68,9 @@ class MomentumObserver:
 
     def wrench(self, jac: np.ndarray) -> np.ndarray:
         """TCP force [N] (3,) from the residual: F = (J Jᵀ + λI)⁻¹ J r (linear part only),
-        with the dead-band applied."""
+        with the dead-band applied (zero below it, unbiased above twice it, continuous between)."""
         J = jac[:3]
         F = np.linalg.solve(J @ J.T + self.damping * np.eye(3), J @ self.residual)
         norm = float(np.linalg.norm(F))
-        if norm <= self.dead_band:
-            return np.zeros(3)
-        return F * (1.0 - self.dead_band / norm)
+        weight = min(max((norm - self.dead_band) / self.dead_band, 0.0), 1.0) if self.dead_band > 0 else 1.0
+        return F * weight

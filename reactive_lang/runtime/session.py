@@ -354,9 +354,12 @@ class Session:
                 self._occluded_event = hidden
                 self.event("occlusion", "object hidden" if hidden else "object visible again")
             self._features = self.camera.update(ws.t, eye, hidden)
-        # sensorless force estimate from the applied motor torques
-        self.observer.update(ws.q, ws.qd, ws.tau_applied, snap.mass, snap.friction, T)
-        self._f_est = self.observer.wrench(snap.frame("tcp").jac)
+        # sensorless force estimate from the measured state and the applied motor torques (from the
+        # first period with a command: before it no torque was applied)
+        if self._last_cmd is not None:
+            m = self.robot.snapshot(ws.q, ws.qd, frames=("tcp",)) if self.scenario.axis_mode == "position" else snap
+            self.observer.update(ws.q, ws.qd, ws.tau_applied, m.mass, m.friction, T)
+            self._f_est = self.observer.wrench(m.frame("tcp").jac)
         admittance = None
         if adm is not None:
             plan_vel = adm.plan_vel.copy()

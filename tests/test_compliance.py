@@ -1,0 +1,61 @@
+"""Sensorless force estimation and the admittance filter (Section 4.2)."""
+
+import numpy as np
+import pytest
+
+from conftest import run_source
+from reactive_lang.sim.scenario import Push, Scenario, load_scenario
+from reactive_lang.robot.observer import DEAD_BAND_N
+
+
+TORQUE_MODE_LIMITATION = pytest.mark.xfail(
+    strict=True,
+    reason="torque mode (Fig. 2a) has no stiffness against a push but the re-planned reference: a "
+           "20 N push drives the wrist past 6 rad/s and the friction model's error reaches 2.7 N "
+           "within 0.3 s (open in the compliance issue)")
+
+
+@pytest.mark.parametrize("mode", ["position", pytest.param("torque", marks=TORQUE_MODE_LIMITATION)])
+def test_steady_push_is_estimated_within_10_percent(mode):
+    push = Push(start=0.2, duration=2.0, force=(0.0, -20.0, 0.0))
+    sc = Scenario(axis_mode=mode, pushes=(push,), friction_scale=1.3)
+    session, result, _ = run_source("Wait 0.6s;", sc, camera=False)
+    a = session.log.arrays()
+    # from 0.2 s after the push began, for 0.1 s (in torque mode nothing holds the arm against a push
+    # but the re-planned reference: it then speeds up and the friction model error grows)
+    k, e = np.searchsorted(a["t"], [0.4, 0.5])
+    est, true = a["f_ext_est"][k:e, :3], a["f_ext_true"][k:e, :3]
+    err = np.linalg.norm(est - true, axis=1)
+    assert np.all(err <= np.maximum(0.1 * np.linalg.norm(true, axis=1), 2.0)), err.max()
+
+
+def test_no_push_stays_under_the_dead_band_while_moving_fast():
+    sc = Scenario(friction_scale=1.3)
+    session, result, summary = run_source("MoveTo pose(0.45, -0.2, 0.25) with \\speed<=1.0;", sc, camera=False)
+    assert result.status == "completed"
+    a = session.log.arrays()
+    assert np.max(np.abs(a["qd"])) > 1.0  # fast
+    assert np.all(a["f_ext_est"] == 0.0)
+
+
+def test_push_towards_a_wall_yields_up_to_it_never_through_no_windup():
+    sc = load_scenario("programs/scenarios/push_side.toml")
+    session, result, summary = run_source("Wait 3s with \\compliant-behaviour \\y-wall>=-0.08;", sc, camera=False)
+    a = session.log.arrays()
+    assert result.status == "completed"
+    assert np.min(a["tcp_pos"][:, 1]) < -0.07  # yielded towards the wall ...
+    assert np.min(a["tcp_pos"][:, 1]) >= -0.08  # ... and never through it
+    assert np.min(a["elbow_pos"][:, 1]) >= -0.08
+    speed = np.linalg.norm(np.diff(a["tcp_pos"], axis=0), axis=1) / 0.004
+    assert np.max(speed) <= 1.0 + 1e-6  # no wind-up jump after release: within the task bound
+
+
+def test_compliant_move_yields_in_the_push_direction():
+    push = Push(start=0.3, duration=0.6, force=(0.0, 25.0, 0.0))
+    sc = Scenario(pushes=(push,))
+    stiff, _, _ = run_source("Wait 1.2s;", sc, camera=False)
+    soft, _, _ = run_source("Wait 1.2s with \\compliant-behaviour;", sc, camera=False)
+    k = np.searchsorted(soft.log.column("t"), 0.9)
+    dy_soft = soft.log.column("tcp_pos")[k, 1] - soft.log.column("tcp_pos")[0, 1]
+    dy_stiff = stiff.log.column("tcp_pos")[k, 1] - stiff.log.column("tcp_pos")[0, 1]
+    assert dy_soft > 0.05 and abs(dy_stiff) < 2e-3
