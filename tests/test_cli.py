@@ -1,0 +1,84 @@
+"""The `rlang` entry point: exit codes, JSON AST, summary and log written also on failure."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+from reactive_lang.cli.main import main
+from reactive_lang.runtime.log import SCHEMA
+
+SUMMARY_KEYS = {"status", "reason", "sim_time_s", "cycles", "statements", "cycle_time_us", "qp_time_us",
+                "qp_size", "min_wall_margin_m", "min_image_margin_px", "max_joint_limit_violation",
+                "max_torque_ratio", "events"}
+LOG_KEYS = {"t", "q", "qd", "u", "tau", "tcp_pos", "elbow_pos", "tcp_ref", "features", "features_true",
+            "f_ext_est", "f_ext_true", "qp_time_us", "cycle_time_us", "status", "ball_pos", "image_size"}
+
+
+def test_version_and_help():
+    out = subprocess.run([sys.executable, "-m", "reactive_lang.cli.main", "--version"], capture_output=True,
+                         text=True)
+    assert out.returncode == 0 and out.stdout.startswith("rlang ")
+    assert main([]) == 2
+
+
+def test_run_completed_writes_contract_files(tmp_path):
+    prog = tmp_path / "p.rl"
+    prog.write_text("MoveTo pose(0.40, 0.05, 0.35);\n")
+    log, summ = tmp_path / "log.npz", tmp_path / "s.json"
+    assert main(["run", str(prog), "--log", str(log), "--summary", str(summ), "--quiet", "--no-camera"]) == 0
+    s = json.loads(summ.read_text())
+    assert SUMMARY_KEYS <= set(s) and s["status"] == "completed"
+    assert s["qp_size"]["variables"] == 7 and s["statements"][0]["status"] == "completed"
+    data = np.load(log)
+    assert LOG_KEYS <= set(data.files) and set(SCHEMA) <= set(data.files)
+    k = s["cycles"]
+    assert data["q"].shape == (k, 7) and data["f_ext_true"].shape == (k, 6) and data["features"].shape == (k, 2)
+    assert list(data["image_size"]) == [320, 240]
+
+
+def test_run_failure_exits_1_and_still_writes_log_and_summary(tmp_path):
+    prog = tmp_path / "far.rl"
+    prog.write_text("MoveTo pose(0.45, -0.35, 0.30) with \\y-wall>=-0.15 \\timeout=3s;\n")
+    log, summ = tmp_path / "log.npz", tmp_path / "s.json"
+    assert main(["run", str(prog), "--log", str(log), "--summary", str(summ), "--quiet", "--no-camera"]) == 1
+    s = json.loads(summ.read_text())
+    assert s["status"] == "failed" and s["reason"].startswith("line 1: MoveTo:")
+    assert np.load(log)["t"].shape[0] == s["cycles"] > 0
+    assert not list(tmp_path.glob(".*tmp"))  # atomic writes leave no temporary files
+
+
+def test_usage_parse_and_scenario_errors_exit_2(tmp_path, capsys):
+    bad = tmp_path / "bad.rl"
+    bad.write_text("MoveTo object with \\visibilty;\n")
+    assert main(["run", str(bad), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "did you mean \\visibility?" in err and "Traceback" not in err
+    assert main(["run", str(tmp_path / "missing.rl"), "--quiet"]) == 2
+    assert "cannot read program" in capsys.readouterr().err
+    sc = tmp_path / "s.toml"
+    sc.write_text("[ball]\nradius = -1\n")
+    good = tmp_path / "good.rl"
+    good.write_text("Stop;\n")
+    assert main(["run", str(good), "--scenario", str(sc), "--quiet"]) == 2
+    assert "'radius' = -1 is invalid" in capsys.readouterr().err
+    assert main(["run", str(good), "--solver", "nope", "--quiet"]) == 2
+
+
+def test_ast_prints_json(tmp_path, capsys):
+    prog = tmp_path / "p.rl"
+    prog.write_text("MoveTo object with \\y-wall>=-0.4;\n")
+    assert main(["ast", str(prog)]) == 0
+    tree = json.loads(capsys.readouterr().out)
+    st = tree["statements"][0]
+    assert tree["node"] == "Program" and st["node"] == "MoveTo"
+    assert st["modifiers"][0]["condition"]["value"]["value"] == -0.4
+    assert st["span"]["line"] == 1
+
+
+def test_check_reports_ok(tmp_path, capsys):
+    prog = tmp_path / "p.rl"
+    prog.write_text("let a = pose(0.4, 0, 0.3);\nMoveTo a;\nStop;\n")
+    assert main(["check", str(prog)]) == 0
+    assert "ok, 2 statement(s)" in capsys.readouterr().out

@@ -1,0 +1,59 @@
+"""The paper's two experiments (Section 6.2), headless, outcomes asserted from the logs."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from reactive_lang.runtime.session import RunOptions, Session
+from reactive_lang.sim.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+PROGRAM = (ROOT / "programs" / "paper_grasp.rl").read_text()
+SCENARIO = ROOT / "programs" / "scenarios" / "paper_push.toml"
+WALL_Y = -0.4
+
+
+def run(nominal: bool):
+    session = Session(load_scenario(SCENARIO), RunOptions(nominal=nominal))
+    result = session.run_program(session.load(PROGRAM, "paper_grasp.rl"))
+    return session, result, session.log.arrays()
+
+
+@pytest.fixture(scope="module")
+def experiments():
+    return {"nominal": run(True), "robust": run(False)}
+
+
+def test_program_is_the_papers_verbatim():
+    body = [l for l in PROGRAM.splitlines() if l and not l.startswith("#")]
+    assert body == ["MoveTo object with", "  \\compliant-behaviour", "  \\visibility", "  \\y-wall>=-0.4;"]
+
+
+def test_experiment_1_nominal_loses_visibility_walls_hold(experiments):
+    session, result, a = experiments["nominal"]
+    assert result.status == "failed" and result.reason.endswith("visibility lost")
+    active = a["visibility_active"] == 1
+    assert np.min(a["image_margin_true_px"][active]) < 0  # the true projection left the image
+    assert np.min(a["tcp_pos"][:, 1]) >= WALL_Y and np.min(a["elbow_pos"][:, 1]) >= WALL_Y
+
+
+def test_experiment_2_robust_keeps_the_ball_in_view_and_reaches_the_target(experiments):
+    session, result, a = experiments["robust"]
+    assert result.status == "completed", result.reason
+    active = a["visibility_active"] == 1
+    assert np.all(a["image_margin_true_px"][active] > 0)  # the whole ball in view all along
+    assert np.min(a["tcp_pos"][:, 1]) >= WALL_Y and np.min(a["elbow_pos"][:, 1]) >= WALL_Y
+    assert np.min(a["tcp_pos"][:, 1]) < WALL_Y + 0.02  # the push did bring the TCP to the wall
+
+
+def test_after_the_push_the_arm_goes_straight_to_the_target(experiments):
+    session, result, a = experiments["robust"]
+    pushed = np.linalg.norm(a["f_ext_true"][:, :3], axis=1) > 0
+    release = len(pushed) - 1 - int(np.argmax(pushed[::-1]))  # ② the last pushed cycle
+    p2, p3 = a["tcp_pos"][release], session._ws.tcp_pos
+    path = a["tcp_pos"][release:]
+    d = p3 - p2
+    t = np.clip((path - p2) @ d / (d @ d), 0.0, 1.0)
+    deviation = np.linalg.norm(path - (p2 + t[:, None] * d), axis=1)
+    assert np.max(deviation) < 0.05  # no detour back to where the push began (①)

@@ -1,0 +1,102 @@
+"""Eye-in-hand vision: projection model against rendered images, interaction matrix, visibility."""
+
+import numpy as np
+import pytest
+
+from conftest import run_source
+from reactive_lang.sim.scenario import Occlusion, Scenario
+from reactive_lang.sim.world import World
+from reactive_lang.vision.camera import CameraPipeline, Detection, detect_ball
+from reactive_lang.vision.interaction import CameraModel, camera_rotation, feature_kinematics, project
+
+CAM = CameraModel()
+BALL = np.array([0.45, 0.05, 0.05])
+
+
+def random_states(robot, n, seed):
+    rng = np.random.default_rng(seed)
+    base = np.array([0, -0.785, 0, -2.356, 0, 1.571, 0.785])
+    for _ in range(n):
+        yield base + rng.normal(0, 0.12, 7), rng.normal(0, 0.5, 7)
+
+
+def test_interaction_matrix_and_P_against_finite_differences(robot):
+    h = 1e-6
+    for q, qd in random_states(robot, 10, 0):
+        eye = robot.snapshot(q, qd).frame("eye")
+        p_c = camera_rotation(eye).T @ (BALL - eye.pos)
+        fk = feature_kinematics(CAM, eye, qd, p_c)
+        f = lambda qq: project(CAM, robot.snapshot(qq, qd).frame("eye"), BALL)[0]
+        P_fd = np.array([(f(q + h * e) - f(q - h * e)) / (2 * h) for e in np.eye(7)]).T
+        np.testing.assert_allclose(fk.P, P_fd, atol=1e-5 * max(1.0, np.abs(P_fd).max()))
+        np.testing.assert_allclose(fk.rate, P_fd @ qd, atol=1e-4)
+        # Ṗq̇: second derivative of the projection along q(t) = q + t q̇
+        h2 = 1e-4
+        acc = (f(q + h2 * qd) - 2 * f(q) + f(q - h2 * qd)) / h2**2
+        np.testing.assert_allclose(fk.pdot_qdot, acc, rtol=1e-4, atol=1e-2)
+
+
+def test_projection_matches_the_opencv_centroid_on_rendered_images(robot):
+    errors = []
+    for i, (q, _) in enumerate(random_states(robot, 25, 1)):
+        world = World(Scenario(q0=tuple(q), ball_pos=tuple(BALL)))
+        det = detect_ball(world.render("eye", CAM.width, CAM.height))
+        xi, depth = project(CAM, robot.snapshot(q, np.zeros(7)).frame("eye"), BALL)
+        if det is None or det.touches_border or depth <= 0:
+            continue
+        errors.append(np.linalg.norm(det.center - xi))
+    assert len(errors) >= 15
+    assert np.median(errors) <= 1.5
+
+
+def test_object_is_located_from_one_picture(robot):
+    q = np.array([0, -0.785, 0, -2.356, 0, 1.571, 0.785])
+    world = World(Scenario(ball_pos=tuple(BALL)))
+    pipe = CameraPipeline(lambda: world.render("eye"), CAM, 0.03, 30, 0.0, 0.0, np.random.default_rng(0))
+    est = pipe.snapshot_now(0.0, robot.snapshot(q, np.zeros(7)).frame("eye"))
+    assert np.linalg.norm(est - BALL) < 0.015
+
+
+def test_visibility_keeps_the_ball_in_the_image():
+    """Moving 35 cm sideways would carry the ball out of the image: with \\visibility it stays."""
+    move = "MoveTo pose(0.30, -0.35, 0.45) with \\timeout=5s"
+    free, free_res, _ = run_source(move + ";")
+    kept, kept_res, kept_sum = run_source(move + " \\visibility;")
+    assert free_res.status == "completed"
+    free_margin = free.log.column("image_margin_true_px")
+    assert np.min(free_margin) < 0  # without the constraint the ball leaves the image
+    margin = kept.log.column("image_margin_true_px")
+    assert np.all(margin > 0)  # with it, the whole ball stays in view all along ...
+    assert kept_res.statements[0].status == "blocked"  # ... at the price of the target
+    det = kept.log.column("features")
+    assert np.all(np.isfinite(det[-50:]))
+
+
+def test_occlusion_ends_the_run_with_visibility_lost():
+    sc = Scenario(occlusions=(Occlusion(start=0.3, duration=1.0),))
+    session, result, summary = run_source("MoveTo pose(0.40, 0.05, 0.35) with \\visibility \\speed<=0.1;", sc)
+    assert result.status == "failed" and result.reason.endswith("visibility lost")
+    kinds = [e["kind"] for e in summary["events"]]
+    assert "occlusion" in kinds
+    assert 0.3 + 0.1 <= session.t <= 0.3 + 0.1 + 0.2  # lost for longer than 0.1 s, then failed
+
+
+def test_dropped_and_corrupt_frames_are_logged_not_fatal(robot):
+    world = World(Scenario(ball_pos=tuple(BALL)))
+    frames = iter([world.render("eye"), np.zeros((0, 0, 3), np.uint8), None, world.render("eye")])
+    pipe = CameraPipeline(lambda: next(frames), CAM, 0.03, 250, 0.0, 0.0, np.random.default_rng(0))
+    eye = robot.snapshot(np.array(world.scenario.q0), np.zeros(7)).frame("eye")
+    outs = [pipe.update(k * 0.004, eye) for k in range(4)]
+    assert outs[0] is not None and outs[0].fully_visible
+    assert outs[1] is not None and not outs[1].fully_visible  # the last estimate is extrapolated
+    assert pipe.dropped == 2 and [e[1] for e in pipe.events] == ["frame_dropped", "frame_dropped"]
+    assert outs[3].fully_visible
+
+
+def test_detector_rejects_images_without_the_ball():
+    assert detect_ball(np.full((240, 320, 3), 128, np.uint8)) is None
+    assert detect_ball(np.zeros((0, 0, 3), np.uint8)) is None
+    img = np.full((240, 320, 3), 128, np.uint8)
+    img[100:120, 0:15] = (255, 110, 0)  # an orange blob cut by the left border
+    det = detect_ball(img)
+    assert isinstance(det, Detection) and det.touches_border
