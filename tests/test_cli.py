@@ -82,3 +82,12 @@ def test_check_reports_ok(tmp_path, capsys):
     prog.write_text("let a = pose(0.4, 0, 0.3);\nMoveTo a;\nStop;\n")
     assert main(["check", str(prog)]) == 0
     assert "ok, 2 statement(s)" in capsys.readouterr().out
+
+
+def test_bench_json_has_every_stage(capsys):
+    assert main(["bench", "--cycles", "200", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for stage in ("snapshot", "otg", "rows", "qp1", "qp2", "total"):
+        assert set(out[stage]) == {"median_us", "p99_us", "max_us"} and out[stage]["median_us"] > 0
+    assert out["qp_size"]["variables"] == 7 and out["qp_size"]["constraints"] > 20
+    assert out["peer_mink"] is None or out["peer_mink"]["median_us"] > 0

@@ -51,6 +51,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     astp = sub.add_parser("ast", help="print the program's AST as JSON")
     astp.add_argument("program")
+
+    bench = sub.add_parser("bench", help="per-cycle timing breakdown (and mink's IK step as the peer)")
+    bench.add_argument("program", nargs="?", help="program to time (default: a move with walls)")
+    bench.add_argument("--cycles", type=int, default=5000, help="timed control cycles (default 5000)")
+    bench.add_argument("--solver", default="daqp", help="QP backend")
+    bench.add_argument("--json", action="store_true", help="print one JSON object")
     return ap
 
 
@@ -221,13 +227,55 @@ def _hook_progress(hooks, bar, task, program=None):
     return progress
 
 
+def cmd_bench(args) -> int:
+    from reactive_lang.lang.errors import RlangError
+    from reactive_lang.runtime.bench import STAGES, run_bench
+
+    source = None
+    if args.program:
+        try:
+            source = Path(args.program).read_text()
+        except OSError as exc:
+            print(f"rlang bench: error: cannot read {args.program}: {exc.strerror}", file=sys.stderr)
+            return EXIT_USAGE
+    if args.cycles < 100:
+        print("rlang bench: error: --cycles must be at least 100", file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        result = run_bench(args.cycles, source, args.solver)
+    except RlangError as exc:
+        print(exc.render(), file=sys.stderr)
+        return EXIT_USAGE
+    if args.json:
+        json.dump(result, sys.stdout, indent=2)
+        print()
+        return EXIT_OK
+    from rich.table import Table
+
+    from reactive_lang.cli.render import console
+
+    t = Table(title=f"controller cycle, {result['cycles']} cycles, QP {result['qp_size']['variables']}×"
+                    f"{result['qp_size']['constraints']}")
+    for col in ("stage", "median µs", "p99 µs", "max µs"):
+        t.add_column(col, justify="right" if col != "stage" else "left")
+    for k in STAGES:
+        r = result[k]
+        t.add_row(k, f"{r['median_us']:.1f}", f"{r['p99_us']:.1f}", f"{r['max_us']:.1f}")
+    if result["peer_mink"]:
+        p = result["peer_mink"]
+        t.add_row("mink solve_ik (peer)", f"{p['median_us']:.1f}", f"{p['p99_us']:.1f}", "")
+        t.caption = f"total / mink median ratio: {result['ratio_total_to_mink']:.2f}"
+    console().print(t)
+    return EXIT_OK
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
     if args.command is None:
         ap.print_help()
         return EXIT_USAGE
-    handler = {"run": cmd_run, "check": cmd_check, "ast": cmd_ast}[args.command]
+    handler = {"run": cmd_run, "check": cmd_check, "ast": cmd_ast, "bench": cmd_bench}[args.command]
     return handler(args)
 
 

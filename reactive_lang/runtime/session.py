@@ -104,6 +104,8 @@ class Session:
         self.controller = Controller(self.robot, self.config)
         self.cam = CameraModel()
         self._interrupt = False
+        #: called after every cycle with (session, command, timings_us); used by ``rlang bench``
+        self.cycle_hooks: list[Callable[["Session", Command, dict], None]] = []
         self.reset()
 
     # ------------------------------------------------------------------ lifecycle
@@ -346,7 +348,9 @@ class Session:
         ws = self._ws
         T = self.config.period
         q, qd = self._control_state(ws)
+        s0 = time.perf_counter()
         snap = self.robot.snapshot(q, qd)
+        snapshot_us = (time.perf_counter() - s0) * 1e6
         eye = snap.frame("eye")
         if self.camera is not None:
             hidden = self._occluded(ws.t)
@@ -389,6 +393,8 @@ class Session:
                         qp_time_us=cmd.timings_us["qp1"], cycle_time_us=cycle_us, status=int(cmd.status),
                         ball_pos=ws.ball_pos, statement=self._statement_index,
                         image_margin_true_px=true_margin, visibility_active=int("image" in cmd.margins))
+        for hook in self.cycle_hooks:
+            hook(self, cmd, {"snapshot": snapshot_us, **cmd.timings_us})
         self._qc, self._qdc = cmd.q_next, cmd.qd_next
         try:
             self._ws = self.world.step(cmd.q_next, cmd.qd_next, cmd.u, cmd.tau)

@@ -1,0 +1,98 @@
+"""``rlang bench``: per-cycle timing of the controller, with mink's IK step as the peer.
+
+A representative move (two poses in turn, TCP and elbow walls active, camera off so that only the
+controller is timed) runs in the simulated world until ``cycles`` control cycles are collected.
+Each cycle records the snapshot, trajectory generation, rows, stage-1 and stage-2 times and their
+total; in the same run, at every cycle, one step of mink's ``solve_ik`` (a FrameTask on the TCP and
+a PostureTask, ConfigurationLimit and VelocityLimit, daqp) is timed on the same MJCF at the arm's
+current configuration, so both figures share the machine's state.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from reactive_lang.paths import ARM_XML
+from reactive_lang.runtime.session import RunOptions, Session
+
+STAGES = ("snapshot", "otg", "rows", "qp1", "qp2", "total")
+
+DEFAULT_PROGRAM = r"""
+always \y-wall>=-0.25 \z-wall>=0.15;
+MoveTo pose(0.45, -0.20, 0.30);
+MoveTo pose(0.35, 0.25, 0.45);
+"""
+
+
+class _MinkPeer:
+    def __init__(self) -> None:
+        import mink
+        import mujoco
+
+        self.mink = mink
+        self.model = mujoco.MjModel.from_xml_path(str(ARM_XML))
+        self.config = mink.Configuration(self.model)
+        self.task = mink.FrameTask("tcp", "site", position_cost=1.0, orientation_cost=1.0)
+        self.posture = mink.PostureTask(self.model, cost=1e-2)
+        qd_max = {f"joint{i + 1}": v for i, v in enumerate([2.175] * 4 + [2.61] * 3)}
+        self.limits = [mink.ConfigurationLimit(self.model), mink.VelocityLimit(self.model, qd_max)]
+        self.config.update(self.model.qpos0.copy())
+        self.posture.set_target_from_configuration(self.config)
+        target = self.config.get_transform_frame_to_world("tcp", "site")
+        self.task.set_target(target)
+
+    def step_us(self, q: np.ndarray) -> float:
+        self.config.update(q)
+        t0 = time.perf_counter()
+        self.mink.solve_ik(self.config, [self.task, self.posture], 0.004, solver="daqp", damping=1e-3,
+                           limits=self.limits)
+        return (time.perf_counter() - t0) * 1e6
+
+
+def run_bench(cycles: int = 5000, program: str | None = None, solver: str = "daqp") -> dict:
+    """Collect ``cycles`` timed cycles; returns the ``bench --json`` document (DESIGN.md)."""
+    session = Session(None, RunOptions(camera=False, solver=solver))
+    compiled = session.load(program or DEFAULT_PROGRAM, "<bench>")
+    times = {k: [] for k in STAGES}
+    peer_times: list[float] = []
+    try:
+        peer = _MinkPeer()
+    except ImportError:
+        peer = None
+    sizes = []
+
+    def hook(s, cmd, timings):
+        for k in STAGES:
+            times[k].append(timings[k] + (timings["snapshot"] if k == "total" else 0.0))
+        sizes.append(cmd.qp_size)
+        if peer is not None:
+            q = s._qc
+            if np.all(np.isfinite(q)):
+                peer_times.append(peer.step_us(q))
+
+    session.cycle_hooks.append(hook)
+    while len(times["total"]) < cycles:
+        if session.t > 60.0:
+            session.reset()
+        for st in compiled.statements:
+            session.execute(st)
+            if len(times["total"]) >= cycles:
+                break
+
+    def stat(v):
+        a = np.asarray(v[:cycles], float)
+        return {"median_us": float(np.median(a)), "p99_us": float(np.percentile(a, 99)), "max_us": float(np.max(a))}
+
+    out = {k: stat(times[k]) for k in STAGES}
+    n, m = max(sizes, key=lambda s: s[1])
+    out["qp_size"] = {"variables": n, "constraints": m}
+    out["cycles"] = cycles
+    if peer_times:
+        a = np.asarray(peer_times[:cycles])
+        out["peer_mink"] = {"median_us": float(np.median(a)), "p99_us": float(np.percentile(a, 99))}
+        out["ratio_total_to_mink"] = out["total"]["median_us"] / out["peer_mink"]["median_us"]
+    else:
+        out["peer_mink"] = None
+    return out
