@@ -378,7 +378,8 @@ class Session:
         cycle_us = (time.perf_counter() - c0) * 1e6
         self._task_acc = cmd.task_acc
         self._last_cmd = cmd
-        self._qp_size = cmd.qp_size
+        if cmd.qp_size[1] > self._qp_size[1]:
+            self._qp_size = cmd.qp_size  # the largest stage-1 problem of the run
         true_xi, depth = project(self.cam, eye, ws.ball_pos)
         size = np.array([self.cam.width, self.cam.height], float)
         true_radius = self.cam.focal * self.scenario.ball_radius / max(depth, 1e-6)
