@@ -52,6 +52,10 @@ def build_parser() -> argparse.ArgumentParser:
     astp = sub.add_parser("ast", help="print the program's AST as JSON")
     astp.add_argument("program")
 
+    repl = sub.add_parser("repl", help="interactive session on a live simulated arm")
+    repl.add_argument("--scenario", help="scenario TOML (default: built-in)")
+    repl.add_argument("--no-camera", action="store_true", help="no rendering or vision")
+
     bench = sub.add_parser("bench", help="per-cycle timing breakdown (and mink's IK step as the peer)")
     bench.add_argument("program", nargs="?", help="program to time (default: a move with walls)")
     bench.add_argument("--cycles", type=int, default=5000, help="timed control cycles (default 5000)")
@@ -227,6 +231,19 @@ def _hook_progress(hooks, bar, task, program=None):
     return progress
 
 
+def cmd_repl(args) -> int:
+    from reactive_lang.cli.repl import run_repl
+    from reactive_lang.runtime.session import RunOptions, Session
+    from reactive_lang.sim.scenario import ScenarioError
+
+    try:
+        session = Session(_scenario(args.scenario), RunOptions(camera=not args.no_camera))
+    except ScenarioError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    return run_repl(session)
+
+
 def cmd_bench(args) -> int:
     from reactive_lang.lang.errors import RlangError
     from reactive_lang.runtime.bench import STAGES, run_bench
@@ -275,7 +292,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         ap.print_help()
         return EXIT_USAGE
-    handler = {"run": cmd_run, "check": cmd_check, "ast": cmd_ast, "bench": cmd_bench}[args.command]
+    handler = {"run": cmd_run, "check": cmd_check, "ast": cmd_ast, "bench": cmd_bench,
+               "repl": cmd_repl}[args.command]
     return handler(args)
 
 

@@ -1,0 +1,166 @@
+"""``rlang repl``: a live simulated arm that executes statements as you type them.
+
+The core (``Repl.feed``) takes one line at a time and returns what to print, so the REPL can be
+driven by a script (tests, ``rlang repl < file``) exactly as by a person at a prompt_toolkit
+prompt (history, completion of keywords and modifiers, multi-line input until ``;``).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from reactive_lang.lang.ast import Always, Let
+from reactive_lang.lang.compiler import MODIFIERS
+from reactive_lang.lang.errors import RlangError
+from reactive_lang.lang.parser import KEYWORDS, parse
+from reactive_lang.runtime.session import RunOptions, RunResult, Session
+
+HELP = """statements end with ';' and run at once on the simulated arm, e.g.
+  MoveTo object with \\visibility;      let a = pose(0.4, 0, 0.3);      always \\z-wall>=0.1;
+commands:
+  :help            this text
+  :state           joints, TCP pose, active constraints, time
+  :reset           back to the scenario's start (forgets let/always)
+  :plot [DIR]      write the figures of everything run so far (default out/repl)
+  :load FILE       run a program file
+  :quit            leave (Ctrl-D too)"""
+
+WORDS = [k for k in KEYWORDS] + ["\\" + m for m in MODIFIERS] + ["object", "pose", ":help", ":state",
+                                                                 ":reset", ":plot", ":load", ":quit"]
+
+
+class Repl:
+    """Line-oriented interpreter over one ``Session``."""
+
+    def __init__(self, session: Session):
+        self.session = session
+        self.buffer: list[str] = []
+        self.context: list[str] = []  # let/always statements that persist
+        self.done = False
+
+    @property
+    def prompt(self) -> str:
+        return "...... " if self.buffer else "rlang> "
+
+    def feed(self, line: str) -> str:
+        """Process one input line; returns the text to show (may be empty)."""
+        stripped = line.strip()
+        if not self.buffer and stripped.startswith(":"):
+            return self.command(stripped)
+        if not stripped and not self.buffer:
+            return ""
+        self.buffer.append(line)
+        text = "\n".join(self.buffer)
+        if ";" not in text.split("#")[0] and not text.rstrip().endswith(";"):
+            return ""
+        self.buffer = []
+        return self.execute(text, "<repl>")
+
+    def command(self, cmd: str) -> str:
+        name, _, arg = cmd.partition(" ")
+        if name == ":help":
+            return HELP
+        if name == ":quit":
+            self.done = True
+            return ""
+        if name == ":reset":
+            self.session.reset()
+            self.context = []
+            return "reset to the scenario's start"
+        if name == ":state":
+            return self.state()
+        if name == ":plot":
+            from reactive_lang.runtime.plots import write_figures
+
+            summary = self.session.summary(RunResult("completed", "", self.session.results))
+            files = write_figures(self.session, summary, arg.strip() or "out/repl")
+            return "wrote " + ", ".join(str(f) for f in files)
+        if name == ":load":
+            path = Path(arg.strip())
+            try:
+                source = path.read_text()
+            except OSError as exc:
+                return f"error: cannot read {path}: {exc.strerror}"
+            return self.execute(source, str(path))
+        return f"unknown command {name}; :help lists them"
+
+    def state(self) -> str:
+        s = self.session
+        ws = s._ws
+        snap = s.robot.snapshot(ws.q, ws.qd)
+        tcp = snap.frame("tcp")
+        cmd = s._last_cmd
+        active = ", ".join(cmd.active) if cmd is not None and cmd.active else "none"
+        return (f"t = {s.t:.3f} s\njoints [rad] = {np.array2string(ws.q, precision=3)}\n"
+                f"TCP [m] = {np.array2string(tcp.pos, precision=4)}\n"
+                f"force estimate [N] = {np.array2string(s._f_est, precision=1)}\nactive constraints: {active}")
+
+    def execute(self, text: str, file: str) -> str:
+        try:
+            new = parse(text, file)
+            compiled = self.session.load("\n".join(self.context + [text]), file)
+        except RlangError as exc:
+            return exc.render()
+        # only the statements of this input run; let/always persist for the next ones
+        n_prior = sum(1 for _ in self._motion_statements("\n".join(self.context)))
+        self.context += [_source_of(text, st) for st in new.statements if isinstance(st, (Let, Always))]
+        out = []
+        for st in compiled.statements[n_prior:]:
+            res = self.session.execute(st)
+            out.append(f"line {res.line} {res.kind}: {res.status} in {res.duration_s:.2f} s"
+                       + (f" — {res.reason}" if res.reason else ""))
+        return "\n".join(out)
+
+    def _motion_statements(self, source: str):
+        if not source.strip():
+            return []
+        return [s for s in parse(source, "<context>").statements if not isinstance(s, (Let, Always))]
+
+
+def _source_of(text: str, st) -> str:
+    lines = text.splitlines()
+    sp = st.span
+    if sp.line == sp.end_line:
+        return lines[sp.line - 1][sp.column - 1 : sp.end_column]
+    first = lines[sp.line - 1][sp.column - 1 :]
+    middle = lines[sp.line : sp.end_line - 1]
+    last = lines[sp.end_line - 1][: sp.end_column]
+    return "\n".join([first, *middle, last])
+
+
+def run_repl(session: Session, stdin=None, stdout=None) -> int:
+    """Interactive with prompt_toolkit on a terminal, line-by-line from a pipe otherwise."""
+    stdin = stdin or sys.stdin
+    stdout = stdout or sys.stdout
+    repl = Repl(session)
+    if stdin.isatty() and stdout.isatty():
+        from prompt_toolkit import PromptSession
+        from prompt_toolkit.completion import WordCompleter
+        from prompt_toolkit.history import FileHistory
+
+        history = Path.home() / ".rlang_history"
+        prompt = PromptSession(history=FileHistory(str(history)),
+                               completer=WordCompleter(WORDS, ignore_case=True, WORD=True))
+        print("rlang repl — :help for commands, :quit to leave", file=stdout)
+        while not repl.done:
+            try:
+                line = prompt.prompt(repl.prompt)
+            except KeyboardInterrupt:
+                repl.buffer = []
+                continue
+            except EOFError:
+                break
+            out = repl.feed(line)
+            if out:
+                print(out, file=stdout)
+        return 0
+    for line in stdin:
+        out = repl.feed(line.rstrip("\n"))
+        if out:
+            print(out, file=stdout)
+        if repl.done:
+            break
+    return 0
