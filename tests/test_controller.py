@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from conftest import run_source
-from reactive_lang.control.constraints.wall import Wall
+from reactive_lang.control.constraints.wall import Wall, Walls
 from reactive_lang.control.controller import Controller, Measurement, Status
 from reactive_lang.control.plan import CartesianTarget, Plan, cartesian_limits
 from reactive_lang.control.redundancy import null_space
@@ -85,8 +85,8 @@ def test_infeasible_constraints_give_a_safe_stop_not_an_exception(robot):
     q0 = np.array(Scenario().q0)
     snap = robot.snapshot(q0, np.zeros(7))
     # two walls on the TCP that cannot both hold: y >= 0.1 and y <= -0.1 (bypassing the compiler)
-    walls = (Wall("tcp", "y", ">=", 0.1), Wall("tcp", "y", "<=", -0.1))
-    plan = Plan(CartesianTarget(snap.frame("tcp").pos, R_DOWN), cartesian_limits(), constraints=walls)
+    walls = Walls([Wall("tcp", "y", ">=", 0.1), Wall("tcp", "y", "<=", -0.1)])
+    plan = Plan(CartesianTarget(snap.frame("tcp").pos, R_DOWN), cartesian_limits(), constraints=(walls,))
     cmd = ctl.step(Measurement(snap, np.zeros(6)), plan)
     assert cmd.status == Status.SAFE_STOP and "QP failed" in cmd.reason
     assert np.all(np.abs(cmd.tau) <= robot.limits.tau_max)

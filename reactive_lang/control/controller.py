@@ -71,7 +71,7 @@ class ControllerConfig:
     fallback: str = "clarabel"
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Measurement:
     """What the controller sees at cycle k.
 
@@ -90,7 +90,7 @@ class Measurement:
     features: object | None = None
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Command:
     """Output of one cycle (eq. 9) plus diagnostics.
 
@@ -128,7 +128,7 @@ class Command:
     plan_duration: float
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class TaskState:
     """Tracked coordinates: x (m,), ẋ (m,), J (m, n), J̇q̇ (m,), target (m,)."""
 

@@ -32,7 +32,7 @@ class MotionLimits:
     j_max: np.ndarray
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class OtgResult:
     """The reference one period ahead.
 

@@ -44,7 +44,7 @@ class QpProblem:
         return v
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class QpSolution:
     """A solve's result.
 

@@ -38,7 +38,7 @@ class JointLimits:
     tau_max: np.ndarray
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class FrameState:
     """Kinematics of one frame, world-aligned (pinocchio LOCAL_WORLD_ALIGNED).
 
@@ -55,7 +55,7 @@ class FrameState:
     jdot_qdot: np.ndarray
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Snapshot:
     """Everything the controller needs about the robot at one cycle, computed once.
 

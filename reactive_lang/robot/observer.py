@@ -16,12 +16,22 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
 from reactive_lang.robot.model import RobotModel
 
 #: Force dead-band [N]: |F| below it reads as 0; between it and twice it the estimate is blended in
 #: linearly, above that it passes unbiased.
 DEAD_BAND_N = 4.0
+
+
+@njit(cache=True)
+def _damped_force(J, r, damping):
+    """F = (J Jᵀ + λI)⁻¹ J r for the 3×n linear Jacobian (numpy's solve wrapper costs ~30 µs)."""
+    A = J @ J.T
+    for i in range(3):
+        A[i, i] += damping
+    return np.linalg.solve(A, J @ r)
 
 
 class MomentumObserver:
@@ -69,8 +79,7 @@ class MomentumObserver:
     def wrench(self, jac: np.ndarray) -> np.ndarray:
         """TCP force [N] (3,) from the residual: F = (J Jᵀ + λI)⁻¹ J r (linear part only),
         with the dead-band applied (zero below it, unbiased above twice it, continuous between)."""
-        J = jac[:3]
-        F = np.linalg.solve(J @ J.T + self.damping * np.eye(3), J @ self.residual)
+        F = _damped_force(np.ascontiguousarray(jac[:3]), self.residual, self.damping)
         norm = float(np.linalg.norm(F))
         weight = min(max((norm - self.dead_band) / self.dead_band, 0.0), 1.0) if self.dead_band > 0 else 1.0
         return F * weight

@@ -19,7 +19,7 @@ import numpy as np
 
 from reactive_lang.control.admittance import Admittance
 from reactive_lang.control.constraints.visibility import Visibility
-from reactive_lang.control.constraints.wall import Wall
+from reactive_lang.control.constraints.wall import Wall, Walls
 from reactive_lang.control.controller import Command, Controller, ControllerConfig, Measurement, Status
 from reactive_lang.control.plan import (
     DEFAULT_ACCEL, DEFAULT_SPEED, JOINT_TOLERANCE, POS_TOLERANCE, ROT_TOLERANCE, CartesianTarget, JointTarget, Plan, cartesian_limits,
@@ -256,12 +256,12 @@ class Session:
                 self.planned.append((self.t, pts[:, :3].copy()))
 
     def _target_error(self, plan: Plan) -> tuple[bool, float]:
-        """(reached, distance) for the plan's target."""
-        snap = self.robot.snapshot(self._ws.q, self._ws.qd, frames=("tcp",))
+        """(reached, distance) for the plan's target, from the encoders' direct kinematics (the same
+        MJCF as the controller's model, so MuJoCo's site pose is exactly that)."""
         if plan.is_cartesian:
-            f = snap.frame("tcp")
-            d = float(np.linalg.norm(f.pos - plan.target.pos))
-            rot = float(np.linalg.norm(_rotvec(f.rot @ plan.target.rot.T)))
+            ws = self._ws
+            d = float(np.linalg.norm(ws.tcp_pos - plan.target.pos))
+            rot = float(np.linalg.norm(_rotvec(ws.tcp_rot @ plan.target.rot.T)))
             return d <= POS_TOLERANCE and rot <= ROT_TOLERANCE, d + 0.1 * rot
         d = float(np.max(np.abs(self._ws.q - plan.target.q)))
         return d <= JOINT_TOLERANCE, d
@@ -277,10 +277,10 @@ class Session:
         """The runtime plan for a statement, or the reason it cannot run."""
         nominal = self.options.nominal or st.nominal
         constraints: list = []
-        for w in st.walls:
-            for frame in w.frames:
-                constraints.append(Wall(frame, w.axis, w.side, w.value, unc=w.unc, variant=self.options.variant,
-                                        period=self.config.period))
+        walls = [Wall(frame, w.axis, w.side, w.value, unc=w.unc, variant=self.options.variant,
+                      period=self.config.period) for w in st.walls for frame in w.frames]
+        if walls:
+            constraints.append(Walls(walls))
         if st.visibility is not None:
             if self.camera is None:
                 return "\\visibility needs the camera (run without --no-camera)"

@@ -33,7 +33,7 @@ class WorldError(RuntimeError):
     """The simulation cannot continue (diverged physics, bad command)."""
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class WorldState:
     """Measured robot state and ground truth at the start of a control cycle.
 
@@ -42,7 +42,7 @@ class WorldState:
         q, qd: joint positions [rad] and velocities [rad/s], shape (7,).
         tau_applied: motor torques applied over the last period [N·m], shape (7,).
         f_ext_true: true external wrench at the TCP [N, N·m], shape (6,) (force; torque about the TCP).
-        tcp_pos, elbow_pos: true site positions [m], shape (3,).
+        tcp_pos, elbow_pos: true site positions [m], shape (3,); tcp_rot: TCP orientation (3, 3).
         ball_pos: true ball position [m], shape (3,).
     """
 
@@ -54,6 +54,7 @@ class WorldState:
     tcp_pos: np.ndarray
     elbow_pos: np.ndarray
     ball_pos: np.ndarray
+    tcp_rot: np.ndarray
 
 
 class World:
@@ -112,6 +113,7 @@ class World:
             tcp_pos=d.site_xpos[self._tcp].copy(),
             elbow_pos=d.site_xpos[self._elbow].copy(),
             ball_pos=d.xpos[self._ball].copy(),
+            tcp_rot=d.site_xmat[self._tcp].reshape(3, 3).copy(),
         )
 
     # ------------------------------------------------------------------ pushes

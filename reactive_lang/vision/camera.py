@@ -38,7 +38,7 @@ EXTRAPOLATIONS = ("linear", "kinematic")
 RIM_PX = 0.5
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Detection:
     """The ball in one image.
 
@@ -96,7 +96,7 @@ def distance_from_blob(cam: CameraModel, det: Detection, ball_radius: float) -> 
     return ball_radius / math.sin(math.atan(max(tan_a, 1e-9)))
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Features:
     """What the controller gets from the camera at one cycle.
 

@@ -57,7 +57,7 @@ def interaction_matrix(cam: CameraModel, xi: np.ndarray, depth: float) -> np.nda
     return -lam * Ln
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class FeatureKinematics:
     """ξ̇ = P q̇ and ξ̈ = Ṗq̇ + P u for one point feature.
 

@@ -2,6 +2,10 @@
 
 Every family reads the cycle's ``RowContext`` (one kinematics snapshot, nothing recomputed) and
 owns nothing else; the QP is assembled from the rows in ``control/qp.py``.
+
+Per-cycle value types in the control path (``Rows``, ``Snapshot``, ``Command``, ...) are slotted
+dataclasses, not frozen ones: a frozen ``__init__`` costs about 0.1 µs per field, some 10 µs a
+cycle in all.  They are treated as immutable all the same.
 """
 
 from __future__ import annotations
@@ -14,7 +18,7 @@ import numpy as np
 from reactive_lang.robot.model import Snapshot
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Rows:
     """Two-sided linear rows on the joint accelerations u [rad/s²].
 
@@ -34,7 +38,7 @@ class Rows:
     recoverable: bool = True
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class RowContext:
     """What a constraint may read in one cycle.
 

@@ -1,7 +1,8 @@
 """Virtual walls on a frame's world coordinate (Section 6.1), robust per Section 5.
 
 ``\\y-wall>=-0.4`` keeps y >= -0.4 m for the TCP and the elbow: each is one row
-J_axis u >= p̈_inf - J̇q̇_axis with p̈_inf from ``bounds.lower_bound``.
+J_axis u >= p̈_inf - J̇q̇_axis with p̈_inf from ``bounds.lower_bound``.  A statement's walls are
+one ``Walls`` family (one call, one block of rows per cycle).
 """
 
 from __future__ import annotations
@@ -56,14 +57,40 @@ class Wall:
         p = pos[AXIS_INDEX[self.axis]]
         return float(p - self.value if self.side == ">=" else self.value - p)
 
+
+class Walls:
+    """All walls of a plan as one constraint family: one row per wall, one ``Rows`` per cycle."""
+
+    name = "walls"
+
+    def __init__(self, walls: list[Wall] | tuple[Wall, ...]):
+        self.walls = tuple(walls)
+        self._names = tuple(w.name for w in self.walls)
+        self._index = [AXIS_INDEX[w.axis] for w in self.walls]
+        self._sign = [-1.0 if w.side == ">=" else 1.0 for w in self.walls]
+
+    def margins(self, positions: dict[str, np.ndarray]) -> dict[str, float]:
+        """Signed distance of each wall's frame to it [m] (>= 0 on the allowed side)."""
+        return {w.name: w.margin(positions[w.frame]) for w in self.walls}
+
     def rows(self, ctx: RowContext) -> Rows:
-        f, i = ctx.snapshot.frame(self.frame), AXIS_INDEX[self.axis]
-        p, v = f.pos[i], float(f.jac[i] @ ctx.snapshot.qd)
-        unc = NOMINAL if ctx.nominal else self.unc
-        lower = self.side == ">="
-        value, _, _, recoverable = scalar_bound(-1.0 if lower else 1.0, float(p), v, self.value, self.a_max,
-                                                ctx.period, unc, self.variant == "paper")
-        bound = value - f.jdot_qdot[i]
-        lo, hi = (bound, np.inf) if lower else (-np.inf, bound)
-        return Rows(f.jac[i : i + 1], np.array([lo]), np.array([hi]), (self.name,),
-                    {self.name: self.margin(f.pos)}, bool(recoverable))
+        snap, T = ctx.snapshot, ctx.period
+        n = len(self.walls)
+        E = np.empty((n, snap.q.shape[0]))
+        lo = np.full(n, -np.inf)
+        hi = np.full(n, np.inf)
+        margins = {}
+        recoverable = True
+        for k, (w, i, sign) in enumerate(zip(self.walls, self._index, self._sign)):
+            f = snap.frame(w.frame)
+            E[k] = f.jac[i]
+            unc = NOMINAL if ctx.nominal else w.unc
+            value, _, _, rec = scalar_bound(sign, float(f.pos[i]), float(f.jac[i] @ snap.qd), w.value, w.a_max,
+                                            T, unc, w.variant == "paper")
+            if sign < 0:
+                lo[k] = value - f.jdot_qdot[i]
+            else:
+                hi[k] = value - f.jdot_qdot[i]
+            margins[w.name] = w.margin(f.pos)
+            recoverable &= rec
+        return Rows(E, lo, hi, self._names, margins, bool(recoverable))
