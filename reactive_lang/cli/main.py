@@ -52,6 +52,12 @@ def build_parser() -> argparse.ArgumentParser:
     astp = sub.add_parser("ast", help="print the program's AST as JSON")
     astp.add_argument("program")
 
+    ident = sub.add_parser("identify", help="least-squares friction identification on the simulated plant")
+    ident.add_argument("--scenario", help="scenario TOML (its friction_scale sets the plant)")
+    ident.add_argument("--out", required=True, help="friction model TOML to write")
+    ident.add_argument("--seconds", type=float, default=20.0, help="excitation length [s]")
+    ident.add_argument("--seed", type=int, default=0, help="excitation seed")
+
     repl = sub.add_parser("repl", help="interactive session on a live simulated arm")
     repl.add_argument("--scenario", help="scenario TOML (default: built-in)")
     repl.add_argument("--no-camera", action="store_true", help="no rendering or vision")
@@ -231,6 +237,28 @@ def _hook_progress(hooks, bar, task, program=None):
     return progress
 
 
+def cmd_identify(args) -> int:
+    from reactive_lang.robot.identify import identify
+    from reactive_lang.sim.scenario import ScenarioError
+
+    try:
+        scenario = _scenario(args.scenario)
+    except ScenarioError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    if not 3.0 <= args.seconds <= 600.0:
+        print("rlang identify: error: --seconds must be in [3, 600]", file=sys.stderr)
+        return EXIT_USAGE
+    model = identify(scenario, args.seconds, args.seed)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(model.to_toml())
+    print(f"wrote {out}: viscous {model.viscous.round(3).tolist()} N·m·s/rad, "
+          f"Coulomb {model.coulomb.round(3).tolist()} N·m")
+    print(f"use it with: rlang run PROGRAM --friction {out}")
+    return EXIT_OK
+
+
 def cmd_repl(args) -> int:
     from reactive_lang.cli.repl import run_repl
     from reactive_lang.runtime.session import RunOptions, Session
@@ -293,7 +321,7 @@ def main(argv: list[str] | None = None) -> int:
         ap.print_help()
         return EXIT_USAGE
     handler = {"run": cmd_run, "check": cmd_check, "ast": cmd_ast, "bench": cmd_bench,
-               "repl": cmd_repl}[args.command]
+               "repl": cmd_repl, "identify": cmd_identify}[args.command]
     return handler(args)
 
 
