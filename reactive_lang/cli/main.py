@@ -52,6 +52,16 @@ def build_parser() -> argparse.ArgumentParser:
     astp = sub.add_parser("ast", help="print the program's AST as JSON")
     astp.add_argument("program")
 
+    sweep = sub.add_parser("sweep", help="Monte Carlo robustness campaign over randomised scenarios")
+    sweep.add_argument("program")
+    sweep.add_argument("--scenario", required=True, help="the base scenario TOML")
+    sweep.add_argument("--trials", type=int, required=True)
+    sweep.add_argument("--seed", type=int, default=0, help="first trial's seed (trial i uses seed + i)")
+    sweep.add_argument("--jobs", type=int, default=2, help="parallel processes (1: in this process)")
+    sweep.add_argument("--nominal", action="store_true")
+    sweep.add_argument("--out", required=True, metavar="DIR", help="writes DIR/sweep.json and DIR/sweep.csv")
+    sweep.add_argument("--keep-logs", action="store_true", help="also DIR/trial-<seed>.npz")
+
     ident = sub.add_parser("identify", help="least-squares friction identification on the simulated plant")
     ident.add_argument("--scenario", help="scenario TOML (its friction_scale sets the plant)")
     ident.add_argument("--out", required=True, help="friction model TOML to write")
@@ -237,6 +247,66 @@ def _hook_progress(hooks, bar, task, program=None):
     return progress
 
 
+def cmd_sweep(args) -> int:
+    import csv
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.table import Table
+
+    from reactive_lang.cli.render import console
+    from reactive_lang.lang.errors import RlangError
+    from reactive_lang.runtime.log import write_json
+    from reactive_lang.runtime.session import RunOptions, Session
+    from reactive_lang.runtime.sweep import run_sweep
+    from reactive_lang.sim.scenario import ScenarioError
+
+    if args.trials < 1 or args.jobs < 1:
+        print("rlang sweep: error: --trials and --jobs must be >= 1", file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        scenario = _scenario(args.scenario)
+        source, _ = _load_program(args.program, Session(scenario, RunOptions(camera=False)))
+    except ScenarioError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except RlangError as exc:
+        print(exc.render(), file=sys.stderr)
+        return EXIT_USAGE
+    out_dir = Path(args.out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    out = console()
+    with Progress(TextColumn("[bold]sweep"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[ok]}"),
+                  TimeElapsedColumn(), console=out, transient=True) as bar:
+        task = bar.add_task("sweep", total=args.trials, ok="")
+        done = {"ok": 0}
+
+        def progress(row):
+            done["ok"] += row["status"] == "completed"
+            bar.update(task, advance=1, ok=f"{done['ok']} completed")
+
+        result = run_sweep(source, args.program, scenario, args.trials, args.seed, args.jobs, args.nominal,
+                           out_dir, args.keep_logs, progress)
+    write_json(out_dir / "sweep.json", result)
+    keys = ["seed", "status", "reason", "wall_tcp_m", "wall_elbow_m", "image_px", "joint_position_ratio",
+            "joint_velocity_ratio", "torque_ratio"]
+    with open(out_dir / "sweep.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=keys, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(result["trials"])
+    tot = result["totals"]
+    t = Table(title=f"{args.program}: {tot['trials']} trials ({'nominal' if args.nominal else 'robust'})")
+    t.add_column("what")
+    t.add_column("count", justify="right")
+    t.add_row("completed", f"{tot['completed']} ({100 * tot['success_rate']:.0f} %)")
+    t.add_row("visibility lost", str(tot["visibility_lost"]))
+    t.add_row("crashed", str(tot["crashed"]))
+    for k, v in tot["violations"].items():
+        t.add_row(f"{k} violations", str(v))
+    out.print(t)
+    out.print(f"wrote {out_dir / 'sweep.json'} and {out_dir / 'sweep.csv'}")
+    return EXIT_OK
+
+
 def cmd_identify(args) -> int:
     from reactive_lang.robot.identify import identify
     from reactive_lang.sim.scenario import ScenarioError
@@ -321,7 +391,8 @@ def main(argv: list[str] | None = None) -> int:
         ap.print_help()
         return EXIT_USAGE
     handler = {"run": cmd_run, "check": cmd_check, "ast": cmd_ast, "bench": cmd_bench,
-               "repl": cmd_repl, "identify": cmd_identify}[args.command]
+               "repl": cmd_repl, "identify": cmd_identify,
+               "sweep": cmd_sweep}[args.command]
     return handler(args)
 
 

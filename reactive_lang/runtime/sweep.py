@@ -1,0 +1,152 @@
+"""``rlang sweep``: a Monte Carlo robustness campaign over randomised scenarios.
+
+Each trial perturbs the scenario within the declared uncertainty (push magnitude, direction,
+start and duration; pixel noise and latency; plant friction; the ball's position), runs the
+program headless in its own process, and reduces its log to the worst margin of every constraint.
+Trials are deterministic per seed; one that crashes is reported with its error, never lost.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import traceback
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from reactive_lang.sim.scenario import Push, Scenario
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """One trial: the program text, the base scenario, its seed and the run options."""
+
+    source: str
+    file: str
+    scenario: Scenario
+    seed: int
+    nominal: bool
+    keep_log: str | None = None
+
+
+def perturb(base: Scenario, seed: int) -> Scenario:
+    """The base scenario with every random element drawn for this seed."""
+    rng = np.random.default_rng(seed)
+    pushes = []
+    for p in base.pushes:
+        f = np.asarray(p.force, float)
+        horizontal = np.hypot(f[0], f[1])
+        angle = math.atan2(f[1], f[0]) + rng.uniform(-math.radians(20), math.radians(20))
+        mag = rng.uniform(0.7, 1.3)
+        force = (mag * horizontal * math.cos(angle), mag * horizontal * math.sin(angle), mag * f[2])
+        pushes.append(Push(start=max(0.0, p.start + rng.uniform(-0.1, 0.3)),
+                           duration=max(0.1, p.duration * rng.uniform(0.75, 1.25)), force=force,
+                           torque=p.torque, site=p.site, body=p.body))
+    ball = tuple(np.asarray(base.ball_pos) + np.append(rng.uniform(-0.02, 0.02, 2), 0.0))
+    return base.with_(
+        seed=seed, pushes=tuple(pushes), ball_pos=ball,
+        pixel_noise_px=float(rng.uniform(0.0, 1.5)),
+        camera_latency_s=float(rng.uniform(0.03, 0.06)),
+        friction_scale=float(base.friction_scale * rng.uniform(0.8, 1.2)),
+    )
+
+
+def margins_from_log(a: dict, walls, limits) -> dict:
+    """Worst margins of a run from its log (SI units; negative = violated)."""
+    out = {}
+    for w in walls:
+        for frame in w.frames:
+            pos = a["tcp_pos"] if frame == "tcp" else a["elbow_pos"]
+            i = "xyz".index(w.axis)
+            m = (pos[:, i] - w.value) if w.side == ">=" else (w.value - pos[:, i])
+            key = f"wall_{frame}_m"
+            out[key] = min(out.get(key, math.inf), float(np.min(m))) if len(m) else None
+    active = a["visibility_active"] == 1
+    out["image_px"] = float(np.min(a["image_margin_true_px"][active])) if np.any(active) else None
+    q = a["q"]
+    span = limits.q_max - limits.q_min
+    out["joint_position_ratio"] = float(np.max(np.maximum(limits.q_min - q, q - limits.q_max) / span + 1.0)) \
+        if len(q) else 0.0
+    out["joint_velocity_ratio"] = float(np.max(np.abs(a["qd"]) / limits.qd_max)) if len(q) else 0.0
+    out["torque_ratio"] = float(np.max(np.abs(a["tau_applied"]) / limits.tau_max)) if len(q) else 0.0
+    return out
+
+
+def run_trial(spec: TrialSpec) -> dict:
+    """Run one trial; never raises (a crash becomes status ``crashed``)."""
+    try:
+        from reactive_lang.runtime.log import write_npz
+        from reactive_lang.runtime.session import RunOptions, Session
+
+        session = Session(perturb(spec.scenario, spec.seed), RunOptions(nominal=spec.nominal))
+        program = session.load(spec.source, spec.file)
+        result = session.run_program(program)
+        arrays = session.log.arrays()
+        walls = [w for st in program.statements for w in st.walls]
+        row = {"seed": spec.seed, "status": result.status, "reason": result.reason,
+               **margins_from_log(arrays, walls, session.robot.limits)}
+        if spec.keep_log:
+            arrays["image_size"] = np.array([session.cam.width, session.cam.height])
+            write_npz(spec.keep_log, arrays)
+        return row
+    except Exception as exc:  # the campaign reports a crashed trial instead of losing it
+        return {"seed": spec.seed, "status": "crashed", "reason": f"{type(exc).__name__}: {exc}",
+                "traceback": traceback.format_exc(limit=4)}
+
+
+def totals(trials: list[dict]) -> dict:
+    n = len(trials)
+
+    def count(pred):
+        return sum(1 for t in trials if pred(t))
+
+    def neg(key):
+        return count(lambda t: t.get(key) is not None and t[key] < 0)
+
+    return {
+        "trials": n,
+        "completed": count(lambda t: t["status"] == "completed"),
+        "crashed": count(lambda t: t["status"] == "crashed"),
+        "success_rate": count(lambda t: t["status"] == "completed") / n if n else 0.0,
+        "visibility_lost": count(lambda t: "visibility lost" in t.get("reason", "")),
+        "violations": {
+            "wall_tcp": neg("wall_tcp_m"), "wall_elbow": neg("wall_elbow_m"), "image": neg("image_px"),
+            "joint_position": count(lambda t: t.get("joint_position_ratio", 0) > 1.0),
+            "joint_velocity": count(lambda t: t.get("joint_velocity_ratio", 0) > 1.0 + 1e-9),
+            "torque": count(lambda t: t.get("torque_ratio", 0) > 1.0 + 1e-9),
+        },
+    }
+
+
+def run_sweep(source: str, file: str, scenario: Scenario, trials: int, seed: int, jobs: int, nominal: bool,
+              out_dir: Path | None, keep_logs: bool = False,
+              progress: Callable[[dict], None] | None = None) -> dict:
+    """Run the campaign; trials in parallel processes (``jobs``) or in-process (``jobs == 1``)."""
+    specs = [TrialSpec(source, file, scenario, seed + i, nominal,
+                       str(out_dir / f"trial-{seed + i}.npz") if (keep_logs and out_dir) else None)
+             for i in range(trials)]
+    rows: list[dict] = []
+    if jobs <= 1:
+        for spec in specs:
+            rows.append(run_trial(spec))
+            if progress:
+                progress(rows[-1])
+    else:
+        # spawn, not fork: a forked child inherits the parent's GL context and library threads
+        # (numba, OpenGL), which can deadlock it
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = {pool.submit(run_trial, s): s for s in specs}
+            for fut in as_completed(futures):
+                try:
+                    row = fut.result()
+                except Exception as exc:  # a worker that died (e.g. killed) is reported too
+                    row = {"seed": futures[fut].seed, "status": "crashed", "reason": f"worker died: {exc}"}
+                rows.append(row)
+                if progress:
+                    progress(row)
+    rows.sort(key=lambda r: r["seed"])
+    return {"trials": rows, "totals": totals(rows)}

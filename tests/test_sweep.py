@@ -1,0 +1,59 @@
+"""Monte Carlo campaign: shape of the output, determinism per seed, crashes reported not lost."""
+
+import json
+from pathlib import Path
+
+import reactive_lang.runtime.sweep as sweep
+from reactive_lang.cli.main import main
+from reactive_lang.sim.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+PROGRAM = "MoveTo pose(0.40, 0.0, 0.35) with \\compliant-behaviour \\y-wall>=-0.3;\n"
+SCENARIO = load_scenario(ROOT / "programs" / "scenarios" / "push_side.toml")
+
+
+def test_trials_are_deterministic_and_reduced_to_margins():
+    a = sweep.run_sweep(PROGRAM, "p.rl", SCENARIO, 2, 10, 1, False, None)
+    b = sweep.run_sweep(PROGRAM, "p.rl", SCENARIO, 2, 10, 2, False, None)  # in worker processes
+    assert a == b
+    t = a["trials"][0]
+    assert t["seed"] == 10 and t["status"] in ("completed", "failed")
+    for key in ("wall_tcp_m", "wall_elbow_m", "joint_position_ratio", "joint_velocity_ratio", "torque_ratio"):
+        assert isinstance(t[key], float)
+    assert a["totals"]["trials"] == 2 and set(a["totals"]["violations"]) >= {"wall_tcp", "image", "torque"}
+
+
+def test_perturbations_differ_per_seed_and_stay_in_range():
+    s1, s2 = sweep.perturb(SCENARIO, 1), sweep.perturb(SCENARIO, 2)
+    assert s1 != s2 and s1 == sweep.perturb(SCENARIO, 1)
+    for s in (s1, s2):
+        assert 0.03 <= s.camera_latency_s <= 0.06 and 0.0 <= s.pixel_noise_px <= 1.5
+        f = abs(s.pushes[0].force[1])
+        assert 0.5 * 25 <= f <= 1.3 * 25
+
+
+def test_a_crashing_trial_is_reported(monkeypatch):
+    import reactive_lang.runtime.session as session_mod
+
+    class Boom(session_mod.Session):
+        def run_program(self, program, progress=None):
+            if self.scenario.seed == 21:
+                raise RuntimeError("injected fault")
+            return super().run_program(program, progress)
+
+    monkeypatch.setattr(session_mod, "Session", Boom)
+    out = sweep.run_sweep(PROGRAM, "p.rl", SCENARIO, 2, 20, 1, False, None)
+    assert [t["status"] for t in out["trials"]][1] == "crashed"
+    assert "injected fault" in out["trials"][1]["reason"] and out["totals"]["crashed"] == 1
+
+
+def test_sweep_command_writes_json_csv_and_logs(tmp_path):
+    prog = tmp_path / "p.rl"
+    prog.write_text(PROGRAM)
+    out = tmp_path / "out"
+    assert main(["sweep", str(prog), "--scenario", str(ROOT / "programs/scenarios/push_side.toml"),
+                 "--trials", "2", "--jobs", "1", "--out", str(out), "--keep-logs"]) == 0
+    data = json.loads((out / "sweep.json").read_text())
+    assert len(data["trials"]) == 2 and "totals" in data
+    assert (out / "sweep.csv").read_text().startswith("seed,status,reason")
+    assert sorted(p.name for p in out.glob("trial-*.npz")) == ["trial-0.npz", "trial-1.npz"]
