@@ -82,12 +82,14 @@ class Measurement:
             or None: the OTG starts from the measured position with the plan's own linear velocity
             ẋ_plan; the displacement and velocity offset are added to its reference.
         features: camera features for the visibility constraint, or None.
+        tracking: measured minus commanded frame positions [m] (position mode), or None.
     """
 
     snapshot: Snapshot
     task_acc: np.ndarray
     admittance: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
     features: object | None = None
+    tracking: dict[str, np.ndarray] | None = None
 
 
 @dataclass(slots=True)
@@ -211,7 +213,7 @@ class Controller:
         t1 = time.perf_counter()
 
         # step 4: every family's rows
-        ctx = RowContext(snap, T, plan.nominal, meas.features)
+        ctx = RowContext(snap, T, plan.nominal, meas.features, meas.tracking)
         box = self.joint_box.rows(ctx)
         vel_rows, acc_rows = self._task_limit_rows(plan)
         rows = [self.torque.rows(ctx), vel_rows.rows(ctx), acc_rows.rows(ctx)]

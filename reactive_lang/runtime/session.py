@@ -360,10 +360,14 @@ class Session:
             self._features = self.camera.update(ws.t, eye, hidden)
         # sensorless force estimate from the measured state and the applied motor torques (from the
         # first period with a command: before it no torque was applied)
+        measured = snap
+        tracking = None
+        if self.scenario.axis_mode == "position":
+            measured = self.robot.snapshot(ws.q, ws.qd, frames=("tcp", "elbow"))
+            tracking = {f: measured.frame(f).pos - snap.frame(f).pos for f in ("tcp", "elbow")}
         if self._last_cmd is not None:
-            m = self.robot.snapshot(ws.q, ws.qd, frames=("tcp",)) if self.scenario.axis_mode == "position" else snap
-            self.observer.update(ws.q, ws.qd, ws.tau_applied, m.mass, m.friction, T)
-            self._f_est = self.observer.wrench(m.frame("tcp").jac)
+            self.observer.update(ws.q, ws.qd, ws.tau_applied, measured.mass, measured.friction, T)
+            self._f_est = self.observer.wrench(measured.frame("tcp").jac)
         admittance = None
         if adm is not None:
             plan_vel = adm.plan_vel.copy()
@@ -372,7 +376,7 @@ class Session:
         acc = self._task_acc
         if acc is None or len(acc) != (6 if plan.is_cartesian else self.robot.nq):
             acc = np.zeros(6 if plan.is_cartesian else self.robot.nq)
-        cmd = self.controller.step(Measurement(snap, acc, admittance, self._features), plan)
+        cmd = self.controller.step(Measurement(snap, acc, admittance, self._features, tracking), plan)
         if adm is not None and plan.is_cartesian:
             adm.reconcile(cmd.plan_vel[:3], cmd.task_vel_next[:3])
         cycle_us = (time.perf_counter() - c0) * 1e6

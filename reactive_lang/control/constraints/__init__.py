@@ -47,12 +47,15 @@ class RowContext:
         period: control period T_s [s].
         nominal: uncertainty bounds set to zero (``--nominal`` / ``\\nominal``).
         features: measured image features and rates (None when no camera).
+        tracking: measured minus commanded position of each frame [m] (position mode: the axis
+            controller's tracking error, e.g. its deflection under a push), or None.
     """
 
     snapshot: Snapshot
     period: float
     nominal: bool = False
     features: object | None = None
+    tracking: dict[str, np.ndarray] | None = None
 
 
 class Constraint(Protocol):

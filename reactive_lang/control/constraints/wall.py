@@ -59,7 +59,14 @@ class Wall:
 
 
 class Walls:
-    """All walls of a plan as one constraint family: one row per wall, one ``Rows`` per cycle."""
+    """All walls of a plan as one constraint family: one row per wall, one ``Rows`` per cycle.
+
+    In position mode the controller plans on the commanded state and the real frame sits off it by
+    the axis controller's tracking error (a push deflects the arm by a millimetre or more, beyond
+    the paper's 1 mm bound).  That error is measured (``RowContext.tracking``), so each wall is
+    moved by it for this cycle: the commanded frame keeps the real one on the allowed side; the
+    error's change over one period is left to the uncertainty box.
+    """
 
     name = "walls"
 
@@ -81,11 +88,13 @@ class Walls:
         hi = np.full(n, np.inf)
         margins = {}
         recoverable = True
+        tracking = ctx.tracking
         for k, (w, i, sign) in enumerate(zip(self.walls, self._index, self._sign)):
             f = snap.frame(w.frame)
             E[k] = f.jac[i]
             unc = NOMINAL if ctx.nominal else w.unc
-            value, _, _, rec = scalar_bound(sign, float(f.pos[i]), float(f.jac[i] @ snap.qd), w.value, w.a_max,
+            limit = w.value - (float(tracking[w.frame][i]) if tracking is not None else 0.0)
+            value, _, _, rec = scalar_bound(sign, float(f.pos[i]), float(f.jac[i] @ snap.qd), limit, w.a_max,
                                             T, unc, w.variant == "paper")
             if sign < 0:
                 lo[k] = value - f.jdot_qdot[i]
