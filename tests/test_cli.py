@@ -91,3 +91,18 @@ def test_bench_json_has_every_stage(capsys):
         assert set(out[stage]) == {"median_us", "p99_us", "max_us"} and out[stage]["median_us"] > 0
     assert out["qp_size"]["variables"] == 7 and out["qp_size"]["constraints"] > 20
     assert out["peer_mink"] is None or out["peer_mink"]["median_us"] > 0
+
+
+def test_interrupt_brings_the_arm_to_rest_and_keeps_the_data(tmp_path):
+    """Ctrl-C / SIGTERM set the session's interrupt flag: the move brakes, log and summary remain."""
+    from reactive_lang.runtime.session import RunOptions, Session
+
+    session = Session(None, RunOptions(camera=False))
+    program = session.load("MoveTo pose(0.45, -0.2, 0.25);", "p.rl")
+    session.cycle_hooks.append(lambda s, cmd, t: s.t > 0.3 and s.interrupt())
+    result = session.run_program(program)
+    assert result.status == "failed" and "interrupted" in result.reason
+    assert float(np.linalg.norm(session._ws.qd)) < 2e-3  # at rest
+    summary = session.write(result, tmp_path / "l.npz", tmp_path / "s.json")
+    assert summary["statements"][0]["status"] == "interrupted"
+    assert np.load(tmp_path / "l.npz")["t"].shape[0] == summary["cycles"]

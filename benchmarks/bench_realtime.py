@@ -1,0 +1,47 @@
+"""Benchmark: real-time factor of the closed loop with the camera in it (issue target: >= 4×).
+
+Runs the paper's experiment 2 headless and reports simulated time / wall time of the run itself
+(model loading and the numba cache excluded), plus the camera frame cost (render + detection).
+
+Run: ``python benchmarks/bench_realtime.py``.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from reactive_lang.runtime.session import RunOptions, Session
+from reactive_lang.sim.scenario import load_scenario
+from reactive_lang.vision.camera import detect_ball
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main() -> None:
+    scenario = load_scenario(ROOT / "programs" / "scenarios" / "paper_push.toml")
+    source = (ROOT / "programs" / "paper_grasp.rl").read_text()
+    factors = []
+    for camera in (True, False):
+        session = Session(scenario, RunOptions(camera=camera))
+        program = session.load(source, "paper_grasp.rl")
+        session.world.render("eye")  # create the GL context outside the timed part
+        t0 = time.perf_counter()
+        session.run_program(program)
+        wall = time.perf_counter() - t0
+        factors.append((camera, session.t, wall))
+    frame = []
+    for _ in range(100):
+        t0 = time.perf_counter()
+        detect_ball(session.world.render("eye"))
+        frame.append((time.perf_counter() - t0) * 1e3)
+    for camera, sim, wall in factors:
+        print(f"camera {'on ' if camera else 'off'}: {sim:.2f} s simulated in {wall:.2f} s = {sim / wall:.2f}× real time")
+    print(f"camera frame (render 320×240 + detection): median {np.median(frame):.2f} ms, "
+          f"p99 {np.percentile(frame, 99):.2f} ms")
+
+
+if __name__ == "__main__":
+    main()
