@@ -59,3 +59,16 @@ def test_compliant_move_yields_in_the_push_direction():
     dy_soft = soft.log.column("tcp_pos")[k, 1] - soft.log.column("tcp_pos")[0, 1]
     dy_stiff = stiff.log.column("tcp_pos")[k, 1] - stiff.log.column("tcp_pos")[0, 1]
     assert dy_soft > 0.05 and abs(dy_stiff) < 2e-3
+
+
+def test_ideal_wrist_sensor_reads_the_push_for_comparison():
+    """Position mode: the hand barely accelerates, so the sensor minus the hand's weight is the push.
+    (The hand's inertial force is not removed: in torque mode, where a push accelerates the arm
+    freely, that leaves up to ~1 N.)"""
+    push = Push(start=0.2, duration=2.0, force=(5.0, -20.0, 3.0))
+    sc = Scenario(pushes=(push,))
+    session, _, _ = run_source("Wait 0.5s;", sc, camera=False, force="ideal")
+    a = session.log.arrays()
+    k = np.searchsorted(a["t"], 0.21)
+    # 0.2 N: the 0.1 kg hand's inertial force in the first cycles after the push begins
+    np.testing.assert_allclose(a["f_ext_est"][k:, :3], a["f_ext_true"][k:, :3], atol=0.2)

@@ -38,6 +38,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--variant", default="tightened", choices=("tightened", "paper"),
                      help="robust invariant set (default: tightened)")
     run.add_argument("--friction", help="friction model TOML from `rlang identify`")
+    run.add_argument("--force", default="observer", choices=("observer", "ideal"),
+                     help="force estimate: sensorless observer (default) or the ideal wrist F/T sensor")
     run.add_argument("--log", help="write the per-cycle log (.npz); default out/<program>/log.npz")
     run.add_argument("--summary", help="write the summary (.json); default out/<program>/summary.json")
     run.add_argument("--plot", metavar="DIR", help="write figures (PNG) to DIR")
@@ -153,7 +155,7 @@ def cmd_run(args) -> int:
         scenario = _scenario(args.scenario, args.seed)
         friction = FrictionModel.from_toml(args.friction) if args.friction else None
         options = RunOptions(nominal=args.nominal, camera=not args.no_camera, solver=args.solver,
-                             variant=args.variant, friction=friction)
+                             variant=args.variant, friction=friction, force=args.force)
         session = Session(scenario, options)
         _, program = _load_program(args.program, session)
     except (ScenarioError, ValueError) as exc:

@@ -57,6 +57,8 @@ class RunOptions:
         solver: QP backend.
         variant: robust set, ``tightened`` or ``paper``.
         friction: the controller's friction model (e.g. identified), None for the default.
+        force: ``observer`` (sensorless momentum observer, the paper's setting) or ``ideal``
+            (the MuJoCo force/torque sensor at the wrist, for comparison).
     """
 
     nominal: bool = False
@@ -64,6 +66,7 @@ class RunOptions:
     solver: str = "daqp"
     variant: str = "tightened"
     friction: FrictionModel | None = None
+    force: str = "observer"
 
 
 @dataclass
@@ -365,7 +368,9 @@ class Session:
         if self.scenario.axis_mode == "position":
             measured = self.robot.snapshot(ws.q, ws.qd, frames=("tcp", "elbow"))
             tracking = {f: measured.frame(f).pos - snap.frame(f).pos for f in ("tcp", "elbow")}
-        if self._last_cmd is not None:
+        if self.options.force == "ideal":
+            self._f_est = self.world.sensor_wrench()[:3]
+        elif self._last_cmd is not None:
             self.observer.update(ws.q, ws.qd, ws.tau_applied, measured.mass, measured.friction, T)
             self._f_est = self.observer.wrench(measured.frame("tcp").jac)
         admittance = None

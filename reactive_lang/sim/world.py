@@ -80,6 +80,10 @@ class World:
         self._tcp = self.model.site("tcp").id
         self._elbow = self.model.site("elbow").id
         self._ball = ball
+        self._ft_force = int(self.model.sensor("ft_force").adr[0])
+        self._ft_torque = int(self.model.sensor("ft_torque").adr[0])
+        self._hand = self.model.body("hand").id
+        self._hand_mass = float(self.model.body_mass[self._hand])
         self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
         self._tau_applied = np.zeros(self.nq)
         self.reset()
@@ -137,12 +141,30 @@ class World:
         return wrench
 
     def _apply_pushes(self) -> None:
-        self.data.qfrc_applied[:] = 0.0
+        """Active pushes as Cartesian body wrenches (``xfrc_applied``, at each body's centre of mass),
+        so that force/torque sensors see them as a real contact would load the structure."""
+        self.data.xfrc_applied[:] = 0.0
         for push in self.scenario.pushes:
             if push.active(self.t):
                 point, body = self._push_point(push)
-                mujoco.mj_applyFT(self.model, self.data, np.asarray(push.force, float),
-                                  np.asarray(push.torque, float), point, body, self.data.qfrc_applied)
+                f = np.asarray(push.force, float)
+                self.data.xfrc_applied[body, :3] += f
+                self.data.xfrc_applied[body, 3:] += np.asarray(push.torque, float) + np.cross(
+                    point - self.data.xipos[body], f)
+
+    def sensor_wrench(self) -> np.ndarray:
+        """The "ideal" force/torque sensor between link7 and the hand, as the external wrench on the
+        hand at the TCP [N; N·m] (6,), world frame: the reading with the hand's own weight removed
+        (its inertial forces are neglected; the hand weighs 0.1 kg)."""
+        m, d = self.model, self.data
+        R = d.site_xmat[self._tcp].reshape(3, 3)
+        f = R @ d.sensordata[self._ft_force : self._ft_force + 3]
+        t = R @ d.sensordata[self._ft_torque : self._ft_torque + 3]
+        hand = self._hand
+        weight = self._hand_mass * m.opt.gravity
+        lever = d.xipos[hand] - d.site_xpos[self._tcp]
+        # the sensor reports the hand's load on link7 with the opposite sign of the external load
+        return np.concatenate([-f - weight, -t - np.cross(lever, weight)])
 
     # ------------------------------------------------------------------ stepping
     def step(self, q_next: np.ndarray, qd_next: np.ndarray, qdd: np.ndarray, tau_ff: np.ndarray,

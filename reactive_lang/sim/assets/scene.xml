@@ -19,4 +19,10 @@
       <geom name="ball" type="sphere" size="0.03" rgba="1.0 0.45 0.0 1" contype="0" conaffinity="0"/>
     </body>
   </worldbody>
+  <!-- the "ideal" force/torque sensor between link7 and the hand, for comparison with the
+       sensorless estimate (World.sensor_wrench) -->
+  <sensor>
+    <force name="ft_force" site="tcp"/>
+    <torque name="ft_torque" site="tcp"/>
+  </sensor>
 </mujoco>
