@@ -24,21 +24,21 @@ def main() -> None:
     scenario = load_scenario(ROOT / "programs" / "scenarios" / "paper_push.toml")
     source = (ROOT / "programs" / "paper_grasp.rl").read_text()
     factors = []
-    for camera in (True, False):
-        session = Session(scenario, RunOptions(camera=camera))
+    for _ in range(3):
+        session = Session(scenario, RunOptions())
         program = session.load(source, "paper_grasp.rl")
         session.world.render("eye")  # create the GL context outside the timed part
         t0 = time.perf_counter()
         session.run_program(program)
-        wall = time.perf_counter() - t0
-        factors.append((camera, session.t, wall))
+        factors.append((session.t, time.perf_counter() - t0))
     frame = []
     for _ in range(100):
         t0 = time.perf_counter()
         detect_ball(session.world.render("eye"))
         frame.append((time.perf_counter() - t0) * 1e3)
-    for camera, sim, wall in factors:
-        print(f"camera {'on ' if camera else 'off'}: {sim:.2f} s simulated in {wall:.2f} s = {sim / wall:.2f}× real time")
+    ratios = [sim / wall for sim, wall in factors]
+    sim, wall = factors[int(np.argsort(ratios)[1])]
+    print(f"median of 3 runs: {sim:.2f} s simulated in {wall:.2f} s = {sim / wall:.2f}× real time")
     print(f"camera frame (render 320×240 + detection): median {np.median(frame):.2f} ms, "
           f"p99 {np.percentile(frame, 99):.2f} ms")
 

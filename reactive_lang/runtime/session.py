@@ -110,6 +110,17 @@ class Session:
         #: called after every cycle with (session, command, timings_us); used by ``rlang bench``
         self.cycle_hooks: list[Callable[["Session", Command, dict], None]] = []
         self.reset()
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Load the compiled kernels (numba's cache, ~0.5 s) before the first cycle, not in it."""
+        from reactive_lang.control.bounds import Uncertainty, effective_variant
+
+        effective_variant(1.0, self.config.period, Uncertainty.symmetric(1e-3, 1e-3))
+        snap = self.robot.snapshot(self._ws.q, self._ws.qd)
+        plan = Plan(CartesianTarget(snap.frame("tcp").pos.copy(), snap.frame("tcp").rot.copy()), cartesian_limits(),
+                    constraints=(Walls([Wall("tcp", "z", ">=", -10.0)]),))
+        self.controller.step(Measurement(snap, np.zeros(6)), plan)
 
     # ------------------------------------------------------------------ lifecycle
     def reset(self) -> None:
