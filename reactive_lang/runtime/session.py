@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -208,11 +209,13 @@ class Session:
         vis = next((c for c in plan.constraints if isinstance(c, Visibility)), None)
         lost_for = 0.0
         best, best_t = math.inf, self.t
+        recent: deque = deque(maxlen=int(STALL_S / self.config.period))  # active sets, last second
         deadline = self.t + (st.duration_s if st.kind == "Wait" else st.timeout_s)
         hard_deadline = self.t + st.timeout_s
         stop_t = None
         while True:
             cmd = self._cycle(plan, adm)
+            recent.append(cmd.active)
             if self.log.rows % PLAN_SAMPLE_CYCLES == 0:
                 self._sample_plan(plan)
             if progress and self.log.rows % 10 == 0:
@@ -256,8 +259,9 @@ class Session:
             if err[1] < best - 1e-4 or (adm is not None and np.linalg.norm(self._f_est) > 0):
                 best, best_t = err[1], self.t  # progress, or yielding to a push
             elif self.t - best_t > STALL_S:
-                why = ", ".join(a for a in cmd.active if not a.startswith(("joint", "torque"))) or \
-                    ", ".join(cmd.active[:3]) or "no progress"
+                names = sorted({a for act in recent for a in act})
+                task = [a for a in names if not a.startswith(("joint", "torque"))]
+                why = ", ".join(task or names) or "none: the reference itself stalled"
                 return "blocked", f"target not reachable under the constraints: stopped {1e3 * err[1]:.1f} mm " \
                                   f"from it (active: {why})"
             if self.t >= deadline - 1e-9:
