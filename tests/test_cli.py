@@ -106,3 +106,15 @@ def test_interrupt_brings_the_arm_to_rest_and_keeps_the_data(tmp_path):
     summary = session.write(result, tmp_path / "l.npz", tmp_path / "s.json")
     assert summary["statements"][0]["status"] == "interrupted"
     assert np.load(tmp_path / "l.npz")["t"].shape[0] == summary["cycles"]
+
+
+def test_log_spills_full_chunks_to_disk_and_reads_them_back(tmp_path):
+    from reactive_lang.runtime.log import CHUNK, RunLog
+
+    log = RunLog(tmp_path / "spill")
+    for k in range(CHUNK * 2 + 10):
+        log.append(t=k * 0.004, q=np.full(7, k), status=k % 3)
+    assert len(list((tmp_path / "spill").glob("t.*.npy"))) == 2
+    t, q, st = log.column("t"), log.column("q"), log.column("status")
+    assert t.shape == (CHUNK * 2 + 10,) and q.shape == (CHUNK * 2 + 10, 7)
+    assert t[-1] == (CHUNK * 2 + 9) * 0.004 and q[CHUNK + 3, 0] == CHUNK + 3 and st[5] == 2

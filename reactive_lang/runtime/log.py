@@ -27,15 +27,32 @@ CHUNK = 4096
 
 
 class RunLog:
-    """Append-only per-cycle log."""
+    """Append-only per-cycle log.
 
-    def __init__(self) -> None:
+    Full chunks (4096 cycles, ~16 s of simulated time, ~1.3 MB) stay in memory, or, with
+    ``spill_dir``, are written there as they fill and read back (memory-mapped) only when the log
+    is requested: memory then stays flat however long the run.
+
+    Args:
+        spill_dir: directory for full chunks (None: keep them in memory).
+    """
+
+    def __init__(self, spill_dir: str | Path | None = None) -> None:
         self._chunks: dict[str, list[np.ndarray]] = {k: [] for k in SCHEMA}
         self._n = 0  # rows in the last chunk
         self.rows = 0
+        self._spill = Path(spill_dir) if spill_dir is not None else None
+        self._spilled = 0
+        if self._spill is not None:
+            self._spill.mkdir(parents=True, exist_ok=True)
         self._new_chunk()
 
     def _new_chunk(self) -> None:
+        if self._spill is not None and self._chunks["t"]:
+            for k in SCHEMA:  # the full chunk goes to disk, its memory is released
+                np.save(self._spill / f"{k}.{self._spilled}.npy", self._chunks[k][-1])
+                self._chunks[k][-1] = np.load(self._spill / f"{k}.{self._spilled}.npy", mmap_mode="r")
+            self._spilled += 1
         for k, shape in SCHEMA.items():
             self._chunks[k].append(np.full((CHUNK, *shape), -1 if k in INT_KEYS else np.nan,
                                            dtype=np.int32 if k in INT_KEYS else np.float64))

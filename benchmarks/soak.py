@@ -1,0 +1,70 @@
+"""Soak: 10 minutes of simulated time, moves between poses with pushes, log spilled to disk.
+
+Reports, per simulated minute, the process RSS and the median cycle time, so that memory growth
+after the first minute and any drift of the cycle time are visible.  Camera off (the program has
+no visibility constraint) so the 600 s take a few minutes.
+
+Run: ``python benchmarks/soak.py [--minutes 10]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import tempfile
+import time
+
+import numpy as np
+
+from reactive_lang.runtime.log import RunLog
+from reactive_lang.runtime.session import RunOptions, Session
+from reactive_lang.sim.scenario import Push, Scenario
+
+PROGRAM = r"""
+always \y-wall>=-0.3 \z-wall>=0.12;
+MoveTo pose(0.45, -0.20, 0.30) with \compliant-behaviour;
+MoveTo pose(0.35, 0.25, 0.45) with \compliant-behaviour;
+Wait 0.5s with \compliant-behaviour;
+"""
+
+
+def rss_mb() -> float:
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--minutes", type=float, default=10.0)
+    args = ap.parse_args()
+    horizon = 60.0 * args.minutes
+    pushes = tuple(Push(start=t, duration=0.8, force=(0.0, (-1) ** i * 20.0, 0.0))
+                   for i, t in enumerate(np.arange(5.0, horizon, 20.0)))
+    session = Session(Scenario(pushes=pushes, max_time_s=horizon + 60), RunOptions(camera=False))
+    with tempfile.TemporaryDirectory() as spill:
+        session.log = RunLog(spill)
+        program = session.load(PROGRAM, "soak.rl")
+        minute, per_minute, times = 1, [], []
+        session.cycle_hooks.append(lambda s, cmd, t: times.append(t["total"] + t["snapshot"]))
+        t0 = time.perf_counter()
+        while session.t < horizon:
+            for st in program.statements:
+                session.execute(st)
+            while session.t >= 60.0 * minute:
+                per_minute.append((minute, rss_mb(), float(np.median(times)) if times else float("nan")))
+                times.clear()
+                minute += 1
+        wall = time.perf_counter() - t0
+        for m, rss, med in per_minute:
+            print(f"minute {m:2d}: RSS {rss:7.1f} MB, cycle median {med:6.1f} µs")
+        growth = per_minute[-1][1] - per_minute[0][1]
+        print(f"{session.t:.0f} s simulated in {wall:.0f} s; {session.log.rows} cycles; "
+              f"RSS growth after the first minute: {growth:.1f} MB; "
+              f"statements: {len(session.results)}, failed: {sum(r.status != 'completed' for r in session.results)}")
+
+
+if __name__ == "__main__":
+    main()
