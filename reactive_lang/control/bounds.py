@@ -161,28 +161,23 @@ def _upper_kernel(p, v, p_max, a_max, T, dp, dv, nu_p, nu_v, da, paper):
 
 
 @njit(cache=True)
-def _upper_many(p, v, p_max, a_max, T, dp, dv, nu_p, nu_v, da, paper, sign):
-    """Kernel over 1-D arrays of equal length; ``sign`` = -1 mirrors for a lower limit."""
+def bound_many(p, v, limit, a_max, T, dp, dv, nu_p, nu_v, da, paper, sign):
+    """The kernel over 1-D arrays of equal length (one call for many constraints).
+
+    ``sign[i]`` = 1 bounds p̈ from above for p <= limit, -1 from below for p >= limit (mirrored);
+    ``paper[i]`` selects eq. (22) instead of the tightened set.  Returns (value (n,), flags (3, n):
+    active, inside, recoverable).
+    """
     n = p.shape[0]
     value = np.empty(n)
     flags = np.empty((3, n), dtype=np.bool_)
     for i in range(n):
-        val, act, ins, rec = _upper_kernel(sign * p[i], sign * v[i], sign * p_max[i], a_max[i], T,
-                                           dp[i], dv[i], nu_p[i], nu_v[i], da[i], paper)
-        value[i] = sign * val
+        sg = sign[i]
+        val, act, ins, rec = _upper_kernel(sg * p[i], sg * v[i], sg * limit[i], a_max[i], T,
+                                           dp[i], dv[i], nu_p[i], nu_v[i], da[i], paper[i])
+        value[i] = sg * val
         flags[0, i], flags[1, i], flags[2, i] = act, ins, rec
     return value, flags
-
-
-def scalar_bound(sign: float, p: float, v: float, limit: float, a_max: float, T: float,
-                 unc: Uncertainty, paper: bool) -> tuple[float, bool, bool, bool]:
-    """Hot-path form for one scalar with float uncertainty: (value, active, inside, recoverable).
-
-    ``sign`` = 1 for an upper limit (p <= limit), -1 for a lower one (p >= limit).
-    """
-    val, act, ins, rec = _upper_kernel(sign * p, sign * v, sign * limit, a_max, T, unc.dp, unc.dv,
-                                       unc.nu_p, unc.nu_v, unc.da, paper)
-    return sign * val, act, ins, rec
 
 
 def _call(sign, p, v, limit, a_max, T, unc: Uncertainty, variant: str) -> Bound:
@@ -192,8 +187,9 @@ def _call(sign, p, v, limit, a_max, T, unc: Uncertainty, variant: str) -> Bound:
                                    (p, v, limit, a_max, unc.dp, unc.dv, unc.nu_p, unc.nu_v, unc.da)))
     shape = arrays[0].shape
     flat = [np.ascontiguousarray(a).ravel() for a in arrays]
-    value, flags = _upper_many(flat[0], flat[1], flat[2], flat[3], float(T), *flat[4:],
-                               variant == "paper", float(sign))
+    n = flat[0].shape[0]
+    value, flags = bound_many(flat[0], flat[1], flat[2], flat[3], float(T), *flat[4:],
+                              np.full(n, variant == "paper"), np.full(n, float(sign)))
     out = (value.reshape(shape), *(f.reshape(shape) for f in flags))
     return Bound(*(o[()] if shape == () else o for o in out))
 

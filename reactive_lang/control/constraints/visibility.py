@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from reactive_lang.control.bounds import NOMINAL, Uncertainty, effective_variant, scalar_bound, velocity_bounds
+from reactive_lang.control.bounds import NOMINAL, Uncertainty, bound_many, effective_variant, velocity_bounds
 from reactive_lang.control.constraints import RowContext, Rows
 from reactive_lang.vision.interaction import CameraModel, feature_kinematics
 
@@ -47,6 +47,7 @@ class Visibility:
         self.period = period
         self.paper = effective_variant(accel_px, period, self.unc, variant) == "paper"
         self._size = np.array([cam.width, cam.height], float)
+        self._signs = np.array([-1.0, -1.0, 1.0, 1.0])
 
     def rows(self, ctx: RowContext) -> Rows:
         feats = ctx.features
@@ -56,16 +57,19 @@ class Visibility:
         fk = feature_kinematics(self.cam, snap.frame("eye"), snap.qd, feats.point_c)
         unc = NOMINAL if ctx.nominal else self.unc
         edge = feats.radius_px + self.margin_px
-        lo, hi = np.empty(2), np.empty(2)
-        recoverable = True
         vlo, vhi = velocity_bounds(fk.rate, self.max_rate_px, self.accel_px, T, unc)
-        for i in range(2):
-            p, v = float(feats.xi[i]), float(fk.rate[i])
-            l, _, _, rl = scalar_bound(-1.0, p, v, edge, self.accel_px, T, unc, self.paper)
-            h, _, _, rh = scalar_bound(1.0, p, v, self._size[i] - edge, self.accel_px, T, unc, self.paper)
-            recoverable &= rl and rh
-            a, b = max(l, vlo[i]), min(h, vhi[i])
-            lo[i], hi[i] = (a, b) if a <= b else (l, h)
+        # four position bounds in one call: e >= edge, f >= edge, e <= W - edge, f <= H - edge
+        p4 = np.concatenate([feats.xi, feats.xi])
+        v4 = np.concatenate([fk.rate, fk.rate])
+        limit = np.concatenate([np.full(2, edge), self._size - edge])
+        u = [np.full(4, float(x)) for x in (unc.dp, unc.dv, unc.nu_p, unc.nu_v, unc.da)]
+        value, flags = bound_many(p4, v4, limit, np.full(4, self.accel_px), T, *u, np.full(4, self.paper),
+                                  self._signs)
+        l, h = value[:2], value[2:]
+        a, b = np.maximum(l, vlo), np.minimum(h, vhi)
+        ok = a <= b  # where position and rate intervals cannot both hold, the position one wins
+        lo, hi = np.where(ok, a, l), np.where(ok, b, h)
+        recoverable = bool(np.all(flags[2]))
         margin = float(np.min(np.concatenate([feats.xi, self._size - feats.xi])) - feats.radius_px)
         return Rows(fk.P, lo - fk.pdot_qdot, hi - fk.pdot_qdot, ("visibility_e", "visibility_f"),
                     {"image": margin}, bool(recoverable))

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from reactive_lang.control.bounds import NOMINAL, Uncertainty, effective_variant, scalar_bound
+from reactive_lang.control.bounds import Uncertainty, bound_many, effective_variant
 from reactive_lang.control.constraints import RowContext, Rows
 
 AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
@@ -73,33 +73,37 @@ class Walls:
     def __init__(self, walls: list[Wall] | tuple[Wall, ...]):
         self.walls = tuple(walls)
         self._names = tuple(w.name for w in self.walls)
-        self._index = [AXIS_INDEX[w.axis] for w in self.walls]
-        self._sign = [-1.0 if w.side == ">=" else 1.0 for w in self.walls]
+        self._index = np.array([AXIS_INDEX[w.axis] for w in self.walls])
+        self._frames = tuple(dict.fromkeys(w.frame for w in self.walls))  # distinct, in order
+        self._frame_of = np.array([self._frames.index(w.frame) for w in self.walls])
+        self._sign = np.array([-1.0 if w.side == ">=" else 1.0 for w in self.walls])
+        self._value = np.array([w.value for w in self.walls])
+        self._a_max = np.array([w.a_max for w in self.walls])
+        self._paper = np.array([w.variant == "paper" for w in self.walls])
+        self._unc = tuple(np.array([getattr(w.unc, k) for w in self.walls], float)
+                          for k in ("dp", "dv", "nu_p", "nu_v", "da"))
+        self._zero = tuple(np.zeros(len(self.walls)) for _ in range(5))
 
     def margins(self, positions: dict[str, np.ndarray]) -> dict[str, float]:
         """Signed distance of each wall's frame to it [m] (>= 0 on the allowed side)."""
         return {w.name: w.margin(positions[w.frame]) for w in self.walls}
 
     def rows(self, ctx: RowContext) -> Rows:
-        snap, T = ctx.snapshot, ctx.period
-        n = len(self.walls)
-        E = np.empty((n, snap.q.shape[0]))
-        lo = np.full(n, -np.inf)
-        hi = np.full(n, np.inf)
-        margins = {}
-        recoverable = True
-        tracking = ctx.tracking
-        for k, (w, i, sign) in enumerate(zip(self.walls, self._index, self._sign)):
-            f = snap.frame(w.frame)
-            E[k] = f.jac[i]
-            unc = NOMINAL if ctx.nominal else w.unc
-            limit = w.value - (float(tracking[w.frame][i]) if tracking is not None else 0.0)
-            value, _, _, rec = scalar_bound(sign, float(f.pos[i]), float(f.jac[i] @ snap.qd), limit, w.a_max,
-                                            T, unc, w.variant == "paper")
-            if sign < 0:
-                lo[k] = value - f.jdot_qdot[i]
-            else:
-                hi[k] = value - f.jdot_qdot[i]
-            margins[w.name] = w.margin(f.pos)
-            recoverable &= rec
-        return Rows(E, lo, hi, self._names, margins, bool(recoverable))
+        snap = ctx.snapshot
+        frames = [snap.frame(f) for f in self._frames]
+        pos = np.array([f.pos for f in frames])[self._frame_of, self._index]
+        jac = np.array([f.jac for f in frames])[self._frame_of, self._index]  # (n, dofs)
+        jdqd = np.array([f.jdot_qdot for f in frames])[self._frame_of, self._index]
+        limit = self._value
+        if ctx.tracking is not None:
+            track = np.array([ctx.tracking[f] for f in self._frames])[self._frame_of, self._index]
+            limit = limit - track
+        value, flags = bound_many(pos, jac @ snap.qd, limit, self._a_max, ctx.period,
+                                  *(self._zero if ctx.nominal else self._unc), self._paper, self._sign)
+        bound = value - jdqd
+        lower = self._sign < 0
+        lo = np.where(lower, bound, -np.inf)
+        hi = np.where(lower, np.inf, bound)
+        margin = -self._sign * (pos - self._value)
+        return Rows(jac, lo, hi, self._names, dict(zip(self._names, margin.tolist())),
+                    bool(np.all(flags[2])))
