@@ -60,7 +60,7 @@ def write_figures(session, summary: dict, out_dir: str | Path) -> list[Path]:
         ax.plot(*a["tcp_pos"][j, :2], "ks")
         ax.annotate("② release", a["tcp_pos"][j, :2], textcoords="offset points", xytext=(6, -12))
     ax.plot(*a["tcp_pos"][-1, :2], "r*", ms=12, label="③ end")
-    for w in session._compiled_walls:
+    for w in session.walls_seen:
         if w.axis == "y":
             ax.axhline(w.value, color="r", lw=2, label=f"wall y {w.side} {w.value:g} m")
         elif w.axis == "x":
@@ -114,7 +114,7 @@ def write_figures(session, summary: dict, out_dir: str | Path) -> list[Path]:
 
     # margins over time
     fig, ax1 = plt.subplots(figsize=(7, 3.4))
-    for w in session._compiled_walls:
+    for w in session.walls_seen:
         i = "xyz".index(w.axis)
         sgn = 1 if w.side == ">=" else -1
         ax1.plot(t, 1e3 * sgn * (a["tcp_pos"][:, i] - w.value), "b-", label=f"TCP to wall {w.axis}")

@@ -138,6 +138,7 @@ class Session:
         self.log = RunLog()
         self.events: list[dict] = []
         self.results: list[StatementResult] = []
+        self.walls_seen: list = []  # the walls of every statement executed (for summary and plots)
         self._task_acc: np.ndarray | None = None
         self._last_cmd: Command | None = None
         self._features = None
@@ -184,6 +185,7 @@ class Session:
     def execute(self, st: CompiledStatement, progress=None) -> StatementResult:
         """Run one statement to its end; the result is also appended to ``self.results``."""
         self._statement_index += 1
+        self.walls_seen.extend(w for w in st.walls if w not in self.walls_seen)
         t0 = self.t
         status, reason = self._execute(st, progress)
         res = StatementResult(st.kind, st.text, st.span.line, status, reason, t0, self.t - t0)
@@ -435,7 +437,7 @@ class Session:
         a = self.log.arrays()
         lim = self.robot.limits
         walls_margin = math.inf
-        for st in self._compiled_walls:
+        for st in self.walls_seen:
             for frame in st.frames:
                 pos = a["tcp_pos"] if frame == "tcp" else a["elbow_pos"]
                 if len(pos):
@@ -472,11 +474,9 @@ class Session:
                                      for t, k, d in (self.camera.events if self.camera else [])],
         }
 
-    _compiled_walls: tuple = ()
 
     def run_program(self, program: CompiledProgram, progress=None) -> RunResult:
         """``run`` plus bookkeeping for the summary; never raises for a failing run."""
-        self._compiled_walls = tuple(w for st in program.statements for w in st.walls)
         try:
             return self.run(program, progress)
         except WorldError as exc:

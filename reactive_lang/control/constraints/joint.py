@@ -34,9 +34,7 @@ class JointBox:
     def rows(self, ctx: RowContext) -> Rows:
         s = ctx.snapshot
         b = (self._nominal if ctx.nominal else self._robust)(s.q, s.qd)
-        margin = float(np.min(np.minimum(s.q - self.limits.q_min, self.limits.q_max - s.q)))
-        return Rows(self._eye, b.lo, b.hi, self._names, {"joint_position": margin},
-                    bool(np.all(b.position_ok)))
+        return Rows(self._eye, b.lo, b.hi, self._names, {}, bool(np.all(b.position_ok)))
 
 
 class TorqueRows:
