@@ -191,6 +191,7 @@ def cmd_run(args) -> int:
         if viewer is not None:
             viewer.close()
     summary = session.write(result, log_path, summary_path)
+    session.close()
     if args.plot:
         from reactive_lang.runtime.plots import write_figures
 

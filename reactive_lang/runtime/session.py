@@ -126,6 +126,8 @@ class Session:
     # ------------------------------------------------------------------ lifecycle
     def reset(self) -> None:
         """Back to the scenario's start: world, estimators, log, events."""
+        if getattr(self, "world", None) is not None:
+            self.world.close()
         self.world = World(self.scenario)
         self.rng = np.random.default_rng(self.scenario.seed)
         self.camera = None
@@ -149,6 +151,11 @@ class Session:
         self._qc, self._qdc = self._ws.q.copy(), self._ws.qd.copy()
         self._occluded_event = False
         self.planned: list[tuple[float, np.ndarray]] = []  # (t, (samples, 3)) for Fig. 10
+
+    def close(self) -> None:
+        """Release the offscreen renderers now, on this thread (a GL context collected later from
+        another thread fails its cleanup with EGL_BAD_ACCESS)."""
+        self.world.close()
 
     def interrupt(self) -> None:
         """Ask the running statement to brake to a stop and end (Ctrl-C, SIGTERM)."""

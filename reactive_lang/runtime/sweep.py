@@ -92,6 +92,7 @@ def run_trial(spec: TrialSpec) -> dict:
         if spec.keep_log:
             arrays["image_size"] = np.array([session.cam.width, session.cam.height])
             write_npz(spec.keep_log, arrays)
+        session.close()
         return row
     except Exception as exc:  # the campaign reports a crashed trial instead of losing it
         return {"seed": spec.seed, "status": "crashed", "reason": f"{type(exc).__name__}: {exc}",
