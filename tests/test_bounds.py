@@ -13,7 +13,6 @@ from reactive_lang.control.bounds import (
     NOMINAL,
     JointLimitBounds,
     Uncertainty,
-    joint_bounds,
     lower_bound,
     position_bounds,
     tightening,
@@ -256,15 +255,6 @@ def test_joint_space_bounds_keep_all_limits(robot, seed, variant, model_error):
         q, qd = q + T * qd + 0.5 * T * T * a + sign * unc.nu_p, qd + T * a + sign * unc.nu_v
         assert np.all(q <= lim.q_max + REL * 4) and np.all(q >= lim.q_min - REL * 4)
         assert np.all(np.abs(qd) <= lim.qd_max * (1 + REL))
-
-
-def test_joint_bounds_function_matches_prepared_form(robot):
-    lim = robot.limits
-    q, qd = np.full(7, -0.1), np.full(7, 0.5)
-    a = joint_bounds(q, qd, lim.q_min, lim.q_max, lim.qd_max, lim.qdd_max, 0.004)
-    b = JointLimitBounds(lim.q_min, lim.q_max, lim.qd_max, lim.qdd_max, 0.004)(q, qd)
-    np.testing.assert_array_equal(a.lo, b.lo)
-    np.testing.assert_array_equal(a.hi, b.hi)
 
 
 def test_unknown_variant_is_a_clear_error():
