@@ -343,9 +343,3 @@ class JointLimitBounds:
         """Bounds at the measured state (q [rad], qd [rad/s], shape (n,))."""
         return JointBounds(*_joint_kernel(np.asarray(q, float), np.asarray(qd, float), *self._limits,
                                           self._T, *self._unc, self._paper))
-
-
-def joint_bounds(q, qd, q_min, q_max, qd_max, qdd_max, T, unc: Uncertainty = NOMINAL,
-                 vel_unc: Uncertainty | None = None, variant: str = "tightened") -> JointBounds:
-    """One-off form of ``JointLimitBounds(...)(q, qd)``; see that class."""
-    return JointLimitBounds(q_min, q_max, qd_max, qdd_max, T, unc, vel_unc, variant)(q, qd)
