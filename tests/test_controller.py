@@ -112,17 +112,10 @@ def test_stage2_preserves_task_acceleration_and_lowers_joint_velocity(robot):
     snap = robot.snapshot(q, qd)
     f = snap.frame("tcp")
     plan = Plan(CartesianTarget(f.pos + [0.1, 0.1, -0.1], R_DOWN), cartesian_limits())
-    cmd = ctl.step(Measurement(snap, np.zeros(6)), plan)
-    # stage 1 alone: re-solve and compare
-    from reactive_lang.control.constraints import RowContext
-    from reactive_lang.control.controller import cartesian_task
-    from reactive_lang.control.qp import assemble
-
-    task = cartesian_task(snap, plan.target.pos, plan.target.rot)
-    ctx = RowContext(snap, 0.004)
-    vel, acc = ctl._task_limit_rows(plan)
-    prob = assemble(*ctl._cost(task, cmd.ref_pos, cmd.ref_vel), ctl.joint_box.rows(ctx),
-                    [ctl.torque.rows(ctx), vel.rows(ctx), acc.rows(ctx)])
+    meas = Measurement(snap, np.zeros(6))
+    cmd = ctl.step(meas, plan)
+    # stage 1 alone: the same cycle's problem, solved without stage 2
+    prob = ctl.problem(meas, plan)
     u0 = ctl._primary(prob).u
     np.testing.assert_allclose(f.jac @ cmd.u, f.jac @ u0, atol=1e-9)
     assert prob.violation(cmd.u) <= 1e-9

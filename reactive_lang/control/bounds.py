@@ -22,7 +22,7 @@ condition is then one linear inequality (the next position) and one quadratic (t
 distance), solved in closed form.  Lower limits follow by symmetry (p -> -p).
 
 All public functions are vectorised (scalars or arrays, broadcast together).  The closed form is
-written once, as the scalar kernel ``_upper_kernel`` compiled with numba (the joint-space call for 7
+written once, as the scalar kernel ``upper_kernel`` compiled with numba (the joint-space call for 7
 joints must stay well under 10 µs; numpy's per-operation overhead alone made it 135 µs).
 """
 
@@ -123,10 +123,11 @@ def effective_variant(a_max, T, unc: Uncertainty, variant: str = "tightened") ->
 
 
 @njit(cache=True, fastmath=False)
-def _upper_kernel(p, v, p_max, a_max, T, dp, dv, nu_p, nu_v, da, paper):
+def upper_kernel(p, v, p_max, a_max, T, dp, dv, nu_p, nu_v, da, paper):
     """Scalar closed form of the robust upper bound: (value, active, inside, recoverable).
 
-    See the module docstring and docs/robust-bounds.md for the derivation.
+    The one implementation of the bound: the array functions here and the joint, wall and
+    feature kernels all call it (it is callable from other numba kernels).  See the module docstring and docs/robust-bounds.md for the derivation.
     """
     # the commanded input stays in [-a_max, cap]; the actual one deviates by up to da
     if paper:  # eq. (23): the worst actual input a + da must stay within the capability
@@ -173,7 +174,7 @@ def bound_many(p, v, limit, a_max, T, dp, dv, nu_p, nu_v, da, paper, sign):
     flags = np.empty((3, n), dtype=np.bool_)
     for i in range(n):
         sg = sign[i]
-        val, act, ins, rec = _upper_kernel(sg * p[i], sg * v[i], sg * limit[i], a_max[i], T,
+        val, act, ins, rec = upper_kernel(sg * p[i], sg * v[i], sg * limit[i], a_max[i], T,
                                            dp[i], dv[i], nu_p[i], nu_v[i], da[i], paper[i])
         value[i] = sg * val
         flags[0, i], flags[1, i], flags[2, i] = act, ins, rec
@@ -286,19 +287,19 @@ class JointBounds(NamedTuple):
 
 
 @njit(cache=True)
-def _joint_kernel(q, qd, q_min, q_max, qd_max, qdd_max, T, dp, dv, nu_p, nu_v, da, vdv, vnu, vda, paper):
-    n = q.shape[0]
-    lo, hi = np.empty(n), np.empty(n)
-    pos_ok, vel_ok = np.empty(n, dtype=np.bool_), np.empty(n, dtype=np.bool_)
-    for i in range(n):
-        h, _, _, hrec = _upper_kernel(q[i], qd[i], q_max[i], qdd_max[i], T, dp[i], dv[i], nu_p[i],
-                                      nu_v[i], da[i], paper)
-        m, _, _, lrec = _upper_kernel(-q[i], -qd[i], -q_min[i], qdd_max[i], T, dp[i], dv[i], nu_p[i],
-                                      nu_v[i], da[i], paper)
+def _joint_kernel(q, qd, limits, unc, T, paper, lo, hi, pos_ok, vel_ok):
+    """Fill lo, hi, pos_ok, vel_ok (n,); limits rows: q_min, q_max, qd_max, qdd_max; unc rows: dp,
+    dv, nu_p, nu_v, da of the position and dv, nu_v, da of the velocity constraints."""
+    for i in range(q.shape[0]):
+        a_max = limits[3, i]
+        h, _, _, hrec = upper_kernel(q[i], qd[i], limits[1, i], a_max, T, unc[0, i], unc[1, i], unc[2, i],
+                                      unc[3, i], unc[4, i], paper)
+        m, _, _, lrec = upper_kernel(-q[i], -qd[i], -limits[0, i], a_max, T, unc[0, i], unc[1, i],
+                                      unc[2, i], unc[3, i], unc[4, i], paper)
         l = -m
         if l > h:  # both sides unrecoverable at once (cannot happen with q_min < q_max)
             l = h
-        vl, vh, _, _ = _velocity_kernel(qd[i], qd_max[i], qdd_max[i], T, vdv[i], vnu[i], vda[i])
+        vl, vh, _, _ = _velocity_kernel(qd[i], limits[2, i], a_max, T, unc[5, i], unc[6, i], unc[7, i])
         a, b = max(l, vl), min(h, vh)
         if a <= b:  # priority: position over velocity when they cannot both hold
             l, h = a, b
@@ -306,7 +307,6 @@ def _joint_kernel(q, qd, q_min, q_max, qd_max, qdd_max, T, dp, dv, nu_p, nu_v, d
         else:
             vel_ok[i] = False
         lo[i], hi[i], pos_ok[i] = l, h, hrec and lrec
-    return lo, hi, pos_ok, vel_ok
 
 
 class JointLimitBounds:
@@ -331,15 +331,24 @@ class JointLimitBounds:
             raise ValueError(f"unknown variant {variant!r}; choose one of {VARIANTS}")
         vel_unc = vel_unc or unc
         n = len(q_min)
-        self._limits = tuple(np.ascontiguousarray(np.broadcast_to(np.asarray(x, float), (n,)))
-                             for x in (q_min, q_max, qd_max, qdd_max))
-        self._unc = tuple(np.ascontiguousarray(np.broadcast_to(np.asarray(x, float), (n,)))
-                          for x in (unc.dp, unc.dv, unc.nu_p, unc.nu_v, unc.da,
-                                    vel_unc.dv, vel_unc.nu_v, vel_unc.da))
+        self._limits = np.array([np.broadcast_to(np.asarray(x, float), (n,)) for x in (q_min, q_max, qd_max, qdd_max)])
+        self._unc = np.array([np.broadcast_to(np.asarray(x, float), (n,))
+                              for x in (unc.dp, unc.dv, unc.nu_p, unc.nu_v, unc.da,
+                                        vel_unc.dv, vel_unc.nu_v, vel_unc.da)])
         self._T = float(T)
         self._paper = variant == "paper"
+        self._pos_ok, self._vel_ok = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
 
     def __call__(self, q: np.ndarray, qd: np.ndarray) -> JointBounds:
         """Bounds at the measured state (q [rad], qd [rad/s], shape (n,))."""
-        return JointBounds(*_joint_kernel(np.asarray(q, float), np.asarray(qd, float), *self._limits,
-                                          self._T, *self._unc, self._paper))
+        n = self._limits.shape[1]
+        out = JointBounds(np.empty(n), np.empty(n), np.empty(n, dtype=bool), np.empty(n, dtype=bool))
+        _joint_kernel(np.asarray(q, float), np.asarray(qd, float), self._limits, self._unc, self._T,
+                      self._paper, *out)
+        return out
+
+    def into(self, q: np.ndarray, qd: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+        """Write the bounds into ``lo``, ``hi`` (shape (n,)); True when every position constraint is
+        robustly recoverable (the hot path: no allocation)."""
+        _joint_kernel(q, qd, self._limits, self._unc, self._T, self._paper, lo, hi, self._pos_ok, self._vel_ok)
+        return bool(self._pos_ok.all())

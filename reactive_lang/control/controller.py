@@ -16,14 +16,15 @@ from enum import IntEnum
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
 from reactive_lang.control.bounds import Uncertainty
-from reactive_lang.control.constraints import RowContext, Rows
+from reactive_lang.control.constraints import Constraint, RowContext
 from reactive_lang.control.constraints.joint import JointBox, TorqueRows
 from reactive_lang.control.constraints.task_limits import TaskAcceleration, TaskVelocity
 from reactive_lang.control.otg import TrajectoryGenerator
 from reactive_lang.control.plan import Plan
-from reactive_lang.control.qp import QpError, QpProblem, assemble
+from reactive_lang.control.qp import QpError, QpLayout, QpProblem
 from reactive_lang.control.redundancy import resolve
 from reactive_lang.control.solvers import get_solver
 from reactive_lang.robot.model import RobotModel, Snapshot
@@ -82,14 +83,15 @@ class Measurement:
             or None: the OTG starts from the measured position with the plan's own linear velocity
             ẋ_plan; the displacement and velocity offset are added to its reference.
         features: camera features for the visibility constraint, or None.
-        tracking: measured minus commanded frame positions [m] (position mode), or None.
+        tracking: measured minus commanded position of each snapshot frame [m], shape (F, 3)
+            (position mode), or None.
     """
 
     snapshot: Snapshot
     task_acc: np.ndarray
     admittance: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
     features: object | None = None
-    tracking: dict[str, np.ndarray] | None = None
+    tracking: np.ndarray | None = None
 
 
 @dataclass(slots=True)
@@ -106,7 +108,7 @@ class Command:
         task_vel_next: the commanded task velocity at k+1, J q̇ + T (J̇q̇ + J u).
         status: worst ``Status`` of the cycle; reason: human-readable cause ('' when OK).
         active: names of the active constraints.
-        margins: constraint margins at k (SI units).
+        margins: margins the families reported at k (e.g. ``image`` [px] while visibility is on).
         qp_size: (variables, constraints) of stage 1.
         timings_us: per stage: otg, rows, qp1, qp2, total.
         plan_duration: Ruckig's time to target from this cycle [s] (NaN on fallback).
@@ -157,6 +159,15 @@ def cartesian_task(snapshot: Snapshot, target_pos: np.ndarray, target_rot: np.nd
                      np.concatenate([target_pos, np.zeros(3)]))
 
 
+@dataclass(slots=True)
+class _Setup:
+    """What a plan needs every cycle, built on its first cycle: its families and QP storage."""
+
+    plan: Plan  # held, so its id cannot be reused by another plan while cached
+    families: tuple[Constraint, ...]
+    layout: QpLayout
+
+
 class Controller:
     """Algorithm 1 for one robot.
 
@@ -176,7 +187,7 @@ class Controller:
         self.otg_cartesian = TrajectoryGenerator(6, cfg.period)
         self.otg_joint = TrajectoryGenerator(self.n, cfg.period)
         self._eye = np.eye(self.n)
-        self._task_rows: dict[int, tuple[TaskVelocity, TaskAcceleration]] = {}
+        self._setups: dict[int, _Setup] = {}
 
     # ------------------------------------------------------------------ public
     def step(self, meas: Measurement, plan: Plan) -> Command:
@@ -190,50 +201,23 @@ class Controller:
         status, reasons = Status.OK, []
 
         # steps 1-3: task state and re-planned reference
-        if plan.is_cartesian:
-            task = cartesian_task(snap, plan.target.pos, plan.target.rot)
-            otg = self.otg_cartesian
-        else:
-            task = TaskState(snap.q, snap.qd, self._eye, np.zeros(self.n), plan.target.q)
-            otg = self.otg_joint
-        adm = meas.admittance if plan.is_cartesian else None
-        start_vel = task.xd
-        if adm is not None:
-            start_vel = task.xd.copy()
-            start_vel[:3] = adm[0]
-        ref = otg.plan(task.x, start_vel, meas.task_acc, task.target, np.zeros_like(task.x), plan.limits)
+        task, ref, ref_pos, ref_vel = self._reference(meas, plan)
         if not ref.ok:
             status, reasons = Status.OTG_FALLBACK, ["trajectory generation failed; braking reference"]
-        ref_pos, ref_vel = ref.pos, ref.vel
-        if adm is not None:
-            ref_pos = ref_pos.copy()
-            ref_vel = ref_vel.copy()
-            ref_pos[:3] += adm[1]
-            ref_vel[:3] += adm[2]
         t1 = time.perf_counter()
 
-        # step 4: every family's rows
-        ctx = RowContext(snap, T, plan.nominal, meas.features, meas.tracking)
-        box = self.joint_box.rows(ctx)
-        vel_rows, acc_rows = self._task_limit_rows(plan)
-        rows = [self.torque.rows(ctx), vel_rows.rows(ctx), acc_rows.rows(ctx)]
-        rows += [c.rows(ctx) for c in plan.constraints]
-        margins = dict(box.margins)
-        for r in rows:
-            margins.update(r.margins)
-        unrecoverable = [r.names[0] for r in [box, *rows] if not r.recoverable]
+        # step 4: every family writes its rows into the plan's problem
+        problem, ctx, unrecoverable = self._build(meas, plan, task, ref_pos, ref_vel)
         if unrecoverable:
             status = max(status, Status.UNRECOVERABLE)
             reasons.append("cannot robustly keep " + ", ".join(unrecoverable))
-        H, f = self._cost(task, ref_pos, ref_vel)
-        problem = assemble(H, f, box, rows)
         t2 = time.perf_counter()
 
         # step 5: stage 1
         try:
             sol, fell_back = self._solve(problem)
         except QpError as exc:
-            return self._safe_stop(snap, box, Status.SAFE_STOP, f"QP failed: {exc}", t0, margins, problem,
+            return self._safe_stop(snap, problem, Status.SAFE_STOP, f"QP failed: {exc}", t0, ctx.margins,
                                    dofs=len(task.x))
         if fell_back:
             status = max(status, Status.SOLVER_FALLBACK)
@@ -248,7 +232,8 @@ class Controller:
 
         tau = snap.mass @ u + snap.bias + snap.friction
         tau_max = self.robot.limits.tau_max
-        tau = np.minimum(np.maximum(tau, -tau_max), tau_max)
+        np.clip(tau, -tau_max, tau_max, out=tau)
+        task_acc = task.jdot_qdot + task.jac @ u
         timings = {"otg": (t1 - t0) * 1e6, "rows": (t2 - t1) * 1e6, "qp1": (t3 - t2) * 1e6,
                    "qp2": (t4 - t3) * 1e6, "total": (time.perf_counter() - t0) * 1e6}
         return Command(
@@ -256,21 +241,75 @@ class Controller:
             qd_next=snap.qd + T * u,
             u=u,
             tau=tau,
-            task_acc=self._next_start_acc(ref, task.jdot_qdot + task.jac @ u, plan),
+            task_acc=self._next_start_acc(ref, task_acc, plan),
             ref_pos=ref_pos,
             ref_vel=ref_vel,
             plan_vel=ref.vel,
-            task_vel_next=task.xd + T * (task.jdot_qdot + task.jac @ u),
+            task_vel_next=task.xd + T * task_acc,
             status=status,
             reason="; ".join(reasons),
             active=sol.active,
-            margins=margins,
+            margins=ctx.margins,
             qp_size=problem.size,
             timings_us=timings,
             plan_duration=ref.duration,
         )
 
+    def problem(self, meas: Measurement, plan: Plan) -> QpProblem:
+        """The stage-1 QP of this cycle (a copy), as ``step`` builds it; for inspection and tests."""
+        task, _, ref_pos, ref_vel = self._reference(meas, plan)
+        return self._build(meas, plan, task, ref_pos, ref_vel)[0].copy()
+
     # ------------------------------------------------------------------ pieces
+    def _reference(self, meas: Measurement, plan: Plan):
+        """Task state, OTG result and the tracked reference (OTG + admittance offsets)."""
+        snap = meas.snapshot
+        if plan.is_cartesian:
+            task = cartesian_task(snap, plan.target.pos, plan.target.rot)
+            otg = self.otg_cartesian
+        else:
+            task = TaskState(snap.q, snap.qd, self._eye, np.zeros(self.n), plan.target.q)
+            otg = self.otg_joint
+        adm = meas.admittance if plan.is_cartesian else None
+        start_vel = task.xd
+        if adm is not None:
+            start_vel = task.xd.copy()
+            start_vel[:3] = adm[0]
+        ref = otg.plan(task.x, start_vel, meas.task_acc, task.target, plan.limits)
+        ref_pos, ref_vel = ref.pos, ref.vel
+        if adm is not None:
+            ref_pos = ref_pos.copy()
+            ref_vel = ref_vel.copy()
+            ref_pos[:3] += adm[1]
+            ref_vel[:3] += adm[2]
+        return task, ref, ref_pos, ref_vel
+
+    def _build(self, meas: Measurement, plan: Plan, task: TaskState, ref_pos: np.ndarray,
+               ref_vel: np.ndarray) -> tuple[QpProblem, RowContext, list[str]]:
+        """Write the cost and every family's rows into the plan's problem (no allocation)."""
+        setup = self._setup(plan)
+        layout = setup.layout
+        ctx = RowContext(meas.snapshot, self.config.period, plan.nominal, meas.features, meas.tracking)
+        unrecoverable = [] if self.joint_box.fill(ctx, layout.box) else [self.joint_box.name]
+        for family, block in zip(setup.families, layout.blocks):
+            if not family.fill(ctx, block):
+                unrecoverable.append(family.name)
+        cfg, problem = self.config, layout.problem
+        _cost_kernel(task.x, task.xd, task.jdot_qdot, ref_pos, ref_vel, task.jac, cfg.period, cfg.q_p, cfg.q_v,
+                     cfg.damping, problem.H, problem.f)
+        return problem, ctx, unrecoverable
+
+    def _setup(self, plan: Plan) -> _Setup:
+        setup = self._setups.get(id(plan))
+        if setup is None or setup.plan is not plan:
+            if len(self._setups) > 64:
+                self._setups.clear()
+            families = (self.torque, TaskVelocity(plan.xd_max, plan.xdd_max), TaskAcceleration(plan.xdd_max),
+                        *plan.constraints)
+            layout = QpLayout(self.n, self.joint_box.names, [f.names for f in families])
+            setup = self._setups[id(plan)] = _Setup(plan, families, layout)
+        return setup
+
     def _next_start_acc(self, ref, achieved: np.ndarray, plan: Plan) -> np.ndarray:
         """Start acceleration for the next re-plan.
 
@@ -285,30 +324,6 @@ class Controller:
         step = plan.limits.j_max * self.config.period
         return np.minimum(np.maximum(ref.acc, achieved - step), achieved + step)
 
-    def _task_limit_rows(self, plan: Plan) -> tuple[TaskVelocity, TaskAcceleration]:
-        key = id(plan)
-        if key not in self._task_rows:
-            if len(self._task_rows) > 64:
-                self._task_rows.clear()
-            self._task_rows[key] = (TaskVelocity(plan.xd_max, plan.xdd_max), TaskAcceleration(plan.xdd_max))
-        return self._task_rows[key]
-
-    def _cost(self, task: TaskState, ref_pos: np.ndarray, ref_vel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """H, f of the cost (10) on the next-step errors (8b)-(8c), divided by T² and normalised.
-
-        e_p = c_p + T²/2 J u, e_v = c_v + T J u with c_p = x + T ẋ + T²/2 J̇q̇ - x_ref,
-        c_v = ẋ + T J̇q̇ - ẋ_ref.
-        """
-        cfg, T = self.config, self.config.period
-        wp, wv = cfg.q_p, cfg.q_v
-        scale = 0.25 * T * T * wp + wv
-        c_p = task.x + T * task.xd + 0.5 * T * T * task.jdot_qdot - ref_pos
-        c_v = task.xd + T * task.jdot_qdot - ref_vel
-        g = (0.5 * wp * c_p + wv * c_v / T) / scale
-        J = task.jac
-        H = J.T @ J + cfg.damping * self._eye
-        return H, J.T @ g
-
     def _solve(self, problem: QpProblem):
         try:
             return self._primary(problem), False
@@ -320,13 +335,14 @@ class Controller:
             raise QpError("fallback solution violates the constraints", problem, self.config.fallback)
         return sol, True
 
-    def _safe_stop(self, snap: Snapshot, box: Rows | None, status: Status, reason: str, t0: float,
-                   margins: dict | None = None, problem: QpProblem | None = None, dofs: int = 6) -> Command:
-        """Maximum deceleration the joint bounds allow; torques within limits."""
+    def _safe_stop(self, snap: Snapshot, problem: QpProblem | None, status: Status, reason: str, t0: float,
+                   margins: dict | None = None, dofs: int = 6) -> Command:
+        """Maximum deceleration the joint bounds allow (the problem's box, when built); torques
+        within limits."""
         T, lim = self.config.period, self.robot.limits
         q = np.nan_to_num(snap.q)
         qd = np.nan_to_num(snap.qd)
-        lo, hi = (box.lo, box.hi) if box is not None else (-lim.qdd_max, lim.qdd_max)
+        lo, hi = (problem.lb, problem.ub) if problem is not None else (-lim.qdd_max, lim.qdd_max)
         u = np.minimum(np.maximum(-qd / T, np.maximum(lo, -lim.qdd_max)), np.minimum(hi, lim.qdd_max))
         if _finite(snap):
             tau = snap.mass @ u + snap.bias + snap.friction
@@ -344,3 +360,32 @@ class Controller:
 def _finite(snap: Snapshot) -> bool:
     """All measured and derived quantities finite (a sum is finite only if every term is)."""
     return bool(np.isfinite(snap.q.sum() + snap.qd.sum() + snap.mass.sum() + snap.bias.sum()))
+
+
+@njit(cache=True)
+def _cost_kernel(x, xd, jdqd, ref_pos, ref_vel, J, T, wp, wv, damping, H, f):
+    """H, f of the cost (10) on the next-step errors (8b)-(8c), divided by T² and normalised.
+
+    e_p = c_p + T²/2 J u, e_v = c_v + T J u with c_p = x + T ẋ + T²/2 J̇q̇ - x_ref,
+    c_v = ẋ + T J̇q̇ - ẋ_ref; H = JᵀJ + damping I, f = Jᵀ g with
+    g = (wp c_p / 2 + wv c_v / T) / (T² wp / 4 + wv).
+    """
+    m, n = J.shape
+    scale = 0.25 * T * T * wp + wv
+    g = np.empty(m)
+    for r in range(m):
+        c_p = x[r] + T * xd[r] + 0.5 * T * T * jdqd[r] - ref_pos[r]
+        c_v = xd[r] + T * jdqd[r] - ref_vel[r]
+        g[r] = (0.5 * wp * c_p + wv * c_v / T) / scale
+    for i in range(n):
+        acc = 0.0
+        for r in range(m):
+            acc += J[r, i] * g[r]
+        f[i] = acc
+        for j in range(i, n):
+            acc = 0.0
+            for r in range(m):
+                acc += J[r, i] * J[r, j]
+            H[i, j] = acc
+            H[j, i] = acc
+        H[i, i] += damping

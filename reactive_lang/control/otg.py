@@ -65,30 +65,34 @@ class TrajectoryGenerator:
         self._traj = Trajectory(dofs)
         self._have_plan = False
         self._key: tuple | None = None
+        self._limits: MotionLimits | None = None
+        self._cap = np.zeros(dofs)
 
-    def plan(self, x: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray,
-             target_vel: np.ndarray, limits: MotionLimits) -> OtgResult:
+    def plan(self, x: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray, limits: MotionLimits,
+             target_vel: np.ndarray | None = None) -> OtgResult:
         """Plan from (x, v, a) to (target, target_vel) and sample at t = T_s.
 
         Args:
             x, v, a: measured position, velocity and last commanded acceleration, shape (dofs,).
-            target, target_vel: target position and velocity, shape (dofs,).
+            target: target position, shape (dofs,); target_vel: its velocity (default: at rest).
             limits: velocity/acceleration/jerk limits.
         """
         inp = self._inp
-        inp.current_position = x
-        inp.current_velocity = v
-        cap = 0.999 * limits.a_max
-        inp.current_acceleration = np.minimum(np.maximum(a, -cap), cap)
-        key = (id(limits), target.tobytes(), target_vel.tobytes())
+        key = (id(limits), target.tobytes(), None if target_vel is None else target_vel.tobytes())
         if key != self._key:  # targets and limits change per statement, not per cycle
             self._key = key
-            inp.target_position = target
-            inp.target_velocity = target_vel
-            inp.target_acceleration = np.zeros(self.dofs)
-            inp.max_velocity = limits.v_max
-            inp.max_acceleration = limits.a_max
-            inp.max_jerk = limits.j_max
+            self._limits = limits  # held, so id(limits) stays unique while it is the key
+            inp.target_position = target.tolist()
+            inp.target_velocity = [0.0] * self.dofs if target_vel is None else target_vel.tolist()
+            inp.target_acceleration = [0.0] * self.dofs
+            inp.max_velocity = limits.v_max.tolist()
+            inp.max_acceleration = limits.a_max.tolist()
+            inp.max_jerk = limits.j_max.tolist()
+            self._cap = 0.999 * limits.a_max
+        # Ruckig converts Python lists about ten times faster than numpy arrays
+        inp.current_position = x.tolist()
+        inp.current_velocity = v.tolist()
+        inp.current_acceleration = np.minimum(np.maximum(a, -self._cap), self._cap).tolist()
         try:
             result = self._otg.calculate(inp, self._traj)
         except RuckigError:
@@ -96,7 +100,7 @@ class TrajectoryGenerator:
         if result in (Result.Working, Result.Finished):
             p, vv, aa = self._traj.at_time(self.period)
             self._have_plan = True
-            return OtgResult(np.asarray(p), np.asarray(vv), np.asarray(aa), self._traj.duration, True)
+            return OtgResult(np.array(p), np.array(vv), np.array(aa), self._traj.duration, True)
         self._have_plan = False
         return self._brake(x, v, limits)
 

@@ -1,10 +1,15 @@
 """The QP of Algorithm 1: assembled in one thin place, solved by a selectable backend.
 
-Problem form (n variables, m general rows):
+Problem form (n variables, m general rows), the simple bounds stacked first:
 
-    minimise ½ uᵀ H u + fᵀ u   subject to   lb <= u <= ub,   lo <= A u <= hi
+    minimise ½ uᵀ H u + fᵀ u   subject to   lower <= [I; A] u <= upper
 
+i.e. ``lb = lower[:n] <= u <= ub = upper[:n]`` and ``lo = lower[n:] <= A u <= hi = upper[n:]``.
 Building is separate from solving; a failed solve raises ``QpError`` carrying the problem.
+
+``QpLayout`` is the one place stage 1 is assembled: for a fixed set of constraint families it
+allocates the problem once and hands each family its block (views into the stacked arrays) to
+write every cycle, so a cycle allocates and concatenates nothing.
 """
 
 from __future__ import annotations
@@ -13,35 +18,63 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from reactive_lang.control.constraints import Rows
 
-
-@dataclass
 class QpProblem:
-    """One QP instance (see module docstring); arrays are owned by the instance."""
+    """One QP instance (see module docstring).
 
-    H: np.ndarray
-    f: np.ndarray
-    lb: np.ndarray
-    ub: np.ndarray
-    A: np.ndarray
-    lo: np.ndarray
-    hi: np.ndarray
-    names: tuple[str, ...]
+    Args:
+        H: cost Hessian, shape (n, n); f: linear cost, shape (n,).
+        A: general rows, shape (m, n).
+        lower, upper: bounds of [u; A u], shape (n + m,); ±inf where one-sided.
+        names: one label per bound/row, length n + m.
+    """
+
+    __slots__ = ("H", "f", "A", "lower", "upper", "names")
+
+    def __init__(self, H: np.ndarray, f: np.ndarray, A: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                 names: tuple[str, ...]) -> None:
+        self.H, self.f, self.A, self.lower, self.upper, self.names = H, f, A, lower, upper, names
+
+    @classmethod
+    def from_parts(cls, H, f, lb, ub, A, lo, hi, names: tuple[str, ...]) -> "QpProblem":
+        """Build from separate simple bounds (lb, ub) and row bounds (lo, hi)."""
+        return cls(H, f, np.ascontiguousarray(A, dtype=float), np.concatenate([lb, lo]),
+                   np.concatenate([ub, hi]), names)
+
+    @property
+    def n(self) -> int:
+        return self.H.shape[0]
+
+    @property
+    def lb(self) -> np.ndarray:
+        return self.lower[: self.n]
+
+    @property
+    def ub(self) -> np.ndarray:
+        return self.upper[: self.n]
+
+    @property
+    def lo(self) -> np.ndarray:
+        return self.lower[self.n :]
+
+    @property
+    def hi(self) -> np.ndarray:
+        return self.upper[self.n :]
 
     @property
     def size(self) -> tuple[int, int]:
         """(variables, constraints) with the simple bounds counted as rows, as the paper counts."""
-        n = self.H.shape[0]
-        return n, n + self.A.shape[0]
+        return self.n, len(self.lower)
+
+    def copy(self) -> "QpProblem":
+        """A copy owning its arrays (a layout's problem is rewritten every cycle)."""
+        return QpProblem(self.H.copy(), self.f.copy(), self.A.copy(), self.lower.copy(), self.upper.copy(),
+                         self.names)
 
     def violation(self, u: np.ndarray) -> float:
         """Largest constraint violation of u (0 when feasible)."""
-        v = max(float(np.max(self.lb - u, initial=0.0)), float(np.max(u - self.ub, initial=0.0)))
-        if self.A.shape[0]:
-            Au = self.A @ u
-            v = max(v, float(np.max(self.lo - Au, initial=0.0)), float(np.max(Au - self.hi, initial=0.0)))
-        return v
+        Eu = np.concatenate([u, self.A @ u])
+        return max(float(np.max(self.lower - Eu, initial=0.0)), float(np.max(Eu - self.upper, initial=0.0)))
 
 
 @dataclass(slots=True)
@@ -62,11 +95,11 @@ class QpSolution:
 
 
 class QpError(RuntimeError):
-    """A QP could not be solved; carries the problem and the backend's status."""
+    """A QP could not be solved; carries (a copy of) the problem and the backend's status."""
 
     def __init__(self, message: str, problem: QpProblem, solver: str, status: object = None):
         super().__init__(f"{solver}: {message}")
-        self.problem = problem
+        self.problem = problem.copy()
         self.solver = solver
         self.status = status
 
@@ -75,19 +108,38 @@ class QpInfeasible(QpError):
     """The backend proved the constraint set empty."""
 
 
-def assemble(H: np.ndarray, f: np.ndarray, box: Rows, rows: list[Rows]) -> QpProblem:
-    """Stack a box (identity rows) and general rows into one problem.
+@dataclass(slots=True)
+class Block:
+    """One family's rows inside a layout: ``lo <= E u <= hi``, views of the stacked arrays.
+
+    Attributes:
+        E: shape (rows, n); lo, hi: shape (rows,).
+    """
+
+    E: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+
+
+class QpLayout:
+    """Stage-1 problem storage for a fixed list of constraint families.
 
     Args:
-        H: cost Hessian, shape (n, n); f: linear cost, shape (n,).
-        box: rows with E = identity (the joint bounds), used as simple bounds.
-        rows: the other families' rows.
+        n: number of variables.
+        box_names: labels of the n simple bounds (written through ``box``).
+        families: (row labels) per general-row family, in order.
     """
-    if rows:
-        A = np.vstack([r.E for r in rows])
-        lo = np.concatenate([r.lo for r in rows])
-        hi = np.concatenate([r.hi for r in rows])
-        names = box.names + tuple(n for r in rows for n in r.names)
-    else:
-        A, lo, hi, names = np.zeros((0, H.shape[0])), np.zeros(0), np.zeros(0), box.names
-    return QpProblem(H, f, box.lo.copy(), box.hi.copy(), A, lo, hi, names)
+
+    def __init__(self, n: int, box_names: tuple[str, ...], families: list[tuple[str, ...]]) -> None:
+        m = sum(len(names) for names in families)
+        A = np.zeros((m, n))
+        lower, upper = np.full(n + m, -np.inf), np.full(n + m, np.inf)
+        names = tuple(box_names) + tuple(label for fam in families for label in fam)
+        self.problem = QpProblem(np.zeros((n, n)), np.zeros(n), A, lower, upper, names)
+        self.box = Block(np.eye(n), lower[:n], upper[:n])
+        self.blocks = []
+        start = 0
+        for fam in families:
+            stop = start + len(fam)
+            self.blocks.append(Block(A[start:stop], lower[n + start : n + stop], upper[n + start : n + stop]))
+            start = stop

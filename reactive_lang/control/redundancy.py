@@ -30,28 +30,30 @@ def _null_space(J, tol):
 
 
 @njit(cache=True)
-def _scalar_stage2(u0, n, w, grad, lb, ub, A, lo, hi):
+def _scalar_stage2(u0, n, qd, qd_max, T, lower, upper, A):
     """Closed form for a one-dimensional null space: minimise along n, clip to every row."""
+    dofs = n.shape[0]
     hz = 0.0
     gz = 0.0
-    for i in range(n.shape[0]):
-        hz += w[i] * n[i] * n[i]
-        gz += n[i] * grad[i]
+    for i in range(dofs):  # Q_u = diag(q̇max⁻²), gradient at u⁰: Q_u (u⁰ + q̇ / T)
+        w = 1.0 / (qd_max[i] * qd_max[i])
+        hz += w * n[i] * n[i]
+        gz += n[i] * w * (u0[i] + qd[i] / T)
     z = -gz / hz
     zl, zh = -np.inf, np.inf
-    for i in range(n.shape[0]):  # simple bounds
+    for i in range(dofs):  # simple bounds
         d = n[i]
         if abs(d) > 1e-12:
-            a, b = (lb[i] - u0[i]) / d, (ub[i] - u0[i]) / d
+            a, b = (lower[i] - u0[i]) / d, (upper[i] - u0[i]) / d
             zl, zh = max(zl, min(a, b)), min(zh, max(a, b))
     for r in range(A.shape[0]):
         d = 0.0
         e = 0.0
-        for j in range(n.shape[0]):
+        for j in range(dofs):
             d += A[r, j] * n[j]
             e += A[r, j] * u0[j]
         if abs(d) > 1e-12:
-            a, b = (lo[r] - e) / d, (hi[r] - e) / d
+            a, b = (lower[dofs + r] - e) / d, (upper[dofs + r] - e) / d
             zl, zh = max(zl, min(a, b)), min(zh, max(a, b))
     zl, zh = min(zl, 0.0), max(zh, 0.0)  # round-off in u⁰'s feasibility
     z = min(max(z, zl), zh)
@@ -81,18 +83,16 @@ def resolve(problem: QpProblem, u0: np.ndarray, J: np.ndarray, qd: np.ndarray, q
     N = null_space(J)
     if N.shape[1] == 0:
         return u0
+    if N.shape[1] == 1:
+        return _scalar_stage2(u0, N[:, 0].copy(), qd, qd_max, period, problem.lower, problem.upper, problem.A)
+    k = N.shape[1]
     w = 1.0 / qd_max**2
     grad = w * u0 + w * qd / period  # cost gradient at u⁰
-    if N.shape[1] == 1:
-        return _scalar_stage2(u0, N[:, 0].copy(), w, grad, problem.lb, problem.ub,
-                              np.ascontiguousarray(problem.A), problem.lo, problem.hi)
-    k = N.shape[1]
     E = np.vstack([np.eye(len(u0)), problem.A])
-    lo = np.concatenate([problem.lb, problem.lo]) - E @ u0
-    hi = np.concatenate([problem.ub, problem.hi]) - E @ u0
-    sub = QpProblem(N.T @ (w[:, None] * N) + 1e-12 * np.eye(k), N.T @ grad, np.full(k, -np.inf),
-                    np.full(k, np.inf), E @ N, np.minimum(lo, 0.0), np.maximum(hi, 0.0),
-                    tuple(f"z{i}" for i in range(k)) + problem.names)
+    Eu0 = E @ u0
+    sub = QpProblem.from_parts(N.T @ (w[:, None] * N) + 1e-12 * np.eye(k), N.T @ grad, np.full(k, -np.inf),
+                               np.full(k, np.inf), E @ N, np.minimum(problem.lower - Eu0, 0.0),
+                               np.maximum(problem.upper - Eu0, 0.0), tuple(f"z{i}" for i in range(k)) + problem.names)
     try:
         return u0 + N @ solve(sub).u
     except QpError:

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 
 def _arr(values: list[float]) -> np.ndarray:
@@ -41,15 +42,21 @@ class FrictionModel:
     band_visc: np.ndarray = field(default_factory=lambda: _arr([0.3, 0.3, 0.3, 0.3, 0.15, 0.15, 0.15]))
     v_eps: float = 0.02
 
+    def __post_init__(self) -> None:
+        for key in ("viscous", "coulomb", "band_const", "band_visc"):
+            object.__setattr__(self, key, np.ascontiguousarray(getattr(self, key), dtype=float))
+
     def torque(self, qd: np.ndarray) -> np.ndarray:
         """Nominal friction torque tau_f [N·m], shape (n,), for joint velocities qd [rad/s]."""
         return self.viscous * qd + self.coulomb * np.tanh(qd / self.v_eps)
 
     def bounds(self, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(tau_f, tau_f_min, tau_f_max) [N·m], each shape (n,) (eq. 28)."""
-        tau = self.torque(qd)
-        half = self.band_const + self.band_visc * np.abs(qd)
-        return tau, tau - half, tau + half
+        """(tau_f, tau_f_min, tau_f_max) [N·m] (eq. 28), each of qd's shape ((n,) or (samples, n))."""
+        qd = np.asarray(qd, dtype=float)
+        rows = qd.reshape(-1, qd.shape[-1])
+        out = np.empty((3, *rows.shape))
+        _bounds_into(rows, self.viscous, self.coulomb, self.band_const, self.band_visc, float(self.v_eps), out)
+        return out[0].reshape(qd.shape), out[1].reshape(qd.shape), out[2].reshape(qd.shape)
 
     def to_toml(self) -> str:
         """Serialise as the TOML written by ``rlang identify``."""
@@ -88,3 +95,15 @@ class FrictionModel:
         if data:
             raise ValueError(f"{path}: unknown key(s) {sorted(data)}; allowed: viscous, coulomb, band_const, band_visc, v_eps")
         return cls(**kwargs)
+
+
+@njit(cache=True)
+def _bounds_into(qd, viscous, coulomb, band_const, band_visc, v_eps, out):
+    """``FrictionModel.bounds`` in one pass over qd (samples, n) into out (3, samples, n); nine
+    small numpy operations cost ~4 µs a cycle."""
+    for k in range(qd.shape[0]):
+        for i in range(qd.shape[1]):
+            v = qd[k, i]
+            tau = viscous[i] * v + coulomb[i] * np.tanh(v / v_eps)
+            half = band_const[i] + band_visc[i] * abs(v)
+            out[0, k, i], out[1, k, i], out[2, k, i] = tau, tau - half, tau + half

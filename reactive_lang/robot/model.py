@@ -12,6 +12,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
 from reactive_lang.paths import ARM_XML
 from reactive_lang.robot.friction import FrictionModel
@@ -59,9 +60,16 @@ class FrameState:
 class Snapshot:
     """Everything the controller needs about the robot at one cycle, computed once.
 
+    The frames' quantities are stored stacked (one row per frame, in ``frame_names`` order) so
+    constraint kernels read them in one call; ``frames``/``frame(name)`` give per-frame views.
+
     Attributes:
         q, qd: joint positions [rad] and velocities [rad/s], shape (n,).
-        frames: name -> FrameState for every frame the constraints read.
+        frame_names: the frames carried, in stacking order.
+        pos: frame origins in the world [m], shape (F, 3).
+        rot: world_R_frame, shape (F, 3, 3).
+        jac: Jacobians [linear; angular], LOCAL_WORLD_ALIGNED, shape (F, 6, n).
+        jdot_qdot: J̇q̇ [m/s², rad/s²], shape (F, 6).
         mass: inertia matrix B(q) [kg·m^2], shape (n, n), symmetric.
         bias: h(q, qd), Coriolis/centrifugal and gravity torques [N·m], shape (n,).
         friction: modelled friction tau_f(q, qd) [N·m], shape (n,).
@@ -70,7 +78,11 @@ class Snapshot:
 
     q: np.ndarray
     qd: np.ndarray
-    frames: dict[str, FrameState]
+    frame_names: tuple[str, ...]
+    pos: np.ndarray
+    rot: np.ndarray
+    jac: np.ndarray
+    jdot_qdot: np.ndarray
     mass: np.ndarray
     bias: np.ndarray
     friction: np.ndarray
@@ -78,11 +90,28 @@ class Snapshot:
     friction_max: np.ndarray
 
     def frame(self, name: str) -> FrameState:
-        """The named frame's state; ``KeyError`` lists the available ones."""
+        """The named frame's state (views of the stacked arrays); ``KeyError`` lists the frames."""
         try:
-            return self.frames[name]
-        except KeyError:
-            raise KeyError(f"frame {name!r} not in snapshot; have {sorted(self.frames)}") from None
+            k = self.frame_names.index(name)
+        except ValueError:
+            raise KeyError(f"frame {name!r} not in snapshot; have {sorted(self.frame_names)}") from None
+        return FrameState(self.pos[k], self.rot[k], self.jac[k], self.jdot_qdot[k])
+
+    def index(self, name: str) -> int:
+        """Row of ``name`` in the stacked arrays; ``KeyError`` lists the frames."""
+        try:
+            return self.frame_names.index(name)
+        except ValueError:
+            raise KeyError(f"frame {name!r} not in snapshot; have {sorted(self.frame_names)}") from None
+
+
+@njit(cache=True)
+def _symmetric(upper, out):
+    """Copy the upper triangle pinocchio fills into a full symmetric matrix."""
+    n = upper.shape[0]
+    for i in range(n):
+        for j in range(i, n):
+            out[i, j] = out[j, i] = upper[i, j]
 
 
 class RobotModel:
@@ -104,8 +133,7 @@ class RobotModel:
         self._add_cameras(mj)
         self.limits = self._read_limits(mj)
         self._frame_ids = {f.name: i for i, f in enumerate(self.model.frames)}
-        self._zero = np.zeros(self.nq)
-        self._lower = np.tril_indices(self.nq, -1)
+        self._ids: dict[tuple[str, ...], tuple[int, ...]] = {}
 
     # ------------------------------------------------------------------ construction
     def _add_cameras(self, mj: mujoco.MjModel) -> None:
@@ -163,22 +191,31 @@ class RobotModel:
         Returns:
             A Snapshot whose arrays are owned by it (safe to keep across cycles).
         """
-        m, d = self.model, self.data
-        pin.computeAllTerms(m, d, q, qd)  # FK, joint Jacobians, M (upper), nle
-        pin.forwardKinematics(m, d, q, qd, self._zero)  # accelerations with u = 0 -> J̇q̇
+        m, d, n = self.model, self.data, self.nq
+        q = np.array(q, dtype=float)
+        qd = np.array(qd, dtype=float)
+        # FK, joint Jacobians, M (upper), nle, and the joint accelerations of its q̈ = 0 pass, which
+        # give J̇q̇ (tests/test_model.py checks them against finite differences)
+        pin.computeAllTerms(m, d, q, qd)
         pin.updateFramePlacements(m, d)
-        states = {}
-        for name in frames:
-            fid = self.frame_id(name)
-            oMf = d.oMf[fid]
-            jac = pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED)
-            acc = pin.getFrameClassicalAcceleration(m, d, fid, pin.LOCAL_WORLD_ALIGNED)
-            states[name] = FrameState(oMf.translation.copy(), oMf.rotation.copy(), jac.copy(),
-                                      np.concatenate([acc.linear, acc.angular]))
-        mass = d.M.copy()  # pinocchio fills the upper triangle
-        mass[self._lower] = mass.T[self._lower]
+        ids = self._ids.get(frames)
+        if ids is None:
+            ids = self._ids[frames] = tuple(self.frame_id(name) for name in frames)
+        count = len(frames)
+        pos, rot = np.empty((count, 3)), np.empty((count, 3, 3))
+        jac, jdqd = np.empty((count, 6, n)), np.empty((count, 6))
+        world, placements = pin.LOCAL_WORLD_ALIGNED, d.oMf
+        for k in range(count):
+            fid = ids[k]
+            oMf = placements[fid]
+            pos[k] = oMf.translation
+            rot[k] = oMf.rotation
+            jac[k] = pin.getFrameJacobian(m, d, fid, world)
+            jdqd[k] = pin.getFrameClassicalAcceleration(m, d, fid, world).vector
+        mass = np.empty((n, n))
+        _symmetric(d.M, mass)
         tau_f, tau_min, tau_max = self.friction_model.bounds(qd)
-        return Snapshot(np.array(q, float), np.array(qd, float), states, mass, d.nle.copy(),
+        return Snapshot(q, qd, tuple(frames), pos, rot, jac, jdqd, mass, d.nle.copy(),
                         tau_f, tau_min, tau_max)
 
     def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:

@@ -29,7 +29,7 @@ from reactive_lang.control.plan import (
 from reactive_lang.lang.compiler import CompiledProgram, CompiledStatement, StartState, compile_program
 from reactive_lang.lang.parser import parse
 from reactive_lang.robot.friction import FrictionModel
-from reactive_lang.robot.model import RobotModel
+from reactive_lang.robot.model import DEFAULT_FRAMES, RobotModel
 from reactive_lang.robot.observer import MomentumObserver
 from reactive_lang.runtime.log import RunLog, stats, write_json, write_npz
 from reactive_lang.sim.scenario import Scenario
@@ -44,6 +44,8 @@ SHOULDER = np.array([0.0, 0.0, 0.333])
 STALL_S = 1.0
 #: Position mode: command-to-measurement deviation that triggers a re-synchronisation [rad].
 RESYNC_RAD = 0.05
+#: Frames of the measured-state snapshot (position mode): the leading frames of the controller's.
+MEASURED_FRAMES = DEFAULT_FRAMES[:2]
 #: Every this many cycles the planned Ruckig trajectory is sampled for Fig. 10.
 PLAN_SAMPLE_CYCLES = 50
 
@@ -390,8 +392,9 @@ class Session:
         measured = snap
         tracking = None
         if self.scenario.axis_mode == "position":
-            measured = self.robot.snapshot(ws.q, ws.qd, frames=("tcp", "elbow"))
-            tracking = {f: measured.frame(f).pos - snap.frame(f).pos for f in ("tcp", "elbow")}
+            measured = self.robot.snapshot(ws.q, ws.qd, frames=MEASURED_FRAMES)
+            tracking = np.zeros_like(snap.pos)  # the camera's error is left to the feature bounds
+            tracking[: len(MEASURED_FRAMES)] = measured.pos - snap.pos[: len(MEASURED_FRAMES)]
         if self.options.force == "ideal":
             self._f_est = self.world.sensor_wrench()[:3]
         elif self._last_cmd is not None:

@@ -1,11 +1,14 @@
-"""Constraint families.  Each returns its QP part as two-sided rows ``lo <= E u <= hi`` (``Rows``).
+"""Constraint families.  Each writes its QP part, two-sided rows ``lo <= E u <= hi``, every cycle.
 
-Every family reads the cycle's ``RowContext`` (one kinematics snapshot, nothing recomputed) and
-owns nothing else; the QP is assembled from the rows in ``control/qp.py``.
+A family declares its rows once (``names``, one label per row, a fixed count) and in each cycle
+fills the block of the stage-1 problem that ``control/qp.py``'s ``QpLayout`` hands it (views, so
+nothing is allocated or stacked per cycle).  It reads the cycle's ``RowContext`` (one kinematics
+snapshot, nothing recomputed) and owns nothing else.  A family with nothing to say this cycle (the
+visibility constraint with the object too near) writes free rows (E = 0, ±inf).
 
-Per-cycle value types in the control path (``Rows``, ``Snapshot``, ``Command``, ...) are slotted
-dataclasses, not frozen ones: a frozen ``__init__`` costs about 0.1 µs per field, some 10 µs a
-cycle in all.  They are treated as immutable all the same.
+Per-cycle value types in the control path (``RowContext``, ``Snapshot``, ``Command``, ...) are
+slotted dataclasses, not frozen ones: a frozen ``__init__`` costs about 0.1 µs per field.  They are
+treated as immutable all the same.
 """
 
 from __future__ import annotations
@@ -15,27 +18,8 @@ from typing import Protocol
 
 import numpy as np
 
+from reactive_lang.control.qp import Block
 from reactive_lang.robot.model import Snapshot
-
-
-@dataclass(slots=True)
-class Rows:
-    """Two-sided linear rows on the joint accelerations u [rad/s²].
-
-    Attributes:
-        E: shape (m, n).
-        lo, hi: shape (m,); ±inf for a one-sided row.
-        names: one label per row (for diagnostics and the active set).
-        margins: name -> current margin of the constrained quantity (SI units, >= 0 inside).
-        recoverable: False when a robust bound could not be kept from the current state.
-    """
-
-    E: np.ndarray
-    lo: np.ndarray
-    hi: np.ndarray
-    names: tuple[str, ...]
-    margins: dict[str, float] = field(default_factory=dict)
-    recoverable: bool = True
 
 
 @dataclass(slots=True)
@@ -47,20 +31,40 @@ class RowContext:
         period: control period T_s [s].
         nominal: uncertainty bounds set to zero (``--nominal`` / ``\\nominal``).
         features: measured image features and rates (None when no camera).
-        tracking: measured minus commanded position of each frame [m] (position mode: the axis
-            controller's tracking error, e.g. its deflection under a push), or None.
+        tracking: measured minus commanded position of each snapshot frame [m], shape (F, 3) in
+            ``snapshot.frame_names`` order (position mode: the axis controller's tracking error,
+            e.g. its deflection under a push), or None.
+        margins: filled by the families: name -> current margin of a constrained quantity (SI
+            units or px, >= 0 inside), for the log.
     """
 
     snapshot: Snapshot
     period: float
     nominal: bool = False
     features: object | None = None
-    tracking: dict[str, np.ndarray] | None = None
+    tracking: np.ndarray | None = None
+    margins: dict[str, float] = field(default_factory=dict)
 
 
 class Constraint(Protocol):
-    """A constraint family instance: ``rows(ctx)`` gives its QP part for this cycle."""
+    """A constraint family instance.
+
+    Attributes:
+        name: the family's label.
+        names: one label per row (the row count is fixed for the family's lifetime).
+    """
 
     name: str
+    names: tuple[str, ...]
 
-    def rows(self, ctx: RowContext) -> Rows: ...
+    def fill(self, ctx: RowContext, block: Block) -> bool:
+        """Write this cycle's rows into ``block``; return False when a robust bound could not be
+        kept from the current state (the family is then reported as unrecoverable)."""
+        ...
+
+
+def free_rows(block: Block) -> None:
+    """Make a block's rows inactive (E = 0, lo = -inf, hi = inf)."""
+    block.E[:] = 0.0
+    block.lo[:] = -np.inf
+    block.hi[:] = np.inf

@@ -5,12 +5,15 @@ from __future__ import annotations
 import numpy as np
 
 from reactive_lang.control.bounds import NOMINAL, JointLimitBounds, Uncertainty, torque_bounds
-from reactive_lang.control.constraints import RowContext, Rows
+from reactive_lang.control.constraints import RowContext
+from reactive_lang.control.qp import Block
 from reactive_lang.robot.model import JointLimits
 
 
 class JointBox:
     """u_inf <= u <= u_sup from the robust joint-space invariant bounds (eq. 3, Section 5).
+
+    Written into the problem's simple bounds (the layout's ``box``, E = I).
 
     Args:
         limits: the robot's joint limits.
@@ -27,14 +30,11 @@ class JointBox:
                                         period, unc, variant=variant)
         self._nominal = JointLimitBounds(limits.q_min, limits.q_max, limits.qd_max, limits.qdd_max,
                                          period, NOMINAL, variant=variant)
-        n = len(limits.q_min)
-        self._names = tuple(f"joint{i + 1}" for i in range(n))
-        self._eye = np.eye(n)
+        self.names = tuple(f"joint{i + 1}" for i in range(len(limits.q_min)))
 
-    def rows(self, ctx: RowContext) -> Rows:
+    def fill(self, ctx: RowContext, block: Block) -> bool:
         s = ctx.snapshot
-        b = (self._nominal if ctx.nominal else self._robust)(s.q, s.qd)
-        return Rows(self._eye, b.lo, b.hi, self._names, {}, bool(np.all(b.position_ok)))
+        return (self._nominal if ctx.nominal else self._robust).into(s.q, s.qd, block.lo, block.hi)
 
 
 class TorqueRows:
@@ -48,10 +48,13 @@ class TorqueRows:
 
     def __init__(self, tau_max: np.ndarray):
         self.tau_max = np.asarray(tau_max, float)
-        self._names = tuple(f"torque{i + 1}" for i in range(len(self.tau_max)))
+        self.names = tuple(f"torque{i + 1}" for i in range(len(self.tau_max)))
 
-    def rows(self, ctx: RowContext) -> Rows:
+    def fill(self, ctx: RowContext, block: Block) -> bool:
         s = ctx.snapshot
         lo_f, hi_f = (s.friction, s.friction) if ctx.nominal else (s.friction_min, s.friction_max)
         inf, sup = torque_bounds(self.tau_max, lo_f, hi_f)
-        return Rows(s.mass, inf - s.bias, sup - s.bias, self._names)
+        block.E[:] = s.mass
+        np.subtract(inf, s.bias, out=block.lo)
+        np.subtract(sup, s.bias, out=block.hi)
+        return True

@@ -3,10 +3,32 @@
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-from reactive_lang.control.constraints import RowContext, Rows
+from reactive_lang.control.constraints import RowContext
+from reactive_lang.control.qp import Block
 
 _AXES = ("x", "y", "z", "rx", "ry", "rz")
+
+
+@njit(cache=True)
+def _velocity_rows(jac, jdqd, qd, T, xd_max, brake_acc, E, lo, hi):
+    for r in range(jac.shape[0]):
+        xd = T * jdqd[r]
+        for j in range(jac.shape[1]):
+            E[r, j] = T * jac[r, j]
+            xd += jac[r, j] * qd[j]
+        slack = T * brake_acc[r]  # the most one period of braking may ask for
+        lo[r] = min(-xd_max[r] - xd, slack)
+        hi[r] = max(xd_max[r] - xd, -slack)
+
+
+@njit(cache=True)
+def _acceleration_rows(jac, jdqd, xdd_max, E, lo, hi):
+    for r in range(jac.shape[0]):
+        E[r, :] = jac[r, :]
+        lo[r] = -xdd_max[r] - jdqd[r]
+        hi[r] = xdd_max[r] - jdqd[r]
 
 
 class TaskVelocity:
@@ -30,14 +52,15 @@ class TaskVelocity:
         self.xdd_max = np.asarray(xdd_max, float)
         self.frame = frame
         self.brake = brake
-        self._names = tuple(f"{frame}_vel_{a}" for a in _AXES)
+        self._brake_acc = brake * self.xdd_max
+        self.names = tuple(f"{frame}_vel_{a}" for a in _AXES)
 
-    def rows(self, ctx: RowContext) -> Rows:
-        f, T = ctx.snapshot.frame(self.frame), ctx.period
-        xd = f.jac @ ctx.snapshot.qd + T * f.jdot_qdot
-        slack = T * self.brake * self.xdd_max
-        return Rows(T * f.jac, np.minimum(-self.xd_max - xd, slack), np.maximum(self.xd_max - xd, -slack),
-                    self._names)
+    def fill(self, ctx: RowContext, block: Block) -> bool:
+        s, T = ctx.snapshot, ctx.period
+        k = s.index(self.frame)
+        _velocity_rows(s.jac[k], s.jdot_qdot[k], s.qd, T, self.xd_max, self._brake_acc,
+                       block.E, block.lo, block.hi)
+        return True
 
 
 class TaskAcceleration:
@@ -53,8 +76,10 @@ class TaskAcceleration:
     def __init__(self, xdd_max: np.ndarray, frame: str = "tcp"):
         self.xdd_max = np.asarray(xdd_max, float)
         self.frame = frame
-        self._names = tuple(f"{frame}_acc_{a}" for a in _AXES)
+        self.names = tuple(f"{frame}_acc_{a}" for a in _AXES)
 
-    def rows(self, ctx: RowContext) -> Rows:
-        f = ctx.snapshot.frame(self.frame)
-        return Rows(f.jac, -self.xdd_max - f.jdot_qdot, self.xdd_max - f.jdot_qdot, self._names)
+    def fill(self, ctx: RowContext, block: Block) -> bool:
+        s = ctx.snapshot
+        k = s.index(self.frame)
+        _acceleration_rows(s.jac[k], s.jdot_qdot[k], self.xdd_max, block.E, block.lo, block.hi)
+        return True

@@ -4,7 +4,7 @@ For each feature coordinate ξ_i (e, f) the robust bounds keep it within
 [r + margin, size - r - margin] (r: the ball's apparent radius, so the *whole* ball stays in view),
 and |ξ̇_i| <= ξ̇max (a velocity-dependent constraint, eq. 27).  Both become one row
 P_i u in [ξ̈_inf - Ṗq̇, ξ̈_sup - Ṗq̇] (eq. 33); where the two intervals cannot both hold, the position
-interval wins.  Inactive (no rows) when the object is nearer than ``near_m`` (it is then between
+interval wins.  Inactive (free rows) when the object is nearer than ``near_m`` (it is then between
 the fingers and the camera cannot see it whole) or when no detection exists yet.
 """
 
@@ -13,10 +13,9 @@ from __future__ import annotations
 import numpy as np
 
 from reactive_lang.control.bounds import NOMINAL, Uncertainty, bound_many, effective_variant, velocity_bounds
-from reactive_lang.control.constraints import RowContext, Rows
+from reactive_lang.control.constraints import RowContext, free_rows
+from reactive_lang.control.qp import Block
 from reactive_lang.vision.interaction import CameraModel, feature_kinematics
-
-_EMPTY = np.zeros((0, 7))
 
 
 class Visibility:
@@ -48,11 +47,13 @@ class Visibility:
         self.paper = effective_variant(accel_px, period, self.unc, variant) == "paper"
         self._size = np.array([cam.width, cam.height], float)
         self._signs = np.array([-1.0, -1.0, 1.0, 1.0])
+        self.names = ("visibility_e", "visibility_f")
 
-    def rows(self, ctx: RowContext) -> Rows:
+    def fill(self, ctx: RowContext, block: Block) -> bool:
         feats = ctx.features
         if feats is None or not feats.valid or feats.depth < self.near_m:
-            return Rows(_EMPTY, np.zeros(0), np.zeros(0), ())
+            free_rows(block)
+            return True
         snap, T = ctx.snapshot, ctx.period
         fk = feature_kinematics(self.cam, snap.frame("eye"), snap.qd, feats.point_c)
         unc = NOMINAL if ctx.nominal else self.unc
@@ -68,8 +69,8 @@ class Visibility:
         l, h = value[:2], value[2:]
         a, b = np.maximum(l, vlo), np.minimum(h, vhi)
         ok = a <= b  # where position and rate intervals cannot both hold, the position one wins
-        lo, hi = np.where(ok, a, l), np.where(ok, b, h)
-        recoverable = bool(np.all(flags[2]))
-        margin = float(np.min(np.concatenate([feats.xi, self._size - feats.xi])) - feats.radius_px)
-        return Rows(fk.P, lo - fk.pdot_qdot, hi - fk.pdot_qdot, ("visibility_e", "visibility_f"),
-                    {"image": margin}, bool(recoverable))
+        block.E[:] = fk.P
+        np.subtract(np.where(ok, a, l), fk.pdot_qdot, out=block.lo)
+        np.subtract(np.where(ok, b, h), fk.pdot_qdot, out=block.hi)
+        ctx.margins["image"] = float(np.min(np.concatenate([feats.xi, self._size - feats.xi])) - feats.radius_px)
+        return bool(np.all(flags[2]))

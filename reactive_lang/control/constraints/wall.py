@@ -2,7 +2,7 @@
 
 ``\\y-wall>=-0.4`` keeps y >= -0.4 m for the TCP and the elbow: each is one row
 J_axis u >= p̈_inf - J̇q̇_axis with p̈_inf from ``bounds.lower_bound``.  A statement's walls are
-one ``Walls`` family (one call, one block of rows per cycle).
+one ``Walls`` family (one kernel call, one block of rows per cycle).
 """
 
 from __future__ import annotations
@@ -11,8 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from reactive_lang.control.bounds import Uncertainty, bound_many, effective_variant
-from reactive_lang.control.constraints import RowContext, Rows
+from numba import njit
+
+from reactive_lang.control.bounds import Uncertainty, upper_kernel, effective_variant
+from reactive_lang.control.constraints import RowContext
+from reactive_lang.control.qp import Block
 
 AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
 
@@ -58,8 +61,35 @@ class Wall:
         return float(p - self.value if self.side == ">=" else self.value - p)
 
 
+@njit(cache=True)
+def _wall_rows(pos, jac, jdqd, qd, track, index, params, T, E, lo, hi):
+    """One row per wall; index rows: frame, axis; params rows: sign, value, a_max, dp, dv, nu_p,
+    nu_v, da, paper (see ``Walls``).  Returns True when every wall is robustly recoverable."""
+    ok = True
+    for i in range(index.shape[1]):
+        k, a, sg = index[0, i], index[1, i], params[0, i]
+        v = 0.0
+        for j in range(qd.shape[0]):
+            E[i, j] = jac[k, a, j]
+            v += jac[k, a, j] * qd[j]
+        limit = params[1, i] - track[k, a]
+        val, _, _, rec = upper_kernel(sg * pos[k, a], sg * v, sg * limit, params[2, i], T, params[3, i],
+                                       params[4, i], params[5, i], params[6, i], params[7, i],
+                                       params[8, i] > 0.5)
+        bound = sg * val - jdqd[k, a]
+        if sg < 0:
+            lo[i], hi[i] = bound, np.inf
+        else:
+            lo[i], hi[i] = -np.inf, bound
+        ok = ok and rec
+    return ok
+
+
 class Walls:
-    """All walls of a plan as one constraint family: one row per wall, one ``Rows`` per cycle.
+    """All walls of a plan as one constraint family: one row per wall.
+
+    ``>=`` walls are ``upper_bound`` mirrored (sign -1), as ``bounds.lower_bound`` does; one kernel
+    call writes every row.
 
     In position mode the controller plans on the commanded state and the real frame sits off it by
     the axis controller's tracking error (a push deflects the arm by a millimetre or more, beyond
@@ -72,38 +102,29 @@ class Walls:
 
     def __init__(self, walls: list[Wall] | tuple[Wall, ...]):
         self.walls = tuple(walls)
-        self._names = tuple(w.name for w in self.walls)
-        self._index = np.array([AXIS_INDEX[w.axis] for w in self.walls])
+        self.names = tuple(w.name for w in self.walls)
         self._frames = tuple(dict.fromkeys(w.frame for w in self.walls))  # distinct, in order
-        self._frame_of = np.array([self._frames.index(w.frame) for w in self.walls])
-        self._sign = np.array([-1.0 if w.side == ">=" else 1.0 for w in self.walls])
-        self._value = np.array([w.value for w in self.walls])
-        self._a_max = np.array([w.a_max for w in self.walls])
-        self._paper = np.array([w.variant == "paper" for w in self.walls])
-        self._unc = tuple(np.array([getattr(w.unc, k) for w in self.walls], float)
-                          for k in ("dp", "dv", "nu_p", "nu_v", "da"))
-        self._zero = tuple(np.zeros(len(self.walls)) for _ in range(5))
+        self._axis = np.array([AXIS_INDEX[w.axis] for w in self.walls], dtype=np.int64)
+        self._params = {}
+        for nominal in (False, True):
+            rows = [[-1.0 if w.side == ">=" else 1.0 for w in self.walls], [w.value for w in self.walls],
+                    [w.a_max for w in self.walls]]
+            rows += [[0.0 if nominal else getattr(w.unc, k) for w in self.walls]
+                     for k in ("dp", "dv", "nu_p", "nu_v", "da")]
+            rows.append([float(w.variant == "paper") for w in self.walls])
+            self._params[nominal] = np.array(rows, dtype=float).reshape(9, len(self.walls))
+        self._index: dict[tuple[str, ...], np.ndarray] = {}
 
-    def margins(self, positions: dict[str, np.ndarray]) -> dict[str, float]:
-        """Signed distance of each wall's frame to it [m] (>= 0 on the allowed side)."""
-        return {w.name: w.margin(positions[w.frame]) for w in self.walls}
-
-    def rows(self, ctx: RowContext) -> Rows:
+    def fill(self, ctx: RowContext, block: Block) -> bool:
         snap = ctx.snapshot
-        frames = [snap.frame(f) for f in self._frames]
-        pos = np.array([f.pos for f in frames])[self._frame_of, self._index]
-        jac = np.array([f.jac for f in frames])[self._frame_of, self._index]  # (n, dofs)
-        jdqd = np.array([f.jdot_qdot for f in frames])[self._frame_of, self._index]
-        limit = self._value
-        if ctx.tracking is not None:
-            track = np.array([ctx.tracking[f] for f in self._frames])[self._frame_of, self._index]
-            limit = limit - track
-        value, flags = bound_many(pos, jac @ snap.qd, limit, self._a_max, ctx.period,
-                                  *(self._zero if ctx.nominal else self._unc), self._paper, self._sign)
-        bound = value - jdqd
-        lower = self._sign < 0
-        lo = np.where(lower, bound, -np.inf)
-        hi = np.where(lower, np.inf, bound)
-        margin = -self._sign * (pos - self._value)
-        return Rows(jac, lo, hi, self._names, dict(zip(self._names, margin.tolist())),
-                    bool(np.all(flags[2])))
+        index = self._index.get(snap.frame_names)
+        if index is None:  # where this snapshot stacks each wall's frame
+            frame = [snap.index(w.frame) for w in self.walls]
+            index = self._index[snap.frame_names] = np.array([frame, self._axis], dtype=np.int64).reshape(2, -1)
+        track = ctx.tracking if ctx.tracking is not None else _no_tracking(len(snap.frame_names))
+        return _wall_rows(snap.pos, snap.jac, snap.jdot_qdot, snap.qd, track, index, self._params[ctx.nominal],
+                          ctx.period, block.E, block.lo, block.hi)
+
+
+def _no_tracking(frames: int) -> np.ndarray:
+    return np.zeros((frames, 3))

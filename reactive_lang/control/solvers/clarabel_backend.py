@@ -27,8 +27,6 @@ def solve(problem: QpProblem) -> QpSolution:
     if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
         raise QpError("no solution found", problem, "clarabel", getattr(sol, "extras", None))
     u = np.asarray(sol.x)
-    Au = A @ u
-    act_box = (u - problem.lb < _ACTIVE_TOL) | (problem.ub - u < _ACTIVE_TOL)
-    act_rows = (Au - problem.lo < _ACTIVE_TOL) | (problem.hi - Au < _ACTIVE_TOL)
-    flags = np.concatenate([act_box, act_rows])
+    Eu = np.concatenate([u, A @ u])
+    flags = (Eu - problem.lower < _ACTIVE_TOL) | (problem.upper - Eu < _ACTIVE_TOL)
     return QpSolution(u, tuple(n for n, a in zip(problem.names, flags) if a), "clarabel")

@@ -12,9 +12,9 @@ _BIG = 1e20  # daqp takes finite bounds; ±inf rows become ±1e20 (never active)
 
 def solve(problem: QpProblem) -> QpSolution:
     """Solve with daqp; raise QpInfeasible / QpError on failure."""
-    upper = np.minimum(np.concatenate([problem.ub, problem.hi]), _BIG)
-    lower = np.maximum(np.concatenate([problem.lb, problem.lo]), -_BIG)
-    x, _, flag, info = daqp.solve(problem.H, problem.f, np.ascontiguousarray(problem.A), upper, lower)
+    upper = np.minimum(problem.upper, _BIG)
+    lower = np.maximum(problem.lower, -_BIG)
+    x, _, flag, info = daqp.solve(problem.H, problem.f, problem.A, upper, lower)
     if flag == -1:
         raise QpInfeasible("constraints are infeasible", problem, "daqp", flag)
     if flag < 1:
