@@ -121,3 +121,40 @@ def test_stage2_preserves_task_acceleration_and_lowers_joint_velocity(robot):
     assert prob.violation(cmd.u) <= 1e-9
     assert np.linalg.norm(qd + 0.004 * cmd.u) < np.linalg.norm(qd + 0.004 * u0)
     assert null_space(f.jac).shape == (7, 1)
+
+
+def test_null_space_fast_path_matches_svd_and_singular_case_falls_back(robot):
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        q = rng.uniform(robot.limits.q_min, robot.limits.q_max)
+        J = robot.snapshot(q, np.zeros(7)).frame("tcp").jac
+        N = null_space(J)
+        _, s, vt = np.linalg.svd(J)
+        assert N.shape == (7, 1)
+        np.testing.assert_allclose(J @ N, 0.0, atol=1e-12)
+        assert abs(abs(N[:, 0] @ vt[-1]) - 1.0) < 1e-9  # the same direction as the SVD's
+    # a rank-5 Jacobian (two equal rows): the cofactors vanish, the SVD finds two directions
+    J = robot.snapshot(rng.uniform(robot.limits.q_min, robot.limits.q_max), np.zeros(7)).frame("tcp").jac.copy()
+    J[5] = J[4]
+    N = null_space(J)
+    assert N.shape == (7, 2)
+    np.testing.assert_allclose(J @ N, 0.0, atol=1e-12)
+    np.testing.assert_allclose(N.T @ N, np.eye(2), atol=1e-12)
+
+
+def test_orientation_coordinate_matches_pinocchio_log3(robot):
+    """The task kernel's rotation vector against pin.log3, small to near-π errors."""
+    import pinocchio as pin
+
+    from reactive_lang.control.controller import cartesian_task
+
+    rng = np.random.default_rng(5)
+    snap = robot.snapshot(np.array(Scenario().q0), rng.normal(0, 0.3, 7))
+    R = snap.frame("tcp").rot
+    for angle in [0.0, 1e-6, 1e-3, 0.5, 2.0, 2.9, 3.0, 3.1, np.pi - 1e-6]:
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        target = pin.exp3(-angle * axis) @ R  # R Rtrgᵀ = exp(angle·axis)
+        task = cartesian_task(snap, np.zeros(3), target)
+        np.testing.assert_allclose(task.x[3:], pin.log3(R @ target.T), atol=1e-9)
+        np.testing.assert_allclose(task.xd, snap.frame("tcp").jac @ snap.qd, atol=1e-12)

@@ -152,11 +152,35 @@ def cartesian_task(snapshot: Snapshot, target_pos: np.ndarray, target_rot: np.nd
     wrapping (unlike Euler angles); its target is 0.  Its rate is taken as the angular velocity ω
     (exact at θ = 0; the re-planning from the measured θ every cycle absorbs the difference).
     """
-    f = snapshot.frame(frame)
-    theta = pin.log3(f.rot @ target_rot.T)
-    x = np.concatenate([f.pos, theta])
-    return TaskState(x, f.jac @ snapshot.qd, f.jac, f.jdot_qdot,
-                     np.concatenate([target_pos, np.zeros(3)]))
+    k = snapshot.index(frame)
+    jac = snapshot.jac[k]
+    x, xd = np.empty(6), np.empty(6)
+    if not _task_kernel(snapshot.pos[k], snapshot.rot[k], target_rot, jac, snapshot.qd, x, xd):
+        x[3:] = pin.log3(snapshot.rot[k] @ target_rot.T)  # |θ| near π: pinocchio's careful branch
+    return TaskState(x, xd, jac, snapshot.jdot_qdot[k], np.concatenate([target_pos, np.zeros(3)]))
+
+
+@njit(cache=True)
+def _task_kernel(pos, rot, target_rot, jac, qd, x, xd):
+    """x = (p, log(R Rtrgᵀ)), ẋ = J q̇; False (orientation left unset) when |θ| > 3 rad, where
+    θ/sin θ loses accuracy and pinocchio's log3 takes over."""
+    R = rot @ target_rot.T
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    for i in range(3):
+        x[i] = pos[i]
+    for r in range(6):
+        acc = 0.0
+        for j in range(qd.shape[0]):
+            acc += jac[r, j] * qd[j]
+        xd[r] = acc
+    if c < -0.98:
+        return False
+    theta = np.arccos(min(c, 1.0))
+    scale = 1.0 + theta * theta / 6.0 if theta < 1e-4 else theta / np.sin(theta)  # θ / sin θ
+    x[3] = 0.5 * scale * (R[2, 1] - R[1, 2])
+    x[4] = 0.5 * scale * (R[0, 2] - R[2, 0])
+    x[5] = 0.5 * scale * (R[1, 0] - R[0, 1])
+    return True
 
 
 @dataclass(slots=True)
@@ -166,6 +190,7 @@ class _Setup:
     plan: Plan  # held, so its id cannot be reused by another plan while cached
     families: tuple[Constraint, ...]
     layout: QpLayout
+    jerk_step: np.ndarray  # j_max T: how far the next start acceleration may move in one period
 
 
 class Controller:
@@ -230,22 +255,21 @@ class Controller:
             u = resolve(problem, sol.u, task.jac, snap.qd, self.robot.limits.qd_max, T, self._primary)
         t4 = time.perf_counter()
 
-        tau = snap.mass @ u + snap.bias + snap.friction
-        tau_max = self.robot.limits.tau_max
-        np.clip(tau, -tau_max, tau_max, out=tau)
-        task_acc = task.jdot_qdot + task.jac @ u
+        q_next, qd_next, tau, start_acc, task_vel_next = _command_kernel(
+            snap.q, snap.qd, u, snap.mass, snap.bias, snap.friction, self.robot.limits.tau_max, task.jac,
+            task.jdot_qdot, task.xd, ref.acc, self._setup(plan).jerk_step, ref.ok, T)
         timings = {"otg": (t1 - t0) * 1e6, "rows": (t2 - t1) * 1e6, "qp1": (t3 - t2) * 1e6,
                    "qp2": (t4 - t3) * 1e6, "total": (time.perf_counter() - t0) * 1e6}
         return Command(
-            q_next=snap.q + T * snap.qd + 0.5 * T * T * u,
-            qd_next=snap.qd + T * u,
+            q_next=q_next,
+            qd_next=qd_next,
             u=u,
             tau=tau,
-            task_acc=self._next_start_acc(ref, task_acc, plan),
+            task_acc=start_acc,
             ref_pos=ref_pos,
             ref_vel=ref_vel,
             plan_vel=ref.vel,
-            task_vel_next=task.xd + T * task_acc,
+            task_vel_next=task_vel_next,
             status=status,
             reason="; ".join(reasons),
             active=sol.active,
@@ -307,22 +331,8 @@ class Controller:
             families = (self.torque, TaskVelocity(plan.xd_max, plan.xdd_max), TaskAcceleration(plan.xdd_max),
                         *plan.constraints)
             layout = QpLayout(self.n, self.joint_box.names, [f.names for f in families])
-            setup = self._setups[id(plan)] = _Setup(plan, families, layout)
+            setup = self._setups[id(plan)] = _Setup(plan, families, layout, plan.limits.j_max * self.config.period)
         return setup
-
-    def _next_start_acc(self, ref, achieved: np.ndarray, plan: Plan) -> np.ndarray:
-        """Start acceleration for the next re-plan.
-
-        The QP realises a constant acceleration over the period, the average of the jerk-limited
-        profile's, so it lags the plan by about j T/2.  Re-planning from that lagged value every
-        cycle makes the time-optimal profile brake late and overshoot (seen: 5 cm on a 0.5 m move).
-        We start from the plan's own acceleration at k+1, limited to within one period of jerk of
-        what was achieved, so a blocked motion (a wall, a limit) still re-plans from what happened.
-        """
-        if not ref.ok:
-            return achieved
-        step = plan.limits.j_max * self.config.period
-        return np.minimum(np.maximum(ref.acc, achieved - step), achieved + step)
 
     def _solve(self, problem: QpProblem):
         try:
@@ -358,8 +368,14 @@ class Controller:
 
 
 def _finite(snap: Snapshot) -> bool:
-    """All measured and derived quantities finite (a sum is finite only if every term is)."""
-    return bool(np.isfinite(snap.q.sum() + snap.qd.sum() + snap.mass.sum() + snap.bias.sum()))
+    """All measured and derived quantities finite."""
+    return _all_finite(snap.q, snap.qd, snap.mass, snap.bias)
+
+
+@njit(cache=True)
+def _all_finite(q, qd, mass, bias):
+    """A sum is finite only if every term is."""
+    return bool(np.isfinite(q.sum() + qd.sum() + mass.sum() + bias.sum()))
 
 
 @njit(cache=True)
@@ -389,3 +405,36 @@ def _cost_kernel(x, xd, jdqd, ref_pos, ref_vel, J, T, wp, wv, damping, H, f):
             H[i, j] = acc
             H[j, i] = acc
         H[i, i] += damping
+
+
+@njit(cache=True)
+def _command_kernel(q, qd, u, mass, bias, friction, tau_max, jac, jdqd, xd, ref_acc, jerk_step, ref_ok, T):
+    """The command (9) and what the next cycle starts from, in one pass.
+
+    Returns q(k+1), q̇(k+1), τ_k = B u + h + τ_f clipped to ±τ_max, the next OTG start acceleration
+    and the commanded task velocity at k+1, ẋ + T (J̇q̇ + J u).
+
+    The start acceleration: the QP realises a constant acceleration over the period, the average of
+    the jerk-limited profile's, so it lags the plan by about j T/2.  Re-planning from that lagged
+    value every cycle makes the time-optimal profile brake late and overshoot (seen: 5 cm on a
+    0.5 m move).  We start from the plan's own acceleration at k+1, limited to within one period of
+    jerk of what was achieved, so a blocked motion (a wall, a limit) still re-plans from what
+    happened; after an OTG failure, from what was achieved.
+    """
+    n, m = q.shape[0], jac.shape[0]
+    q_next, qd_next, tau = np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        q_next[i] = q[i] + T * qd[i] + 0.5 * T * T * u[i]
+        qd_next[i] = qd[i] + T * u[i]
+        t = bias[i] + friction[i]
+        for j in range(n):
+            t += mass[i, j] * u[j]
+        tau[i] = min(max(t, -tau_max[i]), tau_max[i])
+    start_acc, vel_next = np.empty(m), np.empty(m)
+    for r in range(m):
+        achieved = jdqd[r]
+        for j in range(n):
+            achieved += jac[r, j] * u[j]
+        vel_next[r] = xd[r] + T * achieved
+        start_acc[r] = min(max(ref_acc[r], achieved - jerk_step[r]), achieved + jerk_step[r]) if ref_ok else achieved
+    return q_next, qd_next, tau, start_acc, vel_next

@@ -20,7 +20,54 @@ RANK_TOL = 1e-6
 
 
 @njit(cache=True)
+def _det(M):
+    """Determinant by Gaussian elimination with partial pivoting (M is overwritten)."""
+    n = M.shape[0]
+    det = 1.0
+    for k in range(n):
+        p = k
+        for i in range(k + 1, n):
+            if abs(M[i, k]) > abs(M[p, k]):
+                p = i
+        if M[p, k] == 0.0:
+            return 0.0
+        if p != k:
+            for j in range(n):
+                M[k, j], M[p, j] = M[p, j], M[k, j]
+            det = -det
+        det *= M[k, k]
+        for i in range(k + 1, n):
+            factor = M[i, k] / M[k, k]
+            for j in range(k + 1, n):
+                M[i, j] -= factor * M[k, j]
+    return det
+
+
+@njit(cache=True)
 def _null_space(J, tol):
+    """Basis of null(J) (columns), rank by singular values relative to the largest.
+
+    Fast path for an m × (m+1) Jacobian: the cofactor vector c_i = (-1)^i det(J without column i)
+    satisfies J c = 0 and ‖c‖ = σ_1⋯σ_m, so σ_m/σ_1 >= ‖c‖/‖J‖_F^(m+1) (as σ_1 <= ‖J‖_F); when that
+    lower bound clears ``tol`` the rank is surely m and c/‖c‖ spans the null space.  Otherwise (near a
+    singularity) the SVD decides.  The SVD alone costs ~8 µs a cycle, the cofactors ~1 µs.
+    """
+    m, n = J.shape
+    if n == m + 1:
+        c = np.empty(n)
+        minor = np.empty((m, m))
+        for i in range(n):
+            for r in range(m):
+                col = 0
+                for j in range(n):
+                    if j != i:
+                        minor[r, col] = J[r, j]
+                        col += 1
+            c[i] = (-1.0) ** i * _det(minor)
+        norm_c = np.sqrt(np.sum(c * c))
+        frob = np.sqrt(np.sum(J * J))
+        if frob > 0.0 and norm_c > tol * frob ** n:
+            return (c / norm_c).reshape(n, 1)
     _, s, vt = np.linalg.svd(J)
     rank = 0
     for v in s:

@@ -44,8 +44,9 @@ SHOULDER = np.array([0.0, 0.0, 0.333])
 STALL_S = 1.0
 #: Position mode: command-to-measurement deviation that triggers a re-synchronisation [rad].
 RESYNC_RAD = 0.05
-#: Frames of the measured-state snapshot (position mode): the leading frames of the controller's.
-MEASURED_FRAMES = DEFAULT_FRAMES[:2]
+#: The arm's frames (TCP, elbow), the leading ones of ``DEFAULT_FRAMES``: the snapshot carries
+#: them alone when there is no camera, and the measured-state snapshot (position mode) always.
+ARM_FRAMES = DEFAULT_FRAMES[:2]
 #: Every this many cycles the planned Ruckig trajectory is sampled for Fig. 10.
 PLAN_SAMPLE_CYCLES = 50
 
@@ -109,6 +110,9 @@ class Session:
                                        variant=self.options.variant)
         self.controller = Controller(self.robot, self.config)
         self.cam = CameraModel()
+        self._image_size = np.array([self.cam.width, self.cam.height], float)
+        #: the snapshot's frames: the camera's only when there is one
+        self._frames = DEFAULT_FRAMES if self.options.camera else ARM_FRAMES
         self._interrupt = False
         #: called after every cycle with (session, command, timings_us); used by ``rlang bench``
         self.cycle_hooks: list[Callable[["Session", Command, dict], None]] = []
@@ -378,23 +382,22 @@ class Session:
         T = self.config.period
         q, qd = self._control_state(ws)
         s0 = time.perf_counter()
-        snap = self.robot.snapshot(q, qd)
+        snap = self.robot.snapshot(q, qd, self._frames)
         snapshot_us = (time.perf_counter() - s0) * 1e6
-        eye = snap.frame("eye")
         if self.camera is not None:
             hidden = self._occluded(ws.t)
             if hidden != self._occluded_event:
                 self._occluded_event = hidden
                 self.event("occlusion", "object hidden" if hidden else "object visible again")
-            self._features = self.camera.update(ws.t, eye, hidden)
+            self._features = self.camera.update(ws.t, snap.frame("eye"), hidden)
         # sensorless force estimate from the measured state and the applied motor torques (from the
         # first period with a command: before it no torque was applied)
         measured = snap
         tracking = None
         if self.scenario.axis_mode == "position":
-            measured = self.robot.snapshot(ws.q, ws.qd, frames=MEASURED_FRAMES)
+            measured = self.robot.snapshot(ws.q, ws.qd, frames=ARM_FRAMES)
             tracking = np.zeros_like(snap.pos)  # the camera's error is left to the feature bounds
-            tracking[: len(MEASURED_FRAMES)] = measured.pos - snap.pos[: len(MEASURED_FRAMES)]
+            tracking[: len(ARM_FRAMES)] = measured.pos - snap.pos[: len(ARM_FRAMES)]
         if self.options.force == "ideal":
             self._f_est = self.world.sensor_wrench()[:3]
         elif self._last_cmd is not None:
@@ -416,16 +419,12 @@ class Session:
         self._last_cmd = cmd
         if cmd.qp_size[1] > self._qp_size[1]:
             self._qp_size = cmd.qp_size  # the largest stage-1 problem of the run
-        true_xi, depth = project(self.cam, eye, ws.ball_pos)
-        size = np.array([self.cam.width, self.cam.height], float)
-        true_radius = self.cam.focal * self.scenario.ball_radius / max(depth, 1e-6)
-        true_margin = float(np.min(np.concatenate([true_xi, size - true_xi])) - true_radius) \
-            if depth > 0 else -np.inf
+        true_xi, true_margin = self._true_projection(snap, ws.ball_pos)
         feats = self._features.xi if (self._features is not None and self._features.valid) else np.full(2, np.nan)
         self.log.append(t=ws.t, q=ws.q, qd=ws.qd, u=cmd.u, tau=cmd.tau, tau_applied=ws.tau_applied,
                         tcp_pos=ws.tcp_pos, elbow_pos=ws.elbow_pos, tcp_ref=cmd.ref_pos[:3] if plan.is_cartesian
                         else snap.frame("tcp").pos, features=feats,
-                        features_true=true_xi if depth > 0 else np.full(2, np.nan),
+                        features_true=true_xi,
                         f_ext_est=np.concatenate([self._f_est, np.zeros(3)]), f_ext_true=ws.f_ext_true,
                         qp_time_us=cmd.timings_us["qp1"], cycle_time_us=cycle_us, status=int(cmd.status),
                         ball_pos=ws.ball_pos, statement=self._statement_index,
@@ -440,6 +439,17 @@ class Session:
             self._ws = self.world.state()
             raise
         return cmd
+
+    def _true_projection(self, snap, ball_pos: np.ndarray) -> tuple[np.ndarray, float]:
+        """The ball's true projection [px] and image margin [px] (ground truth, for the log only);
+        NaN without a camera."""
+        if self.camera is None:
+            return np.full(2, np.nan), math.nan
+        xi, depth = project(self.cam, snap.frame("eye"), ball_pos)
+        if depth <= 0:
+            return np.full(2, np.nan), -math.inf
+        radius = self.cam.focal * self.scenario.ball_radius / depth
+        return xi, float(min(xi.min(), (self._image_size - xi).min()) - radius)
 
     # ------------------------------------------------------------------ reporting
     def summary(self, result: RunResult) -> dict:
