@@ -7,7 +7,7 @@ from conftest import run_source
 from reactive_lang.sim.scenario import Occlusion, Scenario
 from reactive_lang.sim.world import World
 from reactive_lang.vision.camera import CameraPipeline, Detection, detect_ball
-from reactive_lang.vision.interaction import CameraModel, camera_rotation, feature_kinematics, project
+from reactive_lang.vision.interaction import CameraModel, camera_rotation, feature_kinematics, project, sphere_extent
 
 CAM = CameraModel()
 BALL = np.array([0.45, 0.05, 0.05])
@@ -37,16 +37,22 @@ def test_interaction_matrix_and_P_against_finite_differences(robot):
 
 
 def test_projection_matches_the_opencv_centroid_on_rendered_images(robot):
-    errors = []
+    errors, extent_errors = [], []
     for i, (q, _) in enumerate(random_states(robot, 25, 1)):
         world = World(Scenario(q0=tuple(q), ball_pos=tuple(BALL)))
         det = detect_ball(world.render("eye", CAM.width, CAM.height))
-        xi, depth = project(CAM, robot.snapshot(q, np.zeros(7)).frame("eye"), BALL)
+        eye = robot.snapshot(q, np.zeros(7)).frame("eye")
+        xi, depth = project(CAM, eye, BALL)
+        world.close()
         if det is None or det.touches_border or depth <= 0:
             continue
         errors.append(np.linalg.norm(det.center - xi))
+        # the exact silhouette box (the ground truth of the image margin) against the blob's
+        lo, hi = sphere_extent(CAM, eye, BALL, Scenario().ball_radius)
+        extent_errors.append(np.max(np.abs(np.concatenate([lo - det.lo, hi - det.hi]))))
     assert len(errors) >= 15
     assert np.median(errors) <= 1.5
+    assert np.median(extent_errors) <= 2.0
 
 
 def test_object_is_located_from_one_picture(robot):

@@ -35,7 +35,7 @@ from reactive_lang.runtime.log import RunLog, stats, write_json, write_npz
 from reactive_lang.sim.scenario import Scenario
 from reactive_lang.sim.world import World, WorldError
 from reactive_lang.vision.camera import CameraPipeline
-from reactive_lang.vision.interaction import CameraModel, project
+from reactive_lang.vision.interaction import CameraModel, project, sphere_extent
 
 #: Reach of the arm from its shoulder (joint 2) [m]: targets beyond are refused before motion.
 REACH_M = 0.855 + 0.107 + 0.1034
@@ -441,15 +441,18 @@ class Session:
         return cmd
 
     def _true_projection(self, snap, ball_pos: np.ndarray) -> tuple[np.ndarray, float]:
-        """The ball's true projection [px] and image margin [px] (ground truth, for the log only);
+        """The ball centre's true projection [px] and the true image margin [px] of the whole ball
+        (its exact silhouette's distance to the nearest border; ground truth, for the log only);
         NaN without a camera."""
         if self.camera is None:
             return np.full(2, np.nan), math.nan
-        xi, depth = project(self.cam, snap.frame("eye"), ball_pos)
-        if depth <= 0:
+        eye = snap.frame("eye")
+        xi, _ = project(self.cam, eye, ball_pos)
+        box = sphere_extent(self.cam, eye, ball_pos, self.scenario.ball_radius)
+        if box is None:
             return np.full(2, np.nan), -math.inf
-        radius = self.cam.focal * self.scenario.ball_radius / depth
-        return xi, float(min(xi.min(), (self._image_size - xi).min()) - radius)
+        lo, hi = box
+        return xi, float(min(lo.min(), (self._image_size - hi).min()))
 
     # ------------------------------------------------------------------ reporting
     def summary(self, result: RunResult) -> dict:

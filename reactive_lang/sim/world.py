@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from reactive_lang.linalg import cross3
 from reactive_lang.paths import SCENE_XML
 from reactive_lang.sim.scenario import Scenario
 
@@ -86,6 +87,16 @@ class World:
         self._hand_mass = float(self.model.body_mass[self._hand])
         self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
         self._tau_applied = np.zeros(self.nq)
+        # each push resolved once: (push, site id or -1, body id, force (3,), torque (3,))
+        self._pushes = []
+        for push in scenario.pushes:
+            if push.site is not None:
+                sid = self.model.site(push.site).id
+                bid = int(self.model.site_bodyid[sid])
+            else:
+                sid, bid = -1, self.model.body(push.body).id
+            self._pushes.append((push, sid, bid, np.asarray(push.force, float), np.asarray(push.torque, float)))
+        self._pushing = False
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -100,6 +111,8 @@ class World:
         self.kp = diag * PD_BANDWIDTH**2
         self.kd = diag * 2 * PD_DAMPING * PD_BANDWIDTH
         self._tau_applied[:] = 0.0
+        self.data.xfrc_applied[:] = 0.0
+        self._pushing = False
 
     @property
     def t(self) -> float:
@@ -121,36 +134,32 @@ class World:
         )
 
     # ------------------------------------------------------------------ pushes
-    def _push_point(self, push) -> tuple[np.ndarray, int]:
-        if push.site is not None:
-            sid = self.model.site(push.site).id
-            return self.data.site_xpos[sid].copy(), int(self.model.site_bodyid[sid])
-        bid = self.model.body(push.body).id
-        return self.data.xipos[bid].copy(), bid
+    def _push_point(self, site: int, body: int) -> np.ndarray:
+        """Where a push acts: its site, or its body's centre of mass [m] (3,)."""
+        return self.data.site_xpos[site] if site >= 0 else self.data.xipos[body]
 
     def external_wrench_at_tcp(self, t: float) -> np.ndarray:
         """Sum of the pushes active at t as a wrench at the TCP [N; N·m], shape (6,)."""
         wrench = np.zeros(6)
         tcp = self.data.site_xpos[self._tcp]
-        for push in self.scenario.pushes:
+        for push, site, body, force, torque in self._pushes:
             if push.active(t):
-                point, _ = self._push_point(push)
-                f = np.asarray(push.force)
-                wrench[:3] += f
-                wrench[3:] += np.asarray(push.torque) + np.cross(point - tcp, f)
+                wrench[:3] += force
+                wrench[3:] += torque + cross3(self._push_point(site, body) - tcp, force)
         return wrench
 
     def _apply_pushes(self) -> None:
         """Active pushes as Cartesian body wrenches (``xfrc_applied``, at each body's centre of mass),
         so that force/torque sensors see them as a real contact would load the structure."""
-        self.data.xfrc_applied[:] = 0.0
-        for push in self.scenario.pushes:
-            if push.active(self.t):
-                point, body = self._push_point(push)
-                f = np.asarray(push.force, float)
-                self.data.xfrc_applied[body, :3] += f
-                self.data.xfrc_applied[body, 3:] += np.asarray(push.torque, float) + np.cross(
-                    point - self.data.xipos[body], f)
+        xfrc, t = self.data.xfrc_applied, self.t
+        active = [p for p in self._pushes if p[0].active(t)]
+        if not active and not self._pushing:
+            return
+        xfrc[:] = 0.0
+        for _, site, body, force, torque in active:
+            xfrc[body, :3] += force
+            xfrc[body, 3:] += torque + cross3(self._push_point(site, body) - self.data.xipos[body], force)
+        self._pushing = bool(active)
 
     def sensor_wrench(self) -> np.ndarray:
         """The "ideal" force/torque sensor between link7 and the hand, as the external wrench on the
@@ -164,7 +173,7 @@ class World:
         weight = self._hand_mass * m.opt.gravity
         lever = d.xipos[hand] - d.site_xpos[self._tcp]
         # the sensor reports the hand's load on link7 with the opposite sign of the external load
-        return np.concatenate([-f - weight, -t - np.cross(lever, weight)])
+        return np.concatenate([-f - weight, -t - cross3(lever, weight)])
 
     # ------------------------------------------------------------------ stepping
     def step(self, q_next: np.ndarray, qd_next: np.ndarray, qdd: np.ndarray, tau_ff: np.ndarray,
@@ -233,3 +242,4 @@ class World:
         for r in self._renderers.values():
             r.close()
         self._renderers.clear()
+

@@ -46,12 +46,15 @@ class Detection:
         center: blob centroid (e, f) [px]; radius: enclosing-circle radius [px].
         area: blob area [px²] (for the depth estimate).
         touches_border: the blob reaches the image border (not fully visible).
+        lo, hi: the blob's bounding box (pixel edges, continuous image coordinates) [px], each (2,).
     """
 
     center: np.ndarray
     radius: float
     area: float
     touches_border: bool
+    lo: np.ndarray
+    hi: np.ndarray
 
 
 def detect_ball(image_rgb: np.ndarray) -> Detection | None:
@@ -80,7 +83,8 @@ def detect_ball(image_rgb: np.ndarray) -> Detection | None:
     touches = x <= 0 or y <= 0 or x + w >= W or y + h >= H
     # pixel centres sit at +0.5 in the continuous image coordinates of the projection model
     center = centroids[k] + 0.5
-    return Detection(center, 0.5 * max(w, h), area, bool(touches))
+    return Detection(center, 0.5 * max(w, h), area, bool(touches), np.array([x, y], float),
+                     np.array([x + w, y + h], float))
 
 
 def distance_from_blob(cam: CameraModel, det: Detection, ball_radius: float) -> float:
@@ -163,8 +167,9 @@ class CameraPipeline:
         elif not hidden:
             det = detect_ball(img)
         if det is not None and self.noise > 0:
-            det = Detection(det.center + self.rng.normal(0.0, self.noise, 2), det.radius, det.area,
-                            det.touches_border)
+            shift = self.rng.normal(0.0, self.noise, 2)
+            det = Detection(det.center + shift, det.radius, det.area, det.touches_border, det.lo + shift,
+                            det.hi + shift)
         self._pending.append((t + self.latency, t, det, camera_rotation(eye).copy(), eye.pos.copy()))
 
     def _deliver(self, t: float) -> None:

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from reactive_lang.linalg import cross3
 from reactive_lang.robot.model import FrameState
 
 #: MuJoCo camera frame -> paper camera frame C.
@@ -47,6 +48,30 @@ def project(cam: CameraModel, eye: FrameState, point_w: np.ndarray) -> tuple[np.
     return cam.center - cam.focal * p[:2] / p[2], float(p[2])
 
 
+def sphere_extent(cam: CameraModel, eye: FrameState, center_w: np.ndarray,
+                  radius: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """Exact bounding box of a sphere's image: (lo (2,), hi (2,)) in (e, f) [px], or None when the
+    camera is inside it or it is not wholly in front of the camera.
+
+    Off-axis the silhouette is an ellipse stretched radially by 1/cos θ, so a circle of radius
+    λR/z around the centre's projection understates it near the border (by ~20 % at the image
+    corner).  The extreme rays are the tangent planes through the optical centre that contain an
+    image axis: for the e-extent, s = x/z with (X - sZ)² = R²(1 + s²), i.e.
+    s = (XZ ± R √(X² + Z² - R²)) / (Z² - R²); likewise for f with Y.
+    """
+    X, Y, Z = camera_rotation(eye).T @ (center_w - eye.pos)
+    den = Z * Z - radius * radius
+    if Z <= radius or den <= 0:
+        return None
+    out = []
+    for a in (X, Y):
+        root = radius * math.sqrt(max(a * a + Z * Z - radius * radius, 0.0))
+        s1, s2 = (a * Z - root) / den, (a * Z + root) / den
+        out.append(sorted((-cam.focal * s1, -cam.focal * s2)))
+    c = cam.center
+    return np.array([out[0][0], out[1][0]]) + c, np.array([out[0][1], out[1][1]]) + c
+
+
 def interaction_matrix(cam: CameraModel, xi: np.ndarray, depth: float) -> np.ndarray:
     """L (2×6): ξ̇ = L [v; ω] for the camera twist expressed in C, static point (eq. 30)."""
     lam = cam.focal
@@ -72,11 +97,6 @@ class FeatureKinematics:
     rate: np.ndarray
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """3-vector cross product (np.cross costs ~20 µs per call in its generic form)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
 def feature_kinematics(cam: CameraModel, eye: FrameState, qd: np.ndarray, point_c: np.ndarray) -> FeatureKinematics:
     """P, Ṗq̇ and ξ̇ for a static point at ``point_c`` (coordinates in C [m]).
 
@@ -96,8 +116,8 @@ def feature_kinematics(cam: CameraModel, eye: FrameState, qd: np.ndarray, point_
     tw = Jc @ qd
     v, w = tw[:3], tw[3:]
     a, wd = Rt @ eye.jdot_qdot[:3], Rt @ eye.jdot_qdot[3:]
-    pd = -v - _cross(w, p)
-    pdd = -a + _cross(w, v) - _cross(wd, p) - _cross(w, pd)
+    pd = -v - cross3(w, p)
+    pdd = -a + cross3(w, v) - cross3(wd, p) - cross3(w, pd)
     z, zd, zdd = p[2], pd[2], pdd[2]
     xy, xyd, xydd = p[:2], pd[:2], pdd[:2]
     first = (xyd * z - xy * zd) / z**2

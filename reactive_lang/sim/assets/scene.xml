@@ -5,15 +5,14 @@
   <option timestep="0.001" integrator="implicitfast"/>
   <visual>
     <global offwidth="640" offheight="480"/>
-    <quality shadowsize="0"/>
+    <!-- software rendering (EGL on Mesa) budget: no shadow map, no multisampling (the eye image
+         is thresholded, anti-aliasing buys nothing), coarser tessellation: 4.0 -> ~2 ms a frame -->
+    <quality shadowsize="0" offsamples="0" numslices="20" numstacks="12"/>
   </visual>
-  <asset>
-    <texture name="grid" type="2d" builtin="checker" rgb1="0.55 0.57 0.6" rgb2="0.45 0.47 0.5" width="300" height="300"/>
-    <material name="grid" texture="grid" texrepeat="8 8" reflectance="0"/>
-  </asset>
   <worldbody>
     <light name="sun" pos="0 0 3" dir="0 0 -1" directional="true" castshadow="false"/>
-    <geom name="floor" type="plane" size="3 3 0.05" material="grid" contype="0" conaffinity="0"/>
+    <!-- untextured: texture sampling is a quarter of a software-rendered frame -->
+    <geom name="floor" type="plane" size="3 3 0.05" rgba="0.5 0.52 0.55 1" contype="0" conaffinity="0"/>
     <camera name="scene" pos="1.8 -1.4 1.3" xyaxes="0.6 0.8 0 -0.35 0.27 0.9"/>
     <body name="ball" pos="0.5 0 0.05">
       <geom name="ball" type="sphere" size="0.03" rgba="1.0 0.45 0.0 1" contype="0" conaffinity="0"/>
