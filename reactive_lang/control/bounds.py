@@ -221,7 +221,7 @@ def position_bounds(p, v, p_min, p_max, a_max, T, unc: Uncertainty = NOMINAL,
 
 
 @njit(cache=True)
-def _velocity_kernel(v, v_max, a_max, T, dv, nu_v, da):
+def velocity_kernel(v, v_max, a_max, T, dv, nu_v, da):
     """(lo, hi, lo_ok, hi_ok) keeping |v+| <= v_max for the worst v+ = v ± (dv + nu_v) + T(a ± da)."""
     margin = dv + nu_v
     up = (v_max - v - margin) / T - da
@@ -252,7 +252,7 @@ def _velocity_many(v, v_max, a_max, T, dv, nu_v, da):
     n = v.shape[0]
     lo, hi = np.empty(n), np.empty(n)
     for i in range(n):
-        lo[i], hi[i], _, _ = _velocity_kernel(v[i], v_max[i], a_max[i], T, dv[i], nu_v[i], da[i])
+        lo[i], hi[i], _, _ = velocity_kernel(v[i], v_max[i], a_max[i], T, dv[i], nu_v[i], da[i])
     return lo, hi
 
 
@@ -299,7 +299,7 @@ def _joint_kernel(q, qd, limits, unc, T, paper, lo, hi, pos_ok, vel_ok):
         l = -m
         if l > h:  # both sides unrecoverable at once (cannot happen with q_min < q_max)
             l = h
-        vl, vh, _, _ = _velocity_kernel(qd[i], limits[2, i], a_max, T, unc[5, i], unc[6, i], unc[7, i])
+        vl, vh, _, _ = velocity_kernel(qd[i], limits[2, i], a_max, T, unc[5, i], unc[6, i], unc[7, i])
         a, b = max(l, vl), min(h, vh)
         if a <= b:  # priority: position over velocity when they cannot both hold
             l, h = a, b

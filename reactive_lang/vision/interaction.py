@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from reactive_lang.linalg import cross3
 from reactive_lang.robot.model import FrameState
@@ -74,12 +75,15 @@ def sphere_extent(cam: CameraModel, eye: FrameState, center_w: np.ndarray,
 
 def interaction_matrix(cam: CameraModel, xi: np.ndarray, depth: float) -> np.ndarray:
     """L (2×6): ξ̇ = L [v; ω] for the camera twist expressed in C, static point (eq. 30)."""
-    lam = cam.focal
-    x, y = -(xi - cam.center) / lam  # normalised coordinates x_C/z_C, y_C/z_C
-    z = depth
-    Ln = np.array([[-1 / z, 0.0, x / z, x * y, -(1 + x * x), y],
-                   [0.0, -1 / z, y / z, 1 + y * y, -x * y, -x]])
-    return -lam * Ln
+    x, y = -(np.asarray(xi, float) - cam.center) / cam.focal  # normalised coordinates x_C/z_C, y_C/z_C
+    return _interaction(float(x), float(y), float(depth), cam.focal)
+
+
+@njit(cache=True)
+def _interaction(x, y, z, lam):
+    """L at normalised coordinates (x, y) = (x_C, y_C)/z_C and depth z for ξ = -λ (x, y) + centre."""
+    return -lam * np.array([[-1 / z, 0.0, x / z, x * y, -(1 + x * x), y],
+                            [0.0, -1 / z, y / z, 1 + y * y, -x * y, -x]])
 
 
 @dataclass(slots=True)
@@ -105,21 +109,41 @@ def feature_kinematics(cam: CameraModel, eye: FrameState, qd: np.ndarray, point_
     accelerations at q̈ = 0 (J̇q̇), all in C, the point moves as ṗ = -v - ω×p and
     p̈ = -a + ω×v - ω̇×p - ω×ṗ; ë and f̈ follow from the quotient rule.
     """
-    R = camera_rotation(eye)
-    Rt = R.T
-    J = eye.jac
-    Jc = np.vstack([Rt @ J[:3], Rt @ J[3:]])
-    lam = cam.focal
-    p = point_c
-    L = interaction_matrix(cam, cam.center - lam * p[:2] / p[2], p[2])
-    P = L @ Jc
+    P = np.empty((2, len(qd)))
+    pdq, rate = np.empty(2), np.empty(2)
+    feature_kernel(eye.rot, eye.jac, eye.jdot_qdot, qd, np.asarray(point_c, float), cam.focal, P, pdq, rate)
+    return FeatureKinematics(P, pdq, rate)
+
+
+@njit(cache=True)
+def feature_kernel(rot_mj, jac, jdqd, qd, p, lam, P, pdot_qdot, rate):
+    """``feature_kinematics`` into P (2, n), Ṗq̇ (2,), ξ̇ (2,); callable from other kernels.
+
+    rot_mj is MuJoCo's world_R_camera; C is it turned half a turn about y (``R_MJ_C``).
+    """
+    n = qd.shape[0]
+    Rt = np.empty((3, 3))  # C_R_world = (rot_mj diag(-1, 1, -1))ᵀ
+    for i in range(3):
+        sgn = -1.0 if i != 1 else 1.0
+        for j in range(3):
+            Rt[i, j] = sgn * rot_mj[j, i]
+    Jc = np.zeros((6, n))
+    for i in range(3):
+        for k in range(3):
+            for j in range(n):
+                Jc[i, j] += Rt[i, k] * jac[k, j]
+                Jc[3 + i, j] += Rt[i, k] * jac[3 + k, j]
+    z = p[2]
+    P[:, :] = _interaction(p[0] / z, p[1] / z, z, lam) @ Jc
     tw = Jc @ qd
     v, w = tw[:3], tw[3:]
-    a, wd = Rt @ eye.jdot_qdot[:3], Rt @ eye.jdot_qdot[3:]
+    a = Rt @ jdqd[:3]
+    wd = Rt @ jdqd[3:]
     pd = -v - cross3(w, p)
     pdd = -a + cross3(w, v) - cross3(wd, p) - cross3(w, pd)
-    z, zd, zdd = p[2], pd[2], pdd[2]
-    xy, xyd, xydd = p[:2], pd[:2], pdd[:2]
-    first = (xyd * z - xy * zd) / z**2
-    second = (xydd * z - xy * zdd) / z**2 - 2 * zd * first / z
-    return FeatureKinematics(P, -lam * second, -lam * first)
+    zd, zdd = pd[2], pdd[2]
+    for r in range(2):
+        first = (pd[r] * z - p[r] * zd) / (z * z)
+        second = (pdd[r] * z - p[r] * zdd) / (z * z) - 2 * zd * first / z
+        rate[r] = -lam * first
+        pdot_qdot[r] = -lam * second

@@ -12,10 +12,36 @@ from __future__ import annotations
 
 import numpy as np
 
-from reactive_lang.control.bounds import NOMINAL, Uncertainty, bound_many, effective_variant, velocity_bounds
+from numba import njit
+
+from reactive_lang.control.bounds import Uncertainty, effective_variant, upper_kernel, velocity_kernel
 from reactive_lang.control.constraints import RowContext, free_rows
 from reactive_lang.control.qp import Block
-from reactive_lang.vision.interaction import CameraModel, feature_kinematics
+from reactive_lang.vision.interaction import CameraModel, feature_kernel
+
+
+@njit(cache=True)
+def _visibility_rows(rot, jac, jdqd, qd, point_c, xi, radius, params, T, E, lo, hi):
+    """Rows for e and f; params: margin, accel, max rate, dp, dv, nu_p, nu_v, da, paper, width,
+    height, focal.  Returns True when every position bound is robustly recoverable."""
+    pdq, rate = np.empty(2), np.empty(2)
+    feature_kernel(rot, jac, jdqd, qd, point_c, params[11], E, pdq, rate)
+    edge = radius + params[0]
+    accel, max_rate, paper = params[1], params[2], params[8] > 0.5
+    dp, dv, nu_p, nu_v, da = params[3], params[4], params[5], params[6], params[7]
+    ok = True
+    for i in range(2):
+        m, _, _, lrec = upper_kernel(-xi[i], -rate[i], -edge, accel, T, dp, dv, nu_p, nu_v, da, paper)
+        h, _, _, hrec = upper_kernel(xi[i], rate[i], params[9 + i] - edge, accel, T, dp, dv, nu_p, nu_v, da,
+                                     paper)
+        l = -m
+        vl, vh, _, _ = velocity_kernel(rate[i], max_rate, accel, T, dv, nu_v, da)
+        a, b = max(l, vl), min(h, vh)
+        if a <= b:  # where position and rate intervals cannot both hold, the position one wins
+            l, h = a, b
+        lo[i], hi[i] = l - pdq[i], h - pdq[i]
+        ok = ok and lrec and hrec
+    return ok
 
 
 class Visibility:
@@ -46,31 +72,24 @@ class Visibility:
         self.period = period
         self.paper = effective_variant(accel_px, period, self.unc, variant) == "paper"
         self._size = np.array([cam.width, cam.height], float)
-        self._signs = np.array([-1.0, -1.0, 1.0, 1.0])
         self.names = ("visibility_e", "visibility_f")
+        self._params = {}
+        for nominal in (False, True):
+            u = (0.0,) * 5 if nominal else (self.unc.dp, self.unc.dv, self.unc.nu_p, self.unc.nu_v, self.unc.da)
+            self._params[nominal] = np.array([margin_px, accel_px, max_rate_px, *u, float(self.paper),
+                                              cam.width, cam.height, cam.focal], dtype=float)
 
     def fill(self, ctx: RowContext, block: Block) -> bool:
         feats = ctx.features
         if feats is None or not feats.valid or feats.depth < self.near_m:
             free_rows(block)
             return True
-        snap, T = ctx.snapshot, ctx.period
-        fk = feature_kinematics(self.cam, snap.frame("eye"), snap.qd, feats.point_c)
-        unc = NOMINAL if ctx.nominal else self.unc
-        edge = feats.radius_px + self.margin_px
-        vlo, vhi = velocity_bounds(fk.rate, self.max_rate_px, self.accel_px, T, unc)
-        # four position bounds in one call: e >= edge, f >= edge, e <= W - edge, f <= H - edge
-        p4 = np.concatenate([feats.xi, feats.xi])
-        v4 = np.concatenate([fk.rate, fk.rate])
-        limit = np.concatenate([np.full(2, edge), self._size - edge])
-        u = [np.full(4, float(x)) for x in (unc.dp, unc.dv, unc.nu_p, unc.nu_v, unc.da)]
-        value, flags = bound_many(p4, v4, limit, np.full(4, self.accel_px), T, *u, np.full(4, self.paper),
-                                  self._signs)
-        l, h = value[:2], value[2:]
-        a, b = np.maximum(l, vlo), np.minimum(h, vhi)
-        ok = a <= b  # where position and rate intervals cannot both hold, the position one wins
-        block.E[:] = fk.P
-        np.subtract(np.where(ok, a, l), fk.pdot_qdot, out=block.lo)
-        np.subtract(np.where(ok, b, h), fk.pdot_qdot, out=block.hi)
-        ctx.margins["image"] = float(np.min(np.concatenate([feats.xi, self._size - feats.xi])) - feats.radius_px)
-        return bool(np.all(flags[2]))
+        snap = ctx.snapshot
+        k = snap.index("eye")
+        ok = _visibility_rows(snap.rot[k], snap.jac[k], snap.jdot_qdot[k], snap.qd, feats.point_c, feats.xi,
+                              float(feats.radius_px), self._params[ctx.nominal], ctx.period, block.E, block.lo,
+                              block.hi)
+        xi = feats.xi
+        ctx.margins["image"] = float(min(xi[0], xi[1], self._size[0] - xi[0], self._size[1] - xi[1])
+                                     - feats.radius_px)
+        return ok
