@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from reactive_lang.linalg import cross3
 from reactive_lang.paths import SCENE_XML
@@ -198,16 +199,13 @@ class World:
                 raise WorldError("non-finite command sent to the axis controller")
         d, n, h = self.data, self.nq, self.model.opt.timestep
         period = self.substeps * h
+        position = mode == "position"
         applied = np.zeros(n)
+        tau = np.empty(n)
         for j in range(self.substeps):
-            if mode == "position":
-                rem = period - j * h  # time left to the end of the period at this substep's start
-                q_ref = q_next - qd_next * rem + 0.5 * qdd * rem * rem
-                qd_ref = qd_next - qdd * rem
-                tau = tau_ff + self.kp * (q_ref - d.qpos[:n]) + self.kd * (qd_ref - d.qvel[:n])
-            else:
-                tau = tau_ff
-            tau = np.clip(tau, -self.tau_max, self.tau_max)
+            # time left to the end of the period at this substep's start
+            _axis_torque(q_next, qd_next, qdd, tau_ff, period - j * h, self.kp, self.kd, d.qpos, d.qvel,
+                         self.tau_max, position, tau)
             d.ctrl[:n] = tau
             applied += tau
             self._apply_pushes()
@@ -243,3 +241,16 @@ class World:
             r.close()
         self._renderers.clear()
 
+
+
+@njit(cache=True)
+def _axis_torque(q_next, qd_next, qdd, tau_ff, rem, kp, kd, qpos, qvel, tau_max, position, out):
+    """The axis controller's torque at one substep, clipped to the motor limits: in ``position``
+    mode τ_ff + PD on the commanded segment (q_ref, q̇_ref at ``rem`` before its end), else τ_ff."""
+    for i in range(out.shape[0]):
+        tau = tau_ff[i]
+        if position:
+            q_ref = q_next[i] - qd_next[i] * rem + 0.5 * qdd[i] * rem * rem
+            qd_ref = qd_next[i] - qdd[i] * rem
+            tau += kp[i] * (q_ref - qpos[i]) + kd[i] * (qd_ref - qvel[i])
+        out[i] = min(max(tau, -tau_max[i]), tau_max[i])
