@@ -7,7 +7,7 @@ from conftest import run_source
 from reactive_lang.sim.scenario import Occlusion, Scenario
 from reactive_lang.sim.world import World
 from reactive_lang.vision.camera import CameraPipeline, Detection, detect_ball
-from reactive_lang.vision.interaction import CameraModel, camera_rotation, feature_kinematics, project, sphere_extent
+from reactive_lang.vision.interaction import CameraModel, camera_rotation, feature_kinematics, project, sphere_extent, to_camera
 
 CAM = CameraModel()
 BALL = np.array([0.45, 0.05, 0.05])
@@ -48,7 +48,7 @@ def test_projection_matches_the_opencv_centroid_on_rendered_images(robot):
             continue
         errors.append(np.linalg.norm(det.center - xi))
         # the exact silhouette box (the ground truth of the image margin) against the blob's
-        lo, hi = sphere_extent(CAM, eye, BALL, Scenario().ball_radius)
+        lo, hi = sphere_extent(CAM, to_camera(eye, BALL), Scenario().ball_radius)
         extent_errors.append(np.max(np.abs(np.concatenate([lo - det.lo, hi - det.hi]))))
     assert len(errors) >= 15
     assert np.median(errors) <= 1.5

@@ -382,7 +382,10 @@ def cmd_bench(args) -> int:
     if result["peer_mink"]:
         p = result["peer_mink"]
         t.add_row("mink solve_ik (peer)", f"{p['median_us']:.1f}", f"{p['p99_us']:.1f}", "")
-        t.caption = f"total / mink median ratio: {result['ratio_total_to_mink']:.2f}"
+        pu = result["peer_mink_with_update"]
+        t.add_row("mink update + solve_ik", f"{pu['median_us']:.1f}", f"{pu['p99_us']:.1f}", "")
+        t.caption = (f"total / mink median ratio: {result['ratio_total_to_mink']:.2f} "
+                     f"(with mink's kinematics update: {result['ratio_total_to_mink_with_update']:.2f})")
     console().print(t)
     return EXIT_OK
 

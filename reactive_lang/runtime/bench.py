@@ -43,12 +43,16 @@ class _MinkPeer:
         target = self.config.get_transform_frame_to_world("tcp", "site")
         self.task.set_target(target)
 
-    def step_us(self, q: np.ndarray) -> float:
-        self.config.update(q)
+    def step_us(self, q: np.ndarray) -> tuple[float, float]:
+        """(solve_ik alone, configuration update + solve_ik) [µs]: the update is mink's kinematics,
+        the counterpart of our snapshot, which our total includes."""
         t0 = time.perf_counter()
+        self.config.update(q)
+        t1 = time.perf_counter()
         self.mink.solve_ik(self.config, [self.task, self.posture], 0.004, solver="daqp", damping=1e-3,
                            limits=self.limits)
-        return (time.perf_counter() - t0) * 1e6
+        t2 = time.perf_counter()
+        return (t2 - t1) * 1e6, (t2 - t0) * 1e6
 
 
 def run_bench(cycles: int = 5000, program: str | None = None, solver: str = "daqp") -> dict:
@@ -56,7 +60,7 @@ def run_bench(cycles: int = 5000, program: str | None = None, solver: str = "daq
     session = Session(None, RunOptions(camera=False, solver=solver))
     compiled = session.load(program or DEFAULT_PROGRAM, "<bench>")
     times = {k: [] for k in STAGES}
-    peer_times: list[float] = []
+    peer_times: list[tuple[float, float]] = []
     try:
         peer = _MinkPeer()
     except ImportError:
@@ -91,8 +95,11 @@ def run_bench(cycles: int = 5000, program: str | None = None, solver: str = "daq
     out["cycles"] = cycles
     if peer_times:
         a = np.asarray(peer_times[:cycles])
-        out["peer_mink"] = {"median_us": float(np.median(a)), "p99_us": float(np.percentile(a, 99))}
+        out["peer_mink"] = {"median_us": float(np.median(a[:, 0])), "p99_us": float(np.percentile(a[:, 0], 99))}
         out["ratio_total_to_mink"] = out["total"]["median_us"] / out["peer_mink"]["median_us"]
+        out["peer_mink_with_update"] = {"median_us": float(np.median(a[:, 1])),
+                                        "p99_us": float(np.percentile(a[:, 1], 99))}
+        out["ratio_total_to_mink_with_update"] = out["total"]["median_us"] / out["peer_mink_with_update"]["median_us"]
     else:
         out["peer_mink"] = None
     return out

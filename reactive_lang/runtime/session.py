@@ -35,7 +35,7 @@ from reactive_lang.runtime.log import RunLog, stats, write_json, write_npz
 from reactive_lang.sim.scenario import Scenario
 from reactive_lang.sim.world import World, WorldError
 from reactive_lang.vision.camera import CameraPipeline
-from reactive_lang.vision.interaction import CameraModel, project, sphere_extent
+from reactive_lang.vision.interaction import CameraModel, sphere_extent, to_camera
 
 #: Reach of the arm from its shoulder (joint 2) [m]: targets beyond are refused before motion.
 REACH_M = 0.855 + 0.107 + 0.1034
@@ -446,13 +446,12 @@ class Session:
         NaN without a camera."""
         if self.camera is None:
             return np.full(2, np.nan), math.nan
-        eye = snap.frame("eye")
-        xi, _ = project(self.cam, eye, ball_pos)
-        box = sphere_extent(self.cam, eye, ball_pos, self.scenario.ball_radius)
+        p = to_camera(snap.frame("eye"), ball_pos)
+        box = sphere_extent(self.cam, p, self.scenario.ball_radius)
         if box is None:
             return np.full(2, np.nan), -math.inf
         lo, hi = box
-        return xi, float(min(lo.min(), (self._image_size - hi).min()))
+        return self.cam.center - self.cam.focal * p[:2] / p[2], float(min(lo.min(), (self._image_size - hi).min()))
 
     # ------------------------------------------------------------------ reporting
     def summary(self, result: RunResult) -> dict:

@@ -43,16 +43,23 @@ def camera_rotation(eye: FrameState) -> np.ndarray:
     return eye.rot @ R_MJ_C
 
 
+def to_camera(eye: FrameState, point_w: np.ndarray) -> np.ndarray:
+    """A world point's coordinates in the paper's camera frame C [m], shape (3,)."""
+    return camera_rotation(eye).T @ (point_w - eye.pos)
+
+
 def project(cam: CameraModel, eye: FrameState, point_w: np.ndarray) -> tuple[np.ndarray, float]:
     """Exact projection of a world point: (ξ = (e, f) [px], depth z_C [m])."""
-    p = camera_rotation(eye).T @ (point_w - eye.pos)
+    p = to_camera(eye, point_w)
     return cam.center - cam.focal * p[:2] / p[2], float(p[2])
 
 
-def sphere_extent(cam: CameraModel, eye: FrameState, center_w: np.ndarray,
-                  radius: float) -> tuple[np.ndarray, np.ndarray] | None:
+def sphere_extent(cam: CameraModel, center_c: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray] | None:
     """Exact bounding box of a sphere's image: (lo (2,), hi (2,)) in (e, f) [px], or None when the
     camera is inside it or it is not wholly in front of the camera.
+
+    Args:
+        center_c: the sphere's centre in C [m] (``to_camera``); radius: its radius [m].
 
     Off-axis the silhouette is an ellipse stretched radially by 1/cos θ, so a circle of radius
     λR/z around the centre's projection understates it near the border (by ~20 % at the image
@@ -60,17 +67,16 @@ def sphere_extent(cam: CameraModel, eye: FrameState, center_w: np.ndarray,
     image axis: for the e-extent, s = x/z with (X - sZ)² = R²(1 + s²), i.e.
     s = (XZ ± R √(X² + Z² - R²)) / (Z² - R²); likewise for f with Y.
     """
-    X, Y, Z = camera_rotation(eye).T @ (center_w - eye.pos)
+    X, Y, Z = center_c
     den = Z * Z - radius * radius
     if Z <= radius or den <= 0:
         return None
-    out = []
-    for a in (X, Y):
+    lo, hi = np.empty(2), np.empty(2)
+    for i, a in enumerate((X, Y)):
         root = radius * math.sqrt(max(a * a + Z * Z - radius * radius, 0.0))
-        s1, s2 = (a * Z - root) / den, (a * Z + root) / den
-        out.append(sorted((-cam.focal * s1, -cam.focal * s2)))
-    c = cam.center
-    return np.array([out[0][0], out[1][0]]) + c, np.array([out[0][1], out[1][1]]) + c
+        e1, e2 = -cam.focal * (a * Z - root) / den, -cam.focal * (a * Z + root) / den
+        lo[i], hi[i] = min(e1, e2), max(e1, e2)
+    return lo + cam.center, hi + cam.center
 
 
 def interaction_matrix(cam: CameraModel, xi: np.ndarray, depth: float) -> np.ndarray:
