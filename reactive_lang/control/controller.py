@@ -1,7 +1,7 @@
 """The reactive controller (Algorithm 1): ``Controller.step(measurement, plan) -> Command``.
 
 One cycle: task state from the snapshot -> Ruckig re-plans from it (steps 2-3) -> every constraint
-family returns its rows (step 4) -> stage-1 QP (8) -> stage-2 QP (12) in the null space of J ->
+family writes its rows (step 4) -> stage-1 QP (8) -> stage-2 QP (12) in the null space of J ->
 command (9).  ``step`` has no side effects on the run: all run state (last task acceleration,
 admittance filter, estimates) lives in the caller and arrives in the ``Measurement``.  It never
 raises for bad data: a NaN in the measurement or a failed/infeasible QP yields a safe stop (maximum
