@@ -3,6 +3,8 @@
 import json
 from pathlib import Path
 
+import pytest
+
 import reactive_lang.runtime.sweep as sweep
 from reactive_lang.cli.main import main
 from reactive_lang.sim.scenario import load_scenario
@@ -57,3 +59,22 @@ def test_sweep_command_writes_json_csv_and_logs(tmp_path):
     assert len(data["trials"]) == 2 and "totals" in data
     assert (out / "sweep.csv").read_text().startswith("seed,status,reason")
     assert sorted(p.name for p in out.glob("trial-*.npz")) == ["trial-0.npz", "trial-1.npz"]
+
+
+def test_dask_executor_matches_the_local_one(tmp_path):
+    """The same seeds on a dask LocalCluster (two spawned worker processes) give the same rows."""
+    distributed = pytest.importorskip("distributed")
+    local = sweep.run_sweep(PROGRAM, "p.rl", SCENARIO, 2, 30, 1, False, None)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        remote = sweep.run_sweep(PROGRAM, "p.rl", SCENARIO, 2, 30, 1, False, None, executor="dask",
+                                 scheduler=cluster.scheduler_address)
+    assert remote == local
+    assert all(t["status"] != "crashed" for t in remote["trials"])
+
+
+def test_dask_executor_needs_a_scheduler(tmp_path, capsys):
+    prog = tmp_path / "p.rl"
+    prog.write_text(PROGRAM)
+    code = main(["sweep", str(prog), "--scenario", str(ROOT / "programs" / "scenarios" / "push_side.toml"),
+                 "--trials", "1", "--out", str(tmp_path / "o"), "--executor", "dask"])
+    assert code == 2 and "--scheduler" in capsys.readouterr().err

@@ -63,6 +63,9 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--nominal", action="store_true")
     sweep.add_argument("--out", required=True, metavar="DIR", help="writes DIR/sweep.json and DIR/sweep.csv")
     sweep.add_argument("--keep-logs", action="store_true", help="also DIR/trial-<seed>.npz")
+    sweep.add_argument("--executor", choices=("local", "dask"), default="local",
+                       help="local processes (default) or a dask.distributed cluster (pip install -e \".[cluster]\")")
+    sweep.add_argument("--scheduler", metavar="ADDRESS", help="the dask scheduler, e.g. tcp://10.0.0.5:8786")
 
     ident = sub.add_parser("identify", help="least-squares friction identification on the simulated plant")
     ident.add_argument("--scenario", help="scenario TOML (its friction_scale sets the plant)")
@@ -266,6 +269,16 @@ def cmd_sweep(args) -> int:
     if args.trials < 1 or args.jobs < 1:
         print("rlang sweep: error: --trials and --jobs must be >= 1", file=sys.stderr)
         return EXIT_USAGE
+    if args.executor == "dask":
+        import importlib.util
+
+        if importlib.util.find_spec("distributed") is None:
+            print('rlang sweep: error: --executor dask needs the cluster extra: pip install -e ".[cluster]"',
+                  file=sys.stderr)
+            return EXIT_USAGE
+        if not args.scheduler:
+            print("rlang sweep: error: --executor dask needs --scheduler ADDRESS", file=sys.stderr)
+            return EXIT_USAGE
     try:
         scenario = _scenario(args.scenario)
         source, _ = _load_program(args.program, Session(scenario, RunOptions(camera=False)))
@@ -288,7 +301,7 @@ def cmd_sweep(args) -> int:
             bar.update(task, advance=1, ok=f"{done['ok']} completed")
 
         result = run_sweep(source, args.program, scenario, args.trials, args.seed, args.jobs, args.nominal,
-                           out_dir, args.keep_logs, progress)
+                           out_dir, args.keep_logs, progress, args.executor, args.scheduler)
     write_json(out_dir / "sweep.json", result)
     keys = ["seed", "status", "reason", "wall_tcp_m", "wall_elbow_m", "image_px", "joint_position_ratio",
             "joint_velocity_ratio", "torque_ratio"]

@@ -123,15 +123,23 @@ def totals(trials: list[dict]) -> dict:
     }
 
 
+EXECUTORS = ("local", "dask")
+
+
 def run_sweep(source: str, file: str, scenario: Scenario, trials: int, seed: int, jobs: int, nominal: bool,
               out_dir: Path | None, keep_logs: bool = False,
-              progress: Callable[[dict], None] | None = None) -> dict:
-    """Run the campaign; trials in parallel processes (``jobs``) or in-process (``jobs == 1``)."""
+              progress: Callable[[dict], None] | None = None, executor: str = "local",
+              scheduler: str | None = None) -> dict:
+    """Run the campaign: trials in parallel processes (``jobs``), in-process (``jobs == 1``), or on
+    a dask.distributed cluster (``executor="dask"``, ``scheduler`` its address; the ``cluster``
+    extra).  Each trial depends on its seed alone, so every executor gives the same rows."""
     specs = [TrialSpec(source, file, scenario, seed + i, nominal,
                        str(out_dir / f"trial-{seed + i}.npz") if (keep_logs and out_dir) else None)
              for i in range(trials)]
     rows: list[dict] = []
-    if jobs <= 1:
+    if executor == "dask":
+        rows = _run_dask(specs, scheduler, progress)
+    elif jobs <= 1:
         for spec in specs:
             rows.append(run_trial(spec))
             if progress:
@@ -151,3 +159,25 @@ def run_sweep(source: str, file: str, scenario: Scenario, trials: int, seed: int
                     progress(row)
     rows.sort(key=lambda r: r["seed"])
     return {"trials": rows, "totals": totals(rows)}
+
+
+def _run_dask(specs: list[TrialSpec], scheduler: str | None, progress) -> list[dict]:
+    """The trials as dask tasks on the cluster at ``scheduler``; a lost task is reported, not lost."""
+    try:
+        from distributed import Client, as_completed as dask_completed
+    except ImportError:
+        raise RuntimeError("the dask executor needs the cluster extra: pip install -e \".[cluster]\"") from None
+    if not scheduler:
+        raise RuntimeError("the dask executor needs --scheduler ADDRESS (e.g. tcp://10.0.0.5:8786)")
+    rows = []
+    with Client(scheduler) as client:
+        futures = {client.submit(run_trial, s, pure=False): s for s in specs}
+        for fut in dask_completed(list(futures)):
+            try:
+                row = fut.result()
+            except Exception as exc:  # a worker that died is reported too
+                row = {"seed": futures[fut].seed, "status": "crashed", "reason": f"dask task failed: {exc}"}
+            rows.append(row)
+            if progress:
+                progress(row)
+    return rows
