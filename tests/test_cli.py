@@ -36,6 +36,7 @@ def test_run_completed_writes_contract_files(tmp_path):
     k = s["cycles"]
     assert data["q"].shape == (k, 7) and data["f_ext_true"].shape == (k, 6) and data["features"].shape == (k, 2)
     assert list(data["image_size"]) == [320, 240]
+    assert np.all(np.isfinite(data["features_true"]))  # the exact projection, camera or not
 
 
 def test_run_failure_exits_1_and_still_writes_log_and_summary(tmp_path):

@@ -48,7 +48,7 @@ def test_projection_matches_the_opencv_centroid_on_rendered_images(robot):
             continue
         errors.append(np.linalg.norm(det.center - xi))
         # the exact silhouette box (the ground truth of the image margin) against the blob's
-        lo, hi = sphere_extent(CAM, to_camera(eye, BALL), Scenario().ball_radius)
+        lo, hi = sphere_extent(CAM, to_camera(eye.pos, eye.rot, BALL), Scenario().ball_radius)
         extent_errors.append(np.max(np.abs(np.concatenate([lo - det.lo, hi - det.hi]))))
     assert len(errors) >= 15
     assert np.median(errors) <= 1.5

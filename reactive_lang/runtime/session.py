@@ -419,7 +419,7 @@ class Session:
         self._last_cmd = cmd
         if cmd.qp_size[1] > self._qp_size[1]:
             self._qp_size = cmd.qp_size  # the largest stage-1 problem of the run
-        true_xi, true_margin = self._true_projection(snap, ws.ball_pos)
+        true_xi, true_margin = self._true_projection(ws)
         feats = self._features.xi if (self._features is not None and self._features.valid) else np.full(2, np.nan)
         self.log.append(t=ws.t, q=ws.q, qd=ws.qd, u=cmd.u, tau=cmd.tau, tau_applied=ws.tau_applied,
                         tcp_pos=ws.tcp_pos, elbow_pos=ws.elbow_pos, tcp_ref=cmd.ref_pos[:3] if plan.is_cartesian
@@ -440,13 +440,11 @@ class Session:
             raise
         return cmd
 
-    def _true_projection(self, snap, ball_pos: np.ndarray) -> tuple[np.ndarray, float]:
-        """The ball centre's true projection [px] and the true image margin [px] of the whole ball
-        (its exact silhouette's distance to the nearest border; ground truth, for the log only);
-        NaN without a camera."""
-        if self.camera is None:
-            return np.full(2, np.nan), math.nan
-        p = to_camera(snap.frame("eye"), ball_pos)
+    def _true_projection(self, ws) -> tuple[np.ndarray, float]:
+        """The ball centre's exact projection [px] and the true image margin [px] of the whole ball
+        (its exact silhouette's distance to the nearest border), both from the simulator's camera
+        pose: ground truth, for the log only."""
+        p = to_camera(ws.eye_pos, ws.eye_rot, ws.ball_pos)
         box = sphere_extent(self.cam, p, self.scenario.ball_radius)
         if box is None:
             return np.full(2, np.nan), -math.inf

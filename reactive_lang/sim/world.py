@@ -46,6 +46,8 @@ class WorldState:
         f_ext_true: true external wrench at the TCP [N, N·m], shape (6,) (force; torque about the TCP).
         tcp_pos, elbow_pos: true site positions [m], shape (3,); tcp_rot: TCP orientation (3, 3).
         ball_pos: true ball position [m], shape (3,).
+        eye_pos, eye_rot: true pose of the ``eye`` camera (MuJoCo convention: looks along -z),
+            position [m] (3,) and world_R_camera (3, 3).
     """
 
     t: float
@@ -57,6 +59,8 @@ class WorldState:
     elbow_pos: np.ndarray
     ball_pos: np.ndarray
     tcp_rot: np.ndarray
+    eye_pos: np.ndarray
+    eye_rot: np.ndarray
 
 
 class World:
@@ -82,6 +86,7 @@ class World:
         self._tcp = self.model.site("tcp").id
         self._elbow = self.model.site("elbow").id
         self._ball = ball
+        self._eye = self.model.camera("eye").id
         self._ft_force = int(self.model.sensor("ft_force").adr[0])
         self._ft_torque = int(self.model.sensor("ft_torque").adr[0])
         self._hand = self.model.body("hand").id
@@ -132,6 +137,8 @@ class World:
             elbow_pos=d.site_xpos[self._elbow].copy(),
             ball_pos=d.xpos[self._ball].copy(),
             tcp_rot=d.site_xmat[self._tcp].reshape(3, 3).copy(),
+            eye_pos=d.cam_xpos[self._eye].copy(),
+            eye_rot=d.cam_xmat[self._eye].reshape(3, 3).copy(),
         )
 
     # ------------------------------------------------------------------ pushes

@@ -43,14 +43,15 @@ def camera_rotation(eye: FrameState) -> np.ndarray:
     return eye.rot @ R_MJ_C
 
 
-def to_camera(eye: FrameState, point_w: np.ndarray) -> np.ndarray:
-    """A world point's coordinates in the paper's camera frame C [m], shape (3,)."""
-    return camera_rotation(eye).T @ (point_w - eye.pos)
+def to_camera(pos: np.ndarray, rot: np.ndarray, point_w: np.ndarray) -> np.ndarray:
+    """A world point's coordinates in the paper's camera frame C [m], shape (3,), for a camera at
+    ``pos`` [m] with MuJoCo orientation ``rot`` (world_R_camera, looking along -z)."""
+    return (rot @ R_MJ_C).T @ (point_w - pos)
 
 
 def project(cam: CameraModel, eye: FrameState, point_w: np.ndarray) -> tuple[np.ndarray, float]:
     """Exact projection of a world point: (ξ = (e, f) [px], depth z_C [m])."""
-    p = to_camera(eye, point_w)
+    p = to_camera(eye.pos, eye.rot, point_w)
     return cam.center - cam.focal * p[:2] / p[2], float(p[2])
 
 
