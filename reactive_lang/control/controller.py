@@ -232,7 +232,8 @@ class Controller:
         t1 = time.perf_counter()
 
         # step 4: every family writes its rows into the plan's problem
-        problem, ctx, unrecoverable = self._build(meas, plan, task, ref_pos, ref_vel)
+        setup = self._setup(plan)
+        problem, ctx, unrecoverable = self._build(meas, setup, task, ref_pos, ref_vel)
         if unrecoverable:
             status = max(status, Status.UNRECOVERABLE)
             reasons.append("cannot robustly keep " + ", ".join(unrecoverable))
@@ -257,7 +258,7 @@ class Controller:
 
         q_next, qd_next, tau, start_acc, task_vel_next = _command_kernel(
             snap.q, snap.qd, u, snap.mass, snap.bias, snap.friction, self.robot.limits.tau_max, task.jac,
-            task.jdot_qdot, task.xd, ref.acc, self._setup(plan).jerk_step, ref.ok, T)
+            task.jdot_qdot, task.xd, ref.acc, setup.jerk_step, ref.ok, T)
         timings = {"otg": (t1 - t0) * 1e6, "rows": (t2 - t1) * 1e6, "qp1": (t3 - t2) * 1e6,
                    "qp2": (t4 - t3) * 1e6, "total": (time.perf_counter() - t0) * 1e6}
         return Command(
@@ -282,7 +283,7 @@ class Controller:
     def problem(self, meas: Measurement, plan: Plan) -> QpProblem:
         """The stage-1 QP of this cycle (a copy), as ``step`` builds it; for inspection and tests."""
         task, _, ref_pos, ref_vel = self._reference(meas, plan)
-        return self._build(meas, plan, task, ref_pos, ref_vel)[0].copy()
+        return self._build(meas, self._setup(plan), task, ref_pos, ref_vel)[0].copy()
 
     # ------------------------------------------------------------------ pieces
     def _reference(self, meas: Measurement, plan: Plan):
@@ -308,12 +309,11 @@ class Controller:
             ref_vel[:3] += adm[2]
         return task, ref, ref_pos, ref_vel
 
-    def _build(self, meas: Measurement, plan: Plan, task: TaskState, ref_pos: np.ndarray,
+    def _build(self, meas: Measurement, setup: _Setup, task: TaskState, ref_pos: np.ndarray,
                ref_vel: np.ndarray) -> tuple[QpProblem, RowContext, list[str]]:
         """Write the cost and every family's rows into the plan's problem (no allocation)."""
-        setup = self._setup(plan)
         layout = setup.layout
-        ctx = RowContext(meas.snapshot, self.config.period, plan.nominal, meas.features, meas.tracking)
+        ctx = RowContext(meas.snapshot, self.config.period, setup.plan.nominal, meas.features, meas.tracking)
         unrecoverable = [] if self.joint_box.fill(ctx, layout.box) else [self.joint_box.name]
         for family, block in zip(setup.families, layout.blocks):
             if not family.fill(ctx, block):

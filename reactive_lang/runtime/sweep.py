@@ -149,14 +149,7 @@ def run_sweep(source: str, file: str, scenario: Scenario, trials: int, seed: int
         # (numba, OpenGL), which can deadlock it
         with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
             futures = {pool.submit(run_trial, s): s for s in specs}
-            for fut in as_completed(futures):
-                try:
-                    row = fut.result()
-                except Exception as exc:  # a worker that died (e.g. killed) is reported too
-                    row = {"seed": futures[fut].seed, "status": "crashed", "reason": f"worker died: {exc}"}
-                rows.append(row)
-                if progress:
-                    progress(row)
+            rows = _collect(as_completed(futures), futures, progress, "worker died")
     rows.sort(key=lambda r: r["seed"])
     return {"trials": rows, "totals": totals(rows)}
 
@@ -169,15 +162,21 @@ def _run_dask(specs: list[TrialSpec], scheduler: str | None, progress) -> list[d
         raise RuntimeError("the dask executor needs the cluster extra: pip install -e \".[cluster]\"") from None
     if not scheduler:
         raise RuntimeError("the dask executor needs --scheduler ADDRESS (e.g. tcp://10.0.0.5:8786)")
-    rows = []
     with Client(scheduler) as client:
         futures = {client.submit(run_trial, s, pure=False): s for s in specs}
-        for fut in dask_completed(list(futures)):
-            try:
-                row = fut.result()
-            except Exception as exc:  # a worker that died is reported too
-                row = {"seed": futures[fut].seed, "status": "crashed", "reason": f"dask task failed: {exc}"}
-            rows.append(row)
-            if progress:
-                progress(row)
+        return _collect(dask_completed(list(futures)), futures, progress, "dask task failed")
+
+
+def _collect(done, futures: dict, progress, failure: str) -> list[dict]:
+    """Rows of finished futures (``done`` in completion order; ``futures`` maps each to its spec);
+    a future whose worker died becomes a ``crashed`` row instead of being lost."""
+    rows = []
+    for fut in done:
+        try:
+            row = fut.result()
+        except Exception as exc:
+            row = {"seed": futures[fut].seed, "status": "crashed", "reason": f"{failure}: {exc}"}
+        rows.append(row)
+        if progress:
+            progress(row)
     return rows

@@ -129,11 +129,7 @@ def feature_kernel(rot_mj, jac, jdqd, qd, p, lam, P, pdot_qdot, rate):
     rot_mj is MuJoCo's world_R_camera; C is it turned half a turn about y (``R_MJ_C``).
     """
     n = qd.shape[0]
-    Rt = np.empty((3, 3))  # C_R_world = (rot_mj diag(-1, 1, -1))ᵀ
-    for i in range(3):
-        sgn = -1.0 if i != 1 else 1.0
-        for j in range(3):
-            Rt[i, j] = sgn * rot_mj[j, i]
+    Rt = np.ascontiguousarray((rot_mj @ R_MJ_C).T)  # C_R_world
     Jc = np.zeros((6, n))
     for i in range(3):
         for k in range(3):

@@ -114,6 +114,7 @@ class Walls:
             rows.append([float(w.variant == "paper") for w in self.walls])
             self._params[nominal] = np.array(rows, dtype=float).reshape(9, len(self.walls))
         self._index: dict[tuple[str, ...], np.ndarray] = {}
+        self._no_tracking: dict[int, np.ndarray] = {}  # zero tracking error per frame count
 
     def fill(self, ctx: RowContext, block: Block) -> bool:
         snap = ctx.snapshot
@@ -121,10 +122,11 @@ class Walls:
         if index is None:  # where this snapshot stacks each wall's frame
             frame = [snap.index(w.frame) for w in self.walls]
             index = self._index[snap.frame_names] = np.array([frame, self._axis], dtype=np.int64).reshape(2, -1)
-        track = ctx.tracking if ctx.tracking is not None else _no_tracking(len(snap.frame_names))
+        track = ctx.tracking
+        if track is None:
+            track = self._no_tracking.get(len(snap.frame_names))
+            if track is None:
+                track = self._no_tracking[len(snap.frame_names)] = np.zeros((len(snap.frame_names), 3))
         return _wall_rows(snap.pos, snap.jac, snap.jdot_qdot, snap.qd, track, index, self._params[ctx.nominal],
                           ctx.period, block.E, block.lo, block.hi)
 
-
-def _no_tracking(frames: int) -> np.ndarray:
-    return np.zeros((frames, 3))
