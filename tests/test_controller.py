@@ -155,6 +155,6 @@ def test_orientation_coordinate_matches_pinocchio_log3(robot):
         axis = rng.normal(size=3)
         axis /= np.linalg.norm(axis)
         target = pin.exp3(-angle * axis) @ R  # R Rtrgᵀ = exp(angle·axis)
-        task = cartesian_task(snap, np.zeros(3), target)
+        task = cartesian_task(snap, np.zeros(6), target)
         np.testing.assert_allclose(task.x[3:], pin.log3(R @ target.T), atol=1e-9)
         np.testing.assert_allclose(task.xd, snap.frame("tcp").jac @ snap.qd, atol=1e-12)

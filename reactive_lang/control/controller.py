@@ -143,21 +143,26 @@ class TaskState:
     target: np.ndarray
 
 
-def cartesian_task(snapshot: Snapshot, target_pos: np.ndarray, target_rot: np.ndarray,
-                   frame: str = "tcp") -> TaskState:
+def cartesian_task(snapshot: Snapshot, target: np.ndarray, target_rot: np.ndarray, frame: str = "tcp") -> TaskState:
     """TCP position and orientation error as planned coordinates.
 
     Orientation is planned on θ = log(R Rtrgᵀ), the rotation vector (world frame) from the target to
     the current orientation, re-expressed every cycle: minimal, singularity-free for |θ| < π, no
     wrapping (unlike Euler angles); its target is 0.  Its rate is taken as the angular velocity ω
     (exact at θ = 0; the re-planning from the measured θ every cycle absorbs the difference).
+
+    Args:
+        snapshot: this cycle's kinematics.
+        target: planned target (target position [m], 0, 0, 0), shape (6,).
+        target_rot: target orientation world_R_target, shape (3, 3).
+        frame: the tracked frame.
     """
     k = snapshot.index(frame)
     jac = snapshot.jac[k]
     x, xd = np.empty(6), np.empty(6)
     if not _task_kernel(snapshot.pos[k], snapshot.rot[k], target_rot, jac, snapshot.qd, x, xd):
         x[3:] = pin.log3(snapshot.rot[k] @ target_rot.T)  # |θ| near π: pinocchio's careful branch
-    return TaskState(x, xd, jac, snapshot.jdot_qdot[k], np.concatenate([target_pos, np.zeros(3)]))
+    return TaskState(x, xd, jac, snapshot.jdot_qdot[k], target)
 
 
 @njit(cache=True)
@@ -190,7 +195,9 @@ class _Setup:
     plan: Plan  # held, so its id cannot be reused by another plan while cached
     families: tuple[Constraint, ...]
     layout: QpLayout
+    target: np.ndarray  # planned target coordinates, read-only (the OTG keys its inputs on it)
     jerk_step: np.ndarray  # j_max T: how far the next start acceleration may move in one period
+    acc_cap: np.ndarray  # 0.999 a_max: start accelerations stay just inside the OTG's limit
 
 
 class Controller:
@@ -212,6 +219,7 @@ class Controller:
         self.otg_cartesian = TrajectoryGenerator(6, cfg.period)
         self.otg_joint = TrajectoryGenerator(self.n, cfg.period)
         self._eye = np.eye(self.n)
+        self._zero = np.zeros(self.n)
         self._setups: dict[int, _Setup] = {}
 
     # ------------------------------------------------------------------ public
@@ -226,13 +234,13 @@ class Controller:
         status, reasons = Status.OK, []
 
         # steps 1-3: task state and re-planned reference
-        task, ref, ref_pos, ref_vel = self._reference(meas, plan)
+        setup = self._setup(plan)
+        task, ref, ref_pos, ref_vel = self._reference(meas, setup)
         if not ref.ok:
             status, reasons = Status.OTG_FALLBACK, ["trajectory generation failed; braking reference"]
         t1 = time.perf_counter()
 
         # step 4: every family writes its rows into the plan's problem
-        setup = self._setup(plan)
         problem, ctx, unrecoverable = self._build(meas, setup, task, ref_pos, ref_vel)
         if unrecoverable:
             status = max(status, Status.UNRECOVERABLE)
@@ -258,7 +266,7 @@ class Controller:
 
         q_next, qd_next, tau, start_acc, task_vel_next = _command_kernel(
             snap.q, snap.qd, u, snap.mass, snap.bias, snap.friction, self.robot.limits.tau_max, task.jac,
-            task.jdot_qdot, task.xd, ref.acc, setup.jerk_step, ref.ok, T)
+            task.jdot_qdot, task.xd, ref.acc, setup.jerk_step, setup.acc_cap, ref.ok, T)
         timings = {"otg": (t1 - t0) * 1e6, "rows": (t2 - t1) * 1e6, "qp1": (t3 - t2) * 1e6,
                    "qp2": (t4 - t3) * 1e6, "total": (time.perf_counter() - t0) * 1e6}
         return Command(
@@ -282,18 +290,19 @@ class Controller:
 
     def problem(self, meas: Measurement, plan: Plan) -> QpProblem:
         """The stage-1 QP of this cycle (a copy), as ``step`` builds it; for inspection and tests."""
-        task, _, ref_pos, ref_vel = self._reference(meas, plan)
-        return self._build(meas, self._setup(plan), task, ref_pos, ref_vel)[0].copy()
+        setup = self._setup(plan)
+        task, _, ref_pos, ref_vel = self._reference(meas, setup)
+        return self._build(meas, setup, task, ref_pos, ref_vel)[0].copy()
 
     # ------------------------------------------------------------------ pieces
-    def _reference(self, meas: Measurement, plan: Plan):
+    def _reference(self, meas: Measurement, setup: _Setup):
         """Task state, OTG result and the tracked reference (OTG + admittance offsets)."""
-        snap = meas.snapshot
+        snap, plan = meas.snapshot, setup.plan
         if plan.is_cartesian:
-            task = cartesian_task(snap, plan.target.pos, plan.target.rot)
+            task = cartesian_task(snap, setup.target, plan.target.rot)
             otg = self.otg_cartesian
         else:
-            task = TaskState(snap.q, snap.qd, self._eye, np.zeros(self.n), plan.target.q)
+            task = TaskState(snap.q, snap.qd, self._eye, self._zero, setup.target)
             otg = self.otg_joint
         adm = meas.admittance if plan.is_cartesian else None
         start_vel = task.xd
@@ -331,7 +340,10 @@ class Controller:
             families = (self.torque, TaskVelocity(plan.xd_max, plan.xdd_max), TaskAcceleration(plan.xdd_max),
                         *plan.constraints)
             layout = QpLayout(self.n, self.joint_box.names, [f.names for f in families])
-            setup = self._setups[id(plan)] = _Setup(plan, families, layout, plan.limits.j_max * self.config.period)
+            target = np.concatenate([plan.target.pos, np.zeros(3)]) if plan.is_cartesian else np.array(plan.target.q, float)
+            target.flags.writeable = False
+            setup = self._setups[id(plan)] = _Setup(plan, families, layout, target, plan.limits.j_max * self.config.period,
+                                                    0.999 * plan.limits.a_max)
         return setup
 
     def _solve(self, problem: QpProblem):
@@ -408,7 +420,7 @@ def _cost_kernel(x, xd, jdqd, ref_pos, ref_vel, J, T, wp, wv, damping, H, f):
 
 
 @njit(cache=True)
-def _command_kernel(q, qd, u, mass, bias, friction, tau_max, jac, jdqd, xd, ref_acc, jerk_step, ref_ok, T):
+def _command_kernel(q, qd, u, mass, bias, friction, tau_max, jac, jdqd, xd, ref_acc, jerk_step, acc_cap, ref_ok, T):
     """The command (9) and what the next cycle starts from, in one pass.
 
     Returns q(k+1), q̇(k+1), τ_k = B u + h + τ_f clipped to ±τ_max, the next OTG start acceleration
@@ -419,7 +431,7 @@ def _command_kernel(q, qd, u, mass, bias, friction, tau_max, jac, jdqd, xd, ref_
     value every cycle makes the time-optimal profile brake late and overshoot (seen: 5 cm on a
     0.5 m move).  We start from the plan's own acceleration at k+1, limited to within one period of
     jerk of what was achieved, so a blocked motion (a wall, a limit) still re-plans from what
-    happened; after an OTG failure, from what was achieved.
+    happened; after an OTG failure, from what was achieved.  Either way it stays within ±acc_cap.
     """
     n, m = q.shape[0], jac.shape[0]
     q_next, qd_next, tau = np.empty(n), np.empty(n), np.empty(n)
@@ -436,5 +448,6 @@ def _command_kernel(q, qd, u, mass, bias, friction, tau_max, jac, jdqd, xd, ref_
         for j in range(n):
             achieved += jac[r, j] * u[j]
         vel_next[r] = xd[r] + T * achieved
-        start_acc[r] = min(max(ref_acc[r], achieved - jerk_step[r]), achieved + jerk_step[r]) if ref_ok else achieved
+        a = min(max(ref_acc[r], achieved - jerk_step[r]), achieved + jerk_step[r]) if ref_ok else achieved
+        start_acc[r] = min(max(a, -acc_cap[r]), acc_cap[r])
     return q_next, qd_next, tau, start_acc, vel_next

@@ -65,34 +65,34 @@ class TrajectoryGenerator:
         self._traj = Trajectory(dofs)
         self._have_plan = False
         self._key: tuple | None = None
-        self._limits: MotionLimits | None = None
-        self._cap = np.zeros(dofs)
 
     def plan(self, x: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray, limits: MotionLimits,
              target_vel: np.ndarray | None = None) -> OtgResult:
         """Plan from (x, v, a) to (target, target_vel) and sample at t = T_s.
 
         Args:
-            x, v, a: measured position, velocity and last commanded acceleration, shape (dofs,).
+            x, v, a: measured position, velocity and last commanded acceleration, shape (dofs,);
+                Ruckig accepts |a| beyond a_max (it brakes back), but the controller keeps it
+                just inside.
             target: target position, shape (dofs,); target_vel: its velocity (default: at rest).
+                Both are keyed by identity (they change per statement, not per cycle), so pass
+                read-only arrays or new ones, never an array modified in place.
             limits: velocity/acceleration/jerk limits.
         """
         inp = self._inp
-        key = (id(limits), target.tobytes(), None if target_vel is None else target_vel.tobytes())
-        if key != self._key:  # targets and limits change per statement, not per cycle
-            self._key = key
-            self._limits = limits  # held, so id(limits) stays unique while it is the key
+        key = self._key
+        if key is None or key[0] is not limits or key[1] is not target or key[2] is not target_vel:
+            self._key = (limits, target, target_vel)  # held, so their ids cannot be reused
             inp.target_position = target.tolist()
             inp.target_velocity = [0.0] * self.dofs if target_vel is None else target_vel.tolist()
             inp.target_acceleration = [0.0] * self.dofs
             inp.max_velocity = limits.v_max.tolist()
             inp.max_acceleration = limits.a_max.tolist()
             inp.max_jerk = limits.j_max.tolist()
-            self._cap = 0.999 * limits.a_max
         # Ruckig converts Python lists about ten times faster than numpy arrays
         inp.current_position = x.tolist()
         inp.current_velocity = v.tolist()
-        inp.current_acceleration = np.minimum(np.maximum(a, -self._cap), self._cap).tolist()
+        inp.current_acceleration = a.tolist()
         try:
             result = self._otg.calculate(inp, self._traj)
         except RuckigError:

@@ -45,6 +45,7 @@ class FrictionModel:
     def __post_init__(self) -> None:
         for key in ("viscous", "coulomb", "band_const", "band_visc"):
             object.__setattr__(self, key, np.ascontiguousarray(getattr(self, key), dtype=float))
+        object.__setattr__(self, "v_eps", float(self.v_eps))
 
     def torque(self, qd: np.ndarray) -> np.ndarray:
         """Nominal friction torque tau_f [N·m], shape (n,), for joint velocities qd [rad/s]."""
@@ -55,7 +56,7 @@ class FrictionModel:
         qd = np.asarray(qd, dtype=float)
         rows = qd.reshape(-1, qd.shape[-1])
         out = np.empty((3, *rows.shape))
-        _bounds_into(rows, self.viscous, self.coulomb, self.band_const, self.band_visc, float(self.v_eps), out)
+        bounds_into(rows, self.viscous, self.coulomb, self.band_const, self.band_visc, self.v_eps, out)
         return out[0].reshape(qd.shape), out[1].reshape(qd.shape), out[2].reshape(qd.shape)
 
     def to_toml(self) -> str:
@@ -98,7 +99,7 @@ class FrictionModel:
 
 
 @njit(cache=True)
-def _bounds_into(qd, viscous, coulomb, band_const, band_visc, v_eps, out):
+def bounds_into(qd, viscous, coulomb, band_const, band_visc, v_eps, out):
     """``FrictionModel.bounds`` in one pass over qd (samples, n) into out (3, samples, n); nine
     small numpy operations cost ~4 µs a cycle."""
     for k in range(qd.shape[0]):

@@ -15,7 +15,7 @@ import pinocchio as pin
 from numba import njit
 
 from reactive_lang.paths import ARM_XML
-from reactive_lang.robot.friction import FrictionModel
+from reactive_lang.robot.friction import FrictionModel, bounds_into
 
 #: Frames every snapshot carries: tool centre point, elbow, eye-in-hand camera.
 DEFAULT_FRAMES = ("tcp", "elbow", "eye")
@@ -106,12 +106,20 @@ class Snapshot:
 
 
 @njit(cache=True)
-def _symmetric(upper, out):
-    """Copy the upper triangle pinocchio fills into a full symmetric matrix."""
+def _finish(poses, upper, qd, viscous, coulomb, band_const, band_visc, v_eps, pos, rot, mass, friction):
+    """The snapshot's numerics in one call: frame positions/rotations from their homogeneous
+    poses (F, 4, 4), the full symmetric B(q) from the upper triangle pinocchio fills, and the
+    friction bounds (``FrictionModel.bounds``) into friction (3, 1, n)."""
+    for k in range(poses.shape[0]):
+        for i in range(3):
+            pos[k, i] = poses[k, i, 3]
+            for j in range(3):
+                rot[k, i, j] = poses[k, i, j]
     n = upper.shape[0]
     for i in range(n):
         for j in range(i, n):
-            out[i, j] = out[j, i] = upper[i, j]
+            mass[i, j] = mass[j, i] = upper[i, j]
+    bounds_into(qd.reshape(1, n), viscous, coulomb, band_const, band_visc, v_eps, friction)
 
 
 class RobotModel:
@@ -134,7 +142,6 @@ class RobotModel:
         self.limits = self._read_limits(mj)
         self._frame_ids = {f.name: i for i, f in enumerate(self.model.frames)}
         self._ids: dict[tuple[str, ...], tuple[int, ...]] = {}
-        self._zero = np.zeros(self.nq)
 
     # ------------------------------------------------------------------ construction
     def _add_cameras(self, mj: mujoco.MjModel) -> None:
@@ -195,33 +202,27 @@ class RobotModel:
         m, d, n = self.model, self.data, self.nq
         q = np.array(q, dtype=float)
         qd = np.array(qd, dtype=float)
-        # FK with q̈ = 0 (its accelerations give J̇q̇, checked against finite differences in
-        # tests/test_model.py), joint Jacobians, M (upper triangle), nle: the minimal set, a third
-        # cheaper than computeAllTerms
-        pin.forwardKinematics(m, d, q, qd, self._zero)
-        pin.computeJointJacobians(m, d)
-        pin.crba(m, d, q)
-        pin.nonLinearEffects(m, d, q, qd)
-        pin.updateFramePlacements(m, d)
+        # One pass gives the joint placements, velocities and accelerations at q̈ = 0 (their frame
+        # values are J̇q̇, checked against finite differences in tests/test_model.py), the joint
+        # Jacobians, M (upper triangle) and nle: cheaper than the four separate calls
+        pin.computeAllTerms(m, d, q, qd)
         ids = self._ids.get(frames)
         if ids is None:
             ids = self._ids[frames] = tuple(self.frame_id(name) for name in frames)
-        count = len(frames)
-        pos, rot = np.empty((count, 3)), np.empty((count, 3, 3))
-        jac, jdqd = np.empty((count, 6, n)), np.empty((count, 6))
-        world, placements = pin.LOCAL_WORLD_ALIGNED, d.oMf
+        count = len(ids)
+        poses, jac, jdqd = np.empty((count, 4, 4)), np.empty((count, 6, n)), np.empty((count, 6))
+        world, update, jacobian, accel = pin.LOCAL_WORLD_ALIGNED, pin.updateFramePlacement, \
+            pin.getFrameJacobian, pin.getFrameClassicalAcceleration
         for k in range(count):
             fid = ids[k]
-            oMf = placements[fid]
-            pos[k] = oMf.translation
-            rot[k] = oMf.rotation
-            jac[k] = pin.getFrameJacobian(m, d, fid, world)
-            jdqd[k] = pin.getFrameClassicalAcceleration(m, d, fid, world).vector
-        mass = np.empty((n, n))
-        _symmetric(d.M, mass)
-        tau_f, tau_min, tau_max = self.friction_model.bounds(qd)
-        return Snapshot(q, qd, tuple(frames), pos, rot, jac, jdqd, mass, d.nle.copy(),
-                        tau_f, tau_min, tau_max)
+            poses[k] = update(m, d, fid).homogeneous
+            jac[k] = jacobian(m, d, fid, world)
+            jdqd[k] = accel(m, d, fid, world).vector
+        pos, rot, mass, friction = np.empty((count, 3)), np.empty((count, 3, 3)), np.empty((n, n)), np.empty((3, 1, n))
+        fm = self.friction_model
+        _finish(poses, d.M, qd, fm.viscous, fm.coulomb, fm.band_const, fm.band_visc, fm.v_eps, pos, rot, mass, friction)
+        return Snapshot(q, qd, frames, pos, rot, jac, jdqd, mass, d.nle.copy(), friction[0, 0], friction[1, 0],
+                        friction[2, 0])
 
     def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """RNEA torques B(q) qdd + h(q, qd) [N·m], shape (n,), without friction."""
