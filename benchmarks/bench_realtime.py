@@ -1,7 +1,9 @@
 """Benchmark: real-time factor of the closed loop with the camera in it (issue target: >= 4×).
 
 Runs the paper's experiment 2 headless and reports simulated time / wall time of the run itself
-(model loading and the numba cache excluded), plus the camera frame cost (render + detection).
+(model loading and the numba cache excluded), plus the camera frame cost (render + detection)
+measured synchronously.  In the loop the frames render and are examined on the render thread
+(``sim/render.py``), overlapping the control cycles.
 
 Run: ``python benchmarks/bench_realtime.py``.
 """
@@ -18,13 +20,14 @@ from reactive_lang.sim.scenario import load_scenario
 from reactive_lang.vision.camera import detect_ball
 
 ROOT = Path(__file__).resolve().parents[1]
+RUNS = 5
 
 
 def main() -> None:
     scenario = load_scenario(ROOT / "programs" / "scenarios" / "paper_push.toml")
     source = (ROOT / "programs" / "paper_grasp.rl").read_text()
     factors = []
-    for _ in range(3):
+    for _ in range(RUNS):
         session = Session(scenario, RunOptions())
         program = session.load(source, "paper_grasp.rl")
         session.world.render("eye")  # create the GL context outside the timed part
@@ -37,8 +40,9 @@ def main() -> None:
         detect_ball(session.world.render("eye"))
         frame.append((time.perf_counter() - t0) * 1e3)
     ratios = [sim / wall for sim, wall in factors]
-    sim, wall = factors[int(np.argsort(ratios)[1])]
-    print(f"median of 3 runs: {sim:.2f} s simulated in {wall:.2f} s = {sim / wall:.2f}× real time")
+    sim, wall = factors[int(np.argsort(ratios)[RUNS // 2])]
+    print(f"median of {RUNS} runs: {sim:.2f} s simulated in {wall:.2f} s = {sim / wall:.2f}× real time "
+          f"(runs: {', '.join(f'{r:.2f}' for r in sorted(ratios))})")
     print(f"camera frame (render 320×240 + detection): median {np.median(frame):.2f} ms, "
           f"p99 {np.percentile(frame, 99):.2f} ms")
 

@@ -11,3 +11,12 @@ def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross product of two 3-vectors, shape (3,); callable from numba kernels and Python
     (``np.cross`` costs ~15-20 µs a call in its generic form, this ~1 µs)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+@njit(cache=True)
+def rotation_angle(a: np.ndarray, b: np.ndarray) -> float:
+    """Angle [rad] of the rotation a bᵀ between two rotation matrices (3, 3), in [0, π]: the norm
+    of its rotation vector, from atan2(|vee(R - Rᵀ)|/2, (tr R - 1)/2), accurate at 0 and near π."""
+    R = a @ b.T
+    s = 0.5 * np.sqrt((R[2, 1] - R[1, 2]) ** 2 + (R[0, 2] - R[2, 0]) ** 2 + (R[1, 0] - R[0, 1]) ** 2)
+    return float(np.arctan2(s, 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)))

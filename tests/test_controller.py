@@ -158,3 +158,19 @@ def test_orientation_coordinate_matches_pinocchio_log3(robot):
         task = cartesian_task(snap, np.zeros(6), target)
         np.testing.assert_allclose(task.x[3:], pin.log3(R @ target.T), atol=1e-9)
         np.testing.assert_allclose(task.xd, snap.frame("tcp").jac @ snap.qd, atol=1e-12)
+
+
+def test_rotation_angle_matches_log3_norm():
+    """The statement-completion angle (linalg.rotation_angle) is |log(a bᵀ)| from 0 to π."""
+    import pinocchio as pin
+
+    from reactive_lang.linalg import rotation_angle
+
+    rng = np.random.default_rng(11)
+    for angle in [0.0, 1e-9, 1e-4, 0.3, 1.5, 3.0, np.pi - 1e-7]:
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        b = pin.exp3(rng.normal(size=3))
+        a = pin.exp3(angle * axis) @ b
+        assert abs(rotation_angle(a, b) - angle) < 1e-9
+        assert abs(rotation_angle(a, b) - np.linalg.norm(pin.log3(a @ b.T))) < 1e-6

@@ -106,3 +106,40 @@ def test_detector_rejects_images_without_the_ball():
     img[100:120, 0:15] = (255, 110, 0)  # an orange blob cut by the left border
     det = detect_ball(img)
     assert isinstance(det, Detection) and det.touches_border
+
+
+def test_async_frames_show_the_capture_instant_and_match_synchronous_ones():
+    """The render thread rasterises the state at submission even when the physics has moved on,
+    and a pipeline fed with futures (latency 50 ms) measures exactly what a synchronous one does."""
+    import mujoco
+
+    from reactive_lang.vision.camera import examine
+
+    world = World(Scenario(ball_pos=tuple(BALL)))
+    before = world.render("eye")
+    future = world.render_async("eye")
+    world.data.qpos[0] += 0.2  # the arm turns before the thread gets to the frame
+    mujoco.mj_forward(world.model, world.data)
+    np.testing.assert_array_equal(future.result(), before)
+    assert not np.array_equal(world.render("eye"), before)
+
+    def run(render):
+        w = World(Scenario(ball_pos=tuple(BALL), pixel_noise_px=1.0))
+        pipe = CameraPipeline(lambda: render(w), CAM, 0.03, 30, 0.05, 1.0, np.random.default_rng(3))
+        from reactive_lang.robot.model import RobotModel
+
+        robot = RobotModel()
+        out = []
+        for k in range(120):  # the arm swings; 0.48 s of frames, each delivered 50 ms late
+            w.data.qpos[0] = 0.3 * np.sin(2.0 * k * 0.004)
+            mujoco.mj_forward(w.model, w.data)
+            feats = pipe.update(k * 0.004, robot.snapshot(w.data.qpos[:7].copy(), np.zeros(7)).frame("eye"))
+            out.append(np.full(2, np.nan) if feats is None else feats.xi)
+        w.close()
+        return np.array(out), pipe.frames
+
+    sync, frames = run(lambda w: w.render("eye"))
+    asynchronous, _ = run(lambda w: w.render_async("eye", then=examine))
+    assert frames >= 14 and np.isfinite(sync[-1]).all()
+    np.testing.assert_array_equal(asynchronous, sync)
+    world.close()

@@ -22,7 +22,10 @@ pose on release.)
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 
 from reactive_lang.control.plan import Compliance
 
@@ -44,7 +47,7 @@ class Admittance:
         self.period = period
         self.dv = np.zeros(3)
         self.plan_vel = np.zeros(3) if plan_vel is None else np.asarray(plan_vel, float).copy()
-        self.v_max = np.broadcast_to(np.asarray(v_max, float), (3,))
+        self.v_max = np.ascontiguousarray(np.broadcast_to(np.asarray(v_max, float), (3,)))
 
     def step(self, force: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Advance with the estimated force μ [N]; returns (Δx, Δẋ) for the reference [m, m/s]."""
@@ -56,12 +59,22 @@ class Admittance:
 
     def reconcile(self, plan_vel_next: np.ndarray, realised_vel: np.ndarray) -> None:
         """Anti-windup after a cycle: the OTG's velocity at k+1 and the commanded one [m/s] (3,)."""
-        if not (np.all(np.isfinite(plan_vel_next)) and np.all(np.isfinite(realised_vel))):
+        if not math.isfinite(plan_vel_next.sum() + realised_vel.sum()):
             # a safe stop realised nothing of the reference: start over from what the arm does
             self.dv = np.zeros(3)
             self.plan_vel = np.nan_to_num(realised_vel)
             return
-        short = realised_vel - (plan_vel_next + self.dv)
-        shrink = np.where(self.dv > 0, np.clip(short, -self.dv, 0.0), np.clip(short, 0.0, -self.dv))
-        self.dv = self.dv + shrink
-        self.plan_vel = np.clip(plan_vel_next + (short - shrink), -self.v_max, self.v_max)
+        self.dv, self.plan_vel = _reconcile(plan_vel_next, realised_vel, self.dv, self.v_max)
+
+
+@njit(cache=True)
+def _reconcile(plan_vel_next, realised_vel, dv, v_max):
+    """(Δẋ, ẋ_plan) after a cycle (see the module docstring): the shortfall first shrinks Δẋ
+    towards zero, the rest goes to ẋ_plan, clipped to ±v_max."""
+    new_dv, new_plan = np.empty(3), np.empty(3)
+    for i in range(3):
+        short = realised_vel[i] - (plan_vel_next[i] + dv[i])
+        shrink = min(max(short, -dv[i]), 0.0) if dv[i] > 0 else min(max(short, 0.0), -dv[i])
+        new_dv[i] = dv[i] + shrink
+        new_plan[i] = min(max(plan_vel_next[i] + (short - shrink), -v_max[i]), v_max[i])
+    return new_dv, new_plan

@@ -14,6 +14,8 @@ drift; its default was set from the residual measured with no push during fast m
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 from numba import njit
@@ -80,6 +82,6 @@ class MomentumObserver:
         """TCP force [N] (3,) from the residual: F = (J Jᵀ + λI)⁻¹ J r (linear part only),
         with the dead-band applied (zero below it, unbiased above twice it, continuous between)."""
         F = _damped_force(np.ascontiguousarray(jac[:3]), self.residual, self.damping)
-        norm = float(np.linalg.norm(F))
+        norm = math.sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2])
         weight = min(max((norm - self.dead_band) / self.dead_band, 0.0), 1.0) if self.dead_band > 0 else 1.0
         return F * weight

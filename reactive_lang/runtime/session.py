@@ -28,13 +28,14 @@ from reactive_lang.control.plan import (
 )
 from reactive_lang.lang.compiler import CompiledProgram, CompiledStatement, StartState, compile_program
 from reactive_lang.lang.parser import parse
+from reactive_lang.linalg import rotation_angle
 from reactive_lang.robot.friction import FrictionModel
 from reactive_lang.robot.model import DEFAULT_FRAMES, RobotModel
 from reactive_lang.robot.observer import MomentumObserver
 from reactive_lang.runtime.log import RunLog, stats, write_json, write_npz
 from reactive_lang.sim.scenario import Scenario
 from reactive_lang.sim.world import World, WorldError
-from reactive_lang.vision.camera import CameraPipeline
+from reactive_lang.vision.camera import CameraPipeline, examine
 from reactive_lang.vision.interaction import CameraModel, sphere_extent, to_camera
 
 #: Reach of the arm from its shoulder (joint 2) [m]: targets beyond are refused before motion.
@@ -138,7 +139,8 @@ class Session:
         self.rng = np.random.default_rng(self.scenario.seed)
         self.camera = None
         if self.options.camera:
-            self.camera = CameraPipeline(lambda: self.world.render("eye", self.cam.width, self.cam.height),
+            self.camera = CameraPipeline(lambda: self.world.render_async("eye", self.cam.width, self.cam.height,
+                                                                         then=examine),
                                          self.cam, self.scenario.ball_radius, self.scenario.camera_rate_hz,
                                          self.scenario.camera_latency_s, self.scenario.pixel_noise_px, self.rng,
                                          self.scenario.extrapolation)
@@ -293,8 +295,9 @@ class Session:
         MJCF as the controller's model, so MuJoCo's site pose is exactly that)."""
         if plan.is_cartesian:
             ws = self._ws
-            d = float(np.linalg.norm(ws.tcp_pos - plan.target.pos))
-            rot = float(np.linalg.norm(_rotvec(ws.tcp_rot @ plan.target.rot.T)))
+            e = ws.tcp_pos - plan.target.pos
+            d = math.sqrt(e @ e)
+            rot = rotation_angle(ws.tcp_rot, plan.target.rot)
             return d <= POS_TOLERANCE and rot <= ROT_TOLERANCE, d + 0.1 * rot
         d = float(np.max(np.abs(self._ws.q - plan.target.q)))
         return d <= JOINT_TOLERANCE, d
@@ -515,8 +518,3 @@ class Session:
             write_json(summary_path, summary)
         return summary
 
-
-def _rotvec(R: np.ndarray) -> np.ndarray:
-    import pinocchio as pin
-
-    return pin.log3(R)

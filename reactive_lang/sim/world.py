@@ -16,7 +16,9 @@ controller's model does not know.
 from __future__ import annotations
 
 import math
+from concurrent.futures import Future
 from dataclasses import dataclass
+from typing import Callable
 
 import mujoco
 import numpy as np
@@ -24,6 +26,7 @@ from numba import njit
 
 from reactive_lang.linalg import cross3
 from reactive_lang.paths import SCENE_XML
+from reactive_lang.sim.render import RenderThread
 from reactive_lang.sim.scenario import Scenario
 
 #: Bandwidth [rad/s] and damping ratio of the position-mode joint PD.
@@ -91,7 +94,7 @@ class World:
         self._ft_torque = int(self.model.sensor("ft_torque").adr[0])
         self._hand = self.model.body("hand").id
         self._hand_mass = float(self.model.body_mass[self._hand])
-        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+        self._render: RenderThread | None = None
         self._tau_applied = np.zeros(self.nq)
         # each push resolved once: (push, site id or -1, body id, force (3,), torque (3,))
         self._pushes = []
@@ -125,8 +128,14 @@ class World:
         return float(self.data.time)
 
     def state(self) -> WorldState:
-        """The measured state (exact joint encoders) and the ground truth for logging."""
+        """The measured state (exact joint encoders) and the ground truth for logging.
+
+        ``mj_step`` leaves the poses (sites, bodies, cameras) at the *start* of its last substep;
+        they are recomputed here for the integrated joint state (0.26 mm stale at 1 rad/s without).
+        """
         d = self.data
+        mujoco.mj_kinematics(self.model, d)
+        mujoco.mj_camlight(self.model, d)
         return WorldState(
             t=self.t,
             q=d.qpos[: self.nq].copy(),
@@ -201,9 +210,8 @@ class World:
             WorldError: a non-finite command or diverged physics.
         """
         mode = mode or self.scenario.axis_mode
-        for arr in (q_next, qd_next, qdd, tau_ff):
-            if not np.all(np.isfinite(arr)):
-                raise WorldError("non-finite command sent to the axis controller")
+        if not math.isfinite(q_next.sum() + qd_next.sum() + qdd.sum() + tau_ff.sum()):  # finite iff all terms are
+            raise WorldError("non-finite command sent to the axis controller")
         d, n, h = self.data, self.nq, self.model.opt.timestep
         period = self.substeps * h
         position = mode == "position"
@@ -217,37 +225,28 @@ class World:
             applied += tau
             self._apply_pushes()
             mujoco.mj_step(self.model, d)
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+        if not math.isfinite(d.qpos.sum() + d.qvel.sum()):
             raise WorldError(f"physics diverged at t = {self.t:.3f} s")
         self._tau_applied = applied / self.substeps
         return self.state()
 
     # ------------------------------------------------------------------ rendering
-    def renderer(self, width: int, height: int) -> mujoco.Renderer:
-        """An offscreen renderer with shadows, reflections, skybox and haze off (5 ms vs 46 ms)."""
-        key = (width, height)
-        if key not in self._renderers:
-            r = mujoco.Renderer(self.model, height=height, width=width)
-            for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION,
-                         mujoco.mjtRndFlag.mjRND_SKYBOX, mujoco.mjtRndFlag.mjRND_HAZE):
-                r.scene.flags[flag] = 0
-            self._renderers[key] = r
-        return self._renderers[key]
+    def render_async(self, camera: str = "eye", width: int = 320, height: int = 240,
+                     then: Callable[[np.ndarray], object] | None = None) -> Future:
+        """Capture the current state from a camera; the image (or ``then(image)``) arrives as a
+        future from the render thread (``sim/render.py``)."""
+        if self._render is None:
+            self._render = RenderThread(self.model)
+        return self._render.submit(self.data, camera, width, height, then)
 
     def render(self, camera: str = "eye", width: int = 320, height: int = 240) -> np.ndarray:
         """RGB image (height, width, 3) uint8 from a camera, rows top to bottom."""
-        r = self.renderer(width, height)
-        r.update_scene(self.data, camera=camera)
-        for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION,
-                     mujoco.mjtRndFlag.mjRND_SKYBOX, mujoco.mjtRndFlag.mjRND_HAZE):
-            r.scene.flags[flag] = 0
-        return r.render()
+        return self.render_async(camera, width, height).result()
 
     def close(self) -> None:
-        for r in self._renderers.values():
-            r.close()
-        self._renderers.clear()
-
+        if self._render is not None:
+            self._render.close()
+            self._render = None
 
 
 @njit(cache=True)

@@ -18,7 +18,9 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from concurrent.futures import Future
 from dataclasses import dataclass
+from typing import Callable
 
 import cv2
 import numpy as np
@@ -100,6 +102,23 @@ def distance_from_blob(cam: CameraModel, det: Detection, ball_radius: float) -> 
     return ball_radius / math.sin(math.atan(max(tan_a, 1e-9)))
 
 
+def examine(image_rgb: np.ndarray | None) -> tuple[bool, Detection | None]:
+    """(the frame is usable, the ball's detection or None) for one camera frame; an empty or
+    non-finite image is not usable."""
+    if image_rgb is None or image_rgb.size == 0 or not np.all(np.isfinite(image_rgb)):
+        return False, None
+    return True, detect_ball(image_rgb)
+
+
+#: What a camera's ``render`` returns: the image (None when no frame came), or a future of
+#: ``examine(image)`` when the frame is rendered and examined on another thread.
+Frame = np.ndarray | None | Future
+
+
+def _examined(frame: Frame) -> tuple[bool, Detection | None]:
+    return frame.result() if isinstance(frame, Future) else examine(frame)
+
+
 @dataclass(slots=True)
 class Features:
     """What the controller gets from the camera at one cycle.
@@ -125,7 +144,9 @@ class CameraPipeline:
     """Frame timing, latency, detection, extrapolation.
 
     Args:
-        render: function returning the current ``eye`` image (H, W, 3) uint8.
+        render: takes the current ``eye`` frame: returns the image (H, W, 3) uint8, or a future of
+            ``examine(image)`` (``World.render_async(..., then=examine)``): it is resolved only
+            when the frame's latency has passed, so rendering and detection overlap the loop.
         cam: intrinsics.
         ball_radius: known object radius [m] (depth from apparent size).
         rate_hz, latency_s: frame rate and detection latency.
@@ -134,7 +155,7 @@ class CameraPipeline:
         extrapolation: ``linear`` or ``kinematic`` (module docstring).
     """
 
-    def __init__(self, render, cam: CameraModel, ball_radius: float, rate_hz: float, latency_s: float,
+    def __init__(self, render: Callable[[], Frame], cam: CameraModel, ball_radius: float, rate_hz: float, latency_s: float,
                  pixel_noise_px: float, rng: np.random.Generator, extrapolation: str = "linear"):
         if extrapolation not in EXTRAPOLATIONS:
             raise ValueError(f"unknown extrapolation {extrapolation!r}; choose one of {EXTRAPOLATIONS}")
@@ -148,7 +169,7 @@ class CameraPipeline:
         self.noise = pixel_noise_px
         self.rng = rng
         self._next_frame = 0.0
-        self._pending: deque = deque()  # (t_available, t_capture, Detection | None, R_C, o_C)
+        self._pending: deque = deque()  # (t_available, t_capture, Frame, hidden, R_C, o_C)
         self._point_w: np.ndarray | None = None
         self._radius = 0.0
         self._visible = False
@@ -158,23 +179,30 @@ class CameraPipeline:
         self.events: list[tuple[float, str, str]] = []
 
     def _capture(self, t: float, eye: FrameState, hidden: bool) -> None:
-        img = self.render()
+        # the noise is drawn at capture, whatever the detection: the random sequence does not
+        # depend on when (or on which thread) the frame is examined
+        shift = self.rng.normal(0.0, self.noise, 2) if self.noise > 0 else None
+        self._pending.append((t + self.latency, t, self.render(), hidden, shift, camera_rotation(eye).copy(),
+                              eye.pos.copy()))
         self.frames += 1
-        det = None
-        if img is None or not np.all(np.isfinite(img)) or img.size == 0:
+
+    def _measure(self, t_cap: float, frame: Frame, hidden: bool, shift: np.ndarray | None) -> Detection | None:
+        """The frame's detection as the controller receives it (pixel noise ``shift`` added), or None."""
+        ok, det = _examined(frame)
+        if not ok:
             self.dropped += 1
-            self.events.append((t, "frame_dropped", "empty or corrupt camera frame"))
-        elif not hidden:
-            det = detect_ball(img)
-        if det is not None and self.noise > 0:
-            shift = self.rng.normal(0.0, self.noise, 2)
+            self.events.append((t_cap, "frame_dropped", "empty or corrupt camera frame"))
+        if det is None or hidden:
+            return None
+        if shift is not None:
             det = Detection(det.center + shift, det.radius, det.area, det.touches_border, det.lo + shift,
                             det.hi + shift)
-        self._pending.append((t + self.latency, t, det, camera_rotation(eye).copy(), eye.pos.copy()))
+        return det
 
     def _deliver(self, t: float) -> None:
         while self._pending and self._pending[0][0] <= t + 1e-9:
-            _, t_cap, det, R, o = self._pending.popleft()
+            _, t_cap, frame, hidden, shift, R, o = self._pending.popleft()
+            det = self._measure(t_cap, frame, hidden, shift)
             self._last_capture = t_cap
             if det is None or det.touches_border:
                 # a partial blob has a biased centroid and area: keep the last full estimate
@@ -236,10 +264,10 @@ class CameraPipeline:
 
     def snapshot_now(self, t: float, eye: FrameState) -> np.ndarray | None:
         """Take a picture now (no latency) and return the object's world position, or None."""
-        img = self.render()
-        det = detect_ball(img)
-        if det is None:
+        examined = Future()
+        examined.set_result(_examined(self.render()))
+        if examined.result()[1] is None:
             return None
-        self._pending.append((t, t, det, camera_rotation(eye).copy(), eye.pos.copy()))
+        self._pending.append((t, t, examined, False, None, camera_rotation(eye).copy(), eye.pos.copy()))
         self._deliver(t)
         return self.locate()

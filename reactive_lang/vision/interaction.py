@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numba import njit
@@ -29,13 +30,16 @@ class CameraModel:
     height: int = 240
     fovy_deg: float = 60.0
 
-    @property
+    @cached_property
     def focal(self) -> float:
         return 0.5 * self.height / math.tan(math.radians(self.fovy_deg) / 2)
 
-    @property
+    @cached_property
     def center(self) -> np.ndarray:
-        return np.array([0.5 * self.width, 0.5 * self.height])
+        """Image centre (e_max/2, f_max/2) [px], shape (2,), read-only."""
+        c = np.array([0.5 * self.width, 0.5 * self.height])
+        c.flags.writeable = False
+        return c
 
 
 def camera_rotation(eye: FrameState) -> np.ndarray:

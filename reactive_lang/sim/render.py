@@ -1,0 +1,119 @@
+"""Offscreen rendering on a thread of its own, overlapping the control loop.
+
+A camera frame is taken in two parts: ``mjv_updateScene`` copies the geometry out of ``MjData`` (in
+the caller's thread, at the capture instant, so the image shows exactly that state), and
+``mjr_render`` + ``mjr_readPixels`` rasterise it (on the render thread, which owns every GL context:
+an EGL context is current in one thread only).  MuJoCo releases the GIL while it rasterises, so on
+a machine with a spare core a frame costs the control loop only the scene copy; the camera's
+latency (Section 6.2: 50 ms in the paper's scenario) leaves the render thread time to finish.  The
+image does not depend on when the thread gets to it, so runs stay deterministic.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+import weakref
+from concurrent.futures import Future
+from typing import Callable
+
+import mujoco  # MUJOCO_GL defaults to egl in reactive_lang/__init__.py
+import numpy as np
+
+#: Scene features off for the offscreen cameras: shadows, reflections, skybox, haze (5 ms vs 46 ms).
+_OFF = (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION,
+        mujoco.mjtRndFlag.mjRND_SKYBOX, mujoco.mjtRndFlag.mjRND_HAZE)
+
+
+class _Worker:
+    """One daemon thread running submitted calls in order.  A daemon (not a ThreadPoolExecutor,
+    whose threads are joined before ``atexit``) so that the GL contexts can still be released on
+    it when the interpreter exits with a world open."""
+
+    def __init__(self) -> None:
+        self._jobs: queue.SimpleQueue = queue.SimpleQueue()
+        threading.Thread(target=self._run, name="rlang-render", daemon=True).start()
+
+    def _run(self) -> None:
+        while (job := self._jobs.get()) is not None:
+            fn, future = job
+            if future.set_running_or_notify_cancel():
+                try:
+                    future.set_result(fn())
+                except BaseException as exc:  # handed to whoever waits on the future
+                    future.set_exception(exc)
+
+    def submit(self, fn: Callable[[], object]) -> Future:
+        future: Future = Future()
+        self._jobs.put((fn, future))
+        return future
+
+    def stop(self) -> None:
+        self._jobs.put(None)
+
+
+def _release(worker: _Worker, renderers: dict) -> None:
+    """Free the GL contexts on the thread where they are current, then stop it."""
+    for r in renderers.values():
+        worker.submit(r.close).result()
+    renderers.clear()
+    worker.stop()
+
+
+class RenderThread:
+    """Renderers of one model, one per image size, all on one worker thread.
+
+    Args:
+        model: the MuJoCo model rendered.
+    """
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        self.model = model
+        self._pool = _Worker()
+        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+        self._inflight: dict[tuple[int, int], Future] = {}
+        self._lock = threading.Lock()
+        # a world dropped without close() (or open at exit) still frees its contexts on their thread
+        self._finalizer = weakref.finalize(self, _release, self._pool, self._renderers)
+
+    def _renderer(self, width: int, height: int) -> mujoco.Renderer:
+        key = (width, height)
+        r = self._renderers.get(key)
+        if r is None:
+            r = self._pool.submit(lambda: mujoco.Renderer(self.model, height, width)).result()  # GL context there
+            for flag in _OFF:
+                r.scene.flags[flag] = 0
+            self._renderers[key] = r
+        return r
+
+    def submit(self, data: mujoco.MjData, camera: str, width: int, height: int,
+               then: Callable[[np.ndarray], object] | None = None) -> Future:
+        """Capture ``data`` now from ``camera`` and rasterise it on the render thread.
+
+        Args:
+            data: the state shown (read before this returns; free to change afterwards).
+            camera: camera name; width, height: image size [px].
+            then: optional function applied to the image on the render thread (e.g. detection).
+
+        Returns:
+            A future of the RGB image (height, width, 3) uint8, rows top to bottom, or of
+            ``then(image)``.
+        """
+        with self._lock:
+            key = (width, height)
+            r = self._renderer(width, height)
+            previous = self._inflight.get(key)
+            if previous is not None:
+                previous.result()  # its scene is about to be overwritten
+            r.update_scene(data, camera=camera)
+            for flag in _OFF:
+                r.scene.flags[flag] = 0
+            job = (lambda: then(r.render())) if then is not None else r.render
+            future = self._inflight[key] = self._pool.submit(job)
+            return future
+
+    def close(self) -> None:
+        """Release the GL contexts (on their thread) and stop the thread; idempotent."""
+        with self._lock:
+            self._inflight.clear()
+            self._finalizer()
