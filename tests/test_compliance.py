@@ -8,21 +8,14 @@ from reactive_lang.sim.scenario import Push, Scenario, load_scenario
 from reactive_lang.robot.observer import DEAD_BAND_N
 
 
-TORQUE_MODE_LIMITATION = pytest.mark.xfail(
-    strict=True,
-    reason="torque mode (Fig. 2a) has no stiffness against a push but the re-planned reference: a "
-           "20 N push drives the wrist past 6 rad/s and the friction model's error reaches 2.7 N "
-           "within 0.3 s (open in the compliance issue)")
-
-
-@pytest.mark.parametrize("mode", ["position", pytest.param("torque", marks=TORQUE_MODE_LIMITATION)])
+@pytest.mark.parametrize("mode", ["position", "torque"])
 def test_steady_push_is_estimated_within_10_percent(mode):
     push = Push(start=0.2, duration=2.0, force=(0.0, -20.0, 0.0))
     sc = Scenario(axis_mode=mode, pushes=(push,), friction_scale=1.3)
     session, result, _ = run_source("Wait 0.6s;", sc, camera=False)
     a = session.log.arrays()
-    # from 0.2 s after the push began, for 0.1 s (in torque mode nothing holds the arm against a push
-    # but the re-planned reference: it then speeds up and the friction model error grows)
+    # from 0.2 s after the push began, for 0.1 s (torque mode: the controller compensates the
+    # estimated external torque, so the arm stays slow and the friction model's error small)
     k, e = np.searchsorted(a["t"], [0.4, 0.5])
     est, true = a["f_ext_est"][k:e, :3], a["f_ext_true"][k:e, :3]
     err = np.linalg.norm(est - true, axis=1)
@@ -72,3 +65,19 @@ def test_ideal_wrist_sensor_reads_the_push_for_comparison():
     k = np.searchsorted(a["t"], 0.21)
     # 0.2 N: the 0.1 kg hand's inertial force in the first cycles after the push begins
     np.testing.assert_allclose(a["f_ext_est"][k:, :3], a["f_ext_true"][k:, :3], atol=0.2)
+
+
+def test_torque_mode_holds_against_a_push_and_yields_only_when_compliant():
+    """Torque mode (Fig. 2a): the observer's estimate is compensated, so a stiff Wait deflects only
+    for the observer's lag (1/K_O = 17 ms) and returns to its pose; a compliant one yields."""
+    push = Push(start=0.3, duration=0.6, force=(0.0, 25.0, 0.0))
+    sc = Scenario(pushes=(push,), axis_mode="torque", friction_scale=1.3)
+    stiff, res, _ = run_source("Wait 2.5s;", sc, camera=False)
+    soft, _, _ = run_source("Wait 1.2s with \\compliant-behaviour;", sc, camera=False)
+    y = stiff.log.column("tcp_pos")[:, 1]
+    assert res.status == "completed"
+    assert np.max(np.abs(y - y[0])) < 0.04  # measured 30 mm (without compensation: wrist > 6 rad/s)
+    assert abs(y[-1] - y[0]) < 1e-3  # back at its hold pose
+    assert np.max(np.abs(stiff.log.column("qd"))) < 1.5
+    k = np.searchsorted(soft.log.column("t"), 0.9)
+    assert soft.log.column("tcp_pos")[k, 1] - soft.log.column("tcp_pos")[0, 1] > 0.3  # F/D for 0.6 s: ~0.6 m

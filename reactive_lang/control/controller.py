@@ -85,6 +85,11 @@ class Measurement:
         features: camera features for the visibility constraint, or None.
         tracking: measured minus commanded position of each snapshot frame [m], shape (F, 3)
             (position mode), or None.
+        tau_ext: estimated external joint torques to compensate [N·m], shape (n,), or None.  In
+            torque mode (Fig. 2a) nothing else holds the arm to its reference: without it a 20 N
+            push drove the wrist past 6 rad/s.  With it the motors add -τ_ext (a disturbance
+            observer): the arm tracks the reference, and a compliant statement yields exactly as
+            its admittance (M, D) prescribes rather than as the arm's own inertia does.
     """
 
     snapshot: Snapshot
@@ -92,6 +97,7 @@ class Measurement:
     admittance: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
     features: object | None = None
     tracking: np.ndarray | None = None
+    tau_ext: np.ndarray | None = None
 
 
 @dataclass(slots=True)
@@ -227,7 +233,8 @@ class Controller:
         """One control cycle; never raises for bad data (see module docstring)."""
         t0 = time.perf_counter()
         snap = meas.snapshot
-        if not _finite(snap) or not np.isfinite(meas.task_acc.sum()):
+        bias = snap.bias if meas.tau_ext is None else snap.bias - meas.tau_ext
+        if not _finite(snap) or not np.isfinite(meas.task_acc.sum() + bias.sum()):
             return self._safe_stop(snap, None, Status.INVALID_INPUT, "non-finite measurement", t0,
                                    dofs=len(meas.task_acc))
         cfg, T = self.config, self.config.period
@@ -241,7 +248,7 @@ class Controller:
         t1 = time.perf_counter()
 
         # step 4: every family writes its rows into the plan's problem
-        problem, ctx, unrecoverable = self._build(meas, setup, task, ref_pos, ref_vel)
+        problem, ctx, unrecoverable = self._build(meas, setup, task, ref_pos, ref_vel, bias)
         if unrecoverable:
             status = max(status, Status.UNRECOVERABLE)
             reasons.append("cannot robustly keep " + ", ".join(unrecoverable))
@@ -252,7 +259,7 @@ class Controller:
             sol, fell_back = self._solve(problem)
         except QpError as exc:
             return self._safe_stop(snap, problem, Status.SAFE_STOP, f"QP failed: {exc}", t0, ctx.margins,
-                                   dofs=len(task.x))
+                                   dofs=len(task.x), bias=bias)
         if fell_back:
             status = max(status, Status.SOLVER_FALLBACK)
             reasons.append(f"{cfg.solver} failed; solved by {cfg.fallback}")
@@ -265,7 +272,7 @@ class Controller:
         t4 = time.perf_counter()
 
         q_next, qd_next, tau, start_acc, task_vel_next = _command_kernel(
-            snap.q, snap.qd, u, snap.mass, snap.bias, snap.friction, self.robot.limits.tau_max, task.jac,
+            snap.q, snap.qd, u, snap.mass, bias, snap.friction, self.robot.limits.tau_max, task.jac,
             task.jdot_qdot, task.xd, ref.acc, setup.jerk_step, setup.acc_cap, ref.ok, T)
         timings = {"otg": (t1 - t0) * 1e6, "rows": (t2 - t1) * 1e6, "qp1": (t3 - t2) * 1e6,
                    "qp2": (t4 - t3) * 1e6, "total": (time.perf_counter() - t0) * 1e6}
@@ -292,7 +299,8 @@ class Controller:
         """The stage-1 QP of this cycle (a copy), as ``step`` builds it; for inspection and tests."""
         setup = self._setup(plan)
         task, _, ref_pos, ref_vel = self._reference(meas, setup)
-        return self._build(meas, setup, task, ref_pos, ref_vel)[0].copy()
+        bias = meas.snapshot.bias if meas.tau_ext is None else meas.snapshot.bias - meas.tau_ext
+        return self._build(meas, setup, task, ref_pos, ref_vel, bias)[0].copy()
 
     # ------------------------------------------------------------------ pieces
     def _reference(self, meas: Measurement, setup: _Setup):
@@ -319,10 +327,11 @@ class Controller:
         return task, ref, ref_pos, ref_vel
 
     def _build(self, meas: Measurement, setup: _Setup, task: TaskState, ref_pos: np.ndarray,
-               ref_vel: np.ndarray) -> tuple[QpProblem, RowContext, list[str]]:
+               ref_vel: np.ndarray, bias: np.ndarray) -> tuple[QpProblem, RowContext, list[str]]:
         """Write the cost and every family's rows into the plan's problem (no allocation)."""
         layout = setup.layout
-        ctx = RowContext(meas.snapshot, self.config.period, setup.plan.nominal, meas.features, meas.tracking)
+        ctx = RowContext(meas.snapshot, self.config.period, bias, setup.plan.nominal, meas.features,
+                         meas.tracking)
         unrecoverable = [] if self.joint_box.fill(ctx, layout.box) else [self.joint_box.name]
         for family, block in zip(setup.families, layout.blocks):
             if not family.fill(ctx, block):
@@ -358,16 +367,16 @@ class Controller:
         return sol, True
 
     def _safe_stop(self, snap: Snapshot, problem: QpProblem | None, status: Status, reason: str, t0: float,
-                   margins: dict | None = None, dofs: int = 6) -> Command:
+                   margins: dict | None = None, dofs: int = 6, bias: np.ndarray | None = None) -> Command:
         """Maximum deceleration the joint bounds allow (the problem's box, when built); torques
-        within limits."""
+        within limits (with ``bias`` in place of h when given, e.g. compensating a push)."""
         T, lim = self.config.period, self.robot.limits
         q = np.nan_to_num(snap.q)
         qd = np.nan_to_num(snap.qd)
         lo, hi = (problem.lb, problem.ub) if problem is not None else (-lim.qdd_max, lim.qdd_max)
         u = np.minimum(np.maximum(-qd / T, np.maximum(lo, -lim.qdd_max)), np.minimum(hi, lim.qdd_max))
         if _finite(snap):
-            tau = snap.mass @ u + snap.bias + snap.friction
+            tau = snap.mass @ u + (snap.bias if bias is None else bias) + snap.friction
         else:
             tau = np.zeros(self.n)
         tau = np.clip(np.nan_to_num(tau), -lim.tau_max, lim.tau_max)

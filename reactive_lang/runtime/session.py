@@ -401,11 +401,16 @@ class Session:
             measured = self.robot.snapshot(ws.q, ws.qd, frames=ARM_FRAMES)
             tracking = np.zeros_like(snap.pos)  # the camera's error is left to the feature bounds
             tracking[: len(ARM_FRAMES)] = measured.pos - snap.pos[: len(ARM_FRAMES)]
+        tau_ext = None
         if self.options.force == "ideal":
-            self._f_est = self.world.sensor_wrench()[:3]
+            wrench = self.world.sensor_wrench()
+            self._f_est = wrench[:3]
+            tau_ext = measured.frame("tcp").jac.T @ wrench
         elif self._last_cmd is not None:
-            self.observer.update(ws.q, ws.qd, ws.tau_applied, measured.mass, measured.friction, T)
+            tau_ext = self.observer.update(ws.q, ws.qd, ws.tau_applied, measured.mass, measured.friction, T)
             self._f_est = self.observer.wrench(measured.frame("tcp").jac)
+        if self.scenario.axis_mode != "torque":
+            tau_ext = None  # position mode: the axis PD holds the arm; the estimate only feeds admittance
         admittance = None
         if adm is not None:
             plan_vel = adm.plan_vel.copy()
@@ -414,7 +419,7 @@ class Session:
         acc = self._task_acc
         if acc is None or len(acc) != (6 if plan.is_cartesian else self.robot.nq):
             acc = np.zeros(6 if plan.is_cartesian else self.robot.nq)
-        cmd = self.controller.step(Measurement(snap, acc, admittance, self._features, tracking), plan)
+        cmd = self.controller.step(Measurement(snap, acc, admittance, self._features, tracking, tau_ext), plan)
         if adm is not None and plan.is_cartesian:
             adm.reconcile(cmd.plan_vel[:3], cmd.task_vel_next[:3])
         cycle_us = (time.perf_counter() - c0) * 1e6

@@ -29,6 +29,8 @@ class RowContext:
     Attributes:
         snapshot: the robot's kinematics and dynamics at (q_k, q̇_k).
         period: control period T_s [s].
+        bias: the torque the motors must add to B u + τ_f [N·m], shape (n,): h(q, q̇), less the
+            estimated external torque where the controller compensates it (torque mode).
         nominal: uncertainty bounds set to zero (``--nominal`` / ``\\nominal``).
         features: measured image features and rates (None when no camera).
         tracking: measured minus commanded position of each snapshot frame [m], shape (F, 3) in
@@ -40,6 +42,7 @@ class RowContext:
 
     snapshot: Snapshot
     period: float
+    bias: np.ndarray
     nominal: bool = False
     features: object | None = None
     tracking: np.ndarray | None = None

@@ -38,7 +38,8 @@ class JointBox:
 
 
 class TorqueRows:
-    """-tau_max <= B u + h + tau_f <= tau_max for every friction in its band (eqs. 8d, 8f, 28).
+    """-tau_max <= B u + h + tau_f <= tau_max for every friction in its band (eqs. 8d, 8f, 28),
+    with h the context's bias (less the compensated external torque, in torque mode).
 
     The lower row is -tau_max - tau_f,min, not the paper's -tau_max + tau_f,min (see
     ``bounds.torque_bounds``).
@@ -55,6 +56,6 @@ class TorqueRows:
         lo_f, hi_f = (s.friction, s.friction) if ctx.nominal else (s.friction_min, s.friction_max)
         inf, sup = torque_bounds(self.tau_max, lo_f, hi_f)
         block.E[:] = s.mass
-        np.subtract(inf, s.bias, out=block.lo)
-        np.subtract(sup, s.bias, out=block.hi)
+        np.subtract(inf, ctx.bias, out=block.lo)
+        np.subtract(sup, ctx.bias, out=block.hi)
         return True
