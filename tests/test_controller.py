@@ -80,7 +80,7 @@ def test_singular_target_slows_gracefully():
     assert np.max(np.abs(np.diff(a["qd"], axis=0))) / 0.004 <= 20.0 + 1e-6  # within acceleration capability
 
 
-def test_infeasible_constraints_give_a_safe_stop_not_an_exception(robot):
+def test_conflicting_constraints_are_relaxed_by_priority_not_an_exception(robot):
     ctl = Controller(robot)
     q0 = np.array(Scenario().q0)
     snap = robot.snapshot(q0, np.zeros(7))
@@ -88,8 +88,40 @@ def test_infeasible_constraints_give_a_safe_stop_not_an_exception(robot):
     walls = Walls([Wall("tcp", "y", ">=", 0.1), Wall("tcp", "y", "<=", -0.1)])
     plan = Plan(CartesianTarget(snap.frame("tcp").pos, R_DOWN), cartesian_limits(), constraints=(walls,))
     cmd = ctl.step(Measurement(snap, np.zeros(6)), plan)
-    assert cmd.status == Status.SAFE_STOP and "QP failed" in cmd.reason
+    assert cmd.status == Status.UNRECOVERABLE and "relaxed" in cmd.reason and "wall_tcp" in cmd.reason
     assert np.all(np.abs(cmd.tau) <= robot.limits.tau_max)
+    box = ctl.problem(Measurement(snap, np.zeros(6)), plan)
+    assert np.all(cmd.u >= box.lb - 1e-9) and np.all(cmd.u <= box.ub + 1e-9)  # joint bounds stay hard
+
+
+def test_elastic_rows_give_way_in_order_of_weight():
+    from reactive_lang.control.qp import QpProblem, elastic
+    from reactive_lang.control.solvers import get_solver
+
+    # u in [-1, 1] (hard); rows: u0 >= 2 (w 1e4), u0 <= -0.5 (w 1), u1 <= 0.2 (hard)
+    p = QpProblem.from_parts(np.eye(2) * 1e-3, np.zeros(2), np.full(2, -1.0), np.full(2, 1.0),
+                             np.array([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0]]), np.array([2.0, -np.inf, -np.inf]),
+                             np.array([np.inf, -0.5, 0.2]), ("u0", "u1", "high", "low", "hard"))
+    for name in ("daqp", "clarabel"):
+        sol = get_solver(name)(elastic(p, np.array([1e4, 1.0, 0.0])))
+        u, slack = sol.u[:2], sol.u[2:]
+        assert abs(u[0] - 1.0) < 1e-6  # as far towards the heavier row as the hard bound allows
+        assert u[1] <= 0.2 + 1e-6 and slack[0] > 0.9 and abs(slack[1]) > 1.4
+
+
+def test_infeasible_hard_limits_give_a_safe_stop_not_an_exception():
+    from dataclasses import replace
+
+    from reactive_lang.robot.model import RobotModel
+
+    weak = RobotModel()
+    weak.limits = replace(weak.limits, tau_max=weak.limits.tau_max * 0.01)  # cannot even hold gravity
+    ctl = Controller(weak)
+    snap = weak.snapshot(np.array(Scenario().q0), np.zeros(7))
+    plan = Plan(CartesianTarget(snap.frame("tcp").pos, R_DOWN), cartesian_limits())
+    cmd = ctl.step(Measurement(snap, np.zeros(6)), plan)
+    assert cmd.status == Status.SAFE_STOP and "QP failed" in cmd.reason
+    assert np.all(np.abs(cmd.tau) <= weak.limits.tau_max)
     np.testing.assert_allclose(cmd.u, 0.0, atol=1e-12)  # at rest, the safe stop holds
 
 

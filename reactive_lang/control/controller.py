@@ -24,7 +24,7 @@ from reactive_lang.control.constraints.joint import JointBox, TorqueRows
 from reactive_lang.control.constraints.task_limits import TaskAcceleration, TaskVelocity
 from reactive_lang.control.otg import TrajectoryGenerator
 from reactive_lang.control.plan import Plan
-from reactive_lang.control.qp import QpError, QpLayout, QpProblem
+from reactive_lang.control.qp import QpError, QpLayout, QpProblem, QpSolution, elastic
 from reactive_lang.control.redundancy import resolve
 from reactive_lang.control.solvers import get_solver
 from reactive_lang.robot.model import RobotModel, Snapshot
@@ -113,6 +113,8 @@ class Command:
         plan_vel: the OTG's own velocity at k+1 (without admittance), task coordinates.
         task_vel_next: the commanded task velocity at k+1, J q̇ + T (J̇q̇ + J u).
         status: worst ``Status`` of the cycle; reason: human-readable cause ('' when OK).
+        unkept: the constraint families not kept this cycle: robustly unrecoverable from the
+            state, or relaxed because the constraints were in conflict (empty when all held).
         active: names of the active constraints.
         margins: margins the families reported at k (e.g. ``image`` [px] while visibility is on).
         qp_size: (variables, constraints) of stage 1.
@@ -132,6 +134,7 @@ class Command:
     status: Status
     reason: str
     active: tuple[str, ...]
+    unkept: tuple[str, ...]
     margins: dict[str, float]
     qp_size: tuple[int, int]
     timings_us: dict[str, float]
@@ -204,6 +207,7 @@ class _Setup:
     target: np.ndarray  # planned target coordinates, read-only (the OTG keys its inputs on it)
     jerk_step: np.ndarray  # j_max T: how far the next start acceleration may move in one period
     acc_cap: np.ndarray  # 0.999 a_max: start accelerations stay just inside the OTG's limit
+    soft_weights: np.ndarray  # per general row: 0 hard, > 0 its weight when conflicts are relaxed
 
 
 class Controller:
@@ -254,20 +258,28 @@ class Controller:
             reasons.append("cannot robustly keep " + ", ".join(unrecoverable))
         t2 = time.perf_counter()
 
-        # step 5: stage 1
+        # step 5: stage 1; constraints in conflict are relaxed by priority, else a safe stop
+        relaxed: list[str] = []
         try:
             sol, fell_back = self._solve(problem)
         except QpError as exc:
-            return self._safe_stop(snap, problem, Status.SAFE_STOP, f"QP failed: {exc}", t0, ctx.margins,
-                                   dofs=len(task.x), bias=bias)
+            try:
+                sol, relaxed, fell_back = self._solve_relaxed(problem, setup)
+            except QpError:
+                return self._safe_stop(snap, problem, Status.SAFE_STOP, f"QP failed: {exc}", t0, ctx.margins,
+                                       dofs=len(task.x), bias=bias)
+            status = max(status, Status.UNRECOVERABLE)
+            reasons.append("constraints in conflict; relaxed " + (", ".join(relaxed) or "nothing"))
+            unrecoverable = unrecoverable + [f.name for f in setup.families
+                                             if f.name not in unrecoverable and set(f.names) & set(relaxed)]
         if fell_back:
             status = max(status, Status.SOLVER_FALLBACK)
             reasons.append(f"{cfg.solver} failed; solved by {cfg.fallback}")
         t3 = time.perf_counter()
 
-        # stage 2: redundancy in the null space of J
+        # stage 2: redundancy in the null space of J (not on a relaxed solution: it keeps the rows)
         u = sol.u
-        if plan.is_cartesian:
+        if plan.is_cartesian and not relaxed:
             u = resolve(problem, sol.u, task.jac, snap.qd, self.robot.limits.qd_max, T, self._primary)
         t4 = time.perf_counter()
 
@@ -289,6 +301,7 @@ class Controller:
             status=status,
             reason="; ".join(reasons),
             active=sol.active,
+            unkept=tuple(unrecoverable),
             margins=ctx.margins,
             qp_size=problem.size,
             timings_us=timings,
@@ -351,9 +364,23 @@ class Controller:
             layout = QpLayout(self.n, self.joint_box.names, [f.names for f in families])
             target = np.concatenate([plan.target.pos, np.zeros(3)]) if plan.is_cartesian else np.array(plan.target.q, float)
             target.flags.writeable = False
+            weights = np.concatenate([np.full(len(f.names), float(f.soft_weight)) for f in families])
             setup = self._setups[id(plan)] = _Setup(plan, families, layout, target, plan.limits.j_max * self.config.period,
-                                                    0.999 * plan.limits.a_max)
+                                                    0.999 * plan.limits.a_max, weights)
         return setup
+
+    def _solve_relaxed(self, problem: QpProblem, setup: _Setup) -> tuple[QpSolution, list[str], bool]:
+        """Stage 1 with the soft rows elastic (``qp.elastic``): (solution, the rows it violates,
+        whether the fallback backend solved it).  Raises QpError when even the hard part (joint
+        and torque limits) is infeasible."""
+        sub = elastic(problem, setup.soft_weights)
+        sol, fell_back = self._solve(sub)
+        n = problem.n
+        slack = sol.u[n:]
+        soft = [problem.names[n + j] for j in np.flatnonzero(setup.soft_weights > 0)]
+        violated = [name for name, s in zip(soft, slack) if abs(s) > 1e-9]
+        active = tuple(a for a in sol.active if not a.startswith("slack:"))
+        return QpSolution(sol.u[:n].copy(), active, sol.solver, sol.iterations), violated, fell_back
 
     def _solve(self, problem: QpProblem):
         try:
@@ -383,7 +410,7 @@ class Controller:
         total = (time.perf_counter() - t0) * 1e6
         nan = np.full(dofs, np.nan)
         return Command(q + T * qd + 0.5 * T * T * u, qd + T * u, u, tau, np.zeros(dofs), nan, nan,
-                       np.zeros(dofs), np.full(dofs, np.nan), status, reason, (), margins or {},
+                       np.zeros(dofs), np.full(dofs, np.nan), status, reason, (), (), margins or {},
                        problem.size if problem is not None else (self.n, 0),
                        {"otg": 0.0, "rows": 0.0, "qp1": 0.0, "qp2": 0.0, "total": total}, float("nan"))
 

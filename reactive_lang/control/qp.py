@@ -77,6 +77,38 @@ class QpProblem:
         return max(float(np.max(self.lower - Eu, initial=0.0)), float(np.max(Eu - self.upper, initial=0.0)))
 
 
+def elastic(problem: QpProblem, weights: np.ndarray) -> QpProblem:
+    """The problem with its soft rows made elastic: one slack per row of weight w > 0,
+
+        minimise ½ uᵀHu + fᵀu + ½ Σ w_j (s_j / |E_j|)²   s.t.  lo_j <= E_j u + s_j <= hi_j,
+
+    the rows of weight 0 and the simple bounds kept hard.  Always feasible when the hard part is;
+    its solution violates the soft rows as little as their weights allow (rows normalised by |E_j|,
+    so a slack costs the same per unit of u whatever the row's units).
+
+    Args:
+        problem: the original problem (n variables, m rows).
+        weights: per general row, shape (m,): 0 hard, > 0 soft.
+
+    Returns:
+        A problem over [u (n); s (k)], k = number of soft rows; slack bounds labelled ``slack:<row>``.
+    """
+    n, m = problem.n, problem.A.shape[0]
+    soft = np.flatnonzero(weights > 0)
+    k = len(soft)
+    norms = np.maximum(np.linalg.norm(problem.A[soft], axis=1), 1e-9)
+    H = np.zeros((n + k, n + k))
+    H[:n, :n] = problem.H
+    H[n:, n:] = np.diag(weights[soft] / norms**2)
+    A = np.zeros((m, n + k))
+    A[:, :n] = problem.A
+    A[soft, n + np.arange(k)] = 1.0
+    names = problem.names[:n] + tuple(f"slack:{problem.names[n + j]}" for j in soft) + problem.names[n:]
+    return QpProblem.from_parts(H, np.concatenate([problem.f, np.zeros(k)]),
+                                np.concatenate([problem.lb, np.full(k, -np.inf)]),
+                                np.concatenate([problem.ub, np.full(k, np.inf)]), A, problem.lo, problem.hi, names)
+
+
 @dataclass(slots=True)
 class QpSolution:
     """A solve's result.

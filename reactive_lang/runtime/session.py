@@ -43,6 +43,8 @@ REACH_M = 0.855 + 0.107 + 0.1034
 SHOULDER = np.array([0.0, 0.0, 0.333])
 #: A move that has not come closer to its target for this long has stalled [s].
 STALL_S = 1.0
+#: An "unrecoverable" event is logged again for the same reason only after this long kept [s].
+UNKEPT_GAP_S = 0.2
 #: Position mode: command-to-measurement deviation that triggers a re-synchronisation [rad].
 RESYNC_RAD = 0.05
 #: The arm's frames (TCP, elbow), the leading ones of ``DEFAULT_FRAMES``: the snapshot carries
@@ -230,9 +232,18 @@ class Session:
         deadline = self.t + (st.duration_s if st.kind == "Wait" else st.timeout_s)
         hard_deadline = self.t + st.timeout_s
         stop_t = None
+        unkept_t, unkept = -math.inf, frozenset()
         while True:
             cmd = self._cycle(plan, adm)
             recent.append(cmd.active)
+            if cmd.unkept:
+                # which constraints could not be kept, and when: once per episode (another set of
+                # families, or the same after 0.2 s of being kept), not once per cycle
+                families = frozenset(cmd.unkept)
+                if families != unkept or self.t - unkept_t > UNKEPT_GAP_S:
+                    self.event("unrecoverable", f"cannot keep {', '.join(sorted(families))} ({cmd.reason})")
+                    unkept = families
+                unkept_t = self.t
             if self.log.rows % PLAN_SAMPLE_CYCLES == 0:
                 self._sample_plan(plan)
             if progress and self.log.rows % 10 == 0:

@@ -55,10 +55,15 @@ class Constraint(Protocol):
     Attributes:
         name: the family's label.
         names: one label per row (the row count is fixed for the family's lifetime).
+        soft_weight: 0 for a hard family; otherwise the weight of its rows' violation when the
+            constraints conflict and the controller relaxes them (``qp.elastic``): the larger, the
+            later it gives way.  Joint and torque limits are hard; walls (1e4) outrank visibility
+            (1e2), which outranks the task's velocity and acceleration limits (1).
     """
 
     name: str
     names: tuple[str, ...]
+    soft_weight: float
 
     def fill(self, ctx: RowContext, block: Block) -> bool:
         """Write this cycle's rows into ``block``; return False when a robust bound could not be

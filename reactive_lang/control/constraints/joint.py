@@ -46,6 +46,7 @@ class TorqueRows:
     """
 
     name = "torque"
+    soft_weight = 0.0
 
     def __init__(self, tau_max: np.ndarray):
         self.tau_max = np.asarray(tau_max, float)

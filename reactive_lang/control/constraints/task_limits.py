@@ -46,6 +46,7 @@ class TaskVelocity:
     """
 
     name = "task_velocity"
+    soft_weight = 1.0
 
     def __init__(self, xd_max: np.ndarray, xdd_max: np.ndarray, frame: str = "tcp", brake: float = 0.5):
         self.xd_max = np.asarray(xd_max, float)
@@ -72,6 +73,7 @@ class TaskAcceleration:
     """
 
     name = "task_acceleration"
+    soft_weight = 1.0
 
     def __init__(self, xdd_max: np.ndarray, frame: str = "tcp"):
         self.xdd_max = np.asarray(xdd_max, float)

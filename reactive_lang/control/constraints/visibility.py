@@ -59,6 +59,7 @@ class Visibility:
     """
 
     name = "visibility"
+    soft_weight = 1e2
 
     def __init__(self, cam: CameraModel, margin_px: float = 5.0, unc_px: float = 8.0,
                  rate_unc_px: float = 4.0, max_rate_px: float = 150.0, near_m: float = 0.12,

@@ -99,6 +99,7 @@ class Walls:
     """
 
     name = "walls"
+    soft_weight = 1e4
 
     def __init__(self, walls: list[Wall] | tuple[Wall, ...]):
         self.walls = tuple(walls)

@@ -1,0 +1,26 @@
+"""Run-level faults: what a run reports when the world makes a constraint impossible to keep."""
+
+import numpy as np
+
+from conftest import run_source
+from reactive_lang.sim.scenario import Push, Scenario
+
+
+def test_a_push_no_admissible_motion_can_resist_is_reported_and_limits_still_hold(robot):
+    """100 N sideways for 0.5 s against a wall 6 cm away, in position mode: the motors saturate and
+    the arm is carried through the wall.  The run says which constraint could not be kept and from
+    when, keeps going, and never commands past the joint or torque limits."""
+    push = Push(start=0.2, duration=0.5, force=(0.0, -100.0, 0.0))
+    session, result, summary = run_source("always \\y-wall>=-0.06; Wait 1.5s;", Scenario(pushes=(push,)), camera=False)
+    assert result.status == "completed"  # a Wait: it ends on time, having reported what it could not keep
+    events = [e for e in summary["events"] if e["kind"] == "unrecoverable"]
+    assert events and 0.2 <= events[0]["t"] <= 0.3 and "walls" in events[0]["detail"]
+    assert len(events) < 20  # episodes, not one event per cycle
+    assert summary["min_wall_margin_m"] < 0  # it really was carried through
+    a = session.log.arrays()
+    lim = robot.limits
+    assert summary["max_joint_limit_violation"] == 0.0
+    assert np.all(np.abs(a["tau"]) <= lim.tau_max + 1e-9)  # the commanded torques
+    assert summary["max_torque_ratio"] <= 1.0 + 1e-9  # and those the motors applied
+    status = a["status"]
+    assert np.any(status == 3) and not np.any(status == 5)  # UNRECOVERABLE reported, no invalid input
