@@ -34,6 +34,13 @@ def test_interaction_matrix_and_P_against_finite_differences(robot):
         h2 = 1e-4
         acc = (f(q + h2 * qd) - 2 * f(q) + f(q - h2 * qd)) / h2**2
         np.testing.assert_allclose(fk.pdot_qdot, acc, rtol=1e-4, atol=1e-2)
+        # the point's depth: Pz, ż and z̈ at q̈ = 0 (the visibility rows use them for the growing radius)
+        z = lambda qq: project(CAM, robot.snapshot(qq, qd).frame("eye"), BALL)[1]
+        Pz_fd = np.array([(z(q + h * e) - z(q - h * e)) / (2 * h) for e in np.eye(7)])
+        np.testing.assert_allclose(fk.Pz, Pz_fd, atol=1e-7)
+        assert abs(fk.depth_rate - Pz_fd @ qd) < 1e-6
+        zacc = (z(q + h2 * qd) - 2 * z(q) + z(q - h2 * qd)) / h2**2
+        assert abs(fk.depth_acc - zacc) < 1e-4 * max(1.0, abs(zacc))
 
 
 def test_projection_matches_the_opencv_centroid_on_rendered_images(robot):

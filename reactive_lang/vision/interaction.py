@@ -105,11 +105,16 @@ class FeatureKinematics:
         P: feature Jacobian L J_C [px/rad], shape (2, n).
         pdot_qdot: Ṗq̇, the feature acceleration at u = 0 [px/s²], shape (2,).
         rate: P q̇ [px/s], shape (2,).
+        Pz: Jacobian of the point's depth z_C [m/rad], shape (n,): ż = Pz q̇.
+        depth_rate, depth_acc: ż [m/s] and z̈ at u = 0 [m/s²].
     """
 
     P: np.ndarray
     pdot_qdot: np.ndarray
     rate: np.ndarray
+    Pz: np.ndarray
+    depth_rate: float
+    depth_acc: float
 
 
 def feature_kinematics(cam: CameraModel, eye: FrameState, qd: np.ndarray, point_c: np.ndarray) -> FeatureKinematics:
@@ -120,15 +125,17 @@ def feature_kinematics(cam: CameraModel, eye: FrameState, qd: np.ndarray, point_
     accelerations at q̈ = 0 (J̇q̇), all in C, the point moves as ṗ = -v - ω×p and
     p̈ = -a + ω×v - ω̇×p - ω×ṗ; ë and f̈ follow from the quotient rule.
     """
-    P = np.empty((2, len(qd)))
-    pdq, rate = np.empty(2), np.empty(2)
-    feature_kernel(eye.rot, eye.jac, eye.jdot_qdot, qd, np.asarray(point_c, float), cam.focal, P, pdq, rate)
-    return FeatureKinematics(P, pdq, rate)
+    P, Pz = np.empty((2, len(qd))), np.empty(len(qd))
+    pdq, rate, depth = np.empty(2), np.empty(2), np.empty(2)
+    feature_kernel(eye.rot, eye.jac, eye.jdot_qdot, qd, np.asarray(point_c, float), cam.focal, P, pdq, rate, Pz,
+                   depth)
+    return FeatureKinematics(P, pdq, rate, Pz, float(depth[0]), float(depth[1]))
 
 
 @njit(cache=True)
-def feature_kernel(rot_mj, jac, jdqd, qd, p, lam, P, pdot_qdot, rate):
-    """``feature_kinematics`` into P (2, n), Ṗq̇ (2,), ξ̇ (2,); callable from other kernels.
+def feature_kernel(rot_mj, jac, jdqd, qd, p, lam, P, pdot_qdot, rate, Pz, depth):
+    """``feature_kinematics`` into P (2, n), Ṗq̇ (2,), ξ̇ (2,), Pz (n,) and depth = (ż, z̈ at u = 0);
+    callable from other kernels.
 
     rot_mj is MuJoCo's world_R_camera; C is it turned half a turn about y (``R_MJ_C``).
     """
@@ -149,6 +156,9 @@ def feature_kernel(rot_mj, jac, jdqd, qd, p, lam, P, pdot_qdot, rate):
     pd = -v - cross3(w, p)
     pdd = -a + cross3(w, v) - cross3(wd, p) - cross3(w, pd)
     zd, zdd = pd[2], pdd[2]
+    for j in range(n):  # ż = (-v - ω×p)_z = -v_z - ω_x p_y + ω_y p_x
+        Pz[j] = -Jc[2, j] - p[1] * Jc[3, j] + p[0] * Jc[4, j]
+    depth[0], depth[1] = zd, zdd
     for r in range(2):
         first = (pd[r] * z - p[r] * zd) / (z * z)
         second = (pdd[r] * z - p[r] * zdd) / (z * z) - 2 * zd * first / z
