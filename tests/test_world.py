@@ -91,3 +91,30 @@ def test_scenario_errors_name_file_key_and_allowed(text, needle):
         parse_scenario(text, "bad.toml")
     assert str(info.value).startswith("bad.toml: ")
     assert needle in str(info.value)
+
+
+def test_eye_camera_sees_geoms_not_site_markers_and_the_world_knows_when_the_arm_hides_the_ball():
+    """Sites (the blue TCP marker between the fingers) are drawn for people, not for the eye-in-hand
+    camera: it hid the ball in the last centimetres of a grasp.  The true line of sight is logged."""
+    import mujoco
+
+    world = World(Scenario())
+    blue = lambda im: int(np.sum((im[..., 2] > 150) & (im[..., 0] < 60) & (im[..., 1] < 60)))
+    eye = world.render("eye")
+    with_sites = world._render.submit(world.data, "eye", 320, 240).result()  # MuJoCo's default option
+    assert blue(with_sites) > 500 and blue(eye) == 0
+    assert not world.state().ball_occluded
+    world.close()
+    # a state from a Monte Carlo trial: the ball projects inside the image, but the forearm is in
+    # the way; the detector finds nothing and the world reports the line of sight blocked
+    from reactive_lang.vision.camera import detect_ball
+    from reactive_lang.vision.interaction import CameraModel, sphere_extent, to_camera
+
+    world = World(Scenario(ball_pos=(0.4865, -0.1357, 0.05)))
+    world.data.qpos[:7] = [0.2276, -0.9489, -2.2822, -0.0705, -0.076, 0.3898, -2.0621]
+    mujoco.mj_forward(world.model, world.data)
+    ws = world.state()
+    lo, hi = sphere_extent(CameraModel(), to_camera(ws.eye_pos, ws.eye_rot, ws.ball_pos), 0.03)
+    assert np.all(lo > 0) and hi[0] < 320 and hi[1] < 240
+    assert ws.ball_occluded and detect_ball(world.render("eye")) is None
+    world.close()

@@ -304,7 +304,7 @@ def cmd_sweep(args) -> int:
                            out_dir, args.keep_logs, progress, args.executor, args.scheduler)
     write_json(out_dir / "sweep.json", result)
     keys = ["seed", "status", "reason", "wall_tcp_m", "wall_elbow_m", "image_px", "joint_position_ratio",
-            "joint_velocity_ratio", "torque_ratio"]
+            "joint_velocity_ratio", "torque_ratio", "feature_error_px", "within_bounds", "occluded_s"]
     with open(out_dir / "sweep.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=keys, extrasaction="ignore")
         w.writeheader()
@@ -315,6 +315,9 @@ def cmd_sweep(args) -> int:
     t.add_column("count", justify="right")
     t.add_row("completed", f"{tot['completed']} ({100 * tot['success_rate']:.0f} %)")
     t.add_row("visibility lost", str(tot["visibility_lost"]))
+    t.add_row("  of which the arm hid the ball", str(tot["visibility_lost_occluded"]))
+    t.add_row("feature error within the declared bound", str(tot["within_bounds"]))
+    t.add_row("  of which visibility kept", str(tot["within_bounds_visibility_kept"]))
     t.add_row("crashed", str(tot["crashed"]))
     for k, v in tot["violations"].items():
         t.add_row(f"{k} violations", str(v))

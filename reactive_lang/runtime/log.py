@@ -20,9 +20,9 @@ SCHEMA: dict[str, tuple[int, ...]] = {
     "tcp_pos": (3,), "elbow_pos": (3,), "tcp_ref": (3,),
     "features": (2,), "features_true": (2,), "f_ext_est": (6,), "f_ext_true": (6,),
     "qp_time_us": (), "cycle_time_us": (), "status": (), "ball_pos": (3,), "statement": (),
-    "image_margin_true_px": (), "visibility_active": (),
+    "image_margin_true_px": (), "visibility_active": (), "ball_occluded_true": (),
 }
-INT_KEYS = {"status", "statement", "visibility_active"}
+INT_KEYS = {"status", "statement", "visibility_active", "ball_occluded_true"}
 CHUNK = 4096
 
 

@@ -447,7 +447,8 @@ class Session:
                         f_ext_est=np.concatenate([self._f_est, np.zeros(3)]), f_ext_true=ws.f_ext_true,
                         qp_time_us=cmd.timings_us["qp1"], cycle_time_us=cycle_us, status=int(cmd.status),
                         ball_pos=ws.ball_pos, statement=self._statement_index,
-                        image_margin_true_px=true_margin, visibility_active=int("image" in cmd.margins))
+                        image_margin_true_px=true_margin, visibility_active=int("image" in cmd.margins),
+                        ball_occluded_true=int(ws.ball_occluded))
         for hook in self.cycle_hooks:
             hook(self, cmd, {"snapshot": snapshot_us, **cmd.timings_us})
         self._qc, self._qdc = cmd.q_next, cmd.qd_next

@@ -55,8 +55,16 @@ def perturb(base: Scenario, seed: int) -> Scenario:
     )
 
 
-def margins_from_log(a: dict, walls, limits) -> dict:
-    """Worst margins of a run from its log (SI units; negative = violated)."""
+def margins_from_log(a: dict, walls, limits, feature_bound_px: float | None = None) -> dict:
+    """Worst margins of a run from its log (SI units; negative = violated).
+
+    With ``feature_bound_px`` (the program's declared feature uncertainty Δ) it also says whether
+    the trial stayed within the declared bounds: ``feature_error_px`` is the largest
+    |measured - true projection| while the visibility constraint was active, up to the first
+    cycle the ball left the image (after that the estimate is meaningless); ``within_bounds`` is
+    that error <= Δ.  ``occluded_s``: time the arm itself hid the ball (true line of sight) while
+    the constraint was active.
+    """
     out = {}
     for w in walls:
         for frame in w.frames:
@@ -67,6 +75,16 @@ def margins_from_log(a: dict, walls, limits) -> dict:
             out[key] = min(out.get(key, math.inf), float(np.min(m))) if len(m) else None
     active = a["visibility_active"] == 1
     out["image_px"] = float(np.min(a["image_margin_true_px"][active])) if np.any(active) else None
+    if feature_bound_px is not None and np.any(active):
+        outside = np.flatnonzero(active & (a["image_margin_true_px"] < 0))
+        upto = outside[0] if len(outside) else len(active)
+        err = np.abs(a["features"][:upto] - a["features_true"][:upto]).max(axis=1)
+        err = err[active[:upto] & np.isfinite(err)]
+        out["feature_error_px"] = float(err.max()) if len(err) else None
+        out["within_bounds"] = bool(len(err) and err.max() <= feature_bound_px)
+        occluded = a["ball_occluded_true"] == 1
+        dt = float(np.median(np.diff(a["t"]))) if len(a["t"]) > 1 else 0.0
+        out["occluded_s"] = float(np.sum(occluded & active) * dt)
     q = a["q"]
     span = limits.q_max - limits.q_min
     out["joint_position_ratio"] = float(np.max(np.maximum(limits.q_min - q, q - limits.q_max) / span + 1.0)) \
@@ -87,8 +105,10 @@ def run_trial(spec: TrialSpec) -> dict:
         result = session.run_program(program)
         arrays = session.log.arrays()
         walls = [w for st in program.statements for w in st.walls]
+        bounds = [st.visibility.unc_px for st in program.statements if st.visibility is not None]
         row = {"seed": spec.seed, "status": result.status, "reason": result.reason,
-               **margins_from_log(arrays, walls, session.robot.limits)}
+               **margins_from_log(arrays, walls, session.robot.limits,
+                                  (0.0 if spec.nominal else min(bounds)) if bounds else None)}
         if spec.keep_log:
             arrays["image_size"] = np.array([session.cam.width, session.cam.height])
             write_npz(spec.keep_log, arrays)
@@ -114,6 +134,14 @@ def totals(trials: list[dict]) -> dict:
         "crashed": count(lambda t: t["status"] == "crashed"),
         "success_rate": count(lambda t: t["status"] == "completed") / n if n else 0.0,
         "visibility_lost": count(lambda t: "visibility lost" in t.get("reason", "")),
+        # lost while the arm itself hid the ball (its true projection inside the image)
+        "visibility_lost_occluded": count(lambda t: "visibility lost" in t.get("reason", "")
+                                          and t.get("occluded_s", 0) > 0 and (t.get("image_px") or 0) >= 0),
+        # the declared bounds: trials whose feature error stayed within Δ, and how they fared
+        "within_bounds": count(lambda t: t.get("within_bounds")),
+        "within_bounds_visibility_kept": count(lambda t: t.get("within_bounds")
+                                               and "visibility lost" not in t.get("reason", "")
+                                               and (t.get("image_px") is None or t["image_px"] >= 0)),
         "violations": {
             "wall_tcp": neg("wall_tcp_m"), "wall_elbow": neg("wall_elbow_m"), "image": neg("image_px"),
             "joint_position": count(lambda t: t.get("joint_position_ratio", 0) > 1.0),

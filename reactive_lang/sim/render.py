@@ -87,13 +87,15 @@ class RenderThread:
         return r
 
     def submit(self, data: mujoco.MjData, camera: str, width: int, height: int,
-               then: Callable[[np.ndarray], object] | None = None) -> Future:
+               then: Callable[[np.ndarray], object] | None = None,
+               option: mujoco.MjvOption | None = None) -> Future:
         """Capture ``data`` now from ``camera`` and rasterise it on the render thread.
 
         Args:
             data: the state shown (read before this returns; free to change afterwards).
             camera: camera name; width, height: image size [px].
             then: optional function applied to the image on the render thread (e.g. detection).
+            option: what to draw (e.g. no sites); MuJoCo's default when None.
 
         Returns:
             A future of the RGB image (height, width, 3) uint8, rows top to bottom, or of
@@ -105,7 +107,7 @@ class RenderThread:
             previous = self._inflight.get(key)
             if previous is not None:
                 previous.result()  # its scene is about to be overwritten
-            r.update_scene(data, camera=camera)
+            r.update_scene(data, camera=camera, scene_option=option)
             for flag in _OFF:
                 r.scene.flags[flag] = 0
             job = (lambda: then(r.render())) if then is not None else r.render

@@ -51,6 +51,8 @@ class WorldState:
         ball_pos: true ball position [m], shape (3,).
         eye_pos, eye_rot: true pose of the ``eye`` camera (MuJoCo convention: looks along -z),
             position [m] (3,) and world_R_camera (3, 3).
+        ball_occluded: the line of sight from the camera to the ball's centre meets another
+            geom first (the arm hiding the ball from its own camera).
     """
 
     t: float
@@ -64,6 +66,7 @@ class WorldState:
     tcp_rot: np.ndarray
     eye_pos: np.ndarray
     eye_rot: np.ndarray
+    ball_occluded: bool = False
 
 
 class World:
@@ -90,6 +93,11 @@ class World:
         self._elbow = self.model.site("elbow").id
         self._ball = ball
         self._eye = self.model.camera("eye").id
+        self._ball_geom = self.model.geom("ball").id
+        self._ray_hit = np.zeros(1, np.int32)
+        # the eye camera is a sensor: it sees geoms, not the sites drawn as markers for people
+        self._eye_option = mujoco.MjvOption()
+        self._eye_option.sitegroup[:] = 0
         self._ft_force = int(self.model.sensor("ft_force").adr[0])
         self._ft_torque = int(self.model.sensor("ft_torque").adr[0])
         self._hand = self.model.body("hand").id
@@ -136,6 +144,8 @@ class World:
         d = self.data
         mujoco.mj_kinematics(self.model, d)
         mujoco.mj_camlight(self.model, d)
+        eye, ball = d.cam_xpos[self._eye], d.xpos[self._ball]
+        mujoco.mj_ray(self.model, d, eye, ball - eye, None, 1, -1, self._ray_hit)
         return WorldState(
             t=self.t,
             q=d.qpos[: self.nq].copy(),
@@ -148,6 +158,7 @@ class World:
             tcp_rot=d.site_xmat[self._tcp].reshape(3, 3).copy(),
             eye_pos=d.cam_xpos[self._eye].copy(),
             eye_rot=d.cam_xmat[self._eye].reshape(3, 3).copy(),
+            ball_occluded=bool(self._ray_hit[0] != self._ball_geom),
         )
 
     # ------------------------------------------------------------------ pushes
@@ -237,7 +248,8 @@ class World:
         future from the render thread (``sim/render.py``)."""
         if self._render is None:
             self._render = RenderThread(self.model)
-        return self._render.submit(self.data, camera, width, height, then)
+        option = self._eye_option if camera == "eye" else None
+        return self._render.submit(self.data, camera, width, height, then, option)
 
     def render(self, camera: str = "eye", width: int = 320, height: int = 240) -> np.ndarray:
         """RGB image (height, width, 3) uint8 from a camera, rows top to bottom."""
