@@ -30,16 +30,38 @@ def test_program_is_the_papers_verbatim():
     assert body == ["MoveTo object with", "  \\compliant-behaviour", "  \\visibility", "  \\y-wall>=-0.4;"]
 
 
-def test_experiment_1_nominal_loses_visibility_walls_hold(experiments):
-    session, result, a = experiments["nominal"]
-    assert result.status == "failed" and result.reason.endswith("visibility lost")
-    active = a["visibility_active"] == 1
-    # the ball's exact silhouette reached the outermost row of pixels (the rasteriser paints a
-    # pixel whose centre, 0.5 px in, it covers; model and render agree to ~0.6 px): not wholly in view
-    assert np.min(a["image_margin_true_px"][active]) < 1.0
-    # nominal walls ignore the uncertainty: under the 30 N push the TCP grazes the wall by a fraction
-    # of a millimetre (measured 0.14 mm; the nominal campaign in docs/reliability.md: up to 2.6 mm)
-    assert np.min(a["tcp_pos"][:, 1]) >= WALL_Y - 1e-3 and np.min(a["elbow_pos"][:, 1]) >= WALL_Y
+def test_experiment_1_nominal_keeps_far_smaller_margins_than_robust(experiments):
+    """The single nominal run.  Since the visibility rows constrain the ball's exact silhouette, the
+    nominal run of this scenario no longer loses the ball (it did with the centre-and-constant-radius
+    rows: the paper's outcome then came partly from that modelling error); it keeps a few pixels
+    where the robust run keeps over 20, and its walls, without their 1 mm bound, are grazed."""
+    _, nominal, a = experiments["nominal"]
+    _, robust, b = experiments["robust"]
+    margin_nominal = np.min(a["image_margin_true_px"][a["visibility_active"] == 1])
+    margin_robust = np.min(b["image_margin_true_px"][b["visibility_active"] == 1])
+    assert margin_nominal < 0.5 * margin_robust  # measured 3.8 px vs 22.5 px
+    # nominal walls ignore the uncertainty: under the 30 N push the TCP reaches the wall and grazes it
+    # by a fraction of a millimetre (measured 0.09 mm; the nominal campaign: up to 2.7 mm)
+    assert np.min(a["tcp_pos"][:, 1]) < WALL_Y + 1e-3 and np.min(a["elbow_pos"][:, 1]) >= WALL_Y
+    assert np.min(a["tcp_pos"][:, 1]) >= WALL_Y - 1e-3
+
+
+def test_randomised_campaign_shows_the_papers_contrast():
+    """The paper's contrast over 12 randomised trials of its scenario (rlang sweep, seeds 0-11):
+    without the uncertainty bounds the TCP crosses the wall in most trials and the ball's image
+    margin is near zero; with them no trial crosses the wall and the margin stays well inside."""
+    from reactive_lang.runtime.sweep import run_sweep
+
+    def campaign(nominal):
+        return run_sweep(PROGRAM, "paper_grasp.rl", load_scenario(SCENARIO), 12, 0, 2, nominal, None)
+
+    robust, nominal = campaign(False), campaign(True)
+    assert robust["totals"]["violations"]["wall_tcp"] == 0  # measured 0 / 12
+    assert nominal["totals"]["violations"]["wall_tcp"] >= 6  # measured 10 / 12
+    median = lambda r: np.median([t["image_px"] for t in r["trials"]])
+    assert median(nominal) < median(robust) - 5.0  # measured 0.7 px vs 17.5 px
+    assert nominal["totals"]["visibility_lost"] >= robust["totals"]["visibility_lost"]  # measured 5 vs 3
+    assert robust["totals"]["violations"]["joint_velocity"] < nominal["totals"]["violations"]["joint_velocity"]
 
 
 def test_experiment_2_robust_keeps_the_ball_in_view_and_reaches_the_target(experiments):

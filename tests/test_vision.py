@@ -150,3 +150,55 @@ def test_async_frames_show_the_capture_instant_and_match_synchronous_ones():
     assert frames >= 14 and np.isfinite(sync[-1]).all()
     np.testing.assert_array_equal(asynchronous, sync)
     world.close()
+
+
+def test_silhouette_edges_and_their_derivatives_against_finite_differences():
+    """The visibility rows' edges: values equal sphere_extent's, gradients and Hessians equal
+    central differences, and the row kinematics s̈ = ∇s·(M u + p̈₀) + ṗᵀ∇²s ṗ match the edge's
+    second derivative along a joint trajectory (u = 0) of the real arm."""
+    from reactive_lang.control.constraints.visibility import _visibility_rows
+    from reactive_lang.vision.interaction import silhouette_edges
+
+    R, lam = 0.03, CAM.focal
+    out, o1, o2 = np.empty((2, 6)), np.empty((2, 6)), np.empty((2, 6))
+    h = 1e-6
+    for a, Z in [(0.0, 0.3), (0.12, 0.25), (-0.2, 0.15), (0.05, 0.08)]:
+        silhouette_edges(a, Z, R, lam, out)
+        lo, hi = sphere_extent(CAM, np.array([a, 0.0, Z]), R)
+        assert abs(out[0, 0] + CAM.center[0] - lo[0]) < 1e-9 and abs(out[1, 0] + CAM.center[0] - hi[0]) < 1e-9
+        for k in range(2):
+            f = lambda aa, zz: (silhouette_edges(aa, zz, R, lam, o1), o1[k, 0])[1]
+            g = lambda aa, zz: (silhouette_edges(aa, zz, R, lam, o2), o2[k, 1:3].copy())[1]
+            grad = [(f(a + h, Z) - f(a - h, Z)) / (2 * h), (f(a, Z + h) - f(a, Z - h)) / (2 * h)]
+            np.testing.assert_allclose(out[k, 1:3], grad, rtol=1e-6, atol=1e-3)
+            ga = (g(a + h, Z) - g(a - h, Z)) / (2 * h)
+            gz = (g(a, Z + h) - g(a, Z - h)) / (2 * h)
+            np.testing.assert_allclose(out[k, 3:6], [ga[0], ga[1], gz[1]], rtol=1e-5, atol=1.0)
+    # the rows' kinematics on the real arm: along q(t) = q + t q̇ (u = 0) the edges' rates and
+    # accelerations are E q̇ and s̈₀
+    from reactive_lang.control.constraints.visibility import edge_kinematics
+    from reactive_lang.robot.model import RobotModel
+
+    robot = RobotModel()
+    checked = 0
+    for q, qd in random_states(robot, 12, 7):
+        eye = robot.snapshot(q, qd).frame("eye")
+        p_c = camera_rotation(eye).T @ (BALL - eye.pos)
+        if p_c[2] < 0.1:
+            continue
+
+        def edges(qq):
+            e = robot.snapshot(qq, qd).frame("eye")
+            lo, hi = sphere_extent(CAM, camera_rotation(e).T @ (BALL - e.pos), R)
+            return np.array([lo[0], hi[0], lo[1], hi[1]])
+
+        E, s, sd, s0 = np.empty((4, 7)), np.empty(4), np.empty(4), np.empty(4)
+        edge_kinematics(eye.rot, eye.jac, eye.jdot_qdot, qd, p_c, R, CAM.focal, CAM.width, CAM.height, E, s, sd, s0)
+        h2 = 1e-4
+        ep, e0, em = edges(q + h2 * qd), edges(q), edges(q - h2 * qd)
+        np.testing.assert_allclose(s, e0, atol=1e-9)
+        np.testing.assert_allclose(sd, (ep - em) / (2 * h2), rtol=1e-5, atol=1e-3)
+        np.testing.assert_allclose(E @ qd, sd, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(s0, (ep - 2 * e0 + em) / h2**2, rtol=1e-3, atol=0.5)
+        checked += 1
+    assert checked >= 5

@@ -333,7 +333,8 @@ class Session:
                 return "\\visibility needs the camera (run without --no-camera)"
             v = st.visibility
             constraints.append(Visibility(self.cam, v.margin_px, v.unc_px, v.rate_unc_px, v.max_rate_px, v.near_m,
-                                          period=self.config.period, variant=self.options.variant))
+                                          period=self.config.period, variant=self.options.variant,
+                                          ball_radius=self.scenario.ball_radius))
         common = dict(constraints=tuple(constraints), nominal=nominal, compliance=st.compliance)
         spec = st.target
         if st.kind in ("Wait", "Stop"):

@@ -73,15 +73,49 @@ def sphere_extent(cam: CameraModel, center_c: np.ndarray, radius: float) -> tupl
     s = (XZ ± R √(X² + Z² - R²)) / (Z² - R²); likewise for f with Y.
     """
     X, Y, Z = center_c
-    den = Z * Z - radius * radius
-    if Z <= radius or den <= 0:
+    if Z <= radius or Z * Z - radius * radius <= 0:
         return None
     lo, hi = np.empty(2), np.empty(2)
+    out = np.empty((2, 6))
     for i, a in enumerate((X, Y)):
-        root = radius * math.sqrt(max(a * a + Z * Z - radius * radius, 0.0))
-        e1, e2 = -cam.focal * (a * Z - root) / den, -cam.focal * (a * Z + root) / den
-        lo[i], hi[i] = min(e1, e2), max(e1, e2)
+        silhouette_edges(float(a), float(Z), radius, cam.focal, out)
+        lo[i], hi[i] = out[0, 0], out[1, 0]
     return lo + cam.center, hi + cam.center
+
+
+@njit(cache=True)
+def silhouette_edges(a, Z, R, lam, out):
+    """The exact image edges of a sphere along one image axis and their derivatives.
+
+    For the sphere's centre at (a, Z) in C (a = X for the e axis, Y for f) the two tangent planes
+    through the optical centre containing the other image axis give s± = (aZ ± R q) / D with
+    q = √(a² + Z² - R²), D = Z² - R² (see ``sphere_extent``); the edges, relative to the image
+    centre, are lo = -λ s+ and hi = -λ s-.
+
+    Args:
+        a, Z: the centre's coordinate along the axis and its depth [m] (Z > R).
+        R: sphere radius [m]; lam: focal length λ [px].
+        out: (2, 6) filled per edge (lo, hi) with: value [px], ∂/∂a, ∂/∂Z [px/m],
+            ∂²/∂a², ∂²/∂a∂Z, ∂²/∂Z² [px/m²].
+    """
+    D = Z * Z - R * R
+    q = math.sqrt(max(a * a + D, 1e-18))
+    q3 = q * q * q
+    q_a, q_Z = a / q, Z / q
+    q_aa, q_aZ, q_ZZ = D / q3, -a * Z / q3, (a * a - R * R) / q3
+    for k in range(2):
+        sg = 1.0 if k == 0 else -1.0  # s+ gives the lower edge
+        N = a * Z + sg * R * q
+        N_a, N_Z = Z + sg * R * q_a, a + sg * R * q_Z
+        N_aa, N_aZ, N_ZZ = sg * R * q_aa, 1.0 + sg * R * q_aZ, sg * R * q_ZZ
+        s = N / D
+        s_a = N_a / D
+        s_Z = (N_Z * D - 2.0 * Z * N) / (D * D)
+        s_aa = N_aa / D
+        s_aZ = (N_aZ * D - 2.0 * Z * N_a) / (D * D)
+        s_ZZ = ((N_ZZ * D - 2.0 * N) * D - 4.0 * Z * (N_Z * D - 2.0 * Z * N)) / (D * D * D)
+        out[k, 0], out[k, 1], out[k, 2] = -lam * s, -lam * s_a, -lam * s_Z
+        out[k, 3], out[k, 4], out[k, 5] = -lam * s_aa, -lam * s_aZ, -lam * s_ZZ
 
 
 def interaction_matrix(cam: CameraModel, xi: np.ndarray, depth: float) -> np.ndarray:
@@ -133,8 +167,10 @@ def feature_kinematics(cam: CameraModel, eye: FrameState, qd: np.ndarray, point_
 
 
 @njit(cache=True)
-def feature_kernel(rot_mj, jac, jdqd, qd, p, lam, P, pdot_qdot, rate, Pz, depth):
+def feature_kernel(rot_mj, jac, jdqd, qd, p, lam, P, pdot_qdot, rate, Pz, depth, M=None, pd_out=None,
+                   pdd_out=None):
     """``feature_kinematics`` into P (2, n), Ṗq̇ (2,), ξ̇ (2,), Pz (n,) and depth = (ż, z̈ at u = 0);
+    optionally the point's own kinematics in C: M (3, n) with ṗ = M q̇, and ṗ, p̈ at u = 0 (3,);
     callable from other kernels.
 
     rot_mj is MuJoCo's world_R_camera; C is it turned half a turn about y (``R_MJ_C``).
@@ -159,6 +195,13 @@ def feature_kernel(rot_mj, jac, jdqd, qd, p, lam, P, pdot_qdot, rate, Pz, depth)
     for j in range(n):  # ż = (-v - ω×p)_z = -v_z - ω_x p_y + ω_y p_x
         Pz[j] = -Jc[2, j] - p[1] * Jc[3, j] + p[0] * Jc[4, j]
     depth[0], depth[1] = zd, zdd
+    if M is not None:  # ṗ = (-J_v + [p]× J_ω) q̇
+        for j in range(n):
+            M[0, j] = -Jc[0, j] + p[1] * Jc[5, j] - p[2] * Jc[4, j]
+            M[1, j] = -Jc[1, j] + p[2] * Jc[3, j] - p[0] * Jc[5, j]
+            M[2, j] = Pz[j]
+        for i in range(3):
+            pd_out[i], pdd_out[i] = pd[i], pdd[i]
     for r in range(2):
         first = (pd[r] * z - p[r] * zd) / (z * z)
         second = (pdd[r] * z - p[r] * zdd) / (z * z) - 2 * zd * first / z

@@ -1,16 +1,20 @@
 """Keep the object fully in the eye-in-hand image (Section 6.1, eqs. 30-33), robust per Section 5.
 
-The constrained quantities are the ball's image *edges*, ξ_i - r and ξ_i + r (ξ = (e, f) the
-centre, r the apparent radius), each kept within [margin, size - margin] so the whole ball stays in
-view, and each edge's rate within ±ξ̇max (a velocity-dependent constraint, eq. 27).  The radius is
-not a constant: approaching the ball it grows as r = c/z_C (c = r z_C from the measurement), so
-ṙ = -(r/z) ż and r̈ = -(r/z) z̈ + 2 (r/z²) ż², with ż = Pz q̇ from the camera Jacobian.  (With r
-held constant the edge ran out of the image while the centre stayed inside: seen in the Monte Carlo
-campaign in the last 10 cm of the approach, the bound moving faster than the invariance allows.)
-Each edge becomes one row (P_i ∓ (r/z) Pz) u in [s̈_inf - ṡ₀, s̈_sup - ṡ₀] (eq. 33, s̈ at u = 0 as
-ṡ₀); where the position and rate intervals cannot both hold, the position one wins.  Inactive
-(free rows) when the object is nearer than ``near_m`` (it is then between the fingers and the
-camera cannot see it whole) or when no detection exists yet.
+The constrained quantities are the four edges of the ball's image, its exact silhouette
+(``vision/interaction.py: silhouette_edges``), each kept within [margin, size - margin] so the
+whole ball stays in view, with each edge's rate within ±ξ̇max (a velocity-dependent constraint,
+eq. 27).  The edges are functions s(a, Z) of the ball centre p = (X, Y, Z) in the camera frame C
+(a = X for e, Y for f); with ṗ = M q̇ and p̈ = M u + p̈₀ (a static point seen by a moving
+camera), ṡ = ∇s·ṗ and s̈ = ∇s·(M u + p̈₀) + ṗᵀ∇²s ṗ: one row ∇s·M u in [s̈_inf - s̈₀, s̈_sup - s̈₀]
+per edge (eq. 33).  Where the position and rate intervals cannot both hold, the position one wins.
+
+Why edges and not the centre with a constant radius (the first version): approaching the ball its
+image grows as 1/Z, and off-axis the silhouette is an ellipse stretched radially by up to ~20 %;
+a centre kept "radius + margin" from the border then let the ball's true edge leave the image in
+the last 10-15 cm of a grasp, with the measured features well within their declared uncertainty
+(seen in the Monte Carlo campaign, docs/reliability.md).  Inactive (free rows) when the object is
+nearer than ``near_m`` (it is then between the fingers and the camera cannot see it whole) or when
+no detection exists yet.
 """
 
 from __future__ import annotations
@@ -22,45 +26,59 @@ from numba import njit
 from reactive_lang.control.bounds import Uncertainty, effective_variant, upper_kernel, velocity_kernel
 from reactive_lang.control.constraints import RowContext, free_rows
 from reactive_lang.control.qp import Block
-from reactive_lang.vision.interaction import CameraModel, feature_kernel
+from reactive_lang.vision.interaction import CameraModel, feature_kernel, silhouette_edges
 
 
 @njit(cache=True)
-def _visibility_rows(rot, jac, jdqd, qd, point_c, xi, radius, params, T, E, lo, hi):
-    """Rows e-, e+, f-, f+ (the ball's edges); params: margin, accel, max rate, dp, dv, nu_p,
+def edge_kinematics(rot, jac, jdqd, qd, point_c, ball_radius, lam, width, height, E, s, sd, s0):
+    """The four silhouette edges e-, e+, f-, f+ as rows: their image coordinates s [px], rates
+    ṡ [px/s], accelerations at u = 0 s̈₀ [px/s²] (each (4,)) and E (4, n) with s̈ = E u + s̈₀."""
+    n = qd.shape[0]
+    P, Pz, M = np.empty((2, n)), np.empty(n), np.empty((3, n))
+    pdq, rate, depth, pd, pdd = np.empty(2), np.empty(2), np.empty(2), np.empty(3), np.empty(3)
+    feature_kernel(rot, jac, jdqd, qd, point_c, lam, P, pdq, rate, Pz, depth, M, pd, pdd)
+    sil = np.empty((2, 6))
+    for i in range(2):
+        silhouette_edges(point_c[i], point_c[2], ball_radius, lam, sil)
+        for side in range(2):
+            row = 2 * i + side
+            g_a, g_z = sil[side, 1], sil[side, 2]
+            s[row] = 0.5 * (width if i == 0 else height) + sil[side, 0]
+            sd[row] = g_a * pd[i] + g_z * pd[2]
+            s0[row] = g_a * pdd[i] + g_z * pdd[2] + (sil[side, 3] * pd[i] * pd[i]
+                                                     + 2.0 * sil[side, 4] * pd[i] * pd[2] + sil[side, 5] * pd[2] * pd[2])
+            for j in range(n):
+                E[row, j] = g_a * M[i, j] + g_z * M[2, j]
+
+
+@njit(cache=True)
+def _visibility_rows(rot, jac, jdqd, qd, point_c, ball_radius, params, T, E, lo, hi, edges):
+    """Rows e-, e+, f-, f+ (the silhouette's edges) into E (4, n), lo, hi (4,); each edge's
+    distance to its border [px] into edges (4,).  params: margin, accel, max rate, dp, dv, nu_p,
     nu_v, da, paper, width, height, focal.  Returns True when every position bound is robustly
     recoverable."""
-    n = qd.shape[0]
-    P, Pz = np.empty((2, n)), np.empty(n)
-    pdq, rate, depth = np.empty(2), np.empty(2), np.empty(2)
-    feature_kernel(rot, jac, jdqd, qd, point_c, params[11], P, pdq, rate, Pz, depth)
-    z, zd, zdd = point_c[2], depth[0], depth[1]
-    k = radius / z
-    rd, rdd = -k * zd, -k * zdd + 2.0 * k * zd * zd / z  # ṙ, r̈ at u = 0
+    s, sd, s0 = np.empty(4), np.empty(4), np.empty(4)
+    edge_kinematics(rot, jac, jdqd, qd, point_c, ball_radius, params[11], params[9], params[10], E, s, sd, s0)
     margin, accel, max_rate, paper = params[0], params[1], params[2], params[8] > 0.5
     dp, dv, nu_p, nu_v, da = params[3], params[4], params[5], params[6], params[7]
     ok = True
-    for i in range(2):
-        for side in range(2):  # 0: lower edge ξ - r >= margin; 1: upper edge ξ + r <= size - margin
-            sign = -1.0 if side == 0 else 1.0
-            row = 2 * i + side
-            for j in range(n):
-                E[row, j] = P[i, j] - sign * k * Pz[j]
-            s, sd, s0 = xi[i] + sign * radius, rate[i] + sign * rd, pdq[i] + sign * rdd
-            vl, vh, _, _ = velocity_kernel(sd, max_rate, accel, T, dv, nu_v, da)
-            if side == 0:
-                m, _, _, rec = upper_kernel(-s, -sd, -margin, accel, T, dp, dv, nu_p, nu_v, da, paper)
-                l, h = max(-m, vl), vh
-                if l > h:  # the position interval wins
-                    l, h = -m, np.inf
-            else:
-                m, _, _, rec = upper_kernel(s, sd, params[9 + i] - margin, accel, T, dp, dv, nu_p, nu_v, da,
-                                            paper)
-                l, h = vl, min(m, vh)
-                if l > h:
-                    l, h = -np.inf, m
-            lo[row], hi[row] = l - s0, h - s0
-            ok = ok and rec
+    for row in range(4):
+        size = params[9 + row // 2]
+        vl, vh, _, _ = velocity_kernel(sd[row], max_rate, accel, T, dv, nu_v, da)
+        if row % 2 == 0:  # lower edge >= margin
+            m, _, _, rec = upper_kernel(-s[row], -sd[row], -margin, accel, T, dp, dv, nu_p, nu_v, da, paper)
+            l, h = max(-m, vl), vh
+            if l > h:  # the position interval wins
+                l, h = -m, np.inf
+            edges[row] = s[row]
+        else:  # upper edge <= size - margin
+            m, _, _, rec = upper_kernel(s[row], sd[row], size - margin, accel, T, dp, dv, nu_p, nu_v, da, paper)
+            l, h = vl, min(m, vh)
+            if l > h:
+                l, h = -np.inf, m
+            edges[row] = size - s[row]
+        lo[row], hi[row] = l - s0[row], h - s0[row]
+        ok = ok and rec
     return ok
 
 
@@ -69,13 +87,14 @@ class Visibility:
 
     Args:
         cam: camera intrinsics.
-        margin_px: margin beyond the apparent radius [px].
+        margin_px: margin between the ball's image and the border [px].
         unc_px, rate_unc_px: Δ and ν on features [px] and rates [px/s] (paper: 8, 4).
-        max_rate_px: |ξ̇| bound [px/s].
+        max_rate_px: bound on each edge's rate [px/s].
         near_m: below this depth the constraint is inactive [m].
         accel_px: feature deceleration the invariant set assumes [px/s²].
         period: control period [s].
         variant: robust set (``effective_variant`` decides what the uncertainty allows).
+        ball_radius: the object's known radius [m] (its silhouette from the estimated centre).
     """
 
     name = "visibility"
@@ -83,8 +102,11 @@ class Visibility:
 
     def __init__(self, cam: CameraModel, margin_px: float = 5.0, unc_px: float = 8.0,
                  rate_unc_px: float = 4.0, max_rate_px: float = 150.0, near_m: float = 0.12,
-                 accel_px: float = 1000.0, period: float = 0.004, variant: str = "tightened"):
+                 accel_px: float = 1000.0, period: float = 0.004, variant: str = "tightened",
+                 ball_radius: float = 0.03):
         self.cam = cam
+        self.ball_radius = float(ball_radius)
+        self._edges = np.empty(4)
         self.margin_px = margin_px
         self.unc = Uncertainty.symmetric(unc_px, rate_unc_px)
         self.max_rate_px = max_rate_px
@@ -92,7 +114,6 @@ class Visibility:
         self.accel_px = accel_px
         self.period = period
         self.paper = effective_variant(accel_px, period, self.unc, variant) == "paper"
-        self._size = np.array([cam.width, cam.height], float)
         self.names = ("visibility_e-", "visibility_e+", "visibility_f-", "visibility_f+")
         self._params = {}
         for nominal in (False, True):
@@ -107,10 +128,7 @@ class Visibility:
             return True
         snap = ctx.snapshot
         k = snap.index("eye")
-        ok = _visibility_rows(snap.rot[k], snap.jac[k], snap.jdot_qdot[k], snap.qd, feats.point_c, feats.xi,
-                              float(feats.radius_px), self._params[ctx.nominal], ctx.period, block.E, block.lo,
-                              block.hi)
-        xi = feats.xi
-        ctx.margins["image"] = float(min(xi[0], xi[1], self._size[0] - xi[0], self._size[1] - xi[1])
-                                     - feats.radius_px)
+        ok = _visibility_rows(snap.rot[k], snap.jac[k], snap.jdot_qdot[k], snap.qd, feats.point_c, self.ball_radius,
+                              self._params[ctx.nominal], ctx.period, block.E, block.lo, block.hi, self._edges)
+        ctx.margins["image"] = float(self._edges.min())  # distance of the nearest edge to its border
         return ok
