@@ -41,8 +41,14 @@ from reactive_lang.vision.interaction import CameraModel, sphere_extent, to_came
 #: Reach of the arm from its shoulder (joint 2) [m]: targets beyond are refused before motion.
 REACH_M = 0.855 + 0.107 + 0.1034
 SHOULDER = np.array([0.0, 0.0, 0.333])
-#: A move that has not come closer to its target for this long has stalled [s].
+#: A move that has not come closer to its target for this long, and has (nearly) come to rest, has
+#: stalled [s].  Still moving, it has not: after a push carried the arm away it first coasts and
+#: turns back, further from the target than before (the soak's "blocked" moves were mostly that).
 STALL_S = 1.0
+#: Joint speed below which a move that makes no progress counts as at rest [rad/s].
+STALL_QD = 0.05
+#: A move that has not come closer for this long has stalled even though it still moves [s].
+WANDER_S = 5.0
 #: An "unrecoverable" event is logged again for the same reason only after this long kept [s].
 UNKEPT_GAP_S = 0.2
 #: Position mode: command-to-measurement deviation that triggers a re-synchronisation [rad].
@@ -286,7 +292,8 @@ class Session:
                 return "completed", ""
             if err[1] < best - 1e-4 or (adm is not None and np.linalg.norm(self._f_est) > 0):
                 best, best_t = err[1], self.t  # progress, or yielding to a push
-            elif self.t - best_t > STALL_S:
+            elif (self.t - best_t > STALL_S and float(np.linalg.norm(self._ws.qd)) < STALL_QD) \
+                    or self.t - best_t > WANDER_S:
                 names = sorted({a for act in recent for a in act})
                 task = [a for a in names if not a.startswith(("joint", "torque"))]
                 why = ", ".join(task or names) or "none: the reference itself stalled"
