@@ -24,3 +24,25 @@ def test_a_push_no_admissible_motion_can_resist_is_reported_and_limits_still_hol
     assert summary["max_torque_ratio"] <= 1.0 + 1e-9  # and those the motors applied
     status = a["status"]
     assert np.any(status == 3) and not np.any(status == 5)  # UNRECOVERABLE reported, no invalid input
+
+
+def test_a_move_stalled_at_joint_limits_after_a_push_recovers_through_joint_space(robot):
+    """A 20 N push on compliant moves (the paper's admittance yields ~1 m/s) carries the TCP 0.5 m
+    and flips the wrist against joint limits; the Cartesian re-plan cannot unwind that (it stalled
+    there before).  The move re-plans in joint space to the target's inverse kinematics from the
+    start posture, then completes; limits and walls hold throughout."""
+    program = """
+always \\y-wall>=-0.3 \\z-wall>=0.12;
+MoveTo pose(0.45, -0.20, 0.30) with \\compliant-behaviour;
+MoveTo pose(0.35, 0.25, 0.45) with \\compliant-behaviour;
+Wait 0.5s with \\compliant-behaviour;
+MoveTo pose(0.45, -0.20, 0.30) with \\compliant-behaviour;
+MoveTo pose(0.35, 0.25, 0.45) with \\compliant-behaviour;
+"""
+    push = Push(start=5.0, duration=0.8, force=(0.0, 20.0, 0.0))
+    session, result, summary = run_source(program, Scenario(pushes=(push,)), camera=False)
+    assert result.status == "completed", result.reason
+    recoveries = [e for e in summary["events"] if e["kind"] == "recovery"]
+    assert len(recoveries) == 1 and "joint" in recoveries[0]["detail"]
+    assert summary["max_joint_limit_violation"] == 0.0
+    assert summary["min_wall_margin_m"] > 0.0

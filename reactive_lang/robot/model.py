@@ -228,6 +228,31 @@ class RobotModel:
         """RNEA torques B(q) qdd + h(q, qd) [N·m], shape (n,), without friction."""
         return pin.rnea(self.model, self.data, q, qd, qdd).copy()
 
+    def inverse_kinematics(self, pos: np.ndarray, rot: np.ndarray, seed: np.ndarray, frame: str = "tcp",
+                           margin: float = 0.05, iterations: int = 300) -> np.ndarray | None:
+        """Joint positions putting ``frame`` at (pos [m] (3,), rot (3, 3)), from ``seed`` (n,).
+
+        Damped least squares on the frame's error (position, rotation vector in the world), each
+        iterate clamped ``margin`` [rad] inside the joint limits, so the solution stays in the
+        seed's posture family.  Returns None unless it converges to 0.1 mm and 1 mrad.
+        """
+        m, d = self.model, self.data
+        fid = self.frame_id(frame)
+        lo, hi = self.limits.q_min + margin, self.limits.q_max - margin
+        q = np.clip(np.array(seed, dtype=float), lo, hi)
+        err = np.empty(6)
+        for _ in range(iterations):
+            pin.forwardKinematics(m, d, q)
+            oMf = pin.updateFramePlacement(m, d, fid)
+            err[:3] = pos - oMf.translation
+            err[3:] = pin.log3(rot @ oMf.rotation.T)
+            if np.linalg.norm(err[:3]) < 1e-4 and np.linalg.norm(err[3:]) < 1e-3:
+                return q
+            J = pin.computeFrameJacobian(m, d, q, fid, pin.LOCAL_WORLD_ALIGNED)
+            step = J.T @ np.linalg.solve(J @ J.T + 1e-4 * np.eye(6), err)
+            q = np.clip(q + step, lo, hi)
+        return None
+
     def frame_pose(self, q: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:
         """(position [m] (3,), rotation (3, 3)) of a frame at q."""
         pin.framesForwardKinematics(self.model, self.data, q)

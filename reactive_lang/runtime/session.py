@@ -239,6 +239,7 @@ class Session:
         hard_deadline = self.t + st.timeout_s
         stop_t = None
         unkept_t, unkept = -math.inf, frozenset()
+        goal, recovering, recovered = plan, False, False  # joint-space recovery (see RECOVERY below)
         while True:
             cmd = self._cycle(plan, adm)
             recent.append(cmd.active)
@@ -289,18 +290,54 @@ class Session:
                     return "failed", "could not come to rest"
                 continue
             if err[0] and float(np.linalg.norm(self._ws.qd)) < 0.05:
-                return "completed", ""
+                if not recovering:
+                    return "completed", ""
+                plan, recovering = goal, False  # at the recovery posture: the Cartesian move again
+                self._task_acc = np.zeros(6)
+                if goal.compliance is not None:
+                    adm = Admittance(goal.compliance, self.config.period, np.zeros(3), goal.limits.v_max[:3])  # at rest
+                best, best_t = math.inf, self.t
+                continue
             if err[1] < best - 1e-4 or (adm is not None and np.linalg.norm(self._f_est) > 0):
                 best, best_t = err[1], self.t  # progress, or yielding to a push
             elif (self.t - best_t > STALL_S and float(np.linalg.norm(self._ws.qd)) < STALL_QD) \
                     or self.t - best_t > WANDER_S:
                 names = sorted({a for act in recent for a in act})
+                if not recovered and goal.is_cartesian and st.kind == "MoveTo" and any(
+                        a.startswith("joint") for a in names):
+                    recovered = True
+                    posture = self._recovery_posture(goal)
+                    if posture is not None:
+                        self.event("recovery", "stalled at a joint limit (" + ", ".join(
+                            a for a in names if a.startswith("joint")) + "): joint-space move to an "
+                            "inverse-kinematics solution of the target from the start posture")
+                        plan, recovering, adm = self._joint_plan(goal, posture), True, None
+                        self._task_acc = np.zeros(self.robot.nq)
+                        best, best_t = math.inf, self.t
+                        recent.clear()
+                        continue
                 task = [a for a in names if not a.startswith(("joint", "torque"))]
                 why = ", ".join(task or names) or "none: the reference itself stalled"
+                if recovering:
+                    return "blocked", f"target not reachable under the constraints: the joint-space recovery " \
+                                      f"stalled too, {err[1]:.3f} rad from its posture (active: {why})"
                 return "blocked", f"target not reachable under the constraints: stopped {1e3 * err[1]:.1f} mm " \
                                   f"from it (active: {why})"
             if self.t >= deadline - 1e-9:
                 return "timeout", f"not reached after {st.timeout_s:g} s ({1e3 * err[1]:.1f} mm away)"
+
+    def _recovery_posture(self, goal: Plan) -> np.ndarray | None:
+        """RECOVERY: a Cartesian move stalled against a joint limit (a push flipped the wrist, the
+        elbow stretched) cannot unwind by itself: the controller is local.  The target's inverse
+        kinematics seeded at the scenario's start posture gives a configuration in the usual
+        posture family; a joint-space move there (same constraints) and the Cartesian move again
+        finish the statement.  Tried once per statement; None when no solution exists."""
+        return self.robot.inverse_kinematics(goal.target.pos, goal.target.rot, np.array(self.scenario.q0))
+
+    def _joint_plan(self, goal: Plan, posture: np.ndarray) -> Plan:
+        lim = self.robot.limits
+        return Plan(JointTarget(posture), joint_motion_limits(lim.qd_max, lim.qdd_max), constraints=goal.constraints,
+                    nominal=goal.nominal)
 
     def _sample_plan(self, plan: Plan) -> None:
         if plan.is_cartesian:
