@@ -105,3 +105,24 @@ def test_friction_bounds_bracket_nominal(robot):
     qd = np.linspace(-2, 2, 7)
     snap = robot.snapshot(np.zeros(7) + 0.1, qd)
     assert np.all(snap.friction_min < snap.friction) and np.all(snap.friction < snap.friction_max)
+
+
+def test_inverse_kinematics_reaches_the_pose_within_the_limits(robot):
+    """The recovery's IK: from the start posture to poses reached by random configurations."""
+    import pinocchio as pin
+
+    rng = np.random.default_rng(3)
+    seed = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    solved = 0
+    for _ in range(10):
+        q_true = seed + rng.normal(0, 0.3, 7)
+        pos, rot = robot.frame_pose(q_true, "tcp")
+        q = robot.inverse_kinematics(pos, rot, seed)
+        if q is None:
+            continue
+        solved += 1
+        p2, r2 = robot.frame_pose(q, "tcp")
+        assert np.linalg.norm(p2 - pos) < 1e-4 and np.linalg.norm(pin.log3(r2 @ rot.T)) < 1e-3
+        assert np.all(q >= robot.limits.q_min + 0.05 - 1e-12) and np.all(q <= robot.limits.q_max - 0.05 + 1e-12)
+    assert solved >= 8
+    assert robot.inverse_kinematics(np.array([2.0, 0.0, 0.3]), np.eye(3), seed) is None  # out of reach
