@@ -60,7 +60,11 @@ def test_randomised_campaign_shows_the_papers_contrast():
     assert nominal["totals"]["violations"]["wall_tcp"] >= 6  # measured 10 / 12
     median = lambda r: np.median([t["image_px"] for t in r["trials"]])
     assert median(nominal) < median(robust) - 5.0  # measured 0.7 px vs 17.5 px
-    assert nominal["totals"]["visibility_lost"] >= robust["totals"]["visibility_lost"]  # measured 5 vs 3
+    assert nominal["totals"]["visibility_lost"] >= robust["totals"]["visibility_lost"]  # measured 6 vs 3
+    # the robust-vs-nominal test: scenarios (pixel noise, latency) where the nominal constraint
+    # lets the ball's true silhouette cross the border and the robust one does not (measured: 4 of 12)
+    crossed = [r["seed"] for r, n in zip(robust["trials"], nominal["trials"]) if n["image_px"] < 0 <= r["image_px"]]
+    assert len(crossed) >= 2
     assert robust["totals"]["violations"]["joint_velocity"] < nominal["totals"]["violations"]["joint_velocity"]
 
 
