@@ -46,3 +46,31 @@ MoveTo pose(0.35, 0.25, 0.45) with \\compliant-behaviour;
     assert len(recoveries) == 1 and "joint" in recoveries[0]["detail"]
     assert summary["max_joint_limit_violation"] == 0.0
     assert summary["min_wall_margin_m"] > 0.0
+
+
+def test_an_internal_error_mid_run_fails_the_run_but_keeps_log_and_summary(tmp_path, monkeypatch):
+    """Never lost data: a defect that raises inside the loop (simulated here in the render thread's
+    result) ends the run as failed with the error named, and the log and summary still get written."""
+    import json
+
+    from reactive_lang.runtime.session import RunOptions, Session
+    import reactive_lang.vision.camera as camera
+
+    calls = {"n": 0}
+    real = camera._examined
+
+    def flaky(frame):
+        calls["n"] += 1
+        if calls["n"] > 5:
+            raise RuntimeError("GL context lost")
+        return real(frame)
+
+    monkeypatch.setattr(camera, "_examined", flaky)
+    session = Session(Scenario(), RunOptions())
+    result = session.run_program(session.load("MoveTo pose(0.40, 0.05, 0.35) with \\visibility;", "x.rl"))
+    assert result.status == "failed" and "internal error: RuntimeError: GL context lost" in result.reason
+    summary = session.write(result, tmp_path / "log.npz", tmp_path / "summary.json")
+    session.close()
+    assert json.loads((tmp_path / "summary.json").read_text())["status"] == "failed"
+    assert any(e["kind"] == "internal_error" for e in summary["events"])
+    assert session.log.rows > 0 and (tmp_path / "log.npz").stat().st_size > 0

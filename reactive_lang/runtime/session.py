@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import time
+import traceback
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -568,6 +569,9 @@ class Session:
             return RunResult("failed", f"simulation error: {exc}", self.results)
         except KeyboardInterrupt:
             return RunResult("failed", "interrupted", self.results)
+        except Exception as exc:  # a defect of ours (or of a library) must not lose the run's data
+            self.event("internal_error", traceback.format_exc(limit=6))
+            return RunResult("failed", f"internal error: {type(exc).__name__}: {exc}", self.results)
 
     def write(self, result: RunResult, log_path: str | Path | None, summary_path: str | Path | None) -> dict:
         """Write log and summary (atomically) and return the summary."""
