@@ -103,7 +103,9 @@ def test_elastic_rows_give_way_in_order_of_weight():
                              np.array([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0]]), np.array([2.0, -np.inf, -np.inf]),
                              np.array([np.inf, -0.5, 0.2]), ("u0", "u1", "high", "low", "hard"))
     for name in ("daqp", "clarabel"):
-        sol = get_solver(name)(elastic(p, np.array([1e4, 1.0, 0.0])))
+        sub, soft = elastic(p, np.array([1e4, 1.0, 0.0]))
+        assert list(soft) == [0, 1]
+        sol = get_solver(name)(sub)
         u, slack = sol.u[:2], sol.u[2:]
         assert abs(u[0] - 1.0) < 1e-6  # as far towards the heavier row as the hard bound allows
         assert u[1] <= 0.2 + 1e-6 and slack[0] > 0.9 and abs(slack[1]) > 1.4

@@ -373,12 +373,10 @@ class Controller:
         """Stage 1 with the soft rows elastic (``qp.elastic``): (solution, the rows it violates,
         whether the fallback backend solved it).  Raises QpError when even the hard part (joint
         and torque limits) is infeasible."""
-        sub = elastic(problem, setup.soft_weights)
+        sub, soft = elastic(problem, setup.soft_weights)
         sol, fell_back = self._solve(sub)
         n = problem.n
-        slack = sol.u[n:]
-        soft = [problem.names[n + j] for j in np.flatnonzero(setup.soft_weights > 0)]
-        violated = [name for name, s in zip(soft, slack) if abs(s) > 1e-9]
+        violated = [problem.names[n + j] for j, s in zip(soft, sol.u[n:]) if abs(s) > 1e-9]
         active = tuple(a for a in sol.active if not a.startswith("slack:"))
         return QpSolution(sol.u[:n].copy(), active, sol.solver, sol.iterations), violated, fell_back
 

@@ -77,7 +77,7 @@ class QpProblem:
         return max(float(np.max(self.lower - Eu, initial=0.0)), float(np.max(Eu - self.upper, initial=0.0)))
 
 
-def elastic(problem: QpProblem, weights: np.ndarray) -> QpProblem:
+def elastic(problem: QpProblem, weights: np.ndarray) -> tuple[QpProblem, np.ndarray]:
     """The problem with its soft rows made elastic: one slack per row of weight w > 0,
 
         minimise ½ uᵀHu + fᵀu + ½ Σ w_j (s_j / |E_j|)²   s.t.  lo_j <= E_j u + s_j <= hi_j,
@@ -88,15 +88,17 @@ def elastic(problem: QpProblem, weights: np.ndarray) -> QpProblem:
 
     Args:
         problem: the original problem (n variables, m rows).
-        weights: per general row, shape (m,): 0 hard, > 0 soft.
+        weights: per general row, shape (m,): 0 hard, > 0 soft (free rows, ±inf both sides, get no slack).
 
     Returns:
-        A problem over [u (n); s (k)], k = number of soft rows; slack bounds labelled ``slack:<row>``.
+        (a problem over [u (n); s (k)] with slack bounds labelled ``slack:<row>``, the indices of
+        the k soft rows among the general rows, in slack order).
     """
     n, m = problem.n, problem.A.shape[0]
-    soft = np.flatnonzero(weights > 0)
+    bounded = np.isfinite(problem.lo) | np.isfinite(problem.hi)  # free rows need no slack
+    soft = np.flatnonzero((weights > 0) & bounded)
     k = len(soft)
-    norms = np.maximum(np.linalg.norm(problem.A[soft], axis=1), 1e-9)
+    norms = np.maximum(np.linalg.norm(problem.A[soft], axis=1), 1e-3)  # a (near-)zero row: no 1e20 weights
     H = np.zeros((n + k, n + k))
     H[:n, :n] = problem.H
     H[n:, n:] = np.diag(weights[soft] / norms**2)
@@ -106,7 +108,8 @@ def elastic(problem: QpProblem, weights: np.ndarray) -> QpProblem:
     names = problem.names[:n] + tuple(f"slack:{problem.names[n + j]}" for j in soft) + problem.names[n:]
     return QpProblem.from_parts(H, np.concatenate([problem.f, np.zeros(k)]),
                                 np.concatenate([problem.lb, np.full(k, -np.inf)]),
-                                np.concatenate([problem.ub, np.full(k, np.inf)]), A, problem.lo, problem.hi, names)
+                                np.concatenate([problem.ub, np.full(k, np.inf)]), A, problem.lo, problem.hi,
+                                names), soft
 
 
 @dataclass(slots=True)

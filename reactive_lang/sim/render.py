@@ -69,18 +69,18 @@ class RenderThread:
 
     def __init__(self, model: mujoco.MjModel) -> None:
         self.model = model
-        self._pool = _Worker()
+        self._worker = _Worker()
         self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
         self._inflight: dict[tuple[int, int], Future] = {}
         self._lock = threading.Lock()
         # a world dropped without close() (or open at exit) still frees its contexts on their thread
-        self._finalizer = weakref.finalize(self, _release, self._pool, self._renderers)
+        self._finalizer = weakref.finalize(self, _release, self._worker, self._renderers)
 
     def _renderer(self, width: int, height: int) -> mujoco.Renderer:
         key = (width, height)
         r = self._renderers.get(key)
         if r is None:
-            r = self._pool.submit(lambda: mujoco.Renderer(self.model, height, width)).result()  # GL context there
+            r = self._worker.submit(lambda: mujoco.Renderer(self.model, height, width)).result()  # GL context there
             for flag in _OFF:
                 r.scene.flags[flag] = 0
             self._renderers[key] = r
@@ -111,7 +111,7 @@ class RenderThread:
             for flag in _OFF:
                 r.scene.flags[flag] = 0
             job = (lambda: then(r.render())) if then is not None else r.render
-            future = self._inflight[key] = self._pool.submit(job)
+            future = self._inflight[key] = self._worker.submit(job)
             return future
 
     def close(self) -> None:
