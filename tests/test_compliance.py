@@ -5,7 +5,6 @@ import pytest
 
 from conftest import run_source
 from reactive_lang.sim.scenario import Push, Scenario, load_scenario
-from reactive_lang.robot.observer import DEAD_BAND_N
 
 
 @pytest.mark.parametrize("mode", ["position", "torque"])

@@ -1,7 +1,6 @@
 """Eye-in-hand vision: projection model against rendered images, interaction matrix, visibility."""
 
 import numpy as np
-import pytest
 
 from conftest import run_source
 from reactive_lang.sim.scenario import Occlusion, Scenario
@@ -156,7 +155,6 @@ def test_silhouette_edges_and_their_derivatives_against_finite_differences():
     """The visibility rows' edges: values equal sphere_extent's, gradients and Hessians equal
     central differences, and the row kinematics s̈ = ∇s·(M u + p̈₀) + ṗᵀ∇²s ṗ match the edge's
     second derivative along a joint trajectory (u = 0) of the real arm."""
-    from reactive_lang.control.constraints.visibility import _visibility_rows
     from reactive_lang.vision.interaction import silhouette_edges
 
     R, lam = 0.03, CAM.focal

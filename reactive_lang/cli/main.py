@@ -144,7 +144,7 @@ def cmd_check(args) -> int:
 def cmd_run(args) -> int:
     from reactive_lang.lang.errors import RlangError
     from reactive_lang.robot.friction import FrictionModel
-    from reactive_lang.runtime.session import RunOptions, RunResult, Session
+    from reactive_lang.runtime.session import RunOptions, Session
     from reactive_lang.sim.scenario import ScenarioError
     from reactive_lang.control.solvers import SOLVERS
 
@@ -224,8 +224,6 @@ def _open_viewer(session, out):
 
 def _run_with_progress(session, program, out, quiet: bool, recorder, viewer):
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-    from reactive_lang.runtime.session import RunResult
 
     hooks = [h for h in (recorder, viewer) if h is not None]
     if quiet:

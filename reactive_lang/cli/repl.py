@@ -16,7 +16,7 @@ from reactive_lang.lang.ast import Always, Let
 from reactive_lang.lang.compiler import MODIFIERS
 from reactive_lang.lang.errors import RlangError
 from reactive_lang.lang.parser import KEYWORDS, parse
-from reactive_lang.runtime.session import RunOptions, RunResult, Session
+from reactive_lang.runtime.session import RunResult, Session
 
 HELP = """statements end with ';' and run at once on the simulated arm, e.g.
   MoveTo object with \\visibility;      let a = pose(0.4, 0, 0.3);      always \\z-wall>=0.1;

@@ -125,7 +125,7 @@ class Features:
 
     Attributes:
         xi: feature (e, f) [px].
-        depth: z_C of the point [m]; radius_px: apparent radius [px].
+        depth: z_C of the point [m].
         point_c: the estimated point in C [m] (for the interaction matrix).
         fully_visible: the last detection saw the whole ball; age: time since that frame [s].
         valid: a detection exists at all.
@@ -133,7 +133,6 @@ class Features:
 
     xi: np.ndarray
     depth: float
-    radius_px: float
     point_c: np.ndarray
     fully_visible: bool
     age: float
@@ -171,7 +170,6 @@ class CameraPipeline:
         self._next_frame = 0.0
         self._pending: deque = deque()  # (t_available, t_capture, Frame, hidden, R_C, o_C)
         self._point_w: np.ndarray | None = None
-        self._radius = 0.0
         self._visible = False
         self._last_capture = -math.inf
         self.frames = 0
@@ -213,7 +211,6 @@ class CameraPipeline:
                             -(det.center[1] - self.cam.center[1]) / self.cam.focal, 1.0])
             p_c = ray / np.linalg.norm(ray) * d
             self._point_w = R @ p_c + o
-            self._radius = det.radius
             self._visible = True
             self._tracks.append((t_cap, det.center.copy(), d))
 
@@ -248,10 +245,7 @@ class CameraPipeline:
         return self._features(xi, p_c, t)
 
     def _features(self, xi: np.ndarray, p_c: np.ndarray, t: float) -> Features:
-        depth = float(p_c[2])
-        radius = self.cam.focal * self.ball_radius / max(math.sqrt(max(float(p_c @ p_c) - self.ball_radius**2,
-                                                                        1e-12)), 1e-6)
-        return Features(xi, depth, radius, p_c, self._visible, t - self._last_capture, True)
+        return Features(xi, float(p_c[2]), p_c, self._visible, t - self._last_capture, True)
 
     def features_of(self, point_w: np.ndarray, eye: FrameState, t: float) -> Features:
         """Kinematic extrapolation: the world point projected through the current camera pose."""
