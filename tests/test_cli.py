@@ -23,11 +23,17 @@ def test_version_and_help():
     assert main([]) == 2
 
 
-def test_run_completed_writes_contract_files(tmp_path):
+def run_headless(tmp_path, source: str):
+    """``rlang run`` on ``source`` without the camera: (exit code, log path, summary path)."""
     prog = tmp_path / "p.rl"
-    prog.write_text("MoveTo pose(0.40, 0.05, 0.35);\n")
+    prog.write_text(source)
     log, summ = tmp_path / "log.npz", tmp_path / "s.json"
-    assert main(["run", str(prog), "--log", str(log), "--summary", str(summ), "--quiet", "--no-camera"]) == 0
+    return main(["run", str(prog), "--log", str(log), "--summary", str(summ), "--quiet", "--no-camera"]), log, summ
+
+
+def test_run_completed_writes_contract_files(tmp_path):
+    rc, log, summ = run_headless(tmp_path, "MoveTo pose(0.40, 0.05, 0.35);\n")
+    assert rc == 0
     s = json.loads(summ.read_text())
     assert SUMMARY_KEYS <= set(s) and s["status"] == "completed"
     assert s["qp_size"]["variables"] == 7 and s["statements"][0]["status"] == "completed"
@@ -40,10 +46,8 @@ def test_run_completed_writes_contract_files(tmp_path):
 
 
 def test_run_failure_exits_1_and_still_writes_log_and_summary(tmp_path):
-    prog = tmp_path / "far.rl"
-    prog.write_text("MoveTo pose(0.45, -0.35, 0.30) with \\y-wall>=-0.15 \\timeout=3s;\n")
-    log, summ = tmp_path / "log.npz", tmp_path / "s.json"
-    assert main(["run", str(prog), "--log", str(log), "--summary", str(summ), "--quiet", "--no-camera"]) == 1
+    rc, log, summ = run_headless(tmp_path, "MoveTo pose(0.45, -0.35, 0.30) with \\y-wall>=-0.15 \\timeout=3s;\n")
+    assert rc == 1
     s = json.loads(summ.read_text())
     assert s["status"] == "failed" and s["reason"].startswith("line 1: MoveTo:")
     assert np.load(log)["t"].shape[0] == s["cycles"] > 0
