@@ -59,11 +59,11 @@ def test_an_internal_error_mid_run_fails_the_run_but_keeps_log_and_summary(tmp_p
     calls = {"n": 0}
     real = camera._examined
 
-    def flaky(frame):
+    def flaky(frame, rim_index):
         calls["n"] += 1
         if calls["n"] > 5:
             raise RuntimeError("GL context lost")
-        return real(frame)
+        return real(frame, rim_index)
 
     monkeypatch.setattr(camera, "_examined", flaky)
     session = Session(Scenario(), RunOptions())

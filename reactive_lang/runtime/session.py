@@ -14,6 +14,7 @@ import time
 import traceback
 from collections import deque
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Callable
 
@@ -37,7 +38,8 @@ from reactive_lang.runtime.log import RunLog, stats, write_json, write_npz
 from reactive_lang.sim.scenario import Scenario
 from reactive_lang.sim.world import World, WorldError
 from reactive_lang.vision.camera import CameraPipeline, examine
-from reactive_lang.vision.interaction import CameraModel, sphere_extent, to_camera
+from reactive_lang.vision.interaction import sphere_extent, to_camera
+from reactive_lang.vision.view import robot_camera
 
 #: Reach of the arm from its shoulder (joint 2) [m]: targets beyond are refused before motion.
 REACH_M = 0.855 + 0.107 + 0.1034
@@ -119,8 +121,7 @@ class Session:
         self.config = ControllerConfig(period=self.scenario.control_dt, solver=self.options.solver,
                                        variant=self.options.variant)
         self.controller = Controller(self.robot, self.config)
-        self.cam = CameraModel()
-        self._image_size = np.array([self.cam.width, self.cam.height], float)
+        self.cam = robot_camera()  # the eye's intrinsics and what its hand leaves clear
         #: the snapshot's frames: the camera's only when there is one
         self._frames = DEFAULT_FRAMES if self.options.camera else ARM_FRAMES
         self._interrupt = False
@@ -148,8 +149,9 @@ class Session:
         self.rng = np.random.default_rng(self.scenario.seed)
         self.camera = None
         if self.options.camera:
+            examine_frame = partial(examine, rim_index=self.cam.rim_index)
             self.camera = CameraPipeline(lambda: self.world.render_async("eye", self.cam.width, self.cam.height,
-                                                                         then=examine),
+                                                                         then=examine_frame),
                                          self.cam, self.scenario.ball_radius, self.scenario.camera_rate_hz,
                                          self.scenario.camera_latency_s, self.scenario.pixel_noise_px, self.rng,
                                          self.scenario.extrapolation)
@@ -508,14 +510,15 @@ class Session:
 
     def _true_projection(self, ws) -> tuple[np.ndarray, float]:
         """The ball centre's exact projection [px] and the true image margin [px] of the whole ball
-        (its exact silhouette's distance to the nearest border), both from the simulator's camera
-        pose: ground truth, for the log only."""
+        (its exact silhouette's distance to the nearest border of the clear view: the image less
+        what the hand hides), both from the simulator's camera pose: ground truth, for the log only."""
         p = to_camera(ws.eye_pos, ws.eye_rot, ws.ball_pos)
         box = sphere_extent(self.cam, p, self.scenario.ball_radius)
         if box is None:
             return np.full(2, np.nan), -math.inf
         lo, hi = box
-        return self.cam.center - self.cam.focal * p[:2] / p[2], float(min(lo.min(), (self._image_size - hi).min()))
+        clear_lo, clear_hi = self.cam.clear
+        return self.cam.center - self.cam.focal * p[:2] / p[2], float(min((lo - clear_lo).min(), (clear_hi - hi).min()))
 
     # ------------------------------------------------------------------ reporting
     def summary(self, result: RunResult) -> dict:

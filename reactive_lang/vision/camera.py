@@ -59,11 +59,13 @@ class Detection:
     hi: np.ndarray
 
 
-def detect_ball(image_rgb: np.ndarray) -> Detection | None:
-    """Largest orange connected region: centroid, size and whether it touches the border.
+def detect_ball(image_rgb: np.ndarray, rim_index: np.ndarray | None = None) -> Detection | None:
+    """Largest orange connected region: centroid, size and whether it may be cut off.
 
     Args:
         image_rgb: (H, W, 3) uint8, rows top to bottom.
+        rim_index: flat indices of the pixels where a blob may be cut off (``CameraModel.rim_index``:
+            the border and the edge of what the hand hides); None: the image border.
 
     Returns:
         The detection, or None when no orange region of at least ``MIN_AREA_PX`` pixels exists.
@@ -72,7 +74,7 @@ def detect_ball(image_rgb: np.ndarray) -> Detection | None:
         return None
     hsv = cv2.cvtColor(image_rgb, cv2.COLOR_RGB2HSV)
     mask = cv2.inRange(hsv, ORANGE_LO, ORANGE_HI)
-    n, _, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    n, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
     if n < 2:
         return None
     k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
@@ -82,7 +84,10 @@ def detect_ball(image_rgb: np.ndarray) -> Detection | None:
     x, y, w, h = (int(stats[k, c]) for c in (cv2.CC_STAT_LEFT, cv2.CC_STAT_TOP, cv2.CC_STAT_WIDTH,
                                                cv2.CC_STAT_HEIGHT))
     H, W = mask.shape
-    touches = x <= 0 or y <= 0 or x + w >= W or y + h >= H
+    if rim_index is None:
+        touches = x <= 0 or y <= 0 or x + w >= W or y + h >= H
+    else:
+        touches = bool(np.any(labels.ravel()[rim_index] == k))
     # pixel centres sit at +0.5 in the continuous image coordinates of the projection model
     center = centroids[k] + 0.5
     return Detection(center, 0.5 * max(w, h), area, bool(touches), np.array([x, y], float),
@@ -102,12 +107,12 @@ def distance_from_blob(cam: CameraModel, det: Detection, ball_radius: float) -> 
     return ball_radius / math.sin(math.atan(max(tan_a, 1e-9)))
 
 
-def examine(image_rgb: np.ndarray | None) -> tuple[bool, Detection | None]:
+def examine(image_rgb: np.ndarray | None, rim_index: np.ndarray | None = None) -> tuple[bool, Detection | None]:
     """(the frame is usable, the ball's detection or None) for one camera frame; an empty or
-    non-finite image is not usable."""
+    non-finite image is not usable.  ``rim_index``: as for ``detect_ball``."""
     if image_rgb is None or image_rgb.size == 0 or not np.all(np.isfinite(image_rgb)):
         return False, None
-    return True, detect_ball(image_rgb)
+    return True, detect_ball(image_rgb, rim_index)
 
 
 #: What a camera's ``render`` returns: the image (None when no frame came), or a future of
@@ -115,8 +120,8 @@ def examine(image_rgb: np.ndarray | None) -> tuple[bool, Detection | None]:
 Frame = np.ndarray | None | Future
 
 
-def _examined(frame: Frame) -> tuple[bool, Detection | None]:
-    return frame.result() if isinstance(frame, Future) else examine(frame)
+def _examined(frame: Frame, rim_index: np.ndarray | None) -> tuple[bool, Detection | None]:
+    return frame.result() if isinstance(frame, Future) else examine(frame, rim_index)
 
 
 @dataclass(slots=True)
@@ -144,9 +149,10 @@ class CameraPipeline:
 
     Args:
         render: takes the current ``eye`` frame: returns the image (H, W, 3) uint8, or a future of
-            ``examine(image)`` (``World.render_async(..., then=examine)``): it is resolved only
-            when the frame's latency has passed, so rendering and detection overlap the loop.
-        cam: intrinsics.
+            ``examine(image, cam.rim_index)`` (``World.render_async(..., then=...)``): it is
+            resolved only when the frame's latency has passed, so rendering and detection overlap
+            the loop.
+        cam: intrinsics and clear view (a blob reaching the hand's silhouette is partial).
         ball_radius: known object radius [m] (depth from apparent size).
         rate_hz, latency_s: frame rate and detection latency.
         pixel_noise_px: std of Gaussian noise added to the centroid [px].
@@ -186,7 +192,7 @@ class CameraPipeline:
 
     def _measure(self, t_cap: float, frame: Frame, hidden: bool, shift: np.ndarray | None) -> Detection | None:
         """The frame's detection as the controller receives it (pixel noise ``shift`` added), or None."""
-        ok, det = _examined(frame)
+        ok, det = _examined(frame, self.cam.rim_index)
         if not ok:
             self.dropped += 1
             self.events.append((t_cap, "frame_dropped", "empty or corrupt camera frame"))
@@ -259,7 +265,7 @@ class CameraPipeline:
     def snapshot_now(self, t: float, eye: FrameState) -> np.ndarray | None:
         """Take a picture now (no latency) and return the object's world position, or None."""
         examined = Future()
-        examined.set_result(_examined(self.render()))
+        examined.set_result(_examined(self.render(), self.cam.rim_index))
         if examined.result()[1] is None:
             return None
         self._pending.append((t, t, examined, False, None, camera_rotation(eye).copy(), eye.pos.copy()))

@@ -9,8 +9,9 @@ to the right and f downwards in the rendered image (row 0 at the top), as OpenCV
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
@@ -18,17 +19,41 @@ from numba import njit
 from reactive_lang.linalg import cross3
 from reactive_lang.robot.model import FrameState
 
+if TYPE_CHECKING:
+    from reactive_lang.vision.view import ClearView
+
 #: MuJoCo camera frame -> paper camera frame C.
 R_MJ_C = np.diag([-1.0, 1.0, -1.0])
 
 
 @dataclass(frozen=True)
 class CameraModel:
-    """Intrinsics: image size [px] and focal length λ [px] (from the vertical field of view)."""
+    """Intrinsics: image size [px] and focal length λ [px] (from the vertical field of view), and
+    what of the image the camera's own hand leaves clear (``vision/view.py``; None: all of it)."""
 
     width: int = 320
     height: int = 240
     fovy_deg: float = 60.0
+    view: ClearView | None = field(default=None, compare=False, repr=False)
+
+    @cached_property
+    def clear(self) -> tuple[np.ndarray, np.ndarray]:
+        """The clear rectangle (lo, hi) in (e, f) [px], pixel edges, each (2,), read-only."""
+        if self.view is not None:
+            return self.view.lo, self.view.hi
+        lo, hi = np.zeros(2), np.array([float(self.width), float(self.height)])
+        lo.flags.writeable = hi.flags.writeable = False
+        return lo, hi
+
+    @cached_property
+    def rim_index(self) -> np.ndarray:
+        """Flat indices of the pixels where a blob may be cut off: the image border and, with a
+        view, the pixels next to the hand's silhouette."""
+        if self.view is not None:
+            return np.flatnonzero(self.view.rim)
+        rim = np.zeros((self.height, self.width), bool)
+        rim[[0, -1], :] = rim[:, [0, -1]] = True
+        return np.flatnonzero(rim)
 
     @cached_property
     def focal(self) -> float:

@@ -1,8 +1,9 @@
 """Keep the object fully in the eye-in-hand image (Section 6.1, eqs. 30-33), robust per Section 5.
 
 The constrained quantities are the four edges of the ball's image, its exact silhouette
-(``vision/interaction.py: silhouette_edges``), each kept within [margin, size - margin] so the
-whole ball stays in view, with each edge's rate within ±ξ̇max (a velocity-dependent constraint,
+(``vision/interaction.py: silhouette_edges``), each kept within the camera's clear rectangle
+(the image less what the hand's fingers hide, ``vision/view.py``) by a margin, so the whole ball
+stays in view, with each edge's rate within ±ξ̇max (a velocity-dependent constraint,
 eq. 27).  The edges are functions s(a, Z) of the ball centre p = (X, Y, Z) in the camera frame C
 (a = X for e, Y for f); with ṗ = M q̇ and p̈ = M u + p̈₀ (a static point seen by a moving
 camera), ṡ = ∇s·ṗ and s̈ = ∇s·(M u + p̈₀) + ṗᵀ∇²s ṗ: one row ∇s·M u in [s̈_inf - s̈₀, s̈_sup - s̈₀]
@@ -55,28 +56,28 @@ def edge_kinematics(rot, jac, jdqd, qd, point_c, ball_radius, lam, width, height
 def _visibility_rows(rot, jac, jdqd, qd, point_c, ball_radius, params, T, E, lo, hi, edges):
     """Rows e-, e+, f-, f+ (the silhouette's edges) into E (4, n), lo, hi (4,); each edge's
     distance to its border [px] into edges (4,).  params: margin, accel, max rate, dp, dv, nu_p,
-    nu_v, da, paper, width, height, focal.  Returns True when every position bound is robustly
-    recoverable."""
+    nu_v, da, paper, width, height, focal, then the clear rectangle e_lo, f_lo, e_hi, f_hi [px].
+    Returns True when every position bound is robustly recoverable."""
     s, sd, s0 = np.empty(4), np.empty(4), np.empty(4)
     edge_kinematics(rot, jac, jdqd, qd, point_c, ball_radius, params[11], params[9], params[10], E, s, sd, s0)
     margin, accel, max_rate, paper = params[0], params[1], params[2], params[8] > 0.5
     dp, dv, nu_p, nu_v, da = params[3], params[4], params[5], params[6], params[7]
     ok = True
     for row in range(4):
-        size = params[9 + row // 2]
+        border = params[12 + row]  # e_lo, e_hi, f_lo, f_hi in row order
         vl, vh, _, _ = velocity_kernel(sd[row], max_rate, accel, T, dv, nu_v, da)
-        if row % 2 == 0:  # lower edge >= margin
-            m, _, _, rec = upper_kernel(-s[row], -sd[row], -margin, accel, T, dp, dv, nu_p, nu_v, da, paper)
+        if row % 2 == 0:  # lower edge >= border + margin
+            m, _, _, rec = upper_kernel(-s[row], -sd[row], -(border + margin), accel, T, dp, dv, nu_p, nu_v, da, paper)
             l, h = max(-m, vl), vh
             if l > h:  # the position interval wins
                 l, h = -m, np.inf
-            edges[row] = s[row]
-        else:  # upper edge <= size - margin
-            m, _, _, rec = upper_kernel(s[row], sd[row], size - margin, accel, T, dp, dv, nu_p, nu_v, da, paper)
+            edges[row] = s[row] - border
+        else:  # upper edge <= border - margin
+            m, _, _, rec = upper_kernel(s[row], sd[row], border - margin, accel, T, dp, dv, nu_p, nu_v, da, paper)
             l, h = vl, min(m, vh)
             if l > h:
                 l, h = -np.inf, m
-            edges[row] = size - s[row]
+            edges[row] = border - s[row]
         lo[row], hi[row] = l - s0[row], h - s0[row]
         ok = ok and rec
     return ok
@@ -86,8 +87,8 @@ class Visibility:
     """The visibility rows.
 
     Args:
-        cam: camera intrinsics.
-        margin_px: margin between the ball's image and the border [px].
+        cam: camera intrinsics and clear view (the rows keep the ball inside its clear rectangle).
+        margin_px: margin between the ball's image and the clear rectangle's border [px].
         unc_px, rate_unc_px: Δ and ν on features [px] and rates [px/s] (paper: 8, 4).
         max_rate_px: bound on each edge's rate [px/s].
         near_m: below this depth the constraint is inactive [m].
@@ -118,8 +119,9 @@ class Visibility:
         self._params = {}
         for nominal in (False, True):
             u = (0.0,) * 5 if nominal else (self.unc.dp, self.unc.dv, self.unc.nu_p, self.unc.nu_v, self.unc.da)
+            (e_lo, f_lo), (e_hi, f_hi) = cam.clear
             self._params[nominal] = np.array([margin_px, accel_px, max_rate_px, *u, float(self.paper),
-                                              cam.width, cam.height, cam.focal], dtype=float)
+                                              cam.width, cam.height, cam.focal, e_lo, e_hi, f_lo, f_hi], dtype=float)
 
     def fill(self, ctx: RowContext, block: Block) -> bool:
         feats = ctx.features
