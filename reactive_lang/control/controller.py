@@ -85,6 +85,8 @@ class Measurement:
         features: camera features for the visibility constraint, or None.
         tracking: measured minus commanded position of each snapshot frame [m], shape (F, 3)
             (position mode), or None.
+        joint_tracking: measured minus commanded joint position [rad] and velocity [rad/s], shape
+            (2, n) (position mode), or None.
         tau_ext: estimated external joint torques to compensate [N·m], shape (n,), or None.  In
             torque mode (Fig. 2a) nothing else holds the arm to its reference: without it a 20 N
             push drove the wrist past 6 rad/s.  With it the motors add -τ_ext (a disturbance
@@ -98,6 +100,7 @@ class Measurement:
     features: object | None = None
     tracking: np.ndarray | None = None
     tau_ext: np.ndarray | None = None
+    joint_tracking: np.ndarray | None = None
 
 
 @dataclass(slots=True)
@@ -344,7 +347,7 @@ class Controller:
         """Write the cost and every family's rows into the plan's problem (no allocation)."""
         layout = setup.layout
         ctx = RowContext(meas.snapshot, self.config.period, bias, setup.plan.nominal, meas.features,
-                         meas.tracking)
+                         meas.tracking, meas.joint_tracking)
         unrecoverable = [] if self.joint_box.fill(ctx, layout.box) else [self.joint_box.name]
         for family, block in zip(setup.families, layout.blocks):
             if not family.fill(ctx, block):

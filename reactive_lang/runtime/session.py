@@ -455,11 +455,12 @@ class Session:
         # sensorless force estimate from the measured state and the applied motor torques (from the
         # first period with a command: before it no torque was applied)
         measured = snap
-        tracking = None
+        tracking = joint_tracking = None
         if self.scenario.axis_mode == "position":
             measured = self.robot.snapshot(ws.q, ws.qd, frames=ARM_FRAMES)
             tracking = np.zeros_like(snap.pos)  # the camera's error is left to the feature bounds
             tracking[: len(ARM_FRAMES)] = measured.pos - snap.pos[: len(ARM_FRAMES)]
+            joint_tracking = np.stack([ws.q - q, ws.qd - qd])
         tau_ext = None
         if self.options.force == "ideal":
             wrench = self.world.sensor_wrench()
@@ -478,7 +479,8 @@ class Session:
         acc = self._task_acc
         if acc is None or len(acc) != (6 if plan.is_cartesian else self.robot.nq):
             acc = np.zeros(6 if plan.is_cartesian else self.robot.nq)
-        cmd = self.controller.step(Measurement(snap, acc, admittance, self._features, tracking, tau_ext), plan)
+        cmd = self.controller.step(Measurement(snap, acc, admittance, self._features, tracking, tau_ext,
+                                               joint_tracking), plan)
         if adm is not None and plan.is_cartesian:
             adm.reconcile(cmd.plan_vel[:3], cmd.task_vel_next[:3])
         cycle_us = (time.perf_counter() - c0) * 1e6

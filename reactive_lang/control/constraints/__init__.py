@@ -36,6 +36,8 @@ class RowContext:
         tracking: measured minus commanded position of each snapshot frame [m], shape (F, 3) in
             ``snapshot.frame_names`` order (position mode: the axis controller's tracking error,
             e.g. its deflection under a push), or None.
+        joint_tracking: measured minus commanded joint position [rad] and velocity [rad/s],
+            shape (2, n) (position mode), or None.
         margins: filled by the families: name -> current margin of a constrained quantity (SI
             units or px, >= 0 inside), for the log.
     """
@@ -46,6 +48,7 @@ class RowContext:
     nominal: bool = False
     features: object | None = None
     tracking: np.ndarray | None = None
+    joint_tracking: np.ndarray | None = None
     margins: dict[str, float] = field(default_factory=dict)
 
 

@@ -15,6 +15,12 @@ class JointBox:
 
     Written into the problem's simple bounds (the layout's ``box``, E = I).
 
+    In position mode the controller plans on the commanded state and the real joint sits off it by
+    the axis controller's tracking error (``RowContext.joint_tracking``; a push makes a joint run
+    ahead of its command).  As for the walls, the bounds are taken at the measured state for this
+    cycle, so the command keeps the real joint within its limits; the error's change over one
+    period is left to the uncertainty box.
+
     Args:
         limits: the robot's joint limits.
         period: control period [s].
@@ -31,10 +37,15 @@ class JointBox:
         self._nominal = JointLimitBounds(limits.q_min, limits.q_max, limits.qd_max, limits.qdd_max,
                                          period, NOMINAL, variant=variant)
         self.names = tuple(f"joint{i + 1}" for i in range(len(limits.q_min)))
+        self._state = np.empty((2, len(limits.q_min)))  # the real joint state, when it differs
 
     def fill(self, ctx: RowContext, block: Block) -> bool:
         s = ctx.snapshot
-        return (self._nominal if ctx.nominal else self._robust).into(s.q, s.qd, block.lo, block.hi)
+        q, qd = s.q, s.qd
+        if ctx.joint_tracking is not None:
+            q, qd = np.add(s.q, ctx.joint_tracking[0], out=self._state[0]), np.add(s.qd, ctx.joint_tracking[1],
+                                                                                     out=self._state[1])
+        return (self._nominal if ctx.nominal else self._robust).into(q, qd, block.lo, block.hi)
 
 
 class TorqueRows:
