@@ -118,3 +118,32 @@ def test_eye_camera_sees_geoms_not_site_markers_and_the_world_knows_when_the_arm
     assert np.all(lo > 0) and hi[0] < 320 and hi[1] < 240
     assert ws.ball_occluded and detect_ball(world.render("eye")) is None
     world.close()
+
+
+def test_the_axis_controller_damps_the_arms_self_motion_at_every_substep(robot):
+    """Joints 1 and 3 aligned (q2 = 0): counter-rotating them moves little inertia, and the PD gains
+    (set from the mass matrix's diagonal) once drove a 500 Hz limit cycle there that grew until the
+    motors saturated every millisecond.  Kicked in that mode, the velocity must decay smoothly,
+    seen at every physics substep, not only at the control instants."""
+    import mujoco
+
+    q0 = (0.0, 0.0, 0.0, -1.6, 0.0, 1.6, 0.0)
+    world = World(Scenario(q0=q0))
+    world.data.qvel[0], world.data.qvel[2] = 0.02, -0.02
+    seen = []
+    real_step = mujoco.mj_step
+
+    def step(model, data):
+        real_step(model, data)
+        seen.append((data.qvel[2], data.actuator_force[2]))
+
+    mujoco.mj_step, saved = step, mujoco.mj_step
+    try:
+        for _ in range(50):  # 0.2 s holding q0
+            st = world.state()
+            world.step(np.array(q0), np.zeros(7), np.zeros(7), robot.inverse_dynamics(st.q, np.zeros(7), np.zeros(7)))
+    finally:
+        mujoco.mj_step = saved
+    v, tau = np.array(seen).T
+    assert np.max(np.abs(v[-20:])) < 1e-3  # the explicit PD: ±0.36 rad/s, alternating every substep
+    assert np.max(np.abs(tau)) < 0.5 * world.tau_max[2]  # ... and ±87 N·m

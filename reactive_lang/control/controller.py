@@ -57,7 +57,10 @@ class ControllerConfig:
             (sliding along a wall) rather than chase a point it cannot reach.
         damping: Tikhonov term on u relative to the task weight (damped least squares: about 0.01
             in singular value), keeping stage 1 strictly convex at and near singularities.
-        joint_unc: uncertainty of the joint-limit bounds (encoder and discretisation errors).
+        joint_unc: uncertainty of the joint-limit bounds: the encoder's 1e-4 rad, and 0.01 rad/s
+            for the axis controller's velocity tracking between the measured error's updates
+            (when the command's acceleration jumps, the real joint follows it with a small
+            overshoot: up to 0.004 rad/s, 0.17 % of a limit, in the Monte Carlo campaigns).
         variant: robust set, ``"tightened"`` or ``"paper"``.
         solver, fallback: QP backends.
     """
@@ -66,7 +69,7 @@ class ControllerConfig:
     q_p: float = 0.1
     q_v: float = 1e-6
     damping: float = 1e-4
-    joint_unc: Uncertainty = field(default_factory=lambda: Uncertainty.symmetric(1e-4, 1e-3))
+    joint_unc: Uncertainty = field(default_factory=lambda: Uncertainty.symmetric(1e-4, 1e-2))
     variant: str = "tightened"
     solver: str = "daqp"
     fallback: str = "clarabel"

@@ -11,6 +11,13 @@ modes as in Fig. 2 of the paper:
 Motor torques saturate at the actuators' ``ctrlrange`` (the torque limits).  The plant has joint
 damping and dry friction (``arm.xml``, scaled by the scenario's ``friction_scale``) that the
 controller's model does not know.
+
+The PD lives in the actuators (MuJoCo's affine bias, force = ctrl - kp q - kd q̇, clamped to the
+torque limits), so the ``implicitfast`` integrator treats its damping implicitly.  Computed by hand
+and applied as a plain torque it was explicit, and the gains set from the mass matrix's diagonal
+were too stiff for the arm's low-inertia self-motion (joints 1 and 3 counter-rotating near q2 = 0):
+a 500 Hz limit cycle grew there until joint 3 saturated at ±87 N·m every millisecond, which the
+period's mean torque hid and which showed as "joint velocity limit exceeded" in the campaigns.
 """
 
 from __future__ import annotations
@@ -89,6 +96,13 @@ class World:
         self.nq = 7
         self.substeps = int(round(scenario.control_dt / scenario.physics_dt))
         self.tau_max = self.model.actuator_ctrlrange[:, 1].copy()
+        # the motors as affine actuators: ctrl is the torque before the PD's state feedback, the
+        # total is clamped to the torque limits (forcerange), ctrl itself is not
+        self.model.actuator_ctrllimited[: self.nq] = 0
+        self.model.actuator_forcelimited[: self.nq] = 1
+        self.model.actuator_forcerange[: self.nq] = np.stack([-self.tau_max, self.tau_max], 1)
+        self.model.actuator_biastype[: self.nq] = mujoco.mjtBias.mjBIAS_AFFINE
+        self._mode: str | None = None
         self._tcp = self.model.site("tcp").id
         self._elbow = self.model.site("elbow").id
         self._ball = ball
@@ -127,6 +141,7 @@ class World:
         diag = np.diag(mass)[: self.nq]
         self.kp = diag * PD_BANDWIDTH**2
         self.kd = diag * 2 * PD_DAMPING * PD_BANDWIDTH
+        self._mode = None  # the actuators' feedback is set for the first step's mode
         self._tau_applied[:] = 0.0
         self.data.xfrc_applied[:] = 0.0
         self._pushing = False
@@ -226,16 +241,19 @@ class World:
         d, n, h = self.data, self.nq, self.model.opt.timestep
         period = self.substeps * h
         position = mode == "position"
+        if mode != self._mode:
+            self._mode = mode
+            self.model.actuator_biasprm[:n, 1] = -self.kp if position else 0.0
+            self.model.actuator_biasprm[:n, 2] = -self.kd if position else 0.0
         applied = np.zeros(n)
-        tau = np.empty(n)
+        q0 = np.empty(n)
         for j in range(self.substeps):
             # time left to the end of the period at this substep's start
-            _axis_torque(q_next, qd_next, qdd, tau_ff, period - j * h, self.kp, self.kd, d.qpos, d.qvel,
-                         self.tau_max, position, tau)
-            d.ctrl[:n] = tau
-            applied += tau
+            _axis_ctrl(q_next, qd_next, qdd, tau_ff, period - j * h, self.kp, self.kd, position, d.ctrl)
             self._apply_pushes()
+            q0[:] = d.qpos[:n]
             mujoco.mj_step(self.model, d)
+            _add_applied(d.ctrl, self.kp, self.kd, q0, d.qvel, d.actuator_force, self.tau_max, position, applied)
         if not math.isfinite(d.qpos.sum() + d.qvel.sum()):
             raise WorldError(f"physics diverged at t = {self.t:.3f} s")
         self._tau_applied = applied / self.substeps
@@ -262,13 +280,27 @@ class World:
 
 
 @njit(cache=True)
-def _axis_torque(q_next, qd_next, qdd, tau_ff, rem, kp, kd, qpos, qvel, tau_max, position, out):
-    """The axis controller's torque at one substep, clipped to the motor limits: in ``position``
-    mode τ_ff + PD on the commanded segment (q_ref, q̇_ref at ``rem`` before its end), else τ_ff."""
-    for i in range(out.shape[0]):
-        tau = tau_ff[i]
+def _axis_ctrl(q_next, qd_next, qdd, tau_ff, rem, kp, kd, position, ctrl):
+    """The actuators' input at one substep: τ_ff, plus in ``position`` mode the PD's reference part
+    kp q_ref + kd q̇_ref on the commanded segment (q_ref, q̇_ref at ``rem`` before its end); the
+    actuators subtract kp q + kd q̇ (their affine bias) and clamp the sum to the torque limits."""
+    for i in range(tau_ff.shape[0]):
+        u = tau_ff[i]
         if position:
             q_ref = q_next[i] - qd_next[i] * rem + 0.5 * qdd[i] * rem * rem
             qd_ref = qd_next[i] - qdd[i] * rem
-            tau += kp[i] * (q_ref - qpos[i]) + kd[i] * (qd_ref - qvel[i])
-        out[i] = min(max(tau, -tau_max[i]), tau_max[i])
+            u += kp[i] * q_ref + kd[i] * qd_ref
+        ctrl[i] = u
+
+
+@njit(cache=True)
+def _add_applied(ctrl, kp, kd, q0, qvel, force, tau_max, position, applied):
+    """Add the torque a substep applied: ``implicitfast`` integrates the actuators' damping
+    implicitly, i.e. with the velocity at the end of the substep, so the torque the arm felt is
+    ctrl - kp q0 - kd q̇1 (clamped), not the ``actuator_force`` MuJoCo reports at its start; an
+    actuator clamped at the start contributes no derivative and applied its limit."""
+    for i in range(applied.shape[0]):
+        tau = force[i]
+        if position and abs(force[i]) < tau_max[i]:
+            tau = min(max(ctrl[i] - kp[i] * q0[i] - kd[i] * qvel[i], -tau_max[i]), tau_max[i])
+        applied[i] += tau

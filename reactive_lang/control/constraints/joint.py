@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from reactive_lang.control.bounds import NOMINAL, JointLimitBounds, Uncertainty, torque_bounds
 from reactive_lang.control.constraints import RowContext
@@ -17,9 +18,11 @@ class JointBox:
 
     In position mode the controller plans on the commanded state and the real joint sits off it by
     the axis controller's tracking error (``RowContext.joint_tracking``; a push makes a joint run
-    ahead of its command).  As for the walls, the bounds are taken at the measured state for this
-    cycle, so the command keeps the real joint within its limits; the error's change over one
-    period is left to the uncertainty box.
+    ahead of its command).  The bounds then hold at both states: at the measured one, so the real
+    joint stays within its limits while the error lasts, and at the commanded one, which the real
+    joint converges to (a lagging joint catches up: the measured state alone let the command past
+    the limit).  Where the two intervals do not meet, the measured state's wins; the error's change
+    over one period is left to the uncertainty box.
 
     Args:
         limits: the robot's joint limits.
@@ -37,15 +40,33 @@ class JointBox:
         self._nominal = JointLimitBounds(limits.q_min, limits.q_max, limits.qd_max, limits.qdd_max,
                                          period, NOMINAL, variant=variant)
         self.names = tuple(f"joint{i + 1}" for i in range(len(limits.q_min)))
-        self._state = np.empty((2, len(limits.q_min)))  # the real joint state, when it differs
+        n = len(limits.q_min)
+        self._state = np.empty((2, n))  # the real joint state
+        self._real = np.empty((2, n))  # the bounds at it
 
     def fill(self, ctx: RowContext, block: Block) -> bool:
         s = ctx.snapshot
-        q, qd = s.q, s.qd
-        if ctx.joint_tracking is not None:
-            q, qd = np.add(s.q, ctx.joint_tracking[0], out=self._state[0]), np.add(s.qd, ctx.joint_tracking[1],
-                                                                                     out=self._state[1])
-        return (self._nominal if ctx.nominal else self._robust).into(q, qd, block.lo, block.hi)
+        bounds = self._nominal if ctx.nominal else self._robust
+        ok = bounds.into(s.q, s.qd, block.lo, block.hi)
+        if ctx.joint_tracking is None:
+            return ok
+        q, qd = np.add(s.q, ctx.joint_tracking[0], out=self._state[0]), np.add(s.qd, ctx.joint_tracking[1],
+                                                                                 out=self._state[1])
+        lo, hi = self._real
+        ok = bounds.into(q, qd, lo, hi) and ok
+        _intersect(block.lo, block.hi, lo, hi)
+        return ok
+
+
+@njit(cache=True)
+def _intersect(lo, hi, lo2, hi2):
+    """[lo, hi] ∩ [lo2, hi2] in place, per element; [lo2, hi2] where they do not meet."""
+    for i in range(lo.shape[0]):
+        a, b = max(lo[i], lo2[i]), min(hi[i], hi2[i])
+        if a <= b:
+            lo[i], hi[i] = a, b
+        else:
+            lo[i], hi[i] = lo2[i], hi2[i]
 
 
 class TorqueRows:
