@@ -34,6 +34,7 @@ from reactive_lang.linalg import rotation_angle
 from reactive_lang.robot.friction import FrictionModel
 from reactive_lang.robot.model import DEFAULT_FRAMES, RobotModel
 from reactive_lang.robot.observer import MomentumObserver
+from reactive_lang.robot.sight import LineOfSight
 from reactive_lang.runtime.log import RunLog, stats, write_json, write_npz
 from reactive_lang.sim.scenario import Scenario
 from reactive_lang.sim.world import World, WorldError
@@ -125,6 +126,7 @@ class Session:
         #: the snapshot's frames: the camera's only when there is one
         self._frames = DEFAULT_FRAMES if self.options.camera else ARM_FRAMES
         self._interrupt = False
+        self._sight: LineOfSight | None = None  # built on the first visibility loss
         #: called after every cycle with (session, command, timings_us); used by ``rlang bench``
         self.cycle_hooks: list[Callable[["Session", Command, dict], None]] = []
         self.reset()
@@ -268,7 +270,7 @@ class Session:
                 seen = self._features is not None and self._features.fully_visible
                 lost_for = 0.0 if (seen or near) else lost_for + self.config.period
                 if lost_for > st.visibility.lost_s:
-                    return "failed", "visibility lost"
+                    return "failed", self._visibility_lost()
             if self._interrupt:
                 if stop_t is None:
                     stop_t = self.t
@@ -414,6 +416,18 @@ class Session:
         if self.camera is None:
             return np.asarray(self.world.state().ball_pos)  # no camera: the scene's known object pose
         return self.camera.snapshot_now(self.t, snap.frame("eye"))
+
+    def _visibility_lost(self) -> str:
+        """The reason for a visibility loss: which of the arm's links hides the object, when the
+        robot's geometry at the measured joints says one does (``robot/sight.py``)."""
+        point = self.camera.locate()
+        if point is not None:
+            if self._sight is None:
+                self._sight = LineOfSight()
+            link = self._sight.blocker(self._ws.q, point, self.scenario.ball_radius)
+            if link is not None:
+                return f"visibility lost: the arm's own {link} hides the object"
+        return "visibility lost"
 
     # ------------------------------------------------------------------ one cycle
     def _occluded(self, t: float) -> bool:
