@@ -71,7 +71,7 @@ def test_object_is_located_from_one_picture(robot):
 
 def test_visibility_keeps_the_ball_in_the_image():
     """Moving 35 cm sideways would carry the ball out of the image: with \\visibility it stays."""
-    move = "MoveTo pose(0.30, -0.35, 0.45) with \\timeout=5s"
+    move = "MoveTo pose(0.30, -0.35, 0.45) with \\timeout=8s"
     free, free_res, _ = run_source(move + ";")
     kept, kept_res, kept_sum = run_source(move + " \\visibility;")
     assert free_res.status == "completed"
@@ -79,7 +79,9 @@ def test_visibility_keeps_the_ball_in_the_image():
     assert np.min(free_margin) < 0  # without the constraint the ball leaves the image
     margin = kept.log.column("image_margin_true_px")
     assert np.all(margin > 0)  # with it, the whole ball stays in view all along ...
-    assert kept_res.statements[0].status == "blocked"  # ... at the price of the target
+    # ... at the price of the target: held at the image border (the re-planned straight approach
+    # runs into it and slides off, back and forth) until declared blocked after 5 s without progress
+    assert kept_res.statements[0].status == "blocked"
     det = kept.log.column("features")
     assert np.all(np.isfinite(det[-50:]))
 
@@ -200,3 +202,30 @@ def test_silhouette_edges_and_their_derivatives_against_finite_differences():
         np.testing.assert_allclose(s0, (ep - 2 * e0 + em) / h2**2, rtol=1e-3, atol=0.5)
         checked += 1
     assert checked >= 5
+
+
+def test_the_spheres_centre_is_found_where_the_blobs_centroid_is_off():
+    """Off-axis and near, a sphere's image is an ellipse whose centroid lies outwards of the
+    centre's projection (6 px at 12 cm): sphere_from_blob solves the exact model for the centre.
+    Rendered images at the start posture, the ball placed where the eye sees it at (e, f)."""
+    from reactive_lang.vision.camera import sphere_from_blob
+    from reactive_lang.vision.interaction import R_MJ_C
+    from reactive_lang.vision.view import robot_camera
+
+    cam = robot_camera()
+    w0 = World(Scenario())
+    ws = w0.state()
+    w0.close()
+    for depth, e, f in ((0.12, 250, 120), (0.2, 250, 120), (0.2, 160, 60), (0.4, 160, 120)):
+        p = np.array([-(e - cam.center[0]) / cam.focal, -(f - cam.center[1]) / cam.focal, 1.0]) * depth
+        world = World(Scenario(ball_pos=tuple(ws.eye_pos + ws.eye_rot @ R_MJ_C @ p)))
+        det = detect_ball(world.render("eye", cam.width, cam.height), cam.rim_index)
+        world.close()
+        assert det is not None and not det.touches_border
+        est = sphere_from_blob(cam, det, 0.03)
+        xi = cam.center - cam.focal * est[:2] / est[2]
+        centroid_err, err = np.linalg.norm(det.center - (e, f)), np.linalg.norm(xi - (e, f))
+        # measured: centroid 6.3 / 2.8 / 2.3 / 0.25 px off, the centre's estimate 0.4 / 0.7 / 1.1 / 0.24
+        # (what remains is the shading: the threshold loses more of the ball's dark side)
+        assert err <= 1.5 and (centroid_err < 1.0 or err <= 0.5 * centroid_err), (depth, e, f, err, centroid_err)
+        assert abs(np.linalg.norm(est) - depth * np.linalg.norm(p / depth)) < 0.01  # distance [m]

@@ -18,7 +18,7 @@ Example::
     rate_hz = 30.0
     latency_s = 0.033
     pixel_noise_px = 0.5
-    extrapolation = "linear"                             # or "kinematic" (see vision/camera.py)
+    extrapolation = "kinematic"                          # or "linear" (see vision/camera.py)
     [[push]]
     start = 1.0          # s
     duration = 2.0       # s
@@ -77,7 +77,7 @@ class Scenario:
     camera_rate_hz: float = 30.0
     camera_latency_s: float = 0.033
     pixel_noise_px: float = 0.0
-    extrapolation: str = "linear"
+    extrapolation: str = "kinematic"
     pushes: tuple[Push, ...] = ()
     occlusions: tuple[Occlusion, ...] = ()
     physics_dt: float = 0.001

@@ -3,12 +3,15 @@
 Frames are taken at the scenario's rate (30 Hz) and their detections become available after its
 latency.  Between frames the features are extrapolated to the control rate, two ways:
 
-* ``linear`` (default, the paper's "simple extrapolation strategy", Section 6.2): constant feature
-  velocity from the last two detections, extrapolated from the capture time of the latest one
-  (so the latency is bridged too), over at most ``MAX_EXTRAPOLATION_S``;
-* ``kinematic``: each detection is back-projected (centroid + depth from the apparent size)
-  through the camera pose *at capture time* into a world point, which is projected through the
-  current camera pose every cycle — exact for a static object up to the detection error.
+* ``kinematic`` (default): each detection is back-projected (centroid + depth from the apparent
+  size) through the camera pose *at capture time* into a world point, which is projected through
+  the current camera pose every cycle — exact for a static object up to the detection error;
+* ``linear`` (one reading of the paper's unspecified "simple extrapolation strategy", Section
+  6.2): constant feature velocity from the last two detections, extrapolated from the capture time
+  of the latest one (so the latency is bridged too), over at most ``MAX_EXTRAPOLATION_S``.  The
+  two-frame difference amplifies the pixel noise by √2·h/Δt (h up to ~90 ms past a 33 ms frame
+  pair: σ 1.5 px becomes ~6 px), so its error exceeds a declared Δ of 8 px in most pushed trials
+  of the Monte Carlo campaign (docs/reliability.md); the kinematic one stays within it.
 
 The visibility constraint takes the feature rates as ξ̇ = P q̇ from the interaction matrix.
 No ground truth reaches the controller: only what the detector measured.
@@ -94,17 +97,47 @@ def detect_ball(image_rgb: np.ndarray, rim_index: np.ndarray | None = None) -> D
                      np.array([x + w, y + h], float))
 
 
-def distance_from_blob(cam: CameraModel, det: Detection, ball_radius: float) -> float:
-    """Distance to the sphere's centre [m] from the blob's area and position.
+def sphere_from_blob(cam: CameraModel, det: Detection, ball_radius: float) -> np.ndarray:
+    """The sphere's centre in the camera frame C [m], shape (3,), from the blob's centroid and area.
 
-    A sphere seen under half-angle α (sin α = R/d) off-axis by θ projects to an ellipse with
-    tangential semi-axis b = λ tan α / cos θ and radial semi-axis b / cos θ, so its area is
-    π b² / cos θ and tan α = r cos^1.5 θ / λ with r = sqrt(area/π) (+ the rim lost to thresholding).
+    A sphere seen under half-angle α (sin α = R/d), its centre off-axis by θ, projects (on the
+    normalised plane z = 1) to an ellipse centred radially at r = sin θ cos θ / (cos²θ - sin²α),
+    with semi-axes a = sin α cos α / (cos²θ - sin²α) (radial) and b = sin α / √(cos²θ - sin²α),
+    so its area is π sin²α cos α / (cos²θ - sin²α)^1.5.  The centroid is thus not the centre's
+    projection (tan θ): off-axis and near, it lies outwards by the factor cos²θ / (cos²θ - sin²α)
+    (6 px at 17 cm near the image border), so both equations are solved for (θ, α), alternating
+    (each in closed form or by bisection; a few rounds converge to < 1e-9).  The area gets back the
+    rim the threshold drops (``RIM_PX``).
     """
-    x = (det.center - cam.center) / cam.focal
-    cos_t = 1.0 / math.sqrt(1.0 + float(x @ x))
-    tan_a = (math.sqrt(det.area / math.pi) + RIM_PX) * cos_t**1.5 / cam.focal
-    return ball_radius / math.sin(math.atan(max(tan_a, 1e-9)))
+    u = (det.center - cam.center) / cam.focal  # normalised centroid offset (image axes)
+    r_m = float(math.hypot(u[0], u[1]))
+    area = math.pi * ((math.sqrt(det.area / math.pi) + RIM_PX) / cam.focal) ** 2
+    t = r_m  # tan θ
+    s2 = 0.0  # sin²α
+    for _ in range(8):
+        c2 = 1.0 / (1.0 + t * t)
+        s2 = _sin2_alpha(area, c2)
+        # r_m (c² - s²) = sin θ cos θ, as a quadratic in t = tan θ
+        t = r_m if r_m * s2 < 1e-12 else (-1.0 + math.sqrt(1.0 + 4.0 * r_m * r_m * s2 * (1.0 - s2))) / (2.0 * r_m * s2)
+    dist = ball_radius / math.sqrt(max(s2, 1e-18))
+    direction = np.array([0.0, 0.0, 1.0])
+    if r_m > 0.0:
+        # paper frame C: x_C = -(e - e0)/λ z, y_C = -(f - f0)/λ z
+        direction = np.array([-u[0] / r_m * t, -u[1] / r_m * t, 1.0])
+    return direction / np.linalg.norm(direction) * dist
+
+
+def _sin2_alpha(area: float, c2: float) -> float:
+    """sin²α with π sin²α cos α / (c² - sin²α)^1.5 = area (normalised), for cos²θ = c2, by bisection
+    (the left side grows monotonically from 0 as sin²α goes from 0 to c2)."""
+    lo, hi = 0.0, c2 * (1.0 - 1e-12)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if math.pi * mid * math.sqrt(1.0 - mid) / (c2 - mid) ** 1.5 < area:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
 
 
 def examine(image_rgb: np.ndarray | None, rim_index: np.ndarray | None = None) -> tuple[bool, Detection | None]:
@@ -161,7 +194,7 @@ class CameraPipeline:
     """
 
     def __init__(self, render: Callable[[], Frame], cam: CameraModel, ball_radius: float, rate_hz: float, latency_s: float,
-                 pixel_noise_px: float, rng: np.random.Generator, extrapolation: str = "linear"):
+                 pixel_noise_px: float, rng: np.random.Generator, extrapolation: str = "kinematic"):
         if extrapolation not in EXTRAPOLATIONS:
             raise ValueError(f"unknown extrapolation {extrapolation!r}; choose one of {EXTRAPOLATIONS}")
         self.extrapolation = extrapolation
@@ -212,13 +245,12 @@ class CameraPipeline:
                 # a partial blob has a biased centroid and area: keep the last full estimate
                 self._visible = False
                 continue
-            d = distance_from_blob(self.cam, det, self.ball_radius)
-            ray = np.array([-(det.center[0] - self.cam.center[0]) / self.cam.focal,
-                            -(det.center[1] - self.cam.center[1]) / self.cam.focal, 1.0])
-            p_c = ray / np.linalg.norm(ray) * d
+            p_c = sphere_from_blob(self.cam, det, self.ball_radius)
             self._point_w = R @ p_c + o
             self._visible = True
-            self._tracks.append((t_cap, det.center.copy(), d))
+            # the centre's projection, not the blob's centroid (sphere_from_blob)
+            self._tracks.append((t_cap, self.cam.center - self.cam.focal * p_c[:2] / p_c[2],
+                                 float(np.linalg.norm(p_c))))
 
     def update(self, t: float, eye: FrameState, hidden: bool = False) -> Features | None:
         """Advance to time t: take a frame when due, deliver detections past their latency, and
