@@ -71,7 +71,8 @@ class VisibilitySpec:
         margin_px: extra margin beyond the ball's apparent radius [px].
         unc_px, rate_unc_px: uncertainty of features [px] and feature rates [px/s] (Δ and ν).
         max_rate_px: bound on |ξ̇| [px/s].
-        near_m: closer than this the constraint is inactive (the ball is between the fingers) [m].
+        near_m: once the object is closer than this the constraint is released for the rest of the
+            statement (the grasp takes it between the fingers) [m].
         lost_s: not fully visible for longer than this ends the run ("visibility lost") [s].
     """
 

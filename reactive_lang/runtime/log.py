@@ -21,6 +21,7 @@ SCHEMA: dict[str, tuple[int, ...]] = {
     "features": (2,), "features_true": (2,), "f_ext_est": (6,), "f_ext_true": (6,),
     "qp_time_us": (), "cycle_time_us": (), "status": (), "ball_pos": (3,), "statement": (),
     "image_margin_true_px": (), "visibility_active": (), "ball_occluded_true": (),
+    "silhouette": (4,), "silhouette_true": (4,),
 }
 INT_KEYS = {"status", "statement", "visibility_active", "ball_occluded_true"}
 CHUNK = 4096

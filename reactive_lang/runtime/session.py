@@ -266,9 +266,8 @@ class Session:
                     return "failed", cmd.reason
             # visibility lost: the object not fully seen for longer than the allowed time
             if vis is not None and self.camera is not None:
-                near = self._features is not None and self._features.depth < vis.near_m
                 seen = self._features is not None and self._features.fully_visible
-                lost_for = 0.0 if (seen or near) else lost_for + self.config.period
+                lost_for = 0.0 if (seen or vis.released) else lost_for + self.config.period
                 if lost_for > st.visibility.lost_s:
                     return "failed", self._visibility_lost()
             if self._interrupt:
@@ -502,8 +501,10 @@ class Session:
         self._last_cmd = cmd
         if cmd.qp_size[1] > self._qp_size[1]:
             self._qp_size = cmd.qp_size  # the largest stage-1 problem of the run
-        true_xi, true_margin = self._true_projection(ws)
-        feats = self._features.xi if (self._features is not None and self._features.valid) else np.full(2, np.nan)
+        true_xi, true_margin, true_box = self._true_projection(ws)
+        valid = self._features is not None and self._features.valid
+        feats = self._features.xi if valid else np.full(2, np.nan)
+        box = sphere_extent(self.cam, self._features.point_c, self.scenario.ball_radius) if valid else None
         self.log.append(t=ws.t, q=ws.q, qd=ws.qd, u=cmd.u, tau=cmd.tau, tau_applied=ws.tau_applied,
                         tcp_pos=ws.tcp_pos, elbow_pos=ws.elbow_pos, tcp_ref=cmd.ref_pos[:3] if plan.is_cartesian
                         else snap.frame("tcp").pos, features=feats,
@@ -512,7 +513,9 @@ class Session:
                         qp_time_us=cmd.timings_us["qp1"], cycle_time_us=cycle_us, status=int(cmd.status),
                         ball_pos=ws.ball_pos, statement=self._statement_index,
                         image_margin_true_px=true_margin, visibility_active=int("image" in cmd.margins),
-                        ball_occluded_true=int(ws.ball_occluded))
+                        ball_occluded_true=int(ws.ball_occluded),
+                        silhouette=np.concatenate(box) if box is not None else np.full(4, np.nan),
+                        silhouette_true=true_box)
         for hook in self.cycle_hooks:
             hook(self, cmd, {"snapshot": snapshot_us, **cmd.timings_us})
         self._qc, self._qdc = cmd.q_next, cmd.qd_next
@@ -524,17 +527,19 @@ class Session:
             raise
         return cmd
 
-    def _true_projection(self, ws) -> tuple[np.ndarray, float]:
-        """The ball centre's exact projection [px] and the true image margin [px] of the whole ball
-        (its exact silhouette's distance to the nearest border of the clear view: the image less
-        what the hand hides), both from the simulator's camera pose: ground truth, for the log only."""
+    def _true_projection(self, ws) -> tuple[np.ndarray, float, np.ndarray]:
+        """Ground truth from the simulator's camera pose, for the log only: the ball centre's exact
+        projection [px], the true image margin [px] of the whole ball (its exact silhouette's
+        distance to the nearest border of the clear view: the image less what the hand hides),
+        and that silhouette's box (e_lo, f_lo, e_hi, f_hi) [px] (NaN when behind the camera)."""
         p = to_camera(ws.eye_pos, ws.eye_rot, ws.ball_pos)
         box = sphere_extent(self.cam, p, self.scenario.ball_radius)
         if box is None:
-            return np.full(2, np.nan), -math.inf
+            return np.full(2, np.nan), -math.inf, np.full(4, np.nan)
         lo, hi = box
         clear_lo, clear_hi = self.cam.clear
-        return self.cam.center - self.cam.focal * p[:2] / p[2], float(min((lo - clear_lo).min(), (clear_hi - hi).min()))
+        return (self.cam.center - self.cam.focal * p[:2] / p[2], float(min((lo - clear_lo).min(), (clear_hi - hi).min())),
+                np.concatenate(box))
 
     # ------------------------------------------------------------------ reporting
     def summary(self, result: RunResult) -> dict:

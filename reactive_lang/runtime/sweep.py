@@ -59,10 +59,11 @@ def margins_from_log(a: dict, walls, limits, feature_bound_px: float | None = No
     """Worst margins of a run from its log (SI units; negative = violated).
 
     With ``feature_bound_px`` (the program's declared feature uncertainty Δ) it also says whether
-    the trial stayed within the declared bounds: ``feature_error_px`` is the largest
-    |measured - true projection| while the visibility constraint was active, up to the first
-    cycle the ball left the image (after that the estimate is meaningless); ``within_bounds`` is
-    that error <= Δ.  ``occluded_s``: time the arm itself hid the ball (true line of sight) while
+    the trial stayed within the declared bounds: ``feature_error_px`` is the largest error of the
+    constrained features, the four edges of the ball's silhouette (estimated - true, so both the
+    centre's and the distance's errors count), while the visibility constraint was active, up to
+    the first cycle the ball left the image (after that the estimate is meaningless);
+    ``within_bounds`` is that error <= Δ.  ``occluded_s``: time the arm itself hid the ball (true line of sight) while
     the constraint was active.
     """
     out = {}
@@ -78,7 +79,7 @@ def margins_from_log(a: dict, walls, limits, feature_bound_px: float | None = No
     if feature_bound_px is not None and np.any(active):
         outside = np.flatnonzero(active & (a["image_margin_true_px"] < 0))
         upto = outside[0] if len(outside) else len(active)
-        err = np.abs(a["features"][:upto] - a["features_true"][:upto]).max(axis=1)
+        err = np.abs(a["silhouette"][:upto] - a["silhouette_true"][:upto]).max(axis=1)
         err = err[active[:upto] & np.isfinite(err)]
         out["feature_error_px"] = float(err.max()) if len(err) else None
         out["within_bounds"] = bool(len(err) and err.max() <= feature_bound_px)

@@ -13,9 +13,12 @@ Why edges and not the centre with a constant radius (the first version): approac
 image grows as 1/Z, and off-axis the silhouette is an ellipse stretched radially by up to ~20 %;
 a centre kept "radius + margin" from the border then let the ball's true edge leave the image in
 the last 10-15 cm of a grasp, with the measured features well within their declared uncertainty
-(seen in the Monte Carlo campaign, docs/reliability.md).  Inactive (free rows) when the object is
-nearer than ``near_m`` (it is then between the fingers and the camera cannot see it whole) or when
-no detection exists yet.
+(seen in the Monte Carlo campaign, docs/reliability.md).  Inactive (free rows) while no detection
+exists yet, and released for good once the object has come nearer than ``near_m`` (the last part
+of a grasp, which takes it between the fingers where the camera cannot see it whole).  Released,
+not merely inactive while near: the depth estimate hovers around ``near_m`` at the end of an
+approach, and rows switched back on after the arm moved unconstrained found the ball already
+past the border (an unrecoverable state) in the Monte Carlo campaign.
 """
 
 from __future__ import annotations
@@ -91,7 +94,7 @@ class Visibility:
         margin_px: margin between the ball's image and the clear rectangle's border [px].
         unc_px, rate_unc_px: Δ and ν on features [px] and rates [px/s] (paper: 8, 4).
         max_rate_px: bound on each edge's rate [px/s].
-        near_m: below this depth the constraint is inactive [m].
+        near_m: once the object is nearer than this (depth) the constraint is released [m].
         accel_px: feature deceleration the invariant set assumes [px/s²].
         period: control period [s].
         variant: robust set (``effective_variant`` decides what the uncertainty allows).
@@ -112,6 +115,8 @@ class Visibility:
         self.unc = Uncertainty.symmetric(unc_px, rate_unc_px)
         self.max_rate_px = max_rate_px
         self.near_m = near_m
+        #: the object came nearer than near_m: the rows stay free for the rest of the statement
+        self.released = False
         self.accel_px = accel_px
         self.period = period
         self.paper = effective_variant(accel_px, period, self.unc, variant) == "paper"
@@ -125,7 +130,9 @@ class Visibility:
 
     def fill(self, ctx: RowContext, block: Block) -> bool:
         feats = ctx.features
-        if feats is None or not feats.valid or feats.depth < self.near_m:
+        if feats is not None and feats.valid and feats.depth < self.near_m:
+            self.released = True
+        if feats is None or not feats.valid or self.released:
             free_rows(block)
             return True
         snap = ctx.snapshot
