@@ -61,6 +61,10 @@ class ControllerConfig:
             for the axis controller's velocity tracking between the measured error's updates
             (when the command's acceleration jumps, the real joint follows it with a small
             overshoot: up to 0.004 rad/s, 0.17 % of a limit, in the Monte Carlo campaigns).
+        axis_release_gain: position mode: the largest joint velocity error the axis controller
+            can build from a position error once the disturbance holding it is released [1/s]
+            (a critically damped PD of bandwidth ω: ω/e); the joint velocity bounds keep that much
+            room (``JointBox``).  0: no such allowance.
         variant: robust set, ``"tightened"`` or ``"paper"``.
         solver, fallback: QP backends.
     """
@@ -70,6 +74,7 @@ class ControllerConfig:
     q_v: float = 1e-6
     damping: float = 1e-4
     joint_unc: Uncertainty = field(default_factory=lambda: Uncertainty.symmetric(1e-4, 1e-2))
+    axis_release_gain: float = 0.0
     variant: str = "tightened"
     solver: str = "daqp"
     fallback: str = "clarabel"
@@ -228,7 +233,7 @@ class Controller:
         self.robot = robot
         self.config = cfg = config or ControllerConfig()
         self.n = robot.nq
-        self.joint_box = JointBox(robot.limits, cfg.period, cfg.joint_unc, cfg.variant)
+        self.joint_box = JointBox(robot.limits, cfg.period, cfg.joint_unc, cfg.variant, cfg.axis_release_gain)
         self.torque = TorqueRows(robot.limits.tau_max)
         self._primary = get_solver(cfg.solver)
         self._fallback = get_solver(cfg.fallback) if cfg.fallback and cfg.fallback != cfg.solver else None

@@ -78,8 +78,15 @@ def write_figures(session, summary: dict, out_dir: str | Path) -> list[Path]:
     ax.plot(a["features_true"][:, 0], a["features_true"][:, 1], "-", color="tab:orange", label="true projection")
     ax.plot(a["features"][:, 0], a["features"][:, 1], ".", ms=2, color="tab:blue", label="measured (extrapolated)")
     ax.add_patch(_rect(plt, 0, 0, W, H, "k", "image border"))
+    hidden = session.cam.view.hidden if session.cam.view is not None else None
+    if hidden is not None and hidden.any():
+        ax.imshow(np.ma.masked_where(~hidden, hidden), extent=(0, W, H, 0), cmap="Greys", vmin=0, vmax=1.5,
+                  alpha=0.6, interpolation="nearest")
+        ax.plot([], [], "s", color="0.5", label="hidden by the fingers")
+    (lo_e, lo_f), (hi_e, hi_f) = session.cam.clear
     m = 5.0 + session.cam.focal * session.scenario.ball_radius / 0.4
-    ax.add_patch(_rect(plt, m, m, W - 2 * m, H - 2 * m, "r", "margin (at 0.4 m)", ls="--"))
+    ax.add_patch(_rect(plt, lo_e + m, lo_f + m, hi_e - lo_e - 2 * m, hi_f - lo_f - 2 * m, "r",
+                       "clear view less margin (at 0.4 m)", ls="--"))
     ax.set_xlim(-60, W + 60)
     ax.set_ylim(H + 60, -60)
     ax.set_xlabel("e [px]")

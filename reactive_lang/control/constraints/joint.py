@@ -22,18 +22,24 @@ class JointBox:
     joint stays within its limits while the error lasts, and at the commanded one, which the real
     joint converges to (a lagging joint catches up: the measured state alone let the command past
     the limit).  Where the two intervals do not meet, the measured state's wins; the error's change
-    over one period is left to the uncertainty box.
+    over one period is left to the uncertainty box.  A position error held against a push turns
+    into velocity when the push lets go (the PD's stored effort): up to ``release_gain`` · |e_q|, so
+    the measured state's upper bound is taken at q̇ + that and its lower at q̇ - that (a push
+    released at a joint's velocity limit overshot it by 6 % in the campaign).
 
     Args:
         limits: the robot's joint limits.
         period: control period [s].
         unc: uncertainty of the joint positions/velocities (encoders, discretisation).
         variant: ``"tightened"`` or ``"paper"``.
+        release_gain: peak velocity error per unit position error when a disturbance is released
+            [1/s] (``ControllerConfig.axis_release_gain``).
     """
 
     name = "joint"
 
-    def __init__(self, limits: JointLimits, period: float, unc: Uncertainty, variant: str = "tightened"):
+    def __init__(self, limits: JointLimits, period: float, unc: Uncertainty, variant: str = "tightened",
+                 release_gain: float = 0.0):
         self.limits = limits
         self._robust = JointLimitBounds(limits.q_min, limits.q_max, limits.qd_max, limits.qdd_max,
                                         period, unc, variant=variant)
@@ -41,8 +47,9 @@ class JointBox:
                                          period, NOMINAL, variant=variant)
         self.names = tuple(f"joint{i + 1}" for i in range(len(limits.q_min)))
         n = len(limits.q_min)
-        self._state = np.empty((2, n))  # the real joint state
-        self._real = np.empty((2, n))  # the bounds at it
+        self.release_gain = float(release_gain)
+        self._state = np.empty((3, n))  # the real joint state: q, q̇ + release, q̇ - release
+        self._real = np.empty((4, n))  # the bounds at it: lo, hi (upper side), lo, hi (lower side)
 
     def fill(self, ctx: RowContext, block: Block) -> bool:
         s = ctx.snapshot
@@ -50,12 +57,25 @@ class JointBox:
         ok = bounds.into(s.q, s.qd, block.lo, block.hi)
         if ctx.joint_tracking is None:
             return ok
-        q, qd = np.add(s.q, ctx.joint_tracking[0], out=self._state[0]), np.add(s.qd, ctx.joint_tracking[1],
-                                                                                 out=self._state[1])
-        lo, hi = self._real
-        ok = bounds.into(q, qd, lo, hi) and ok
+        q, up, down = self._state
+        _real_state(s.q, s.qd, ctx.joint_tracking, self.release_gain, q, up, down)
+        lo, hi, lo_down, hi_down = self._real
+        ok = bounds.into(q, up, lo, hi) and ok
+        ok = bounds.into(q, down, lo_down, hi_down) and ok
+        lo[:] = lo_down
         _intersect(block.lo, block.hi, lo, hi)
         return ok
+
+
+@njit(cache=True)
+def _real_state(q, qd, tracking, gain, q_real, qd_up, qd_down):
+    """The real joint state (commanded + tracking error) with the velocity a released push may add
+    to it, either way: q_real, q̇ ± gain · |e_q| (each (n,))."""
+    for i in range(q.shape[0]):
+        extra = gain * abs(tracking[0, i])
+        q_real[i] = q[i] + tracking[0, i]
+        qd_up[i] = qd[i] + tracking[1, i] + extra
+        qd_down[i] = qd[i] + tracking[1, i] - extra
 
 
 @njit(cache=True)
