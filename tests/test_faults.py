@@ -3,7 +3,7 @@
 import numpy as np
 
 from conftest import run_source
-from reactive_lang.sim.scenario import Push, Scenario
+from reactive_lang.sim.scenario import Push, Scenario, load_scenario
 
 
 def test_a_push_no_admissible_motion_can_resist_is_reported_and_limits_still_hold(robot):
@@ -74,3 +74,18 @@ def test_an_internal_error_mid_run_fails_the_run_but_keeps_log_and_summary(tmp_p
     assert json.loads((tmp_path / "summary.json").read_text())["status"] == "failed"
     assert any(e["kind"] == "internal_error" for e in summary["events"])
     assert session.log.rows > 0 and (tmp_path / "log.npz").stat().st_size > 0
+
+
+def test_a_push_released_at_a_joints_velocity_limit_does_not_carry_it_past():
+    """The campaign's worst case (paper scenario, seed 197): joint 5 runs at its velocity limit
+    while the axis PD holds a 4 mrad position error against the push; when the push lets go, that
+    error turns into velocity.  Without room for it the real joint reached 1.062 of its limit; the
+    joint bounds keep (ω/e)·|e_q| of room at the measured state."""
+    from pathlib import Path
+
+    from reactive_lang.runtime.sweep import TrialSpec, run_trial
+
+    source = Path("programs/paper_grasp.rl").read_text()
+    row = run_trial(TrialSpec(source, "paper_grasp.rl", load_scenario("programs/scenarios/paper_push.toml"), 197, False))
+    assert row["status"] != "crashed", row
+    assert row["joint_velocity_ratio"] <= 1.0, row["joint_velocity_ratio"]  # measured 0.996
