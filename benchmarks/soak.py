@@ -64,6 +64,9 @@ def main() -> None:
         print(f"{session.t:.0f} s simulated in {wall:.0f} s; {session.log.rows} cycles; "
               f"RSS growth after the first minute: {growth:.1f} MB; "
               f"statements: {len(session.results)}, failed: {sum(r.status != 'completed' for r in session.results)}")
+        for r in session.results:
+            if r.status != "completed":
+                print(f"  line {r.line} {r.kind}: {r.status}: {r.reason}")
 
 
 if __name__ == "__main__":

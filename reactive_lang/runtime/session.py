@@ -331,7 +331,8 @@ class Session:
                 return "blocked", f"target not reachable under the constraints: stopped {1e3 * err[1]:.1f} mm " \
                                   f"from it (active: {why})"
             if self.t >= deadline - 1e-9:
-                return "timeout", f"not reached after {st.timeout_s:g} s ({1e3 * err[1]:.1f} mm away)"
+                during = "during the joint-space recovery, " if recovering else ""
+                return "timeout", f"not reached after {st.timeout_s:g} s ({during}{self._distance_text(goal)})"
 
     def _recovery_posture(self, goal: Plan) -> np.ndarray | None:
         """RECOVERY: a Cartesian move stalled against a joint limit (a push flipped the wrist, the
@@ -351,6 +352,14 @@ class Session:
             pts = self.controller.otg_cartesian.sample_last_plan(40)
             if pts is not None:
                 self.planned.append((self.t, pts[:, :3].copy()))
+
+    def _distance_text(self, plan: Plan) -> str:
+        """How far the arm is from the plan's target, in words (position and orientation apart)."""
+        if plan.is_cartesian:
+            e = self._ws.tcp_pos - plan.target.pos
+            angle = math.degrees(rotation_angle(self._ws.tcp_rot, plan.target.rot))
+            return f"{1e3 * math.sqrt(e @ e):.1f} mm and {angle:.1f}° from the target"
+        return f"{float(np.linalg.norm(self._ws.q - plan.target.q)):.3f} rad from the target"
 
     def _target_error(self, plan: Plan) -> tuple[bool, float]:
         """(reached, distance) for the plan's target, from the encoders' direct kinematics (the same
