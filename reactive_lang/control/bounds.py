@@ -309,6 +309,36 @@ def _joint_kernel(q, qd, limits, unc, T, paper, lo, hi, pos_ok, vel_ok):
         lo[i], hi[i], pos_ok[i] = l, h, hrec and lrec
 
 
+@njit(cache=True)
+def _joint_kernel_tracked(q, qd, tracking, gain, limits, unc, T, paper, lo, hi, pos_ok, vel_ok, work):
+    """``_joint_kernel`` at the commanded state (q, qd) intersected with the real joint's: the
+    commanded state plus the tracking error (tracking (2, n): position, velocity), its upper bound
+    taken at a velocity gain·|e_q| higher and its lower bound at one as much lower (a released
+    push).  Where the intervals do not meet, the real state's wins.  work: (7, n) scratch.
+    Returns True when every position constraint is robustly recoverable at all three."""
+    n = q.shape[0]
+    _joint_kernel(q, qd, limits, unc, T, paper, lo, hi, pos_ok, vel_ok)
+    ok = True
+    for i in range(n):
+        ok = ok and pos_ok[i]
+        extra = gain * abs(tracking[0, i])
+        work[0, i] = q[i] + tracking[0, i]
+        work[1, i] = qd[i] + tracking[1, i] + extra
+        work[2, i] = qd[i] + tracking[1, i] - extra
+    _joint_kernel(work[0], work[1], limits, unc, T, paper, work[3], work[4], pos_ok, vel_ok)
+    for i in range(n):
+        ok = ok and pos_ok[i]
+    _joint_kernel(work[0], work[2], limits, unc, T, paper, work[5], work[6], pos_ok, vel_ok)
+    for i in range(n):
+        ok = ok and pos_ok[i]
+        a, b = max(lo[i], work[5, i]), min(hi[i], work[4, i])
+        if a <= b:
+            lo[i], hi[i] = a, b
+        else:
+            lo[i], hi[i] = work[5, i], work[4, i]
+    return ok
+
+
 class JointLimitBounds:
     """Joint-space bounds (eq. 3) with the limits and uncertainty prepared once for the hot path.
 
@@ -338,6 +368,7 @@ class JointLimitBounds:
         self._T = float(T)
         self._paper = variant == "paper"
         self._pos_ok, self._vel_ok = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
+        self._work: np.ndarray | None = None  # scratch of into_tracked
 
     def __call__(self, q: np.ndarray, qd: np.ndarray) -> JointBounds:
         """Bounds at the measured state (q [rad], qd [rad/s], shape (n,))."""
@@ -352,3 +383,13 @@ class JointLimitBounds:
         robustly recoverable (the hot path: no allocation)."""
         _joint_kernel(q, qd, self._limits, self._unc, self._T, self._paper, lo, hi, self._pos_ok, self._vel_ok)
         return bool(self._pos_ok.all())
+
+    def into_tracked(self, q: np.ndarray, qd: np.ndarray, tracking: np.ndarray, release_gain: float,
+                     lo: np.ndarray, hi: np.ndarray) -> bool:
+        """``into`` at the commanded state (q, qd) and at the real one, commanded + ``tracking``
+        (2, n: position [rad], velocity [rad/s] errors), with ``release_gain``·|e_q| [rad/s] of
+        velocity room either way; the intersection (``_joint_kernel_tracked``)."""
+        if self._work is None:
+            self._work = np.empty((7, len(q)))
+        return bool(_joint_kernel_tracked(q, qd, tracking, release_gain, self._limits, self._unc, self._T,
+                                          self._paper, lo, hi, self._pos_ok, self._vel_ok, self._work))

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from reactive_lang.control.bounds import NOMINAL, JointLimitBounds, Uncertainty, torque_bounds
 from reactive_lang.control.constraints import RowContext
@@ -46,47 +45,14 @@ class JointBox:
         self._nominal = JointLimitBounds(limits.q_min, limits.q_max, limits.qd_max, limits.qdd_max,
                                          period, NOMINAL, variant=variant)
         self.names = tuple(f"joint{i + 1}" for i in range(len(limits.q_min)))
-        n = len(limits.q_min)
         self.release_gain = float(release_gain)
-        self._state = np.empty((3, n))  # the real joint state: q, q̇ + release, q̇ - release
-        self._real = np.empty((4, n))  # the bounds at it: lo, hi (upper side), lo, hi (lower side)
 
     def fill(self, ctx: RowContext, block: Block) -> bool:
         s = ctx.snapshot
         bounds = self._nominal if ctx.nominal else self._robust
-        ok = bounds.into(s.q, s.qd, block.lo, block.hi)
         if ctx.joint_tracking is None:
-            return ok
-        q, up, down = self._state
-        _real_state(s.q, s.qd, ctx.joint_tracking, self.release_gain, q, up, down)
-        lo, hi, lo_down, hi_down = self._real
-        ok = bounds.into(q, up, lo, hi) and ok
-        ok = bounds.into(q, down, lo_down, hi_down) and ok
-        lo[:] = lo_down
-        _intersect(block.lo, block.hi, lo, hi)
-        return ok
-
-
-@njit(cache=True)
-def _real_state(q, qd, tracking, gain, q_real, qd_up, qd_down):
-    """The real joint state (commanded + tracking error) with the velocity a released push may add
-    to it, either way: q_real, q̇ ± gain · |e_q| (each (n,))."""
-    for i in range(q.shape[0]):
-        extra = gain * abs(tracking[0, i])
-        q_real[i] = q[i] + tracking[0, i]
-        qd_up[i] = qd[i] + tracking[1, i] + extra
-        qd_down[i] = qd[i] + tracking[1, i] - extra
-
-
-@njit(cache=True)
-def _intersect(lo, hi, lo2, hi2):
-    """[lo, hi] ∩ [lo2, hi2] in place, per element; [lo2, hi2] where they do not meet."""
-    for i in range(lo.shape[0]):
-        a, b = max(lo[i], lo2[i]), min(hi[i], hi2[i])
-        if a <= b:
-            lo[i], hi[i] = a, b
-        else:
-            lo[i], hi[i] = lo2[i], hi2[i]
+            return bounds.into(s.q, s.qd, block.lo, block.hi)
+        return bounds.into_tracked(s.q, s.qd, ctx.joint_tracking, self.release_gain, block.lo, block.hi)
 
 
 class TorqueRows:
