@@ -260,3 +260,28 @@ def test_joint_space_bounds_keep_all_limits(robot, seed, variant, model_error):
 def test_unknown_variant_is_a_clear_error():
     with pytest.raises(ValueError, match="unknown variant"):
         upper_bound(0.0, 0.0, 1.0, 1.0, 0.004, variant="loose")
+
+
+def test_tracked_joint_bounds_hold_at_the_commanded_and_the_real_state(robot):
+    """into_tracked: without tracking error it is into; with one, the interval lies inside the real
+    state's, its upper end inside the one at q̇ + gain·|e_q| and its lower end inside the one at
+    q̇ - gain·|e_q|, and inside the commanded state's wherever the two meet."""
+    rng = np.random.default_rng(3)
+    lim, T = robot.limits, 0.004
+    jb = JointLimitBounds(lim.q_min, lim.q_max, lim.qd_max, lim.qdd_max, T, Uncertainty.symmetric(1e-4, 1e-2))
+    gain = 125.7 / np.e
+    for _ in range(50):
+        q = rng.uniform(lim.q_min + 0.05, lim.q_max - 0.05)
+        qd = rng.uniform(-0.95, 0.95, 7) * lim.qd_max
+        lo, hi = np.empty(7), np.empty(7)
+        jb.into_tracked(q, qd, np.zeros((2, 7)), gain, lo, hi)
+        ref = jb(q, qd)
+        np.testing.assert_array_equal(lo, ref.lo)
+        np.testing.assert_array_equal(hi, ref.hi)
+        err = np.stack([rng.uniform(-5e-3, 5e-3, 7), rng.uniform(-0.05, 0.05, 7)])
+        jb.into_tracked(q, qd, err, gain, lo, hi)
+        extra = gain * np.abs(err[0])
+        up, down, cmd = jb(q + err[0], qd + err[1] + extra), jb(q + err[0], qd + err[1] - extra), jb(q, qd)
+        meet = np.maximum(cmd.lo, down.lo) <= np.minimum(cmd.hi, up.hi)
+        np.testing.assert_allclose(hi, np.where(meet, np.minimum(cmd.hi, up.hi), up.hi))
+        np.testing.assert_allclose(lo, np.where(meet, np.maximum(cmd.lo, down.lo), down.lo))
