@@ -27,6 +27,7 @@ from typing import Callable
 
 import cv2
 import numpy as np
+from numba import njit
 
 from reactive_lang.robot.model import FrameState
 from reactive_lang.vision.interaction import CameraModel, camera_rotation, project
@@ -112,13 +113,7 @@ def sphere_from_blob(cam: CameraModel, det: Detection, ball_radius: float) -> np
     u = (det.center - cam.center) / cam.focal  # normalised centroid offset (image axes)
     r_m = float(math.hypot(u[0], u[1]))
     area = math.pi * ((math.sqrt(det.area / math.pi) + RIM_PX) / cam.focal) ** 2
-    t = r_m  # tan θ
-    s2 = 0.0  # sin²α
-    for _ in range(8):
-        c2 = 1.0 / (1.0 + t * t)
-        s2 = _sin2_alpha(area, c2)
-        # r_m (c² - s²) = sin θ cos θ, as a quadratic in t = tan θ
-        t = r_m if r_m * s2 < 1e-12 else (-1.0 + math.sqrt(1.0 + 4.0 * r_m * r_m * s2 * (1.0 - s2))) / (2.0 * r_m * s2)
+    t, s2 = _sphere_angles(r_m, area)
     dist = ball_radius / math.sqrt(max(s2, 1e-18))
     direction = np.array([0.0, 0.0, 1.0])
     if r_m > 0.0:
@@ -127,17 +122,25 @@ def sphere_from_blob(cam: CameraModel, det: Detection, ball_radius: float) -> np
     return direction / np.linalg.norm(direction) * dist
 
 
-def _sin2_alpha(area: float, c2: float) -> float:
-    """sin²α with π sin²α cos α / (c² - sin²α)^1.5 = area (normalised), for cos²θ = c2, by bisection
-    (the left side grows monotonically from 0 as sin²α goes from 0 to c2)."""
-    lo, hi = 0.0, c2 * (1.0 - 1e-12)
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        if math.pi * mid * math.sqrt(1.0 - mid) / (c2 - mid) ** 1.5 < area:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
+@njit(cache=True)
+def _sphere_angles(r_m, area):
+    """(tan θ, sin²α) of a sphere whose image has its centroid at r_m and the given area (both on
+    the normalised plane), alternating the two equations of ``sphere_from_blob``: sin²α by
+    bisection (π sin²α cos α / (c² - sin²α)^1.5 grows monotonically in sin²α), tan θ from the
+    quadratic r_m s² t² + t - r_m (1 - s²) = 0."""
+    t, s2 = r_m, 0.0
+    for _ in range(8):
+        c2 = 1.0 / (1.0 + t * t)
+        lo, hi = 0.0, c2 * (1.0 - 1e-12)
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if math.pi * mid * math.sqrt(1.0 - mid) / (c2 - mid) ** 1.5 < area:
+                lo = mid
+            else:
+                hi = mid
+        s2 = 0.5 * (lo + hi)
+        t = r_m if r_m * s2 < 1e-12 else (-1.0 + math.sqrt(1.0 + 4.0 * r_m * r_m * s2 * (1.0 - s2))) / (2.0 * r_m * s2)
+    return t, s2
 
 
 def examine(image_rgb: np.ndarray | None, rim_index: np.ndarray | None = None) -> tuple[bool, Detection | None]:
