@@ -53,6 +53,10 @@ STALL_S = 1.0
 STALL_QD = 0.05
 #: A move that has not come closer for this long has stalled even though it still moves [s].
 WANDER_S = 5.0
+#: "Closer" means by this much at least (distance + 0.1 m/rad · angle) [m]: a move creeping by
+#: tenths of millimetres after a push is not making progress (the soak's moves crept for 27 s and
+#: left the joint-space recovery no time before their timeout).
+PROGRESS_M = 1e-3
 #: An "unrecoverable" event is logged again for the same reason only after this long kept [s].
 UNKEPT_GAP_S = 0.2
 #: Position mode: command-to-measurement deviation that triggers a re-synchronisation [rad].
@@ -305,7 +309,7 @@ class Session:
                     adm = Admittance(goal.compliance, self.config.period, np.zeros(3), goal.limits.v_max[:3])  # at rest
                 best, best_t = math.inf, self.t
                 continue
-            if err[1] < best - 1e-4 or (adm is not None and np.linalg.norm(self._f_est) > 0):
+            if err[1] < best - PROGRESS_M or (adm is not None and np.linalg.norm(self._f_est) > 0):
                 best, best_t = err[1], self.t  # progress, or yielding to a push
             elif (self.t - best_t > STALL_S and float(np.linalg.norm(self._ws.qd)) < STALL_QD) \
                     or self.t - best_t > WANDER_S:
