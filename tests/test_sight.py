@@ -1,6 +1,7 @@
 """Line of sight through the arm's own geometry (the reason named when visibility is lost)."""
 
 import numpy as np
+import pytest
 
 from reactive_lang.robot.sight import LineOfSight
 from reactive_lang.sim.scenario import Scenario
@@ -40,3 +41,72 @@ def test_a_point_behind_the_arm_is_hidden_and_the_world_agrees():
     ahead = sight.data.cam_xpos[cam] + sight.data.cam_xmat[cam].reshape(3, 3) @ np.array([0.0, 0.0, -0.3])
     assert sight.blocker(q0, ahead, 0.03) is None
     assert sight.blocker(q0, sight.data.cam_xpos[cam] - (ahead - sight.data.cam_xpos[cam]), 0.03) is None  # behind
+
+
+def test_closest_points_of_segments_against_brute_force():
+    from reactive_lang.control.constraints.sight import _closest
+
+    rng = np.random.default_rng(1)
+    grid = np.linspace(0.0, 1.0, 401)
+    for _ in range(200):
+        p0, p1, q0, q1 = rng.normal(0, 0.3, (4, 3))
+        if rng.random() < 0.2:
+            q1 = q0 + 0.5 * (p1 - p0)  # parallel
+        s, t = _closest(p0, p1, q0, q1)
+        d = np.linalg.norm(p0 + s * (p1 - p0) - q0 - t * (q1 - q0))
+        X = p0 + grid[:, None] * (p1 - p0)
+        Y = q0 + grid[:, None] * (q1 - q0)
+        brute = np.min(np.linalg.norm(X[:, None] - Y[None], axis=2))
+        assert d <= brute + 1e-9 and d >= brute - 2e-3 * np.linalg.norm(p1 - p0 + q1 - q0)
+
+
+def test_sight_row_rates_against_finite_differences(robot):
+    """ḋ = E q̇ for every link capsule's distance to the sight segment, at random states, and d̈ at
+    u = 0 close to the second difference (the closest points' sliding is neglected)."""
+    from reactive_lang.control.constraints.sight import LINK_FRAMES, arm_capsules, sight_kinematics
+    from reactive_lang.robot.model import DEFAULT_FRAMES
+
+    frames = DEFAULT_FRAMES + LINK_FRAMES
+    names, body, a, b, _ = arm_capsules()
+    assert len(names) == 10  # base cylinder and the capsules of links 1-6
+    ball = np.array([0.3, -0.6, 0.2])
+    rng = np.random.default_rng(0)
+
+    def row(q, qd, k):
+        s = robot.snapshot(q, qd, frames)
+        e, rows = s.index("eye"), [s.index(f) for f in LINK_FRAMES]
+        E = np.empty(7)
+        out = sight_kinematics(s.pos[e], s.jac[e], s.jdot_qdot[e], ball, s.pos[rows], s.rot[rows], s.jac[rows],
+                               s.jdot_qdot[rows], s.qd, body, a, b, k, E)
+        return out, E
+
+    errors = []
+    for _ in range(10):
+        q = rng.uniform(robot.limits.q_min + 0.2, robot.limits.q_max - 0.2)
+        qd = rng.normal(0, 0.5, 7)
+        for k in range(len(names)):
+            (d, rate, drift, _), E = row(q, qd, k)
+            assert rate == pytest.approx(E @ qd, abs=1e-12)
+            h = 1e-6
+            fd = (row(q + h * qd, qd, k)[0][0] - row(q - h * qd, qd, k)[0][0]) / (2 * h)
+            assert abs(rate - fd) < 1e-6
+            h2 = 1e-4
+            acc = (row(q + h2 * qd, qd, k)[0][0] - 2 * d + row(q - h2 * qd, qd, k)[0][0]) / h2**2
+            errors.append(abs(drift - acc))
+    assert np.median(errors) < 0.05  # m/s² (measured 0.03; q̇ ~ 0.5 rad/s)
+
+
+def test_the_arm_no_longer_comes_between_camera_and_ball():
+    """The campaign trial (kinematic extrapolation, seed 94) in which a push turned the hand back
+    and link4 hid the ball, with the line-of-sight rows: completed, the true line of sight never
+    blocked while visibility was held."""
+    from pathlib import Path
+
+    from reactive_lang.runtime.sweep import TrialSpec, run_trial
+    from reactive_lang.sim.scenario import load_scenario
+
+    source = Path("programs/paper_grasp.rl").read_text()
+    row = run_trial(TrialSpec(source, "paper_grasp.rl", load_scenario("programs/scenarios/paper_push_kinematic.toml"),
+                              94, False))
+    assert row["status"] == "completed", row["reason"]
+    assert row["occluded_s"] == 0.0 and row["image_px"] > 0

@@ -21,6 +21,7 @@ from typing import Callable
 import numpy as np
 
 from reactive_lang.control.admittance import Admittance
+from reactive_lang.control.constraints.sight import LINK_FRAMES, Sight
 from reactive_lang.control.constraints.visibility import Visibility
 from reactive_lang.control.constraints.wall import Wall, Walls
 from reactive_lang.control.controller import Command, Controller, ControllerConfig, Measurement, Status
@@ -131,7 +132,7 @@ class Session:
         self.controller = Controller(self.robot, self.config)
         self.cam = robot_camera()  # the eye's intrinsics and what its hand leaves clear
         #: the snapshot's frames: the camera's only when there is one
-        self._frames = DEFAULT_FRAMES if self.options.camera else ARM_FRAMES
+        self._frames = DEFAULT_FRAMES + LINK_FRAMES if self.options.camera else ARM_FRAMES
         self._interrupt = False
         self._sight: LineOfSight | None = None  # built on the first visibility loss
         #: called after every cycle with (session, command, timings_us); used by ``rlang bench``
@@ -396,9 +397,11 @@ class Session:
             if self.camera is None:
                 return "\\visibility needs the camera (run without --no-camera)"
             v = st.visibility
-            constraints.append(Visibility(self.cam, v.margin_px, v.unc_px, v.rate_unc_px, v.max_rate_px, v.near_m,
-                                          period=self.config.period, variant=self.options.variant,
-                                          ball_radius=self.scenario.ball_radius))
+            vis = Visibility(self.cam, v.margin_px, v.unc_px, v.rate_unc_px, v.max_rate_px, v.near_m,
+                             period=self.config.period, variant=self.options.variant,
+                             ball_radius=self.scenario.ball_radius)
+            constraints += [vis, Sight(vis, self.scenario.ball_radius, period=self.config.period,
+                                       variant=self.options.variant)]
         common = dict(constraints=tuple(constraints), nominal=nominal, compliance=st.compliance)
         spec = st.target
         if st.kind in ("Wait", "Stop"):

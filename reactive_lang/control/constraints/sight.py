@@ -1,0 +1,176 @@
+"""Keep the arm's own links out of the camera's line of sight to the object (beyond the paper).
+
+The visibility rows (eq. 33) keep the object inside the image; they do not keep the arm from
+coming between the camera and the object, which a long push that turns the hand back towards the
+base does (2-3 of 200 pushed campaign trials lost the ball that way).  One row per link capsule
+of the robot description (``arm.xml``, links 0-6; the hand's own geoms are the clear view's
+business, ``vision/view.py``): the distance d between the sight segment, from the camera to the
+object's estimated centre, and the capsule's axis stays above the capsule's radius plus the
+sight cone's radius there (the object's radius at the far end) plus a margin.  With X the closest
+point on the sight segment (at fraction s from the camera) and Y on the axis, n = (X - Y)/d,
+ḋ = n·(ẋ_X - ẋ_Y) with ẋ_X = (1 - s) ṗ_camera (the object is static) and ẋ_Y the link point's
+velocity; d̈ ≈ n·(ẍ_X - ẍ_Y) + (|ẋ_X - ẋ_Y|² - ḋ²)/d (the closest points' sliding along the
+segments is neglected).  The bound on d̈ is the
+one robust bound (``bounds.upper_kernel``), as for the walls.  Active while the visibility rows
+are.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+from numba import njit
+
+from reactive_lang.control.bounds import Uncertainty, effective_variant, upper_kernel
+from reactive_lang.control.constraints import RowContext, free_rows
+from reactive_lang.control.qp import Block
+from reactive_lang.paths import ARM_XML
+from reactive_lang.vision.interaction import camera_rotation
+
+#: The links whose geometry can come between the eye camera and the object (the hand and link7
+#: are rigid with, or right behind, the camera).
+LINK_FRAMES = ("link0", "link1", "link2", "link3", "link4", "link5", "link6")
+#: Clearance beyond the capsule and the sight cone [m].
+MARGIN_M = 0.01
+
+
+def arm_capsules(path=ARM_XML, bodies: tuple[str, ...] = LINK_FRAMES):
+    """The capsules (and the base cylinder, as a capsule) of ``bodies`` in the MJCF at ``path``.
+
+    Returns:
+        (names (k,), body index into ``bodies`` (k,) int, axis ends a, b in the body frame (k, 3)
+        each [m], radii (k,) [m]).
+    """
+    model = mujoco.MjModel.from_xml_path(str(path))
+    names, index, a, b, r = [], [], [], [], []
+    for g in range(model.ngeom):
+        body = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, int(model.geom_bodyid[g]))
+        if body not in bodies or int(model.geom_type[g]) not in (int(mujoco.mjtGeom.mjGEOM_CAPSULE),
+                                                                 int(mujoco.mjtGeom.mjGEOM_CYLINDER)):
+            continue
+        rot = np.empty(9)
+        mujoco.mju_quat2Mat(rot, model.geom_quat[g])
+        axis = rot.reshape(3, 3)[:, 2] * model.geom_size[g, 1]
+        names.append(f"sight_{body}_{len([n for n in names if n.startswith(f'sight_{body}_')])}")
+        index.append(bodies.index(body))
+        a.append(model.geom_pos[g] - axis)
+        b.append(model.geom_pos[g] + axis)
+        r.append(model.geom_size[g, 0])
+    return tuple(names), np.array(index, np.int64), np.array(a), np.array(b), np.array(r)
+
+
+@njit(cache=True)
+def _closest(p0, p1, q0, q1):
+    """Parameters (s, t) in [0, 1] of the closest points of segments p0-p1 and q0-q1 (Ericson,
+    Real-Time Collision Detection, 5.1.9)."""
+    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
+    a, e, f = d1 @ d1, d2 @ d2, d2 @ r
+    if a <= 1e-12 and e <= 1e-12:
+        return 0.0, 0.0
+    if a <= 1e-12:
+        return 0.0, min(max(f / e, 0.0), 1.0)
+    c = d1 @ r
+    if e <= 1e-12:
+        return min(max(-c / a, 0.0), 1.0), 0.0
+    b = d1 @ d2
+    denom = a * e - b * b
+    s = min(max((b * f - c * e) / denom, 0.0), 1.0) if denom > 1e-12 else 0.0
+    t = (b * s + f) / e
+    if t < 0.0:
+        t, s = 0.0, min(max(-c / a, 0.0), 1.0)
+    elif t > 1.0:
+        t, s = 1.0, min(max((b - c) / a, 0.0), 1.0)
+    return s, t
+
+
+@njit(cache=True)
+def sight_kinematics(eye_pos, eye_jac, eye_jdqd, point_w, pos, rot, jac, jdqd, qd, body, a, b, k, out_e):
+    """Capsule k's row: (d [m], ḋ [m/s], d̈ at u = 0 [m/s²], s) and E (n,) into ``out_e`` with
+    d̈ = E u + d̈₀.  pos, rot, jac, jdqd: the link frames' (snapshot rows ``body``)."""
+    i = body[k]
+    A = pos[i] + rot[i] @ a[k]
+    B = pos[i] + rot[i] @ b[k]
+    s, t = _closest(eye_pos, point_w, A, B)
+    X = eye_pos + s * (point_w - eye_pos)
+    Y = A + t * (B - A)
+    diff = X - Y
+    d = math.sqrt(diff @ diff)
+    nrm = diff / max(d, 1e-12)
+    off = Y - pos[i]
+    w = jac[i, 3:] @ qd
+    acc_y = jdqd[i, :3] + np.cross(jdqd[i, 3:], off) + np.cross(w, np.cross(w, off))
+    rel = np.zeros(3)  # ẋ_X - ẋ_Y
+    for j in range(qd.shape[0]):
+        jrel = (1.0 - s) * eye_jac[:3, j] - (jac[i, :3, j] + np.cross(jac[i, 3:, j], off))
+        out_e[j] = nrm @ jrel
+        rel += jrel * qd[j]
+    rate = nrm @ rel
+    # d̈ of the two points' distance: the relative acceleration along n, plus the turning of n
+    drift = nrm @ ((1.0 - s) * eye_jdqd[:3] - acc_y) + (rel @ rel - rate * rate) / max(d, 1e-3)
+    return d, rate, drift, s
+
+
+@njit(cache=True)
+def _sight_rows(eye_pos, eye_jac, eye_jdqd, point_w, ball_radius, pos, rot, jac, jdqd, qd, body, a, b, radius,
+                params, T, E, lo, hi, margins):
+    """All capsules' rows (d ≥ r + s·R + margin) into E (k, n), lo, hi (k,); each row's margin
+    [m] into margins (k,).  params: margin, a_max, dp, dv, nu_p, nu_v, da, paper.  Returns True
+    when every row is robustly recoverable."""
+    ok = True
+    for k in range(body.shape[0]):
+        d, v, drift, s = sight_kinematics(eye_pos, eye_jac, eye_jdqd, point_w, pos, rot, jac, jdqd, qd, body,
+                                          a, b, k, E[k])
+        d_min = radius[k] + s * ball_radius + params[0]
+        val, _, _, rec = upper_kernel(-d, -v, -d_min, params[1], T, params[2], params[3], params[4], params[5],
+                                      params[6], params[7] > 0.5)
+        lo[k], hi[k] = -val - drift, np.inf
+        margins[k] = d - d_min
+        ok = ok and rec
+    return ok
+
+
+class Sight:
+    """The line-of-sight rows, one per link capsule; active while ``visibility``'s rows are.
+
+    Args:
+        visibility: the statement's visibility constraint (its state says when it is released).
+        ball_radius: the object's radius [m].
+        a_max: deceleration of the distance the invariant set assumes [m/s²].
+        unc: uncertainty of distances and their rates (the walls' 1 mm, 1 mm/s).
+        period: control period [s]; variant: robust set.
+    """
+
+    name = "sight"
+    soft_weight = 1e2
+
+    def __init__(self, visibility, ball_radius: float, a_max: float = 1.0,
+                 unc: Uncertainty = Uncertainty.symmetric(1e-3, 1e-3), period: float = 0.004,
+                 variant: str = "tightened"):
+        self.visibility = visibility
+        self.ball_radius = float(ball_radius)
+        self.names, self._body, self._a, self._b, self._r = arm_capsules()
+        paper = effective_variant(a_max, period, unc, variant) == "paper"
+        self._params = {nominal: np.array([MARGIN_M, a_max, *((0.0,) * 5 if nominal else
+                                                               (unc.dp, unc.dv, unc.nu_p, unc.nu_v, unc.da)),
+                                           float(paper)]) for nominal in (False, True)}
+        self._rows: dict[tuple[str, ...], np.ndarray] = {}
+        self._margins = np.empty(len(self.names))
+
+    def fill(self, ctx: RowContext, block: Block) -> bool:
+        feats, snap = ctx.features, ctx.snapshot
+        if feats is None or not feats.valid or self.visibility.released:  # (visibility's rows are filled first)
+            free_rows(block)
+            return True
+        rows = self._rows.get(snap.frame_names)
+        if rows is None:  # where this snapshot stacks the link frames
+            rows = self._rows[snap.frame_names] = np.array([snap.index(f) for f in LINK_FRAMES], np.int64)
+        k = snap.index("eye")
+        eye = snap.frame("eye")
+        point_w = eye.pos + camera_rotation(eye) @ feats.point_c
+        ok = _sight_rows(snap.pos[k], snap.jac[k], snap.jdot_qdot[k], point_w, self.ball_radius, snap.pos[rows],
+                         snap.rot[rows], snap.jac[rows], snap.jdot_qdot[rows], snap.qd, self._body, self._a, self._b,
+                         self._r, self._params[ctx.nominal], ctx.period, block.E, block.lo, block.hi, self._margins)
+        ctx.margins["sight"] = float(self._margins.min())
+        return ok
