@@ -39,9 +39,9 @@ def test_experiment_1_nominal_keeps_far_smaller_margins_than_robust(experiments)
     _, robust, b = experiments["robust"]
     margin_nominal = np.min(a["image_margin_true_px"][a["visibility_active"] == 1])
     margin_robust = np.min(b["image_margin_true_px"][b["visibility_active"] == 1])
-    assert margin_nominal < 0.5 * margin_robust  # measured 1.2 px vs 22.3 px
+    assert margin_nominal < 0.5 * margin_robust  # measured 0.1 px vs 13.9 px
     # nominal walls ignore the uncertainty: under the 30 N push the TCP reaches the wall and grazes it
-    # by a fraction of a millimetre (measured 0.08 mm; the nominal campaign: up to 2.6 mm)
+    # by a fraction of a millimetre (measured 0.13 mm; the nominal campaign: up to 2.6 mm)
     assert np.min(a["tcp_pos"][:, 1]) < WALL_Y + 1e-3 and np.min(a["elbow_pos"][:, 1]) >= WALL_Y
     assert np.min(a["tcp_pos"][:, 1]) >= WALL_Y - 1e-3
 
@@ -59,10 +59,10 @@ def test_randomised_campaign_shows_the_papers_contrast():
     assert robust["totals"]["violations"]["wall_tcp"] == 0  # measured 0 / 12
     assert nominal["totals"]["violations"]["wall_tcp"] >= 6  # measured 10 / 12
     median = lambda r: np.median([t["image_px"] for t in r["trials"]])
-    assert median(nominal) < median(robust) - 5.0  # measured 0.3 px vs 17.8 px
+    assert median(nominal) < median(robust) - 5.0  # measured 0.5 px vs 17.3 px
     assert nominal["totals"]["visibility_lost"] >= robust["totals"]["visibility_lost"]  # measured 3 vs 0
     # the robust-vs-nominal test: scenarios (pixel noise, latency) where the nominal constraint
-    # lets the ball's true silhouette cross the border and the robust one does not (measured: 6 of 12)
+    # lets the ball's true silhouette cross the border and the robust one does not (measured: 5 of 12)
     crossed = [r["seed"] for r, n in zip(robust["trials"], nominal["trials"]) if n["image_px"] < 0 <= r["image_px"]]
     assert len(crossed) >= 2
     assert robust["totals"]["violations"]["joint_velocity"] < nominal["totals"]["violations"]["joint_velocity"]
