@@ -88,7 +88,7 @@ def _closest(p0, p1, q0, q1):
 @njit(cache=True)
 def sight_kinematics(eye_pos, eye_jac, eye_jdqd, point_w, pos, rot, jac, jdqd, qd, body, a, b, k, out_e):
     """Capsule k's row: (d [m], ḋ [m/s], d̈ at u = 0 [m/s²], s) and E (n,) into ``out_e`` with
-    d̈ = E u + d̈₀.  pos, rot, jac, jdqd: the link frames' (snapshot rows ``body``)."""
+    d̈ = E u + d̈₀.  pos, rot, jac, jdqd: frame arrays, capsule k's link frame at row ``body[k]``."""
     i = body[k]
     A = pos[i] + rot[i] @ a[k]
     B = pos[i] + rot[i] @ b[k]
@@ -164,13 +164,14 @@ class Sight:
             free_rows(block)
             return True
         rows = self._rows.get(snap.frame_names)
-        if rows is None:  # where this snapshot stacks the link frames
-            rows = self._rows[snap.frame_names] = np.array([snap.index(f) for f in LINK_FRAMES], np.int64)
+        if rows is None:  # the snapshot row of each capsule's link frame
+            links = np.array([snap.index(f) for f in LINK_FRAMES], np.int64)
+            rows = self._rows[snap.frame_names] = links[self._body]
         k = snap.index("eye")
         eye = snap.frame("eye")
         point_w = eye.pos + camera_rotation(eye) @ feats.point_c
-        ok = _sight_rows(snap.pos[k], snap.jac[k], snap.jdot_qdot[k], point_w, self.ball_radius, snap.pos[rows],
-                         snap.rot[rows], snap.jac[rows], snap.jdot_qdot[rows], snap.qd, self._body, self._a, self._b,
-                         self._r, self._params[ctx.nominal], ctx.period, block.E, block.lo, block.hi, self._margins)
+        ok = _sight_rows(snap.pos[k], snap.jac[k], snap.jdot_qdot[k], point_w, self.ball_radius, snap.pos, snap.rot,
+                         snap.jac, snap.jdot_qdot, snap.qd, rows, self._a, self._b, self._r,
+                         self._params[ctx.nominal], ctx.period, block.E, block.lo, block.hi, self._margins)
         ctx.margins["sight"] = float(self._margins.min())
         return ok
