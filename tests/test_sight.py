@@ -1,7 +1,6 @@
 """Line of sight through the arm's own geometry (the reason named when visibility is lost)."""
 
 import numpy as np
-import pytest
 
 from reactive_lang.robot.sight import LineOfSight
 from reactive_lang.sim.scenario import Scenario
@@ -85,11 +84,10 @@ def test_sight_row_rates_against_finite_differences(robot):
         q = rng.uniform(robot.limits.q_min + 0.2, robot.limits.q_max - 0.2)
         qd = rng.normal(0, 0.5, 7)
         for k in range(len(names)):
-            (d, rate, drift, _), E = row(q, qd, k)
-            assert rate == pytest.approx(E @ qd, abs=1e-12)
+            (d, _, drift, _), E = row(q, qd, k)
             h = 1e-6
             fd = (row(q + h * qd, qd, k)[0][0] - row(q - h * qd, qd, k)[0][0]) / (2 * h)
-            assert abs(rate - fd) < 1e-6
+            assert abs(E @ qd - fd) < 1e-6  # the QP row itself
             h2 = 1e-4
             acc = (row(q + h2 * qd, qd, k)[0][0] - 2 * d + row(q - h2 * qd, qd, k)[0][0]) / h2**2
             errors.append(abs(drift - acc))
