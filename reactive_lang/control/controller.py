@@ -221,6 +221,12 @@ class _Setup:
     soft_weights: np.ndarray  # per general row: 0 hard, > 0 its weight when conflicts are relaxed
 
 
+def _bias(meas: Measurement) -> np.ndarray:
+    """The torque the motors add to B u + τ_f: h(q, q̇), less the external torque the controller
+    compensates (torque mode), shape (n,)."""
+    return meas.snapshot.bias if meas.tau_ext is None else meas.snapshot.bias - meas.tau_ext
+
+
 class Controller:
     """Algorithm 1 for one robot.
 
@@ -248,7 +254,7 @@ class Controller:
         """One control cycle; never raises for bad data (see module docstring)."""
         t0 = time.perf_counter()
         snap = meas.snapshot
-        bias = snap.bias if meas.tau_ext is None else snap.bias - meas.tau_ext
+        bias = _bias(meas)
         if not _finite(snap) or not np.isfinite(meas.task_acc.sum() + bias.sum()):
             return self._safe_stop(snap, None, Status.INVALID_INPUT, "non-finite measurement", t0,
                                    dofs=len(meas.task_acc))
@@ -323,7 +329,7 @@ class Controller:
         """The stage-1 QP of this cycle (a copy), as ``step`` builds it; for inspection and tests."""
         setup = self._setup(plan)
         task, _, ref_pos, ref_vel = self._reference(meas, setup)
-        bias = meas.snapshot.bias if meas.tau_ext is None else meas.snapshot.bias - meas.tau_ext
+        bias = _bias(meas)
         return self._build(meas, setup, task, ref_pos, ref_vel, bias)[0].copy()
 
     # ------------------------------------------------------------------ pieces
