@@ -37,23 +37,23 @@ class CameraModel:
     view: ClearView | None = field(default=None, compare=False, repr=False)
 
     @cached_property
+    def _clear_view(self) -> ClearView:
+        if self.view is not None:
+            return self.view
+        from reactive_lang.vision.view import ClearView  # (view.py builds on this module)
+
+        return ClearView.unobstructed(self.width, self.height)
+
+    @cached_property
     def clear(self) -> tuple[np.ndarray, np.ndarray]:
         """The clear rectangle (lo, hi) in (e, f) [px], pixel edges, each (2,), read-only."""
-        if self.view is not None:
-            return self.view.lo, self.view.hi
-        lo, hi = np.zeros(2), np.array([float(self.width), float(self.height)])
-        lo.flags.writeable = hi.flags.writeable = False
-        return lo, hi
+        return self._clear_view.lo, self._clear_view.hi
 
     @cached_property
     def rim_index(self) -> np.ndarray:
         """Flat indices of the pixels where a blob may be cut off: the image border and, with a
         view, the pixels next to the hand's silhouette."""
-        if self.view is not None:
-            return np.flatnonzero(self.view.rim)
-        rim = np.zeros((self.height, self.width), bool)
-        rim[[0, -1], :] = rim[:, [0, -1]] = True
-        return np.flatnonzero(rim)
+        return np.flatnonzero(self._clear_view.rim)
 
     @cached_property
     def focal(self) -> float:

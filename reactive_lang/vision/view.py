@@ -47,7 +47,10 @@ class ClearView:
 
 
 def _view(hidden: np.ndarray) -> ClearView:
-    lo, hi = largest_clear_rectangle(hidden)
+    if hidden.any():
+        lo, hi = largest_clear_rectangle(hidden)
+    else:  # the whole image (without the ~0.1 s search)
+        lo, hi = np.zeros(2), np.array([float(hidden.shape[1]), float(hidden.shape[0])])
     rim = hidden.copy()
     rim[1:, :] |= hidden[:-1, :]
     rim[:-1, :] |= hidden[1:, :]
