@@ -7,36 +7,19 @@ controller kinematics and dynamics.  ``tests/test_model.py`` checks that they ag
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import mujoco
 import numpy as np
 import pinocchio as pin
 from numba import njit
 
-from reactive_lang.paths import ARM_XML
 from reactive_lang.robot.friction import FrictionModel, bounds_into
+from reactive_lang.robot.spec import JointLimits, RobotSpec, default_spec
 
-#: Frames every snapshot carries: tool centre point, elbow, eye-in-hand camera.
+__all__ = ["DEFAULT_FRAMES", "FrameState", "JointLimits", "RobotModel", "Snapshot"]
+
+#: The default arm's TCP, elbow and eye-in-hand camera frames (``RobotSpec.frames`` in general).
 DEFAULT_FRAMES = ("tcp", "elbow", "eye")
-
-
-@dataclass(frozen=True)
-class JointLimits:
-    """Per-joint limits, each shape (n,).
-
-    Attributes:
-        q_min, q_max: position limits [rad].
-        qd_max: velocity limits [rad/s].
-        qdd_max: acceleration (deceleration) capability [rad/s^2].
-        tau_max: torque limits [N·m].
-    """
-
-    q_min: np.ndarray
-    q_max: np.ndarray
-    qd_max: np.ndarray
-    qdd_max: np.ndarray
-    tau_max: np.ndarray
 
 
 @dataclass(slots=True)
@@ -126,20 +109,20 @@ class RobotModel:
     """Pinocchio model of the arm plus its limits and friction model.
 
     Args:
-        mjcf: path of the robot-only MJCF (default: the packaged ``arm.xml``).
+        spec: the robot description (default: the project's own arm).
         friction: the controller's friction model (default: ``FrictionModel()``).
     """
 
-    def __init__(self, mjcf: str | Path = ARM_XML, friction: FrictionModel | None = None) -> None:
-        mjcf = str(mjcf)
-        self.model = pin.buildModelFromMJCF(mjcf)
+    def __init__(self, spec: RobotSpec | None = None, friction: FrictionModel | None = None) -> None:
+        self.spec = spec or default_spec()
+        path = str(self.spec.model_path)
+        self.model = pin.buildModelFromMJCF(path)
         self.data = self.model.createData()
         self.nq = self.model.nq
         self.friction_model = friction or FrictionModel()
-        mj = mujoco.MjModel.from_xml_path(mjcf)
         self.joint_names = tuple(self.model.names[i] for i in range(1, self.model.njoints))
-        self._add_cameras(mj)
-        self.limits = self._read_limits(mj)
+        self._add_cameras(mujoco.MjModel.from_xml_path(path))
+        self.limits = self.spec.limits
         self._frame_ids = {f.name: i for i, f in enumerate(self.model.frames)}
         self._ids: dict[tuple[str, ...], tuple[int, ...]] = {}
 
@@ -160,25 +143,6 @@ class RobotModel:
                           parent.placement * local, pin.FrameType.OP_FRAME)
             )
         self.data = self.model.createData()
-
-    def _read_limits(self, mj: mujoco.MjModel) -> JointLimits:
-        def numeric(name: str) -> np.ndarray:
-            idx = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_NUMERIC, name)
-            if idx < 0:
-                raise ValueError(f"arm MJCF lacks <numeric name='{name}'>")
-            adr, size = mj.numeric_adr[idx], mj.numeric_size[idx]
-            return mj.numeric_data[adr : adr + size].copy()
-
-        tau = np.zeros(self.nq)
-        for a in range(mj.nu):
-            tau[mj.jnt_dofadr[mj.actuator_trnid[a, 0]]] = mj.actuator_ctrlrange[a, 1]
-        return JointLimits(
-            q_min=self.model.lowerPositionLimit.copy(),
-            q_max=self.model.upperPositionLimit.copy(),
-            qd_max=numeric("qd_max"),
-            qdd_max=numeric("qdd_max"),
-            tau_max=tau,
-        )
 
     # ------------------------------------------------------------------ queries
     def frame_id(self, name: str) -> int:

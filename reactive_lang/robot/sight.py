@@ -12,20 +12,21 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from reactive_lang.paths import ARM_XML
+from reactive_lang.robot.spec import RobotSpec, default_spec
 
 
 class LineOfSight:
-    """Ray casts against the arm's geoms (the robot description ``arm.xml``, nothing else).
+    """Ray casts against the arm's geoms (the robot's own model, nothing else).
 
     Args:
-        path: the robot's MJCF.
+        spec: the robot description (default: the project's arm); it must have a camera.
     """
 
-    def __init__(self, path=ARM_XML, camera: str = "eye"):
-        self.model = mujoco.MjModel.from_xml_path(str(path))
+    def __init__(self, spec: RobotSpec | None = None):
+        spec = spec or default_spec()
+        self.model = mujoco.MjModel.from_xml_path(str(spec.model_path))
         self.data = mujoco.MjData(self.model)
-        self._camera = self.model.camera(camera).id
+        self._camera = self.model.camera(spec.camera.name).id
         self._hit = np.zeros(1, np.int32)
 
     def blocker(self, q: np.ndarray, point: np.ndarray, radius: float = 0.0) -> str | None:

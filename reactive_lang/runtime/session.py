@@ -38,7 +38,7 @@ from reactive_lang.robot.observer import MomentumObserver
 from reactive_lang.robot.sight import LineOfSight
 from reactive_lang.runtime.log import RunLog, stats, write_json, write_npz
 from reactive_lang.sim.scenario import Scenario
-from reactive_lang.sim.world import PD_BANDWIDTH, World, WorldError
+from reactive_lang.sim.world import World, WorldError
 from reactive_lang.vision.camera import CameraPipeline, examine
 from reactive_lang.vision.interaction import sphere_extent, to_camera
 from reactive_lang.vision.view import robot_camera
@@ -126,7 +126,7 @@ class Session:
         self.robot = RobotModel(friction=self.options.friction)
         # position mode: the axis PD (critically damped) turns a held position error e into up to
         # ω e / e velocity when the push holding it lets go
-        release = PD_BANDWIDTH / math.e if self.scenario.axis_mode == "position" else 0.0
+        release = self.robot.spec.axis_bandwidth / math.e if self.scenario.axis_mode == "position" else 0.0
         self.config = ControllerConfig(period=self.scenario.control_dt, solver=self.options.solver,
                                        variant=self.options.variant, axis_release_gain=release)
         self.controller = Controller(self.robot, self.config)

@@ -33,12 +33,9 @@ from numba import njit
 
 from reactive_lang.linalg import cross3
 from reactive_lang.paths import SCENE_XML
+from reactive_lang.robot.spec import RobotSpec, default_spec
 from reactive_lang.sim.render import RenderThread
 from reactive_lang.sim.scenario import Scenario
-
-#: Bandwidth [rad/s] and damping ratio of the position-mode joint PD.
-PD_BANDWIDTH = 2 * math.pi * 20.0
-PD_DAMPING = 1.0
 
 
 class WorldError(RuntimeError):
@@ -81,10 +78,13 @@ class World:
 
     Args:
         scenario: the validated scenario.
+        spec: the robot (default: the project's arm, simulated in ``scene.xml``); its joints
+            come first in the plant's state, its axis controller's bandwidth sets the PD.
     """
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, spec: RobotSpec | None = None) -> None:
         self.scenario = scenario
+        self.spec = spec = spec or default_spec()
         self.model = mujoco.MjModel.from_xml_path(str(SCENE_XML))
         self.model.opt.timestep = scenario.physics_dt
         self.model.dof_damping[:] *= scenario.friction_scale
@@ -93,7 +93,7 @@ class World:
         self.model.body_pos[ball] = scenario.ball_pos
         self.model.geom_size[self.model.geom("ball").id, 0] = scenario.ball_radius
         self.data = mujoco.MjData(self.model)
-        self.nq = 7
+        self.nq = spec.nq
         self.substeps = int(round(scenario.control_dt / scenario.physics_dt))
         self.tau_max = self.model.actuator_ctrlrange[:, 1].copy()
         # the motors as affine actuators: ctrl is the torque before the PD's state feedback, the
@@ -103,10 +103,10 @@ class World:
         self.model.actuator_forcerange[: self.nq] = np.stack([-self.tau_max, self.tau_max], 1)
         self.model.actuator_biastype[: self.nq] = mujoco.mjtBias.mjBIAS_AFFINE
         self._mode: str | None = None
-        self._tcp = self.model.site("tcp").id
-        self._elbow = self.model.site("elbow").id
+        self._tcp = self.model.site(spec.tcp).id
+        self._elbow = self.model.site(spec.elbow).id
         self._ball = ball
-        self._eye = self.model.camera("eye").id
+        self._eye = self.model.camera(spec.camera.name).id if spec.camera else -1
         self._ball_geom = self.model.geom("ball").id
         self._ray_hit = np.zeros(1, np.int32)
         # the eye camera is a sensor: it sees geoms, not the sites drawn as markers for people
@@ -139,8 +139,8 @@ class World:
         mass = np.zeros((self.model.nv, self.model.nv))
         mujoco.mj_fullM(self.model, self.data, mass)
         diag = np.diag(mass)[: self.nq]
-        self.kp = diag * PD_BANDWIDTH**2
-        self.kd = diag * 2 * PD_DAMPING * PD_BANDWIDTH
+        self.kp = diag * self.spec.axis_bandwidth**2
+        self.kd = diag * 2 * self.spec.axis_damping * self.spec.axis_bandwidth
         self._mode = None  # the actuators' feedback is set for the first step's mode
         self._tau_applied[:] = 0.0
         self.data.xfrc_applied[:] = 0.0

@@ -14,12 +14,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from functools import lru_cache
-from pathlib import Path
+
 
 import mujoco
 import numpy as np
 
-from reactive_lang.paths import SCENE_XML
+from reactive_lang.robot.spec import RobotSpec, default_spec
 from reactive_lang.vision.interaction import R_MJ_C, CameraModel
 
 
@@ -153,7 +153,8 @@ def _camera(path: str, camera: str) -> CameraModel:
     return replace(cam, view=_view(hand_mask(model, camera, width, height, cam.focal)))
 
 
-def robot_camera(path: Path = SCENE_XML, camera: str = "eye") -> CameraModel:
-    """The camera ``camera`` of the MJCF at ``path``: its resolution and field of view, and the
-    clear view past the hand (computed once per process, ~0.1 s)."""
-    return _camera(str(path), camera)
+def robot_camera(spec: RobotSpec | None = None) -> CameraModel:
+    """The robot's eye-in-hand camera: its resolution and field of view, and the clear view past
+    the hand (from the robot's own model; computed once per process, ~0.1 s)."""
+    spec = spec or default_spec()
+    return _camera(str(spec.model_path), spec.camera.name)

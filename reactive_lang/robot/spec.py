@@ -1,0 +1,183 @@
+"""The robot description: every fact about an arm that the layers above the model rely on.
+
+One ``RobotSpec`` is loaded next to the model and passed down: the compiler checks reach and
+joint limits against it, the runtime picks the snapshot's frames and the start posture from it,
+the constraint families read the sight links and the camera from it, the simulator builds its
+plant and axis controllers from it.  No other module names a frame, a link or a limit of a
+particular arm, and every shape follows ``nq``.
+
+The project's own arm (``sim/assets/arm.xml``) is ``default_spec()``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from reactive_lang.paths import ARM_XML
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Per-joint limits, each shape (n,).
+
+    Attributes:
+        q_min, q_max: position limits [rad].
+        qd_max: velocity limits [rad/s].
+        qdd_max: acceleration (deceleration) capability [rad/s^2].
+        tau_max: torque limits [N·m].
+    """
+
+    q_min: np.ndarray
+    q_max: np.ndarray
+    qd_max: np.ndarray
+    qdd_max: np.ndarray
+    tau_max: np.ndarray
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    """An eye-in-hand camera of the robot's model.
+
+    Attributes:
+        name: the camera's name in the MJCF, which is also its frame's name in the pinocchio
+            model (MuJoCo's convention: it looks along its -z axis, y up).
+        width, height: image size [px].
+        fovy_deg: vertical field of view [deg].
+    """
+
+    name: str
+    width: int
+    height: int
+    fovy_deg: float
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """What the controller, the compiler and the simulator know of one arm.
+
+    Attributes:
+        name: the robot's name (``rlang robots``, summaries).
+        model_path: the robot-only model file (MJCF) both engines are built from.
+        joint_names: the actuated joints, in the model's order, shape (n,).
+        tcp: the tool centre point's frame (a site of the model) [the tool's z axis is its z].
+        elbow: the frame the elbow walls act on.
+        camera: the eye-in-hand camera, or None.
+        sight_links: bodies whose capsules can come between the camera and the object.
+        home: the default start posture [rad], shape (n,).
+        limits: joint position, velocity, acceleration and torque limits.
+        shoulder: centre of the reachable sphere [m], shape (3,).
+        reach_m: its radius [m]: Cartesian targets farther from ``shoulder`` are refused.
+        axis_bandwidth: bandwidth of the simulated position-mode axis controller [rad/s].
+        axis_damping: its damping ratio.
+        tool_down: the default tool orientation world_R_tcp (pointing down), shape (3, 3).
+    """
+
+    name: str
+    model_path: Path
+    joint_names: tuple[str, ...]
+    tcp: str
+    elbow: str
+    camera: CameraSpec | None
+    sight_links: tuple[str, ...]
+    home: np.ndarray
+    limits: JointLimits
+    shoulder: np.ndarray
+    reach_m: float
+    axis_bandwidth: float = 2 * math.pi * 20.0
+    axis_damping: float = 1.0
+    tool_down: np.ndarray = field(default_factory=lambda: np.diag([1.0, -1.0, -1.0]))
+
+    @property
+    def nq(self) -> int:
+        """Number of actuated joints."""
+        return len(self.joint_names)
+
+    @property
+    def arm_frames(self) -> tuple[str, ...]:
+        """The frames the walls act on: TCP first, then the elbow."""
+        return (self.tcp, self.elbow)
+
+    @property
+    def frames(self) -> tuple[str, ...]:
+        """The frames a snapshot carries with the camera on: TCP, elbow, camera, sight links."""
+        if self.camera is None:
+            return self.arm_frames
+        return self.arm_frames + (self.camera.name,) + self.sight_links
+
+    def reach_error(self, target: np.ndarray) -> str | None:
+        """Why a Cartesian target [m] (3,) cannot be reached by the TCP, or None if it may be."""
+        d = float(np.linalg.norm(np.asarray(target) - self.shoulder))
+        if d > self.reach_m:
+            return (f"target ({target[0]:.3f}, {target[1]:.3f}, {target[2]:.3f}) m is out of reach "
+                    f"({d:.2f} m from the shoulder, reach {self.reach_m:.2f} m)")
+        return None
+
+    def joint_limit_error(self, q: np.ndarray) -> str | None:
+        """Why a joint goal [rad] (n,) is outside the joint limits, or None."""
+        lim = self.limits
+        bad = [i for i in range(self.nq) if not lim.q_min[i] <= q[i] <= lim.q_max[i]]
+        if not bad:
+            return None
+        return "joint goal outside the joint limits (" + ", ".join(
+            f"{self.joint_names[i]} = {q[i]:.3f} rad, allowed [{lim.q_min[i]:.3f}, {lim.q_max[i]:.3f}]"
+            for i in bad) + ")"
+
+
+def _numeric(model: mujoco.MjModel, name: str) -> np.ndarray:
+    idx = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, name)
+    if idx < 0:
+        raise ValueError(f"robot MJCF lacks <numeric name='{name}'>")
+    adr, size = model.numeric_adr[idx], model.numeric_size[idx]
+    return model.numeric_data[adr: adr + size].copy()
+
+
+def limits_from_mjcf(model: mujoco.MjModel, joints: tuple[str, ...]) -> JointLimits:
+    """Joint limits of ``joints`` from an MJCF: ranges, motor ``ctrlrange`` and the
+    ``<numeric name="qd_max"/"qdd_max">`` entries."""
+    ids = [model.joint(j).id for j in joints]
+    dof = {int(model.jnt_dofadr[j]): k for k, j in enumerate(ids)}
+    tau = np.zeros(len(joints))
+    for a in range(model.nu):
+        k = dof.get(int(model.jnt_dofadr[model.actuator_trnid[a, 0]]))
+        if k is not None:
+            tau[k] = model.actuator_ctrlrange[a, 1]
+    rng = np.array([model.jnt_range[j] for j in ids])
+    return JointLimits(q_min=rng[:, 0].copy(), q_max=rng[:, 1].copy(), qd_max=_numeric(model, "qd_max"),
+                       qdd_max=_numeric(model, "qdd_max"), tau_max=tau)
+
+
+def camera_from_mjcf(model: mujoco.MjModel, name: str) -> CameraSpec:
+    """The camera ``name`` of an MJCF: its resolution and vertical field of view."""
+    k = model.camera(name).id
+    width, height = (int(x) for x in model.cam_resolution[k])
+    return CameraSpec(name, width, height, float(model.cam_fovy[k]))
+
+
+@lru_cache(maxsize=1)
+def default_spec() -> RobotSpec:
+    """The project's own 7-DOF arm (``sim/assets/arm.xml``, Panda-like; ``shared/data/panda.md``).
+
+    Its reach is the Panda's from joint 2 (0.855 m) plus the hand (0.107 m) and the TCP offset
+    (0.1034 m); the home posture is the Panda's ready pose.
+    """
+    model = mujoco.MjModel.from_xml_path(str(ARM_XML))
+    joints = tuple(f"joint{i}" for i in range(1, 8))
+    return RobotSpec(
+        name="rlang-arm",
+        model_path=ARM_XML,
+        joint_names=joints,
+        tcp="tcp",
+        elbow="elbow",
+        camera=camera_from_mjcf(model, "eye"),
+        sight_links=tuple(f"link{i}" for i in range(7)),
+        home=np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]),
+        limits=limits_from_mjcf(model, joints),
+        shoulder=np.array([0.0, 0.0, 0.333]),
+        reach_m=0.855 + 0.107 + 0.1034,
+    )
