@@ -107,7 +107,7 @@ def test_interrupt_brings_the_arm_to_rest_and_keeps_the_data(tmp_path):
     session.cycle_hooks.append(lambda s, cmd, t: s.t > 0.3 and s.interrupt())
     result = session.run_program(program)
     assert result.status == "failed" and "interrupted" in result.reason
-    assert float(np.linalg.norm(session._ws.qd)) < 2e-3  # at rest
+    assert float(np.linalg.norm(session.state.qd)) < 2e-3  # at rest
     summary = session.write(result, tmp_path / "l.npz", tmp_path / "s.json")
     assert summary["statements"][0]["status"] == "interrupted"
     assert np.load(tmp_path / "l.npz")["t"].shape[0] == summary["cycles"]

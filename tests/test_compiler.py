@@ -6,7 +6,10 @@ import numpy as np
 import pytest
 
 from reactive_lang.cli.main import main
-from reactive_lang.lang.compiler import R_DOWN, StartState, compile_program
+from reactive_lang.lang.compiler import StartState, compile_program
+from reactive_lang.robot.spec import default_spec
+
+R_DOWN = default_spec().tool_down
 from reactive_lang.lang.errors import RlangError
 from reactive_lang.lang.parser import parse
 

@@ -8,7 +8,9 @@ from reactive_lang.control.constraints.wall import Wall, Walls
 from reactive_lang.control.controller import Controller, Measurement, Status
 from reactive_lang.control.plan import CartesianTarget, Plan, cartesian_limits
 from reactive_lang.control.redundancy import null_space
-from reactive_lang.lang.compiler import R_DOWN
+from reactive_lang.robot.spec import default_spec
+
+R_DOWN = default_spec().tool_down
 from reactive_lang.sim.scenario import Scenario
 
 STARTS = [
@@ -25,7 +27,7 @@ def test_reaches_pose_and_tracks_the_plan(q0, mode):
     session, result, summary = run_source("MoveTo pose(0.45, 0.15, 0.30, 180deg, 0, 20deg);", sc, camera=False)
     assert result.status == "completed", result.reason
     a = session.log.arrays()
-    end = session._ws.tcp_pos  # the state after the last cycle
+    end = session.state.tcp_pos  # the state after the last cycle
     assert np.linalg.norm(end - [0.45, 0.15, 0.30]) <= 1e-3
     # unconstrained: the TCP follows the re-planned Ruckig reference (x_ref(k+1) vs x(k+1))
     err = np.linalg.norm(a["tcp_pos"][1:] - a["tcp_ref"][:-1], axis=1)

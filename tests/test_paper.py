@@ -81,7 +81,7 @@ def test_after_the_push_the_arm_goes_straight_to_the_target(experiments):
     session, result, a = experiments["robust"]
     pushed = np.linalg.norm(a["f_ext_true"][:, :3], axis=1) > 0
     release = len(pushed) - 1 - int(np.argmax(pushed[::-1]))  # ② the last pushed cycle
-    p2, p3 = a["tcp_pos"][release], session._ws.tcp_pos
+    p2, p3 = a["tcp_pos"][release], session.state.tcp_pos
     path = a["tcp_pos"][release:]
     d = p3 - p2
 

@@ -243,11 +243,10 @@ def _hook_progress(hooks, bar, task, program=None):
             elif hasattr(h, "capture"):
                 h.capture()
         if bar is not None:
-            i = max(session._statement_index, 0)
-            st = program.statements[min(i, len(program.statements) - 1)]
-            cmd = session._last_cmd
-            bar.update(task, completed=session.t, stmt=f"line {st.span.line} {st.kind}",
-                       simt=f"t = {session.t:5.2f} s", status=cmd.status.name if cmd is not None else "")
+            state = session.state
+            st = program.statements[min(max(state.statement_index, 0), len(program.statements) - 1)]
+            bar.update(task, completed=state.t, stmt=f"line {st.span.line} {st.kind}",
+                       simt=f"t = {state.t:5.2f} s", status=state.status)
     return progress
 
 

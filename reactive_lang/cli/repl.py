@@ -88,15 +88,11 @@ class Repl:
         return f"unknown command {name}; :help lists them"
 
     def state(self) -> str:
-        s = self.session
-        ws = s._ws
-        snap = s.robot.snapshot(ws.q, ws.qd)
-        tcp = snap.frame("tcp")
-        cmd = s._last_cmd
-        active = ", ".join(cmd.active) if cmd is not None and cmd.active else "none"
-        return (f"t = {s.t:.3f} s\njoints [rad] = {np.array2string(ws.q, precision=3)}\n"
-                f"TCP [m] = {np.array2string(tcp.pos, precision=4)}\n"
-                f"force estimate [N] = {np.array2string(s._f_est, precision=1)}\nactive constraints: {active}")
+        st = self.session.state
+        active = ", ".join(st.active) if st.active else "none"
+        return (f"t = {st.t:.3f} s\njoints [rad] = {np.array2string(st.q, precision=3)}\n"
+                f"TCP [m] = {np.array2string(st.tcp_pos, precision=4)}\n"
+                f"force estimate [N] = {np.array2string(st.force, precision=1)}\nactive constraints: {active}")
 
     def execute(self, text: str, file: str) -> str:
         try:

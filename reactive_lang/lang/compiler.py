@@ -12,17 +12,20 @@ when the statement starts) and the pose to hold during ``Wait``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import cached_property
+from typing import ClassVar
 
 import numpy as np
 
-from reactive_lang.control.bounds import Uncertainty
 from reactive_lang.control.plan import Compliance
 from reactive_lang.lang import ast
 from reactive_lang.lang.errors import Diagnostic, RlangError, did_you_mean
+from reactive_lang.lang.modifiers import (
+    MODIFIERS, ModSpec, Param, Settings, Use, VisibilitySpec, WallSpec, settings_of,
+)
 from reactive_lang.lang.units import SI_UNIT, UNITS
+from reactive_lang.robot.spec import RobotSpec, default_spec
 
-#: Tool pointing straight down (the home orientation): the default target orientation.
-R_DOWN = np.diag([1.0, -1.0, -1.0])
 
 SCENE_OBJECTS = ("object", "ball")
 DEFAULT_TIMEOUT_S = 30.0
@@ -45,75 +48,129 @@ class TargetSpec:
 
     kind: str
     pos: np.ndarray | None = None
-    rot: np.ndarray = field(default_factory=lambda: R_DOWN.copy())
+    rot: np.ndarray | None = None
     offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
     q: np.ndarray | None = None
     object_name: str | None = None
 
 
-@dataclass(frozen=True)
-class WallSpec:
-    """``\\<axis>-wall<side><value>`` on the listed frames."""
-
-    axis: str
-    side: str
-    value: float
-    frames: tuple[str, ...]
-    unc: Uncertainty
-    span: ast.Span
-
-
-@dataclass(frozen=True)
-class VisibilitySpec:
-    """``\\visibility``: keep the object fully in the image (Section 6.1, eq. 33).
-
-    Attributes:
-        margin_px: extra margin beyond the ball's apparent radius [px].
-        unc_px, rate_unc_px: uncertainty of features [px] and feature rates [px/s] (Δ and ν).
-        max_rate_px: bound on |ξ̇| [px/s].
-        near_m: once the object is closer than this the constraint is released for the rest of the
-            statement (the grasp takes it between the fingers) [m].
-        lost_s: not fully visible for longer than this ends the run ("visibility lost") [s].
-    """
-
-    margin_px: float = 5.0
-    unc_px: float = 8.0
-    rate_unc_px: float = 4.0
-    max_rate_px: float = 150.0
-    near_m: float = 0.12
-    lost_s: float = 0.1
-    span: ast.Span | None = None
-
-
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class CompiledStatement:
-    """One executable statement.
+    """One executable statement; each kind is a subclass.
 
     Attributes:
-        kind: ``MoveTo``, ``MoveJ``, ``Wait`` or ``Stop``.
         span: where it is in the source; text: its first source line.
-        target: the goal (None for Stop).
-        speed, accel: task-space limits [m/s, m/s²] (None: defaults).
-        walls, visibility, compliance: constraints and behaviour.
-        timeout_s: the statement fails after this long.
-        until_force_n: guarded move: ends successfully when the estimated force exceeds it [N].
-        duration_s: Wait's duration [s].
-        nominal: robust tightening off.
+        modifiers: the modifier values that apply, ``always`` declarations first (see
+            ``lang/modifiers.py``); ``settings`` is what they amount to.
     """
 
-    kind: str
+    kind: ClassVar[str] = ""
+    #: the default time after which the statement fails [s]
+    default_timeout_s: ClassVar[float] = DEFAULT_TIMEOUT_S
+
     span: ast.Span
     text: str
-    target: TargetSpec | None = None
-    speed: float | None = None
-    accel: float | None = None
-    walls: tuple[WallSpec, ...] = ()
-    visibility: VisibilitySpec | None = None
-    compliance: Compliance | None = None
-    timeout_s: float = DEFAULT_TIMEOUT_S
-    until_force_n: float | None = None
-    duration_s: float | None = None
-    nominal: bool = False
+    modifiers: tuple = ()
+
+    @cached_property
+    def settings(self) -> Settings:
+        return settings_of(self.modifiers)
+
+    @property
+    def target(self) -> TargetSpec | None:
+        return None
+
+    @property
+    def walls(self) -> tuple[WallSpec, ...]:
+        return tuple(self.settings.walls)
+
+    @property
+    def visibility(self) -> VisibilitySpec | None:
+        return self.settings.visibility
+
+    @property
+    def compliance(self) -> Compliance | None:
+        return self.settings.compliance
+
+    @property
+    def speed(self) -> float | None:
+        return self.settings.speed
+
+    @property
+    def accel(self) -> float | None:
+        return self.settings.accel
+
+    @property
+    def orientation_speed(self) -> float | None:
+        return self.settings.orientation_speed
+
+    @property
+    def until_force_n(self) -> float | None:
+        return self.settings.until_force_n
+
+    @property
+    def nominal(self) -> bool:
+        return self.settings.nominal
+
+    @property
+    def timeout_s(self) -> float:
+        t = self.settings.timeout_s
+        return self.default_timeout_s if t is None else t
+
+    @property
+    def duration_s(self) -> float | None:
+        return None
+
+
+@dataclass(frozen=True, eq=False)
+class MoveToStatement(CompiledStatement):
+    """``MoveTo target``: a Cartesian move of the TCP."""
+
+    kind: ClassVar[str] = "MoveTo"
+    goal: TargetSpec | None = None
+
+    @property
+    def target(self) -> TargetSpec | None:
+        return self.goal
+
+
+@dataclass(frozen=True, eq=False)
+class MoveJStatement(CompiledStatement):
+    """``MoveJ [q1, ..., qn]``: a joint-space move."""
+
+    kind: ClassVar[str] = "MoveJ"
+    goal: TargetSpec | None = None
+
+    @property
+    def target(self) -> TargetSpec | None:
+        return self.goal
+
+
+@dataclass(frozen=True, eq=False)
+class WaitStatement(CompiledStatement):
+    """``Wait duration``: hold the pose at the statement's start for ``wait_s`` [s]."""
+
+    kind: ClassVar[str] = "Wait"
+    wait_s: float = 0.0
+
+    @property
+    def target(self) -> TargetSpec:
+        return TargetSpec("hold")
+
+    @property
+    def duration_s(self) -> float:
+        return self.wait_s
+
+    @property
+    def timeout_s(self) -> float:
+        return self.wait_s + 1.0
+
+
+@dataclass(frozen=True, eq=False)
+class StopStatement(CompiledStatement):
+    """``Stop``: brake to rest and end the program."""
+
+    kind: ClassVar[str] = "Stop"
 
 
 @dataclass(frozen=True)
@@ -129,70 +186,6 @@ class StartState:
     frames: dict[str, np.ndarray]
 
 
-# ----------------------------------------------------------------------------- modifier specs
-@dataclass(frozen=True)
-class Param:
-    """A modifier parameter: its dimension (a bare number means the SI unit), default and range."""
-
-    dimension: str | None
-    default: float | str
-    lo: float | None = None
-    hi: float | None = None
-    choices: tuple[str, ...] = ()
-
-
-@dataclass(frozen=True)
-class ModSpec:
-    """Specification of one modifier.
-
-    Attributes:
-        params: keyword parameters.
-        condition: (allowed comparators, dimension) of the condition, or None if it takes none.
-        subject: required subject of the condition (``force`` for ``\\until``).
-        statements: where it may appear.
-        doc: one line for help and completion.
-    """
-
-    params: dict[str, Param]
-    condition: tuple[tuple[str, ...], str | None, float | None, float | None] | None = None
-    subject: str | None = None
-    statements: tuple[str, ...] = ("MoveTo", "MoveJ", "Wait", "always")
-    doc: str = ""
-
-
-_WALL = ModSpec(
-    params={"links": Param(None, "both", choices=("tcp", "elbow", "both")),
-            "uncertainty": Param("length", 1e-3, 0.0, 0.1),
-            "rate_uncertainty": Param("velocity", 1e-3, 0.0, 1.0)},
-    condition=((">=", "<="), "length", -3.0, 3.0),
-    doc="virtual wall on TCP and elbow, e.g. \\y-wall>=-0.4",
-)
-
-MODIFIERS: dict[str, ModSpec] = {
-    "compliant-behaviour": ModSpec(
-        params={"M": Param(None, 1.0, 0.01, 100.0), "D": Param(None, 20.0, 0.1, 1000.0)},
-        doc="yield to pushes: admittance filter with mass M [kg] and damping D [N·s/m]"),
-    "visibility": ModSpec(
-        params={"margin": Param("pixel", 5.0, 0.0, 100.0),
-                "uncertainty": Param("pixel", 8.0, 0.0, 50.0),
-                "rate_uncertainty": Param("pixel_rate", 4.0, 0.0, 500.0),
-                "max_rate": Param("pixel_rate", 150.0, 1.0, 5000.0),
-                "near": Param("length", 0.12, 0.0, 1.0)},
-        doc="keep the object fully in the camera image"),
-    "x-wall": _WALL, "y-wall": _WALL, "z-wall": _WALL,
-    "speed": ModSpec({}, (("<=",), "velocity", 1e-3, 1.5), statements=("MoveTo", "always"),
-                     doc="TCP speed bound, e.g. \\speed<=0.2 (m/s)"),
-    "accel": ModSpec({}, (("<=",), "acceleration", 1e-2, 10.0), statements=("MoveTo", "always"),
-                     doc="TCP acceleration bound, e.g. \\accel<=1 (m/s^2)"),
-    "timeout": ModSpec({}, (("=",), "time", 1e-3, 3600.0), statements=("MoveTo", "MoveJ"),
-                       doc="fail the statement after this long, e.g. \\timeout=5s"),
-    "until": ModSpec({}, ((">", ">="), "force", 0.1, 500.0), subject="force",
-                     statements=("MoveTo", "MoveJ"),
-                     doc="guarded move: stop on contact, e.g. \\until force>20N"),
-    "nominal": ModSpec({}, doc="no robust tightening for this statement"),
-}
-
-
 def _units_of(dim: str | None) -> str:
     units = [u for u, (d, _) in UNITS.items() if d == dim]
     return ", ".join(units) if units else "no unit"
@@ -200,8 +193,10 @@ def _units_of(dim: str | None) -> str:
 
 class _Compiler:
     def __init__(self, program: ast.Program, source: str | None, start: StartState | None,
-                 objects: tuple[str, ...]):
+                 objects: tuple[str, ...], robot: RobotSpec):
         self.program = program
+        self.robot = robot
+        self.nq = robot.nq
         self.lines = source.splitlines() if source else []
         self.start = start
         self.objects = objects
@@ -247,7 +242,7 @@ class _Compiler:
             if node.id in self.names:
                 return self.names[node.id]
             if node.id in self.objects:
-                return TargetSpec("object", object_name=node.id)
+                return TargetSpec("object", rot=self.robot.tool_down.copy(), object_name=node.id)
             hint = did_you_mean(node.id, list(self.names) + list(self.objects))
             self.error(f"unknown name '{node.id}'", node.span,
                        hint or f"define it with 'let {node.id} = pose(x, y, z);' or use 'object'")
@@ -261,7 +256,7 @@ class _Compiler:
             ang = [self.quantity(a, "angle", "a pose angle") for a in node.args[3:]]
             if any(v is None for v in xyz + ang):
                 return None
-            rot = euler_xyz(*ang) if ang else R_DOWN.copy()
+            rot = euler_xyz(*ang) if ang else self.robot.tool_down.copy()
             return TargetSpec("pose", pos=np.array(xyz, float), rot=rot)
         if isinstance(node, ast.Offset):
             base = self.target(node.base)
@@ -278,8 +273,9 @@ class _Compiler:
         raise AssertionError(node)  # pragma: no cover - the grammar has no other target
 
     # -------------------------------------------------------------- modifiers
-    def modifiers(self, mods: tuple[ast.Modifier, ...], where: str) -> dict:
-        out: dict = {"walls": []}
+    def modifiers(self, mods: tuple[ast.Modifier, ...], where: str) -> tuple:
+        """The values of a statement's (or an ``always``'s) modifiers, each validated."""
+        out = []
         for m in mods:
             spec = MODIFIERS.get(m.name)
             if spec is None:
@@ -295,8 +291,9 @@ class _Compiler:
             cond = self.condition(m, spec)
             if params is None or cond is False:
                 continue
-            self.apply(m, spec, params, cond, out)
-        return out
+            op, value = cond if cond is not None else (None, None)
+            out.append(spec.build(Use(m.name, params, op, value, m.span)))
+        return tuple(out)
 
     def params(self, m: ast.Modifier, spec: ModSpec) -> dict | None:
         values = {k: p.default for k, p in spec.params.items()}
@@ -344,25 +341,6 @@ class _Compiler:
         v = self.checked(c.value, Param(dim, 0.0, lo, hi), f"\\{m.name}")
         return False if v is None else (c.op, v)
 
-    def apply(self, m: ast.Modifier, spec: ModSpec, params: dict, cond, out: dict) -> None:
-        name = m.name
-        if name.endswith("-wall"):
-            frames = ("tcp", "elbow") if params["links"] == "both" else (params["links"],)
-            unc = Uncertainty.symmetric(params["uncertainty"], params["rate_uncertainty"])
-            out["walls"].append(WallSpec(name[0], cond[0], cond[1], frames, unc, m.span))
-        elif name == "compliant-behaviour":
-            out["compliance"] = Compliance(np.full(3, params["M"]), np.full(3, params["D"]))
-        elif name == "visibility":
-            out["visibility"] = VisibilitySpec(params["margin"], params["uncertainty"],
-                                               params["rate_uncertainty"], params["max_rate"],
-                                               params["near"], span=m.span)
-        elif name in ("speed", "accel", "timeout"):
-            out[name] = cond[1]
-        elif name == "until":
-            out["until_force_n"] = cond[1]
-        elif name == "nominal":
-            out["nominal"] = True
-
     # -------------------------------------------------------------- checks
     def check_walls(self, walls: list[WallSpec], first_motion: bool) -> None:
         by_axis: dict[str, list[WallSpec]] = {}
@@ -396,7 +374,7 @@ class _Compiler:
         return self.lines[span.line - 1].strip() if 1 <= span.line <= len(self.lines) else ""
 
     def run(self) -> CompiledProgram:
-        always: dict = {"walls": []}
+        always: tuple = ()
         out: list[CompiledStatement] = []
         for st in self.program.statements:
             if isinstance(st, ast.Let):
@@ -407,52 +385,42 @@ class _Compiler:
                     self.names[st.name] = t
                 continue
             if isinstance(st, ast.Always):
-                mods = self.modifiers(st.modifiers, "always")
-                always = {**always, **{k: v for k, v in mods.items() if k != "walls"},
-                          "walls": always["walls"] + mods["walls"]}
+                always += self.modifiers(st.modifiers, "always")
                 continue
-            if isinstance(st, ast.Stop):
-                out.append(CompiledStatement("Stop", st.span, self.text(st.span)))
-                continue
-            kind = type(st).__name__
-            mods = self.modifiers(st.modifiers, kind)
-            merged = {**always, **{k: v for k, v in mods.items() if k != "walls"},
-                      "walls": always["walls"] + mods["walls"]}
-            first_motion = not out
-            self.check_walls(merged["walls"], first_motion)
-            common = dict(walls=tuple(merged["walls"]), visibility=merged.get("visibility"),
-                          compliance=merged.get("compliance"), nominal=merged.get("nominal", False))
-            if isinstance(st, ast.MoveTo):
-                target = self.target(st.target)
-                if target is None:
-                    continue
-                out.append(CompiledStatement("MoveTo", st.span, self.text(st.span), target,
-                                             merged.get("speed"), merged.get("accel"),
-                                             timeout_s=merged.get("timeout", DEFAULT_TIMEOUT_S),
-                                             until_force_n=merged.get("until_force_n"), **common))
-            elif isinstance(st, ast.MoveJ):
-                if len(st.joints) != 7:
-                    self.error(f"MoveJ takes 7 joint angles, got {len(st.joints)}", st.span)
-                    continue
-                q = [self.quantity(j, "angle", "a joint angle") for j in st.joints]
-                if any(v is None for v in q):
-                    continue
-                out.append(CompiledStatement("MoveJ", st.span, self.text(st.span),
-                                             TargetSpec("joints", q=np.array(q, float)),
-                                             timeout_s=merged.get("timeout", DEFAULT_TIMEOUT_S),
-                                             until_force_n=merged.get("until_force_n"), **common))
-            elif isinstance(st, ast.Wait):
-                d = self.quantity(st.duration, "time", "Wait")
-                if d is None:
-                    continue
-                if d < 0:
-                    self.error("Wait needs a non-negative duration", st.duration.span)
-                    continue
-                out.append(CompiledStatement("Wait", st.span, self.text(st.span), TargetSpec("hold"),
-                                             duration_s=d, timeout_s=d + 1.0, **common))
+            compiled = self.statement(st, always, first_motion=not out)
+            if compiled is not None:
+                out.append(compiled)
         if self.diags:
             self.diags.sort(key=lambda d: (d.span.line, d.span.column))
         return CompiledProgram(tuple(out), self.program.file)
+
+    def statement(self, st, always: tuple, first_motion: bool) -> CompiledStatement | None:
+        """One statement, compiled with the ``always`` modifiers before its own (None after an error)."""
+        span, text = st.span, self.text(st.span)
+        if isinstance(st, ast.Stop):
+            return StopStatement(span, text)
+        mods = always + self.modifiers(st.modifiers, type(st).__name__)
+        self.check_walls(settings_of(mods).walls, first_motion)
+        if isinstance(st, ast.MoveTo):
+            target = self.target(st.target)
+            return None if target is None else MoveToStatement(span, text, mods, target)
+        if isinstance(st, ast.MoveJ):
+            if len(st.joints) != self.nq:
+                self.error(f"MoveJ takes {self.nq} joint angles, got {len(st.joints)}", st.span)
+                return None
+            q = [self.quantity(j, "angle", "a joint angle") for j in st.joints]
+            if any(v is None for v in q):
+                return None
+            return MoveJStatement(span, text, mods, TargetSpec("joints", q=np.array(q, float)))
+        if isinstance(st, ast.Wait):
+            d = self.quantity(st.duration, "time", "Wait")
+            if d is None:
+                return None
+            if d < 0:
+                self.error("Wait needs a non-negative duration", st.duration.span)
+                return None
+            return WaitStatement(span, text, mods, d)
+        raise AssertionError(st)  # pragma: no cover - the grammar has no other statement
 
 
 def euler_xyz(rx: float, ry: float, rz: float) -> np.ndarray:
@@ -465,7 +433,7 @@ def euler_xyz(rx: float, ry: float, rz: float) -> np.ndarray:
 
 
 def compile_program(program: ast.Program, source: str | None = None, start: StartState | None = None,
-                    objects: tuple[str, ...] = SCENE_OBJECTS) -> CompiledProgram:
+                    objects: tuple[str, ...] = SCENE_OBJECTS, robot: RobotSpec | None = None) -> CompiledProgram:
     """Compile a parsed program.
 
     Args:
@@ -473,11 +441,12 @@ def compile_program(program: ast.Program, source: str | None = None, start: Star
         source: its text (for error rendering and statement labels).
         start: frame positions at the start, for checks before motion (optional).
         objects: names of the scene's objects.
+        robot: the arm the program is for (default: the project's own).
 
     Raises:
         RlangError: every semantic error of the program.
     """
-    c = _Compiler(program, source, start, objects)
+    c = _Compiler(program, source, start, objects, robot or default_spec())
     result = c.run()
     if c.diags:
         raise RlangError(c.diags, source)

@@ -72,7 +72,7 @@ def run_bench(cycles: int = 5000, program: str | None = None, solver: str = "daq
             times[k].append(timings[k] + (timings["snapshot"] if k == "total" else 0.0))
         sizes.append(cmd.qp_size)
         if peer is not None:
-            q = s._qc
+            q = s.sensing.qc
             if np.all(np.isfinite(q)):
                 peer_times.append(peer.step_us(q))
 

@@ -1,0 +1,121 @@
+"""Lowering: a compiled statement becomes the controller's ``Plan`` for one robot, at run time.
+
+The compiler checks what the program alone decides; lowering adds what needs the robot and the
+world at the moment the statement starts: the pose to hold (``Wait``, ``Stop``), where the object
+is (``MoveTo object``), the constraint families built for the robot's frames and camera, and the
+reach and joint-limit checks.  A statement that cannot run raises ``LoweringError`` with the
+reason; nothing moves.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from reactive_lang.control.constraints.sight import Sight
+from reactive_lang.control.constraints.visibility import Visibility
+from reactive_lang.control.constraints.wall import Wall, Walls
+from reactive_lang.control.plan import (
+    DEFAULT_ACCEL, DEFAULT_SPEED, CartesianTarget, JointTarget, Plan, cartesian_limits, joint_motion_limits,
+)
+from reactive_lang.lang.compiler import CompiledStatement
+from reactive_lang.robot.spec import RobotSpec
+from reactive_lang.vision.interaction import CameraModel
+
+
+class LoweringError(Exception):
+    """A statement cannot run in the present state of the world (the message says why)."""
+
+
+@dataclass(frozen=True)
+class LoweringContext:
+    """What lowering needs of the run.
+
+    Attributes:
+        robot: the robot description.
+        period: control period [s].
+        variant: robust set (``tightened`` or ``paper``).
+        nominal: every uncertainty bound zero for the whole run (``--nominal``).
+        camera: the eye camera's model, or None when the run has no camera.
+        object_radius: the object's radius [m] (visibility and line of sight).
+        tcp_pos, tcp_rot: the TCP pose at the statement's start [m] (3,), world_R_tcp (3, 3).
+        locate: where the named object is now [m] (3,), or None if it cannot be found.
+    """
+
+    robot: RobotSpec
+    period: float
+    variant: str
+    nominal: bool
+    camera: CameraModel | None
+    object_radius: float
+    tcp_pos: np.ndarray
+    tcp_rot: np.ndarray
+    locate: Callable[[str], np.ndarray | None]
+
+
+def constraints(st: CompiledStatement, ctx: LoweringContext) -> tuple:
+    """The statement's constraint families for the robot (walls, visibility and line of sight)."""
+    out: list = []
+    frames = {"tcp": ctx.robot.tcp, "elbow": ctx.robot.elbow}
+    walls = [Wall(frames[frame], w.axis, w.side, w.value, unc=w.unc, variant=ctx.variant, period=ctx.period)
+             for w in st.walls for frame in w.frames]
+    if walls:
+        out.append(Walls(walls))
+    v = st.visibility
+    if v is not None:
+        if ctx.camera is None:
+            raise LoweringError("\\visibility needs the camera (run without --no-camera)")
+        vis = Visibility(ctx.camera, v.margin_px, v.unc_px, v.rate_unc_px, v.max_rate_px, v.near_m,
+                         period=ctx.period, variant=ctx.variant, ball_radius=ctx.object_radius)
+        out += [vis, Sight(vis, ctx.object_radius, period=ctx.period, variant=ctx.variant)]
+    return tuple(out)
+
+
+def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
+    """The plan of ``st`` from the present state.
+
+    Raises:
+        LoweringError: the statement cannot run (object not found, target out of reach, joint goal
+            outside the limits, visibility without a camera, a non-finite target).
+    """
+    common = dict(constraints=constraints(st, ctx), nominal=ctx.nominal or st.nominal, compliance=st.compliance)
+    spec = st.target
+    if spec is None or spec.kind == "hold":
+        return Plan(CartesianTarget(ctx.tcp_pos.copy(), ctx.tcp_rot.copy()), cartesian_limits(), **common)
+    if spec.kind == "joints":
+        why = ctx.robot.joint_limit_error(spec.q)
+        if why is not None:
+            raise LoweringError(why)
+        lim = ctx.robot.limits
+        return Plan(JointTarget(spec.q.copy()), joint_motion_limits(lim.qd_max, lim.qdd_max), **common)
+    if spec.kind == "object":
+        pos = ctx.locate(spec.object_name)
+        if pos is None:
+            raise LoweringError(f"'{spec.object_name}' is not visible: the camera found no object to go to")
+    else:
+        pos = spec.pos
+    target = pos + spec.offset
+    if not np.all(np.isfinite(target)):
+        raise LoweringError("target position is not finite")
+    why = ctx.robot.reach_error(target)
+    if why is not None:
+        raise LoweringError(why)
+    speed = st.speed or DEFAULT_SPEED
+    limits = cartesian_limits(speed, st.accel or DEFAULT_ACCEL)
+    xd_max = np.array([max(1.0, 2 * speed)] * 3 + [2.0] * 3)
+    return Plan(CartesianTarget(target, spec.rot.copy()), limits, xd_max=xd_max, **common)
+
+
+def hold_plan(plan: Plan, pos: np.ndarray, rot: np.ndarray) -> Plan:
+    """Brake and hold the TCP at (pos [m] (3,), rot (3, 3)) under ``plan``'s constraints."""
+    return Plan(CartesianTarget(pos.copy(), rot.copy()), plan.limits if plan.is_cartesian else cartesian_limits(),
+                constraints=plan.constraints, nominal=plan.nominal)
+
+
+def joint_plan(goal: Plan, posture: np.ndarray, robot: RobotSpec) -> Plan:
+    """A joint-space move to ``posture`` [rad] (n,) under ``goal``'s constraints (the recovery)."""
+    lim = robot.limits
+    return Plan(JointTarget(posture), joint_motion_limits(lim.qd_max, lim.qdd_max), constraints=goal.constraints,
+                nominal=goal.nominal)

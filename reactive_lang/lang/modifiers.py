@@ -1,0 +1,229 @@
+"""Modifiers: each ``\\name`` is one ``ModSpec`` (its parameters, condition and where it applies)
+and one value class that knows what it contributes to the statement.
+
+The compiler validates a modifier against its spec and calls ``spec.build`` to get its value; the
+values of ``always`` declarations and of the statement itself are kept in order on the compiled
+statement, and each value's ``apply`` writes its part into the statement's ``Settings`` (a later
+value overrides an earlier one; walls accumulate).  Adding a modifier is one spec and, where it
+carries something new, one value class here (``docs/architecture.md``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from reactive_lang.control.bounds import Uncertainty
+from reactive_lang.control.plan import Compliance
+from reactive_lang.lang import ast
+
+#: Comparison of a wall: the allowed side.
+WALL_SIDES = (">=", "<=")
+
+
+# ----------------------------------------------------------------------------- values
+@dataclass(frozen=True)
+class WallSpec:
+    """``\\<axis>-wall<side><value>`` on the listed frames.
+
+    Attributes:
+        axis: ``x``, ``y`` or ``z`` (world axes).
+        side: ``>=`` or ``<=``: the allowed half-space.
+        value: the wall's position along the axis [m].
+        frames: the robot frames it applies to (``tcp``, ``elbow``).
+        unc: uncertainty of the frames' positions and velocities (Section 5).
+        span: where it was declared.
+    """
+
+    axis: str
+    side: str
+    value: float
+    frames: tuple[str, ...]
+    unc: Uncertainty
+    span: ast.Span
+
+    def margin(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance [m] of ``points`` (..., 3) to the wall, positive on the allowed side."""
+        x = np.asarray(points)[..., "xyz".index(self.axis)]
+        return x - self.value if self.side == ">=" else self.value - x
+
+    def apply(self, s: "Settings") -> None:
+        s.walls.append(self)
+
+
+@dataclass(frozen=True)
+class VisibilitySpec:
+    """``\\visibility``: keep the object fully in the image (Section 6.1, eq. 33).
+
+    Attributes:
+        margin_px: extra margin beyond the ball's apparent radius [px].
+        unc_px, rate_unc_px: uncertainty of features [px] and feature rates [px/s] (Δ and ν).
+        max_rate_px: bound on |ξ̇| [px/s].
+        near_m: once the object is closer than this the constraint is released for the rest of the
+            statement (the grasp takes it between the fingers) [m].
+        lost_s: not fully visible for longer than this ends the run ("visibility lost") [s].
+    """
+
+    margin_px: float = 5.0
+    unc_px: float = 8.0
+    rate_unc_px: float = 4.0
+    max_rate_px: float = 150.0
+    near_m: float = 0.12
+    lost_s: float = 0.1
+    span: ast.Span | None = None
+
+    def apply(self, s: "Settings") -> None:
+        s.visibility = self
+
+
+@dataclass(frozen=True)
+class Setting:
+    """A modifier that sets one scalar of the statement's ``Settings`` (speed, timeout, ...).
+
+    Attributes:
+        key: the ``Settings`` attribute.
+        value: its value (SI units; True for flags).
+    """
+
+    key: str
+    value: float | bool | Compliance
+
+    def apply(self, s: "Settings") -> None:
+        setattr(s, self.key, self.value)
+
+
+@dataclass(slots=True)
+class Settings:
+    """What a statement's modifiers (``always`` ones first) amount to.
+
+    Attributes:
+        walls: the virtual walls, in declaration order.
+        visibility: the visibility constraint, or None.
+        compliance: admittance parameters, or None for a stiff statement.
+        speed, accel: TCP path speed [m/s] and acceleration [m/s²] limits (None: defaults).
+        orientation_speed: TCP angular speed limit [rad/s] (None: default).
+        timeout_s: the statement fails after this long [s] (None: default).
+        until_force_n: guarded move: ends when the estimated force exceeds it [N].
+        nominal: robust tightening off.
+    """
+
+    walls: list[WallSpec] = field(default_factory=list)
+    visibility: VisibilitySpec | None = None
+    compliance: Compliance | None = None
+    speed: float | None = None
+    accel: float | None = None
+    orientation_speed: float | None = None
+    timeout_s: float | None = None
+    until_force_n: float | None = None
+    nominal: bool = False
+
+
+def settings_of(values: tuple) -> Settings:
+    """Apply modifier values in order into a fresh ``Settings``."""
+    s = Settings()
+    for v in values:
+        v.apply(s)
+    return s
+
+
+# ----------------------------------------------------------------------------- specs
+@dataclass(frozen=True)
+class Param:
+    """A modifier parameter: its dimension (a bare number means the SI unit), default and range."""
+
+    dimension: str | None
+    default: float | str
+    lo: float | None = None
+    hi: float | None = None
+    choices: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class Use:
+    """A validated modifier occurrence, what ``ModSpec.build`` receives.
+
+    Attributes:
+        name: the modifier's name (without the backslash).
+        params: every parameter, defaults filled in.
+        op, value: the condition's comparator and value (SI), or None.
+        span: where it was written.
+    """
+
+    name: str
+    params: dict
+    op: str | None
+    value: float | None
+    span: ast.Span
+
+
+@dataclass(frozen=True)
+class ModSpec:
+    """Specification of one modifier.
+
+    Attributes:
+        params: keyword parameters.
+        condition: (allowed comparators, dimension, lo, hi) of the condition, or None if it takes none.
+        subject: required subject of the condition (``force`` for ``\\until``).
+        statements: where it may appear.
+        doc: one line for help and completion.
+        build: the validated occurrence -> its value (with an ``apply(settings)`` method).
+    """
+
+    params: dict[str, Param]
+    condition: tuple[tuple[str, ...], str | None, float | None, float | None] | None = None
+    subject: str | None = None
+    statements: tuple[str, ...] = ("MoveTo", "MoveJ", "Wait", "always")
+    doc: str = ""
+    build: Callable[[Use], object] = lambda use: None
+
+
+def _wall(use: Use) -> WallSpec:
+    links = use.params["links"]
+    frames = ("tcp", "elbow") if links == "both" else (links,)
+    unc = Uncertainty.symmetric(use.params["uncertainty"], use.params["rate_uncertainty"])
+    return WallSpec(use.name[0], use.op, use.value, frames, unc, use.span)
+
+
+def _setting(key: str) -> Callable[[Use], Setting]:
+    return lambda use: Setting(key, use.value)
+
+
+_WALL = ModSpec(
+    params={"links": Param(None, "both", choices=("tcp", "elbow", "both")),
+            "uncertainty": Param("length", 1e-3, 0.0, 0.1),
+            "rate_uncertainty": Param("velocity", 1e-3, 0.0, 1.0)},
+    condition=(WALL_SIDES, "length", -3.0, 3.0),
+    doc="virtual wall on TCP and elbow, e.g. \\y-wall>=-0.4",
+    build=_wall,
+)
+
+MODIFIERS: dict[str, ModSpec] = {
+    "compliant-behaviour": ModSpec(
+        params={"M": Param(None, 1.0, 0.01, 100.0), "D": Param(None, 20.0, 0.1, 1000.0)},
+        doc="yield to pushes: admittance filter with mass M [kg] and damping D [N·s/m]",
+        build=lambda use: Setting("compliance", Compliance(np.full(3, use.params["M"]), np.full(3, use.params["D"])))),
+    "visibility": ModSpec(
+        params={"margin": Param("pixel", 5.0, 0.0, 100.0),
+                "uncertainty": Param("pixel", 8.0, 0.0, 50.0),
+                "rate_uncertainty": Param("pixel_rate", 4.0, 0.0, 500.0),
+                "max_rate": Param("pixel_rate", 150.0, 1.0, 5000.0),
+                "near": Param("length", 0.12, 0.0, 1.0)},
+        doc="keep the object fully in the camera image",
+        build=lambda use: VisibilitySpec(use.params["margin"], use.params["uncertainty"],
+                                         use.params["rate_uncertainty"], use.params["max_rate"],
+                                         use.params["near"], span=use.span)),
+    "x-wall": _WALL, "y-wall": _WALL, "z-wall": _WALL,
+    "speed": ModSpec({}, (("<=",), "velocity", 1e-3, 1.5), statements=("MoveTo", "always"),
+                     doc="TCP speed bound, e.g. \\speed<=0.2 (m/s)", build=_setting("speed")),
+    "accel": ModSpec({}, (("<=",), "acceleration", 1e-2, 10.0), statements=("MoveTo", "always"),
+                     doc="TCP acceleration bound, e.g. \\accel<=1 (m/s^2)", build=_setting("accel")),
+    "timeout": ModSpec({}, (("=",), "time", 1e-3, 3600.0), statements=("MoveTo", "MoveJ"),
+                       doc="fail the statement after this long, e.g. \\timeout=5s", build=_setting("timeout_s")),
+    "until": ModSpec({}, ((">", ">="), "force", 0.1, 500.0), subject="force",
+                     statements=("MoveTo", "MoveJ"),
+                     doc="guarded move: stop on contact, e.g. \\until force>20N", build=_setting("until_force_n")),
+    "nominal": ModSpec({}, doc="no robust tightening for this statement",
+                       build=lambda use: Setting("nominal", True)),
+}

@@ -1,0 +1,180 @@
+"""The recorder: the run's log (one row per cycle, with the simulator's ground truth), its events,
+the statements' results, and the summary computed from the log (DESIGN.md keys).
+
+Worst margins and limit ratios are computed here once, from the logged measurements, for the
+summary, the campaigns (``sweep``) and the plots alike.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from reactive_lang.control.controller import Command
+from reactive_lang.lang.modifiers import WallSpec
+from reactive_lang.robot.spec import JointLimits
+from reactive_lang.runtime.log import RunLog, stats, write_json, write_npz
+from reactive_lang.sim.world import WorldState
+from reactive_lang.vision.camera import Features
+from reactive_lang.vision.interaction import CameraModel, sphere_extent, to_camera
+
+#: Every this many cycles the planned Ruckig trajectory is sampled for Fig. 10.
+PLAN_SAMPLE_CYCLES = 50
+
+
+@dataclass
+class StatementResult:
+    """Outcome of one statement: ``completed`` or a failure (``failed``, ``timeout``, ``blocked``,
+    ``interrupted``)."""
+
+    kind: str
+    text: str
+    line: int
+    status: str
+    reason: str
+    start_s: float
+    duration_s: float
+
+
+@dataclass
+class RunResult:
+    """Outcome of a run: ``completed`` or ``failed`` with the reason, and every statement's result."""
+
+    status: str
+    reason: str
+    statements: list[StatementResult]
+
+
+def wall_margins(a: dict, walls) -> dict[str, float | None]:
+    """Worst margin [m] per frame (``wall_tcp_m``, ``wall_elbow_m``) of ``walls`` over the log ``a``."""
+    out: dict[str, float | None] = {}
+    for w in walls:
+        for frame in w.frames:
+            m = w.margin(a[f"{frame}_pos"])
+            key = f"wall_{frame}_m"
+            out[key] = min(out.get(key) or math.inf, float(np.min(m))) if len(m) else None
+    return out
+
+
+def limit_ratios(a: dict, limits: JointLimits) -> dict[str, float]:
+    """The log's largest joint position, velocity and torque ratios to the limits (> 1: exceeded).
+
+    ``joint_position_ratio`` is 1 at a limit, measured over the joint's range beyond it.
+    """
+    q = a["q"]
+    if not len(q):
+        return {"joint_position_ratio": 0.0, "joint_velocity_ratio": 0.0, "torque_ratio": 0.0,
+                "joint_limit_violation": 0.0}
+    span = limits.q_max - limits.q_min
+    beyond = np.maximum(limits.q_min - q, q - limits.q_max)
+    return {"joint_position_ratio": float(np.max(beyond / span + 1.0)),
+            "joint_velocity_ratio": float(np.max(np.abs(a["qd"]) / limits.qd_max)),
+            "torque_ratio": float(np.max(np.abs(a["tau_applied"]) / limits.tau_max)),
+            "joint_limit_violation": float(max(np.max(beyond), 0.0))}
+
+
+class Recorder:
+    """Log, events and results of one run.
+
+    Args:
+        cam: the eye camera's model (ground-truth projections for the log).
+        object_radius: the object's radius [m].
+        limits: the robot's joint limits (summary ratios).
+    """
+
+    def __init__(self, cam: CameraModel, object_radius: float, limits: JointLimits):
+        self.cam, self.object_radius, self.limits = cam, object_radius, limits
+        self.log = RunLog()
+        self.events: list[dict] = []
+        self.results: list[StatementResult] = []
+        self.walls_seen: list[WallSpec] = []  # the walls of every statement executed
+        self.planned: list[tuple[float, np.ndarray]] = []  # (t, (samples, 3)) for Fig. 10
+        self.qp_size = (0, 0)  # the largest stage-1 problem of the run
+
+    def event(self, t: float, kind: str, detail: str) -> None:
+        self.events.append({"t": round(t, 4), "kind": kind, "detail": detail})
+
+    def statement_started(self, walls) -> None:
+        self.walls_seen.extend(w for w in walls if w not in self.walls_seen)
+
+    def record(self, ws: WorldState, cmd: Command, features: Features | None, force: np.ndarray,
+               tcp_ref: np.ndarray, statement: int, cycle_us: float) -> None:
+        """One cycle's log row: the measured state ``ws`` the cycle started from, its command."""
+        if cmd.qp_size[1] > self.qp_size[1]:
+            self.qp_size = cmd.qp_size
+        true_xi, true_margin, true_box = self._true_projection(ws)
+        valid = features is not None and features.valid
+        feats = features.xi if valid else np.full(2, np.nan)
+        box = sphere_extent(self.cam, features.point_c, self.object_radius) if valid else None
+        self.log.append(t=ws.t, q=ws.q, qd=ws.qd, u=cmd.u, tau=cmd.tau, tau_applied=ws.tau_applied,
+                        tcp_pos=ws.tcp_pos, elbow_pos=ws.elbow_pos, tcp_ref=tcp_ref, features=feats,
+                        features_true=true_xi, f_ext_est=np.concatenate([force, np.zeros(3)]),
+                        f_ext_true=ws.f_ext_true, qp_time_us=cmd.timings_us["qp1"], cycle_time_us=cycle_us,
+                        status=int(cmd.status), ball_pos=ws.ball_pos, statement=statement,
+                        image_margin_true_px=true_margin, visibility_active=int("image" in cmd.margins),
+                        ball_occluded_true=int(ws.ball_occluded),
+                        silhouette=np.concatenate(box) if box is not None else np.full(4, np.nan),
+                        silhouette_true=true_box)
+
+    def sample_plan(self, t: float, points: np.ndarray | None) -> None:
+        """Keep the planned trajectory's positions (samples, 3) at time t [s] (Fig. 10)."""
+        if points is not None:
+            self.planned.append((t, points[:, :3].copy()))
+
+    def _true_projection(self, ws: WorldState) -> tuple[np.ndarray, float, np.ndarray]:
+        """Ground truth from the simulator's camera pose, for the log only: the ball centre's exact
+        projection [px], the true image margin [px] of the whole ball (its exact silhouette's
+        distance to the nearest border of the clear view: the image less what the hand hides),
+        and that silhouette's box (e_lo, f_lo, e_hi, f_hi) [px] (NaN when behind the camera)."""
+        p = to_camera(ws.eye_pos, ws.eye_rot, ws.ball_pos)
+        box = sphere_extent(self.cam, p, self.object_radius)
+        if box is None:
+            return np.full(2, np.nan), -math.inf, np.full(4, np.nan)
+        lo, hi = box
+        clear_lo, clear_hi = self.cam.clear
+        return (self.cam.center - self.cam.focal * p[:2] / p[2], float(min((lo - clear_lo).min(), (clear_hi - hi).min())),
+                np.concatenate(box))
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The log as arrays (DESIGN.md keys), with ``image_size``."""
+        a = self.log.arrays()
+        a["image_size"] = np.array([self.cam.width, self.cam.height])
+        return a
+
+    def summary(self, result: RunResult, t: float, final_tcp: np.ndarray, extra_events: list[dict],
+                **fields) -> dict:
+        """The run summary (DESIGN.md keys); ``fields`` are added as they are (scenario, nominal)."""
+        a = self.log.arrays()
+        walls = [m for m in wall_margins(a, self.walls_seen).values() if m is not None]
+        ratios = limit_ratios(a, self.limits)
+        img = a["image_margin_true_px"]
+        vis_rows = a["visibility_active"] == 1  # the constraint held rows (object beyond the near distance)
+        return {
+            "status": result.status,
+            "reason": result.reason,
+            "sim_time_s": round(t, 6),
+            "cycles": self.log.rows,
+            "statements": [{"kind": r.kind, "line": r.line, "text": r.text, "status": str(r.status),
+                            "reason": r.reason, "duration_s": round(r.duration_s, 4)} for r in result.statements],
+            "cycle_time_us": stats(a["cycle_time_us"]),
+            "qp_time_us": stats(a["qp_time_us"]),
+            "qp_size": {"variables": self.qp_size[0], "constraints": self.qp_size[1]},
+            "min_wall_margin_m": min(walls) if walls else None,
+            "min_image_margin_px": float(np.min(img[vis_rows])) if np.any(vis_rows) else None,
+            "max_joint_limit_violation": ratios["joint_limit_violation"],
+            "max_torque_ratio": ratios["torque_ratio"],
+            "max_joint_velocity_ratio": ratios["joint_velocity_ratio"],
+            "final_tcp_pos": [round(float(x), 4) for x in final_tcp],
+            **fields,
+            "events": self.events + extra_events,
+        }
+
+    def write(self, summary: dict, log_path: str | Path | None, summary_path: str | Path | None) -> None:
+        """Write the log and the summary (each atomically)."""
+        if log_path:
+            write_npz(log_path, self.arrays())
+        if summary_path:
+            write_json(summary_path, summary)

@@ -1,0 +1,312 @@
+"""Statement runners: one per statement kind, each holding its completion and stall policy.
+
+A runner is created when its statement starts, with the statement's plan.  After every control
+cycle it is shown what was measured (``Tick``) and answers with an ``Outcome`` once the statement
+has ended, or None to go on; ``plan`` and ``admittance`` are what the next cycle tracks.  Runners
+know nothing of the plant: the simulator's session and the embedded executor drive the same ones.
+
+Common to every kind (``Runner.check``): constraints that could not be kept are reported once per
+episode; a safe stop on invalid input fails the statement; visibility lost for longer than the
+statement allows fails it; an interrupt brakes to rest and ends it; a non-finite state fails it; a
+guarded move ends at contact.  Then each kind decides: ``Wait`` when its time is up, ``Stop`` at
+rest, a move at its target (``MoveRunner``: with stall detection and one joint-space recovery).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections import deque
+from dataclasses import dataclass
+from enum import Enum
+from typing import Callable
+
+import numpy as np
+
+from reactive_lang.control.admittance import Admittance
+from reactive_lang.control.constraints.visibility import Visibility
+from reactive_lang.control.controller import Command, Status
+from reactive_lang.control.plan import JOINT_TOLERANCE, POS_TOLERANCE, ROT_TOLERANCE, Plan
+from reactive_lang.lang.compiler import (
+    CompiledStatement, MoveJStatement, MoveToStatement, StopStatement, WaitStatement,
+)
+from reactive_lang.lang.lower import hold_plan, joint_plan
+from reactive_lang.linalg import rotation_angle
+from reactive_lang.robot.model import RobotModel
+from reactive_lang.vision.camera import Features
+
+#: A move that has not come closer to its target for this long, and has (nearly) come to rest, has
+#: stalled [s].  Still moving, it has not: after a push carried the arm away it first coasts and
+#: turns back, further from the target than before.
+STALL_S = 1.0
+#: Joint speed below which a move that makes no progress counts as at rest [rad/s].
+STALL_QD = 0.05
+#: A move that has not come closer for this long has stalled even though it still moves [s].
+WANDER_S = 5.0
+#: "Closer" means by this much at least (distance + 0.1 m/rad · angle) [m].
+PROGRESS_M = 1e-3
+#: An "unrecoverable" event is logged again for the same reason only after this long kept [s].
+UNKEPT_GAP_S = 0.2
+#: Joint speed below which the arm is at rest for Stop and interrupts [rad/s].
+REST_QD = 1e-3
+#: Joint speed below which a move at its target has arrived [rad/s].
+ARRIVED_QD = 0.05
+#: An interrupted statement ends after braking for this long even if the arm still moves [s].
+BRAKE_S = 2.0
+
+
+if sys.version_info >= (3, 11):
+    from enum import StrEnum
+else:  # pragma: no cover - Python 3.10
+    class StrEnum(str, Enum):
+        __str__ = str.__str__
+        __format__ = str.__format__
+
+
+class StatementStatus(StrEnum):
+    """How a statement ended (the summary's ``statements[].status``)."""
+
+    COMPLETED = "completed"
+    FAILED = "failed"
+    TIMEOUT = "timeout"
+    BLOCKED = "blocked"
+    INTERRUPTED = "interrupted"
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """The end of a statement: its status and, for anything but a plain completion, why."""
+
+    status: StatementStatus
+    reason: str = ""
+
+
+@dataclass(frozen=True)
+class Tick:
+    """What a runner is shown after each cycle: the measured state the command led to.
+
+    Attributes:
+        t: time [s].
+        q, qd: measured joint positions [rad] and velocities [rad/s], shape (n,).
+        tcp_pos, tcp_rot: the TCP's pose from the measured joints [m] (3,), world_R_tcp (3, 3).
+        force: the estimated external force at the TCP [N], shape (3,).
+        features: the camera's latest features, or None.
+        cmd: the cycle's command.
+        interrupted: an interrupt (Ctrl-C, SIGTERM) was requested.
+    """
+
+    t: float
+    q: np.ndarray
+    qd: np.ndarray
+    tcp_pos: np.ndarray
+    tcp_rot: np.ndarray
+    force: np.ndarray
+    features: Features | None
+    cmd: Command
+    interrupted: bool = False
+
+
+@dataclass(frozen=True)
+class RunnerEnv:
+    """What runners need of the run besides the tick.
+
+    Attributes:
+        robot: the controller's model (inverse kinematics for the recovery, the robot description).
+        period: control period [s].
+        start_posture: the run's start posture [rad] (n,): the recovery's IK seed.
+        event: records an event (kind, detail).
+        camera: the run has a camera (visibility can be lost).
+        visibility_lost: the reason for a visibility loss at the present state.
+    """
+
+    robot: RobotModel
+    period: float
+    start_posture: np.ndarray
+    event: Callable[[str, str], None]
+    camera: bool
+    visibility_lost: Callable[[], str]
+
+
+def target_error(plan: Plan, tick: Tick) -> tuple[bool, float]:
+    """(reached, distance) of the measured state to ``plan``'s target; the distance is
+    position + 0.1 m/rad · angle [m] for a Cartesian target, the largest joint error [rad] else."""
+    if plan.is_cartesian:
+        e = tick.tcp_pos - plan.target.pos
+        d = math.sqrt(e @ e)
+        rot = rotation_angle(tick.tcp_rot, plan.target.rot)
+        return d <= POS_TOLERANCE and rot <= ROT_TOLERANCE, d + 0.1 * rot
+    d = float(np.max(np.abs(tick.q - plan.target.q)))
+    return d <= JOINT_TOLERANCE, d
+
+
+def distance_text(plan: Plan, tick: Tick) -> str:
+    """How far the measured state is from ``plan``'s target, in words."""
+    if plan.is_cartesian:
+        e = tick.tcp_pos - plan.target.pos
+        angle = math.degrees(rotation_angle(tick.tcp_rot, plan.target.rot))
+        return f"{1e3 * math.sqrt(e @ e):.1f} mm and {angle:.1f}° from the target"
+    return f"{float(np.linalg.norm(tick.q - plan.target.q)):.3f} rad from the target"
+
+
+class Runner:
+    """Runs one statement (the policy common to every kind; subclasses add their completion).
+
+    Args:
+        st: the compiled statement.
+        plan: its plan, lowered at the statement's start.
+        env: the run.
+        t0: start time [s].
+        tcp_vel: the TCP's linear velocity at the start [m/s] (3,): the admittance's initial state.
+    """
+
+    def __init__(self, st: CompiledStatement, plan: Plan, env: RunnerEnv, t0: float, tcp_vel: np.ndarray):
+        self.st, self.env, self.t0 = st, env, t0
+        self.plan = plan
+        self.goal = plan
+        self.admittance = self._admittance(plan, tcp_vel)
+        self._vis = next((c for c in plan.constraints if isinstance(c, Visibility)), None)
+        self._lost_for = 0.0
+        self._stop_t: float | None = None
+        self._unkept_t, self._unkept = -math.inf, frozenset()
+
+    def _admittance(self, plan: Plan, tcp_vel: np.ndarray) -> Admittance | None:
+        if plan.compliance is None:
+            return None
+        return Admittance(plan.compliance, self.env.period, tcp_vel, plan.limits.v_max[:3])
+
+    def check(self, tick: Tick) -> Outcome | None:
+        """After a cycle: the statement's outcome, or None while it goes on."""
+        cmd = tick.cmd
+        if cmd.unkept:
+            # which constraints could not be kept, and when: once per episode (another set of
+            # families, or the same after 0.2 s of being kept), not once per cycle
+            families = frozenset(cmd.unkept)
+            if families != self._unkept or tick.t - self._unkept_t > UNKEPT_GAP_S:
+                self.env.event("unrecoverable", f"cannot keep {', '.join(sorted(families))} ({cmd.reason})")
+                self._unkept = families
+            self._unkept_t = tick.t
+        if cmd.status >= Status.SAFE_STOP:
+            self.env.event("safe_stop", cmd.reason)
+            if cmd.status == Status.INVALID_INPUT:
+                return Outcome(StatementStatus.FAILED, cmd.reason)
+        if self._vis is not None and self.env.camera:
+            seen = tick.features is not None and tick.features.fully_visible
+            self._lost_for = 0.0 if (seen or self._vis.released) else self._lost_for + self.env.period
+            if self._lost_for > self.st.visibility.lost_s:
+                return Outcome(StatementStatus.FAILED, self.env.visibility_lost())
+        if tick.interrupted:
+            if self._stop_t is None:
+                self._stop_t = tick.t
+                self.plan = hold_plan(self.plan, tick.tcp_pos, tick.tcp_rot)
+            if float(np.linalg.norm(tick.qd)) < REST_QD or tick.t - self._stop_t > BRAKE_S:
+                return Outcome(StatementStatus.INTERRUPTED, "interrupted: arm brought to rest")
+            return None
+        if not np.all(np.isfinite(tick.q)):
+            return Outcome(StatementStatus.FAILED, "non-finite robot state")
+        limit = self.st.until_force_n
+        if limit is not None and float(np.linalg.norm(tick.force)) > limit:
+            f = float(np.linalg.norm(tick.force))
+            self.env.event("contact", f"estimated force {f:.1f} N")
+            return Outcome(StatementStatus.COMPLETED, f"contact: {f:.1f} N")
+        return self.done(tick)
+
+    def done(self, tick: Tick) -> Outcome | None:
+        """The kind's own completion policy."""
+        raise NotImplementedError
+
+
+class WaitRunner(Runner):
+    """``Wait``: holds the start pose; completes when its time is up."""
+
+    def done(self, tick: Tick) -> Outcome | None:
+        if tick.t >= self.t0 + self.st.duration_s - 1e-9:
+            return Outcome(StatementStatus.COMPLETED)
+        return None
+
+
+class StopRunner(Runner):
+    """``Stop``: brakes; completes at rest, fails if the arm cannot come to rest in time."""
+
+    def done(self, tick: Tick) -> Outcome | None:
+        if float(np.linalg.norm(tick.qd)) < REST_QD:
+            return Outcome(StatementStatus.COMPLETED)
+        if tick.t >= self.t0 + self.st.timeout_s:
+            return Outcome(StatementStatus.FAILED, "could not come to rest")
+        return None
+
+
+class MoveRunner(Runner):
+    """``MoveTo`` and ``MoveJ``: complete at the target, at rest.
+
+    A move that makes no progress (``PROGRESS_M`` within ``STALL_S`` at rest, or ``WANDER_S``
+    moving) is blocked, naming the constraints that were active.  RECOVERY: a Cartesian move
+    stalled against a joint limit (a push flipped the wrist, the elbow stretched) cannot unwind by
+    itself: the controller is local.  The target's inverse kinematics seeded at the run's start
+    posture gives a configuration in the usual posture family; a joint-space move there (same
+    constraints) and the Cartesian move again finish the statement.  Tried once per statement.
+    """
+
+    def __init__(self, st, plan, env, t0, tcp_vel):
+        super().__init__(st, plan, env, t0, tcp_vel)
+        self._best, self._best_t = math.inf, t0
+        self._recent: deque = deque(maxlen=int(STALL_S / env.period))  # active sets, last second
+        self._recovering = self._recovered = False
+
+    def done(self, tick: Tick) -> Outcome | None:
+        self._recent.append(tick.cmd.active)
+        reached, err = target_error(self.plan, tick)
+        speed = float(np.linalg.norm(tick.qd))
+        if reached and speed < ARRIVED_QD:
+            if not self._recovering:
+                return Outcome(StatementStatus.COMPLETED)
+            # at the recovery posture: the Cartesian move again, from rest
+            self.plan, self._recovering = self.goal, False
+            self.admittance = self._admittance(self.goal, np.zeros(3))
+            self._best, self._best_t = math.inf, tick.t
+            return None
+        if err < self._best - PROGRESS_M or (self.admittance is not None and np.linalg.norm(tick.force) > 0):
+            self._best, self._best_t = err, tick.t  # progress, or yielding to a push
+        elif (tick.t - self._best_t > STALL_S and speed < STALL_QD) or tick.t - self._best_t > WANDER_S:
+            return self._stalled(tick, err)
+        if tick.t >= self.t0 + self.st.timeout_s - 1e-9:
+            during = "during the joint-space recovery, " if self._recovering else ""
+            return Outcome(StatementStatus.TIMEOUT,
+                           f"not reached after {self.st.timeout_s:g} s ({during}{distance_text(self.goal, tick)})")
+        return None
+
+    def _stalled(self, tick: Tick, err: float) -> Outcome | None:
+        names = sorted({a for act in self._recent for a in act})
+        joints = [a for a in names if a.startswith("joint")]
+        if not self._recovered and self.goal.is_cartesian and joints:
+            self._recovered = True
+            g = self.goal.target
+            posture = self.env.robot.inverse_kinematics(g.pos, g.rot, self.env.start_posture)
+            if posture is not None:
+                self.env.event("recovery", "stalled at a joint limit (" + ", ".join(joints) + "): joint-space "
+                               "move to an inverse-kinematics solution of the target from the start posture")
+                self.plan, self._recovering, self.admittance = joint_plan(self.goal, posture, self.env.robot.spec), \
+                    True, None
+                self._best, self._best_t = math.inf, tick.t
+                self._recent.clear()
+                return None
+        task = [a for a in names if not a.startswith(("joint", "torque"))]
+        why = ", ".join(task or names) or "none: the reference itself stalled"
+        if self._recovering:
+            return Outcome(StatementStatus.BLOCKED, f"target not reachable under the constraints: the joint-space "
+                           f"recovery stalled too, {err:.3f} rad from its posture (active: {why})")
+        return Outcome(StatementStatus.BLOCKED, f"target not reachable under the constraints: stopped "
+                       f"{1e3 * err:.1f} mm from it (active: {why})")
+
+
+#: The runner of each statement kind.
+RUNNERS: dict[type[CompiledStatement], type[Runner]] = {
+    MoveToStatement: MoveRunner,
+    MoveJStatement: MoveRunner,
+    WaitStatement: WaitRunner,
+    StopStatement: StopRunner,
+}
+
+
+def runner_for(st: CompiledStatement, plan: Plan, env: RunnerEnv, t0: float, tcp_vel: np.ndarray) -> Runner:
+    """The runner of ``st``'s kind."""
+    return RUNNERS[type(st)](st, plan, env, t0, tcp_vel)

@@ -1,0 +1,135 @@
+"""Sensing: from the plant's measured state to the controller's ``Measurement`` inputs.
+
+Each cycle: the joint state Algorithm 1 runs on (``control_state``), the kinematics snapshot at it,
+the camera's features, the measured-state snapshot and tracking errors (position mode), and the
+external force estimate (momentum observer, or the ideal wrist sensor for comparison).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from reactive_lang.robot.model import RobotModel, Snapshot
+from reactive_lang.robot.observer import MomentumObserver
+from reactive_lang.sim.world import WorldState
+from reactive_lang.vision.camera import CameraPipeline, Features
+
+#: Position mode: command-to-measurement deviation that triggers a re-synchronisation [rad].
+RESYNC_RAD = 0.05
+
+
+@dataclass(frozen=True)
+class Sensed:
+    """One cycle's sensing.
+
+    Attributes:
+        snapshot: kinematics and dynamics at the control state.
+        measured: the snapshot at the measured joint state (TCP and elbow frames at least).
+        features: the camera's features, or None without a camera.
+        force: estimated external force at the TCP [N], shape (3,).
+        tau_ext: external joint torque to compensate (torque mode), or None [N·m] (n,).
+        tracking: measured minus controlled frame positions [m] (F, 3), or None (torque mode).
+        joint_tracking: measured minus controlled (q, q̇) [rad, rad/s] (2, n), or None.
+        snapshot_us: time the control snapshot took [µs].
+    """
+
+    snapshot: Snapshot
+    measured: Snapshot
+    features: Features | None
+    force: np.ndarray
+    tau_ext: np.ndarray | None
+    tracking: np.ndarray | None
+    joint_tracking: np.ndarray | None
+    snapshot_us: float
+
+
+class Sensing:
+    """The sensing stage of one run.
+
+    Args:
+        robot: the controller's model.
+        frames: the frames the control snapshot carries.
+        axis_mode: ``position`` (the axis PD tracks the command, Fig. 2b) or ``torque`` (Fig. 2a).
+        force: ``observer`` (sensorless momentum observer, the paper's setting) or ``ideal``.
+        camera: the camera pipeline, or None.
+        occluded: whether the scenario hides the object at a time [s].
+        wrench: the ideal wrist sensor's wrench [N, N·m] (6,) (``force = "ideal"``).
+        event: records an event (kind, detail).
+        q0, qd0: the joint state at the start [rad, rad/s] (n,).
+        period: control period [s].
+    """
+
+    def __init__(self, robot: RobotModel, frames: tuple[str, ...], axis_mode: str, force: str,
+                 camera: CameraPipeline | None, occluded: Callable[[float], bool], wrench: Callable[[], np.ndarray],
+                 event: Callable[[str, str], None], q0: np.ndarray, qd0: np.ndarray, period: float):
+        self.robot, self.frames, self.axis_mode, self.force_source = robot, frames, axis_mode, force
+        self.camera, self._occluded, self._wrench, self._event = camera, occluded, wrench, event
+        self.period = period
+        self.observer = MomentumObserver(robot)
+        self.arm_frames = robot.spec.arm_frames
+        self.qc, self.qdc = np.array(q0, float), np.array(qd0, float)
+        self.force = np.zeros(3)
+        self.features: Features | None = None
+        self._hidden = False
+        self._commanded = False
+
+    def control_state(self, ws: WorldState) -> tuple[np.ndarray, np.ndarray]:
+        """The joint state Algorithm 1 runs on.
+
+        In ``position`` mode (Fig. 2b) it is the commanded state integrated by eq. (9): the axis
+        controller keeps the arm on it within its tracking error, which the robust bounds cover
+        (the paper's 1 mm / 1 mm/s on walls "due to the discrete time implementation").  Planning
+        from the encoder reading instead would leave the axis PD nothing to hold.  If the arm is
+        nevertheless displaced far from the command (a collision), the state is re-synchronised to
+        the measurement and an event logged.  In ``torque`` mode there is no inner loop: the
+        measured state is used.
+        """
+        if self.axis_mode == "torque":
+            return ws.q, ws.qd
+        off = float(np.max(np.abs(ws.q - self.qc)))
+        if off > RESYNC_RAD:
+            self._event("resync", f"arm {off:.3f} rad off its command; re-planning from the measured state")
+            self.qc, self.qdc = ws.q.copy(), ws.qd.copy()
+        return self.qc, self.qdc
+
+    def commanded(self, q_next: np.ndarray, qd_next: np.ndarray) -> None:
+        """The command sent for the next period (position mode plans from it)."""
+        self.qc, self.qdc = q_next, qd_next
+        self._commanded = True
+
+    def sense(self, ws: WorldState) -> Sensed:
+        """One cycle's sensing from the measured state ``ws``."""
+        q, qd = self.control_state(ws)
+        s0 = time.perf_counter()
+        snap = self.robot.snapshot(q, qd, self.frames)
+        snapshot_us = (time.perf_counter() - s0) * 1e6
+        if self.camera is not None:
+            hidden = self._occluded(ws.t)
+            if hidden != self._hidden:
+                self._hidden = hidden
+                self._event("occlusion", "object hidden" if hidden else "object visible again")
+            self.features = self.camera.update(ws.t, snap.frame(self.robot.spec.camera.name), hidden)
+        measured = snap
+        tracking = joint_tracking = None
+        if self.axis_mode == "position":
+            n = len(self.arm_frames)
+            measured = self.robot.snapshot(ws.q, ws.qd, frames=self.arm_frames)
+            tracking = np.zeros_like(snap.pos)  # the camera's error is left to the feature bounds
+            tracking[:n] = measured.pos - snap.pos[:n]
+            joint_tracking = np.stack([ws.q - q, ws.qd - qd])
+        tau_ext = None
+        tcp_jac = measured.frame(self.robot.spec.tcp).jac
+        if self.force_source == "ideal":
+            wrench = self._wrench()
+            self.force = wrench[:3]
+            tau_ext = tcp_jac.T @ wrench
+        elif self._commanded:  # from the first period with a command: before it no torque was applied
+            tau_ext = self.observer.update(ws.q, ws.qd, ws.tau_applied, measured.mass, measured.friction, self.period)
+            self.force = self.observer.wrench(tcp_jac)
+        if self.axis_mode != "torque":
+            tau_ext = None  # position mode: the axis PD holds the arm; the estimate only feeds admittance
+        return Sensed(snap, measured, self.features, self.force, tau_ext, tracking, joint_tracking, snapshot_us)
