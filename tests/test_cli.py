@@ -95,7 +95,7 @@ def test_bench_json_has_every_stage(capsys):
     for stage in ("snapshot", "otg", "rows", "qp1", "qp2", "total"):
         assert set(out[stage]) == {"median_us", "p99_us", "max_us"} and out[stage]["median_us"] > 0
     assert out["qp_size"]["variables"] == 7 and out["qp_size"]["constraints"] > 20
-    assert out["peer_mink"] is None or out["peer_mink"]["median_us"] > 0
+    assert out["peer_mink"]["median_us"] > 0  # mink is a test dependency: the peer always runs
 
 
 def test_interrupt_brings_the_arm_to_rest_and_keeps_the_data(tmp_path):

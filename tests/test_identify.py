@@ -4,7 +4,8 @@ import numpy as np
 
 from reactive_lang.cli.main import main
 from reactive_lang.robot.friction import FrictionModel
-from reactive_lang.robot.identify import excite, fit_friction, friction_samples, identify
+from reactive_lang.robot.identify import fit_friction, friction_samples
+from reactive_lang.runtime.identify import excite, identify
 from reactive_lang.robot.model import RobotModel
 from reactive_lang.sim.scenario import Scenario
 from reactive_lang.sim.world import World

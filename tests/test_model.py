@@ -101,10 +101,23 @@ def test_jdot_qdot_against_finite_differences(robot):
             np.testing.assert_allclose(snap.frame(name).jdot_qdot, fd, atol=2e-7)
 
 
-def test_friction_bounds_bracket_nominal(robot):
-    qd = np.linspace(-2, 2, 7)
-    snap = robot.snapshot(np.zeros(7) + 0.1, qd)
-    assert np.all(snap.friction_min < snap.friction) and np.all(snap.friction < snap.friction_max)
+def test_friction_band_covers_the_plants_friction_up_to_30_percent_above_nominal(robot):
+    """Eq. (28)'s band is what the torque bounds rely on: the plant's friction (MuJoCo's joint
+    damping and dry friction in arm.xml, scaled as the scenarios do) must lie inside it at every
+    speed up to the velocity limits, for friction_scale in [0.8, 1.3] (the shipped scenarios use
+    1.3).  The band does not cover arbitrary scales: at 1.6 it fails (checked too)."""
+    import mujoco
+
+    plant = mujoco.MjModel.from_xml_path(str(robot.spec.model_path))
+    qd = np.linspace(-1.0, 1.0, 401)[:, None] * robot.limits.qd_max
+    _, lo, hi = robot.friction_model.bounds(qd)
+
+    def inside(scale):
+        tau = scale * (plant.dof_damping * qd + plant.dof_frictionloss * np.sign(qd))
+        return bool(np.all((tau >= lo) & (tau <= hi)))
+
+    assert all(inside(s) for s in (0.8, 1.0, 1.15, 1.3))
+    assert not inside(1.6)
 
 
 def test_inverse_kinematics_reaches_the_pose_within_the_limits(robot):

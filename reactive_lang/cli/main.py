@@ -324,7 +324,7 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_identify(args) -> int:
-    from reactive_lang.robot.identify import identify
+    from reactive_lang.runtime.identify import identify
     from reactive_lang.sim.scenario import ScenarioError
 
     try:

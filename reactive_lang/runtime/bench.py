@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from reactive_lang.paths import ARM_XML
+from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.runtime.session import RunOptions, Session
 
 STAGES = ("snapshot", "otg", "rows", "qp1", "qp2", "total")
@@ -27,20 +27,22 @@ MoveTo pose(0.35, 0.25, 0.45);
 
 
 class _MinkPeer:
-    def __init__(self) -> None:
+    """mink's differential IK step on the same arm (its model file, TCP site and velocity limits)."""
+
+    def __init__(self, spec: RobotSpec) -> None:
         import mink
         import mujoco
 
         self.mink = mink
-        self.model = mujoco.MjModel.from_xml_path(str(ARM_XML))
+        self.model = mujoco.MjModel.from_xml_path(str(spec.model_path))
         self.config = mink.Configuration(self.model)
-        self.task = mink.FrameTask("tcp", "site", position_cost=1.0, orientation_cost=1.0)
+        self.task = mink.FrameTask(spec.tcp, "site", position_cost=1.0, orientation_cost=1.0)
         self.posture = mink.PostureTask(self.model, cost=1e-2)
-        qd_max = {f"joint{i + 1}": v for i, v in enumerate([2.175] * 4 + [2.61] * 3)}
+        qd_max = dict(zip(spec.joint_names, spec.limits.qd_max))
         self.limits = [mink.ConfigurationLimit(self.model), mink.VelocityLimit(self.model, qd_max)]
         self.config.update(self.model.qpos0.copy())
         self.posture.set_target_from_configuration(self.config)
-        target = self.config.get_transform_frame_to_world("tcp", "site")
+        target = self.config.get_transform_frame_to_world(spec.tcp, "site")
         self.task.set_target(target)
 
     def step_us(self, q: np.ndarray) -> tuple[float, float]:
@@ -55,14 +57,15 @@ class _MinkPeer:
         return (t2 - t1) * 1e6, (t2 - t0) * 1e6
 
 
-def run_bench(cycles: int = 5000, program: str | None = None, solver: str = "daqp") -> dict:
+def run_bench(cycles: int = 5000, program: str | None = None, solver: str = "daqp",
+              robot: RobotSpec | None = None) -> dict:
     """Collect ``cycles`` timed cycles; returns the ``bench --json`` document (DESIGN.md)."""
-    session = Session(None, RunOptions(camera=False, solver=solver))
+    session = Session(None, RunOptions(camera=False, solver=solver, robot=robot))
     compiled = session.load(program or DEFAULT_PROGRAM, "<bench>")
     times = {k: [] for k in STAGES}
     peer_times: list[tuple[float, float]] = []
     try:
-        peer = _MinkPeer()
+        peer = _MinkPeer(session.spec)
     except ImportError:
         peer = None
     sizes = []

@@ -16,6 +16,19 @@ def _plt():
     return plt
 
 
+def _equal_axes_3d(ax, points: np.ndarray, min_span: float = 0.1) -> None:
+    """One scale on the three axes, at least ``min_span`` [m] wide: matplotlib's autoscale would
+    stretch an axis the path barely moves along (1e-5 m) until a straight path looks zig-zag."""
+    pts = points[np.all(np.isfinite(points), axis=1)]
+    if not len(pts):
+        return
+    centre = 0.5 * (pts.min(0) + pts.max(0))
+    half = 0.5 * max(float(np.ptp(pts, axis=0).max()), min_span)
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_zlim(centre[2] - half, centre[2] + half)
+
+
 def write_figures(session, summary: dict, out_dir: str | Path) -> list[Path]:
     """Write every figure the run has data for; returns the files."""
     plt = _plt()
@@ -102,6 +115,7 @@ def write_figures(session, summary: dict, out_dir: str | Path) -> list[Path]:
         ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], "r-", lw=0.6, alpha=0.7)
     ax.plot(a["tcp_pos"][:, 0], a["tcp_pos"][:, 1], a["tcp_pos"][:, 2], "k-", lw=2, label="TCP")
     ax.plot([], [], "r-", label="planned (Ruckig) at sampled cycles")
+    _equal_axes_3d(ax, a["tcp_pos"])
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
@@ -121,11 +135,11 @@ def write_figures(session, summary: dict, out_dir: str | Path) -> list[Path]:
 
     # margins over time
     fig, ax1 = plt.subplots(figsize=(7, 3.4))
+    style = {"tcp": ("b-", "TCP"), "elbow": ("g-", "elbow")}
     for w in session.walls_seen:
-        i = "xyz".index(w.axis)
-        sgn = 1 if w.side == ">=" else -1
-        ax1.plot(t, 1e3 * sgn * (a["tcp_pos"][:, i] - w.value), "b-", label=f"TCP to wall {w.axis}")
-        ax1.plot(t, 1e3 * sgn * (a["elbow_pos"][:, i] - w.value), "g-", label=f"elbow to wall {w.axis}")
+        for frame in w.frames:
+            fmt, label = style[frame]
+            ax1.plot(t, 1e3 * w.margin(a[f"{frame}_pos"]), fmt, label=f"{label} to wall {w.axis} {w.side} {w.value:g}")
     ax1.set_xlabel("t [s]")
     ax1.set_ylabel("wall margin [mm]")
     ax2 = ax1.twinx()

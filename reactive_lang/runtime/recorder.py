@@ -55,7 +55,8 @@ def wall_margins(a: dict, walls) -> dict[str, float | None]:
         for frame in w.frames:
             m = w.margin(a[f"{frame}_pos"])
             key = f"wall_{frame}_m"
-            out[key] = min(out.get(key) or math.inf, float(np.min(m))) if len(m) else None
+            worst = [v for v in (out.get(key), float(np.min(m)) if len(m) else None) if v is not None]
+            out[key] = min(worst) if worst else None
     return out
 
 

@@ -18,6 +18,7 @@ from typing import Callable
 
 import numpy as np
 
+from reactive_lang.runtime.recorder import limit_ratios, wall_margins
 from reactive_lang.sim.scenario import Push, Scenario
 
 
@@ -66,14 +67,7 @@ def margins_from_log(a: dict, walls, limits, feature_bound_px: float | None = No
     ``within_bounds`` is that error <= Δ.  ``occluded_s``: time the arm itself hid the ball (true line of sight) while
     the constraint was active.
     """
-    out = {}
-    for w in walls:
-        for frame in w.frames:
-            pos = a["tcp_pos"] if frame == "tcp" else a["elbow_pos"]
-            i = "xyz".index(w.axis)
-            m = (pos[:, i] - w.value) if w.side == ">=" else (w.value - pos[:, i])
-            key = f"wall_{frame}_m"
-            out[key] = min(out.get(key, math.inf), float(np.min(m))) if len(m) else None
+    out = dict(wall_margins(a, walls))
     active = a["visibility_active"] == 1
     out["image_px"] = float(np.min(a["image_margin_true_px"][active])) if np.any(active) else None
     if feature_bound_px is not None and np.any(active):
@@ -86,12 +80,8 @@ def margins_from_log(a: dict, walls, limits, feature_bound_px: float | None = No
         occluded = a["ball_occluded_true"] == 1
         dt = float(np.median(np.diff(a["t"]))) if len(a["t"]) > 1 else 0.0
         out["occluded_s"] = float(np.sum(occluded & active) * dt)
-    q = a["q"]
-    span = limits.q_max - limits.q_min
-    out["joint_position_ratio"] = float(np.max(np.maximum(limits.q_min - q, q - limits.q_max) / span + 1.0)) \
-        if len(q) else 0.0
-    out["joint_velocity_ratio"] = float(np.max(np.abs(a["qd"]) / limits.qd_max)) if len(q) else 0.0
-    out["torque_ratio"] = float(np.max(np.abs(a["tau_applied"]) / limits.tau_max)) if len(q) else 0.0
+    ratios = limit_ratios(a, limits)
+    out.update({k: ratios[k] for k in ("joint_position_ratio", "joint_velocity_ratio", "torque_ratio")})
     return out
 
 
@@ -104,14 +94,13 @@ def run_trial(spec: TrialSpec) -> dict:
         session = Session(perturb(spec.scenario, spec.seed), RunOptions(nominal=spec.nominal))
         program = session.load(spec.source, spec.file)
         result = session.run_program(program)
-        arrays = session.log.arrays()
+        arrays = session.recorder.arrays()
         walls = [w for st in program.statements for w in st.walls]
         bounds = [st.visibility.unc_px for st in program.statements if st.visibility is not None]
         row = {"seed": spec.seed, "status": result.status, "reason": result.reason,
                **margins_from_log(arrays, walls, session.robot.limits,
                                   (0.0 if spec.nominal else min(bounds)) if bounds else None)}
         if spec.keep_log:
-            arrays["image_size"] = np.array([session.cam.width, session.cam.height])
             write_npz(spec.keep_log, arrays)
         session.close()
         return row
