@@ -9,10 +9,13 @@ from reactive_lang.sim.scenario import Push, Scenario, load_scenario
 def test_a_push_no_admissible_motion_can_resist_is_reported_and_limits_still_hold(robot):
     """100 N sideways for 0.5 s against a wall 6 cm away, in position mode: the motors saturate and
     the arm is carried through the wall.  The run says which constraint could not be kept and from
-    when, keeps going, and never commands past the joint or torque limits."""
+    when, names the crossing as a violation (the run is not "completed"), and never commands past
+    the joint or torque limits."""
     push = Push(start=0.2, duration=0.5, force=(0.0, -100.0, 0.0))
     session, result, summary = run_source("always \\y-wall>=-0.06; Wait 1.5s;", Scenario(pushes=(push,)), camera=False)
-    assert result.status == "completed"  # a Wait: it ends on time, having reported what it could not keep
+    assert result.status != "completed"
+    crossed = [e for e in summary["events"] if e["kind"] == "violation" and "wall y >= -0.06" in e["detail"]]
+    assert crossed and 0.2 <= crossed[0]["t"] <= 0.4 and crossed[0]["detail"].startswith("tcp")
     events = [e for e in summary["events"] if e["kind"] == "unrecoverable"]
     assert events and 0.2 <= events[0]["t"] <= 0.3 and "walls" in events[0]["detail"]
     assert len(events) < 20  # episodes, not one event per cycle

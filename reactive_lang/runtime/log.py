@@ -69,13 +69,16 @@ class RunLog:
         self._n += 1
         self.rows += 1
 
-    def column(self, key: str) -> np.ndarray:
-        """All rows of one key, shape (K, *shape)."""
+    def column(self, key: str, start: int = 0) -> np.ndarray:
+        """Rows ``start``.. of one key, shape (K - start, *shape); only the chunks they lie in are read."""
         parts = self._chunks[key]
-        return np.concatenate(parts[:-1] + [parts[-1][: self._n]]) if parts else np.zeros((0,))
+        first = min(start // CHUNK, len(parts) - 1)
+        rows = parts[first:-1] + [parts[-1][: self._n]]
+        return np.concatenate(rows)[start - first * CHUNK:]
 
-    def arrays(self) -> dict[str, np.ndarray]:
-        return {k: self.column(k) for k in SCHEMA}
+    def arrays(self, start: int = 0) -> dict[str, np.ndarray]:
+        """Every key's rows ``start``.. (the whole log by default)."""
+        return {k: self.column(k, start) for k in SCHEMA}
 
 
 def _atomic_write(path: Path, write) -> None:

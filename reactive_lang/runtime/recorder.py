@@ -48,6 +48,77 @@ class RunResult:
     statements: list[StatementResult]
 
 
+@dataclass(frozen=True)
+class Violation:
+    """A declared constraint or a joint limit the measured plant broke during a statement.
+
+    Attributes:
+        constraint: what was broken, in words (``wall y >= -0.4 (line 3)``, ``joint position limit``,
+            ``joint velocity limit``, ``image border``).
+        link: the frame or joint that broke it (``tcp``, ``elbow``, ``joint3``, ``camera``).
+        amount: how far at worst, in ``unit``.
+        unit: ``mm``, ``rad``, ``%`` (over the limit) or ``px``.
+        t: when it first happened [s].
+    """
+
+    constraint: str
+    link: str
+    amount: float
+    unit: str
+    t: float
+
+    def text(self) -> str:
+        return f"{self.link} broke the {self.constraint} by {self.amount:.3g} {self.unit} at t = {self.t:.3f} s"
+
+
+def statement_violations(a: dict, walls, visibility: bool, limits: JointLimits, joint_names) -> list[Violation]:
+    """What the log ``a`` (one statement's rows) shows broken, from the measured (true) state:
+    the statement's walls (TCP and elbow positions), the joint position and velocity limits, and
+    with ``visibility`` the clear view's border (the ball's exact silhouette, while the constraint
+    was held)."""
+    t = a["t"]
+    out: list[Violation] = []
+    if not len(t):
+        return out
+    for w in walls:
+        for frame in w.frames:
+            m = w.margin(a[f"{frame}_pos"])
+            bad = m < 0
+            if np.any(bad):
+                out.append(Violation(f"wall {w.axis} {w.side} {w.value:g} (line {w.span.line})", frame,
+                                     -1e3 * float(m.min()), "mm", float(t[np.argmax(bad)])))
+    beyond = np.maximum(limits.q_min - a["q"], a["q"] - limits.q_max)
+    over = np.abs(a["qd"]) / limits.qd_max - 1.0
+    for name, excess, scale, unit in (("joint position limit", beyond, 1.0, "rad"),
+                                      ("joint velocity limit", over, 100.0, "%")):
+        for j in np.flatnonzero(np.any(excess > 0, axis=0)):
+            col = excess[:, j]
+            out.append(Violation(name, joint_names[j], scale * float(col.max()), unit, float(t[np.argmax(col > 0)])))
+    if visibility:
+        held = a["visibility_active"] == 1
+        bad = held & (a["image_margin_true_px"] < 0)
+        if np.any(bad):
+            out.append(Violation("image border", "camera", -float(a["image_margin_true_px"][bad].min()), "px",
+                                 float(t[np.argmax(bad)])))
+    return out
+
+
+def declared_wall_margins(a: dict, walls_by_statement) -> dict[str, float | None]:
+    """Worst wall margin [m] per frame, each wall measured only over the rows of the statements
+    that declared it (``a["statement"]`` indexes ``walls_by_statement``)."""
+    out: dict[str, float | None] = {}
+    stmt = a["statement"]
+    for i, walls in enumerate(walls_by_statement):
+        if not walls:
+            continue
+        rows = stmt == i
+        part = {f"{frame}_pos": a[f"{frame}_pos"][rows] for frame in ("tcp", "elbow")}
+        for key, m in wall_margins(part, walls).items():
+            worst = [v for v in (out.get(key), m) if v is not None]
+            out[key] = min(worst) if worst else None
+    return out
+
+
 def wall_margins(a: dict, walls) -> dict[str, float | None]:
     """Worst margin [m] per frame (``wall_tcp_m``, ``wall_elbow_m``) of ``walls`` over the log ``a``."""
     out: dict[str, float | None] = {}
@@ -92,6 +163,9 @@ class Recorder:
         self.events: list[dict] = []
         self.results: list[StatementResult] = []
         self.walls_seen: list[WallSpec] = []  # the walls of every statement executed
+        self.walls_by_statement: list[tuple[WallSpec, ...]] = []  # index: the log's ``statement``
+        self.violations: list[Violation] = []
+        self._statement_row = 0
         self.planned: list[tuple[float, np.ndarray]] = []  # (t, (samples, 3)) for Fig. 10
         self.qp_size = (0, 0)  # the largest stage-1 problem of the run
 
@@ -100,6 +174,17 @@ class Recorder:
 
     def statement_started(self, walls) -> None:
         self.walls_seen.extend(w for w in walls if w not in self.walls_seen)
+        self.walls_by_statement.append(tuple(walls))
+        self._statement_row = self.log.rows
+
+    def statement_ended(self, walls, visibility: bool, joint_names) -> list[Violation]:
+        """Check the statement's rows for violations; each becomes a ``violation`` event."""
+        found = statement_violations(self.log.arrays(self._statement_row), walls, visibility, self.limits,
+                                     joint_names)
+        for v in found:
+            self.event(v.t, "violation", v.text())
+        self.violations += found
+        return found
 
     def record(self, ws: WorldState, cmd: Command, features: Features | None, force: np.ndarray,
                tcp_ref: np.ndarray, statement: int, cycle_us: float) -> None:
@@ -149,7 +234,7 @@ class Recorder:
                 **fields) -> dict:
         """The run summary (DESIGN.md keys); ``fields`` are added as they are (scenario, nominal)."""
         a = self.log.arrays()
-        walls = [m for m in wall_margins(a, self.walls_seen).values() if m is not None]
+        walls = [m for m in declared_wall_margins(a, self.walls_by_statement).values() if m is not None]
         ratios = limit_ratios(a, self.limits)
         img = a["image_margin_true_px"]
         vis_rows = a["visibility_active"] == 1  # the constraint held rows (object beyond the near distance)
@@ -170,7 +255,7 @@ class Recorder:
             "max_joint_velocity_ratio": ratios["joint_velocity_ratio"],
             "final_tcp_pos": [round(float(x), 4) for x in final_tcp],
             **fields,
-            "events": self.events + extra_events,
+            "events": sorted(self.events + extra_events, key=lambda e: e["t"]),
         }
 
     def write(self, summary: dict, log_path: str | Path | None, summary_path: str | Path | None) -> None:

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 import sys
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import Enum
 from typing import Callable
 
@@ -26,7 +26,7 @@ import numpy as np
 from reactive_lang.control.admittance import Admittance
 from reactive_lang.control.constraints.visibility import Visibility
 from reactive_lang.control.controller import Command, Status
-from reactive_lang.control.plan import JOINT_TOLERANCE, POS_TOLERANCE, ROT_TOLERANCE, Plan
+from reactive_lang.control.plan import JOINT_TOLERANCE, POS_TOLERANCE, ROT_TOLERANCE, CartesianTarget, Plan
 from reactive_lang.lang.compiler import (
     CompiledStatement, MoveJStatement, MoveToStatement, StopStatement, WaitStatement,
 )
@@ -53,6 +53,11 @@ REST_QD = 1e-3
 ARRIVED_QD = 0.05
 #: An interrupted statement ends after braking for this long even if the arm still moves [s].
 BRAKE_S = 2.0
+#: ``MoveTo object`` follows the camera's estimate while it is farther than this from the camera (the
+#: visibility constraint's default ``near``) [m]; nearer, the blob grows past the fingers' clear view.
+REFINE_MIN_DISTANCE_M = 0.12
+#: A new estimate moves the target only when it differs by more than this [m].
+REFINE_STEP_M = 5e-4
 
 
 if sys.version_info >= (3, 11):
@@ -117,6 +122,8 @@ class RunnerEnv:
         event: records an event (kind, detail).
         camera: the run has a camera (visibility can be lost).
         visibility_lost: the reason for a visibility loss at the present state.
+        estimate: the camera's latest full detection of the object: (world position [m] (3,),
+            distance from the camera [m], capture time [s]), or None (no camera, none yet).
     """
 
     robot: RobotModel
@@ -125,6 +132,7 @@ class RunnerEnv:
     event: Callable[[str, str], None]
     camera: bool
     visibility_lost: Callable[[], str]
+    estimate: Callable[[], tuple[np.ndarray, float, float] | None] = lambda: None
 
 
 def target_error(plan: Plan, tick: Tick) -> tuple[bool, float]:
@@ -216,11 +224,18 @@ class Runner:
 
 
 class WaitRunner(Runner):
-    """``Wait``: holds the start pose; completes when its time is up."""
+    """``Wait``: holds the start pose; completes when its time is up and the arm is at rest (a
+    push may still be carrying it); fails if it is not at rest a second later."""
 
     def done(self, tick: Tick) -> Outcome | None:
-        if tick.t >= self.t0 + self.st.duration_s - 1e-9:
+        if tick.t < self.t0 + self.st.duration_s - 1e-9:
+            return None
+        speed = float(np.linalg.norm(tick.qd))
+        if speed < ARRIVED_QD:
             return Outcome(StatementStatus.COMPLETED)
+        if tick.t >= self.t0 + self.st.timeout_s - 1e-9:
+            return Outcome(StatementStatus.FAILED, f"the arm still moves ({speed:.2f} rad/s) "
+                                                   f"{self.st.timeout_s - self.st.duration_s:g} s after the wait")
         return None
 
 
@@ -251,11 +266,30 @@ class MoveRunner(Runner):
         self._best, self._best_t = math.inf, t0
         self._recent: deque = deque(maxlen=int(STALL_S / env.period))  # active sets, last second
         self._recovering = self._recovered = False
+        self._start_distance: float | None = None  # TCP to target at the statement's start [m]
+        self._abandoned: str | None = None  # the recovery was abandoned: braking, then blocked
+        self._refined_t = -math.inf  # capture time of the estimate the object target last followed
 
     def done(self, tick: Tick) -> Outcome | None:
         self._recent.append(tick.cmd.active)
-        reached, err = target_error(self.plan, tick)
+        if self.st.target.kind == "object":
+            self._refine()
         speed = float(np.linalg.norm(tick.qd))
+        if self.goal.is_cartesian and self._start_distance is None:
+            self._start_distance = float(np.linalg.norm(tick.tcp_pos - self.goal.target.pos))
+        if self._recovering:
+            to_goal = float(np.linalg.norm(tick.tcp_pos - self.goal.target.pos))
+            if to_goal > self._start_distance + PROGRESS_M:
+                # the joint-space recovery must never take the TCP farther from the target than the move started
+                self._abandoned = (f"the joint-space recovery was abandoned {1e3 * to_goal:.1f} mm from the target "
+                                   f"(the move started {1e3 * self._start_distance:.1f} mm away)")
+                self.plan, self._recovering = hold_plan(self.goal, tick.tcp_pos, tick.tcp_rot), False
+        if self._abandoned is not None:
+            if speed < ARRIVED_QD:
+                return Outcome(StatementStatus.BLOCKED, f"target not reachable under the joint limits: "
+                                                        f"{self._abandoned}")
+            return None
+        reached, err = target_error(self.plan, tick)
         if reached and speed < ARRIVED_QD:
             if not self._recovering:
                 return Outcome(StatementStatus.COMPLETED)
@@ -274,13 +308,28 @@ class MoveRunner(Runner):
                            f"not reached after {self.st.timeout_s:g} s ({during}{distance_text(self.goal, tick)})")
         return None
 
+    def _refine(self) -> None:
+        """``MoveTo object``: the target follows the camera's estimate as the camera approaches
+        (nearer estimates are better: the bias of a blob near the image border shrinks), until the
+        object is nearer than ``REFINE_MIN_DISTANCE_M``."""
+        est = self.env.estimate()
+        if est is None or est[2] <= self._refined_t or est[1] < REFINE_MIN_DISTANCE_M:
+            return
+        self._refined_t = est[2]
+        target = est[0] + self.st.target.offset
+        if np.linalg.norm(target - self.goal.target.pos) <= REFINE_STEP_M:
+            return
+        following = self.plan is self.goal
+        self.goal = replace(self.goal, target=CartesianTarget(target, self.goal.target.rot))
+        if following:
+            self.plan = self.goal
+
     def _stalled(self, tick: Tick, err: float) -> Outcome | None:
         names = sorted({a for act in self._recent for a in act})
         joints = [a for a in names if a.startswith("joint")]
         if not self._recovered and self.goal.is_cartesian and joints:
             self._recovered = True
-            g = self.goal.target
-            posture = self.env.robot.inverse_kinematics(g.pos, g.rot, self.env.start_posture)
+            posture = self._recovery_posture(tick)
             if posture is not None:
                 self.env.event("recovery", "stalled at a joint limit (" + ", ".join(joints) + "): joint-space "
                                "move to an inverse-kinematics solution of the target from the start posture")
@@ -289,13 +338,37 @@ class MoveRunner(Runner):
                 self._best, self._best_t = math.inf, tick.t
                 self._recent.clear()
                 return None
+        if not names:
+            # nothing held the arm back (e.g. it was pushed and is still coming back): not blocked;
+            # the move goes on, and its timeout says how far it got
+            self._best, self._best_t = err, tick.t
+            return None
         task = [a for a in names if not a.startswith(("joint", "torque"))]
-        why = ", ".join(task or names) or "none: the reference itself stalled"
+        why = ", ".join(task or names)
         if self._recovering:
             return Outcome(StatementStatus.BLOCKED, f"target not reachable under the constraints: the joint-space "
                            f"recovery stalled too, {err:.3f} rad from its posture (active: {why})")
         return Outcome(StatementStatus.BLOCKED, f"target not reachable under the constraints: stopped "
                        f"{1e3 * err:.1f} mm from it (active: {why})")
+
+
+    def _recovery_posture(self, tick: Tick) -> np.ndarray | None:
+        """The target's IK posture from the start posture, if the joint-space path there keeps the
+        TCP no farther from the target than it was when the move started (checked along the
+        joint-space line the recovery's synchronised trajectory follows; ``done`` watches the real
+        path too)."""
+        g = self.goal.target
+        posture = self.env.robot.inverse_kinematics(g.pos, g.rot, self.env.start_posture)
+        if posture is None:
+            return None
+        limit = self._start_distance + PROGRESS_M
+        for s in np.linspace(0.0, 1.0, 21)[1:]:
+            pos, _ = self.env.robot.frame_pose(tick.q + s * (posture - tick.q), self.env.robot.spec.tcp)
+            if np.linalg.norm(pos - g.pos) > limit:
+                self.env.event("recovery", "no joint-space recovery: its path would take the TCP farther from "
+                                           "the target than the move started")
+                return None
+        return posture
 
 
 #: The runner of each statement kind.

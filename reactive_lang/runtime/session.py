@@ -156,7 +156,8 @@ class Session:
         self._statement_index = -1
         self._plan: Plan | None = None
         self._runner_env = RunnerEnv(self.robot, self.config.period, np.array(self.scenario.q0), self.event,
-                                     self.camera is not None, self._visibility_lost)
+                                     self.camera is not None, self._visibility_lost,
+                                     self.camera.estimate if self.camera is not None else lambda: None)
 
     def close(self) -> None:
         """Release the offscreen renderers now, on this thread (a GL context collected later from
@@ -228,6 +229,10 @@ class Session:
                 return RunResult("failed", f"line {res.line}: {res.kind}: {res.reason}", self.results)
             if isinstance(st, StopStatement):
                 break
+        if self.recorder.violations:
+            v = self.recorder.violations
+            more = f" (and {len(v) - 1} more violation{'s' if len(v) > 2 else ''})" if len(v) > 1 else ""
+            return RunResult("violated", f"{v[0].text()}{more}", self.results)
         return RunResult("completed", "", self.results)
 
     def execute(self, st: CompiledStatement, progress=None) -> StatementResult:
@@ -237,6 +242,8 @@ class Session:
         t0 = self.t
         outcome = self._execute(st, progress)
         res = StatementResult(st.kind, st.text, st.span.line, outcome.status, outcome.reason, t0, self.t - t0)
+        self.recorder.statement_ended(st.walls, st.visibility is not None and self.camera is not None,
+                                      self.spec.joint_names)
         self.results.append(res)
         self.event("statement", f"line {st.span.line} {st.kind}: {outcome.status}"
                    + (f" ({outcome.reason})" if outcome.reason else ""))
@@ -282,8 +289,10 @@ class Session:
         """Where the named object is: from the camera, or the scene's known pose without one."""
         if self.camera is None:
             pos = np.asarray(self.world.state().ball_pos)
-        else:
-            pos = self.camera.snapshot_now(self.t, snap.frame(self.spec.camera.name))
+            self.event("located", f"{name} at ({pos[0]:.3f}, {pos[1]:.3f}, {pos[2]:.3f}) m: the scene's true "
+                                  "position (no camera)")
+            return pos
+        pos = self.camera.snapshot_now(self.t, snap.frame(self.spec.camera.name))
         if pos is not None:
             self.event("located", f"{name} at ({pos[0]:.3f}, {pos[1]:.3f}, {pos[2]:.3f}) m")
         return pos

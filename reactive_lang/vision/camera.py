@@ -297,6 +297,14 @@ class CameraPipeline:
         """World position of the object from the latest delivered detection [m], or None."""
         return None if self._point_w is None else self._point_w.copy()
 
+    def estimate(self) -> tuple[np.ndarray, float, float] | None:
+        """The latest full detection: (world position [m] (3,), its distance from the camera [m],
+        capture time [s]), or None before the first."""
+        if self._point_w is None:
+            return None
+        t_cap, _, dist = self._tracks[-1]
+        return self._point_w.copy(), dist, t_cap
+
     def snapshot_now(self, t: float, eye: FrameState) -> np.ndarray | None:
         """Take a picture now (no latency) and return the object's world position, or None."""
         examined = Future()
