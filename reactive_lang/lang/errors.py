@@ -8,6 +8,7 @@ from __future__ import annotations
 import difflib
 from dataclasses import dataclass
 
+from reactive_lang.errors import ProgramError
 from reactive_lang.lang.ast import Span
 
 
@@ -34,7 +35,7 @@ class Diagnostic:
         return "\n".join(out)
 
 
-class RlangError(Exception):
+class RlangError(ProgramError):
     """One or more diagnostics for a program (syntax or semantic).  The only error type the
     parser and compiler raise for bad input."""
 

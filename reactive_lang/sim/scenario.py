@@ -35,10 +35,12 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Callable
 
+from reactive_lang.errors import ScenarioError as _ScenarioError
+
 HOME_Q = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
 
 
-class ScenarioError(ValueError):
+class ScenarioError(_ScenarioError, ValueError):
     """A scenario file is unreadable or invalid; the message names file, key and what is allowed."""
 
 
