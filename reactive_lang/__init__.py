@@ -2,6 +2,18 @@
 
 The method is Zanchettin & Rocco, "Motion planning for robotic manipulators using robust
 constrained control", Control Engineering Practice 59 (2017).
+
+The package is a library first; ``rlang`` is one client of it:
+
+```python
+import reactive_lang as rl
+
+prog = rl.compile("MoveTo pose(0.45, 0.10, 0.35) with \\\\z-wall>=0.2;")
+res = rl.run(prog, camera=False)
+print(res.status, res.log["tcp_pos"][-1])
+```
+
+The names in ``__all__`` are the public API; every other module and name is private and may change.
 """
 
 import os as _os
@@ -11,3 +23,32 @@ import os as _os
 _os.environ.setdefault("MUJOCO_GL", "egl")
 
 __version__ = "0.1.0"
+
+from reactive_lang.api import (  # noqa: E402  (after MUJOCO_GL)
+    DEFAULT_ROBOT,
+    Program,
+    RunResult,
+    compile,
+    compile_file,
+    load_scenario,
+    parse_scenario,
+    robots,
+    run,
+    sweep,
+    sweep_totals,
+)
+from reactive_lang.errors import (  # noqa: E402
+    Diagnostic,
+    ProgramError,
+    ReactiveLangError,
+    RobotError,
+    ScenarioError,
+)
+from reactive_lang.sim.scenario import Scenario  # noqa: E402
+
+__all__ = [
+    "compile", "compile_file", "run", "sweep", "sweep_totals", "load_scenario", "parse_scenario", "robots",
+    "Program", "RunResult", "Scenario", "DEFAULT_ROBOT",
+    "ReactiveLangError", "ProgramError", "ScenarioError", "RobotError", "Diagnostic",
+    "__version__",
+]

@@ -1,0 +1,450 @@
+"""The Python API: compile programs, run them on the simulated arm, and run campaigns.
+
+```python
+import reactive_lang as rl
+
+prog = rl.compile("MoveTo pose(0.45, 0.10, 0.35);")
+res = rl.run(prog, camera=False)
+res.status, res.reason          # as in the summary
+res.log["tcp_pos"]              # (K, 3) [m], one row per 4 ms control cycle
+```
+
+`rlang run` and `rlang sweep` are clients of `run` and `sweep`: the same summary keys, the same log
+keys, the same trials.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Callable, Union
+
+import numpy as np
+
+from reactive_lang.errors import ProgramError, RobotError, ScenarioError
+from reactive_lang.sim.scenario import Scenario
+
+if TYPE_CHECKING:
+    from reactive_lang.lang.compiler import CompiledStatement, StartState
+    from reactive_lang.robot.friction import FrictionModel
+    from reactive_lang.runtime.session import Session
+    from reactive_lang.runtime.session import RunResult as _SessionResult
+
+__all__ = ["Program", "RunResult", "compile", "compile_file", "run", "sweep", "sweep_totals",
+           "load_scenario", "parse_scenario", "robots", "DEFAULT_ROBOT", "SWEEP_CSV_KEYS"]
+
+#: The name of the project's own 7-DOF arm, the robot used when ``robot=None``.
+DEFAULT_ROBOT = "default"
+
+#: A scenario argument: None (the built-in default world), a TOML file's path, or a `Scenario`.
+ScenarioLike = Union[None, str, os.PathLike, Scenario]
+
+#: The columns of ``sweep.csv`` (``rlang sweep --out DIR`` and ``sweep(..., out=DIR)``), in order.
+SWEEP_CSV_KEYS = ("seed", "status", "reason", "wall_tcp_m", "wall_elbow_m", "image_px", "joint_position_ratio",
+                  "joint_velocity_ratio", "torque_ratio", "feature_error_px", "within_bounds", "occluded_s")
+
+
+# --------------------------------------------------------------------------- robots
+def robots() -> list[str]:
+    """The names of the robots this version knows (``robot=`` of `compile`).
+
+    Returns:
+        The built-in robot names; today only `DEFAULT_ROBOT`, the project's own 7-DOF arm.
+    """
+    return [DEFAULT_ROBOT]
+
+
+def _robot_name(robot: Any) -> str:
+    """The robot's name for ``robot`` (None: the default arm); raises RobotError."""
+    if robot is None or robot == DEFAULT_ROBOT:
+        return DEFAULT_ROBOT
+    what = f"robot profile {os.fspath(robot)!r}" if isinstance(robot, os.PathLike) else f"robot {robot!r}"
+    raise RobotError(f"unknown {what}; known robots: {', '.join(robots())} "
+                     "(robot profiles are not supported yet)")
+
+
+# --------------------------------------------------------------------------- scenarios
+def load_scenario(path: str | os.PathLike[str] | None = None) -> Scenario:
+    """Load and validate a scenario TOML file (DESIGN.md's scenario keys).
+
+    Args:
+        path: the file; None gives the built-in default world.
+
+    Returns:
+        The validated, immutable scenario (SI units); ``scenario.with_(seed=3)`` copies it with
+        fields replaced.
+
+    Raises:
+        ScenarioError: the file is unreadable or invalid (the message names file, key and what is
+            allowed).
+    """
+    from reactive_lang.sim.scenario import load_scenario as _load
+
+    return _load(path)
+
+
+def parse_scenario(text: str, source: str = "<string>") -> Scenario:
+    """Parse and validate scenario TOML text.
+
+    Args:
+        text: the TOML document.
+        source: the name its errors give.
+
+    Raises:
+        ScenarioError: the text is not valid TOML or not a valid scenario.
+    """
+    from reactive_lang.sim.scenario import parse_scenario as _parse
+
+    return _parse(text, source)
+
+
+def _scenario(scenario: ScenarioLike, seed: int | None = None) -> Scenario:
+    if scenario is None or isinstance(scenario, (str, os.PathLike)):
+        sc = load_scenario(scenario)
+    elif isinstance(scenario, Scenario):
+        sc = scenario
+    else:
+        raise TypeError(f"scenario must be None, a path or a Scenario, not {type(scenario).__name__}")
+    if seed is not None:
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, not {seed!r}")
+        sc = sc.with_(seed=int(seed))
+    return sc
+
+
+# --------------------------------------------------------------------------- programs
+@dataclass(frozen=True)
+class Program:
+    """A compiled program: every statement checked, ready to run.
+
+    Made by `compile` or `compile_file`; `run` compiles it again against the start pose of the
+    scenario it runs in (the checks before motion depend on it), so one program runs in any world.
+
+    Attributes:
+        source: the program's text.
+        file: the name its diagnostics and the summary give.
+        robot: the robot it was compiled for (`DEFAULT_ROBOT` for the default arm).
+        statements: the compiled statements in source order (their fields are internal and may
+            change; ``kind`` and ``span.line`` are stable).
+    """
+
+    source: str
+    file: str
+    robot: str
+    statements: tuple["CompiledStatement", ...] = field(repr=False)
+
+    def __len__(self) -> int:
+        return len(self.statements)
+
+
+def _start_state(scenario: Scenario) -> "StartState":
+    """The frames the compiler checks before motion, at the scenario's start posture."""
+    from reactive_lang.lang.compiler import StartState
+
+    snap = _robot_model().snapshot(np.asarray(scenario.q0, float), np.zeros(len(scenario.q0)))
+    return StartState({name: snap.frame(name).pos.copy() for name in ("tcp", "elbow")})
+
+
+_MODEL = None
+
+
+def _robot_model():
+    global _MODEL
+    if _MODEL is None:
+        from reactive_lang.robot.model import RobotModel
+
+        _MODEL = RobotModel()
+    return _MODEL
+
+
+def compile(source: str, file: str = "<string>", robot: str | os.PathLike[str] | None = None, *,
+            scenario: ScenarioLike = None) -> Program:
+    """Parse and compile a program; report every error at once.
+
+    Args:
+        source: the program's text (rlang, see docs/language.md).
+        file: the name diagnostics give (``file:line:col``).
+        robot: the robot: None (or `DEFAULT_ROBOT`) for the project's own arm.  Other names and
+            profiles raise `RobotError` until the robot library lands.
+        scenario: the world whose start posture the checks before motion use (e.g. a wall the
+            arm already violates at the start); None: the built-in default world.
+
+    Returns:
+        The compiled `Program`.
+
+    Raises:
+        ProgramError: with ``.diagnostics``, every syntax and semantic error as
+            ``(line, col, message, hint)``; ``str(err)`` renders them as ``rlang check`` does.
+        ScenarioError: ``scenario`` is a path to an invalid scenario.
+        RobotError: an unknown robot.
+    """
+    from reactive_lang.lang.compiler import compile_program
+    from reactive_lang.lang.parser import parse
+
+    if not isinstance(source, str):
+        raise TypeError(f"source must be the program's text (str), not {type(source).__name__}")
+    name = _robot_name(robot)
+    compiled = compile_program(parse(source, file), source, _start_state(_scenario(scenario)))
+    return Program(source, file, name, compiled.statements)
+
+
+def compile_file(path: str | os.PathLike[str], robot: str | os.PathLike[str] | None = None, *,
+                 scenario: ScenarioLike = None) -> Program:
+    """`compile` the program in a file; its path is the ``file`` the diagnostics give.
+
+    Raises:
+        ProgramError: the file is unreadable (located at ``path:1:1``), or the program's errors.
+    """
+    from reactive_lang.lang.ast import Span
+    from reactive_lang.lang.errors import Diagnostic as _Located
+
+    p = Path(path)
+    try:
+        source = p.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ProgramError([_Located(f"cannot read program: {getattr(exc, 'strerror', None) or exc}",
+                                     Span(str(p), 1, 1, 1, 1))]) from None
+    return compile(source, str(p), robot, scenario=scenario)
+
+
+# --------------------------------------------------------------------------- runs
+@dataclass(frozen=True)
+class RunResult:
+    """The outcome of `run`: what ``rlang run --summary`` and ``--log`` would have written.
+
+    Attributes:
+        status: ``"completed"`` when every statement completed and nothing declared was
+            violated; otherwise the failure status (as the summary's ``status``).
+        reason: why it failed (``"line 3: MoveTo: blocked ..."``), ``""`` when completed.
+        summary: the summary dict, equal to the JSON that ``rlang run --summary`` writes (same
+            keys; NaN and infinity as None): ``sim_time_s``, ``cycles``, ``statements``,
+            ``events``, the worst margins, timing statistics.
+        log: the per-cycle log, the arrays ``rlang run --log`` writes: ``t`` (K,) [s], ``q``, ``qd``
+            (K, 7) [rad, rad/s], ``tau`` (K, 7) [N·m], ``tcp_pos``, ``elbow_pos``, ``tcp_ref``
+            (K, 3) [m, world], ``features`` (K, 2) [px], ``status`` (K,), ``statement`` (K,),
+            ``image_size`` (2,) [px] and the rest of DESIGN.md's log keys.
+    """
+
+    status: str
+    reason: str
+    summary: dict[str, Any] = field(repr=False)
+    log: dict[str, np.ndarray] = field(repr=False)
+
+    @property
+    def completed(self) -> bool:
+        """True when the program completed."""
+        return self.status == "completed"
+
+    @property
+    def statements(self) -> list[dict[str, Any]]:
+        """One entry per executed statement: ``kind``, ``line``, ``text``, ``status``, ``reason``,
+        ``duration_s`` [s]."""
+        return self.summary["statements"]
+
+    @property
+    def events(self) -> list[dict[str, Any]]:
+        """The run's events: ``{"t": [s], "kind": str, "detail": str}`` each."""
+        return self.summary["events"]
+
+    def save(self, log: str | os.PathLike[str] | None = None,
+             summary: str | os.PathLike[str] | None = None) -> None:
+        """Write the log (``.npz``) and/or the summary (``.json``) as ``rlang run`` does (atomically)."""
+        from reactive_lang.runtime.log import write_json, write_npz
+
+        if log is not None:
+            write_npz(log, self.log)
+        if summary is not None:
+            write_json(summary, self.summary)
+
+
+def _options(camera: bool, nominal: bool, solver: str, variant: str,
+             friction: "FrictionModel | str | os.PathLike[str] | None", force: str):
+    from reactive_lang.control.solvers import SOLVERS
+    from reactive_lang.robot.friction import FrictionModel
+    from reactive_lang.runtime.session import RunOptions
+
+    if solver not in SOLVERS:
+        raise ValueError(f"unknown solver {solver!r}; available: {', '.join(SOLVERS)}")
+    if variant not in ("tightened", "paper"):
+        raise ValueError(f"unknown variant {variant!r}; available: tightened, paper")
+    if force not in ("observer", "ideal"):
+        raise ValueError(f"unknown force estimate {force!r}; available: observer, ideal")
+    if friction is not None and not isinstance(friction, FrictionModel):
+        try:
+            friction = FrictionModel.from_toml(friction)
+        except ValueError as exc:
+            raise RobotError(str(exc)) from None
+    return RunOptions(nominal=bool(nominal), camera=bool(camera), solver=solver, variant=variant,
+                      friction=friction, force=force)
+
+
+def _prepare(prog: Program, scenario: ScenarioLike = None, camera: bool = True, nominal: bool = False,
+             seed: int | None = None, *, solver: str = "daqp", variant: str = "tightened",
+             friction: Any = None, force: str = "observer") -> tuple["Session", Any]:
+    """The session `run` executes ``prog`` in, and ``prog`` compiled against its start pose.
+
+    Private: for front ends that drive the session themselves (the CLI's progress bar, video and
+    viewer).  Raises what `run` raises.
+    """
+    from reactive_lang.runtime.session import Session
+
+    if not isinstance(prog, Program):
+        raise TypeError(f"run() takes a Program from rl.compile(), not {type(prog).__name__}")
+    _robot_name(prog.robot)
+    session = Session(_scenario(scenario, seed), _options(camera, nominal, solver, variant, friction, force))
+    try:
+        compiled = session.load(prog.source, prog.file)
+    except BaseException:
+        session.close()
+        raise
+    return session, compiled
+
+
+def _finish(session: "Session", result: "_SessionResult", log_path: str | os.PathLike[str] | None = None,
+            summary_path: str | os.PathLike[str] | None = None) -> RunResult:
+    """The `RunResult` of a finished session run (files written if asked); closes the session."""
+    try:
+        with tempfile.TemporaryDirectory(prefix="rlang-summary-") as tmp:
+            # the summary as the file has it (one JSON writer: NaN/inf -> null, numpy -> Python)
+            path = summary_path if summary_path is not None else Path(tmp) / "summary.json"
+            session.write(result, log_path, path)
+            summary = json.loads(Path(path).read_text())
+        log = session.log.arrays()
+        log["image_size"] = np.array([session.cam.width, session.cam.height])
+    finally:
+        session.close()
+    return RunResult(summary["status"], summary["reason"], summary, log)
+
+
+def run(prog: Program, scenario: ScenarioLike = None, camera: bool = True, nominal: bool = False,
+        seed: int | None = None, *, solver: str = "daqp", variant: str = "tightened",
+        friction: "FrictionModel | str | os.PathLike[str] | None" = None, force: str = "observer",
+        log_path: str | os.PathLike[str] | None = None,
+        summary_path: str | os.PathLike[str] | None = None) -> RunResult:
+    """Run a program on the simulated arm (MuJoCo), as ``rlang run`` does.
+
+    A run that fails (a move blocked by a wall, a timeout, lost visibility, a simulation error)
+    does not raise: it is ``result.status`` and ``result.reason``.
+
+    Args:
+        prog: from `compile` or `compile_file`.
+        scenario: the world: None (built-in default), a scenario TOML file's path, or a `Scenario`
+            (`load_scenario`, `parse_scenario`).  TOML text is not accepted here: parse it with
+            `parse_scenario`.
+        camera: render and process the eye-in-hand camera; False runs faster, without vision
+            (a ``\\visibility`` statement or an ``object`` target then fails the run).
+        nominal: every uncertainty bound zero (``--nominal``, the paper's experiment 1).
+        seed: overrides the scenario's seed (noise, perturbations).
+        solver: QP backend (``--solver``): ``"daqp"`` or ``"clarabel"``.
+        variant: robust invariant set (``--variant``): ``"tightened"`` or ``"paper"``.
+        friction: the controller's friction model (``--friction``): a `FrictionModel` or the path
+            of a TOML from ``rlang identify``; None for the default.
+        force: force estimate (``--force``): ``"observer"`` (sensorless) or ``"ideal"``.
+        log_path: also write the log there (``.npz``, as ``--log``).
+        summary_path: also write the summary there (``.json``, as ``--summary``).
+
+    Returns:
+        The `RunResult`: ``status``, ``reason``, ``summary`` and ``log``.
+
+    Raises:
+        ProgramError: the program cannot run in this scenario (checked before motion, e.g. the
+            start pose already violates a declared wall).
+        ScenarioError: the scenario is unreadable or invalid.
+        RobotError: an unknown robot or an invalid friction model.
+        ValueError: an unknown solver, variant or force estimate, or a negative seed.
+    """
+    session, compiled = _prepare(prog, scenario, camera, nominal, seed, solver=solver, variant=variant,
+                                 friction=friction, force=force)
+    try:
+        result = session.run_program(compiled)
+    except BaseException:
+        session.close()
+        raise
+    return _finish(session, result, log_path, summary_path)
+
+
+# --------------------------------------------------------------------------- campaigns
+def sweep(program: Program, scenario: ScenarioLike, trials: int, seed: int = 0, jobs: int = 1,
+          nominal: bool = False, *, out: str | os.PathLike[str] | None = None, keep_logs: bool = False,
+          progress: Callable[[dict[str, Any]], None] | None = None, executor: str = "local",
+          scheduler: str | None = None) -> list[dict[str, Any]]:
+    """A Monte Carlo robustness campaign, as ``rlang sweep`` runs it.
+
+    Trial ``i`` runs the program (with the camera) in the scenario perturbed by seed ``seed + i``
+    (push magnitude, direction, start and duration; pixel noise and latency; plant friction; the
+    object's position) and reduces its log to the worst margin of every constraint.  Each trial
+    depends on its seed alone: any ``jobs`` or executor gives the same rows.
+
+    Args:
+        program: from `compile`.
+        scenario: the base world (None, a path or a `Scenario`); its pushes are what is perturbed.
+        trials: how many trials (>= 1).
+        seed: the first trial's seed.
+        jobs: parallel worker processes (1: in this process).
+        nominal: every uncertainty bound zero.
+        out: also write ``out/sweep.json`` (``{"trials": [...], "totals": {...}}``) and
+            ``out/sweep.csv`` (columns `SWEEP_CSV_KEYS`), as ``rlang sweep --out`` does.
+        keep_logs: with ``out``, also each trial's log as ``out/trial-<seed>.npz``.
+        progress: called with each trial's row as it finishes (in completion order).
+        executor: ``"local"`` processes or ``"dask"`` (a dask.distributed cluster at ``scheduler``).
+        scheduler: the dask scheduler's address, e.g. ``"tcp://10.0.0.5:8786"``.
+
+    Returns:
+        The trials, sorted by seed, one dict each: ``seed``, ``status``, ``reason`` and the worst
+        margins (``wall_tcp_m``, ``wall_elbow_m`` [m], ``image_px`` [px], ``joint_position_ratio``,
+        ``joint_velocity_ratio``, ``torque_ratio``, and with ``\\visibility`` ``feature_error_px``,
+        ``within_bounds``, ``occluded_s``); a trial that crashed has status ``"crashed"`` and its
+        error as ``reason``.  `sweep_totals` counts them.
+
+    Raises:
+        ProgramError: the program cannot run in the scenario.
+        ScenarioError: the scenario is unreadable or invalid.
+        ValueError: ``trials`` or ``jobs`` below 1, or an unknown executor.
+    """
+    from reactive_lang.runtime.sweep import EXECUTORS, run_sweep
+
+    if not isinstance(program, Program):
+        raise TypeError(f"sweep() takes a Program from rl.compile(), not {type(program).__name__}")
+    for name, value in (("trials", trials), ("jobs", jobs)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ValueError(f"{name} must be an integer >= 1, not {value!r}")
+    if executor not in EXECUTORS:
+        raise ValueError(f"unknown executor {executor!r}; available: {', '.join(EXECUTORS)}")
+    if executor == "dask" and not scheduler:
+        raise ValueError("the dask executor needs scheduler= (e.g. 'tcp://10.0.0.5:8786')")
+    base = _scenario(scenario)
+    compile(program.source, program.file, program.robot, scenario=base)  # errors before any trial
+    out_dir = Path(out) if out is not None else None
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    result = run_sweep(program.source, program.file, base, int(trials), int(seed), int(jobs), bool(nominal),
+                       out_dir, keep_logs and out_dir is not None, progress, executor, scheduler)
+    if out_dir is not None:
+        _write_sweep(out_dir, result)
+    return result["trials"]
+
+
+def sweep_totals(trials: list[dict[str, Any]]) -> dict[str, Any]:
+    """The campaign's counts, as ``sweep.json``'s ``totals``: ``trials``, ``completed``,
+    ``crashed``, ``success_rate``, ``visibility_lost``, ``within_bounds``, and ``violations``
+    per constraint family (``wall_tcp``, ``wall_elbow``, ``image``, ``joint_position``,
+    ``joint_velocity``, ``torque``)."""
+    from reactive_lang.runtime.sweep import totals
+
+    return totals(trials)
+
+
+def _write_sweep(out_dir: Path, result: dict[str, Any]) -> None:
+    """``sweep.json`` and ``sweep.csv`` in ``out_dir``."""
+    import csv
+
+    from reactive_lang.runtime.log import write_json
+
+    write_json(out_dir / "sweep.json", result)
+    with open(out_dir / "sweep.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(SWEEP_CSV_KEYS), extrasaction="ignore")
+        w.writeheader()
+        w.writerows(result["trials"])
