@@ -36,15 +36,15 @@ if TYPE_CHECKING:
 __all__ = ["Program", "RunResult", "compile", "compile_file", "run", "sweep", "sweep_totals",
            "load_scenario", "parse_scenario", "robots", "DEFAULT_ROBOT", "SWEEP_CSV_KEYS"]
 
-#: The name of the project's own 7-DOF arm, the robot used when ``robot=None``.
 DEFAULT_ROBOT = "default"
+"""The name of the project's own 7-DOF arm, the robot used when ``robot=None``."""
 
-#: A scenario argument: None (the built-in default world), a TOML file's path, or a `Scenario`.
 ScenarioLike = Union[None, str, os.PathLike, Scenario]
+"""A scenario argument: None (the built-in default world), a TOML file's path, or a `Scenario`."""
 
-#: The columns of ``sweep.csv`` (``rlang sweep --out DIR`` and ``sweep(..., out=DIR)``), in order.
 SWEEP_CSV_KEYS = ("seed", "status", "reason", "wall_tcp_m", "wall_elbow_m", "image_px", "joint_position_ratio",
                   "joint_velocity_ratio", "torque_ratio", "feature_error_px", "within_bounds", "occluded_s")
+"""The columns of ``sweep.csv`` (``rlang sweep --out DIR`` and ``sweep(..., out=DIR)``), in order."""
 
 
 # --------------------------------------------------------------------------- robots
