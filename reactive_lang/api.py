@@ -218,7 +218,8 @@ class RunResult:
     Attributes:
         status: ``"completed"`` when every statement completed and nothing declared was
             violated; otherwise the failure status (as the summary's ``status``).
-        reason: why it failed (``"line 3: MoveTo: blocked ..."``), ``""`` when completed.
+        reason: why it failed (``"line 3: MoveTo: target not reachable under the constraints: ..."``),
+            ``""`` when completed.
         summary: the summary dict, equal to the JSON that ``rlang run --summary`` writes (same
             keys; NaN and infinity as None): ``sim_time_s``, ``cycles``, ``statements``,
             ``events``, the worst margins, timing statistics.
