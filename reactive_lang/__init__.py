@@ -25,7 +25,11 @@ _os.environ.setdefault("MUJOCO_GL", "egl")
 __version__ = "0.1.0"
 
 from reactive_lang.api import (  # noqa: E402  (after MUJOCO_GL)
+    ARM_MJCF,
     DEFAULT_ROBOT,
+    CameraFeatures,
+    Executor,
+    ExecutorCommand,
     Program,
     RunResult,
     compile,
@@ -48,7 +52,7 @@ from reactive_lang.sim.scenario import Scenario  # noqa: E402
 
 __all__ = [
     "compile", "compile_file", "run", "sweep", "sweep_totals", "load_scenario", "parse_scenario", "robots",
-    "Program", "RunResult", "Scenario", "DEFAULT_ROBOT",
+    "Program", "RunResult", "Scenario", "DEFAULT_ROBOT", "ARM_MJCF", "Executor", "ExecutorCommand", "CameraFeatures",
     "ReactiveLangError", "ProgramError", "ScenarioError", "RobotError", "Diagnostic",
     "__version__",
 ]

@@ -25,6 +25,8 @@ from typing import TYPE_CHECKING, Any, Callable, Union
 import numpy as np
 
 from reactive_lang.errors import ProgramError, RobotError, ScenarioError
+from reactive_lang.runtime.executor import CameraFeatures, ExecutorCommand
+from reactive_lang.runtime.executor import Executor as _Executor
 from reactive_lang.sim.scenario import Scenario
 
 if TYPE_CHECKING:
@@ -33,11 +35,15 @@ if TYPE_CHECKING:
     from reactive_lang.runtime.session import Session
     from reactive_lang.runtime.session import RunResult as _SessionResult
 
-__all__ = ["Program", "RunResult", "compile", "compile_file", "run", "sweep", "sweep_totals",
-           "load_scenario", "parse_scenario", "robots", "DEFAULT_ROBOT", "SWEEP_CSV_KEYS"]
+__all__ = ["ARM_MJCF", "Program", "RunResult", "Executor", "CameraFeatures", "ExecutorCommand", "compile", "compile_file", "run",
+           "sweep", "sweep_totals", "load_scenario", "parse_scenario", "robots", "DEFAULT_ROBOT", "SWEEP_CSV_KEYS"]
 
 DEFAULT_ROBOT = "default"
 """The name of the project's own 7-DOF arm, the robot used when ``robot=None``."""
+
+ARM_MJCF = Path(__file__).resolve().parent / "sim" / "assets" / "arm.xml"
+"""The default arm's MJCF (the robot alone: joints ``joint1``..``joint7``, torque motors, sites
+``tcp`` and ``elbow``, camera ``eye``), for your own simulation of it (see `Executor`)."""
 
 ScenarioLike = Union[None, str, os.PathLike, Scenario]
 """A scenario argument: None (the built-in default world), a TOML file's path, or a `Scenario`."""
@@ -365,6 +371,45 @@ def run(prog: Program, scenario: ScenarioLike = None, camera: bool = True, nomin
         session.close()
         raise
     return _finish(session, result, log_path, summary_path)
+
+
+# --------------------------------------------------------------------------- embedding
+class Executor(_Executor):
+    """The reactive controller alone, stepped by a loop you own (your MuJoCo model, another
+    simulator, a real robot's interface): the same statement runners, stall and violation logic
+    and constraint set as `run`, without a simulator inside.
+
+    ```python
+    ex = rl.Executor(prog, dt=0.004)
+    while not ex.done:
+        cmd = ex.step(q, qd)                  # the measured joint state
+        q, qd = my_plant(cmd.q_next, cmd.qd_next, cmd.tau)
+    print(ex.status, ex.reason)
+    ```
+
+    Args:
+        prog: from `compile`.
+        robot: None (the program's robot) or its name; another robot raises `RobotError`.
+        dt: the control period [s], 0.001 to 0.05; call `step` once per period.
+        axis_mode: ``"position"``: your axis controllers track ``cmd.q_next``/``cmd.qd_next`` (with
+            ``cmd.tau`` as feed-forward); ``"torque"``: you apply ``cmd.tau``.
+        object_radius: the object's radius for ``\\visibility`` [m].
+
+    Raises:
+        RobotError: an unknown robot, or one the program was not compiled for.
+        ValueError: ``dt`` or ``axis_mode`` out of range.
+    """
+
+    def __init__(self, prog: Program, robot: str | os.PathLike[str] | None = None, dt: float = 0.004, *,
+                 axis_mode: str = "position", object_radius: float = 0.03) -> None:
+        from reactive_lang.robot.spec import default_spec
+
+        if not isinstance(prog, Program):
+            raise TypeError(f"Executor() takes a Program from rl.compile(), not {type(prog).__name__}")
+        name = _robot_name(robot if robot is not None else prog.robot)
+        if name != prog.robot:
+            raise RobotError(f"the program was compiled for {prog.robot!r}, not {name!r}")
+        super().__init__(prog.statements, default_spec(), dt, prog.source, axis_mode, object_radius)
 
 
 # --------------------------------------------------------------------------- campaigns

@@ -78,10 +78,12 @@ class MomentumObserver:
         self.residual = self.gain * (p - self._p0 - self._integral)
         return self.residual
 
-    def wrench(self, jac: np.ndarray) -> np.ndarray:
-        """TCP force [N] (3,) from the residual: F = (J Jᵀ + λI)⁻¹ J r (linear part only),
-        with the dead-band applied (zero below it, unbiased above twice it, continuous between)."""
-        F = _damped_force(np.ascontiguousarray(jac[:3]), self.residual, self.damping)
+    def wrench(self, jac: np.ndarray, torque: np.ndarray | None = None) -> np.ndarray:
+        """TCP force [N] (3,) from the residual r (or a measured external joint ``torque`` [N·m]
+        (n,)): F = (J Jᵀ + λI)⁻¹ J r (linear part only), with the dead-band applied (zero below it,
+        unbiased above twice it, continuous between)."""
+        r = self.residual if torque is None else np.ascontiguousarray(torque, dtype=float)
+        F = _damped_force(np.ascontiguousarray(jac[:3]), r, self.damping)
         norm = math.sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2])
         weight = min(max((norm - self.dead_band) / self.dead_band, 0.0), 1.0) if self.dead_band > 0 else 1.0
         return F * weight

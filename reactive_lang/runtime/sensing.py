@@ -15,7 +15,6 @@ import numpy as np
 
 from reactive_lang.robot.model import RobotModel, Snapshot
 from reactive_lang.robot.observer import MomentumObserver
-from reactive_lang.sim.world import WorldState
 from reactive_lang.vision.camera import CameraPipeline, Features
 
 #: Position mode: command-to-measurement deviation that triggers a re-synchronisation [rad].
@@ -77,7 +76,7 @@ class Sensing:
         self._hidden = False
         self._commanded = False
 
-    def control_state(self, ws: WorldState) -> tuple[np.ndarray, np.ndarray]:
+    def control_state(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The joint state Algorithm 1 runs on.
 
         In ``position`` mode (Fig. 2b) it is the commanded state integrated by eq. (9): the axis
@@ -89,11 +88,11 @@ class Sensing:
         measured state is used.
         """
         if self.axis_mode == "torque":
-            return ws.q, ws.qd
-        off = float(np.max(np.abs(ws.q - self.qc)))
+            return q, qd
+        off = float(np.max(np.abs(q - self.qc)))
         if off > RESYNC_RAD:
             self._event("resync", f"arm {off:.3f} rad off its command; re-planning from the measured state")
-            self.qc, self.qdc = ws.q.copy(), ws.qd.copy()
+            self.qc, self.qdc = q.copy(), qd.copy()
         return self.qc, self.qdc
 
     def commanded(self, q_next: np.ndarray, qd_next: np.ndarray) -> None:
@@ -101,34 +100,48 @@ class Sensing:
         self.qc, self.qdc = q_next, qd_next
         self._commanded = True
 
-    def sense(self, ws: WorldState) -> Sensed:
-        """One cycle's sensing from the measured state ``ws``."""
-        q, qd = self.control_state(ws)
+    def sense(self, t: float, q_meas: np.ndarray, qd_meas: np.ndarray, tau_applied: np.ndarray,
+              tau_ext: np.ndarray | None = None, features: Features | None = None) -> Sensed:
+        """One cycle's sensing from the measured joint state.
+
+        Args:
+            t: time [s].
+            q_meas, qd_meas: measured joint positions [rad] and velocities [rad/s] (n,).
+            tau_applied: the motor torques the plant applied over the last period [N·m] (n,)
+                (the observer's input).
+            tau_ext: a measured external joint torque [N·m] (n,) to use instead of the observer's
+                estimate (a joint torque sensor), or None.
+            features: the camera's features when they come from outside (no ``camera`` pipeline).
+        """
+        q, qd = self.control_state(q_meas, qd_meas)
         s0 = time.perf_counter()
         snap = self.robot.snapshot(q, qd, self.frames)
         snapshot_us = (time.perf_counter() - s0) * 1e6
         if self.camera is not None:
-            hidden = self._occluded(ws.t)
+            hidden = self._occluded(t)
             if hidden != self._hidden:
                 self._hidden = hidden
                 self._event("occlusion", "object hidden" if hidden else "object visible again")
-            self.features = self.camera.update(ws.t, snap.frame(self.robot.spec.camera.name), hidden)
+            self.features = self.camera.update(t, snap.frame(self.robot.spec.camera.name), hidden)
+        else:
+            self.features = features
         measured = snap
         tracking = joint_tracking = None
         if self.axis_mode == "position":
             n = len(self.arm_frames)
-            measured = self.robot.snapshot(ws.q, ws.qd, frames=self.arm_frames)
+            measured = self.robot.snapshot(q_meas, qd_meas, frames=self.arm_frames)
             tracking = np.zeros_like(snap.pos)  # the camera's error is left to the feature bounds
             tracking[:n] = measured.pos - snap.pos[:n]
-            joint_tracking = np.stack([ws.q - q, ws.qd - qd])
-        tau_ext = None
+            joint_tracking = np.stack([q_meas - q, qd_meas - qd])
         tcp_jac = measured.frame(self.robot.spec.tcp).jac
-        if self.force_source == "ideal":
+        if tau_ext is not None:
+            self.force = self.observer.wrench(tcp_jac, tau_ext)
+        elif self.force_source == "ideal":
             wrench = self._wrench()
             self.force = wrench[:3]
             tau_ext = tcp_jac.T @ wrench
         elif self._commanded:  # from the first period with a command: before it no torque was applied
-            tau_ext = self.observer.update(ws.q, ws.qd, ws.tau_applied, measured.mass, measured.friction, self.period)
+            tau_ext = self.observer.update(q_meas, qd_meas, tau_applied, measured.mass, measured.friction, self.period)
             self.force = self.observer.wrench(tcp_jac)
         if self.axis_mode != "torque":
             tau_ext = None  # position mode: the axis PD holds the arm; the estimate only feeds admittance

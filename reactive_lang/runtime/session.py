@@ -27,6 +27,7 @@ from reactive_lang.robot.friction import FrictionModel
 from reactive_lang.robot.model import RobotModel
 from reactive_lang.robot.sight import LineOfSight
 from reactive_lang.robot.spec import RobotSpec
+from reactive_lang.runtime.cycle import ControlCycle
 from reactive_lang.runtime.recorder import PLAN_SAMPLE_CYCLES, Recorder, RunResult, StatementResult
 from reactive_lang.runtime.runners import Outcome, Runner, RunnerEnv, StatementStatus, Tick, runner_for
 from reactive_lang.runtime.sensing import Sensing
@@ -151,7 +152,7 @@ class Session:
         self.sensing = Sensing(self.robot, self._frames, self.scenario.axis_mode, self.options.force, self.camera,
                                self._occluded, self.world.sensor_wrench, self.event, self._ws.q, self._ws.qd,
                                self.config.period)
-        self._task_acc: np.ndarray | None = None
+        self.cycle = ControlCycle(self.controller, self.robot.nq)
         self._last_cmd: Command | None = None
         self._statement_index = -1
         self._plan: Plan | None = None
@@ -269,7 +270,7 @@ class Session:
             runner = self._start(st)
         except LoweringError as exc:
             return Outcome(StatementStatus.FAILED, str(exc))
-        self._task_acc = np.zeros(6 if runner.plan.is_cartesian else self.robot.nq)
+        self.cycle.restart(runner.plan)
         while True:
             plan = runner.plan
             cmd = self._cycle(plan, runner.admittance)
@@ -283,7 +284,7 @@ class Session:
             if outcome is not None:
                 return outcome
             if runner.plan.is_cartesian != plan.is_cartesian:  # recovery, or back from it: from rest
-                self._task_acc = np.zeros(6 if runner.plan.is_cartesian else self.robot.nq)
+                self.cycle.restart(runner.plan)
 
     def _locate(self, snap, name: str) -> np.ndarray | None:
         """Where the named object is: from the camera, or the scene's known pose without one."""
@@ -317,23 +318,10 @@ class Session:
         c0 = time.perf_counter()
         self._plan = plan
         ws = self._ws
-        sensed = self.sensing.sense(ws)
-        admittance = None
-        if adm is not None:
-            plan_vel = adm.plan_vel.copy()
-            dx, dv_next = adm.step(sensed.force)
-            admittance = (plan_vel, dx, dv_next)
-        n_task = 6 if plan.is_cartesian else self.robot.nq
-        acc = self._task_acc
-        if acc is None or len(acc) != n_task:
-            acc = np.zeros(n_task)
+        sensed = self.sensing.sense(ws.t, ws.q, ws.qd, ws.tau_applied)
+        cmd = self.cycle.step(sensed, plan, adm)
         snap = sensed.snapshot
-        cmd = self.controller.step(Measurement(snap, acc, admittance, sensed.features, sensed.tracking,
-                                               sensed.tau_ext, sensed.joint_tracking), plan)
-        if adm is not None and plan.is_cartesian:
-            adm.reconcile(cmd.plan_vel[:3], cmd.task_vel_next[:3])
         cycle_us = (time.perf_counter() - c0) * 1e6
-        self._task_acc = cmd.task_acc
         self._last_cmd = cmd
         self.recorder.record(ws, cmd, sensed.features, sensed.force,
                              cmd.ref_pos[:3] if plan.is_cartesian else snap.frame(self.spec.tcp).pos,

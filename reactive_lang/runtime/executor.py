@@ -1,0 +1,337 @@
+"""The embedded executor: the reactive controller alone, stepped by a loop the caller owns.
+
+The caller's plant (their own MuJoCo model, another simulator, a real robot's 250 Hz interface)
+measures the joint state and calls ``Executor.step`` every period; the executor runs the same
+lowering, statement runners (completion, stall, recovery), sensing, control cycle and violation
+checks as the simulator's session, and returns the command.  Nothing here imports the simulator.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import partial
+from typing import Any, Mapping, NamedTuple, Sequence
+
+import numpy as np
+
+from reactive_lang.control.controller import Controller, ControllerConfig
+from reactive_lang.errors import ProgramError
+from reactive_lang.lang.compiler import CompiledStatement, StopStatement
+from reactive_lang.lang.errors import Diagnostic
+from reactive_lang.lang.lower import LoweringContext, LoweringError, lower
+from reactive_lang.robot.model import RobotModel
+from reactive_lang.robot.spec import RobotSpec
+from reactive_lang.runtime.cycle import ControlCycle
+from reactive_lang.runtime.recorder import Violation, statement_violations
+from reactive_lang.runtime.runners import Outcome, RunnerEnv, StatementStatus, Tick, runner_for
+from reactive_lang.runtime.sensing import Sensing
+from reactive_lang.vision.camera import Features
+from reactive_lang.vision.interaction import camera_rotation
+from reactive_lang.vision.view import robot_camera
+
+#: The object's radius the visibility constraint assumes when the caller does not say [m].
+DEFAULT_OBJECT_RADIUS = 0.03
+
+
+class CameraFeatures(NamedTuple):
+    """What the caller's camera measured of the object at one cycle (``\\visibility``, ``object``).
+
+    Attributes:
+        xi: the object centre's image point (e, f) [px], shape (2,), in the robot's camera.
+        depth: its distance along the optical axis [m] (> 0).
+        fully_visible: the whole object is in the image.
+        age: time since the frame was taken [s] (the camera's latency).
+    """
+
+    xi: Sequence[float]
+    depth: float
+    fully_visible: bool = True
+    age: float = 0.0
+
+
+class ExecutorCommand(NamedTuple):
+    """What the caller's plant should do for the next period (eq. 9).
+
+    Attributes:
+        q_next: joint positions at the end of the period [rad], shape (n,).
+        qd_next: joint velocities at the end of the period [rad/s], shape (n,).
+        tau: joint torques for the period, B u + h + τ_f within the limits [N·m], shape (n,).
+        u: joint accelerations over the period [rad/s²], shape (n,).
+        statement: index of the statement it serves (into the program's statements), -1 when done.
+        status: the cycle's status name (``OK``, ``SAFE_STOP``, ..., ``DONE`` once the program ended).
+    """
+
+    q_next: np.ndarray
+    qd_next: np.ndarray
+    tau: np.ndarray
+    u: np.ndarray
+    statement: int
+    status: str
+
+
+@dataclass(frozen=True)
+class _Rows:
+    """One statement's measured rows, for its violation check."""
+
+    t: list
+    q: list
+    qd: list
+    tcp: list
+    elbow: list
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {"t": np.array(self.t), "q": np.array(self.q), "qd": np.array(self.qd),
+                "tcp_pos": np.array(self.tcp).reshape(-1, 3), "elbow_pos": np.array(self.elbow).reshape(-1, 3)}
+
+
+class Executor:
+    """The reactive controller alone: the caller owns the plant and the clock.
+
+    ```python
+    ex = rl.Executor(prog, dt=0.004)
+    while not ex.done:
+        cmd = ex.step(q, qd)              # the measured state
+        q, qd = my_plant(cmd.q_next, cmd.qd_next, cmd.tau)
+    print(ex.status, ex.reason, ex.events)
+    ```
+
+    Sensing the caller does not supply:
+
+    - ``t`` omitted: the executor's clock, ``k * dt``.
+    - ``tau_ext`` omitted: the sensorless momentum observer estimates the external torque from
+      ``q``, ``qd`` and the commanded ``tau`` (compliance works as in `run`).
+    - ``features`` omitted while a ``\\visibility`` statement or a ``MoveTo object`` starts or runs:
+      a `ProgramError` located at the statement; the executor is then done (failed).
+
+    Args:
+        statements: the compiled statements (``Program.statements``).
+        spec: the robot description they were compiled for.
+        dt: the control period [s], 0.001 to 0.05.
+        source: the program's text (for located errors).
+        axis_mode: ``position`` (the caller's axis controllers track ``q_next``/``qd_next``; the
+            controller plans from its own command within the tracking error, as the session's
+            position mode) or ``torque`` (the caller applies ``tau``; the controller plans from the
+            measured state).
+        object_radius: the object's radius for ``\\visibility`` [m].
+
+    Attributes:
+        done: True once the program ended; `step` then raises.
+        status: ``running``, then ``completed``, ``failed`` or ``violated`` (as the summary's).
+        reason: why it did not complete, ``""`` otherwise.
+        events: ``{"t", "kind", "detail"}`` dicts, as the summary's ``events``.
+        statements: one dict per finished statement (kind, line, text, status, reason, duration_s).
+        violations: every violation found (the log's measured state broke a declared wall, a joint
+            position or velocity limit).
+    """
+
+    def __init__(self, statements: Sequence[CompiledStatement], spec: RobotSpec, dt: float = 0.004,
+                 source: str | None = None, axis_mode: str = "position",
+                 object_radius: float = DEFAULT_OBJECT_RADIUS) -> None:
+        if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not 1e-3 <= dt <= 0.05:
+            raise ValueError(f"dt must be a period in [0.001, 0.05] s, not {dt!r}")
+        if axis_mode not in ("position", "torque"):
+            raise ValueError(f"axis_mode must be 'position' or 'torque', not {axis_mode!r}")
+        self.dt, self.spec, self.source = float(dt), spec, source
+        self.robot = RobotModel(spec)
+        self.n = self.robot.nq
+        release = spec.axis_bandwidth / math.e if axis_mode == "position" else 0.0
+        self.controller = Controller(self.robot, ControllerConfig(period=self.dt, axis_release_gain=release))
+        self.cycle = ControlCycle(self.controller, self.n)
+        self.cam = robot_camera(spec) if spec.camera is not None else None
+        self.object_radius = float(object_radius)
+        self._statements = list(statements)
+        self._axis_mode = axis_mode
+        self.status, self.reason = "running", ""
+        self.events: list[dict[str, Any]] = []
+        self.statements: list[dict[str, Any]] = []
+        self.violations: list[Violation] = []
+        self._k, self._t_last, self._now = 0, None, 0.0
+        self._index = -1
+        self._runner = None
+        self._sensing: Sensing | None = None
+        self._last_cmd = None
+        self._last_tau = np.zeros(self.n)
+        self._t0 = 0.0
+        self._rows: _Rows | None = None
+        self._features: Features | None = None
+        self._frames = spec.frames if spec.camera is not None else spec.arm_frames
+
+    # ------------------------------------------------------------------ public
+    @property
+    def done(self) -> bool:
+        """True once the program ended; read `status` and `reason`."""
+        return self.status != "running"
+
+    def step(self, q: Sequence[float], qd: Sequence[float], t: float | None = None,
+             tau_ext: Sequence[float] | None = None,
+             features: CameraFeatures | Mapping[str, Any] | None = None,
+             tau_applied: Sequence[float] | None = None) -> ExecutorCommand:
+        """One control cycle from the measured state.
+
+        Args:
+            q: measured joint positions [rad], shape (n,).
+            qd: measured joint velocities [rad/s], shape (n,).
+            t: the measurement's time [s], increasing; None: ``k * dt``.
+            tau_ext: measured external joint torques [N·m], shape (n,); None: the observer's estimate.
+            features: the camera's measurement of the object (`CameraFeatures`, or a mapping with its
+                fields), None when there is none.
+            tau_applied: the mean torque the motors applied over the last period [N·m], shape (n,),
+                the observer's input; None: the last command's ``tau`` (then, under a stiff
+                position loop, the loop's own resistance to a push is mistaken for part of the
+                push's balance and the force is underestimated: pass the motors' torque if you
+                have it).
+
+        Returns:
+            The command for the next period; once the program has ended (``done``), a command that
+            holds the measured position at rest.
+
+        Raises:
+            ValueError: a wrong shape, a non-finite value, a time not after the last one, or a call
+                after the program ended.
+            ProgramError: a statement needs camera features the caller does not supply, located at
+                the statement; the executor is then done (failed).
+        """
+        if self.done:
+            raise ValueError(f"the program has ended ({self.status}); create a new Executor to run it again")
+        q_, qd_ = self._vector("q", q), self._vector("qd", qd)
+        tau_ = self._vector("tau_ext", tau_ext) if tau_ext is not None else None
+        applied = self._vector("tau_applied", tau_applied) if tau_applied is not None else self._last_tau
+        now = self._k * self.dt if t is None else float(t)
+        if not math.isfinite(now) or (self._t_last is not None and now <= self._t_last):
+            raise ValueError(f"t must be finite and increasing: {now!r} after {self._t_last!r}")
+        self._t_last, self._k = now, self._k + 1
+        if self._sensing is None:
+            self._sensing = Sensing(self.robot, self._frames, self._axis_mode, "observer", None, lambda t: False,
+                                    lambda: np.zeros(6), self._event_now, q_, qd_, self.dt)
+        self._now = now
+        self._features = self._to_features(features)
+        sensed = self._sensing.sense(now, q_, qd_, applied, tau_, self._features)
+        measured = sensed.measured
+        tcp = measured.frame(self.spec.tcp)
+        if self._runner is not None:  # what the last command led to
+            tick = Tick(now, q_, qd_, tcp.pos, tcp.rot, sensed.force, self._features, self._last_cmd)
+            outcome = self._runner.check(tick)
+            if outcome is not None and self._end_statement(outcome, now):
+                return self._hold(q_)
+        if self._runner is None and not self._start_next(q_, qd_, now, tcp):
+            return self._hold(q_)
+        cmd = self.cycle.step(sensed, self._runner.plan, self._runner.admittance)
+        self._sensing.commanded(cmd.q_next, cmd.qd_next)
+        self._last_cmd, self._last_tau = cmd, cmd.tau
+        rows = self._rows
+        rows.t.append(now), rows.q.append(q_), rows.qd.append(qd_), rows.tcp.append(tcp.pos.copy())
+        rows.elbow.append(measured.frame(self.spec.elbow).pos.copy())
+        return ExecutorCommand(cmd.q_next, cmd.qd_next, cmd.tau, cmd.u, self._index, cmd.status.name)
+
+    # ------------------------------------------------------------------ statements
+    def _start_next(self, q, qd, now, tcp) -> bool:
+        """Start the next statement; False when the program has ended."""
+        self._index += 1
+        if self._index >= len(self._statements):
+            self._finish()
+            return False
+        st = self._statements[self._index]
+        if self._features is None and st.visibility is not None:
+            self._fail_missing(st, "camera features (\\visibility keeps the object in the image)", now)
+        snap = self.robot.snapshot(q, qd, self._frames)
+        ctx = LoweringContext(self.spec, self.dt, "tightened", False, self.cam, self.object_radius, tcp.pos, tcp.rot,
+                              partial(self._locate, st, snap))
+        try:
+            plan = lower(st, ctx)
+        except LoweringError as exc:
+            self._end_statement(Outcome(StatementStatus.FAILED, str(exc)), now, started=False)
+            return False
+        env = RunnerEnv(self.robot, self.dt, np.array(self.spec.home), self._event_now, self.cam is not None,
+                        lambda: "visibility lost")
+        self._runner = runner_for(st, plan, env, now, tcp.jac[:3] @ qd)
+        self.cycle.restart(plan)
+        self._t0, self._rows = now, _Rows([], [], [], [], [])
+        return True
+
+    def _end_statement(self, outcome: Outcome, now: float, started: bool = True) -> bool:
+        """Record a statement's end; True when the program has ended."""
+        st = self._statements[self._index]
+        if started:
+            found = statement_violations(self._rows.arrays(), st.walls, False, self.spec.limits, self.spec.joint_names)
+            for v in found:
+                self._event(v.t, "violation", v.text())
+            self.violations += found
+        self.statements.append({"kind": st.kind, "line": st.span.line, "text": st.text, "status": str(outcome.status),
+                                "reason": outcome.reason, "duration_s": round(now - self._t0, 4) if started else 0.0})
+        self._event(now, "statement", f"line {st.span.line} {st.kind}: {outcome.status}"
+                    + (f" ({outcome.reason})" if outcome.reason else ""))
+        self._runner = None
+        if outcome.status != StatementStatus.COMPLETED:
+            self.status, self.reason = "failed", f"line {st.span.line}: {st.kind}: {outcome.reason}"
+            return True
+        if isinstance(st, StopStatement):
+            self._index = len(self._statements)
+            self._finish()
+            return True
+        return False
+
+    def _finish(self) -> None:
+        if self.violations:
+            v = self.violations
+            self.status, self.reason = "violated", v[0].text() + (f" (and {len(v) - 1} more)" if len(v) > 1 else "")
+        else:
+            self.status, self.reason = "completed", ""
+
+    def _locate(self, st: CompiledStatement, snap, name: str) -> np.ndarray | None:
+        """The object's world position from the caller's features at the statement's start."""
+        if self._features is None:
+            self._fail_missing(st, f"camera features to locate '{name}'", self._now)
+        eye = snap.frame(self.spec.camera.name)
+        pos = eye.pos + camera_rotation(eye) @ self._features.point_c
+        self._event_now("located", f"{name} at ({pos[0]:.3f}, {pos[1]:.3f}, {pos[2]:.3f}) m")
+        return pos
+
+    def _fail_missing(self, st: CompiledStatement, what: str, now: float) -> None:
+        reason = f"needs {what}, and step() was given none"
+        self._runner = None
+        self.statements.append({"kind": st.kind, "line": st.span.line, "text": st.text, "status": "failed",
+                                "reason": reason, "duration_s": 0.0})
+        self.status, self.reason = "failed", f"line {st.span.line}: {st.kind}: {reason}"
+        self._event(now, "statement", f"line {st.span.line} {st.kind}: failed ({reason})")
+        raise ProgramError([Diagnostic(f"{st.kind} {reason}", st.span,
+                                       "pass features= to Executor.step (CameraFeatures), or drop \\visibility "
+                                       "and 'object' targets")], self.source)
+
+    # ------------------------------------------------------------------ helpers
+    def _hold(self, q: np.ndarray) -> ExecutorCommand:
+        """At rest where the arm is, gravity compensated: the command once the program has ended."""
+        zero = np.zeros(self.n)
+        tau = np.clip(self.robot.inverse_dynamics(q, zero, zero), -self.spec.limits.tau_max, self.spec.limits.tau_max)
+        return ExecutorCommand(q.copy(), zero, tau, zero, -1, "DONE")
+
+    def _event(self, t: float, kind: str, detail: str) -> None:
+        self.events.append({"t": round(t, 4), "kind": kind, "detail": detail})
+
+    def _event_now(self, kind: str, detail: str) -> None:
+        self._event(self._now, kind, detail)
+
+    def _vector(self, name: str, value) -> np.ndarray:
+        a = np.asarray(value, dtype=float)
+        if a.shape != (self.n,):
+            raise ValueError(f"{name} must have shape ({self.n},), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"{name} must be finite, got {a.tolist()}")
+        return a
+
+    def _to_features(self, value) -> Features | None:
+        if value is None:
+            return None
+        f = CameraFeatures(**value) if isinstance(value, Mapping) else value
+        if not isinstance(f, CameraFeatures):
+            raise TypeError(f"features must be CameraFeatures or a mapping of its fields, not {type(value).__name__}")
+        if self.cam is None:
+            raise ValueError(f"features given, but the robot {self.spec.name!r} has no camera")
+        xi = np.asarray(f.xi, dtype=float)
+        if xi.shape != (2,) or not np.all(np.isfinite(xi)):
+            raise ValueError("features.xi must be 2 finite pixel coordinates")
+        if not (math.isfinite(f.depth) and f.depth > 0) or not (math.isfinite(f.age) and f.age >= 0):
+            raise ValueError("features.depth must be > 0 m and features.age >= 0 s")
+        ray = np.array([-(xi[0] - self.cam.center[0]) / self.cam.focal, -(xi[1] - self.cam.center[1]) / self.cam.focal,
+                        1.0])
+        return Features(xi, float(f.depth), ray * float(f.depth), bool(f.fully_visible), float(f.age), True)
