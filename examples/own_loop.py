@@ -21,7 +21,8 @@ import numpy as np
 import reactive_lang as rl
 
 WALL_X = 0.50  # [m]
-PROGRAM = f"MoveTo pose(0.55, 0.0, 0.35) with \\x-wall<={WALL_X} \\timeout=15s;"
+# a constant target behind its own wall would be refused before motion: `here + (...)` is known at run time
+PROGRAM = f"MoveTo pose(0.45, 0.0, 0.35);\nMoveTo here + (0.10, 0, 0) with \\x-wall<={WALL_X} \\timeout=15s;"
 HOME = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])  # [rad]
 DT, SUBSTEPS = 0.004, 4  # the controller's period and the physics steps in it (1 ms)
 

@@ -31,6 +31,7 @@ from reactive_lang.sim.scenario import Scenario
 
 if TYPE_CHECKING:
     from reactive_lang.lang.compiler import CompiledStatement, StartState
+    from reactive_lang.lang.errors import Diagnostic
     from reactive_lang.robot.friction import FrictionModel
     from reactive_lang.runtime.session import Session
     from reactive_lang.runtime.session import RunResult as _SessionResult
@@ -135,12 +136,15 @@ class Program:
         robot: the robot it was compiled for (`DEFAULT_ROBOT` for the default arm).
         statements: the compiled statements in source order (their fields are internal and may
             change; ``kind`` and ``span.line`` are stable).
+        warnings: what the compiler warns about, each a `Diagnostic` whose ``severity`` is
+            ``"warning"`` (a ``let`` defined twice, a modifier given twice, statements after ``Stop``).
     """
 
     source: str
     file: str
     robot: str
     statements: tuple["CompiledStatement", ...] = field(repr=False)
+    warnings: tuple["Diagnostic", ...] = field(default=(), repr=False)
 
     def __len__(self) -> int:
         return len(self.statements)
@@ -194,7 +198,7 @@ def compile(source: str, file: str = "<string>", robot: str | os.PathLike[str] |
         raise TypeError(f"source must be the program's text (str), not {type(source).__name__}")
     name = _robot_name(robot)
     compiled = compile_program(parse(source, file), source, _start_state(_scenario(scenario)))
-    return Program(source, file, name, compiled.statements)
+    return Program(source, file, name, compiled.statements, compiled.warnings)
 
 
 def compile_file(path: str | os.PathLike[str], robot: str | os.PathLike[str] | None = None, *,

@@ -121,11 +121,11 @@ def test_summary_and_log_are_what_rlang_run_writes(good_run, tmp_path):
 def test_a_blocked_run_is_a_status_not_an_exception():
     prog = rl.compile_file(ROOT / "programs" / "wall_slide.rl")
     res = rl.run(prog, camera=False)
-    assert res.status == "failed" and "line 3" in res.reason and "MoveTo" in res.reason
+    assert res.status == "failed" and "line 5" in res.reason and "MoveTo" in res.reason
     y = res.log["tcp_pos"][:, 1]
     assert y.min() >= -0.15 - 1e-3  # the wall, kept by the plant's TCP (robust margin: 1 mm)
     assert abs(y[-1] + 0.15) <= 3e-3  # and the arm rests on it
-    assert res.statements[0]["status"] != "completed"
+    assert res.statements[-1]["status"] == "blocked"
 
 
 def test_typed_errors_for_scenarios_robots_and_options(good, tmp_path):

@@ -46,10 +46,11 @@ def test_run_completed_writes_contract_files(tmp_path):
 
 
 def test_run_failure_exits_1_and_still_writes_log_and_summary(tmp_path):
-    rc, log, summ = run_headless(tmp_path, "MoveTo pose(0.45, -0.35, 0.30) with \\y-wall>=-0.15 \\timeout=3s;\n")
+    rc, log, summ = run_headless(tmp_path, "MoveTo pose(0.45, -0.05, 0.30);\n"
+                                                  "MoveTo here + (0, -0.3, 0) with \\y-wall>=-0.15 \\timeout=3s;\n")
     assert rc == 1
     s = json.loads(summ.read_text())
-    assert s["status"] == "failed" and s["reason"].startswith("line 1: MoveTo:")
+    assert s["status"] == "failed" and s["reason"].startswith("line 2: MoveTo:")
     assert np.load(log)["t"].shape[0] == s["cycles"] > 0
     assert not list(tmp_path.glob(".*tmp"))  # atomic writes leave no temporary files
 

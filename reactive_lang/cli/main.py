@@ -121,22 +121,26 @@ def _scenario(path, seed=None):
     return sc.with_(seed=seed) if seed is not None else sc
 
 
+def _warnings(program) -> None:
+    """Print the compiler's warnings (the program still runs)."""
+    for w in program.warnings:
+        print(w.render(program.source), file=sys.stderr)
+
+
 def cmd_check(args) -> int:
-    from reactive_lang.lang.errors import RlangError
-    from reactive_lang.runtime.session import RunOptions, Session
-    from reactive_lang.sim.scenario import ScenarioError
+    import reactive_lang as rl
 
     try:
-        session = Session(_scenario(args.scenario), RunOptions(camera=False))
-        _, program = _load_program(args.program, session)
-    except ScenarioError as exc:
+        program = rl.compile_file(args.program, scenario=args.scenario)
+    except rl.ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    except RlangError as exc:
+    except rl.ProgramError as exc:
         print(exc.render(), file=sys.stderr)
         n = len(exc.diagnostics)
         print(f"{n} error{'s' if n != 1 else ''}", file=sys.stderr)
         return EXIT_USAGE
+    _warnings(program)
     print(f"{args.program}: ok, {len(program.statements)} statement(s)")
     return EXIT_OK
 

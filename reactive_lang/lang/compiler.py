@@ -15,6 +15,8 @@ from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import ClassVar
 
+import math
+
 import numpy as np
 
 from reactive_lang.control.plan import Compliance
@@ -28,6 +30,8 @@ from reactive_lang.robot.spec import RobotSpec, default_spec
 
 
 SCENE_OBJECTS = ("object", "ball")
+#: The target ``here``: the TCP pose when the statement starts.
+HERE = "here"
 DEFAULT_TIMEOUT_S = 30.0
 
 
@@ -38,7 +42,8 @@ class TargetSpec:
 
     Attributes:
         kind: ``pose`` (fixed), ``object`` (located by the camera at statement start),
-            ``joints`` (MoveJ) or ``hold`` (Wait: the pose at statement start).
+            ``here`` (the TCP pose at statement start), ``joints`` (MoveJ) or ``hold`` (Wait: the
+            pose at statement start).
         pos: world position [m] for ``pose``; None otherwise.
         rot: orientation world_R_tcp for ``pose``/``object``.
         offset: world offset [m] added to the position.
@@ -175,8 +180,18 @@ class StopStatement(CompiledStatement):
 
 @dataclass(frozen=True)
 class CompiledProgram:
+    """The compiled statements of a file, and what the compiler warns about (it still runs).
+
+    Attributes:
+        statements: in execution order.
+        file: the source's name.
+        warnings: ``Diagnostic`` s with ``severity="warning"`` (duplicate ``let``, a modifier given
+            twice, statements after ``Stop``).
+    """
+
     statements: tuple[CompiledStatement, ...]
     file: str
+    warnings: tuple[Diagnostic, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -193,18 +208,24 @@ def _units_of(dim: str | None) -> str:
 
 class _Compiler:
     def __init__(self, program: ast.Program, source: str | None, start: StartState | None,
-                 objects: tuple[str, ...], robot: RobotSpec):
+                 objects: tuple[str, ...], robot: RobotSpec, camera: bool = True):
         self.program = program
         self.robot = robot
+        self.camera = camera
         self.nq = robot.nq
         self.lines = source.splitlines() if source else []
         self.start = start
         self.objects = objects
         self.diags: list[Diagnostic] = []
+        self.warnings: list[Diagnostic] = []
         self.names: dict[str, TargetSpec] = {}
+        self.let_spans: dict[str, ast.Span] = {}
 
     def error(self, message: str, span: ast.Span, hint: str | None = None) -> None:
         self.diags.append(Diagnostic(message, span, hint))
+
+    def warn(self, message: str, span: ast.Span, hint: str | None = None) -> None:
+        self.warnings.append(Diagnostic(message, span, hint, severity="warning"))
 
     # -------------------------------------------------------------- values
     def quantity(self, value: ast.Value, dim: str | None, what: str) -> float | None:
@@ -215,6 +236,10 @@ class _Compiler:
             self.error(f"wrong unit for {what}: '{value.text}' is a {value.dimension.replace('_', ' ')}, "
                        f"expected a {str(dim).replace('_', ' ')}", value.span,
                        f"use {_units_of(dim)} (a bare number means {SI_UNIT.get(dim, 'the SI unit')})")
+            return None
+        if dim == "angle" and value.dimension is None and abs(value.value) > 2 * math.pi:
+            self.error(f"{what} = {value.text} rad is more than a full turn: radians by mistake?", value.span,
+                       f"write {value.text}deg for degrees (a bare number is radians)")
             return None
         return value.value
 
@@ -239,6 +264,8 @@ class _Compiler:
     # -------------------------------------------------------------- targets
     def target(self, node: ast.Target) -> TargetSpec | None:
         if isinstance(node, ast.Name):
+            if node.id == HERE:
+                return TargetSpec("here")
             if node.id in self.names:
                 return self.names[node.id]
             if node.id in self.objects:
@@ -369,6 +396,28 @@ class _Compiler:
                     self.error("the robot's start already violates this wall: " + ", ".join(bad), w.span,
                                "move the wall or start the arm on the allowed side")
 
+    def check_pose(self, pos: np.ndarray, walls, span: ast.Span) -> None:
+        """A constant Cartesian target: within reach, and on the allowed side of the statement's
+        own TCP walls."""
+        why = self.robot.reach_error(pos)
+        if why is not None:
+            self.error(why, span)
+            return
+        for w in walls:
+            if "tcp" in w.frames and w.margin(pos) < 0:
+                self.error(f"the target lies beyond its own wall {w.axis} {w.side} {w.value:g} (line {w.span.line}) "
+                           f"by {-1e3 * float(w.margin(pos)):.1f} mm: the move could never end", span,
+                           "move the target or the wall")
+
+    def duplicates(self, mods: tuple[ast.Modifier, ...]) -> None:
+        """Warn about a modifier given twice in one statement (the later one wins; walls add up)."""
+        seen: dict[str, ast.Span] = {}
+        for m in mods:
+            if m.name in seen and not m.name.endswith("-wall"):
+                self.warn(f"\\{m.name} is given twice (first at column {seen[m.name].column}); the later one is used",
+                          m.span)
+            seen.setdefault(m.name, m.span)
+
     # -------------------------------------------------------------- statements
     def text(self, span: ast.Span) -> str:
         return self.lines[span.line - 1].strip() if 1 <= span.line <= len(self.lines) else ""
@@ -376,13 +425,22 @@ class _Compiler:
     def run(self) -> CompiledProgram:
         always: tuple = ()
         out: list[CompiledStatement] = []
+        stopped, warned_stop = None, False  # the first Stop's span; statements after it were warned about
         for st in self.program.statements:
+            if stopped is not None and not warned_stop:
+                self.warn(f"this statement is never executed: the program stops at line {stopped.line}", st.span,
+                          "remove it, or move the Stop")
+                warned_stop = True
             if isinstance(st, ast.Let):
                 t = self.target(st.target)
-                if st.name in self.objects:
-                    self.error(f"'{st.name}' is a scene object and cannot be redefined", st.span)
+                if st.name in self.objects or st.name == HERE:
+                    self.error(f"'{st.name}' is a built-in name and cannot be redefined", st.span)
                 elif t is not None:
+                    if st.name in self.let_spans:
+                        self.warn(f"'{st.name}' is defined again (first at line {self.let_spans[st.name].line}); "
+                                  "the later definition is used from here on", st.span)
                     self.names[st.name] = t
+                    self.let_spans[st.name] = st.span
                 continue
             if isinstance(st, ast.Always):
                 always += self.modifiers(st.modifiers, "always")
@@ -390,26 +448,41 @@ class _Compiler:
             compiled = self.statement(st, always, first_motion=not out)
             if compiled is not None:
                 out.append(compiled)
+            if isinstance(st, ast.Stop) and stopped is None:
+                stopped = st.span
         if self.diags:
             self.diags.sort(key=lambda d: (d.span.line, d.span.column))
-        return CompiledProgram(tuple(out), self.program.file)
+        return CompiledProgram(tuple(out), self.program.file, tuple(self.warnings))
 
     def statement(self, st, always: tuple, first_motion: bool) -> CompiledStatement | None:
         """One statement, compiled with the ``always`` modifiers before its own (None after an error)."""
         span, text = st.span, self.text(st.span)
         if isinstance(st, ast.Stop):
             return StopStatement(span, text)
+        self.duplicates(st.modifiers)
         mods = always + self.modifiers(st.modifiers, type(st).__name__)
-        self.check_walls(settings_of(mods).walls, first_motion)
+        settings = settings_of(mods)
+        self.check_walls(settings.walls, first_motion)
+        if settings.visibility is not None and not self.camera:
+            self.error("\\visibility needs the camera, and this run has none (--no-camera)",
+                       settings.visibility.span or span, "run with the camera, or drop \\visibility")
         if isinstance(st, ast.MoveTo):
             target = self.target(st.target)
-            return None if target is None else MoveToStatement(span, text, mods, target)
+            if target is None:
+                return None
+            if target.kind == "pose":
+                self.check_pose(target.pos + target.offset, settings.walls, st.target.span)
+            return MoveToStatement(span, text, mods, target)
         if isinstance(st, ast.MoveJ):
             if len(st.joints) != self.nq:
                 self.error(f"MoveJ takes {self.nq} joint angles, got {len(st.joints)}", st.span)
                 return None
             q = [self.quantity(j, "angle", "a joint angle") for j in st.joints]
             if any(v is None for v in q):
+                return None
+            why = self.robot.joint_limit_error(np.array(q))
+            if why is not None:
+                self.error(why, st.span)
                 return None
             return MoveJStatement(span, text, mods, TargetSpec("joints", q=np.array(q, float)))
         if isinstance(st, ast.Wait):
@@ -433,7 +506,8 @@ def euler_xyz(rx: float, ry: float, rz: float) -> np.ndarray:
 
 
 def compile_program(program: ast.Program, source: str | None = None, start: StartState | None = None,
-                    objects: tuple[str, ...] = SCENE_OBJECTS, robot: RobotSpec | None = None) -> CompiledProgram:
+                    objects: tuple[str, ...] = SCENE_OBJECTS, robot: RobotSpec | None = None,
+                    camera: bool = True) -> CompiledProgram:
     """Compile a parsed program.
 
     Args:
@@ -442,11 +516,12 @@ def compile_program(program: ast.Program, source: str | None = None, start: Star
         start: frame positions at the start, for checks before motion (optional).
         objects: names of the scene's objects.
         robot: the arm the program is for (default: the project's own).
+        camera: the run has a camera (without one, ``\\visibility`` is an error).
 
     Raises:
         RlangError: every semantic error of the program.
     """
-    c = _Compiler(program, source, start, objects, robot or default_spec())
+    c = _Compiler(program, source, start, objects, robot or default_spec(), camera)
     result = c.run()
     if c.diags:
         raise RlangError(c.diags, source)

@@ -14,16 +14,17 @@ from reactive_lang.lang.ast import Span
 
 @dataclass(frozen=True)
 class Diagnostic:
-    """One error at a span."""
+    """One error (or, with ``severity="warning"``, a warning) at a span."""
 
     message: str
     span: Span
     hint: str | None = None
+    severity: str = "error"
 
     def render(self, source: str | None) -> str:
         """The user-facing text: location, message, source line, caret, hint."""
         s = self.span
-        out = [f"{s.file}:{s.line}:{s.column}: error: {self.message}"]
+        out = [f"{s.file}:{s.line}:{s.column}: {self.severity}: {self.message}"]
         lines = source.splitlines() if source is not None else []
         if 1 <= s.line <= len(lines):
             text = lines[s.line - 1]

@@ -41,6 +41,7 @@ class LoweringContext:
         camera: the eye camera's model, or None when the run has no camera.
         object_radius: the object's radius [m] (visibility and line of sight).
         tcp_pos, tcp_rot: the TCP pose at the statement's start [m] (3,), world_R_tcp (3, 3).
+        elbow_pos: the elbow frame's position at the statement's start [m] (3,).
         locate: where the named object is now [m] (3,), or None if it cannot be found.
     """
 
@@ -52,6 +53,7 @@ class LoweringContext:
     object_radius: float
     tcp_pos: np.ndarray
     tcp_rot: np.ndarray
+    elbow_pos: np.ndarray
     locate: Callable[[str], np.ndarray | None]
 
 
@@ -73,13 +75,30 @@ def constraints(st: CompiledStatement, ctx: LoweringContext) -> tuple:
     return tuple(out)
 
 
+def check_start(st: CompiledStatement, ctx: LoweringContext) -> None:
+    """A statement may not start with the arm beyond one of its walls: it is refused (no motion),
+    naming the wall, the frame and by how much.  (The controller's invariant sets assume the
+    allowed side; recovering from the wrong side is the program's business, e.g. a move there
+    before the wall is declared.)"""
+    where = {"tcp": ctx.tcp_pos, "elbow": ctx.elbow_pos}
+    for w in st.walls:
+        for frame in w.frames:
+            m = float(w.margin(where[frame]))
+            if m < 0:
+                raise LoweringError(f"the {frame} starts {-1e3 * m:.1f} mm beyond the wall {w.axis} {w.side} "
+                                    f"{w.value:g} (line {w.span.line}): refused before motion (bring the arm "
+                                    "to the allowed side first)")
+
+
 def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
     """The plan of ``st`` from the present state.
 
     Raises:
-        LoweringError: the statement cannot run (object not found, target out of reach, joint goal
-            outside the limits, visibility without a camera, a non-finite target).
+        LoweringError: the statement cannot run (the arm starts beyond one of its walls, object not
+            found, target out of reach, joint goal outside the limits, visibility without a camera,
+            a non-finite target).
     """
+    check_start(st, ctx)
     common = dict(constraints=constraints(st, ctx), nominal=ctx.nominal or st.nominal, compliance=st.compliance)
     spec = st.target
     if spec is None or spec.kind == "hold":
@@ -90,10 +109,13 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
             raise LoweringError(why)
         lim = ctx.robot.limits
         return Plan(JointTarget(spec.q.copy()), joint_motion_limits(lim.qd_max, lim.qdd_max), **common)
+    rot = spec.rot
     if spec.kind == "object":
         pos = ctx.locate(spec.object_name)
         if pos is None:
             raise LoweringError(f"'{spec.object_name}' is not visible: the camera found no object to go to")
+    elif spec.kind == "here":
+        pos, rot = ctx.tcp_pos.copy(), ctx.tcp_rot.copy()
     else:
         pos = spec.pos
     target = pos + spec.offset
@@ -105,7 +127,7 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
     speed = st.speed or DEFAULT_SPEED
     limits = cartesian_limits(speed, st.accel or DEFAULT_ACCEL)
     xd_max = np.array([max(1.0, 2 * speed)] * 3 + [2.0] * 3)
-    return Plan(CartesianTarget(target, spec.rot.copy()), limits, xd_max=xd_max, **common)
+    return Plan(CartesianTarget(target, rot.copy()), limits, xd_max=xd_max, **common)
 
 
 def hold_plan(plan: Plan, pos: np.ndarray, rot: np.ndarray) -> Plan:

@@ -236,7 +236,7 @@ class Executor:
             self._fail_missing(st, "camera features (\\visibility keeps the object in the image)", now)
         snap = self.robot.snapshot(q, qd, self._frames)
         ctx = LoweringContext(self.spec, self.dt, "tightened", False, self.cam, self.object_radius, tcp.pos, tcp.rot,
-                              partial(self._locate, st, snap))
+                              snap.frame(self.spec.elbow).pos, partial(self._locate, st, snap))
         try:
             plan = lower(st, ctx)
         except LoweringError as exc:

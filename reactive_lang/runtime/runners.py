@@ -292,6 +292,9 @@ class MoveRunner(Runner):
         reached, err = target_error(self.plan, tick)
         if reached and speed < ARRIVED_QD:
             if not self._recovering:
+                if self.st.until_force_n is not None:  # a guarded move that touched nothing (RAPID SearchL)
+                    return Outcome(StatementStatus.FAILED, f"no contact: the target was reached without a force "
+                                                           f"above {self.st.until_force_n:g} N")
                 return Outcome(StatementStatus.COMPLETED)
             # at the recovery posture: the Cartesian move again, from rest
             self.plan, self._recovering = self.goal, False

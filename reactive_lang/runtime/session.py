@@ -218,7 +218,8 @@ class Session:
 
     def load(self, source: str, file: str = "<input>") -> CompiledProgram:
         """Parse and compile against the current pose; raises ``RlangError``."""
-        return compile_program(parse(source, file), source, self.start_state(), robot=self.spec)
+        return compile_program(parse(source, file), source, self.start_state(), robot=self.spec,
+                               camera=self.options.camera)
 
     # ------------------------------------------------------------------ execution
     def run(self, program: CompiledProgram, progress: Callable[["Session", StatementResult | None], None] | None = None
@@ -259,7 +260,7 @@ class Session:
         tcp = snap.frame(self.spec.tcp)
         ctx = LoweringContext(self.spec, self.config.period, self.options.variant, self.options.nominal,
                               self.cam if self.camera is not None else None, self.scenario.ball_radius,
-                              tcp.pos, tcp.rot, partial(self._locate, snap))
+                              tcp.pos, tcp.rot, snap.frame(self.spec.elbow).pos, partial(self._locate, snap))
         plan = lower(st, ctx)
         return runner_for(st, plan, self._runner_env, self.t, tcp.jac[:3] @ ws.qd)
 
