@@ -87,16 +87,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _load_program(path: str, session=None):
     """(source, compiled program) or raises RlangError."""
-    from reactive_lang.lang.errors import Diagnostic, RlangError
-    from reactive_lang.lang.ast import Span
+    from reactive_lang.lang.parser import read_source
 
-    p = Path(path)
-    try:
-        source = p.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RlangError([Diagnostic(f"cannot read program: {getattr(exc, 'strerror', None) or exc}",
-                                     Span(str(p), 1, 1, 1, 1))]) from None
-    return source, (session.load(source, str(p)) if session is not None else None)
+    source = read_source(path)
+    return source, (session.load(source, str(Path(path))) if session is not None else None)
 
 
 def cmd_ast(args) -> int:
@@ -109,7 +103,7 @@ def cmd_ast(args) -> int:
     except RlangError as exc:
         print(exc.render(), file=sys.stderr)
         return EXIT_USAGE
-    json.dump(to_json(program), sys.stdout, indent=2)
+    json.dump(to_json(program), sys.stdout, indent=2, allow_nan=False)  # strict JSON
     print()
     return EXIT_OK
 

@@ -6,6 +6,7 @@ unit was (``None`` for a bare number, whose meaning the compiler takes from the 
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, fields, is_dataclass
 from typing import Any, Union
 
@@ -148,7 +149,11 @@ class Program:
 
 
 def to_json(node: Any) -> Any:
-    """A JSON-ready form of any AST node: dicts with a ``node`` key naming the class."""
+    """A JSON-ready form of any AST node: dicts with a ``node`` key naming the class.
+
+    Strict JSON: a non-finite float (which the parser refuses, so none should reach here) is
+    written as None (``null``), never as ``Infinity``/``NaN``.
+    """
     if is_dataclass(node) and not isinstance(node, type):
         out: dict[str, Any] = {"node": type(node).__name__}
         for f in fields(node):
@@ -157,4 +162,6 @@ def to_json(node: Any) -> Any:
         return out
     if isinstance(node, (tuple, list)):
         return [to_json(x) for x in node]
+    if isinstance(node, float) and not math.isfinite(node):
+        return None
     return node

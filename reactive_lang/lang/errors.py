@@ -11,6 +11,17 @@ from dataclasses import dataclass
 from reactive_lang.lang.ast import Span
 
 
+#: A source line longer than this is shown as a window: this many characters before the column ...
+SHOWN_BEFORE = 60
+#: ... and this many from it.
+SHOWN_AFTER = 100
+
+
+def shorten(text: str, limit: int = 40) -> str:
+    """``text`` for a message, cut to ``limit`` characters with an ellipsis."""
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
 @dataclass(frozen=True)
 class Diagnostic:
     """One error at a span."""
@@ -19,16 +30,28 @@ class Diagnostic:
     span: Span
     hint: str | None = None
 
-    def render(self, source: str | None) -> str:
-        """The user-facing text: location, message, source line, caret, hint."""
+    def render(self, source: str | None, lines: list[str] | None = None) -> str:
+        """The user-facing text: location, message, source line, caret, hint.
+
+        Args:
+            source: the program's text (None: no source line is shown).
+            lines: ``source.splitlines()`` when the caller already has it: rendering many
+                diagnostics of one source then splits it once (linear), not once per diagnostic.
+        """
         s = self.span
         out = [f"{s.file}:{s.line}:{s.column}: error: {self.message}"]
-        lines = source.splitlines() if source is not None else []
+        if lines is None:
+            lines = source.splitlines() if source is not None else []
         if 1 <= s.line <= len(lines):
             text = lines[s.line - 1]
             width = max(1, (s.end_column - s.column + 1) if s.end_line == s.line else len(text) - s.column + 1)
-            out.append(f"  {text}")
-            out.append("  " + " " * (s.column - 1) + "^" + "~" * (min(width, 60) - 1))
+            # a very long line is shown as a window around the column (the caret stays under it)
+            start = max(0, s.column - 1 - SHOWN_BEFORE)
+            shown = text[start:s.column - 1 + SHOWN_AFTER]
+            prefix = "…" if start > 0 else ""
+            suffix = "…" if len(text) > s.column - 1 + SHOWN_AFTER else ""
+            out.append(f"  {prefix}{shown}{suffix}")
+            out.append("  " + " " * (len(prefix) + s.column - 1 - start) + "^" + "~" * (min(width, 60) - 1))
         if self.hint:
             out.append(f"  hint: {self.hint}")
         return "\n".join(out)
@@ -41,10 +64,15 @@ class RlangError(Exception):
     def __init__(self, diagnostics: list[Diagnostic], source: str | None = None):
         self.diagnostics = list(diagnostics)
         self.source = source
-        super().__init__("\n".join(d.render(source) for d in self.diagnostics))
+        super().__init__(self.diagnostics[0].message if self.diagnostics else "")
+
+    def __str__(self) -> str:
+        return self.render()
 
     def render(self) -> str:
-        return "\n".join(d.render(self.source) for d in self.diagnostics)
+        """Every diagnostic rendered; the source is split once (linear in the number of errors)."""
+        lines = self.source.splitlines() if self.source is not None else []
+        return "\n".join(d.render(self.source, lines) for d in self.diagnostics)
 
 
 def did_you_mean(word: str, options, prefix: str = "") -> str | None:

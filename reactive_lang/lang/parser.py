@@ -7,13 +7,15 @@ does not parse.
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
+from pathlib import Path
 
-from lark import Lark, Token, Transformer, v_args
+from lark import Lark, Token, Transformer_NonRecursive, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from reactive_lang.lang import ast
-from reactive_lang.lang.errors import Diagnostic, RlangError, did_you_mean
+from reactive_lang.lang.errors import Diagnostic, RlangError, did_you_mean, shorten
 from reactive_lang.lang.units import UNITS, convert, split_quantity
 from reactive_lang.paths import grammar_path
 
@@ -29,6 +31,11 @@ _TOKEN_WORDS = {
     "ALWAYS": "always",
 }
 
+#: At most this many offsets (``+ (dx, dy, dz)``, ``- (…)``) and ``above … by`` chained on one
+#: target: deeper chains are refused with a located error (they are never needed -- one offset
+#: can carry the sum -- and every later stage walks the chain, so a bound keeps each one safe).
+MAX_TARGET_DEPTH = 100
+
 
 @lru_cache(maxsize=1)
 def _parser() -> Lark:
@@ -41,8 +48,9 @@ class _SemanticErrors(Exception):
         self.diags = diags
 
 
-class _ToAst(Transformer):
-    """Lark tree -> frozen dataclasses, converting units as it goes."""
+class _ToAst(Transformer_NonRecursive):
+    """Lark tree -> frozen dataclasses, converting units as it goes (iterative: a deep tree
+    cannot exhaust Python's recursion limit)."""
 
     def __init__(self, file: str):
         super().__init__()
@@ -59,9 +67,15 @@ class _ToAst(Transformer):
         try:
             si, dim = convert(value, unit)
         except KeyError:
-            hint = did_you_mean(unit, list(UNITS)) or f"units: {', '.join(UNITS)}"
-            self.errors.append(Diagnostic(f"unknown unit '{unit}' in '{tok}'", span, hint))
+            hint = did_you_mean(shorten(unit, 20), list(UNITS)) or f"units: {', '.join(UNITS)}"
+            self.errors.append(Diagnostic(f"unknown unit '{shorten(unit)}' in '{shorten(str(tok))}'", span, hint))
             si, dim = value, None
+        if not (math.isfinite(value) and math.isfinite(si)):
+            # 1e309, a 400-digit number: a float overflows to infinity (a Wait that never ends,
+            # NaN in a pose's rotation): refused here, so that no later stage sees it
+            self.errors.append(Diagnostic(f"number '{shorten(str(tok))}' is too large (not a finite value)",
+                                          span, "numbers must be finite: below about 1.8e308 in magnitude"))
+            si = 0.0
         return ast.Quantity(si, dim, str(tok), span)
 
     def NAME(self, tok: Token) -> ast.Name:
@@ -220,14 +234,32 @@ def _blank_statement(source: str, pos: int) -> str:
     return source[:start] + chunk + source[end:]
 
 
+def _target_depth_errors(program: ast.Program) -> list[Diagnostic]:
+    """A located error for every statement whose target chains more than ``MAX_TARGET_DEPTH``
+    offsets (walked iteratively)."""
+    out = []
+    for st in program.statements:
+        node, depth = getattr(st, "target", None), 0
+        while isinstance(node, (ast.Offset, ast.Above)):
+            depth += 1
+            node = node.base
+        if depth > MAX_TARGET_DEPTH:
+            out.append(Diagnostic(f"{depth} offsets chained on one target; at most {MAX_TARGET_DEPTH}",
+                                  st.target.span, "add the offsets up into one: pose + (dx, dy, dz)"))
+    return out
+
+
 def parse(source: str, file: str = "<input>") -> ast.Program:
     """Parse a whole program.
 
+    A leading UTF-8 byte-order mark is read as a space (columns stay those of ``source``).
+
     Raises:
-        RlangError: with every syntax error of the file and every bad unit.
+        RlangError: with every syntax error of the file, every bad unit, every non-finite number
+            and every over-long offset chain.
     """
     diags: list[Diagnostic] = []
-    text = source
+    text = " " + source[1:] if source.startswith("\ufeff") else source
     tree = None
     for _ in range(200):
         try:
@@ -250,20 +282,36 @@ def parse(source: str, file: str = "<input>") -> ast.Program:
     transformer = _ToAst(file)
     program = transformer.transform(tree)
     diags += transformer.errors
+    diags += _target_depth_errors(program)
     if diags:
         diags.sort(key=lambda d: (d.span.line, d.span.column))
         raise RlangError(diags, source)
     return program
 
 
-def parse_file(path) -> ast.Program:
-    """Parse a file; unreadable files raise RlangError too (no traceback for bad input)."""
-    from pathlib import Path
+def read_source(path, what: str = "program") -> str:
+    """The text of a source file (UTF-8, a leading byte-order mark dropped).
 
+    Raises:
+        RlangError: located at the file (unreadable) or at the line and column of the first byte
+            that is not UTF-8.
+    """
     p = Path(path)
     try:
-        source = p.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        span = ast.Span(str(p), 1, 1, 1, 1)
-        raise RlangError([Diagnostic(f"cannot read program: {getattr(exc, 'strerror', None) or exc}", span)], None) from None
-    return parse(source, str(p))
+        data = p.read_bytes()
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+        raise RlangError([Diagnostic(f"cannot read {what}: {reason}", ast.Span(str(p), 1, 1, 1, 1))], None) from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        span = ast.Span(str(p), line, col, line, col)
+        raise RlangError([Diagnostic(f"cannot read {what}: byte 0x{data[exc.start]:02x} is not UTF-8",
+                                     span, "save the file as UTF-8")], None) from None
+
+
+def parse_file(path) -> ast.Program:
+    """Parse a file; unreadable files raise RlangError too (no traceback for bad input)."""
+    return parse(read_source(path), str(path))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 #: unit -> (dimension, factor to SI)
 UNITS: dict[str, tuple[str, float]] = {
@@ -28,17 +29,19 @@ SI_UNIT = {"length": "m", "angle": "rad", "time": "s", "force": "N", "pixel": "p
            "pixel_rate": "px/s", "velocity": "m/s", "acceleration": "m/s^2"}
 
 
+#: The number part of a QUANTITY token (grammar/rlang.lark): sign, digits, fraction, exponent.
+_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
+
+
 def split_quantity(text: str) -> tuple[float, str | None]:
     """'100mm' -> (100.0, 'mm'); '0.4' -> (0.4, None)."""
-    # the number is the longest prefix that parses as a float ("1e3mm" -> 1e3, "mm")
-    for j in range(len(text), 0, -1):
-        try:
-            value = float(text[:j])
-        except ValueError:
-            continue
-        unit = text[j:] or None
-        return value, unit
-    raise ValueError(f"not a number: {text!r}")
+    # the number is the longest prefix that is a number of the grammar's QUANTITY token ("1e3mm"
+    # -> 1e3, "mm"); one regular-expression match, linear in the text (trying every prefix with
+    # float() was quadratic: a 400k-character unit took 99 s)
+    m = _NUMBER.match(text)
+    if m is None:
+        raise ValueError(f"not a number: {text!r}")
+    return float(m.group(0)), text[m.end():] or None
 
 
 def convert(value: float, unit: str | None) -> tuple[float, str | None]:
