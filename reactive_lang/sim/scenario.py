@@ -1,8 +1,25 @@
 """Scenario files (TOML): the world a program runs in.
 
 Every key is validated on load: an unknown key, a wrong type or an out-of-range value raises
-``ScenarioError`` naming the file, the key and what is allowed.  ``Scenario()`` is the built-in
-default, so ``rlang run program.rl`` needs no file.
+``ScenarioError`` naming the file, the line, the key (and the index into a list or an array of
+tables) and what is allowed.  Push ``site``/``body`` names are checked against the simulated scene
+(``paths.SCENE_XML``); the start pose against the robot's joint limits with
+``check_against_limits`` (the CLI calls it with ``RobotModel().limits``).  ``Scenario()`` is the
+built-in default, so ``rlang run program.rl`` needs no file.
+
+The ranges, and why each is bounded there (docs/reliability.md lists them too):
+
+- ``[robot] q0``: finite, |q| <= 4 rad on load, then inside each joint's limits.
+- ``[robot] friction_scale`` in [0, 10]: the plant's friction x this (the controller models 1x).
+- ``[ball] pos`` within 3 m of the origin, ``radius`` in [5 mm, 0.5 m].
+- ``[camera] rate_hz`` in [1, 250] (at most one frame per control cycle), ``latency_s`` in [0, 1],
+  ``pixel_noise_px`` in [0, 50].
+- ``[sim] physics_dt`` in [0.1, 2] ms, ``control_dt`` in [1, 10] ms and a whole multiple of it,
+  ``max_time_s`` in (0, 3600].
+- ``[[push]] start`` >= 0, ``duration`` in (0, 3600] s, ``|force|`` <= 1000 N per component,
+  ``|torque|`` <= 200 N·m per component, at ``site`` (a site of the scene) or ``body`` (a moving body
+  of the scene).
+- ``[[occlusion]] start`` >= 0, ``duration`` in (0, 3600] s.
 
 Example::
 
@@ -32,6 +49,7 @@ from __future__ import annotations
 import math
 import tomllib
 from dataclasses import dataclass, replace
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable
 
@@ -40,6 +58,11 @@ HOME_Q = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
 
 class ScenarioError(ValueError):
     """A scenario file is unreadable or invalid; the message names file, key and what is allowed."""
+
+
+#: Nesting deeper than this (arrays in arrays, inline tables) is refused before TOML parsing:
+#: Python's tomllib is recursive and raised RecursionError on 3000 levels.
+MAX_TOML_NESTING = 50
 
 
 @dataclass(frozen=True)
@@ -109,8 +132,11 @@ def _vector(n: int, lo: float | None = None, hi: float | None = None) -> Callabl
     num = _number(lo, hi)
 
     def check(v: Any) -> tuple[bool, str]:
-        ok = isinstance(v, list) and len(v) == n and all(num(x)[0] for x in v)
-        return ok, f"a list of {n} numbers" + (f" in [{lo}, {hi}]" if lo is not None else "")
+        allowed = f"a list of {n} numbers" + (f" in [{lo}, {hi}]" if lo is not None else "")
+        if not (isinstance(v, list) and len(v) == n):
+            return False, allowed
+        bad = next((i for i, x in enumerate(v) if not num(x)[0]), None)
+        return bad is None, allowed + ("" if bad is None else f" (element [{bad}] = {v[bad]!r} is not)")
 
     return check
 
@@ -127,6 +153,13 @@ def _integer(v: Any) -> tuple[bool, str]:
     return isinstance(v, int) and not isinstance(v, bool) and v >= 0, "a non-negative integer"
 
 
+#: Largest physics step [s] and control period [s] accepted (see the module docstring).
+PHYSICS_DT_MAX = 0.01
+CONTROL_DT_MAX = 0.05
+#: Largest push force per component [N] and torque per component [N·m].
+PUSH_FORCE_MAX = 1000.0
+PUSH_TORQUE_MAX = 200.0
+
 _SCHEMA: dict[str, dict[str, Callable]] = {
     "": {"seed": _integer},
     "robot": {"q0": _vector(7, -4.0, 4.0), "axis_mode": _choice("position", "torque"),
@@ -134,43 +167,175 @@ _SCHEMA: dict[str, dict[str, Callable]] = {
     "ball": {"pos": _vector(3, -3.0, 3.0), "radius": _number(0.005, 0.5)},
     "camera": {"rate_hz": _number(1.0, 250.0), "latency_s": _number(0.0, 1.0),
                "pixel_noise_px": _number(0.0, 50.0), "extrapolation": _choice("linear", "kinematic")},
-    "sim": {"physics_dt": _number(1e-4, 0.01), "control_dt": _number(1e-3, 0.05),
+    "sim": {"physics_dt": _number(1e-4, PHYSICS_DT_MAX), "control_dt": _number(1e-3, CONTROL_DT_MAX),
             "max_time_s": _number(0.0, 3600.0, open_lo=True)},
-    "push": {"start": _number(0.0), "duration": _number(0.0, open_lo=True),
-             "force": _vector(3, -1000.0, 1000.0), "torque": _vector(3, -200.0, 200.0),
+    "push": {"start": _number(0.0), "duration": _number(0.0, 3600.0, open_lo=True),
+             "force": _vector(3, -PUSH_FORCE_MAX, PUSH_FORCE_MAX), "torque": _vector(3, -PUSH_TORQUE_MAX, PUSH_TORQUE_MAX),
              "site": _string, "body": _string},
-    "occlusion": {"start": _number(0.0), "duration": _number(0.0, open_lo=True)},
+    "occlusion": {"start": _number(0.0), "duration": _number(0.0, 3600.0, open_lo=True)},
 }
 _REQUIRED = {"push": ("start", "duration", "force"), "occlusion": ("start", "duration")}
 _ARRAYS = ("push", "occlusion")
 
 
-def _check_table(path: str, section: str, table: Any) -> dict:
-    where = f"[{section}]" if section else "top level"
+def _line_of(text: str | None, section: str, key: str | None, index: int = 0) -> int | None:
+    """The 1-based line of ``key =`` in table ``[section]`` (the ``index``-th ``[[section]]``), or
+    of the table's header when ``key`` is None; None when not found (a dotted or inline key).
+    A line scan, not a TOML parser: good for messages, never for values."""
+    if text is None:
+        return None
+    current, seen = "", -1
+    for n, raw in enumerate(text.splitlines(), 1):
+        line = raw.strip()
+        if line.startswith("["):
+            name = line.strip("[]").split("]")[0].strip()
+            current = name
+            if name == section:
+                seen += 1
+                if key is None and seen == index:
+                    return n
+            continue
+        if key is not None and current == section and (section == "" or seen == index):
+            k = line.split("=", 1)[0].strip().strip("'\"")
+            if "=" in line and k == key:
+                return n
+    return None
+
+
+def _where(path: str, text: str | None, section: str, key: str | None, index: int | None) -> str:
+    """``file: line N: [section]`` (``[[section]] #i`` for arrays of tables) for messages."""
+    line = _line_of(text, section, key, index or 0)
+    loc = f"{path}: line {line}: " if line is not None else f"{path}: "
+    if not section:
+        return loc + "top level"
+    return loc + (f"[[{section}]] #{index + 1}" if index is not None else f"[{section}]")
+
+
+def _check_table(path: str, section: str, table: Any, text: str | None = None, index: int | None = None) -> dict:
     if not isinstance(table, dict):
-        raise ScenarioError(f"{path}: '{section}' must be a table")
+        raise ScenarioError(f"{_where(path, text, section, None, index)} must be a table")
     schema = _SCHEMA[section]
     for key, value in table.items():
         if key not in schema:
-            raise ScenarioError(f"{path}: unknown key '{key}' in {where}; allowed: {', '.join(schema)}")
+            line = _line_of(text, section, key, index or 0)
+            loc = f"{path}: line {line}: " if line is not None else f"{path}: "
+            where = (f"[[{section}]] #{index + 1}" if index is not None else f"[{section}]") if section else "top level"
+            raise ScenarioError(f"{loc}unknown key '{key}' in {where}; allowed: {', '.join(schema)}")
         ok, allowed = schema[key](value)
         if not ok:
-            raise ScenarioError(f"{path}: {where} '{key}' = {value!r} is invalid; expected {allowed}")
+            where = _where(path, text, section, key, index)
+            raise ScenarioError(f"{where} '{key}' = {_short_repr(value)} is invalid; expected {allowed}")
     for key in _REQUIRED.get(section, ()):
         if key not in table:
-            raise ScenarioError(f"{path}: {where} is missing required key '{key}'")
+            raise ScenarioError(f"{_where(path, text, section, None, index)} is missing required key '{key}'")
     return table
 
 
+def _short_repr(value: Any, limit: int = 80) -> str:
+    r = repr(value)
+    return r if len(r) <= limit else r[: limit - 1] + "…"
+
+
+def _nesting_depth(text: str) -> int:
+    """Deepest nesting of ``[``/``{`` outside strings and comments (a linear scan; table headers
+    count 1-2, arrays and inline tables 1 per level)."""
+    depth = deepest = 0
+    quote = None
+    i, n = 0, len(text)
+    while i < n:
+        c = text[i]
+        if quote:
+            if c == "\\" and quote == '"':
+                i += 2
+                continue
+            if c == quote:
+                quote = None
+        elif c in "\"'":
+            quote = c
+        elif c == "#":
+            j = text.find("\n", i)
+            i = n if j < 0 else j
+            continue
+        elif c in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif c in "]}":
+            depth = max(0, depth - 1)
+        i += 1
+    return deepest
+
+
+@lru_cache(maxsize=1)
+def scene_names() -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(sites, moving bodies) of the simulated scene (``paths.SCENE_XML``): where a push can act.
+
+    A body welded to the world (the base ``link0``, the fixed ball) cannot be pushed: only bodies
+    that a joint moves are listed.
+    """
+    import mujoco
+
+    from reactive_lang.paths import SCENE_XML
+
+    m = mujoco.MjModel.from_xml_path(str(SCENE_XML))
+    sites = tuple(m.site(i).name for i in range(m.nsite) if m.site(i).name)
+    bodies = tuple(m.body(i).name for i in range(1, m.nbody) if m.body(i).name and int(m.body_weldid[i]) != 0)
+    return sites, bodies
+
+
+def check_against_limits(scenario: "Scenario", q_min, q_max, joint_names=None) -> None:
+    """Refuse a start pose outside the robot's joint limits.
+
+    The plant would start where the controller's invariant sets do not hold: with ``q0[0] = 3.9``
+    (limit 2.8973 rad) joint 1 was driven back at 18.5 rad/s, 8.5x its speed limit.
+
+    Args:
+        scenario: the validated scenario.
+        q_min, q_max: the robot's position limits [rad], shape (n,).
+        joint_names: names for the message (default joint1..jointn).
+
+    Raises:
+        ScenarioError: naming the file, the line, ``[robot] q0[i]``, the value and the allowed range.
+    """
+    q0 = scenario.q0
+    if len(q0) != len(q_min):
+        raise ScenarioError(f"{scenario.source}: [robot] 'q0' has {len(q0)} values; the robot has "
+                            f"{len(q_min)} joints")
+    for i, (q, lo, hi) in enumerate(zip(q0, q_min, q_max)):
+        if not (float(lo) <= q <= float(hi)):
+            name = joint_names[i] if joint_names is not None else f"joint{i + 1}"
+            text = _source_text(scenario.source)
+            where = _where(scenario.source, text, "robot", "q0", None)
+            raise ScenarioError(f"{where} 'q0'[{i}] = {q:g} rad is outside {name}'s limits "
+                                f"[{float(lo):g}, {float(hi):g}] rad")
+
+
+def _source_text(source: str) -> str | None:
+    """The scenario's text again (only for a line number in a message); None when unreadable."""
+    try:
+        return Path(source).read_bytes().decode("utf-8-sig")
+    except (OSError, UnicodeDecodeError, ValueError):
+        return None
+
+
 def parse_scenario(text: str, source: str = "<string>") -> Scenario:
-    """Parse and validate scenario TOML text. Raises ScenarioError."""
+    """Parse and validate scenario TOML text (a leading byte-order mark is dropped).
+
+    Raises:
+        ScenarioError: naming the file, the line, the key and what is allowed.
+    """
+    text = text[1:] if text.startswith("\ufeff") else text
+    depth = _nesting_depth(text)
+    if depth > MAX_TOML_NESTING:
+        raise ScenarioError(f"{source}: arrays or tables nested {depth} deep; at most {MAX_TOML_NESTING}")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
+    except RecursionError:  # pragma: no cover - the nesting bound above comes first
+        raise ScenarioError(f"{source}: arrays or tables nested too deep") from None
     top = {k: v for k, v in data.items() if not isinstance(v, (dict, list)) or k == "seed"}
     sections = {k: v for k, v in data.items() if k not in top}
-    _check_table(source, "", top)
+    _check_table(source, "", top, text)
     kw: dict[str, Any] = {"source": source}
     if "seed" in top:
         kw["seed"] = top["seed"]
@@ -181,10 +346,10 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
         if name in _ARRAYS:
             if not isinstance(value, list):
                 raise ScenarioError(f"{source}: '{name}' must be an array of tables ([[{name}]])")
-            for item in value:
-                _check_table(source, name, item)
+            for i, item in enumerate(value):
+                _check_table(source, name, item, text, i)
         else:
-            _check_table(source, name, value)
+            _check_table(source, name, value, text)
     robot, ball = sections.get("robot", {}), sections.get("ball", {})
     cam, sim = sections.get("camera", {}), sections.get("sim", {})
     if "q0" in robot:
@@ -207,9 +372,14 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
         if key in sim:
             kw[key] = float(sim[key])
     pushes = []
-    for p in sections.get("push", []):
+    sites, bodies = scene_names() if sections.get("push") else ((), ())
+    for i, p in enumerate(sections.get("push", [])):
         if "site" in p and "body" in p:
-            raise ScenarioError(f"{source}: [[push]] takes 'site' or 'body', not both")
+            raise ScenarioError(f"{_where(source, text, 'push', 'body', i)} takes 'site' or 'body', not both")
+        for key, names in (("site", sites), ("body", bodies)):
+            if key in p and p[key] not in names:
+                raise ScenarioError(f"{_where(source, text, 'push', key, i)} '{key}' = {_short_repr(p[key])} is not "
+                                    f"a {key} of the scene; allowed: {', '.join(names)}")
         pushes.append(Push(start=float(p["start"]), duration=float(p["duration"]),
                            force=tuple(float(x) for x in p["force"]),
                            torque=tuple(float(x) for x in p.get("torque", (0.0, 0.0, 0.0))),
@@ -226,12 +396,20 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
 
 
 def load_scenario(path: str | Path | None) -> Scenario:
-    """Load a scenario file, or the built-in default when ``path`` is None."""
+    """Load a scenario file (UTF-8, a byte-order mark allowed), or the built-in default when
+    ``path`` is None.  Raises ScenarioError (unreadable, not UTF-8: located at the bad byte)."""
     if path is None:
         return Scenario()
     path = Path(path)
     try:
-        text = path.read_text()
+        data = path.read_bytes()
     except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read scenario: {exc.strerror}") from None
+        raise ScenarioError(f"{path}: cannot read scenario: {exc.strerror or exc}") from None
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise ScenarioError(f"{path}: line {line}, column {col}: cannot read scenario: byte "
+                            f"0x{data[exc.start]:02x} is not UTF-8 (save the file as UTF-8)") from None
     return parse_scenario(text, str(path))
