@@ -14,6 +14,92 @@ from pathlib import Path
 from reactive_lang import __version__
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+#: Exit codes of a command ended by a signal (the shell's 128 + signal number): Ctrl-C (SIGINT)
+#: and SIGTERM, during start-up or after an interrupted run has written its log and summary.
+EXIT_SIGINT, EXIT_SIGTERM = 130, 143
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM outside a run's motion: unwinds like Ctrl-C (``finally`` blocks run), exit 143."""
+
+
+class SignalGuard:
+    """SIGINT/SIGTERM handling of one command, from start-up to the last written byte.
+
+    Three phases, switched by the command:
+
+    - start-up (``on_signal`` None, not deferring): a signal raises ``KeyboardInterrupt``
+      (``_Terminated`` for SIGTERM), which ``main`` turns into exit 130/143 without a traceback;
+    - motion (``on_signal`` set, e.g. ``session.interrupt``): the first signal asks the run to
+      brake to rest and end; further ones are recorded and change nothing;
+    - writing (``defer()``): every signal is only recorded, so that a second Ctrl-C cannot cut
+      the log or the summary short.
+
+    The handlers stay installed until the guard is left (after the writes).
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+    #: the last signal any guard received (a KeyboardInterrupt raised inside a C extension's
+    #: import comes out as ImportError: ``main`` uses this to recognise it)
+    last: int | None = None
+
+    def __init__(self) -> None:
+        self.received: list[int] = []
+        self.on_signal = None
+        self.deferring = False
+        self._old: dict = {}
+
+    def __enter__(self) -> "SignalGuard":
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            self._old = {s: signal.signal(s, self._handle) for s in self.SIGNALS}
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for s, h in self._old.items():
+            signal.signal(s, h)
+        self._old = {}
+
+    def _handle(self, signum, frame) -> None:
+        first = not self.received
+        self.received.append(signum)
+        SignalGuard.last = signum
+        if self.deferring:
+            return
+        if self.on_signal is not None:
+            if first:
+                self.on_signal()
+            return
+        raise _Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+    def defer(self) -> None:
+        """From now on, signals are recorded only."""
+        self.deferring = True
+
+    @property
+    def exit_code(self) -> int | None:
+        """130 (SIGINT) or 143 (SIGTERM) for the first signal received, None without one."""
+        if not self.received:
+            return None
+        return EXIT_SIGTERM if self.received[0] == signal.SIGTERM else EXIT_SIGINT
+
+
+def _usage_error(command: str, message: str) -> int:
+    """One line on stderr, ``rlang COMMAND: error: …``; returns exit code 2."""
+    print(f"rlang {command}: error: {message}", file=sys.stderr)
+    return EXIT_USAGE
+
+
+def check_seed(option: str, seed: int | None, count: int = 1) -> str | None:
+    """None when ``seed`` (and the ``count - 1`` after it) are valid random seeds, else the message."""
+    if seed is None:
+        return None
+    if seed < 0:
+        return f"{option} {seed}: a seed must be a non-negative integer"
+    if seed + count - 1 >= 2 ** 63:
+        return f"{option} {seed}: seeds must stay below 2**63"
+    return None
 
 
 class _Parser(argparse.ArgumentParser):
@@ -109,9 +195,15 @@ def cmd_ast(args) -> int:
 
 
 def _scenario(path, seed=None):
-    from reactive_lang.sim.scenario import load_scenario
+    """The scenario (built-in default for None), its start pose checked against the robot's joint
+    limits; raises ScenarioError."""
+    from reactive_lang.robot.model import RobotModel
+    from reactive_lang.sim.scenario import check_against_limits, load_scenario
 
     sc = load_scenario(path)
+    if path is not None:
+        lim = RobotModel().limits
+        check_against_limits(sc, lim.q_min, lim.q_max)
     return sc.with_(seed=seed) if seed is not None else sc
 
 
@@ -124,8 +216,7 @@ def cmd_check(args) -> int:
         session = Session(_scenario(args.scenario), RunOptions(camera=False))
         _, program = _load_program(args.program, session)
     except ScenarioError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        return _usage_error("check", str(exc))
     except RlangError as exc:
         print(exc.render(), file=sys.stderr)
         n = len(exc.diagnostics)
@@ -136,68 +227,82 @@ def cmd_check(args) -> int:
 
 
 def cmd_run(args) -> int:
+    from reactive_lang.cli.paths import OutputPathError, check_output_paths
+    from reactive_lang.cli.render import console, summary_table
+    from reactive_lang.control.solvers import SOLVERS
     from reactive_lang.lang.errors import RlangError
     from reactive_lang.robot.friction import FrictionModel
     from reactive_lang.runtime.session import RunOptions, Session
     from reactive_lang.sim.scenario import ScenarioError
-    from reactive_lang.control.solvers import SOLVERS
-
-    from reactive_lang.cli.render import console, summary_table
 
     out = console()
     if args.solver not in SOLVERS:
-        print(f"rlang run: error: unknown solver {args.solver!r}; available: {', '.join(SOLVERS)}", file=sys.stderr)
-        return EXIT_USAGE
-    try:
-        scenario = _scenario(args.scenario, args.seed)
-        friction = FrictionModel.from_toml(args.friction) if args.friction else None
-        options = RunOptions(nominal=args.nominal, camera=not args.no_camera, solver=args.solver,
-                             variant=args.variant, friction=friction, force=args.force)
-        session = Session(scenario, options)
-        _, program = _load_program(args.program, session)
-    except (ScenarioError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except RlangError as exc:
-        print(exc.render(), file=sys.stderr)
-        return EXIT_USAGE
-
+        return _usage_error("run", f"--solver {args.solver!r} is unknown; available: {', '.join(SOLVERS)}")
+    bad_seed = check_seed("--seed", args.seed)
+    if bad_seed:
+        return _usage_error("run", bad_seed)
     stem = Path(args.program).stem
     log_path = args.log or f"out/{stem}/log.npz"
     summary_path = args.summary or f"out/{stem}/summary.json"
+    try:  # every output before anything moves
+        check_output_paths({"--log": log_path, "--summary": summary_path, "--video": args.video},
+                           {"--plot": args.plot})
+    except OutputPathError as exc:
+        return _usage_error("run", str(exc))
+    with SignalGuard() as guard:  # start-up: a signal ends the command (exit 130/143)
+        try:
+            scenario = _scenario(args.scenario, args.seed)
+        except ScenarioError as exc:
+            return _usage_error("run", str(exc))
+        try:
+            friction = FrictionModel.from_toml(args.friction) if args.friction else None
+        except ValueError as exc:  # UnicodeDecodeError too
+            return _usage_error("run", f"--friction {args.friction}: {exc}")
+        try:
+            options = RunOptions(nominal=args.nominal, camera=not args.no_camera, solver=args.solver,
+                                 variant=args.variant, friction=friction, force=args.force)
+            session = Session(scenario, options)
+            _, program = _load_program(args.program, session)
+        except (ScenarioError, ValueError) as exc:
+            return _usage_error("run", str(exc))
+        except RlangError as exc:
+            print(exc.render(), file=sys.stderr)
+            return EXIT_USAGE
 
-    def on_signal(signum, frame):
-        session.interrupt()
+        recorder = viewer = None
+        try:
+            if args.video:
+                from reactive_lang.runtime.video import VideoRecorder
 
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    recorder = None
-    if args.video:
-        from reactive_lang.runtime.video import VideoRecorder
+                recorder = VideoRecorder(session, args.video)
+            if args.viewer:
+                viewer = _open_viewer(session, out)
+            guard.on_signal = session.interrupt  # motion: the first signal brakes the arm to rest
+            if guard.received:  # a signal during the set-up above, after the session existed
+                session.interrupt()
+            result = _run_with_progress(session, program, out, args.quiet, recorder, viewer)
+        finally:
+            guard.defer()  # writing: further signals are recorded only, nothing is cut short
+            if recorder is not None:
+                recorder.close()
+            if viewer is not None:
+                viewer.close()
+        summary = session.write(result, log_path, summary_path)
+        session.close()
+        if args.plot:
+            from reactive_lang.runtime.plots import write_figures
 
-        recorder = VideoRecorder(session, args.video)
-    viewer = None
-    if args.viewer:
-        viewer = _open_viewer(session, out)
-    try:
-        result = _run_with_progress(session, program, out, args.quiet, recorder, viewer)
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
-        if recorder is not None:
-            recorder.close()
-        if viewer is not None:
-            viewer.close()
-    summary = session.write(result, log_path, summary_path)
-    session.close()
-    if args.plot:
-        from reactive_lang.runtime.plots import write_figures
-
-        files = write_figures(session, summary, args.plot)
-        if not args.quiet:
-            out.print(f"figures: {', '.join(str(f) for f in files)}")
-    if not args.quiet:
+            files = write_figures(session, summary, args.plot)
+            if not args.quiet:
+                out.print(f"figures: {', '.join(str(f) for f in files)}")
+    if args.quiet:
+        if result.status != "completed":  # failures are printed even when quiet: one line
+            print(f"rlang run: {args.program}: {result.status}: {result.reason}", file=sys.stderr)
+    else:
         out.print(summary_table(summary))
         out.print(f"log: {log_path}   summary: {summary_path}")
+    if guard.exit_code is not None:
+        return guard.exit_code
     return EXIT_OK if result.status == "completed" else EXIT_FAILED
 
 
@@ -258,9 +363,14 @@ def cmd_sweep(args) -> int:
     from reactive_lang.runtime.sweep import run_sweep
     from reactive_lang.sim.scenario import ScenarioError
 
+    from reactive_lang.cli.paths import OutputPathError, check_output_paths
+
     if args.trials < 1 or args.jobs < 1:
         print("rlang sweep: error: --trials and --jobs must be >= 1", file=sys.stderr)
         return EXIT_USAGE
+    bad_seed = check_seed("--seed", args.seed, args.trials)
+    if bad_seed:
+        return _usage_error("sweep", bad_seed)
     if args.executor == "dask":
         import importlib.util
 
@@ -275,13 +385,15 @@ def cmd_sweep(args) -> int:
         scenario = _scenario(args.scenario)
         source, _ = _load_program(args.program, Session(scenario, RunOptions(camera=False)))
     except ScenarioError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        return _usage_error("sweep", str(exc))
     except RlangError as exc:
         print(exc.render(), file=sys.stderr)
         return EXIT_USAGE
     out_dir = Path(args.out)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        check_output_paths(folders={"--out": out_dir})
+    except OutputPathError as exc:
+        return _usage_error("sweep", str(exc))
     out = console()
     with Progress(TextColumn("[bold]sweep"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[ok]}"),
                   TimeElapsedColumn(), console=out, transient=True) as bar:
@@ -319,21 +431,28 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_identify(args) -> int:
+    from reactive_lang.cli.paths import OutputPathError, check_output_paths
     from reactive_lang.robot.identify import identify
+    from reactive_lang.runtime.log import write_text
     from reactive_lang.sim.scenario import ScenarioError
 
     try:
         scenario = _scenario(args.scenario)
     except ScenarioError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        return _usage_error("identify", str(exc))
     if not 3.0 <= args.seconds <= 600.0:
         print("rlang identify: error: --seconds must be in [3, 600]", file=sys.stderr)
         return EXIT_USAGE
-    model = identify(scenario, args.seconds, args.seed)
+    bad_seed = check_seed("--seed", args.seed)
+    if bad_seed:
+        return _usage_error("identify", bad_seed)
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(model.to_toml())
+    try:  # before the excitation runs
+        check_output_paths({"--out": out})
+    except OutputPathError as exc:
+        return _usage_error("identify", str(exc))
+    model = identify(scenario, args.seconds, args.seed)
+    write_text(out, model.to_toml())
     print(f"wrote {out}: viscous {model.viscous.round(3).tolist()} N·m·s/rad, "
           f"Coulomb {model.coulomb.round(3).tolist()} N·m")
     print(f"use it with: rlang run PROGRAM --friction {out}")
@@ -348,21 +467,24 @@ def cmd_repl(args) -> int:
     try:
         session = Session(_scenario(args.scenario), RunOptions(camera=not args.no_camera))
     except ScenarioError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        return _usage_error("repl", str(exc))
     return run_repl(session)
 
 
 def cmd_bench(args) -> int:
+    from reactive_lang.control.solvers import SOLVERS
     from reactive_lang.lang.errors import RlangError
+    from reactive_lang.lang.parser import read_source
     from reactive_lang.runtime.bench import STAGES, run_bench
 
+    if args.solver not in SOLVERS:
+        return _usage_error("bench", f"--solver {args.solver!r} is unknown; available: {', '.join(SOLVERS)}")
     source = None
     if args.program:
         try:
-            source = Path(args.program).read_text()
-        except OSError as exc:
-            print(f"rlang bench: error: cannot read {args.program}: {exc.strerror}", file=sys.stderr)
+            source = read_source(args.program)
+        except RlangError as exc:
+            print(exc.render(), file=sys.stderr)
             return EXIT_USAGE
     if args.cycles < 100:
         print("rlang bench: error: --cycles must be at least 100", file=sys.stderr)
@@ -407,7 +529,25 @@ def main(argv: list[str] | None = None) -> int:
     handler = {"run": cmd_run, "check": cmd_check, "ast": cmd_ast, "bench": cmd_bench,
                "repl": cmd_repl, "identify": cmd_identify,
                "sweep": cmd_sweep}[args.command]
-    return handler(args)
+    # SIGTERM unwinds like Ctrl-C outside a run's motion (cmd_run installs its own guard)
+    with SignalGuard():
+        try:
+            return handler(args)
+        except _Terminated:
+            print(f"rlang {args.command}: terminated (SIGTERM)", file=sys.stderr)
+            return EXIT_SIGTERM
+        except KeyboardInterrupt:
+            print(f"rlang {args.command}: interrupted (Ctrl-C)", file=sys.stderr)
+            return EXIT_SIGINT
+        except ImportError:
+            if SignalGuard.last is None:
+                raise
+            # a signal during an extension's import (mujoco at start-up) surfaces as ImportError
+            print(f"rlang {args.command}: interrupted during start-up", file=sys.stderr)
+            return EXIT_SIGTERM if SignalGuard.last == signal.SIGTERM else EXIT_SIGINT
+        except RecursionError:  # a defence in depth: the parser bounds nesting before this
+            print(f"rlang {args.command}: error: the input is nested too deeply", file=sys.stderr)
+            return EXIT_USAGE
 
 
 if __name__ == "__main__":

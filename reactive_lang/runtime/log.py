@@ -79,16 +79,23 @@ class RunLog:
 
 
 def _atomic_write(path: Path, write) -> None:
+    """Write through a temporary file in the same folder, then rename it over ``path``.
+
+    Whatever interrupts the write (an error, a KeyboardInterrupt), the temporary file is removed
+    and ``path`` keeps its previous content; the CLI defers signals during its final writes
+    (cli/main.py ``SignalGuard``) so that they are not interrupted at all.
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    tmp = None
     try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
         with os.fdopen(fd, "wb") as fh:
             write(fh)
         os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
+        tmp = None
+    finally:
+        if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
-        raise
 
 
 def write_npz(path: str | Path, arrays: dict[str, np.ndarray]) -> None:
@@ -113,6 +120,11 @@ def write_json(path: str | Path, data: dict) -> None:
         return x
 
     text = json.dumps(clean(data), indent=2) + "\n"
+    _atomic_write(Path(path), lambda fh: fh.write(text.encode()))
+
+
+def write_text(path: str | Path, text: str) -> None:
+    """Write a text file (UTF-8) atomically."""
     _atomic_write(Path(path), lambda fh: fh.write(text.encode()))
 
 
