@@ -371,6 +371,11 @@ def cmd_sweep(args) -> int:
     bad_seed = check_seed("--seed", args.seed, args.trials)
     if bad_seed:
         return _usage_error("sweep", bad_seed)
+    out_dir = Path(args.out)
+    try:  # before any trial runs
+        check_output_paths(folders={"--out": out_dir})
+    except OutputPathError as exc:
+        return _usage_error("sweep", str(exc))
     if args.executor == "dask":
         import importlib.util
 
@@ -389,11 +394,6 @@ def cmd_sweep(args) -> int:
     except RlangError as exc:
         print(exc.render(), file=sys.stderr)
         return EXIT_USAGE
-    out_dir = Path(args.out)
-    try:
-        check_output_paths(folders={"--out": out_dir})
-    except OutputPathError as exc:
-        return _usage_error("sweep", str(exc))
     out = console()
     with Progress(TextColumn("[bold]sweep"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[ok]}"),
                   TimeElapsedColumn(), console=out, transient=True) as bar:

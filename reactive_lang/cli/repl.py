@@ -7,7 +7,10 @@ prompt (history, completion of keywords and modifiers, multi-line input until ``
 
 from __future__ import annotations
 
+import signal
 import sys
+import threading
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +18,7 @@ import numpy as np
 from reactive_lang.lang.ast import Always, Let
 from reactive_lang.lang.compiler import MODIFIERS
 from reactive_lang.lang.errors import RlangError
-from reactive_lang.lang.parser import KEYWORDS, parse
+from reactive_lang.lang.parser import KEYWORDS, parse, read_source
 from reactive_lang.runtime.session import RunResult, Session
 
 HELP = """statements end with ';' and run at once on the simulated arm, e.g.
@@ -73,17 +76,25 @@ class Repl:
         if name == ":state":
             return self.state()
         if name == ":plot":
+            from reactive_lang.cli.paths import OutputPathError, check_output_paths
             from reactive_lang.runtime.plots import write_figures
 
-            summary = self.session.summary(RunResult("completed", "", self.session.results))
-            files = write_figures(self.session, summary, arg.strip() or "out/repl")
+            folder = arg.strip() or "out/repl"
+            try:
+                check_output_paths(folders={":plot": folder})
+                summary = self.session.summary(RunResult("completed", "", self.session.results))
+                files = write_figures(self.session, summary, folder)
+            except (OutputPathError, OSError) as exc:
+                return f"error: {exc}"
             return "wrote " + ", ".join(str(f) for f in files)
         if name == ":load":
+            if not arg.strip():
+                return "error: :load needs a file name"
             path = Path(arg.strip())
             try:
-                source = path.read_text()
-            except OSError as exc:
-                return f"error: cannot read {path}: {exc.strerror}"
+                source = read_source(path)
+            except RlangError as exc:
+                return exc.render()
             return self.execute(source, str(path))
         return f"unknown command {name}; :help lists them"
 
@@ -108,16 +119,53 @@ class Repl:
         n_prior = sum(1 for _ in self._motion_statements("\n".join(self.context)))
         self.context += [_source_of(text, st) for st in new.statements if isinstance(st, (Let, Always))]
         out = []
-        for st in compiled.statements[n_prior:]:
-            res = self.session.execute(st)
-            out.append(f"line {res.line} {res.kind}: {res.status} in {res.duration_s:.2f} s"
-                       + (f" — {res.reason}" if res.reason else ""))
+        with self._ctrl_c_brakes():
+            for st in compiled.statements[n_prior:]:
+                try:
+                    res = self.session.execute(st)
+                except Exception as exc:  # a defect must not end the session: report it, keep going
+                    out.append(f"line {st.span.line} {st.kind}: internal error: {type(exc).__name__}: {exc}")
+                    break
+                out.append(f"line {res.line} {res.kind}: {res.status} in {res.duration_s:.2f} s"
+                           + (f" — {res.reason}" if res.reason else ""))
+                if res.status == "interrupted":
+                    rest = len(compiled.statements) - n_prior - len(out)
+                    if rest:
+                        out.append(f"interrupted: {rest} statement(s) of this input not run")
+                    break
         return "\n".join(out)
+
+    @contextmanager
+    def _ctrl_c_brakes(self):
+        """While statements run, Ctrl-C (SIGINT) asks the session to brake the arm to rest and end
+        the statement (``Session.interrupt``); afterwards the request is cleared, so the session
+        goes on at the next prompt."""
+        installed = threading.current_thread() is threading.main_thread()
+        old = signal.signal(signal.SIGINT, lambda signum, frame: self.session.interrupt()) if installed else None
+        try:
+            yield
+        finally:
+            if installed:
+                signal.signal(signal.SIGINT, old)
+            _clear_interrupt(self.session)
 
     def _motion_statements(self, source: str):
         if not source.strip():
             return []
         return [s for s in parse(source, "<context>").statements if not isinstance(s, (Let, Always))]
+
+
+def _clear_interrupt(session: Session) -> None:
+    """Forget a served interrupt request, so that the next statement runs.
+
+    ``Session.clear_interrupt()`` when the session has it; until then its flag is reset here (the
+    session has no public way to do it yet: reported in issue 17's hand-over).
+    """
+    clear = getattr(session, "clear_interrupt", None)
+    if callable(clear):
+        clear()
+    elif hasattr(session, "_interrupt"):
+        session._interrupt = False
 
 
 def _source_of(text: str, st) -> str:
@@ -153,14 +201,31 @@ def run_repl(session: Session, stdin=None, stdout=None) -> int:
                 continue
             except EOFError:
                 break
-            out = repl.feed(line)
+            out = _feed(repl, line)
             if out:
                 print(out, file=stdout)
         return 0
     for line in stdin:
-        out = repl.feed(line.rstrip("\n"))
+        out = _feed(repl, line.rstrip("\n"))
         if out:
             print(out, file=stdout)
         if repl.done:
             break
     return 0
+
+
+def _feed(repl: Repl, line: str) -> str:
+    """``repl.feed`` that never ends the REPL: Ctrl-C outside a motion (while compiling, plotting)
+    drops the input, and an unexpected error is reported as one line."""
+    try:
+        return repl.feed(line)
+    except KeyboardInterrupt:
+        repl.buffer = []
+        _clear_interrupt(repl.session)
+        return "interrupted"
+    except RecursionError:
+        repl.buffer = []
+        return "error: the input is nested too deeply"
+    except Exception as exc:
+        repl.buffer = []
+        return f"internal error: {type(exc).__name__}: {exc}"
