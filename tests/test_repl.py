@@ -37,3 +37,50 @@ def test_run_repl_reads_a_pipe():
     out = io.StringIO()
     run_repl(Session(None, RunOptions(camera=False)), io.StringIO("Wait 50ms;\n:quit\nWait 1s;\n"), out)
     assert "Wait: completed" in out.getvalue() and out.getvalue().count("completed") == 1
+
+
+def test_ctrl_c_during_a_motion_brakes_to_rest_and_keeps_the_session():
+    """Ctrl-C (SIGINT) in the middle of a MoveTo: the arm brakes to rest, the statement ends as
+    interrupted, the rest of the input is not run, and the next statement runs normally."""
+    import os
+    import signal
+
+    import numpy as np
+
+    repl = Repl(Session(None, RunOptions(camera=False)))
+    sent = []
+
+    def ctrl_c(session, command, timings):
+        if session.t >= 0.4 and not sent:
+            sent.append(session.t)
+            os.kill(os.getpid(), signal.SIGINT)
+
+    repl.session.cycle_hooks.append(ctrl_c)
+    out = repl.feed("MoveTo pose(0.3, -0.3, 0.5) with \\speed<=0.1; Wait 1s;")
+    assert "MoveTo: interrupted" in out and "arm brought to rest" in out
+    assert "1 statement(s) of this input not run" in out
+    a = repl.session.log.arrays()
+    assert np.linalg.norm(a["qd"][a["t"] >= sent[0] - 0.01][0]) > 0.05  # moving when Ctrl-C came
+    assert np.linalg.norm(a["qd"][-1]) < 1e-2 and repl.session.t < sent[0] + 2.5  # braked to rest
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    t = repl.session.t
+    out = repl.feed("Wait 100ms;")  # the session goes on
+    assert "Wait: completed" in out and repl.session.t > t
+
+
+def test_bad_inputs_do_not_end_the_repl(tmp_path):
+    repl = Repl(Session(None, RunOptions(camera=False)))
+    err = repl.feed("MoveTo pose(0.4, 0.1, 0.3, 1e309, 0, 0);")
+    assert "<repl>:1:28: error: number '1e309' is too large" in err
+    latin = tmp_path / "latin.rl"
+    latin.write_bytes(b"Wait 1s; # \xe9\n")
+    assert f"{latin}:1:12: error: cannot read program: byte 0xe9 is not UTF-8" in repl.feed(f":load {latin}")
+    deep = tmp_path / "deep.rl"
+    deep.write_text("MoveTo pose(0.4, 0, 0.3)" + " + (0, 0, 0)" * 500 + ";\n")
+    assert "500 offsets chained on one target" in repl.feed(f":load {deep}")
+    assert repl.feed(":plot /proc/self/nope/figs").startswith("error: :plot /proc/self/nope/figs: cannot write")
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    assert "is a file, not a folder" in repl.feed(f":plot {afile}")
+    assert "error: :load needs a file name" == repl.feed(":load")
+    assert "Wait: completed" in repl.feed("Wait 50ms;")  # still alive
