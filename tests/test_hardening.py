@@ -381,3 +381,28 @@ def test_a_300n_push_that_overshoots_the_joint_limits_is_not_reported_completed(
                                     camera=False)
     assert summary["max_joint_limit_violation"] > 0.05  # measured: 0.10 rad past a limit
     assert result.status != "completed"
+
+
+def test_run_sweep_refuses_a_negative_seed_instead_of_crashing_every_trial():
+    from reactive_lang.runtime.sweep import run_sweep
+
+    with pytest.raises(ValueError, match="non-negative integer, got -5"):
+        run_sweep(MOVE, "p.rl", Scenario(), 2, -5, 1, False, None)
+
+
+def test_sigterm_ends_the_repl_with_143_though_the_repl_survives_ctrl_c(monkeypatch, capsys):
+    """The REPL catches KeyboardInterrupt (Ctrl-C keeps it alive); SIGTERM must still end it."""
+
+    class Input:
+        def isatty(self):
+            return False
+
+        def __iter__(self):
+            yield "Wait 10ms;"
+            os.kill(os.getpid(), signal.SIGTERM)
+            yield "Wait 10ms;"
+
+    monkeypatch.setattr("sys.stdin", Input())
+    assert main(["repl", "--no-camera"]) == 143
+    out = capsys.readouterr()
+    assert out.out.count("Wait: completed") == 1 and "rlang repl: terminated (SIGTERM)" in out.err

@@ -19,8 +19,9 @@ EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
 
 
-class _Terminated(KeyboardInterrupt):
-    """SIGTERM outside a run's motion: unwinds like Ctrl-C (``finally`` blocks run), exit 143."""
+class _Terminated(BaseException):
+    """SIGTERM outside a run's motion: unwinds the command (``finally`` blocks run), exit 143.
+    Not a KeyboardInterrupt, so that nothing that handles Ctrl-C (the REPL) swallows it."""
 
 
 class SignalGuard:

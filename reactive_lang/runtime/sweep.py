@@ -161,7 +161,13 @@ def run_sweep(source: str, file: str, scenario: Scenario, trials: int, seed: int
               scheduler: str | None = None) -> dict:
     """Run the campaign: trials in parallel processes (``jobs``), in-process (``jobs == 1``), or on
     a dask.distributed cluster (``executor="dask"``, ``scheduler`` its address; the ``cluster``
-    extra).  Each trial depends on its seed alone, so every executor gives the same rows."""
+    extra).  Each trial depends on its seed alone, so every executor gives the same rows.
+
+    Raises:
+        ValueError: ``seed`` negative (numpy's generators refuse it: every trial would crash).
+    """
+    if seed < 0:
+        raise ValueError(f"the first seed must be a non-negative integer, got {seed}")
     specs = [TrialSpec(source, file, scenario, seed + i, nominal,
                        str(out_dir / f"trial-{seed + i}.npz") if (keep_logs and out_dir) else None)
              for i in range(trials)]

@@ -14,7 +14,7 @@ The ranges, and why each is bounded there (docs/reliability.md lists them too):
 - ``[ball] pos`` within 3 m of the origin, ``radius`` in [5 mm, 0.5 m].
 - ``[camera] rate_hz`` in [1, 250] (at most one frame per control cycle), ``latency_s`` in [0, 1],
   ``pixel_noise_px`` in [0, 50].
-- ``[sim] physics_dt`` in [0.1, 2] ms, ``control_dt`` in [1, 10] ms and a whole multiple of it,
+- ``[sim] physics_dt`` in [0.1, 10] ms, ``control_dt`` in [1, 50] ms and a whole multiple of it,
   ``max_time_s`` in (0, 3600].
 - ``[[push]] start`` >= 0, ``duration`` in (0, 3600] s, ``|force|`` <= 1000 N per component,
   ``|torque|`` <= 200 N·m per component, at ``site`` (a site of the scene) or ``body`` (a moving body
