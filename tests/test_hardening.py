@@ -406,3 +406,14 @@ def test_sigterm_ends_the_repl_with_143_though_the_repl_survives_ctrl_c(monkeypa
     assert main(["repl", "--no-camera"]) == 143
     out = capsys.readouterr()
     assert out.out.count("Wait: completed") == 1 and "rlang repl: terminated (SIGTERM)" in out.err
+
+
+def test_checking_the_output_paths_creates_nothing(tmp_path):
+    """A run refused for its program leaves no folders behind; a good run creates them."""
+    bad = write(tmp_path, "bad.rl", "MoveTo pose(;\n")
+    log = tmp_path / "a" / "b" / "l.npz"
+    assert main(["run", str(bad), "--no-camera", "--quiet", "--log", str(log),
+                 "--summary", str(tmp_path / "c" / "s.json"), "--plot", str(tmp_path / "d")]) == 2
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.rl"]
+    assert main(_run_argv(tmp_path, "--log", str(log), "--summary", str(tmp_path / "c" / "s.json"))) == 0
+    assert log.is_file() and (tmp_path / "c" / "s.json").is_file()

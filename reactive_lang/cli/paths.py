@@ -3,9 +3,9 @@
 A run found a bad ``--log``/``--summary``/``--video``/``--plot`` only after the arm had moved, and
 then lost the summary too.  ``check_output_paths`` is called before the session starts: it
 refuses a file path that is a folder, a folder path that is a file, a path below a file, a
-folder it cannot create or write into, and one path given to two options.  It creates the
-missing parent folders (the command would create them anyway) and probes each with a temporary
-file, which is removed: permission bits alone say nothing when running as root.
+folder it cannot create or write into, and one path given to two options.  It creates nothing:
+the nearest folder that exists is probed with a temporary file, removed at once (permission bits
+alone say nothing when running as root); the command creates the missing folders when it writes.
 """
 
 from __future__ import annotations
@@ -20,20 +20,24 @@ class OutputPathError(ValueError):
 
 
 def _probe_dir(option: str, shown: Path, folder: Path) -> None:
-    """Create ``folder`` (and its parents) and check that a file can be created in it; messages
-    name ``option`` and the path as given (``shown``)."""
-    for parent in [folder, *folder.parents]:
-        if parent.exists() and not parent.is_dir():
-            raise OutputPathError(f"{option} {shown}: {parent} is a file, not a folder")
+    """Check that ``folder`` exists or can be created, and that a file can be created in it: its
+    nearest existing ancestor must be a folder that takes a probe file.  Messages name ``option``
+    and the path as given (``shown``)."""
+    existing = None
+    for parent in [folder, *folder.absolute().parents]:
         if parent.exists():
+            if not parent.is_dir():
+                raise OutputPathError(f"{option} {shown}: {parent} is a file, not a folder")
+            existing = parent
             break
     try:
-        folder.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=".rlang-probe.", suffix=".tmp")
+        if existing is None:
+            raise FileNotFoundError(2, "no such folder")
+        fd, tmp = tempfile.mkstemp(dir=existing, prefix=".rlang-probe.", suffix=".tmp")
         os.close(fd)
         os.unlink(tmp)
     except OSError as exc:
-        raise OutputPathError(f"{option} {shown}: cannot write to {folder}: {exc.strerror or exc}") from None
+        raise OutputPathError(f"{option} {shown}: cannot write to {existing or folder}: {exc.strerror or exc}") from None
 
 
 def check_output_paths(files: dict[str, str | Path | None] | None = None,
