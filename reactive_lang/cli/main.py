@@ -1,4 +1,5 @@
-"""The ``rlang`` command line.  Exit codes: 0 completed, 1 run failed, 2 usage/parse/semantic error.
+"""The ``rlang`` command line.  Exit codes: 0 completed, 1 run failed, 2 usage/parse/semantic error,
+130 / 143 ended by Ctrl-C (SIGINT) / SIGTERM (see ``SignalGuard`` and docs/reliability.md).
 
 All commands are thin front ends over ``runtime.session.Session``.
 """
