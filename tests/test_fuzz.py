@@ -376,3 +376,12 @@ def test_runs_in_generated_scenarios_have_summaries_that_agree_with_their_logs(s
     if summary["status"] == "completed":
         assert all(s["status"] == "completed" for s in summary["statements"])
         assert over == 0.0
+
+
+@pytest.mark.slow
+@settings(max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.one_of(valid_scenario().map(_render), invalid_scenario()))
+def test_many_generated_scenarios_load_or_fail_cleanly(text):
+    """The bigger scenario run (``-m slow``): valid or invalid, only a Scenario or a one-line
+    ScenarioError naming the file."""
+    _outcome(text)
