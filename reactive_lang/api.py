@@ -154,6 +154,10 @@ def _start_state(scenario: Scenario) -> "StartState":
     """The frames the compiler checks before motion, at the scenario's start posture."""
     from reactive_lang.lang.compiler import StartState
 
+    from reactive_lang.sim.scenario import check_against_limits
+
+    spec = _robot_model().spec
+    check_against_limits(scenario, spec.limits.q_min, spec.limits.q_max, spec.joint_names)
     snap = _robot_model().snapshot(np.asarray(scenario.q0, float), np.zeros(len(scenario.q0)))
     return StartState({name: snap.frame(name).pos.copy() for name in ("tcp", "elbow")})
 

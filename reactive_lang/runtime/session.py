@@ -31,7 +31,7 @@ from reactive_lang.runtime.cycle import ControlCycle
 from reactive_lang.runtime.recorder import PLAN_SAMPLE_CYCLES, Recorder, RunResult, StatementResult
 from reactive_lang.runtime.runners import Outcome, Runner, RunnerEnv, StatementStatus, Tick, runner_for
 from reactive_lang.runtime.sensing import Sensing
-from reactive_lang.sim.scenario import Scenario
+from reactive_lang.sim.scenario import Scenario, check_against_limits
 from reactive_lang.sim.world import World, WorldError
 from reactive_lang.vision.camera import CameraPipeline, examine
 from reactive_lang.vision.view import robot_camera
@@ -105,6 +105,7 @@ class Session:
         self.options = options or RunOptions()
         self.robot = RobotModel(self.options.robot, friction=self.options.friction)
         self.spec = self.robot.spec
+        check_against_limits(self.scenario, self.spec.limits.q_min, self.spec.limits.q_max, self.spec.joint_names)
         # position mode: the axis PD (critically damped) turns a held position error e into up to
         # ω e / e velocity when the push holding it lets go
         release = self.spec.axis_bandwidth / np.e if self.scenario.axis_mode == "position" else 0.0
@@ -134,7 +135,8 @@ class Session:
 
     # ------------------------------------------------------------------ lifecycle
     def reset(self) -> None:
-        """Back to the scenario's start: world, estimators, log, events."""
+        """Back to the scenario's start: world, estimators, log, events (and no interrupt pending)."""
+        self._interrupt = False
         if getattr(self, "world", None) is not None:
             self.world.close()
         self.world = World(self.scenario, self.spec)
