@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any, Callable, Union
 
 import numpy as np
 
-from reactive_lang.errors import ProgramError, RobotError, ScenarioError
+from reactive_lang.errors import RobotError
 from reactive_lang.runtime.executor import CameraFeatures, ExecutorCommand
 from reactive_lang.runtime.executor import Executor as _Executor
 from reactive_lang.sim.scenario import Scenario
@@ -210,17 +210,13 @@ def compile_file(path: str | os.PathLike[str], robot: str | os.PathLike[str] | N
     """`compile` the program in a file; its path is the ``file`` the diagnostics give.
 
     Raises:
-        ProgramError: the file is unreadable (located at ``path:1:1``), or the program's errors.
+        ProgramError: the file is unreadable (located at ``path:1:1``, or at its first byte that is
+            not UTF-8), or the program's errors.
     """
-    from reactive_lang.lang.ast import Span
-    from reactive_lang.lang.errors import Diagnostic as _Located
+    from reactive_lang.lang.parser import read_source
 
     p = Path(path)
-    try:
-        source = p.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ProgramError([_Located(f"cannot read program: {getattr(exc, 'strerror', None) or exc}",
-                                     Span(str(p), 1, 1, 1, 1))]) from None
+    source = read_source(p)  # a ProgramError located at the unreadable file or its first non-UTF-8 byte
     return compile(source, str(p), robot, scenario=scenario)
 
 

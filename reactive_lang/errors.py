@@ -71,16 +71,17 @@ class Diagnostic(_DiagnosticFields):
         """The file the problem is in, when known."""
         return getattr(self.span, "file", None)
 
-    def render(self, source: str | None = None) -> str:
+    def render(self, source: str | None = None, lines: list[str] | None = None) -> str:
         """The text a user sees: as ``rlang check`` prints it.
 
         Args:
             source: the program's text, for the offending line and the caret (None: without them).
+            lines: ``source.splitlines()``, when the caller renders many diagnostics of one source.
         """
         if self.span is not None:
             from reactive_lang.lang.errors import Diagnostic as _Located
 
-            return _Located(self.message, self.span, self.hint).render(source)
+            return _Located(self.message, self.span, self.hint).render(source, lines)
         where = f"{self.line}:{self.col}: " if self.line is not None else ""
         return f"{where}{self.message}" + (f"\n  hint: {self.hint}" if self.hint else "")
 
@@ -121,8 +122,10 @@ class ProgramError(ReactiveLangError):
         self._diagnostics = [Diagnostic.of(d) for d in items]
 
     def render(self) -> str:
-        """Every diagnostic rendered as ``rlang check`` prints it, one after the other."""
-        return "\n".join(d.render(self.source) for d in self.diagnostics)
+        """Every diagnostic rendered as ``rlang check`` prints it, one after the other (the source
+        is split once: linear in the number of diagnostics)."""
+        lines = self.source.splitlines() if self.source is not None else None
+        return "\n".join(d.render(self.source, lines) for d in self.diagnostics)
 
     def __str__(self) -> str:
         return self.render()

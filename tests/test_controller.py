@@ -49,10 +49,12 @@ def test_joint_position_velocity_and_torque_limits_are_never_exceeded(robot):
 
 
 def test_wall_blocks_straight_path_arm_slides_and_stops():
+    # the target behind the wall is known at run time (a constant one is refused before motion)
     session, result, summary = run_source(
-        "MoveTo pose(0.45, -0.35, 0.30) with \\y-wall>=-0.15 \\timeout=8s;", camera=False)
+        "MoveTo pose(0.45, -0.05, 0.30);\nMoveTo here + (0, -0.30, 0) with \\y-wall>=-0.15 \\timeout=8s;",
+        camera=False)
     a = session.log.arrays()
-    assert result.status == "failed" and result.statements[0].status == "blocked"
+    assert result.status == "failed" and result.statements[-1].status == "blocked"
     assert "not reachable" in result.reason
     assert np.min(a["tcp_pos"][:, 1]) >= -0.15 and np.min(a["elbow_pos"][:, 1]) >= -0.15
     end = a["tcp_pos"][-1]
@@ -67,7 +69,7 @@ def test_wall_blocks_straight_path_arm_slides_and_stops():
 
 
 def test_target_outside_the_workspace_is_refused_before_motion():
-    session, result, _ = run_source("MoveTo pose(1.5, 0, 0.3);", camera=False)
+    session, result, _ = run_source("MoveTo here + (1.2, 0, 0);", camera=False)  # known at run time
     assert result.status == "failed" and "out of reach" in result.reason
     assert session.log.rows == 0
 

@@ -71,11 +71,6 @@ class RlangError(ProgramError):
     def __str__(self) -> str:
         return self.render()
 
-    def render(self) -> str:
-        """Every diagnostic rendered; the source is split once (linear in the number of errors)."""
-        lines = self.source.splitlines() if self.source is not None else []
-        return "\n".join(d.render(self.source, lines) for d in self.diagnostics)
-
 
 def did_you_mean(word: str, options, prefix: str = "") -> str | None:
     """'did you mean X?' for the closest option by edit distance, or None."""
