@@ -1,6 +1,6 @@
-"""The controller's robot model: pinocchio built from the same MJCF that MuJoCo simulates.
+"""The controller's robot model: pinocchio built from the same file that MuJoCo simulates.
 
-One file (``sim/assets/arm.xml``), two engines: MuJoCo integrates the plant, pinocchio gives the
+One file (``sim/assets/arm.xml``, or a profile's MJCF/URDF, ``robot/loader.py``), two engines: MuJoCo integrates the plant, pinocchio gives the
 controller kinematics and dynamics.  ``tests/test_model.py`` checks that they agree.
 """
 
@@ -115,13 +115,17 @@ class RobotModel:
 
     def __init__(self, spec: RobotSpec | None = None, friction: FrictionModel | None = None) -> None:
         self.spec = spec or default_spec()
-        path = str(self.spec.model_path)
-        self.model = pin.buildModelFromMJCF(path)
+        if self.spec.source is None:  # the default arm: its MJCF as it is
+            self.model = pin.buildModelFromMJCF(str(self.spec.model_path))
+            self._add_cameras(self.spec.mujoco_model())
+        else:  # a profile's robot: built (and checked against MuJoCo) by the loader
+            from reactive_lang.robot.loader import pinocchio_model
+
+            self.model = pinocchio_model(self.spec)
         self.data = self.model.createData()
         self.nq = self.model.nq
         self.friction_model = friction or FrictionModel()
         self.joint_names = tuple(self.model.names[i] for i in range(1, self.model.njoints))
-        self._add_cameras(mujoco.MjModel.from_xml_path(path))
         self.limits = self.spec.limits
         self._frame_ids = {f.name: i for i, f in enumerate(self.model.frames)}
         self._ids: dict[tuple[str, ...], tuple[int, ...]] = {}

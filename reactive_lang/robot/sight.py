@@ -24,7 +24,7 @@ class LineOfSight:
 
     def __init__(self, spec: RobotSpec | None = None):
         spec = spec or default_spec()
-        self.model = mujoco.MjModel.from_xml_path(str(spec.model_path))
+        self.model = spec.mujoco_model()  # shared, read only
         self.data = mujoco.MjData(self.model)
         self._camera = self.model.camera(spec.camera.name).id
         self._hit = np.zeros(1, np.int32)

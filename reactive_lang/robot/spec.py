@@ -6,7 +6,11 @@ the constraint families read the sight links and the camera from it, the simulat
 plant and axis controllers from it.  No other module names a frame, a link or a limit of a
 particular arm, and every shape follows ``nq``.
 
-The project's own arm (``sim/assets/arm.xml``) is ``default_spec()``.
+The project's own arm (``sim/assets/arm.xml``) is ``default_spec()``; other arms come from a
+TOML profile (``robot/profile.py``: ``load_robot(name_or_path)``, the built-ins in ``profiles/``).
+Whatever the model calls its frames, the models built from a spec (``spec.mujoco_model()``,
+``RobotModel(spec)``) carry the uniform frames ``spec.tcp`` (``"tcp"``), ``spec.elbow``
+(``"elbow"``) and the camera ``spec.camera.name`` (``"eye"``).
 """
 
 from __future__ import annotations
@@ -20,6 +24,25 @@ import mujoco
 import numpy as np
 
 from reactive_lang.paths import ARM_XML
+
+#: The uniform frame names every loaded robot carries (a site/frame, a site/frame, a camera).
+TCP, ELBOW, EYE = "tcp", "elbow", "eye"
+
+
+class RobotError(ValueError):
+    """A robot profile or model cannot be used; the message names the file, the key and what is
+    allowed (``file:line: key: message``).
+
+    Attributes:
+        file: the profile or model file ("" when unknown).
+        key: the offending key ("" when the file as a whole is at fault).
+        line: its line in the file (1-based; 0 when unknown).
+    """
+
+    def __init__(self, message: str, file: str | Path = "", key: str = "", line: int = 0) -> None:
+        self.file, self.key, self.line, self.detail = str(file), key, line, message
+        where = self.file + (f":{line}" if line else "")
+        super().__init__(": ".join(x for x in (where, f"'{key}'" if key else "", message) if x))
 
 
 @dataclass(frozen=True)
@@ -58,6 +81,72 @@ class CameraSpec:
 
 
 @dataclass(frozen=True)
+class CameraMount:
+    """Where a profile's eye-in-hand camera is: a camera of the model, or a mount on a frame.
+
+    Attributes:
+        model_camera: the model's camera to use (renamed ``eye`` in the loaded models), or None.
+        frame: the body/link (or MJCF site) the camera is fixed to, when ``model_camera`` is None.
+        pos: its position in that frame [m], shape (3,).
+        quat: its orientation in that frame (w, x, y, z), MuJoCo's camera convention (looks along
+            -z, y up), shape (4,).
+        fovy_deg: vertical field of view [deg]; width, height: resolution [px].
+    """
+
+    model_camera: str | None = None
+    frame: str | None = None
+    pos: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    fovy_deg: float = 60.0
+    width: int = 320
+    height: int = 240
+
+
+@dataclass(frozen=True)
+class GripperSpec:
+    """A gripper's finger joints (not part of the arm's ``nq``: held at ``opening`` in both engines).
+
+    Attributes:
+        joints: the finger joints' names in the model.
+        lower, upper: each finger joint's range [m or rad], shape (k,).
+        opening: the position they are held at [m or rad], shape (k,).
+    """
+
+    joints: tuple[str, ...]
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
+    opening: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class ModelSource:
+    """How a profile's models are built from its model file (``robot/loader.py``).
+
+    Attributes:
+        path: the MJCF (``.xml``) or URDF (``.urdf``) file.
+        format: ``"mjcf"`` or ``"urdf"``.
+        package_dirs: folders that ``package://NAME/...`` paths resolve against (URDF meshes).
+        tcp_frame: the body/link (or MJCF site) the TCP is fixed to; tcp_offset: in it [m] (3,).
+        elbow_frame: the body/link whose origin is the elbow.
+        camera: the camera mount, or None.
+        damping, frictionloss: the plant's joint friction [N·m·s/rad, N·m] (n,), or None for the
+            model's own.
+        profile: the profile file (for error messages).
+    """
+
+    path: Path
+    format: str
+    package_dirs: tuple[Path, ...]
+    tcp_frame: str
+    tcp_offset: tuple[float, float, float]
+    elbow_frame: str
+    camera: CameraMount | None = None
+    damping: tuple[float, ...] | None = None
+    frictionloss: tuple[float, ...] | None = None
+    profile: Path | None = None
+
+
+@dataclass(frozen=True)
 class RobotSpec:
     """What the controller, the compiler and the simulator know of one arm.
 
@@ -76,6 +165,9 @@ class RobotSpec:
         axis_bandwidth: bandwidth of the simulated position-mode axis controller [rad/s].
         axis_damping: its damping ratio.
         tool_down: the default tool orientation world_R_tcp (pointing down), shape (3, 3).
+        source: how the models are built (None: ``model_path`` is read as it is, the default arm).
+        gripper: the gripper's finger joints, or None.
+        profile_path: the profile the spec was loaded from, or None.
     """
 
     name: str
@@ -92,6 +184,40 @@ class RobotSpec:
     axis_bandwidth: float = 2 * math.pi * 20.0
     axis_damping: float = 1.0
     tool_down: np.ndarray = field(default_factory=lambda: np.diag([1.0, -1.0, -1.0]))
+    source: ModelSource | None = None
+    gripper: GripperSpec | None = None
+    profile_path: Path | None = None
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    # ------------------------------------------------------------------ the models
+    def mjspec(self) -> mujoco.MjSpec:
+        """A fresh ``MjSpec`` of the robot alone, with the uniform frames (``tcp``, ``elbow``,
+        camera ``eye``) and the gripper held: what ``World`` builds its plant around."""
+        if self.source is None:
+            return mujoco.MjSpec.from_file(str(self.model_path))
+        from reactive_lang.robot.loader import build_mjspec
+
+        master = self._cache.get("mjspec")
+        if master is None:
+            master = self._cache["mjspec"] = build_mjspec(self.source, self.gripper)
+        return master.copy()
+
+    def mujoco_model(self) -> mujoco.MjModel:
+        """The robot-only MuJoCo model (compiled ``mjspec()``), built once per spec and shared:
+        read it, do not modify it (``World`` compiles its own)."""
+        model = self._cache.get("mjmodel")
+        if model is None:
+            if self.source is None:
+                model = mujoco.MjModel.from_xml_path(str(self.model_path))
+            else:
+                model = self.mjspec().compile()
+            self._cache["mjmodel"] = model
+        return model
+
+    @property
+    def has_camera(self) -> bool:
+        """Whether the robot has an eye-in-hand camera."""
+        return self.camera is not None
 
     @property
     def nq(self) -> int:

@@ -32,10 +32,56 @@ import numpy as np
 from numba import njit
 
 from reactive_lang.linalg import cross3
-from reactive_lang.paths import SCENE_XML
+from reactive_lang.paths import ASSETS, SCENE_XML
 from reactive_lang.robot.spec import RobotSpec, default_spec
 from reactive_lang.sim.render import RenderThread
 from reactive_lang.sim.scenario import Scenario
+
+
+#: The scene around a profile's robot (the parts of ``scene.xml`` other than the arm).
+SCENE_PARTS_XML = ASSETS / "scene_parts.xml"
+_PARTS_PREFIX = "scene-parts/"
+
+
+def plant_model(spec: RobotSpec) -> mujoco.MjModel:
+    """The simulated world for a robot: the default arm's ``scene.xml``, or a profile's robot
+    (``spec.mjspec()``) with the scene parts, ``scene.xml``'s options and visual settings, one
+    torque motor per arm joint (the robot's own actuators removed; ``ctrlrange`` = the torque
+    limits) and the force/torque sensors at ``tcp``.  The robot's geoms do not collide (as the
+    default arm's), the plant's friction is the model's joint damping and frictionloss (or the
+    profile's ``[friction]`` table, already in ``spec.mjspec()``).
+    """
+    if spec.source is None:
+        return mujoco.MjModel.from_xml_path(str(SCENE_XML))
+    s = spec.mjspec()
+    scene = mujoco.MjSpec.from_file(str(SCENE_XML))
+    s.option.timestep, s.option.integrator = scene.option.timestep, scene.option.integrator
+    s.option.gravity = scene.option.gravity
+    g, q = s.visual.global_, s.visual.quality
+    g.offwidth, g.offheight = max(g.offwidth, scene.visual.global_.offwidth), max(g.offheight, scene.visual.global_.offheight)
+    for key in ("shadowsize", "offsamples", "numslices", "numstacks"):
+        setattr(q, key, getattr(scene.visual.quality, key))
+    s.compiler.discardvisual = False  # (a URDF's setting) it would discard the non-colliding geoms
+    for geom in s.geoms:
+        geom.contype, geom.conaffinity = 0, 0
+    for act in list(s.actuators):
+        s.delete(act)
+    for sensor in list(s.sensors):
+        s.delete(sensor)
+    for joint, tau in zip(spec.joint_names, spec.limits.tau_max):
+        s.add_actuator(name=f"motor_{joint}", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT,
+                       ctrllimited=True, ctrlrange=[-tau, tau])
+    parts = mujoco.MjSpec.from_file(str(SCENE_PARTS_XML))
+    frame = s.worldbody.add_frame()
+    for body in parts.worldbody.bodies:
+        frame.attach_body(body, _PARTS_PREFIX, "")
+    for kind in (s.bodies, s.geoms, s.lights, s.cameras, s.sites):
+        for item in kind:
+            if item.name.startswith(_PARTS_PREFIX):
+                item.name = item.name[len(_PARTS_PREFIX):]
+    for name, kind in (("ft_force", mujoco.mjtSensor.mjSENS_FORCE), ("ft_torque", mujoco.mjtSensor.mjSENS_TORQUE)):
+        s.add_sensor(name=name, type=kind, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=spec.tcp)
+    return s.compile()
 
 
 class WorldError(RuntimeError):
@@ -78,14 +124,15 @@ class World:
 
     Args:
         scenario: the validated scenario.
-        spec: the robot (default: the project's arm, simulated in ``scene.xml``); its joints
-            come first in the plant's state, its axis controller's bandwidth sets the PD.
+        spec: the robot (default: the project's arm, simulated in ``scene.xml``; any other is
+            built by ``plant_model``); its joints come first in the plant's state, its axis
+            controller's bandwidth sets the PD.
     """
 
     def __init__(self, scenario: Scenario, spec: RobotSpec | None = None) -> None:
         self.scenario = scenario
         self.spec = spec = spec or default_spec()
-        self.model = mujoco.MjModel.from_xml_path(str(SCENE_XML))
+        self.model = plant_model(spec)
         self.model.opt.timestep = scenario.physics_dt
         self.model.dof_damping[:] *= scenario.friction_scale
         self.model.dof_frictionloss[:] *= scenario.friction_scale
@@ -114,8 +161,11 @@ class World:
         self._eye_option.sitegroup[:] = 0
         self._ft_force = int(self.model.sensor("ft_force").adr[0])
         self._ft_torque = int(self.model.sensor("ft_torque").adr[0])
-        self._hand = self.model.body("hand").id
-        self._hand_mass = float(self.model.body_mass[self._hand])
+        # the sensor sits between the TCP's body (the default arm's "hand") and its parent: it
+        # carries that body's subtree (a profile's hand may hold welded fingers)
+        self._hand = self.model.body("hand").id if spec.source is None else int(self.model.site_bodyid[self._tcp])
+        self._hand_subtree = spec.source is not None
+        self._hand_mass = float((self.model.body_subtreemass if self._hand_subtree else self.model.body_mass)[self._hand])
         self._render: RenderThread | None = None
         self._tau_applied = np.zeros(self.nq)
         # each push resolved once: (push, site id or -1, body id, force (3,), torque (3,))
@@ -159,8 +209,12 @@ class World:
         d = self.data
         mujoco.mj_kinematics(self.model, d)
         mujoco.mj_camlight(self.model, d)
-        eye, ball = d.cam_xpos[self._eye], d.xpos[self._ball]
-        mujoco.mj_ray(self.model, d, eye, ball - eye, None, 1, -1, self._ray_hit)
+        ball = d.xpos[self._ball]
+        if self._eye >= 0:
+            eye = d.cam_xpos[self._eye]
+            mujoco.mj_ray(self.model, d, eye, ball - eye, None, 1, -1, self._ray_hit)
+        else:  # no camera: nothing to hide the ball from
+            self._ray_hit[0] = self._ball_geom
         return WorldState(
             t=self.t,
             q=d.qpos[: self.nq].copy(),
@@ -171,8 +225,8 @@ class World:
             elbow_pos=d.site_xpos[self._elbow].copy(),
             ball_pos=d.xpos[self._ball].copy(),
             tcp_rot=d.site_xmat[self._tcp].reshape(3, 3).copy(),
-            eye_pos=d.cam_xpos[self._eye].copy(),
-            eye_rot=d.cam_xmat[self._eye].reshape(3, 3).copy(),
+            eye_pos=d.cam_xpos[self._eye].copy() if self._eye >= 0 else np.full(3, np.nan),
+            eye_rot=d.cam_xmat[self._eye].reshape(3, 3).copy() if self._eye >= 0 else np.full((3, 3), np.nan),
             ball_occluded=bool(self._ray_hit[0] != self._ball_geom),
         )
 
@@ -205,16 +259,17 @@ class World:
         self._pushing = bool(active)
 
     def sensor_wrench(self) -> np.ndarray:
-        """The "ideal" force/torque sensor between link7 and the hand, as the external wrench on the
-        hand at the TCP [N; N·m] (6,), world frame: the reading with the hand's own weight removed
-        (its inertial forces are neglected; the hand weighs 0.1 kg)."""
+        """The "ideal" force/torque sensor between link7 and the hand (the TCP's body and what is
+        welded to it, for a profile's robot), as the external wrench on the hand at the TCP [N; N·m]
+        (6,), world frame: the reading with the hand's own weight removed (its inertial forces are
+        neglected; the default arm's hand weighs 0.1 kg)."""
         m, d = self.model, self.data
         R = d.site_xmat[self._tcp].reshape(3, 3)
         f = R @ d.sensordata[self._ft_force : self._ft_force + 3]
         t = R @ d.sensordata[self._ft_torque : self._ft_torque + 3]
         hand = self._hand
         weight = self._hand_mass * m.opt.gravity
-        lever = d.xipos[hand] - d.site_xpos[self._tcp]
+        lever = (d.subtree_com[hand] if self._hand_subtree else d.xipos[hand]) - d.site_xpos[self._tcp]
         # the sensor reports the hand's load on link7 with the opposite sign of the external load
         return np.concatenate([-f - weight, -t - cross3(lever, weight)])
 

@@ -13,9 +13,6 @@ image; the detector calls a blob that touches the hand's silhouette partial, lik
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from functools import lru_cache
-
-
 import mujoco
 import numpy as np
 
@@ -144,9 +141,7 @@ def hand_mask(model: mujoco.MjModel, camera: str, width: int, height: int, focal
     return hidden
 
 
-@lru_cache(maxsize=8)
-def _camera(path: str, camera: str) -> CameraModel:
-    model = mujoco.MjModel.from_xml_path(path)
+def _camera(model: mujoco.MjModel, camera: str) -> CameraModel:
     k = model.camera(camera).id
     width, height = (int(x) for x in model.cam_resolution[k])
     cam = CameraModel(width, height, float(model.cam_fovy[k]))
@@ -155,6 +150,15 @@ def _camera(path: str, camera: str) -> CameraModel:
 
 def robot_camera(spec: RobotSpec | None = None) -> CameraModel:
     """The robot's eye-in-hand camera: its resolution and field of view, and the clear view past
-    the hand (from the robot's own model; computed once per process, ~0.1 s)."""
+    the hand (from the robot's own model, ``spec.mujoco_model()``; computed once per spec, ~0.1 s).
+
+    Raises:
+        ValueError: the robot has no camera.
+    """
     spec = spec or default_spec()
-    return _camera(str(spec.model_path), spec.camera.name)
+    if spec.camera is None:
+        raise ValueError(f"robot '{spec.name}' has no camera")
+    cam = spec._cache.get("camera_model")
+    if cam is None:
+        cam = spec._cache["camera_model"] = _camera(spec.mujoco_model(), spec.camera.name)
+    return cam

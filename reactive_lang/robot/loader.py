@@ -1,0 +1,460 @@
+"""Building a robot's two models from one MJCF or URDF file, and checking that they agree.
+
+``build_mjspec(source, gripper)`` gives the robot-only MuJoCo model (``mujoco.MjSpec``): the file as
+MuJoCo reads it (a URDF with its ``package://`` mesh paths resolved, its visual (DAE) meshes
+dropped and its fixed links kept as bodies), the gripper's finger joints held at their opening
+(the joint removed, the finger welded in place), plus the uniform frames: a site ``tcp`` at the
+profile's TCP, a site ``elbow`` at the elbow body's origin, a camera ``eye`` at the profile's
+camera mount.
+
+``build_pinocchio(spec)`` gives the controller's model from the same file
+(``buildModelFromUrdf``, or ``buildModelFromMJCF``), reduced by the same finger joints, with the
+same frames added as ``pin.Frame`` at the poses the compiled MuJoCo model gives them.  Pinocchio's
+MJCF parser does not compute inertia from geoms (MuJoCo's ``inertiafromgeom``): for an MJCF with
+bodies that have no ``<inertial>``, it reads a copy of the file with MuJoCo's compiled inertials
+made explicit (bodies, joints and inertials only).
+
+``check_engines(spec, model)`` compares the two at a few random configurations and raises
+``RobotError`` where they disagree (``TOLERANCES``).
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import os
+import re
+import tempfile
+import time
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from reactive_lang.robot.spec import ELBOW, EYE, TCP, GripperSpec, ModelSource, RobotError, RobotSpec
+
+#: Agreement required between pinocchio and MuJoCo (``check_engines``): mass matrix and bias
+#: forces relative to their largest entry (plus an absolute floor), frame positions [m] and
+#: rotation-matrix entries, joint armature [kg·m²] absolute.
+TOLERANCES = {"mass": 1e-7, "bias": 1e-7, "floor": 1e-9, "pos_m": 1e-7, "rot": 1e-7, "armature": 1e-9}
+#: Random configurations the check visits (fixed seed: the same ones every load).
+CHECK_CONFIGS = 4
+
+
+# ------------------------------------------------------------------ packages and files
+def package_share(name: str) -> Path | None:
+    """The installed share folder of a ROS-style package shipped on PyPI (cmeel layout), or None.
+
+    ``example-robot-data`` installs its robots under ``<site-packages>/cmeel.prefix/share/example-robot-data``.
+    """
+    try:
+        dist = metadata.distribution(name)
+    except metadata.PackageNotFoundError:
+        return None
+    share = Path(str(dist.locate_file(f"cmeel.prefix/share/{name}")))
+    return share if share.is_dir() else None
+
+
+def resolve_package_path(uri: str, package_dirs: tuple[Path, ...], profile: Path | None, key: str) -> Path:
+    """A ``package://NAME/rest`` path as a file: ``rest`` under ``NAME``'s folder in ``package_dirs``
+    (each a folder holding package folders, or the package folder itself), else under the
+    installed package ``NAME``.  Raises ``RobotError`` naming the package."""
+    name, _, rest = uri[len("package://"):].partition("/")
+    for d in package_dirs:
+        for cand in (d / name / rest, d / rest if d.name == name else None):
+            if cand is not None and cand.exists():
+                return cand
+    share = package_share(name)
+    if share is not None and (share / rest).exists():
+        return share / rest
+    hint = (f"install it (pip install {name})" if share is None else f"{rest} is not in {share}")
+    raise RobotError(f"cannot resolve {uri}: package '{name}' not found in package_dirs; {hint}", profile or "", key)
+
+
+def _urdf_for_mujoco(source: ModelSource) -> str:
+    """The URDF's text as MuJoCo should read it: ``package://`` paths made absolute, ``<visual>``
+    elements dropped (MuJoCo cannot decode their DAE meshes), fixed links kept as bodies."""
+    text = source.path.read_text()
+    base = source.path.parent
+
+    def mesh(match: re.Match) -> str:
+        file = match.group(2)
+        if file.startswith("package://"):
+            path = resolve_package_path(file, source.package_dirs, source.profile, "model")
+        elif file.startswith("file://"):
+            path = Path(file[len("file://"):])
+        else:
+            path = (base / file).resolve()
+        if path.suffix.lower() not in (".stl", ".obj", ".msh"):
+            raise RobotError(f"collision mesh {path.name}: MuJoCo reads STL and OBJ meshes, not "
+                             f"{path.suffix}; give the link an STL collision mesh", source.path, "mesh")
+        return f'{match.group(1)}"{path}"'
+
+    text = re.sub(r"<visual\b.*?</visual>", "", text, flags=re.S)
+    text = re.sub(r'(<mesh\s[^>]*?filename\s*=\s*)"([^"]*)"', mesh, text)
+    extension = '<mujoco><compiler fusestatic="false" discardvisual="true" balanceinertia="false"/></mujoco>'
+    text, count = re.subn(r"(<robot\b[^>]*>)", lambda m: m.group(1) + extension, text, count=1)
+    if not count:
+        raise RobotError("not a URDF: no <robot> element", source.path, "model")
+    return text
+
+
+# ------------------------------------------------------------------ MuJoCo
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = np.empty(4)
+    mujoco.mju_mulQuat(out, np.asarray(a, float), np.asarray(b, float))
+    return out
+
+
+def _quat_rot(quat) -> np.ndarray:
+    mat = np.empty(9)
+    mujoco.mju_quat2Mat(mat, np.asarray(quat, float))
+    return mat.reshape(3, 3)
+
+
+def _names(items) -> list[str]:
+    return [x.name for x in items if x.name]
+
+
+def _close(name: str, options: list[str]) -> str:
+    near = difflib.get_close_matches(name, options, n=4, cutoff=0.4)
+    listed = near or options[:8]
+    return ("did you mean " if near else "have ") + ", ".join(f"'{n}'" for n in listed)
+
+
+def _frame(spec: mujoco.MjSpec, name: str, source: ModelSource, key: str):
+    """(body, pos (3,), quat (4,)) of a body/link or an MJCF site ``name``, in the body's frame."""
+    body = spec.body(name)
+    if body is not None and name != "world":
+        return body, np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
+    site = spec.site(name)
+    if site is not None:
+        return site.parent, np.array(site.pos, float), np.array(site.quat, float)
+    options = [n for n in _names(spec.bodies) if n != "world"] + _names(spec.sites)
+    raise RobotError(f"the model has no body, link or site '{name}'; {_close(name, options)}",
+                     source.profile or source.path, key)
+
+
+def _lock_joint(spec: mujoco.MjSpec, joint, value: float) -> None:
+    """Remove a hinge/slide joint, leaving its body welded at the joint position ``value``."""
+    body = joint.parent
+    axis = np.array(joint.axis, float)
+    axis /= np.linalg.norm(axis)
+    v = value - float(joint.ref)
+    R = _quat_rot(body.quat)
+    if joint.type == mujoco.mjtJoint.mjJNT_SLIDE:
+        body.pos = np.array(body.pos, float) + R @ (axis * v)
+    else:
+        rot = np.empty(4)
+        mujoco.mju_axisAngle2Quat(rot, axis, v)
+        p = np.array(joint.pos, float)
+        body.pos = np.array(body.pos, float) + R @ (p - _quat_rot(rot) @ p)
+        body.quat = _quat_mul(body.quat, rot)
+    spec.delete(joint)
+
+
+def build_mjspec(source: ModelSource, gripper: GripperSpec | None = None) -> mujoco.MjSpec:
+    """The robot-only ``MjSpec`` with the gripper held and the uniform frames added.
+
+    Raises:
+        RobotError: the file does not load, has a floating base, a ball joint or a closed chain,
+            or a frame of the profile does not exist.
+    """
+    where = source.profile or source.path
+    try:
+        if source.format == "urdf":
+            spec = mujoco.MjSpec.from_string(_urdf_for_mujoco(source))
+        else:
+            spec = mujoco.MjSpec.from_file(str(source.path))
+        spec.compile()
+    except RobotError:
+        raise
+    except Exception as exc:  # MuJoCo's parser/compiler error, one line
+        raise RobotError(f"MuJoCo cannot load {source.path}: {str(exc).strip().splitlines()[0]}", where, "model") from None
+    # the topology the controller needs: one fixed-base serial tree of hinge/slide joints
+    for joint in spec.joints:
+        if joint.type == mujoco.mjtJoint.mjJNT_FREE:
+            raise RobotError(f"the model has a floating base (free joint '{joint.name or joint.parent.name}'); "
+                             "only fixed-base arms are supported: remove the free joint", where, "model")
+        if joint.type == mujoco.mjtJoint.mjJNT_BALL:
+            raise RobotError(f"joint '{joint.name}' is a ball joint; only hinge and slide joints are supported",
+                             where, "model")
+    roots = [b for b in spec.worldbody.bodies if b.joints or b.bodies]
+    if len(roots) > 1:
+        raise RobotError(f"the model has {len(roots)} body trees ({', '.join(b.name for b in roots)}); "
+                         "a robot file must hold the robot alone", where, "model")
+    locked = dict(zip(gripper.joints, gripper.opening)) if gripper else {}
+    for name in locked:
+        if spec.joint(name) is None:
+            raise RobotError(f"the model has no joint '{name}'; {_close(name, _names(spec.joints))}",
+                             where, "gripper.joints")
+    for eq in list(spec.equalities):
+        names = {eq.name1, eq.name2} - {""}
+        if eq.type == mujoco.mjtEq.mjEQ_JOINT and names and names <= set(locked):
+            spec.delete(eq)  # the fingers' mimic coupling: both are held
+            continue
+        kind = str(eq.type).split(".")[-1].replace("mjEQ_", "").lower()
+        raise RobotError(f"the model has a closed chain ({kind} equality {eq.name or ''} between "
+                         f"{' and '.join(sorted(names))}); only serial arms are supported", where, "model")
+    for act in list(spec.actuators):
+        if act.target in locked:
+            spec.delete(act)
+    for tendon in list(spec.tendons):
+        raise RobotError(f"the model has a tendon ('{tendon.name}'); only joint-driven serial arms are "
+                         "supported", where, "model")
+    for name, value in locked.items():
+        _lock_joint(spec, spec.joint(name), value)
+    if source.damping is not None:
+        for joint, value in zip(_arm_joints(spec), source.damping):
+            joint.damping = value
+    if source.frictionloss is not None:
+        for joint, value in zip(_arm_joints(spec), source.frictionloss):
+            joint.frictionloss = value
+    # the uniform frames
+    body, pos, quat = _frame(spec, source.tcp_frame, source, "tcp.frame")
+    offset = np.asarray(source.tcp_offset, float)
+    if not (source.tcp_frame == TCP and spec.site(TCP) is not None and not offset.any()):
+        if spec.site(TCP) is not None:
+            raise RobotError(f"the model already has a site '{TCP}' that is not the profile's TCP; name it as "
+                             f"[tcp] frame = \"{TCP}\" (offset zero) or rename it", where, "tcp.frame")
+        body.add_site(name=TCP, pos=pos + _quat_rot(quat) @ offset, quat=quat, size=[0.01, 0, 0],
+                      rgba=[0.1, 0.1, 0.9, 1], group=3)
+    elbow, epos, _ = _frame(spec, source.elbow_frame, source, "elbow")
+    if spec.site(ELBOW) is None:
+        elbow.add_site(name=ELBOW, pos=epos, size=[0.02, 0, 0], rgba=[0.1, 0.8, 0.1, 1], group=3)
+    elif source.elbow_frame != ELBOW:
+        raise RobotError(f"the model already has a site '{ELBOW}' that is not the profile's elbow; "
+                         f"name it as elbow = \"{ELBOW}\" or rename it", where, "elbow")
+    cam = source.camera
+    if cam is not None:
+        if cam.model_camera is not None:
+            model_cam = spec.camera(cam.model_camera)
+            if model_cam is None:
+                raise RobotError(f"the model has no camera '{cam.model_camera}'; "
+                                 f"{_close(cam.model_camera, _names(spec.cameras)) if spec.cameras else 'it has none'}"
+                                 "; or mount one: frame = \"...\", pos = [x, y, z]", where, "camera.name")
+            if cam.model_camera != EYE:
+                if spec.camera(EYE) is not None:
+                    raise RobotError(f"the model has another camera named '{EYE}'", where, "camera.name")
+                model_cam.name = EYE
+        else:
+            if spec.camera(EYE) is not None:
+                raise RobotError(f"the model already has a camera '{EYE}'; name it: [camera] name = \"{EYE}\"",
+                                 where, "camera.frame")
+            cbody, cpos, cquat = _frame(spec, cam.frame, source, "camera.frame")
+            R = _quat_rot(cquat)
+            cbody.add_camera(name=EYE, pos=cpos + R @ np.asarray(cam.pos, float),
+                             quat=_quat_mul(cquat, np.asarray(cam.quat, float) / np.linalg.norm(cam.quat)),
+                             fovy=cam.fovy_deg, resolution=[cam.width, cam.height])
+    return spec
+
+
+def _arm_joints(spec: mujoco.MjSpec) -> list:
+    return [j for j in spec.joints if j.type in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)]
+
+
+# ------------------------------------------------------------------ pinocchio
+def _explicit_inertia_mjcf(source: ModelSource, gripper: GripperSpec | None) -> Path:
+    """A copy of an MJCF with MuJoCo's compiled inertials made explicit (bodies, joints and
+    inertials only), for pinocchio's parser, which does not compute inertia from geoms."""
+    spec = mujoco.MjSpec.from_file(str(source.path))
+    model = spec.compile()
+    for body in spec.bodies:
+        if body.name == "world" or body.id <= 0:
+            continue
+        k = body.id
+        body.explicitinertial = True
+        body.mass = float(model.body_mass[k])
+        body.ipos = model.body_ipos[k].copy()
+        body.iquat = model.body_iquat[k].copy()
+        body.inertia = model.body_inertia[k].copy()
+        body.fullinertia = [math.nan] * 6
+    for kind in (spec.geoms, spec.sites, spec.cameras, spec.lights, spec.actuators, spec.sensors,
+                 spec.meshes, spec.materials, spec.textures, spec.excludes):
+        for item in list(kind):
+            spec.delete(item)
+    fd, name = tempfile.mkstemp(suffix=".xml", prefix="rlang-pin-")
+    with os.fdopen(fd, "w") as fh:
+        fh.write(spec.to_xml())
+    return Path(name)
+
+
+def _has_explicit_inertia(path: Path) -> bool:
+    spec = mujoco.MjSpec.from_file(str(path))
+    return all(b.explicitinertial for b in spec.bodies if b.name != "world" and (b.joints or b.geoms))
+
+
+def build_pinocchio(spec: RobotSpec) -> pin.Model:
+    """The controller's pinocchio model of a profile's robot, with the uniform frames.
+
+    Raises:
+        RobotError: pinocchio cannot read the file, or its joints differ from MuJoCo's.
+    """
+    source = spec.source
+    where = source.profile or source.path
+    mj = spec.mujoco_model()
+    tmp = None
+    try:
+        if source.format == "urdf":
+            model = pin.buildModelFromUrdf(str(source.path))
+        else:
+            path = source.path
+            if not _has_explicit_inertia(path):
+                path = tmp = _explicit_inertia_mjcf(source, spec.gripper)
+            model = pin.buildModelFromMJCF(str(path))
+    except RobotError:
+        raise
+    except Exception as exc:
+        raise RobotError(f"pinocchio cannot load {source.path}: {str(exc).strip().splitlines()[0]}", where,
+                         "model") from None
+    finally:
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
+    if spec.gripper is not None:
+        q = pin.neutral(model)
+        ids = []
+        for name, value in zip(spec.gripper.joints, spec.gripper.opening):
+            jid = model.getJointId(name)
+            ids.append(jid)
+            q[model.joints[jid].idx_q] = value
+        model = pin.buildReducedModel(model, ids, q)
+    pin_joints = tuple(model.names[i] for i in range(1, model.njoints))
+    if model.nq != model.nv:
+        raise RobotError("the model has a continuous (unbounded) joint, which pinocchio represents by "
+                         "cos/sin; give every joint a <limit lower upper>", where, "model")
+    if pin_joints != spec.joint_names:
+        raise RobotError(f"pinocchio reads the joints {pin_joints}, MuJoCo {spec.joint_names}", where, "model")
+    names = {f.name for f in model.frames}
+
+    def add(name: str, body_id: int, pos: np.ndarray, quat: np.ndarray) -> None:
+        body = mj.body(body_id).name
+        if body == "world" or not model.existFrame(body):
+            raise RobotError(f"frame '{name}' hangs on '{body}', which pinocchio does not know", where, "model")
+        parent_id = model.getFrameId(body)
+        parent = model.frames[parent_id]
+        w, x, y, z = quat
+        local = pin.SE3(pin.Quaternion(w, x, y, z).normalized().matrix(), np.array(pos, float))
+        model.addFrame(pin.Frame(name, parent.parentJoint, parent_id, parent.placement * local,
+                                 pin.FrameType.OP_FRAME))
+
+    for name in (TCP, ELBOW):
+        if name not in names:
+            sid = mj.site(name).id
+            add(name, int(mj.site_bodyid[sid]), mj.site_pos[sid], mj.site_quat[sid])
+    for cam in range(mj.ncam):
+        name = mujoco.mj_id2name(mj, mujoco.mjtObj.mjOBJ_CAMERA, cam)
+        if name and name not in names:
+            add(name, int(mj.cam_bodyid[cam]), mj.cam_pos[cam], mj.cam_quat[cam])
+    return model
+
+
+def pinocchio_model(spec: RobotSpec) -> pin.Model:
+    """A copy of the spec's pinocchio model (built and checked at load, ``load_profile``; built
+    and checked here for a spec made otherwise)."""
+    model = spec._cache.get("pinocchio")
+    if model is None:
+        model = build_pinocchio(spec)
+        spec._cache["check"] = check_engines(spec, model)
+        spec._cache["pinocchio"] = model
+    return pin.Model(model)
+
+
+# ------------------------------------------------------------------ the check
+@dataclass(frozen=True)
+class EngineCheck:
+    """What ``check_engines`` measured: the largest disagreement of each quantity and the time.
+
+    Attributes:
+        mass, bias: max |pinocchio - MuJoCo| of B(q) [kg·m²] and h(q, q̇) [N·m].
+        pos_m, rot: worst frame position [m] and rotation-entry difference over the common frames.
+        armature: max |armature difference| [kg·m²].
+        frames: how many frames were compared; configs: at how many configurations.
+        seconds: wall time of the check [s].
+    """
+
+    mass: float
+    bias: float
+    pos_m: float
+    rot: float
+    armature: float
+    frames: int
+    configs: int
+    seconds: float
+
+
+def check_engines(spec: RobotSpec, model: pin.Model, configs: int = CHECK_CONFIGS) -> EngineCheck:
+    """Compare pinocchio with MuJoCo on the robot: armature, mass matrix, bias forces and the poses
+    of every frame both know (bodies, ``tcp``, ``elbow``, ``eye``) at ``configs`` random
+    configurations within the joint limits (and random velocities within the velocity limits).
+
+    Raises:
+        RobotError: naming the quantity, the disagreement and the tolerance (``TOLERANCES``).
+    """
+    t0 = time.perf_counter()
+    where = spec.profile_path or spec.model_path
+    mj = spec.mujoco_model()
+    d = mujoco.MjData(mj)
+    data = model.createData()
+    n = spec.nq
+    tol = TOLERANCES
+    arm = float(np.abs(np.asarray(model.armature) - mj.dof_armature[:n]).max()) if n else 0.0
+    if arm > tol["armature"]:
+        raise RobotError(f"pinocchio and MuJoCo disagree on the joint armature by {arm:.3g} kg·m² "
+                         f"(pinocchio {np.round(model.armature, 6).tolist()}, MuJoCo "
+                         f"{np.round(mj.dof_armature[:n], 6).tolist()})", where, "model")
+    frames = []  # (pinocchio frame id, kind, MuJoCo id)
+    for k in range(1, mj.nbody):
+        name = mj.body(k).name
+        if model.existFrame(name):
+            frames.append((model.getFrameId(name), "body", k))
+    for name in (TCP, ELBOW):
+        frames.append((model.getFrameId(name), "site", mj.site(name).id))
+    for cam in range(mj.ncam):
+        name = mujoco.mj_id2name(mj, mujoco.mjtObj.mjOBJ_CAMERA, cam)
+        if model.existFrame(name):
+            frames.append((model.getFrameId(name), "camera", cam))
+    lim = spec.limits
+    lo = np.where(np.isfinite(lim.q_min), lim.q_min, -math.pi)
+    hi = np.where(np.isfinite(lim.q_max), lim.q_max, math.pi)
+    rng = np.random.default_rng(0)
+    full = np.zeros((mj.nv, mj.nv))
+    worst = {"mass": 0.0, "bias": 0.0, "pos_m": 0.0, "rot": 0.0}
+    for _ in range(configs):
+        q = rng.uniform(lo, hi)
+        qd = rng.uniform(-1.0, 1.0, n) * np.minimum(lim.qd_max, 3.0)
+        d.qpos[:n], d.qvel[:n] = q, qd
+        mujoco.mj_forward(mj, d)
+        mujoco.mj_fullM(mj, d, full)
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        h = pin.nonLinearEffects(model, data, q, qd)
+        pin.framesForwardKinematics(model, data, q)
+        checks = {"mass": (M, full[:n, :n]), "bias": (h, d.qfrc_bias[:n])}
+        for key, (a, b) in checks.items():
+            err = float(np.abs(a - b).max())
+            worst[key] = max(worst[key], err)
+            bound = tol[key] * max(1.0, float(np.abs(b).max())) + tol["floor"]
+            if err > bound:
+                what = "mass matrix B(q)" if key == "mass" else "bias forces h(q, q̇)"
+                raise RobotError(f"pinocchio and MuJoCo disagree on the {what} by {err:.3g} "
+                                 f"(allowed {bound:.3g}) at q = {np.round(q, 3).tolist()}", where, "model")
+        for fid, kind, k in frames:
+            oMf = data.oMf[fid]
+            if kind == "body":
+                pos, rot = d.xpos[k], d.xmat[k].reshape(3, 3)
+            elif kind == "site":
+                pos, rot = d.site_xpos[k], d.site_xmat[k].reshape(3, 3)
+            else:
+                pos, rot = d.cam_xpos[k], d.cam_xmat[k].reshape(3, 3)
+            ep = float(np.abs(oMf.translation - pos).max())
+            er = float(np.abs(oMf.rotation - rot).max())
+            worst["pos_m"], worst["rot"] = max(worst["pos_m"], ep), max(worst["rot"], er)
+            if ep > tol["pos_m"] or er > tol["rot"]:
+                raise RobotError(f"pinocchio and MuJoCo disagree on the pose of frame '{model.frames[fid].name}' "
+                                 f"by {ep:.3g} m / {er:.3g} (allowed {tol['pos_m']:.0e} m / {tol['rot']:.0e}) "
+                                 f"at q = {np.round(q, 3).tolist()}", where, "model")
+    return EngineCheck(worst["mass"], worst["bias"], worst["pos_m"], worst["rot"], arm, len(frames), configs,
+                       time.perf_counter() - t0)
