@@ -258,27 +258,47 @@ def _arm_joints(spec: mujoco.MjSpec) -> list:
 
 # ------------------------------------------------------------------ pinocchio
 def _explicit_inertia_mjcf(source: ModelSource, gripper: GripperSpec | None) -> Path:
-    """A copy of an MJCF with MuJoCo's compiled inertials made explicit (bodies, joints and
-    inertials only), for pinocchio's parser, which does not compute inertia from geoms."""
-    spec = mujoco.MjSpec.from_file(str(source.path))
-    model = spec.compile()
-    for body in spec.bodies:
-        if body.name == "world" or body.id <= 0:
-            continue
-        k = body.id
-        body.explicitinertial = True
-        body.mass = float(model.body_mass[k])
-        body.ipos = model.body_ipos[k].copy()
-        body.iquat = model.body_iquat[k].copy()
-        body.inertia = model.body_inertia[k].copy()
-        body.fullinertia = [math.nan] * 6
-    for kind in (spec.geoms, spec.sites, spec.cameras, spec.lights, spec.actuators, spec.sensors,
-                 spec.meshes, spec.materials, spec.textures, spec.excludes):
-        for item in list(kind):
-            spec.delete(item)
+    """An MJCF of the file's compiled model with every inertial explicit (bodies, joints and
+    inertials only, written at full precision), for pinocchio's parser, which does not compute
+    inertia from geoms.  (``MjSpec.to_xml`` rounds to 6 digits: 3e-6 N·m of bias force.)"""
+    model = mujoco.MjSpec.from_file(str(source.path)).compile()
+
+    def vec(a) -> str:
+        return " ".join(repr(float(x)) for x in a)
+
+    children: dict[int, list[int]] = {}
+    for b in range(1, model.nbody):
+        children.setdefault(int(model.body_parentid[b]), []).append(b)
+    kinds = {int(mujoco.mjtJoint.mjJNT_HINGE): "hinge", int(mujoco.mjtJoint.mjJNT_SLIDE): "slide"}
+    lines = ['<mujoco model="pinocchio-input">', '  <compiler angle="radian"/>', "  <worldbody>"]
+
+    def body(b: int, depth: int) -> None:
+        pad = "  " * depth
+        lines.append(f'{pad}<body name="{model.body(b).name}" pos="{vec(model.body_pos[b])}" '
+                     f'quat="{vec(model.body_quat[b])}">')
+        lines.append(f'{pad}  <inertial pos="{vec(model.body_ipos[b])}" quat="{vec(model.body_iquat[b])}" '
+                     f'mass="{float(model.body_mass[b])!r}" diaginertia="{vec(model.body_inertia[b])}"/>')
+        for j in range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b]):
+            kind = kinds.get(int(model.jnt_type[j]))
+            if kind is None:
+                continue  # refused by build_mjspec
+            dof = int(model.jnt_dofadr[j])
+            limit = (f' range="{vec(model.jnt_range[j])}" limited="true"' if model.jnt_limited[j]
+                     else ' limited="false"')
+            lines.append(f'{pad}  <joint name="{model.joint(j).name}" type="{kind}" pos="{vec(model.jnt_pos[j])}" '
+                         f'axis="{vec(model.jnt_axis[j])}"{limit} armature="{float(model.dof_armature[dof])!r}" '
+                         f'damping="{float(model.dof_damping[dof])!r}" '
+                         f'frictionloss="{float(model.dof_frictionloss[dof])!r}"/>')
+        for c in children.get(b, []):
+            body(c, depth + 1)
+        lines.append(f"{pad}</body>")
+
+    for root in children.get(0, []):
+        body(root, 2)
+    lines += ["  </worldbody>", "</mujoco>"]
     fd, name = tempfile.mkstemp(suffix=".xml", prefix="rlang-pin-")
     with os.fdopen(fd, "w") as fh:
-        fh.write(spec.to_xml())
+        fh.write("\n".join(lines))
     return Path(name)
 
 

@@ -1,0 +1,322 @@
+"""Robot profiles: the built-in robots, a user's own MJCF arm, the engine check and the errors."""
+
+import json
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from reactive_lang.robot.loader import TOLERANCES, build_pinocchio, check_engines
+from reactive_lang.robot.model import RobotModel
+from reactive_lang.robot.profile import PROFILES, builtin_names, load_profile, load_robot
+from reactive_lang.robot.spec import ELBOW, EYE, TCP, RobotError, default_spec
+from reactive_lang.sim.scenario import Scenario
+from reactive_lang.sim.world import World
+
+BUILTINS = ("panda", "ur5", "xarm7")
+HERE = Path(__file__).resolve().parent
+
+
+def _jaco_xml() -> Path:
+    dm_control = pytest.importorskip("dm_control")
+    return Path(dm_control.__file__).parent / "third_party" / "kinova" / "jaco_arm.xml"
+
+
+def _profile(tmp_path, text: str, name: str = "robot.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture(scope="module")
+def jaco_profile(tmp_path_factory):
+    """tests/robots/jaco.toml pointed at dm_control's installed Jaco (a published MJCF arm)."""
+    text = (HERE / "robots" / "jaco.toml").read_text().replace('model = "jaco_arm.xml"', f'model = "{_jaco_xml()}"')
+    return _profile(tmp_path_factory.mktemp("jaco"), text, "jaco.toml")
+
+
+def test_builtin_names():
+    names = builtin_names()
+    assert names[0] == default_spec().name
+    assert set(BUILTINS) <= set(names)
+    assert load_robot(None) is default_spec() and load_robot("rlang-arm") is default_spec()
+
+
+@pytest.mark.parametrize("name", BUILTINS)
+def test_builtin_loads_with_uniform_frames(name):
+    spec = load_robot(name)
+    assert spec.name == name and spec.camera is not None
+    mj = spec.mujoco_model()
+    assert mj.nq == mj.nv == spec.nq  # the gripper is held: not part of the arm's state
+    assert mj.site(TCP) and mj.site(ELBOW) and mj.camera(EYE)
+    assert spec.tcp == TCP and spec.elbow == ELBOW and spec.camera.name == EYE
+    robot = RobotModel(spec)
+    assert robot.nq == spec.nq and robot.joint_names == spec.joint_names
+    for frame in spec.frames:
+        robot.frame_id(frame)
+    lim = spec.limits
+    assert all(a.shape == (spec.nq,) for a in (lim.q_min, lim.q_max, lim.qd_max, lim.qdd_max, lim.tau_max))
+    assert np.all(lim.q_min < spec.home) and np.all(spec.home < lim.q_max)
+    # the package's files are read where pip installed them, not from a copy in the repository
+    assert "site-packages" in str(spec.model_path) or "dist-packages" in str(spec.model_path)
+
+
+@pytest.mark.parametrize("name", BUILTINS)
+def test_home_holds_the_tool_down_above_the_table(name):
+    spec = load_robot(name)
+    pos, rot = RobotModel(spec).frame_pose(spec.home, spec.tcp)
+    np.testing.assert_allclose(rot, spec.tool_down, atol=2e-3)
+    assert 0.2 < pos[2] < 0.6 and 0.2 < pos[0] < 0.6
+    # the paper's object (0.5, 0, 0.05) is within reach and the camera looks at it from home
+    assert spec.reach_error(np.array([0.5, 0.0, 0.05])) is None
+    eye, eye_rot = RobotModel(spec).frame_pose(spec.home, EYE)
+    to_ball = np.array([0.5, 0.0, 0.05]) - eye
+    cos = float(-eye_rot[:, 2] @ to_ball / np.linalg.norm(to_ball))
+    assert cos > math.cos(math.radians(spec.camera.fovy_deg / 2))
+
+
+@pytest.mark.parametrize("name", BUILTINS)
+def test_pinocchio_agrees_with_mujoco(name):
+    spec = load_robot(name)
+    check = spec._cache["check"]
+    assert check.configs >= 4 and check.frames >= spec.nq + 3
+    assert check.mass <= TOLERANCES["mass"] and check.pos_m <= TOLERANCES["pos_m"]
+    # independently of the check: the snapshot's frames against MuJoCo at a random state
+    robot, mj = RobotModel(spec), spec.mujoco_model()
+    d = mujoco.MjData(mj)
+    rng = np.random.default_rng(7)
+    q = rng.uniform(np.maximum(spec.limits.q_min, -3), np.minimum(spec.limits.q_max, 3))
+    qd = rng.uniform(-1, 1, spec.nq)
+    d.qpos[:], d.qvel[:] = q, qd
+    mujoco.mj_forward(mj, d)
+    snap = robot.snapshot(q, qd, spec.frames)
+    np.testing.assert_allclose(snap.frame(TCP).pos, d.site_xpos[mj.site(TCP).id], atol=1e-9)
+    np.testing.assert_allclose(snap.frame(ELBOW).pos, d.site_xpos[mj.site(ELBOW).id], atol=1e-9)
+    np.testing.assert_allclose(snap.frame(EYE).rot, d.cam_xmat[mj.camera(EYE).id].reshape(3, 3), atol=1e-9)
+    full = np.zeros((mj.nv, mj.nv))
+    mujoco.mj_fullM(mj, d, full)
+    np.testing.assert_allclose(snap.mass, full, atol=1e-9)
+    np.testing.assert_allclose(snap.bias, d.qfrc_bias, atol=1e-8)
+    jp, jr = np.zeros((3, mj.nv)), np.zeros((3, mj.nv))
+    mujoco.mj_jacSite(mj, d, jp, jr, mj.site(TCP).id)
+    np.testing.assert_allclose(snap.frame(TCP).jac, np.vstack([jp, jr]), atol=1e-9)
+
+
+def test_check_refuses_disagreeing_engines():
+    spec = load_robot("xarm7")
+    model = build_pinocchio(spec)
+    model.armature[2] = 0.3  # pinocchio thinks joint 3 has a rotor MuJoCo does not
+    with pytest.raises(RobotError, match="armature by 0.3"):
+        check_engines(spec, model)
+    model = build_pinocchio(spec)
+    inertia = model.inertias[4]  # link 4 1 % heavier in pinocchio than in MuJoCo
+    model.inertias[4] = type(inertia)(inertia.mass * 1.01, inertia.lever, inertia.inertia)
+    with pytest.raises(RobotError, match=r"mass matrix B\(q\) by"):
+        check_engines(spec, model)
+
+
+@pytest.mark.parametrize("name", BUILTINS)
+def test_plant_holds_still_at_home(name):
+    """1 s under gravity with the position-mode PD and the model's gravity as feed-forward, from
+    home and from 0.02 rad off it: the TCP drifts < 1 mm, and the PD pulls the offset back to
+    within the plant's dry-friction deadband (frictionloss / kp per joint) and comes to rest."""
+    spec = load_robot(name)
+    robot = RobotModel(spec)
+    world = World(Scenario(q0=tuple(spec.home)), spec)
+    assert world.model.nu == spec.nq and world.model.nq == spec.nq
+    np.testing.assert_allclose(world.tau_max, spec.limits.tau_max)
+    state = world.state()
+    start = state.tcp_pos.copy()
+    zero = np.zeros(spec.nq)
+    drift = 0.0
+    for _ in range(250):
+        snap = robot.snapshot(state.q, state.qd, spec.frames)
+        state = world.step(spec.home, zero, zero, snap.bias, "position")
+        drift = max(drift, float(np.linalg.norm(state.tcp_pos - start)))
+    assert drift < 1e-3
+    np.testing.assert_allclose(state.tcp_pos, robot.frame_pose(state.q, TCP)[0], atol=1e-9)
+    world.reset(spec.home + 0.02)
+    state = world.state()
+    for _ in range(250):
+        snap = robot.snapshot(state.q, state.qd, spec.frames)
+        state = world.step(spec.home, zero, zero, snap.bias, "position")
+    deadband = world.model.dof_frictionloss[: spec.nq] / world.kp
+    assert np.all(np.abs(state.q - spec.home) < deadband + 1e-3) and np.abs(state.qd).max() < 1e-2
+    world.close()
+
+
+def test_ur5_is_six_dof_and_shapes_follow():
+    spec = load_robot("ur5")
+    assert spec.nq == 6 and spec.home.shape == (6,)
+    robot = RobotModel(spec)
+    snap = robot.snapshot(spec.home, np.zeros(6), spec.frames)
+    assert snap.mass.shape == (6, 6) and snap.bias.shape == (6,) and snap.jac.shape == (len(spec.frames), 6, 6)
+    world = World(Scenario(q0=tuple(spec.home)), spec)
+    state = world.state()
+    assert state.q.shape == (6,) and state.tau_applied.shape == (6,)
+    state = world.step(spec.home, np.zeros(6), np.zeros(6), snap.bias)
+    assert state.q.shape == (6,)
+
+
+def test_plant_scene_parts_and_sensor():
+    spec = load_robot("panda")
+    world = World(Scenario(q0=tuple(spec.home), ball_pos=(0.45, 0.05, 0.03)), spec)
+    m = world.model
+    for name in ("ball", "floor"):
+        assert m.geom(name)
+    assert m.light("sun") and m.camera("scene") and m.sensor("ft_force") and m.sensor("ft_torque")
+    np.testing.assert_allclose(world.state().ball_pos, [0.45, 0.05, 0.03])
+    # held at rest, the sensor reading less the hand's (and fingers') weight is no external wrench
+    robot, state, zero = RobotModel(spec), world.state(), np.zeros(spec.nq)
+    for _ in range(50):
+        state = world.step(spec.home, zero, zero, robot.snapshot(state.q, state.qd, spec.frames).bias, "position")
+    np.testing.assert_allclose(world.sensor_wrench(), 0.0, atol=1e-6)
+    # the camera sees the ball from home (the fingers are held open, welded to the hand)
+    assert not world.state().ball_occluded
+
+
+def test_jaco_user_mjcf_profile(jaco_profile):
+    """dm_control's Kinova Jaco (a published MJCF arm with mesh inertia and no actuators),
+    described only by a profile: both engines load it, agree, and its plant holds still."""
+    spec = load_profile(jaco_profile)
+    assert spec.nq == 6 and spec.joint_names[0] == "joint_1"
+    check = spec._cache["check"]
+    assert check.mass <= TOLERANCES["mass"] and check.bias <= 1e-6
+    robot = RobotModel(spec)
+    pos, rot = robot.frame_pose(spec.home, TCP)
+    np.testing.assert_allclose(rot, spec.tool_down, atol=2e-3)
+    # armature is the model's (4 and 2 kg m^2) in both engines
+    np.testing.assert_allclose(robot.model.armature, spec.mujoco_model().dof_armature)
+    world = World(Scenario(q0=tuple(spec.home)), spec)
+    np.testing.assert_allclose(world.tau_max, spec.limits.tau_max)
+    state, zero, start = world.state(), np.zeros(6), world.state().tcp_pos.copy()
+    for _ in range(250):
+        state = world.step(spec.home, zero, zero, robot.snapshot(state.q, state.qd, spec.frames).bias, "position")
+    assert np.linalg.norm(state.tcp_pos - start) < 1e-3
+
+
+# ------------------------------------------------------------------ profile errors
+GOOD = """name = "xarm-copy"
+model = "{model}"
+elbow = "link4"
+home = [0.0, -0.4969, 0.0, 1.244, 0.0, 1.7409, 0.0]
+velocity_limits = [3.14, 3.14, 3.14, 3.14, 3.14, 3.14, 3.14]
+[tcp]
+frame = "link_eef"
+offset = [0.0, 0.0, 0.1]
+"""
+
+
+@pytest.fixture()
+def xarm_urdf():
+    return load_robot("xarm7").model_path
+
+
+def test_good_profile_loads(tmp_path, xarm_urdf):
+    spec = load_profile(_profile(tmp_path, GOOD.format(model=xarm_urdf)))
+    assert spec.nq == 7 and spec.camera is None and spec.frames == (TCP, ELBOW)
+    # acceleration limits default from the torque limits and the inertia at home
+    assert np.all(spec.limits.qdd_max > 0) and np.all(spec.limits.qdd_max <= 20.0)
+
+
+@pytest.mark.parametrize("edit, key, line, words", [
+    (("frame = \"link_eef\"", "frame = \"link_ef\""), "tcp.frame", 7, "did you mean 'link_eef'"),
+    (("elbow = \"link4\"", "elbow = \"lnk4\""), "elbow", 3, "did you mean 'link4'"),
+    (("home = [0.0, -0.4969, 0.0, 1.244, 0.0, 1.7409, 0.0]", "home = [0.0, 0.1]"), "home", 4,
+     "has 2 values; the model's arm has 7 joints"),
+    (("velocity_limits = [3.14, 3.14, 3.14, 3.14, 3.14, 3.14, 3.14]", "velocity_limits = [3.14]"),
+     "velocity_limits", 5, "has 1 values"),
+    (("[tcp]", "torque_limits = [1, 2, 3]\n[tcp]"), "torque_limits", 6, "has 3 values"),
+    (("home = [0.0, -0.4969, 0.0, 1.244, 0.0, 1.7409, 0.0]", "home = [0.0, -3.0, 0.0, 1.244, 0.0, 1.7409, 0.0]"),
+     "home", 4, "outside its range"),
+    (("elbow = \"link4\"", "elbow = \"link4\"\nspeed = 3"), "speed", 4, "unknown key; allowed"),
+    (("[tcp]", "[camera]\nname = \"wrist_cam\"\n[tcp]"), "camera.name", 7, "no camera 'wrist_cam'"),
+])
+def test_profile_errors_are_located(tmp_path, xarm_urdf, edit, key, line, words):
+    path = _profile(tmp_path, GOOD.format(model=xarm_urdf).replace(*edit))
+    with pytest.raises(RobotError) as err:
+        load_profile(path)
+    assert err.value.key == key and err.value.line == line and err.value.file == str(path)
+    assert words in str(err.value) and str(path) in str(err.value) and f"'{key}'" in str(err.value)
+
+
+def test_model_that_will_not_load(tmp_path):
+    bad = _profile(tmp_path, "<mujoco><worldbody><body name='a'><joint name='j' type='hinge'/>"
+                             "<geom size='0.1' type='bogus'/></body></worldbody></mujoco>", "bad.xml")
+    path = _profile(tmp_path, GOOD.format(model=bad.name))
+    with pytest.raises(RobotError, match="MuJoCo cannot load") as err:
+        load_profile(path)
+    assert err.value.key == "model" and err.value.line == 2
+    missing = _profile(tmp_path, GOOD.format(model="nowhere.urdf"), "missing.toml")
+    with pytest.raises(RobotError, match="does not exist"):
+        load_profile(missing)
+
+
+ARM = """<mujoco>
+  <compiler angle="radian"/>
+  <worldbody>
+    <body name="link0">{free}
+    <geom type="cylinder" size="0.05 0.05" mass="2"/>
+    <body name="link1" pos="0 0 0.3">
+      <joint name="j1" axis="0 0 1" range="-3 3"/>
+      <geom type="capsule" size="0.04" fromto="0 0 0 0.3 0 0" mass="1"/>
+      <body name="link2" pos="0.3 0 0">
+        <joint name="j2" axis="0 1 0" range="-3 3"/>
+        <geom type="capsule" size="0.03" fromto="0 0 0 0.3 0 0" mass="0.5"/>
+        <site name="tip" pos="0.3 0 0"/>
+      </body>
+    </body>
+    </body>
+  </worldbody>{extra}
+</mujoco>"""
+ARM_PROFILE = """name = "two-link"
+model = "arm.xml"
+elbow = "link2"
+home = [0.1, 0.2]
+velocity_limits = [1.0, 1.0]
+torque_limits = [10.0, 10.0]
+[tcp]
+frame = "tip"
+"""
+
+
+def test_two_link_mjcf_loads(tmp_path):
+    _profile(tmp_path, ARM.format(free="", extra=""), "arm.xml")
+    spec = load_profile(_profile(tmp_path, ARM_PROFILE))
+    assert spec.nq == 2 and spec._cache["check"].bias < 1e-9
+    assert spec.reach_m == pytest.approx(0.6)
+
+
+@pytest.mark.parametrize("free, extra, words", [
+    ('<freejoint name="float"/>', "", "floating base"),
+    ("", '<equality><connect body1="link2" body2="world" anchor="0.3 0 0"/></equality>', "closed chain"),
+])
+def test_topology_errors(tmp_path, free, extra, words):
+    _profile(tmp_path, ARM.format(free=free, extra=extra), "arm.xml")
+    with pytest.raises(RobotError, match=words) as err:
+        load_profile(_profile(tmp_path, ARM_PROFILE))
+    assert err.value.key == "model" and err.value.line == 2
+
+
+def test_unknown_robot_name():
+    with pytest.raises(RobotError, match="did you mean 'panda'"):
+        load_robot("pnda")
+
+
+def test_builtin_profiles_name_their_files():
+    for path in PROFILES.glob("*.toml"):
+        assert load_robot(path.stem).name == path.stem
+
+
+def test_rlang_robots_json(capsys):
+    from reactive_lang.cli.robots import cmd_robots, robots_parser
+
+    args = robots_parser().parse_args(["--json"])
+    assert cmd_robots(args) == 0
+    rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
+    assert set(BUILTINS) | {"rlang-arm"} <= set(rows)
+    assert rows["ur5"]["joints"] == 6 and rows["panda"]["gripper"] and not rows["ur5"]["gripper"]
+    assert all(r["camera"] for r in rows.values())
+    assert rows["panda"]["tau_max"] == [87.0] * 4 + [12.0] * 3
