@@ -289,6 +289,25 @@ def test_two_link_mjcf_loads(tmp_path):
     assert spec.reach_m == pytest.approx(0.6)
 
 
+def test_model_camera_is_renamed_eye_in_both_engines(tmp_path):
+    arm = ARM.format(free="", extra="").replace(
+        '<site name="tip" pos="0.3 0 0"/>',
+        '<site name="tip" pos="0.3 0 0"/><camera name="wrist_cam" pos="0.25 0 0.05" quat="0 1 0 0" fovy="45"/>')
+    _profile(tmp_path, arm, "arm.xml")
+    spec = load_profile(_profile(tmp_path, ARM_PROFILE + '[camera]\nname = "wrist_cam"\nresolution = [160, 120]\n'))
+    assert spec.camera.name == EYE and (spec.camera.width, spec.camera.height) == (160, 120)
+    assert spec.camera.fovy_deg == pytest.approx(45.0)
+    assert spec.sight_links == ("link0", "link1")
+    mj = spec.mujoco_model()
+    d = mujoco.MjData(mj)
+    d.qpos[:] = [0.4, -0.7]
+    mujoco.mj_kinematics(mj, d)
+    mujoco.mj_camlight(mj, d)
+    pos, rot = RobotModel(spec).frame_pose(d.qpos, EYE)
+    np.testing.assert_allclose(pos, d.cam_xpos[mj.camera(EYE).id], atol=1e-12)
+    np.testing.assert_allclose(rot, d.cam_xmat[mj.camera(EYE).id].reshape(3, 3), atol=1e-12)
+
+
 @pytest.mark.parametrize("free, extra, words", [
     ('<freejoint name="float"/>', "", "floating base"),
     ("", '<equality><connect body1="link2" body2="world" anchor="0.3 0 0"/></equality>', "closed chain"),

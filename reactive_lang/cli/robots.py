@@ -10,8 +10,6 @@ from __future__ import annotations
 import argparse
 import json
 
-import numpy as np
-
 from reactive_lang.robot.profile import builtin_names, load_robot
 from reactive_lang.robot.spec import RobotError, RobotSpec
 
@@ -65,10 +63,6 @@ def describe(spec: RobotSpec) -> dict:
     }
 
 
-def _span(lo: np.ndarray, hi: np.ndarray) -> str:
-    return f"{float(np.min(hi - lo)):.2f}–{float(np.max(hi - lo)):.2f}"
-
-
 def cmd_robots(args) -> int:
     """Print the robots; exit 0, or 2 when a profile cannot be loaded (a located message)."""
     from reactive_lang.cli.render import console
@@ -87,21 +81,20 @@ def cmd_robots(args) -> int:
     from rich.table import Table
 
     table = Table(title="robots (--robot NAME or --robot PROFILE.toml)")
-    for col, just in (("name", "left"), ("joints", "right"), ("reach", "right"), ("range span", "right"),
-                      ("q̇ max", "right"), ("τ max", "right"), ("camera", "left"), ("gripper", "left")):
+    for col, just in (("name", "left"), ("joints", "right"), ("reach", "right"), ("q̇ max rad/s", "right"),
+                      ("τ max N·m", "right"), ("camera", "left"), ("gripper", "left")):
         table.add_column(col, justify=just)
-    for spec, row in zip(specs, rows):
+    for spec in specs:
         lim = spec.limits
         table.add_row(
             spec.name,
-            f"{spec.nq}" + ("" if spec.nq > 6 else " (no null space)"),
+            f"{spec.nq}" + ("" if spec.nq > 6 else "*"),
             f"{spec.reach_m:.2f} m",
-            f"{_span(lim.q_min, lim.q_max)} rad",
-            f"{lim.qd_max.min():.2f}–{lim.qd_max.max():.2f} rad/s",
-            f"{lim.tau_max.min():.0f}–{lim.tau_max.max():.0f} N·m",
-            "—" if spec.camera is None else f"{spec.camera.name} {spec.camera.width}×{spec.camera.height}, "
-                                            f"{spec.camera.fovy_deg:.0f}°",
+            f"{lim.qd_max.min():.2f}–{lim.qd_max.max():.2f}",
+            f"{lim.tau_max.min():.0f}–{lim.tau_max.max():.0f}",
+            "—" if spec.camera is None else f"{spec.camera.width}×{spec.camera.height}",
             "—" if spec.gripper is None else f"{len(spec.gripper.joints)} fingers",
         )
+    table.caption = "* no null space: stage 2 (redundancy) is skipped; reach is an upper bound from the shoulder"
     console().print(table)
     return EXIT_OK

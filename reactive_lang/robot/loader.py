@@ -169,7 +169,6 @@ def build_mjspec(source: ModelSource, gripper: GripperSpec | None = None) -> muj
             spec = mujoco.MjSpec.from_string(_urdf_for_mujoco(source))
         else:
             spec = mujoco.MjSpec.from_file(str(source.path))
-        spec.compile()
     except RobotError:
         raise
     except Exception as exc:  # MuJoCo's parser/compiler error, one line
@@ -250,6 +249,16 @@ def build_mjspec(source: ModelSource, gripper: GripperSpec | None = None) -> muj
                              quat=_quat_mul(cquat, np.asarray(cam.quat, float) / np.linalg.norm(cam.quat)),
                              fovy=cam.fovy_deg, resolution=[cam.width, cam.height])
     return spec
+
+
+def compile_robot(spec: mujoco.MjSpec, source: ModelSource) -> mujoco.MjModel:
+    """Compile a robot's ``MjSpec``; MuJoCo's error (a mesh it cannot read, a bad attribute) as a
+    ``RobotError`` on the profile's ``model`` key."""
+    try:
+        return spec.compile()
+    except Exception as exc:
+        raise RobotError(f"MuJoCo cannot load {source.path}: {str(exc).strip().splitlines()[0]}",
+                         source.profile or source.path, "model") from None
 
 
 def _arm_joints(spec: mujoco.MjSpec) -> list:

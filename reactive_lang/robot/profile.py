@@ -282,11 +282,12 @@ def load_profile(path: str | Path) -> RobotSpec:
                          tcp_offset=tuple(offset) if offset is not None else (0.0, 0.0, 0.0),
                          elbow_frame=prof.string("elbow"), camera=_camera(prof), damping=None,
                          frictionloss=None, profile=path)
-    from reactive_lang.robot.loader import build_mjspec, build_pinocchio, check_engines
+    from reactive_lang.robot.loader import build_mjspec, build_pinocchio, check_engines, compile_robot
 
     try:
         mjspec = build_mjspec(source, gripper)
-        model = mjspec.compile()
+        _model_camera(prof, source, mjspec)
+        model = compile_robot(mjspec, source)
     except RobotError as exc:
         raise prof.error(exc.key, exc.detail) if exc.file == str(path) and not exc.line else exc from None
     joints = tuple(model.joint(j).name for j in range(model.njnt))
@@ -303,7 +304,8 @@ def load_profile(path: str | Path) -> RobotSpec:
         source = ModelSource(**{**source.__dict__, "damping": None if damping is None else tuple(damping),
                                 "frictionloss": None if frictionloss is None else tuple(frictionloss)})
         mjspec = build_mjspec(source, gripper)
-        model = mjspec.compile()
+        _model_camera(prof, source, mjspec)
+        model = compile_robot(mjspec, source)
     home = prof.vector("home", n, count, required=True)
     rng = np.array([model.jnt_range[j] if model.jnt_limited[j] else UNLIMITED_RANGE for j in range(n)], float)
     bad = [i for i in range(n) if not rng[i, 0] <= home[i] <= rng[i, 1]]
@@ -340,14 +342,7 @@ def load_profile(path: str | Path) -> RobotSpec:
     if source.camera is not None:
         k = model.camera(EYE).id
         w, h = (int(x) for x in model.cam_resolution[k])
-        if source.camera.model_camera is not None and prof.get("camera.resolution") is not None:
-            w, h = source.camera.width, source.camera.height
-        if w <= 1 or h <= 1:
-            w, h = source.camera.width, source.camera.height
-        fovy = float(model.cam_fovy[k]) if prof.get("camera.fovy") is None else source.camera.fovy_deg
-        camera = CameraSpec(EYE, w, h, fovy)
-        cam = mjspec.camera(EYE)
-        cam.resolution, cam.fovy = [w, h], fovy
+        camera = CameraSpec(EYE, w, h, float(model.cam_fovy[k]))
     shoulder, reach = _reach(model, home)
     spec = RobotSpec(
         name=name, model_path=model_path, joint_names=joints, tcp=TCP, elbow=ELBOW, camera=camera,
@@ -356,7 +351,7 @@ def load_profile(path: str | Path) -> RobotSpec:
         shoulder=shoulder, reach_m=reach, axis_bandwidth=2 * math.pi * float(bw), source=source,
         gripper=gripper, profile_path=path)
     spec._cache["mjspec"] = mjspec
-    spec._cache["mjmodel"] = mjspec.compile()
+    spec._cache["mjmodel"] = model
     try:
         pin_model = build_pinocchio(spec)
         check = check_engines(spec, pin_model)
@@ -366,6 +361,18 @@ def load_profile(path: str | Path) -> RobotSpec:
     spec._cache["check"] = check
     spec._cache["load_s"] = time.perf_counter() - t0
     return spec
+
+
+def _model_camera(prof: _Profile, source: ModelSource, mjspec: mujoco.MjSpec) -> None:
+    """A model camera takes the profile's resolution and fovy where given (and 320×240 where the
+    model gives none)."""
+    if source.camera is None or source.camera.model_camera is None:
+        return
+    cam = mjspec.camera(EYE)
+    if prof.get("camera.resolution") is not None or cam.resolution[0] <= 1:
+        cam.resolution = [source.camera.width, source.camera.height]
+    if prof.get("camera.fovy") is not None:
+        cam.fovy = source.camera.fovy_deg
 
 
 def _gripper(prof: _Profile) -> GripperSpec | None:
