@@ -339,3 +339,116 @@ def test_rlang_robots_json(capsys):
     assert rows["ur5"]["joints"] == 6 and rows["panda"]["gripper"] and not rows["ur5"]["gripper"]
     assert all(r["camera"] for r in rows.values())
     assert rows["panda"]["tau_max"] == [87.0] * 4 + [12.0] * 3
+
+
+def test_sight_capsules_default_arm_matches_arm_capsules():
+    from reactive_lang.control.constraints.sight import LINK_FRAMES, arm_capsules
+    from reactive_lang.robot.geometry import sight_capsules
+
+    spec = default_spec()
+    assert spec.sight_links == LINK_FRAMES
+    ours, theirs = sight_capsules(spec), arm_capsules()
+    assert ours[0] == theirs[0]
+    for x, y in zip(ours[1:], theirs[1:]):
+        np.testing.assert_array_equal(x, y)
+
+
+@pytest.mark.parametrize("name", BUILTINS)
+def test_sight_capsules_fitted_to_meshes(name):
+    from reactive_lang.robot.geometry import sight_capsules
+
+    spec = load_robot(name)
+    names, body, a, b, r = sight_capsules(spec)
+    # every moving sight link has its mesh as a capsule (the base may be a flat mesh too)
+    assert set(body.tolist()) == set(range(len(spec.sight_links)))
+    assert np.all(r > 0.01) and np.all(r < 0.2) and a.shape == b.shape == (len(names), 3)
+    # a capsule sits on its link: its axis within 0.5 m of the link's origin
+    assert np.all(np.linalg.norm(a, axis=1) < 0.5) and np.all(np.linalg.norm(b, axis=1) < 0.5)
+
+
+@pytest.mark.parametrize("name", BUILTINS)
+def test_reach_is_never_exceeded(name):
+    """No posture within the limits puts the TCP farther from the shoulder than ``reach_m`` (so a
+    reachable target is never refused)."""
+    spec = load_robot(name)
+    robot = RobotModel(spec)
+    rng = np.random.default_rng(3)
+    lo, hi = np.maximum(spec.limits.q_min, -math.pi), np.minimum(spec.limits.q_max, math.pi)
+    far = max(float(np.linalg.norm(robot.frame_pose(rng.uniform(lo, hi), TCP)[0] - spec.shoulder))
+              for _ in range(1000))
+    assert far <= spec.reach_m
+
+
+URDF = """<robot name="r">
+  <link name="base"/>
+  <link name="l1"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><geometry><mesh filename="{mesh}"/></geometry></collision></link>
+  <link name="l2"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="j1" type="{kind}"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0.3 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
+</robot>"""
+URDF_PROFILE = """name = "urdf-two"
+model = "r.urdf"
+elbow = "l2"
+home = [0.1, 0.2]
+[tcp]
+frame = "l2"
+"""
+
+
+@pytest.mark.parametrize("mesh, kind, words", [
+    ("package://no_such_package_xyz/meshes/l1.stl", "revolute", "package 'no_such_package_xyz' not found"),
+    ("l1.dae", "revolute", "MuJoCo reads STL and OBJ meshes, not .dae"),
+    ("l1.stl", "floating", "floating base"),
+    ("l1.stl", "continuous", "continuous"),
+])
+def test_urdf_errors(tmp_path, mesh, kind, words):
+    stl = load_robot("ur5").model_path.parent.parent / "meshes" / "ur5" / "collision" / "base.stl"
+    (tmp_path / "l1.stl").write_bytes(stl.read_bytes())
+    (tmp_path / "l1.dae").write_text("<COLLADA/>")
+    _profile(tmp_path, URDF.format(mesh=mesh, kind=kind), "r.urdf")
+    with pytest.raises(RobotError, match=words) as err:
+        load_profile(_profile(tmp_path, URDF_PROFILE))
+    assert err.value.file.endswith("robot.toml") or err.value.file.endswith("r.urdf")
+
+
+def test_urdf_two_link_loads(tmp_path):
+    stl = load_robot("ur5").model_path.parent.parent / "meshes" / "ur5" / "collision" / "base.stl"
+    (tmp_path / "l1.stl").write_bytes(stl.read_bytes())
+    _profile(tmp_path, URDF.format(mesh="l1.stl", kind="revolute"), "r.urdf")
+    spec = load_profile(_profile(tmp_path, URDF_PROFILE))
+    # velocity and torque limits from the URDF's <limit>
+    np.testing.assert_allclose(spec.limits.qd_max, [1.0, 1.0])
+    np.testing.assert_allclose(spec.limits.tau_max, [10.0, 10.0])
+
+
+def test_controller_friction_follows_the_robot():
+    from reactive_lang.robot.friction import FrictionModel
+    from reactive_lang.robot.model import plant_friction
+
+    ur5, xarm = load_robot("ur5"), load_robot("xarm7")
+    assert RobotModel(ur5).friction_model.viscous.shape == (6,)
+    fm = plant_friction(xarm)  # the URDF's <dynamics damping friction>
+    np.testing.assert_allclose(fm.viscous, [10, 10, 5, 5, 5, 2, 2])
+    np.testing.assert_allclose(fm.coulomb, [1.0] * 7)
+    # the band covers the plant's dry friction at rest, scaled up by the sweep's 20 %
+    assert np.all(fm.band_const >= 1.2 * fm.coulomb)
+    snap = RobotModel(xarm).snapshot(xarm.home, np.zeros(7), xarm.frames)
+    assert np.all(snap.friction_max - snap.friction_min >= 2 * 1.2 * fm.coulomb)
+    with pytest.raises(ValueError, match="friction model for 7 joints"):
+        RobotModel(ur5, FrictionModel())
+
+
+def test_profile_friction_table(tmp_path, xarm_urdf):
+    table = "[friction]\ndamping = [0.6, 0.6, 0.5, 0.5, 0.3, 0.3, 0.2]\nfrictionloss = [0.4, 0.4, 0.3, 0.3, 0.2, 0.2, 0.15]\n"
+    spec = load_profile(_profile(tmp_path, GOOD.format(model=xarm_urdf) + table))
+    world = World(Scenario(q0=tuple(spec.home)), spec)
+    np.testing.assert_allclose(world.model.dof_damping, [0.6, 0.6, 0.5, 0.5, 0.3, 0.3, 0.2])
+    np.testing.assert_allclose(world.model.dof_frictionloss, [0.4, 0.4, 0.3, 0.3, 0.2, 0.2, 0.15])
+    np.testing.assert_allclose(RobotModel(spec).friction_model.coulomb, [0.4, 0.4, 0.3, 0.3, 0.2, 0.2, 0.15])
+    bad = GOOD.format(model=xarm_urdf) + "[friction]\ndamping = [0.6, 0.6]\n"
+    with pytest.raises(RobotError, match="has 2 values") as err:
+        load_profile(_profile(tmp_path, bad, "bad.toml"))
+    assert err.value.key == "friction.damping" and err.value.line == 10

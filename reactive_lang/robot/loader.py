@@ -208,7 +208,7 @@ def build_mjspec(source: ModelSource, gripper: GripperSpec | None = None) -> muj
         _lock_joint(spec, spec.joint(name), value)
     if source.damping is not None:
         for joint, value in zip(_arm_joints(spec), source.damping):
-            joint.damping = value
+            joint.damping = [value, 0.0, 0.0]  # (MuJoCo 4: the linear term of the damping polynomial)
     if source.frictionloss is not None:
         for joint, value in zip(_arm_joints(spec), source.frictionloss):
             joint.frictionloss = value

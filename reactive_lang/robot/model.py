@@ -16,7 +16,7 @@ from numba import njit
 from reactive_lang.robot.friction import FrictionModel, bounds_into
 from reactive_lang.robot.spec import JointLimits, RobotSpec, default_spec
 
-__all__ = ["DEFAULT_FRAMES", "FrameState", "JointLimits", "RobotModel", "Snapshot"]
+__all__ = ["DEFAULT_FRAMES", "FrameState", "JointLimits", "RobotModel", "Snapshot", "plant_friction"]
 
 #: The default arm's TCP, elbow and eye-in-hand camera frames (``RobotSpec.frames`` in general).
 DEFAULT_FRAMES = ("tcp", "elbow", "eye")
@@ -105,12 +105,36 @@ def _finish(poses, upper, qd, viscous, coulomb, band_const, band_visc, v_eps, po
     bounds_into(qd.reshape(1, n), viscous, coulomb, band_const, band_visc, v_eps, friction)
 
 
+#: A profile robot's controller friction (``plant_friction``): the variability band's constant
+#: part covers this multiple of the model's dry friction (static friction at rest, where the smooth
+#: Coulomb term is zero, and the sweep's ±20 % friction scale) plus a floor [N·m]; its viscous
+#: part this fraction of the model's damping plus a floor [N·m·s/rad].
+BAND_CONST_SCALE, BAND_CONST_FLOOR = 1.5, 0.05
+BAND_VISC_SCALE, BAND_VISC_FLOOR = 0.5, 0.05
+
+
+def plant_friction(spec: RobotSpec) -> FrictionModel:
+    """The controller's default friction model for a profile's robot, from its model's joint
+    damping (viscous) and frictionloss (Coulomb) — the profile's ``[friction]`` table where it has
+    one — with the robust variability bands built on them (``BAND_*``).  (The default arm keeps
+    ``FrictionModel()``'s datasheet guess; ``rlang identify`` replaces either.)"""
+    mj = spec.mujoco_model()
+    dofs = [int(mj.jnt_dofadr[mj.joint(name).id]) for name in spec.joint_names]
+    damping, dry = mj.dof_damping[dofs].copy(), mj.dof_frictionloss[dofs].copy()
+    return FrictionModel(viscous=damping, coulomb=dry, band_const=BAND_CONST_SCALE * dry + BAND_CONST_FLOOR,
+                         band_visc=BAND_VISC_SCALE * damping + BAND_VISC_FLOOR)
+
+
 class RobotModel:
     """Pinocchio model of the arm plus its limits and friction model.
 
     Args:
         spec: the robot description (default: the project's own arm).
-        friction: the controller's friction model (default: ``FrictionModel()``).
+        friction: the controller's friction model (default: ``FrictionModel()`` for the default
+            arm, ``plant_friction(spec)`` for a profile's robot).
+
+    Raises:
+        ValueError: a friction model for another number of joints.
     """
 
     def __init__(self, spec: RobotSpec | None = None, friction: FrictionModel | None = None) -> None:
@@ -124,7 +148,10 @@ class RobotModel:
             self.model = pinocchio_model(self.spec)
         self.data = self.model.createData()
         self.nq = self.model.nq
-        self.friction_model = friction or FrictionModel()
+        self.friction_model = friction or (FrictionModel() if self.spec.source is None else plant_friction(self.spec))
+        if self.friction_model.viscous.shape != (self.nq,):
+            raise ValueError(f"friction model for {self.friction_model.viscous.shape[0]} joints, "
+                             f"robot '{self.spec.name}' has {self.nq}")
         self.joint_names = tuple(self.model.names[i] for i in range(1, self.model.njoints))
         self.limits = self.spec.limits
         self._frame_ids = {f.name: i for i, f in enumerate(self.model.frames)}

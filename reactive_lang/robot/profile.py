@@ -43,6 +43,8 @@ UNLIMITED_RANGE = (-2 * math.pi, 2 * math.pi)
 #: Default acceleration limit: this fraction of what the torque limit leaves after gravity at home,
 #: over the joint's inertia there, capped at ``QDD_CAP`` [rad/s²].
 QDD_FRACTION, QDD_CAP = 0.5, 20.0
+#: Reach: random postures the search starts from, and the margin added to its maximum [m].
+REACH_SAMPLES, REACH_STARTS, REACH_MARGIN_M = 256, 4, 0.005
 
 
 class _Profile:
@@ -218,22 +220,55 @@ def _actuator_torques(model: mujoco.MjModel, n: int) -> np.ndarray:
     return tau
 
 
-def _reach(model: mujoco.MjModel, q: np.ndarray) -> tuple[np.ndarray, float]:
-    """The shoulder (joint 2's anchor projected onto joint 1's axis) [m] (3,) and the reach [m]: an
-    upper bound, the distances between consecutive joint anchors from the shoulder to the TCP
-    (constant: consecutive anchors are fixed in the same link)."""
+def _reach(model: mujoco.MjModel, q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, float]:
+    """The shoulder (joint 2's anchor projected onto joint 1's axis) [m] (3,) and the reach [m]:
+    the largest distance of the TCP from the shoulder within the joint limits.
+
+    It is found by gradient ascent on |tcp - shoulder| from the ``REACH_STARTS`` best of
+    ``REACH_SAMPLES`` random postures (fixed seed) and capped by the chain bound, the sum of the distances between
+    consecutive joint anchors from the shoulder to the TCP (constant: consecutive anchors are fixed
+    in one link).  ``REACH_MARGIN_M`` is added for what the ascent may miss.
+    """
+    n = len(q)
     d = mujoco.MjData(model)
-    d.qpos[: len(q)] = q
-    mujoco.mj_kinematics(model, d)
-    mujoco.mj_comPos(model, d)
+    tcp_id = model.site(TCP).id
+
+    def tcp_at(x: np.ndarray) -> np.ndarray:
+        d.qpos[:n] = x
+        mujoco.mj_kinematics(model, d)
+        return d.site_xpos[tcp_id]
+
+    tcp_at(q)
     anchors = d.xanchor[: model.njnt].copy()
-    tcp = d.site_xpos[model.site(TCP).id].copy()
+    tcp = d.site_xpos[tcp_id].copy()
     if model.njnt < 2:
         return anchors[0].copy(), float(np.linalg.norm(tcp - anchors[0]))
-    a1, axis = anchors[0], d.xaxis[0]
+    a1, axis = anchors[0], d.xaxis[0].copy()
     shoulder = a1 + axis * float((anchors[1] - a1) @ axis)
     points = np.vstack([shoulder, anchors[1:], tcp])
-    return shoulder, float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+    bound = float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+    rng = np.random.default_rng(0)
+    lo_f, hi_f = np.maximum(lo, -math.pi), np.minimum(hi, math.pi)
+    samples = rng.uniform(lo_f, hi_f, (REACH_SAMPLES, n))
+    dist = np.array([float(np.linalg.norm(tcp_at(x) - shoulder)) for x in samples])
+    jac = np.zeros((3, model.nv))
+    best = 0.0
+    for start in np.argsort(dist)[-REACH_STARTS:]:
+        x, step = samples[start].copy(), 0.2
+        for _ in range(150):
+            p = tcp_at(x) - shoulder
+            mujoco.mj_comPos(model, d)
+            mujoco.mj_jacSite(model, d, jac, None, tcp_id)
+            grad = jac[:, :n].T @ p
+            trial = np.clip(x + step * grad / max(np.linalg.norm(grad), 1e-12), lo, hi)
+            if np.linalg.norm(tcp_at(trial) - shoulder) > np.linalg.norm(p):
+                x = trial
+            else:
+                step *= 0.5
+                if step < 1e-5:
+                    break
+        best = max(best, float(np.linalg.norm(tcp_at(x) - shoulder)))
+    return shoulder, min(best + REACH_MARGIN_M, bound)
 
 
 def _sight_links(model: mujoco.MjModel, camera: str) -> tuple[str, ...]:
@@ -343,7 +378,7 @@ def load_profile(path: str | Path) -> RobotSpec:
         k = model.camera(EYE).id
         w, h = (int(x) for x in model.cam_resolution[k])
         camera = CameraSpec(EYE, w, h, float(model.cam_fovy[k]))
-    shoulder, reach = _reach(model, home)
+    shoulder, reach = _reach(model, home, rng[:, 0], rng[:, 1])
     spec = RobotSpec(
         name=name, model_path=model_path, joint_names=joints, tcp=TCP, elbow=ELBOW, camera=camera,
         sight_links=_sight_links(model, EYE) if camera else (), home=home,
