@@ -107,7 +107,7 @@ def test_pinocchio_agrees_with_mujoco(name):
 def test_check_refuses_disagreeing_engines():
     spec = load_robot("xarm7")
     model = build_pinocchio(spec)
-    model.armature[2] = 0.3  # pinocchio thinks joint 3 has a rotor MuJoCo does not
+    model.armature[2] += 0.3  # pinocchio thinks joint 3 has a heavier rotor than MuJoCo does
     with pytest.raises(RobotError, match="armature by 0.3"):
         check_engines(spec, model)
     model = build_pinocchio(spec)
@@ -452,3 +452,23 @@ def test_profile_friction_table(tmp_path, xarm_urdf):
     with pytest.raises(RobotError, match="has 2 values") as err:
         load_profile(_profile(tmp_path, bad, "bad.toml"))
     assert err.value.key == "friction.damping" and err.value.line == 10
+
+
+def test_profile_armature_in_both_engines(tmp_path, xarm_urdf):
+    arm = [0.2, 0.2, 0.1, 0.1, 0.05, 0.05, 0.02]
+    spec = load_profile(_profile(tmp_path, GOOD.format(model=xarm_urdf).replace("[tcp]", f"armature = {arm}\n[tcp]")))
+    np.testing.assert_allclose(spec.mujoco_model().dof_armature, arm)
+    np.testing.assert_allclose(RobotModel(spec).model.armature, arm)
+    assert spec._cache["check"].armature == 0.0
+    # the plant's mass matrix carries it: the PD's gains follow
+    world = World(Scenario(q0=tuple(spec.home)), spec)
+    bare = World(Scenario(q0=tuple(spec.home)), load_profile(_profile(tmp_path, GOOD.format(model=xarm_urdf), "bare.toml")))
+    np.testing.assert_allclose(world.kp - bare.kp, np.array(arm) * spec.axis_bandwidth ** 2, rtol=1e-9)
+
+
+def test_xarm7_wrist_has_no_friction_deadband_to_speak_of():
+    """The xArm7 profile's rotor inertia keeps the URDF's 1 N·m dry friction from leaving the
+    position-mode PD a deadband of more than 2 mrad on any joint (0.45 rad on joint 7 without)."""
+    spec = load_robot("xarm7")
+    world = World(Scenario(q0=tuple(spec.home)), spec)
+    assert np.all(world.model.dof_frictionloss / world.kp < 2e-3)

@@ -212,6 +212,9 @@ def build_mjspec(source: ModelSource, gripper: GripperSpec | None = None) -> muj
     if source.frictionloss is not None:
         for joint, value in zip(_arm_joints(spec), source.frictionloss):
             joint.frictionloss = value
+    if source.armature is not None:
+        for joint, value in zip(_arm_joints(spec), source.armature):
+            joint.armature = value
     # the uniform frames
     body, pos, quat = _frame(spec, source.tcp_frame, source, "tcp.frame")
     offset = np.asarray(source.tcp_offset, float)
@@ -350,6 +353,8 @@ def build_pinocchio(spec: RobotSpec) -> pin.Model:
             ids.append(jid)
             q[model.joints[jid].idx_q] = value
         model = pin.buildReducedModel(model, ids, q)
+    if source.armature is not None and len(source.armature) == model.nv:
+        model.armature = np.array(source.armature, float)
     pin_joints = tuple(model.names[i] for i in range(1, model.njoints))
     if model.nq != model.nv:
         raise RobotError("the model has a continuous (unbounded) joint, which pinocchio represents by "

@@ -29,7 +29,7 @@ PROFILES = Path(__file__).resolve().parent / "profiles"
 #: The default arm's name (``default_spec().name``), accepted by ``load_robot``.
 DEFAULT_NAME = "rlang-arm"
 
-_TOP = {"name", "model", "elbow", "home", "velocity_limits", "acceleration_limits", "torque_limits",
+_TOP = {"name", "model", "elbow", "home", "velocity_limits", "acceleration_limits", "torque_limits", "armature",
         "package_dirs", "description", "axis_bandwidth_hz", "tcp", "camera", "gripper", "friction"}
 _TABLES = {
     "tcp": {"frame", "offset"},
@@ -313,6 +313,9 @@ def load_profile(path: str | Path) -> RobotSpec:
     gripper = _gripper(prof)
     damping = prof.vector("friction.damping", None, "viscous friction [N·m·s/rad] per joint")
     frictionloss = prof.vector("friction.frictionloss", None, "dry friction [N·m] per joint")
+    armature = prof.vector("armature", None, "rotor inertia [kg·m²] per joint")
+    if armature is not None and np.any(armature < 0):
+        raise prof.error("armature", "values must be >= 0 [kg·m²]")
     source = ModelSource(path=model_path, format=fmt, package_dirs=dirs, tcp_frame=tcp_frame,
                          tcp_offset=tuple(offset) if offset is not None else (0.0, 0.0, 0.0),
                          elbow_frame=prof.string("elbow"), camera=_camera(prof), damping=None,
@@ -332,12 +335,13 @@ def load_profile(path: str | Path) -> RobotSpec:
     if any(not j for j in joints):
         raise prof.error("model", "every joint of the arm needs a name")
     count = f"the model's arm has {n} joints ({joints[0]} .. {joints[-1]})"
-    for key, arr in (("friction.damping", damping), ("friction.frictionloss", frictionloss)):
+    for key, arr in (("friction.damping", damping), ("friction.frictionloss", frictionloss), ("armature", armature)):
         if arr is not None and len(arr) != n:
             raise prof.error(key, f"has {len(arr)} values; {count}")
-    if damping is not None or frictionloss is not None:
+    if damping is not None or frictionloss is not None or armature is not None:
         source = ModelSource(**{**source.__dict__, "damping": None if damping is None else tuple(damping),
-                                "frictionloss": None if frictionloss is None else tuple(frictionloss)})
+                                "frictionloss": None if frictionloss is None else tuple(frictionloss),
+                                "armature": None if armature is None else tuple(armature)})
         mjspec = build_mjspec(source, gripper)
         _model_camera(prof, source, mjspec)
         model = compile_robot(mjspec, source)

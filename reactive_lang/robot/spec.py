@@ -131,6 +131,8 @@ class ModelSource:
         camera: the camera mount, or None.
         damping, frictionloss: the plant's joint friction [N·m·s/rad, N·m] (n,), or None for the
             model's own.
+        armature: the joints' rotor inertia reflected through the gears [kg·m²] (n,), in both
+            engines, or None for the model's own.
         profile: the profile file (for error messages).
     """
 
@@ -144,6 +146,7 @@ class ModelSource:
     damping: tuple[float, ...] | None = None
     frictionloss: tuple[float, ...] | None = None
     profile: Path | None = None
+    armature: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)
