@@ -472,3 +472,51 @@ def test_xarm7_wrist_has_no_friction_deadband_to_speak_of():
     spec = load_robot("xarm7")
     world = World(Scenario(q0=tuple(spec.home)), spec)
     assert np.all(world.model.dof_frictionloss / world.kp < 2e-3)
+
+
+def test_default_arm_through_a_profile_is_the_same_robot():
+    """arm.xml loaded by the profile loader (frames already in the model, explicit inertials,
+    motors, custom numerics) gives default_spec()'s robot: same joints, limits, frames, sight
+    links, camera, and the same snapshot to the last bit."""
+    spec, ref = load_profile(HERE / "robots" / "rlang_arm.toml"), default_spec()
+    assert spec.joint_names == ref.joint_names and spec.sight_links == ref.sight_links
+    assert spec.camera == ref.camera
+    for key in ("q_min", "q_max", "qd_max", "qdd_max", "tau_max"):
+        np.testing.assert_array_equal(getattr(spec.limits, key), getattr(ref.limits, key))
+    np.testing.assert_array_equal(spec.shoulder, ref.shoulder)
+    assert spec.reach_m <= ref.reach_m  # the datasheet's figure is generous
+    rng = np.random.default_rng(5)
+    a, b = RobotModel(spec), RobotModel(ref)
+    a.friction_model = b.friction_model
+    for _ in range(3):
+        q, qd = rng.uniform(ref.limits.q_min, ref.limits.q_max), rng.uniform(-1, 1, 7)
+        sa, sb = a.snapshot(q, qd, ref.frames), b.snapshot(q, qd, ref.frames)
+        for key in ("pos", "rot", "jac", "jdot_qdot", "mass", "bias"):
+            np.testing.assert_array_equal(getattr(sa, key), getattr(sb, key))
+    mj, mj_ref = spec.mujoco_model(), ref.mujoco_model()
+    assert (mj.nbody, mj.ngeom, mj.nsite, mj.ncam, mj.nu) == (mj_ref.nbody, mj_ref.ngeom, mj_ref.nsite, mj_ref.ncam,
+                                                             mj_ref.nu)
+
+
+def test_plant_built_from_a_spec_simulates_like_scene_xml():
+    """World's plant for the profile-loaded default arm (robot + scene parts + motors + sensors)
+    against scene.xml's: the same trajectory under the same commands, pushes included."""
+    from reactive_lang.sim.scenario import Push
+
+    spec, ref = load_profile(HERE / "robots" / "rlang_arm.toml"), default_spec()
+    scenario = Scenario(pushes=(Push(0.1, 0.2, (0.0, 15.0, -5.0)),), ball_pos=(0.4, 0.1, 0.05))
+    worlds = [World(scenario, spec), World(scenario, ref)]
+    robot = RobotModel(ref)
+    q_goal = ref.home + np.array([0.2, -0.1, 0.1, 0.2, -0.2, 0.1, 0.3])
+    states = [w.state() for w in worlds]
+    for k in range(150):
+        cmds = [robot.snapshot(s.q, s.qd, ref.frames).bias for s in states]
+        states = [w.step(q_goal, np.zeros(7), np.zeros(7), c, "position" if k < 100 else "torque")
+                  for w, c in zip(worlds, cmds)]
+    a, b = states
+    np.testing.assert_allclose(a.q, b.q, atol=1e-10)
+    np.testing.assert_allclose(a.tcp_pos, b.tcp_pos, atol=1e-10)
+    np.testing.assert_allclose(a.eye_pos, b.eye_pos, atol=1e-10)
+    np.testing.assert_allclose(a.ball_pos, b.ball_pos, atol=0)
+    np.testing.assert_allclose(worlds[0].sensor_wrench(), worlds[1].sensor_wrench(), atol=1e-8)
+    assert np.abs(a.q - ref.home).max() > 0.05  # it moved

@@ -156,6 +156,22 @@ def _lock_joint(spec: mujoco.MjSpec, joint, value: float) -> None:
     spec.delete(joint)
 
 
+def _uniform_site(spec: mujoco.MjSpec, name: str, body, pos: np.ndarray, quat: np.ndarray, where, key: str,
+                  size, rgba) -> None:
+    """Add the site ``name`` on ``body`` at (pos, quat); a site of that name the model already has
+    is kept where it is the same frame (same body, pose within 1e-9), refused otherwise."""
+    have = spec.site(name)
+    if have is None:
+        body.add_site(name=name, pos=pos, quat=quat, size=size, rgba=rgba, group=3)
+        return
+    R = _quat_rot(quat)
+    if (have.parent.name == body.name and np.allclose(np.array(have.pos, float), pos, atol=1e-9)
+            and np.allclose(_quat_rot(have.quat), R, atol=1e-9)):
+        return
+    raise RobotError(f"the model already has a site '{name}' elsewhere (on '{have.parent.name}'); the profile's "
+                     f"{key} must be that frame (or rename the model's site)", where, key)
+
+
 def build_mjspec(source: ModelSource, gripper: GripperSpec | None = None) -> mujoco.MjSpec:
     """The robot-only ``MjSpec`` with the gripper held and the uniform frames added.
 
@@ -217,19 +233,10 @@ def build_mjspec(source: ModelSource, gripper: GripperSpec | None = None) -> muj
             joint.armature = value
     # the uniform frames
     body, pos, quat = _frame(spec, source.tcp_frame, source, "tcp.frame")
-    offset = np.asarray(source.tcp_offset, float)
-    if not (source.tcp_frame == TCP and spec.site(TCP) is not None and not offset.any()):
-        if spec.site(TCP) is not None:
-            raise RobotError(f"the model already has a site '{TCP}' that is not the profile's TCP; name it as "
-                             f"[tcp] frame = \"{TCP}\" (offset zero) or rename it", where, "tcp.frame")
-        body.add_site(name=TCP, pos=pos + _quat_rot(quat) @ offset, quat=quat, size=[0.01, 0, 0],
-                      rgba=[0.1, 0.1, 0.9, 1], group=3)
+    tcp_pos = pos + _quat_rot(quat) @ np.asarray(source.tcp_offset, float)
+    _uniform_site(spec, TCP, body, tcp_pos, quat, where, "tcp.frame", [0.01, 0, 0], [0.1, 0.1, 0.9, 1])
     elbow, epos, _ = _frame(spec, source.elbow_frame, source, "elbow")
-    if spec.site(ELBOW) is None:
-        elbow.add_site(name=ELBOW, pos=epos, size=[0.02, 0, 0], rgba=[0.1, 0.8, 0.1, 1], group=3)
-    elif source.elbow_frame != ELBOW:
-        raise RobotError(f"the model already has a site '{ELBOW}' that is not the profile's elbow; "
-                         f"name it as elbow = \"{ELBOW}\" or rename it", where, "elbow")
+    _uniform_site(spec, ELBOW, elbow, epos, np.array([1.0, 0, 0, 0]), where, "elbow", [0.02, 0, 0], [0.1, 0.8, 0.1, 1])
     cam = source.camera
     if cam is not None:
         if cam.model_camera is not None:
