@@ -520,3 +520,16 @@ def test_plant_built_from_a_spec_simulates_like_scene_xml():
     np.testing.assert_allclose(a.ball_pos, b.ball_pos, atol=0)
     np.testing.assert_allclose(worlds[0].sensor_wrench(), worlds[1].sensor_wrench(), atol=1e-8)
     assert np.abs(a.q - ref.home).max() > 0.05  # it moved
+
+
+def test_robot_without_camera_snapshots_and_steps(tmp_path, xarm_urdf):
+    spec = load_profile(_profile(tmp_path, GOOD.format(model=xarm_urdf)))
+    snap = RobotModel(spec).snapshot(spec.home, np.zeros(7))
+    assert snap.frame_names == (TCP, ELBOW)
+    world = World(Scenario(q0=tuple(spec.home)), spec)
+    state = world.step(spec.home, np.zeros(7), np.zeros(7), snap.bias)
+    assert np.all(np.isnan(state.eye_pos)) and not state.ball_occluded
+    with pytest.raises(ValueError, match="has no camera"):
+        from reactive_lang.vision.view import robot_camera
+
+        robot_camera(spec)

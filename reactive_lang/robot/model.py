@@ -183,17 +183,20 @@ class RobotModel:
         except KeyError:
             raise KeyError(f"robot has no frame {name!r}") from None
 
-    def snapshot(self, q: np.ndarray, qd: np.ndarray, frames: tuple[str, ...] = DEFAULT_FRAMES) -> Snapshot:
+    def snapshot(self, q: np.ndarray, qd: np.ndarray, frames: tuple[str, ...] | None = None) -> Snapshot:
         """Compute the cycle's kinematic and dynamic quantities at (q, qd).
 
         Args:
             q: joint positions [rad], shape (n,).
             qd: joint velocities [rad/s], shape (n,).
-            frames: names of the frames to include.
+            frames: names of the frames to include (default: TCP, elbow and camera,
+                ``DEFAULT_FRAMES``; TCP and elbow for a robot without a camera).
 
         Returns:
             A Snapshot whose arrays are owned by it (safe to keep across cycles).
         """
+        if frames is None:
+            frames = DEFAULT_FRAMES if self.spec.camera is not None else self.spec.arm_frames
         m, d, n = self.model, self.data, self.nq
         q = np.array(q, dtype=float)
         qd = np.array(qd, dtype=float)

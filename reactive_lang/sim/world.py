@@ -1,5 +1,9 @@
 """The simulated world: MuJoCo physics of the arm and the ball, the axis controller, pushes.
 
+The plant is the robot's own model plus the scene (``plant_model``): ``scene.xml`` for the default
+arm, the robot's ``MjSpec`` with the scene parts, one torque motor per joint and the TCP's
+force/torque sensors for any other ``RobotSpec``.
+
 Physics runs at ``physics_dt`` (1 ms), the controller at ``control_dt`` (4 ms).  Two axis-controller
 modes as in Fig. 2 of the paper:
 
@@ -94,13 +98,13 @@ class WorldState:
 
     Attributes:
         t: simulated time [s].
-        q, qd: joint positions [rad] and velocities [rad/s], shape (7,).
-        tau_applied: motor torques applied over the last period [N·m], shape (7,).
+        q, qd: joint positions [rad] and velocities [rad/s], shape (n,).
+        tau_applied: motor torques applied over the last period [N·m], shape (n,).
         f_ext_true: true external wrench at the TCP [N, N·m], shape (6,) (force; torque about the TCP).
         tcp_pos, elbow_pos: true site positions [m], shape (3,); tcp_rot: TCP orientation (3, 3).
         ball_pos: true ball position [m], shape (3,).
         eye_pos, eye_rot: true pose of the ``eye`` camera (MuJoCo convention: looks along -z),
-            position [m] (3,) and world_R_camera (3, 3).
+            position [m] (3,) and world_R_camera (3, 3); NaN for a robot without a camera.
         ball_occluded: the line of sight from the camera to the ball's centre meets another
             geom first (the arm hiding the ball from its own camera).
     """
@@ -279,9 +283,9 @@ class World:
         """Advance one control period under the axis controller.
 
         Args:
-            q_next, qd_next: commanded joint position [rad] and velocity [rad/s] at k+1, shape (7,).
-            qdd: the commanded acceleration u_k over the period [rad/s^2], shape (7,).
-            tau_ff: the controller's torque tau_k [N·m], shape (7,).
+            q_next, qd_next: commanded joint position [rad] and velocity [rad/s] at k+1, shape (n,).
+            qdd: the commanded acceleration u_k over the period [rad/s^2], shape (n,).
+            tau_ff: the controller's torque tau_k [N·m], shape (n,).
             mode: ``position`` or ``torque``; default the scenario's.
 
         Returns:
