@@ -533,3 +533,15 @@ def test_robot_without_camera_snapshots_and_steps(tmp_path, xarm_urdf):
         from reactive_lang.vision.view import robot_camera
 
         robot_camera(spec)
+
+
+def test_rlang_robots_with_a_bad_profile_exits_2(tmp_path, capsys, xarm_urdf):
+    from reactive_lang.cli.robots import cmd_robots, robots_parser
+
+    bad = _profile(tmp_path, GOOD.format(model=xarm_urdf).replace('"link4"', '"link44"'))
+    assert cmd_robots(robots_parser().parse_args([str(bad)])) == 2
+    err = capsys.readouterr().err
+    assert f"{bad}:3" in err and "'elbow'" in err and "Traceback" not in err
+    good = _profile(tmp_path, GOOD.format(model=xarm_urdf), "good.toml")
+    assert cmd_robots(robots_parser().parse_args([str(good), "--json"])) == 0
+    assert "xarm-copy" in {r["name"] for r in json.loads(capsys.readouterr().out)}

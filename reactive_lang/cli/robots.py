@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 from reactive_lang.robot.profile import builtin_names, load_robot
 from reactive_lang.robot.spec import RobotError, RobotSpec
@@ -72,7 +73,7 @@ def cmd_robots(args) -> int:
         for name in list(builtin_names()) + list(getattr(args, "profiles", []) or []):
             specs.append(load_robot(name))
     except RobotError as exc:
-        console(stderr=True).print(f"[red]error:[/] {exc}", markup=True)
+        print(f"rlang robots: error: {exc}", file=sys.stderr)  # plain: one unwrapped, greppable line
         return EXIT_USAGE
     rows = [describe(s) for s in specs]
     if args.json:
