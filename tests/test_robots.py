@@ -545,3 +545,20 @@ def test_rlang_robots_with_a_bad_profile_exits_2(tmp_path, capsys, xarm_urdf):
     good = _profile(tmp_path, GOOD.format(model=xarm_urdf), "good.toml")
     assert cmd_robots(robots_parser().parse_args([str(good), "--json"])) == 0
     assert "xarm-copy" in {r["name"] for r in json.loads(capsys.readouterr().out)}
+
+
+def test_spec_pickles_without_its_models():
+    """A spec travels to sweep workers (pickle) without its MuJoCo/pinocchio models, which the
+    worker rebuilds (and checks) on first use."""
+    import pickle
+
+    spec = load_robot("ur5")
+    RobotModel(spec)
+    copy = pickle.loads(pickle.dumps(spec))
+    assert copy._cache == {} and copy.joint_names == spec.joint_names
+    np.testing.assert_array_equal(copy.home, spec.home)
+    a, b = RobotModel(copy), RobotModel(spec)
+    np.testing.assert_array_equal(a.snapshot(spec.home, np.ones(6), spec.frames).mass,
+                                  b.snapshot(spec.home, np.ones(6), spec.frames).mass)
+    assert copy._cache["check"].mass < 1e-12
+    assert pickle.loads(pickle.dumps(default_spec())).model_path == default_spec().model_path

@@ -192,6 +192,16 @@ class RobotSpec:
     profile_path: Path | None = None
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
+    def __getstate__(self) -> dict:
+        """Pickled without the built models (sweep workers rebuild them on first use)."""
+        state = dict(self.__dict__)
+        state["_cache"] = {}
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        for key, value in state.items():
+            object.__setattr__(self, key, value)
+
     # ------------------------------------------------------------------ the models
     def mjspec(self) -> mujoco.MjSpec:
         """A fresh ``MjSpec`` of the robot alone, with the uniform frames (``tcp``, ``elbow``,
