@@ -1,6 +1,6 @@
-"""The controller's robot model: pinocchio built from the same MJCF that MuJoCo simulates.
+"""The controller's robot model: pinocchio built from the same file that MuJoCo simulates.
 
-One file (``sim/assets/arm.xml``), two engines: MuJoCo integrates the plant, pinocchio gives the
+One file (``sim/assets/arm.xml``, or a profile's MJCF/URDF, ``robot/loader.py``), two engines: MuJoCo integrates the plant, pinocchio gives the
 controller kinematics and dynamics.  ``tests/test_model.py`` checks that they agree.
 """
 
@@ -16,7 +16,7 @@ from numba import njit
 from reactive_lang.robot.friction import FrictionModel, bounds_into
 from reactive_lang.robot.spec import JointLimits, RobotSpec, default_spec
 
-__all__ = ["DEFAULT_FRAMES", "FrameState", "JointLimits", "RobotModel", "Snapshot"]
+__all__ = ["DEFAULT_FRAMES", "FrameState", "JointLimits", "RobotModel", "Snapshot", "plant_friction"]
 
 #: The default arm's TCP, elbow and eye-in-hand camera frames (``RobotSpec.frames`` in general).
 DEFAULT_FRAMES = ("tcp", "elbow", "eye")
@@ -105,23 +105,54 @@ def _finish(poses, upper, qd, viscous, coulomb, band_const, band_visc, v_eps, po
     bounds_into(qd.reshape(1, n), viscous, coulomb, band_const, band_visc, v_eps, friction)
 
 
+#: A profile robot's controller friction (``plant_friction``): the variability band's constant
+#: part covers this multiple of the model's dry friction (static friction at rest, where the smooth
+#: Coulomb term is zero, and the sweep's ±20 % friction scale) plus a floor [N·m]; its viscous
+#: part this fraction of the model's damping plus a floor [N·m·s/rad].
+BAND_CONST_SCALE, BAND_CONST_FLOOR = 1.5, 0.05
+BAND_VISC_SCALE, BAND_VISC_FLOOR = 0.5, 0.05
+
+
+def plant_friction(spec: RobotSpec) -> FrictionModel:
+    """The controller's default friction model for a profile's robot, from its model's joint
+    damping (viscous) and frictionloss (Coulomb) — the profile's ``[friction]`` table where it has
+    one — with the robust variability bands built on them (``BAND_*``).  (The default arm keeps
+    ``FrictionModel()``'s datasheet guess; ``rlang identify`` replaces either.)"""
+    mj = spec.mujoco_model()
+    dofs = [int(mj.jnt_dofadr[mj.joint(name).id]) for name in spec.joint_names]
+    damping, dry = mj.dof_damping[dofs].copy(), mj.dof_frictionloss[dofs].copy()
+    return FrictionModel(viscous=damping, coulomb=dry, band_const=BAND_CONST_SCALE * dry + BAND_CONST_FLOOR,
+                         band_visc=BAND_VISC_SCALE * damping + BAND_VISC_FLOOR)
+
+
 class RobotModel:
     """Pinocchio model of the arm plus its limits and friction model.
 
     Args:
         spec: the robot description (default: the project's own arm).
-        friction: the controller's friction model (default: ``FrictionModel()``).
+        friction: the controller's friction model (default: ``FrictionModel()`` for the default
+            arm, ``plant_friction(spec)`` for a profile's robot).
+
+    Raises:
+        ValueError: a friction model for another number of joints.
     """
 
     def __init__(self, spec: RobotSpec | None = None, friction: FrictionModel | None = None) -> None:
         self.spec = spec or default_spec()
-        path = str(self.spec.model_path)
-        self.model = pin.buildModelFromMJCF(path)
+        if self.spec.source is None:  # the default arm: its MJCF as it is
+            self.model = pin.buildModelFromMJCF(str(self.spec.model_path))
+            self._add_cameras(self.spec.mujoco_model())
+        else:  # a profile's robot: built (and checked against MuJoCo) by the loader
+            from reactive_lang.robot.loader import pinocchio_model
+
+            self.model = pinocchio_model(self.spec)
         self.data = self.model.createData()
         self.nq = self.model.nq
-        self.friction_model = friction or FrictionModel()
+        self.friction_model = friction or (FrictionModel() if self.spec.source is None else plant_friction(self.spec))
+        if self.friction_model.viscous.shape != (self.nq,):
+            raise ValueError(f"friction model for {self.friction_model.viscous.shape[0]} joints, "
+                             f"robot '{self.spec.name}' has {self.nq}")
         self.joint_names = tuple(self.model.names[i] for i in range(1, self.model.njoints))
-        self._add_cameras(mujoco.MjModel.from_xml_path(path))
         self.limits = self.spec.limits
         self._frame_ids = {f.name: i for i, f in enumerate(self.model.frames)}
         self._ids: dict[tuple[str, ...], tuple[int, ...]] = {}
@@ -152,17 +183,20 @@ class RobotModel:
         except KeyError:
             raise KeyError(f"robot has no frame {name!r}") from None
 
-    def snapshot(self, q: np.ndarray, qd: np.ndarray, frames: tuple[str, ...] = DEFAULT_FRAMES) -> Snapshot:
+    def snapshot(self, q: np.ndarray, qd: np.ndarray, frames: tuple[str, ...] | None = None) -> Snapshot:
         """Compute the cycle's kinematic and dynamic quantities at (q, qd).
 
         Args:
             q: joint positions [rad], shape (n,).
             qd: joint velocities [rad/s], shape (n,).
-            frames: names of the frames to include.
+            frames: names of the frames to include (default: TCP, elbow and camera,
+                ``DEFAULT_FRAMES``; TCP and elbow for a robot without a camera).
 
         Returns:
             A Snapshot whose arrays are owned by it (safe to keep across cycles).
         """
+        if frames is None:
+            frames = DEFAULT_FRAMES if self.spec.camera is not None else self.spec.arm_frames
         m, d, n = self.model, self.data, self.nq
         q = np.array(q, dtype=float)
         qd = np.array(qd, dtype=float)
