@@ -12,6 +12,7 @@ nav:
   - Python API tutorial: python.md
   - API reference: reference.md
   - Language: language.md
+  - Your own robot: robots.md
   - Compliance: compliance.md
   - Robust bounds: robust-bounds.md
   - Reliability: reliability.md

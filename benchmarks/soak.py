@@ -45,7 +45,7 @@ def main() -> None:
                    for i, t in enumerate(np.arange(5.0, horizon, 20.0)))
     session = Session(Scenario(pushes=pushes, max_time_s=horizon + 60), RunOptions(camera=False))
     with tempfile.TemporaryDirectory() as spill:
-        session.log = RunLog(spill)
+        session.recorder.log = RunLog(spill, nq=session.robot.nq)
         program = session.load(PROGRAM, "soak.rl")
         minute, per_minute, times = 1, [], []
         session.cycle_hooks.append(lambda s, cmd, t: times.append(t["total"] + t["snapshot"]))

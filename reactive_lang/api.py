@@ -18,7 +18,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Union
 
@@ -33,14 +33,16 @@ if TYPE_CHECKING:
     from reactive_lang.lang.compiler import CompiledStatement, StartState
     from reactive_lang.lang.errors import Diagnostic
     from reactive_lang.robot.friction import FrictionModel
+    from reactive_lang.robot.spec import RobotSpec
     from reactive_lang.runtime.session import Session
     from reactive_lang.runtime.session import RunResult as _SessionResult
 
 __all__ = ["ARM_MJCF", "Program", "RunResult", "Executor", "CameraFeatures", "ExecutorCommand", "compile", "compile_file", "run",
            "sweep", "sweep_totals", "load_scenario", "parse_scenario", "robots", "DEFAULT_ROBOT", "SWEEP_CSV_KEYS"]
 
-DEFAULT_ROBOT = "default"
-"""The name of the project's own 7-DOF arm, the robot used when ``robot=None``."""
+DEFAULT_ROBOT = "rlang-arm"
+"""The name of the project's own 7-DOF arm, the robot used when neither ``robot=`` nor the
+scenario names one."""
 
 ARM_MJCF = Path(__file__).resolve().parent / "sim" / "assets" / "arm.xml"
 """The default arm's MJCF (the robot alone: joints ``joint1``..``joint7``, torque motors, sites
@@ -56,21 +58,21 @@ SWEEP_CSV_KEYS = ("seed", "status", "reason", "wall_tcp_m", "wall_elbow_m", "ima
 
 # --------------------------------------------------------------------------- robots
 def robots() -> list[str]:
-    """The names of the robots this version knows (``robot=`` of `compile`).
+    """The built-in robots' names (``robot=`` of `compile`, ``--robot`` of the CLI): the project's
+    own arm (`DEFAULT_ROBOT`) first, then ``panda``, ``ur5``, ``xarm7`` ...  A robot profile's
+    path (TOML, docs/robots.md) is accepted wherever a name is."""
+    from reactive_lang.robot.profile import builtin_names
 
-    Returns:
-        The built-in robot names; today only `DEFAULT_ROBOT`, the project's own 7-DOF arm.
-    """
-    return [DEFAULT_ROBOT]
+    return list(builtin_names())
 
 
-def _robot_name(robot: Any) -> str:
-    """The robot's name for ``robot`` (None: the default arm); raises RobotError."""
-    if robot is None or robot == DEFAULT_ROBOT:
-        return DEFAULT_ROBOT
-    what = f"robot profile {os.fspath(robot)!r}" if isinstance(robot, os.PathLike) else f"robot {robot!r}"
-    raise RobotError(f"unknown {what}; known robots: {', '.join(robots())} "
-                     "(robot profiles are not supported yet)")
+def _robot(robot: Any) -> "RobotSpec":
+    """The robot description for a name, a profile path or None (the default arm); raises RobotError."""
+    from reactive_lang.robot.profile import load_robot
+
+    if robot is not None and not isinstance(robot, (str, os.PathLike)):
+        raise TypeError(f"robot must be a name or a profile path, not {type(robot).__name__}")
+    return load_robot(None if robot is None else os.fspath(robot))
 
 
 # --------------------------------------------------------------------------- scenarios
@@ -133,7 +135,7 @@ class Program:
     Attributes:
         source: the program's text.
         file: the name its diagnostics and the summary give.
-        robot: the robot it was compiled for (`DEFAULT_ROBOT` for the default arm).
+        robot: the name of the robot it was compiled for (`DEFAULT_ROBOT` for the default arm).
         statements: the compiled statements in source order (their fields are internal and may
             change; ``kind`` and ``span.line`` are stable).
         warnings: what the compiler warns about, each a `Diagnostic` whose ``severity`` is
@@ -145,33 +147,35 @@ class Program:
     robot: str
     statements: tuple["CompiledStatement", ...] = field(repr=False)
     warnings: tuple["Diagnostic", ...] = field(default=(), repr=False)
+    spec: "RobotSpec | None" = field(default=None, repr=False, compare=False)
+    chosen: bool = field(default=False, repr=False)  # the robot was named (compile's robot=), not defaulted
 
     def __len__(self) -> int:
         return len(self.statements)
 
 
-def _start_state(scenario: Scenario) -> "StartState":
+def _start_state(scenario: Scenario, spec: "RobotSpec") -> "StartState":
     """The frames the compiler checks before motion, at the scenario's start posture."""
     from reactive_lang.lang.compiler import StartState
-
     from reactive_lang.sim.scenario import check_against_limits
 
-    spec = _robot_model().spec
     check_against_limits(scenario, spec.limits.q_min, spec.limits.q_max, spec.joint_names)
-    snap = _robot_model().snapshot(np.asarray(scenario.q0, float), np.zeros(len(scenario.q0)))
-    return StartState({name: snap.frame(name).pos.copy() for name in ("tcp", "elbow")})
+    q0 = scenario.start_posture(spec.home)
+    snap = _robot_model(spec).snapshot(q0, np.zeros(len(q0)), spec.arm_frames)
+    return StartState({"tcp": snap.frame(spec.tcp).pos.copy(), "elbow": snap.frame(spec.elbow).pos.copy()})
 
 
-_MODEL = None
+_MODELS: dict[int, Any] = {}
 
 
-def _robot_model():
-    global _MODEL
-    if _MODEL is None:
-        from reactive_lang.robot.model import RobotModel
+def _robot_model(spec: "RobotSpec"):
+    """The kinematic model of ``spec`` (built once per robot)."""
+    from reactive_lang.robot.model import RobotModel
 
-        _MODEL = RobotModel()
-    return _MODEL
+    model = _MODELS.get(id(spec))
+    if model is None or model.spec is not spec:
+        model = _MODELS[id(spec)] = RobotModel(spec)
+    return model
 
 
 def compile(source: str, file: str = "<string>", robot: str | os.PathLike[str] | None = None, *,
@@ -181,8 +185,8 @@ def compile(source: str, file: str = "<string>", robot: str | os.PathLike[str] |
     Args:
         source: the program's text (rlang, see docs/language.md).
         file: the name diagnostics give (``file:line:col``).
-        robot: the robot: None (or `DEFAULT_ROBOT`) for the project's own arm.  Other names and
-            profiles raise `RobotError` until the robot library lands.
+        robot: a built-in robot's name (`robots`) or a robot profile's path; None: the scenario's
+            robot if it names one, else the project's own arm (`DEFAULT_ROBOT`).
         scenario: the world whose start posture the checks before motion use (e.g. a wall the
             arm already violates at the start); None: the built-in default world.
 
@@ -200,9 +204,10 @@ def compile(source: str, file: str = "<string>", robot: str | os.PathLike[str] |
 
     if not isinstance(source, str):
         raise TypeError(f"source must be the program's text (str), not {type(source).__name__}")
-    name = _robot_name(robot)
-    compiled = compile_program(parse(source, file), source, _start_state(_scenario(scenario)))
-    return Program(source, file, name, compiled.statements, compiled.warnings)
+    sc = _scenario(scenario)
+    spec = _robot(robot if robot is not None else sc.robot)
+    compiled = compile_program(parse(source, file), source, _start_state(sc, spec), robot=spec)
+    return Program(source, file, spec.name, compiled.statements, compiled.warnings, spec, robot is not None)
 
 
 def compile_file(path: str | os.PathLike[str], robot: str | os.PathLike[str] | None = None, *,
@@ -304,8 +309,10 @@ def _prepare(prog: Program, scenario: ScenarioLike = None, camera: bool = True, 
 
     if not isinstance(prog, Program):
         raise TypeError(f"run() takes a Program from rl.compile(), not {type(prog).__name__}")
-    _robot_name(prog.robot)
-    session = Session(_scenario(scenario, seed), _options(camera, nominal, solver, variant, friction, force))
+    options = _options(camera, nominal, solver, variant, friction, force)
+    if prog.chosen:  # a robot named at compile time wins over the scenario's
+        options = replace(options, robot=prog.spec)
+    session = Session(_scenario(scenario, seed), options)
     try:
         compiled = session.load(prog.source, prog.file)
     except BaseException:
@@ -323,8 +330,7 @@ def _finish(session: "Session", result: "_SessionResult", log_path: str | os.Pat
             path = summary_path if summary_path is not None else Path(tmp) / "summary.json"
             session.write(result, log_path, path)
             summary = json.loads(Path(path).read_text())
-        log = session.log.arrays()
-        log["image_size"] = np.array([session.cam.width, session.cam.height])
+        log = session.recorder.arrays()
     finally:
         session.close()
     return RunResult(summary["status"], summary["reason"], summary, log)
@@ -393,7 +399,7 @@ class Executor(_Executor):
 
     Args:
         prog: from `compile`.
-        robot: None (the program's robot) or its name; another robot raises `RobotError`.
+        robot: None (the program's robot), or that robot's name or profile; another raises `RobotError`.
         dt: the control period [s], 0.001 to 0.05; call `step` once per period.
         axis_mode: ``"position"``: your axis controllers track ``cmd.q_next``/``cmd.qd_next`` (with
             ``cmd.tau`` as feed-forward); ``"torque"``: you apply ``cmd.tau``.
@@ -406,14 +412,13 @@ class Executor(_Executor):
 
     def __init__(self, prog: Program, robot: str | os.PathLike[str] | None = None, dt: float = 0.004, *,
                  axis_mode: str = "position", object_radius: float = 0.03) -> None:
-        from reactive_lang.robot.spec import default_spec
-
         if not isinstance(prog, Program):
             raise TypeError(f"Executor() takes a Program from rl.compile(), not {type(prog).__name__}")
-        name = _robot_name(robot if robot is not None else prog.robot)
-        if name != prog.robot:
-            raise RobotError(f"the program was compiled for {prog.robot!r}, not {name!r}")
-        super().__init__(prog.statements, default_spec(), dt, prog.source, axis_mode, object_radius)
+        spec = prog.spec if robot is None else _robot(robot)
+        if spec.name != prog.robot:
+            raise RobotError(f"the program was compiled for {prog.robot!r}, not {spec.name!r}: compile it with "
+                             f"robot={spec.name!r}")
+        super().__init__(prog.statements, spec, dt, prog.source, axis_mode, object_radius)
 
 
 # --------------------------------------------------------------------------- campaigns

@@ -141,8 +141,8 @@ def test_typed_errors_for_scenarios_robots_and_options(good, tmp_path):
     with pytest.raises(rl.ScenarioError):
         rl.parse_scenario("[robot]\nspeed = 3\n")
     with pytest.raises(rl.RobotError) as info:
-        rl.compile(GOOD, robot="panda")
-    assert "unknown robot" in str(info.value) and rl.DEFAULT_ROBOT in str(info.value)
+        rl.compile(GOOD, robot="pandaa")
+    assert "unknown robot" in str(info.value) and rl.DEFAULT_ROBOT in str(info.value) and "panda" in str(info.value)
     assert rl.compile(GOOD, robot=rl.DEFAULT_ROBOT).robot == rl.compile(GOOD).robot
     with pytest.raises(ValueError, match="unknown solver"):
         rl.run(good, camera=False, solver="nope")

@@ -86,7 +86,7 @@ def test_singular_target_slows_gracefully():
 
 def test_conflicting_constraints_are_relaxed_by_priority_not_an_exception(robot):
     ctl = Controller(robot)
-    q0 = np.array(Scenario().q0)
+    q0 = default_spec().home.copy()
     snap = robot.snapshot(q0, np.zeros(7))
     # two walls on the TCP that cannot both hold: y >= 0.1 and y <= -0.1 (bypassing the compiler)
     walls = Walls([Wall("tcp", "y", ">=", 0.1), Wall("tcp", "y", "<=", -0.1)])
@@ -123,7 +123,7 @@ def test_infeasible_hard_limits_give_a_safe_stop_not_an_exception():
     weak = RobotModel()
     weak.limits = replace(weak.limits, tau_max=weak.limits.tau_max * 0.01)  # cannot even hold gravity
     ctl = Controller(weak)
-    snap = weak.snapshot(np.array(Scenario().q0), np.zeros(7))
+    snap = weak.snapshot(default_spec().home.copy(), np.zeros(7))
     plan = Plan(CartesianTarget(snap.frame("tcp").pos, R_DOWN), cartesian_limits())
     cmd = ctl.step(Measurement(snap, np.zeros(6)), plan)
     assert cmd.status == Status.SAFE_STOP and "QP failed" in cmd.reason
@@ -133,7 +133,7 @@ def test_infeasible_hard_limits_give_a_safe_stop_not_an_exception():
 
 def test_nan_measurement_gives_a_safe_stop(robot):
     ctl = Controller(robot)
-    q = np.array(Scenario().q0)
+    q = default_spec().home.copy()
     snap = robot.snapshot(q, np.zeros(7))
     bad = robot.snapshot(q, np.array([np.nan] + [0.0] * 6))
     plan = Plan(CartesianTarget(snap.frame("tcp").pos, R_DOWN), cartesian_limits())
@@ -145,7 +145,7 @@ def test_nan_measurement_gives_a_safe_stop(robot):
 def test_stage2_preserves_task_acceleration_and_lowers_joint_velocity(robot):
     ctl = Controller(robot)
     rng = np.random.default_rng(0)
-    q = np.array(Scenario().q0) + rng.normal(0, 0.1, 7)
+    q = default_spec().home.copy() + rng.normal(0, 0.1, 7)
     qd = rng.normal(0, 0.4, 7)
     snap = robot.snapshot(q, qd)
     f = snap.frame("tcp")
@@ -187,7 +187,7 @@ def test_orientation_coordinate_matches_pinocchio_log3(robot):
     from reactive_lang.control.controller import cartesian_task
 
     rng = np.random.default_rng(5)
-    snap = robot.snapshot(np.array(Scenario().q0), rng.normal(0, 0.3, 7))
+    snap = robot.snapshot(default_spec().home.copy(), rng.normal(0, 0.3, 7))
     R = snap.frame("tcp").rot
     for angle in [0.0, 1e-6, 1e-3, 0.5, 2.0, 2.9, 3.0, 3.1, np.pi - 1e-6]:
         axis = rng.normal(size=3)

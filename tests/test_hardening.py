@@ -254,7 +254,7 @@ def test_plot_into_a_file_and_one_path_for_log_and_summary_are_refused(tmp_path,
 
 
 def test_sweep_identify_and_bench_options_are_checked_first(tmp_path, capsys, no_session, monkeypatch):
-    import reactive_lang.robot.identify as identify
+    import reactive_lang.runtime.identify as identify
 
     monkeypatch.setattr(identify, "identify", lambda *a: pytest.fail("identify ran before --out was checked"))
     prog = write(tmp_path, "p.rl", MOVE)
@@ -277,7 +277,7 @@ def test_sweep_identify_and_bench_options_are_checked_first(tmp_path, capsys, no
 
 # ----------------------------------------------------------------------------- --quiet, signals
 def test_quiet_still_prints_a_failure_on_one_line(tmp_path, capsys):
-    prog = write(tmp_path, "far.rl", "MoveTo pose(2.0, 0, 0.3);\n")
+    prog = write(tmp_path, "far.rl", "MoveTo here + (1.7, 0, 0);\n")  # out of reach, known at run time
     assert main(["run", str(prog), "--no-camera", "--quiet", "--log", str(tmp_path / "l.npz"),
                  "--summary", str(tmp_path / "s.json")]) == 1
     out = capsys.readouterr()
@@ -372,7 +372,6 @@ def test_an_interrupted_atomic_write_keeps_the_old_file_and_leaves_no_tmp(tmp_pa
     assert target.read_text() == "old" and _no_tmp(tmp_path) == []
 
 
-@pytest.mark.xfail(strict=True, reason="needs violation outcomes (issue 16 item 5)")
 def test_a_300n_push_that_overshoots_the_joint_limits_is_not_reported_completed():
     from conftest import run_source
     from reactive_lang.sim.scenario import Push

@@ -2,6 +2,8 @@
 
 import numpy as np
 
+from reactive_lang.robot.spec import default_spec
+
 from reactive_lang.robot.sight import LineOfSight
 from reactive_lang.sim.scenario import Scenario
 from reactive_lang.sim.world import World
@@ -35,7 +37,7 @@ def test_a_point_behind_the_arm_is_hidden_and_the_world_agrees():
                 seen += not truth
     assert hidden >= 3 and seen >= 1
     # straight ahead of the camera at the start posture, 30 cm out: nothing of the arm in between
-    q0 = np.array(Scenario().q0)
+    q0 = Scenario().start_posture(default_spec().home)
     sight.blocker(q0, np.zeros(3))
     ahead = sight.data.cam_xpos[cam] + sight.data.cam_xmat[cam].reshape(3, 3) @ np.array([0.0, 0.0, -0.3])
     assert sight.blocker(q0, ahead, 0.03) is None

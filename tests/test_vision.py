@@ -2,6 +2,8 @@
 
 import numpy as np
 
+from reactive_lang.robot.spec import default_spec
+
 from conftest import run_source
 from reactive_lang.sim.scenario import Occlusion, Scenario
 from reactive_lang.sim.world import World
@@ -99,7 +101,7 @@ def test_dropped_and_corrupt_frames_are_logged_not_fatal(robot):
     world = World(Scenario(ball_pos=tuple(BALL)))
     frames = iter([world.render("eye"), np.zeros((0, 0, 3), np.uint8), None, world.render("eye")])
     pipe = CameraPipeline(lambda: next(frames), CAM, 0.03, 250, 0.0, 0.0, np.random.default_rng(0))
-    eye = robot.snapshot(np.array(world.scenario.q0), np.zeros(7)).frame("eye")
+    eye = robot.snapshot(world.scenario.start_posture(world.spec.home), np.zeros(7)).frame("eye")
     outs = [pipe.update(k * 0.004, eye) for k in range(4)]
     assert outs[0] is not None and outs[0].fully_visible
     assert outs[1] is not None and not outs[1].fully_visible  # the last estimate is extrapolated
@@ -240,7 +242,7 @@ def test_visibility_is_released_for_good_once_the_object_is_near(robot):
     from reactive_lang.control.qp import Block
     from reactive_lang.vision.camera import Features
 
-    snap = robot.snapshot(np.array(Scenario().q0), np.zeros(7))
+    snap = robot.snapshot(Scenario().start_posture(default_spec().home), np.zeros(7))
     vis = Visibility(CAM, near_m=0.12)
     block = Block(np.zeros((4, 7)), np.zeros(4), np.zeros(4))
 

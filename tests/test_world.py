@@ -8,7 +8,7 @@ from reactive_lang.sim.world import World, WorldError
 
 
 def hold(world, robot, seconds, mode=None):
-    q0 = np.array(world.scenario.q0)
+    q0 = world.scenario.start_posture(world.spec.home)
     for _ in range(int(seconds / world.scenario.control_dt)):
         st = world.state()
         g = robot.inverse_dynamics(st.q, np.zeros(7), np.zeros(7))
@@ -30,7 +30,7 @@ def test_push_moves_tcp_and_is_reported(robot):
     world = World(Scenario(pushes=(push,)))
     start = world.state()
     np.testing.assert_allclose(start.f_ext_true[:3], [0, -40, 0])
-    q0 = np.array(world.scenario.q0)
+    q0 = world.scenario.start_posture(world.spec.home)
     for _ in range(100):  # 0.4 s of pure gravity compensation (torque mode: nothing holds the arm)
         st = world.state()
         world.step(q0, np.zeros(7), np.zeros(7), robot.inverse_dynamics(st.q, st.qd * 0, np.zeros(7)),
@@ -41,7 +41,7 @@ def test_push_moves_tcp_and_is_reported(robot):
 
 def test_torques_saturate_at_limits(robot):
     world = World(Scenario())
-    st = world.step(np.array(world.scenario.q0), np.zeros(7), np.zeros(7), np.full(7, 1e4), mode="torque")
+    st = world.step(world.scenario.start_posture(world.spec.home), np.zeros(7), np.zeros(7), np.full(7, 1e4), mode="torque")
     assert np.all(st.tau_applied <= world.tau_max + 1e-12)
     np.testing.assert_allclose(st.tau_applied, world.tau_max)
 
@@ -78,7 +78,7 @@ def test_scenario_defaults_and_file(tmp_path):
         ("[ball]\nradius = 'big'\n", "[ball] 'radius' = 'big' is invalid; expected a number"),
         ("[ball]\ncolour = 1\n", "unknown key 'colour' in [ball]; allowed: pos, radius"),
         ("[robot]\naxis_mode = 'velocity'\n", "expected one of 'position', 'torque'"),
-        ("[robot]\nq0 = [0, 0]\n", "expected a list of 7 numbers"),
+        ("[robot]\nq0 = [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]\n", "a list of 1 to 12 numbers"),
         ("[camera]\nrate_hz = -5\n", "'rate_hz' = -5 is invalid"),
         ("[[push]]\nstart = 1\nforce = [0, 0, 1]\n", "missing required key 'duration'"),
         ("[wind]\nspeed = 3\n", "unknown section 'wind'"),

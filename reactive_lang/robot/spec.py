@@ -23,13 +23,14 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from reactive_lang.errors import RobotError as _PublicRobotError
 from reactive_lang.paths import ARM_XML
 
 #: The uniform frame names every loaded robot carries (a site/frame, a site/frame, a camera).
 TCP, ELBOW, EYE = "tcp", "elbow", "eye"
 
 
-class RobotError(ValueError):
+class RobotError(_PublicRobotError, ValueError):
     """A robot profile or model cannot be used; the message names the file, the key and what is
     allowed (``file:line: key: message``).
 

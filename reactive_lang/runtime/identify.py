@@ -24,7 +24,7 @@ def excite(scenario: Scenario, robot: RobotModel, seconds: float = 20.0, seed: i
     world = World(scenario.with_(axis_mode="position", pushes=()), robot.spec)
     n, T = robot.nq, scenario.control_dt
     lim = robot.limits
-    q0 = np.array(scenario.q0)
+    q0 = scenario.start_posture(robot.spec.home)
     center = np.clip(q0, lim.q_min + amplitude + 0.1, lim.q_max - amplitude - 0.1)
     freqs = rng.uniform(0.15, 0.6, (n, 3))
     phases = rng.uniform(0, 2 * np.pi, (n, 3))

@@ -14,15 +14,20 @@ from pathlib import Path
 
 import numpy as np
 
-#: key -> per-row shape
-SCHEMA: dict[str, tuple[int, ...]] = {
-    "t": (), "q": (7,), "qd": (7,), "u": (7,), "tau": (7,), "tau_applied": (7,),
-    "tcp_pos": (3,), "elbow_pos": (3,), "tcp_ref": (3,),
-    "features": (2,), "features_true": (2,), "f_ext_est": (6,), "f_ext_true": (6,),
-    "qp_time_us": (), "cycle_time_us": (), "status": (), "ball_pos": (3,), "statement": (),
-    "image_margin_true_px": (), "visibility_active": (), "ball_occluded_true": (),
-    "silhouette": (4,), "silhouette_true": (4,),
-}
+def schema(nq: int = 7, objects: int = 1) -> dict[str, tuple[int, ...]]:
+    """key -> per-row shape, for a robot of ``nq`` joints in a scene of ``objects`` objects."""
+    return {
+        "t": (), "q": (nq,), "qd": (nq,), "u": (nq,), "tau": (nq,), "tau_applied": (nq,),
+        "tcp_pos": (3,), "tcp_quat": (4,), "elbow_pos": (3,), "tcp_ref": (3,),
+        "features": (2,), "features_true": (2,), "f_ext_est": (6,), "f_ext_true": (6,),
+        "qp_time_us": (), "cycle_time_us": (), "status": (), "ball_pos": (3,), "object_pos": (objects, 3),
+        "statement": (), "image_margin_true_px": (), "visibility_active": (), "ball_occluded_true": (),
+        "silhouette": (4,), "silhouette_true": (4,),
+    }
+
+
+#: The default arm's schema (7 joints, the ball).
+SCHEMA = schema()
 INT_KEYS = {"status", "statement", "visibility_active", "ball_occluded_true"}
 CHUNK = 4096
 
@@ -36,10 +41,12 @@ class RunLog:
 
     Args:
         spill_dir: directory for full chunks (None: keep them in memory).
+        nq: the robot's joint count (the joint keys' width).
     """
 
-    def __init__(self, spill_dir: str | Path | None = None) -> None:
-        self._chunks: dict[str, list[np.ndarray]] = {k: [] for k in SCHEMA}
+    def __init__(self, spill_dir: str | Path | None = None, nq: int = 7) -> None:
+        self.schema = schema(nq)
+        self._chunks: dict[str, list[np.ndarray]] = {k: [] for k in self.schema}
         self._n = 0  # rows in the last chunk
         self.rows = 0
         self._spill = Path(spill_dir) if spill_dir is not None else None
@@ -50,11 +57,11 @@ class RunLog:
 
     def _new_chunk(self) -> None:
         if self._spill is not None and self._chunks["t"]:
-            for k in SCHEMA:  # the full chunk goes to disk, its memory is released
+            for k in self.schema:  # the full chunk goes to disk, its memory is released
                 np.save(self._spill / f"{k}.{self._spilled}.npy", self._chunks[k][-1])
                 self._chunks[k][-1] = np.load(self._spill / f"{k}.{self._spilled}.npy", mmap_mode="r")
             self._spilled += 1
-        for k, shape in SCHEMA.items():
+        for k, shape in self.schema.items():
             self._chunks[k].append(np.full((CHUNK, *shape), -1 if k in INT_KEYS else np.nan,
                                            dtype=np.int32 if k in INT_KEYS else np.float64))
         self._n = 0
@@ -78,7 +85,7 @@ class RunLog:
 
     def arrays(self, start: int = 0) -> dict[str, np.ndarray]:
         """Every key's rows ``start``.. (the whole log by default)."""
-        return {k: self.column(k, start) for k in SCHEMA}
+        return {k: self.column(k, start) for k in self.schema}
 
 
 def _atomic_write(path: Path, write) -> None:

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from reactive_lang.control.controller import Command
@@ -23,6 +24,15 @@ from reactive_lang.vision.interaction import CameraModel, sphere_extent, to_came
 
 #: Every this many cycles the planned Ruckig trajectory is sampled for Fig. 10.
 PLAN_SAMPLE_CYCLES = 50
+#: The scene's objects, in the order of the log's ``object_pos`` (today the ball alone).
+OBJECT_NAMES = ("ball",)
+
+
+def _quat(rot: np.ndarray) -> np.ndarray:
+    """A rotation matrix (3, 3) as the unit quaternion (w, x, y, z), w >= 0."""
+    q = np.empty(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(rot).reshape(9))
+    return q if q[0] >= 0 else -q
 
 
 @dataclass
@@ -159,7 +169,7 @@ class Recorder:
 
     def __init__(self, cam: CameraModel, object_radius: float, limits: JointLimits):
         self.cam, self.object_radius, self.limits = cam, object_radius, limits
-        self.log = RunLog()
+        self.log = RunLog(nq=len(limits.q_min))
         self.events: list[dict] = []
         self.results: list[StatementResult] = []
         self.walls_seen: list[WallSpec] = []  # the walls of every statement executed
@@ -196,10 +206,11 @@ class Recorder:
         feats = features.xi if valid else np.full(2, np.nan)
         box = sphere_extent(self.cam, features.point_c, self.object_radius) if valid else None
         self.log.append(t=ws.t, q=ws.q, qd=ws.qd, u=cmd.u, tau=cmd.tau, tau_applied=ws.tau_applied,
-                        tcp_pos=ws.tcp_pos, elbow_pos=ws.elbow_pos, tcp_ref=tcp_ref, features=feats,
+                        tcp_pos=ws.tcp_pos, tcp_quat=_quat(ws.tcp_rot), elbow_pos=ws.elbow_pos, tcp_ref=tcp_ref,
+                        features=feats,
                         features_true=true_xi, f_ext_est=np.concatenate([force, np.zeros(3)]),
                         f_ext_true=ws.f_ext_true, qp_time_us=cmd.timings_us["qp1"], cycle_time_us=cycle_us,
-                        status=int(cmd.status), ball_pos=ws.ball_pos, statement=statement,
+                        status=int(cmd.status), ball_pos=ws.ball_pos, object_pos=ws.ball_pos, statement=statement,
                         image_margin_true_px=true_margin, visibility_active=int("image" in cmd.margins),
                         ball_occluded_true=int(ws.ball_occluded),
                         silhouette=np.concatenate(box) if box is not None else np.full(4, np.nan),
@@ -225,9 +236,10 @@ class Recorder:
                 np.concatenate(box))
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The log as arrays (DESIGN.md keys), with ``image_size``."""
+        """The log as arrays (DESIGN.md keys), with ``image_size`` and ``object_names``."""
         a = self.log.arrays()
         a["image_size"] = np.array([self.cam.width, self.cam.height])
+        a["object_names"] = np.array(OBJECT_NAMES)
         return a
 
     def summary(self, result: RunResult, t: float, final_tcp: np.ndarray, extra_events: list[dict],

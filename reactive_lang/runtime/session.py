@@ -25,6 +25,7 @@ from reactive_lang.lang.lower import LoweringContext, LoweringError, lower
 from reactive_lang.lang.parser import parse
 from reactive_lang.robot.friction import FrictionModel
 from reactive_lang.robot.model import RobotModel
+from reactive_lang.robot.profile import load_robot
 from reactive_lang.robot.sight import LineOfSight
 from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.runtime.cycle import ControlCycle
@@ -51,7 +52,7 @@ class RunOptions:
         friction: the controller's friction model (e.g. identified), None for the default.
         force: ``observer`` (sensorless momentum observer, the paper's setting) or ``ideal``
             (the MuJoCo force/torque sensor at the wrist, for comparison).
-        robot: the robot description (None: the project's own arm).
+        robot: the robot description (None: the scenario's ``[robot]``, else the project's own arm).
     """
 
     nominal: bool = False
@@ -103,7 +104,10 @@ class Session:
     def __init__(self, scenario: Scenario | None = None, options: RunOptions | None = None):
         self.scenario = scenario or Scenario()
         self.options = options or RunOptions()
-        self.robot = RobotModel(self.options.robot, friction=self.options.friction)
+        spec = self.options.robot
+        if spec is None and self.scenario.robot is not None:  # the scenario's robot; RunOptions.robot wins
+            spec = load_robot(self.scenario.robot)
+        self.robot = RobotModel(spec, friction=self.options.friction)
         self.spec = self.robot.spec
         check_against_limits(self.scenario, self.spec.limits.q_min, self.spec.limits.q_max, self.spec.joint_names)
         # position mode: the axis PD (critically damped) turns a held position error e into up to
@@ -158,7 +162,8 @@ class Session:
         self._last_cmd: Command | None = None
         self._statement_index = -1
         self._plan: Plan | None = None
-        self._runner_env = RunnerEnv(self.robot, self.config.period, np.array(self.scenario.q0), self.event,
+        self._runner_env = RunnerEnv(self.robot, self.config.period, self.scenario.start_posture(self.spec.home),
+                                     self.event,
                                      self.camera is not None, self._visibility_lost,
                                      self.camera.estimate if self.camera is not None else lambda: None)
 

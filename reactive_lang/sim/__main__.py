@@ -22,7 +22,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}")
         return 2
     world, robot = World(scenario), RobotModel()
-    q0 = np.array(scenario.q0)
+    q0 = scenario.start_posture(robot.spec.home)
     start = world.state()
     for _ in range(int(args.seconds / scenario.control_dt)):
         st = world.state()

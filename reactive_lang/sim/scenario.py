@@ -9,7 +9,10 @@ built-in default, so ``rlang run program.rl`` needs no file.
 
 The ranges, and why each is bounded there (docs/reliability.md lists them too):
 
-- ``[robot] q0``: finite, |q| <= 4 rad on load, then inside each joint's limits.
+- ``[robot] q0``: 1 to 12 finite values, |q| <= 4 rad on load, then as many as the robot has joints,
+  inside each joint's limits (none: the robot's home posture).
+- ``[robot] name`` (a built-in robot, ``rlang robots``) or ``profile`` (a robot profile TOML, relative
+  to the scenario file): the robot; ``--robot`` on the command line wins.
 - ``[robot] friction_scale`` in [0, 10]: the plant's friction x this (the controller models 1x).
 - ``[ball] pos`` within 3 m of the origin, ``radius`` in [5 mm, 0.5 m].
 - ``[camera] rate_hz`` in [1, 250] (at most one frame per control cycle), ``latency_s`` in [0, 1],
@@ -25,7 +28,8 @@ Example::
 
     seed = 1
     [robot]
-    q0 = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]   # rad
+    q0 = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]   # rad (default: the robot's home)
+    name = "panda"                                       # or profile = "my_arm.toml"
     axis_mode = "position"                               # or "torque"
     friction_scale = 1.0                                 # plant friction x this
     [ball]
@@ -52,6 +56,8 @@ from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable
+
+import numpy as np
 
 from reactive_lang.errors import ScenarioError as _ScenarioError
 
@@ -94,7 +100,7 @@ class Occlusion:
 class Scenario:
     """A validated scenario; all values in SI units."""
 
-    q0: tuple[float, ...] = HOME_Q
+    q0: tuple[float, ...] | None = None
     axis_mode: str = "position"
     friction_scale: float = 1.0
     ball_pos: tuple[float, float, float] = (0.45, 0.05, 0.05)
@@ -110,10 +116,16 @@ class Scenario:
     max_time_s: float = 60.0
     seed: int = 0
     source: str = "<built-in default>"
+    robot: str | None = None
 
     def with_(self, **changes: Any) -> "Scenario":
         """A copy with fields replaced (used by sweeps and tests)."""
         return replace(self, **changes)
+
+    def start_posture(self, home) -> np.ndarray:
+        """The joint positions the arm starts at [rad] (n,): ``q0``, or the robot's ``home`` when
+        the scenario gives none."""
+        return np.array(self.q0 if self.q0 is not None else home, dtype=float)
 
 
 # --------------------------------------------------------------------------- validation
@@ -130,12 +142,15 @@ def _number(lo: float | None = None, hi: float | None = None, *, open_lo: bool =
     return check
 
 
-def _vector(n: int, lo: float | None = None, hi: float | None = None) -> Callable:
+def _vector(n: int | tuple[int, int], lo: float | None = None, hi: float | None = None) -> Callable:
+    """A list of ``n`` numbers (or between ``n[0]`` and ``n[1]`` of them) in [lo, hi]."""
     num = _number(lo, hi)
+    least, most = (n, n) if isinstance(n, int) else n
+    count = f"{least}" if least == most else f"{least} to {most}"
 
     def check(v: Any) -> tuple[bool, str]:
-        allowed = f"a list of {n} numbers" + (f" in [{lo}, {hi}]" if lo is not None else "")
-        if not (isinstance(v, list) and len(v) == n):
+        allowed = f"a list of {count} numbers" + (f" in [{lo}, {hi}]" if lo is not None else "")
+        if not (isinstance(v, list) and least <= len(v) <= most):
             return False, allowed
         bad = next((i for i, x in enumerate(v) if not num(x)[0]), None)
         return bad is None, allowed + ("" if bad is None else f" (element [{bad}] = {v[bad]!r} is not)")
@@ -164,8 +179,8 @@ PUSH_TORQUE_MAX = 200.0
 
 _SCHEMA: dict[str, dict[str, Callable]] = {
     "": {"seed": _integer},
-    "robot": {"q0": _vector(7, -4.0, 4.0), "axis_mode": _choice("position", "torque"),
-              "friction_scale": _number(0.0, 10.0)},
+    "robot": {"q0": _vector((1, 12), -4.0, 4.0), "axis_mode": _choice("position", "torque"),
+              "friction_scale": _number(0.0, 10.0), "name": _string, "profile": _string},
     "ball": {"pos": _vector(3, -3.0, 3.0), "radius": _number(0.005, 0.5)},
     "camera": {"rate_hz": _number(1.0, 250.0), "latency_s": _number(0.0, 1.0),
                "pixel_noise_px": _number(0.0, 50.0), "extrapolation": _choice("linear", "kinematic")},
@@ -299,6 +314,8 @@ def check_against_limits(scenario: "Scenario", q_min, q_max, joint_names=None) -
         ScenarioError: naming the file, the line, ``[robot] q0[i]``, the value and the allowed range.
     """
     q0 = scenario.q0
+    if q0 is None:  # the robot's home posture
+        return
     if len(q0) != len(q_min):
         raise ScenarioError(f"{scenario.source}: [robot] 'q0' has {len(q0)} values; the robot has "
                             f"{len(q_min)} joints")
@@ -356,6 +373,14 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
     cam, sim = sections.get("camera", {}), sections.get("sim", {})
     if "q0" in robot:
         kw["q0"] = tuple(float(x) for x in robot["q0"])
+    if "name" in robot and "profile" in robot:
+        raise ScenarioError(f"{_where(source, text, 'robot', 'profile', None)} [robot] takes 'name' or 'profile', "
+                            "not both")
+    if "name" in robot:
+        kw["robot"] = robot["name"]
+    if "profile" in robot:  # relative to the scenario file
+        base = Path(source).parent if not source.startswith("<") else Path.cwd()
+        kw["robot"] = str((base / robot["profile"]).resolve())
     if "axis_mode" in robot:
         kw["axis_mode"] = robot["axis_mode"]
     if "friction_scale" in robot:
@@ -374,12 +399,15 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
         if key in sim:
             kw[key] = float(sim[key])
     pushes = []
-    sites, bodies = scene_names() if sections.get("push") else ((), ())
+    # push targets are checked here against the default arm's scene; another robot's plant checks
+    # them when it is built (World)
+    default_arm = "robot" not in kw
+    sites, bodies = scene_names() if sections.get("push") and default_arm else ((), ())
     for i, p in enumerate(sections.get("push", [])):
         if "site" in p and "body" in p:
             raise ScenarioError(f"{_where(source, text, 'push', 'body', i)} takes 'site' or 'body', not both")
         for key, names in (("site", sites), ("body", bodies)):
-            if key in p and p[key] not in names:
+            if default_arm and key in p and p[key] not in names:
                 raise ScenarioError(f"{_where(source, text, 'push', key, i)} '{key}' = {_short_repr(p[key])} is not "
                                     f"a {key} of the scene; allowed: {', '.join(names)}")
         pushes.append(Push(start=float(p["start"]), duration=float(p["duration"]),

@@ -39,7 +39,7 @@ from reactive_lang.linalg import cross3
 from reactive_lang.paths import ASSETS, SCENE_XML
 from reactive_lang.robot.spec import RobotSpec, default_spec
 from reactive_lang.sim.render import RenderThread
-from reactive_lang.sim.scenario import Scenario
+from reactive_lang.sim.scenario import Scenario, ScenarioError
 
 
 #: The scene around a profile's robot (the parts of ``scene.xml`` other than the arm).
@@ -174,12 +174,18 @@ class World:
         self._tau_applied = np.zeros(self.nq)
         # each push resolved once: (push, site id or -1, body id, force (3,), torque (3,))
         self._pushes = []
-        for push in scenario.pushes:
-            if push.site is not None:
-                sid = self.model.site(push.site).id
-                bid = int(self.model.site_bodyid[sid])
-            else:
-                sid, bid = -1, self.model.body(push.body).id
+        for i, push in enumerate(scenario.pushes):
+            try:
+                if push.site is not None:
+                    sid = self.model.site(push.site).id
+                    bid = int(self.model.site_bodyid[sid])
+                else:
+                    sid, bid = -1, self.model.body(push.body).id
+            except KeyError:
+                what, name = ("site", push.site) if push.site is not None else ("body", push.body)
+                names = [getattr(self.model, what)(k).name for k in range(getattr(self.model, f"n{what}"))]
+                raise ScenarioError(f"{scenario.source}: push [{i}]: the plant of {spec.name} has no {what} "
+                                    f"{name!r}; allowed: {', '.join(n for n in names if n)}") from None
             self._pushes.append((push, sid, bid, np.asarray(push.force, float), np.asarray(push.torque, float)))
         self._pushing = False
         self.reset()
@@ -188,7 +194,7 @@ class World:
     def reset(self, q0: np.ndarray | None = None) -> None:
         """Put the arm at rest at ``q0`` (default: the scenario's) and time 0."""
         mujoco.mj_resetData(self.model, self.data)
-        self.data.qpos[: self.nq] = self.scenario.q0 if q0 is None else q0
+        self.data.qpos[: self.nq] = self.scenario.start_posture(self.spec.home) if q0 is None else q0
         mujoco.mj_forward(self.model, self.data)
         mass = np.zeros((self.model.nv, self.model.nv))
         mujoco.mj_fullM(self.model, self.data, mass)
