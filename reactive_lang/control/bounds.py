@@ -126,8 +126,35 @@ def effective_variant(a_max, T, unc: Uncertainty, variant: str = "tightened") ->
 def upper_kernel(p, v, p_max, a_max, T, dp, dv, nu_p, nu_v, da, paper):
     """Scalar closed form of the robust upper bound: (value, active, inside, recoverable).
 
+    The bound of a quantity whose input is limited by ``a_max`` itself (a joint: p̈max is the
+    motor's capability): ``bound_kernel`` with the value capped at the capability and, from an
+    unrecoverable state, maximum braking.  See the module docstring and docs/robust-bounds.md.
+    """
+    return bound_kernel(p, v, p_max, a_max, T, dp, dv, nu_p, nu_v, da, paper, True, np.inf)
+
+
+@njit(cache=True, fastmath=False)
+def bound_kernel(p, v, p_max, a_max, T, dp, dv, nu_p, nu_v, da, paper, capped, v_return):
+    """Scalar closed form of the robust upper bound: (value, active, inside, recoverable).
+
     The one implementation of the bound: the array functions here and the joint, wall and
-    feature kernels all call it (it is callable from other numba kernels).  See the module docstring and docs/robust-bounds.md for the derivation.
+    feature kernels all call it (it is callable from other numba kernels).  See the module
+    docstring and docs/robust-bounds.md for the derivation.
+
+    Args:
+        p, v: measured position [unit] and velocity [unit/s].
+        p_max: the limit [unit] (``np.inf`` for none).
+        a_max: deceleration p̈max the invariant set assumes [unit/s²].
+        T: period [s]; dp, dv, nu_p, nu_v, da: the uncertainty box; paper: eq. (22) set.
+        capped: the value never exceeds a_max (a_max - da for the paper set): the input itself
+            is limited by a_max (joints).  False for a task-space quantity (walls, features),
+            whose a_max is only what the set assumes available for braking: away from its limit
+            it does not limit the motion at all (the task's own acceleration bounds do).
+        v_return: from an unrecoverable state (a* < -a_max: beyond the limit, or too fast to
+            stop), the value is maximum braking -a_max only until the velocity is -v_return
+            (moving back at v_return [unit/s]); then the value lets the velocity stay there,
+            (-v_return - v)/T, instead of accelerating the return without end.  ``np.inf``:
+            maximum braking always.
     """
     # the commanded input stays in [-a_max, cap]; the actual one deviates by up to da
     if paper:  # eq. (23): the worst actual input a + da must stay within the capability
@@ -137,6 +164,8 @@ def upper_kernel(p, v, p_max, a_max, T, dp, dv, nu_p, nu_v, da, paper):
         nu_v = nu_v + T * da  # actuation error folded into the modelling error
         nu_p = nu_p + 0.5 * T * T * da
         shift, cap = 0.0, a_max
+    if not capped:
+        cap = np.inf
     if p_max == np.inf:
         return cap, False, True, True
     T2 = T * T
@@ -155,7 +184,10 @@ def upper_kernel(p, v, p_max, a_max, T, dp, dv, nu_p, nu_v, da, paper):
         w = 2.0 * a_dec * R / (0.5 * a_dec * T + np.sqrt(0.25 * a_dec * a_dec * T2 + 2.0 * a_dec * R))
         a_star = max((w - V0 - s) / T, a0)
     a_star -= shift
-    value = min(max(a_star, -a_max), cap)
+    floor = -a_max
+    if a_star < floor:  # unrecoverable: brake, and come back no faster than v_return needs
+        floor = max(floor, (-v_return - v) / T)
+    value = min(max(a_star, floor), cap)
     pc, vc = p + dp, v + dv
     inside = pc + ((vc + s) ** 2 / (2.0 * a_dec) if vc > 0 else 0.0) <= p_max
     return value, a_star < cap, inside, a_star >= -a_max

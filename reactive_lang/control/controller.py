@@ -22,6 +22,7 @@ from reactive_lang.control.bounds import Uncertainty
 from reactive_lang.control.constraints import Constraint, RowContext
 from reactive_lang.control.constraints.joint import JointBox, TorqueRows
 from reactive_lang.control.constraints.task_limits import TaskAcceleration, TaskVelocity
+from reactive_lang.control.constraints.wall import AXIS_INDEX
 from reactive_lang.control.otg import TrajectoryGenerator
 from reactive_lang.control.plan import Plan
 from reactive_lang.control.qp import QpError, QpLayout, QpProblem, QpSolution, elastic
@@ -219,6 +220,32 @@ class _Setup:
     jerk_step: np.ndarray  # j_max T: how far the next start acceleration may move in one period
     acc_cap: np.ndarray  # 0.999 a_max: start accelerations stay just inside the OTG's limit
     soft_weights: np.ndarray  # per general row: 0 hard, > 0 its weight when conflicts are relaxed
+    no_offset: np.ndarray  # zeros: no admittance acceleration (read-only)
+
+
+#: How much farther inside than the robust bound's margin a target behind a wall is planned [m].
+WALL_TARGET_SLACK = 5e-4
+
+
+def planned_position(plan: Plan, frame: str = "tcp") -> np.ndarray:
+    """The position the trajectory generator plans a Cartesian move to [m], shape (3,): the
+    target, moved onto every wall of the plan on ``frame`` that it lies behind.
+
+    A wall is a half-space, so the straight line from a start on its allowed side to a target on
+    it never touches it; a target behind it is planned to the wall instead, the closest point the
+    move may reach (it ends there, ``blocked``), as far inside as the robust bound keeps the frame
+    (its position uncertainty dp + nu_p, none for a nominal plan) plus ``WALL_TARGET_SLACK``.
+    Planned to the real target, the straight line would run into the wall and stop where it meets
+    it, not where the target is nearest; planned onto the wall itself, the arm hunted about a point
+    the bound does not let it reach.
+    """
+    pos = np.array(plan.target.pos, float)
+    for family in plan.constraints:
+        for wall in getattr(family, "walls", ()):
+            if wall.frame == frame and wall.margin(pos) < 0.0:
+                inset = WALL_TARGET_SLACK + (0.0 if plan.nominal else float(wall.unc.dp + wall.unc.nu_p))
+                pos[AXIS_INDEX[wall.axis]] = wall.value + (inset if wall.side == ">=" else -inset)
+    return pos
 
 
 def _bias(meas: Measurement) -> np.ndarray:
@@ -263,7 +290,7 @@ class Controller:
 
         # steps 1-3: task state and re-planned reference
         setup = self._setup(plan)
-        task, ref, ref_pos, ref_vel = self._reference(meas, setup)
+        task, ref, ref_pos, ref_vel, offset_acc = self._reference(meas, setup)
         if not ref.ok:
             status, reasons = Status.OTG_FALLBACK, ["trajectory generation failed; braking reference"]
         t1 = time.perf_counter()
@@ -302,7 +329,7 @@ class Controller:
 
         q_next, qd_next, tau, start_acc, task_vel_next = _command_kernel(
             snap.q, snap.qd, u, snap.mass, bias, snap.friction, self.robot.limits.tau_max, task.jac,
-            task.jdot_qdot, task.xd, ref.acc, setup.jerk_step, setup.acc_cap, ref.ok, T)
+            task.jdot_qdot, task.xd, ref.acc, offset_acc, setup.jerk_step, setup.acc_cap, ref.ok, T)
         timings = {"otg": (t1 - t0) * 1e6, "rows": (t2 - t1) * 1e6, "qp1": (t3 - t2) * 1e6,
                    "qp2": (t4 - t3) * 1e6, "total": (time.perf_counter() - t0) * 1e6}
         return Command(
@@ -328,13 +355,15 @@ class Controller:
     def problem(self, meas: Measurement, plan: Plan) -> QpProblem:
         """The stage-1 QP of this cycle (a copy), as ``step`` builds it; for inspection and tests."""
         setup = self._setup(plan)
-        task, _, ref_pos, ref_vel = self._reference(meas, setup)
+        task, _, ref_pos, ref_vel, _ = self._reference(meas, setup)
         bias = _bias(meas)
         return self._build(meas, setup, task, ref_pos, ref_vel, bias)[0].copy()
 
     # ------------------------------------------------------------------ pieces
     def _reference(self, meas: Measurement, setup: _Setup):
-        """Task state, OTG result and the tracked reference (OTG + admittance offsets)."""
+        """Task state, OTG result, the tracked reference (OTG + admittance offsets) and the
+        admittance's own acceleration over this period (zero without admittance), which the
+        next cycle's OTG start acceleration must not count as the plan's."""
         snap, plan = meas.snapshot, setup.plan
         if plan.is_cartesian:
             task = cartesian_task(snap, setup.target, plan.target.rot)
@@ -344,9 +373,13 @@ class Controller:
             otg = self.otg_joint
         adm = meas.admittance if plan.is_cartesian else None
         start_vel = task.xd
+        offset_acc = setup.no_offset
         if adm is not None:
             start_vel = task.xd.copy()
             start_vel[:3] = adm[0]
+            # the velocity is ẋ_plan + Δẋ (the anti-windup keeps it so): Δẋ_k = ẋ_k - ẋ_plan
+            offset_acc = np.zeros(len(task.x))
+            offset_acc[:3] = (adm[2] - (task.xd[:3] - adm[0])) / self.config.period
         ref = otg.plan(task.x, start_vel, meas.task_acc, task.target, plan.limits)
         ref_pos, ref_vel = ref.pos, ref.vel
         if adm is not None:
@@ -354,14 +387,14 @@ class Controller:
             ref_vel = ref_vel.copy()
             ref_pos[:3] += adm[1]
             ref_vel[:3] += adm[2]
-        return task, ref, ref_pos, ref_vel
+        return task, ref, ref_pos, ref_vel, offset_acc
 
     def _build(self, meas: Measurement, setup: _Setup, task: TaskState, ref_pos: np.ndarray,
                ref_vel: np.ndarray, bias: np.ndarray) -> tuple[QpProblem, RowContext, list[str]]:
         """Write the cost and every family's rows into the plan's problem (no allocation)."""
         layout = setup.layout
         ctx = RowContext(meas.snapshot, self.config.period, bias, setup.plan.nominal, meas.features,
-                         meas.tracking, meas.joint_tracking)
+                         meas.tracking, meas.joint_tracking, return_speed=setup.plan.return_speed)
         unrecoverable = [] if self.joint_box.fill(ctx, layout.box) else [self.joint_box.name]
         for family, block in zip(setup.families, layout.blocks):
             if not family.fill(ctx, block):
@@ -379,11 +412,14 @@ class Controller:
             families = (self.torque, TaskVelocity(plan.xd_max, plan.xdd_max), TaskAcceleration(plan.xdd_max),
                         *plan.constraints)
             layout = QpLayout(self.n, self.joint_box.names, [f.names for f in families])
-            target = np.concatenate([plan.target.pos, np.zeros(3)]) if plan.is_cartesian else np.array(plan.target.q, float)
+            target = np.concatenate([planned_position(plan), np.zeros(3)]) if plan.is_cartesian \
+                else np.array(plan.target.q, float)
             target.flags.writeable = False
             weights = np.concatenate([np.full(len(f.names), float(f.soft_weight)) for f in families])
+            no_offset = np.zeros(len(target))
+            no_offset.flags.writeable = False
             setup = self._setups[id(plan)] = _Setup(plan, families, layout, target, plan.limits.j_max * self.config.period,
-                                                    0.999 * plan.limits.a_max, weights)
+                                                    0.999 * plan.limits.a_max, weights, no_offset)
         return setup
 
     def _solve_relaxed(self, problem: QpProblem, setup: _Setup) -> tuple[QpSolution, list[str], bool]:
@@ -471,7 +507,8 @@ def _cost_kernel(x, xd, jdqd, ref_pos, ref_vel, J, T, wp, wv, damping, H, f):
 
 
 @njit(cache=True)
-def _command_kernel(q, qd, u, mass, bias, friction, tau_max, jac, jdqd, xd, ref_acc, jerk_step, acc_cap, ref_ok, T):
+def _command_kernel(q, qd, u, mass, bias, friction, tau_max, jac, jdqd, xd, ref_acc, offset_acc, jerk_step, acc_cap,
+                    ref_ok, T):
     """The command (9) and what the next cycle starts from, in one pass.
 
     Returns q(k+1), q̇(k+1), τ_k = B u + h + τ_f clipped to ±τ_max, the next OTG start acceleration
@@ -483,6 +520,9 @@ def _command_kernel(q, qd, u, mass, bias, friction, tau_max, jac, jdqd, xd, ref_
     0.5 m move).  We start from the plan's own acceleration at k+1, limited to within one period of
     jerk of what was achieved, so a blocked motion (a wall, a limit) still re-plans from what
     happened; after an OTG failure, from what was achieved.  Either way it stays within ±acc_cap.
+    What was achieved is counted without ``offset_acc``, the admittance's own acceleration: the
+    decay of Δẋ when a push ends is not the plan's (counted as the plan's, it started the return
+    at full acceleration and the arm overshot its hold pose by 9 cm).
     """
     n, m = q.shape[0], jac.shape[0]
     q_next, qd_next, tau = np.empty(n), np.empty(n), np.empty(n)
@@ -499,6 +539,7 @@ def _command_kernel(q, qd, u, mass, bias, friction, tau_max, jac, jdqd, xd, ref_
         for j in range(n):
             achieved += jac[r, j] * u[j]
         vel_next[r] = xd[r] + T * achieved
+        achieved -= offset_acc[r]
         a = min(max(ref_acc[r], achieved - jerk_step[r]), achieved + jerk_step[r]) if ref_ok else achieved
         start_acc[r] = min(max(a, -acc_cap[r]), acc_cap[r])
     return q_next, qd_next, tau, start_acc, vel_next

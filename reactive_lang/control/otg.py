@@ -6,17 +6,55 @@ that is the reference (x_ref(k+1), ẋ_ref(k+1)) the QP tracks.  We use Ruckig's
 ``calculate`` rather than its streaming ``update``: ``update`` continues its previous trajectory when
 the input repeats, which would silently decouple the reference from the measured state.
 
-A failed calculation (Ruckig raises ``RuckigError`` on rare numerical corner cases, seen once in
-3,300 calls with very large jerk limits) falls back to a braking reference: the velocity is
-reduced at the acceleration limit, the position follows it.  ``OtgResult.ok`` reports it.
+Norm limits.  Limits given for a group of three coordinates (``MotionLimits.norm_groups``: the
+TCP's position, its orientation as a rotation vector) bound the norm of the group's velocity,
+acceleration and jerk, not each coordinate on its own, and the group moves on a straight line.
+The group is planned in its *path frame*: the unit vector u from where the plan starts towards
+its target, fixed for the plan, and two directions across it.  Along u the group travels the
+whole distance; across it the target is 0, the straight line, so any state across it (a velocity
+left from the previous statement, a push, tracking error) is undone time-optimally, on its own
+(no synchronisation), while the along-path coordinates of all groups are time-synchronised
+(position and orientation arrive together).  The group's limits are shared: each coordinate across
+the path gets the share of each limit that undoing its state within ``CORRECTION_TIME`` needs
+(between a floor and ``SHARE_CAP``), the coordinate along it the rest, so Σ w_i² = 1 and every
+per-coordinate limit being kept keeps the norm of the velocity and of the acceleration; a
+collinear move gets almost all of each limit along the path.  The jerk is not shared: along the
+path it is the group's, across it what undoing the state needs (a jerk reduced along the path
+while an error across it was undone made the acceleration ramp down late and the speed overshoot
+its limit by 3 %).  The frame is fixed, not re-aimed at the target every cycle: a frame turning with
+the direction to the target let a small velocity across it grow into an orbit around the target
+(the jerk-limited acceleration across the path could not follow the frame's rotation).  A plan
+that starts at its target (a hold) takes its direction from the first displacement of at least
+``DIRECTION_MIN``.
+
+Any failure of the calculation (``RuckigError`` on rare numerical corner cases, seen once in 3,300
+calls with very large jerk limits; Ruckig 0.19's Python binding raising ``ValueError`` for a result
+code its enum lacks, such as -101, from a wild state; a non-finite sample) falls back to a braking
+reference: the velocity is reduced at the acceleration limit, the position follows it.
+``OtgResult.ok`` reports it.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
-from ruckig import InputParameter, Result, Ruckig, RuckigError, Trajectory
+from numba import njit
+from ruckig import InputParameter, Result, Ruckig, Synchronization, Trajectory
+
+#: Norm groups: the time in which the state across the path is to be undone [s] (sets the shares
+#: of the limits the coordinates across the path get), and the smallest and largest such shares
+#: of the velocity limit, of the acceleration and jerk limits, and of any.
+CORRECTION_TIME = 0.05
+#: A norm group's path direction is aimed at the target every cycle while the target is at least
+#: AIM_MIN away, then kept; a plan that starts nearer (a hold) sets it at the first cycle with
+#: the target DIRECTION_MIN away (until then: a world axis) [unit of the group: m, rad].
+AIM_MIN = 5e-3
+DIRECTION_MIN = 1e-3
+VEL_FLOOR = 0.01
+ACC_FLOOR = 0.05
+SHARE_CAP = 0.6
 
 
 @dataclass(frozen=True)
@@ -25,11 +63,117 @@ class MotionLimits:
 
     Attributes:
         v_max: velocity [unit/s]; a_max: acceleration [unit/s²]; j_max: jerk [unit/s³].
+        norm_groups: groups of coordinate indices whose limits bound the norm of the group's
+            vector (see the module docstring); the coordinates of a group carry the same limits.
+            Empty: each coordinate is limited on its own.
     """
 
     v_max: np.ndarray
     a_max: np.ndarray
     j_max: np.ndarray
+    norm_groups: tuple[tuple[int, ...], ...] = ()
+
+    def __post_init__(self) -> None:
+        for group in self.norm_groups:
+            if len(group) != 3:
+                raise ValueError(f"a norm group has three coordinates, got {group}")
+            for lim in (self.v_max, self.a_max, self.j_max):
+                if not np.all(lim[list(group)] == lim[group[0]]):
+                    raise ValueError(f"norm group {group} has different limits per coordinate")
+        object.__setattr__(self, "_groups", np.array(self.norm_groups, dtype=np.int64).reshape(-1, 3))
+
+    @property
+    def groups(self) -> np.ndarray:
+        """The norm groups as an array, shape (G, 3) int."""
+        return self._groups
+
+
+@njit(cache=True)
+def _to_path_frame(x, v, a, target, groups, v_max, a_max, j_max, last_u, fixed, basis, xs, vs, acs, lim):
+    """The planner's input in path-frame coordinates (module docstring), relative to the target.
+
+    Args:
+        x, v, a, target: the state and target, shape (dofs,).
+        groups: (G, 3) int, the coordinates of each norm group.
+        v_max, a_max, j_max: the limits (dofs,).
+        last_u: (G, 3) each group's path direction; fixed: (G,) bool, whether it is set (the
+            first cycle with the target at least ``DIRECTION_MIN`` away sets it).
+        basis: (G, 3, 3) out: columns u, e1, e2 of each group's frame.
+        xs, vs, acs: out (dofs,): x - target, v, a in path-frame coordinates (ungrouped: as is).
+        lim: out (3, dofs): this cycle's velocity, acceleration and jerk limits.
+    """
+    n = x.shape[0]
+    for i in range(n):
+        xs[i] = x[i] - target[i]
+        vs[i] = v[i]
+        acs[i] = a[i]
+        lim[0, i], lim[1, i], lim[2, i] = v_max[i], a_max[i], j_max[i]
+    for g in range(groups.shape[0]):
+        idx = groups[g]
+        d = np.empty(3)
+        for c in range(3):
+            d[c] = target[idx[c]] - x[idx[c]]
+        norm = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        if norm >= AIM_MIN or (not fixed[g] and norm >= DIRECTION_MIN):
+            fixed[g] = True
+            for c in range(3):
+                last_u[g, c] = d[c] / norm
+        u = last_u[g]
+        k = 0  # the world axis least aligned with u starts the first direction across
+        for c in range(1, 3):
+            if abs(u[c]) < abs(u[k]):
+                k = c
+        e1 = np.zeros(3)
+        e1[k] = 1.0
+        dot = e1 @ u
+        e1 = e1 - dot * u
+        e1 /= math.sqrt(e1 @ e1)
+        e2 = np.array([u[1] * e1[2] - u[2] * e1[1], u[2] * e1[0] - u[0] * e1[2], u[0] * e1[1] - u[1] * e1[0]])
+        for c in range(3):
+            basis[g, c, 0], basis[g, c, 1], basis[g, c, 2] = u[c], e1[c], e2[c]
+        for r in range(3):
+            px = pv = pa = 0.0
+            for c in range(3):
+                px += basis[g, c, r] * (x[idx[c]] - target[idx[c]])
+                pv += basis[g, c, r] * v[idx[c]]
+                pa += basis[g, c, r] * a[idx[c]]
+            xs[idx[r]], vs[idx[r]], acs[idx[r]] = px, pv, pa
+        # the shares across the path: what undoing the state across it within CORRECTION_TIME needs
+        tau = CORRECTION_TIME
+        sum_v = sum_a = 0.0
+        for r in range(1, 3):
+            i = idx[r]
+            ex, ev, ea = abs(xs[i]), abs(vs[i]), abs(acs[i])
+            wv = min(max((ev + ex / tau) / v_max[i], VEL_FLOOR), SHARE_CAP)
+            wa = min(max((ea + ev / tau + ex / tau ** 2) / a_max[i], ACC_FLOOR), SHARE_CAP)
+            wj = min(max((ea / tau + ev / tau ** 2 + ex / tau ** 3) / j_max[i], ACC_FLOOR), SHARE_CAP)
+            lim[0, i], lim[1, i], lim[2, i] = wv * v_max[i], wa * a_max[i], wj * j_max[i]
+            sum_v += wv * wv
+            sum_a += wa * wa
+        i = idx[0]  # along the path: the rest of each norm
+        lim[0, i] = math.sqrt(1.0 - sum_v) * v_max[i]
+        lim[1, i] = math.sqrt(1.0 - sum_a) * a_max[i]
+        lim[2, i] = j_max[i]  # the jerk is not a promised norm: a shared one let the velocity overshoot
+
+
+@njit(cache=True)
+def _from_path_frame(ps, vs, acs, target, groups, basis, pos, vel, acc):
+    """World coordinates (pos, vel, acc, each (dofs,)) of a path-frame sample (``_to_path_frame``)."""
+    for i in range(ps.shape[0]):
+        pos[i] = ps[i] + target[i]
+        vel[i] = vs[i]
+        acc[i] = acs[i]
+    for g in range(groups.shape[0]):
+        idx = groups[g]
+        for c in range(3):
+            p_ = v_ = a_ = 0.0
+            for r in range(3):
+                p_ += basis[g, c, r] * ps[idx[r]]
+                v_ += basis[g, c, r] * vs[idx[r]]
+                a_ += basis[g, c, r] * acs[idx[r]]
+            pos[idx[c]] = target[idx[c]] + p_
+            vel[idx[c]] = v_
+            acc[idx[c]] = a_
 
 
 @dataclass(slots=True)
@@ -65,6 +209,13 @@ class TrajectoryGenerator:
         self._traj = Trajectory(dofs)
         self._have_plan = False
         self._key: tuple | None = None
+        # path-frame work arrays (norm groups): limits, state, basis and the last directions
+        self._lim = np.empty((3, dofs))
+        self._xs, self._vs, self._as = np.empty(dofs), np.empty(dofs), np.empty(dofs)
+        self._basis = np.zeros((0, 3, 3))
+        self._last_u = np.zeros((0, 3))
+        self._fixed = np.zeros(0, dtype=np.bool_)
+        self._frame: tuple | None = None  # (target, groups, basis) of the last plan, for sampling
 
     def plan(self, x: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray, limits: MotionLimits,
              target_vel: np.ndarray | None = None) -> OtgResult:
@@ -81,26 +232,62 @@ class TrajectoryGenerator:
         """
         inp = self._inp
         key = self._key
+        grouped = bool(limits.norm_groups)
         if key is None or key[0] is not limits or key[1] is not target or key[2] is not target_vel:
             self._key = (limits, target, target_vel)  # held, so their ids cannot be reused
-            inp.target_position = target.tolist()
+            if grouped:  # planned relative to the target: the target is 0 in the path frame
+                if target_vel is not None:
+                    raise ValueError("norm groups plan to rest: target_vel must be None")
+                inp.target_position = [0.0] * self.dofs
+                sync = [Synchronization.Time] * self.dofs
+                for group in limits.norm_groups:
+                    sync[group[1]] = sync[group[2]] = Synchronization.No  # across the path
+                inp.per_dof_synchronization = sync
+                if self._basis.shape[0] != len(limits.norm_groups):
+                    self._basis = np.zeros((len(limits.norm_groups), 3, 3))
+                    self._last_u = np.zeros((len(limits.norm_groups), 3))
+                    self._fixed = np.zeros(len(limits.norm_groups), dtype=np.bool_)
+                self._last_u[:] = 0.0
+                self._last_u[:, 0] = 1.0
+                self._fixed[:] = False  # a new plan: its path direction is set anew
+            else:
+                inp.target_position = target.tolist()
+                inp.per_dof_synchronization = None
+                inp.max_velocity = limits.v_max.tolist()
+                inp.max_acceleration = limits.a_max.tolist()
+                inp.max_jerk = limits.j_max.tolist()
             inp.target_velocity = [0.0] * self.dofs if target_vel is None else target_vel.tolist()
             inp.target_acceleration = [0.0] * self.dofs
-            inp.max_velocity = limits.v_max.tolist()
-            inp.max_acceleration = limits.a_max.tolist()
-            inp.max_jerk = limits.j_max.tolist()
         # Ruckig converts Python lists about ten times faster than numpy arrays
-        inp.current_position = x.tolist()
-        inp.current_velocity = v.tolist()
-        inp.current_acceleration = a.tolist()
+        if grouped:
+            lim, xs, vs, acs = self._lim, self._xs, self._vs, self._as
+            _to_path_frame(x, v, a, target, limits.groups, limits.v_max, limits.a_max, limits.j_max, self._last_u,
+                           self._fixed, self._basis, xs, vs, acs, lim)
+            inp.max_velocity = lim[0].tolist()
+            inp.max_acceleration = lim[1].tolist()
+            inp.max_jerk = lim[2].tolist()
+            inp.current_position = xs.tolist()
+            inp.current_velocity = vs.tolist()
+            inp.current_acceleration = acs.tolist()
+        else:
+            inp.current_position = x.tolist()
+            inp.current_velocity = v.tolist()
+            inp.current_acceleration = a.tolist()
         try:
             result = self._otg.calculate(inp, self._traj)
-        except RuckigError:
-            result = Result.Error
-        if result in (Result.Working, Result.Finished):
-            p, vv, aa = self._traj.at_time(self.period)
-            self._have_plan = True
-            return OtgResult(np.array(p), np.array(vv), np.array(aa), self._traj.duration, True)
+            if result in (Result.Working, Result.Finished):
+                p, vv, aa = self._traj.at_time(self.period)
+                pos, vel, acc = np.array(p), np.array(vv), np.array(aa)
+                self._frame = None
+                if grouped:
+                    basis = self._basis.copy()
+                    self._frame = (target, limits.groups, basis)
+                    _from_path_frame(pos.copy(), vel.copy(), acc.copy(), target, limits.groups, basis, pos, vel, acc)
+                if math.isfinite(pos.sum() + vel.sum() + acc.sum()):
+                    self._have_plan = True
+                    return OtgResult(pos, vel, acc, self._traj.duration, True)
+        except Exception:  # noqa: BLE001 - any failure of the generator is one (module docstring)
+            pass
         self._have_plan = False
         return self._brake(x, v, limits)
 
@@ -109,9 +296,22 @@ class TrajectoryGenerator:
         if not self._have_plan:
             return None
         ts = np.linspace(0.0, self._traj.duration, samples)
-        return np.array([self._traj.at_time(t)[0] for t in ts])
+        pts = np.array([self._traj.at_time(t)[0] for t in ts])
+        if self._frame is not None and len(self._frame[1]):
+            target, groups, basis = self._frame
+            out, zero = np.empty(self.dofs), np.zeros(self.dofs)
+            scratch = np.empty(self.dofs), np.empty(self.dofs)
+            for k in range(len(pts)):
+                _from_path_frame(pts[k].copy(), zero, zero, target, groups, basis, out, *scratch)
+                pts[k] = out
+        return pts
 
     def _brake(self, x: np.ndarray, v: np.ndarray, limits: MotionLimits) -> OtgResult:
         T = self.period
         acc = np.clip(-v / T, -limits.a_max, limits.a_max)
+        for group in limits.norm_groups:  # a norm group brakes within its norm
+            g = list(group)
+            norm = float(np.linalg.norm(acc[g]))
+            if norm > limits.a_max[g[0]]:
+                acc[g] *= limits.a_max[g[0]] / norm
         return OtgResult(x + T * v + 0.5 * T * T * acc, v + T * acc, acc, float("nan"), False)

@@ -1,7 +1,9 @@
-"""The motion plan of one statement: what the compiler produces and the controller executes."""
+"""The motion plan of one statement: what the controller executes (built by the runtime from a
+compiled statement)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,22 +24,64 @@ ROT_TOLERANCE = 0.01  # rad
 JOINT_TOLERANCE = 2e-3  # rad
 
 
-def cartesian_limits(speed: float = DEFAULT_SPEED, accel: float = DEFAULT_ACCEL,
-                     jerk: float = DEFAULT_JERK) -> MotionLimits:
-    """OTG limits for (x, y, z, rx, ry, rz); angular limits keep their defaults' ratio to linear."""
-    s = speed / DEFAULT_SPEED
-    a = accel / DEFAULT_ACCEL
+#: The Cartesian plan's coordinates (x, y, z, rx, ry, rz): the TCP position and orientation, each
+#: limited by the norm of its velocity, acceleration and jerk (``otg.MotionLimits.norm_groups``).
+CARTESIAN_NORM_GROUPS = ((0, 1, 2), (3, 4, 5))
+
+
+def cartesian_limits(speed: float = DEFAULT_SPEED, accel: float = DEFAULT_ACCEL, jerk: float = DEFAULT_JERK,
+                     ang_speed: float = DEFAULT_ANG_SPEED, ang_accel: float | None = None,
+                     ang_jerk: float | None = None) -> MotionLimits:
+    """OTG limits of a Cartesian move: norms of the TCP's linear and angular motion.
+
+    Args:
+        speed: TCP speed |ṗ| [m/s] (``\\speed``).
+        accel: TCP acceleration |p̈| [m/s²] (``\\accel``).
+        jerk: TCP jerk norm [m/s³].
+        ang_speed: angular speed of the tool |ω| [rad/s] (``\\orientation-speed``).
+        ang_accel, ang_jerk: angular acceleration [rad/s²] and jerk [rad/s³]; default: the
+            defaults' ratio to the angular speed (4 rad/s² and 40 rad/s³ at 1 rad/s).
+
+    Raises:
+        ValueError: a limit that is not finite and positive.
+    """
+    if ang_accel is None:
+        ang_accel = DEFAULT_ANG_ACCEL * ang_speed / DEFAULT_ANG_SPEED
+    if ang_jerk is None:
+        ang_jerk = DEFAULT_ANG_JERK * ang_speed / DEFAULT_ANG_SPEED
+    for name, value in (("speed", speed), ("accel", accel), ("jerk", jerk), ("ang_speed", ang_speed),
+                        ("ang_accel", ang_accel), ("ang_jerk", ang_jerk)):
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} must be finite and positive, got {value!r}")
     return MotionLimits(
-        v_max=np.array([speed] * 3 + [DEFAULT_ANG_SPEED * s] * 3),
-        a_max=np.array([accel] * 3 + [DEFAULT_ANG_ACCEL * a] * 3),
-        j_max=np.array([jerk] * 3 + [DEFAULT_ANG_JERK * jerk / DEFAULT_JERK] * 3),
+        v_max=np.array([speed] * 3 + [ang_speed] * 3, dtype=float),
+        a_max=np.array([accel] * 3 + [ang_accel] * 3, dtype=float),
+        j_max=np.array([jerk] * 3 + [ang_jerk] * 3, dtype=float),
+        norm_groups=CARTESIAN_NORM_GROUPS,
     )
 
 
-def joint_motion_limits(qd_max: np.ndarray, qdd_max: np.ndarray, fraction: float = 0.5) -> MotionLimits:
-    """OTG limits for a joint-space move: a fraction of the robot's capability."""
-    return MotionLimits(fraction * np.asarray(qd_max), fraction * np.asarray(qdd_max),
-                        10.0 * fraction * np.asarray(qdd_max))
+def joint_motion_limits(qd_max: np.ndarray, qdd_max: np.ndarray, fraction: float = 0.5,
+                        accel_fraction: float | None = None) -> MotionLimits:
+    """OTG limits of a joint-space move: a fraction of the robot's capability, per joint.
+
+    Args:
+        qd_max, qdd_max: the robot's joint velocity [rad/s] and acceleration [rad/s²] limits (n,).
+        fraction: share of ``qd_max`` the move may use, in (0, 1] (MoveJ's speed override;
+            default one half).
+        accel_fraction: share of ``qdd_max`` (acceleration, and jerk 10 × that), in (0, 1];
+            default: ``fraction``.
+
+    Raises:
+        ValueError: a fraction outside (0, 1].
+    """
+    if accel_fraction is None:
+        accel_fraction = fraction
+    for name, value in (("fraction", fraction), ("accel_fraction", accel_fraction)):
+        if not (math.isfinite(value) and 0.0 < value <= 1.0):
+            raise ValueError(f"{name} must be in (0, 1], got {value!r}")
+    qdd = accel_fraction * np.asarray(qdd_max, float)
+    return MotionLimits(fraction * np.asarray(qd_max, float), qdd, 10.0 * qdd)
 
 
 @dataclass(frozen=True)
@@ -87,3 +131,9 @@ class Plan:
     @property
     def is_cartesian(self) -> bool:
         return isinstance(self.target, CartesianTarget)
+
+    @property
+    def return_speed(self) -> float:
+        """The TCP speed limit of this statement [m/s] (a joint-space move: the default one): how
+        fast a constraint brings back a frame that is beyond its limit."""
+        return float(self.limits.v_max[0]) if self.is_cartesian else DEFAULT_SPEED

@@ -40,6 +40,9 @@ class RowContext:
             shape (2, n) (position mode), or None.
         margins: filled by the families: name -> current margin of a constrained quantity (SI
             units or px, >= 0 inside), for the log.
+        return_speed: the statement's linear speed limit [m/s]: the fastest a task-space
+            constraint may bring a frame back that is beyond its limit (a wall the arm starts
+            behind, or was pushed across); ``inf``: maximum braking without end.
     """
 
     snapshot: Snapshot
@@ -50,6 +53,7 @@ class RowContext:
     tracking: np.ndarray | None = None
     joint_tracking: np.ndarray | None = None
     margins: dict[str, float] = field(default_factory=dict)
+    return_speed: float = np.inf
 
 
 class Constraint(Protocol):

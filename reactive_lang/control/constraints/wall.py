@@ -13,7 +13,7 @@ import numpy as np
 
 from numba import njit
 
-from reactive_lang.control.bounds import Uncertainty, upper_kernel, effective_variant
+from reactive_lang.control.bounds import Uncertainty, bound_kernel, effective_variant
 from reactive_lang.control.constraints import RowContext
 from reactive_lang.control.qp import Block
 
@@ -61,21 +61,42 @@ class Wall:
         return float(p - self.value if self.side == ">=" else self.value - p)
 
 
+#: Rows of the wall parameters (``Walls``' (WALL_PARAMS, walls) array), one column per wall.
+SIGN, VALUE, A_MAX, DP, DV, NU_P, NU_V, DA = range(8)
+WALL_PARAMS = 8
+#: Rows of the wall index array (2, walls): the snapshot frame row and the world axis.
+FRAME, AXIS = 0, 1
+
+
 @njit(cache=True)
-def _wall_rows(pos, jac, jdqd, qd, track, index, params, T, E, lo, hi):
-    """One row per wall; index rows: frame, axis; params rows: sign, value, a_max, dp, dv, nu_p,
-    nu_v, da, paper (see ``Walls``).  Returns True when every wall is robustly recoverable."""
+def _wall_rows(pos, jac, jdqd, qd, track, index, params, paper, v_return, T, E, lo, hi):
+    """One row per wall into E (walls, n), lo, hi (walls,).
+
+    Args:
+        pos, jac, jdqd, qd: the snapshot's frame positions (F, 3), Jacobians (F, 6, n), J̇q̇
+            (F, 6) and the joint velocity (n,).
+        track: measured minus commanded frame positions (F, 3) [m].
+        index: (2, walls) int: rows ``FRAME`` (snapshot frame) and ``AXIS`` (0, 1, 2).
+        params: (WALL_PARAMS, walls) float: rows ``SIGN`` (+1 for ``<=``, -1 for ``>=``),
+            ``VALUE`` [m], ``A_MAX`` [m/s²] and the uncertainty ``DP``, ``DV``, ``NU_P``,
+            ``NU_V``, ``DA``.
+        paper: (walls,) bool: the paper's set (eq. 22) instead of the tightened one.
+        v_return: speed at which a frame beyond its wall is brought back [m/s].
+
+    Returns:
+        True when every wall is robustly recoverable.
+    """
     ok = True
     for i in range(index.shape[1]):
-        k, a, sg = index[0, i], index[1, i], params[0, i]
+        k, a, sg = index[FRAME, i], index[AXIS, i], params[SIGN, i]
         v = 0.0
         for j in range(qd.shape[0]):
             E[i, j] = jac[k, a, j]
             v += jac[k, a, j] * qd[j]
-        limit = params[1, i] - track[k, a]
-        val, _, _, rec = upper_kernel(sg * pos[k, a], sg * v, sg * limit, params[2, i], T, params[3, i],
-                                       params[4, i], params[5, i], params[6, i], params[7, i],
-                                       params[8, i] > 0.5)
+        limit = params[VALUE, i] - track[k, a]
+        val, _, _, rec = bound_kernel(sg * pos[k, a], sg * v, sg * limit, params[A_MAX, i], T, params[DP, i],
+                                      params[DV, i], params[NU_P, i], params[NU_V, i], params[DA, i], paper[i],
+                                      False, v_return)
         bound = sg * val - jdqd[k, a]
         if sg < 0:
             lo[i], hi[i] = bound, np.inf
@@ -108,12 +129,14 @@ class Walls:
         self._axis = np.array([AXIS_INDEX[w.axis] for w in self.walls], dtype=np.int64)
         self._params = {}
         for nominal in (False, True):
-            rows = [[-1.0 if w.side == ">=" else 1.0 for w in self.walls], [w.value for w in self.walls],
-                    [w.a_max for w in self.walls]]
-            rows += [[0.0 if nominal else getattr(w.unc, k) for w in self.walls]
-                     for k in ("dp", "dv", "nu_p", "nu_v", "da")]
-            rows.append([float(w.variant == "paper") for w in self.walls])
-            self._params[nominal] = np.array(rows, dtype=float).reshape(9, len(self.walls))
+            params = np.empty((WALL_PARAMS, len(self.walls)))
+            params[SIGN] = [-1.0 if w.side == ">=" else 1.0 for w in self.walls]
+            params[VALUE] = [w.value for w in self.walls]
+            params[A_MAX] = [w.a_max for w in self.walls]
+            for row, key in ((DP, "dp"), (DV, "dv"), (NU_P, "nu_p"), (NU_V, "nu_v"), (DA, "da")):
+                params[row] = [0.0 if nominal else getattr(w.unc, key) for w in self.walls]
+            self._params[nominal] = params
+        self._paper = np.array([w.variant == "paper" for w in self.walls], dtype=np.bool_)
         self._index: dict[tuple[str, ...], np.ndarray] = {}
         self._no_tracking: dict[int, np.ndarray] = {}  # zero tracking error per frame count
 
@@ -122,12 +145,12 @@ class Walls:
         index = self._index.get(snap.frame_names)
         if index is None:  # where this snapshot stacks each wall's frame
             frame = [snap.index(w.frame) for w in self.walls]
-            index = self._index[snap.frame_names] = np.array([frame, self._axis], dtype=np.int64).reshape(2, -1)
+            index = self._index[snap.frame_names] = np.array([frame, self._axis], dtype=np.int64).reshape(2, -1)  # FRAME, AXIS
         track = ctx.tracking
         if track is None:
             track = self._no_tracking.get(len(snap.frame_names))
             if track is None:
                 track = self._no_tracking[len(snap.frame_names)] = np.zeros((len(snap.frame_names), 3))
         return _wall_rows(snap.pos, snap.jac, snap.jdot_qdot, snap.qd, track, index, self._params[ctx.nominal],
-                          ctx.period, block.E, block.lo, block.hi)
+                          self._paper, ctx.return_speed, ctx.period, block.E, block.lo, block.hi)
 
