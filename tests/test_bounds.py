@@ -172,7 +172,20 @@ def test_nominal_case_equals_paper_condition():
     p = -np.maximum(v, 0) ** 2 / (2 * a) - rng.uniform(0, 0.02, 2000)  # near the boundary of I
     tight = upper_bound(p, v, 0.0, a, T, NOMINAL, "tightened")
     paper = upper_bound(p, v, 0.0, a, T, NOMINAL, "paper")
-    np.testing.assert_array_equal(tight.value, paper.value)
+    # both against an independent computation: the largest u in [-a, a] whose nominal next state
+    # satisfies (18), by bisection on the set's own definition (not on the closed form)
+    def phi_next(u):
+        pn, vn = p + T * v + 0.5 * T * T * u, v + T * u
+        return pn + np.where(vn > 0, vn**2 / (2 * a), 0.0)
+    lo_u, hi_u = np.full_like(p, -a), np.full_like(p, a)
+    for _ in range(80):
+        mid = 0.5 * (lo_u + hi_u)
+        ok = phi_next(mid) <= 0.0
+        lo_u, hi_u = np.where(ok, mid, lo_u), np.where(ok, hi_u, mid)
+    feasible = phi_next(np.full_like(p, -a)) <= 0.0
+    expected = np.where(feasible, lo_u, -a)
+    np.testing.assert_allclose(tight.value, expected, atol=1e-7 * a)
+    np.testing.assert_allclose(paper.value, expected, atol=1e-7 * a)
     # (17)-(18) on the nominal next state A pi + B u: zero where the bound is active
     pn, vn = p + T * v + 0.5 * T * T * tight.value, v + T * tight.value
     phi = pn + np.where(vn > 0, vn**2 / (2 * a), 0.0)

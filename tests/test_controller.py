@@ -208,3 +208,29 @@ def test_rotation_angle_matches_log3_norm():
         a = pin.exp3(angle * axis) @ b
         assert abs(rotation_angle(a, b) - angle) < 1e-9
         assert abs(rotation_angle(a, b) - np.linalg.norm(pin.log3(a @ b.T))) < 1e-6
+
+
+def test_stage2_failure_is_a_typed_status_not_swallowed():
+    """Issue 15 item 6: a failing stage-2 solve returns u⁰ with status FAILED and the reason,
+    and a working one returns OK with J u = J u⁰."""
+    from reactive_lang.control.qp import QpError, QpProblem
+    from reactive_lang.control.redundancy import Stage2Status, resolve
+
+    rng = np.random.default_rng(1)
+    n = 7
+    J = rng.normal(size=(5, n))  # a two-dimensional null space: the QP path
+    u0 = rng.normal(size=n)
+    problem = QpProblem.from_parts(np.eye(n), np.zeros(n), np.full(n, -50.0), np.full(n, 50.0), np.zeros((0, n)),
+                                   np.zeros(0), np.zeros(0), tuple(f"u{i}" for i in range(n)))
+
+    def failing(sub):
+        raise QpError("synthetic failure", sub, "test")
+
+    res = resolve(problem, u0, J, np.zeros(n), np.ones(n), 0.004, failing)
+    assert res.status == Stage2Status.FAILED and "synthetic failure" in res.reason
+    np.testing.assert_array_equal(res.u, u0)
+    from reactive_lang.control.solvers import get_solver
+    ok = resolve(problem, u0, J, rng.normal(size=n), np.ones(n), 0.004, get_solver("daqp"))
+    assert ok.status == Stage2Status.OK and ok.reason == ""
+    np.testing.assert_allclose(J @ ok.u, J @ u0, atol=1e-9)
+    assert not np.allclose(ok.u, u0)  # it did use the null space

@@ -108,3 +108,43 @@ def test_the_arm_no_longer_comes_between_camera_and_ball():
                               94, False))
     assert row["status"] == "completed", row["reason"]
     assert row["occluded_s"] == 0.0 and row["image_px"] > 0
+
+
+def test_release_latch_lives_in_the_run_state_and_fill_order_does_not_matter(robot):
+    """Issue 15 item 3: the families hold no run state.  The line-of-sight rows follow the
+    visibility release whether they are filled before or after the visibility rows; the latch is
+    the statement's ``RunState``: a fresh one starts held, the families unchanged."""
+    from reactive_lang.control.constraints import RowContext, RunState
+    from reactive_lang.control.constraints.sight import Sight
+    from reactive_lang.control.constraints.visibility import Visibility
+    from reactive_lang.control.qp import Block
+    from reactive_lang.control.constraints.sight import LINK_FRAMES
+    from reactive_lang.robot.model import DEFAULT_FRAMES
+    from reactive_lang.vision.camera import Features
+    from reactive_lang.vision.interaction import CameraModel
+
+    cam = CameraModel()
+    snap = robot.snapshot(np.array(Scenario().q0), np.zeros(7), DEFAULT_FRAMES + LINK_FRAMES)
+    vis = Visibility(cam, near_m=0.12)
+    sight = Sight(vis, 0.03)
+    vis_block = Block(np.zeros((4, 7)), np.zeros(4), np.zeros(4))
+    sight_block = Block(np.zeros((len(sight.names), 7)), np.zeros(len(sight.names)), np.zeros(len(sight.names)))
+
+    def active(block):
+        return bool(np.isfinite(block.lo).any() or np.isfinite(block.hi).any())
+
+    def fill(run, depth, sight_first):
+        feats = Features(cam.center.copy(), depth, np.array([0.0, 0.0, depth]), True, 0.0, True)
+        ctx = RowContext(snap, 0.004, np.zeros(7), features=feats, run=run)
+        order = (sight, vis) if sight_first else (vis, sight)
+        for family in order:
+            family.fill(ctx, sight_block if family is sight else vis_block)
+        return active(vis_block), active(sight_block)
+
+    for sight_first in (False, True):
+        run = RunState()
+        assert fill(run, 0.30, sight_first) == (True, True)  # held
+        assert fill(run, 0.11, sight_first) == (False, False)  # near: both released, in either order
+        assert fill(run, 0.30, sight_first) == (False, False)  # and stay released for the statement
+        assert run.is_released("visibility")
+        assert fill(RunState(), 0.30, sight_first) == (True, True)  # the next statement: held again

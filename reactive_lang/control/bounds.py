@@ -266,7 +266,7 @@ def velocity_bounds(v, v_max, a_max, T, unc: Uncertainty = NOMINAL) -> tuple[np.
 
     {|v| <= v_max} is itself robustly invariant while nu_v + T da <= T a_max.  The interval may be
     empty (lo > hi) only when the state is already beyond the limit by more than maximum braking
-    can undo in one step; ``joint_bounds`` resolves that by priority.
+    can undo in one step; ``JointLimitBounds`` resolves that by priority (position first).
 
     Args:
         v: measured velocity [unit/s]; v_max: limit [unit/s]; a_max: capability [unit/s²];
@@ -318,20 +318,27 @@ class JointBounds(NamedTuple):
     velocity_ok: np.ndarray
 
 
+#: Rows of the joint limit array (4, n) and of the joint uncertainty array (8, n): the position
+#: constraints' box, then the velocity constraints'.
+Q_MIN, Q_MAX, QD_MAX, QDD_MAX = range(4)
+P_DP, P_DV, P_NU_P, P_NU_V, P_DA, V_DV, V_NU_V, V_DA = range(8)
+
+
 @njit(cache=True)
 def _joint_kernel(q, qd, limits, unc, T, paper, lo, hi, pos_ok, vel_ok):
-    """Fill lo, hi, pos_ok, vel_ok (n,); limits rows: q_min, q_max, qd_max, qdd_max; unc rows: dp,
-    dv, nu_p, nu_v, da of the position and dv, nu_v, da of the velocity constraints."""
+    """Fill lo, hi, pos_ok, vel_ok (n,) at (q, qd); limits: (4, n), rows ``Q_MIN`` .. ``QDD_MAX``;
+    unc: (8, n), rows ``P_DP`` .. ``P_DA`` (position) and ``V_DV`` .. ``V_DA`` (velocity)."""
     for i in range(q.shape[0]):
-        a_max = limits[3, i]
-        h, _, _, hrec = upper_kernel(q[i], qd[i], limits[1, i], a_max, T, unc[0, i], unc[1, i], unc[2, i],
-                                      unc[3, i], unc[4, i], paper)
-        m, _, _, lrec = upper_kernel(-q[i], -qd[i], -limits[0, i], a_max, T, unc[0, i], unc[1, i],
-                                      unc[2, i], unc[3, i], unc[4, i], paper)
+        a_max = limits[QDD_MAX, i]
+        h, _, _, hrec = upper_kernel(q[i], qd[i], limits[Q_MAX, i], a_max, T, unc[P_DP, i], unc[P_DV, i],
+                                      unc[P_NU_P, i], unc[P_NU_V, i], unc[P_DA, i], paper)
+        m, _, _, lrec = upper_kernel(-q[i], -qd[i], -limits[Q_MIN, i], a_max, T, unc[P_DP, i], unc[P_DV, i],
+                                      unc[P_NU_P, i], unc[P_NU_V, i], unc[P_DA, i], paper)
         l = -m
         if l > h:  # both sides unrecoverable at once (cannot happen with q_min < q_max)
             l = h
-        vl, vh, _, _ = velocity_kernel(qd[i], limits[2, i], a_max, T, unc[5, i], unc[6, i], unc[7, i])
+        vl, vh, _, _ = velocity_kernel(qd[i], limits[QD_MAX, i], a_max, T, unc[V_DV, i], unc[V_NU_V, i],
+                                       unc[V_DA, i])
         a, b = max(l, vl), min(h, vh)
         if a <= b:  # priority: position over velocity when they cannot both hold
             l, h = a, b

@@ -19,14 +19,14 @@ import pinocchio as pin
 from numba import njit
 
 from reactive_lang.control.bounds import Uncertainty
-from reactive_lang.control.constraints import Constraint, RowContext
+from reactive_lang.control.constraints import Constraint, RowContext, RunState
 from reactive_lang.control.constraints.joint import JointBox, TorqueRows
 from reactive_lang.control.constraints.task_limits import TaskAcceleration, TaskVelocity
 from reactive_lang.control.constraints.wall import AXIS_INDEX
 from reactive_lang.control.otg import TrajectoryGenerator
 from reactive_lang.control.plan import Plan
 from reactive_lang.control.qp import QpError, QpLayout, QpProblem, QpSolution, elastic
-from reactive_lang.control.redundancy import resolve
+from reactive_lang.control.redundancy import Stage2Status, resolve
 from reactive_lang.control.solvers import get_solver
 from reactive_lang.robot.model import RobotModel, Snapshot
 
@@ -132,6 +132,8 @@ class Command:
         qp_size: (variables, constraints) of stage 1.
         timings_us: per stage: otg, rows, qp1, qp2, total.
         plan_duration: Ruckig's time to target from this cycle [s] (NaN on fallback).
+        stage2: how stage 2 ended (``redundancy.Stage2Status``; a failure also sets status
+            ``SOLVER_FALLBACK`` and says so in ``reason``).
     """
 
     q_next: np.ndarray
@@ -151,6 +153,7 @@ class Command:
     qp_size: tuple[int, int]
     timings_us: dict[str, float]
     plan_duration: float
+    stage2: Stage2Status = Stage2Status.OK
 
 
 @dataclass(slots=True)
@@ -275,10 +278,20 @@ class Controller:
         self._eye = np.eye(self.n)
         self._zero = np.zeros(self.n)
         self._setups: dict[int, _Setup] = {}
+        self._runs: dict[int, tuple[tuple, RunState]] = {}
 
     # ------------------------------------------------------------------ public
-    def step(self, meas: Measurement, plan: Plan) -> Command:
-        """One control cycle; never raises for bad data (see module docstring)."""
+    def step(self, meas: Measurement, plan: Plan, run: RunState | None = None) -> Command:
+        """One control cycle; never raises for bad data (see module docstring).
+
+        Args:
+            meas: this cycle's measurement.
+            plan: the statement's plan.
+            run: the statement's run state (the constraint families' latches), kept by the caller
+                for the statement and passed every cycle.  None: the controller keeps one per
+                plan's constraint tuple (the same tuple, as a hold plan made from a statement's
+                constraints reuses, keeps its latches).
+        """
         t0 = time.perf_counter()
         snap = meas.snapshot
         bias = _bias(meas)
@@ -296,7 +309,7 @@ class Controller:
         t1 = time.perf_counter()
 
         # step 4: every family writes its rows into the plan's problem
-        problem, ctx, unrecoverable = self._build(meas, setup, task, ref_pos, ref_vel, bias)
+        problem, ctx, unrecoverable = self._build(meas, setup, task, ref_pos, ref_vel, bias, run)
         if unrecoverable:
             status = max(status, Status.UNRECOVERABLE)
             reasons.append("cannot robustly keep " + ", ".join(unrecoverable))
@@ -322,9 +335,13 @@ class Controller:
         t3 = time.perf_counter()
 
         # stage 2: redundancy in the null space of J (not on a relaxed solution: it keeps the rows)
-        u = sol.u
+        u, stage2 = sol.u, Stage2Status.OK
         if plan.is_cartesian and not relaxed:
-            u = resolve(problem, sol.u, task.jac, snap.qd, self.robot.limits.qd_max, T, self._primary)
+            res = resolve(problem, sol.u, task.jac, snap.qd, self.robot.limits.qd_max, T, self._primary)
+            u, stage2 = res.u, res.status
+            if stage2 != Stage2Status.OK:
+                status = max(status, Status.SOLVER_FALLBACK)
+                reasons.append(res.reason)
         t4 = time.perf_counter()
 
         q_next, qd_next, tau, start_acc, task_vel_next = _command_kernel(
@@ -350,14 +367,15 @@ class Controller:
             qp_size=problem.size,
             timings_us=timings,
             plan_duration=ref.duration,
+            stage2=stage2,
         )
 
-    def problem(self, meas: Measurement, plan: Plan) -> QpProblem:
+    def problem(self, meas: Measurement, plan: Plan, run: RunState | None = None) -> QpProblem:
         """The stage-1 QP of this cycle (a copy), as ``step`` builds it; for inspection and tests."""
         setup = self._setup(plan)
         task, _, ref_pos, ref_vel, _ = self._reference(meas, setup)
         bias = _bias(meas)
-        return self._build(meas, setup, task, ref_pos, ref_vel, bias)[0].copy()
+        return self._build(meas, setup, task, ref_pos, ref_vel, bias, run)[0].copy()
 
     # ------------------------------------------------------------------ pieces
     def _reference(self, meas: Measurement, setup: _Setup):
@@ -390,11 +408,13 @@ class Controller:
         return task, ref, ref_pos, ref_vel, offset_acc
 
     def _build(self, meas: Measurement, setup: _Setup, task: TaskState, ref_pos: np.ndarray,
-               ref_vel: np.ndarray, bias: np.ndarray) -> tuple[QpProblem, RowContext, list[str]]:
+               ref_vel: np.ndarray, bias: np.ndarray, run: RunState | None) -> tuple[QpProblem, RowContext, list[str]]:
         """Write the cost and every family's rows into the plan's problem (no allocation)."""
         layout = setup.layout
+        if run is None:
+            run = self._default_run(setup.plan)
         ctx = RowContext(meas.snapshot, self.config.period, bias, setup.plan.nominal, meas.features,
-                         meas.tracking, meas.joint_tracking, return_speed=setup.plan.return_speed)
+                         meas.tracking, meas.joint_tracking, return_speed=setup.plan.return_speed, run=run)
         unrecoverable = [] if self.joint_box.fill(ctx, layout.box) else [self.joint_box.name]
         for family, block in zip(setup.families, layout.blocks):
             if not family.fill(ctx, block):
@@ -403,6 +423,16 @@ class Controller:
         _cost_kernel(task.x, task.xd, task.jdot_qdot, ref_pos, ref_vel, task.jac, cfg.period, cfg.q_p, cfg.q_v,
                      cfg.damping, problem.H, problem.f)
         return problem, ctx, unrecoverable
+
+    def _default_run(self, plan: Plan) -> RunState:
+        """The run state of callers that pass none: one per constraint tuple (held, so its id is
+        not reused while cached)."""
+        entry = self._runs.get(id(plan.constraints))
+        if entry is None or entry[0] is not plan.constraints:
+            if len(self._runs) > 64:
+                self._runs.clear()
+            entry = self._runs[id(plan.constraints)] = (plan.constraints, RunState())
+        return entry[1]
 
     def _setup(self, plan: Plan) -> _Setup:
         setup = self._setups.get(id(plan))

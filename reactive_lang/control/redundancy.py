@@ -11,12 +11,37 @@ in closed form); otherwise a small QP in z.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from enum import IntEnum
+
 import numpy as np
 from numba import njit
 
 from reactive_lang.control.qp import QpError, QpProblem
 
 RANK_TOL = 1e-6
+
+
+class Stage2Status(IntEnum):
+    """How stage 2 ended."""
+
+    OK = 0  #: solved, or nothing to resolve (no null space)
+    FAILED = 1  #: the stage-2 QP failed; the stage-1 solution u⁰ is used unchanged
+
+
+@dataclass(slots=True)
+class Stage2Result:
+    """Stage 2's answer.
+
+    Attributes:
+        u: the joint acceleration to command [rad/s²], shape (n,) (u⁰ when the solve failed).
+        status: ``Stage2Status``.
+        reason: why it failed ('' when OK).
+    """
+
+    u: np.ndarray
+    status: Stage2Status = Stage2Status.OK
+    reason: str = ""
 
 
 @njit(cache=True)
@@ -113,7 +138,7 @@ def null_space(J: np.ndarray) -> np.ndarray:
 
 
 def resolve(problem: QpProblem, u0: np.ndarray, J: np.ndarray, qd: np.ndarray, qd_max: np.ndarray,
-            period: float, solve) -> np.ndarray:
+            period: float, solve) -> Stage2Result:
     """Stage-2 solution with Q_u = diag(q̇max⁻²), g_u = Q_u q̇ / T (minimum joint velocity at k+1).
 
     Args:
@@ -125,13 +150,15 @@ def resolve(problem: QpProblem, u0: np.ndarray, J: np.ndarray, qd: np.ndarray, q
         solve: QP backend for the multi-dimensional case.
 
     Returns:
-        u with J u = J u⁰ (to round-off) and every stage-1 inequality kept.
+        u with J u = J u⁰ (to round-off) and every stage-1 inequality kept; or, when the stage-2
+        QP fails, u⁰ with status ``FAILED`` and the solver's message.
     """
     N = null_space(J)
     if N.shape[1] == 0:
-        return u0
+        return Stage2Result(u0)
     if N.shape[1] == 1:
-        return _scalar_stage2(u0, N[:, 0].copy(), qd, qd_max, period, problem.lower, problem.upper, problem.A)
+        return Stage2Result(_scalar_stage2(u0, N[:, 0].copy(), qd, qd_max, period, problem.lower, problem.upper,
+                                           problem.A))
     k = N.shape[1]
     w = 1.0 / qd_max**2
     grad = w * u0 + w * qd / period  # cost gradient at u⁰
@@ -141,6 +168,6 @@ def resolve(problem: QpProblem, u0: np.ndarray, J: np.ndarray, qd: np.ndarray, q
                                np.full(k, np.inf), E @ N, np.minimum(problem.lower - Eu0, 0.0),
                                np.maximum(problem.upper - Eu0, 0.0), tuple(f"z{i}" for i in range(k)) + problem.names)
     try:
-        return u0 + N @ solve(sub).u
-    except QpError:
-        return u0
+        return Stage2Result(u0 + N @ solve(sub).u)
+    except QpError as exc:
+        return Stage2Result(u0, Stage2Status.FAILED, f"stage 2 failed ({exc}); stage-1 solution used")

@@ -3,8 +3,10 @@
 A family declares its rows once (``names``, one label per row, a fixed count) and in each cycle
 fills the block of the stage-1 problem that ``control/qp.py``'s ``QpLayout`` hands it (views, so
 nothing is allocated or stacked per cycle).  It reads the cycle's ``RowContext`` (one kinematics
-snapshot, nothing recomputed) and owns nothing else.  A family with nothing to say this cycle (the
-visibility constraint with the object too near) writes free rows (E = 0, ±inf).
+snapshot, nothing recomputed) and owns nothing else: what it latches during a statement (the
+visibility constraint released once the object came near) lives in the context's ``RunState``,
+which the caller keeps for the statement.  A family with nothing to say this cycle (the visibility
+constraint released) writes free rows (E = 0, ±inf).
 
 Per-cycle value types in the control path (``RowContext``, ``Snapshot``, ``Command``, ...) are
 slotted dataclasses, not frozen ones: a frozen ``__init__`` costs about 0.1 µs per field.  They are
@@ -20,6 +22,27 @@ import numpy as np
 
 from reactive_lang.control.qp import Block
 from reactive_lang.robot.model import Snapshot
+
+
+@dataclass(slots=True)
+class RunState:
+    """What the constraint families of one statement latch, kept by the caller for the statement
+    and passed to every cycle (``Controller.step(meas, plan, run)``, ``RowContext.run``).
+
+    Attributes:
+        released: names of the families released for the rest of the statement: they write free
+            rows from then on (``visibility``, and the line-of-sight rows with it, once the object
+            came nearer than the constraint's ``near_m``).
+    """
+
+    released: set[str] = field(default_factory=set)
+
+    def release(self, name: str) -> None:
+        """Release family ``name`` for the rest of the statement."""
+        self.released.add(name)
+
+    def is_released(self, name: str) -> bool:
+        return name in self.released
 
 
 @dataclass(slots=True)
@@ -43,6 +66,8 @@ class RowContext:
         return_speed: the statement's linear speed limit [m/s]: the fastest a task-space
             constraint may bring a frame back that is beyond its limit (a wall the arm starts
             behind, or was pushed across); ``inf``: maximum braking without end.
+        run: the statement's run state (latches), or None: a family then keeps its latches
+            itself (the legacy behaviour for callers that fill rows without one).
     """
 
     snapshot: Snapshot
@@ -54,6 +79,7 @@ class RowContext:
     joint_tracking: np.ndarray | None = None
     margins: dict[str, float] = field(default_factory=dict)
     return_speed: float = np.inf
+    run: RunState | None = None
 
 
 class Constraint(Protocol):

@@ -112,19 +112,26 @@ def sight_kinematics(eye_pos, eye_jac, eye_jdqd, point_w, pos, rot, jac, jdqd, q
     return d, rate, drift, s
 
 
+#: Entries of the line-of-sight parameter vector (``Sight``' (SIGHT_PARAMS,) array): the
+#: clearance [m], the distance's deceleration [m/s²] and the uncertainty box.
+CLEARANCE, A_MAX, DP, DV, NU_P, NU_V, DA = range(7)
+SIGHT_PARAMS = 7
+
+
 @njit(cache=True)
 def _sight_rows(eye_pos, eye_jac, eye_jdqd, point_w, ball_radius, pos, rot, jac, jdqd, qd, body, a, b, radius,
-                params, T, E, lo, hi, margins):
-    """All capsules' rows (d ≥ r + s·R + margin) into E (k, n), lo, hi (k,); each row's margin
-    [m] into margins (k,).  params: margin, a_max, dp, dv, nu_p, nu_v, da, paper.  Returns True
-    when every row is robustly recoverable."""
+                params, paper, T, E, lo, hi, margins):
+    """All capsules' rows (d ≥ r + s·R + clearance) into E (k, n), lo, hi (k,); each row's margin
+    [m] into margins (k,).  params: (SIGHT_PARAMS,) float, entries ``CLEARANCE``, ``A_MAX`` and
+    ``DP`` .. ``DA``; paper: the paper's set (eq. 22).  Returns True when every row is robustly
+    recoverable."""
     ok = True
     for k in range(body.shape[0]):
         d, v, drift, s = sight_kinematics(eye_pos, eye_jac, eye_jdqd, point_w, pos, rot, jac, jdqd, qd, body,
                                           a, b, k, E[k])
-        d_min = radius[k] + s * ball_radius + params[0]
-        val, _, _, rec = upper_kernel(-d, -v, -d_min, params[1], T, params[2], params[3], params[4], params[5],
-                                      params[6], params[7] > 0.5)
+        d_min = radius[k] + s * ball_radius + params[CLEARANCE]
+        val, _, _, rec = upper_kernel(-d, -v, -d_min, params[A_MAX], T, params[DP], params[DV], params[NU_P],
+                                      params[NU_V], params[DA], paper)
         lo[k], hi[k] = -val - drift, np.inf
         margins[k] = d - d_min
         ok = ok and rec
@@ -135,7 +142,8 @@ class Sight:
     """The line-of-sight rows, one per link capsule; active while ``visibility``'s rows are.
 
     Args:
-        visibility: the statement's visibility constraint (its state says when it is released).
+        visibility: the statement's visibility constraint (``Visibility.is_released`` says when
+            these rows are released with it).
         ball_radius: the object's radius [m].
         a_max: deceleration of the distance the invariant set assumes [m/s²].
         unc: uncertainty of distances and their rates (the walls' 1 mm, 1 mm/s).
@@ -151,16 +159,20 @@ class Sight:
         self.visibility = visibility
         self.ball_radius = float(ball_radius)
         self.names, self._body, self._a, self._b, self._r = arm_capsules()
-        paper = effective_variant(a_max, period, unc, variant) == "paper"
-        self._params = {nominal: np.array([MARGIN_M, a_max, *((0.0,) * 5 if nominal else
-                                                               (unc.dp, unc.dv, unc.nu_p, unc.nu_v, unc.da)),
-                                           float(paper)]) for nominal in (False, True)}
+        self.paper = effective_variant(a_max, period, unc, variant) == "paper"
+        self._params = {}
+        for nominal in (False, True):
+            params = np.empty(SIGHT_PARAMS)
+            params[CLEARANCE], params[A_MAX] = MARGIN_M, a_max
+            params[DP], params[DV], params[NU_P], params[NU_V], params[DA] = (
+                (0.0,) * 5 if nominal else (unc.dp, unc.dv, unc.nu_p, unc.nu_v, unc.da))
+            self._params[nominal] = params
         self._rows: dict[tuple[str, ...], np.ndarray] = {}
         self._margins = np.empty(len(self.names))
 
     def fill(self, ctx: RowContext, block: Block) -> bool:
         feats, snap = ctx.features, ctx.snapshot
-        if feats is None or not feats.valid or self.visibility.released:  # (visibility's rows are filled first)
+        if self.visibility.is_released(ctx) or feats is None or not feats.valid:
             free_rows(block)
             return True
         rows = self._rows.get(snap.frame_names)
@@ -172,6 +184,7 @@ class Sight:
         point_w = eye.pos + camera_rotation(eye) @ feats.point_c
         ok = _sight_rows(snap.pos[k], snap.jac[k], snap.jdot_qdot[k], point_w, self.ball_radius, snap.pos, snap.rot,
                          snap.jac, snap.jdot_qdot, snap.qd, rows, self._a, self._b, self._r,
-                         self._params[ctx.nominal], ctx.period, block.E, block.lo, block.hi, self._margins)
+                         self._params[ctx.nominal], self.paper, ctx.period, block.E, block.lo, block.hi,
+                         self._margins)
         ctx.margins["sight"] = float(self._margins.min())
         return ok

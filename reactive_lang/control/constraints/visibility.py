@@ -27,8 +27,8 @@ import numpy as np
 
 from numba import njit
 
-from reactive_lang.control.bounds import Uncertainty, effective_variant, upper_kernel, velocity_kernel
-from reactive_lang.control.constraints import RowContext, free_rows
+from reactive_lang.control.bounds import Uncertainty, bound_kernel, effective_variant, velocity_kernel
+from reactive_lang.control.constraints import RowContext, RunState, free_rows
 from reactive_lang.control.qp import Block
 from reactive_lang.vision.interaction import CameraModel, feature_kernel, silhouette_edges
 
@@ -55,28 +55,51 @@ def edge_kinematics(rot, jac, jdqd, qd, point_c, ball_radius, lam, width, height
                 E[row, j] = g_a * M[i, j] + g_z * M[2, j]
 
 
+#: Entries of the visibility parameter vector (``Visibility``' (VIS_PARAMS,) array).
+(MARGIN, ACCEL, MAX_RATE, DP, DV, NU_P, NU_V, DA, WIDTH, HEIGHT, FOCAL,
+ CLEAR_E_LO, CLEAR_E_HI, CLEAR_F_LO, CLEAR_F_HI) = range(15)
+VIS_PARAMS = 15
+#: The rows in order: e-, e+, f-, f+ (lower and upper edge in e, then in f); each row's border.
+ROW_BORDER = (CLEAR_E_LO, CLEAR_E_HI, CLEAR_F_LO, CLEAR_F_HI)
+
+
 @njit(cache=True)
-def _visibility_rows(rot, jac, jdqd, qd, point_c, ball_radius, params, T, E, lo, hi, edges):
+def _visibility_rows(rot, jac, jdqd, qd, point_c, ball_radius, params, paper, T, E, lo, hi, edges):
     """Rows e-, e+, f-, f+ (the silhouette's edges) into E (4, n), lo, hi (4,); each edge's
-    distance to its border [px] into edges (4,).  params: margin, accel, max rate, dp, dv, nu_p,
-    nu_v, da, paper, width, height, focal, then the clear rectangle e_lo, f_lo, e_hi, f_hi [px].
-    Returns True when every position bound is robustly recoverable."""
+    distance to its border [px] into edges (4,).
+
+    Args:
+        rot, jac, jdqd, qd: the eye frame's rotation (3, 3), Jacobian (6, n), J̇q̇ (6,) and q̇ (n,).
+        point_c: the ball centre in the camera frame [m] (3,); ball_radius [m].
+        params: (VIS_PARAMS,) float, entries ``MARGIN`` [px], ``ACCEL`` [px/s²], ``MAX_RATE``
+            [px/s], the uncertainty ``DP`` .. ``DA``, the image ``WIDTH``, ``HEIGHT`` [px] and
+            ``FOCAL`` length [px], and the clear rectangle ``CLEAR_E_LO``, ``CLEAR_E_HI``,
+            ``CLEAR_F_LO``, ``CLEAR_F_HI`` [px] (row r's border is ``ROW_BORDER[r]``).
+        paper: the paper's set (eq. 22) instead of the tightened one.
+        T: period [s].
+
+    Returns:
+        True when every position bound is robustly recoverable.
+    """
     s, sd, s0 = np.empty(4), np.empty(4), np.empty(4)
-    edge_kinematics(rot, jac, jdqd, qd, point_c, ball_radius, params[11], params[9], params[10], E, s, sd, s0)
-    margin, accel, max_rate, paper = params[0], params[1], params[2], params[8] > 0.5
-    dp, dv, nu_p, nu_v, da = params[3], params[4], params[5], params[6], params[7]
+    edge_kinematics(rot, jac, jdqd, qd, point_c, ball_radius, params[FOCAL], params[WIDTH], params[HEIGHT], E, s,
+                    sd, s0)
+    margin, accel, max_rate = params[MARGIN], params[ACCEL], params[MAX_RATE]
+    dp, dv, nu_p, nu_v, da = params[DP], params[DV], params[NU_P], params[NU_V], params[DA]
     ok = True
     for row in range(4):
-        border = params[12 + row]  # e_lo, e_hi, f_lo, f_hi in row order
+        border = params[ROW_BORDER[row]]
         vl, vh, _, _ = velocity_kernel(sd[row], max_rate, accel, T, dv, nu_v, da)
         if row % 2 == 0:  # lower edge >= border + margin
-            m, _, _, rec = upper_kernel(-s[row], -sd[row], -(border + margin), accel, T, dp, dv, nu_p, nu_v, da, paper)
+            m, _, _, rec = bound_kernel(-s[row], -sd[row], -(border + margin), accel, T, dp, dv, nu_p, nu_v, da,
+                                        paper, True, np.inf)
             l, h = max(-m, vl), vh
             if l > h:  # the position interval wins
                 l, h = -m, np.inf
             edges[row] = s[row] - border
         else:  # upper edge <= border - margin
-            m, _, _, rec = upper_kernel(s[row], sd[row], border - margin, accel, T, dp, dv, nu_p, nu_v, da, paper)
+            m, _, _, rec = bound_kernel(s[row], sd[row], border - margin, accel, T, dp, dv, nu_p, nu_v, da, paper,
+                                        True, np.inf)
             l, h = vl, min(m, vh)
             if l > h:
                 l, h = -np.inf, m
@@ -115,29 +138,48 @@ class Visibility:
         self.unc = Uncertainty.symmetric(unc_px, rate_unc_px)
         self.max_rate_px = max_rate_px
         self.near_m = near_m
-        #: the object came nearer than near_m: the rows stay free for the rest of the statement
-        self.released = False
         self.accel_px = accel_px
         self.period = period
         self.paper = effective_variant(accel_px, period, self.unc, variant) == "paper"
         self.names = ("visibility_e-", "visibility_e+", "visibility_f-", "visibility_f+")
         self._params = {}
         for nominal in (False, True):
-            u = (0.0,) * 5 if nominal else (self.unc.dp, self.unc.dv, self.unc.nu_p, self.unc.nu_v, self.unc.da)
-            (e_lo, f_lo), (e_hi, f_hi) = cam.clear
-            self._params[nominal] = np.array([margin_px, accel_px, max_rate_px, *u, float(self.paper),
-                                              cam.width, cam.height, cam.focal, e_lo, e_hi, f_lo, f_hi], dtype=float)
+            params = np.empty(VIS_PARAMS)
+            params[MARGIN], params[ACCEL], params[MAX_RATE] = margin_px, accel_px, max_rate_px
+            params[DP], params[DV], params[NU_P], params[NU_V], params[DA] = (
+                (0.0,) * 5 if nominal else (self.unc.dp, self.unc.dv, self.unc.nu_p, self.unc.nu_v, self.unc.da))
+            params[WIDTH], params[HEIGHT], params[FOCAL] = cam.width, cam.height, cam.focal
+            (params[CLEAR_E_LO], params[CLEAR_F_LO]), (params[CLEAR_E_HI], params[CLEAR_F_HI]) = cam.clear
+            self._params[nominal] = params
+        self._legacy_run = RunState()  # latches of callers that pass no run state
+        self._last_run = self._legacy_run
+
+    def is_released(self, ctx: RowContext) -> bool:
+        """Whether the rows are released this cycle: latched in the context's run state, or latched
+        now (the object nearer than ``near_m``).  Idempotent, so the line-of-sight rows may ask it
+        in any order."""
+        run = ctx.run if ctx.run is not None else self._legacy_run
+        self._last_run = run
+        feats = ctx.features
+        if feats is not None and feats.valid and feats.depth < self.near_m:
+            run.release(self.name)
+        return run.is_released(self.name)
+
+    @property
+    def released(self) -> bool:
+        """Deprecated (for callers that read the latch off the family): the latch of the run state
+        of the last cycle filled.  Read ``RunState.is_released("visibility")`` instead."""
+        return self._last_run.is_released(self.name)
 
     def fill(self, ctx: RowContext, block: Block) -> bool:
         feats = ctx.features
-        if feats is not None and feats.valid and feats.depth < self.near_m:
-            self.released = True
-        if feats is None or not feats.valid or self.released:
+        if self.is_released(ctx) or feats is None or not feats.valid:
             free_rows(block)
             return True
         snap = ctx.snapshot
         k = snap.index("eye")
         ok = _visibility_rows(snap.rot[k], snap.jac[k], snap.jdot_qdot[k], snap.qd, feats.point_c, self.ball_radius,
-                              self._params[ctx.nominal], ctx.period, block.E, block.lo, block.hi, self._edges)
+                              self._params[ctx.nominal], self.paper, ctx.period, block.E, block.lo, block.hi,
+                              self._edges)
         ctx.margins["image"] = float(self._edges.min())  # distance of the nearest edge to its border
         return ok

@@ -1,0 +1,45 @@
+"""Issue 17 (ruckig item): any failure of the trajectory generator is one, with the braking
+fallback; and the fallback keeps a norm group's acceleration within its norm."""
+
+import numpy as np
+import pytest
+
+from reactive_lang.control.otg import TrajectoryGenerator
+from reactive_lang.control.plan import cartesian_limits
+
+
+class _Raises:
+    def __init__(self, exc):
+        self.exc = exc
+
+    def calculate(self, inp, traj):
+        raise self.exc
+
+
+@pytest.mark.parametrize("exc", [ValueError("-101 is not a valid Result"), RuntimeError("error in step 1")])
+def test_any_generator_failure_falls_back_to_braking(exc):
+    otg = TrajectoryGenerator(6, 0.004)
+    otg._otg = _Raises(exc)  # Ruckig 0.19's binding raised ValueError for a code its enum lacks
+    lim = cartesian_limits()
+    x = np.array([0.4, 0.0, 0.3, 0.0, 0.0, 0.0])
+    v = np.array([0.3, -0.3, 0.3, 0.0, 0.0, 0.0])
+    ref = otg.plan(x, v, np.zeros(6), np.zeros(6), lim)
+    assert not ref.ok and np.isnan(ref.duration)
+    assert np.linalg.norm(ref.vel[:3]) < np.linalg.norm(v[:3])  # braking
+    assert np.linalg.norm(ref.acc[:3]) <= lim.a_max[0] * (1 + 1e-12)  # within the norm, not per axis
+    assert otg.sample_last_plan() is None
+
+
+def test_the_controller_reports_the_fallback_and_brakes(robot):
+    from reactive_lang.control.controller import Controller, Measurement, Status
+    from reactive_lang.control.plan import CartesianTarget, Plan
+
+    ctl = Controller(robot)
+    ctl.otg_cartesian._otg = _Raises(ValueError("-101 is not a valid Result"))
+    q = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    snap = robot.snapshot(q, np.zeros(7))
+    f = snap.frame("tcp")
+    plan = Plan(CartesianTarget(f.pos + [0.1, 0.0, 0.0], f.rot.copy()), cartesian_limits())
+    cmd = ctl.step(Measurement(snap, np.zeros(6)), plan)
+    assert cmd.status == Status.OTG_FALLBACK and "trajectory generation failed" in cmd.reason
+    assert np.all(np.isfinite(cmd.q_next))
