@@ -127,7 +127,8 @@ class Command:
         status: worst ``Status`` of the cycle; reason: human-readable cause ('' when OK).
         unkept: the constraint families not kept this cycle: robustly unrecoverable from the
             state, or relaxed because the constraints were in conflict (empty when all held).
-        active: names of the active constraints.
+        active: names of the active constraints: those binding at the QP's solution, and the walls
+            the plan's target lies behind (``planned_position``: they hold the arm from its target).
         margins: margins the families reported at k (e.g. ``image`` [px] while visibility is on).
         qp_size: (variables, constraints) of stage 1.
         timings_us: per stage: otg, rows, qp1, qp2, total.
@@ -224,15 +225,17 @@ class _Setup:
     acc_cap: np.ndarray  # 0.999 a_max: start accelerations stay just inside the OTG's limit
     soft_weights: np.ndarray  # per general row: 0 hard, > 0 its weight when conflicts are relaxed
     no_offset: np.ndarray  # zeros: no admittance acceleration (read-only)
+    target_walls: tuple[str, ...]  # the walls the planned target was moved onto (``planned_position``)
 
 
 #: How much farther inside than the robust bound's margin a target behind a wall is planned [m].
 WALL_TARGET_SLACK = 5e-4
 
 
-def planned_position(plan: Plan, frame: str = "tcp") -> np.ndarray:
+def planned_position(plan: Plan, frame: str = "tcp") -> tuple[np.ndarray, tuple[str, ...]]:
     """The position the trajectory generator plans a Cartesian move to [m], shape (3,): the
-    target, moved onto every wall of the plan on ``frame`` that it lies behind.
+    target, moved onto every wall of the plan on ``frame`` that it lies behind; and the names of
+    those walls (they keep the arm from its target: the command reports them active).
 
     A wall is a half-space, so the straight line from a start on its allowed side to a target on
     it never touches it; a target behind it is planned to the wall instead, the closest point the
@@ -243,12 +246,14 @@ def planned_position(plan: Plan, frame: str = "tcp") -> np.ndarray:
     the bound does not let it reach.
     """
     pos = np.array(plan.target.pos, float)
+    moved = []
     for family in plan.constraints:
         for wall in getattr(family, "walls", ()):
             if wall.frame == frame and wall.margin(pos) < 0.0:
                 inset = WALL_TARGET_SLACK + (0.0 if plan.nominal else float(wall.unc.dp + wall.unc.nu_p))
                 pos[AXIS_INDEX[wall.axis]] = wall.value + (inset if wall.side == ">=" else -inset)
-    return pos
+                moved.append(wall.name)
+    return pos, tuple(moved)
 
 
 def _bias(meas: Measurement) -> np.ndarray:
@@ -361,7 +366,7 @@ class Controller:
             task_vel_next=task_vel_next,
             status=status,
             reason="; ".join(reasons),
-            active=sol.active,
+            active=sol.active + setup.target_walls if setup.target_walls else sol.active,
             unkept=tuple(unrecoverable),
             margins=ctx.margins,
             qp_size=problem.size,
@@ -442,14 +447,18 @@ class Controller:
             families = (self.torque, TaskVelocity(plan.xd_max, plan.xdd_max), TaskAcceleration(plan.xdd_max),
                         *plan.constraints)
             layout = QpLayout(self.n, self.joint_box.names, [f.names for f in families])
-            target = np.concatenate([planned_position(plan), np.zeros(3)]) if plan.is_cartesian \
-                else np.array(plan.target.q, float)
+            target_walls: tuple[str, ...] = ()
+            if plan.is_cartesian:
+                pos, target_walls = planned_position(plan)
+                target = np.concatenate([pos, np.zeros(3)])
+            else:
+                target = np.array(plan.target.q, float)
             target.flags.writeable = False
             weights = np.concatenate([np.full(len(f.names), float(f.soft_weight)) for f in families])
             no_offset = np.zeros(len(target))
             no_offset.flags.writeable = False
             setup = self._setups[id(plan)] = _Setup(plan, families, layout, target, plan.limits.j_max * self.config.period,
-                                                    0.999 * plan.limits.a_max, weights, no_offset)
+                                                    0.999 * plan.limits.a_max, weights, no_offset, target_walls)
         return setup
 
     def _solve_relaxed(self, problem: QpProblem, setup: _Setup) -> tuple[QpSolution, list[str], bool]:
