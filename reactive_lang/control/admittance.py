@@ -15,9 +15,9 @@ Anti-windup (paper: "the output of the direct kinematics is sent back to the adm
 after each cycle the realised velocity ẋ_{k+1} (direct kinematics of the command) is reconciled with
 the reference ẋ_plan + Δẋ.  A shortfall first shrinks Δẋ towards zero (the push could not be
 followed: a wall, a limit), the rest goes to ẋ_plan within the plan's speed limit, so
-ẋ_plan + Δẋ tracks what the arm does and neither state winds up.  (Writing Δẋ = ẋ - ẋ_plan with ẋ_plan itself taken from ẋ - Δẋ is
-circular: it never reduces Δẋ, and a 25 N push held by a wall threw the arm 0.6 m past its hold
-pose on release.)
+ẋ_plan + Δẋ tracks what the arm does and neither state winds up (docs/decisions.md, "control").
+The controller takes the admittance's own acceleration out of the trajectory generator's start
+acceleration, so the decay of Δẋ when a push ends is not mistaken for the plan's.
 """
 
 from __future__ import annotations

@@ -60,8 +60,7 @@ class ControllerConfig:
             in singular value), keeping stage 1 strictly convex at and near singularities.
         joint_unc: uncertainty of the joint-limit bounds: the encoder's 1e-4 rad, and 0.01 rad/s
             for the axis controller's velocity tracking between the measured error's updates
-            (when the command's acceleration jumps, the real joint follows it with a small
-            overshoot: up to 0.004 rad/s, 0.17 % of a limit, in the Monte Carlo campaigns).
+            (its overshoot when the command's acceleration jumps).
         axis_release_gain: position mode: the largest joint velocity error the axis controller
             can build from a position error once the disturbance holding it is released [1/s]
             (a critically damped PD of bandwidth ω: ω/e); the joint velocity bounds keep that much
@@ -97,10 +96,10 @@ class Measurement:
         joint_tracking: measured minus commanded joint position [rad] and velocity [rad/s], shape
             (2, n) (position mode), or None.
         tau_ext: estimated external joint torques to compensate [N·m], shape (n,), or None.  In
-            torque mode (Fig. 2a) nothing else holds the arm to its reference: without it a 20 N
-            push drove the wrist past 6 rad/s.  With it the motors add -τ_ext (a disturbance
-            observer): the arm tracks the reference, and a compliant statement yields exactly as
-            its admittance (M, D) prescribes rather than as the arm's own inertia does.
+            torque mode (Fig. 2a) nothing else holds the arm to its reference: the motors add
+            -τ_ext (a disturbance observer), so the arm tracks the reference and a compliant
+            statement yields exactly as its admittance (M, D) prescribes rather than as the arm's
+            own inertia does.
     """
 
     snapshot: Snapshot
@@ -241,9 +240,8 @@ def planned_position(plan: Plan, frame: str = "tcp") -> tuple[np.ndarray, tuple[
     it never touches it; a target behind it is planned to the wall instead, the closest point the
     move may reach (it ends there, ``blocked``), as far inside as the robust bound keeps the frame
     (its position uncertainty dp + nu_p, none for a nominal plan) plus ``WALL_TARGET_SLACK``.
-    Planned to the real target, the straight line would run into the wall and stop where it meets
-    it, not where the target is nearest; planned onto the wall itself, the arm hunted about a point
-    the bound does not let it reach.
+    Planned to the real target, the straight line would stop where it meets the wall, not where
+    the target is nearest (docs/decisions.md).
     """
     pos = np.array(plan.target.pos, float)
     moved = []
@@ -554,14 +552,13 @@ def _command_kernel(q, qd, u, mass, bias, friction, tau_max, jac, jdqd, xd, ref_
     and the commanded task velocity at k+1, ẋ + T (J̇q̇ + J u).
 
     The start acceleration: the QP realises a constant acceleration over the period, the average of
-    the jerk-limited profile's, so it lags the plan by about j T/2.  Re-planning from that lagged
-    value every cycle makes the time-optimal profile brake late and overshoot (seen: 5 cm on a
-    0.5 m move).  We start from the plan's own acceleration at k+1, limited to within one period of
-    jerk of what was achieved, so a blocked motion (a wall, a limit) still re-plans from what
-    happened; after an OTG failure, from what was achieved.  Either way it stays within ±acc_cap.
-    What was achieved is counted without ``offset_acc``, the admittance's own acceleration: the
-    decay of Δẋ when a push ends is not the plan's (counted as the plan's, it started the return
-    at full acceleration and the arm overshot its hold pose by 9 cm).
+    the jerk-limited profile's, so it lags the plan by about j T/2, and re-planning from that
+    lagged value makes the time-optimal profile brake late.  We start from the plan's own
+    acceleration at k+1, limited to within one period of jerk of what was achieved, so a blocked
+    motion (a wall, a limit) still re-plans from what happened; after an OTG failure, from what was
+    achieved.  Either way it stays within ±acc_cap.  What was achieved is counted without
+    ``offset_acc``, the admittance's own acceleration (the decay of Δẋ when a push ends is not the
+    plan's).  docs/decisions.md, "control", has the history.
     """
     n, m = q.shape[0], jac.shape[0]
     q_next, qd_next, tau = np.empty(n), np.empty(n), np.empty(n)

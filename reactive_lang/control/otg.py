@@ -9,8 +9,8 @@ the input repeats, which would silently decouple the reference from the measured
 Norm limits.  Limits given for a group of three coordinates (``MotionLimits.norm_groups``: the
 TCP's position, its orientation as a rotation vector) bound the norm of the group's velocity,
 acceleration and jerk, not each coordinate on its own, and the group moves on a straight line.
-The group is planned in its *path frame*: the unit vector u from where the plan starts towards
-its target, fixed for the plan, and two directions across it.  Along u the group travels the
+The group is planned in its *path frame*: the unit vector u towards its target and two
+directions across it.  Along u the group travels the
 whole distance; across it the target is 0, the straight line, so any state across it (a velocity
 left from the previous statement, a push, tracking error) is undone time-optimally, on its own
 (no synchronisation), while the along-path coordinates of all groups are time-synchronised
@@ -18,18 +18,16 @@ left from the previous statement, a push, tracking error) is undone time-optimal
 the path gets the share of each limit that undoing its state within ``CORRECTION_TIME`` needs
 (between a floor and ``SHARE_CAP``), the coordinate along it the rest, so Σ w_i² = 1 and every
 per-coordinate limit being kept keeps the norm of the velocity and of the acceleration; a
-collinear move gets almost all of each limit along the path.  The jerk is not shared: along the
-path it is the group's, across it what undoing the state needs (a jerk reduced along the path
-while an error across it was undone made the acceleration ramp down late and the speed overshoot
-its limit by 3 %).  The frame is fixed, not re-aimed at the target every cycle: a frame turning with
-the direction to the target let a small velocity across it grow into an orbit around the target
-(the jerk-limited acceleration across the path could not follow the frame's rotation).  A plan
-that starts at its target (a hold) takes its direction from the first displacement of at least
-``DIRECTION_MIN``.
+collinear move gets almost all of each limit along the path.  The jerk is not a promised norm and
+is not shared: every coordinate gets the group's.  The direction is re-aimed at the target every cycle while the target is ``AIM_MIN`` or
+more away (so a motion deflected by a constraint or a push goes on straight from where it is),
+then kept (a frame turning ever faster near the target let a velocity across it grow into an
+orbit; docs/decisions.md).  A plan that starts at its target (a hold) takes its direction from the
+first displacement of at least ``DIRECTION_MIN``.
 
-Any failure of the calculation (``RuckigError`` on rare numerical corner cases, seen once in 3,300
-calls with very large jerk limits; Ruckig 0.19's Python binding raising ``ValueError`` for a result
-code its enum lacks, such as -101, from a wild state; a non-finite sample) falls back to a braking
+Any failure of the calculation (``RuckigError`` on numerical corner cases; Ruckig 0.19's Python
+binding raising ``ValueError`` for a result code its enum lacks, such as -101; a non-finite
+sample) falls back to a braking
 reference: the velocity is reduced at the acceleration limit, the position follows it.
 ``OtgResult.ok`` reports it.
 """
@@ -109,28 +107,27 @@ def _to_path_frame(x, v, a, target, groups, v_max, a_max, j_max, last_u, fixed, 
         acs[i] = a[i]
         lim[0, i], lim[1, i], lim[2, i] = v_max[i], a_max[i], j_max[i]
     for g in range(groups.shape[0]):
-        idx = groups[g]
-        d = np.empty(3)
-        for c in range(3):
-            d[c] = target[idx[c]] - x[idx[c]]
-        norm = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        i0, i1, i2 = groups[g, 0], groups[g, 1], groups[g, 2]
+        d0, d1, d2 = target[i0] - x[i0], target[i1] - x[i1], target[i2] - x[i2]
+        norm = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
         if norm >= AIM_MIN or (not fixed[g] and norm >= DIRECTION_MIN):
             fixed[g] = True
-            for c in range(3):
-                last_u[g, c] = d[c] / norm
-        u = last_u[g]
-        k = 0  # the world axis least aligned with u starts the first direction across
-        for c in range(1, 3):
-            if abs(u[c]) < abs(u[k]):
-                k = c
-        e1 = np.zeros(3)
-        e1[k] = 1.0
-        dot = e1 @ u
-        e1 = e1 - dot * u
-        e1 /= math.sqrt(e1 @ e1)
-        e2 = np.array([u[1] * e1[2] - u[2] * e1[1], u[2] * e1[0] - u[0] * e1[2], u[0] * e1[1] - u[1] * e1[0]])
-        for c in range(3):
-            basis[g, c, 0], basis[g, c, 1], basis[g, c, 2] = u[c], e1[c], e2[c]
+            last_u[g, 0], last_u[g, 1], last_u[g, 2] = d0 / norm, d1 / norm, d2 / norm
+        u0, u1, u2 = last_u[g, 0], last_u[g, 1], last_u[g, 2]
+        # the world axis least aligned with u, less its part along u, starts the first direction across
+        a0, a1, a2 = abs(u0), abs(u1), abs(u2)
+        if a0 <= a1 and a0 <= a2:
+            e0, e1, e2 = 1.0 - u0 * u0, -u0 * u1, -u0 * u2
+        elif a1 <= a2:
+            e0, e1, e2 = -u1 * u0, 1.0 - u1 * u1, -u1 * u2
+        else:
+            e0, e1, e2 = -u2 * u0, -u2 * u1, 1.0 - u2 * u2
+        en = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+        e0, e1, e2 = e0 / en, e1 / en, e2 / en
+        basis[g, 0, 0], basis[g, 1, 0], basis[g, 2, 0] = u0, u1, u2
+        basis[g, 0, 1], basis[g, 1, 1], basis[g, 2, 1] = e0, e1, e2
+        basis[g, 0, 2], basis[g, 1, 2], basis[g, 2, 2] = u1 * e2 - u2 * e1, u2 * e0 - u0 * e2, u0 * e1 - u1 * e0
+        idx = groups[g]
         for r in range(3):
             px = pv = pa = 0.0
             for c in range(3):
@@ -146,8 +143,7 @@ def _to_path_frame(x, v, a, target, groups, v_max, a_max, j_max, last_u, fixed, 
             ex, ev, ea = abs(xs[i]), abs(vs[i]), abs(acs[i])
             wv = min(max((ev + ex / tau) / v_max[i], VEL_FLOOR), SHARE_CAP)
             wa = min(max((ea + ev / tau + ex / tau ** 2) / a_max[i], ACC_FLOOR), SHARE_CAP)
-            wj = min(max((ea / tau + ev / tau ** 2 + ex / tau ** 3) / j_max[i], ACC_FLOOR), SHARE_CAP)
-            lim[0, i], lim[1, i], lim[2, i] = wv * v_max[i], wa * a_max[i], wj * j_max[i]
+            lim[0, i], lim[1, i], lim[2, i] = wv * v_max[i], wa * a_max[i], j_max[i]
             sum_v += wv * wv
             sum_a += wa * wa
         i = idx[0]  # along the path: the rest of each norm
@@ -279,10 +275,11 @@ class TrajectoryGenerator:
                 p, vv, aa = self._traj.at_time(self.period)
                 pos, vel, acc = np.array(p), np.array(vv), np.array(aa)
                 self._frame = None
-                if grouped:
-                    basis = self._basis.copy()
-                    self._frame = (target, limits.groups, basis)
-                    _from_path_frame(pos.copy(), vel.copy(), acc.copy(), target, limits.groups, basis, pos, vel, acc)
+                if grouped:  # the basis stays as it is until the next plan: sampling uses it
+                    self._frame = (target, limits.groups)
+                    path = pos, vel, acc
+                    pos, vel, acc = np.empty(self.dofs), np.empty(self.dofs), np.empty(self.dofs)
+                    _from_path_frame(*path, target, limits.groups, self._basis, pos, vel, acc)
                 if math.isfinite(pos.sum() + vel.sum() + acc.sum()):
                     self._have_plan = True
                     return OtgResult(pos, vel, acc, self._traj.duration, True)
@@ -298,7 +295,8 @@ class TrajectoryGenerator:
         ts = np.linspace(0.0, self._traj.duration, samples)
         pts = np.array([self._traj.at_time(t)[0] for t in ts])
         if self._frame is not None and len(self._frame[1]):
-            target, groups, basis = self._frame
+            target, groups = self._frame
+            basis = self._basis
             out, zero = np.empty(self.dofs), np.zeros(self.dofs)
             scratch = np.empty(self.dofs), np.empty(self.dofs)
             for k in range(len(pts)):

@@ -19,12 +19,10 @@ class JointBox:
     the axis controller's tracking error (``RowContext.joint_tracking``; a push makes a joint run
     ahead of its command).  The bounds then hold at both states: at the measured one, so the real
     joint stays within its limits while the error lasts, and at the commanded one, which the real
-    joint converges to (a lagging joint catches up: the measured state alone let the command past
-    the limit).  Where the two intervals do not meet, the measured state's wins; the error's change
+    joint converges to.  Where the two intervals do not meet, the measured state's wins; the error's change
     over one period is left to the uncertainty box.  A position error held against a push turns
     into velocity when the push lets go (the PD's stored effort): up to ``release_gain`` · |e_q|, so
-    the measured state's upper bound is taken at q̇ + that and its lower at q̇ - that (a push
-    released at a joint's velocity limit overshot it by 6 % in the campaign).
+    the measured state's upper bound is taken at q̇ + that and its lower at q̇ - that.
 
     Args:
         limits: the robot's joint limits.

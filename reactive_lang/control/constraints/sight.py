@@ -2,7 +2,7 @@
 
 The visibility rows (eq. 33) keep the object inside the image; they do not keep the arm from
 coming between the camera and the object, which a long push that turns the hand back towards the
-base does (2-3 of 200 pushed campaign trials lost the ball that way).  One row per link capsule
+base does (docs/decisions.md).  One row per link capsule
 of the robot description (``arm.xml``, links 0-6; the hand's own geoms are the clear view's
 business, ``vision/view.py``): the distance d between the sight segment, from the camera to the
 object's estimated centre, and the capsule's axis stays above the capsule's radius plus the
@@ -12,7 +12,7 @@ point on the sight segment (at fraction s from the camera) and Y on the axis, n 
 velocity; d̈ ≈ n·(ẍ_X - ẍ_Y) + (|ẋ_X - ẋ_Y|² - ḋ²)/d (the closest points' sliding along the
 segments is neglected).  The bound on d̈ is the
 one robust bound (``bounds.upper_kernel``), as for the walls.  Active while the visibility rows
-are.
+are (``Visibility.is_released``).
 """
 
 from __future__ import annotations

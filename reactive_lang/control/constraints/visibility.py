@@ -9,16 +9,10 @@ eq. 27).  The edges are functions s(a, Z) of the ball centre p = (X, Y, Z) in th
 camera), ṡ = ∇s·ṗ and s̈ = ∇s·(M u + p̈₀) + ṗᵀ∇²s ṗ: one row ∇s·M u in [s̈_inf - s̈₀, s̈_sup - s̈₀]
 per edge (eq. 33).  Where the position and rate intervals cannot both hold, the position one wins.
 
-Why edges and not the centre with a constant radius (the first version): approaching the ball its
-image grows as 1/Z, and off-axis the silhouette is an ellipse stretched radially by up to ~20 %;
-a centre kept "radius + margin" from the border then let the ball's true edge leave the image in
-the last 10-15 cm of a grasp, with the measured features well within their declared uncertainty
-(seen in the Monte Carlo campaign, docs/reliability.md).  Inactive (free rows) while no detection
-exists yet, and released for good once the object has come nearer than ``near_m`` (the last part
-of a grasp, which takes it between the fingers where the camera cannot see it whole).  Released,
-not merely inactive while near: the depth estimate hovers around ``near_m`` at the end of an
-approach, and rows switched back on after the arm moved unconstrained found the ball already
-past the border (an unrecoverable state) in the Monte Carlo campaign.
+The rows are inactive (free) while no detection exists yet, and released for the rest of the
+statement once the object has come nearer than ``near_m`` (the last part of a grasp, which takes
+it between the fingers where the camera cannot see it whole); the latch is the statement's
+``RunState`` (docs/decisions.md, "control").
 """
 
 from __future__ import annotations
