@@ -7,29 +7,30 @@ that is the reference (x_ref(k+1), ẋ_ref(k+1)) the QP tracks.  We use Ruckig's
 the input repeats, which would silently decouple the reference from the measured state.
 
 Norm limits.  Limits given for a group of three coordinates (``MotionLimits.norm_groups``: the
-TCP's position, its orientation as a rotation vector) bound the norm of the group's velocity,
-acceleration and jerk, not each coordinate on its own, and the group moves on a straight line.
-The group is planned in its *path frame*: the unit vector u towards its target and two
-directions across it.  Along u the group travels the
-whole distance; across it the target is 0, the straight line, so any state across it (a velocity
-left from the previous statement, a push, tracking error) is undone time-optimally, on its own
-(no synchronisation), while the along-path coordinates of all groups are time-synchronised
-(position and orientation arrive together).  The group's limits are shared: each coordinate across
-the path gets the share of each limit that undoing its state within ``CORRECTION_TIME`` needs
-(between a floor and ``SHARE_CAP``), the coordinate along it the rest, so Σ w_i² = 1 and every
-per-coordinate limit being kept keeps the norm of the velocity and of the acceleration; a
-collinear move gets almost all of each limit along the path.  The jerk is not a promised norm and
-is not shared: every coordinate gets the group's.  The direction is re-aimed at the target every cycle while the target is ``AIM_MIN`` or
-more away (so a motion deflected by a constraint or a push goes on straight from where it is),
-then kept (a frame turning ever faster near the target let a velocity across it grow into an
-orbit; docs/decisions.md).  A plan that starts at its target (a hold) takes its direction from the
-first displacement of at least ``DIRECTION_MIN``.
+TCP's position, its orientation as a rotation vector) bound the norm of the group's velocity and
+acceleration, not each coordinate on its own, and the group moves on a straight line.  The group
+is planned in its *path frame*: the unit vector u towards its target and two directions across
+it.  Along u the group travels the whole distance; across it the target is 0, the straight line,
+so any state across it (a velocity left from the previous statement, a push, tracking error) is
+undone time-optimally, on its own (no synchronisation), while the along-path coordinates of all
+groups are time-synchronised (position and orientation arrive together).
+
+The group's velocity and acceleration limits are shared: each coordinate across the path gets the
+share w_i of the limit that undoing its state within ``CORRECTION_TIME`` needs (between a floor
+and ``SHARE_CAP``), the coordinate along it the rest, so Σ w_i² = 1 and every per-coordinate
+limit being kept keeps the norm; a collinear move gets almost all of each limit along the path.
+The jerk is not a promised norm and is not shared: every coordinate gets the group's.
+
+The direction u is re-aimed at the target every cycle while the target is ``AIM_MIN`` or more away
+(so a motion deflected by a constraint or a push goes on straight from where it is), then kept: a
+frame turning ever faster near the target let a velocity across it grow into an orbit
+(docs/decisions.md, "control").  A plan that starts at its target (a hold) takes its direction
+from the first displacement of at least ``DIRECTION_MIN``.
 
 Any failure of the calculation (``RuckigError`` on numerical corner cases; Ruckig 0.19's Python
 binding raising ``ValueError`` for a result code its enum lacks, such as -101; a non-finite
-sample) falls back to a braking
-reference: the velocity is reduced at the acceleration limit, the position follows it.
-``OtgResult.ok`` reports it.
+sample) falls back to a braking reference: the velocity is reduced at the acceleration limit (a
+norm group's within its norm), the position follows it.  ``OtgResult.ok`` reports it.
 """
 
 from __future__ import annotations
@@ -41,18 +42,19 @@ import numpy as np
 from numba import njit
 from ruckig import InputParameter, Result, Ruckig, Synchronization, Trajectory
 
-#: Norm groups: the time in which the state across the path is to be undone [s] (sets the shares
-#: of the limits the coordinates across the path get), and the smallest and largest such shares
-#: of the velocity limit, of the acceleration and jerk limits, and of any.
+#: Norm groups: the time in which the state across the path is to be undone [s]; it sets the
+#: shares of the velocity and acceleration limits the coordinates across the path get.
 CORRECTION_TIME = 0.05
-#: A norm group's path direction is aimed at the target every cycle while the target is at least
+#: The smallest share of the velocity limit, of the acceleration limit, and the largest share of
+#: either, a coordinate across the path gets.
+VEL_FLOOR = 0.01
+ACC_FLOOR = 0.05
+SHARE_CAP = 0.6
+#: A norm group's direction is aimed at the target every cycle while the target is at least
 #: AIM_MIN away, then kept; a plan that starts nearer (a hold) sets it at the first cycle with
 #: the target DIRECTION_MIN away (until then: a world axis) [unit of the group: m, rad].
 AIM_MIN = 5e-3
 DIRECTION_MIN = 1e-3
-VEL_FLOOR = 0.01
-ACC_FLOOR = 0.05
-SHARE_CAP = 0.6
 
 
 @dataclass(frozen=True)
