@@ -151,10 +151,10 @@ def bound_kernel(p, v, p_max, a_max, T, dp, dv, nu_p, nu_v, da, paper, capped, v
             whose a_max is only what the set assumes available for braking: away from its limit
             it does not limit the motion at all (the task's own acceleration bounds do).
         v_return: from an unrecoverable state (a* < -a_max: beyond the limit, or too fast to
-            stop), the value is maximum braking -a_max only until the velocity is -v_return
-            (moving back at v_return [unit/s]); then the value lets the velocity stay there,
-            (-v_return - v)/T, instead of accelerating the return without end.  ``np.inf``:
-            maximum braking always.
+            stop), the value is maximum braking -a_max only until the quantity comes back at
+            v_back = min(v_return, sqrt(2 a (p - p_max))) [unit/s], the speed from which it
+            stops at the limit; then it is (-v_back - v)/T, which lets the return keep that speed
+            instead of accelerating it without end.  ``np.inf``: maximum braking always.
     """
     # the commanded input stays in [-a_max, cap]; the actual one deviates by up to da
     if paper:  # eq. (23): the worst actual input a + da must stay within the capability
@@ -185,8 +185,9 @@ def bound_kernel(p, v, p_max, a_max, T, dp, dv, nu_p, nu_v, da, paper, capped, v
         a_star = max((w - V0 - s) / T, a0)
     a_star -= shift
     floor = -a_max
-    if a_star < floor:  # unrecoverable: brake, and come back no faster than v_return needs
-        floor = max(floor, (-v_return - v) / T)
+    if a_star < floor and v_return < np.inf:  # unrecoverable: come back, no faster than needed
+        v_back = min(v_return, np.sqrt(2.0 * a_dec * max(p - p_max, 0.0)))  # stopping at the limit
+        floor = max(floor, (-v_back - v) / T)
     value = min(max(a_star, floor), cap)
     pc, vc = p + dp, v + dv
     inside = pc + ((vc + s) ** 2 / (2.0 * a_dec) if vc > 0 else 0.0) <= p_max

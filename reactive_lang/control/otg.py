@@ -81,6 +81,12 @@ class MotionLimits:
                 if not np.all(lim[list(group)] == lim[group[0]]):
                     raise ValueError(f"norm group {group} has different limits per coordinate")
         object.__setattr__(self, "_groups", np.array(self.norm_groups, dtype=np.int64).reshape(-1, 3))
+        object.__setattr__(self, "_table", np.array([self.v_max, self.a_max, self.j_max], dtype=float))
+
+    @property
+    def table(self) -> np.ndarray:
+        """v_max, a_max, j_max stacked, shape (3, dofs)."""
+        return self._table
 
     @property
     def groups(self) -> np.ndarray:
@@ -88,26 +94,32 @@ class MotionLimits:
         return self._groups
 
 
+#: Rows of the path-frame work array (5, dofs).
+XS, VS, AS, VLIM, ALIM = range(5)
+
+
 @njit(cache=True)
-def _to_path_frame(x, v, a, target, groups, v_max, a_max, j_max, last_u, fixed, basis, xs, vs, acs, lim):
+def _to_path_frame(x, v, a, target, groups, table, last_u, fixed, basis, work):
     """The planner's input in path-frame coordinates (module docstring), relative to the target.
 
     Args:
         x, v, a, target: the state and target, shape (dofs,).
         groups: (G, 3) int, the coordinates of each norm group.
-        v_max, a_max, j_max: the limits (dofs,).
+        table: (3, dofs) the velocity, acceleration and jerk limits (``MotionLimits.table``).
         last_u: (G, 3) each group's path direction; fixed: (G,) bool, whether it is set (the
             first cycle with the target at least ``DIRECTION_MIN`` away sets it).
         basis: (G, 3, 3) out: columns u, e1, e2 of each group's frame.
-        xs, vs, acs: out (dofs,): x - target, v, a in path-frame coordinates (ungrouped: as is).
-        lim: out (3, dofs): this cycle's velocity, acceleration and jerk limits.
+        work: (5, dofs) out: rows ``XS``, ``VS``, ``AS`` (x - target, v, a in path-frame
+            coordinates; ungrouped coordinates as they are) and this cycle's ``VLIM``, ``ALIM``.
     """
+    v_max, a_max = table[0], table[1]
+    xs, vs, acs, vlim, alim = work[XS], work[VS], work[AS], work[VLIM], work[ALIM]
     n = x.shape[0]
     for i in range(n):
         xs[i] = x[i] - target[i]
         vs[i] = v[i]
         acs[i] = a[i]
-        lim[0, i], lim[1, i], lim[2, i] = v_max[i], a_max[i], j_max[i]
+        vlim[i], alim[i] = v_max[i], a_max[i]
     for g in range(groups.shape[0]):
         i0, i1, i2 = groups[g, 0], groups[g, 1], groups[g, 2]
         d0, d1, d2 = target[i0] - x[i0], target[i1] - x[i1], target[i2] - x[i2]
@@ -145,19 +157,22 @@ def _to_path_frame(x, v, a, target, groups, v_max, a_max, j_max, last_u, fixed, 
             ex, ev, ea = abs(xs[i]), abs(vs[i]), abs(acs[i])
             wv = min(max((ev + ex / tau) / v_max[i], VEL_FLOOR), SHARE_CAP)
             wa = min(max((ea + ev / tau + ex / tau ** 2) / a_max[i], ACC_FLOOR), SHARE_CAP)
-            lim[0, i], lim[1, i], lim[2, i] = wv * v_max[i], wa * a_max[i], j_max[i]
+            vlim[i], alim[i] = wv * v_max[i], wa * a_max[i]
             sum_v += wv * wv
             sum_a += wa * wa
-        i = idx[0]  # along the path: the rest of each norm
-        lim[0, i] = math.sqrt(1.0 - sum_v) * v_max[i]
-        lim[1, i] = math.sqrt(1.0 - sum_a) * a_max[i]
-        lim[2, i] = j_max[i]  # the jerk is not a promised norm: a shared one let the velocity overshoot
+        i = idx[0]  # along the path: the rest of each norm (the jerk is not shared)
+        vlim[i] = math.sqrt(1.0 - sum_v) * v_max[i]
+        alim[i] = math.sqrt(1.0 - sum_a) * a_max[i]
 
 
 @njit(cache=True)
-def _from_path_frame(ps, vs, acs, target, groups, basis, pos, vel, acc):
-    """World coordinates (pos, vel, acc, each (dofs,)) of a path-frame sample (``_to_path_frame``)."""
-    for i in range(ps.shape[0]):
+def _from_path_frame(sample, target, groups, basis):
+    """World coordinates (pos, vel, acc, each (dofs,)) of a path-frame sample (3, dofs) of
+    positions, velocities, accelerations (``_to_path_frame``), and whether all are finite."""
+    ps, vs, acs = sample[0], sample[1], sample[2]
+    n = ps.shape[0]
+    pos, vel, acc = np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
         pos[i] = ps[i] + target[i]
         vel[i] = vs[i]
         acc[i] = acs[i]
@@ -172,6 +187,7 @@ def _from_path_frame(ps, vs, acs, target, groups, basis, pos, vel, acc):
             pos[idx[c]] = target[idx[c]] + p_
             vel[idx[c]] = v_
             acc[idx[c]] = a_
+    return pos, vel, acc, bool(np.isfinite(pos.sum() + vel.sum() + acc.sum()))
 
 
 @dataclass(slots=True)
@@ -208,8 +224,7 @@ class TrajectoryGenerator:
         self._have_plan = False
         self._key: tuple | None = None
         # path-frame work arrays (norm groups): limits, state, basis and the last directions
-        self._lim = np.empty((3, dofs))
-        self._xs, self._vs, self._as = np.empty(dofs), np.empty(dofs), np.empty(dofs)
+        self._work = np.empty((5, dofs))
         self._basis = np.zeros((0, 3, 3))
         self._last_u = np.zeros((0, 3))
         self._fixed = np.zeros(0, dtype=np.bool_)
@@ -248,6 +263,7 @@ class TrajectoryGenerator:
                 self._last_u[:] = 0.0
                 self._last_u[:, 0] = 1.0
                 self._fixed[:] = False  # a new plan: its path direction is set anew
+                inp.max_jerk = limits.j_max.tolist()  # not shared (module docstring)
             else:
                 inp.target_position = target.tolist()
                 inp.per_dof_synchronization = None
@@ -258,15 +274,11 @@ class TrajectoryGenerator:
             inp.target_acceleration = [0.0] * self.dofs
         # Ruckig converts Python lists about ten times faster than numpy arrays
         if grouped:
-            lim, xs, vs, acs = self._lim, self._xs, self._vs, self._as
-            _to_path_frame(x, v, a, target, limits.groups, limits.v_max, limits.a_max, limits.j_max, self._last_u,
-                           self._fixed, self._basis, xs, vs, acs, lim)
-            inp.max_velocity = lim[0].tolist()
-            inp.max_acceleration = lim[1].tolist()
-            inp.max_jerk = lim[2].tolist()
-            inp.current_position = xs.tolist()
-            inp.current_velocity = vs.tolist()
-            inp.current_acceleration = acs.tolist()
+            work = self._work
+            _to_path_frame(x, v, a, target, limits.groups, limits.table, self._last_u, self._fixed, self._basis, work)
+            rows = work.tolist()
+            inp.current_position, inp.current_velocity, inp.current_acceleration = rows[XS], rows[VS], rows[AS]
+            inp.max_velocity, inp.max_acceleration = rows[VLIM], rows[ALIM]
         else:
             inp.current_position = x.tolist()
             inp.current_velocity = v.tolist()
@@ -274,15 +286,15 @@ class TrajectoryGenerator:
         try:
             result = self._otg.calculate(inp, self._traj)
             if result in (Result.Working, Result.Finished):
-                p, vv, aa = self._traj.at_time(self.period)
-                pos, vel, acc = np.array(p), np.array(vv), np.array(aa)
+                sample = self._traj.at_time(self.period)
                 self._frame = None
                 if grouped:  # the basis stays as it is until the next plan: sampling uses it
                     self._frame = (target, limits.groups)
-                    path = pos, vel, acc
-                    pos, vel, acc = np.empty(self.dofs), np.empty(self.dofs), np.empty(self.dofs)
-                    _from_path_frame(*path, target, limits.groups, self._basis, pos, vel, acc)
-                if math.isfinite(pos.sum() + vel.sum() + acc.sum()):
+                    pos, vel, acc, finite = _from_path_frame(np.array(sample), target, limits.groups, self._basis)
+                else:
+                    finite = math.isfinite(sum(sample[0]) + sum(sample[1]) + sum(sample[2]))
+                    pos, vel, acc = np.array(sample[0]), np.array(sample[1]), np.array(sample[2])
+                if finite:
                     self._have_plan = True
                     return OtgResult(pos, vel, acc, self._traj.duration, True)
         except Exception:  # noqa: BLE001 - any failure of the generator is one (module docstring)
@@ -299,11 +311,10 @@ class TrajectoryGenerator:
         if self._frame is not None and len(self._frame[1]):
             target, groups = self._frame
             basis = self._basis
-            out, zero = np.empty(self.dofs), np.zeros(self.dofs)
-            scratch = np.empty(self.dofs), np.empty(self.dofs)
+            sample = np.zeros((3, self.dofs))
             for k in range(len(pts)):
-                _from_path_frame(pts[k].copy(), zero, zero, target, groups, basis, out, *scratch)
-                pts[k] = out
+                sample[0] = pts[k]
+                pts[k] = _from_path_frame(sample, target, groups, basis)[0]
         return pts
 
     def _brake(self, x: np.ndarray, v: np.ndarray, limits: MotionLimits) -> OtgResult:
