@@ -126,8 +126,35 @@ def effective_variant(a_max, T, unc: Uncertainty, variant: str = "tightened") ->
 def upper_kernel(p, v, p_max, a_max, T, dp, dv, nu_p, nu_v, da, paper):
     """Scalar closed form of the robust upper bound: (value, active, inside, recoverable).
 
+    The bound of a quantity whose input is limited by ``a_max`` itself (a joint: p̈max is the
+    motor's capability): ``bound_kernel`` with the value capped at the capability and, from an
+    unrecoverable state, maximum braking.  See the module docstring and docs/robust-bounds.md.
+    """
+    return bound_kernel(p, v, p_max, a_max, T, dp, dv, nu_p, nu_v, da, paper, True, np.inf)
+
+
+@njit(cache=True, fastmath=False)
+def bound_kernel(p, v, p_max, a_max, T, dp, dv, nu_p, nu_v, da, paper, capped, v_return):
+    """Scalar closed form of the robust upper bound: (value, active, inside, recoverable).
+
     The one implementation of the bound: the array functions here and the joint, wall and
-    feature kernels all call it (it is callable from other numba kernels).  See the module docstring and docs/robust-bounds.md for the derivation.
+    feature kernels all call it (it is callable from other numba kernels).  See the module
+    docstring and docs/robust-bounds.md for the derivation.
+
+    Args:
+        p, v: measured position [unit] and velocity [unit/s].
+        p_max: the limit [unit] (``np.inf`` for none).
+        a_max: deceleration p̈max the invariant set assumes [unit/s²].
+        T: period [s]; dp, dv, nu_p, nu_v, da: the uncertainty box; paper: eq. (22) set.
+        capped: the value never exceeds a_max (a_max - da for the paper set): the input itself
+            is limited by a_max (joints).  False for a task-space quantity (walls, features),
+            whose a_max is only what the set assumes available for braking: away from its limit
+            it does not limit the motion at all (the task's own acceleration bounds do).
+        v_return: from an unrecoverable state (a* < -a_max: beyond the limit, or too fast to
+            stop), the value is maximum braking -a_max only until the quantity comes back at
+            v_back = min(v_return, sqrt(2 a (p - p_max))) [unit/s], the speed from which it
+            stops at the limit; then it is (-v_back - v)/T, which lets the return keep that speed
+            instead of accelerating it without end.  ``np.inf``: maximum braking always.
     """
     # the commanded input stays in [-a_max, cap]; the actual one deviates by up to da
     if paper:  # eq. (23): the worst actual input a + da must stay within the capability
@@ -137,6 +164,8 @@ def upper_kernel(p, v, p_max, a_max, T, dp, dv, nu_p, nu_v, da, paper):
         nu_v = nu_v + T * da  # actuation error folded into the modelling error
         nu_p = nu_p + 0.5 * T * T * da
         shift, cap = 0.0, a_max
+    if not capped:
+        cap = np.inf
     if p_max == np.inf:
         return cap, False, True, True
     T2 = T * T
@@ -155,7 +184,11 @@ def upper_kernel(p, v, p_max, a_max, T, dp, dv, nu_p, nu_v, da, paper):
         w = 2.0 * a_dec * R / (0.5 * a_dec * T + np.sqrt(0.25 * a_dec * a_dec * T2 + 2.0 * a_dec * R))
         a_star = max((w - V0 - s) / T, a0)
     a_star -= shift
-    value = min(max(a_star, -a_max), cap)
+    floor = -a_max
+    if a_star < floor and v_return < np.inf:  # unrecoverable: come back, no faster than needed
+        v_back = min(v_return, np.sqrt(2.0 * a_dec * max(p - p_max, 0.0)))  # stopping at the limit
+        floor = max(floor, (-v_back - v) / T)
+    value = min(max(a_star, floor), cap)
     pc, vc = p + dp, v + dv
     inside = pc + ((vc + s) ** 2 / (2.0 * a_dec) if vc > 0 else 0.0) <= p_max
     return value, a_star < cap, inside, a_star >= -a_max
@@ -234,7 +267,7 @@ def velocity_bounds(v, v_max, a_max, T, unc: Uncertainty = NOMINAL) -> tuple[np.
 
     {|v| <= v_max} is itself robustly invariant while nu_v + T da <= T a_max.  The interval may be
     empty (lo > hi) only when the state is already beyond the limit by more than maximum braking
-    can undo in one step; ``joint_bounds`` resolves that by priority.
+    can undo in one step; ``JointLimitBounds`` resolves that by priority (position first).
 
     Args:
         v: measured velocity [unit/s]; v_max: limit [unit/s]; a_max: capability [unit/s²];
@@ -286,20 +319,27 @@ class JointBounds(NamedTuple):
     velocity_ok: np.ndarray
 
 
+#: Rows of the joint limit array (4, n) and of the joint uncertainty array (8, n): the position
+#: constraints' box, then the velocity constraints'.
+Q_MIN, Q_MAX, QD_MAX, QDD_MAX = range(4)
+P_DP, P_DV, P_NU_P, P_NU_V, P_DA, V_DV, V_NU_V, V_DA = range(8)
+
+
 @njit(cache=True)
 def _joint_kernel(q, qd, limits, unc, T, paper, lo, hi, pos_ok, vel_ok):
-    """Fill lo, hi, pos_ok, vel_ok (n,); limits rows: q_min, q_max, qd_max, qdd_max; unc rows: dp,
-    dv, nu_p, nu_v, da of the position and dv, nu_v, da of the velocity constraints."""
+    """Fill lo, hi, pos_ok, vel_ok (n,) at (q, qd); limits: (4, n), rows ``Q_MIN`` .. ``QDD_MAX``;
+    unc: (8, n), rows ``P_DP`` .. ``P_DA`` (position) and ``V_DV`` .. ``V_DA`` (velocity)."""
     for i in range(q.shape[0]):
-        a_max = limits[3, i]
-        h, _, _, hrec = upper_kernel(q[i], qd[i], limits[1, i], a_max, T, unc[0, i], unc[1, i], unc[2, i],
-                                      unc[3, i], unc[4, i], paper)
-        m, _, _, lrec = upper_kernel(-q[i], -qd[i], -limits[0, i], a_max, T, unc[0, i], unc[1, i],
-                                      unc[2, i], unc[3, i], unc[4, i], paper)
+        a_max = limits[QDD_MAX, i]
+        h, _, _, hrec = upper_kernel(q[i], qd[i], limits[Q_MAX, i], a_max, T, unc[P_DP, i], unc[P_DV, i],
+                                      unc[P_NU_P, i], unc[P_NU_V, i], unc[P_DA, i], paper)
+        m, _, _, lrec = upper_kernel(-q[i], -qd[i], -limits[Q_MIN, i], a_max, T, unc[P_DP, i], unc[P_DV, i],
+                                      unc[P_NU_P, i], unc[P_NU_V, i], unc[P_DA, i], paper)
         l = -m
         if l > h:  # both sides unrecoverable at once (cannot happen with q_min < q_max)
             l = h
-        vl, vh, _, _ = velocity_kernel(qd[i], limits[2, i], a_max, T, unc[5, i], unc[6, i], unc[7, i])
+        vl, vh, _, _ = velocity_kernel(qd[i], limits[QD_MAX, i], a_max, T, unc[V_DV, i], unc[V_NU_V, i],
+                                       unc[V_DA, i])
         a, b = max(l, vl), min(h, vh)
         if a <= b:  # priority: position over velocity when they cannot both hold
             l, h = a, b

@@ -19,13 +19,14 @@ import pinocchio as pin
 from numba import njit
 
 from reactive_lang.control.bounds import Uncertainty
-from reactive_lang.control.constraints import Constraint, RowContext
+from reactive_lang.control.constraints import Constraint, RowContext, RunState
 from reactive_lang.control.constraints.joint import JointBox, TorqueRows
 from reactive_lang.control.constraints.task_limits import TaskAcceleration, TaskVelocity
+from reactive_lang.control.constraints.wall import AXIS_INDEX
 from reactive_lang.control.otg import TrajectoryGenerator
 from reactive_lang.control.plan import Plan
 from reactive_lang.control.qp import QpError, QpLayout, QpProblem, QpSolution, elastic
-from reactive_lang.control.redundancy import resolve
+from reactive_lang.control.redundancy import Stage2Status, resolve
 from reactive_lang.control.solvers import get_solver
 from reactive_lang.robot.model import RobotModel, Snapshot
 
@@ -59,8 +60,7 @@ class ControllerConfig:
             in singular value), keeping stage 1 strictly convex at and near singularities.
         joint_unc: uncertainty of the joint-limit bounds: the encoder's 1e-4 rad, and 0.01 rad/s
             for the axis controller's velocity tracking between the measured error's updates
-            (when the command's acceleration jumps, the real joint follows it with a small
-            overshoot: up to 0.004 rad/s, 0.17 % of a limit, in the Monte Carlo campaigns).
+            (its overshoot when the command's acceleration jumps).
         axis_release_gain: position mode: the largest joint velocity error the axis controller
             can build from a position error once the disturbance holding it is released [1/s]
             (a critically damped PD of bandwidth ω: ω/e); the joint velocity bounds keep that much
@@ -96,10 +96,10 @@ class Measurement:
         joint_tracking: measured minus commanded joint position [rad] and velocity [rad/s], shape
             (2, n) (position mode), or None.
         tau_ext: estimated external joint torques to compensate [N·m], shape (n,), or None.  In
-            torque mode (Fig. 2a) nothing else holds the arm to its reference: without it a 20 N
-            push drove the wrist past 6 rad/s.  With it the motors add -τ_ext (a disturbance
-            observer): the arm tracks the reference, and a compliant statement yields exactly as
-            its admittance (M, D) prescribes rather than as the arm's own inertia does.
+            torque mode (Fig. 2a) nothing else holds the arm to its reference: the motors add
+            -τ_ext (a disturbance observer), so the arm tracks the reference and a compliant
+            statement yields exactly as its admittance (M, D) prescribes rather than as the arm's
+            own inertia does.
     """
 
     snapshot: Snapshot
@@ -126,11 +126,14 @@ class Command:
         status: worst ``Status`` of the cycle; reason: human-readable cause ('' when OK).
         unkept: the constraint families not kept this cycle: robustly unrecoverable from the
             state, or relaxed because the constraints were in conflict (empty when all held).
-        active: names of the active constraints.
+        active: names of the active constraints: those binding at the QP's solution, and the walls
+            the plan's target lies behind (``planned_position``: they hold the arm from its target).
         margins: margins the families reported at k (e.g. ``image`` [px] while visibility is on).
         qp_size: (variables, constraints) of stage 1.
         timings_us: per stage: otg, rows, qp1, qp2, total.
         plan_duration: Ruckig's time to target from this cycle [s] (NaN on fallback).
+        stage2: how stage 2 ended (``redundancy.Stage2Status``; a failure also sets status
+            ``SOLVER_FALLBACK`` and says so in ``reason``).
     """
 
     q_next: np.ndarray
@@ -150,6 +153,7 @@ class Command:
     qp_size: tuple[int, int]
     timings_us: dict[str, float]
     plan_duration: float
+    stage2: Stage2Status = Stage2Status.OK
 
 
 @dataclass(slots=True)
@@ -219,6 +223,35 @@ class _Setup:
     jerk_step: np.ndarray  # j_max T: how far the next start acceleration may move in one period
     acc_cap: np.ndarray  # 0.999 a_max: start accelerations stay just inside the OTG's limit
     soft_weights: np.ndarray  # per general row: 0 hard, > 0 its weight when conflicts are relaxed
+    no_offset: np.ndarray  # zeros: no admittance acceleration (read-only)
+    target_walls: tuple[str, ...]  # the walls the planned target was moved onto (``planned_position``)
+
+
+#: How much farther inside than the robust bound's margin a target behind a wall is planned [m].
+WALL_TARGET_SLACK = 5e-4
+
+
+def planned_position(plan: Plan, frame: str = "tcp") -> tuple[np.ndarray, tuple[str, ...]]:
+    """The position the trajectory generator plans a Cartesian move to [m], shape (3,): the
+    target, moved onto every wall of the plan on ``frame`` that it lies behind; and the names of
+    those walls (they keep the arm from its target: the command reports them active).
+
+    A wall is a half-space, so the straight line from a start on its allowed side to a target on
+    it never touches it; a target behind it is planned to the wall instead, the closest point the
+    move may reach (it ends there, ``blocked``), as far inside as the robust bound keeps the frame
+    (its position uncertainty dp + nu_p, none for a nominal plan) plus ``WALL_TARGET_SLACK``.
+    Planned to the real target, the straight line would stop where it meets the wall, not where
+    the target is nearest (docs/decisions.md).
+    """
+    pos = np.array(plan.target.pos, float)
+    moved = []
+    for family in plan.constraints:
+        for wall in getattr(family, "walls", ()):
+            if wall.frame == frame and wall.margin(pos) < 0.0:
+                inset = WALL_TARGET_SLACK + (0.0 if plan.nominal else float(wall.unc.dp + wall.unc.nu_p))
+                pos[AXIS_INDEX[wall.axis]] = wall.value + (inset if wall.side == ">=" else -inset)
+                moved.append(wall.name)
+    return pos, tuple(moved)
 
 
 def _bias(meas: Measurement) -> np.ndarray:
@@ -248,10 +281,20 @@ class Controller:
         self._eye = np.eye(self.n)
         self._zero = np.zeros(self.n)
         self._setups: dict[int, _Setup] = {}
+        self._runs: dict[int, tuple[tuple, RunState]] = {}
 
     # ------------------------------------------------------------------ public
-    def step(self, meas: Measurement, plan: Plan) -> Command:
-        """One control cycle; never raises for bad data (see module docstring)."""
+    def step(self, meas: Measurement, plan: Plan, run: RunState | None = None) -> Command:
+        """One control cycle; never raises for bad data (see module docstring).
+
+        Args:
+            meas: this cycle's measurement.
+            plan: the statement's plan.
+            run: the statement's run state (the constraint families' latches), kept by the caller
+                for the statement and passed every cycle.  None: the controller keeps one per
+                plan's constraint tuple (the same tuple, as a hold plan made from a statement's
+                constraints reuses, keeps its latches).
+        """
         t0 = time.perf_counter()
         snap = meas.snapshot
         bias = _bias(meas)
@@ -263,13 +306,13 @@ class Controller:
 
         # steps 1-3: task state and re-planned reference
         setup = self._setup(plan)
-        task, ref, ref_pos, ref_vel = self._reference(meas, setup)
+        task, ref, ref_pos, ref_vel, offset_acc = self._reference(meas, setup)
         if not ref.ok:
             status, reasons = Status.OTG_FALLBACK, ["trajectory generation failed; braking reference"]
         t1 = time.perf_counter()
 
         # step 4: every family writes its rows into the plan's problem
-        problem, ctx, unrecoverable = self._build(meas, setup, task, ref_pos, ref_vel, bias)
+        problem, ctx, unrecoverable = self._build(meas, setup, task, ref_pos, ref_vel, bias, run)
         if unrecoverable:
             status = max(status, Status.UNRECOVERABLE)
             reasons.append("cannot robustly keep " + ", ".join(unrecoverable))
@@ -295,14 +338,18 @@ class Controller:
         t3 = time.perf_counter()
 
         # stage 2: redundancy in the null space of J (not on a relaxed solution: it keeps the rows)
-        u = sol.u
+        u, stage2 = sol.u, Stage2Status.OK
         if plan.is_cartesian and not relaxed:
-            u = resolve(problem, sol.u, task.jac, snap.qd, self.robot.limits.qd_max, T, self._primary)
+            res = resolve(problem, sol.u, task.jac, snap.qd, self.robot.limits.qd_max, T, self._primary)
+            u, stage2 = res.u, res.status
+            if stage2 != Stage2Status.OK:
+                status = max(status, Status.SOLVER_FALLBACK)
+                reasons.append(res.reason)
         t4 = time.perf_counter()
 
         q_next, qd_next, tau, start_acc, task_vel_next = _command_kernel(
             snap.q, snap.qd, u, snap.mass, bias, snap.friction, self.robot.limits.tau_max, task.jac,
-            task.jdot_qdot, task.xd, ref.acc, setup.jerk_step, setup.acc_cap, ref.ok, T)
+            task.jdot_qdot, task.xd, ref.acc, offset_acc, setup.jerk_step, setup.acc_cap, ref.ok, T)
         timings = {"otg": (t1 - t0) * 1e6, "rows": (t2 - t1) * 1e6, "qp1": (t3 - t2) * 1e6,
                    "qp2": (t4 - t3) * 1e6, "total": (time.perf_counter() - t0) * 1e6}
         return Command(
@@ -317,24 +364,27 @@ class Controller:
             task_vel_next=task_vel_next,
             status=status,
             reason="; ".join(reasons),
-            active=sol.active,
+            active=sol.active + setup.target_walls if setup.target_walls else sol.active,
             unkept=tuple(unrecoverable),
             margins=ctx.margins,
             qp_size=problem.size,
             timings_us=timings,
             plan_duration=ref.duration,
+            stage2=stage2,
         )
 
-    def problem(self, meas: Measurement, plan: Plan) -> QpProblem:
+    def problem(self, meas: Measurement, plan: Plan, run: RunState | None = None) -> QpProblem:
         """The stage-1 QP of this cycle (a copy), as ``step`` builds it; for inspection and tests."""
         setup = self._setup(plan)
-        task, _, ref_pos, ref_vel = self._reference(meas, setup)
+        task, _, ref_pos, ref_vel, _ = self._reference(meas, setup)
         bias = _bias(meas)
-        return self._build(meas, setup, task, ref_pos, ref_vel, bias)[0].copy()
+        return self._build(meas, setup, task, ref_pos, ref_vel, bias, run)[0].copy()
 
     # ------------------------------------------------------------------ pieces
     def _reference(self, meas: Measurement, setup: _Setup):
-        """Task state, OTG result and the tracked reference (OTG + admittance offsets)."""
+        """Task state, OTG result, the tracked reference (OTG + admittance offsets) and the
+        admittance's own acceleration over this period (zero without admittance), which the
+        next cycle's OTG start acceleration must not count as the plan's."""
         snap, plan = meas.snapshot, setup.plan
         if plan.is_cartesian:
             task = cartesian_task(snap, setup.target, plan.target.rot)
@@ -344,9 +394,13 @@ class Controller:
             otg = self.otg_joint
         adm = meas.admittance if plan.is_cartesian else None
         start_vel = task.xd
+        offset_acc = setup.no_offset
         if adm is not None:
             start_vel = task.xd.copy()
             start_vel[:3] = adm[0]
+            # the velocity is ẋ_plan + Δẋ (the anti-windup keeps it so): Δẋ_k = ẋ_k - ẋ_plan
+            offset_acc = np.zeros(len(task.x))
+            offset_acc[:3] = (adm[2] - (task.xd[:3] - adm[0])) / self.config.period
         ref = otg.plan(task.x, start_vel, meas.task_acc, task.target, plan.limits)
         ref_pos, ref_vel = ref.pos, ref.vel
         if adm is not None:
@@ -354,14 +408,16 @@ class Controller:
             ref_vel = ref_vel.copy()
             ref_pos[:3] += adm[1]
             ref_vel[:3] += adm[2]
-        return task, ref, ref_pos, ref_vel
+        return task, ref, ref_pos, ref_vel, offset_acc
 
     def _build(self, meas: Measurement, setup: _Setup, task: TaskState, ref_pos: np.ndarray,
-               ref_vel: np.ndarray, bias: np.ndarray) -> tuple[QpProblem, RowContext, list[str]]:
+               ref_vel: np.ndarray, bias: np.ndarray, run: RunState | None) -> tuple[QpProblem, RowContext, list[str]]:
         """Write the cost and every family's rows into the plan's problem (no allocation)."""
         layout = setup.layout
+        if run is None:
+            run = self._default_run(setup.plan)
         ctx = RowContext(meas.snapshot, self.config.period, bias, setup.plan.nominal, meas.features,
-                         meas.tracking, meas.joint_tracking)
+                         meas.tracking, meas.joint_tracking, return_speed=setup.plan.return_speed, run=run)
         unrecoverable = [] if self.joint_box.fill(ctx, layout.box) else [self.joint_box.name]
         for family, block in zip(setup.families, layout.blocks):
             if not family.fill(ctx, block):
@@ -371,6 +427,16 @@ class Controller:
                      cfg.damping, problem.H, problem.f)
         return problem, ctx, unrecoverable
 
+    def _default_run(self, plan: Plan) -> RunState:
+        """The run state of callers that pass none: one per constraint tuple (held, so its id is
+        not reused while cached)."""
+        entry = self._runs.get(id(plan.constraints))
+        if entry is None or entry[0] is not plan.constraints:
+            if len(self._runs) > 64:
+                self._runs.clear()
+            entry = self._runs[id(plan.constraints)] = (plan.constraints, RunState())
+        return entry[1]
+
     def _setup(self, plan: Plan) -> _Setup:
         setup = self._setups.get(id(plan))
         if setup is None or setup.plan is not plan:
@@ -379,11 +445,18 @@ class Controller:
             families = (self.torque, TaskVelocity(plan.xd_max, plan.xdd_max), TaskAcceleration(plan.xdd_max),
                         *plan.constraints)
             layout = QpLayout(self.n, self.joint_box.names, [f.names for f in families])
-            target = np.concatenate([plan.target.pos, np.zeros(3)]) if plan.is_cartesian else np.array(plan.target.q, float)
+            target_walls: tuple[str, ...] = ()
+            if plan.is_cartesian:
+                pos, target_walls = planned_position(plan)
+                target = np.concatenate([pos, np.zeros(3)])
+            else:
+                target = np.array(plan.target.q, float)
             target.flags.writeable = False
             weights = np.concatenate([np.full(len(f.names), float(f.soft_weight)) for f in families])
+            no_offset = np.zeros(len(target))
+            no_offset.flags.writeable = False
             setup = self._setups[id(plan)] = _Setup(plan, families, layout, target, plan.limits.j_max * self.config.period,
-                                                    0.999 * plan.limits.a_max, weights)
+                                                    0.999 * plan.limits.a_max, weights, no_offset, target_walls)
         return setup
 
     def _solve_relaxed(self, problem: QpProblem, setup: _Setup) -> tuple[QpSolution, list[str], bool]:
@@ -471,18 +544,21 @@ def _cost_kernel(x, xd, jdqd, ref_pos, ref_vel, J, T, wp, wv, damping, H, f):
 
 
 @njit(cache=True)
-def _command_kernel(q, qd, u, mass, bias, friction, tau_max, jac, jdqd, xd, ref_acc, jerk_step, acc_cap, ref_ok, T):
+def _command_kernel(q, qd, u, mass, bias, friction, tau_max, jac, jdqd, xd, ref_acc, offset_acc, jerk_step, acc_cap,
+                    ref_ok, T):
     """The command (9) and what the next cycle starts from, in one pass.
 
     Returns q(k+1), q̇(k+1), τ_k = B u + h + τ_f clipped to ±τ_max, the next OTG start acceleration
     and the commanded task velocity at k+1, ẋ + T (J̇q̇ + J u).
 
     The start acceleration: the QP realises a constant acceleration over the period, the average of
-    the jerk-limited profile's, so it lags the plan by about j T/2.  Re-planning from that lagged
-    value every cycle makes the time-optimal profile brake late and overshoot (seen: 5 cm on a
-    0.5 m move).  We start from the plan's own acceleration at k+1, limited to within one period of
-    jerk of what was achieved, so a blocked motion (a wall, a limit) still re-plans from what
-    happened; after an OTG failure, from what was achieved.  Either way it stays within ±acc_cap.
+    the jerk-limited profile's, so it lags the plan by about j T/2, and re-planning from that
+    lagged value makes the time-optimal profile brake late.  We start from the plan's own
+    acceleration at k+1, limited to within one period of jerk of what was achieved, so a blocked
+    motion (a wall, a limit) still re-plans from what happened; after an OTG failure, from what was
+    achieved.  Either way it stays within ±acc_cap.  What was achieved is counted without
+    ``offset_acc``, the admittance's own acceleration (the decay of Δẋ when a push ends is not the
+    plan's).  docs/decisions.md, "control", has the history.
     """
     n, m = q.shape[0], jac.shape[0]
     q_next, qd_next, tau = np.empty(n), np.empty(n), np.empty(n)
@@ -499,6 +575,7 @@ def _command_kernel(q, qd, u, mass, bias, friction, tau_max, jac, jdqd, xd, ref_
         for j in range(n):
             achieved += jac[r, j] * u[j]
         vel_next[r] = xd[r] + T * achieved
+        achieved -= offset_acc[r]
         a = min(max(ref_acc[r], achieved - jerk_step[r]), achieved + jerk_step[r]) if ref_ok else achieved
         start_acc[r] = min(max(a, -acc_cap[r]), acc_cap[r])
     return q_next, qd_next, tau, start_acc, vel_next

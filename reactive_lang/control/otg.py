@@ -6,17 +6,55 @@ that is the reference (x_ref(k+1), ẋ_ref(k+1)) the QP tracks.  We use Ruckig's
 ``calculate`` rather than its streaming ``update``: ``update`` continues its previous trajectory when
 the input repeats, which would silently decouple the reference from the measured state.
 
-A failed calculation (Ruckig raises ``RuckigError`` on rare numerical corner cases, seen once in
-3,300 calls with very large jerk limits) falls back to a braking reference: the velocity is
-reduced at the acceleration limit, the position follows it.  ``OtgResult.ok`` reports it.
+Norm limits.  Limits given for a group of three coordinates (``MotionLimits.norm_groups``: the
+TCP's position, its orientation as a rotation vector) bound the norm of the group's velocity and
+acceleration, not each coordinate on its own, and the group moves on a straight line.  The group
+is planned in its *path frame*: the unit vector u towards its target and two directions across
+it.  Along u the group travels the whole distance; across it the target is 0, the straight line,
+so any state across it (a velocity left from the previous statement, a push, tracking error) is
+undone time-optimally, on its own (no synchronisation), while the along-path coordinates of all
+groups are time-synchronised (position and orientation arrive together).
+
+The group's velocity and acceleration limits are shared: each coordinate across the path gets the
+share w_i of the limit that undoing its state within ``CORRECTION_TIME`` needs (between a floor
+and ``SHARE_CAP``), the coordinate along it the rest, so Σ w_i² = 1 and every per-coordinate
+limit being kept keeps the norm; a collinear move gets almost all of each limit along the path.
+The jerk is not a promised norm and is not shared: every coordinate gets the group's.
+
+The direction u is re-aimed at the target every cycle while the target is ``AIM_MIN`` or more away
+(so a motion deflected by a constraint or a push goes on straight from where it is), then kept: a
+frame turning ever faster near the target let a velocity across it grow into an orbit
+(docs/decisions.md, "control").  A plan that starts at its target (a hold) takes its direction
+from the first displacement of at least ``DIRECTION_MIN``.
+
+Any failure of the calculation (``RuckigError`` on numerical corner cases; Ruckig 0.19's Python
+binding raising ``ValueError`` for a result code its enum lacks, such as -101; a non-finite
+sample) falls back to a braking reference: the velocity is reduced at the acceleration limit (a
+norm group's within its norm), the position follows it.  ``OtgResult.ok`` reports it.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
-from ruckig import InputParameter, Result, Ruckig, RuckigError, Trajectory
+from numba import njit
+from ruckig import InputParameter, Result, Ruckig, Synchronization, Trajectory
+
+#: Norm groups: the time in which the state across the path is to be undone [s]; it sets the
+#: shares of the velocity and acceleration limits the coordinates across the path get.
+CORRECTION_TIME = 0.05
+#: The smallest share of the velocity limit, of the acceleration limit, and the largest share of
+#: either, a coordinate across the path gets.
+VEL_FLOOR = 0.01
+ACC_FLOOR = 0.05
+SHARE_CAP = 0.6
+#: A norm group's direction is aimed at the target every cycle while the target is at least
+#: AIM_MIN away, then kept; a plan that starts nearer (a hold) sets it at the first cycle with
+#: the target DIRECTION_MIN away (until then: a world axis) [unit of the group: m, rad].
+AIM_MIN = 5e-3
+DIRECTION_MIN = 1e-3
 
 
 @dataclass(frozen=True)
@@ -25,11 +63,131 @@ class MotionLimits:
 
     Attributes:
         v_max: velocity [unit/s]; a_max: acceleration [unit/s²]; j_max: jerk [unit/s³].
+        norm_groups: groups of coordinate indices whose limits bound the norm of the group's
+            vector (see the module docstring); the coordinates of a group carry the same limits.
+            Empty: each coordinate is limited on its own.
     """
 
     v_max: np.ndarray
     a_max: np.ndarray
     j_max: np.ndarray
+    norm_groups: tuple[tuple[int, ...], ...] = ()
+
+    def __post_init__(self) -> None:
+        for group in self.norm_groups:
+            if len(group) != 3:
+                raise ValueError(f"a norm group has three coordinates, got {group}")
+            for lim in (self.v_max, self.a_max, self.j_max):
+                if not np.all(lim[list(group)] == lim[group[0]]):
+                    raise ValueError(f"norm group {group} has different limits per coordinate")
+        object.__setattr__(self, "_groups", np.array(self.norm_groups, dtype=np.int64).reshape(-1, 3))
+        object.__setattr__(self, "_table", np.array([self.v_max, self.a_max, self.j_max], dtype=float))
+
+    @property
+    def table(self) -> np.ndarray:
+        """v_max, a_max, j_max stacked, shape (3, dofs)."""
+        return self._table
+
+    @property
+    def groups(self) -> np.ndarray:
+        """The norm groups as an array, shape (G, 3) int."""
+        return self._groups
+
+
+#: Rows of the path-frame work array (5, dofs).
+XS, VS, AS, VLIM, ALIM = range(5)
+
+
+@njit(cache=True)
+def _to_path_frame(x, v, a, target, groups, table, last_u, fixed, basis, work):
+    """The planner's input in path-frame coordinates (module docstring), relative to the target.
+
+    Args:
+        x, v, a, target: the state and target, shape (dofs,).
+        groups: (G, 3) int, the coordinates of each norm group.
+        table: (3, dofs) the velocity, acceleration and jerk limits (``MotionLimits.table``).
+        last_u: (G, 3) each group's path direction; fixed: (G,) bool, whether it is set (the
+            first cycle with the target at least ``DIRECTION_MIN`` away sets it).
+        basis: (G, 3, 3) out: columns u, e1, e2 of each group's frame.
+        work: (5, dofs) out: rows ``XS``, ``VS``, ``AS`` (x - target, v, a in path-frame
+            coordinates; ungrouped coordinates as they are) and this cycle's ``VLIM``, ``ALIM``.
+    """
+    v_max, a_max = table[0], table[1]
+    xs, vs, acs, vlim, alim = work[XS], work[VS], work[AS], work[VLIM], work[ALIM]
+    n = x.shape[0]
+    for i in range(n):
+        xs[i] = x[i] - target[i]
+        vs[i] = v[i]
+        acs[i] = a[i]
+        vlim[i], alim[i] = v_max[i], a_max[i]
+    for g in range(groups.shape[0]):
+        i0, i1, i2 = groups[g, 0], groups[g, 1], groups[g, 2]
+        d0, d1, d2 = target[i0] - x[i0], target[i1] - x[i1], target[i2] - x[i2]
+        norm = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        if norm >= AIM_MIN or (not fixed[g] and norm >= DIRECTION_MIN):
+            fixed[g] = True
+            last_u[g, 0], last_u[g, 1], last_u[g, 2] = d0 / norm, d1 / norm, d2 / norm
+        u0, u1, u2 = last_u[g, 0], last_u[g, 1], last_u[g, 2]
+        # the world axis least aligned with u, less its part along u, starts the first direction across
+        a0, a1, a2 = abs(u0), abs(u1), abs(u2)
+        if a0 <= a1 and a0 <= a2:
+            e0, e1, e2 = 1.0 - u0 * u0, -u0 * u1, -u0 * u2
+        elif a1 <= a2:
+            e0, e1, e2 = -u1 * u0, 1.0 - u1 * u1, -u1 * u2
+        else:
+            e0, e1, e2 = -u2 * u0, -u2 * u1, 1.0 - u2 * u2
+        en = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+        e0, e1, e2 = e0 / en, e1 / en, e2 / en
+        basis[g, 0, 0], basis[g, 1, 0], basis[g, 2, 0] = u0, u1, u2
+        basis[g, 0, 1], basis[g, 1, 1], basis[g, 2, 1] = e0, e1, e2
+        basis[g, 0, 2], basis[g, 1, 2], basis[g, 2, 2] = u1 * e2 - u2 * e1, u2 * e0 - u0 * e2, u0 * e1 - u1 * e0
+        idx = groups[g]
+        for r in range(3):
+            px = pv = pa = 0.0
+            for c in range(3):
+                px += basis[g, c, r] * (x[idx[c]] - target[idx[c]])
+                pv += basis[g, c, r] * v[idx[c]]
+                pa += basis[g, c, r] * a[idx[c]]
+            xs[idx[r]], vs[idx[r]], acs[idx[r]] = px, pv, pa
+        # the shares across the path: what undoing the state across it within CORRECTION_TIME needs
+        tau = CORRECTION_TIME
+        sum_v = sum_a = 0.0
+        for r in range(1, 3):
+            i = idx[r]
+            ex, ev, ea = abs(xs[i]), abs(vs[i]), abs(acs[i])
+            wv = min(max((ev + ex / tau) / v_max[i], VEL_FLOOR), SHARE_CAP)
+            wa = min(max((ea + ev / tau + ex / tau ** 2) / a_max[i], ACC_FLOOR), SHARE_CAP)
+            vlim[i], alim[i] = wv * v_max[i], wa * a_max[i]
+            sum_v += wv * wv
+            sum_a += wa * wa
+        i = idx[0]  # along the path: the rest of each norm (the jerk is not shared)
+        vlim[i] = math.sqrt(1.0 - sum_v) * v_max[i]
+        alim[i] = math.sqrt(1.0 - sum_a) * a_max[i]
+
+
+@njit(cache=True)
+def _from_path_frame(sample, target, groups, basis):
+    """World coordinates (pos, vel, acc, each (dofs,)) of a path-frame sample (3, dofs) of
+    positions, velocities, accelerations (``_to_path_frame``), and whether all are finite."""
+    ps, vs, acs = sample[0], sample[1], sample[2]
+    n = ps.shape[0]
+    pos, vel, acc = np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        pos[i] = ps[i] + target[i]
+        vel[i] = vs[i]
+        acc[i] = acs[i]
+    for g in range(groups.shape[0]):
+        idx = groups[g]
+        for c in range(3):
+            p_ = v_ = a_ = 0.0
+            for r in range(3):
+                p_ += basis[g, c, r] * ps[idx[r]]
+                v_ += basis[g, c, r] * vs[idx[r]]
+                a_ += basis[g, c, r] * acs[idx[r]]
+            pos[idx[c]] = target[idx[c]] + p_
+            vel[idx[c]] = v_
+            acc[idx[c]] = a_
+    return pos, vel, acc, bool(np.isfinite(pos.sum() + vel.sum() + acc.sum()))
 
 
 @dataclass(slots=True)
@@ -65,6 +223,12 @@ class TrajectoryGenerator:
         self._traj = Trajectory(dofs)
         self._have_plan = False
         self._key: tuple | None = None
+        # path-frame work arrays (norm groups): limits, state, basis and the last directions
+        self._work = np.empty((5, dofs))
+        self._basis = np.zeros((0, 3, 3))
+        self._last_u = np.zeros((0, 3))
+        self._fixed = np.zeros(0, dtype=np.bool_)
+        self._frame: tuple | None = None  # (target, groups, basis) of the last plan, for sampling
 
     def plan(self, x: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray, limits: MotionLimits,
              target_vel: np.ndarray | None = None) -> OtgResult:
@@ -81,26 +245,60 @@ class TrajectoryGenerator:
         """
         inp = self._inp
         key = self._key
+        grouped = bool(limits.norm_groups)
         if key is None or key[0] is not limits or key[1] is not target or key[2] is not target_vel:
             self._key = (limits, target, target_vel)  # held, so their ids cannot be reused
-            inp.target_position = target.tolist()
+            if grouped:  # planned relative to the target: the target is 0 in the path frame
+                if target_vel is not None:
+                    raise ValueError("norm groups plan to rest: target_vel must be None")
+                inp.target_position = [0.0] * self.dofs
+                sync = [Synchronization.Time] * self.dofs
+                for group in limits.norm_groups:
+                    sync[group[1]] = sync[group[2]] = Synchronization.No  # across the path
+                inp.per_dof_synchronization = sync
+                if self._basis.shape[0] != len(limits.norm_groups):
+                    self._basis = np.zeros((len(limits.norm_groups), 3, 3))
+                    self._last_u = np.zeros((len(limits.norm_groups), 3))
+                    self._fixed = np.zeros(len(limits.norm_groups), dtype=np.bool_)
+                self._last_u[:] = 0.0
+                self._last_u[:, 0] = 1.0
+                self._fixed[:] = False  # a new plan: its path direction is set anew
+                inp.max_jerk = limits.j_max.tolist()  # not shared (module docstring)
+            else:
+                inp.target_position = target.tolist()
+                inp.per_dof_synchronization = None
+                inp.max_velocity = limits.v_max.tolist()
+                inp.max_acceleration = limits.a_max.tolist()
+                inp.max_jerk = limits.j_max.tolist()
             inp.target_velocity = [0.0] * self.dofs if target_vel is None else target_vel.tolist()
             inp.target_acceleration = [0.0] * self.dofs
-            inp.max_velocity = limits.v_max.tolist()
-            inp.max_acceleration = limits.a_max.tolist()
-            inp.max_jerk = limits.j_max.tolist()
         # Ruckig converts Python lists about ten times faster than numpy arrays
-        inp.current_position = x.tolist()
-        inp.current_velocity = v.tolist()
-        inp.current_acceleration = a.tolist()
+        if grouped:
+            work = self._work
+            _to_path_frame(x, v, a, target, limits.groups, limits.table, self._last_u, self._fixed, self._basis, work)
+            rows = work.tolist()
+            inp.current_position, inp.current_velocity, inp.current_acceleration = rows[XS], rows[VS], rows[AS]
+            inp.max_velocity, inp.max_acceleration = rows[VLIM], rows[ALIM]
+        else:
+            inp.current_position = x.tolist()
+            inp.current_velocity = v.tolist()
+            inp.current_acceleration = a.tolist()
         try:
             result = self._otg.calculate(inp, self._traj)
-        except RuckigError:
-            result = Result.Error
-        if result in (Result.Working, Result.Finished):
-            p, vv, aa = self._traj.at_time(self.period)
-            self._have_plan = True
-            return OtgResult(np.array(p), np.array(vv), np.array(aa), self._traj.duration, True)
+            if result in (Result.Working, Result.Finished):
+                sample = self._traj.at_time(self.period)
+                self._frame = None
+                if grouped:  # the basis stays as it is until the next plan: sampling uses it
+                    self._frame = (target, limits.groups)
+                    pos, vel, acc, finite = _from_path_frame(np.array(sample), target, limits.groups, self._basis)
+                else:
+                    finite = math.isfinite(sum(sample[0]) + sum(sample[1]) + sum(sample[2]))
+                    pos, vel, acc = np.array(sample[0]), np.array(sample[1]), np.array(sample[2])
+                if finite:
+                    self._have_plan = True
+                    return OtgResult(pos, vel, acc, self._traj.duration, True)
+        except Exception:  # noqa: BLE001 - any failure of the generator is one (module docstring)
+            pass
         self._have_plan = False
         return self._brake(x, v, limits)
 
@@ -109,9 +307,22 @@ class TrajectoryGenerator:
         if not self._have_plan:
             return None
         ts = np.linspace(0.0, self._traj.duration, samples)
-        return np.array([self._traj.at_time(t)[0] for t in ts])
+        pts = np.array([self._traj.at_time(t)[0] for t in ts])
+        if self._frame is not None and len(self._frame[1]):
+            target, groups = self._frame
+            basis = self._basis
+            sample = np.zeros((3, self.dofs))
+            for k in range(len(pts)):
+                sample[0] = pts[k]
+                pts[k] = _from_path_frame(sample, target, groups, basis)[0]
+        return pts
 
     def _brake(self, x: np.ndarray, v: np.ndarray, limits: MotionLimits) -> OtgResult:
         T = self.period
         acc = np.clip(-v / T, -limits.a_max, limits.a_max)
+        for group in limits.norm_groups:  # a norm group brakes within its norm
+            g = list(group)
+            norm = float(np.linalg.norm(acc[g]))
+            if norm > limits.a_max[g[0]]:
+                acc[g] *= limits.a_max[g[0]] / norm
         return OtgResult(x + T * v + 0.5 * T * T * acc, v + T * acc, acc, float("nan"), False)
