@@ -18,6 +18,7 @@ nav:
   - Reliability: reliability.md
   - Performance: performance.md
   - Paper reproduction: paper-reproduction.md
+  - Design decisions: decisions.md
 markdown_extensions:
   - toc:
       permalink: true

@@ -1,10 +1,14 @@
 """Sensorless force estimation and the admittance filter (Section 4.2)."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from conftest import run_source
 from reactive_lang.sim.scenario import Push, Scenario, load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]  # the checkout: tests run from any directory
 
 
 @pytest.mark.parametrize("mode", ["position", "torque"])
@@ -31,7 +35,7 @@ def test_no_push_stays_under_the_dead_band_while_moving_fast():
 
 
 def test_push_towards_a_wall_yields_up_to_it_never_through_no_windup():
-    sc = load_scenario("programs/scenarios/push_side.toml")
+    sc = load_scenario(ROOT / "programs/scenarios/push_side.toml")
     session, result, summary = run_source("Wait 3s with \\compliant-behaviour \\y-wall>=-0.08;", sc, camera=False)
     a = session.log.arrays()
     assert result.status == "completed"

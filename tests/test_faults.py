@@ -1,9 +1,13 @@
 """Run-level faults: what a run reports when the world makes a constraint impossible to keep."""
 
+from pathlib import Path
+
 import numpy as np
 
 from conftest import run_source
 from reactive_lang.sim.scenario import Push, Scenario, load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]  # the checkout: tests run from any directory
 
 
 def test_a_push_no_admissible_motion_can_resist_is_reported_and_limits_still_hold(robot):
@@ -84,11 +88,10 @@ def test_a_push_released_at_a_joints_velocity_limit_does_not_carry_it_past():
     while the axis PD holds a 4 mrad position error against the push; when the push lets go, that
     error turns into velocity.  Without room for it the real joint reached 1.062 of its limit; the
     joint bounds keep (ω/e)·|e_q| of room at the measured state."""
-    from pathlib import Path
 
     from reactive_lang.runtime.sweep import TrialSpec, run_trial
 
-    source = Path("programs/paper_grasp.rl").read_text()
-    row = run_trial(TrialSpec(source, "paper_grasp.rl", load_scenario("programs/scenarios/paper_push.toml"), 197, False))
+    source = (ROOT / "programs/paper_grasp.rl").read_text()
+    row = run_trial(TrialSpec(source, "paper_grasp.rl", load_scenario(ROOT / "programs/scenarios/paper_push.toml"), 197, False))
     assert row["status"] != "crashed", row
     assert row["joint_velocity_ratio"] <= 1.0, row["joint_velocity_ratio"]  # measured 0.996

@@ -9,6 +9,8 @@ import math
 import os
 import signal
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -22,6 +24,8 @@ from reactive_lang.sim.scenario import (
     HOME_Q, MAX_TOML_NESTING, Scenario, ScenarioError, check_against_limits, load_scenario, parse_scenario,
     scene_names,
 )
+
+ROOT = Path(__file__).resolve().parents[1]  # the checkout: tests run from any directory
 
 MOVE = "MoveTo pose(0.40, 0.05, 0.35);\n"
 
@@ -258,7 +262,7 @@ def test_sweep_identify_and_bench_options_are_checked_first(tmp_path, capsys, no
 
     monkeypatch.setattr(identify, "identify", lambda *a: pytest.fail("identify ran before --out was checked"))
     prog = write(tmp_path, "p.rl", MOVE)
-    sc = "programs/scenarios/push_side.toml"
+    sc = str(ROOT / "programs/scenarios/push_side.toml")
     afile = write(tmp_path, "afile", "x")
     cases = [
         (["sweep", str(prog), "--scenario", sc, "--trials", "2", "--out", str(afile)], f"--out {afile}: is a file"),

@@ -111,10 +111,10 @@ def test_wait_ends_at_rest():
     session, result, s = run_source("Wait 1s with \\compliant-behaviour;\nStop;", Scenario(pushes=(push,)),
                                     camera=False)
     a = session.log.arrays()
-    end_of_wait = np.flatnonzero(a["statement"] == 0)[-1]
+    after_wait = np.flatnonzero(a["statement"] == 0)[-1] + 1  # the state the Wait's last command led to
     assert s["statements"][0]["duration_s"] >= 1.0
     if s["statements"][0]["status"] == "completed":
-        assert np.linalg.norm(a["qd"][end_of_wait]) < 0.06
+        assert np.linalg.norm(a["qd"][after_wait]) < 0.05
     else:  # or it says it could not come to rest
         assert "still moves" in s["statements"][0]["reason"]
 

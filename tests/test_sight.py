@@ -1,5 +1,7 @@
 """Line of sight through the arm's own geometry (the reason named when visibility is lost)."""
 
+from pathlib import Path
+
 import numpy as np
 
 from reactive_lang.robot.spec import default_spec
@@ -8,6 +10,8 @@ from reactive_lang.robot.sight import LineOfSight
 from reactive_lang.sim.scenario import Scenario
 from reactive_lang.sim.world import World
 from reactive_lang.vision.interaction import to_camera
+
+ROOT = Path(__file__).resolve().parents[1]  # the checkout: tests run from any directory
 
 
 def test_a_point_behind_the_arm_is_hidden_and_the_world_agrees():
@@ -100,13 +104,12 @@ def test_the_arm_no_longer_comes_between_camera_and_ball():
     """The campaign trial (kinematic extrapolation, seed 94) in which a push turned the hand back
     and link4 hid the ball, with the line-of-sight rows: completed, the true line of sight never
     blocked while visibility was held."""
-    from pathlib import Path
 
     from reactive_lang.runtime.sweep import TrialSpec, run_trial
     from reactive_lang.sim.scenario import load_scenario
 
-    source = Path("programs/paper_grasp.rl").read_text()
-    row = run_trial(TrialSpec(source, "paper_grasp.rl", load_scenario("programs/scenarios/paper_push_kinematic.toml"),
+    source = (ROOT / "programs/paper_grasp.rl").read_text()
+    row = run_trial(TrialSpec(source, "paper_grasp.rl", load_scenario(ROOT / "programs/scenarios/paper_push_kinematic.toml"),
                               94, False))
     assert row["status"] == "completed", row["reason"]
     assert row["occluded_s"] == 0.0 and row["image_px"] > 0
@@ -126,7 +129,7 @@ def test_release_latch_lives_in_the_run_state_and_fill_order_does_not_matter(rob
     from reactive_lang.vision.interaction import CameraModel
 
     cam = CameraModel()
-    snap = robot.snapshot(np.array(Scenario().q0), np.zeros(7), DEFAULT_FRAMES + LINK_FRAMES)
+    snap = robot.snapshot(Scenario().start_posture(default_spec().home), np.zeros(7), DEFAULT_FRAMES + LINK_FRAMES)
     vis = Visibility(cam, near_m=0.12)
     sight = Sight(vis, 0.03)
     vis_block = Block(np.zeros((4, 7)), np.zeros(4), np.zeros(4))

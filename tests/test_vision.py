@@ -237,7 +237,7 @@ def test_visibility_is_released_for_good_once_the_object_is_near(robot):
     """At the end of a grasp the depth estimate hovers around ``near``: rows switched back on after
     the arm moved unconstrained would find the ball past the border (unrecoverable).  Once nearer
     than ``near`` the rows stay free for the statement; a fresh statement's constraint starts held."""
-    from reactive_lang.control.constraints import RowContext
+    from reactive_lang.control.constraints import RowContext, RunState
     from reactive_lang.control.constraints.visibility import Visibility
     from reactive_lang.control.qp import Block
     from reactive_lang.vision.camera import Features
@@ -246,14 +246,14 @@ def test_visibility_is_released_for_good_once_the_object_is_near(robot):
     vis = Visibility(CAM, near_m=0.12)
     block = Block(np.zeros((4, 7)), np.zeros(4), np.zeros(4))
 
-    def rows_at(depth):
+    def rows_at(depth, run):
         p_c = np.array([0.0, 0.0, depth])
         feats = Features(CAM.center.copy(), depth, p_c, True, 0.0, True)
-        vis.fill(RowContext(snap, 0.004, np.zeros(7), features=feats), block)
+        vis.fill(RowContext(snap, 0.004, np.zeros(7), features=feats, run=run), block)
         return np.isfinite(block.lo).any() or np.isfinite(block.hi).any()
 
-    assert rows_at(0.30)  # held
-    assert not rows_at(0.11)  # near: released
-    assert not rows_at(0.13) and not rows_at(0.30)  # and stays released
-    vis = Visibility(CAM, near_m=0.12)
-    assert rows_at(0.13)
+    statement = RunState()  # the statement's latches (the runner passes them every cycle)
+    assert rows_at(0.30, statement)  # held
+    assert not rows_at(0.11, statement)  # near: released
+    assert not rows_at(0.13, statement) and not rows_at(0.30, statement)  # and stays released
+    assert rows_at(0.13, RunState())  # the next statement's constraint starts held

@@ -281,7 +281,6 @@ class Controller:
         self._eye = np.eye(self.n)
         self._zero = np.zeros(self.n)
         self._setups: dict[int, _Setup] = {}
-        self._runs: dict[int, tuple[tuple, RunState]] = {}
 
     # ------------------------------------------------------------------ public
     def step(self, meas: Measurement, plan: Plan, run: RunState | None = None) -> Command:
@@ -291,9 +290,8 @@ class Controller:
             meas: this cycle's measurement.
             plan: the statement's plan.
             run: the statement's run state (the constraint families' latches), kept by the caller
-                for the statement and passed every cycle.  None: the controller keeps one per
-                plan's constraint tuple (the same tuple, as a hold plan made from a statement's
-                constraints reuses, keeps its latches).
+                for the statement and passed every cycle (the runtime's runners do).  None: a fresh
+                one, so nothing is latched from one call to the next (step has no side effects).
         """
         t0 = time.perf_counter()
         snap = meas.snapshot
@@ -415,7 +413,7 @@ class Controller:
         """Write the cost and every family's rows into the plan's problem (no allocation)."""
         layout = setup.layout
         if run is None:
-            run = self._default_run(setup.plan)
+            run = RunState()  # nothing latched across calls
         ctx = RowContext(meas.snapshot, self.config.period, bias, setup.plan.nominal, meas.features,
                          meas.tracking, meas.joint_tracking, return_speed=setup.plan.return_speed, run=run)
         unrecoverable = [] if self.joint_box.fill(ctx, layout.box) else [self.joint_box.name]
@@ -426,16 +424,6 @@ class Controller:
         _cost_kernel(task.x, task.xd, task.jdot_qdot, ref_pos, ref_vel, task.jac, cfg.period, cfg.q_p, cfg.q_v,
                      cfg.damping, problem.H, problem.f)
         return problem, ctx, unrecoverable
-
-    def _default_run(self, plan: Plan) -> RunState:
-        """The run state of callers that pass none: one per constraint tuple (held, so its id is
-        not reused while cached)."""
-        entry = self._runs.get(id(plan.constraints))
-        if entry is None or entry[0] is not plan.constraints:
-            if len(self._runs) > 64:
-                self._runs.clear()
-            entry = self._runs[id(plan.constraints)] = (plan.constraints, RunState())
-        return entry[1]
 
     def _setup(self, plan: Plan) -> _Setup:
         setup = self._setups.get(id(plan))

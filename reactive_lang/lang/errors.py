@@ -72,6 +72,11 @@ class RlangError(ProgramError):
         return self.render()
 
 
+class LoweringError(Exception):
+    """A statement cannot run in the present state of the world (the message says why): raised
+    when it starts, before it moves (``lang/lower.py``)."""
+
+
 def did_you_mean(word: str, options, prefix: str = "") -> str | None:
     """'did you mean X?' for the closest option by edit distance, or None."""
     close = difflib.get_close_matches(word.lower(), [o.lower() for o in options], n=1, cutoff=0.6)

@@ -14,19 +14,11 @@ from typing import Callable
 
 import numpy as np
 
-from reactive_lang.control.constraints.sight import Sight
-from reactive_lang.control.constraints.visibility import Visibility
-from reactive_lang.control.constraints.wall import Wall, Walls
-from reactive_lang.control.plan import (
-    DEFAULT_ACCEL, DEFAULT_SPEED, CartesianTarget, JointTarget, Plan, cartesian_limits, joint_motion_limits,
-)
+from reactive_lang.control.plan import CartesianTarget, JointTarget, Plan, cartesian_limits, joint_motion_limits
 from reactive_lang.lang.compiler import CompiledStatement
+from reactive_lang.lang.errors import LoweringError
 from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.vision.interaction import CameraModel
-
-
-class LoweringError(Exception):
-    """A statement cannot run in the present state of the world (the message says why)."""
 
 
 @dataclass(frozen=True)
@@ -57,24 +49,6 @@ class LoweringContext:
     locate: Callable[[str], np.ndarray | None]
 
 
-def constraints(st: CompiledStatement, ctx: LoweringContext) -> tuple:
-    """The statement's constraint families for the robot (walls, visibility and line of sight)."""
-    out: list = []
-    frames = {"tcp": ctx.robot.tcp, "elbow": ctx.robot.elbow}
-    walls = [Wall(frames[frame], w.axis, w.side, w.value, unc=w.unc, variant=ctx.variant, period=ctx.period)
-             for w in st.walls for frame in w.frames]
-    if walls:
-        out.append(Walls(walls))
-    v = st.visibility
-    if v is not None:
-        if ctx.camera is None:
-            raise LoweringError("\\visibility needs the camera (run without --no-camera)")
-        vis = Visibility(ctx.camera, v.margin_px, v.unc_px, v.rate_unc_px, v.max_rate_px, v.near_m,
-                         period=ctx.period, variant=ctx.variant, ball_radius=ctx.object_radius)
-        out += [vis, Sight(vis, ctx.object_radius, period=ctx.period, variant=ctx.variant)]
-    return tuple(out)
-
-
 def check_start(st: CompiledStatement, ctx: LoweringContext) -> None:
     """A statement may not start with the arm beyond one of its walls: it is refused (no motion),
     naming the wall, the frame and by how much.  (The controller's invariant sets assume the
@@ -99,7 +73,10 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
             a non-finite target).
     """
     check_start(st, ctx)
-    common = dict(constraints=constraints(st, ctx), nominal=ctx.nominal or st.nominal, compliance=st.compliance)
+    settings = st.settings
+    families = settings.families({"tcp": ctx.robot.tcp, "elbow": ctx.robot.elbow}, ctx.camera, ctx.object_radius,
+                                 ctx.period, ctx.variant)
+    common = dict(constraints=families, nominal=ctx.nominal or st.nominal, compliance=st.compliance)
     spec = st.target
     if spec is None or spec.kind == "hold":
         return Plan(CartesianTarget(ctx.tcp_pos.copy(), ctx.tcp_rot.copy()), cartesian_limits(), **common)
@@ -108,7 +85,7 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
         if why is not None:
             raise LoweringError(why)
         lim = ctx.robot.limits
-        return Plan(JointTarget(spec.q.copy()), joint_motion_limits(lim.qd_max, lim.qdd_max), **common)
+        return Plan(JointTarget(spec.q.copy()), settings.joint_limits(lim.qd_max, lim.qdd_max), **common)
     rot = spec.rot
     if spec.kind == "object":
         pos = ctx.locate(spec.object_name)
@@ -124,10 +101,8 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
     why = ctx.robot.reach_error(target)
     if why is not None:
         raise LoweringError(why)
-    speed = st.speed or DEFAULT_SPEED
-    limits = cartesian_limits(speed, st.accel or DEFAULT_ACCEL)
-    xd_max = np.array([max(1.0, 2 * speed)] * 3 + [2.0] * 3)
-    return Plan(CartesianTarget(target, rot.copy()), limits, xd_max=xd_max, **common)
+    return Plan(CartesianTarget(target, rot.copy()), settings.cartesian_limits(),
+                xd_max=settings.task_velocity_bound(), **common)
 
 
 def hold_plan(plan: Plan, pos: np.ndarray, rot: np.ndarray) -> Plan:

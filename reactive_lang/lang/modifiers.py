@@ -16,8 +16,15 @@ from typing import Callable
 import numpy as np
 
 from reactive_lang.control.bounds import Uncertainty
-from reactive_lang.control.plan import Compliance
+from reactive_lang.control.constraints.sight import Sight
+from reactive_lang.control.constraints.visibility import Visibility
+from reactive_lang.control.constraints.wall import Wall, Walls
+from reactive_lang.control.otg import MotionLimits
+from reactive_lang.control.plan import (
+    DEFAULT_ACCEL, DEFAULT_ANG_SPEED, DEFAULT_SPEED, Compliance, cartesian_limits, joint_motion_limits,
+)
 from reactive_lang.lang import ast
+from reactive_lang.lang.errors import LoweringError
 
 #: Comparison of a wall: the allowed side.
 WALL_SIDES = (">=", "<=")
@@ -104,6 +111,7 @@ class Settings:
         compliance: admittance parameters, or None for a stiff statement.
         speed, accel: TCP path speed [m/s] and acceleration [m/s²] limits (None: defaults).
         orientation_speed: TCP angular speed limit [rad/s] (None: default).
+        joint_speed: MoveJ's share of each joint's velocity (and acceleration) limit (None: default).
         timeout_s: the statement fails after this long [s] (None: default).
         until_force_n: guarded move: ends when the estimated force exceeds it [N].
         nominal: robust tightening off.
@@ -115,9 +123,50 @@ class Settings:
     speed: float | None = None
     accel: float | None = None
     orientation_speed: float | None = None
+    joint_speed: float | None = None
     timeout_s: float | None = None
     until_force_n: float | None = None
     nominal: bool = False
+
+    # ------------------------------------------------------------- what the settings lower to
+    def cartesian_limits(self) -> MotionLimits:
+        """The OTG limits of a Cartesian move (norms of the TCP's linear and angular motion)."""
+        return cartesian_limits(self.speed or DEFAULT_SPEED, self.accel or DEFAULT_ACCEL,
+                                ang_speed=self.orientation_speed or DEFAULT_ANG_SPEED)
+
+    def task_velocity_bound(self) -> np.ndarray:
+        """The QP's per-axis task velocity bound (8g) [m/s, rad/s], shape (6,): loose, the OTG holds
+        the norms; it only catches a runaway."""
+        return np.array([max(1.0, 2 * (self.speed or DEFAULT_SPEED))] * 3
+                        + [max(2.0, 2 * (self.orientation_speed or DEFAULT_ANG_SPEED))] * 3)
+
+    def joint_limits(self, qd_max: np.ndarray, qdd_max: np.ndarray) -> MotionLimits:
+        """The OTG limits of a joint-space move for the robot's limits [rad/s, rad/s²] (n,)."""
+        if self.joint_speed is None:
+            return joint_motion_limits(qd_max, qdd_max)
+        return joint_motion_limits(qd_max, qdd_max, self.joint_speed)
+
+    def families(self, frames: dict[str, str], camera, object_radius: float, period: float,
+                 variant: str) -> tuple:
+        """The constraint families: the walls (one block, on the robot's frames: ``frames`` maps
+        ``tcp``/``elbow`` to them), visibility and the line of sight with it.
+
+        Raises:
+            LoweringError: ``\\visibility`` without a camera (``camera`` None).
+        """
+        out: list = []
+        walls = [Wall(frames[frame], w.axis, w.side, w.value, unc=w.unc, variant=variant, period=period)
+                 for w in self.walls for frame in w.frames]
+        if walls:
+            out.append(Walls(walls))
+        v = self.visibility
+        if v is not None:
+            if camera is None:
+                raise LoweringError("\\visibility needs the camera (run without --no-camera)")
+            vis = Visibility(camera, v.margin_px, v.unc_px, v.rate_unc_px, v.max_rate_px, v.near_m,
+                             period=period, variant=variant, ball_radius=object_radius)
+            out += [vis, Sight(vis, object_radius, period=period, variant=variant)]
+        return tuple(out)
 
 
 def settings_of(values: tuple) -> Settings:
@@ -219,6 +268,12 @@ MODIFIERS: dict[str, ModSpec] = {
                      doc="TCP speed bound, e.g. \\speed<=0.2 (m/s)", build=_setting("speed")),
     "accel": ModSpec({}, (("<=",), "acceleration", 1e-2, 10.0), statements=("MoveTo", "always"),
                      doc="TCP acceleration bound, e.g. \\accel<=1 (m/s^2)", build=_setting("accel")),
+    "orientation-speed": ModSpec({}, (("<=",), "angular_velocity", 1e-3, 10.0), statements=("MoveTo", "always"),
+                                 doc="tool angular speed bound, e.g. \\orientation-speed<=45deg/s (rad/s)",
+                                 build=_setting("orientation_speed")),
+    "joint-speed": ModSpec({}, (("<=",), None, 0.01, 1.0), statements=("MoveJ", "always"),
+                           doc="MoveJ's share of each joint's speed limit, e.g. \\joint-speed<=0.2",
+                           build=_setting("joint_speed")),
     "timeout": ModSpec({}, (("=",), "time", 1e-3, 3600.0), statements=("MoveTo", "MoveJ"),
                        doc="fail the statement after this long, e.g. \\timeout=5s", build=_setting("timeout_s")),
     "until": ModSpec({}, ((">", ">="), "force", 0.1, 500.0), subject="force",

@@ -22,11 +22,13 @@ UNITS: dict[str, tuple[str, float]] = {
     "mm/s": ("velocity", 0.001),
     "m/s^2": ("acceleration", 1.0),
     "m/s2": ("acceleration", 1.0),
+    "rad/s": ("angular_velocity", 1.0),
+    "deg/s": ("angular_velocity", math.pi / 180.0),
 }
 
 #: What a bare number means for each dimension (its SI unit), for messages.
 SI_UNIT = {"length": "m", "angle": "rad", "time": "s", "force": "N", "pixel": "px",
-           "pixel_rate": "px/s", "velocity": "m/s", "acceleration": "m/s^2"}
+           "pixel_rate": "px/s", "velocity": "m/s", "acceleration": "m/s^2", "angular_velocity": "rad/s"}
 
 
 #: The number part of a QUANTITY token (grammar/rlang.lark): sign, digits, fraction, exponent.

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from reactive_lang.control.admittance import Admittance
+from reactive_lang.control.constraints import RunState
 from reactive_lang.control.controller import Command, Controller, Measurement
 from reactive_lang.control.plan import Plan
 from reactive_lang.runtime.sensing import Sensed
@@ -29,8 +30,8 @@ class ControlCycle:
         """The next cycle starts a plan from rest in its task space (a new statement, a recovery)."""
         self.task_acc = np.zeros(6 if plan.is_cartesian else self.nq)
 
-    def step(self, sensed: Sensed, plan: Plan, adm: Admittance | None) -> Command:
-        """The command for this cycle."""
+    def step(self, sensed: Sensed, plan: Plan, adm: Admittance | None, run: RunState | None = None) -> Command:
+        """The command for this cycle (``run``: the statement's latches, ``Runner.run_state``)."""
         admittance = None
         if adm is not None:
             plan_vel = adm.plan_vel.copy()
@@ -41,7 +42,7 @@ class ControlCycle:
         if acc is None or len(acc) != n_task:
             acc = np.zeros(n_task)
         cmd = self.controller.step(Measurement(sensed.snapshot, acc, admittance, sensed.features, sensed.tracking,
-                                               sensed.tau_ext, sensed.joint_tracking), plan)
+                                               sensed.tau_ext, sensed.joint_tracking), plan, run)
         if adm is not None and plan.is_cartesian:
             adm.reconcile(cmd.plan_vel[:3], cmd.task_vel_next[:3])
         self.task_acc = cmd.task_acc

@@ -216,7 +216,7 @@ class Executor:
                 return self._hold(q_)
         if self._runner is None and not self._start_next(q_, qd_, now, tcp):
             return self._hold(q_)
-        cmd = self.cycle.step(sensed, self._runner.plan, self._runner.admittance)
+        cmd = self.cycle.step(sensed, self._runner.plan, self._runner.admittance, self._runner.run_state)
         self._sensing.commanded(cmd.q_next, cmd.qd_next)
         self._last_cmd, self._last_tau = cmd, cmd.tau
         rows = self._rows

@@ -2,7 +2,8 @@
 
 A runner is created when its statement starts, with the statement's plan.  After every control
 cycle it is shown what was measured (``Tick``) and answers with an ``Outcome`` once the statement
-has ended, or None to go on; ``plan`` and ``admittance`` are what the next cycle tracks.  Runners
+has ended, or None to go on; ``plan``, ``admittance`` and ``run_state`` (the constraint families'
+latches) are what the next cycle uses.  Runners
 know nothing of the plant: the simulator's session and the embedded executor drive the same ones.
 
 Common to every kind (``Runner.check``): constraints that could not be kept are reported once per
@@ -24,6 +25,7 @@ from typing import Callable
 import numpy as np
 
 from reactive_lang.control.admittance import Admittance
+from reactive_lang.control.constraints import RunState
 from reactive_lang.control.constraints.visibility import Visibility
 from reactive_lang.control.controller import Command, Status
 from reactive_lang.control.plan import JOINT_TOLERANCE, POS_TOLERANCE, ROT_TOLERANCE, CartesianTarget, Plan
@@ -172,6 +174,8 @@ class Runner:
         self.plan = plan
         self.goal = plan
         self.admittance = self._admittance(plan, tcp_vel)
+        #: the constraint families' latches for this statement (passed to every cycle)
+        self.run_state = RunState()
         self._vis = next((c for c in plan.constraints if isinstance(c, Visibility)), None)
         self._lost_for = 0.0
         self._stop_t: float | None = None
@@ -199,7 +203,8 @@ class Runner:
                 return Outcome(StatementStatus.FAILED, cmd.reason)
         if self._vis is not None and self.env.camera:
             seen = tick.features is not None and tick.features.fully_visible
-            self._lost_for = 0.0 if (seen or self._vis.released) else self._lost_for + self.env.period
+            released = self.run_state.is_released(self._vis.name)
+            self._lost_for = 0.0 if (seen or released) else self._lost_for + self.env.period
             if self._lost_for > self.st.visibility.lost_s:
                 return Outcome(StatementStatus.FAILED, self.env.visibility_lost())
         if tick.interrupted:
@@ -280,9 +285,9 @@ class MoveRunner(Runner):
         if self._recovering:
             to_goal = float(np.linalg.norm(tick.tcp_pos - self.goal.target.pos))
             if to_goal > self._start_distance + PROGRESS_M:
-                # the joint-space recovery must never take the TCP farther from the target than the move started
+                # the joint-space recovery must never take the TCP farther from the target than it started
                 self._abandoned = (f"the joint-space recovery was abandoned {1e3 * to_goal:.1f} mm from the target "
-                                   f"(the move started {1e3 * self._start_distance:.1f} mm away)")
+                                   f"(it started {1e3 * self._start_distance:.1f} mm away)")
                 self.plan, self._recovering = hold_plan(self.goal, tick.tcp_pos, tick.tcp_rot), False
         if self._abandoned is not None:
             if speed < ARRIVED_QD:
@@ -332,6 +337,9 @@ class MoveRunner(Runner):
         joints = [a for a in names if a.startswith("joint")]
         if not self._recovered and self.goal.is_cartesian and joints:
             self._recovered = True
+            # the recovery may not take the TCP farther from the target than the move, or the
+            # recovery itself, started (a push may have carried it beyond the first)
+            self._start_distance = max(self._start_distance, float(np.linalg.norm(tick.tcp_pos - self.goal.target.pos)))
             posture = self._recovery_posture(tick)
             if posture is not None:
                 self.env.event("recovery", "stalled at a joint limit (" + ", ".join(joints) + "): joint-space "
@@ -357,7 +365,7 @@ class MoveRunner(Runner):
 
     def _recovery_posture(self, tick: Tick) -> np.ndarray | None:
         """The target's IK posture from the start posture, if the joint-space path there keeps the
-        TCP no farther from the target than it was when the move started (checked along the
+        TCP no farther from the target than the move or the recovery started (checked along the
         joint-space line the recovery's synchronised trajectory follows; ``done`` watches the real
         path too)."""
         g = self.goal.target

@@ -281,7 +281,7 @@ class Session:
         self.cycle.restart(runner.plan)
         while True:
             plan = runner.plan
-            cmd = self._cycle(plan, runner.admittance)
+            cmd = self._cycle(plan, runner.admittance, runner.run_state)
             if self.log.rows % PLAN_SAMPLE_CYCLES == 0 and plan.is_cartesian:
                 self.recorder.sample_plan(self.t, self.controller.otg_cartesian.sample_last_plan(40))
             if progress and self.log.rows % 10 == 0:
@@ -322,12 +322,12 @@ class Session:
     def _occluded(self, t: float) -> bool:
         return any(o.start <= t < o.start + o.duration for o in self.scenario.occlusions)
 
-    def _cycle(self, plan: Plan, adm) -> Command:
+    def _cycle(self, plan: Plan, adm, run=None) -> Command:
         c0 = time.perf_counter()
         self._plan = plan
         ws = self._ws
         sensed = self.sensing.sense(ws.t, ws.q, ws.qd, ws.tau_applied)
-        cmd = self.cycle.step(sensed, plan, adm)
+        cmd = self.cycle.step(sensed, plan, adm, run)
         snap = sensed.snapshot
         cycle_us = (time.perf_counter() - c0) * 1e6
         self._last_cmd = cmd

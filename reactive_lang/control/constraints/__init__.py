@@ -66,8 +66,8 @@ class RowContext:
         return_speed: the statement's linear speed limit [m/s]: the fastest a task-space
             constraint may bring a frame back that is beyond its limit (a wall the arm starts
             behind, or was pushed across); ``inf``: maximum braking without end.
-        run: the statement's run state (latches), or None: a family then keeps its latches
-            itself (the legacy behaviour for callers that fill rows without one).
+        run: the statement's run state (latches); a fresh one unless the caller passes the
+            statement's (the runners do), so that a family never keeps run state itself.
     """
 
     snapshot: Snapshot
@@ -79,7 +79,7 @@ class RowContext:
     joint_tracking: np.ndarray | None = None
     margins: dict[str, float] = field(default_factory=dict)
     return_speed: float = np.inf
-    run: RunState | None = None
+    run: RunState = field(default_factory=RunState)
 
 
 class Constraint(Protocol):

@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit
 
 from reactive_lang.control.bounds import Uncertainty, bound_kernel, effective_variant, velocity_kernel
-from reactive_lang.control.constraints import RowContext, RunState, free_rows
+from reactive_lang.control.constraints import RowContext, free_rows
 from reactive_lang.control.qp import Block
 from reactive_lang.vision.interaction import CameraModel, feature_kernel, silhouette_edges
 
@@ -145,25 +145,15 @@ class Visibility:
             params[WIDTH], params[HEIGHT], params[FOCAL] = cam.width, cam.height, cam.focal
             (params[CLEAR_E_LO], params[CLEAR_F_LO]), (params[CLEAR_E_HI], params[CLEAR_F_HI]) = cam.clear
             self._params[nominal] = params
-        self._legacy_run = RunState()  # latches of callers that pass no run state
-        self._last_run = self._legacy_run
 
     def is_released(self, ctx: RowContext) -> bool:
         """Whether the rows are released this cycle: latched in the context's run state, or latched
         now (the object nearer than ``near_m``).  Idempotent, so the line-of-sight rows may ask it
         in any order."""
-        run = ctx.run if ctx.run is not None else self._legacy_run
-        self._last_run = run
         feats = ctx.features
         if feats is not None and feats.valid and feats.depth < self.near_m:
-            run.release(self.name)
-        return run.is_released(self.name)
-
-    @property
-    def released(self) -> bool:
-        """Deprecated (for callers that read the latch off the family): the latch of the run state
-        of the last cycle filled.  Read ``RunState.is_released("visibility")`` instead."""
-        return self._last_run.is_released(self.name)
+            ctx.run.release(self.name)
+        return ctx.run.is_released(self.name)
 
     def fill(self, ctx: RowContext, block: Block) -> bool:
         feats = ctx.features
