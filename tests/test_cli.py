@@ -1,6 +1,8 @@
 """The `rlang` entry point: exit codes, JSON AST, summary and log written also on failure."""
 
 import json
+import os
+import stat
 import subprocess
 import sys
 
@@ -53,6 +55,10 @@ def test_run_failure_exits_1_and_still_writes_log_and_summary(tmp_path):
     assert s["status"] == "failed" and s["reason"].startswith("line 2: MoveTo:")
     assert np.load(log)["t"].shape[0] == s["cycles"] > 0
     assert not list(tmp_path.glob(".*tmp"))  # atomic writes leave no temporary files
+    mask = os.umask(0)
+    os.umask(mask)
+    for f in (log, summ):  # written as open() writes files (mkstemp alone would leave them 0600)
+        assert stat.S_IMODE(f.stat().st_mode) == 0o666 & ~mask
 
 
 def test_usage_parse_and_scenario_errors_exit_2(tmp_path, capsys):

@@ -19,17 +19,29 @@ from reactive_lang.lang.errors import Diagnostic, RlangError, did_you_mean, shor
 from reactive_lang.lang.units import UNITS, convert, split_quantity
 from reactive_lang.paths import grammar_path
 
-KEYWORDS = ("MoveTo", "MoveJ", "Wait", "Stop", "let", "always", "with", "above", "by", "pose")
-STATEMENT_KEYWORDS = ("MoveTo", "MoveJ", "Wait", "Stop", "let", "always")
-
-_TOKEN_WORDS = {
+#: Names of the punctuation and value terminals in messages ("expected ';'"); the keywords'
+#: spellings come from the grammar itself (``KEYWORDS``).
+_PUNCTUATION = {
     "SEMICOLON": "';'", "COMMA": "','", "LPAR": "'('", "RPAR": "')'", "LSQB": "'['", "RSQB": "']'",
     "PLUS": "'+'", "MINUS": "'-'", "EQUAL": "'='", "MODIFIER": "a modifier (\\name)",
-    "QUANTITY": "a number", "NAME": "a name", "COMPARATOR": "a comparison (>=, <=, >, <)",
-    "WITH": "'with'", "BY": "'by'", "ABOVE": "'above'", "POSE": "'pose'", "$END": "end of file",
-    "MOVETO": "MoveTo", "MOVEJ": "MoveJ", "WAIT": "Wait", "STOP": "Stop", "LET": "let",
-    "ALWAYS": "always",
+    "QUANTITY": "a number", "NAME": "a name", "COMPARATOR": "a comparison (>=, <=, >, <)", "$END": "end of file",
 }
+
+
+def _grammar_words() -> tuple[dict[str, str], tuple[str, ...], tuple[str, ...]]:
+    """From the grammar's terminals: (terminal name -> its spelling in messages, the keywords,
+    the keywords that start a statement).  A keyword is a case-insensitive string terminal
+    (``MOVETO.2: "MoveTo"i``), written in the grammar in its canonical spelling."""
+    lark = _parser()
+    keywords = {t.name: t.pattern.value for t in lark.terminals
+                if type(t.pattern).__name__ == "PatternStr" and "i" in t.pattern.flags}
+    statement_rules = {r.expansion[0].name for r in lark.rules if r.origin.name == "statement"}
+    starters = tuple(dict.fromkeys(keywords[r.expansion[0].name] for r in lark.rules
+                                   if r.origin.name in statement_rules and r.expansion
+                                   and r.expansion[0].name in keywords))
+    words = {**_PUNCTUATION, **{name: (f"'{v}'" if v.islower() else v) for name, v in keywords.items()}}
+    return words, tuple(keywords.values()), starters
+
 
 #: At most this many offsets (``+ (dx, dy, dz)``, ``- (…)``) and ``above … by`` chained on one
 #: target: deeper chains are refused with a located error (they are never needed -- one offset
@@ -43,9 +55,7 @@ def _parser() -> Lark:
                 maybe_placeholders=False)
 
 
-class _SemanticErrors(Exception):
-    def __init__(self, diags: list[Diagnostic]):
-        self.diags = diags
+_TOKEN_WORDS, KEYWORDS, STATEMENT_KEYWORDS = _grammar_words()
 
 
 class _ToAst(Transformer_NonRecursive):
