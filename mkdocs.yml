@@ -13,6 +13,8 @@ nav:
   - API reference: reference.md
   - Language: language.md
   - Your own robot: robots.md
+  - Architecture: architecture.md
+  - Contracts: contracts.md
   - Compliance: compliance.md
   - Robust bounds: robust-bounds.md
   - Reliability: reliability.md
