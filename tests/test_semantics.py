@@ -154,3 +154,13 @@ def test_duplicates_and_statements_after_stop_are_warnings(tmp_path, capsys):
     assert f"{prog}:2:1: warning: 'a' is defined again" in text
     assert f"{prog}:3:" in text and "\\speed is given twice" in text
     assert f"{prog}:5:1: warning: this statement is never executed" in text
+
+
+def test_every_run_is_bounded_by_the_scenarios_maximum_time():
+    """Issue 17: [sim] max_time_s bounds the run: a 5 s Wait under a 1 s bound ends on time, braked,
+    with a timeout that says why."""
+    session, result, s = run_source("Wait 5s;", Scenario(max_time_s=1.0), camera=False)
+    a = session.log.arrays()
+    assert result.status == "failed" and "maximum time" in result.reason
+    assert s["statements"][0]["status"] == "timeout"
+    assert 0.99 <= a["t"][-1] <= 1.1 and np.linalg.norm(a["qd"][-1]) < 1e-2  # the last row is one cycle before

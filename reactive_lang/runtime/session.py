@@ -120,6 +120,7 @@ class Session:
         #: the snapshot's frames: the camera's only when there is one
         self._frames = self.spec.frames if self.options.camera else self.spec.arm_frames
         self._interrupt = False
+        self._deadline: float | None = None  # the running program's end of simulated time [s]
         self._sight: LineOfSight | None = None  # built on the first visibility loss
         #: called after every cycle with (session, command, timings_us); used by ``rlang bench``
         self.cycle_hooks: list[Callable[["Session", Command, dict], None]] = []
@@ -231,7 +232,15 @@ class Session:
     # ------------------------------------------------------------------ execution
     def run(self, program: CompiledProgram, progress: Callable[["Session", StatementResult | None], None] | None = None
             ) -> RunResult:
-        """Execute every statement in order; stop at the first failure."""
+        """Execute every statement in order; stop at the first failure.  The whole run is bounded
+        by the scenario's ``[sim] max_time_s`` of simulated time."""
+        self._deadline = self.t + self.scenario.max_time_s
+        try:
+            return self._run(program, progress)
+        finally:
+            self._deadline = None
+
+    def _run(self, program: CompiledProgram, progress) -> RunResult:
         for st in program.statements:
             res = self.execute(st, progress)
             if res.status != StatementStatus.COMPLETED:
@@ -274,6 +283,10 @@ class Session:
     def _execute(self, st: CompiledStatement, progress) -> Outcome:
         if self._interrupt:
             return Outcome(StatementStatus.INTERRUPTED, "interrupted before start")
+        # a statement run on its own (REPL, soak) is bounded by max_time_s; in a run, the run is
+        deadline = self._deadline if self._deadline is not None else self.t + self.scenario.max_time_s
+        if self.t >= deadline:
+            return Outcome(StatementStatus.TIMEOUT, self._over_time())
         try:
             runner = self._start(st)
         except LoweringError as exc:
@@ -287,12 +300,19 @@ class Session:
             if progress and self.log.rows % 10 == 0:
                 progress(self, None)
             ws = self._ws
+            over = ws.t >= deadline  # the run's maximum time: brake to rest as for an interrupt
             outcome = runner.check(Tick(ws.t, ws.q, ws.qd, ws.tcp_pos, ws.tcp_rot, self.sensing.force,
-                                        self.sensing.features, cmd, self._interrupt))
+                                        self.sensing.features, cmd, self._interrupt or over))
             if outcome is not None:
+                if over and outcome.status == StatementStatus.INTERRUPTED and not self._interrupt:
+                    return Outcome(StatementStatus.TIMEOUT, self._over_time())
                 return outcome
             if runner.plan.is_cartesian != plan.is_cartesian:  # recovery, or back from it: from rest
                 self.cycle.restart(runner.plan)
+
+    def _over_time(self) -> str:
+        return (f"the run's maximum time was reached ([sim] max_time_s = {self.scenario.max_time_s:g} s of "
+                "simulated time); the arm was braked to rest")
 
     def _locate(self, snap, name: str) -> np.ndarray | None:
         """Where the named object is: from the camera, or the scene's known pose without one."""
