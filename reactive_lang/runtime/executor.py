@@ -23,8 +23,10 @@ from reactive_lang.lang.lower import LoweringContext, LoweringError, lower
 from reactive_lang.robot.model import RobotModel
 from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.runtime.cycle import ControlCycle
-from reactive_lang.runtime.recorder import Violation, statement_violations
-from reactive_lang.runtime.runners import Outcome, RunnerEnv, StatementStatus, Tick, runner_for
+from reactive_lang.runtime.recorder import Violation, statement_violations, violated_reason
+from reactive_lang.runtime.runners import (
+    Outcome, RunnerEnv, RunStatus, StatementStatus, Tick, runner_for, statement_event,
+)
 from reactive_lang.runtime.sensing import Sensing
 from reactive_lang.vision.camera import Features
 from reactive_lang.vision.interaction import camera_rotation
@@ -142,7 +144,7 @@ class Executor:
         self.object_radius = float(object_radius)
         self._statements = list(statements)
         self._axis_mode = axis_mode
-        self.status, self.reason = "running", ""
+        self.status, self.reason = RunStatus.RUNNING, ""
         self.events: list[dict[str, Any]] = []
         self.statements: list[dict[str, Any]] = []
         self.violations: list[Violation] = []
@@ -161,7 +163,7 @@ class Executor:
     @property
     def done(self) -> bool:
         """True once the program ended; read `status` and `reason`."""
-        return self.status != "running"
+        return self.status != RunStatus.RUNNING
 
     def step(self, q: Sequence[float], qd: Sequence[float], t: float | None = None,
              tau_ext: Sequence[float] | None = None,
@@ -259,11 +261,10 @@ class Executor:
             self.violations += found
         self.statements.append({"kind": st.kind, "line": st.span.line, "text": st.text, "status": str(outcome.status),
                                 "reason": outcome.reason, "duration_s": round(now - self._t0, 4) if started else 0.0})
-        self._event(now, "statement", f"line {st.span.line} {st.kind}: {outcome.status}"
-                    + (f" ({outcome.reason})" if outcome.reason else ""))
+        self._event(now, "statement", statement_event(st, outcome))
         self._runner = None
         if outcome.status != StatementStatus.COMPLETED:
-            self.status, self.reason = "failed", f"line {st.span.line}: {st.kind}: {outcome.reason}"
+            self.status, self.reason = RunStatus.FAILED, f"line {st.span.line}: {st.kind}: {outcome.reason}"
             return True
         if isinstance(st, StopStatement):
             self._index = len(self._statements)
@@ -273,10 +274,9 @@ class Executor:
 
     def _finish(self) -> None:
         if self.violations:
-            v = self.violations
-            self.status, self.reason = "violated", v[0].text() + (f" (and {len(v) - 1} more)" if len(v) > 1 else "")
+            self.status, self.reason = RunStatus.VIOLATED, violated_reason(self.violations)
         else:
-            self.status, self.reason = "completed", ""
+            self.status, self.reason = RunStatus.COMPLETED, ""
 
     def _locate(self, st: CompiledStatement, snap, name: str) -> np.ndarray | None:
         """The object's world position from the caller's features at the statement's start."""
@@ -292,7 +292,7 @@ class Executor:
         self._runner = None
         self.statements.append({"kind": st.kind, "line": st.span.line, "text": st.text, "status": "failed",
                                 "reason": reason, "duration_s": 0.0})
-        self.status, self.reason = "failed", f"line {st.span.line}: {st.kind}: {reason}"
+        self.status, self.reason = RunStatus.FAILED, f"line {st.span.line}: {st.kind}: {reason}"
         self._event(now, "statement", f"line {st.span.line} {st.kind}: failed ({reason})")
         raise ProgramError([Diagnostic(f"{st.kind} {reason}", st.span,
                                        "pass features= to Executor.step (CameraFeatures), or drop \\visibility "

@@ -81,6 +81,12 @@ class Violation:
         return f"{self.link} broke the {self.constraint} by {self.amount:.3g} {self.unit} at t = {self.t:.3f} s"
 
 
+def violated_reason(violations: list[Violation]) -> str:
+    """The reason of a run that broke something: the first violation, and how many more."""
+    more = len(violations) - 1
+    return violations[0].text() + (f" (and {more} more violation{'s' if more > 1 else ''})" if more else "")
+
+
 def statement_violations(a: dict, walls, visibility: bool, limits: JointLimits, joint_names) -> list[Violation]:
     """What the log ``a`` (one statement's rows) shows broken, from the measured (true) state:
     the statement's walls (TCP and elbow positions), the joint position and velocity limits, and
@@ -251,7 +257,7 @@ class Recorder:
         img = a["image_margin_true_px"]
         vis_rows = a["visibility_active"] == 1  # the constraint held rows (object beyond the near distance)
         return {
-            "status": result.status,
+            "status": str(result.status),
             "reason": result.reason,
             "sim_time_s": round(t, 6),
             "cycles": self.log.rows,

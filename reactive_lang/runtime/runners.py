@@ -70,6 +70,17 @@ else:  # pragma: no cover - Python 3.10
         __format__ = str.__format__
 
 
+class RunStatus(StrEnum):
+    """How a run ended (the summary's ``status``): every statement completed and nothing declared
+    was violated; a statement did not complete; or every statement completed but the measured
+    plant broke a declared constraint or a joint limit."""
+
+    RUNNING = "running"
+    COMPLETED = "completed"
+    FAILED = "failed"
+    VIOLATED = "violated"
+
+
 class StatementStatus(StrEnum):
     """How a statement ended (the summary's ``statements[].status``)."""
 
@@ -135,6 +146,11 @@ class RunnerEnv:
     camera: bool
     visibility_lost: Callable[[], str]
     estimate: Callable[[], tuple[np.ndarray, float, float] | None] = lambda: None
+
+
+def statement_event(st: CompiledStatement, outcome: Outcome) -> str:
+    """The ``statement`` event's detail: ``line 3 MoveTo: blocked (why)``."""
+    return f"line {st.span.line} {st.kind}: {outcome.status}" + (f" ({outcome.reason})" if outcome.reason else "")
 
 
 def target_error(plan: Plan, tick: Tick) -> tuple[bool, float]:

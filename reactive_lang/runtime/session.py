@@ -29,8 +29,10 @@ from reactive_lang.robot.profile import load_robot
 from reactive_lang.robot.sight import LineOfSight
 from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.runtime.cycle import ControlCycle
-from reactive_lang.runtime.recorder import PLAN_SAMPLE_CYCLES, Recorder, RunResult, StatementResult
-from reactive_lang.runtime.runners import Outcome, Runner, RunnerEnv, StatementStatus, Tick, runner_for
+from reactive_lang.runtime.recorder import PLAN_SAMPLE_CYCLES, Recorder, RunResult, StatementResult, violated_reason
+from reactive_lang.runtime.runners import (
+    Outcome, Runner, RunnerEnv, RunStatus, StatementStatus, Tick, runner_for, statement_event,
+)
 from reactive_lang.runtime.sensing import Sensing
 from reactive_lang.sim.scenario import Scenario, check_against_limits
 from reactive_lang.sim.world import World, WorldError
@@ -244,14 +246,12 @@ class Session:
         for st in program.statements:
             res = self.execute(st, progress)
             if res.status != StatementStatus.COMPLETED:
-                return RunResult("failed", f"line {res.line}: {res.kind}: {res.reason}", self.results)
+                return RunResult(RunStatus.FAILED, f"line {res.line}: {res.kind}: {res.reason}", self.results)
             if isinstance(st, StopStatement):
                 break
         if self.recorder.violations:
-            v = self.recorder.violations
-            more = f" (and {len(v) - 1} more violation{'s' if len(v) > 2 else ''})" if len(v) > 1 else ""
-            return RunResult("violated", f"{v[0].text()}{more}", self.results)
-        return RunResult("completed", "", self.results)
+            return RunResult(RunStatus.VIOLATED, violated_reason(self.recorder.violations), self.results)
+        return RunResult(RunStatus.COMPLETED, "", self.results)
 
     def execute(self, st: CompiledStatement, progress=None) -> StatementResult:
         """Run one statement to its end; the result is also appended to ``self.results``."""
@@ -263,8 +263,7 @@ class Session:
         self.recorder.statement_ended(st.walls, st.visibility is not None and self.camera is not None,
                                       self.spec.joint_names)
         self.results.append(res)
-        self.event("statement", f"line {st.span.line} {st.kind}: {outcome.status}"
-                   + (f" ({outcome.reason})" if outcome.reason else ""))
+        self.event("statement", statement_event(st, outcome))
         if progress:
             progress(self, res)
         return res
@@ -378,12 +377,12 @@ class Session:
         try:
             return self.run(program, progress)
         except WorldError as exc:
-            return RunResult("failed", f"simulation error: {exc}", self.results)
+            return RunResult(RunStatus.FAILED, f"simulation error: {exc}", self.results)
         except KeyboardInterrupt:
-            return RunResult("failed", "interrupted", self.results)
+            return RunResult(RunStatus.FAILED, "interrupted", self.results)
         except Exception as exc:  # a defect of ours (or of a library) must not lose the run's data
             self.event("internal_error", traceback.format_exc(limit=6))
-            return RunResult("failed", f"internal error: {type(exc).__name__}: {exc}", self.results)
+            return RunResult(RunStatus.FAILED, f"internal error: {type(exc).__name__}: {exc}", self.results)
 
     def write(self, result: RunResult, log_path=None, summary_path=None) -> dict:
         """Write log and summary (atomically) and return the summary."""
