@@ -309,11 +309,12 @@ def test_signals_during_the_final_write_are_deferred_and_nothing_is_lost(tmp_pat
 
     monkeypatch.setattr(rs.Session, "write", write_under_signals)
     log, summ = tmp_path / "l.npz", tmp_path / "s.json"
+    before = signal.getsignal(signal.SIGINT)  # the default handler, or SIG_IGN in a background CI job
     assert main(_run_argv(tmp_path, "--log", str(log), "--summary", str(summ))) == 130
     assert json.loads(summ.read_text())["status"] == "completed"
     assert len(np.load(log)["t"]) == json.loads(summ.read_text())["cycles"] > 0
     assert _no_tmp(tmp_path) == []
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handlers restored after
+    assert signal.getsignal(signal.SIGINT) is before  # handlers restored after
 
 
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])

@@ -56,13 +56,14 @@ def test_ctrl_c_during_a_motion_brakes_to_rest_and_keeps_the_session():
             os.kill(os.getpid(), signal.SIGINT)
 
     repl.session.cycle_hooks.append(ctrl_c)
+    before = signal.getsignal(signal.SIGINT)  # the default handler, or SIG_IGN in a background CI job
     out = repl.feed("MoveTo pose(0.3, -0.3, 0.5) with \\speed<=0.1; Wait 1s;")
     assert "MoveTo: interrupted" in out and "arm brought to rest" in out
     assert "1 statement(s) of this input not run" in out
     a = repl.session.log.arrays()
     assert np.linalg.norm(a["qd"][a["t"] >= sent[0] - 0.01][0]) > 0.05  # moving when Ctrl-C came
     assert np.linalg.norm(a["qd"][-1]) < 1e-2 and repl.session.t < sent[0] + 2.5  # braked to rest
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before  # the REPL's Ctrl-C handler is gone again
     t = repl.session.t
     out = repl.feed("Wait 100ms;")  # the session goes on
     assert "Wait: completed" in out and repl.session.t > t

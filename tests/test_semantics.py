@@ -164,3 +164,18 @@ def test_every_run_is_bounded_by_the_scenarios_maximum_time():
     assert result.status == "failed" and "maximum time" in result.reason
     assert s["statements"][0]["status"] == "timeout"
     assert 0.99 <= a["t"][-1] <= 1.1 and np.linalg.norm(a["qd"][-1]) < 1e-2  # the last row is one cycle before
+
+
+def test_a_stop_brakes_to_rest_where_it_ends_and_never_drives_back():
+    """Interrupts, the run's maximum time and timeouts brake the arm to rest along its path; it is
+    not driven back to where the stop was asked for (it reversed 86 mm at 0.33 m/s before)."""
+    for scenario, program in ((Scenario(max_time_s=1.5), "MoveTo pose(0.45, 0.25, 0.35);\nMoveTo pose(0.45, -0.25, 0.35);"),
+                              (None, "MoveTo pose(0.45, 0.25, 0.35);\nMoveTo pose(0.45, -0.25, 0.35) with \\timeout=0.8s;")):
+        session, result, s = run_source(program, scenario, camera=False)
+        a = session.log.arrays()
+        last = a["statement"] == 1
+        y, qd = a["tcp_pos"][last, 1], a["qd"][last]
+        moving = np.flatnonzero(np.diff(y) < -1e-3 * 0.004)  # rows still going towards -y
+        assert s["statements"][1]["status"] == "timeout"
+        assert y[-1] - y.min() < 2e-3  # no reversal beyond 2 mm from the furthest point
+        assert np.linalg.norm(session.state.qd) < 1e-2 and len(moving) > 10  # at rest at the end; it did move

@@ -111,6 +111,20 @@ def hold_plan(plan: Plan, pos: np.ndarray, rot: np.ndarray) -> Plan:
                 constraints=plan.constraints, nominal=plan.nominal)
 
 
+def brake_plan(plan: Plan, pos: np.ndarray, rot: np.ndarray, vel: np.ndarray) -> Plan:
+    """Brake to rest from the TCP's pose (pos [m] (3,), rot (3, 3)) and velocity [m/s] (3,) under
+    ``plan``'s constraints: the target is where a jerk-limited stop along the velocity ends
+    (v²/2a + v·a/2j with the plan's, or the default, linear limits), so the arm stops there and is
+    not driven back to where the stop was asked for."""
+    limits = plan.limits if plan.is_cartesian else cartesian_limits()
+    speed = float(np.linalg.norm(vel))
+    stop = pos
+    if speed > 1e-6:
+        a, j = float(limits.a_max[0]), float(limits.j_max[0])
+        stop = pos + vel / speed * (speed * speed / (2 * a) + speed * a / (2 * j))
+    return hold_plan(plan, stop, rot)
+
+
 def joint_plan(goal: Plan, posture: np.ndarray, robot: RobotSpec) -> Plan:
     """A joint-space move to ``posture`` [rad] (n,) under ``goal``'s constraints (the recovery)."""
     lim = robot.limits

@@ -32,7 +32,7 @@ from reactive_lang.control.plan import JOINT_TOLERANCE, POS_TOLERANCE, ROT_TOLER
 from reactive_lang.lang.compiler import (
     CompiledStatement, MoveJStatement, MoveToStatement, StopStatement, WaitStatement,
 )
-from reactive_lang.lang.lower import hold_plan, joint_plan
+from reactive_lang.lang.lower import brake_plan, hold_plan, joint_plan
 from reactive_lang.linalg import rotation_angle
 from reactive_lang.robot.model import RobotModel
 from reactive_lang.vision.camera import Features
@@ -194,7 +194,8 @@ class Runner:
         self.run_state = RunState()
         self._vis = next((c for c in plan.constraints if isinstance(c, Visibility)), None)
         self._lost_for = 0.0
-        self._stop_t: float | None = None
+        self._stop_t: float | None = None  # when braking began
+        self._ending: Outcome | None = None  # the outcome once braked to rest (interrupt, timeout)
         self._unkept_t, self._unkept = -math.inf, frozenset()
 
     def _admittance(self, plan: Plan, tcp_vel: np.ndarray) -> Admittance | None:
@@ -223,13 +224,10 @@ class Runner:
             self._lost_for = 0.0 if (seen or released) else self._lost_for + self.env.period
             if self._lost_for > self.st.visibility.lost_s:
                 return Outcome(StatementStatus.FAILED, self.env.visibility_lost())
-        if tick.interrupted:
-            if self._stop_t is None:
-                self._stop_t = tick.t
-                self.plan = hold_plan(self.plan, tick.tcp_pos, tick.tcp_rot)
-            if float(np.linalg.norm(tick.qd)) < REST_QD or tick.t - self._stop_t > BRAKE_S:
-                return Outcome(StatementStatus.INTERRUPTED, "interrupted: arm brought to rest")
-            return None
+        if tick.interrupted and self._ending is None:
+            self._ending = Outcome(StatementStatus.INTERRUPTED, "interrupted: arm brought to rest")
+        if self._ending is not None:
+            return self._brake(tick)
         if not np.all(np.isfinite(tick.q)):
             return Outcome(StatementStatus.FAILED, "non-finite robot state")
         limit = self.st.until_force_n
@@ -237,7 +235,24 @@ class Runner:
             f = float(np.linalg.norm(tick.force))
             self.env.event("contact", f"estimated force {f:.1f} N")
             return Outcome(StatementStatus.COMPLETED, f"contact: {f:.1f} N")
-        return self.done(tick)
+        outcome = self.done(tick)
+        if outcome is not None and outcome.status == StatementStatus.TIMEOUT \
+                and float(np.linalg.norm(tick.qd)) >= REST_QD:
+            self._ending = outcome  # a timeout ends the statement with the arm braked to rest
+            return self._brake(tick)
+        return outcome
+
+    def _brake(self, tick: Tick) -> Outcome | None:
+        """Brake to rest where the stop ends (never back to where it was asked for), then end with
+        ``_ending``; after ``BRAKE_S`` it ends even if the arm still moves."""
+        if self._stop_t is None:
+            self._stop_t = tick.t
+            tcp = self.env.robot.spec.tcp
+            vel = self.env.robot.snapshot(tick.q, tick.qd, (tcp,)).frame(tcp).jac[:3] @ tick.qd
+            self.plan, self.admittance = brake_plan(self.plan, tick.tcp_pos, tick.tcp_rot, vel), None
+        if float(np.linalg.norm(tick.qd)) < REST_QD or tick.t - self._stop_t > BRAKE_S:
+            return self._ending
+        return None
 
     def done(self, tick: Tick) -> Outcome | None:
         """The kind's own completion policy."""
