@@ -121,7 +121,7 @@ def test_wait_ends_at_rest():
 
 @pytest.mark.parametrize("source,message", [
     ("MoveTo pose(1.5, 0, 0.3);", "out of reach"),
-    ("MoveJ [0, 0, 0, 0, 0, 0, 0];", "joint4 = 0.000 rad, allowed"),
+    ("MoveJ [0, 0, 0, 0, 0, 0, 0];", "1:17: error: joint4 = 0.000 rad is outside its limits"),
     ("MoveTo pose(0.5, 0, 0.3) with \\x-wall<=0.4;", "beyond its own wall x <= 0.4"),
     ("always \\z-wall>=0.35;\nMoveTo pose(0.5, 0, 0.3);", "beyond its own wall z >= 0.35 (line 1)"),
     ("MoveJ [0, -0.785, 0, -135, 0, 1.571, 0.785];", "more than a full turn: radians by mistake?"),
@@ -179,3 +179,25 @@ def test_a_stop_brakes_to_rest_where_it_ends_and_never_drives_back():
         assert s["statements"][1]["status"] == "timeout"
         assert y[-1] - y.min() < 2e-3  # no reversal beyond 2 mm from the furthest point
         assert np.linalg.norm(session.state.qd) < 1e-2 and len(moving) > 10  # at rest at the end; it did move
+
+
+def test_modifiers_are_case_insensitive_and_limits_raised_over_always_are_warned(tmp_path, capsys):
+    prog = tmp_path / "p.rl"
+    prog.write_text("always \\speed<=0.1;\nmoveto POSE(0.4, 0, 0.3) WITH \\SPEED<=0.4;\n")
+    assert main(["check", str(prog)]) == 0
+    err = capsys.readouterr().err
+    assert f"{prog}:2:31: warning: this speed limit (0.4) raises the always one (0.1 (line 1))" in err
+    session, result, s = run_source("moveto POSE(0.40, 0, 0.30) WITH \\SPEED<=0.05;", camera=False)
+    a = session.log.arrays()
+    assert result.status == "completed"
+    assert np.max(np.linalg.norm(np.diff(a["tcp_pos"], axis=0), axis=1)) / 0.004 < 0.05 * 1.03
+
+
+def test_a_constant_target_within_its_walls_robust_margin_is_refused(tmp_path, capsys):
+    """1 mm inside y >= -0.201 is within the 2.5 mm the robust bound keeps the TCP from the wall:
+    the move could never complete (it ended blocked 1 mm short)."""
+    prog = tmp_path / "p.rl"
+    prog.write_text("MoveTo pose(0.45, 0, 0.35);\nMoveTo pose(0.45, -0.2, 0.35) with \\y-wall>=-0.201;\n")
+    assert main(["check", str(prog)]) == 2
+    err = capsys.readouterr().err
+    assert f"{prog}:2:8: error: the target lies 1.0 mm inside its wall y >= -0.201" in err

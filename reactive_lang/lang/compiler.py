@@ -19,11 +19,12 @@ import math
 
 import numpy as np
 
+from reactive_lang.control.controller import WALL_TARGET_SLACK
 from reactive_lang.control.plan import Compliance
 from reactive_lang.lang import ast
 from reactive_lang.lang.errors import Diagnostic, RlangError, did_you_mean
 from reactive_lang.lang.modifiers import (
-    MODIFIERS, ModSpec, Param, Settings, Use, VisibilitySpec, WallSpec, settings_of,
+    LIMIT_KEYS, MODIFIERS, ModSpec, Param, Setting, Settings, Use, VisibilitySpec, WallSpec, settings_of,
 )
 from reactive_lang.lang.units import SI_UNIT, UNITS
 from reactive_lang.robot.spec import RobotSpec, default_spec
@@ -304,7 +305,7 @@ class _Compiler:
         """The values of a statement's (or an ``always``'s) modifiers, each validated."""
         out = []
         for m in mods:
-            spec = MODIFIERS.get(m.name)
+            spec = MODIFIERS.get(m.name.lower())  # modifiers are case-insensitive, like keywords
             if spec is None:
                 self.error(f"unknown modifier \\{m.name}", m.span,
                            did_you_mean(m.name, list(MODIFIERS), "\\") or
@@ -319,7 +320,7 @@ class _Compiler:
             if params is None or cond is False:
                 continue
             op, value = cond if cond is not None else (None, None)
-            out.append(spec.build(Use(m.name, params, op, value, m.span)))
+            out.append(spec.build(Use(m.name.lower(), params, op, value, m.span)))
         return tuple(out)
 
     def params(self, m: ast.Modifier, spec: ModSpec) -> dict | None:
@@ -352,7 +353,7 @@ class _Compiler:
                 return False
             return None
         ops, dim, lo, hi = spec.condition
-        example = spec.doc.split("e.g. ")[-1].rstrip(")") if "e.g." in spec.doc else ""
+        example = spec.doc.split("e.g. ")[-1].split(" (")[0] if "e.g." in spec.doc else ""
         if c is None:
             self.error(f"\\{m.name} needs a condition, e.g. {example}", m.span)
             return False
@@ -396,27 +397,48 @@ class _Compiler:
                     self.error("the robot's start already violates this wall: " + ", ".join(bad), w.span,
                                "move the wall or start the arm on the allowed side")
 
-    def check_pose(self, pos: np.ndarray, walls, span: ast.Span) -> None:
+    def check_pose(self, pos: np.ndarray, walls, span: ast.Span, nominal: bool = False) -> None:
         """A constant Cartesian target: within reach, and on the allowed side of the statement's
-        own TCP walls."""
+        own TCP walls, farther from each than the robust bound keeps the TCP (its position
+        uncertainty plus the planner's slack; ``controller.planned_position``)."""
         why = self.robot.reach_error(pos)
         if why is not None:
             self.error(why, span)
             return
         for w in walls:
-            if "tcp" in w.frames and w.margin(pos) < 0:
+            if "tcp" not in w.frames:
+                continue
+            m = float(w.margin(pos))
+            inset = WALL_TARGET_SLACK + (0.0 if nominal else float(w.unc.dp + w.unc.nu_p))
+            if m < 0:
                 self.error(f"the target lies beyond its own wall {w.axis} {w.side} {w.value:g} (line {w.span.line}) "
-                           f"by {-1e3 * float(w.margin(pos)):.1f} mm: the move could never end", span,
-                           "move the target or the wall")
+                           f"by {-1e3 * m:.1f} mm: the move could never end", span, "move the target or the wall")
+            elif m < inset:
+                self.error(f"the target lies {1e3 * m:.1f} mm inside its wall {w.axis} {w.side} {w.value:g} "
+                           f"(line {w.span.line}), within the {1e3 * inset:.1f} mm the robust bound keeps the TCP "
+                           "from it: the move could never end", span,
+                           "move the target or the wall, or lower the wall's uncertainty")
+
+    def raised_limits(self, always: tuple, own: tuple) -> None:
+        """Warn where a statement's own limit raises one an ``always`` declaration set (it
+        overrides it: the statement's value is used)."""
+        caps = {v.key: v for v in always if isinstance(v, Setting) and v.key in LIMIT_KEYS}
+        for v in own:
+            cap = caps.get(getattr(v, "key", None)) if isinstance(v, Setting) else None
+            if cap is not None and v.value > cap.value and v.span is not None:
+                where = f" (line {cap.span.line})" if cap.span is not None else ""
+                self.warn(f"this {v.key.replace('_', ' ')} limit ({v.value:g}) raises the always one ({cap.value:g}"
+                          f"{where}) for this statement", v.span, "a statement's own limit overrides the always one")
 
     def duplicates(self, mods: tuple[ast.Modifier, ...]) -> None:
         """Warn about a modifier given twice in one statement (the later one wins; walls add up)."""
         seen: dict[str, ast.Span] = {}
         for m in mods:
-            if m.name in seen and not m.name.endswith("-wall"):
-                self.warn(f"\\{m.name} is given twice (first at column {seen[m.name].column}); the later one is used",
+            name = m.name.lower()
+            if name in seen and not name.endswith("-wall"):
+                self.warn(f"\\{m.name} is given twice (first at column {seen[name].column}); the later one is used",
                           m.span)
-            seen.setdefault(m.name, m.span)
+            seen.setdefault(name, m.span)
 
     # -------------------------------------------------------------- statements
     def text(self, span: ast.Span) -> str:
@@ -460,7 +482,9 @@ class _Compiler:
         if isinstance(st, ast.Stop):
             return StopStatement(span, text)
         self.duplicates(st.modifiers)
-        mods = always + self.modifiers(st.modifiers, type(st).__name__)
+        own = self.modifiers(st.modifiers, type(st).__name__)
+        self.raised_limits(always, own)
+        mods = always + own
         settings = settings_of(mods)
         self.check_walls(settings.walls, first_motion)
         if settings.visibility is not None and not self.camera:
@@ -471,18 +495,22 @@ class _Compiler:
             if target is None:
                 return None
             if target.kind == "pose":
-                self.check_pose(target.pos + target.offset, settings.walls, st.target.span)
+                self.check_pose(target.pos + target.offset, settings.walls, st.target.span, settings.nominal)
             return MoveToStatement(span, text, mods, target)
         if isinstance(st, ast.MoveJ):
             if len(st.joints) != self.nq:
-                self.error(f"MoveJ takes {self.nq} joint angles, got {len(st.joints)}", st.span)
+                self.error(f"MoveJ takes {self.nq} joint angles, got {len(st.joints)}", st.span,
+                           f"the robot {self.robot.name} has {self.nq} joints: {', '.join(self.robot.joint_names)}")
                 return None
             q = [self.quantity(j, "angle", "a joint angle") for j in st.joints]
             if any(v is None for v in q):
                 return None
-            why = self.robot.joint_limit_error(np.array(q))
-            if why is not None:
-                self.error(why, st.span)
+            lim = self.robot.limits
+            bad = [i for i in range(self.nq) if not lim.q_min[i] <= q[i] <= lim.q_max[i]]
+            for i in bad:  # the caret under each angle outside its joint's range
+                self.error(f"{self.robot.joint_names[i]} = {q[i]:.3f} rad is outside its limits "
+                           f"[{lim.q_min[i]:.3f}, {lim.q_max[i]:.3f}] rad", st.joints[i].span)
+            if bad:
                 return None
             return MoveJStatement(span, text, mods, TargetSpec("joints", q=np.array(q, float)))
         if isinstance(st, ast.Wait):

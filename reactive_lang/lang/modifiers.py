@@ -96,6 +96,7 @@ class Setting:
 
     key: str
     value: float | bool | Compliance
+    span: ast.Span | None = None
 
     def apply(self, s: "Settings") -> None:
         setattr(s, self.key, self.value)
@@ -236,7 +237,12 @@ def _wall(use: Use) -> WallSpec:
 
 
 def _setting(key: str) -> Callable[[Use], Setting]:
-    return lambda use: Setting(key, use.value)
+    return lambda use: Setting(key, use.value, use.span)
+
+
+#: The limits an ``always`` declaration may set that a statement's own modifier can raise (the
+#: compiler warns: a global cap overridden is a surprise to a RAPID or URScript programmer).
+LIMIT_KEYS = ("speed", "accel", "orientation_speed", "joint_speed")
 
 
 _WALL = ModSpec(

@@ -402,6 +402,8 @@ class MoveRunner(Runner):
         g = self.goal.target
         posture = self.env.robot.inverse_kinematics(g.pos, g.rot, self.env.start_posture)
         if posture is None:
+            self.env.event("recovery", "no joint-space recovery: the target has no inverse-kinematics solution "
+                                       "within the joint limits from the start posture")
             return None
         limit = self._start_distance + PROGRESS_M
         for s in np.linspace(0.0, 1.0, 21)[1:]:
