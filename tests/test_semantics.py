@@ -201,3 +201,17 @@ def test_a_constant_target_within_its_walls_robust_margin_is_refused(tmp_path, c
     assert main(["check", str(prog)]) == 2
     err = capsys.readouterr().err
     assert f"{prog}:2:8: error: the target lies 1.0 mm inside its wall y >= -0.201" in err
+
+
+@pytest.mark.parametrize("source,hint", [
+    ("MoveTo pose(0.45, 0, 0.35\nWait 1s;\n", "hint: is a ')' missing? the '(' at line 1, column 12 is not closed"),
+    ("MoveJ [0, 0, 0, -1.5, 0, 1.5, 0;\n", "hint: is a ']' missing? the '[' at line 1, column 7 is not closed"),
+    ("MoveTo above object by 10 cm;\n", "hint: write the unit right after the number, without a space: 10cm"),
+])
+def test_syntax_errors_hint_at_the_real_mistake(tmp_path, capsys, source, hint):
+    """Item 11: a missing bracket names the bracket left open (not a missing ';'); `by 10 cm`."""
+    prog = tmp_path / "p.rl"
+    prog.write_text(source)
+    assert main(["check", str(prog)]) == 2
+    err = capsys.readouterr().err
+    assert hint in err and "expected ')', ',', ']'" not in err

@@ -202,6 +202,31 @@ def _describe(tok: Token) -> str:
     return f"'{tok}'"
 
 
+def _open_bracket(source: str, pos: int) -> tuple[str, int] | None:
+    """The innermost bracket ``(`` or ``[`` still open at ``pos`` within its statement (comments
+    skipped), and its offset; None when none is."""
+    start = source.rfind(";", 0, pos) + 1
+    stack: list[tuple[str, int]] = []
+    i = start
+    while i < pos:
+        c = source[i]
+        if c == "#":
+            nl = source.find("\n", i)
+            i = pos if nl < 0 else nl
+            continue
+        if c in "([":
+            stack.append((c, i))
+        elif c in ")]" and stack:
+            stack.pop()
+        i += 1
+    return stack[-1] if stack else None
+
+
+def _where(source: str, offset: int) -> str:
+    line = source.count("\n", 0, offset) + 1
+    return f"line {line}, column {offset - (source.rfind(chr(10), 0, offset) + 1) + 1}"
+
+
 def _syntax_diagnostic(exc: UnexpectedInput, source: str, file: str) -> Diagnostic:
     line, col = exc.line, exc.column
     if isinstance(exc, UnexpectedEOF) or (isinstance(exc, UnexpectedToken) and exc.token.type == "$END"):
@@ -220,12 +245,23 @@ def _syntax_diagnostic(exc: UnexpectedInput, source: str, file: str) -> Diagnost
         if tok.type == "NAME":
             hint = did_you_mean(text, KEYWORDS)
         expected = _expected(exc)
+        # the parser's state is shared by pose(...) and [...]: offer only the closing bracket open here
+        opened = _open_bracket(source, tok.start_pos) if tok.start_pos is not None else None
+        closing = {"(": "')'", "[": "']'"}
+        if opened is not None:
+            expected = [e for e in expected if e not in closing.values() or e == closing[opened[0]]]
         msg = f"unexpected {_describe(tok)}"
         if "MoveTo" in expected:
             msg += ": a statement starts with " + ", ".join(STATEMENT_KEYWORDS)
         elif expected:
             msg += "; expected " + ", ".join(expected)
-        if hint is None and tok.type in ("MOVETO", "MOVEJ", "WAIT", "STOP", "LET", "ALWAYS"):
+        previous = source[:tok.start_pos].rstrip()[-1:] if tok.start_pos else ""
+        if hint is None and opened is not None and closing[opened[0]] in expected:
+            hint = f"is a {closing[opened[0]]} missing? the '{opened[0]}' at {_where(source, opened[1])} is not closed"
+        elif hint is None and tok.type == "NAME" and text in UNITS and previous.isdigit():
+            number = source[:tok.start_pos].split()[-1]
+            hint = f"write the unit right after the number, without a space: {number}{text}"
+        elif hint is None and tok.type in ("MOVETO", "MOVEJ", "WAIT", "STOP", "LET", "ALWAYS"):
             hint = "is a ';' missing at the end of the previous statement?"
         return Diagnostic(msg, span, hint)
     assert isinstance(exc, UnexpectedCharacters)
