@@ -1,6 +1,6 @@
 """Soak: 10 minutes of simulated time, moves between poses with pushes, log spilled to disk.
 
-Reports, per simulated minute, the process RSS and the median cycle time, so that memory growth
+Reports, per simulated minute, the process RSS (anonymous and file-backed apart) and the median cycle time, so that memory growth
 after the first minute and any drift of the cycle time are visible.  Camera off (the program has
 no visibility constraint) so the 600 s take a few minutes.
 
@@ -28,12 +28,20 @@ Wait 0.5s with \compliant-behaviour;
 """
 
 
-def rss_mb() -> float:
+def rss_mb() -> tuple[float, float, float]:
+    """The process's resident memory [MB]: total, anonymous (heap: a leak shows here) and
+    file-backed (among them the spilled log chunks that were read back through their memory maps;
+    the kernel can drop those pages at any time)."""
+    fields = {}
     with open("/proc/self/status") as fh:
         for line in fh:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+            key, _, value = line.partition(":")
+            if key in ("VmRSS", "RssAnon", "RssFile"):
+                fields[key] = int(value.split()[0]) / 1024
+    if "VmRSS" not in fields:
+        total = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        return total, float("nan"), float("nan")
+    return fields["VmRSS"], fields.get("RssAnon", float("nan")), fields.get("RssFile", float("nan"))
 
 
 def main() -> None:
@@ -58,11 +66,15 @@ def main() -> None:
                 times.clear()
                 minute += 1
         wall = time.perf_counter() - t0
-        for m, rss, med in per_minute:
-            print(f"minute {m:2d}: RSS {rss:7.1f} MB, cycle median {med:6.1f} µs")
-        growth = per_minute[-1][1] - per_minute[0][1]
+        for m, (rss, anon, file), med in per_minute:
+            print(f"minute {m:2d}: RSS {rss:7.1f} MB (anonymous {anon:7.1f}, file-backed {file:7.1f}), "
+                  f"cycle median {med:6.1f} µs")
+        if not per_minute:  # shorter than a simulated minute: one sample at the end
+            per_minute.append((0, rss_mb(), float(np.median(times)) if times else float("nan")))
+        growth = [last - first for first, last in zip(per_minute[0][1], per_minute[-1][1])]
         print(f"{session.t:.0f} s simulated in {wall:.0f} s; {session.log.rows} cycles; "
-              f"RSS growth after the first minute: {growth:.1f} MB; "
+              f"RSS growth after the first minute: {growth[0]:.1f} MB (anonymous {growth[1]:.1f}, "
+              f"file-backed {growth[2]:.1f}); "
               f"statements: {len(session.results)}, failed: {sum(r.status != 'completed' for r in session.results)}")
         for r in session.results:
             if r.status != "completed":
