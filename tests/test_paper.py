@@ -34,38 +34,70 @@ def test_experiment_1_nominal_keeps_far_smaller_margins_than_robust(experiments)
     """The single nominal run.  Since the visibility rows constrain the ball's exact silhouette, the
     nominal run of this scenario no longer loses the ball (it did with the centre-and-constant-radius
     rows: the paper's outcome then came partly from that modelling error); it keeps a few pixels
-    where the robust run keeps over 20, and its walls, without their 1 mm bound, are grazed."""
+    where the robust run keeps over ten, and its walls, without their 1 mm bound, are crossed."""
     _, nominal, a = experiments["nominal"]
     _, robust, b = experiments["robust"]
     margin_nominal = np.min(a["image_margin_true_px"][a["visibility_active"] == 1])
     margin_robust = np.min(b["image_margin_true_px"][b["visibility_active"] == 1])
-    assert margin_nominal < 0.5 * margin_robust  # measured 0.1 px vs 13.9 px
-    # nominal walls ignore the uncertainty: under the 30 N push the TCP reaches the wall and grazes it
-    # by a fraction of a millimetre (measured 0.13 mm; the nominal campaign: up to 2.6 mm)
-    assert np.min(a["tcp_pos"][:, 1]) < WALL_Y + 1e-3 and np.min(a["elbow_pos"][:, 1]) >= WALL_Y
+    assert margin_nominal < 0.5 * margin_robust  # measured 2.5 px vs 13.2 px
+    # nominal walls ignore the uncertainty: under the 30 N push the TCP reaches the wall and crosses
+    # it by a fraction of a millimetre (measured 0.46 mm at t = 1.02 s; the nominal campaign: more)
+    assert np.min(a["tcp_pos"][:, 1]) < WALL_Y and np.min(a["elbow_pos"][:, 1]) >= WALL_Y
     assert np.min(a["tcp_pos"][:, 1]) >= WALL_Y - 1e-3
 
 
+def test_experiment_1_nominal_fails_and_names_the_crossing(experiments):
+    """The paper's failure showing itself: the nominal run crosses the wall, so it is not "completed"
+    (exit 1) and its violation event names the TCP, the wall and the amount the log shows."""
+    session, nominal, a = experiments["nominal"]
+    assert nominal.status == "violated", (nominal.status, nominal.reason)
+    crossing = WALL_Y - np.min(a["tcp_pos"][:, 1])  # m, from the true TCP positions
+    t_first = a["t"][np.argmax(a["tcp_pos"][:, 1] < WALL_Y)]
+    violations = [e for e in session.events if e["kind"] == "violation"]
+    assert any(e["detail"].startswith("tcp broke the wall y >= -0.4") for e in violations), violations
+    v = next(e for e in violations if e["detail"].startswith("tcp broke the wall"))
+    amount_mm = float(v["detail"].split(" by ")[1].split(" mm")[0])
+    assert amount_mm == pytest.approx(1e3 * crossing, rel=1e-2)  # measured 0.464 mm
+    assert v["t"] == pytest.approx(t_first)
+    assert "tcp broke the wall" in nominal.reason
+    # nothing else was broken: the elbow kept the wall and the ball stayed in the clear view
+    assert not any("elbow" in e["detail"] or "image border" in e["detail"] for e in violations)
+
+
+CAMPAIGN_SEEDS = 24  # seeds 0-23 of rlang sweep; see the test's docstring for why 24
+
+
 def test_randomised_campaign_shows_the_papers_contrast():
-    """The paper's contrast over 12 randomised trials of its scenario (rlang sweep, seeds 0-11):
+    """The paper's contrast over randomised trials of its scenario (rlang sweep, seeds 0-23):
     without the uncertainty bounds the TCP crosses the wall in most trials and the ball's image
-    margin is near zero; with them no trial crosses the wall and the margin stays well inside."""
+    margin is near zero; with them no trial breaks any constraint and the margin stays well inside.
+
+    24 seeds, not 12: since moves approach in straight lines, the nominal silhouette crosses the
+    border in 37 of 200 trials (18.5 %), and only one of them (seed 10) among seeds 0-11: at that
+    rate 24 seeds are expected to hold 4.4, twice the bar of two (they hold three: 10, 15, 21; 16
+    seeds would hold exactly two).  The 24 extra trials cost about 20 s on two idle cores (the
+    test: 78 s of CPU for its 48 trials).
+    """
     from reactive_lang.runtime.sweep import run_sweep
 
+    n = CAMPAIGN_SEEDS
+
     def campaign(nominal):
-        return run_sweep(PROGRAM, "paper_grasp.rl", load_scenario(SCENARIO), 12, 0, 2, nominal, None)
+        return run_sweep(PROGRAM, "paper_grasp.rl", load_scenario(SCENARIO), n, 0, 2, nominal, None)
 
     robust, nominal = campaign(False), campaign(True)
-    assert robust["totals"]["violations"]["wall_tcp"] == 0  # measured 0 / 12
-    assert nominal["totals"]["violations"]["wall_tcp"] >= 6  # measured 10 / 12
+    # the robust promise: no constraint of any family broken, in any trial (measured: none of 24)
+    assert robust["totals"]["violations"] == dict.fromkeys(robust["totals"]["violations"], 0)
+    assert not any(t["status"] in ("violated", "crashed") for t in robust["trials"])
+    assert nominal["totals"]["violations"]["wall_tcp"] >= n // 2  # measured 24 / 24 (200 trials: 199)
     median = lambda r: np.median([t["image_px"] for t in r["trials"]])
-    assert median(nominal) < median(robust) - 5.0  # measured 0.5 px vs 17.3 px
+    assert median(nominal) < median(robust) - 5.0  # measured 4.8 px vs 17.9 px
     assert nominal["totals"]["visibility_lost"] >= robust["totals"]["visibility_lost"]  # measured 3 vs 0
     # the issue's robust-vs-nominal test: scenarios (pixel noise, latency) where the nominal constraint
-    # lets the ball's true silhouette cross the border and the robust one does not (measured: 5 of 12)
+    # lets the ball's true silhouette cross the border and the robust one does not (measured: 3 of 24)
     crossed = [r["seed"] for r, n in zip(robust["trials"], nominal["trials"]) if n["image_px"] < 0 <= r["image_px"]]
     assert len(crossed) >= 2
-    assert robust["totals"]["violations"]["joint_velocity"] < nominal["totals"]["violations"]["joint_velocity"]
+    assert robust["totals"]["violations"]["joint_velocity"] < nominal["totals"]["violations"]["joint_velocity"]  # 0 vs 3
 
 
 def test_experiment_2_robust_keeps_the_ball_in_view_and_reaches_the_target(experiments):
@@ -91,5 +123,5 @@ def test_after_the_push_the_arm_goes_straight_to_the_target(experiments):
 
     p1 = a["tcp_pos"][int(np.argmax(pushed))]  # ① where the push began
     # no detour back to ①: the path stays at least twice as close to the direct line as ① is
-    # (measured: 5 cm at most, ① 21 cm off it; the arm carries the push's velocity into the curve)
+    # (measured: 7.3 cm at most, ① 23.5 cm off it; the arm carries the push's velocity into the curve)
     assert np.max(off_line(path)) < 0.5 * off_line(p1[None])[0]
