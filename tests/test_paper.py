@@ -75,8 +75,8 @@ def test_randomised_campaign_shows_the_papers_contrast():
     24 seeds, not 12: since moves approach in straight lines, the nominal silhouette crosses the
     border in 37 of 200 trials (18.5 %), and only one of them (seed 10) among seeds 0-11: at that
     rate 24 seeds are expected to hold 4.4, twice the bar of two (they hold three: 10, 15, 21; 16
-    seeds would hold exactly two).  The 24 extra trials cost about 20 s on two idle cores (the
-    test: 78 s of CPU for its 48 trials).
+    seeds would hold exactly two).  The test takes 66 s in the full suite here (48 trials, 2
+    jobs), some 30 s more than with 12 seeds.
     """
     from reactive_lang.runtime.sweep import run_sweep
 
