@@ -47,6 +47,12 @@ STALL_QD = 0.05
 WANDER_S = 5.0
 #: "Closer" means by this much at least (distance + 0.1 m/rad · angle) [m].
 PROGRESS_M = 1e-3
+#: The joint-space recovery is abandoned once the TCP is this much farther from the target than
+#: the move (or the recovery) started [m].  Its path was checked on the straight joint line before
+#: it started; the real, synchronised and constrained joint move leaves that line by up to ~1.2 cm
+#: (paper campaign, seed 13: 476 mm at worst from a 464 mm start, then completed).  The 27 cm climbs
+#: the rule exists to stop are far beyond.
+RECOVERY_SLACK_M = 0.02
 #: An "unrecoverable" event is logged again for the same reason only after this long kept [s].
 UNKEPT_GAP_S = 0.2
 #: Joint speed below which the arm is at rest for Stop and interrupts [rad/s].
@@ -315,7 +321,7 @@ class MoveRunner(Runner):
             self._start_distance = float(np.linalg.norm(tick.tcp_pos - self.goal.target.pos))
         if self._recovering:
             to_goal = float(np.linalg.norm(tick.tcp_pos - self.goal.target.pos))
-            if to_goal > self._start_distance + PROGRESS_M:
+            if to_goal > self._start_distance + RECOVERY_SLACK_M:
                 # the joint-space recovery must never take the TCP farther from the target than it started
                 self._abandoned = (f"the joint-space recovery was abandoned {1e3 * to_goal:.1f} mm from the target "
                                    f"(it started {1e3 * self._start_distance:.1f} mm away)")
