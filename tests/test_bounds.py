@@ -6,7 +6,7 @@ The *true* state follows eq. (20); the controller sees true - Delta with Delta a
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from reactive_lang.control.bounds import (
@@ -22,16 +22,29 @@ from reactive_lang.control.bounds import (
 )
 
 REL = 1e-12
-SETTINGS = dict(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+#: Deterministic in CI: ``derandomize`` draws the examples from a fixed sequence (varied within a run,
+#: the same on every run), and no example database carries failures from one run to the next.
+SETTINGS = dict(max_examples=120, deadline=None, derandomize=True, database=None,
+                suppress_health_check=[HealthCheck.too_slow])
 
 
-def set_value(p, v, p_max, a_max, T, unc, variant):
-    """phi of the set the bound keeps (<= 0 inside): I (paper) or I_r (tightened)."""
+def offset(v, a_max, T, unc, variant):
+    """psi(v) of the set the bound keeps, written here from docs/robust-bounds.md (not the kernel):
+    v²/(2 p̈max) (paper) or max(v²/(2A_e) + kappa v, the square (v + s)²/(2A_e) continued below
+    its tangent point A_e T - s by the tangent) (tightened); 0 for v <= 0."""
     if variant == "paper":
         a_dec, s = a_max, 0.0
     else:
         a_dec, s, _ = tightening(a_max, T, unc)
-    return p + np.where(v > 0, (v + s) ** 2 / (2 * a_dec), 0.0) - p_max
+    v_m = a_dec * T - s
+    square = np.where(v >= v_m, (v + s) ** 2 / (2 * a_dec), 0.5 * a_dec * T * T + T * (v - v_m))
+    psi = np.maximum(v**2 / (2 * a_dec) + s / a_dec * v, square)
+    return np.where(v > 0, psi, 0.0)
+
+
+def set_value(p, v, p_max, a_max, T, unc, variant):
+    """phi of the set the bound keeps (<= 0 inside): I (paper) or I_r (tightened)."""
+    return p + offset(v, a_max, T, unc, variant) - p_max
 
 
 def worst_next(p, v, u, T, unc):
@@ -65,9 +78,8 @@ def simulate_upper(T, a_max, scale, p_max, unc, seed, variant, steps=200, n=64, 
     """Worst-case simulation of n trajectories; returns max over time of (p - p_max)."""
     rng = np.random.default_rng(seed)
     bound_unc = unc if bound_unc is None else bound_unc
-    a_dec, s, _ = (a_max, 0.0, True) if variant == "paper" else tightening(a_max, T, unc)
     v = rng.uniform(-3, 3, n) * scale
-    p = p_max - np.where(v > 0, (v + s) ** 2 / (2 * a_dec), 0.0) - rng.uniform(0, 1, n) ** 3 * scale
+    p = p_max - offset(v, a_max, T, unc, variant) - rng.uniform(0, 1, n) ** 3 * scale
     worst = -np.inf
     for _ in range(steps):
         corner = rng.random(n) < 0.7  # adversarial corner (true ahead of measured) or random
@@ -145,8 +157,40 @@ def test_unshifted_tightened_set_is_not_invariant_at_low_speed():
     assert not b.inside
 
 
+def test_tightened_set_is_continuous_and_one_step_invariant():
+    """I_r's offset psi is continuous (psi(0+) = 0: no jump of s²/(2 A_e) at v = 0, whose knife edge
+    the old set had) and nondecreasing, and from its boundary at low speed, where the constant of the
+    first version was replaced by the tangent line, maximum braking under the worst nu and actuation
+    error ends inside (steps 1-2 of docs/robust-bounds.md, checked on a grid, not by the kernel)."""
+    rng = np.random.default_rng(5)
+    checked = 0
+    for _ in range(200):
+        T, a_max = rng.uniform(0.001, 0.01), rng.uniform(0.5, 30.0)
+        da = rng.uniform(0, 0.2 * a_max)
+        nu_p = rng.uniform(0.0, 0.9 * 0.5 * T * T * (a_max - da))
+        nu_v = rng.uniform(0.0, 0.5 * T * (a_max - da)) * (rng.random() < 0.7)
+        unc = Uncertainty(nu_p=nu_p, nu_v=nu_v, da=da)
+        a_e, s, valid = tightening(a_max, T, unc)
+        assert valid
+        v = np.concatenate([np.geomspace(1e-15, 1e-3, 50) * T * a_e, np.linspace(1e-3, 3.0, 400) * T * a_e])
+        psi = offset(v, a_max, T, unc, "tightened")
+        assert psi[0] <= 1e-12 * T * T * a_max and np.all(np.diff(psi) >= -1e-18)
+        p = -psi  # on the boundary, p_max = 0
+        a = -a_max + da  # maximum braking, the worst actuation error
+        pn, vn = p + T * v + 0.5 * T * T * a + nu_p, v + T * a + nu_v
+        assert np.all(set_value(pn, vn, 0.0, a_max, T, unc, "tightened") <= 1e-12 * T * T * a_max)
+        checked += int(s > 0)
+    assert checked > 100  # the offset s (kappa > 0) was exercised
+
+
 @settings(**SETTINGS)
 @given(problems(), st.sampled_from(["paper", "tightened"]), st.floats(-3, 3), st.floats(0, 1))
+@example(  # found by hypothesis: at rest, 13 µm inside, the bound that stops the worst next velocity
+    # exactly (v+ = 0) left v+ = 4e-19 after rounding, where I_r's old jump of s²/(2 A_e) put the
+    # state 9.6e-8 outside; the set is now continuous at v = 0 (docs/robust-bounds.md)
+    (0.005336440939552463, 2.0, 0.01, 0.0,
+     Uncertainty(dp=0.0, dv=0.0013225455513592344, nu_p=1.4087634318205494e-05, nu_v=0.001953125, da=0.125), 0),
+    "tightened", 0.0, 0.0013225455513592344)
 def test_bound_is_tight(prob, variant, v_frac, p_frac):
     """value keeps the worst next state inside; value + eps does not (the bound is the largest)."""
     T, a_max, scale, p_max, unc, _ = prob

@@ -12,14 +12,16 @@ p̈_sup such that *every* admissible next state lies in an invariant set of the 
 * ``variant="paper"``: the set I of eq. (18), {p + [ṗ>0] ṗ²/(2 p̈max) <= p_max}, with the
   actuation error treated as in eq. (23).  Exact for measurement error, which does not accumulate;
   *not* robustly invariant under a persistent modelling error nu.
-* ``variant="tightened"`` (default): the set I_r = {p + [ṗ>0] (ṗ + s)²/(2 A_e) <= p_max}, with
-  A_e = p̈max - nu_v/T_s - da, kappa = max(0, nu_p - T_s nu_v/2)/(T_s A_e) and s = A_e kappa,
+* ``variant="tightened"`` (default): the set I_r = {p + psi(ṗ) <= p_max}, with
+  A_e = p̈max - nu_v/T_s - da, kappa = max(0, nu_p - T_s nu_v/2)/(T_s A_e), s = A_e kappa and
+  psi(ṗ) = max(ṗ²/(2 A_e) + kappa ṗ, (ṗ + s)²/(2 A_e) continued below its tangent point
+  A_e T_s - s by the tangent) for ṗ > 0, 0 otherwise (``_offset_kernel``): continuous,
   robustly invariant under nu every step (while nu_p + T_s² da/2 <= T_s² p̈max/2).
   Derived in ``docs/robust-bounds.md``; with zero uncertainty both variants coincide with (17)-(18).
 
-phi is nondecreasing in p and ṗ, so the worst case is the box corner that increases both; the
-condition is then one linear inequality (the next position) and one quadratic (the braking
-distance), solved in closed form.  Lower limits follow by symmetry (p -> -p).
+phi is continuous and nondecreasing in p and ṗ, so the worst case is the box corner that
+increases both; the condition is then one linear inequality (the next position) and the braking
+distance (quadratics and a line), solved in closed form.  Lower limits follow by symmetry (p -> -p).
 
 All public functions are vectorised (scalars or arrays, broadcast together).  The closed form is
 written once, as the scalar kernel ``upper_kernel`` compiled with numba (the joint-space call for 7
@@ -90,6 +92,36 @@ def _tightening_kernel(a_max, T, nu_p, nu_v, da):
     a_e = a_max - nu_v / T
     valid = a_e > 0 and nu_p <= 0.5 * T * T * a_max
     return max(a_e, 1e-9 * a_max), max(0.0, nu_p - 0.5 * T * nu_v) / T, valid
+
+
+@njit(cache=True)
+def _offset_kernel(v, a_dec, s, T):
+    """psi(v) [unit]: the robust set is {p + psi(ṗ) <= p_max}; continuous, nondecreasing, 0 for v <= 0.
+
+    psi = max(psi_q, h): psi_q = v²/(2A) + kappa v (kappa = s/A) and h the square (v + s)²/(2A)
+    continued below its tangent point v_m = A T - s by its tangent line (slope T).  With s = 0 it
+    is the paper's v²/(2 p̈max).  docs/robust-bounds.md derives it.
+    """
+    if v <= 0.0:
+        return 0.0
+    q = v * (0.5 * v + s) / a_dec
+    if s <= 0.0:
+        return q
+    v_m = a_dec * T - s
+    h = (v + s) ** 2 / (2.0 * a_dec) if v >= v_m else 0.5 * a_dec * T * T + T * (v - v_m)
+    return max(q, h)
+
+
+def robust_set_offset(v, a_max, T, unc: Uncertainty = NOMINAL, variant: str = "tightened"):
+    """psi(ṗ) of the set the bound keeps, {p + psi(ṗ) <= p_max} (vectorised) [unit].
+
+    The paper's set (18): ṗ²/(2 p̈max) for ṗ > 0.  The tightened one: ``_offset_kernel``.
+    """
+    if variant not in VARIANTS:
+        raise ValueError(f"unknown variant {variant!r}; choose one of {VARIANTS}")
+    a_dec, s, _ = (np.asarray(a_max, float), 0.0, True) if variant == "paper" else tightening(a_max, T, unc)
+    out = np.vectorize(lambda vv, a, ss: _offset_kernel(vv, a, ss, T))(v, a_dec, s)
+    return out[()] if np.ndim(out) == 0 else out
 
 
 def tightening(a_max, T, unc: Uncertainty = NOMINAL):
@@ -173,24 +205,30 @@ def bound_kernel(p, v, p_max, a_max, T, dp, dv, nu_p, nu_v, da, paper, capped, v
     vw = v + dv
     P0 = p + dp + T * vw + nu_p
     V0 = vw + nu_v
-    a1 = 2.0 * (p_max - P0) / T2  # (i) next position inside
+    # with w = v+ the condition is T w/2 + psi(w) <= Q (psi = 0 for w <= 0), psi continuous and
+    # increasing: one root, no jump (the knife edge v+ = 0 exactly that the old set's offset made)
+    Q = p_max - P0 + 0.5 * T * V0
     a0 = -V0 / T  # the input that gives v+ = 0
-    R = p_max - P0 + 0.5 * T * (V0 + s)
-    if a1 < a0:  # even stopping the velocity leaves p+ outside: the position row binds
-        a_star = a1
-    elif s * s / (2.0 * a_dec) + 0.5 * T * s > R:  # just above v+ = 0 the set's jump binds
-        a_star = a0
-    else:  # (ii) braking distance: w²/(2A) + T w/2 = R with w = v+ + s >= s
-        w = 2.0 * a_dec * R / (0.5 * a_dec * T + np.sqrt(0.25 * a_dec * a_dec * T2 + 2.0 * a_dec * R))
-        a_star = max((w - V0 - s) / T, a0)
+    if Q < 0.0:  # even stopping the velocity leaves p+ outside: the position row binds
+        a_star = 2.0 * (p_max - P0) / T2
+    else:
+        R = Q + 0.5 * T * s  # the square: (w + s)²/(2A) + T w/2 = Q, for u = w + s: u²/(2A) + T u/2 = R
+        w = 2.0 * a_dec * R / (0.5 * a_dec * T + np.sqrt(0.25 * a_dec * a_dec * T2 + 2.0 * a_dec * R)) - s
+        if s > 0.0:  # below its tangent point the square is its tangent line; above psi_q (no offset)
+            v_m = a_dec * T - s
+            if 0.5 * T * v_m + 0.5 * a_dec * T2 > Q:  # the tangent line: T w/2 + A T²/2 + T (w - v_m) = Q
+                w = (Q - 0.5 * a_dec * T2 + T * v_m) / (1.5 * T)
+            b = 0.5 * a_dec * T + s  # psi_q: w²/(2A) + (kappa + T/2) w = Q, times A
+            w = min(w, 2.0 * a_dec * Q / (b + np.sqrt(b * b + 2.0 * a_dec * Q)))
+            w = max(w, 0.0)  # (only for an invalid set, whose psi(0+) > 0)
+        a_star = max((w - V0) / T, a0)
     a_star -= shift
     floor = -a_max
     if a_star < floor and v_return < np.inf:  # unrecoverable: come back, no faster than needed
         v_back = min(v_return, np.sqrt(2.0 * a_dec * max(p - p_max, 0.0)))  # stopping at the limit
         floor = max(floor, (-v_back - v) / T)
     value = min(max(a_star, floor), cap)
-    pc, vc = p + dp, v + dv
-    inside = pc + ((vc + s) ** 2 / (2.0 * a_dec) if vc > 0 else 0.0) <= p_max
+    inside = p + dp + _offset_kernel(v + dv, a_dec, s, T) <= p_max
     return value, a_star < cap, inside, a_star >= -a_max
 
 
