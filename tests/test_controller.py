@@ -238,3 +238,30 @@ def test_stage2_failure_is_a_typed_status_not_swallowed():
     assert ok.status == Stage2Status.OK and ok.reason == ""
     np.testing.assert_allclose(J @ ok.u, J @ u0, atol=1e-9)
     assert not np.allclose(ok.u, u0)  # it did use the null space
+
+
+def test_a_six_dof_arm_has_no_null_space_and_skips_stage_2(robot):
+    """Issue 18: on the UR5 (6 joints, a 6-D Cartesian task) stage 2 is skipped with a typed status
+    and the command is stage 1's; on the default 7-DOF arm stage 2 runs (OK) on the same kind of plan."""
+    from reactive_lang.control.redundancy import Stage2Status
+    from reactive_lang.robot.model import RobotModel
+    from reactive_lang.robot.profile import load_robot
+
+    spec = load_robot("ur5")
+    for model, expected in ((RobotModel(spec), Stage2Status.NO_NULL_SPACE), (robot, Stage2Status.OK)):
+        ctl = Controller(model)
+        q = np.asarray(model.spec.home, float)
+        qd = np.full(model.nq, 0.05)
+        snap = model.snapshot(q, qd, model.spec.arm_frames)
+        tcp = snap.frame(model.spec.tcp)
+        plan = Plan(CartesianTarget(tcp.pos + [0.05, 0.02, -0.03], tcp.rot.copy()), cartesian_limits())
+        meas = Measurement(snap, np.zeros(6))
+        cmd = ctl.step(meas, plan)
+        assert cmd.status == Status.OK, cmd.reason
+        assert cmd.stage2 == expected and "stage 2" not in cmd.reason
+        if expected == Stage2Status.NO_NULL_SPACE:
+            assert model.nq == 6
+            # stage 1's solution unchanged: the command's u solves the stage-1 QP of this cycle
+            from reactive_lang.control.solvers import get_solver
+            u0 = get_solver("daqp")(ctl.problem(meas, plan)).u
+            np.testing.assert_allclose(cmd.u, u0, atol=1e-9)

@@ -133,7 +133,8 @@ class Command:
         timings_us: per stage: otg, rows, qp1, qp2, total.
         plan_duration: Ruckig's time to target from this cycle [s] (NaN on fallback).
         stage2: how stage 2 ended (``redundancy.Stage2Status``; a failure also sets status
-            ``SOLVER_FALLBACK`` and says so in ``reason``).
+            ``SOLVER_FALLBACK`` and says so in ``reason``; ``NO_NULL_SPACE``: skipped, the arm
+            has no more joints than the task has coordinates, e.g. a 6-DOF arm).
     """
 
     q_next: np.ndarray
@@ -340,7 +341,7 @@ class Controller:
         if plan.is_cartesian and not relaxed:
             res = resolve(problem, sol.u, task.jac, snap.qd, self.robot.limits.qd_max, T, self._primary)
             u, stage2 = res.u, res.status
-            if stage2 != Stage2Status.OK:
+            if stage2 == Stage2Status.FAILED:
                 status = max(status, Status.SOLVER_FALLBACK)
                 reasons.append(res.reason)
         t4 = time.perf_counter()

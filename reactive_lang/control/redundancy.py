@@ -25,8 +25,10 @@ RANK_TOL = 1e-6
 class Stage2Status(IntEnum):
     """How stage 2 ended."""
 
-    OK = 0  #: solved, or nothing to resolve (no null space)
+    OK = 0  #: solved
     FAILED = 1  #: the stage-2 QP failed; the stage-1 solution u⁰ is used unchanged
+    NO_NULL_SPACE = 2  #: skipped: the task leaves no null space (a 6-DOF arm on a 6-D task, or a
+    #: redundant arm's Jacobian of full column rank); u⁰ is used unchanged
 
 
 @dataclass(slots=True)
@@ -150,12 +152,16 @@ def resolve(problem: QpProblem, u0: np.ndarray, J: np.ndarray, qd: np.ndarray, q
         solve: QP backend for the multi-dimensional case.
 
     Returns:
-        u with J u = J u⁰ (to round-off) and every stage-1 inequality kept; or, when the stage-2
-        QP fails, u⁰ with status ``FAILED`` and the solver's message.
+        u with J u = J u⁰ (to round-off) and every stage-1 inequality kept; u⁰ with status
+        ``NO_NULL_SPACE`` when J has no null space (n <= m: a 6-DOF arm, skipped before any
+        factorisation); or, when the stage-2 QP fails, u⁰ with status ``FAILED`` and the
+        solver's message.
     """
+    if J.shape[1] <= J.shape[0]:  # no more joints than task coordinates: nothing to resolve
+        return Stage2Result(u0, Stage2Status.NO_NULL_SPACE)
     N = null_space(J)
     if N.shape[1] == 0:
-        return Stage2Result(u0)
+        return Stage2Result(u0, Stage2Status.NO_NULL_SPACE)
     if N.shape[1] == 1:
         return Stage2Result(_scalar_stage2(u0, N[:, 0].copy(), qd, qd_max, period, problem.lower, problem.upper,
                                            problem.A))
