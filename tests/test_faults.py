@@ -20,9 +20,13 @@ def test_a_push_no_admissible_motion_can_resist_is_reported_and_limits_still_hol
     assert result.status != "completed"
     crossed = [e for e in summary["events"] if e["kind"] == "violation" and "wall y >= -0.06" in e["detail"]]
     assert crossed and 0.2 <= crossed[0]["t"] <= 0.4 and crossed[0]["detail"].startswith("tcp")
-    events = [e for e in summary["events"] if e["kind"] == "unrecoverable"]
-    assert events and 0.2 <= events[0]["t"] <= 0.3 and "walls" in events[0]["detail"]
-    assert len(events) < 20  # episodes, not one event per cycle
+    # issue 16 item 6: a robust set's prediction that the wall cannot be kept relaxes nothing and
+    # is no event (the log's status column has it); what the elastic QP relaxed is, naming the rows
+    assert not [e for e in summary["events"] if e["kind"] == "unrecoverable"]
+    relaxed = [e for e in summary["events"] if e["kind"] == "relaxed"]
+    assert relaxed and all(e["detail"].startswith("constraints in conflict: relaxed ") for e in relaxed)
+    assert all(" by " in e["detail"] for e in relaxed)
+    assert len(relaxed) < 20  # episodes, not one event per cycle
     assert summary["min_wall_margin_m"] < 0  # it really was carried through
     a = session.log.arrays()
     lim = robot.limits
@@ -30,7 +34,10 @@ def test_a_push_no_admissible_motion_can_resist_is_reported_and_limits_still_hol
     assert np.all(np.abs(a["tau"]) <= lim.tau_max + 1e-9)  # the commanded torques
     assert summary["max_torque_ratio"] <= 1.0 + 1e-9  # and those the motors applied
     status = a["status"]
-    assert np.any(status == 3) and not np.any(status == 5)  # UNRECOVERABLE reported, no invalid input
+    assert np.any(status == 3) and not np.any(status == 5)  # UNRECOVERABLE in the log, no invalid input
+    # the log says when the wall could not be kept: from the push's start, while it was carried
+    unkept_t = a["t"][status == 3]
+    assert 0.2 <= unkept_t[0] <= 0.3
 
 
 def test_a_move_stalled_at_joint_limits_after_a_push_recovers_through_joint_space(robot):

@@ -13,6 +13,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 from enum import IntEnum
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -111,6 +112,23 @@ class Measurement:
     joint_tracking: np.ndarray | None = None
 
 
+class Relaxation(NamedTuple):
+    """One row the elastic stage 1 relaxed (``Controller._solve_relaxed``).
+
+    Attributes:
+        row: the row's name (``wall_tcp_y>=-0.05``, ``visibility_e+``, ``tcp_vel_y``, ...).
+        slack: by how much the command lies beyond the row, in the row's own units: m/s² for a
+            wall (an acceleration bound), px/s² for an image edge, m/s (rad/s) for a task
+            velocity row (8g, the next velocity), m/s² (rad/s²) for a task acceleration row.
+        du: the same as a joint acceleration, slack / |E_j| [rad/s²]: how much the relaxation
+            changed the command along the row's direction.
+    """
+
+    row: str
+    slack: float
+    du: float
+
+
 @dataclass(slots=True)
 class Command:
     """Output of one cycle (eq. 9) plus diagnostics.
@@ -132,6 +150,9 @@ class Command:
         qp_size: (variables, constraints) of stage 1.
         timings_us: per stage: otg, rows, qp1, qp2, total.
         plan_duration: Ruckig's time to target from this cycle [s] (NaN on fallback).
+        relaxed: the rows the elastic stage 1 relaxed this cycle, with the amounts
+            (``Relaxation``); empty when the constraints were not in conflict.  A robust set that
+            merely predicts a constraint cannot be kept (``unkept``) relaxes nothing.
         stage2: how stage 2 ended (``redundancy.Stage2Status``; a failure also sets status
             ``SOLVER_FALLBACK`` and says so in ``reason``; ``NO_NULL_SPACE``: skipped, the arm
             has no more joints than the task has coordinates, e.g. a 6-DOF arm).
@@ -155,6 +176,7 @@ class Command:
     timings_us: dict[str, float]
     plan_duration: float
     stage2: Stage2Status = Stage2Status.OK
+    relaxed: tuple[Relaxation, ...] = ()
 
 
 @dataclass(slots=True)
@@ -318,7 +340,7 @@ class Controller:
         t2 = time.perf_counter()
 
         # step 5: stage 1; constraints in conflict are relaxed by priority, else a safe stop
-        relaxed: list[str] = []
+        relaxed: list[Relaxation] = []
         try:
             sol, fell_back = self._solve(problem)
         except QpError as exc:
@@ -328,9 +350,10 @@ class Controller:
                 return self._safe_stop(snap, problem, Status.SAFE_STOP, f"QP failed: {exc}", t0, ctx.margins,
                                        dofs=len(task.x), bias=bias)
             status = max(status, Status.UNRECOVERABLE)
-            reasons.append("constraints in conflict; relaxed " + (", ".join(relaxed) or "nothing"))
+            rows = {r.row for r in relaxed}
+            reasons.append("constraints in conflict; relaxed " + (", ".join(r.row for r in relaxed) or "nothing"))
             unrecoverable = unrecoverable + [f.name for f in setup.families
-                                             if f.name not in unrecoverable and set(f.names) & set(relaxed)]
+                                             if f.name not in unrecoverable and set(f.names) & rows]
         if fell_back:
             status = max(status, Status.SOLVER_FALLBACK)
             reasons.append(f"{cfg.solver} failed; solved by {cfg.fallback}")
@@ -370,6 +393,7 @@ class Controller:
             timings_us=timings,
             plan_duration=ref.duration,
             stage2=stage2,
+            relaxed=tuple(relaxed),
         )
 
     def problem(self, meas: Measurement, plan: Plan, run: RunState | None = None) -> QpProblem:
@@ -448,14 +472,16 @@ class Controller:
                                                     0.999 * plan.limits.a_max, weights, no_offset, target_walls)
         return setup
 
-    def _solve_relaxed(self, problem: QpProblem, setup: _Setup) -> tuple[QpSolution, list[str], bool]:
-        """Stage 1 with the soft rows elastic (``qp.elastic``): (solution, the rows it violates,
-        whether the fallback backend solved it).  Raises QpError when even the hard part (joint
-        and torque limits) is infeasible."""
+    def _solve_relaxed(self, problem: QpProblem, setup: _Setup) -> tuple[QpSolution, list[Relaxation], bool]:
+        """Stage 1 with the soft rows elastic (``qp.elastic``): (solution, the rows it violates
+        with the amounts, whether the fallback backend solved it).  Raises QpError when even the
+        hard part (joint and torque limits) is infeasible."""
         sub, soft = elastic(problem, setup.soft_weights)
         sol, fell_back = self._solve(sub)
         n = problem.n
-        violated = [problem.names[n + j] for j, s in zip(soft, sol.u[n:]) if abs(s) > 1e-9]
+        violated = [Relaxation(problem.names[n + j], float(abs(s)),
+                               float(abs(s) / max(np.linalg.norm(problem.A[j]), 1e-12)))
+                    for j, s in zip(soft, sol.u[n:]) if abs(s) > 1e-9]
         active = tuple(a for a in sol.active if not a.startswith("slack:"))
         return QpSolution(sol.u[:n].copy(), active, sol.solver, sol.iterations), violated, fell_back
 

@@ -6,8 +6,10 @@ has ended, or None to go on; ``plan``, ``admittance`` and ``run_state`` (the con
 latches) are what the next cycle uses.  Runners
 know nothing of the plant: the simulator's session and the embedded executor drive the same ones.
 
-Common to every kind (``Runner.check``): constraints that could not be kept are reported once per
-episode; a safe stop on invalid input fails the statement; visibility lost for longer than the
+Common to every kind (``Runner.check``): constraint rows the elastic QP relaxed by more than
+``RELAXED_MIN_DU`` are reported once per episode as a ``relaxed`` event naming the rows and the
+amounts (a robust set's mere prediction that a constraint cannot be kept, with nothing relaxed, is
+only the log's status column); a safe stop on invalid input fails the statement; visibility lost for longer than the
 statement allows fails it; an interrupt brakes to rest and ends it; a non-finite state fails it; a
 guarded move ends at contact.  Then each kind decides: ``Wait`` when its time is up, ``Stop`` at
 rest, a move at its target (``MoveRunner``: with stall detection and one joint-space recovery).
@@ -47,8 +49,11 @@ STALL_QD = 0.05
 WANDER_S = 5.0
 #: "Closer" means by this much at least (distance + 0.1 m/rad · angle) [m].
 PROGRESS_M = 1e-3
-#: An "unrecoverable" event is logged again for the same reason only after this long kept [s].
+#: A "relaxed" event is logged again for the same rows only after this long without [s].
 UNKEPT_GAP_S = 0.2
+#: A relaxation is news only when it changed the command by more than this along a relaxed row's
+#: direction (``Relaxation.du``) [rad/s²]: over one 4 ms period, 4e-5 rad/s.
+RELAXED_MIN_DU = 1e-2
 #: Joint speed below which the arm is at rest for Stop and interrupts [rad/s].
 REST_QD = 1e-3
 #: Joint speed below which a move at its target has arrived [rad/s].
@@ -158,6 +163,19 @@ def distance_text(plan: Plan, tick: Tick) -> str:
     return f"{float(np.linalg.norm(tick.q - plan.target.q)):.3f} rad from the target"
 
 
+def _row_unit(row: str) -> str:
+    """The unit of a constraint row's value (``Relaxation.slack``), from its name."""
+    if row.startswith(("visibility", "sight")):
+        return "px/s²" if row.startswith("visibility") else "m/s²"
+    if row.startswith("tcp_vel_"):
+        return "rad/s" if row[len("tcp_vel_"):].startswith("r") else "m/s"
+    if row.startswith("tcp_acc_"):
+        return "rad/s²" if row[len("tcp_acc_"):].startswith("r") else "m/s²"
+    if row.startswith("wall"):
+        return "m/s²"
+    return "(row units)"
+
+
 class Runner:
     """Runs one statement (the policy common to every kind; subclasses add their completion).
 
@@ -189,13 +207,17 @@ class Runner:
     def check(self, tick: Tick) -> Outcome | None:
         """After a cycle: the statement's outcome, or None while it goes on."""
         cmd = tick.cmd
-        if cmd.unkept:
-            # which constraints could not be kept, and when: once per episode (another set of
-            # families, or the same after 0.2 s of being kept), not once per cycle
-            families = frozenset(cmd.unkept)
-            if families != self._unkept or tick.t - self._unkept_t > UNKEPT_GAP_S:
-                self.env.event("unrecoverable", f"cannot keep {', '.join(sorted(families))} ({cmd.reason})")
-                self._unkept = families
+        relaxed = [r for r in cmd.relaxed if r.du > RELAXED_MIN_DU]
+        if relaxed:
+            # which rows the conflict relaxed, and by how much: once per episode (relaxations no
+            # more than 0.2 s apart), each row once, not once per cycle
+            if tick.t - self._unkept_t > UNKEPT_GAP_S:
+                self._unkept = frozenset()  # a new episode
+            new = sorted(r for r in relaxed if r.row not in self._unkept)
+            if new:
+                self.env.event("relaxed", "constraints in conflict: relaxed " + ", ".join(
+                    f"{r.row} by {r.slack:.3g} {_row_unit(r.row)}" for r in new))
+                self._unkept = self._unkept | {r.row for r in new}
             self._unkept_t = tick.t
         if cmd.status >= Status.SAFE_STOP:
             self.env.event("safe_stop", cmd.reason)
