@@ -88,11 +88,15 @@ def test_conflicting_constraints_are_relaxed_by_priority_not_an_exception(robot)
     ctl = Controller(robot)
     q0 = default_spec().home.copy()
     snap = robot.snapshot(q0, np.zeros(7))
-    # two walls on the TCP that cannot both hold: y >= 0.1 and y <= -0.1 (bypassing the compiler)
-    walls = Walls([Wall("tcp", "y", ">=", 0.1), Wall("tcp", "y", "<=", -0.1)])
+    # two walls on the elbow that cannot both hold: y >= 0.1 and y <= -0.1 (bypassing the compiler);
+    # each asks for the elbow's return at the statement's speed, in opposite directions (on the
+    # TCP, whose return the trajectory generator plans, they would only ask it not to go farther)
+    walls = Walls([Wall("elbow", "y", ">=", 0.1), Wall("elbow", "y", "<=", -0.1)])
     plan = Plan(CartesianTarget(snap.frame("tcp").pos, R_DOWN), cartesian_limits(), constraints=(walls,))
     cmd = ctl.step(Measurement(snap, np.zeros(6)), plan)
-    assert cmd.status == Status.UNRECOVERABLE and "relaxed" in cmd.reason and "wall_tcp" in cmd.reason
+    assert cmd.status == Status.UNRECOVERABLE and "relaxed" in cmd.reason and "wall_elbow" in cmd.reason
+    assert cmd.relaxed and {r.row for r in cmd.relaxed} <= set(walls.names)
+    assert all(r.slack > 0 and r.du > 0 for r in cmd.relaxed)
     assert np.all(np.abs(cmd.tau) <= robot.limits.tau_max)
     box = ctl.problem(Measurement(snap, np.zeros(6)), plan)
     assert np.all(cmd.u >= box.lb - 1e-9) and np.all(cmd.u <= box.ub + 1e-9)  # joint bounds stay hard

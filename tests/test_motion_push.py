@@ -2,11 +2,14 @@
 allowed side under the statement's speed limit, without lunging past its hold pose, and is at rest
 at the end.  Checked from the log (tcp_pos, t), not from the controller's belief.
 
-Not yet met (strict xfail, so that the fix is noticed): the 80 N push below turns the tool by up to
-179° and brings joints 4-5 to their limits; the return then runs at 0.79 m/s beyond the wall (the
-wall's return floor asks for the full 0.5 m/s along y while the generator's path also moves z),
-and while the orientation comes back at 1 rad/s the position drifts to y = +0.09 (see the report of
-branch hc-2 and docs/decisions.md)."""
+The speed holds: the return ran at 0.79 m/s (80 N) and 1.06 m/s (100 N) beyond the wall, because
+the wall's return floor asked for the full 0.5 m/s along y on top of the generator's path (which
+also moves z); the TCP's walls now leave its return to the generator (``RowContext.planned_frame``).
+
+Not yet met (strict xfail, so that the fix is noticed): the 80 N push turns the tool by up to 179°
+(after the resync the generator brakes the push's 5 rad/s at the statement's 4 rad/s²) and brings
+joints 4-5 to their limits; while the orientation comes back at 1 rad/s the position drifts to
+y = +0.09 and the arm still moves 1 s after the Wait (the same without the wall)."""
 
 import numpy as np
 import pytest
@@ -31,13 +34,21 @@ def release_metrics(a: dict, push: Push, hold: np.ndarray) -> tuple[float, float
     return peak, overshoot, float(v[-10:].max())
 
 
-@pytest.mark.xfail(strict=True, reason="issue 16 item 4 / 17: the return after a push across a wall is not yet "
-                                       "bounded (0.79 m/s, 9 cm past the hold pose, still moving)")
-def test_a_hold_pushed_across_a_wall_returns_at_the_statements_speed_without_overshoot():
+@pytest.mark.parametrize("source, push", [
+    ("Wait 3s with \\y-wall>=-0.05;", PUSH),
+    ("always \\y-wall>=-0.06; Wait 1.5s;", Push(start=0.2, duration=0.5, force=(0.0, -100.0, 0.0))),  # test_faults'
+])
+def test_a_hold_pushed_across_a_wall_returns_within_the_statements_speed(source, push):
+    _, a = run_log(source, Scenario(pushes=(push,)))
+    assert a["tcp_pos"][:, 1].min() < -0.3  # it really was carried far across the wall
+    peak, _, _ = release_metrics(a, push, a["tcp_pos"][0])
+    assert peak <= 1.05 * DEFAULT_SPEED, peak  # measured 0.493 and 0.497 (were 0.79 and 1.06)
+
+
+@pytest.mark.xfail(strict=True, reason="issue 16 item 4 / 17: after an 80 N push the tool is turned 179 deg and "
+                                       "the hold drifts 9 cm past its pose while the orientation returns")
+def test_a_hold_pushed_across_a_wall_ends_at_rest_at_its_pose_without_overshoot():
     result, a = run_log("Wait 3s with \\y-wall>=-0.05;", Scenario(pushes=(PUSH,)))
-    hold = a["tcp_pos"][0]
-    assert a["tcp_pos"][:, 1].min() < -0.05  # it really was pushed across the wall
-    peak, overshoot, final = release_metrics(a, PUSH, hold)
-    assert peak <= 1.05 * DEFAULT_SPEED, peak
+    _, overshoot, final = release_metrics(a, PUSH, a["tcp_pos"][0])
     assert overshoot <= 3e-3, overshoot
     assert final <= 1e-2 and result.statements[-1].status == "completed", result.reason
