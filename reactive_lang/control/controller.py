@@ -440,8 +440,7 @@ class Controller:
         if run is None:
             run = RunState()  # nothing latched across calls
         ctx = RowContext(meas.snapshot, self.config.period, bias, setup.plan.nominal, meas.features,
-                         meas.tracking, meas.joint_tracking, return_speed=setup.plan.return_speed,
-                         planned_frame="tcp" if setup.plan.is_cartesian else None, run=run)
+                         meas.tracking, meas.joint_tracking, return_speed=setup.plan.return_speed, run=run)
         unrecoverable = [] if self.joint_box.fill(ctx, layout.box) else [self.joint_box.name]
         for family, block in zip(setup.families, layout.blocks):
             if not family.fill(ctx, block):

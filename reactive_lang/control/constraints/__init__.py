@@ -66,12 +66,6 @@ class RowContext:
         return_speed: the statement's linear speed limit [m/s]: the fastest a task-space
             constraint may bring a frame back that is beyond its limit (a wall the arm starts
             behind, or was pushed across); ``inf``: maximum braking without end.
-        planned_frame: the frame whose path the trajectory generator plans (a Cartesian plan:
-            the TCP), or None.  Its target lies on the allowed side of its walls
-            (``controller.planned_position``), so the generator brings it back under the
-            statement's limits; its walls ask only that it go no farther beyond (no return speed
-            of their own: added to the path's, it made the TCP return at 0.79 m/s under a 0.5 m/s
-            limit after a push).
         run: the statement's run state (latches); a fresh one unless the caller passes the
             statement's (the runners do), so that a family never keeps run state itself.
     """
@@ -85,7 +79,6 @@ class RowContext:
     joint_tracking: np.ndarray | None = None
     margins: dict[str, float] = field(default_factory=dict)
     return_speed: float = np.inf
-    planned_frame: str | None = None
     run: RunState = field(default_factory=RunState)
 
 

@@ -81,7 +81,7 @@ def _wall_rows(pos, jac, jdqd, qd, track, index, params, paper, v_return, T, E, 
             ``VALUE`` [m], ``A_MAX`` [m/s²] and the uncertainty ``DP``, ``DV``, ``NU_P``,
             ``NU_V``, ``DA``.
         paper: (walls,) bool: the paper's set (eq. 22) instead of the tightened one.
-        v_return: (walls,) speed at which a frame beyond its wall is brought back [m/s].
+        v_return: speed at which a frame beyond its wall is brought back [m/s].
 
     Returns:
         True when every wall is robustly recoverable.
@@ -96,7 +96,7 @@ def _wall_rows(pos, jac, jdqd, qd, track, index, params, paper, v_return, T, E, 
         limit = params[VALUE, i] - track[k, a]
         val, _, _, rec = bound_kernel(sg * pos[k, a], sg * v, sg * limit, params[A_MAX, i], T, params[DP, i],
                                       params[DV, i], params[NU_P, i], params[NU_V, i], params[DA, i], paper[i],
-                                      False, v_return[i])
+                                      False, v_return)
         bound = sg * val - jdqd[k, a]
         if sg < 0:
             lo[i], hi[i] = bound, np.inf
@@ -139,7 +139,6 @@ class Walls:
         self._paper = np.array([w.variant == "paper" for w in self.walls], dtype=np.bool_)
         self._index: dict[tuple[str, ...], np.ndarray] = {}
         self._no_tracking: dict[int, np.ndarray] = {}  # zero tracking error per frame count
-        self._v_return: dict[tuple[str | None, float], np.ndarray] = {}  # per (planned frame, speed)
 
     def fill(self, ctx: RowContext, block: Block) -> bool:
         snap = ctx.snapshot
@@ -152,11 +151,6 @@ class Walls:
             track = self._no_tracking.get(len(snap.frame_names))
             if track is None:
                 track = self._no_tracking[len(snap.frame_names)] = np.zeros((len(snap.frame_names), 3))
-        key = (ctx.planned_frame, ctx.return_speed)
-        v_return = self._v_return.get(key)
-        if v_return is None:  # the planned frame's return is the trajectory generator's (RowContext)
-            v_return = self._v_return[key] = np.array([0.0 if w.frame == ctx.planned_frame else ctx.return_speed
-                                                       for w in self.walls])
         return _wall_rows(snap.pos, snap.jac, snap.jdot_qdot, snap.qd, track, index, self._params[ctx.nominal],
-                          self._paper, v_return, ctx.period, block.E, block.lo, block.hi)
+                          self._paper, ctx.return_speed, ctx.period, block.E, block.lo, block.hi)
 
