@@ -148,6 +148,9 @@ class Sight:
         a_max: deceleration of the distance the invariant set assumes [m/s²].
         unc: uncertainty of distances and their rates (the walls' 1 mm, 1 mm/s).
         period: control period [s]; variant: robust set.
+        robot: the robot (a ``RobotSpec``) whose links and eye-in-hand camera the rows use: its
+            capsules (``robot/geometry.sight_capsules``), its ``sight_links`` and ``camera.name``;
+            None: the project's own arm (``arm_capsules()``, `LINK_FRAMES`, camera ``eye``).
     """
 
     name = "sight"
@@ -155,10 +158,18 @@ class Sight:
 
     def __init__(self, visibility, ball_radius: float, a_max: float = 1.0,
                  unc: Uncertainty = Uncertainty.symmetric(1e-3, 1e-3), period: float = 0.004,
-                 variant: str = "tightened"):
+                 variant: str = "tightened", robot=None):
         self.visibility = visibility
         self.ball_radius = float(ball_radius)
-        self.names, self._body, self._a, self._b, self._r = arm_capsules()
+        if robot is None:
+            self.names, self._body, self._a, self._b, self._r = arm_capsules()
+            self._links, self._eye = LINK_FRAMES, "eye"
+        else:
+            from reactive_lang.robot.geometry import sight_capsules
+
+            self.names, self._body, self._a, self._b, self._r = sight_capsules(robot)
+            self._links = tuple(robot.sight_links)
+            self._eye = robot.camera.name if robot.camera is not None else "eye"
         self.paper = effective_variant(a_max, period, unc, variant) == "paper"
         self._params = {}
         for nominal in (False, True):
@@ -177,10 +188,10 @@ class Sight:
             return True
         rows = self._rows.get(snap.frame_names)
         if rows is None:  # the snapshot row of each capsule's link frame
-            links = np.array([snap.index(f) for f in LINK_FRAMES], np.int64)
+            links = np.array([snap.index(f) for f in self._links], np.int64)
             rows = self._rows[snap.frame_names] = links[self._body]
-        k = snap.index("eye")
-        eye = snap.frame("eye")
+        k = snap.index(self._eye)
+        eye = snap.frame(self._eye)
         point_w = eye.pos + camera_rotation(eye) @ feats.point_c
         ok = _sight_rows(snap.pos[k], snap.jac[k], snap.jdot_qdot[k], point_w, self.ball_radius, snap.pos, snap.rot,
                          snap.jac, snap.jdot_qdot, snap.qd, rows, self._a, self._b, self._r,
