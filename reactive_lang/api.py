@@ -471,15 +471,29 @@ def sweep(program: Program, scenario: ScenarioLike, trials: int, seed: int = 0, 
     if executor == "dask" and not scheduler:
         raise ValueError("the dask executor needs scheduler= (e.g. 'tcp://10.0.0.5:8786')")
     base = _scenario(scenario)
-    compile(program.source, program.file, program.robot, scenario=base)  # errors before any trial
+    robot = _robot_ref(program)
+    compile(program.source, program.file, robot, scenario=base)  # errors before any trial
     out_dir = Path(out) if out is not None else None
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
     result = run_sweep(program.source, program.file, base, int(trials), int(seed), int(jobs), bool(nominal),
-                       out_dir, keep_logs and out_dir is not None, progress, executor, scheduler)
+                       out_dir, keep_logs and out_dir is not None, progress, executor, scheduler, robot)
     if out_dir is not None:
         _write_sweep(out_dir, result)
     return result["trials"]
+
+
+def _robot_ref(program: Program) -> str | None:
+    """What loads ``program``'s robot again in another process: None when the robot was not named
+    at compile time (the scenario's, else the default arm), else its profile's path or its name."""
+    if not program.chosen:
+        return None
+    from reactive_lang.robot.profile import PROFILES
+
+    path = program.spec.profile_path if program.spec is not None else None
+    if path is None or Path(path).resolve().parent == Path(PROFILES).resolve():
+        return program.robot  # the default arm or a built-in: by name
+    return str(Path(path).resolve())
 
 
 def sweep_totals(trials: list[dict[str, Any]]) -> dict[str, Any]:

@@ -110,6 +110,13 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
 
 
+ROBOT_HELP = "robot: a built-in name (`rlang robots`) or a profile .toml (default: the scenario's [robot], else rlang-arm)"
+
+
+def _add_robot(parser) -> None:
+    parser.add_argument("--robot", metavar="NAME|PROFILE.toml", help=ROBOT_HELP)
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="rlang", description="reactive_lang: declarative robot programs executed by a "
                                            "robust reactive controller (Zanchettin & Rocco 2017).")
@@ -134,10 +141,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--video", metavar="FILE", help="write an MP4 of the scene camera")
     run.add_argument("--viewer", action="store_true", help="show the MuJoCo viewer (needs a display)")
     run.add_argument("--quiet", action="store_true", help="no progress bar or table")
+    _add_robot(run)
 
     chk = sub.add_parser("check", help="parse and compile a program, report every error")
     chk.add_argument("program")
     chk.add_argument("--scenario", help="scenario for the start-pose checks")
+    _add_robot(chk)
 
     astp = sub.add_parser("ast", help="print the program's AST as JSON")
     astp.add_argument("program")
@@ -154,22 +163,30 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--executor", choices=("local", "dask"), default="local",
                        help="local processes (default) or a dask.distributed cluster (pip install -e \".[cluster]\")")
     sweep.add_argument("--scheduler", metavar="ADDRESS", help="the dask scheduler, e.g. tcp://10.0.0.5:8786")
+    _add_robot(sweep)
 
     ident = sub.add_parser("identify", help="least-squares friction identification on the simulated plant")
     ident.add_argument("--scenario", help="scenario TOML (its friction_scale sets the plant)")
     ident.add_argument("--out", required=True, help="friction model TOML to write")
     ident.add_argument("--seconds", type=float, default=20.0, help="excitation length [s]")
     ident.add_argument("--seed", type=int, default=0, help="excitation seed")
+    _add_robot(ident)
 
     repl = sub.add_parser("repl", help="interactive session on a live simulated arm")
     repl.add_argument("--scenario", help="scenario TOML (default: built-in)")
     repl.add_argument("--no-camera", action="store_true", help="no rendering or vision")
+    _add_robot(repl)
 
     bench = sub.add_parser("bench", help="per-cycle timing breakdown (and mink's IK step as the peer)")
     bench.add_argument("program", nargs="?", help="program to time (default: a move with walls)")
     bench.add_argument("--cycles", type=int, default=5000, help="timed control cycles (default 5000)")
     bench.add_argument("--solver", default="daqp", help="QP backend")
     bench.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_robot(bench)
+
+    from reactive_lang.cli.robots import add_robots_parser
+
+    add_robots_parser(sub)
     return ap
 
 
@@ -197,16 +214,25 @@ def cmd_ast(args) -> int:
 
 
 def _scenario(path, seed=None):
-    """The scenario (built-in default for None), its start pose checked against the robot's joint
-    limits; raises ScenarioError."""
-    from reactive_lang.robot.model import RobotModel
-    from reactive_lang.sim.scenario import check_against_limits, load_scenario
+    """The scenario (built-in default for None), with ``seed`` if given; raises ScenarioError.
+    Its start pose is checked against the robot's joint limits where the robot is known (the
+    compiler, the session, `_robot`)."""
+    from reactive_lang.sim.scenario import load_scenario
 
     sc = load_scenario(path)
-    if path is not None:
-        lim = RobotModel().limits
-        check_against_limits(sc, lim.q_min, lim.q_max)
     return sc.with_(seed=seed) if seed is not None else sc
+
+
+def _robot(option, scenario):
+    """The robot of a command: ``--robot`` (a name or a profile) wins over the scenario's
+    ``[robot]``; neither: the project's own arm.  The scenario's start pose is checked against its
+    joint limits.  Raises RobotError or ScenarioError."""
+    from reactive_lang.robot.profile import load_robot
+    from reactive_lang.sim.scenario import check_against_limits
+
+    spec = load_robot(option if option is not None else scenario.robot)
+    check_against_limits(scenario, spec.limits.q_min, spec.limits.q_max, spec.joint_names)
+    return spec
 
 
 def _warnings(program) -> None:
@@ -219,8 +245,8 @@ def cmd_check(args) -> int:
     import reactive_lang as rl
 
     try:
-        program = rl.compile_file(args.program, scenario=args.scenario)
-    except rl.ScenarioError as exc:
+        program = rl.compile_file(args.program, robot=args.robot, scenario=args.scenario)
+    except (rl.ScenarioError, rl.RobotError) as exc:
         return _usage_error("check", str(exc))
     except rl.ProgramError as exc:
         print(exc.render(), file=sys.stderr)
@@ -233,13 +259,14 @@ def cmd_check(args) -> int:
 
 
 def cmd_run(args) -> int:
+    """``rlang run``: a client of the Python API (``rl.run``): the session is ``api._prepare``'s and
+    the result ``api._finish``'s; the CLI adds the progress bar, video, viewer and signal guard."""
+    import reactive_lang as rl
+    from reactive_lang import api
     from reactive_lang.cli.paths import OutputPathError, check_output_paths
     from reactive_lang.cli.render import console, summary_table
     from reactive_lang.control.solvers import SOLVERS
-    from reactive_lang.lang.errors import RlangError
     from reactive_lang.robot.friction import FrictionModel
-    from reactive_lang.runtime.session import RunOptions, Session
-    from reactive_lang.sim.scenario import ScenarioError
 
     out = console()
     if args.solver not in SOLVERS:
@@ -258,20 +285,20 @@ def cmd_run(args) -> int:
     with SignalGuard() as guard:  # start-up: a signal ends the command (exit 130/143)
         try:
             scenario = _scenario(args.scenario, args.seed)
-        except ScenarioError as exc:
+        except rl.ScenarioError as exc:
             return _usage_error("run", str(exc))
         try:
             friction = FrictionModel.from_toml(args.friction) if args.friction else None
         except ValueError as exc:  # UnicodeDecodeError too
             return _usage_error("run", f"--friction {args.friction}: {exc}")
         try:
-            options = RunOptions(nominal=args.nominal, camera=not args.no_camera, solver=args.solver,
-                                 variant=args.variant, friction=friction, force=args.force)
-            session = Session(scenario, options)
-            _, program = _load_program(args.program, session)
-        except (ScenarioError, ValueError) as exc:
+            prog = rl.compile_file(args.program, robot=args.robot, scenario=scenario)
+            session, program = api._prepare(prog, scenario, camera=not args.no_camera, nominal=args.nominal,
+                                            solver=args.solver, variant=args.variant, friction=friction,
+                                            force=args.force)
+        except (rl.ScenarioError, rl.RobotError) as exc:
             return _usage_error("run", str(exc))
-        except RlangError as exc:
+        except rl.ProgramError as exc:
             print(exc.render(), file=sys.stderr)
             return EXIT_USAGE
 
@@ -293,8 +320,8 @@ def cmd_run(args) -> int:
                 recorder.close()
             if viewer is not None:
                 viewer.close()
-        summary = session.write(result, log_path, summary_path)
-        session.close()
+        res = api._finish(session, result, log_path, summary_path)  # writes both files, closes the session
+        summary = res.summary
         if args.plot:
             from reactive_lang.runtime.plots import write_figures
 
@@ -302,14 +329,14 @@ def cmd_run(args) -> int:
             if not args.quiet:
                 out.print(f"figures: {', '.join(str(f) for f in files)}")
     if args.quiet:
-        if result.status != "completed":  # failures are printed even when quiet: one line
-            print(f"rlang run: {args.program}: {result.status}: {result.reason}", file=sys.stderr)
+        if res.status != "completed":  # failures are printed even when quiet: one line
+            print(f"rlang run: {args.program}: {res.status}: {res.reason}", file=sys.stderr)
     else:
         out.print(summary_table(summary))
         out.print(f"log: {log_path}   summary: {summary_path}")
     if guard.exit_code is not None:
         return guard.exit_code
-    return EXIT_OK if result.status == "completed" else EXIT_FAILED
+    return EXIT_OK if res.status == "completed" else EXIT_FAILED
 
 
 def _open_viewer(session, out):
@@ -356,19 +383,13 @@ def _hook_progress(hooks, bar, task, program=None):
 
 
 def cmd_sweep(args) -> int:
-    import csv
-
+    """``rlang sweep``: a client of ``rl.sweep`` (which writes ``sweep.json`` and ``sweep.csv``)."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
     from rich.table import Table
 
-    from reactive_lang.cli.render import console
-    from reactive_lang.lang.errors import RlangError
-    from reactive_lang.runtime.log import write_json
-    from reactive_lang.runtime.session import RunOptions, Session
-    from reactive_lang.runtime.sweep import run_sweep
-    from reactive_lang.sim.scenario import ScenarioError
-
+    import reactive_lang as rl
     from reactive_lang.cli.paths import OutputPathError, check_output_paths
+    from reactive_lang.cli.render import console
 
     if args.trials < 1 or args.jobs < 1:
         print("rlang sweep: error: --trials and --jobs must be >= 1", file=sys.stderr)
@@ -393,10 +414,10 @@ def cmd_sweep(args) -> int:
             return EXIT_USAGE
     try:
         scenario = _scenario(args.scenario)
-        source, _ = _load_program(args.program, Session(scenario, RunOptions(camera=False)))
-    except ScenarioError as exc:
+        program = rl.compile_file(args.program, robot=args.robot, scenario=scenario)
+    except (rl.ScenarioError, rl.RobotError) as exc:
         return _usage_error("sweep", str(exc))
-    except RlangError as exc:
+    except rl.ProgramError as exc:
         print(exc.render(), file=sys.stderr)
         return EXIT_USAGE
     out = console()
@@ -409,17 +430,12 @@ def cmd_sweep(args) -> int:
             done["ok"] += row["status"] == "completed"
             bar.update(task, advance=1, ok=f"{done['ok']} completed")
 
-        result = run_sweep(source, args.program, scenario, args.trials, args.seed, args.jobs, args.nominal,
-                           out_dir, args.keep_logs, progress, args.executor, args.scheduler)
-    write_json(out_dir / "sweep.json", result)
-    keys = ["seed", "status", "reason", "wall_tcp_m", "wall_elbow_m", "image_px", "joint_position_ratio",
-            "joint_velocity_ratio", "torque_ratio", "feature_error_px", "within_bounds", "occluded_s"]
-    with open(out_dir / "sweep.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=keys, extrasaction="ignore")
-        w.writeheader()
-        w.writerows(result["trials"])
-    tot = result["totals"]
-    t = Table(title=f"{args.program}: {tot['trials']} trials ({'nominal' if args.nominal else 'robust'})")
+        trials = rl.sweep(program, scenario, args.trials, args.seed, args.jobs, args.nominal, out=out_dir,
+                          keep_logs=args.keep_logs, progress=progress, executor=args.executor,
+                          scheduler=args.scheduler)
+    tot = rl.sweep_totals(trials)
+    t = Table(title=f"{args.program} on {program.robot}: {tot['trials']} trials "
+                    f"({'nominal' if args.nominal else 'robust'})")
     t.add_column("what")
     t.add_column("count", justify="right")
     t.add_row("completed", f"{tot['completed']} ({100 * tot['success_rate']:.0f} %)")
@@ -441,9 +457,12 @@ def cmd_identify(args) -> int:
     from reactive_lang.runtime.log import write_text
     from reactive_lang.sim.scenario import ScenarioError
 
+    from reactive_lang.robot.spec import RobotError
+
     try:
         scenario = _scenario(args.scenario)
-    except ScenarioError as exc:
+        spec = _robot(args.robot, scenario)
+    except (ScenarioError, RobotError) as exc:
         return _usage_error("identify", str(exc))
     if not 3.0 <= args.seconds <= 600.0:
         print("rlang identify: error: --seconds must be in [3, 600]", file=sys.stderr)
@@ -456,9 +475,9 @@ def cmd_identify(args) -> int:
         check_output_paths({"--out": out})
     except OutputPathError as exc:
         return _usage_error("identify", str(exc))
-    model = identify(scenario, args.seconds, args.seed)
+    model = identify(scenario, args.seconds, args.seed, spec)
     write_text(out, model.to_toml())
-    print(f"wrote {out}: viscous {model.viscous.round(3).tolist()} N·m·s/rad, "
+    print(f"wrote {out} ({spec.name}, joints {', '.join(spec.joint_names)}): viscous {model.viscous.round(3).tolist()} N·m·s/rad, "
           f"Coulomb {model.coulomb.round(3).tolist()} N·m")
     print(f"use it with: rlang run PROGRAM --friction {out}")
     return EXIT_OK
@@ -467,11 +486,13 @@ def cmd_identify(args) -> int:
 def cmd_repl(args) -> int:
     from reactive_lang.cli.repl import run_repl
     from reactive_lang.runtime.session import RunOptions, Session
+    from reactive_lang.robot.spec import RobotError
     from reactive_lang.sim.scenario import ScenarioError
 
     try:
-        session = Session(_scenario(args.scenario), RunOptions(camera=not args.no_camera))
-    except ScenarioError as exc:
+        scenario = _scenario(args.scenario)
+        session = Session(scenario, RunOptions(camera=not args.no_camera, robot=_robot(args.robot, scenario)))
+    except (ScenarioError, RobotError) as exc:
         return _usage_error("repl", str(exc))
     return run_repl(session)
 
@@ -494,8 +515,15 @@ def cmd_bench(args) -> int:
     if args.cycles < 100:
         print("rlang bench: error: --cycles must be at least 100", file=sys.stderr)
         return EXIT_USAGE
+    from reactive_lang.robot.profile import load_robot
+    from reactive_lang.robot.spec import RobotError
+
     try:
-        result = run_bench(args.cycles, source, args.solver)
+        spec = load_robot(args.robot)
+    except RobotError as exc:
+        return _usage_error("bench", str(exc))
+    try:
+        result = run_bench(args.cycles, source, args.solver, robot=spec)
     except RlangError as exc:
         print(exc.render(), file=sys.stderr)
         return EXIT_USAGE
@@ -507,7 +535,7 @@ def cmd_bench(args) -> int:
 
     from reactive_lang.cli.render import console
 
-    t = Table(title=f"controller cycle, {result['cycles']} cycles, QP {result['qp_size']['variables']}×"
+    t = Table(title=f"controller cycle on {result['robot']} ({result['nq']} joints), {result['cycles']} cycles, QP {result['qp_size']['variables']}×"
                     f"{result['qp_size']['constraints']}")
     for col in ("stage", "median µs", "p99 µs", "max µs"):
         t.add_column(col, justify="right" if col != "stage" else "left")
@@ -525,6 +553,12 @@ def cmd_bench(args) -> int:
     return EXIT_OK
 
 
+def _cmd_robots(args) -> int:
+    from reactive_lang.cli.robots import cmd_robots
+
+    return cmd_robots(args)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
@@ -533,7 +567,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_USAGE
     handler = {"run": cmd_run, "check": cmd_check, "ast": cmd_ast, "bench": cmd_bench,
                "repl": cmd_repl, "identify": cmd_identify,
-               "sweep": cmd_sweep}[args.command]
+               "sweep": cmd_sweep, "robots": _cmd_robots}[args.command]
     # SIGTERM unwinds like Ctrl-C outside a run's motion (cmd_run installs its own guard)
     with SignalGuard():
         try:

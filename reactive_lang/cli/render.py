@@ -22,13 +22,14 @@ def summary_table(summary: dict) -> Table:
     t.add_column("value")
     t.add_row("simulated time", f"{summary['sim_time_s']:.2f} s ({summary['cycles']} cycles)")
     for s in summary["statements"]:
-        t.add_row(f"line {s['line']} {s['kind']}", f"{s['status']} in {s['duration_s']:.2f} s"
+        t.add_row(f"line {s['line']} {s['kind']}", f"{s['status']} in {_fmt(s['duration_s'], ' s', 2)}"
                   + (f" — {s['reason']}" if s["reason"] else ""))
     wall = summary["min_wall_margin_m"]
     t.add_row("min wall margin", "—" if wall is None else f"{1e3 * wall:.1f} mm")
     t.add_row("min image margin", _fmt(summary["min_image_margin_px"], " px"))
-    t.add_row("joint limit violation", f"{summary['max_joint_limit_violation']:.2e} rad")
-    t.add_row("max torque / limit", f"{summary['max_torque_ratio']:.2f}")
+    jv = summary["max_joint_limit_violation"]  # None in a summary read back from JSON (NaN)
+    t.add_row("joint limit violation", "—" if jv is None else f"{jv:.2e} rad")
+    t.add_row("max torque / limit", _fmt(summary["max_torque_ratio"], "", 2))
     c, q = summary["cycle_time_us"], summary["qp_time_us"]
     t.add_row("cycle time", f"median {_fmt(c['median'], ' µs', 0)}, p99 {_fmt(c['p99'], ' µs', 0)}")
     t.add_row("QP (stage 1)", f"median {_fmt(q['median'], ' µs', 0)}, p99 {_fmt(q['p99'], ' µs', 0)}, "

@@ -25,7 +25,7 @@ HELP = """statements end with ';' and run at once on the simulated arm, e.g.
   MoveTo object with \\visibility;      let a = pose(0.4, 0, 0.3);      always \\z-wall>=0.1;
 commands:
   :help            this text
-  :state           joints, TCP pose, active constraints, time
+  :state           robot, joints (by name), TCP pose, active constraints, time
   :reset           back to the scenario's start (forgets let/always)
   :plot [DIR]      write the figures of everything run so far (default out/repl)
   :load FILE       run a program file
@@ -101,7 +101,9 @@ class Repl:
     def state(self) -> str:
         st = self.session.state
         active = ", ".join(st.active) if st.active else "none"
-        return (f"t = {st.t:.3f} s\njoints [rad] = {np.array2string(st.q, precision=3)}\n"
+        spec = self.session.spec
+        joints = "  ".join(f"{n} {q:+.3f}" for n, q in zip(spec.joint_names, st.q))
+        return (f"robot: {spec.name} ({spec.nq} joints)\nt = {st.t:.3f} s\njoints [rad]: {joints}\n"
                 f"TCP [m] = {np.array2string(st.tcp_pos, precision=4)}\n"
                 f"force estimate [N] = {np.array2string(st.force, precision=1)}\nactive constraints: {active}")
 

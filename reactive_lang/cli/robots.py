@@ -97,5 +97,10 @@ def cmd_robots(args) -> int:
             "—" if spec.gripper is None else f"{len(spec.gripper.joints)} fingers",
         )
     table.caption = "* no null space: stage 2 (redundancy) is skipped; reach is an upper bound from the shoulder"
-    console().print(table)
+    out = console()
+    out.print(table)
+    for spec in specs:  # the joints by name, with their ranges
+        lim = spec.limits
+        out.print(f"[bold]{spec.name}[/] joints (rad): " + ", ".join(
+            f"{n} [{lo:+.2f}, {hi:+.2f}]" for n, lo, hi in zip(spec.joint_names, lim.q_min, lim.q_max)))
     return EXIT_OK

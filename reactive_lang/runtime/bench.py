@@ -10,6 +10,7 @@ current configuration, so both figures share the machine's state.
 
 from __future__ import annotations
 
+import copy
 import time
 
 import numpy as np
@@ -27,20 +28,28 @@ MoveTo pose(0.35, 0.25, 0.45);
 
 
 class _MinkPeer:
-    """mink's differential IK step on the same arm (its model file, TCP site and velocity limits)."""
+    """mink's differential IK step on the same arm: the robot-only MuJoCo model the plant is built
+    from (``spec.mujoco_model()``: for a URDF robot its fingers welded, the uniform ``tcp`` site
+    added), the TCP site ``spec.tcp``, the joint ranges and velocity limits of ``spec.limits``."""
 
     def __init__(self, spec: RobotSpec) -> None:
         import mink
         import mujoco
 
         self.mink = mink
-        self.model = mujoco.MjModel.from_xml_path(str(spec.model_path))
+        self.model = copy.deepcopy(spec.mujoco_model())  # the spec's model is shared: read only
+        if self.model.nq != spec.nq:
+            raise ValueError(f"{spec.name}: the MuJoCo model has {self.model.nq} coordinates, the arm {spec.nq}")
+        for i, name in enumerate(spec.joint_names):  # the ranges the controller uses
+            j = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, name)
+            self.model.jnt_range[j] = (spec.limits.q_min[i], spec.limits.q_max[i])
+            self.model.jnt_limited[j] = 1
         self.config = mink.Configuration(self.model)
         self.task = mink.FrameTask(spec.tcp, "site", position_cost=1.0, orientation_cost=1.0)
         self.posture = mink.PostureTask(self.model, cost=1e-2)
         qd_max = dict(zip(spec.joint_names, spec.limits.qd_max))
         self.limits = [mink.ConfigurationLimit(self.model), mink.VelocityLimit(self.model, qd_max)]
-        self.config.update(self.model.qpos0.copy())
+        self.config.update(np.asarray(spec.home, float).copy())
         self.posture.set_target_from_configuration(self.config)
         target = self.config.get_transform_frame_to_world(spec.tcp, "site")
         self.task.set_target(target)
@@ -59,7 +68,11 @@ class _MinkPeer:
 
 def run_bench(cycles: int = 5000, program: str | None = None, solver: str = "daqp",
               robot: RobotSpec | None = None) -> dict:
-    """Collect ``cycles`` timed cycles; returns the ``bench --json`` document (DESIGN.md)."""
+    """Collect ``cycles`` timed cycles on ``robot`` (None: the project's own arm).
+
+    Returns:
+        The ``bench --json`` document (DESIGN.md), plus ``robot`` (its name) and ``nq``.
+    """
     session = Session(None, RunOptions(camera=False, solver=solver, robot=robot))
     compiled = session.load(program or DEFAULT_PROGRAM, "<bench>")
     times = {k: [] for k in STAGES}
@@ -96,6 +109,8 @@ def run_bench(cycles: int = 5000, program: str | None = None, solver: str = "daq
     n, m = max(sizes, key=lambda s: s[1])
     out["qp_size"] = {"variables": n, "constraints": m}
     out["cycles"] = cycles
+    out["robot"] = session.spec.name
+    out["nq"] = session.spec.nq
     if peer_times:
         a = np.asarray(peer_times[:cycles])
         out["peer_mink"] = {"median_us": float(np.median(a[:, 0])), "p99_us": float(np.percentile(a[:, 0], 99))}

@@ -133,6 +133,26 @@ def write_figures(session, summary: dict, out_dir: str | Path) -> list[Path]:
     ax.set_title("external force: sensorless estimate vs truth")
     save(fig, "force.png")
 
+    # joints: one curve per joint of the arm (names and limits from the robot's description)
+    spec = session.spec
+    q = a["q"]
+    names = list(spec.joint_names)[: q.shape[1]]
+    lim = spec.limits
+    fig, (axq, axv) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True)
+    for i, name in enumerate(names):
+        span = max(float(lim.q_max[i] - lim.q_min[i]), 1e-9)
+        axq.plot(t, (q[:, i] - lim.q_min[i]) / span, lw=1, label=name)
+        axv.plot(t, a["qd"][:, i] / float(lim.qd_max[i]), lw=1, label=name)
+    for ax_, lo in ((axq, 0.0), (axv, -1.0)):
+        ax_.axhline(lo, color="k", ls=":", lw=0.8)
+        ax_.axhline(1.0, color="k", ls=":", lw=0.8)
+    axq.set_ylabel("position in its range")
+    axv.set_ylabel("velocity / limit")
+    axv.set_xlabel("t [s]")
+    axq.legend(ncol=min(len(names), 4), fontsize=7, loc="best")
+    axq.set_title(f"{spec.name}: {len(names)} joints (0 and 1: the joint limits)")
+    save(fig, "joints.png")
+
     # margins over time
     fig, ax1 = plt.subplots(figsize=(7, 3.4))
     style = {"tcp": ("b-", "TCP"), "elbow": ("g-", "elbow")}

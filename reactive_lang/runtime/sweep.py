@@ -24,7 +24,11 @@ from reactive_lang.sim.scenario import Push, Scenario
 
 @dataclass(frozen=True)
 class TrialSpec:
-    """One trial: the program text, the base scenario, its seed and the run options."""
+    """One trial: the program text, the base scenario, its seed and the run options.
+
+    ``robot`` is a built-in robot's name or a profile's path (it pickles; the worker loads it),
+    None for the scenario's ``[robot]``, else the project's own arm.
+    """
 
     source: str
     file: str
@@ -32,6 +36,7 @@ class TrialSpec:
     seed: int
     nominal: bool
     keep_log: str | None = None
+    robot: str | None = None
 
 
 def perturb(base: Scenario, seed: int) -> Scenario:
@@ -89,9 +94,11 @@ def run_trial(spec: TrialSpec) -> dict:
     """Run one trial; never raises (a crash becomes status ``crashed``)."""
     try:
         from reactive_lang.runtime.log import write_npz
+        from reactive_lang.robot.profile import load_robot
         from reactive_lang.runtime.session import RunOptions, Session
 
-        session = Session(perturb(spec.scenario, spec.seed), RunOptions(nominal=spec.nominal))
+        robot = load_robot(spec.robot) if spec.robot is not None else None
+        session = Session(perturb(spec.scenario, spec.seed), RunOptions(nominal=spec.nominal, robot=robot))
         program = session.load(spec.source, spec.file)
         result = session.run_program(program)
         arrays = session.recorder.arrays()
@@ -147,8 +154,9 @@ EXECUTORS = ("local", "dask")
 def run_sweep(source: str, file: str, scenario: Scenario, trials: int, seed: int, jobs: int, nominal: bool,
               out_dir: Path | None, keep_logs: bool = False,
               progress: Callable[[dict], None] | None = None, executor: str = "local",
-              scheduler: str | None = None) -> dict:
-    """Run the campaign: trials in parallel processes (``jobs``), in-process (``jobs == 1``), or on
+              scheduler: str | None = None, robot: str | None = None) -> dict:
+    """Run the campaign on ``robot`` (a name or a profile's path; None: the scenario's robot, else
+    the project's own arm): trials in parallel processes (``jobs``), in-process (``jobs == 1``), or on
     a dask.distributed cluster (``executor="dask"``, ``scheduler`` its address; the ``cluster``
     extra).  Each trial depends on its seed alone, so every executor gives the same rows.
 
@@ -158,7 +166,7 @@ def run_sweep(source: str, file: str, scenario: Scenario, trials: int, seed: int
     if seed < 0:
         raise ValueError(f"the first seed must be a non-negative integer, got {seed}")
     specs = [TrialSpec(source, file, scenario, seed + i, nominal,
-                       str(out_dir / f"trial-{seed + i}.npz") if (keep_logs and out_dir) else None)
+                       str(out_dir / f"trial-{seed + i}.npz") if (keep_logs and out_dir) else None, robot)
              for i in range(trials)]
     rows: list[dict] = []
     if executor == "dask":

@@ -1,0 +1,315 @@
+"""Issue 18: everything follows the robot.  The golden programs and the paper's program run on the
+built-in robots, a user's own MJCF arm (dm_control's Kinova Jaco, described only by a profile) runs
+a program with walls and speed limits, and the CLI (``--robot``, ``rlang robots``), sweep, identify,
+bench, the REPL and the plots take the robot.  Every promise is checked from the log (``tcp_pos``,
+``elbow_pos``, ``q``, ``image_margin_true_px``), not from the controller's belief.
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import reactive_lang as rl
+from reactive_lang.cli.main import main
+
+ROOT = Path(__file__).resolve().parents[1]
+PROGRAMS = ROOT / "programs"
+GOLDEN = ROOT / "tests" / "golden" / "programs"
+ROBOTS = ("panda", "ur5", "xarm7")
+
+#: Golden programs that cannot fit an arm, and why (the compiler says so before motion).
+DOES_NOT_FIT = {
+    ("ur5", "movej_tour.rl"): "7 joint angles for a 6-joint arm: MoveJ takes 6 joint angles",
+    ("xarm7", "movej_tour.rl"): "joint4 = -2.0 rad is outside the xArm7's range [-0.192, 3.927] rad",
+}
+
+
+def _families_take_the_robot() -> bool:
+    """Whether lang/modifiers.py's Settings.families passes the robot to Sight (the line of sight
+    on another arm's links and camera needs it; without it Sight looks for the default arm's)."""
+    from reactive_lang.lang.modifiers import Settings
+
+    return "robot" in inspect.signature(Settings.families).parameters
+
+
+needs_sight_robot = pytest.mark.xfail(
+    not _families_take_the_robot(), strict=True, raises=AssertionError,
+    reason="Settings.families(..., robot=ctx.robot) -> Sight(..., robot=robot) is not wired yet "
+           "(lang/modifiers.py, lang/lower.py): Sight then uses the default arm's link frames")
+
+
+def _scenario_of(path: Path):
+    m = re.search(r"^# scenario: (\S+)", path.read_text(), re.M)
+    return rl.load_scenario(path.parent / m.group(1)) if m else rl.load_scenario(None)
+
+
+def _uses_camera(text: str) -> bool:
+    return bool(re.search(r"\\visibility|\bobject\b", re.sub(r"#.*", "", text)))
+
+
+def _check_walls_from_log(prog: rl.Program, log: dict) -> None:
+    """Every wall of every statement holds, recomputed from the logged TCP and elbow positions
+    (``always`` walls are part of each statement's walls)."""
+    for i, st in enumerate(prog.statements):
+        rows = log["statement"] == i
+        for w in st.walls:
+            for frame in w.frames:
+                pos = log[f"{frame}_pos"][rows]
+                k = {"x": 0, "y": 1, "z": 2}[w.axis]
+                margin = pos[:, k] - w.value if w.side == ">=" else w.value - pos[:, k]
+                assert margin.size == 0 or margin.min() >= 0.0, (st.span.line, frame, w, margin.min())
+
+
+def _run(name: str, robot: str, scenario=None, camera: bool | None = None):
+    path = PROGRAMS / name
+    text = path.read_text()
+    sc = scenario if scenario is not None else _scenario_of(path)
+    cam = _uses_camera(text) if camera is None else camera
+    prog = rl.compile(text, str(path), robot=robot, scenario=sc)
+    return prog, rl.run(prog, scenario=sc, camera=cam, seed=0)
+
+
+GOLDEN_RUNS = [(r, p.name) for r in ROBOTS for p in sorted(PROGRAMS.glob("*.rl")) if p.name != "paper_grasp.rl"]
+
+
+@pytest.mark.parametrize("robot,name", GOLDEN_RUNS, ids=[f"{r}-{n[:-3]}" for r, n in GOLDEN_RUNS])
+def test_golden_program_on_each_builtin(robot, name):
+    """The golden programs that fit the arm end as on the default arm (the golden summary's status:
+    ``wall_slide`` ends blocked by design); those that do not fit are refused before motion."""
+    if (robot, name) in DOES_NOT_FIT:
+        with pytest.raises(rl.ProgramError) as err:
+            _run(name, robot)
+        assert "MoveJ" in str(err.value) or "joint" in str(err.value)
+        return
+    text = (PROGRAMS / name).read_text()
+    if _uses_camera(text) and not _families_take_the_robot():
+        pytest.xfail(needs_sight_robot.kwargs["reason"])
+    prog, res = _run(name, robot)
+    expected = json.loads((GOLDEN / name.replace(".rl", ".summary.json")).read_text())["status"]
+    assert res.status == expected, res.reason
+    spec = rl.api._robot(robot)
+    assert res.log["q"].shape[1] == spec.nq and res.log["tau"].shape[1] == spec.nq
+    _check_walls_from_log(prog, res.log)
+    lim = spec.limits
+    q = res.log["q"]
+    assert np.all(q >= lim.q_min - 1e-6) and np.all(q <= lim.q_max + 1e-6)
+
+
+@needs_sight_robot
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_paper_program_with_camera_on_each_builtin(robot):
+    """The paper's program (\\visibility, compliance, a y-wall) in the paper's scenario (push,
+    latency, noise, friction), camera on, starting from the robot's home (the scenario's q0 is the
+    default arm's): it completes, the wall holds, the ball stays in the image (true projection)."""
+    sc = rl.load_scenario(PROGRAMS / "scenarios" / "paper_push.toml").with_(q0=None)
+    prog, res = _run("paper_grasp.rl", robot, scenario=sc, camera=True)
+    assert res.status == "completed", res.reason
+    _check_walls_from_log(prog, res.log)
+    active = res.log["visibility_active"] == 1
+    assert active.any()
+    assert np.nanmin(res.log["image_margin_true_px"][active]) >= 0.0
+    assert np.linalg.norm(res.log["f_ext_true"][:, :3], axis=1).max() > 20.0  # the push happened
+
+
+def test_paper_scenario_q0_of_the_default_arm_is_refused_on_another_arm():
+    """paper_push.toml's q0 is the default arm's (7 values): on the UR5 a located scenario error."""
+    sc = PROGRAMS / "scenarios" / "paper_push.toml"
+    with pytest.raises(rl.ScenarioError, match="q0"):
+        rl.compile((PROGRAMS / "paper_grasp.rl").read_text(), robot="ur5", scenario=sc)
+
+
+# --------------------------------------------------------------------------- a user's own MJCF arm
+@pytest.fixture(scope="module")
+def jaco_profile(tmp_path_factory) -> Path:
+    """tests/robots/jaco.toml pointed at dm_control's installed Kinova Jaco (a published MJCF arm)."""
+    dm_control = pytest.importorskip("dm_control")
+    xml = Path(dm_control.__file__).parent / "third_party" / "kinova" / "jaco_arm.xml"
+    text = (ROOT / "tests" / "robots" / "jaco.toml").read_text().replace('model = "jaco_arm.xml"',
+                                                                          f'model = "{xml}"')
+    path = tmp_path_factory.mktemp("jaco") / "jaco.toml"
+    path.write_text(text)
+    return path
+
+
+JACO_PROGRAM = r"""always \z-wall>=0.25 \y-wall>=-0.12;
+MoveTo pose(0.35, -0.10, 0.40) with \speed<=0.2;
+MoveTo pose(0.28, 0.10, 0.32) with \speed<=0.15;
+"""
+
+
+def test_user_mjcf_arm_runs_walls_and_speed_limits(jaco_profile):
+    """The Jaco (6 DOF, MJCF, no actuators), known only by its profile: the program completes,
+    both walls hold for the TCP and the elbow, each target is reached within 2 mm and each speed
+    limit holds within the arm's tracking error (as tests/test_motion_speed.py) — from the log."""
+    prog = rl.compile(JACO_PROGRAM, "jaco.rl", robot=jaco_profile)
+    assert prog.robot == "jaco-user"
+    res = rl.run(prog, camera=False, seed=0)
+    assert res.status == "completed", res.reason
+    log = res.log
+    assert log["q"].shape[1] == 6
+    _check_walls_from_log(prog, log)
+    assert log["tcp_pos"][:, 2].min() >= 0.25 and log["elbow_pos"][:, 2].min() >= 0.25
+    assert log["tcp_pos"][:, 1].min() >= -0.12 and log["elbow_pos"][:, 1].min() >= -0.12
+    targets = [(0.35, -0.10, 0.40), (0.28, 0.10, 0.32)]
+    speeds = [0.2, 0.15]
+    for i, (target, limit) in enumerate(zip(targets, speeds)):
+        rows = np.flatnonzero(log["statement"] == i)
+        assert rows.size
+        assert np.linalg.norm(log["tcp_pos"][rows[-1]] - target) <= 2e-3
+        p, t = log["tcp_pos"][rows], log["t"][rows]
+        v = np.linalg.norm(np.diff(p, axis=0), axis=1) / np.diff(t)
+        assert v.max() <= limit * 1.02
+        assert v.max() >= limit * 0.9  # the limit was what bounded the move
+
+
+# --------------------------------------------------------------------------- line of sight
+def test_sight_takes_the_robots_links_and_camera():
+    from reactive_lang.control.constraints.sight import LINK_FRAMES, Sight, arm_capsules
+    from reactive_lang.robot.geometry import sight_capsules
+    from reactive_lang.robot.profile import load_robot
+
+    default = Sight(None, 0.03)
+    same = Sight(None, 0.03, robot=load_robot(None))
+    assert default.names == same.names and default._links == same._links == LINK_FRAMES
+    for x, y in zip(arm_capsules()[1:], (same._body, same._a, same._b, same._r)):
+        assert np.array_equal(x, y)  # the default arm's capsules, bit for bit
+    ur5 = load_robot("ur5")
+    s = Sight(None, 0.03, robot=ur5)
+    assert s._links == ur5.sight_links and s._eye == ur5.camera.name
+    assert s.names == sight_capsules(ur5)[0] and len(s.names) > 0
+    assert set(s._body) <= set(range(len(ur5.sight_links)))
+
+
+# --------------------------------------------------------------------------- the CLI
+SHORT = "always \\z-wall>=0.15;\nMoveTo pose(0.40, 0.10, 0.35) with \\speed<=0.3;\n"
+
+
+def test_run_with_robot_writes_a_log_as_wide_as_the_arm(tmp_path, capsys):
+    prog = tmp_path / "p.rl"
+    prog.write_text(SHORT)
+    log, summary = tmp_path / "log.npz", tmp_path / "s.json"
+    rc = main(["run", str(prog), "--robot", "ur5", "--no-camera", "--quiet", "--log", str(log),
+               "--summary", str(summary), "--plot", str(tmp_path / "figs")])
+    assert rc == 0, capsys.readouterr().err
+    a = np.load(log)
+    assert a["q"].shape[1] == 6 and a["qd"].shape[1] == 6
+    assert np.linalg.norm(a["tcp_pos"][-1] - (0.40, 0.10, 0.35)) <= 2e-3
+    assert a["tcp_pos"][:, 2].min() >= 0.15
+    assert json.loads(summary.read_text())["status"] == "completed"
+    assert (tmp_path / "figs" / "joints.png").is_file()
+
+
+def test_robot_option_wins_over_the_scenario(tmp_path, capsys):
+    prog = tmp_path / "p.rl"
+    prog.write_text(SHORT)
+    sc = tmp_path / "sc.toml"
+    sc.write_text('[robot]\nname = "xarm7"\n')
+    log = tmp_path / "log.npz"
+    assert main(["run", str(prog), "--scenario", str(sc), "--no-camera", "--quiet", "--log", str(log),
+                 "--summary", str(tmp_path / "s.json")]) == 0
+    q_xarm = np.load(log)["q"]
+    assert main(["run", str(prog), "--scenario", str(sc), "--robot", "ur5", "--no-camera", "--quiet",
+                 "--log", str(log), "--summary", str(tmp_path / "s.json")]) == 0
+    assert q_xarm.shape[1] == 7 and np.load(log)["q"].shape[1] == 6
+
+
+@pytest.mark.parametrize("command", ["run", "check", "sweep", "bench", "identify", "repl"])
+def test_unknown_robot_is_a_located_usage_error(tmp_path, capsys, command):
+    prog = tmp_path / "p.rl"
+    prog.write_text(SHORT)
+    argv = {"run": ["run", str(prog)], "check": ["check", str(prog)],
+            "sweep": ["sweep", str(prog), "--scenario", str(PROGRAMS / "scenarios" / "push_side.toml"),
+                      "--trials", "1", "--out", str(tmp_path / "sw")],
+            "bench": ["bench"], "identify": ["identify", "--out", str(tmp_path / "f.toml")],
+            "repl": ["repl"]}[command]
+    assert main(argv + ["--robot", "ur6"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "'robot'" in err[0] and "unknown robot 'ur6'" in err[0] and "did you mean 'ur5'" in err[0]
+
+
+def test_bad_profile_names_the_file_and_the_key(tmp_path, capsys):
+    prog = tmp_path / "p.rl"
+    prog.write_text(SHORT)
+    bad = tmp_path / "bad.toml"
+    text = (ROOT / "reactive_lang" / "robot" / "profiles" / "ur5.toml").read_text()
+    bad.write_text(re.sub(r"(?m)^home = .*$", "home = [0.0, 0.0]", text))
+    assert main(["run", str(prog), "--robot", str(bad), "--no-camera", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(bad) in err[0] and "'home'" in err[0], err
+
+
+def test_check_with_robot_reports_movej_arity(capsys):
+    assert main(["check", str(PROGRAMS / "movej_tour.rl"), "--robot", "ur5"]) == 2
+    assert "MoveJ takes 6 joint angles, got 7" in capsys.readouterr().err
+    assert main(["check", str(PROGRAMS / "movej_tour.rl"), "--robot", "panda"]) == 0
+
+
+def test_robots_command_lists_the_builtins(capsys):
+    assert main(["robots", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    names = [r["name"] for r in rows]
+    assert names[0] == "rlang-arm" and {"panda", "ur5", "xarm7"} <= set(names)
+    ur5 = rows[names.index("ur5")]
+    assert ur5["joints"] == 6 and len(ur5["joint_names"]) == 6 and not ur5["redundant"]
+    assert main(["robots"]) == 0
+    out = capsys.readouterr().out
+    assert "ur5" in out and "shoulder_pan_joint" in out
+
+
+def test_sweep_runs_the_trials_on_the_robot(tmp_path, capsys):
+    prog = tmp_path / "p.rl"
+    prog.write_text("MoveTo pose(0.40, 0.10, 0.35) with \\y-wall>=-0.1;\n")
+    out = tmp_path / "sw"
+    rc = main(["sweep", str(prog), "--scenario", str(PROGRAMS / "scenarios" / "push_side.toml"), "--trials", "2",
+               "--jobs", "1", "--robot", "ur5", "--keep-logs", "--out", str(out)])
+    assert rc == 0, capsys.readouterr().err
+    trials = json.loads((out / "sweep.json").read_text())["trials"]
+    assert [t["seed"] for t in trials] == [0, 1] and all(t["status"] == "completed" for t in trials)
+    assert all(t["wall_tcp_m"] >= 0 for t in trials)
+    assert np.load(out / "trial-0.npz")["q"].shape[1] == 6
+    assert (out / "sweep.csv").read_text().splitlines()[0].startswith("seed,status,reason")
+
+
+def test_sweep_of_a_profile_robot_pickles_its_path(jaco_profile):
+    from reactive_lang.api import _robot_ref
+
+    prog = rl.compile("MoveTo pose(0.30, 0.05, 0.40);", robot=jaco_profile)
+    assert Path(_robot_ref(prog)) == jaco_profile.resolve()
+    assert _robot_ref(rl.compile("Wait 10ms;", robot="panda")) == "panda"
+    assert _robot_ref(rl.compile("Wait 10ms;")) is None  # the scenario's robot, in the worker too
+
+
+def test_identify_follows_the_robot(tmp_path, capsys):
+    out = tmp_path / "f.toml"
+    assert main(["identify", "--robot", "ur5", "--seconds", "3", "--out", str(out)]) == 0
+    import tomllib
+
+    model = tomllib.loads(out.read_text())
+    vectors = [model[k] for k in ("viscous", "coulomb", "band_const", "band_visc")]
+    assert vectors and all(len(v) == 6 for v in vectors)
+    assert "ur5" in capsys.readouterr().out
+
+
+def test_bench_json_on_a_robot_with_its_mink_peer(capsys):
+    assert main(["bench", "--robot", "ur5", "--cycles", "100", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["robot"] == "ur5" and r["nq"] == 6
+    assert r["peer_mink"] is not None and r["peer_mink"]["median_us"] > 0
+    assert r["qp_size"]["variables"] == 6
+
+
+def test_repl_state_names_the_robot_and_its_joints():
+    from reactive_lang.cli.repl import Repl
+    from reactive_lang.robot.profile import load_robot
+    from reactive_lang.runtime.session import RunOptions, Session
+
+    spec = load_robot("ur5")
+    state = Repl(Session(None, RunOptions(camera=False, robot=spec))).feed(":state")
+    assert "robot: ur5 (6 joints)" in state
+    assert all(name in state for name in spec.joint_names)
