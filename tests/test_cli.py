@@ -124,3 +124,22 @@ def test_log_spills_full_chunks_to_disk_and_reads_them_back(tmp_path):
     t, q, st = log.column("t"), log.column("q"), log.column("status")
     assert t.shape == (CHUNK * 2 + 10,) and q.shape == (CHUNK * 2 + 10, 7)
     assert t[-1] == (CHUNK * 2 + 9) * 0.004 and q[CHUNK + 3, 0] == CHUNK + 3 and st[5] == 2
+
+
+def test_run_reports_typed_errors_only_as_usage_errors(tmp_path, monkeypatch):
+    """Issue 15 item 6: `rlang run` turns rl.ProgramError / ScenarioError / RobotError into exit 2,
+    not any ValueError: an internal ValueError is a bug and must not pass for bad input."""
+    import pytest
+
+    from reactive_lang import api
+
+    prog = tmp_path / "p.rl"
+    prog.write_text("Wait 10ms;\n")
+
+    def broken(*args, **kwargs):
+        raise ValueError("an internal bug")
+
+    monkeypatch.setattr(api, "_prepare", broken)
+    with pytest.raises(ValueError, match="an internal bug"):
+        main(["run", str(prog), "--no-camera", "--quiet", "--log", str(tmp_path / "l.npz"),
+              "--summary", str(tmp_path / "s.json")])
