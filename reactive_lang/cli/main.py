@@ -1,7 +1,10 @@
 """The ``rlang`` command line.  Exit codes: 0 completed, 1 run failed, 2 usage/parse/semantic error,
 130 / 143 ended by Ctrl-C (SIGINT) / SIGTERM (see ``SignalGuard`` and docs/reliability.md).
 
-All commands are thin front ends over ``runtime.session.Session``.
+All commands are thin front ends: ``run`` and ``sweep`` over the Python API (``rl.run``'s
+``api._prepare``/``api._finish``, ``rl.sweep``), the others over ``runtime.session.Session``.
+``--robot NAME|PROFILE.toml`` (run, check, repl, bench, sweep, identify) wins over a scenario's
+``[robot]``; a robot that cannot be loaded is exit 2 with one located line.
 """
 
 from __future__ import annotations
@@ -188,14 +191,6 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_robots_parser(sub)
     return ap
-
-
-def _load_program(path: str, session=None):
-    """(source, compiled program) or raises RlangError."""
-    from reactive_lang.lang.parser import read_source
-
-    source = read_source(path)
-    return source, (session.load(source, str(Path(path))) if session is not None else None)
 
 
 def cmd_ast(args) -> int:
