@@ -7,7 +7,6 @@ bench, the REPL and the plots take the robot.  Every promise is checked from the
 
 from __future__ import annotations
 
-import inspect
 import json
 import re
 from pathlib import Path
@@ -28,20 +27,6 @@ DOES_NOT_FIT = {
     ("ur5", "movej_tour.rl"): "7 joint angles for a 6-joint arm: MoveJ takes 6 joint angles",
     ("xarm7", "movej_tour.rl"): "joint4 = -2.0 rad is outside the xArm7's range [-0.192, 3.927] rad",
 }
-
-
-def _families_take_the_robot() -> bool:
-    """Whether lang/modifiers.py's Settings.families passes the robot to Sight (the line of sight
-    on another arm's links and camera needs it; without it Sight looks for the default arm's)."""
-    from reactive_lang.lang.modifiers import Settings
-
-    return "robot" in inspect.signature(Settings.families).parameters
-
-
-needs_sight_robot = pytest.mark.xfail(
-    not _families_take_the_robot(), strict=True, raises=AssertionError,
-    reason="Settings.families(..., robot=ctx.robot) -> Sight(..., robot=robot) is not wired yet "
-           "(lang/modifiers.py, lang/lower.py): Sight then uses the default arm's link frames")
 
 
 def _scenario_of(path: Path):
@@ -87,9 +72,6 @@ def test_golden_program_on_each_builtin(robot, name):
             _run(name, robot)
         assert "MoveJ" in str(err.value) or "joint" in str(err.value)
         return
-    text = (PROGRAMS / name).read_text()
-    if _uses_camera(text) and not _families_take_the_robot():
-        pytest.xfail(needs_sight_robot.kwargs["reason"])
     prog, res = _run(name, robot)
     expected = json.loads((GOLDEN / name.replace(".rl", ".summary.json")).read_text())["status"]
     assert res.status == expected, res.reason
@@ -101,7 +83,6 @@ def test_golden_program_on_each_builtin(robot, name):
     assert np.all(q >= lim.q_min - 1e-6) and np.all(q <= lim.q_max + 1e-6)
 
 
-@needs_sight_robot
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_paper_program_with_camera_on_each_builtin(robot):
     """The paper's program (\\visibility, compliance, a y-wall) in the paper's scenario (push,

@@ -75,7 +75,7 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
     check_start(st, ctx)
     settings = st.settings
     families = settings.families({"tcp": ctx.robot.tcp, "elbow": ctx.robot.elbow}, ctx.camera, ctx.object_radius,
-                                 ctx.period, ctx.variant)
+                                 ctx.period, ctx.variant, robot=ctx.robot)
     common = dict(constraints=families, nominal=ctx.nominal or st.nominal, compliance=st.compliance)
     spec = st.target
     if spec is None or spec.kind == "hold":

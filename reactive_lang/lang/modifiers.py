@@ -148,9 +148,10 @@ class Settings:
         return joint_motion_limits(qd_max, qdd_max, self.joint_speed)
 
     def families(self, frames: dict[str, str], camera, object_radius: float, period: float,
-                 variant: str) -> tuple:
+                 variant: str, robot=None) -> tuple:
         """The constraint families: the walls (one block, on the robot's frames: ``frames`` maps
-        ``tcp``/``elbow`` to them), visibility and the line of sight with it.
+        ``tcp``/``elbow`` to them), visibility and the line of sight with it (on ``robot``'s links,
+        a ``RobotSpec``; None: the default arm).
 
         Raises:
             LoweringError: ``\\visibility`` without a camera (``camera`` None).
@@ -166,7 +167,7 @@ class Settings:
                 raise LoweringError("\\visibility needs the camera (run without --no-camera)")
             vis = Visibility(camera, v.margin_px, v.unc_px, v.rate_unc_px, v.max_rate_px, v.near_m,
                              period=period, variant=variant, ball_radius=object_radius)
-            out += [vis, Sight(vis, object_radius, period=period, variant=variant)]
+            out += [vis, Sight(vis, object_radius, period=period, variant=variant, robot=robot)]
         return tuple(out)
 
 
