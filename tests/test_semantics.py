@@ -174,7 +174,7 @@ def test_a_stop_brakes_to_rest_where_it_ends_and_never_drives_back():
         session, result, s = run_source(program, scenario, camera=False)
         a = session.log.arrays()
         last = a["statement"] == 1
-        y, qd = a["tcp_pos"][last, 1], a["qd"][last]
+        y = a["tcp_pos"][last, 1]
         moving = np.flatnonzero(np.diff(y) < -1e-3 * 0.004)  # rows still going towards -y
         assert s["statements"][1]["status"] == "timeout"
         assert y[-1] - y.min() < 2e-3  # no reversal beyond 2 mm from the furthest point
