@@ -85,3 +85,16 @@ def test_bad_inputs_do_not_end_the_repl(tmp_path):
     assert "is a file, not a folder" in repl.feed(f":plot {afile}")
     assert "error: :load needs a file name" == repl.feed(":load")
     assert "Wait: completed" in repl.feed("Wait 50ms;")  # still alive
+
+
+def test_lines_are_the_inputs_and_state_lists_what_always_declared(tmp_path):
+    """Issue 16 item 12: the REPL reported every statement as "line 3" and :load was off by the
+    persistent let/always lines; :state said no constraint was active right after `always`."""
+    repl = Repl(Session(None, RunOptions(camera=False)))
+    repl.feed("always \\z-wall>=0.1;")
+    repl.feed("let a = pose(0.4, 0.05, 0.3);")
+    assert "declared (let/always, for every statement): always \\z-wall>=0.1; let a" in repl.feed(":state")
+    assert repl.feed("MoveTo a;").startswith("line 1 MoveTo: completed")
+    prog = tmp_path / "p.rl"
+    prog.write_text("MoveTo a;\nMoveTo a + (0.01, 0, 0);\nMoveTo pose(1.6, 0, 0.3);\n")
+    assert f"{prog}:3:8: error: target (1.600, 0.000, 0.300) m is out of reach" in repl.feed(f":load {prog}")

@@ -7,6 +7,8 @@ prompt (history, completion of keywords and modifiers, multi-line input until ``
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import signal
 import sys
 import threading
@@ -17,7 +19,7 @@ import numpy as np
 
 from reactive_lang.lang.ast import Always, Let
 from reactive_lang.lang.compiler import MODIFIERS
-from reactive_lang.lang.errors import RlangError
+from reactive_lang.lang.errors import Diagnostic, RlangError
 from reactive_lang.lang.parser import KEYWORDS, parse, read_source
 from reactive_lang.runtime.session import RunResult, Session
 
@@ -101,18 +103,24 @@ class Repl:
     def state(self) -> str:
         st = self.session.state
         active = ", ".join(st.active) if st.active else "none"
+        declared = "; ".join(c.strip().rstrip(";") for c in self.context) or "none"
         spec = self.session.spec
         joints = "  ".join(f"{n} {q:+.3f}" for n, q in zip(spec.joint_names, st.q))
         return (f"robot: {spec.name} ({spec.nq} joints)\nt = {st.t:.3f} s\njoints [rad]: {joints}\n"
                 f"TCP [m] = {np.array2string(st.tcp_pos, precision=4)}\n"
-                f"force estimate [N] = {np.array2string(st.force, precision=1)}\nactive constraints: {active}")
+                f"force estimate [N] = {np.array2string(st.force, precision=1)}\n"
+                f"declared (let/always, for every statement): {declared}\n"
+                f"constraints active in the last cycle: {active}")
 
     def execute(self, text: str, file: str) -> str:
+        # the persistent let/always lines come first in what is compiled: lines are reported as
+        # the user's input numbers them (the REPL said "line 3" for everything, :load was off by 2)
+        offset = "\n".join(self.context).count("\n") + 1 if self.context else 0
         try:
             new = parse(text, file)
             compiled = self.session.load("\n".join(self.context + [text]), file)
         except RlangError as exc:
-            return exc.render()
+            return _in_input(exc, offset, text).render()
         # only the statements of this input run; let/always persist for the next ones
         n_prior = sum(1 for _ in self._motion_statements("\n".join(self.context)))
         self.context += [_source_of(text, st) for st in new.statements if isinstance(st, (Let, Always))]
@@ -122,9 +130,9 @@ class Repl:
                 try:
                     res = self.session.execute(st)
                 except Exception as exc:  # a defect must not end the session: report it, keep going
-                    out.append(f"line {st.span.line} {st.kind}: internal error: {type(exc).__name__}: {exc}")
+                    out.append(f"line {st.span.line - offset} {st.kind}: internal error: {type(exc).__name__}: {exc}")
                     break
-                out.append(f"line {res.line} {res.kind}: {res.status} in {res.duration_s:.2f} s"
+                out.append(f"line {res.line - offset} {res.kind}: {res.status} in {res.duration_s:.2f} s"
                            + (f" — {res.reason}" if res.reason else ""))
                 if res.status == "interrupted":
                     rest = len(compiled.statements) - n_prior - len(out)
@@ -151,6 +159,20 @@ class Repl:
         if not source.strip():
             return []
         return [s for s in parse(source, "<context>").statements if not isinstance(s, (Let, Always))]
+
+
+def _in_input(exc: RlangError, offset: int, text: str) -> RlangError:
+    """``exc`` located in the user's input: its diagnostics' lines less the ``offset`` lines of
+    persistent context compiled before it, rendered against the input."""
+    if not offset:
+        return exc
+    out = []
+    for d in exc.diagnostics:
+        span = d.span
+        if span is not None and span.line > offset:
+            span = replace(span, line=span.line - offset, end_line=span.end_line - offset)
+        out.append(Diagnostic(d.message, span, d.hint))
+    return RlangError(out, text)
 
 
 def _source_of(text: str, st) -> str:
