@@ -297,13 +297,14 @@ def _options(camera: bool, nominal: bool, solver: str, variant: str,
                       friction=friction, force=force)
 
 
-def _prepare(prog: Program, scenario: ScenarioLike = None, camera: bool = True, nominal: bool = False,
-             seed: int | None = None, *, solver: str = "daqp", variant: str = "tightened",
-             friction: Any = None, force: str = "observer") -> tuple["Session", Any]:
+def prepare_run(prog: Program, scenario: ScenarioLike = None, camera: bool = True, nominal: bool = False,
+                seed: int | None = None, *, solver: str = "daqp", variant: str = "tightened",
+                friction: Any = None, force: str = "observer") -> tuple["Session", Any]:
     """The session `run` executes ``prog`` in, and ``prog`` compiled against its start pose.
 
-    Private: for front ends that drive the session themselves (the CLI's progress bar, video and
-    viewer).  Raises what `run` raises.
+    For front ends that drive the session themselves (the CLI's progress bar, video and viewer):
+    `run` is ``prepare_run``, ``session.run_program`` and `finish_run`.  Not in ``__all__``: it
+    may change with the front ends.  Raises what `run` raises.
     """
     from reactive_lang.runtime.session import Session
 
@@ -321,8 +322,8 @@ def _prepare(prog: Program, scenario: ScenarioLike = None, camera: bool = True, 
     return session, compiled
 
 
-def _finish(session: "Session", result: "_SessionResult", log_path: str | os.PathLike[str] | None = None,
-            summary_path: str | os.PathLike[str] | None = None) -> RunResult:
+def finish_run(session: "Session", result: "_SessionResult", log_path: str | os.PathLike[str] | None = None,
+               summary_path: str | os.PathLike[str] | None = None) -> RunResult:
     """The `RunResult` of a finished session run (files written if asked); closes the session."""
     try:
         with tempfile.TemporaryDirectory(prefix="rlang-summary-") as tmp:
@@ -373,14 +374,14 @@ def run(prog: Program, scenario: ScenarioLike = None, camera: bool = True, nomin
         RobotError: an unknown robot or an invalid friction model.
         ValueError: an unknown solver, variant or force estimate, or a negative seed.
     """
-    session, compiled = _prepare(prog, scenario, camera, nominal, seed, solver=solver, variant=variant,
+    session, compiled = prepare_run(prog, scenario, camera, nominal, seed, solver=solver, variant=variant,
                                  friction=friction, force=force)
     try:
         result = session.run_program(compiled)
     except BaseException:
         session.close()
         raise
-    return _finish(session, result, log_path, summary_path)
+    return finish_run(session, result, log_path, summary_path)
 
 
 # --------------------------------------------------------------------------- embedding

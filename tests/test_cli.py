@@ -145,7 +145,7 @@ def test_run_reports_typed_errors_only_as_usage_errors(tmp_path, monkeypatch):
     def broken(*args, **kwargs):
         raise ValueError("an internal bug")
 
-    monkeypatch.setattr(api, "_prepare", broken)
+    monkeypatch.setattr(api, "prepare_run", broken)
     with pytest.raises(ValueError, match="an internal bug"):
         main(["run", str(prog), "--no-camera", "--quiet", "--log", str(tmp_path / "l.npz"),
               "--summary", str(tmp_path / "s.json")])

@@ -16,6 +16,7 @@ import pytest
 
 import reactive_lang as rl
 from reactive_lang.cli.main import main
+from reactive_lang.robot.profile import load_robot
 
 ROOT = Path(__file__).resolve().parents[1]
 PROGRAMS = ROOT / "programs"
@@ -75,7 +76,7 @@ def test_golden_program_on_each_builtin(robot, name):
     prog, res = _run(name, robot)
     expected = json.loads((GOLDEN / name.replace(".rl", ".summary.json")).read_text())["status"]
     assert res.status == expected, res.reason
-    spec = rl.api._robot(robot)
+    spec = load_robot(robot)
     assert res.log["q"].shape[1] == spec.nq and res.log["tau"].shape[1] == spec.nq
     _check_walls_from_log(prog, res.log)
     lim = spec.limits

@@ -2,7 +2,7 @@
 130 / 143 ended by Ctrl-C (SIGINT) / SIGTERM (see ``SignalGuard`` and docs/reliability.md).
 
 All commands are thin front ends: ``run`` and ``sweep`` over the Python API (``rl.run``'s
-``api._prepare``/``api._finish``, ``rl.sweep``), the others over ``runtime.session.Session``.
+``api.prepare_run``/``api.finish_run``, ``rl.sweep``), the others over ``runtime.session.Session``.
 ``--robot NAME|PROFILE.toml`` (run, check, repl, bench, sweep, identify) wins over a scenario's
 ``[robot]``; a robot that cannot be loaded is exit 2 with one located line.
 """
@@ -254,8 +254,8 @@ def cmd_check(args) -> int:
 
 
 def cmd_run(args) -> int:
-    """``rlang run``: a client of the Python API (``rl.run``): the session is ``api._prepare``'s and
-    the result ``api._finish``'s; the CLI adds the progress bar, video, viewer and signal guard."""
+    """``rlang run``: a client of the Python API (``rl.run``): the session is ``api.prepare_run``'s and
+    the result ``api.finish_run``'s; the CLI adds the progress bar, video, viewer and signal guard."""
     import reactive_lang as rl
     from reactive_lang import api
     from reactive_lang.cli.paths import OutputPathError, check_output_paths
@@ -288,7 +288,7 @@ def cmd_run(args) -> int:
             return _usage_error("run", f"--friction {args.friction}: {exc}")
         try:
             prog = rl.compile_file(args.program, robot=args.robot, scenario=scenario)
-            session, program = api._prepare(prog, scenario, camera=not args.no_camera, nominal=args.nominal,
+            session, program = api.prepare_run(prog, scenario, camera=not args.no_camera, nominal=args.nominal,
                                             solver=args.solver, variant=args.variant, friction=friction,
                                             force=args.force)
         except (rl.ScenarioError, rl.RobotError) as exc:
@@ -315,7 +315,7 @@ def cmd_run(args) -> int:
                 recorder.close()
             if viewer is not None:
                 viewer.close()
-        res = api._finish(session, result, log_path, summary_path)  # writes both files, closes the session
+        res = api.finish_run(session, result, log_path, summary_path)  # writes both files, closes the session
         summary = res.summary
         if args.plot:
             from reactive_lang.runtime.plots import write_figures
