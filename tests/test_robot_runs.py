@@ -152,15 +152,13 @@ def test_user_mjcf_arm_runs_walls_and_speed_limits(jaco_profile):
 
 # --------------------------------------------------------------------------- line of sight
 def test_sight_takes_the_robots_links_and_camera():
-    from reactive_lang.control.constraints.sight import LINK_FRAMES, Sight, arm_capsules
+    from reactive_lang.control.constraints.sight import Sight
     from reactive_lang.robot.geometry import sight_capsules
     from reactive_lang.robot.profile import load_robot
 
     default = Sight(None, 0.03)
     same = Sight(None, 0.03, robot=load_robot(None))
-    assert default.names == same.names and default._links == same._links == LINK_FRAMES
-    for x, y in zip(arm_capsules()[1:], (same._body, same._a, same._b, same._r)):
-        assert np.array_equal(x, y)  # the default arm's capsules, bit for bit
+    assert default.names == same.names and default._links == same._links == load_robot(None).sight_links
     ur5 = load_robot("ur5")
     s = Sight(None, 0.03, robot=ur5)
     assert s._links == ur5.sight_links and s._eye == ur5.camera.name

@@ -341,16 +341,25 @@ def test_rlang_robots_json(capsys):
     assert rows["panda"]["tau_max"] == [87.0] * 4 + [12.0] * 3
 
 
-def test_sight_capsules_default_arm_matches_arm_capsules():
-    from reactive_lang.control.constraints.sight import LINK_FRAMES, arm_capsules
+def test_sight_capsules_default_arm_are_its_capsules_and_cylinder():
+    """The default arm's line-of-sight geometry, read independently from arm.xml: the base
+    cylinder and one capsule per link 1-6, each the geom's axis (±half-length along its z) and radius."""
+    import mujoco
+
     from reactive_lang.robot.geometry import sight_capsules
 
     spec = default_spec()
-    assert spec.sight_links == LINK_FRAMES
-    ours, theirs = sight_capsules(spec), arm_capsules()
-    assert ours[0] == theirs[0]
-    for x, y in zip(ours[1:], theirs[1:]):
-        np.testing.assert_array_equal(x, y)
+    names, body, a, b, r = sight_capsules(spec)
+    m = mujoco.MjModel.from_xml_path(str(spec.model_path))
+    geoms = [g for g in range(m.ngeom) if m.body(int(m.geom_bodyid[g])).name in spec.sight_links
+             and int(m.geom_type[g]) in (int(mujoco.mjtGeom.mjGEOM_CAPSULE), int(mujoco.mjtGeom.mjGEOM_CYLINDER))]
+    assert len(names) == len(geoms) == 10
+    for k, g in enumerate(geoms):
+        R = np.empty(9)
+        mujoco.mju_quat2Mat(R, m.geom_quat[g])
+        half = R.reshape(3, 3)[:, 2] * m.geom_size[g, 1]
+        assert np.allclose(a[k], m.geom_pos[g] - half) and np.allclose(b[k], m.geom_pos[g] + half)
+        assert r[k] == m.geom_size[g, 0] and spec.sight_links[body[k]] == m.body(int(m.geom_bodyid[g])).name
 
 
 @pytest.mark.parametrize("name", BUILTINS)

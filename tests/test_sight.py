@@ -68,11 +68,13 @@ def test_closest_points_of_segments_against_brute_force():
 def test_sight_row_rates_against_finite_differences(robot):
     """ḋ = E q̇ for every link capsule's distance to the sight segment, at random states, and d̈ at
     u = 0 close to the second difference (the closest points' sliding is neglected)."""
-    from reactive_lang.control.constraints.sight import LINK_FRAMES, arm_capsules, sight_kinematics
+    from reactive_lang.control.constraints.sight import sight_kinematics
+    from reactive_lang.robot.geometry import sight_capsules
     from reactive_lang.robot.model import DEFAULT_FRAMES
 
+    LINK_FRAMES = default_spec().sight_links
     frames = DEFAULT_FRAMES + LINK_FRAMES
-    names, body, a, b, _ = arm_capsules()
+    names, body, a, b, _ = sight_capsules(default_spec())
     assert len(names) == 10  # base cylinder and the capsules of links 1-6
     ball = np.array([0.3, -0.6, 0.2])
     rng = np.random.default_rng(0)
@@ -123,7 +125,7 @@ def test_release_latch_lives_in_the_run_state_and_fill_order_does_not_matter(rob
     from reactive_lang.control.constraints.sight import Sight
     from reactive_lang.control.constraints.visibility import Visibility
     from reactive_lang.control.qp import Block
-    from reactive_lang.control.constraints.sight import LINK_FRAMES
+    LINK_FRAMES = default_spec().sight_links
     from reactive_lang.robot.model import DEFAULT_FRAMES
     from reactive_lang.vision.camera import Features
     from reactive_lang.vision.interaction import CameraModel

@@ -1,7 +1,7 @@
 """The robot's links as capsules, for the line-of-sight rows (``control/constraints/sight.py``).
 
 ``sight_capsules(spec)`` returns the capsules (and cylinders, as capsules) of the robot's sight
-links in the same layout as ``control.constraints.sight.arm_capsules``.  A link given by a mesh
+links (the line-of-sight rows' geometry).  A link given by a mesh
 (the URDF robots) gets the capsule MuJoCo fits to the mesh's bounding box (a geom of capsule
 type with the mesh's name, ``compiler fitaabb``), which encloses it.
 """
@@ -34,7 +34,7 @@ def sight_capsules(spec: RobotSpec):
 
     Returns:
         (names (k,), body index into ``spec.sight_links`` (k,) int, axis ends a, b in the body
-        frame (k, 3) each [m], radii (k,) [m]) — ``arm_capsules``' layout.
+        frame (k, 3) each [m], radii (k,) [m]).
     """
     cached = spec._cache.get("sight_capsules")
     if cached is not None:

@@ -19,46 +19,18 @@ from __future__ import annotations
 
 import math
 
-import mujoco
 import numpy as np
 from numba import njit
 
 from reactive_lang.control.bounds import Uncertainty, effective_variant, upper_kernel
 from reactive_lang.control.constraints import RowContext, free_rows
 from reactive_lang.control.qp import Block
-from reactive_lang.paths import ARM_XML
+from reactive_lang.robot.geometry import sight_capsules
+from reactive_lang.robot.spec import default_spec
 from reactive_lang.vision.interaction import camera_rotation
 
-#: The links whose geometry can come between the eye camera and the object (the hand and link7
-#: are rigid with, or right behind, the camera).
-LINK_FRAMES = ("link0", "link1", "link2", "link3", "link4", "link5", "link6")
 #: Clearance beyond the capsule and the sight cone [m].
 MARGIN_M = 0.01
-
-
-def arm_capsules(path=ARM_XML, bodies: tuple[str, ...] = LINK_FRAMES):
-    """The capsules (and the base cylinder, as a capsule) of ``bodies`` in the MJCF at ``path``.
-
-    Returns:
-        (names (k,), body index into ``bodies`` (k,) int, axis ends a, b in the body frame (k, 3)
-        each [m], radii (k,) [m]).
-    """
-    model = mujoco.MjModel.from_xml_path(str(path))
-    names, index, a, b, r = [], [], [], [], []
-    for g in range(model.ngeom):
-        body = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, int(model.geom_bodyid[g]))
-        if body not in bodies or int(model.geom_type[g]) not in (int(mujoco.mjtGeom.mjGEOM_CAPSULE),
-                                                                 int(mujoco.mjtGeom.mjGEOM_CYLINDER)):
-            continue
-        rot = np.empty(9)
-        mujoco.mju_quat2Mat(rot, model.geom_quat[g])
-        axis = rot.reshape(3, 3)[:, 2] * model.geom_size[g, 1]
-        names.append(f"sight_{body}_{len([n for n in names if n.startswith(f'sight_{body}_')])}")
-        index.append(bodies.index(body))
-        a.append(model.geom_pos[g] - axis)
-        b.append(model.geom_pos[g] + axis)
-        r.append(model.geom_size[g, 0])
-    return tuple(names), np.array(index, np.int64), np.array(a), np.array(b), np.array(r)
 
 
 @njit(cache=True)
@@ -150,7 +122,7 @@ class Sight:
         period: control period [s]; variant: robust set.
         robot: the robot (a ``RobotSpec``) whose links and eye-in-hand camera the rows use: its
             capsules (``robot/geometry.sight_capsules``), its ``sight_links`` and ``camera.name``;
-            None: the project's own arm (``arm_capsules()``, `LINK_FRAMES`, camera ``eye``).
+            None: the project's own arm.
     """
 
     name = "sight"
@@ -161,15 +133,10 @@ class Sight:
                  variant: str = "tightened", robot=None):
         self.visibility = visibility
         self.ball_radius = float(ball_radius)
-        if robot is None:
-            self.names, self._body, self._a, self._b, self._r = arm_capsules()
-            self._links, self._eye = LINK_FRAMES, "eye"
-        else:
-            from reactive_lang.robot.geometry import sight_capsules
-
-            self.names, self._body, self._a, self._b, self._r = sight_capsules(robot)
-            self._links = tuple(robot.sight_links)
-            self._eye = robot.camera.name if robot.camera is not None else "eye"
+        robot = robot or default_spec()
+        self.names, self._body, self._a, self._b, self._r = sight_capsules(robot)
+        self._links = tuple(robot.sight_links)
+        self._eye = robot.camera.name if robot.camera is not None else "eye"
         self.paper = effective_variant(a_max, period, unc, variant) == "paper"
         self._params = {}
         for nominal in (False, True):
