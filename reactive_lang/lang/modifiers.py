@@ -18,7 +18,7 @@ import numpy as np
 from reactive_lang.control.bounds import Uncertainty
 from reactive_lang.control.constraints.sight import Sight
 from reactive_lang.control.constraints.visibility import Visibility
-from reactive_lang.control.constraints.wall import Wall, Walls
+from reactive_lang.control.constraints.wall import Wall, Walls, wall_margin
 from reactive_lang.control.otg import MotionLimits
 from reactive_lang.control.plan import (
     DEFAULT_ACCEL, DEFAULT_ANG_SPEED, DEFAULT_SPEED, Compliance, cartesian_limits, joint_motion_limits,
@@ -53,8 +53,7 @@ class WallSpec:
 
     def margin(self, points: np.ndarray) -> np.ndarray:
         """Signed distance [m] of ``points`` (..., 3) to the wall, positive on the allowed side."""
-        x = np.asarray(points)[..., "xyz".index(self.axis)]
-        return x - self.value if self.side == ">=" else self.value - x
+        return wall_margin(self.axis, self.side, self.value, points)
 
     def apply(self, s: "Settings") -> None:
         s.walls.append(self)

@@ -23,6 +23,13 @@ AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
 WALL_UNCERTAINTY = Uncertainty.symmetric(1e-3, 1e-3)
 
 
+def wall_margin(axis: str, side: str, value: float, points: np.ndarray) -> np.ndarray:
+    """Signed distance [m] of ``points`` (..., 3) to the wall ``axis side value``, >= 0 on the
+    allowed side: the one definition for the rows, the compiler, the recorder and the plots."""
+    x = np.asarray(points)[..., AXIS_INDEX[axis]]
+    return x - value if side == ">=" else value - x
+
+
 @dataclass(frozen=True)
 class Wall:
     """Keep ``frame``'s ``axis`` coordinate on one side of ``value``.
@@ -57,8 +64,7 @@ class Wall:
 
     def margin(self, pos: np.ndarray) -> float:
         """Signed distance to the wall [m], >= 0 on the allowed side."""
-        p = pos[AXIS_INDEX[self.axis]]
-        return float(p - self.value if self.side == ">=" else self.value - p)
+        return float(wall_margin(self.axis, self.side, self.value, pos))
 
 
 #: Rows of the wall parameters (``Walls``' (WALL_PARAMS, walls) array), one column per wall.
