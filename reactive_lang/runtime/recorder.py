@@ -24,6 +24,8 @@ from reactive_lang.vision.interaction import CameraModel, sphere_extent, to_came
 
 #: Every this many cycles the planned Ruckig trajectory is sampled for Fig. 10.
 PLAN_SAMPLE_CYCLES = 50
+#: The log columns the violation check of a statement reads.
+VIOLATION_KEYS = ("t", "q", "qd", "tcp_pos", "elbow_pos", "visibility_active", "image_margin_true_px")
 #: The scene's objects, in the order of the log's ``object_pos`` (today the ball alone).
 OBJECT_NAMES = ("ball",)
 
@@ -195,8 +197,9 @@ class Recorder:
 
     def statement_ended(self, walls, visibility: bool, joint_names) -> list[Violation]:
         """Check the statement's rows for violations; each becomes a ``violation`` event."""
-        found = statement_violations(self.log.arrays(self._statement_row), walls, visibility, self.limits,
-                                     joint_names)
+        # only the columns the check reads: with a spilled log, the others' chunks stay on disk
+        rows = {k: self.log.column(k, self._statement_row) for k in VIOLATION_KEYS}
+        found = statement_violations(rows, walls, visibility, self.limits, joint_names)
         for v in found:
             self.event(v.t, "violation", v.text())
         self.violations += found
