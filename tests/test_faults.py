@@ -60,6 +60,18 @@ MoveTo pose(0.35, 0.25, 0.45) with \\compliant-behaviour;
     assert len(recoveries) == 1 and "joint" in recoveries[0]["detail"]
     assert summary["max_joint_limit_violation"] == 0.0
     assert summary["min_wall_margin_m"] > 0.0
+    # issue 16 item 8, from the log: the recovery never took the TCP farther from its target than
+    # the move, or the recovery, started (the Distance row's robust set allows its 1 mm error)
+    a = session.recorder.arrays()
+    targets = [np.array([0.45, -0.20, 0.30]), np.array([0.35, 0.25, 0.45]), None,
+               np.array([0.45, -0.20, 0.30]), np.array([0.35, 0.25, 0.45])]
+    t_rec = recoveries[0]["t"]
+    k = int(a["statement"][np.searchsorted(a["t"], t_rec)])
+    rows = np.flatnonzero(a["statement"] == k)
+    d = np.linalg.norm(a["tcp_pos"][rows] - targets[k], axis=1)
+    during = a["t"][rows] >= t_rec
+    limit = max(d[0], d[np.argmax(during)])
+    assert d[during].max() <= limit + 1e-3, (d[during].max(), limit)
 
 
 def test_an_internal_error_mid_run_fails_the_run_but_keeps_log_and_summary(tmp_path, monkeypatch):

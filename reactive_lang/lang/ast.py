@@ -1,5 +1,9 @@
 """The typed AST of rlang programs: frozen dataclasses, each node carrying its source ``Span``.
 
+Here are the parts every statement shares (quantities, names, targets, modifiers) and the two
+declarations ``let`` and ``always``; each statement kind's own node is in its module of
+``reactive_lang/statements``.
+
 Quantities are converted to SI at parse time (``units.py``); ``Quantity.dimension`` says what the
 unit was (``None`` for a bare number, whose meaning the compiler takes from the context).
 """
@@ -101,32 +105,6 @@ class Modifier:
 
 
 @dataclass(frozen=True)
-class MoveTo:
-    target: Target
-    modifiers: tuple[Modifier, ...]
-    span: Span
-
-
-@dataclass(frozen=True)
-class MoveJ:
-    joints: tuple[Quantity, ...]
-    modifiers: tuple[Modifier, ...]
-    span: Span
-
-
-@dataclass(frozen=True)
-class Wait:
-    duration: Quantity
-    modifiers: tuple[Modifier, ...]
-    span: Span
-
-
-@dataclass(frozen=True)
-class Stop:
-    span: Span
-
-
-@dataclass(frozen=True)
 class Let:
     name: str
     target: Target
@@ -139,7 +117,22 @@ class Always:
     span: Span
 
 
-Statement = Union[MoveTo, MoveJ, Wait, Stop, Let, Always]
+#: A statement: ``Let``, ``Always`` or the node of a statement kind (``reactive_lang/statements``;
+#: each such node is also reachable here by its class name, e.g. ``ast.MoveTo``).
+Statement = Any
+
+
+def __getattr__(name: str) -> type:
+    """``ast.MoveTo`` and the like: the node classes of the statement kinds (defined each in its
+    kind's module), looked up in the registry."""
+    if name.startswith("_"):  # the import machinery's probes (__path__, ...): never a kind
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    from reactive_lang.lang.kinds import statement_nodes
+
+    for cls in statement_nodes().values():
+        if cls.__name__ == name:
+            return cls
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass(frozen=True)

@@ -62,7 +62,7 @@ class TargetSpec:
 
 @dataclass(frozen=True, eq=False)
 class CompiledStatement:
-    """One executable statement; each kind is a subclass.
+    """One executable statement; each kind is a subclass (``reactive_lang/statements/``).
 
     Attributes:
         span: where it is in the source; text: its first source line.
@@ -73,6 +73,10 @@ class CompiledStatement:
     kind: ClassVar[str] = ""
     #: the default time after which the statement fails [s]
     default_timeout_s: ClassVar[float] = DEFAULT_TIMEOUT_S
+    #: the ``runtime.runners.Runner`` subclass that runs it
+    runner: ClassVar[type]
+    #: the program ends after it (``Stop``)
+    ends_program: ClassVar[bool] = False
 
     span: ast.Span
     text: str
@@ -128,55 +132,20 @@ class CompiledStatement:
         return None
 
 
-@dataclass(frozen=True, eq=False)
-class MoveToStatement(CompiledStatement):
-    """``MoveTo target``: a Cartesian move of the TCP."""
+@dataclass(frozen=True)
+class Head:
+    """What the compiler made of a statement before its kind compiles it.
 
-    kind: ClassVar[str] = "MoveTo"
-    goal: TargetSpec | None = None
+    Attributes:
+        span: where the statement is; text: its first source line.
+        modifiers: the modifier values that apply (``always`` ones first), validated.
+        settings: what they amount to (``Settings``).
+    """
 
-    @property
-    def target(self) -> TargetSpec | None:
-        return self.goal
-
-
-@dataclass(frozen=True, eq=False)
-class MoveJStatement(CompiledStatement):
-    """``MoveJ [q1, ..., qn]``: a joint-space move."""
-
-    kind: ClassVar[str] = "MoveJ"
-    goal: TargetSpec | None = None
-
-    @property
-    def target(self) -> TargetSpec | None:
-        return self.goal
-
-
-@dataclass(frozen=True, eq=False)
-class WaitStatement(CompiledStatement):
-    """``Wait duration``: hold the pose at the statement's start for ``wait_s`` [s]."""
-
-    kind: ClassVar[str] = "Wait"
-    wait_s: float = 0.0
-
-    @property
-    def target(self) -> TargetSpec:
-        return TargetSpec("hold")
-
-    @property
-    def duration_s(self) -> float:
-        return self.wait_s
-
-    @property
-    def timeout_s(self) -> float:
-        return self.wait_s + 1.0
-
-
-@dataclass(frozen=True, eq=False)
-class StopStatement(CompiledStatement):
-    """``Stop``: brake to rest and end the program."""
-
-    kind: ClassVar[str] = "Stop"
+    span: ast.Span
+    text: str
+    modifiers: tuple
+    settings: Settings
 
 
 @dataclass(frozen=True)
@@ -207,7 +176,12 @@ def _units_of(dim: str | None) -> str:
     return ", ".join(units) if units else "no unit"
 
 
-class _Compiler:
+class Compiler:
+    """Compiles one program.  A statement kind's ``compile(c, head)`` may use ``robot``,
+    ``error``/``warn`` (located diagnostics), ``quantity`` (a value in SI of a dimension),
+    ``target`` (a target expression to a ``TargetSpec``) and ``check_pose`` (reach and walls of a
+    constant Cartesian target)."""
+
     def __init__(self, program: ast.Program, source: str | None, start: StartState | None,
                  objects: tuple[str, ...], robot: RobotSpec, camera: bool = True):
         self.program = program
@@ -301,8 +275,14 @@ class _Compiler:
         raise AssertionError(node)  # pragma: no cover - the grammar has no other target
 
     # -------------------------------------------------------------- modifiers
-    def modifiers(self, mods: tuple[ast.Modifier, ...], where: str) -> tuple:
-        """The values of a statement's (or an ``always``'s) modifiers, each validated."""
+    def modifiers(self, mods: tuple[ast.Modifier, ...], where: str, name: str | None = None) -> tuple:
+        """The values of a statement's (or an ``always``'s) modifiers, each validated.
+
+        Args:
+            mods: the modifiers as written.
+            where: the kind whose modifiers they may be (``ModSpec.statements``), or ``always``.
+            name: the statement's own kind, for messages (default: ``where``).
+        """
         out = []
         for m in mods:
             spec = MODIFIERS.get(m.name.lower())  # modifiers are case-insensitive, like keywords
@@ -313,7 +293,7 @@ class _Compiler:
                 continue
             if where not in spec.statements:
                 allowed = ", ".join(s for s in spec.statements)
-                self.error(f"\\{m.name} does not apply to {where} (only to {allowed})", m.span)
+                self.error(f"\\{m.name} does not apply to {name or where} (only to {allowed})", m.span)
                 continue
             params = self.params(m, spec)
             cond = self.condition(m, spec)
@@ -470,19 +450,21 @@ class _Compiler:
             compiled = self.statement(st, always, first_motion=not out)
             if compiled is not None:
                 out.append(compiled)
-            if isinstance(st, ast.Stop) and stopped is None:
+            if getattr(st, "ends_program", False) and stopped is None:
                 stopped = st.span
         if self.diags:
             self.diags.sort(key=lambda d: (d.span.line, d.span.column))
         return CompiledProgram(tuple(out), self.program.file, tuple(self.warnings))
 
     def statement(self, st, always: tuple, first_motion: bool) -> CompiledStatement | None:
-        """One statement, compiled with the ``always`` modifiers before its own (None after an error)."""
+        """One statement, compiled with the ``always`` modifiers before its own (None after an
+        error): the checks common to every kind, then the kind's own ``compile``."""
         span, text = st.span, self.text(st.span)
-        if isinstance(st, ast.Stop):
-            return StopStatement(span, text)
-        self.duplicates(st.modifiers)
-        own = self.modifiers(st.modifiers, type(st).__name__)
+        own_mods = getattr(st, "modifiers", None)
+        if own_mods is None:  # a kind without modifiers (Stop): no always ones either
+            return st.compile(self, Head(span, text, (), settings_of(())))
+        self.duplicates(own_mods)
+        own = self.modifiers(own_mods, getattr(st, "modifiers_as", type(st).__name__), type(st).__name__)
         self.raised_limits(always, own)
         mods = always + own
         settings = settings_of(mods)
@@ -490,38 +472,7 @@ class _Compiler:
         if settings.visibility is not None and not self.camera:
             self.error("\\visibility needs the camera, and this run has none (--no-camera)",
                        settings.visibility.span or span, "run with the camera, or drop \\visibility")
-        if isinstance(st, ast.MoveTo):
-            target = self.target(st.target)
-            if target is None:
-                return None
-            if target.kind == "pose":
-                self.check_pose(target.pos + target.offset, settings.walls, st.target.span, settings.nominal)
-            return MoveToStatement(span, text, mods, target)
-        if isinstance(st, ast.MoveJ):
-            if len(st.joints) != self.nq:
-                self.error(f"MoveJ takes {self.nq} joint angles, got {len(st.joints)}", st.span,
-                           f"the robot {self.robot.name} has {self.nq} joints: {', '.join(self.robot.joint_names)}")
-                return None
-            q = [self.quantity(j, "angle", "a joint angle") for j in st.joints]
-            if any(v is None for v in q):
-                return None
-            lim = self.robot.limits
-            bad = [i for i in range(self.nq) if not lim.q_min[i] <= q[i] <= lim.q_max[i]]
-            for i in bad:  # the caret under each angle outside its joint's range
-                self.error(f"{self.robot.joint_names[i]} = {q[i]:.3f} rad is outside its limits "
-                           f"[{lim.q_min[i]:.3f}, {lim.q_max[i]:.3f}] rad", st.joints[i].span)
-            if bad:
-                return None
-            return MoveJStatement(span, text, mods, TargetSpec("joints", q=np.array(q, float)))
-        if isinstance(st, ast.Wait):
-            d = self.quantity(st.duration, "time", "Wait")
-            if d is None:
-                return None
-            if d < 0:
-                self.error("Wait needs a non-negative duration", st.duration.span)
-                return None
-            return WaitStatement(span, text, mods, d)
-        raise AssertionError(st)  # pragma: no cover - the grammar has no other statement
+        return st.compile(self, Head(span, text, mods, settings))
 
 
 def euler_xyz(rx: float, ry: float, rz: float) -> np.ndarray:
@@ -549,7 +500,7 @@ def compile_program(program: ast.Program, source: str | None = None, start: Star
     Raises:
         RlangError: every semantic error of the program.
     """
-    c = _Compiler(program, source, start, objects, robot or default_spec(), camera)
+    c = Compiler(program, source, start, objects, robot or default_spec(), camera)
     result = c.run()
     if c.diags:
         raise RlangError(c.diags, source)

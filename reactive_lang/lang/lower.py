@@ -14,6 +14,7 @@ from typing import Callable
 
 import numpy as np
 
+from reactive_lang.control.constraints.distance import Distance
 from reactive_lang.control.plan import CartesianTarget, JointTarget, Plan, cartesian_limits, joint_motion_limits
 from reactive_lang.lang.compiler import CompiledStatement
 from reactive_lang.lang.errors import LoweringError
@@ -125,8 +126,22 @@ def brake_plan(plan: Plan, pos: np.ndarray, rot: np.ndarray, vel: np.ndarray) ->
     return hold_plan(plan, stop, rot)
 
 
-def joint_plan(goal: Plan, posture: np.ndarray, robot: RobotSpec) -> Plan:
-    """A joint-space move to ``posture`` [rad] (n,) under ``goal``'s constraints (the recovery)."""
+def joint_plan(goal: Plan, posture: np.ndarray, robot: RobotSpec, within: float | None = None,
+               period: float = 0.004, variant: str = "tightened") -> Plan:
+    """A joint-space move to ``posture`` [rad] (n,) under ``goal``'s constraints (the recovery).
+
+    Args:
+        goal: the Cartesian plan the recovery serves (its constraints apply; its target is the
+            centre of ``within``).
+        posture: the joint goal [rad] (n,).
+        robot: the robot description.
+        within: if given, the TCP is also kept within this distance [m] of ``goal``'s target
+            (a ``Distance`` family): the recovery never takes it farther than the move started.
+        period: control period [s]; variant: robust set (for ``within``).
+    """
     lim = robot.limits
-    return Plan(JointTarget(posture), joint_motion_limits(lim.qd_max, lim.qdd_max), constraints=goal.constraints,
+    constraints = goal.constraints
+    if within is not None:
+        constraints = constraints + (Distance(robot.tcp, goal.target.pos, within, period=period, variant=variant),)
+    return Plan(JointTarget(posture), joint_motion_limits(lim.qd_max, lim.qdd_max), constraints=constraints,
                 nominal=goal.nominal)

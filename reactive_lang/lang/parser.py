@@ -15,6 +15,7 @@ from lark import Lark, Token, Transformer_NonRecursive, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from reactive_lang.lang import ast
+from reactive_lang.lang.kinds import statement_nodes
 from reactive_lang.lang.errors import Diagnostic, RlangError, did_you_mean, shorten
 from reactive_lang.lang.units import UNITS, convert, split_quantity
 from reactive_lang.paths import grammar_path
@@ -28,19 +29,19 @@ _PUNCTUATION = {
 }
 
 
-def _grammar_words() -> tuple[dict[str, str], tuple[str, ...], tuple[str, ...]]:
+def _grammar_words() -> tuple[dict[str, str], tuple[str, ...], tuple[str, ...], frozenset[str]]:
     """From the grammar's terminals: (terminal name -> its spelling in messages, the keywords,
-    the keywords that start a statement).  A keyword is a case-insensitive string terminal
+    the keywords that start a statement, their terminal names).  A keyword is a case-insensitive string terminal
     (``MOVETO.2: "MoveTo"i``), written in the grammar in its canonical spelling."""
     lark = _parser()
     keywords = {t.name: t.pattern.value for t in lark.terminals
                 if type(t.pattern).__name__ == "PatternStr" and "i" in t.pattern.flags}
     statement_rules = {r.expansion[0].name for r in lark.rules if r.origin.name == "statement"}
-    starters = tuple(dict.fromkeys(keywords[r.expansion[0].name] for r in lark.rules
+    starting = tuple(dict.fromkeys(r.expansion[0].name for r in lark.rules
                                    if r.origin.name in statement_rules and r.expansion
                                    and r.expansion[0].name in keywords))
     words = {**_PUNCTUATION, **{name: (f"'{v}'" if v.islower() else v) for name, v in keywords.items()}}
-    return words, tuple(keywords.values()), starters
+    return words, tuple(keywords.values()), tuple(keywords[t] for t in starting), frozenset(starting)
 
 
 #: At most this many offsets (``+ (dx, dy, dz)``, ``- (…)``) and ``above … by`` chained on one
@@ -55,7 +56,7 @@ def _parser() -> Lark:
                 maybe_placeholders=False)
 
 
-_TOKEN_WORDS, KEYWORDS, STATEMENT_KEYWORDS = _grammar_words()
+_TOKEN_WORDS, KEYWORDS, STATEMENT_KEYWORDS, STATEMENT_TERMINALS = _grammar_words()
 
 
 class _ToAst(Transformer_NonRecursive):
@@ -95,31 +96,17 @@ class _ToAst(Transformer_NonRecursive):
     def start(self, meta, items):
         return ast.Program(tuple(items), self.file)
 
-    def _mods(self, items):
-        return tuple(items[0]) if items and isinstance(items[0], tuple) else ()
+    def __default__(self, data, children, meta):
+        """A statement kind's rule builds its registered node (``lang/kinds.py``) from the
+        children that are not keyword tokens."""
+        node = statement_nodes().get(data)
+        if node is None:
+            return super().__default__(data, children, meta)
+        return node.from_tree([c for c in children if not isinstance(c, Token)], self._span(meta))
 
     @v_args(meta=True)
     def with_clause(self, meta, items):
         return tuple(i for i in items if isinstance(i, ast.Modifier))
-
-    @v_args(meta=True)
-    def move_to(self, meta, items):
-        rest = [i for i in items if not isinstance(i, Token)]
-        return ast.MoveTo(rest[0], rest[1] if len(rest) > 1 else (), self._span(meta))
-
-    @v_args(meta=True)
-    def move_j(self, meta, items):
-        rest = [i for i in items if not isinstance(i, Token)]
-        return ast.MoveJ(rest[0], rest[1] if len(rest) > 1 else (), self._span(meta))
-
-    @v_args(meta=True)
-    def wait(self, meta, items):
-        rest = [i for i in items if not isinstance(i, Token)]
-        return ast.Wait(rest[0], rest[1] if len(rest) > 1 else (), self._span(meta))
-
-    @v_args(meta=True)
-    def stop(self, meta, items):
-        return ast.Stop(self._span(meta))
 
     @v_args(meta=True)
     def let(self, meta, items):
@@ -261,7 +248,7 @@ def _syntax_diagnostic(exc: UnexpectedInput, source: str, file: str) -> Diagnost
         elif hint is None and tok.type == "NAME" and text in UNITS and previous.isdigit():
             number = source[:tok.start_pos].split()[-1]
             hint = f"write the unit right after the number, without a space: {number}{text}"
-        elif hint is None and tok.type in ("MOVETO", "MOVEJ", "WAIT", "STOP", "LET", "ALWAYS"):
+        elif hint is None and tok.type in STATEMENT_TERMINALS:
             hint = "is a ';' missing at the end of the previous statement?"
         return Diagnostic(msg, span, hint)
     assert isinstance(exc, UnexpectedCharacters)

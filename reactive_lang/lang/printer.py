@@ -9,15 +9,16 @@ def _value(v: ast.Value) -> str:
     return v.text if isinstance(v, ast.Quantity) else v.id
 
 
-def _target(t: ast.Target) -> str:
+def format_target(t: ast.Target) -> str:
+    """A target expression's canonical text."""
     if isinstance(t, ast.Name):
         return t.id
     if isinstance(t, ast.PoseLiteral):
         return "pose(" + ", ".join(a.text for a in t.args) + ")"
     if isinstance(t, ast.Offset):
-        return f"{_target(t.base)} {'+' if t.sign > 0 else '-'} (" + ", ".join(a.text for a in t.vector) + ")"
+        return f"{format_target(t.base)} {'+' if t.sign > 0 else '-'} (" + ", ".join(a.text for a in t.vector) + ")"
     if isinstance(t, ast.Above):
-        return f"above {_target(t.base)} by {t.distance.text}"
+        return f"above {format_target(t.base)} by {t.distance.text}"
     raise TypeError(t)
 
 
@@ -31,24 +32,18 @@ def _modifier(m: ast.Modifier) -> str:
     return out
 
 
-def _with(mods: tuple[ast.Modifier, ...]) -> str:
+def format_with(mods: tuple[ast.Modifier, ...]) -> str:
+    """`` with \\m1 \\m2`` (empty without modifiers)."""
     return (" with " + " ".join(_modifier(m) for m in mods)) if mods else ""
 
 
-def format_statement(st: ast.Statement) -> str:
-    if isinstance(st, ast.MoveTo):
-        return f"MoveTo {_target(st.target)}{_with(st.modifiers)};"
-    if isinstance(st, ast.MoveJ):
-        return "MoveJ [" + ", ".join(j.text for j in st.joints) + "]" + _with(st.modifiers) + ";"
-    if isinstance(st, ast.Wait):
-        return f"Wait {st.duration.text}{_with(st.modifiers)};"
-    if isinstance(st, ast.Stop):
-        return "Stop;"
+def format_statement(st) -> str:
+    """The canonical text of one statement (a kind's node formats itself)."""
     if isinstance(st, ast.Let):
-        return f"let {st.name} = {_target(st.target)};"
+        return f"let {st.name} = {format_target(st.target)};"
     if isinstance(st, ast.Always):
         return "always " + " ".join(_modifier(m) for m in st.modifiers) + ";"
-    raise TypeError(st)
+    return st.format()
 
 
 def format_program(program: ast.Program) -> str:

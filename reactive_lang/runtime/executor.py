@@ -17,7 +17,7 @@ import numpy as np
 
 from reactive_lang.control.controller import Controller, ControllerConfig
 from reactive_lang.errors import ProgramError
-from reactive_lang.lang.compiler import CompiledStatement, StopStatement
+from reactive_lang.lang.compiler import CompiledStatement
 from reactive_lang.lang.errors import Diagnostic
 from reactive_lang.lang.lower import LoweringContext, LoweringError, lower
 from reactive_lang.robot.model import RobotModel
@@ -266,7 +266,7 @@ class Executor:
         if outcome.status != StatementStatus.COMPLETED:
             self.status, self.reason = RunStatus.FAILED, f"line {st.span.line}: {st.kind}: {outcome.reason}"
             return True
-        if isinstance(st, StopStatement):
+        if st.ends_program:
             self._index = len(self._statements)
             self._finish()
             return True

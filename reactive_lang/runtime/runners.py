@@ -1,4 +1,7 @@
-"""Statement runners: one per statement kind, each holding its completion and stall policy.
+"""Statement runners: the policy common to every kind, and the move policy the move kinds share.
+
+Each statement kind (``reactive_lang/statements``) names its runner class; ``Wait`` and ``Stop``
+define theirs in their modules, the moves (``MoveTo``, ``MoveJ``, ``Home``) use ``MoveRunner``.
 
 A runner is created when its statement starts, with the statement's plan.  After every control
 cycle it is shown what was measured (``Tick``) and answers with an ``Outcome`` once the statement
@@ -31,9 +34,7 @@ from reactive_lang.control.constraints import RunState
 from reactive_lang.control.constraints.visibility import Visibility
 from reactive_lang.control.controller import Command, Status
 from reactive_lang.control.plan import JOINT_TOLERANCE, POS_TOLERANCE, ROT_TOLERANCE, CartesianTarget, Plan
-from reactive_lang.lang.compiler import (
-    CompiledStatement, MoveJStatement, MoveToStatement, StopStatement, WaitStatement,
-)
+from reactive_lang.lang.compiler import CompiledStatement
 from reactive_lang.lang.lower import brake_plan, hold_plan, joint_plan
 from reactive_lang.linalg import rotation_angle
 from reactive_lang.robot.model import RobotModel
@@ -49,12 +50,11 @@ STALL_QD = 0.05
 WANDER_S = 5.0
 #: "Closer" means by this much at least (distance + 0.1 m/rad · angle) [m].
 PROGRESS_M = 1e-3
-#: The joint-space recovery is abandoned once the TCP is this much farther from the target than
-#: the move (or the recovery) started [m].  Its path was checked on the straight joint line before
-#: it started; the real, synchronised and constrained joint move leaves that line by up to ~1.2 cm
-#: (paper campaign, seed 13: 476 mm at worst from a 464 mm start, then completed).  The 27 cm climbs
-#: the rule exists to stop are far beyond.
-RECOVERY_SLACK_M = 0.02
+#: The joint-space recovery keeps the TCP within the distance from the target at which the move (or
+#: the recovery) started: a ``Distance`` row in its plan (``lang.lower.joint_plan``).  As a safety
+#: net it is abandoned, braking, should the measured TCP ever be this much farther than that [m]
+#: (the row's own robust set allows 1 mm of measurement and 1 mm of modelling error).
+RECOVERY_SLACK_M = 2e-3
 #: A "relaxed" event is logged again for the same rows only after this long without [s].
 UNKEPT_GAP_S = 0.2
 #: A relaxation is news only when it changed the command by more than this along a relaxed row's
@@ -148,6 +148,7 @@ class RunnerEnv:
         visibility_lost: the reason for a visibility loss at the present state.
         estimate: the camera's latest full detection of the object: (world position [m] (3,),
             distance from the camera [m], capture time [s]), or None (no camera, none yet).
+        variant: the run's robust set (``tightened`` or ``paper``), for the rows a runner adds.
     """
 
     robot: RobotModel
@@ -157,6 +158,7 @@ class RunnerEnv:
     camera: bool
     visibility_lost: Callable[[], str]
     estimate: Callable[[], tuple[np.ndarray, float, float] | None] = lambda: None
+    variant: str = "tightened"
 
 
 def statement_event(st: CompiledStatement, outcome: Outcome) -> str:
@@ -193,7 +195,7 @@ def _row_unit(row: str) -> str:
         return "rad/s" if row[len("tcp_vel_"):].startswith("r") else "m/s"
     if row.startswith("tcp_acc_"):
         return "rad/s²" if row[len("tcp_acc_"):].startswith("r") else "m/s²"
-    if row.startswith("wall"):
+    if row.startswith(("wall", "distance")):
         return "m/s²"
     return "(row units)"
 
@@ -287,35 +289,8 @@ class Runner:
         raise NotImplementedError
 
 
-class WaitRunner(Runner):
-    """``Wait``: holds the start pose; completes when its time is up and the arm is at rest (a
-    push may still be carrying it); fails if it is not at rest a second later."""
-
-    def done(self, tick: Tick) -> Outcome | None:
-        if tick.t < self.t0 + self.st.duration_s - 1e-9:
-            return None
-        speed = float(np.linalg.norm(tick.qd))
-        if speed < ARRIVED_QD:
-            return Outcome(StatementStatus.COMPLETED)
-        if tick.t >= self.t0 + self.st.timeout_s - 1e-9:
-            return Outcome(StatementStatus.FAILED, f"the arm still moves ({speed:.2f} rad/s) "
-                                                   f"{self.st.timeout_s - self.st.duration_s:g} s after the wait")
-        return None
-
-
-class StopRunner(Runner):
-    """``Stop``: brakes; completes at rest, fails if the arm cannot come to rest in time."""
-
-    def done(self, tick: Tick) -> Outcome | None:
-        if float(np.linalg.norm(tick.qd)) < REST_QD:
-            return Outcome(StatementStatus.COMPLETED)
-        if tick.t >= self.t0 + self.st.timeout_s:
-            return Outcome(StatementStatus.FAILED, "could not come to rest")
-        return None
-
-
 class MoveRunner(Runner):
-    """``MoveTo`` and ``MoveJ``: complete at the target, at rest.
+    """Moves (``MoveTo``, ``MoveJ``, ``Home``): complete at the target, at rest.
 
     A move that makes no progress (``PROGRESS_M`` within ``STALL_S`` at rest, or ``WANDER_S``
     moving) is blocked, naming the constraints that were active.  RECOVERY: a Cartesian move
@@ -331,6 +306,7 @@ class MoveRunner(Runner):
         self._recent: deque = deque(maxlen=int(STALL_S / env.period))  # active sets, last second
         self._recovering = self._recovered = False
         self._start_distance: float | None = None  # TCP to target at the statement's start [m]
+        self._center: np.ndarray | None = None  # the target the recovery keeps the TCP near [m] (3,)
         self._abandoned: str | None = None  # the recovery was abandoned: braking, then blocked
         self._refined_t = -math.inf  # capture time of the estimate the object target last followed
 
@@ -342,7 +318,9 @@ class MoveRunner(Runner):
         if self.goal.is_cartesian and self._start_distance is None:
             self._start_distance = float(np.linalg.norm(tick.tcp_pos - self.goal.target.pos))
         if self._recovering:
-            to_goal = float(np.linalg.norm(tick.tcp_pos - self.goal.target.pos))
+            # from the target as it was when the recovery started (MoveTo object's estimate may
+            # move the target meanwhile: that is not the recovery taking the TCP away)
+            to_goal = float(np.linalg.norm(tick.tcp_pos - self._center))
             if to_goal > self._start_distance + RECOVERY_SLACK_M:
                 # the joint-space recovery must never take the TCP farther from the target than it started
                 self._abandoned = (f"the joint-space recovery was abandoned {1e3 * to_goal:.1f} mm from the target "
@@ -403,8 +381,10 @@ class MoveRunner(Runner):
             if posture is not None:
                 self.env.event("recovery", "stalled at a joint limit (" + ", ".join(joints) + "): joint-space "
                                "move to an inverse-kinematics solution of the target from the start posture")
-                self.plan, self._recovering, self.admittance = joint_plan(self.goal, posture, self.env.robot.spec), \
-                    True, None
+                self._center = self.goal.target.pos.copy()
+                self.plan = joint_plan(self.goal, posture, self.env.robot.spec, within=self._start_distance,
+                                       period=self.env.period, variant=self.env.variant)
+                self._recovering, self.admittance = True, None
                 self._best, self._best_t = math.inf, tick.t
                 self._recent.clear()
                 return None
@@ -423,35 +403,16 @@ class MoveRunner(Runner):
 
 
     def _recovery_posture(self, tick: Tick) -> np.ndarray | None:
-        """The target's IK posture from the start posture, if the joint-space path there keeps the
-        TCP no farther from the target than the move or the recovery started (checked along the
-        joint-space line the recovery's synchronised trajectory follows; ``done`` watches the real
-        path too)."""
+        """The target's IK posture from the start posture (None, with an event, if there is none
+        within the joint limits)."""
         g = self.goal.target
         posture = self.env.robot.inverse_kinematics(g.pos, g.rot, self.env.start_posture)
         if posture is None:
             self.env.event("recovery", "no joint-space recovery: the target has no inverse-kinematics solution "
                                        "within the joint limits from the start posture")
-            return None
-        limit = self._start_distance + PROGRESS_M
-        for s in np.linspace(0.0, 1.0, 21)[1:]:
-            pos, _ = self.env.robot.frame_pose(tick.q + s * (posture - tick.q), self.env.robot.spec.tcp)
-            if np.linalg.norm(pos - g.pos) > limit:
-                self.env.event("recovery", "no joint-space recovery: its path would take the TCP farther from "
-                                           "the target than the move started")
-                return None
         return posture
 
 
-#: The runner of each statement kind.
-RUNNERS: dict[type[CompiledStatement], type[Runner]] = {
-    MoveToStatement: MoveRunner,
-    MoveJStatement: MoveRunner,
-    WaitStatement: WaitRunner,
-    StopStatement: StopRunner,
-}
-
-
 def runner_for(st: CompiledStatement, plan: Plan, env: RunnerEnv, t0: float, tcp_vel: np.ndarray) -> Runner:
-    """The runner of ``st``'s kind."""
-    return RUNNERS[type(st)](st, plan, env, t0, tcp_vel)
+    """The runner of ``st``'s kind (its class's ``runner``)."""
+    return type(st).runner(st, plan, env, t0, tcp_vel)

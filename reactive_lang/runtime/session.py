@@ -20,7 +20,7 @@ import numpy as np
 from reactive_lang.control.constraints.wall import Wall, Walls
 from reactive_lang.control.controller import Command, Controller, ControllerConfig, Measurement
 from reactive_lang.control.plan import CartesianTarget, Plan, cartesian_limits
-from reactive_lang.lang.compiler import CompiledProgram, CompiledStatement, StartState, StopStatement, compile_program
+from reactive_lang.lang.compiler import CompiledProgram, CompiledStatement, StartState, compile_program
 from reactive_lang.lang.lower import LoweringContext, LoweringError, lower
 from reactive_lang.lang.parser import parse
 from reactive_lang.robot.friction import FrictionModel
@@ -168,7 +168,8 @@ class Session:
         self._runner_env = RunnerEnv(self.robot, self.config.period, self.scenario.start_posture(self.spec.home),
                                      self.event,
                                      self.camera is not None, self._visibility_lost,
-                                     self.camera.estimate if self.camera is not None else lambda: None)
+                                     self.camera.estimate if self.camera is not None else lambda: None,
+                                     self.options.variant)
 
     def close(self) -> None:
         """Release the offscreen renderers now, on this thread (a GL context collected later from
@@ -247,7 +248,7 @@ class Session:
             res = self.execute(st, progress)
             if res.status != StatementStatus.COMPLETED:
                 return RunResult(RunStatus.FAILED, f"line {res.line}: {res.kind}: {res.reason}", self.results)
-            if isinstance(st, StopStatement):
+            if st.ends_program:
                 break
         if self.recorder.violations:
             return RunResult(RunStatus.VIOLATED, violated_reason(self.recorder.violations), self.results)

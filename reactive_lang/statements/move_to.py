@@ -1,0 +1,50 @@
+"""``MoveTo target [with modifiers];``: a Cartesian move of the TCP, in a straight line."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+from reactive_lang.lang import ast
+from reactive_lang.lang.compiler import CompiledStatement, Compiler, Head, TargetSpec
+from reactive_lang.lang.kinds import statement_node
+from reactive_lang.lang.printer import format_target, format_with
+from reactive_lang.runtime.runners import MoveRunner
+
+
+@statement_node("move_to")
+@dataclass(frozen=True)
+class MoveTo:
+    """The AST node: the target and the statement's own modifiers."""
+
+    target: ast.Target
+    modifiers: tuple[ast.Modifier, ...]
+    span: ast.Span
+
+    @classmethod
+    def from_tree(cls, items: list, span: ast.Span) -> "MoveTo":
+        return cls(items[0], items[1] if len(items) > 1 else (), span)
+
+    def format(self) -> str:
+        return f"MoveTo {format_target(self.target)}{format_with(self.modifiers)};"
+
+    def compile(self, c: Compiler, head: Head) -> "MoveToStatement | None":
+        target = c.target(self.target)
+        if target is None:
+            return None
+        if target.kind == "pose":  # a constant target: reach and its own walls, before motion
+            c.check_pose(target.pos + target.offset, head.settings.walls, self.target.span, head.settings.nominal)
+        return MoveToStatement(head.span, head.text, head.modifiers, target)
+
+
+@dataclass(frozen=True, eq=False)
+class MoveToStatement(CompiledStatement):
+    """``MoveTo target``: a Cartesian move of the TCP."""
+
+    kind: ClassVar[str] = "MoveTo"
+    runner: ClassVar[type] = MoveRunner
+    goal: TargetSpec | None = None
+
+    @property
+    def target(self) -> TargetSpec | None:
+        return self.goal

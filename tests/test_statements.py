@@ -1,0 +1,82 @@
+"""Statement kinds as modules (issue 15): the registry, and ``Home``, the kind added by following
+docs/architecture.md's recipe (its grammar rule plus ``reactive_lang/statements/home.py``)."""
+
+import numpy as np
+import pytest
+
+import reactive_lang as rl
+from conftest import run_source
+from reactive_lang.lang import ast
+from reactive_lang.lang.errors import RlangError
+from reactive_lang.lang.kinds import statement_node, statement_nodes
+from reactive_lang.lang.parser import KEYWORDS, STATEMENT_KEYWORDS, parse
+from reactive_lang.lang.printer import format_program
+from reactive_lang.control.plan import JOINT_TOLERANCE
+from reactive_lang.robot.spec import default_spec
+
+
+def test_every_statement_rule_of_the_grammar_builds_a_registered_node():
+    nodes = statement_nodes()
+    assert set(nodes) == {"move_to", "move_j", "home", "wait", "stop"}
+    assert all(cls.rule == rule for rule, cls in nodes.items())
+    assert ast.Home is nodes["home"] and ast.MoveTo is nodes["move_to"]  # ast.<Kind> reaches them
+    with pytest.raises(AttributeError):
+        ast.NoSuchKind  # noqa: B018
+    with pytest.raises(ValueError, match="already builds Home"):
+        statement_node("home")(type("Other", (), {}))
+
+
+def test_home_is_a_keyword_of_the_grammar_and_round_trips():
+    assert "Home" in KEYWORDS and "Home" in STATEMENT_KEYWORDS
+    program = parse("home;\nHOME with \\joint-speed<=0.3 \\timeout=5s;\n", "h.rl")
+    assert [type(s).__name__ for s in program.statements] == ["Home", "Home"]
+    assert program.statements[1].span.line == 2
+    text = format_program(program)
+    assert text == "Home;\nHome with \\joint-speed<=0.3 \\timeout=5s;\n"
+    assert format_program(parse(text)) == text
+
+
+def test_home_compiles_to_a_joint_move_to_the_robots_home_and_takes_movej_modifiers():
+    prog = rl.compile("Home with \\joint-speed<=0.3;")
+    (st,) = prog.statements
+    assert st.kind == "Home" and st.target.kind == "joints"
+    assert np.array_equal(st.target.q, default_spec().home)
+    assert st.settings.joint_speed == pytest.approx(0.3)
+    ur5 = rl.compile("Home;", robot="ur5")
+    assert len(ur5.statements[0].target.q) == 6
+
+
+def test_home_refuses_a_modifier_only_moves_to_poses_take():
+    with pytest.raises(RlangError) as info:
+        rl.compile("Home with \\speed<=0.2;", file="h.rl")
+    (d,) = info.value.diagnostics
+    assert "\\speed does not apply to Home (only to MoveTo, always)" in d.message and (d.span.line, d.span.column) == (1, 11)
+
+
+def test_a_missing_semicolon_before_home_gets_the_hint():
+    with pytest.raises(RlangError) as info:
+        parse("Wait 1s\nHome;", "h.rl")
+    assert "is a ';' missing" in info.value.render()
+
+
+def test_home_brings_the_arm_back_to_its_home_posture_from_the_log():
+    session, result, summary = run_source("MoveTo pose(0.40, 0.15, 0.35);\nHome with \\joint-speed<=0.4;",
+                                          camera=False)
+    assert result.status == "completed", result.reason
+    assert [s["kind"] for s in summary["statements"]] == ["MoveTo", "Home"]
+    a = session.log.arrays()
+    home = default_spec().home
+    moved = a["statement"] == 0
+    assert np.max(np.abs(a["q"][moved][-1] - home)) > 0.2  # the first move really went away
+    assert np.max(np.abs(a["q"][-1] - home)) <= JOINT_TOLERANCE
+    back = a["statement"] == 1
+    qd_max = session.robot.spec.limits.qd_max
+    assert np.max(np.abs(a["qd"][back]) / qd_max) <= 0.4 * 1.05  # \joint-speed: a share of each joint's limit
+
+
+def test_a_pose_named_home_still_works_beside_the_home_statement():
+    """docs/language.md's own example names a pose ``home``: the keyword does not take the name
+    (the contextual lexer reads it as a name where a name is expected)."""
+    prog = rl.compile("let home = pose(0.3, 0, 0.49);\nMoveTo home;\nHome;")
+    assert [s.kind for s in prog.statements] == ["MoveTo", "Home"]
+    assert np.allclose(prog.statements[0].target.pos, [0.3, 0.0, 0.49])
