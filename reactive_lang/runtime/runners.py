@@ -380,7 +380,8 @@ class MoveRunner(Runner):
             posture = self._recovery_posture(tick)
             if posture is not None:
                 self.env.event("recovery", "stalled at a joint limit (" + ", ".join(joints) + "): joint-space "
-                               "move to an inverse-kinematics solution of the target from the start posture")
+                               "move to an inverse-kinematics solution of the target from the start posture, "
+                               f"the TCP kept within {1e3 * self._start_distance:.1f} mm of the target")
                 self._center = self.goal.target.pos.copy()
                 self.plan = joint_plan(self.goal, posture, self.env.robot.spec, within=self._start_distance,
                                        period=self.env.period, variant=self.env.variant)
