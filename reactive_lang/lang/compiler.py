@@ -132,6 +132,21 @@ class CompiledStatement:
         return None
 
 
+@dataclass(frozen=True, eq=False)
+class GoalStatement(CompiledStatement):
+    """A statement that goes to a goal (the moves: ``MoveTo``, ``MoveJ``, ``Home``).
+
+    Attributes:
+        goal: where it goes.
+    """
+
+    goal: TargetSpec | None = None
+
+    @property
+    def target(self) -> TargetSpec | None:
+        return self.goal
+
+
 @dataclass(frozen=True)
 class Head:
     """What the compiler made of a statement before its kind compiles it.

@@ -13,7 +13,7 @@ from typing import ClassVar
 import numpy as np
 
 from reactive_lang.lang import ast
-from reactive_lang.lang.compiler import CompiledStatement, Compiler, Head, TargetSpec
+from reactive_lang.lang.compiler import Compiler, GoalStatement, Head, TargetSpec
 from reactive_lang.lang.kinds import statement_node
 from reactive_lang.lang.printer import format_with
 from reactive_lang.runtime.runners import MoveRunner
@@ -41,13 +41,8 @@ class Home:
 
 
 @dataclass(frozen=True, eq=False)
-class HomeStatement(CompiledStatement):
+class HomeStatement(GoalStatement):
     """``Home``: a joint-space move to the home posture ``goal.q`` [rad] (n,)."""
 
     kind: ClassVar[str] = "Home"
     runner: ClassVar[type] = MoveRunner
-    goal: TargetSpec | None = None
-
-    @property
-    def target(self) -> TargetSpec | None:
-        return self.goal

@@ -8,7 +8,7 @@ from typing import ClassVar
 import numpy as np
 
 from reactive_lang.lang import ast
-from reactive_lang.lang.compiler import CompiledStatement, Compiler, Head, TargetSpec
+from reactive_lang.lang.compiler import Compiler, GoalStatement, Head, TargetSpec
 from reactive_lang.lang.kinds import statement_node
 from reactive_lang.lang.printer import format_with
 from reactive_lang.runtime.runners import MoveRunner
@@ -50,13 +50,8 @@ class MoveJ:
 
 
 @dataclass(frozen=True, eq=False)
-class MoveJStatement(CompiledStatement):
+class MoveJStatement(GoalStatement):
     """``MoveJ [q1, ..., qn]``: a joint-space move."""
 
     kind: ClassVar[str] = "MoveJ"
     runner: ClassVar[type] = MoveRunner
-    goal: TargetSpec | None = None
-
-    @property
-    def target(self) -> TargetSpec | None:
-        return self.goal

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from reactive_lang.lang import ast
-from reactive_lang.lang.compiler import CompiledStatement, Compiler, Head, TargetSpec
+from reactive_lang.lang.compiler import Compiler, GoalStatement, Head
 from reactive_lang.lang.kinds import statement_node
 from reactive_lang.lang.printer import format_target, format_with
 from reactive_lang.runtime.runners import MoveRunner
@@ -38,13 +38,8 @@ class MoveTo:
 
 
 @dataclass(frozen=True, eq=False)
-class MoveToStatement(CompiledStatement):
+class MoveToStatement(GoalStatement):
     """``MoveTo target``: a Cartesian move of the TCP."""
 
     kind: ClassVar[str] = "MoveTo"
     runner: ClassVar[type] = MoveRunner
-    goal: TargetSpec | None = None
-
-    @property
-    def target(self) -> TargetSpec | None:
-        return self.goal
