@@ -158,7 +158,7 @@ def test_stage2_preserves_task_acceleration_and_lowers_joint_velocity(robot):
     cmd = ctl.step(meas, plan)
     # stage 1 alone: the same cycle's problem, solved without stage 2
     prob = ctl.problem(meas, plan)
-    u0 = ctl._primary(prob).u
+    u0 = ctl.stage1(prob).u
     np.testing.assert_allclose(f.jac @ cmd.u, f.jac @ u0, atol=1e-9)
     assert prob.violation(cmd.u) <= 1e-9
     assert np.linalg.norm(qd + 0.004 * cmd.u) < np.linalg.norm(qd + 0.004 * u0)

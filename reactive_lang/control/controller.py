@@ -403,6 +403,16 @@ class Controller:
         bias = _bias(meas)
         return self._build(meas, setup, task, ref_pos, ref_vel, bias, run)[0].copy()
 
+    def stage1(self, problem: QpProblem) -> QpSolution:
+        """Stage 1 (8) alone on ``problem`` (e.g. ``problem(meas, plan)``), as ``step`` solves it
+        before stage 2: the configured solver's solution, or the fallback backend's when that
+        one fails; no relaxation, no null-space stage.  For inspection and tests.
+
+        Raises:
+            QpError: both backends failed (``step`` then relaxes the soft rows or stops).
+        """
+        return self._solve(problem)[0]
+
     # ------------------------------------------------------------------ pieces
     def _reference(self, meas: Measurement, setup: _Setup):
         """Task state, OTG result, the tracked reference (OTG + admittance offsets) and the
