@@ -101,7 +101,7 @@ def test_eye_camera_sees_geoms_not_site_markers_and_the_world_knows_when_the_arm
     world = World(Scenario())
     blue = lambda im: int(np.sum((im[..., 2] > 150) & (im[..., 0] < 60) & (im[..., 1] < 60)))
     eye = world.render("eye")
-    with_sites = world._render.submit(world.data, "eye", 320, 240).result()  # MuJoCo's default option
+    with_sites = world.render("eye", sites=True)  # MuJoCo's default option
     assert blue(with_sites) > 500 and blue(eye) == 0
     assert not world.state().ball_occluded
     world.close()

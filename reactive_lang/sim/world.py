@@ -326,17 +326,28 @@ class World:
 
     # ------------------------------------------------------------------ rendering
     def render_async(self, camera: str = "eye", width: int = 320, height: int = 240,
-                     then: Callable[[np.ndarray], object] | None = None) -> Future:
+                     then: Callable[[np.ndarray], object] | None = None, sites: bool | None = None) -> Future:
         """Capture the current state from a camera; the image (or ``then(image)``) arrives as a
-        future from the render thread (``sim/render.py``)."""
+        future from the render thread (``sim/render.py``).
+
+        Args:
+            camera: the camera's name; width, height: image size [px].
+            then: optional function applied to the image on the render thread.
+            sites: draw the site markers (MuJoCo's default option); None: not for the ``eye``
+                camera, which is a sensor and sees geoms only, drawn for any other camera.
+        """
         if self._render is None:
             self._render = RenderThread(self.model)
-        option = self._eye_option if camera == "eye" else None
+        if sites is None:
+            sites = camera != "eye"
+        option = None if sites else self._eye_option
         return self._render.submit(self.data, camera, width, height, then, option)
 
-    def render(self, camera: str = "eye", width: int = 320, height: int = 240) -> np.ndarray:
-        """RGB image (height, width, 3) uint8 from a camera, rows top to bottom."""
-        return self.render_async(camera, width, height).result()
+    def render(self, camera: str = "eye", width: int = 320, height: int = 240,
+               sites: bool | None = None) -> np.ndarray:
+        """RGB image (height, width, 3) uint8 from a camera, rows top to bottom; ``sites`` as for
+        ``render_async``."""
+        return self.render_async(camera, width, height, sites=sites).result()
 
     def close(self) -> None:
         if self._render is not None:
