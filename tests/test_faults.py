@@ -83,7 +83,7 @@ def test_an_internal_error_mid_run_fails_the_run_but_keeps_log_and_summary(tmp_p
     import reactive_lang.vision.camera as camera
 
     calls = {"n": 0}
-    real = camera._examined
+    real = camera.examined
 
     def flaky(frame, rim_index):
         calls["n"] += 1
@@ -91,7 +91,7 @@ def test_an_internal_error_mid_run_fails_the_run_but_keeps_log_and_summary(tmp_p
             raise RuntimeError("GL context lost")
         return real(frame, rim_index)
 
-    monkeypatch.setattr(camera, "_examined", flaky)
+    monkeypatch.setattr(camera, "examined", flaky)
     session = Session(Scenario(), RunOptions())
     result = session.run_program(session.load("MoveTo pose(0.40, 0.05, 0.35) with \\visibility;", "x.rl"))
     assert result.status == "failed" and "internal error: RuntimeError: GL context lost" in result.reason

@@ -156,7 +156,10 @@ def examine(image_rgb: np.ndarray | None, rim_index: np.ndarray | None = None) -
 Frame = np.ndarray | None | Future
 
 
-def _examined(frame: Frame, rim_index: np.ndarray | None) -> tuple[bool, Detection | None]:
+def examined(frame: Frame, rim_index: np.ndarray | None) -> tuple[bool, Detection | None]:
+    """``examine``'s result for a camera's frame: the future's result when the frame was examined
+    on another thread, else ``examine(frame, rim_index)`` here.  ``CameraPipeline`` looks this
+    name up at every frame it delivers (tests replace it to inject a failure in the loop)."""
     return frame.result() if isinstance(frame, Future) else examine(frame, rim_index)
 
 
@@ -228,7 +231,7 @@ class CameraPipeline:
 
     def _measure(self, t_cap: float, frame: Frame, hidden: bool, shift: np.ndarray | None) -> Detection | None:
         """The frame's detection as the controller receives it (pixel noise ``shift`` added), or None."""
-        ok, det = _examined(frame, self.cam.rim_index)
+        ok, det = examined(frame, self.cam.rim_index)
         if not ok:
             self.dropped += 1
             self.events.append((t_cap, "frame_dropped", "empty or corrupt camera frame"))
@@ -307,10 +310,10 @@ class CameraPipeline:
 
     def snapshot_now(self, t: float, eye: FrameState) -> np.ndarray | None:
         """Take a picture now (no latency) and return the object's world position, or None."""
-        examined = Future()
-        examined.set_result(_examined(self.render(), self.cam.rim_index))
-        if examined.result()[1] is None:
+        frame = Future()
+        frame.set_result(examined(self.render(), self.cam.rim_index))
+        if frame.result()[1] is None:
             return None
-        self._pending.append((t, t, examined, False, None, camera_rotation(eye).copy(), eye.pos.copy()))
+        self._pending.append((t, t, frame, False, None, camera_rotation(eye).copy(), eye.pos.copy()))
         self._deliver(t)
         return self.locate()
