@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reactive_lang.cli import main as cli
 from reactive_lang.cli.main import main
 from reactive_lang.lang.ast import Quantity, Span, to_json
 from reactive_lang.lang.errors import RlangError
@@ -319,7 +318,9 @@ def test_signals_during_the_final_write_are_deferred_and_nothing_is_lost(tmp_pat
 
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_signal_during_motion_brakes_writes_and_exits_130_or_143(tmp_path, monkeypatch, signum, code):
-    real = cli._run_with_progress
+    from reactive_lang.runtime import session as rs
+
+    real = rs.Session.run_program
 
     def signal_in_motion(session, command, timings):
         if session.t >= 0.5 and not sent:
@@ -332,7 +333,7 @@ def test_a_signal_during_motion_brakes_writes_and_exits_130_or_143(tmp_path, mon
         return real(session, *a, **k)
 
     sent = []
-    monkeypatch.setattr(cli, "_run_with_progress", signalled)
+    monkeypatch.setattr(rs.Session, "run_program", signalled)
     prog = write(tmp_path, "long.rl", "MoveTo pose(0.3, -0.3, 0.5) with \\speed<=0.1;\nWait 300s;\n")
     log, summ = tmp_path / "l.npz", tmp_path / "s.json"
     assert main(["run", str(prog), "--no-camera", "--quiet", "--log", str(log), "--summary", str(summ)]) == code
@@ -349,13 +350,15 @@ def test_a_signal_during_motion_brakes_writes_and_exits_130_or_143(tmp_path, mon
 @pytest.mark.parametrize("signum, code, word", [(signal.SIGINT, 130, "interrupted"),
                                                  (signal.SIGTERM, 143, "terminated")])
 def test_a_signal_during_start_up_exits_cleanly(tmp_path, capsys, monkeypatch, signum, code, word):
-    real = cli._scenario
+    import reactive_lang.sim.scenario as scenarios
+
+    real = scenarios.load_scenario  # what `rlang run` reads its scenario with, at start-up
 
     def signalled(*a, **k):
         os.kill(os.getpid(), signum)
         return real(*a, **k)
 
-    monkeypatch.setattr(cli, "_scenario", signalled)
+    monkeypatch.setattr(scenarios, "load_scenario", signalled)
     log = tmp_path / "l.npz"
     assert main(_run_argv(tmp_path, "--log", str(log))) == code
     err = capsys.readouterr().err
@@ -364,16 +367,21 @@ def test_a_signal_during_start_up_exits_cleanly(tmp_path, capsys, monkeypatch, s
 
 
 def test_an_interrupted_atomic_write_keeps_the_old_file_and_leaves_no_tmp(tmp_path):
-    from reactive_lang.runtime.log import _atomic_write
+    from reactive_lang.runtime.log import write_npz
 
-    target = write(tmp_path, "s.json", "old")
+    target = write(tmp_path, "s.npz", "old")
+    seen = []
 
-    def half(fh):
-        fh.write(b"new, half")
-        raise KeyboardInterrupt
+    class Interrupting:
+        """An array that a Ctrl-C interrupts while numpy converts it, after the first one was written."""
+
+        def __array__(self, *a, **k):
+            seen.append(_no_tmp(tmp_path))  # writing through a temporary file, now
+            raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        _atomic_write(target, half)
+        write_npz(target, {"first": np.arange(1000.0), "second": Interrupting()})
+    assert len(seen) == 1 and len(seen[0]) == 1
     assert target.read_text() == "old" and _no_tmp(tmp_path) == []
 
 
