@@ -4,6 +4,7 @@ fallback; and the fallback keeps a norm group's acceleration within its norm."""
 import numpy as np
 import pytest
 
+import reactive_lang.control.otg as otg_module
 from reactive_lang.control.otg import TrajectoryGenerator
 from reactive_lang.control.plan import cartesian_limits
 
@@ -17,9 +18,11 @@ class _Raises:
 
 
 @pytest.mark.parametrize("exc", [ValueError("-101 is not a valid Result"), RuntimeError("error in step 1")])
-def test_any_generator_failure_falls_back_to_braking(exc):
+def test_any_generator_failure_falls_back_to_braking(exc, monkeypatch):
+    # the generator's Ruckig (the module's name, looked up at construction) fails every calculation;
+    # Ruckig 0.19's binding raised ValueError for a code its enum lacks
+    monkeypatch.setattr(otg_module, "Ruckig", lambda dofs: _Raises(exc))
     otg = TrajectoryGenerator(6, 0.004)
-    otg._otg = _Raises(exc)  # Ruckig 0.19's binding raised ValueError for a code its enum lacks
     lim = cartesian_limits()
     x = np.array([0.4, 0.0, 0.3, 0.0, 0.0, 0.0])
     v = np.array([0.3, -0.3, 0.3, 0.0, 0.0, 0.0])
@@ -30,12 +33,12 @@ def test_any_generator_failure_falls_back_to_braking(exc):
     assert otg.sample_last_plan() is None
 
 
-def test_the_controller_reports_the_fallback_and_brakes(robot):
+def test_the_controller_reports_the_fallback_and_brakes(robot, monkeypatch):
     from reactive_lang.control.controller import Controller, Measurement, Status
     from reactive_lang.control.plan import CartesianTarget, Plan
 
-    ctl = Controller(robot)
-    ctl.otg_cartesian._otg = _Raises(ValueError("-101 is not a valid Result"))
+    monkeypatch.setattr(otg_module, "Ruckig", lambda dofs: _Raises(ValueError("-101 is not a valid Result")))
+    ctl = Controller(robot)  # both of its generators fail; the plan is Cartesian
     q = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
     snap = robot.snapshot(q, np.zeros(7))
     f = snap.frame("tcp")

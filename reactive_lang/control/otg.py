@@ -218,7 +218,7 @@ class TrajectoryGenerator:
     def __init__(self, dofs: int, period: float) -> None:
         self.dofs = dofs
         self.period = period
-        self._otg = Ruckig(dofs)
+        self._otg = Ruckig(dofs)  # this module's name, looked up here (tests replace it to inject failures)
         self._inp = InputParameter(dofs)
         self._traj = Trajectory(dofs)
         self._have_plan = False
