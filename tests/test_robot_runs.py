@@ -158,12 +158,12 @@ def test_sight_takes_the_robots_links_and_camera():
 
     default = Sight(None, 0.03)
     same = Sight(None, 0.03, robot=load_robot(None))
-    assert default.names == same.names and default._links == same._links == load_robot(None).sight_links
+    assert default.names == same.names and default.links == same.links == load_robot(None).sight_links
     ur5 = load_robot("ur5")
     s = Sight(None, 0.03, robot=ur5)
-    assert s._links == ur5.sight_links and s._eye == ur5.camera.name
+    assert s.links == ur5.sight_links and s.eye == ur5.camera.name
     assert s.names == sight_capsules(ur5)[0] and len(s.names) > 0
-    assert set(s._body) <= set(range(len(ur5.sight_links)))
+    assert set(s.capsule_links) <= set(range(len(ur5.sight_links)))
 
 
 # --------------------------------------------------------------------------- the CLI
@@ -256,13 +256,27 @@ def test_sweep_runs_the_trials_on_the_robot(tmp_path, capsys):
     assert (out / "sweep.csv").read_text().splitlines()[0].startswith("seed,status,reason")
 
 
-def test_sweep_of_a_profile_robot_pickles_its_path(jaco_profile):
-    from reactive_lang.api import _robot_ref
+def test_sweep_of_a_profile_robot_pickles_its_path(jaco_profile, monkeypatch):
+    """What rl.sweep hands its workers to load the robot again: the profile's path, a built-in's
+    name, or None (the scenario's robot)."""
+    import inspect
 
-    prog = rl.compile("MoveTo pose(0.30, 0.05, 0.40);", robot=jaco_profile)
-    assert Path(_robot_ref(prog)) == jaco_profile.resolve()
-    assert _robot_ref(rl.compile("Wait 10ms;", robot="panda")) == "panda"
-    assert _robot_ref(rl.compile("Wait 10ms;")) is None  # the scenario's robot, in the worker too
+    import reactive_lang.runtime.sweep as sweeps
+
+    real, sent = sweeps.run_sweep, []
+
+    def record(*a, **k):  # the campaign itself is not run: only what its workers would get
+        sent.append(inspect.signature(real).bind(*a, **k).arguments["robot"])
+        return {"trials": []}
+
+    monkeypatch.setattr(sweeps, "run_sweep", record)
+    for prog in (rl.compile("MoveTo pose(0.30, 0.05, 0.40);", robot=jaco_profile),
+                 rl.compile("Wait 10ms;", robot="panda"), rl.compile("Wait 10ms;")):
+        assert rl.sweep(prog, None, 1) == []
+    assert len(sent) == 3
+    assert Path(sent[0]) == jaco_profile.resolve()
+    assert sent[1] == "panda"
+    assert sent[2] is None  # the scenario's robot, in the worker too
 
 
 def test_identify_follows_the_robot(tmp_path, capsys):

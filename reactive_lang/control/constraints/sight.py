@@ -148,6 +148,25 @@ class Sight:
         self._rows: dict[tuple[str, ...], np.ndarray] = {}
         self._margins = np.empty(len(self.names))
 
+    @property
+    def links(self) -> tuple[str, ...]:
+        """The link frames whose capsules the rows keep out of the line of sight (the robot's
+        ``sight_links``)."""
+        return self._links
+
+    @property
+    def eye(self) -> str:
+        """The camera frame the line of sight starts from."""
+        return self._eye
+
+    @property
+    def capsule_links(self) -> np.ndarray:
+        """For each row (``names``), the index of its capsule's link in ``links``, shape (k,) int
+        (a read-only view)."""
+        view = self._body.view()
+        view.flags.writeable = False
+        return view
+
     def fill(self, ctx: RowContext, block: Block) -> bool:
         feats, snap = ctx.features, ctx.snapshot
         if self.visibility.is_released(ctx) or feats is None or not feats.valid:
