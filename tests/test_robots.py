@@ -80,7 +80,7 @@ def test_home_holds_the_tool_down_above_the_table(name):
 @pytest.mark.parametrize("name", BUILTINS)
 def test_pinocchio_agrees_with_mujoco(name):
     spec = load_robot(name)
-    check = spec._cache["check"]
+    check = spec.model_check
     assert check.configs >= 4 and check.frames >= spec.nq + 3
     assert check.mass <= TOLERANCES["mass"] and check.pos_m <= TOLERANCES["pos_m"]
     # independently of the check: the snapshot's frames against MuJoCo at a random state
@@ -182,7 +182,7 @@ def test_jaco_user_mjcf_profile(jaco_profile):
     described only by a profile: both engines load it, agree, and its plant holds still."""
     spec = load_profile(jaco_profile)
     assert spec.nq == 6 and spec.joint_names[0] == "joint_1"
-    check = spec._cache["check"]
+    check = spec.model_check
     assert check.mass <= TOLERANCES["mass"] and check.bias <= 1e-6
     robot = RobotModel(spec)
     pos, rot = robot.frame_pose(spec.home, TCP)
@@ -285,7 +285,7 @@ frame = "tip"
 def test_two_link_mjcf_loads(tmp_path):
     _profile(tmp_path, ARM.format(free="", extra=""), "arm.xml")
     spec = load_profile(_profile(tmp_path, ARM_PROFILE))
-    assert spec.nq == 2 and spec._cache["check"].bias < 1e-9
+    assert spec.nq == 2 and spec.model_check.bias < 1e-9
     assert spec.reach_m == pytest.approx(0.6)
 
 
@@ -468,7 +468,7 @@ def test_profile_armature_in_both_engines(tmp_path, xarm_urdf):
     spec = load_profile(_profile(tmp_path, GOOD.format(model=xarm_urdf).replace("[tcp]", f"armature = {arm}\n[tcp]")))
     np.testing.assert_allclose(spec.mujoco_model().dof_armature, arm)
     np.testing.assert_allclose(RobotModel(spec).model.armature, arm)
-    assert spec._cache["check"].armature == 0.0
+    assert spec.model_check.armature == 0.0
     # the plant's mass matrix carries it: the PD's gains follow
     world = World(Scenario(q0=tuple(spec.home)), spec)
     bare = World(Scenario(q0=tuple(spec.home)), load_profile(_profile(tmp_path, GOOD.format(model=xarm_urdf), "bare.toml")))
@@ -564,10 +564,10 @@ def test_spec_pickles_without_its_models():
     spec = load_robot("ur5")
     RobotModel(spec)
     copy = pickle.loads(pickle.dumps(spec))
-    assert copy._cache == {} and copy.joint_names == spec.joint_names
+    assert "pinocchio" in spec.built and copy.built == () and copy.joint_names == spec.joint_names
     np.testing.assert_array_equal(copy.home, spec.home)
     a, b = RobotModel(copy), RobotModel(spec)
     np.testing.assert_array_equal(a.snapshot(spec.home, np.ones(6), spec.frames).mass,
                                   b.snapshot(spec.home, np.ones(6), spec.frames).mass)
-    assert copy._cache["check"].mass < 1e-12
+    assert copy.model_check.mass < 1e-12
     assert pickle.loads(pickle.dumps(default_spec())).model_path == default_spec().model_path

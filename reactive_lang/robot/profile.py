@@ -291,8 +291,8 @@ def load_profile(path: str | Path) -> RobotSpec:
         path: the profile (TOML); the model file is relative to it.
 
     Returns:
-        The ``RobotSpec``; its pinocchio model and the engine check are cached on it
-        (``spec._cache["pinocchio"]``, ``spec._cache["check"]``, ``spec._cache["load_s"]``).
+        The ``RobotSpec``; its pinocchio model, the engine check and the load time are kept on it
+        (``spec.cached("pinocchio")``, ``spec.model_check``, ``spec.cached("load_s")`` [s]).
 
     Raises:
         RobotError: located at the profile's file, line and key.
@@ -389,16 +389,16 @@ def load_profile(path: str | Path) -> RobotSpec:
         limits=JointLimits(q_min=rng[:, 0].copy(), q_max=rng[:, 1].copy(), qd_max=qd, qdd_max=qdd, tau_max=tau),
         shoulder=shoulder, reach_m=reach, axis_bandwidth=2 * math.pi * float(bw), source=source,
         gripper=gripper, profile_path=path)
-    spec._cache["mjspec"] = mjspec
-    spec._cache["mjmodel"] = model
+    spec.keep("mjspec", mjspec)
+    spec.keep("mjmodel", model)
     try:
         pin_model = build_pinocchio(spec)
         check = check_engines(spec, pin_model)
     except RobotError as exc:
         raise prof.error(exc.key, exc.detail) if exc.file == str(path) and not exc.line else exc from None
-    spec._cache["pinocchio"] = pin_model
-    spec._cache["check"] = check
-    spec._cache["load_s"] = time.perf_counter() - t0
+    spec.keep("pinocchio", pin_model)
+    spec.keep("check", check)
+    spec.keep("load_s", time.perf_counter() - t0)
     return spec
 
 

@@ -228,6 +228,35 @@ class RobotSpec:
             self._cache["mjmodel"] = model
         return model
 
+    # ------------------------------------------------------------------ what is built once per spec
+    def cached(self, key: str, default=None):
+        """What was built for this spec and kept under ``key``, or ``default``.
+
+        The keys in use: ``"mjspec"``, ``"mjmodel"`` (the models above), ``"pinocchio"``
+        (``robot/loader.pinocchio_model``), ``"check"`` (``model_check``), ``"load_s"`` (a
+        profile's load time [s]), ``"sight_capsules"``, ``"camera_model"``.  What is kept is not
+        pickled: a copy in another process builds its own on first use.
+        """
+        return self._cache.get(key, default)
+
+    def keep(self, key: str, value):
+        """Keep ``value`` as what was built for this spec under ``key`` (see ``cached``); returns it."""
+        self._cache[key] = value
+        return value
+
+    @property
+    def built(self) -> tuple[str, ...]:
+        """The keys of what is kept (``cached``), in the order it was built; () for a fresh spec or
+        one just unpickled."""
+        return tuple(self._cache)
+
+    @property
+    def model_check(self):
+        """The load-time check of the pinocchio model against MuJoCo's (a ``robot/loader.EngineCheck``:
+        the largest disagreements found), or None before the pinocchio model is built
+        (``load_profile`` builds and checks it; ``RobotModel(spec)`` for a spec made otherwise)."""
+        return self._cache.get("check")
+
     @property
     def has_camera(self) -> bool:
         """Whether the robot has an eye-in-hand camera."""
