@@ -40,7 +40,7 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
 def describe(spec: RobotSpec) -> dict:
     """One robot as a JSON-able dict (units: m, rad, rad/s, rad/s², N·m)."""
     lim = spec.limits
-    check = spec._cache.get("check")
+    check = spec.model_check
     return {
         "name": spec.name,
         "model": str(spec.model_path),

@@ -36,7 +36,7 @@ def sight_capsules(spec: RobotSpec):
         (names (k,), body index into ``spec.sight_links`` (k,) int, axis ends a, b in the body
         frame (k, 3) each [m], radii (k,) [m]).
     """
-    cached = spec._cache.get("sight_capsules")
+    cached = spec.cached("sight_capsules")
     if cached is not None:
         return cached
     model = _fitted_model(spec) if spec.source is not None else spec.mujoco_model()
@@ -57,5 +57,4 @@ def sight_capsules(spec: RobotSpec):
         r.append(model.geom_size[g, 0])
     out = (tuple(names), np.array(index, np.int64), np.array(a).reshape(-1, 3), np.array(b).reshape(-1, 3),
            np.array(r))
-    spec._cache["sight_capsules"] = out
-    return out
+    return spec.keep("sight_capsules", out)

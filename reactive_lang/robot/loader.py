@@ -395,11 +395,11 @@ def build_pinocchio(spec: RobotSpec) -> pin.Model:
 def pinocchio_model(spec: RobotSpec) -> pin.Model:
     """A copy of the spec's pinocchio model (built and checked at load, ``load_profile``; built
     and checked here for a spec made otherwise)."""
-    model = spec._cache.get("pinocchio")
+    model = spec.cached("pinocchio")
     if model is None:
         model = build_pinocchio(spec)
-        spec._cache["check"] = check_engines(spec, model)
-        spec._cache["pinocchio"] = model
+        spec.keep("check", check_engines(spec, model))
+        spec.keep("pinocchio", model)
     return pin.Model(model)
 
 

@@ -158,7 +158,7 @@ def robot_camera(spec: RobotSpec | None = None) -> CameraModel:
     spec = spec or default_spec()
     if spec.camera is None:
         raise ValueError(f"robot '{spec.name}' has no camera")
-    cam = spec._cache.get("camera_model")
+    cam = spec.cached("camera_model")
     if cam is None:
-        cam = spec._cache["camera_model"] = _camera(spec.mujoco_model(), spec.camera.name)
+        cam = spec.keep("camera_model", _camera(spec.mujoco_model(), spec.camera.name))
     return cam
