@@ -2,15 +2,14 @@
 allowed side under the statement's speed limit, without lunging past its hold pose, and is at rest
 at the end.  Checked from the log (tcp_pos, t), not from the controller's belief.
 
-Not yet met (strict xfails, so that a fix is noticed).  Speed: the return runs at 0.79 m/s (80 N)
-and 1.06 m/s (100 N) beyond the wall, because the wall's return floor (``bounds.bound_kernel``,
-v_return) asks for the full 0.5 m/s along y on top of the generator's path, which also moves z.
-Leaving the TCP's return to the generator (v_return = 0 for the planned frame) gives 0.49 and
-0.50 m/s, but changes the nominal paper runs that tests/test_paper.py characterises (branch hc-2's
-report).  Pose: the 80 N push turns the tool by up to 179°
-(after the resync the generator brakes the push's 5 rad/s at the statement's 4 rad/s²) and brings
-joints 4-5 to their limits; while the orientation comes back at 1 rad/s the position drifts to
-y = +0.09 and the arm still moves 1 s after the Wait (the same without the wall)."""
+The wall's return floor (``wall._wall_rows``) counts the speed the frame already has along the
+wall, so that it no longer adds to the generator's path: the 100 N return went from 1.06 m/s to
+0.52 m/s under the 0.5 limit.  Not yet met (strict xfails, so that a fix is noticed): after the
+80 N push the straight-line generator itself runs at 0.60 m/s, its speed along the path reaching
+the limit while the push's speed across it is still braking; and the push turns the tool by up to
+179° (after the resync the generator brakes the push's 5 rad/s at the statement's 4 rad/s²) and
+brings joints 4-5 to their limits; while the orientation comes back at 1 rad/s the position
+drifts to y = +0.09 and the arm still moves 1 s after the Wait (the same without the wall)."""
 
 import numpy as np
 import pytest
@@ -36,16 +35,16 @@ def release_metrics(a: dict, push: Push, hold: np.ndarray) -> tuple[float, float
 
 
 @pytest.mark.parametrize("source, push", [
-    ("Wait 3s with \\y-wall>=-0.05;", PUSH),
+    pytest.param("Wait 3s with \\y-wall>=-0.05;", PUSH, marks=pytest.mark.xfail(
+        strict=True, reason="the straight-line generator lets the speed along its path reach the limit while the "
+                            "push's speed across it is still braking: 0.60 m/s under 0.5")),
     ("always \\y-wall>=-0.06; Wait 1.5s;", Push(start=0.2, duration=0.5, force=(0.0, -100.0, 0.0))),  # test_faults'
 ])
-@pytest.mark.xfail(strict=True, reason="issue 16 item 4 / 17: the wall's return speed adds to the path's "
-                                       "(0.79 and 1.06 m/s under 0.5)")
 def test_a_hold_pushed_across_a_wall_returns_within_the_statements_speed(source, push):
     _, a = run_log(source, Scenario(pushes=(push,)))
     assert a["tcp_pos"][:, 1].min() < -0.3  # it really was carried far across the wall
     peak, _, _ = release_metrics(a, push, a["tcp_pos"][0])
-    assert peak <= 1.05 * DEFAULT_SPEED, peak  # measured 0.79 and 1.06 (0.493 and 0.497 with v_return = 0)
+    assert peak <= 1.05 * DEFAULT_SPEED, peak
 
 
 @pytest.mark.xfail(strict=True, reason="issue 16 item 4 / 17: after an 80 N push the tool is turned 179 deg and "

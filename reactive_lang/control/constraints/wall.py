@@ -87,7 +87,9 @@ def _wall_rows(pos, jac, jdqd, qd, track, index, params, paper, v_return, T, E, 
             ``VALUE`` [m], ``A_MAX`` [m/s²] and the uncertainty ``DP``, ``DV``, ``NU_P``,
             ``NU_V``, ``DA``.
         paper: (walls,) bool: the paper's set (eq. 22) instead of the tightened one.
-        v_return: speed at which a frame beyond its wall is brought back [m/s].
+        v_return: the statement's speed [m/s]: a frame beyond its wall is brought back along the
+            wall's normal at no more than sqrt(v_return² - (its speed along the wall)²), so that
+            the return does not add to its motion along the wall beyond the limit.
 
     Returns:
         True when every wall is robustly recoverable.
@@ -96,13 +98,24 @@ def _wall_rows(pos, jac, jdqd, qd, track, index, params, paper, v_return, T, E, 
     for i in range(index.shape[1]):
         k, a, sg = index[FRAME, i], index[AXIS, i], params[SIGN, i]
         v = 0.0
+        speed2 = 0.0  # the frame's squared linear speed
+        for c in range(3):
+            vc = 0.0
+            for j in range(qd.shape[0]):
+                vc += jac[k, c, j] * qd[j]
+            speed2 += vc * vc
+            if c == a:
+                v = vc
         for j in range(qd.shape[0]):
             E[i, j] = jac[k, a, j]
-            v += jac[k, a, j] * qd[j]
+        # a frame beyond its wall comes back at the statement's speed counting the speed it has
+        # along the wall: the return adds no more than the speed limit allows
+        along2 = max(speed2 - v * v, 0.0)
+        back = np.sqrt(max(v_return * v_return - along2, 0.0)) if v_return < np.inf else v_return
         limit = params[VALUE, i] - track[k, a]
         val, _, _, rec = bound_kernel(sg * pos[k, a], sg * v, sg * limit, params[A_MAX, i], T, params[DP, i],
                                       params[DV, i], params[NU_P, i], params[NU_V, i], params[DA, i], paper[i],
-                                      False, v_return)
+                                      False, back)
         bound = sg * val - jdqd[k, a]
         if sg < 0:
             lo[i], hi[i] = bound, np.inf
