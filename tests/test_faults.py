@@ -41,8 +41,9 @@ def test_a_push_no_admissible_motion_can_resist_is_reported_and_limits_still_hol
 
 
 def test_a_move_stalled_at_joint_limits_after_a_push_recovers_through_joint_space(robot):
-    """A 20 N push on compliant moves (the paper's admittance yields ~1 m/s) carries the TCP 0.5 m
-    and flips the wrist against joint limits; the Cartesian re-plan cannot unwind that (it stalled
+    """A 25 N push on compliant moves (the paper's admittance yields ~1 m/s) carries the TCP 0.5 m
+    and stretches the elbow against joint 4's limit (20 N no longer does since the straight-line
+    generator caps its start acceleration); the Cartesian re-plan cannot unwind that (it stalled
     there before).  The move re-plans in joint space to the target's inverse kinematics from the
     start posture, then completes; limits and walls hold throughout."""
     program = """
@@ -53,7 +54,7 @@ Wait 0.5s with \\compliant-behaviour;
 MoveTo pose(0.45, -0.20, 0.30) with \\compliant-behaviour;
 MoveTo pose(0.35, 0.25, 0.45) with \\compliant-behaviour;
 """
-    push = Push(start=5.0, duration=0.8, force=(0.0, 20.0, 0.0))
+    push = Push(start=5.0, duration=0.8, force=(0.0, 25.0, 0.0))
     session, result, summary = run_source(program, Scenario(pushes=(push,)), camera=False)
     assert result.status == "completed", result.reason
     recoveries = [e for e in summary["events"] if e["kind"] == "recovery"]

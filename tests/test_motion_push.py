@@ -2,14 +2,15 @@
 allowed side under the statement's speed limit, without lunging past its hold pose, and is at rest
 at the end.  Checked from the log (tcp_pos, t), not from the controller's belief.
 
-The wall's return floor (``wall._wall_rows``) counts the speed the frame already has along the
-wall, so that it no longer adds to the generator's path: the 100 N return went from 1.06 m/s to
-0.52 m/s under the 0.5 limit.  Not yet met (strict xfails, so that a fix is noticed): after the
-80 N push the straight-line generator itself runs at 0.60 m/s, its speed along the path reaching
-the limit while the push's speed across it is still braking; and the push turns the tool by up to
-179° (after the resync the generator brakes the push's 5 rad/s at the statement's 4 rad/s²) and
-brings joints 4-5 to their limits; while the orientation comes back at 1 rad/s the position
-drifts to y = +0.09 and the arm still moves 1 s after the Wait (the same without the wall)."""
+Two causes made the return too fast, both fixed: the wall's return floor added the statement's
+speed along its normal to the generator's path (``wall._wall_rows`` now counts the speed the frame
+has along the wall), and the straight-line generator was re-planned from a start acceleration it
+could not take back before the speed limit, so that it overshot the speed by a²/2j
+(``otg._to_path_frame`` now caps that acceleration; the speed is a promise, the jerk is not).  The
+returns peaked at 0.79 and 1.06 m/s; now at 0.501 m/s.  Not yet met (strict xfail): the 80 N push
+turns the tool by 180° and brings joints 5 and 7 to their limits; while the orientation comes back
+at 1 rad/s the arm reconfigures (joint 1 from 0 to −2.9 rad) and it still moves 1 s after the
+Wait.  The position no longer overshoots the hold pose (−5 mm: it stops short of it)."""
 
 import numpy as np
 import pytest
@@ -35,9 +36,7 @@ def release_metrics(a: dict, push: Push, hold: np.ndarray) -> tuple[float, float
 
 
 @pytest.mark.parametrize("source, push", [
-    pytest.param("Wait 3s with \\y-wall>=-0.05;", PUSH, marks=pytest.mark.xfail(
-        strict=True, reason="the straight-line generator lets the speed along its path reach the limit while the "
-                            "push's speed across it is still braking: 0.60 m/s under 0.5")),
+    ("Wait 3s with \\y-wall>=-0.05;", PUSH),
     ("always \\y-wall>=-0.06; Wait 1.5s;", Push(start=0.2, duration=0.5, force=(0.0, -100.0, 0.0))),  # test_faults'
 ])
 def test_a_hold_pushed_across_a_wall_returns_within_the_statements_speed(source, push):
@@ -47,8 +46,9 @@ def test_a_hold_pushed_across_a_wall_returns_within_the_statements_speed(source,
     assert peak <= 1.05 * DEFAULT_SPEED, peak
 
 
-@pytest.mark.xfail(strict=True, reason="issue 16 item 4 / 17: after an 80 N push the tool is turned 179 deg and "
-                                       "the hold drifts 9 cm past its pose while the orientation returns")
+@pytest.mark.xfail(strict=True, reason="issue 16 item 4 / 17: an 80 N push turns the tool by 180 deg; while the "
+                                       "orientation comes back through the joint limits the arm still moves 1 s "
+                                       "after the Wait")
 def test_a_hold_pushed_across_a_wall_ends_at_rest_at_its_pose_without_overshoot():
     result, a = run_log("Wait 3s with \\y-wall>=-0.05;", Scenario(pushes=(PUSH,)))
     _, overshoot, final = release_metrics(a, PUSH, a["tcp_pos"][0])

@@ -158,11 +158,24 @@ def _to_path_frame(x, v, a, target, groups, table, last_u, fixed, basis, work):
             wv = min(max((ev + ex / tau) / v_max[i], VEL_FLOOR), SHARE_CAP)
             wa = min(max((ea + ev / tau + ex / tau ** 2) / a_max[i], ACC_FLOOR), SHARE_CAP)
             vlim[i], alim[i] = wv * v_max[i], wa * a_max[i]
-            sum_v += wv * wv
+            # a speed across the path beyond its share (a push) is braked, not cut: until it is,
+            # it takes that much more of the norm
+            held = max(wv, ev / v_max[i])
+            sum_v += held * held
             sum_a += wa * wa
         i = idx[0]  # along the path: the rest of each norm (the jerk is not shared)
-        vlim[i] = math.sqrt(1.0 - sum_v) * v_max[i]
+        vlim[i] = math.sqrt(max(1.0 - sum_v, VEL_FLOOR * VEL_FLOOR)) * v_max[i]
         alim[i] = math.sqrt(1.0 - sum_a) * a_max[i]
+        # an acceleration that speeds a coordinate up (a push, a constraint's floor) is planned
+        # from no more than the jerk can take back before the speed limit: the speed is a promise,
+        # the jerk is not (Ruckig would keep the jerk and overshoot the speed by a²/2j)
+        for r in range(3):
+            i = idx[r]
+            if vs[i] * acs[i] > 0.0:
+                room = vlim[i] - abs(vs[i])
+                cap = math.sqrt(2.0 * table[2, i] * room) if room > 0.0 else 0.0
+                if abs(acs[i]) > cap:
+                    acs[i] = math.copysign(cap, acs[i])
 
 
 @njit(cache=True)
