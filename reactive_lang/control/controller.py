@@ -205,25 +205,25 @@ def cartesian_task(snapshot: Snapshot, target: np.ndarray, target_rot: np.ndarra
         frame: the tracked frame.
     """
     k = snapshot.index(frame)
-    jac = snapshot.jac[k]
     x, xd = np.empty(6), np.empty(6)
-    if not _task_kernel(snapshot.pos[k], snapshot.rot[k], target_rot, jac, snapshot.qd, x, xd):
+    if not _task_kernel(k, snapshot.pos, snapshot.rot, target_rot, snapshot.jac, snapshot.qd, x, xd):
         x[3:] = pin.log3(snapshot.rot[k] @ target_rot.T)  # |θ| near π: pinocchio's careful branch
-    return TaskState(x, xd, jac, snapshot.jdot_qdot[k], target)
+    return TaskState(x, xd, snapshot.jac[k], snapshot.jdot_qdot[k], target)
 
 
 @njit(cache=True)
-def _task_kernel(pos, rot, target_rot, jac, qd, x, xd):
-    """x = (p, log(R Rtrgᵀ)), ẋ = J q̇; False (orientation left unset) when |θ| > 3 rad, where
-    θ/sin θ loses accuracy and pinocchio's log3 takes over."""
-    R = rot @ target_rot.T
+def _task_kernel(k, pos, rot, target_rot, jac, qd, x, xd):
+    """Frame k's task coordinates x = (p, log(R Rtrgᵀ)) and ẋ = J q̇, each (6,), out of the
+    snapshot's stacked pos (F, 3), rot (F, 3, 3) and jac (F, 6, n); False (orientation left
+    unset) when |θ| > 3 rad, where θ/sin θ loses accuracy and pinocchio's log3 takes over."""
+    R = rot[k] @ target_rot.T
     c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
     for i in range(3):
-        x[i] = pos[i]
+        x[i] = pos[k, i]
     for r in range(6):
         acc = 0.0
         for j in range(qd.shape[0]):
-            acc += jac[r, j] * qd[j]
+            acc += jac[k, r, j] * qd[j]
         xd[r] = acc
     if c < -0.98:
         return False
@@ -319,7 +319,8 @@ class Controller:
         t0 = time.perf_counter()
         snap = meas.snapshot
         bias = _bias(meas)
-        if not _finite(snap) or not np.isfinite(meas.task_acc.sum() + bias.sum()):
+        # bias is h less the compensated external torque: it is non-finite whenever h is
+        if not _all_finite(snap.q, snap.qd, snap.mass, bias, meas.task_acc):
             return self._safe_stop(snap, None, Status.INVALID_INPUT, "non-finite measurement", t0,
                                    dofs=len(meas.task_acc))
         cfg, T = self.config, self.config.period
@@ -505,7 +506,7 @@ class Controller:
         qd = np.nan_to_num(snap.qd)
         lo, hi = (problem.lb, problem.ub) if problem is not None else (-lim.qdd_max, lim.qdd_max)
         u = np.minimum(np.maximum(-qd / T, np.maximum(lo, -lim.qdd_max)), np.minimum(hi, lim.qdd_max))
-        if _finite(snap):
+        if _all_finite(snap.q, snap.qd, snap.mass, snap.bias if bias is None else bias, snap.friction):
             tau = snap.mass @ u + (snap.bias if bias is None else bias) + snap.friction
         else:
             tau = np.zeros(self.n)
@@ -518,15 +519,11 @@ class Controller:
                        {"otg": 0.0, "rows": 0.0, "qp1": 0.0, "qp2": 0.0, "total": total}, float("nan"))
 
 
-def _finite(snap: Snapshot) -> bool:
-    """All measured and derived quantities finite."""
-    return _all_finite(snap.q, snap.qd, snap.mass, snap.bias)
-
-
 @njit(cache=True)
-def _all_finite(q, qd, mass, bias):
-    """A sum is finite only if every term is."""
-    return bool(np.isfinite(q.sum() + qd.sum() + mass.sum() + bias.sum()))
+def _all_finite(q, qd, mass, torque, other):
+    """Whether every entry of the five arrays (any shapes) is finite: a sum is finite only if
+    every term is."""
+    return bool(np.isfinite(q.sum() + qd.sum() + mass.sum() + torque.sum() + other.sum()))
 
 
 @njit(cache=True)

@@ -99,15 +99,16 @@ XS, VS, AS, VLIM, ALIM = range(5)
 
 
 @njit(cache=True)
-def _to_path_frame(x, v, a, target, groups, table, last_u, fixed, basis, work):
+def _to_path_frame(x, v, a, target, groups, table, last_u, basis, work):
     """The planner's input in path-frame coordinates (module docstring), relative to the target.
 
     Args:
         x, v, a, target: the state and target, shape (dofs,).
         groups: (G, 3) int, the coordinates of each norm group.
         table: (3, dofs) the velocity, acceleration and jerk limits (``MotionLimits.table``).
-        last_u: (G, 3) each group's path direction; fixed: (G,) bool, whether it is set (the
-            first cycle with the target at least ``DIRECTION_MIN`` away sets it).
+        last_u: (G, 3) in/out: each group's path direction, all zero while it is not set (the
+            first cycle with the target at least ``DIRECTION_MIN`` away sets it; until then the
+            direction is the world's x axis).
         basis: (G, 3, 3) out: columns u, e1, e2 of each group's frame.
         work: (5, dofs) out: rows ``XS``, ``VS``, ``AS`` (x - target, v, a in path-frame
             coordinates; ungrouped coordinates as they are) and this cycle's ``VLIM``, ``ALIM``.
@@ -124,10 +125,14 @@ def _to_path_frame(x, v, a, target, groups, table, last_u, fixed, basis, work):
         i0, i1, i2 = groups[g, 0], groups[g, 1], groups[g, 2]
         d0, d1, d2 = target[i0] - x[i0], target[i1] - x[i1], target[i2] - x[i2]
         norm = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-        if norm >= AIM_MIN or (not fixed[g] and norm >= DIRECTION_MIN):
-            fixed[g] = True
+        is_set = last_u[g, 0] != 0.0 or last_u[g, 1] != 0.0 or last_u[g, 2] != 0.0
+        if norm >= AIM_MIN or (not is_set and norm >= DIRECTION_MIN):
             last_u[g, 0], last_u[g, 1], last_u[g, 2] = d0 / norm, d1 / norm, d2 / norm
-        u0, u1, u2 = last_u[g, 0], last_u[g, 1], last_u[g, 2]
+            is_set = True
+        if is_set:
+            u0, u1, u2 = last_u[g, 0], last_u[g, 1], last_u[g, 2]
+        else:
+            u0, u1, u2 = 1.0, 0.0, 0.0
         # the world axis least aligned with u, less its part along u, starts the first direction across
         a0, a1, a2 = abs(u0), abs(u1), abs(u2)
         if a0 <= a1 and a0 <= a2:
@@ -167,27 +172,28 @@ def _to_path_frame(x, v, a, target, groups, table, last_u, fixed, basis, work):
 
 @njit(cache=True)
 def _from_path_frame(sample, target, groups, basis):
-    """World coordinates (pos, vel, acc, each (dofs,)) of a path-frame sample (3, dofs) of
-    positions, velocities, accelerations (``_to_path_frame``), and whether all are finite."""
-    ps, vs, acs = sample[0], sample[1], sample[2]
-    n = ps.shape[0]
-    pos, vel, acc = np.empty(n), np.empty(n), np.empty(n)
-    for i in range(n):
-        pos[i] = ps[i] + target[i]
-        vel[i] = vs[i]
-        acc[i] = acs[i]
+    """A path-frame sample (``_to_path_frame``) turned into world coordinates, in place.
+
+    Args:
+        sample: (3, dofs) in/out: positions (relative to the target), velocities, accelerations;
+            out: positions, velocities, accelerations in the world.
+        target, groups, basis: as ``_to_path_frame`` was given and left them.
+
+    Returns:
+        Whether all of ``sample`` is finite.
+    """
+    n = sample.shape[1]
     for g in range(groups.shape[0]):
         idx = groups[g]
-        for c in range(3):
-            p_ = v_ = a_ = 0.0
-            for r in range(3):
-                p_ += basis[g, c, r] * ps[idx[r]]
-                v_ += basis[g, c, r] * vs[idx[r]]
-                a_ += basis[g, c, r] * acs[idx[r]]
-            pos[idx[c]] = target[idx[c]] + p_
-            vel[idx[c]] = v_
-            acc[idx[c]] = a_
-    return pos, vel, acc, bool(np.isfinite(pos.sum() + vel.sum() + acc.sum()))
+        for k in range(3):  # world = basis @ path frame, for positions, velocities, accelerations
+            s0, s1, s2 = sample[k, idx[0]], sample[k, idx[1]], sample[k, idx[2]]
+            for c in range(3):  # (a sum from 0.0, as a running sum: a zero is +0.0)
+                sample[k, idx[c]] = 0.0 + basis[g, c, 0] * s0 + basis[g, c, 1] * s1 + basis[g, c, 2] * s2
+    total = 0.0
+    for i in range(n):
+        sample[0, i] += target[i]
+        total += sample[0, i] + sample[1, i] + sample[2, i]
+    return math.isfinite(total)
 
 
 @dataclass(slots=True)
@@ -222,13 +228,16 @@ class TrajectoryGenerator:
         self._inp = InputParameter(dofs)
         self._traj = Trajectory(dofs)
         self._have_plan = False
-        self._key: tuple | None = None
-        # path-frame work arrays (norm groups): limits, state, basis and the last directions
+        # the plan's inputs, keyed by identity (``plan``), held so that their ids cannot be reused
+        self._limits: MotionLimits | None = None
+        self._target: np.ndarray | None = None
+        self._target_vel: np.ndarray | None = None
+        # path-frame work arrays (norm groups): state and limits, basis and the last directions
         self._work = np.empty((5, dofs))
         self._basis = np.zeros((0, 3, 3))
         self._last_u = np.zeros((0, 3))
-        self._fixed = np.zeros(0, dtype=np.bool_)
-        self._frame: tuple | None = None  # (target, groups, basis) of the last plan, for sampling
+        self._grouped = False  # the plan has norm groups: it is planned in their path frames
+        self._framed = False  # the last plan's sample is in path-frame coordinates (``_basis``)
 
     def plan(self, x: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray, limits: MotionLimits,
              target_vel: np.ndarray | None = None) -> OtgResult:
@@ -244,38 +253,13 @@ class TrajectoryGenerator:
             limits: velocity/acceleration/jerk limits.
         """
         inp = self._inp
-        key = self._key
-        grouped = bool(limits.norm_groups)
-        if key is None or key[0] is not limits or key[1] is not target or key[2] is not target_vel:
-            self._key = (limits, target, target_vel)  # held, so their ids cannot be reused
-            if grouped:  # planned relative to the target: the target is 0 in the path frame
-                if target_vel is not None:
-                    raise ValueError("norm groups plan to rest: target_vel must be None")
-                inp.target_position = [0.0] * self.dofs
-                sync = [Synchronization.Time] * self.dofs
-                for group in limits.norm_groups:
-                    sync[group[1]] = sync[group[2]] = Synchronization.No  # across the path
-                inp.per_dof_synchronization = sync
-                if self._basis.shape[0] != len(limits.norm_groups):
-                    self._basis = np.zeros((len(limits.norm_groups), 3, 3))
-                    self._last_u = np.zeros((len(limits.norm_groups), 3))
-                    self._fixed = np.zeros(len(limits.norm_groups), dtype=np.bool_)
-                self._last_u[:] = 0.0
-                self._last_u[:, 0] = 1.0
-                self._fixed[:] = False  # a new plan: its path direction is set anew
-                inp.max_jerk = limits.j_max.tolist()  # not shared (module docstring)
-            else:
-                inp.target_position = target.tolist()
-                inp.per_dof_synchronization = None
-                inp.max_velocity = limits.v_max.tolist()
-                inp.max_acceleration = limits.a_max.tolist()
-                inp.max_jerk = limits.j_max.tolist()
-            inp.target_velocity = [0.0] * self.dofs if target_vel is None else target_vel.tolist()
-            inp.target_acceleration = [0.0] * self.dofs
+        if limits is not self._limits or target is not self._target or target_vel is not self._target_vel:
+            self._start(target, limits, target_vel)
         # Ruckig converts Python lists about ten times faster than numpy arrays
+        grouped = self._grouped
         if grouped:
             work = self._work
-            _to_path_frame(x, v, a, target, limits.groups, limits.table, self._last_u, self._fixed, self._basis, work)
+            _to_path_frame(x, v, a, target, limits.groups, limits.table, self._last_u, self._basis, work)
             rows = work.tolist()
             inp.current_position, inp.current_velocity, inp.current_acceleration = rows[XS], rows[VS], rows[AS]
             inp.max_velocity, inp.max_acceleration = rows[VLIM], rows[ALIM]
@@ -287,20 +271,44 @@ class TrajectoryGenerator:
             result = self._otg.calculate(inp, self._traj)
             if result in (Result.Working, Result.Finished):
                 sample = self._traj.at_time(self.period)
-                self._frame = None
-                if grouped:  # the basis stays as it is until the next plan: sampling uses it
-                    self._frame = (target, limits.groups)
-                    pos, vel, acc, finite = _from_path_frame(np.array(sample), target, limits.groups, self._basis)
+                self._framed = grouped  # the basis stays as it is until the next plan: sampling uses it
+                out = np.array(sample)
+                if grouped:
+                    finite = _from_path_frame(out, target, limits.groups, self._basis)
                 else:
-                    finite = math.isfinite(sum(sample[0]) + sum(sample[1]) + sum(sample[2]))
-                    pos, vel, acc = np.array(sample[0]), np.array(sample[1]), np.array(sample[2])
+                    finite = math.isfinite(out.sum())
                 if finite:
                     self._have_plan = True
-                    return OtgResult(pos, vel, acc, self._traj.duration, True)
+                    return OtgResult(out[0], out[1], out[2], self._traj.duration, True)
         except Exception:  # noqa: BLE001 - any failure of the generator is one (module docstring)
             pass
         self._have_plan = False
         return self._brake(x, v, limits)
+
+    def _start(self, target: np.ndarray, limits: MotionLimits, target_vel: np.ndarray | None) -> None:
+        """A new plan: the planner's targets and fixed limits; a norm group's direction is set anew."""
+        groups = limits.norm_groups
+        if groups and target_vel is not None:
+            raise ValueError("norm groups plan to rest: target_vel must be None")
+        inp = self._inp
+        self._limits, self._target, self._target_vel = limits, target, target_vel
+        self._grouped = bool(groups)
+        if groups:  # planned relative to the target: the target is 0 in the path frame
+            inp.target_position = [0.0] * self.dofs
+            sync = [Synchronization.Time] * self.dofs
+            for group in groups:
+                sync[group[1]] = sync[group[2]] = Synchronization.No  # across the path
+            inp.per_dof_synchronization = sync
+        else:
+            inp.target_position = target.tolist()
+            inp.per_dof_synchronization = None
+            inp.max_velocity = limits.v_max.tolist()
+            inp.max_acceleration = limits.a_max.tolist()
+        inp.max_jerk = limits.j_max.tolist()  # not shared in a norm group (module docstring)
+        inp.target_velocity = [0.0] * self.dofs if target_vel is None else target_vel.tolist()
+        inp.target_acceleration = [0.0] * self.dofs
+        self._basis = np.zeros((len(groups), 3, 3))
+        self._last_u = np.zeros((len(groups), 3))  # not set
 
     def sample_last_plan(self, samples: int = 50) -> np.ndarray | None:
         """Positions along the most recent plan, shape (samples, dofs), or None (for Fig. 10)."""
@@ -308,13 +316,12 @@ class TrajectoryGenerator:
             return None
         ts = np.linspace(0.0, self._traj.duration, samples)
         pts = np.array([self._traj.at_time(t)[0] for t in ts])
-        if self._frame is not None and len(self._frame[1]):
-            target, groups = self._frame
-            basis = self._basis
+        if self._framed:
             sample = np.zeros((3, self.dofs))
             for k in range(len(pts)):
                 sample[0] = pts[k]
-                pts[k] = _from_path_frame(sample, target, groups, basis)[0]
+                _from_path_frame(sample, self._target, self._limits.groups, self._basis)
+                pts[k] = sample[0]
         return pts
 
     def _brake(self, x: np.ndarray, v: np.ndarray, limits: MotionLimits) -> OtgResult:
