@@ -237,6 +237,7 @@ class TrajectoryGenerator:
         self._basis = np.zeros((0, 3, 3))
         self._last_u = np.zeros((0, 3))
         self._grouped = False  # the plan has norm groups: it is planned in their path frames
+        self._groups, self._table = np.zeros((0, 3), dtype=np.int64), np.zeros((3, dofs))  # the plan's limits
         self._framed = False  # the last plan's sample is in path-frame coordinates (``_basis``)
 
     def plan(self, x: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray, limits: MotionLimits,
@@ -259,7 +260,7 @@ class TrajectoryGenerator:
         grouped = self._grouped
         if grouped:
             work = self._work
-            _to_path_frame(x, v, a, target, limits.groups, limits.table, self._last_u, self._basis, work)
+            _to_path_frame(x, v, a, target, self._groups, self._table, self._last_u, self._basis, work)
             rows = work.tolist()
             inp.current_position, inp.current_velocity, inp.current_acceleration = rows[XS], rows[VS], rows[AS]
             inp.max_velocity, inp.max_acceleration = rows[VLIM], rows[ALIM]
@@ -274,7 +275,7 @@ class TrajectoryGenerator:
                 self._framed = grouped  # the basis stays as it is until the next plan: sampling uses it
                 out = np.array(sample)
                 if grouped:
-                    finite = _from_path_frame(out, target, limits.groups, self._basis)
+                    finite = _from_path_frame(out, target, self._groups, self._basis)
                 else:
                     finite = math.isfinite(out.sum())
                 if finite:
@@ -293,6 +294,7 @@ class TrajectoryGenerator:
         inp = self._inp
         self._limits, self._target, self._target_vel = limits, target, target_vel
         self._grouped = bool(groups)
+        self._groups, self._table = limits.groups, limits.table
         if groups:  # planned relative to the target: the target is 0 in the path frame
             inp.target_position = [0.0] * self.dofs
             sync = [Synchronization.Time] * self.dofs
@@ -320,7 +322,7 @@ class TrajectoryGenerator:
             sample = np.zeros((3, self.dofs))
             for k in range(len(pts)):
                 sample[0] = pts[k]
-                _from_path_frame(sample, self._target, self._limits.groups, self._basis)
+                _from_path_frame(sample, self._target, self._groups, self._basis)
                 pts[k] = sample[0]
         return pts
 
