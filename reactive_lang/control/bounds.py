@@ -232,13 +232,17 @@ def bound_kernel(p, v, p_max, a_max, T, dp, dv, nu_p, nu_v, da, paper, capped, v
     return value, a_star < cap, inside, a_star >= -a_max
 
 
+#: Rows of ``bound_many``'s flags (3, n), in ``Bound``'s order after its value.
+ACTIVE, INSIDE, RECOVERABLE = range(3)
+
+
 @njit(cache=True)
 def bound_many(p, v, limit, a_max, T, dp, dv, nu_p, nu_v, da, paper, sign):
     """The kernel over 1-D arrays of equal length (one call for many constraints).
 
     ``sign[i]`` = 1 bounds p̈ from above for p <= limit, -1 from below for p >= limit (mirrored);
-    ``paper[i]`` selects eq. (22) instead of the tightened set.  Returns (value (n,), flags (3, n):
-    active, inside, recoverable).
+    ``paper[i]`` (bool) selects eq. (22) instead of the tightened set.  Returns (value (n,),
+    flags (3, n) bool: rows ``ACTIVE``, ``INSIDE``, ``RECOVERABLE``).
     """
     n = p.shape[0]
     value = np.empty(n)
@@ -248,7 +252,7 @@ def bound_many(p, v, limit, a_max, T, dp, dv, nu_p, nu_v, da, paper, sign):
         val, act, ins, rec = upper_kernel(sg * p[i], sg * v[i], sg * limit[i], a_max[i], T,
                                            dp[i], dv[i], nu_p[i], nu_v[i], da[i], paper[i])
         value[i] = sg * val
-        flags[0, i], flags[1, i], flags[2, i] = act, ins, rec
+        flags[ACTIVE, i], flags[INSIDE, i], flags[RECOVERABLE, i] = act, ins, rec
     return value, flags
 
 
@@ -262,7 +266,7 @@ def _call(sign, p, v, limit, a_max, T, unc: Uncertainty, variant: str) -> Bound:
     n = flat[0].shape[0]
     value, flags = bound_many(flat[0], flat[1], flat[2], flat[3], float(T), *flat[4:],
                               np.full(n, variant == "paper"), np.full(n, float(sign)))
-    out = (value.reshape(shape), *(f.reshape(shape) for f in flags))
+    out = (value.reshape(shape), *(flags[row].reshape(shape) for row in (ACTIVE, INSIDE, RECOVERABLE)))
     return Bound(*(o[()] if shape == () else o for o in out))
 
 
@@ -387,33 +391,42 @@ def _joint_kernel(q, qd, limits, unc, T, paper, lo, hi, pos_ok, vel_ok):
         lo[i], hi[i], pos_ok[i] = l, h, hrec and lrec
 
 
+#: Rows of ``_joint_kernel_tracked``'s scratch array (TRACKED_ROWS, n): the real state's position
+#: and its velocity raised and lowered by the release allowance; the bounds (lo, hi) at the raised
+#: velocity and at the lowered one.
+REAL_Q, REAL_QD_UP, REAL_QD_DOWN, UP_LO, UP_HI, DOWN_LO, DOWN_HI = range(7)
+TRACKED_ROWS = 7
+
+
 @njit(cache=True)
 def _joint_kernel_tracked(q, qd, tracking, gain, limits, unc, T, paper, lo, hi, pos_ok, vel_ok, work):
     """``_joint_kernel`` at the commanded state (q, qd) intersected with the real joint's: the
     commanded state plus the tracking error (tracking (2, n): position, velocity), its upper bound
     taken at a velocity gain·|e_q| higher and its lower bound at one as much lower (a released
-    push).  Where the intervals do not meet, the real state's wins.  work: (7, n) scratch.
-    Returns True when every position constraint is robustly recoverable at all three."""
+    push).  Where the intervals do not meet, the real state's wins.  work: (TRACKED_ROWS, n)
+    scratch, rows ``REAL_Q`` .. ``DOWN_HI``.  Returns True when every position constraint is
+    robustly recoverable at all three."""
     n = q.shape[0]
     _joint_kernel(q, qd, limits, unc, T, paper, lo, hi, pos_ok, vel_ok)
     ok = True
     for i in range(n):
         ok = ok and pos_ok[i]
         extra = gain * abs(tracking[0, i])
-        work[0, i] = q[i] + tracking[0, i]
-        work[1, i] = qd[i] + tracking[1, i] + extra
-        work[2, i] = qd[i] + tracking[1, i] - extra
-    _joint_kernel(work[0], work[1], limits, unc, T, paper, work[3], work[4], pos_ok, vel_ok)
+        work[REAL_Q, i] = q[i] + tracking[0, i]
+        work[REAL_QD_UP, i] = qd[i] + tracking[1, i] + extra
+        work[REAL_QD_DOWN, i] = qd[i] + tracking[1, i] - extra
+    _joint_kernel(work[REAL_Q], work[REAL_QD_UP], limits, unc, T, paper, work[UP_LO], work[UP_HI], pos_ok, vel_ok)
     for i in range(n):
         ok = ok and pos_ok[i]
-    _joint_kernel(work[0], work[2], limits, unc, T, paper, work[5], work[6], pos_ok, vel_ok)
+    _joint_kernel(work[REAL_Q], work[REAL_QD_DOWN], limits, unc, T, paper, work[DOWN_LO], work[DOWN_HI], pos_ok,
+                  vel_ok)
     for i in range(n):
         ok = ok and pos_ok[i]
-        a, b = max(lo[i], work[5, i]), min(hi[i], work[4, i])
+        a, b = max(lo[i], work[DOWN_LO, i]), min(hi[i], work[UP_HI, i])
         if a <= b:
             lo[i], hi[i] = a, b
         else:
-            lo[i], hi[i] = work[5, i], work[4, i]
+            lo[i], hi[i] = work[DOWN_LO, i], work[UP_HI, i]
     return ok
 
 
@@ -468,6 +481,6 @@ class JointLimitBounds:
         (2, n: position [rad], velocity [rad/s] errors), with ``release_gain``·|e_q| [rad/s] of
         velocity room either way; the intersection (``_joint_kernel_tracked``)."""
         if self._work is None:
-            self._work = np.empty((7, len(q)))
+            self._work = np.empty((TRACKED_ROWS, len(q)))
         return bool(_joint_kernel_tracked(q, qd, tracking, release_gain, self._limits, self._unc, self._T,
                                           self._paper, lo, hi, self._pos_ok, self._vel_ok, self._work))

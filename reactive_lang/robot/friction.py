@@ -57,7 +57,7 @@ class FrictionModel:
         rows = qd.reshape(-1, qd.shape[-1])
         out = np.empty((3, *rows.shape))
         bounds_into(rows, self.viscous, self.coulomb, self.band_const, self.band_visc, self.v_eps, out)
-        return out[0].reshape(qd.shape), out[1].reshape(qd.shape), out[2].reshape(qd.shape)
+        return out[TAU_F].reshape(qd.shape), out[TAU_F_MIN].reshape(qd.shape), out[TAU_F_MAX].reshape(qd.shape)
 
     def to_toml(self) -> str:
         """Serialise as the TOML written by ``rlang identify``."""
@@ -98,13 +98,18 @@ class FrictionModel:
         return cls(**kwargs)
 
 
+#: Rows of ``bounds_into``'s out array (3, samples, n): the nominal friction torque, its lower and
+#: its upper bound.
+TAU_F, TAU_F_MIN, TAU_F_MAX = range(3)
+
+
 @njit(cache=True)
 def bounds_into(qd, viscous, coulomb, band_const, band_visc, v_eps, out):
-    """``FrictionModel.bounds`` in one pass over qd (samples, n) into out (3, samples, n); nine
-    small numpy operations cost ~4 µs a cycle."""
+    """``FrictionModel.bounds`` in one pass over qd (samples, n) into out (3, samples, n), rows
+    ``TAU_F``, ``TAU_F_MIN``, ``TAU_F_MAX``; nine small numpy operations cost ~4 µs a cycle."""
     for k in range(qd.shape[0]):
         for i in range(qd.shape[1]):
             v = qd[k, i]
             tau = viscous[i] * v + coulomb[i] * np.tanh(v / v_eps)
             half = band_const[i] + band_visc[i] * abs(v)
-            out[0, k, i], out[1, k, i], out[2, k, i] = tau, tau - half, tau + half
+            out[TAU_F, k, i], out[TAU_F_MIN, k, i], out[TAU_F_MAX, k, i] = tau, tau - half, tau + half

@@ -13,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
-from reactive_lang.robot.friction import FrictionModel, bounds_into
+from reactive_lang.robot.friction import TAU_F, TAU_F_MAX, TAU_F_MIN, FrictionModel, bounds_into
 from reactive_lang.robot.spec import JointLimits, RobotSpec, default_spec
 
 __all__ = ["DEFAULT_FRAMES", "FrameState", "JointLimits", "RobotModel", "Snapshot", "plant_friction"]
@@ -92,7 +92,8 @@ class Snapshot:
 def _finish(poses, upper, qd, viscous, coulomb, band_const, band_visc, v_eps, pos, rot, mass, friction):
     """The snapshot's numerics in one call: frame positions/rotations from their homogeneous
     poses (F, 4, 4), the full symmetric B(q) from the upper triangle pinocchio fills, and the
-    friction bounds (``FrictionModel.bounds``) into friction (3, 1, n)."""
+    friction bounds (``FrictionModel.bounds``) into friction (3, 1, n), rows ``friction.TAU_F``,
+    ``TAU_F_MIN``, ``TAU_F_MAX``."""
     for k in range(poses.shape[0]):
         for i in range(3):
             pos[k, i] = poses[k, i, 3]
@@ -219,8 +220,8 @@ class RobotModel:
         pos, rot, mass, friction = np.empty((count, 3)), np.empty((count, 3, 3)), np.empty((n, n)), np.empty((3, 1, n))
         fm = self.friction_model
         _finish(poses, d.M, qd, fm.viscous, fm.coulomb, fm.band_const, fm.band_visc, fm.v_eps, pos, rot, mass, friction)
-        return Snapshot(q, qd, frames, pos, rot, jac, jdqd, mass, d.nle.copy(), friction[0, 0], friction[1, 0],
-                        friction[2, 0])
+        return Snapshot(q, qd, frames, pos, rot, jac, jdqd, mass, d.nle.copy(), friction[TAU_F, 0],
+                        friction[TAU_F_MIN, 0], friction[TAU_F_MAX, 0])
 
     def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """RNEA torques B(q) qdd + h(q, qd) [N·m], shape (n,), without friction."""
