@@ -94,6 +94,9 @@ class MotionLimits:
         return self._groups
 
 
+#: The calculation's results that give a trajectory.
+_SUCCESS = (Result.Working, Result.Finished)
+
 #: Rows of the path-frame work array (5, dofs).
 XS, VS, AS, VLIM, ALIM = range(5)
 
@@ -270,7 +273,7 @@ class TrajectoryGenerator:
             inp.current_acceleration = a.tolist()
         try:
             result = self._otg.calculate(inp, self._traj)
-            if result in (Result.Working, Result.Finished):
+            if result in _SUCCESS:
                 sample = self._traj.at_time(self.period)
                 self._framed = grouped  # the basis stays as it is until the next plan: sampling uses it
                 out = np.array(sample)
