@@ -528,7 +528,8 @@ def _all_finite(q, qd, mass, torque, other):
 
 @njit(cache=True)
 def _cost_kernel(x, xd, jdqd, ref_pos, ref_vel, J, T, wp, wv, damping, H, f):
-    """H, f of the cost (10) on the next-step errors (8b)-(8c), divided by T² and normalised.
+    """H (n, n), f (n,) of the cost (10) on the next-step errors (8b)-(8c), divided by T² and
+    normalised, written in place; x, xd, jdqd (J̇q̇), ref_pos, ref_vel (m,), J (m, n).
 
     e_p = c_p + T²/2 J u, e_v = c_v + T J u with c_p = x + T ẋ + T²/2 J̇q̇ - x_ref,
     c_v = ẋ + T J̇q̇ - ẋ_ref; H = JᵀJ + damping I, f = Jᵀ g with
@@ -560,8 +561,11 @@ def _command_kernel(q, qd, u, mass, bias, friction, tau_max, jac, jdqd, xd, ref_
                     ref_ok, T):
     """The command (9) and what the next cycle starts from, in one pass.
 
-    Returns q(k+1), q̇(k+1), τ_k = B u + h + τ_f clipped to ±τ_max, the next OTG start acceleration
-    and the commanded task velocity at k+1, ẋ + T (J̇q̇ + J u).
+    Joint arrays q, qd, u, bias, friction, tau_max are (n,), mass (n, n), jac (m, n); task arrays
+    jdqd, xd, ref_acc, offset_acc, jerk_step, acc_cap are (m,); ref_ok: bool.
+
+    Returns q(k+1), q̇(k+1), τ_k = B u + h + τ_f clipped to ±τ_max (each (n,)), the next OTG start
+    acceleration and the commanded task velocity at k+1, ẋ + T (J̇q̇ + J u) (each (m,)).
 
     The start acceleration: the QP realises a constant acceleration over the period, the average of
     the jerk-limited profile's, so it lags the plan by about j T/2, and re-planning from that

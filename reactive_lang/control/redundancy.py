@@ -105,7 +105,17 @@ def _null_space(J, tol):
 
 @njit(cache=True)
 def _scalar_stage2(u0, n, qd, qd_max, T, lower, upper, A):
-    """Closed form for a one-dimensional null space: minimise along n, clip to every row."""
+    """Closed form for a one-dimensional null space: minimise along n, clip to every row.
+
+    Args:
+        u0: stage-1 solution (dofs,); n: the null-space direction (dofs,); qd, qd_max: (dofs,).
+        T: period [s].
+        lower, upper: (dofs + rows,) the simple bounds, then the rows' (the ``QpProblem``'s).
+        A: (rows, dofs) the stage-1 rows.
+
+    Returns:
+        u⁰ + z n, shape (dofs,).
+    """
     dofs = n.shape[0]
     hz = 0.0
     gz = 0.0

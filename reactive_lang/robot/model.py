@@ -90,10 +90,11 @@ class Snapshot:
 
 @njit(cache=True)
 def _finish(poses, upper, qd, viscous, coulomb, band_const, band_visc, v_eps, pos, rot, mass, friction):
-    """The snapshot's numerics in one call: frame positions/rotations from their homogeneous
-    poses (F, 4, 4), the full symmetric B(q) from the upper triangle pinocchio fills, and the
-    friction bounds (``FrictionModel.bounds``) into friction (3, 1, n), rows ``friction.TAU_F``,
-    ``TAU_F_MIN``, ``TAU_F_MAX``."""
+    """The snapshot's numerics in one call: frame positions pos (F, 3) and rotations rot
+    (F, 3, 3) from their homogeneous poses (F, 4, 4), the full symmetric B(q) mass (n, n) from
+    the upper triangle of ``upper`` (n, n) that pinocchio fills, and the friction bounds
+    (``FrictionModel.bounds``: qd (n,), the model's viscous .. band_visc (n,) and v_eps) into
+    friction (3, 1, n), rows ``friction.TAU_F``, ``TAU_F_MIN``, ``TAU_F_MAX``."""
     for k in range(poses.shape[0]):
         for i in range(3):
             pos[k, i] = poses[k, i, 3]

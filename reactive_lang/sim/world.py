@@ -348,7 +348,8 @@ class World:
 def _axis_ctrl(q_next, qd_next, qdd, tau_ff, rem, kp, kd, position, ctrl):
     """The actuators' input at one substep: τ_ff, plus in ``position`` mode the PD's reference part
     kp q_ref + kd q̇_ref on the commanded segment (q_ref, q̇_ref at ``rem`` before its end); the
-    actuators subtract kp q + kd q̇ (their affine bias) and clamp the sum to the torque limits."""
+    actuators subtract kp q + kd q̇ (their affine bias) and clamp the sum to the torque limits.
+    All arrays (n,); rem [s]; position: bool; ctrl: out."""
     for i in range(tau_ff.shape[0]):
         u = tau_ff[i]
         if position:
@@ -363,7 +364,10 @@ def _add_applied(ctrl, kp, kd, q0, qvel, force, tau_max, position, applied):
     """Add the torque a substep applied: ``implicitfast`` integrates the actuators' damping
     implicitly, i.e. with the velocity at the end of the substep, so the torque the arm felt is
     ctrl - kp q0 - kd q̇1 (clamped), not the ``actuator_force`` MuJoCo reports at its start; an
-    actuator clamped at the start contributes no derivative and applied its limit."""
+    actuator clamped at the start contributes no derivative and applied its limit.  ctrl, kp, kd,
+    tau_max (n,); q0 (n,) the arm's position at the substep's start; qvel the velocity at its end
+    and force MuJoCo's actuator force, their first n entries read; position: bool; applied (n,):
+    in/out, the sum over the substeps."""
     for i in range(applied.shape[0]):
         tau = force[i]
         if position and abs(force[i]) < tau_max[i]:

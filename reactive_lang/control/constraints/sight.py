@@ -60,7 +60,17 @@ def _closest(p0, p1, q0, q1):
 @njit(cache=True)
 def sight_kinematics(eye_pos, eye_jac, eye_jdqd, point_w, pos, rot, jac, jdqd, qd, body, a, b, k, out_e):
     """Capsule k's row: (d [m], ḋ [m/s], d̈ at u = 0 [m/s²], s) and E (n,) into ``out_e`` with
-    d̈ = E u + d̈₀.  pos, rot, jac, jdqd: frame arrays, capsule k's link frame at row ``body[k]``."""
+    d̈ = E u + d̈₀.
+
+    Args:
+        eye_pos (3,), eye_jac (6, n), eye_jdqd (6,): the camera frame's; point_w: the object's
+            estimated centre in the world (3,) [m].
+        pos (F, 3), rot (F, 3, 3), jac (F, 6, n), jdqd (F, 6): the snapshot's frame arrays;
+            qd (n,).
+        body: (K,) int, each capsule's link frame row in the frame arrays.
+        a, b: (K, 3) each capsule's axis ends in its link frame [m].
+        k: the capsule.
+    """
     i = body[k]
     A = pos[i] + rot[i] @ a[k]
     B = pos[i] + rot[i] @ b[k]
@@ -93,10 +103,20 @@ SIGHT_PARAMS = 7
 @njit(cache=True)
 def _sight_rows(eye_pos, eye_jac, eye_jdqd, point_w, ball_radius, pos, rot, jac, jdqd, qd, body, a, b, radius,
                 params, paper, T, E, lo, hi, margins):
-    """All capsules' rows (d ≥ r + s·R + clearance) into E (k, n), lo, hi (k,); each row's margin
-    [m] into margins (k,).  params: (SIGHT_PARAMS,) float, entries ``CLEARANCE``, ``A_MAX`` and
-    ``DP`` .. ``DA``; paper: the paper's set (eq. 22).  Returns True when every row is robustly
-    recoverable."""
+    """All capsules' rows (d ≥ r + s·R + clearance) into E (K, n), lo, hi (K,); each row's margin
+    [m] into margins (K,).
+
+    Args:
+        eye_pos, eye_jac, eye_jdqd, point_w, pos, rot, jac, jdqd, qd, body, a, b: as
+            ``sight_kinematics``; ball_radius: R [m]; radius: (K,) the capsules' radii [m].
+        params: (SIGHT_PARAMS,) float, entries ``CLEARANCE`` [m], ``A_MAX`` [m/s²] and the
+            uncertainty ``DP`` .. ``DA``.
+        paper: bool, the paper's set (eq. 22) instead of the tightened one.
+        T: period [s].
+
+    Returns:
+        True when every row is robustly recoverable.
+    """
     ok = True
     for k in range(body.shape[0]):
         d, v, drift, s = sight_kinematics(eye_pos, eye_jac, eye_jdqd, point_w, pos, rot, jac, jdqd, qd, body,

@@ -13,6 +13,13 @@ _AXES = ("x", "y", "z", "rx", "ry", "rz")
 
 @njit(cache=True)
 def _velocity_rows(jac, jdqd, qd, T, xd_max, brake_acc, E, lo, hi):
+    """Rows lo <= E u <= hi of (8g): E = T J (m, n), the task velocity at k+1 less its part
+    T J u within ±xd_max (m,), and no tighter than braking at ``brake_acc`` (m,) for one period.
+
+    Args:
+        jac: J (m, n); jdqd: J̇q̇ (m,); qd: q̇ (n,); T: period [s].
+        E, lo, hi: out, (m, n), (m,), (m,).
+    """
     for r in range(jac.shape[0]):
         xd = T * jdqd[r]
         for j in range(jac.shape[1]):
@@ -25,6 +32,7 @@ def _velocity_rows(jac, jdqd, qd, T, xd_max, brake_acc, E, lo, hi):
 
 @njit(cache=True)
 def _acceleration_rows(jac, jdqd, xdd_max, E, lo, hi):
+    """Rows lo <= E u <= hi of (8h): E = J (m, n), lo, hi = ∓xdd_max - J̇q̇ (m,); jdqd and xdd_max (m,)."""
     for r in range(jac.shape[0]):
         E[r, :] = jac[r, :]
         lo[r] = -xdd_max[r] - jdqd[r]
