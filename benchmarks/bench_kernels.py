@@ -307,8 +307,21 @@ def bench(name: str, kernel, calls: list[tuple], blocks: int = 3) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--calls", type=int, default=400, help="recorded calls per kernel (default 400)")
+    parser.add_argument("--markdown", action="store_true", help="print the table as docs/performance.md has it")
     args = parser.parse_args()
     seen = record(args.calls)
+    if args.markdown:
+        print("| kernel | where | numba µs | python µs | numpy µs | ratio | kept |")
+        print("|---|---|---|---|---|---|---|")
+        for mod, name, where in KERNELS:
+            if seen[name]:
+                res = bench(name, getattr(mod, name), seen[name])
+                med = res["median_us"]
+                numpy_txt = f"{med['numpy']:.2f}" if "numpy" in med else "-"
+                kept = "kept" if res["ratio"] >= PAYS else "removed"
+                print(f"| `{mod.__name__.split('.')[-1]}.{name}` | {where} | {med['numba']:.2f} | {med['python']:.2f} "
+                      f"| {numpy_txt} | {res['ratio']:.1f}× | {kept} |")
+        return
     print(f"{'kernel':38s} {'calls':>5s} {'numba µs':>9s} {'python µs':>10s} {'numpy µs':>9s} {'ratio':>7s}  "
           f"{'verdict':8s} {'max diff':>8s}  where")
     for mod, name, where in KERNELS:
