@@ -98,3 +98,17 @@ def test_lines_are_the_inputs_and_state_lists_what_always_declared(tmp_path):
     prog = tmp_path / "p.rl"
     prog.write_text("MoveTo a;\nMoveTo a + (0.01, 0, 0);\nMoveTo pose(1.6, 0, 0.3);\n")
     assert f"{prog}:3:8: error: target (1.600, 0.000, 0.300) m is out of reach" in repl.feed(f":load {prog}")
+
+
+def test_load_runs_nothing_after_stop_and_shows_the_warning(tmp_path):
+    """A program :load-ed behaves as under ``rlang run``: the compiler's warning about the
+    statement after Stop is shown, and that statement does not run."""
+    repl = Repl(Session(None, RunOptions(camera=False)))
+    assert "Home" in repl.feed(":help")
+    prog = tmp_path / "p.rl"
+    prog.write_text("Wait 50ms;\nStop;\nMoveTo pose(0.40, 0.05, 0.35);\n")
+    out = repl.feed(f":load {prog}")
+    assert "p.rl:3:1: warning: this statement is never executed" in out
+    assert "line 2 Stop: completed" in out and "stopped: 1 statement(s) after it not run" in out
+    assert "MoveTo" not in out.split("stopped:")[1] and repl.session.state.t < 1.0
+    assert "Wait: completed" in repl.feed("Wait 50ms;")  # the session goes on

@@ -20,11 +20,12 @@ import numpy as np
 from reactive_lang.lang.ast import Always, Let
 from reactive_lang.lang.compiler import MODIFIERS
 from reactive_lang.lang.errors import Diagnostic, RlangError
-from reactive_lang.lang.parser import KEYWORDS, parse, read_source
+from reactive_lang.lang.parser import KEYWORDS, STATEMENT_KEYWORDS, parse, read_source
 from reactive_lang.runtime.session import RunResult, Session
 
-HELP = """statements end with ';' and run at once on the simulated arm, e.g.
+HELP = f"""statements end with ';' and run at once on the simulated arm, e.g.
   MoveTo object with \\visibility;      let a = pose(0.4, 0, 0.3);      always \\z-wall>=0.1;
+statements: {", ".join(STATEMENT_KEYWORDS)} (docs/language.md)
 commands:
   :help            this text
   :state           robot, joints (by name), TCP pose, active constraints, time
@@ -124,7 +125,10 @@ class Repl:
         # only the statements of this input run; let/always persist for the next ones
         n_prior = sum(1 for _ in self._motion_statements("\n".join(self.context)))
         self.context += [_source_of(text, st) for st in new.statements if isinstance(st, (Let, Always))]
-        out = []
+        # the compiler's warnings about this input (a statement after Stop, a duplicate modifier)
+        out = [replace(w, span=_shift(w.span, offset)).render(text) for w in compiled.warnings
+               if w.span is None or w.span.line > offset]
+        ran = 0
         with self._ctrl_c_brakes():
             for st in compiled.statements[n_prior:]:
                 try:
@@ -132,12 +136,17 @@ class Repl:
                 except Exception as exc:  # a defect must not end the session: report it, keep going
                     out.append(f"line {st.span.line - offset} {st.kind}: internal error: {type(exc).__name__}: {exc}")
                     break
+                ran += 1
                 out.append(f"line {res.line - offset} {res.kind}: {res.status} in {res.duration_s:.2f} s"
                            + (f" — {res.reason}" if res.reason else ""))
+                rest = len(compiled.statements) - n_prior - ran
                 if res.status == "interrupted":
-                    rest = len(compiled.statements) - n_prior - len(out)
                     if rest:
                         out.append(f"interrupted: {rest} statement(s) of this input not run")
+                    break
+                if st.ends_program:  # as in a program: nothing after Stop runs
+                    if rest:
+                        out.append(f"stopped: {rest} statement(s) after it not run")
                     break
         return "\n".join(out)
 
@@ -166,13 +175,14 @@ def _in_input(exc: RlangError, offset: int, text: str) -> RlangError:
     persistent context compiled before it, rendered against the input."""
     if not offset:
         return exc
-    out = []
-    for d in exc.diagnostics:
-        span = d.span
-        if span is not None and span.line > offset:
-            span = replace(span, line=span.line - offset, end_line=span.end_line - offset)
-        out.append(Diagnostic(d.message, span, d.hint))
-    return RlangError(out, text)
+    return RlangError([Diagnostic(d.message, _shift(d.span, offset), d.hint) for d in exc.diagnostics], text)
+
+
+def _shift(span, offset: int):
+    """``span`` with its lines less ``offset`` (the context's lines), when it lies in the input."""
+    if span is not None and span.line > offset:
+        return replace(span, line=span.line - offset, end_line=span.end_line - offset)
+    return span
 
 
 def _source_of(text: str, st) -> str:

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-from ruckig import InputParameter, Result, Ruckig, Synchronization, Trajectory
+from ruckig import ControlInterface, InputParameter, Result, Ruckig, Synchronization, Trajectory
 
 #: Norm groups: the time in which the state across the path is to be undone [s]; it sets the
 #: shares of the velocity and acceleration limits the coordinates across the path get.
@@ -351,3 +351,38 @@ class TrajectoryGenerator:
             if norm > limits.a_max[g[0]]:
                 acc[g] *= limits.a_max[g[0]] / norm
         return OtgResult(x + T * v + 0.5 * T * T * acc, v + T * acc, acc, float("nan"), False)
+
+
+def stopping_distance(v: np.ndarray, a: np.ndarray, a_max: np.ndarray, j_max: np.ndarray) -> np.ndarray:
+    """Where a time-optimal, jerk-limited stop from velocity ``v`` and acceleration ``a`` ends,
+    each coordinate on its own (Ruckig's velocity interface to rest), relative to the start.
+
+    Args:
+        v, a: velocity [unit/s] and acceleration [unit/s²], shape (k,); ``a`` may exceed ``a_max``.
+        a_max, j_max: the stop's acceleration [unit/s²] and jerk [unit/s³] limits, shape (k,).
+
+    Returns:
+        The displacement of each coordinate until it is at rest [unit], shape (k,).  Should Ruckig
+        fail, the bound v²/2a + |v|·a/2j of a stop from zero acceleration plus what |a| adds.
+    """
+    v, a = np.asarray(v, float), np.asarray(a, float)
+    a_max, j_max = np.broadcast_to(a_max, v.shape).astype(float), np.broadcast_to(j_max, v.shape).astype(float)
+    k = v.shape[0]
+    inp = InputParameter(k)
+    inp.control_interface = ControlInterface.Velocity
+    inp.synchronization = Synchronization.No
+    inp.current_position = [0.0] * k
+    inp.current_velocity, inp.current_acceleration = v.tolist(), a.tolist()
+    inp.target_velocity = inp.target_acceleration = [0.0] * k
+    inp.max_velocity = [math.inf] * k
+    inp.max_acceleration, inp.max_jerk = a_max.tolist(), j_max.tolist()
+    traj = Trajectory(k)
+    try:
+        if Ruckig(k).calculate(inp, traj) in _SUCCESS:
+            out = np.array(traj.at_time(traj.duration)[0])
+            if np.all(np.isfinite(out)):
+                return out
+    except Exception:  # noqa: BLE001 - the bound below holds whatever went wrong
+        pass
+    s = np.abs(v) + a * a / (2.0 * j_max)
+    return np.sign(v) * (s * s / (2.0 * a_max) + s * a_max / (2.0 * j_max))

@@ -15,9 +15,11 @@ from typing import Callable
 import numpy as np
 
 from reactive_lang.control.constraints.distance import Distance
+from reactive_lang.control.otg import stopping_distance
 from reactive_lang.control.plan import CartesianTarget, JointTarget, Plan, cartesian_limits, joint_motion_limits
 from reactive_lang.lang.compiler import CompiledStatement
 from reactive_lang.lang.errors import LoweringError
+from reactive_lang.linalg import axis_angle
 from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.vision.interaction import CameraModel
 
@@ -112,18 +114,42 @@ def hold_plan(plan: Plan, pos: np.ndarray, rot: np.ndarray) -> Plan:
                 constraints=plan.constraints, nominal=plan.nominal)
 
 
-def brake_plan(plan: Plan, pos: np.ndarray, rot: np.ndarray, vel: np.ndarray) -> Plan:
-    """Brake to rest from the TCP's pose (pos [m] (3,), rot (3, 3)) and velocity [m/s] (3,) under
-    ``plan``'s constraints: the target is where a jerk-limited stop along the velocity ends
-    (v²/2a + v·a/2j with the plan's, or the default, linear limits), so the arm stops there and is
-    not driven back to where the stop was asked for."""
-    limits = plan.limits if plan.is_cartesian else cartesian_limits()
-    speed = float(np.linalg.norm(vel))
-    stop = pos
-    if speed > 1e-6:
-        a, j = float(limits.a_max[0]), float(limits.j_max[0])
-        stop = pos + vel / speed * (speed * speed / (2 * a) + speed * a / (2 * j))
-    return hold_plan(plan, stop, rot)
+def brake_plan(plan: Plan, pos: np.ndarray, rot: np.ndarray, twist: np.ndarray, q: np.ndarray,
+               qd: np.ndarray, acc: np.ndarray) -> Plan:
+    """Brake to rest where the stop ends, under ``plan``'s constraints, so that the arm stops
+    there: it is neither driven back to where the stop was asked for nor beyond.
+
+    A joint-space plan brakes in joint space: each joint's target is where its own time-optimal
+    stop ends with the plan's joint limits.  A Cartesian one brakes the TCP: its position where a
+    stop along its velocity ends, its orientation where a stop about its angular velocity ends,
+    with the plan's limits; both from the cycle's acceleration (``otg.stopping_distance``).
+
+    Args:
+        plan: the plan being braked.
+        pos, rot: the TCP's pose [m] (3,), world_R_tcp (3, 3).
+        twist: the TCP's linear [m/s] and angular [rad/s] velocity, world frame, shape (6,).
+        q, qd: the joints' positions [rad] and velocities [rad/s] (n,).
+        acc: the cycle's commanded acceleration in ``plan``'s coordinates (``Command.task_acc``):
+            the TCP's (6,) for a Cartesian plan, the joints' (n,) for a joint one.
+    """
+    lim = plan.limits
+    if not plan.is_cartesian:
+        return Plan(JointTarget(q + stopping_distance(qd, acc, lim.a_max, lim.j_max)), lim,
+                    constraints=plan.constraints, nominal=plan.nominal)
+    stop_pos, stop_rot = pos, rot
+    for part, (lo, hi) in enumerate(((0, 3), (3, 6))):
+        w = twist[lo:hi]
+        speed = float(np.linalg.norm(w))
+        if speed < 1e-6:
+            continue
+        along = w / speed
+        d = float(stopping_distance(np.array([speed]), np.array([float(acc[lo:hi] @ along)]),
+                                    lim.a_max[lo:lo + 1], lim.j_max[lo:lo + 1])[0])
+        if part == 0:
+            stop_pos = pos + along * d
+        else:  # world-frame angular velocity: R' = [ω]× R
+            stop_rot = axis_angle(along, d) @ rot
+    return hold_plan(plan, stop_pos, stop_rot)
 
 
 def joint_plan(goal: Plan, posture: np.ndarray, robot: RobotSpec, within: float | None = None,

@@ -14,7 +14,7 @@ Common to every kind (``Runner.check``): constraint rows the elastic QP relaxed 
 amounts (a robust set's mere prediction that a constraint cannot be kept, with nothing relaxed, is
 only the log's status column); a safe stop on invalid input fails the statement; visibility lost for longer than the
 statement allows fails it; an interrupt brakes to rest and ends it; a non-finite state fails it; a
-guarded move ends at contact.  Then each kind decides: ``Wait`` when its time is up, ``Stop`` at
+guarded move ends at contact, braked to rest.  Then each kind decides: ``Wait`` when its time is up, ``Stop`` at
 rest, a move at its target (``MoveRunner``: with stall detection and one joint-space recovery).
 """
 
@@ -264,7 +264,9 @@ class Runner:
         if limit is not None and float(np.linalg.norm(tick.force)) > limit:
             f = float(np.linalg.norm(tick.force))
             self.env.event("contact", f"estimated force {f:.1f} N")
-            return Outcome(StatementStatus.COMPLETED, f"contact: {f:.1f} N")
+            # a guarded move stops on contact (RAPID SearchL's stop): braked to rest, then completed
+            self._ending = Outcome(StatementStatus.COMPLETED, f"contact: {f:.1f} N")
+            return self._brake(tick)
         outcome = self.done(tick)
         if outcome is not None and outcome.status == StatementStatus.TIMEOUT \
                 and float(np.linalg.norm(tick.qd)) >= REST_QD:
@@ -278,8 +280,9 @@ class Runner:
         if self._stop_t is None:
             self._stop_t = tick.t
             tcp = self.env.robot.spec.tcp
-            vel = self.env.robot.snapshot(tick.q, tick.qd, (tcp,)).frame(tcp).jac[:3] @ tick.qd
-            self.plan, self.admittance = brake_plan(self.plan, tick.tcp_pos, tick.tcp_rot, vel), None
+            twist = self.env.robot.snapshot(tick.q, tick.qd, (tcp,)).frame(tcp).jac @ tick.qd
+            self.plan = brake_plan(self.plan, tick.tcp_pos, tick.tcp_rot, twist, tick.q, tick.qd, tick.cmd.task_acc)
+            self.admittance = None
         if float(np.linalg.norm(tick.qd)) < REST_QD or tick.t - self._stop_t > BRAKE_S:
             return self._ending
         return None
