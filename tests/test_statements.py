@@ -80,3 +80,35 @@ def test_a_pose_named_home_still_works_beside_the_home_statement():
     prog = rl.compile("let home = pose(0.3, 0, 0.49);\nMoveTo home;\nHome;")
     assert [s.kind for s in prog.statements] == ["MoveTo", "Home"]
     assert np.allclose(prog.statements[0].target.pos, [0.3, 0.0, 0.49])
+
+
+@pytest.mark.parametrize("source, frames", [
+    ("MoveTo pose(0.45, 0.10, 0.35);\nHome with \\z-wall(links=tcp)<=0.42;", ["tcp"]),
+    ("MoveTo pose(0.45, 0.10, 0.35);\nHome with \\z-wall<=0.42;", ["tcp", "elbow"]),
+    ("MoveJ [0, -0.785, 0, -2.356, 0, 1.571, 0.785] with \\z-wall(links=tcp)<=0.42;", ["tcp"]),
+])
+def test_a_joint_goal_behind_its_own_wall_is_refused_before_motion(source, frames):
+    """A constant joint goal whose posture puts a walled frame beyond the wall could never end:
+    refused like a constant Cartesian target (the default arm's home TCP is at z = 0.487 m, its
+    elbow higher)."""
+    with pytest.raises(RlangError) as info:
+        rl.compile(source, file="j.rl")
+    found = [d for d in info.value.diagnostics if "beyond its own wall z <= 0.42" in d.message]
+    assert [f for f in ("tcp", "elbow") if any(f"posture's {f}" in d.message for d in found)] == frames
+    assert all(d.line == source.count("\n") + 1 for d in found)
+    rl.compile(source.replace("0.42", "0.9"))  # a wall the posture keeps is fine
+
+
+def test_a_let_named_like_a_statement_is_warned_about():
+    prog = rl.compile("let home = pose(0.4, 0.1, 0.35);\nMoveTo home;\nHome;")
+    (w,) = prog.warnings
+    assert "'home' is also the statement Home" in w.message and w.span.line == 1
+
+
+def test_the_modifier_placement_error_names_every_kind_that_takes_it():
+    with pytest.raises(RlangError) as info:
+        rl.compile("MoveTo pose(0.4, 0, 0.4) with \\joint-speed<=0.3;")
+    assert "(only to MoveJ, Home, always)" in info.value.diagnostics[0].message
+    with pytest.raises(RlangError) as info:
+        rl.compile("Home with \\joint-speed<=30deg/s;")
+    assert "is an angular velocity, expected a bare number" in info.value.diagnostics[0].message

@@ -23,6 +23,8 @@ from reactive_lang.control.controller import WALL_TARGET_SLACK
 from reactive_lang.control.plan import Compliance
 from reactive_lang.lang import ast
 from reactive_lang.lang.errors import Diagnostic, RlangError, did_you_mean
+from reactive_lang.lang.kinds import statement_nodes
+from reactive_lang.lang.parser import STATEMENT_KEYWORDS
 from reactive_lang.lang.modifiers import (
     LIMIT_KEYS, MODIFIERS, ModSpec, Param, Setting, Settings, Use, VisibilitySpec, WallSpec, settings_of,
 )
@@ -186,6 +188,12 @@ class StartState:
     frames: dict[str, np.ndarray]
 
 
+def _article(dim: str) -> str:
+    """'a length', 'an angular velocity': a dimension's name in a sentence."""
+    words = dim.replace("_", " ")
+    return ("an " if words[0] in "aeiou" else "a ") + words
+
+
 def _units_of(dim: str | None) -> str:
     units = [u for u, (d, _) in UNITS.items() if d == dim]
     return ", ".join(units) if units else "no unit"
@@ -223,8 +231,12 @@ class Compiler:
             self.error(f"{what} expects a number, got '{value.id}'", value.span)
             return None
         if value.dimension is not None and value.dimension != dim:
-            self.error(f"wrong unit for {what}: '{value.text}' is a {value.dimension.replace('_', ' ')}, "
-                       f"expected a {str(dim).replace('_', ' ')}", value.span,
+            if dim is None:
+                self.error(f"wrong unit for {what}: '{value.text}' is {_article(value.dimension)}, expected a "
+                           "bare number", value.span, "write it without a unit")
+                return None
+            self.error(f"wrong unit for {what}: '{value.text}' is {_article(value.dimension)}, "
+                       f"expected {_article(dim)}", value.span,
                        f"use {_units_of(dim)} (a bare number means {SI_UNIT.get(dim, 'the SI unit')})")
             return None
         if dim == "angle" and value.dimension is None and abs(value.value) > 2 * math.pi:
@@ -307,7 +319,11 @@ class Compiler:
                            "modifiers: " + ", ".join("\\" + k for k in MODIFIERS))
                 continue
             if where not in spec.statements:
-                allowed = ", ".join(s for s in spec.statements)
+                # the kinds that take the modifiers of a kind listed (Home those of MoveJ), too
+                alike = [n.__name__ for n in statement_nodes().values()
+                         if getattr(n, "modifiers_as", None) in spec.statements]
+                kinds = [k for k in spec.statements if k != "always"] + alike
+                allowed = ", ".join(kinds + (["always"] if "always" in spec.statements else []))
                 self.error(f"\\{m.name} does not apply to {name or where} (only to {allowed})", m.span)
                 continue
             params = self.params(m, spec)
@@ -400,17 +416,36 @@ class Compiler:
         if why is not None:
             self.error(why, span)
             return
+        self.check_frame("the target", "tcp", pos, walls, span, nominal)
+
+    def check_posture(self, q: np.ndarray, walls, span: ast.Span, nominal: bool = False) -> None:
+        """A constant joint goal (``MoveJ``, ``Home``): every frame a wall of the statement names
+        (TCP, elbow) is, at the goal posture, on the wall's allowed side and outside its robust
+        margin; otherwise the move could never end."""
+        if not any(walls):
+            return
+        from reactive_lang.robot.model import RobotModel  # the kinematics, built once per robot
+
+        model = RobotModel(self.robot)
+        for frame, name in (("tcp", self.robot.tcp), ("elbow", self.robot.elbow)):
+            if any(frame in w.frames for w in walls):
+                pos, _ = model.frame_pose(q, name)
+                self.check_frame(f"the goal posture's {frame}", frame, pos, walls, span, nominal)
+
+    def check_frame(self, what: str, frame: str, pos: np.ndarray, walls, span: ast.Span, nominal: bool) -> None:
+        """``frame`` at ``pos`` [m] (3,) where a statement ends: on the allowed side of each of the
+        statement's walls on that frame, and farther from it than the robust bound keeps the frame."""
         for w in walls:
-            if "tcp" not in w.frames:
+            if frame not in w.frames:
                 continue
             m = float(w.margin(pos))
             inset = WALL_TARGET_SLACK + (0.0 if nominal else float(w.unc.dp + w.unc.nu_p))
             if m < 0:
-                self.error(f"the target lies beyond its own wall {w.axis} {w.side} {w.value:g} (line {w.span.line}) "
+                self.error(f"{what} lies beyond its own wall {w.axis} {w.side} {w.value:g} (line {w.span.line}) "
                            f"by {-1e3 * m:.1f} mm: the move could never end", span, "move the target or the wall")
             elif m < inset:
-                self.error(f"the target lies {1e3 * m:.1f} mm inside its wall {w.axis} {w.side} {w.value:g} "
-                           f"(line {w.span.line}), within the {1e3 * inset:.1f} mm the robust bound keeps the TCP "
+                self.error(f"{what} lies {1e3 * m:.1f} mm inside its wall {w.axis} {w.side} {w.value:g} "
+                           f"(line {w.span.line}), within the {1e3 * inset:.1f} mm the robust bound keeps the {frame} "
                            "from it: the move could never end", span,
                            "move the target or the wall, or lower the wall's uncertainty")
 
@@ -453,6 +488,10 @@ class Compiler:
                 if st.name in self.objects or st.name == HERE:
                     self.error(f"'{st.name}' is a built-in name and cannot be redefined", st.span)
                 elif t is not None:
+                    keyword = next((k for k in STATEMENT_KEYWORDS if k.lower() == st.name.lower()), None)
+                    if keyword is not None:
+                        self.warn(f"'{st.name}' is also the statement {keyword}: 'MoveTo {st.name}' goes to this pose, "
+                                  f"'{keyword};' is the statement", st.span, "choose another name to avoid the confusion")
                     if st.name in self.let_spans:
                         self.warn(f"'{st.name}' is defined again (first at line {self.let_spans[st.name].line}); "
                                   "the later definition is used from here on", st.span)

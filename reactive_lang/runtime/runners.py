@@ -403,7 +403,7 @@ class MoveRunner(Runner):
             return Outcome(StatementStatus.BLOCKED, f"target not reachable under the constraints: the joint-space "
                            f"recovery stalled too, {err:.3f} rad from its posture (active: {why})")
         return Outcome(StatementStatus.BLOCKED, f"target not reachable under the constraints: stopped "
-                       f"{1e3 * err:.1f} mm from it (active: {why})")
+                       f"{distance_text(self.goal, tick)} (active: {why})")
 
 
     def _recovery_posture(self, tick: Tick) -> np.ndarray | None:

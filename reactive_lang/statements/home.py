@@ -37,7 +37,9 @@ class Home:
         return f"Home{format_with(self.modifiers)};"
 
     def compile(self, c: Compiler, head: Head) -> "HomeStatement":
-        return HomeStatement(head.span, head.text, head.modifiers, TargetSpec("joints", q=np.array(c.robot.home, float)))
+        goal = np.array(c.robot.home, float)
+        c.check_posture(goal, head.settings.walls, self.span, head.settings.nominal)
+        return HomeStatement(head.span, head.text, head.modifiers, TargetSpec("joints", q=goal))
 
 
 @dataclass(frozen=True, eq=False)

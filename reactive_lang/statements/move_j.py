@@ -46,7 +46,9 @@ class MoveJ:
                     f"[{lim.q_min[i]:.3f}, {lim.q_max[i]:.3f}] rad", self.joints[i].span)
         if bad:
             return None
-        return MoveJStatement(head.span, head.text, head.modifiers, TargetSpec("joints", q=np.array(q, float)))
+        goal = np.array(q, float)
+        c.check_posture(goal, head.settings.walls, self.span, head.settings.nominal)
+        return MoveJStatement(head.span, head.text, head.modifiers, TargetSpec("joints", q=goal))
 
 
 @dataclass(frozen=True, eq=False)
