@@ -49,16 +49,23 @@ def test_a_point_behind_the_arm_is_hidden_and_the_world_agrees():
 
 
 def test_closest_points_of_segments_against_brute_force():
-    from reactive_lang.control.constraints.sight import _closest
+    """The sight segment's distance to a capsule axis (``sight_kinematics``'s d, from the closest
+    points' parameters) against a brute-force minimum over both segments."""
+    from reactive_lang.control.constraints.sight import sight_kinematics
 
     rng = np.random.default_rng(1)
     grid = np.linspace(0.0, 1.0, 401)
+    n = 1
+    pos, rot = np.zeros((1, 3)), np.eye(3)[None].copy()
+    jac, jdqd, qd = np.zeros((1, 6, n)), np.zeros((1, 6)), np.zeros(n)
+    body, out_e = np.zeros(1, np.int64), np.empty(n)
     for _ in range(200):
         p0, p1, q0, q1 = rng.normal(0, 0.3, (4, 3))
         if rng.random() < 0.2:
             q1 = q0 + 0.5 * (p1 - p0)  # parallel
-        s, t = _closest(p0, p1, q0, q1)
-        d = np.linalg.norm(p0 + s * (p1 - p0) - q0 - t * (q1 - q0))
+        d, _, _, s = sight_kinematics(p0, np.zeros((6, n)), np.zeros(6), p1, pos, rot, jac, jdqd, qd, body,
+                                      q0[None], q1[None], 0, out_e)
+        assert 0.0 <= s <= 1.0
         X = p0 + grid[:, None] * (p1 - p0)
         Y = q0 + grid[:, None] * (q1 - q0)
         brute = np.min(np.linalg.norm(X[:, None] - Y[None], axis=2))
