@@ -46,3 +46,23 @@ def test_the_controller_reports_the_fallback_and_brakes(robot, monkeypatch):
     cmd = ctl.step(Measurement(snap, np.zeros(6)), plan)
     assert cmd.status == Status.OTG_FALLBACK and "trajectory generation failed" in cmd.reason
     assert np.all(np.isfinite(cmd.q_next))
+
+
+@pytest.mark.parametrize("a0", [2.0, 6.0])
+def test_a_start_acceleration_towards_the_limit_does_not_overshoot_the_speed(a0):
+    """Re-planned from a state that still accelerates (a push, a constraint's floor: here 0.45 m/s
+    and a0 along the path), the generator keeps the speed limit rather than the jerk: Ruckig
+    would keep the jerk and overshoot by a0²/2j (0.1 m/s at 2 m/s², 0.9 m/s at 6 m/s²)."""
+    otg = TrajectoryGenerator(6, 0.004)
+    lim = cartesian_limits()
+    target = np.array([0.6, 0.3, 0.3, 0.0, 0.0, 0.0])
+    x = np.array([0.1, 0.3, 0.3, 0.0, 0.0, 0.0])
+    v = np.array([0.45, 0.0, 0.0, 0.0, 0.0, 0.0])
+    a = np.array([a0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    peak = 0.0
+    for _ in range(200):  # closed on its own reference, as the controller re-plans every cycle
+        ref = otg.plan(x, v, a, target, lim)
+        assert ref.ok
+        x, v, a = ref.pos, ref.vel, ref.acc
+        peak = max(peak, float(np.linalg.norm(v[:3])))
+    assert peak <= lim.v_max[0] * (1 + 1e-9), peak
