@@ -19,7 +19,11 @@ The group's velocity and acceleration limits are shared: each coordinate across 
 share w_i of the limit that undoing its state within ``CORRECTION_TIME`` needs (between a floor
 and ``SHARE_CAP``), the coordinate along it the rest, so Σ w_i² = 1 and every per-coordinate
 limit being kept keeps the norm; a collinear move gets almost all of each limit along the path.
-The jerk is not a promised norm and is not shared: every coordinate gets the group's.
+The jerk is not a promised norm and is not shared: every coordinate gets the group's.  The speed
+is a promise and the jerk is not, so a start acceleration that speeds a coordinate up (the state
+after a push, or a constraint's floor) is cut to what the jerk can take back before the
+coordinate's speed limit; a speed across the path beyond its share is braked, and counts in the
+norm until it is.
 
 The direction u is re-aimed at the target every cycle while the target is ``AIM_MIN`` or more away
 (so a motion deflected by a constraint or a push goes on straight from where it is), then kept: a
