@@ -435,7 +435,7 @@ class Controller:
             # the velocity is ẋ_plan + Δẋ (the anti-windup keeps it so): Δẋ_k = ẋ_k - ẋ_plan
             offset_acc = np.zeros(len(task.x))
             offset_acc[:3] = (adm[2] - (task.xd[:3] - adm[0])) / self.config.period
-        ref = otg.plan(task.x, start_vel, meas.task_acc, task.target, plan.limits)
+        ref = otg.plan(task.x, start_vel, meas.task_acc, task.target, plan.limits, keep_speed=adm is None)
         ref_pos, ref_vel = ref.pos, ref.vel
         if adm is not None:
             ref_pos = ref_pos.copy()

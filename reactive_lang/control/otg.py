@@ -22,8 +22,10 @@ limit being kept keeps the norm; a collinear move gets almost all of each limit 
 The jerk is not a promised norm and is not shared: every coordinate gets the group's.  The speed
 is a promise and the jerk is not, so a start acceleration that speeds a coordinate up (the state
 after a push, or a constraint's floor) is cut to what the jerk can take back before the
-coordinate's speed limit; a speed across the path beyond its share is braked, and counts in the
-norm until it is.
+coordinate's speed limit, and a speed across the path beyond its share is braked and counts in
+the norm until it is.  Neither applies to a compliant statement, whose start state is the plan's
+own while the admittance carries the push (``plan(keep_speed=False)``): there they slowed the
+approach after a push threefold and shook the camera (docs/decisions.md).
 
 The direction u is re-aimed at the target every cycle while the target is ``AIM_MIN`` or more away
 (so a motion deflected by a constraint or a push goes on straight from where it is), then kept: a
@@ -106,7 +108,7 @@ XS, VS, AS, VLIM, ALIM = range(5)
 
 
 @njit(cache=True)
-def _to_path_frame(x, v, a, target, groups, table, last_u, basis, work):
+def _to_path_frame(x, v, a, target, groups, table, last_u, basis, work, keep_speed):
     """The planner's input in path-frame coordinates (module docstring), relative to the target.
 
     Args:
@@ -119,6 +121,9 @@ def _to_path_frame(x, v, a, target, groups, table, last_u, basis, work):
         basis: (G, 3, 3) out: columns u, e1, e2 of each group's frame.
         work: (5, dofs) out: rows ``XS``, ``VS``, ``AS`` (x - target, v, a in path-frame
             coordinates; ungrouped coordinates as they are) and this cycle's ``VLIM``, ``ALIM``.
+        keep_speed: a speed across the path beyond its share counts in the norm, and a start
+            acceleration that would carry a coordinate past its speed limit is capped
+            (``TrajectoryGenerator.plan``).
     """
     v_max, a_max = table[0], table[1]
     xs, vs, acs, vlim, alim = work[XS], work[VS], work[AS], work[VLIM], work[ALIM]
@@ -172,7 +177,7 @@ def _to_path_frame(x, v, a, target, groups, table, last_u, basis, work):
             vlim[i], alim[i] = wv * v_max[i], wa * a_max[i]
             # a speed across the path beyond its share (a push) is braked, not cut: until it is,
             # it takes that much more of the norm
-            held = max(wv, ev / v_max[i])
+            held = max(wv, ev / v_max[i]) if keep_speed else wv
             sum_v += held * held
             sum_a += wa * wa
         i = idx[0]  # along the path: the rest of each norm (the jerk is not shared)
@@ -181,7 +186,7 @@ def _to_path_frame(x, v, a, target, groups, table, last_u, basis, work):
         # an acceleration that speeds a coordinate up (a push, a constraint's floor) is planned
         # from no more than the jerk can take back before the speed limit: the speed is a promise,
         # the jerk is not (Ruckig would keep the jerk and overshoot the speed by a²/2j)
-        for r in range(3):
+        for r in range(3 if keep_speed else 0):
             i = idx[r]
             if vs[i] * acs[i] > 0.0:
                 room = vlim[i] - abs(vs[i])
@@ -261,7 +266,7 @@ class TrajectoryGenerator:
         self._framed = False  # the last plan's sample is in path-frame coordinates (``_basis``)
 
     def plan(self, x: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray, limits: MotionLimits,
-             target_vel: np.ndarray | None = None) -> OtgResult:
+             target_vel: np.ndarray | None = None, keep_speed: bool = True) -> OtgResult:
         """Plan from (x, v, a) to (target, target_vel) and sample at t = T_s.
 
         Args:
@@ -272,6 +277,12 @@ class TrajectoryGenerator:
                 Both are keyed by identity (they change per statement, not per cycle), so pass
                 read-only arrays or new ones, never an array modified in place.
             limits: velocity/acceleration/jerk limits.
+            keep_speed: a norm group's speed across the path beyond its share counts in the norm,
+                and a start acceleration that would carry it past its speed limit is cut to what
+                the jerk can take back (module docstring).  False where the start state is the
+                plan's own and a push is the admittance's (a compliant statement): there both
+                slow the approach after a push (the paper's run took 11.9 s instead of 3.9 s)
+                and the cut's jerk shakes the camera.
         """
         inp = self._inp
         if limits is not self._limits or target is not self._target or target_vel is not self._target_vel:
@@ -280,7 +291,7 @@ class TrajectoryGenerator:
         grouped = self._grouped
         if grouped:
             work = self._work
-            _to_path_frame(x, v, a, target, self._groups, self._table, self._last_u, self._basis, work)
+            _to_path_frame(x, v, a, target, self._groups, self._table, self._last_u, self._basis, work, keep_speed)
             rows = work.tolist()
             inp.current_position, inp.current_velocity, inp.current_acceleration = rows[XS], rows[VS], rows[AS]
             inp.max_velocity, inp.max_acceleration = rows[VLIM], rows[ALIM]
