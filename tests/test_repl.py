@@ -112,3 +112,27 @@ def test_load_runs_nothing_after_stop_and_shows_the_warning(tmp_path):
     assert "line 2 Stop: completed" in out and "stopped: 1 statement(s) after it not run" in out
     assert "MoveTo" not in out.split("stopped:")[1] and repl.session.state.t < 1.0
     assert "Wait: completed" in repl.feed("Wait 50ms;")  # the session goes on
+
+
+def test_a_paced_repl_keeps_the_simulation_to_the_wall_clock():
+    """On a terminal the REPL runs in real time (``rlang repl --fast``: as fast as it computes).
+    Checked with a clock that advances only when the pacer sleeps: over a 0.5 s Wait the sleeps add
+    up to the simulated time, and nothing is slept between inputs."""
+    from reactive_lang.cli.repl import Pacer
+
+    now = {"t": 100.0}
+    slept = []
+
+    def sleep(dt):
+        slept.append(dt)
+        now["t"] += dt
+
+    repl = Repl(Session(None, RunOptions(camera=False)), Pacer(clock=lambda: now["t"], sleep=sleep))
+    assert "Wait: completed" in repl.feed("Wait 0.5s;")
+    period = 0.004  # the pacing's grain: one control cycle
+    assert abs(sum(slept) - repl.session.t) <= period + Pacer.MIN_SLEEP_S and repl.session.t >= 0.5
+    now["t"] += 60.0  # the user thinks for a minute: the next input is not paced against that
+    before = sum(slept)
+    repl.feed("Wait 0.2s;")
+    assert abs(sum(slept) - before - 0.2) <= period + Pacer.MIN_SLEEP_S
+    assert all(dt > 0 for dt in slept)

@@ -178,6 +178,8 @@ def build_parser() -> argparse.ArgumentParser:
     repl = sub.add_parser("repl", help="interactive session on a live simulated arm")
     repl.add_argument("--scenario", help="scenario TOML (default: built-in)")
     repl.add_argument("--no-camera", action="store_true", help="no rendering or vision")
+    repl.add_argument("--fast", action="store_true",
+                      help="run the simulation as fast as it computes (default on a terminal: in real time)")
     _add_robot(repl)
 
     bench = sub.add_parser("bench", help="per-cycle timing breakdown (and mink's IK step as the peer)")
@@ -489,7 +491,7 @@ def cmd_repl(args) -> int:
         session = Session(scenario, RunOptions(camera=not args.no_camera, robot=_robot(args.robot, scenario)))
     except (ScenarioError, RobotError) as exc:
         return _usage_error("repl", str(exc))
-    return run_repl(session)
+    return run_repl(session, realtime=False if args.fast else None)
 
 
 def cmd_bench(args) -> int:

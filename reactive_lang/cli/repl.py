@@ -12,8 +12,10 @@ from dataclasses import replace
 import signal
 import sys
 import threading
+import time
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -38,14 +40,51 @@ WORDS = [k for k in KEYWORDS] + ["\\" + m for m in MODIFIERS] + ["object", "pose
                                                                  ":reset", ":plot", ":load", ":quit"]
 
 
-class Repl:
-    """Line-oriented interpreter over one ``Session``."""
+class Pacer:
+    """Keeps a session's simulated time from running ahead of the wall clock (a cycle hook), so
+    that motion at the REPL takes as long as it would on the arm and Ctrl-C stops it where a user
+    sees it.
 
-    def __init__(self, session: Session):
+    Args:
+        clock: the wall clock [s] (``time.monotonic``); sleep: waits a number of seconds.
+    """
+
+    #: Ahead by less than this, it does not sleep (a sleep's own cost) [s].
+    MIN_SLEEP_S = 2e-3
+
+    def __init__(self, clock: Callable[[], float] = time.monotonic, sleep: Callable[[float], None] = time.sleep):
+        self.clock, self.sleep = clock, sleep
+        self._anchor: tuple[float, float] | None = None  # (simulated, wall) time at the start
+
+    def start(self, sim_t: float) -> None:
+        """Anchor at the simulated time ``sim_t`` [s] now (before each input's statements)."""
+        self._anchor = (sim_t, self.clock())
+
+    def __call__(self, session: Session, command, timings) -> None:
+        if self._anchor is None:
+            self.start(session.t)
+        sim0, wall0 = self._anchor
+        ahead = (session.t - sim0) - (self.clock() - wall0)
+        if ahead > self.MIN_SLEEP_S:
+            self.sleep(ahead)
+
+
+class Repl:
+    """Line-oriented interpreter over one ``Session``.
+
+    Args:
+        session: the session statements run in.
+        pacer: keeps the simulation to the wall clock (``Pacer``); None: as fast as it computes.
+    """
+
+    def __init__(self, session: Session, pacer: Pacer | None = None):
         self.session = session
         self.buffer: list[str] = []
         self.context: list[str] = []  # let/always statements that persist
         self.done = False
+        self.pacer = pacer
+        if pacer is not None:
+            session.cycle_hooks.append(pacer)
 
     @property
     def prompt(self) -> str:
@@ -129,6 +168,8 @@ class Repl:
         out = [replace(w, span=_shift(w.span, offset)).render(text) for w in compiled.warnings
                if w.span is None or w.span.line > offset]
         ran = 0
+        if self.pacer is not None:
+            self.pacer.start(self.session.t)
         with self._ctrl_c_brakes():
             for st in compiled.statements[n_prior:]:
                 try:
@@ -196,12 +237,19 @@ def _source_of(text: str, st) -> str:
     return "\n".join([first, *middle, last])
 
 
-def run_repl(session: Session, stdin=None, stdout=None) -> int:
-    """Interactive with prompt_toolkit on a terminal, line-by-line from a pipe otherwise."""
+def run_repl(session: Session, stdin=None, stdout=None, realtime: bool | None = None) -> int:
+    """Interactive with prompt_toolkit on a terminal, line-by-line from a pipe otherwise.
+
+    Args:
+        session: the session.
+        stdin, stdout: the streams (default: the process's).
+        realtime: pace the simulation to the wall clock (``Pacer``); None: on a terminal only.
+    """
     stdin = stdin or sys.stdin
     stdout = stdout or sys.stdout
-    repl = Repl(session)
-    if stdin.isatty() and stdout.isatty():
+    interactive = stdin.isatty() and stdout.isatty()
+    repl = Repl(session, Pacer() if (interactive if realtime is None else realtime) else None)
+    if interactive:
         from prompt_toolkit import PromptSession
         from prompt_toolkit.completion import WordCompleter
         from prompt_toolkit.history import FileHistory
