@@ -199,14 +199,13 @@ def compile(source: str, file: str = "<string>", robot: str | os.PathLike[str] |
         ScenarioError: ``scenario`` is a path to an invalid scenario.
         RobotError: an unknown robot.
     """
-    from reactive_lang.lang.compiler import compile_program
-    from reactive_lang.lang.parser import parse
+    from reactive_lang.lang.compiler import compile_source
 
     if not isinstance(source, str):
         raise TypeError(f"source must be the program's text (str), not {type(source).__name__}")
     sc = _scenario(scenario)
     spec = _robot(robot if robot is not None else sc.robot)
-    compiled = compile_program(parse(source, file), source, _start_state(sc, spec), robot=spec)
+    compiled = compile_source(source, file, _start_state(sc, spec), robot=spec)
     return Program(source, file, spec.name, compiled.statements, compiled.warnings, spec, robot is not None)
 
 

@@ -50,3 +50,16 @@ def test_a_program_error_from_plain_tuples():
     assert str(err) == "2:5: bad thing\n  hint: do the good thing"
     assert rl.ProgramError("no location").diagnostics == [(None, None, "no location", None)]
     assert not issubclass(rl.RobotError, rl.ProgramError) and issubclass(rl.RobotError, rl.ReactiveLangError)
+
+
+def test_a_bad_number_does_not_hide_the_programs_other_errors():
+    """Every error at once (user trial D6): a non-finite number or an unknown unit is reported
+    together with the compiler's errors elsewhere, and not again as an out-of-range value."""
+    import reactive_lang as rl
+
+    source = "Wait 1e309s;\nMoveTo nowhere;\nMoveTo pose(0.4, 0, 0.3) with \\speed<=1e309 \\y-wall>=3kg;\n"
+    with pytest.raises(rl.ProgramError) as info:
+        rl.compile(source, file="d6.rl")
+    found = [(d.line, d.col, d.message.split(":")[0]) for d in info.value.diagnostics]
+    assert found == [(1, 6, "number '1e309s' is too large (not a finite value)"), (2, 8, "unknown name 'nowhere'"),
+                     (3, 39, "number '1e309' is too large (not a finite value)"), (3, 54, "unknown unit 'kg' in '3kg'")]

@@ -9,6 +9,8 @@ from reactive_lang.lang.compiler import MODIFIERS, compile_program
 from reactive_lang.lang.errors import RlangError
 from reactive_lang.lang.parser import parse
 
+#: RLANG_FUZZ_SLOW=1: many more cases, drawn at random; otherwise a fixed sequence (``derandomize``),
+#: so that CI is deterministic.
 SLOW = os.environ.get("RLANG_FUZZ_SLOW") == "1"
 CASES = 10_000 if SLOW else 300
 
@@ -78,7 +80,7 @@ def program(draw):
     return text
 
 
-@settings(max_examples=CASES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(derandomize=not SLOW, database=None, max_examples=CASES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(program())
 def test_parser_and_compiler_raise_only_located_rlang_errors(source):
     try:
@@ -91,7 +93,7 @@ def test_parser_and_compiler_raise_only_located_rlang_errors(source):
         assert exc.render().startswith("fuzz.rl:")
 
 
-@settings(max_examples=CASES, deadline=None)
+@settings(derandomize=not SLOW, database=None, max_examples=CASES, deadline=None)
 @given(st.text(max_size=200))
 def test_arbitrary_text_never_crashes_the_parser(source):
     try:
@@ -221,7 +223,8 @@ BAD = {
     ("sim", "physics_dt"): _bad_number(1e-4, 0.01),
     ("sim", "control_dt"): _bad_number(1e-3, 0.05),
     ("sim", "max_time_s"): st.one_of(_bad_number(1e-9, 3600.0), st.just(0.0)),
-    ("push", "start"): st.one_of(_NOT_NUMBERS, _floats(-1e12, -1e-9)),
+    # (unbounded above: 1e300 s is a start, if a late one)
+    ("push", "start"): st.one_of(_NOT_NUMBERS.filter(lambda v: v != 1e300), _floats(-1e12, -1e-9)),
     ("push", "duration"): st.one_of(_bad_number(1e-9, 3600.0), st.just(0.0)),
     ("push", "force"): _bad_vector(3, -1000.0, 1000.0),
     ("push", "torque"): _bad_vector(3, -200.0, 200.0),
@@ -303,7 +306,7 @@ def _outcome(text: str, source: str = "fuzz.toml"):
         return exc
 
 
-@settings(max_examples=SCENARIO_CASES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(derandomize=not SLOW, database=None, max_examples=SCENARIO_CASES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(valid_scenario())
 def test_every_valid_generated_scenario_is_accepted_as_written(sc):
     out = _outcome(_render(sc))
@@ -314,13 +317,13 @@ def test_every_valid_generated_scenario_is_accepted_as_written(sc):
     assert all(math.isfinite(x) for p in out.pushes for x in (*p.force, *p.torque, p.start, p.duration))
 
 
-@settings(max_examples=SCENARIO_CASES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(derandomize=not SLOW, database=None, max_examples=SCENARIO_CASES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(invalid_scenario())
 def test_every_invalid_generated_scenario_is_refused_with_a_located_one_line_message(text):
     assert isinstance(_outcome(text), ScenarioError)
 
 
-@settings(max_examples=SCENARIO_CASES, deadline=None)
+@settings(derandomize=not SLOW, database=None, max_examples=SCENARIO_CASES, deadline=None)
 @given(st.binary(max_size=300))
 def test_arbitrary_bytes_as_a_scenario_file_raise_only_scenario_errors(data):
     with tempfile.TemporaryDirectory() as d:
@@ -332,7 +335,7 @@ def test_arbitrary_bytes_as_a_scenario_file_raise_only_scenario_errors(data):
             assert str(exc).startswith(f"{path}: ")
 
 
-@settings(max_examples=100 if not SLOW else 500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(derandomize=not SLOW, database=None, max_examples=100 if not SLOW else 500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(invalid_scenario())
 def test_rlang_check_exits_2_naming_the_file_for_every_invalid_scenario(text):
     import contextlib
@@ -352,7 +355,7 @@ def test_rlang_check_exits_2_naming_the_file_for_every_invalid_scenario(text):
 
 
 @pytest.mark.slow
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(derandomize=not SLOW, database=None, max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(valid_scenario(max_push_n=40.0))
 def test_runs_in_generated_scenarios_have_summaries_that_agree_with_their_logs(sc):
     """A short run in a generated world: the summary's figures are those of its own log, and a
@@ -379,7 +382,7 @@ def test_runs_in_generated_scenarios_have_summaries_that_agree_with_their_logs(s
 
 
 @pytest.mark.slow
-@settings(max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(derandomize=not SLOW, database=None, max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.one_of(valid_scenario().map(_render), invalid_scenario()))
 def test_many_generated_scenarios_load_or_fail_cleanly(text):
     """The bigger scenario run (``-m slow``): valid or invalid, only a Scenario or a one-line

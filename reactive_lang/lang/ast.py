@@ -26,6 +26,11 @@ class Span:
     end_column: int
 
 
+#: The ``dimension`` of a number the parser refused (an unknown unit, a non-finite value): it is
+#: reported once, by the parser; the compiler passes over it.
+INVALID = "invalid"
+
+
 @dataclass(frozen=True)
 class Quantity:
     """A number with its unit converted to SI: ``value`` [SI], ``dimension`` (None: bare), ``text``."""

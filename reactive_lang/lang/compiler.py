@@ -24,7 +24,7 @@ from reactive_lang.control.plan import Compliance
 from reactive_lang.lang import ast
 from reactive_lang.lang.errors import Diagnostic, RlangError, did_you_mean
 from reactive_lang.lang.kinds import statement_nodes
-from reactive_lang.lang.parser import STATEMENT_KEYWORDS
+from reactive_lang.lang.parser import STATEMENT_KEYWORDS, parse_collecting
 from reactive_lang.lang.modifiers import (
     LIMIT_KEYS, MODIFIERS, ModSpec, Param, Setting, Settings, Use, VisibilitySpec, WallSpec, settings_of,
 )
@@ -229,6 +229,8 @@ class Compiler:
     def quantity(self, value: ast.Value, dim: str | None, what: str) -> float | None:
         if not isinstance(value, ast.Quantity):
             self.error(f"{what} expects a number, got '{value.id}'", value.span)
+            return None
+        if value.dimension == ast.INVALID:  # the parser has reported it
             return None
         if value.dimension is not None and value.dimension != dim:
             if dim is None:
@@ -559,3 +561,26 @@ def compile_program(program: ast.Program, source: str | None = None, start: Star
     if c.diags:
         raise RlangError(c.diags, source)
     return result
+
+
+def compile_source(source: str, file: str, start: StartState | None = None,
+                   objects: tuple[str, ...] = SCENE_OBJECTS, robot: RobotSpec | None = None,
+                   camera: bool = True) -> CompiledProgram:
+    """Parse and compile a program's text, reporting every error at once: the syntax errors, or,
+    when the file parses, its value errors (a bad unit, a non-finite number) together with the
+    compiler's (less those about the same offending values).  Arguments as ``compile_program``.
+
+    Raises:
+        RlangError: every error found.
+    """
+    program, diags = parse_collecting(source, file)
+    if program is None:
+        raise RlangError(diags, source)
+    c = Compiler(program, source, start, objects, robot or default_spec(), camera)
+    result = c.run()
+    found = diags + c.diags  # (the compiler passes over the values the parser refused)
+    if found:
+        found.sort(key=lambda d: (d.span.line, d.span.column))
+        raise RlangError(found, source)
+    return result
+

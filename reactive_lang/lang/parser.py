@@ -80,13 +80,13 @@ class _ToAst(Transformer_NonRecursive):
         except KeyError:
             hint = did_you_mean(shorten(unit, 20), list(UNITS)) or f"units: {', '.join(UNITS)}"
             self.errors.append(Diagnostic(f"unknown unit '{shorten(unit)}' in '{shorten(str(tok))}'", span, hint))
-            si, dim = value, None
+            si, dim = value, ast.INVALID
         if not (math.isfinite(value) and math.isfinite(si)):
             # 1e309, a 400-digit number: a float overflows to infinity (a Wait that never ends,
             # NaN in a pose's rotation): refused here, so that no later stage sees it
             self.errors.append(Diagnostic(f"number '{shorten(str(tok))}' is too large (not a finite value)",
                                           span, "numbers must be finite: below about 1.8e308 in magnitude"))
-            si = 0.0
+            si, dim = 0.0, ast.INVALID
         return ast.Quantity(si, dim, str(tok), span)
 
     def NAME(self, tok: Token) -> ast.Name:
@@ -291,6 +291,20 @@ def parse(source: str, file: str = "<input>") -> ast.Program:
         RlangError: with every syntax error of the file, every bad unit, every non-finite number
             and every over-long offset chain.
     """
+    program, diags = parse_collecting(source, file)
+    if diags:
+        raise RlangError(diags, source)
+    return program
+
+
+def parse_collecting(source: str, file: str = "<input>") -> tuple[ast.Program | None, list[Diagnostic]]:
+    """Parse a whole program, returning what is wrong instead of raising it.
+
+    Returns:
+        (the program, the value errors: bad units, non-finite numbers, over-long offset chains;
+        an offending number's ``dimension`` is ``ast.INVALID``: the compiler passes over it), or (None, the
+        syntax errors and those value errors) when the file does not parse.  Sorted by position.
+    """
     diags: list[Diagnostic] = []
     text = " " + source[1:] if source.startswith("\ufeff") else source
     tree = None
@@ -311,15 +325,14 @@ def parse(source: str, file: str = "<input>") -> ast.Program:
                 break
             text = new_text
     if tree is None:
-        raise RlangError(diags, source)
+        return None, diags
+    syntax = bool(diags)
     transformer = _ToAst(file)
     program = transformer.transform(tree)
     diags += transformer.errors
     diags += _target_depth_errors(program)
-    if diags:
-        diags.sort(key=lambda d: (d.span.line, d.span.column))
-        raise RlangError(diags, source)
-    return program
+    diags.sort(key=lambda d: (d.span.line, d.span.column))
+    return (None if syntax else program), diags
 
 
 def read_source(path, what: str = "program") -> str:

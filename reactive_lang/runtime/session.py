@@ -20,9 +20,8 @@ import numpy as np
 from reactive_lang.control.constraints.wall import Wall, Walls
 from reactive_lang.control.controller import Command, Controller, ControllerConfig, Measurement
 from reactive_lang.control.plan import CartesianTarget, Plan, cartesian_limits
-from reactive_lang.lang.compiler import CompiledProgram, CompiledStatement, StartState, compile_program
+from reactive_lang.lang.compiler import CompiledProgram, CompiledStatement, StartState, compile_source
 from reactive_lang.lang.lower import LoweringContext, LoweringError, lower
-from reactive_lang.lang.parser import parse
 from reactive_lang.robot.friction import FrictionModel
 from reactive_lang.robot.model import RobotModel
 from reactive_lang.robot.profile import load_robot
@@ -229,7 +228,7 @@ class Session:
 
     def load(self, source: str, file: str = "<input>") -> CompiledProgram:
         """Parse and compile against the current pose; raises ``RlangError``."""
-        return compile_program(parse(source, file), source, self.start_state(), robot=self.spec,
+        return compile_source(source, file, self.start_state(), robot=self.spec,
                                camera=self.options.camera)
 
     # ------------------------------------------------------------------ execution
