@@ -138,8 +138,10 @@ class Program:
         robot: the name of the robot it was compiled for (`DEFAULT_ROBOT` for the default arm).
         statements: the compiled statements in source order (their fields are internal and may
             change; ``kind`` and ``span.line`` are stable).
-        warnings: what the compiler warns about, each a `Diagnostic` whose ``severity`` is
-            ``"warning"`` (a ``let`` defined twice, a modifier given twice, statements after ``Stop``).
+        warnings: what the compiler warns about (a ``let`` defined twice or named like a
+            statement, a modifier given twice, statements after ``Stop``): each has ``line``,
+            ``col``, ``message``, ``hint`` and ``span`` as a `Diagnostic` has, unpacks as one, and
+            its ``severity`` is ``"warning"``.
     """
 
     source: str

@@ -102,7 +102,9 @@ def test_a_joint_goal_behind_its_own_wall_is_refused_before_motion(source, frame
 def test_a_let_named_like_a_statement_is_warned_about():
     prog = rl.compile("let home = pose(0.4, 0.1, 0.35);\nMoveTo home;\nHome;")
     (w,) = prog.warnings
-    assert "'home' is also the statement Home" in w.message and w.span.line == 1
+    assert "'home' is also the statement Home" in w.message and w.severity == "warning"
+    line, col, message, hint = w  # as an error's Diagnostic unpacks
+    assert (line, col, message) == (w.line, w.col, w.message) == (1, 1, w.message) and hint
 
 
 def test_the_modifier_placement_error_names_every_kind_that_takes_it():

@@ -25,12 +25,29 @@ def shorten(text: str, limit: int = 40) -> str:
 
 @dataclass(frozen=True)
 class Diagnostic:
-    """One error (or, with ``severity="warning"``, a warning) at a span."""
+    """One error (or, with ``severity="warning"``, a warning) at a span.
+
+    Like the public ``reactive_lang.Diagnostic`` it has ``line``, ``col``, ``message``, ``hint``
+    and ``span``, and unpacks as ``(line, col, message, hint)`` (``rl.Program.warnings`` are these).
+    """
 
     message: str
     span: Span
     hint: str | None = None
     severity: str = "error"
+
+    @property
+    def line(self) -> int | None:
+        """1-based line of the first character, or None without a location."""
+        return None if self.span is None else self.span.line
+
+    @property
+    def col(self) -> int | None:
+        """1-based column of the first character, or None without a location."""
+        return None if self.span is None else self.span.column
+
+    def __iter__(self):
+        return iter((self.line, self.col, self.message, self.hint))
 
     def render(self, source: str | None, lines: list[str] | None = None) -> str:
         """The user-facing text: location, message, source line, caret, hint.
