@@ -2,6 +2,7 @@
 it brakes to rest where the stop ends and then stays there (found by a user trial)."""
 
 import numpy as np
+import pytest
 
 from conftest import run_source
 from reactive_lang.control.plan import DEFAULT_ACCEL, DEFAULT_JERK
@@ -64,3 +65,47 @@ def test_a_guarded_move_that_ends_the_program_on_contact_leaves_the_arm_at_rest(
     v = speed[at_contact]
     travel = np.linalg.norm(a["tcp_pos"][-1] - a["tcp_pos"][at_contact])
     assert travel < v * v / (2 * DEFAULT_ACCEL) + v * DEFAULT_ACCEL / (2 * DEFAULT_JERK) + 2e-3, (travel, v)
+
+
+def test_stopping_distance_is_the_jerk_limited_stop_and_never_behind():
+    from reactive_lang.control.otg import stopping_distance
+
+    a_max, j_max = 2.0, 20.0
+    # from zero acceleration at or above v = a²/j the stop is v²/2a + v·a/2j exactly
+    for v in (0.2, 0.3, 0.5):
+        d = stopping_distance(np.array([v, -v]), np.zeros(2), a_max, j_max)
+        closed = v * v / (2 * a_max) + v * a_max / (2 * j_max)
+        assert d == pytest.approx([closed, -closed], rel=1e-9)
+    # still accelerating: farther (0.177 m at 0.5 m/s and 2 m/s², against 0.0875 m)
+    assert stopping_distance(np.array([0.5]), np.array([2.0]), a_max, j_max)[0] == pytest.approx(0.17667, rel=1e-4)
+    # an acceleration beyond the limit is taken at the limit: the reference cannot start from more
+    assert stopping_distance(np.array([0.5]), np.array([4.0]), a_max, j_max)[0] == pytest.approx(
+        stopping_distance(np.array([0.5]), np.array([2.0]), a_max, j_max)[0])
+    # braking hard at low speed would come back past the start: the stop ends where it is
+    assert stopping_distance(np.array([0.02, -0.02]), np.array([-2.0, 2.0]), a_max, j_max) == pytest.approx([0, 0])
+    assert stopping_distance(np.zeros(1), np.array([2.0]), a_max, j_max)[0] == 0.0
+
+
+def test_brake_plans_aim_ahead_of_the_motion_and_within_the_joint_limits():
+    from reactive_lang.control.plan import JointTarget, Plan, cartesian_limits, joint_motion_limits
+    from reactive_lang.control.plan import CartesianTarget
+    from reactive_lang.lang.lower import brake_plan
+    from reactive_lang.robot.spec import default_spec
+
+    spec = default_spec()
+    lim = spec.limits
+    rot = spec.tool_down
+    cart = Plan(CartesianTarget(np.array([0.5, 0.0, 0.3]), rot), cartesian_limits())
+    pos, q = np.array([0.4, 0.0, 0.3]), np.array(spec.home)
+    for speed, acc in ((0.02, -2.0), (0.5, 4.0), (0.3, 0.0)):
+        twist = np.array([speed, 0, 0, 0, 0, 0.0])
+        b = brake_plan(cart, pos, rot, twist, q, np.zeros(7), np.array([acc, 0, 0, 0, 0, 0.0]))
+        ahead = b.target.pos[0] - pos[0]
+        assert 0.0 <= ahead <= 0.18, (speed, acc, ahead)  # never behind, never a move (<= 0.177 m)
+    joint = Plan(JointTarget(np.array(spec.home)), joint_motion_limits(lim.qd_max, lim.qdd_max))
+    q_edge = np.array(spec.home)
+    q_edge[3] = lim.q_max[3] - 1e-3
+    qd = np.zeros(7)
+    qd[3] = 1.0
+    b = brake_plan(joint, pos, rot, np.zeros(6), q_edge, qd, np.zeros(7), (lim.q_min, lim.q_max))
+    assert b.target.q[3] == lim.q_max[3] and b.target.q[0] == q_edge[0]

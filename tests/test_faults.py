@@ -115,3 +115,29 @@ def test_a_push_released_at_a_joints_velocity_limit_does_not_carry_it_past():
     row = run_trial(TrialSpec(source, "paper_grasp.rl", load_scenario(ROOT / "programs/scenarios/paper_push.toml"), 197, False))
     assert row["status"] != "crashed", row
     assert row["joint_velocity_ratio"] <= 1.0, row["joint_velocity_ratio"]  # measured 0.996
+
+
+def test_after_a_push_towards_the_base_the_recovery_keeps_its_distance_and_completes():
+    """Issue 16 item 8 where it binds: in the paper's campaign, seed 32's push carries the TCP up
+    along the wall and stretches the elbow; the straight joint line of the recovery would first
+    lead farther from the ball than the 0.77 m it started at (before the Distance row that
+    recovery was forbidden and the trial failed).  From the log: the TCP stays within the start
+    distance of the recovery's target (its 1 mm box allowed), the distance comes within 1 cm of
+    that limit (the row binds), and the grasp completes."""
+    import re
+
+    from reactive_lang.runtime.session import RunOptions, Session
+    from reactive_lang.runtime.sweep import perturb
+
+    root = Path(__file__).resolve().parents[1]
+    session = Session(perturb(load_scenario(root / "programs" / "scenarios" / "paper_push.toml"), 32), RunOptions())
+    result = session.run_program(session.load((root / "programs" / "paper_grasp.rl").read_text(), "paper_grasp.rl"))
+    assert result.status == "completed", result.reason
+    (rec,) = [e for e in session.events if e["kind"] == "recovery"]
+    m = re.search(r"kept within ([\d.]+) mm of the target \(([-\d.]+), ([-\d.]+), ([-\d.]+)\) m", rec["detail"])
+    radius, centre = float(m.group(1)) * 1e-3, np.array([float(m.group(k)) for k in (2, 3, 4)])
+    a = session.recorder.arrays()
+    during = (a["t"] >= rec["t"]) & (a["statement"] == 0)
+    d = np.linalg.norm(a["tcp_pos"][during] - centre, axis=1)
+    assert d.max() <= radius + 1e-3, (d.max(), radius)
+    assert d.max() >= radius - 1e-2  # the row held it there: the joint line alone would leave

@@ -54,3 +54,33 @@ def test_a_hold_pushed_across_a_wall_ends_at_rest_at_its_pose_without_overshoot(
     _, overshoot, final = release_metrics(a, PUSH, a["tcp_pos"][0])
     assert overshoot <= 3e-3, overshoot
     assert final <= 1e-2 and result.statements[-1].status == "completed", result.reason
+
+
+def test_a_frame_beyond_its_wall_always_comes_back_however_fast_it_moves_along_it():
+    """The return floor counts the speed along the wall, but never drops to nothing: a point 30 cm
+    beyond ``y >= 0`` moving along the wall at 0.6 m/s (above the 0.5 m/s limit, as an elbow may)
+    is still required to come back, and one moving along it at 0.3 m/s comes back at 0.4 m/s."""
+    from reactive_lang.control.constraints import RowContext
+    from reactive_lang.control.constraints.wall import RETURN_MIN_SHARE, Wall, Walls
+    from reactive_lang.control.qp import Block
+
+    class Snap:  # a point whose Jacobian is the identity
+        frame_names = ("p",)
+
+        def __init__(self, p, v):
+            self.pos, self.qd = np.array([p], float), np.array(v, float)
+            self.jac = np.concatenate([np.eye(3), np.zeros((3, 3))])[None, :, :]
+            self.jdot_qdot = np.zeros((1, 6))
+
+        def index(self, name):
+            return 0
+
+    T = 0.004
+    walls = Walls([Wall("p", "y", ">=", 0.0, period=T)])
+    for along, back in ((0.6, RETURN_MIN_SHARE * 0.5), (0.3, 0.4)):
+        block = Block(np.zeros((1, 3)), np.zeros(1), np.zeros(1))
+        coming = back - 1e-3  # coming back 1 mm/s slower than the return speed
+        walls.fill(RowContext(Snap([0.4, -0.3, 0.3], [along, coming, 0.0]), T, np.zeros(3), nominal=True,
+                              return_speed=0.5), block)
+        # the row asks ÿ >= lo: the 1 mm/s still missing, within one period
+        assert block.lo[0] == pytest.approx(1e-3 / T, rel=1e-6), (along, block.lo[0])

@@ -16,8 +16,12 @@ from reactive_lang.robot.spec import default_spec
 
 
 def test_every_statement_rule_of_the_grammar_builds_a_registered_node():
+    from reactive_lang.paths import grammar_path
+
     nodes = statement_nodes()
-    assert set(nodes) == {"move_to", "move_j", "home", "wait", "stop"}
+    line = next(x for x in grammar_path().read_text().splitlines() if x.startswith("?statement:"))
+    rules = {r.strip() for r in line.split(":", 1)[1].split("|")} - {"let", "always"}  # the grammar's own
+    assert set(nodes) == rules == {"move_to", "move_j", "home", "wait", "stop"}
     assert all(cls.rule == rule for rule, cls in nodes.items())
     assert ast.Home is nodes["home"] and ast.MoveTo is nodes["move_to"]  # ast.<Kind> reaches them
     with pytest.raises(AttributeError):

@@ -23,6 +23,7 @@ from reactive_lang.lang.ast import Always, Let
 from reactive_lang.lang.compiler import MODIFIERS
 from reactive_lang.lang.errors import Diagnostic, RlangError
 from reactive_lang.lang.parser import KEYWORDS, STATEMENT_KEYWORDS, parse, read_source
+from reactive_lang.control.controller import Command
 from reactive_lang.runtime.session import RunResult, Session
 
 HELP = f"""statements end with ';' and run at once on the simulated arm, e.g.
@@ -60,7 +61,9 @@ class Pacer:
         """Anchor at the simulated time ``sim_t`` [s] now (before each input's statements)."""
         self._anchor = (sim_t, self.clock())
 
-    def __call__(self, session: Session, command, timings) -> None:
+    def __call__(self, session: Session, command: "Command", timings: dict) -> None:
+        """After a cycle (``Session.cycle_hooks``): sleep while the simulation is ahead of the
+        wall clock since ``start``."""
         if self._anchor is None:
             self.start(session.t)
         sim0, wall0 = self._anchor

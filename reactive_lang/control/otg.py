@@ -372,17 +372,24 @@ def stopping_distance(v: np.ndarray, a: np.ndarray, a_max: np.ndarray, j_max: np
     """Where a time-optimal, jerk-limited stop from velocity ``v`` and acceleration ``a`` ends,
     each coordinate on its own (Ruckig's velocity interface to rest), relative to the start.
 
+    The start acceleration is taken within ``±a_max`` (a reference cannot start from more), and a
+    stop never ends behind its start: a coordinate already braking hard would overshoot zero
+    velocity and come back, and a brake is not to drive it back.
+
     Args:
-        v, a: velocity [unit/s] and acceleration [unit/s²], shape (k,); ``a`` may exceed ``a_max``.
+        v, a: velocity [unit/s] and acceleration [unit/s²], shape (k,).
         a_max, j_max: the stop's acceleration [unit/s²] and jerk [unit/s³] limits, shape (k,).
 
     Returns:
-        The displacement of each coordinate until it is at rest [unit], shape (k,).  Should Ruckig
-        fail, the bound v²/2a + |v|·a/2j of a stop from zero acceleration plus what |a| adds.
+        The displacement of each coordinate until it is at rest [unit], shape (k,), with the sign
+        of ``v`` (0 where ``v`` is 0).  Should Ruckig fail: the stop from the velocity the
+        acceleration leads to once ramped to zero, v' = v + a·|a|/2j, as v'²/2a + |v'|·a/2j.
     """
-    v, a = np.asarray(v, float), np.asarray(a, float)
+    v = np.asarray(v, float)
     a_max, j_max = np.broadcast_to(a_max, v.shape).astype(float), np.broadcast_to(j_max, v.shape).astype(float)
+    a = np.clip(np.asarray(a, float), -a_max, a_max)
     k = v.shape[0]
+    out = None
     inp = InputParameter(k)
     inp.control_interface = ControlInterface.Velocity
     inp.synchronization = Synchronization.No
@@ -395,9 +402,9 @@ def stopping_distance(v: np.ndarray, a: np.ndarray, a_max: np.ndarray, j_max: np
     try:
         if Ruckig(k).calculate(inp, traj) in _SUCCESS:
             out = np.array(traj.at_time(traj.duration)[0])
-            if np.all(np.isfinite(out)):
-                return out
-    except Exception:  # noqa: BLE001 - the bound below holds whatever went wrong
-        pass
-    s = np.abs(v) + a * a / (2.0 * j_max)
-    return np.sign(v) * (s * s / (2.0 * a_max) + s * a_max / (2.0 * j_max))
+    except Exception:  # noqa: BLE001 - the estimate below serves whatever went wrong
+        out = None
+    if out is None or not np.all(np.isfinite(out)):
+        w = v + a * np.abs(a) / (2.0 * j_max)
+        out = np.sign(w) * (w * w / (2.0 * a_max) + np.abs(w) * a_max / (2.0 * j_max))
+    return np.where(out * v > 0.0, out, 0.0)

@@ -506,8 +506,8 @@ class Compiler:
             compiled = self.statement(st, always, first_motion=not out)
             if compiled is not None:
                 out.append(compiled)
-            if getattr(st, "ends_program", False) and stopped is None:
-                stopped = st.span
+                if compiled.ends_program and stopped is None:  # the statements after it never run
+                    stopped = st.span
         if self.diags:
             self.diags.sort(key=lambda d: (d.span.line, d.span.column))
         return CompiledProgram(tuple(out), self.program.file, tuple(self.warnings))

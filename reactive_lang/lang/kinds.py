@@ -23,7 +23,7 @@ def statement_node(rule: str) -> Callable[[N], N]:
     """Class decorator: ``cls`` is the AST node of the grammar rule ``rule``.
 
     The class provides ``from_tree(items, span)`` (build the node from the rule's children that
-    are not keyword tokens, in order), ``format()`` (its canonical source text) and
+    are not tokens, in order: names and numbers arrive as ``ast.Name`` and ``ast.Quantity``), ``format()`` (its canonical source text) and
     ``compile(compiler, head)`` (see ``lang/compiler.py``).
 
     Raises:
@@ -43,6 +43,6 @@ def statement_nodes() -> Mapping[str, type]:
     """Grammar rule -> AST node class of every statement kind (the built-in kinds loaded once)."""
     global _LOADED
     if not _LOADED:
-        _LOADED = True
         importlib.import_module("reactive_lang.statements")
+        _LOADED = True  # (after the import: a kind that failed to import is tried again, not half-loaded)
     return _NODES

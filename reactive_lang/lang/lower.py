@@ -109,13 +109,14 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
 
 
 def hold_plan(plan: Plan, pos: np.ndarray, rot: np.ndarray) -> Plan:
-    """Brake and hold the TCP at (pos [m] (3,), rot (3, 3)) under ``plan``'s constraints."""
+    """Brake and hold the TCP at (pos [m] (3,), rot (3, 3)) under ``plan``'s constraints, with
+    its compliance (a compliant statement stays compliant while it stops)."""
     return Plan(CartesianTarget(pos.copy(), rot.copy()), plan.limits if plan.is_cartesian else cartesian_limits(),
-                constraints=plan.constraints, nominal=plan.nominal)
+                constraints=plan.constraints, nominal=plan.nominal, compliance=plan.compliance)
 
 
 def brake_plan(plan: Plan, pos: np.ndarray, rot: np.ndarray, twist: np.ndarray, q: np.ndarray,
-               qd: np.ndarray, acc: np.ndarray) -> Plan:
+               qd: np.ndarray, acc: np.ndarray, q_limits: tuple[np.ndarray, np.ndarray] | None = None) -> Plan:
     """Brake to rest where the stop ends, under ``plan``'s constraints, so that the arm stops
     there: it is neither driven back to where the stop was asked for nor beyond.
 
@@ -131,11 +132,19 @@ def brake_plan(plan: Plan, pos: np.ndarray, rot: np.ndarray, twist: np.ndarray, 
         q, qd: the joints' positions [rad] and velocities [rad/s] (n,).
         acc: the cycle's commanded acceleration in ``plan``'s coordinates (``Command.task_acc``):
             the TCP's (6,) for a Cartesian plan, the joints' (n,) for a joint one.
+        q_limits: the joints' (q_min, q_max) [rad] (n,) each: a joint stop ends within them.
+
+    Returns:
+        The braking plan: a joint target, or a Cartesian hold with ``plan``'s limits (the
+        defaults for a plan that has none), both with ``plan``'s constraints and compliance.
     """
     lim = plan.limits
     if not plan.is_cartesian:
-        return Plan(JointTarget(q + stopping_distance(qd, acc, lim.a_max, lim.j_max)), lim,
-                    constraints=plan.constraints, nominal=plan.nominal)
+        stop = q + stopping_distance(qd, acc, lim.a_max, lim.j_max)
+        if q_limits is not None:
+            stop = np.clip(stop, q_limits[0], q_limits[1])
+        return Plan(JointTarget(stop), lim, constraints=plan.constraints, nominal=plan.nominal,
+                    compliance=plan.compliance)
     stop_pos, stop_rot = pos, rot
     for part, (lo, hi) in enumerate(((0, 3), (3, 6))):
         w = twist[lo:hi]

@@ -111,7 +111,8 @@ class Settings:
         compliance: admittance parameters, or None for a stiff statement.
         speed, accel: TCP path speed [m/s] and acceleration [m/s²] limits (None: defaults).
         orientation_speed: TCP angular speed limit [rad/s] (None: default).
-        joint_speed: MoveJ's share of each joint's velocity (and acceleration) limit (None: default).
+        joint_speed: a joint move's (MoveJ, Home) share of each joint's velocity (and acceleration)
+            limit (None: default).
         timeout_s: the statement fails after this long [s] (None: default).
         until_force_n: guarded move: ends when the estimated force exceeds it [N].
         nominal: robust tightening off.
@@ -257,6 +258,7 @@ _WALL = ModSpec(
 MODIFIERS: dict[str, ModSpec] = {
     "compliant-behaviour": ModSpec(
         params={"M": Param(None, 1.0, 0.01, 100.0), "D": Param(None, 20.0, 0.1, 1000.0)},
+        statements=("MoveTo", "Wait", "always"),  # a joint-space move has no task-space admittance
         doc="yield to pushes: admittance filter with mass M [kg] and damping D [N·s/m]",
         build=lambda use: Setting("compliance", Compliance(np.full(3, use.params["M"]), np.full(3, use.params["D"])))),
     "visibility": ModSpec(
@@ -278,7 +280,7 @@ MODIFIERS: dict[str, ModSpec] = {
                                  doc="tool angular speed bound, e.g. \\orientation-speed<=45deg/s (rad/s)",
                                  build=_setting("orientation_speed")),
     "joint-speed": ModSpec({}, (("<=",), None, 0.01, 1.0), statements=("MoveJ", "always"),
-                           doc="MoveJ's share of each joint's speed limit, e.g. \\joint-speed<=0.2",
+                           doc="a joint move's share of each joint's speed limit, e.g. \\joint-speed<=0.2",
                            build=_setting("joint_speed")),
     "timeout": ModSpec({}, (("=",), "time", 1e-3, 3600.0), statements=("MoveTo", "MoveJ"),
                        doc="fail the statement after this long, e.g. \\timeout=5s", build=_setting("timeout_s")),

@@ -15,7 +15,9 @@ from reactive_lang.runtime.sensing import Sensed
 
 
 class ControlCycle:
-    """Holds what passes from one cycle to the next: the task acceleration of the last command.
+    """Holds what passes from one cycle to the next: the task acceleration of the last command,
+    which the next cycle's generator starts from, unless the plan changed between Cartesian and
+    joint space (a recovery, or back from it: then it starts from rest in its own space).
 
     Args:
         controller: the reactive controller.
@@ -25,10 +27,12 @@ class ControlCycle:
     def __init__(self, controller: Controller, nq: int):
         self.controller, self.nq = controller, nq
         self.task_acc: np.ndarray | None = None
+        self._cartesian: bool | None = None  # the kind of the last cycle's plan
 
     def restart(self, plan: Plan) -> None:
-        """The next cycle starts a plan from rest in its task space (a new statement, a recovery)."""
+        """The next cycle starts a plan from rest in its task space (a new statement)."""
         self.task_acc = np.zeros(6 if plan.is_cartesian else self.nq)
+        self._cartesian = plan.is_cartesian
 
     def step(self, sensed: Sensed, plan: Plan, adm: Admittance | None, run: RunState | None = None) -> Command:
         """The command for this cycle (``run``: the statement's latches, ``Runner.run_state``)."""
@@ -39,8 +43,9 @@ class ControlCycle:
             admittance = (plan_vel, dx, dv_next)
         n_task = 6 if plan.is_cartesian else self.nq
         acc = self.task_acc
-        if acc is None or len(acc) != n_task:
+        if acc is None or plan.is_cartesian != self._cartesian:  # (a recovery, or back from it: from rest)
             acc = np.zeros(n_task)
+        self._cartesian = plan.is_cartesian
         cmd = self.controller.step(Measurement(sensed.snapshot, acc, admittance, sensed.features, sensed.tracking,
                                                sensed.tau_ext, sensed.joint_tracking), plan, run)
         if adm is not None and plan.is_cartesian:

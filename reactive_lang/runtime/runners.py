@@ -225,7 +225,9 @@ class Runner:
         self._unkept_t, self._unkept = -math.inf, frozenset()
 
     def _admittance(self, plan: Plan, tcp_vel: np.ndarray) -> Admittance | None:
-        if plan.compliance is None:
+        """The statement's admittance filter: a compliant Cartesian plan's (a joint-space move,
+        e.g. after ``always \\compliant-behaviour``, has none: the controller drops it)."""
+        if plan.compliance is None or not plan.is_cartesian:
             return None
         return Admittance(plan.compliance, self.env.period, tcp_vel, plan.limits.v_max[:3])
 
@@ -275,14 +277,16 @@ class Runner:
         return outcome
 
     def _brake(self, tick: Tick) -> Outcome | None:
-        """Brake to rest where the stop ends (never back to where it was asked for), then end with
-        ``_ending``; after ``BRAKE_S`` it ends even if the arm still moves."""
+        """Brake to rest where the stop ends (never back to where it was asked for), compliant if
+        the statement is, then end with ``_ending``; after ``BRAKE_S`` it ends even if the arm
+        still moves."""
         if self._stop_t is None:
             self._stop_t = tick.t
-            tcp = self.env.robot.spec.tcp
-            twist = self.env.robot.snapshot(tick.q, tick.qd, (tcp,)).frame(tcp).jac @ tick.qd
-            self.plan = brake_plan(self.plan, tick.tcp_pos, tick.tcp_rot, twist, tick.q, tick.qd, tick.cmd.task_acc)
-            self.admittance = None
+            spec = self.env.robot.spec
+            twist = self.env.robot.snapshot(tick.q, tick.qd, (spec.tcp,)).frame(spec.tcp).jac @ tick.qd
+            self.plan = brake_plan(self.plan, tick.tcp_pos, tick.tcp_rot, twist, tick.q, tick.qd, tick.cmd.task_acc,
+                                   (spec.limits.q_min, spec.limits.q_max))
+            # (the admittance stays: a compliant statement yields to a push while it stops)
         if float(np.linalg.norm(tick.qd)) < REST_QD or tick.t - self._stop_t > BRAKE_S:
             return self._ending
         return None
@@ -380,12 +384,13 @@ class MoveRunner(Runner):
             # the recovery may not take the TCP farther from the target than the move, or the
             # recovery itself, started (a push may have carried it beyond the first)
             self._start_distance = max(self._start_distance, float(np.linalg.norm(tick.tcp_pos - self.goal.target.pos)))
-            posture = self._recovery_posture(tick)
+            posture = self._recovery_posture()
             if posture is not None:
+                self._center = self.goal.target.pos.copy()
                 self.env.event("recovery", "stalled at a joint limit (" + ", ".join(joints) + "): joint-space "
                                "move to an inverse-kinematics solution of the target from the start posture, "
-                               f"the TCP kept within {1e3 * self._start_distance:.1f} mm of the target")
-                self._center = self.goal.target.pos.copy()
+                               f"the TCP kept within {1e3 * self._start_distance:.1f} mm of the target "
+                               f"({self._center[0]:.4f}, {self._center[1]:.4f}, {self._center[2]:.4f}) m")
                 self.plan = joint_plan(self.goal, posture, self.env.robot.spec, within=self._start_distance,
                                        period=self.env.period, variant=self.env.variant)
                 self._recovering, self.admittance = True, None
@@ -406,7 +411,7 @@ class MoveRunner(Runner):
                        f"{distance_text(self.goal, tick)} (active: {why})")
 
 
-    def _recovery_posture(self, tick: Tick) -> np.ndarray | None:
+    def _recovery_posture(self) -> np.ndarray | None:
         """The target's IK posture from the start posture (None, with an event, if there is none
         within the joint limits)."""
         g = self.goal.target

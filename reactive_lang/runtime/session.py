@@ -306,8 +306,6 @@ class Session:
                 if over and outcome.status == StatementStatus.INTERRUPTED and not self._interrupt:
                     return Outcome(StatementStatus.TIMEOUT, self._over_time())
                 return outcome
-            if runner.plan.is_cartesian != plan.is_cartesian:  # recovery, or back from it: from rest
-                self.cycle.restart(runner.plan)
 
     def _over_time(self) -> str:
         return (f"the run's maximum time was reached ([sim] max_time_s = {self.scenario.max_time_s:g} s of "

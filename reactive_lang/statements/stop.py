@@ -19,8 +19,6 @@ class Stop:
     """The AST node (no modifiers: a Stop is the same under any)."""
 
     span: ast.Span
-    #: the statements after it never run (the compiler warns about them)
-    ends_program: ClassVar[bool] = True
 
     @classmethod
     def from_tree(cls, items: list, span: ast.Span) -> "Stop":

@@ -69,6 +69,8 @@ class Distance:
         return self.radius - float(np.linalg.norm(np.asarray(pos) - self.center))
 
     def fill(self, ctx: RowContext, block: Block) -> bool:
+        """Write the row into ``block`` (E (1, n), lo, hi (1,)) and the margin into
+        ``ctx.margins``; returns whether the bound is robustly recoverable from the state."""
         snap = ctx.snapshot
         k = snap.index(self.frame)
         center = self.center if ctx.tracking is None else self.center - ctx.tracking[k]

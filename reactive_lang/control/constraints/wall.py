@@ -67,6 +67,10 @@ class Wall:
         return float(wall_margin(self.axis, self.side, self.value, pos))
 
 
+#: A frame beyond its wall comes back at least at this share of the statement's speed, however fast
+#: it moves along the wall (the elbow's speed is not bounded by the TCP's limit).
+RETURN_MIN_SHARE = 0.1
+
 #: Rows of the wall parameters (``Walls``' (WALL_PARAMS, walls) array), one column per wall.
 SIGN, VALUE, A_MAX, DP, DV, NU_P, NU_V, DA = range(8)
 WALL_PARAMS = 8
@@ -88,8 +92,9 @@ def _wall_rows(pos, jac, jdqd, qd, track, index, params, paper, v_return, T, E, 
             ``NU_V``, ``DA``.
         paper: (walls,) bool: the paper's set (eq. 22) instead of the tightened one.
         v_return: the statement's speed [m/s]: a frame beyond its wall is brought back along the
-            wall's normal at no more than sqrt(v_return² - (its speed along the wall)²), so that
-            the return does not add to its motion along the wall beyond the limit.
+            wall's normal at sqrt(v_return² - (its speed along the wall)²), so that the return
+            does not add to its motion along the wall beyond the limit, and at no less than
+            ``RETURN_MIN_SHARE`` of v_return.
 
     Returns:
         True when every wall is robustly recoverable.
@@ -111,7 +116,9 @@ def _wall_rows(pos, jac, jdqd, qd, track, index, params, paper, v_return, T, E, 
         # a frame beyond its wall comes back at the statement's speed counting the speed it has
         # along the wall: the return adds no more than the speed limit allows
         along2 = max(speed2 - v * v, 0.0)
-        back = np.sqrt(max(v_return * v_return - along2, 0.0)) if v_return < np.inf else v_return
+        back = v_return
+        if v_return < np.inf:  # (and never less than a share of it: a frame beyond always comes back)
+            back = max(np.sqrt(max(v_return * v_return - along2, 0.0)), RETURN_MIN_SHARE * v_return)
         limit = params[VALUE, i] - track[k, a]
         val, _, _, rec = bound_kernel(sg * pos[k, a], sg * v, sg * limit, params[A_MAX, i], T, params[DP, i],
                                       params[DV, i], params[NU_P, i], params[NU_V, i], params[DA, i], paper[i],
