@@ -333,13 +333,14 @@ class World:
         Args:
             camera: the camera's name; width, height: image size [px].
             then: optional function applied to the image on the render thread.
-            sites: draw the site markers (MuJoCo's default option); None: not for the ``eye``
-                camera, which is a sensor and sees geoms only, drawn for any other camera.
+            sites: draw the site markers (MuJoCo's default option); None: not for the robot's
+                camera (``RobotSpec.camera``, ``eye`` on the default arm), which is a sensor and
+                sees geoms only, drawn for any other camera.
         """
         if self._render is None:
             self._render = RenderThread(self.model)
-        if sites is None:
-            sites = camera != "eye"
+        if sites is None:  # the robot's own camera is a sensor, whatever its name
+            sites = self.spec.camera is None or camera != self.spec.camera.name
         option = None if sites else self._eye_option
         return self._render.submit(self.data, camera, width, height, then, option)
 
