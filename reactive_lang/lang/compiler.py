@@ -202,8 +202,8 @@ def _units_of(dim: str | None) -> str:
 class Compiler:
     """Compiles one program.  A statement kind's ``compile(c, head)`` may use ``robot``,
     ``error``/``warn`` (located diagnostics), ``quantity`` (a value in SI of a dimension),
-    ``target`` (a target expression to a ``TargetSpec``) and ``check_pose`` (reach and walls of a
-    constant Cartesian target)."""
+    ``target`` (a target expression to a ``TargetSpec``), ``check_pose`` (reach and walls of a
+    constant Cartesian target) and ``joint_goal`` (a constant joint goal, checked)."""
 
     def __init__(self, program: ast.Program, source: str | None, start: StartState | None,
                  objects: tuple[str, ...], robot: RobotSpec, camera: bool = True):
@@ -420,19 +420,27 @@ class Compiler:
             return
         self.check_frame("the target", "tcp", pos, walls, span, nominal)
 
-    def check_posture(self, q: np.ndarray, walls, span: ast.Span, nominal: bool = False) -> None:
-        """A constant joint goal (``MoveJ``, ``Home``): every frame a wall of the statement names
-        (TCP, elbow) is, at the goal posture, on the wall's allowed side and outside its robust
-        margin; otherwise the move could never end."""
-        if not any(walls):
-            return
-        from reactive_lang.robot.model import RobotModel  # the kinematics, built once per robot
+    @cached_property
+    def kinematics(self):
+        """The robot's kinematic model (``robot.model.RobotModel``), built once per program, when a
+        joint goal needs it."""
+        from reactive_lang.robot.model import RobotModel
 
-        model = RobotModel(self.robot)
-        for frame, name in (("tcp", self.robot.tcp), ("elbow", self.robot.elbow)):
-            if any(frame in w.frames for w in walls):
-                pos, _ = model.frame_pose(q, name)
-                self.check_frame(f"the goal posture's {frame}", frame, pos, walls, span, nominal)
+        return RobotModel(self.robot)
+
+    def joint_goal(self, q, head: Head, span: ast.Span) -> TargetSpec:
+        """A constant joint goal (``MoveJ``, ``Home``) [rad] (n,) as a target, checked: every frame
+        a wall of the statement names (TCP, elbow) is, at the goal posture, on the wall's allowed
+        side and outside its robust margin; otherwise the move could never end (an error)."""
+        goal = np.array(q, float)
+        walls = head.settings.walls
+        if walls:
+            model = self.kinematics
+            for frame, name in (("tcp", self.robot.tcp), ("elbow", self.robot.elbow)):
+                if any(frame in w.frames for w in walls):
+                    pos, _ = model.frame_pose(goal, name)
+                    self.check_frame(f"the goal posture's {frame}", frame, pos, walls, span, head.settings.nominal)
+        return TargetSpec("joints", q=goal)
 
     def check_frame(self, what: str, frame: str, pos: np.ndarray, walls, span: ast.Span, nominal: bool) -> None:
         """``frame`` at ``pos`` [m] (3,) where a statement ends: on the allowed side of each of the

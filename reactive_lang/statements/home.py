@@ -10,10 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-import numpy as np
-
 from reactive_lang.lang import ast
-from reactive_lang.lang.compiler import Compiler, GoalStatement, Head, TargetSpec
+from reactive_lang.lang.compiler import Compiler, GoalStatement, Head
 from reactive_lang.lang.kinds import statement_node
 from reactive_lang.lang.printer import format_with
 from reactive_lang.runtime.runners import MoveRunner
@@ -37,9 +35,7 @@ class Home:
         return f"Home{format_with(self.modifiers)};"
 
     def compile(self, c: Compiler, head: Head) -> "HomeStatement":
-        goal = np.array(c.robot.home, float)
-        c.check_posture(goal, head.settings.walls, self.span, head.settings.nominal)
-        return HomeStatement(head.span, head.text, head.modifiers, TargetSpec("joints", q=goal))
+        return HomeStatement(head.span, head.text, head.modifiers, c.joint_goal(c.robot.home, head, self.span))
 
 
 @dataclass(frozen=True, eq=False)

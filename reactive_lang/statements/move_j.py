@@ -5,10 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-import numpy as np
-
 from reactive_lang.lang import ast
-from reactive_lang.lang.compiler import Compiler, GoalStatement, Head, TargetSpec
+from reactive_lang.lang.compiler import Compiler, GoalStatement, Head
 from reactive_lang.lang.kinds import statement_node
 from reactive_lang.lang.printer import format_with
 from reactive_lang.runtime.runners import MoveRunner
@@ -46,9 +44,7 @@ class MoveJ:
                     f"[{lim.q_min[i]:.3f}, {lim.q_max[i]:.3f}] rad", self.joints[i].span)
         if bad:
             return None
-        goal = np.array(q, float)
-        c.check_posture(goal, head.settings.walls, self.span, head.settings.nominal)
-        return MoveJStatement(head.span, head.text, head.modifiers, TargetSpec("joints", q=goal))
+        return MoveJStatement(head.span, head.text, head.modifiers, c.joint_goal(q, head, self.span))
 
 
 @dataclass(frozen=True, eq=False)
