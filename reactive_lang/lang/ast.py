@@ -11,7 +11,7 @@ unit was (``None`` for a bare number, whose meaning the compiler takes from the 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields, is_dataclass
+from dataclasses import asdict, dataclass, fields, is_dataclass, replace
 from typing import Any, Union
 
 
@@ -122,6 +122,47 @@ class Always:
     span: Span
 
 
+@dataclass(frozen=True)
+class Measure:
+    """Something the controller measures, in a condition: ``force``, ``holding``, ``visible(obj)``,
+    ``distance(a, b)`` (``args``: the targets in parentheses)."""
+
+    name: str
+    args: tuple["Target", ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Compare:
+    """``left op right`` in a condition (``op``: ``<``, ``<=``, ``>``, ``>=``, ``==``)."""
+
+    left: Union[Quantity, Measure]
+    op: str
+    right: Union[Quantity, Measure]
+    span: Span
+
+
+@dataclass(frozen=True)
+class BoolOp:
+    """``left and right``, ``left or right`` (``op``: ``and`` | ``or``)."""
+
+    op: str
+    left: "Cond"
+    right: "Cond"
+    span: Span
+
+
+@dataclass(frozen=True)
+class Not:
+    """``not operand``."""
+
+    operand: "Cond"
+    span: Span
+
+
+Cond = Union[Compare, BoolOp, Not, Measure]
+
+
 #: A statement: ``Let``, ``Always`` or the node of a statement kind (``reactive_lang/statements``;
 #: each such node is also reachable here by its class name, e.g. ``ast.MoveTo``).
 Statement = Any
@@ -144,6 +185,24 @@ def __getattr__(name: str) -> type:
 class Program:
     statements: tuple[Statement, ...]
     file: str
+
+
+def substitute(node: Any, bound: dict[str, Any]) -> Any:
+    """``node`` with every ``Name`` whose ``id`` is a key of ``bound`` replaced by its value (a
+    procedure's body with its parameters bound to a call's arguments)."""
+    if isinstance(node, Name):
+        return bound.get(node.id, node)
+    if isinstance(node, tuple):
+        return tuple(substitute(x, bound) for x in node)
+    if is_dataclass(node) and not isinstance(node, (type, Span)):
+        changes = {}
+        for f in fields(node):
+            value = getattr(node, f.name)
+            new = substitute(value, bound)
+            if new is not value:
+                changes[f.name] = new
+        return replace(node, **changes) if changes else node
+    return node
 
 
 def to_json(node: Any) -> Any:

@@ -36,6 +36,16 @@ SCENE_OBJECTS = ("object", "ball")
 #: The target ``here``: the TCP pose when the statement starts.
 HERE = "here"
 DEFAULT_TIMEOUT_S = 30.0
+#: Procedure calls nest at most this deep (recursion deeper is refused: before motion where it
+#: never ends, when it is reached where a condition might end it first).
+MAX_CALL_DEPTH = 16
+#: At most this many calls in a program's text once procedures are expanded.
+MAX_EXPANSIONS = 2000
+#: A ``repeat`` count is at most this.
+MAX_REPEAT = 1_000_000
+#: What conditions measure, and how many arguments each takes.
+MEASURES = {"force": 0, "holding": 0, "visible": 1, "distance": 2}
+MEASURE_FORMS = ("force", "holding", "visible(object)", "distance(here, object)")
 
 
 # ----------------------------------------------------------------------------- compiled forms
@@ -133,6 +143,17 @@ class CompiledStatement:
     def duration_s(self) -> float | None:
         return None
 
+    def execute(self, it):
+        """Run it with the interpreter ``it`` (``runtime/program.py``): a generator (``yield from``
+        the interpreter's ``leaf``, ``block``, ``hold``), or the ``Flow`` at once (``break``).  A
+        statement that moves the arm is one leaf (its runner); a block kind overrides this to run
+        its children.
+
+        Returns:
+            None to go on, or a ``runtime.program.Flow`` that ends the enclosing blocks.
+        """
+        return (yield from it.leaf(self))
+
 
 @dataclass(frozen=True, eq=False)
 class GoalStatement(CompiledStatement):
@@ -218,6 +239,15 @@ class Compiler:
         self.warnings: list[Diagnostic] = []
         self.names: dict[str, TargetSpec] = {}
         self.let_spans: dict[str, ast.Span] = {}
+        self.always: tuple = ()  # the always modifiers in scope
+        self.moved = False  # a statement that moves the arm has been compiled (start checks are the first's)
+        self.procedures: dict = {}
+        self.called: set[str] = set()
+        self.calls: list[tuple[str, int]] = []  # the calls being expanded: (procedure, conditionals then)
+        self.loops = 0  # loops around the statement being compiled (within its procedure)
+        self.conditionals = 0  # if/while bodies around it
+        self.expansions = 0
+        self.bound: dict[int, tuple[str, str]] = {}  # id(argument node) -> (procedure, parameter)
 
     def error(self, message: str, span: ast.Span, hint: str | None = None) -> None:
         self.diags.append(Diagnostic(message, span, hint))
@@ -228,7 +258,8 @@ class Compiler:
     # -------------------------------------------------------------- values
     def quantity(self, value: ast.Value, dim: str | None, what: str) -> float | None:
         if not isinstance(value, ast.Quantity):
-            self.error(f"{what} expects a number, got '{value.id}'", value.span)
+            got = f"'{value.id}'" if isinstance(value, ast.Name) else "a pose"
+            self.error(f"{what} expects a number, got {got}", value.span, self.argument_hint(value))
             return None
         if value.dimension == ast.INVALID:  # the parser has reported it
             return None
@@ -301,7 +332,15 @@ class Compiler:
             if base is None or d is None:
                 return None
             return replace(base, offset=base.offset + np.array([0.0, 0.0, d]))
+        if isinstance(node, ast.Quantity):  # a procedure's parameter bound to a number
+            self.error(f"a pose is wanted here, got the number '{node.text}'", node.span, self.argument_hint(node))
+            return None
         raise AssertionError(node)  # pragma: no cover - the grammar has no other target
+
+    def argument_hint(self, node) -> str | None:
+        """Which procedure's parameter ``node`` was passed as, if it was a call's argument."""
+        where = self.bound.get(id(node))
+        return None if where is None else f"the argument for the parameter '{where[1]}' of {where[0]}()"
 
     # -------------------------------------------------------------- modifiers
     def modifiers(self, mods: tuple[ast.Modifier, ...], where: str, name: str | None = None) -> tuple:
@@ -482,63 +521,295 @@ class Compiler:
 
     # -------------------------------------------------------------- statements
     def text(self, span: ast.Span) -> str:
-        return self.lines[span.line - 1].strip() if 1 <= span.line <= len(self.lines) else ""
+        """A statement's label: its first source line, or its own text where it shares a line with
+        a block's braces."""
+        if not 1 <= span.line <= len(self.lines):
+            return ""
+        line = self.lines[span.line - 1]
+        if span.end_line == span.line and ("{" in line or "}" in line):
+            return line[span.column - 1:span.end_column].strip()
+        return line.strip()
 
     def run(self) -> CompiledProgram:
-        always: tuple = ()
+        self.procedures = self.definitions(self.program.statements)
+        out = self.block(self.program.statements)
+        for name, proc in self.procedures.items():
+            if name not in self.called:
+                self.warn(f"the procedure '{name}' is never called (its body is checked only where it is called)",
+                          proc.name.span, "call it, or remove it")
+        if self.diags:
+            unique = {(d.span, d.message): d for d in self.diags}  # a procedure's body compiled at each call
+            self.diags[:] = sorted(unique.values(), key=lambda d: (d.span.line, d.span.column))
+        return CompiledProgram(out, self.program.file, tuple(dict.fromkeys(self.warnings)))
+
+    def definitions(self, statements) -> dict:
+        """The program's procedures (``def`` at the top level) by name; a duplicate is an error."""
+        procs: dict = {}
+        for st in statements:
+            if getattr(st, "defines", False):
+                first = procs.get(st.name.id)
+                if first is not None:
+                    self.error(f"the procedure '{st.name.id}' is defined twice (first at line {first.span.line})",
+                               st.name.span, "rename one of them")
+                else:
+                    procs[st.name.id] = st
+        return procs
+
+    def block(self, statements, *, loop: bool = False, conditional: bool = False,
+              procedure: bool = False) -> tuple[CompiledStatement, ...]:
+        """The statements of a block, compiled in order.  ``let`` and ``always`` hold until the
+        block ends; ``loop``: the block is a loop's body (``break`` may end it); ``conditional``:
+        it runs only when a condition holds; ``procedure``: a procedure's body (``return`` may end
+        it, and a ``break`` there cannot end a loop around the call)."""
+        saved = (self.always, dict(self.names), dict(self.let_spans), self.loops, self.conditionals)
+        if procedure:
+            self.loops = 0
+        self.loops += loop
+        self.conditionals += conditional
         out: list[CompiledStatement] = []
         stopped, warned_stop = None, False  # the first Stop's span; statements after it were warned about
-        for st in self.program.statements:
-            if stopped is not None and not warned_stop:
-                self.warn(f"this statement is never executed: the program stops at line {stopped.line}", st.span,
-                          "remove it, or move the Stop")
-                warned_stop = True
-            if isinstance(st, ast.Let):
-                t = self.target(st.target)
-                if st.name in self.objects or st.name == HERE:
-                    self.error(f"'{st.name}' is a built-in name and cannot be redefined", st.span)
-                elif t is not None:
-                    keyword = next((k for k in STATEMENT_KEYWORDS if k.lower() == st.name.lower()), None)
-                    if keyword is not None:
-                        self.warn(f"'{st.name}' is also the statement {keyword}: 'MoveTo {st.name}' goes to this pose, "
-                                  f"'{keyword};' is the statement", st.span, "choose another name to avoid the confusion")
-                    if st.name in self.let_spans:
-                        self.warn(f"'{st.name}' is defined again (first at line {self.let_spans[st.name].line}); "
-                                  "the later definition is used from here on", st.span)
-                    self.names[st.name] = t
-                    self.let_spans[st.name] = st.span
-                continue
-            if isinstance(st, ast.Always):
-                always += self.modifiers(st.modifiers, "always")
-                continue
-            compiled = self.statement(st, always, first_motion=not out)
-            if compiled is not None:
-                out.append(compiled)
-                if compiled.ends_program and stopped is None:  # the statements after it never run
-                    stopped = st.span
-        if self.diags:
-            self.diags.sort(key=lambda d: (d.span.line, d.span.column))
-        return CompiledProgram(tuple(out), self.program.file, tuple(self.warnings))
+        try:
+            for st in statements:
+                if stopped is not None and not warned_stop:
+                    self.warn(f"this statement is never executed: the program stops at line {stopped.line}", st.span,
+                              "remove it, or move the Stop")
+                    warned_stop = True
+                if isinstance(st, ast.Let):
+                    self.let(st)
+                    continue
+                if isinstance(st, ast.Always):
+                    self.always += self.modifiers(st.modifiers, "always")
+                    continue
+                if getattr(st, "defines", False):
+                    if statements is not self.program.statements:
+                        self.error("a procedure is defined only at the top level of a program", st.span,
+                                   "move the def out of the block")
+                    continue
+                compiled = self.statement(st)
+                if compiled is not None:
+                    out.append(compiled)
+                    if compiled.ends_program and stopped is None:  # the statements after it never run
+                        stopped = st.span
+        finally:
+            self.always, self.names, self.let_spans, self.loops, self.conditionals = saved
+        return tuple(out)
 
-    def statement(self, st, always: tuple, first_motion: bool) -> CompiledStatement | None:
+    def let(self, st: ast.Let) -> None:
+        t = self.target(st.target)
+        if st.name in self.objects or st.name == HERE:
+            self.error(f"'{st.name}' is a built-in name and cannot be redefined", st.span)
+        elif t is not None:
+            keyword = next((k for k in STATEMENT_KEYWORDS if k.lower() == st.name.lower()), None)
+            if keyword is not None:
+                self.warn(f"'{st.name}' is also the statement {keyword}: 'MoveTo {st.name}' goes to this pose, "
+                          f"'{keyword};' is the statement", st.span, "choose another name to avoid the confusion")
+            if st.name in self.let_spans:
+                self.warn(f"'{st.name}' is defined again (first at line {self.let_spans[st.name].line}); "
+                          "the later definition is used from here on", st.span)
+            self.names[st.name] = t
+            self.let_spans[st.name] = st.span
+
+    def statement(self, st) -> CompiledStatement | None:
         """One statement, compiled with the ``always`` modifiers before its own (None after an
-        error): the checks common to every kind, then the kind's own ``compile``."""
+        error): the checks common to every kind, then the kind's own ``compile``.  A block kind
+        (``Repeat``, ``If``, a call, ...) gets only its own modifiers: the ``always`` ones apply to
+        the statements it runs."""
         span, text = st.span, self.text(st.span)
         own_mods = getattr(st, "modifiers", None)
         if own_mods is None:  # a kind without modifiers (Stop): no always ones either
-            return st.compile(self, Head(span, text, (), settings_of(())))
+            return self.leaf(st.compile(self, Head(span, text, (), settings_of(()))), st)
         self.duplicates(own_mods)
         own = self.modifiers(own_mods, getattr(st, "modifiers_as", type(st).__name__), type(st).__name__)
+        if getattr(st, "is_block", False):
+            return st.compile(self, Head(span, text, own, settings_of(own)))
+        always = self.always
         self.raised_limits(always, own)
         mods = always + own
         settings = settings_of(mods)
-        self.check_walls(settings.walls, first_motion)
+        self.check_walls(settings.walls, not self.moved)
         if settings.visibility is not None and not self.camera:
             self.error("\\visibility needs the camera, and this run has none (--no-camera)",
                        settings.visibility.span or span, "run with the camera, or drop \\visibility")
-        return st.compile(self, Head(span, text, mods, settings))
+        return self.leaf(st.compile(self, Head(span, text, mods, settings)), st)
 
+    def leaf(self, compiled: CompiledStatement | None, st) -> CompiledStatement | None:
+        """A statement that moves (or holds) the arm was compiled: the start checks were its."""
+        if not getattr(st, "is_block", False):
+            self.moved = True
+        return compiled
 
+    # -------------------------------------------------------------- structure
+    def count(self, value: ast.Value) -> int | None:
+        """A ``repeat`` count: a positive whole bare number."""
+        if not isinstance(value, ast.Quantity):
+            got = value.id if isinstance(value, ast.Name) else "a pose"
+            self.error(f"a repeat count must be a positive whole number, got '{got}'", value.span,
+                       "write e.g. repeat 3 { ... }")
+            return None
+        if value.dimension == ast.INVALID:
+            return None
+        n = value.value
+        if value.dimension is not None or n != int(n) or n < 1:
+            self.error(f"a repeat count must be a positive whole number, got '{value.text}'", value.span,
+                       "a bare whole number of at least 1, e.g. repeat 3 { ... }")
+            return None
+        if n > MAX_REPEAT:
+            self.error(f"a repeat count of at most {MAX_REPEAT}, got '{value.text}'", value.span,
+                       "use while with a condition for a loop that runs until something happens")
+            return None
+        return int(n)
+
+    def flow(self, st, what: str) -> bool:
+        """``break`` (``what`` = "loop") or ``return`` ("procedure") where it can end something."""
+        if what == "loop" and self.loops == 0:
+            self.error("break outside a loop", st.span, "break ends the innermost repeat or while")
+            return False
+        if what == "procedure" and not self.calls:
+            self.error("return outside a procedure", st.span, "return ends the procedure it is in (def ...)")
+            return False
+        return True
+
+    def call(self, node, head: Head):
+        """A call ``name(args)``: the procedure's body compiled with its parameters bound to the
+        arguments (so every static check of the body applies to this call), or None after an error.
+
+        Returns:
+            (the procedure's name, its compiled body), or (name, None) for a call nested too deep
+            under a condition (it fails when it is reached), or None after an error.
+        """
+        name = node.name.id
+        proc = self.procedures.get(name)
+        if proc is None:
+            hint = did_you_mean(name, list(self.procedures))
+            self.error(f"unknown procedure '{name}'", node.name.span,
+                       hint or (f"procedures: {', '.join(self.procedures)}" if self.procedures
+                                else f"define it with def {name}(...) {{ ... }}"))
+            return None
+        self.called.add(name)
+        params = ", ".join(p.id for p in proc.params)
+        if len(node.args) != len(proc.params):
+            self.error(f"{name}() takes {len(proc.params)} argument{'s' * (len(proc.params) != 1)}, "
+                       f"got {len(node.args)}", node.span, f"def {name}({params}) at line {proc.span.line}")
+            return None
+        if len(self.calls) >= MAX_CALL_DEPTH:
+            chain = " → ".join(n for n, _ in self.calls[-4:]) + f" → {name}"
+            first = next((c for n, c in self.calls if n == name), self.calls[0][1])
+            if self.conditionals > first:
+                return name, None  # it may never be reached: refused when it is
+            self.error(f"procedure calls nest deeper than {MAX_CALL_DEPTH} (… {chain}): the recursion never ends",
+                       node.span, "end the recursion under a condition (if, while), or use repeat")
+            return None
+        self.expansions += 1
+        if self.expansions > MAX_EXPANSIONS:
+            if self.expansions == MAX_EXPANSIONS + 1:
+                self.error(f"the program makes more than {MAX_EXPANSIONS} procedure calls in its text", node.span,
+                           "fewer nested calls: a loop can repeat one call")
+            return None
+        for param, arg in zip(proc.params, node.args):
+            self.bound[id(arg)] = (name, param.id)
+        body = ast.substitute(proc.body, {p.id: a for p, a in zip(proc.params, node.args)})
+        self.calls.append((name, self.conditionals))
+        try:
+            return name, self.block(body, procedure=True)
+        finally:
+            self.calls.pop()
+
+    def test(self, node):
+        """A condition (``if``, ``while``) compiled and checked, or None after an error."""
+        from reactive_lang.lang import conditions as cd
+
+        if isinstance(node, ast.BoolOp):
+            left, right = self.test(node.left), self.test(node.right)
+            return None if left is None or right is None else cd.Both(left, right, node.op == "or")
+        if isinstance(node, ast.Not):
+            inner = self.test(node.operand)
+            return None if inner is None else cd.Negation(inner)
+        if isinstance(node, ast.Measure):
+            m = self.measure(node)
+            if m is None:
+                return None
+            if not isinstance(m[0], (cd.Visible, cd.Holding)):
+                self.error(f"'{node.name}' is {_article(m[1])}, not true or false", node.span,
+                           f"compare it, e.g. {node.name}{'(...)' if node.args else ''} > "
+                           f"{'10N' if m[1] == 'force' else '5cm'}")
+                return None
+            return m[0]
+        if isinstance(node, ast.Compare):
+            if node.op == "=":
+                self.error("'=' in a condition: compare with '=='", node.span, "write ==")
+                return None
+            sides = []
+            for side in (node.left, node.right):
+                if isinstance(side, ast.Measure):
+                    m = self.measure(side)
+                    if m is not None and isinstance(m[0], (cd.Visible, cd.Holding)):
+                        self.error(f"'{side.name}' is true or false: it cannot be compared", side.span,
+                                   f"use it alone, e.g. if {side.name}({', '.join('obj' for _ in side.args)}) {{ … }}"
+                                   if side.args else f"use it alone, e.g. if {side.name} {{ … }}")
+                        m = None
+                    sides.append(m)
+                else:
+                    sides.append(("const", side))
+            if any(x is None for x in sides):
+                return None
+            dims = [d for kind, d in sides if not isinstance(kind, str)]
+            if not dims:
+                self.error("this comparison compares two numbers: it measures nothing", node.span,
+                           "compare force, distance(a, b) with a number")
+                return None
+            dim = dims[0]
+            if any(d != dim for d in dims):
+                self.error(f"this comparison compares {_article(dims[0])} with {_article(dims[1])}", node.span)
+                return None
+            values = []
+            for kind, v in sides:
+                if isinstance(kind, str):
+                    x = self.quantity(v, dim, f"a comparison with {_article(dim)}")
+                    if x is None:
+                        return None
+                    values.append(cd.Number(x))
+                else:
+                    values.append(kind)
+            return cd.Compare(values[0], node.op, values[1])
+        got = getattr(node, "text", None) or type(node).__name__
+        self.error(f"'{got}' is not a condition", node.span, "e.g. force > 10N, visible(object)")
+        return None
+
+    def measure(self, node: ast.Measure):
+        """What ``node`` measures: (the condition part, its dimension), or None after an error."""
+        from reactive_lang.lang import conditions as cd
+
+        name, n = node.name.lower(), len(node.args)
+        arity = MEASURES.get(name)
+        if arity is None:
+            hint = did_you_mean(node.name, list(MEASURES))
+            self.error(f"unknown measurement '{node.name}'", node.span,
+                       hint or "conditions measure " + ", ".join(MEASURE_FORMS))
+            return None
+        if n != arity:
+            self.error(f"{name} takes {arity} argument{'s' * (arity != 1)}, got {n}", node.span,
+                       "e.g. " + MEASURE_FORMS[list(MEASURES).index(name)])
+            return None
+        if name == "force":
+            return cd.Force(), "force"
+        if name == "holding":
+            return cd.Holding(), None
+        if name == "visible":
+            obj = node.args[0]
+            if not isinstance(obj, ast.Name) or obj.id not in self.objects:
+                self.error("visible() takes a scene object, e.g. visible(object)", obj.span)
+                return None
+            if not self.camera or self.robot.camera is None:
+                self.error(f"visible({obj.id}) is never measured: this run has no camera", node.span,
+                           "run with the camera, or test something else (force, distance)")
+                return None
+            return cd.Visible(obj.id), None
+        a, b = self.target(node.args[0]), self.target(node.args[1])
+        if a is None or b is None:
+            return None
+        return cd.Distance(a, b), "length"
+
+    # -------------------------------------------------------------- statements
 def euler_xyz(rx: float, ry: float, rz: float) -> np.ndarray:
     """Rotation from XYZ Euler angles [rad]: R = Rx(rx) Ry(ry) Rz(rz)."""
     cx, sx, cy, sy, cz, sz = np.cos(rx), np.sin(rx), np.cos(ry), np.sin(ry), np.cos(rz), np.sin(rz)

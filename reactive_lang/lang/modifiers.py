@@ -282,7 +282,7 @@ MODIFIERS: dict[str, ModSpec] = {
     "joint-speed": ModSpec({}, (("<=",), None, 0.01, 1.0), statements=("MoveJ", "always"),
                            doc="a joint move's share of each joint's speed limit, e.g. \\joint-speed<=0.2",
                            build=_setting("joint_speed")),
-    "timeout": ModSpec({}, (("=",), "time", 1e-3, 3600.0), statements=("MoveTo", "MoveJ"),
+    "timeout": ModSpec({}, (("=",), "time", 1e-3, 3600.0), statements=("MoveTo", "MoveJ", "Repeat", "While"),
                        doc="fail the statement after this long, e.g. \\timeout=5s", build=_setting("timeout_s")),
     "until": ModSpec({}, ((">", ">="), "force", 0.1, 500.0), subject="force",
                      statements=("MoveTo", "MoveJ"),

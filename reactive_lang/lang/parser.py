@@ -24,8 +24,8 @@ from reactive_lang.paths import grammar_path
 #: spellings come from the grammar itself (``KEYWORDS``).
 _PUNCTUATION = {
     "SEMICOLON": "';'", "COMMA": "','", "LPAR": "'('", "RPAR": "')'", "LSQB": "'['", "RSQB": "']'",
-    "PLUS": "'+'", "MINUS": "'-'", "EQUAL": "'='", "MODIFIER": "a modifier (\\name)",
-    "QUANTITY": "a number", "NAME": "a name", "COMPARATOR": "a comparison (>=, <=, >, <)", "$END": "end of file",
+    "LBRACE": "'{'", "RBRACE": "'}'", "PLUS": "'+'", "MINUS": "'-'", "EQUAL": "'='", "MODIFIER": "a modifier (\\name)",
+    "QUANTITY": "a number", "NAME": "a name", "COMPARATOR": "a comparison (>=, <=, >, <, ==)", "$END": "end of file",
 }
 
 
@@ -116,6 +116,30 @@ class _ToAst(Transformer_NonRecursive):
     @v_args(meta=True)
     def always(self, meta, items):
         return ast.Always(tuple(i for i in items if isinstance(i, ast.Modifier)), self._span(meta))
+
+    @v_args(meta=True)
+    def block(self, meta, items):
+        return tuple(items)
+
+    @v_args(meta=True)
+    def measure(self, meta, items):
+        return ast.Measure(items[0].id, tuple(items[1:]), self._span(meta))
+
+    @v_args(meta=True)
+    def compare(self, meta, items):
+        return ast.Compare(items[0], str(items[1]), items[2], self._span(meta))
+
+    @v_args(meta=True)
+    def and_cond(self, meta, items):
+        return ast.BoolOp("and", items[0], items[2], self._span(meta))
+
+    @v_args(meta=True)
+    def or_cond(self, meta, items):
+        return ast.BoolOp("or", items[0], items[2], self._span(meta))
+
+    @v_args(meta=True)
+    def not_cond(self, meta, items):
+        return ast.Not(items[1], self._span(meta))
 
     @v_args(meta=True)
     def named(self, meta, items):

@@ -37,6 +37,33 @@ def format_with(mods: tuple[ast.Modifier, ...]) -> str:
     return (" with " + " ".join(_modifier(m) for m in mods)) if mods else ""
 
 
+def format_condition(c) -> str:
+    """A condition's canonical text (``and`` binds tighter than ``or``; parentheses where needed)."""
+    if isinstance(c, ast.Measure):
+        return c.name + (f"({', '.join(format_target(a) for a in c.args)})" if c.args else "")
+    if isinstance(c, ast.Compare):
+        side = [x.text if isinstance(x, ast.Quantity) else format_condition(x) for x in (c.left, c.right)]
+        return f"{side[0]} {c.op} {side[1]}"
+    if isinstance(c, ast.Not):
+        inner = format_condition(c.operand)
+        return "not " + (f"({inner})" if isinstance(c.operand, ast.BoolOp) else inner)
+    if isinstance(c, ast.BoolOp):
+        def part(x, right: bool) -> str:
+            text = format_condition(x)
+            loose = isinstance(x, ast.BoolOp) and (x.op == "or" and c.op == "and" or right)
+            return f"({text})" if loose else text
+        return f"{part(c.left, False)} {c.op} {part(c.right, True)}"
+    raise TypeError(c)
+
+
+def format_block(body) -> str:
+    """``{``, each statement on its own line indented by two spaces, ``}``."""
+    if not body:
+        return "{ }"
+    inner = "".join("".join("  " + line + "\n" for line in format_statement(s).splitlines()) for s in body)
+    return "{\n" + inner + "}"
+
+
 def format_statement(st) -> str:
     """The canonical text of one statement (a kind's node formats itself)."""
     if isinstance(st, ast.Let):

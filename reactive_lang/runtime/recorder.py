@@ -49,6 +49,8 @@ class StatementResult:
     reason: str
     start_s: float
     duration_s: float
+    #: the call stack as text, innermost first (``visit ← line 9, iteration 2``; "" at the top level)
+    call: str = ""
 
 
 @dataclass
@@ -265,7 +267,8 @@ class Recorder:
             "sim_time_s": round(t, 6),
             "cycles": self.log.rows,
             "statements": [{"kind": r.kind, "line": r.line, "text": r.text, "status": str(r.status),
-                            "reason": r.reason, "duration_s": round(r.duration_s, 4)} for r in result.statements],
+                            "reason": r.reason, "duration_s": round(r.duration_s, 4), "call": r.call}
+                           for r in result.statements],
             "cycle_time_us": stats(a["cycle_time_us"]),
             "qp_time_us": stats(a["qp_time_us"]),
             "qp_size": {"variables": self.qp_size[0], "constraints": self.qp_size[1]},

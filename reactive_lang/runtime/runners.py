@@ -3,10 +3,10 @@
 Each statement kind (``reactive_lang/statements``) names its runner class; ``Wait`` and ``Stop``
 define theirs in their modules, the moves (``MoveTo``, ``MoveJ``, ``Home``) use ``MoveRunner``.
 
-A runner is created when its statement starts, with the statement's plan.  After every control
-cycle it is shown what was measured (``Tick``) and answers with an ``Outcome`` once the statement
-has ended, or None to go on; ``plan``, ``admittance`` and ``run_state`` (the constraint families'
-latches) are what the next cycle uses.  Runners
+A runner is created when its statement starts, with the statement's plan (by the program
+interpreter, ``runtime/program.py``).  After every control cycle it is shown what was measured
+(``Tick``) and answers with one value: the ``Drive`` of the next cycle (its plan, admittance and
+the constraint families' latches), or the statement's ``Outcome`` once it has ended.  Runners
 know nothing of the plant: the simulator's session and the embedded executor drive the same ones.
 
 Common to every kind (``Runner.check``): constraint rows the elastic QP relaxed by more than
@@ -108,6 +108,23 @@ class Outcome:
 
     status: StatementStatus
     reason: str = ""
+
+
+@dataclass(frozen=True)
+class Drive:
+    """What a running statement asks of the next control cycle (``Runner.check``).
+
+    Attributes:
+        plan: the plan to track.
+        admittance: the statement's admittance filter, or None.
+        run_state: the constraint families' latches of the statement.
+        fresh: the statement has just started (the control cycle restarts from the measured state).
+    """
+
+    plan: Plan
+    admittance: Admittance | None
+    run_state: RunState
+    fresh: bool = False
 
 
 @dataclass(frozen=True)
@@ -231,8 +248,17 @@ class Runner:
             return None
         return Admittance(plan.compliance, self.env.period, tcp_vel, plan.limits.v_max[:3])
 
-    def check(self, tick: Tick) -> Outcome | None:
-        """After a cycle: the statement's outcome, or None while it goes on."""
+    def check(self, tick: Tick) -> "Drive | Outcome":
+        """After a cycle: what the next cycle runs (``Drive``), or the statement's outcome."""
+        outcome = self._check(tick)
+        return self.drive() if outcome is None else outcome
+
+    def drive(self, fresh: bool = False) -> "Drive":
+        """What the next cycle runs: the plan, the admittance and the latches as they are now."""
+        return Drive(self.plan, self.admittance, self.run_state, fresh)
+
+    def _check(self, tick: Tick) -> Outcome | None:
+        """The policy common to every kind, then the kind's ``done``: the outcome, or None."""
         cmd = tick.cmd
         relaxed = [r for r in cmd.relaxed if r.du > RELAXED_MIN_DU]
         if relaxed:

@@ -21,17 +21,15 @@ from reactive_lang.control.constraints.wall import Wall, Walls
 from reactive_lang.control.controller import Command, Controller, ControllerConfig, Measurement
 from reactive_lang.control.plan import CartesianTarget, Plan, cartesian_limits
 from reactive_lang.lang.compiler import CompiledProgram, CompiledStatement, StartState, compile_source
-from reactive_lang.lang.lower import LoweringContext, LoweringError, lower
 from reactive_lang.robot.friction import FrictionModel
 from reactive_lang.robot.model import RobotModel
 from reactive_lang.robot.profile import load_robot
 from reactive_lang.robot.sight import LineOfSight
 from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.runtime.cycle import ControlCycle
-from reactive_lang.runtime.recorder import PLAN_SAMPLE_CYCLES, Recorder, RunResult, StatementResult, violated_reason
-from reactive_lang.runtime.runners import (
-    Outcome, Runner, RunnerEnv, RunStatus, StatementStatus, Tick, runner_for, statement_event,
-)
+from reactive_lang.runtime.recorder import PLAN_SAMPLE_CYCLES, Recorder, RunResult, StatementResult
+from reactive_lang.runtime.program import Interpreter, Setup, StartPose
+from reactive_lang.runtime.runners import RunnerEnv, RunStatus, Tick
 from reactive_lang.runtime.sensing import Sensing
 from reactive_lang.sim.scenario import Scenario, check_against_limits
 from reactive_lang.sim.world import World, WorldError
@@ -121,7 +119,6 @@ class Session:
         #: the snapshot's frames: the camera's only when there is one
         self._frames = self.spec.frames if self.options.camera else self.spec.arm_frames
         self._interrupt = False
-        self._deadline: float | None = None  # the running program's end of simulated time [s]
         self._sight: LineOfSight | None = None  # built on the first visibility loss
         #: called after every cycle with (session, command, timings_us); used by ``rlang bench``
         self.cycle_hooks: list[Callable[["Session", Command, dict], None]] = []
@@ -234,78 +231,81 @@ class Session:
     # ------------------------------------------------------------------ execution
     def run(self, program: CompiledProgram, progress: Callable[["Session", StatementResult | None], None] | None = None
             ) -> RunResult:
-        """Execute every statement in order; stop at the first failure.  The whole run is bounded
-        by the scenario's ``[sim] max_time_s`` of simulated time."""
-        self._deadline = self.t + self.scenario.max_time_s
-        try:
-            return self._run(program, progress)
-        finally:
-            self._deadline = None
+        """Execute the program (``runtime/program.py``); it stops at the first statement that
+        does not complete.  The whole run is bounded by the scenario's ``[sim] max_time_s`` of
+        simulated time."""
+        return self.run_statements(program.statements, progress)
 
-    def _run(self, program: CompiledProgram, progress) -> RunResult:
-        for st in program.statements:
-            res = self.execute(st, progress)
-            if res.status != StatementStatus.COMPLETED:
-                return RunResult(RunStatus.FAILED, f"line {res.line}: {res.kind}: {res.reason}", self.results)
-            if st.ends_program:
-                break
-        if self.recorder.violations:
-            return RunResult(RunStatus.VIOLATED, violated_reason(self.recorder.violations), self.results)
-        return RunResult(RunStatus.COMPLETED, "", self.results)
+    def run_statements(self, statements, progress=None) -> RunResult:
+        """Run compiled statements (a program's, or the REPL's input) with the interpreter: this
+        drives its control cycles, bounded by ``[sim] max_time_s`` from now.
 
-    def execute(self, st: CompiledStatement, progress=None) -> StatementResult:
-        """Run one statement to its end; the result is also appended to ``self.results``."""
-        self._statement_index += 1
-        self.recorder.statement_started(st.walls)
-        t0 = self.t
-        outcome = self._execute(st, progress)
-        res = StatementResult(st.kind, st.text, st.span.line, outcome.status, outcome.reason, t0, self.t - t0)
-        self.recorder.statement_ended(st.walls, st.visibility is not None and self.camera is not None,
-                                      self.spec.joint_names)
-        self.results.append(res)
-        self.event("statement", statement_event(st, outcome))
-        if progress:
-            progress(self, res)
-        return res
-
-    def _start(self, st: CompiledStatement) -> Runner:
-        """Lower ``st`` at the measured state and start its runner; raises ``LoweringError``."""
-        ws = self._ws
-        snap = self.robot.snapshot(ws.q, ws.qd, self._frames)
-        tcp = snap.frame(self.spec.tcp)
-        ctx = LoweringContext(self.spec, self.config.period, self.options.variant, self.options.nominal,
-                              self.cam if self.camera is not None else None, self.scenario.ball_radius,
-                              tcp.pos, tcp.rot, snap.frame(self.spec.elbow).pos, partial(self._locate, snap))
-        plan = lower(st, ctx)
-        return runner_for(st, plan, self._runner_env, self.t, tcp.jac[:3] @ ws.qd)
-
-    def _execute(self, st: CompiledStatement, progress) -> Outcome:
-        if self._interrupt:
-            return Outcome(StatementStatus.INTERRUPTED, "interrupted before start")
-        # a statement run on its own (REPL, soak) is bounded by max_time_s; in a run, the run is
-        deadline = self._deadline if self._deadline is not None else self.t + self.scenario.max_time_s
-        if self.t >= deadline:
-            return Outcome(StatementStatus.TIMEOUT, self._over_time())
-        try:
-            runner = self._start(st)
-        except LoweringError as exc:
-            return Outcome(StatementStatus.FAILED, str(exc))
-        self.cycle.restart(runner.plan)
-        while True:
-            plan = runner.plan
-            cmd = self._cycle(plan, runner.admittance, runner.run_state)
+        Args:
+            statements: compiled top-level statements.
+            progress: called with (session, the result) when a statement ends, and with
+                (session, None) every 10 cycles.
+        """
+        it = Interpreter(statements, self._setup(self.t + self.scenario.max_time_s), self)
+        step = it.start(self._tick(None))
+        done = 0
+        while not isinstance(step, RunResult):
+            if step.fresh:
+                self.cycle.restart(step.plan)
+            plan = step.plan
+            cmd = self._cycle(plan, step.admittance, step.run_state)
             if self.log.rows % PLAN_SAMPLE_CYCLES == 0 and plan.is_cartesian:
                 self.recorder.sample_plan(self.t, self.controller.otg_cartesian.sample_last_plan(40))
             if progress and self.log.rows % 10 == 0:
                 progress(self, None)
-            ws = self._ws
-            over = ws.t >= deadline  # the run's maximum time: brake to rest as for an interrupt
-            outcome = runner.check(Tick(ws.t, ws.q, ws.qd, ws.tcp_pos, ws.tcp_rot, self.sensing.force,
-                                        self.sensing.features, cmd, self._interrupt or over))
-            if outcome is not None:
-                if over and outcome.status == StatementStatus.INTERRUPTED and not self._interrupt:
-                    return Outcome(StatementStatus.TIMEOUT, self._over_time())
-                return outcome
+            step = it.check(self._tick(cmd))
+            if progress:
+                for res in it.results[done:]:
+                    progress(self, res)
+            done = len(it.results)
+        return step
+
+    def execute(self, st: CompiledStatement, progress=None) -> StatementResult:
+        """Run one statement to its end (a block with everything in it); its last result is also
+        in ``self.results``."""
+        n = len(self.results)
+        self.run_statements((st,), progress)
+        return self.results[-1] if len(self.results) > n else None
+
+    def _setup(self, deadline: float) -> Setup:
+        return Setup(self.spec, self.config.period, self.options.variant, self.options.nominal,
+                     self.cam if self.camera is not None else None, self.scenario.ball_radius, self._runner_env,
+                     deadline, self._over_time())
+
+    def _tick(self, cmd: Command | None) -> Tick:
+        ws = self._ws
+        return Tick(ws.t, ws.q, ws.qd, ws.tcp_pos, ws.tcp_rot, self.sensing.force, self.sensing.features, cmd,
+                    self._interrupt)
+
+    # the interpreter's plant (``runtime.program.Plant``)
+    @property
+    def violations(self) -> list:
+        return self.recorder.violations
+
+    def start_pose(self) -> StartPose:
+        ws = self._ws
+        snap = self.robot.snapshot(ws.q, ws.qd, self._frames)
+        tcp = snap.frame(self.spec.tcp)
+        return StartPose(tcp.pos, tcp.rot, snap.frame(self.spec.elbow).pos, tcp.jac[:3] @ ws.qd,
+                         partial(self._locate, snap))
+
+    def object_position(self, name: str) -> np.ndarray | None:
+        if self.camera is None:
+            return np.asarray(self.world.state().ball_pos, float)
+        return self.camera.locate()
+
+    def statement_started(self, st: CompiledStatement) -> None:
+        self._statement_index += 1
+        self.recorder.statement_started(st.walls)
+
+    def statement_ended(self, st: CompiledStatement, result: StatementResult) -> None:
+        self.recorder.statement_ended(st.walls, st.visibility is not None and self.camera is not None,
+                                      self.spec.joint_names)
+        self.results.append(result)
 
     def _over_time(self) -> str:
         return (f"the run's maximum time was reached ([sim] max_time_s = {self.scenario.max_time_s:g} s of "

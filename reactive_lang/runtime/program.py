@@ -1,0 +1,371 @@
+"""The program interpreter: the one place that runs a compiled program, for every driver.
+
+The simulated ``Session``, the embedded ``rl.Executor`` and the REPL all step one
+``Interpreter``: it decides the next statement, lowers it (``lang/lower.py``) and starts its
+runner (``runtime/runners.py``), records its end, evaluates conditions against the latest
+measurement, and keeps the call stack and the loops' iterations.  It knows nothing of the plant:
+a driver runs the control cycle with the ``Drive`` it gets, and shows the interpreter what was
+measured (``check(tick)``).
+
+Block statements (``repeat``, ``while``, ``if``, calls) run their children on demand, as lark's
+``Interpreter`` visits a tree: each compiled statement's ``execute(it)`` is a generator that
+``yield from``s this interpreter's ``block`` (its children) or ``leaf`` (itself, a statement
+that moves the arm); a leaf yields the statement up to here, and gets its ``Outcome`` back when
+its runner has ended.
+"""
+
+from __future__ import annotations
+
+import inspect
+from contextlib import contextmanager
+from dataclasses import dataclass, replace
+from enum import Enum
+from typing import Callable, Iterator, Protocol, Sequence
+
+import numpy as np
+
+from reactive_lang.lang.compiler import CompiledStatement, TargetSpec
+from reactive_lang.lang.errors import LoweringError
+from reactive_lang.lang.lower import LoweringContext, lower
+from reactive_lang.robot.spec import RobotSpec
+from reactive_lang.runtime.recorder import RunResult, StatementResult, violated_reason
+from reactive_lang.runtime.runners import (
+    Drive, Outcome, Runner, RunnerEnv, RunStatus, StatementStatus, Tick, runner_for, statement_event,
+)
+from reactive_lang.vision.interaction import CameraModel
+
+
+class Flow(Enum):
+    """How a statement ends the blocks around it: ``break`` the innermost loop, ``return`` the
+    procedure, ``Stop`` (END) or a statement that did not complete (FAIL) the program."""
+
+    BREAK = "break"
+    RETURN = "return"
+    END = "end"
+    FAIL = "fail"
+
+
+@dataclass(frozen=True)
+class Setup:
+    """What the interpreter needs of the run, the same for every statement.
+
+    Attributes:
+        robot: the robot description.
+        period: control period [s].
+        variant: robust set (``tightened`` or ``paper``).
+        nominal: every uncertainty bound zero for the whole run.
+        camera: the robot camera's model, or None when the run has no camera.
+        object_radius: the object's radius [m].
+        env: what runners need of the run (events, the camera's estimate, ...).
+        deadline: the run ends at this time [s] (braking to rest), None: no limit.
+        over_time: the reason a statement gets when the deadline ends it.
+    """
+
+    robot: RobotSpec
+    period: float
+    variant: str
+    nominal: bool
+    camera: CameraModel | None
+    object_radius: float
+    env: RunnerEnv
+    deadline: float | None = None
+    over_time: str = ""
+
+
+@dataclass(frozen=True)
+class StartPose:
+    """The measured state a statement is lowered at.
+
+    Attributes:
+        tcp_pos, tcp_rot: the TCP's pose [m] (3,), world_R_tcp (3, 3).
+        elbow_pos: the elbow frame's position [m] (3,).
+        tcp_vel: the TCP's linear velocity [m/s] (3,).
+        locate: where the named object is now [m] (3,), or None if it cannot be found.
+    """
+
+    tcp_pos: np.ndarray
+    tcp_rot: np.ndarray
+    elbow_pos: np.ndarray
+    tcp_vel: np.ndarray
+    locate: Callable[[str], np.ndarray | None]
+
+
+class Plant(Protocol):
+    """What a driver (the simulated session, the executor) gives the interpreter."""
+
+    #: the declared constraints the measured plant broke so far (the run is then ``violated``)
+    violations: list
+
+    def start_pose(self) -> StartPose:
+        """The measured state now, for lowering the next statement."""
+
+    def object_position(self, name: str) -> np.ndarray | None:
+        """Where the named object is believed to be now [m] (3,), None if unknown (conditions)."""
+
+    def statement_started(self, st: CompiledStatement) -> None:
+        """A statement starts (the log's ``statement`` index moves on)."""
+
+    def statement_ended(self, st: CompiledStatement, result: StatementResult) -> None:
+        """A statement ended (its violations are checked)."""
+
+
+@dataclass
+class Frame:
+    """One entry of the call stack: a procedure's call or a loop, with its iteration."""
+
+    st: CompiledStatement
+    iteration: int = 0
+    deadline: float | None = None  # a loop's \timeout ends at this time [s]
+
+    @property
+    def is_call(self) -> bool:
+        return self.st.kind == "call"
+
+
+class _Reading:
+    """The latest measurement, as conditions read it (``lang.conditions.Reading``)."""
+
+    holding = False  # no gripper yet
+
+    def __init__(self, tick: Tick, plant: Plant):
+        self.tick, self.plant = tick, plant
+        self.force_n = float(np.linalg.norm(tick.force))
+
+    def visible(self, name: str) -> bool:
+        f = self.tick.features
+        return f is not None and f.valid and f.fully_visible
+
+    def position(self, spec: TargetSpec) -> np.ndarray | None:
+        if spec.kind == "here":
+            base = self.tick.tcp_pos
+        elif spec.kind == "object":
+            base = self.plant.object_position(spec.object_name)
+        else:
+            base = spec.pos
+        return None if base is None else base + spec.offset
+
+
+@dataclass(frozen=True, eq=False)
+class HoldStatement(CompiledStatement):
+    """One control cycle at rest where the arm is (a ``while`` iteration that moved nothing):
+    not a statement of the program, so not in the summary's ``statements``."""
+
+    kind = "while"
+
+    @property
+    def target(self) -> TargetSpec:
+        return TargetSpec("hold")
+
+
+class _HoldRunner(Runner):
+    def done(self, tick: Tick) -> Outcome:
+        return Outcome(StatementStatus.COMPLETED)
+
+
+HoldStatement.runner = _HoldRunner
+
+
+class Interpreter:
+    """Runs one compiled program (its top-level statements) for a driver.
+
+    ```python
+    it = Interpreter(statements, setup, plant)
+    step = it.start(tick)                 # the measured state before the first cycle
+    while not isinstance(step, RunResult):
+        cmd = control_cycle(step.plan, step.admittance, step.run_state)   # the driver's cycle
+        step = it.check(tick_after(cmd))  # what the cycle led to
+    ```
+
+    Args:
+        statements: the compiled program's top-level statements (``CompiledProgram.statements``).
+        setup: the run.
+        plant: the driver.
+
+    Attributes:
+        results: the executed statements (one ``StatementResult`` each, with its call stack).
+        leaves: how many statements have started.
+    """
+
+    def __init__(self, statements: Sequence[CompiledStatement], setup: Setup, plant: Plant):
+        self.setup, self.plant = setup, plant
+        self.results: list[StatementResult] = []
+        self.leaves = 0
+        self.stack: list[Frame] = []
+        self.tick: Tick | None = None
+        self._gen = self.block(tuple(statements))
+        self._runner: Runner | None = None
+        self._current: CompiledStatement | None = None
+        self._t0 = 0.0
+        self._failure: tuple[CompiledStatement, Outcome] | None = None
+
+    # ------------------------------------------------------------------ the driver's side
+    def start(self, tick: Tick) -> Drive | RunResult:
+        """Begin at the measured state ``tick`` (its ``cmd`` may be None): the first cycle's
+        ``Drive``, or the run's result when nothing moves."""
+        self.tick = tick
+        return self._advance(None)
+
+    def check(self, tick: Tick) -> Drive | RunResult:
+        """After a cycle: the next cycle's ``Drive``, or the run's result once it has ended.
+
+        The run's deadline (and a loop's ``\\timeout``) brakes the running statement to rest as
+        an interrupt does, and ends it with ``timeout``.
+        """
+        self.tick = tick
+        over = self._over(tick.t)
+        shown = replace(tick, interrupted=True) if over is not None and not tick.interrupted else tick
+        step = self._runner.check(shown)
+        if isinstance(step, Drive):
+            return step
+        if over is not None and step.status == StatementStatus.INTERRUPTED and not tick.interrupted:
+            step = Outcome(StatementStatus.TIMEOUT, over)
+            self._loop_ended(over)
+        self._end(step)
+        return self._advance(step)
+
+    @property
+    def call_text(self) -> str:
+        """The call stack as text, innermost first: ``visit ← line 9, iteration 2``."""
+        parts, line = [], None
+        for f in reversed(self.stack):
+            if f.is_call:
+                parts.append(f"{f.st.name} ← line {f.st.span.line}")
+            else:
+                parts.append(f"iteration {f.iteration}" + ("" if f.st.span.line == line else f" of line {f.st.span.line}"))
+            line = f.st.span.line
+        return ", ".join(parts)
+
+    # ------------------------------------------------------------------ the statements' side
+    def block(self, body: Sequence[CompiledStatement]) -> Iterator:
+        """Run ``body`` in order (a generator); returns the ``Flow`` that ended it, or None."""
+        for st in body:
+            run = st.execute(self)
+            flow = (yield from run) if inspect.isgenerator(run) else run
+            if flow is not None:
+                return flow
+        return None
+
+    def leaf(self, st: CompiledStatement) -> Iterator:
+        """Run one statement that moves the arm: lowered and started by the interpreter, ended by
+        its runner (a generator)."""
+        outcome = yield st
+        if outcome.status != StatementStatus.COMPLETED:
+            return Flow.FAIL
+        return Flow.END if st.ends_program else None
+
+    def hold(self, loop: CompiledStatement) -> Iterator:
+        """One control cycle at rest (a ``while`` iteration that moved nothing), a generator."""
+        outcome = yield HoldStatement(loop.span, loop.text)
+        return None if outcome.status == StatementStatus.COMPLETED else Flow.FAIL
+
+    def holds(self, condition) -> bool:
+        """``condition`` (``lang.conditions``) on the latest measurement."""
+        return bool(condition.evaluate(_Reading(self.tick, self.plant)))
+
+    @contextmanager
+    def loop(self, st: CompiledStatement) -> Iterator[Frame]:
+        """A loop's frame on the stack while it runs (its ``\\timeout`` from now)."""
+        timeout = st.settings.timeout_s
+        frame = Frame(st, 0, None if timeout is None else self.tick.t + timeout)
+        self.stack.append(frame)
+        try:
+            yield frame
+        finally:
+            self.stack.pop()
+
+    @contextmanager
+    def call(self, st: CompiledStatement) -> Iterator[Frame]:
+        """A procedure call's frame on the stack while its body runs."""
+        frame = Frame(st)
+        self.stack.append(frame)
+        try:
+            yield frame
+        finally:
+            self.stack.pop()
+
+    def refuse(self, st: CompiledStatement, reason: str) -> Flow:
+        """``st`` fails when reached, without moving (a call nested too deep)."""
+        self._begin_record(st)
+        self._end(Outcome(StatementStatus.FAILED, reason))
+        return Flow.FAIL
+
+    # ------------------------------------------------------------------ inside
+    def _advance(self, outcome: Outcome | None) -> Drive | RunResult:
+        """Resume the program with the last statement's outcome until the next statement has
+        started: its first ``Drive``; or the run's result when the program has ended."""
+        while True:
+            try:
+                st = self._gen.send(outcome)
+            except StopIteration:
+                return self._result()
+            outcome = self._begin(st)
+            if outcome is None:
+                return self._runner.drive(fresh=True)
+            self._end(outcome)
+
+    def _begin_record(self, st: CompiledStatement) -> None:
+        self._current, self._t0 = st, self.tick.t
+        if not isinstance(st, HoldStatement):
+            self.leaves += 1
+            self.plant.statement_started(st)
+
+    def _begin(self, st: CompiledStatement) -> Outcome | None:
+        """Lower ``st`` at the measured state and start its runner: None, or the outcome of a
+        statement that cannot start (nothing moves)."""
+        self._begin_record(st)
+        if self.tick.interrupted:
+            return Outcome(StatementStatus.INTERRUPTED, "interrupted before start")
+        over = self._over(self.tick.t)
+        if over is not None:
+            self._loop_ended(over)
+            return Outcome(StatementStatus.TIMEOUT, over)
+        s, pose = self.setup, self.plant.start_pose()
+        ctx = LoweringContext(s.robot, s.period, s.variant, s.nominal, s.camera, s.object_radius,
+                              pose.tcp_pos, pose.tcp_rot, pose.elbow_pos, pose.locate)
+        try:
+            plan = lower(st, ctx)
+        except LoweringError as exc:
+            return Outcome(StatementStatus.FAILED, str(exc))
+        self._runner = runner_for(st, plan, s.env, self.tick.t, pose.tcp_vel)
+        return None
+
+    def _end(self, outcome: Outcome) -> None:
+        """Record the end of the running statement."""
+        st, self._runner = self._current, None
+        if outcome.status != StatementStatus.COMPLETED and self._failure is None:
+            self._failure = (st, outcome)
+        if isinstance(st, HoldStatement):
+            return
+        call = self.call_text
+        res = StatementResult(st.kind, st.text, st.span.line, outcome.status, outcome.reason, self._t0,
+                              self.tick.t - self._t0, call)
+        self.results.append(res)
+        self.plant.statement_ended(st, res)
+        self.setup.env.event("statement", statement_event(st, outcome) + (f" [{call}]" if call else ""))
+
+    def _over(self, t: float) -> str | None:
+        """Why the running statement must end now (the run's deadline, a loop's ``\\timeout``)."""
+        s = self.setup
+        if s.deadline is not None and t >= s.deadline:
+            return s.over_time
+        for f in self.stack:
+            if f.deadline is not None and t >= f.deadline:
+                return (f"the {f.st.kind} loop at line {f.st.span.line} reached its \\timeout="
+                        f"{f.st.settings.timeout_s:g}s; the arm was braked to rest")
+        return None
+
+    def _loop_ended(self, why: str) -> None:
+        """A deadline ends the innermost loop: an event naming it and its iteration."""
+        loops = [f for f in self.stack if not f.is_call]
+        if loops:
+            f = loops[-1]
+            self.setup.env.event("loop", f"the {f.st.kind} loop at line {f.st.span.line} ended in iteration "
+                                         f"{f.iteration}: {why}")
+
+    def _result(self) -> RunResult:
+        if self._failure is not None:
+            st, o = self._failure
+            return RunResult(RunStatus.FAILED, f"line {st.span.line}: {st.kind}: {o.reason}", self.results)
+        if self.plant.violations:
+            return RunResult(RunStatus.VIOLATED, violated_reason(self.plant.violations), self.results)
+        return RunResult(RunStatus.COMPLETED, "", self.results)
