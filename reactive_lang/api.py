@@ -406,21 +406,27 @@ class Executor(_Executor):
         axis_mode: ``"position"``: your axis controllers track ``cmd.q_next``/``cmd.qd_next`` (with
             ``cmd.tau`` as feed-forward); ``"torque"``: you apply ``cmd.tau``.
         object_radius: the object's radius for ``\\visibility`` [m].
+        nominal: every uncertainty bound zero (as `run`'s ``nominal``).
+        variant: the robust set, ``"tightened"`` or ``"paper"``.
+        time_budget_s: the program ends after this long [s] from the first `step`, the running
+            statement braked to rest (``timeout``; a runaway ``while`` ends so); None: no limit.
 
     Raises:
         RobotError: an unknown robot, or one the program was not compiled for.
-        ValueError: ``dt`` or ``axis_mode`` out of range.
+        ValueError: ``dt``, ``axis_mode``, ``variant`` or ``time_budget_s`` out of range.
     """
 
     def __init__(self, prog: Program, robot: str | os.PathLike[str] | None = None, dt: float = 0.004, *,
-                 axis_mode: str = "position", object_radius: float = 0.03) -> None:
+                 axis_mode: str = "position", object_radius: float = 0.03, nominal: bool = False,
+                 variant: str = "tightened", time_budget_s: float | None = None) -> None:
         if not isinstance(prog, Program):
             raise TypeError(f"Executor() takes a Program from rl.compile(), not {type(prog).__name__}")
         spec = prog.spec if robot is None else _robot(robot)
         if spec.name != prog.robot:
             raise RobotError(f"the program was compiled for {prog.robot!r}, not {spec.name!r}: compile it with "
                              f"robot={spec.name!r}")
-        super().__init__(prog.statements, spec, dt, prog.source, axis_mode, object_radius)
+        super().__init__(prog.statements, spec, dt, prog.source, axis_mode, object_radius, nominal=nominal,
+                         variant=variant, time_budget_s=time_budget_s)
 
 
 # --------------------------------------------------------------------------- campaigns

@@ -91,6 +91,7 @@ class Repl:
 
     @property
     def prompt(self) -> str:
+        """The continuation prompt while an input is not complete (a ';' or a brace missing)."""
         return "...... " if self.buffer else "rlang> "
 
     def feed(self, line: str) -> str:
@@ -102,7 +103,7 @@ class Repl:
             return ""
         self.buffer.append(line)
         text = "\n".join(self.buffer)
-        if ";" not in text.split("#")[0] and not text.rstrip().endswith(";"):
+        if not _complete(text):
             return ""
         self.buffer = []
         return self.execute(text, "<repl>")
@@ -166,32 +167,30 @@ class Repl:
             return _in_input(exc, offset, text).render()
         # only the statements of this input run; let/always persist for the next ones
         n_prior = sum(1 for _ in self._motion_statements("\n".join(self.context)))
-        self.context += [_source_of(text, st) for st in new.statements if isinstance(st, (Let, Always))]
+        self.context += [_source_of(text, st) for st in new.statements if _persists(st)]
         # the compiler's warnings about this input (a statement after Stop, a duplicate modifier)
         out = [replace(w, span=_shift(w.span, offset)).render(text) for w in compiled.warnings
                if w.span is None or w.span.line > offset]
-        ran = 0
+        todo = compiled.statements[n_prior:]
         if self.pacer is not None:
             self.pacer.start(self.session.t)
+        before, result = len(self.session.results), None
         with self._ctrl_c_brakes():
-            for st in compiled.statements[n_prior:]:
-                try:
-                    res = self.session.execute(st)
-                except Exception as exc:  # a defect must not end the session: report it, keep going
-                    out.append(f"line {st.span.line - offset} {st.kind}: internal error: {type(exc).__name__}: {exc}")
-                    break
-                ran += 1
-                out.append(f"line {res.line - offset} {res.kind}: {res.status} in {res.duration_s:.2f} s"
-                           + (f" — {res.reason}" if res.reason else ""))
-                rest = len(compiled.statements) - n_prior - ran
-                if res.status == "interrupted":
-                    if rest:
-                        out.append(f"interrupted: {rest} statement(s) of this input not run")
-                    break
-                if st.ends_program:  # as in a program: nothing after Stop runs
-                    if rest:
-                        out.append(f"stopped: {rest} statement(s) after it not run")
-                    break
+            try:
+                result = self.session.run_statements(todo)
+            except Exception as exc:  # a defect must not end the session: report it, keep going
+                out.append(f"internal error: {type(exc).__name__}: {exc}")
+        ran = self.session.results[before:]
+        for res in ran:
+            where = f"line {res.line - offset} " if res.line > offset else ""  # (a procedure of an earlier input)
+            out.append(f"{where}{res.kind}: {res.status} in {res.duration_s:.2f} s"
+                       + (f" — {res.reason}" if res.reason else "") + (f" [{res.call}]" if res.call else ""))
+        rest = len(todo) - result.reached if result is not None else 0
+        if ran and rest:
+            if ran[-1].status == "interrupted":
+                out.append(f"interrupted: {rest} statement(s) of this input not run")
+            elif ran[-1].status == "completed" and result.status != "failed":  # as in a program: nothing after Stop
+                out.append(f"stopped: {rest} statement(s) after it not run")
         return "\n".join(out)
 
     @contextmanager
@@ -211,7 +210,19 @@ class Repl:
     def _motion_statements(self, source: str):
         if not source.strip():
             return []
-        return [s for s in parse(source, "<context>").statements if not isinstance(s, (Let, Always))]
+        return [s for s in parse(source, "<context>").statements if not _persists(s)]
+
+
+def _persists(st) -> bool:
+    """``let``, ``always`` and ``def`` typed at the REPL last for the session."""
+    return isinstance(st, (Let, Always)) or getattr(st, "defines", False)
+
+
+def _complete(text: str) -> bool:
+    """The input is complete: its braces balance (or close too much: the parser says so) and it
+    ends a statement (``;``) or a block (``}``)."""
+    code = "\n".join(line.split("#")[0] for line in text.splitlines()).rstrip()
+    return code.count("{") <= code.count("}") and code.endswith((";", "}"))
 
 
 def _in_input(exc: RlangError, offset: int, text: str) -> RlangError:

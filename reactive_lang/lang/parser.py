@@ -8,6 +8,7 @@ does not parse.
 from __future__ import annotations
 
 import math
+import re
 from functools import lru_cache
 from pathlib import Path
 
@@ -233,6 +234,22 @@ def _open_bracket(source: str, pos: int) -> tuple[str, int] | None:
     return stack[-1] if stack else None
 
 
+def _statement_name_before(exc: UnexpectedToken, source: str) -> tuple[str, int] | None:
+    """(the name, its offset) when ``exc`` is a call's missing ``(`` right after a name that starts
+    a statement, a misspelt keyword more likely than a call; None otherwise."""
+    allowed = set(getattr(exc, "expected", None) or ())
+    if allowed != {"LPAR"} or exc.token.start_pos is None:
+        return None
+    before = source[:exc.token.start_pos]
+    m = re.search(r"([A-Za-z_][A-Za-z0-9_]*)\s*$", before)
+    if m is None:
+        return None
+    head = "\n".join(line.split("#")[0] for line in before[:m.start()].splitlines()).rstrip()
+    if head and not head.endswith((";", "{", "}")):
+        return None
+    return m.group(1), m.start()
+
+
 def _where(source: str, offset: int) -> str:
     line = source.count("\n", 0, offset) + 1
     return f"line {line}, column {offset - (source.rfind(chr(10), 0, offset) + 1) + 1}"
@@ -249,6 +266,14 @@ def _syntax_diagnostic(exc: UnexpectedInput, source: str, file: str) -> Diagnost
                           "every statement ends with ';'")
     if isinstance(exc, UnexpectedToken):
         tok = exc.token
+        misnamed = _statement_name_before(exc, source)
+        if misnamed is not None:  # 'MovTo object;': a name starts the statement, and no call follows
+            word, start = misnamed
+            line = source.count("\n", 0, start) + 1
+            col = start - (source.rfind("\n", 0, start) + 1) + 1
+            return Diagnostic(f"unexpected name '{word}': a statement starts with " + ", ".join(STATEMENT_KEYWORDS)
+                              + ", or a procedure's name (a call)", ast.Span(file, line, col, line, col + len(word) - 1),
+                              did_you_mean(word, KEYWORDS))
         text = str(tok)
         end_col = (tok.end_column or col + len(text)) - 1
         span = ast.Span(file, line, col, tok.end_line or line, max(end_col, col))
@@ -261,6 +286,8 @@ def _syntax_diagnostic(exc: UnexpectedInput, source: str, file: str) -> Diagnost
         closing = {"(": "')'", "[": "']'"}
         if opened is not None:
             expected = [e for e in expected if e not in closing.values() or e == closing[opened[0]]]
+        else:  # (LALR shares states between a target in a statement and one in a call's arguments)
+            expected = [e for e in expected if e not in (*closing.values(), "','")]
         msg = f"unexpected {_describe(tok)}"
         if "MoveTo" in expected:
             msg += ": a statement starts with " + ", ".join(STATEMENT_KEYWORDS)

@@ -19,14 +19,12 @@ from reactive_lang.control.controller import Controller, ControllerConfig
 from reactive_lang.errors import ProgramError
 from reactive_lang.lang.compiler import CompiledStatement
 from reactive_lang.lang.errors import Diagnostic
-from reactive_lang.lang.lower import LoweringContext, LoweringError, lower
 from reactive_lang.robot.model import RobotModel
 from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.runtime.cycle import ControlCycle
-from reactive_lang.runtime.recorder import Violation, statement_violations, violated_reason
-from reactive_lang.runtime.runners import (
-    Outcome, RunnerEnv, RunStatus, StatementStatus, Tick, runner_for, statement_event,
-)
+from reactive_lang.runtime.program import Interpreter, Setup, StartPose
+from reactive_lang.runtime.recorder import RunResult, Violation, statement_violations
+from reactive_lang.runtime.runners import RunnerEnv, RunStatus, Tick
 from reactive_lang.runtime.sensing import Sensing
 from reactive_lang.vision.camera import Features
 from reactive_lang.vision.interaction import camera_rotation
@@ -129,32 +127,39 @@ class Executor:
 
     def __init__(self, statements: Sequence[CompiledStatement], spec: RobotSpec, dt: float = 0.004,
                  source: str | None = None, axis_mode: str = "position",
-                 object_radius: float = DEFAULT_OBJECT_RADIUS) -> None:
+                 object_radius: float = DEFAULT_OBJECT_RADIUS, *, nominal: bool = False,
+                 variant: str = "tightened", time_budget_s: float | None = None) -> None:
         if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not 1e-3 <= dt <= 0.05:
             raise ValueError(f"dt must be a period in [0.001, 0.05] s, not {dt!r}")
         if axis_mode not in ("position", "torque"):
             raise ValueError(f"axis_mode must be 'position' or 'torque', not {axis_mode!r}")
+        if variant not in ("tightened", "paper"):
+            raise ValueError(f"variant must be 'tightened' or 'paper', not {variant!r}")
+        if time_budget_s is not None and not (isinstance(time_budget_s, (int, float)) and time_budget_s > 0):
+            raise ValueError(f"time_budget_s must be a positive time [s] or None, not {time_budget_s!r}")
         self.dt, self.spec, self.source = float(dt), spec, source
         self.robot = RobotModel(spec)
         self.n = self.robot.nq
         release = spec.axis_bandwidth / math.e if axis_mode == "position" else 0.0
-        self.controller = Controller(self.robot, ControllerConfig(period=self.dt, axis_release_gain=release))
+        self.controller = Controller(self.robot, ControllerConfig(period=self.dt, variant=variant,
+                                                                  axis_release_gain=release))
         self.cycle = ControlCycle(self.controller, self.n)
         self.cam = robot_camera(spec) if spec.camera is not None else None
         self.object_radius = float(object_radius)
-        self._statements = list(statements)
+        self._statements = tuple(statements)
         self._axis_mode = axis_mode
+        self._nominal, self._variant, self._budget = bool(nominal), variant, time_budget_s
+        self._it: Interpreter | None = None
+        self._measured = None  # the last step's kinematics snapshot (lowering, the object's position)
         self.status, self.reason = RunStatus.RUNNING, ""
         self.events: list[dict[str, Any]] = []
         self.statements: list[dict[str, Any]] = []
         self.violations: list[Violation] = []
         self._k, self._t_last, self._now = 0, None, 0.0
         self._index = -1
-        self._runner = None
         self._sensing: Sensing | None = None
         self._last_cmd = None
         self._last_tau = np.zeros(self.n)
-        self._t0 = 0.0
         self._rows: _Rows | None = None
         self._features: Features | None = None
         self._frames = spec.frames if spec.camera is not None else spec.arm_frames
@@ -211,14 +216,19 @@ class Executor:
         sensed = self._sensing.sense(now, q_, qd_, applied, tau_, self._features)
         measured = sensed.measured
         tcp = measured.frame(self.spec.tcp)
-        if self._runner is not None:  # what the last command led to
-            tick = Tick(now, q_, qd_, tcp.pos, tcp.rot, sensed.force, self._features, self._last_cmd)
-            outcome = self._runner.check(tick)
-            if outcome is not None and self._end_statement(outcome, now):
-                return self._hold(q_)
-        if self._runner is None and not self._start_next(q_, qd_, now, tcp):
+        self._measured, self._qd = measured, qd_
+        tick = Tick(now, q_, qd_, tcp.pos, tcp.rot, sensed.force, self._features, self._last_cmd)
+        if self._it is None:
+            self._it = Interpreter(self._statements, self._setup(now), self)
+            step = self._it.start(tick)
+        else:
+            step = self._it.check(tick)
+        if isinstance(step, RunResult):
+            self.status, self.reason = step.status, step.reason
             return self._hold(q_)
-        cmd = self.cycle.step(sensed, self._runner.plan, self._runner.admittance, self._runner.run_state)
+        if step.fresh:
+            self.cycle.restart(step.plan)
+        cmd = self.cycle.step(sensed, step.plan, step.admittance, step.run_state)
         self._sensing.commanded(cmd.q_next, cmd.qd_next)
         self._last_cmd, self._last_tau = cmd, cmd.tau
         rows = self._rows
@@ -226,57 +236,43 @@ class Executor:
         rows.elbow.append(measured.frame(self.spec.elbow).pos.copy())
         return ExecutorCommand(cmd.q_next, cmd.qd_next, cmd.tau, cmd.u, self._index, cmd.status.name)
 
-    # ------------------------------------------------------------------ statements
-    def _start_next(self, q, qd, now, tcp) -> bool:
-        """Start the next statement; False when the program has ended."""
-        self._index += 1
-        if self._index >= len(self._statements):
-            self._finish()
-            return False
-        st = self._statements[self._index]
-        if self._features is None and st.visibility is not None:
-            self._fail_missing(st, "camera features (\\visibility keeps the object in the image)", now)
-        snap = self.robot.snapshot(q, qd, self._frames)
-        ctx = LoweringContext(self.spec, self.dt, "tightened", False, self.cam, self.object_radius, tcp.pos, tcp.rot,
-                              snap.frame(self.spec.elbow).pos, partial(self._locate, st, snap))
-        try:
-            plan = lower(st, ctx)
-        except LoweringError as exc:
-            self._end_statement(Outcome(StatementStatus.FAILED, str(exc)), now, started=False)
-            return False
+    # ------------------------------------------------------------------ the interpreter's plant
+    def _setup(self, now: float) -> Setup:
         env = RunnerEnv(self.robot, self.dt, np.array(self.spec.home), self._event_now, self.cam is not None,
-                        lambda: "visibility lost")
-        self._runner = runner_for(st, plan, env, now, tcp.jac[:3] @ qd)
-        self.cycle.restart(plan)
-        self._t0, self._rows = now, _Rows([], [], [], [], [])
-        return True
+                        lambda: "visibility lost", variant=self._variant)
+        if self._budget is None:
+            return Setup(self.spec, self.dt, self._variant, self._nominal, self.cam, self.object_radius, env)
+        over = (f"the executor's time budget was reached (time_budget_s = {self._budget:g} s); "
+                "the arm was braked to rest")
+        return Setup(self.spec, self.dt, self._variant, self._nominal, self.cam, self.object_radius, env,
+                     now + self._budget, over)
 
-    def _end_statement(self, outcome: Outcome, now: float, started: bool = True) -> bool:
-        """Record a statement's end; True when the program has ended."""
-        st = self._statements[self._index]
-        if started:
-            found = statement_violations(self._rows.arrays(), st.walls, False, self.spec.limits, self.spec.joint_names)
-            for v in found:
-                self._event(v.t, "violation", v.text())
-            self.violations += found
-        self.statements.append({"kind": st.kind, "line": st.span.line, "text": st.text, "status": str(outcome.status),
-                                "reason": outcome.reason, "duration_s": round(now - self._t0, 4) if started else 0.0})
-        self._event(now, "statement", statement_event(st, outcome))
-        self._runner = None
-        if outcome.status != StatementStatus.COMPLETED:
-            self.status, self.reason = RunStatus.FAILED, f"line {st.span.line}: {st.kind}: {outcome.reason}"
-            return True
-        if st.ends_program:
-            self._index = len(self._statements)
-            self._finish()
-            return True
-        return False
+    def start_pose(self, st: CompiledStatement) -> StartPose:
+        snap = self._measured
+        tcp = snap.frame(self.spec.tcp)
+        return StartPose(tcp.pos, tcp.rot, snap.frame(self.spec.elbow).pos, tcp.jac[:3] @ self._qd,
+                         partial(self._locate, st, snap))
 
-    def _finish(self) -> None:
-        if self.violations:
-            self.status, self.reason = RunStatus.VIOLATED, violated_reason(self.violations)
-        else:
-            self.status, self.reason = RunStatus.COMPLETED, ""
+    def object_position(self, name: str) -> np.ndarray | None:
+        if self._features is None or self.cam is None:
+            return None
+        eye = self._measured.frame(self.spec.camera.name)
+        return eye.pos + camera_rotation(eye) @ self._features.point_c
+
+    def statement_started(self, st: CompiledStatement) -> None:
+        self._index += 1
+        self._rows = _Rows([], [], [], [], [])
+        if self._features is None and st.visibility is not None:
+            self._fail_missing(st, "camera features (\\visibility keeps the object in the image)", self._now)
+
+    def statement_ended(self, st: CompiledStatement, result) -> None:
+        found = statement_violations(self._rows.arrays(), st.walls, False, self.spec.limits, self.spec.joint_names)
+        for v in found:
+            self._event(v.t, "violation", v.text())
+        self.violations += found
+        self.statements.append({"kind": result.kind, "line": result.line, "text": result.text,
+                                "status": str(result.status), "reason": result.reason,
+                                "duration_s": round(result.duration_s, 4), "call": result.call})
 
     def _locate(self, st: CompiledStatement, snap, name: str) -> np.ndarray | None:
         """The object's world position from the caller's features at the statement's start."""
@@ -289,7 +285,6 @@ class Executor:
 
     def _fail_missing(self, st: CompiledStatement, what: str, now: float) -> None:
         reason = f"needs {what}, and step() was given none"
-        self._runner = None
         self.statements.append({"kind": st.kind, "line": st.span.line, "text": st.text, "status": "failed",
                                 "reason": reason, "duration_s": 0.0})
         self.status, self.reason = RunStatus.FAILED, f"line {st.span.line}: {st.kind}: {reason}"

@@ -20,7 +20,7 @@ import inspect
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from enum import Enum
-from typing import Callable, Iterator, Protocol, Sequence
+from typing import Callable, ClassVar, Iterator, Protocol, Sequence
 
 import numpy as np
 
@@ -96,8 +96,8 @@ class Plant(Protocol):
     #: the declared constraints the measured plant broke so far (the run is then ``violated``)
     violations: list
 
-    def start_pose(self) -> StartPose:
-        """The measured state now, for lowering the next statement."""
+    def start_pose(self, st: CompiledStatement) -> StartPose:
+        """The measured state now, for lowering ``st``."""
 
     def object_position(self, name: str) -> np.ndarray | None:
         """Where the named object is believed to be now [m] (3,), None if unknown (conditions)."""
@@ -145,24 +145,24 @@ class _Reading:
         return None if base is None else base + spec.offset
 
 
+class _HoldRunner(Runner):
+    """Ends after one cycle."""
+
+    def done(self, tick: Tick) -> Outcome:
+        return Outcome(StatementStatus.COMPLETED)
+
+
 @dataclass(frozen=True, eq=False)
 class HoldStatement(CompiledStatement):
     """One control cycle at rest where the arm is (a ``while`` iteration that moved nothing):
     not a statement of the program, so not in the summary's ``statements``."""
 
-    kind = "while"
+    kind: ClassVar[str] = "while"
+    runner: ClassVar[type] = _HoldRunner
 
     @property
     def target(self) -> TargetSpec:
         return TargetSpec("hold")
-
-
-class _HoldRunner(Runner):
-    def done(self, tick: Tick) -> Outcome:
-        return Outcome(StatementStatus.COMPLETED)
-
-
-HoldStatement.runner = _HoldRunner
 
 
 class Interpreter:
@@ -184,6 +184,7 @@ class Interpreter:
     Attributes:
         results: the executed statements (one ``StatementResult`` each, with its call stack).
         leaves: how many statements have started.
+        reached: how many of the top-level statements have been reached.
     """
 
     def __init__(self, statements: Sequence[CompiledStatement], setup: Setup, plant: Plant):
@@ -192,7 +193,9 @@ class Interpreter:
         self.leaves = 0
         self.stack: list[Frame] = []
         self.tick: Tick | None = None
-        self._gen = self.block(tuple(statements))
+        self._top = tuple(statements)
+        self.reached = 0  # top-level statements reached
+        self._gen = self.block(self._top)
         self._runner: Runner | None = None
         self._current: CompiledStatement | None = None
         self._t0 = 0.0
@@ -239,6 +242,8 @@ class Interpreter:
     def block(self, body: Sequence[CompiledStatement]) -> Iterator:
         """Run ``body`` in order (a generator); returns the ``Flow`` that ended it, or None."""
         for st in body:
+            if body is self._top:
+                self.reached += 1
             run = st.execute(self)
             flow = (yield from run) if inspect.isgenerator(run) else run
             if flow is not None:
@@ -319,7 +324,7 @@ class Interpreter:
         if over is not None:
             self._loop_ended(over)
             return Outcome(StatementStatus.TIMEOUT, over)
-        s, pose = self.setup, self.plant.start_pose()
+        s, pose = self.setup, self.plant.start_pose(st)
         ctx = LoweringContext(s.robot, s.period, s.variant, s.nominal, s.camera, s.object_radius,
                               pose.tcp_pos, pose.tcp_rot, pose.elbow_pos, pose.locate)
         try:
@@ -365,7 +370,8 @@ class Interpreter:
     def _result(self) -> RunResult:
         if self._failure is not None:
             st, o = self._failure
-            return RunResult(RunStatus.FAILED, f"line {st.span.line}: {st.kind}: {o.reason}", self.results)
+            return RunResult(RunStatus.FAILED, f"line {st.span.line}: {st.kind}: {o.reason}", self.results,
+                             self.reached)
         if self.plant.violations:
-            return RunResult(RunStatus.VIOLATED, violated_reason(self.plant.violations), self.results)
-        return RunResult(RunStatus.COMPLETED, "", self.results)
+            return RunResult(RunStatus.VIOLATED, violated_reason(self.plant.violations), self.results, self.reached)
+        return RunResult(RunStatus.COMPLETED, "", self.results, self.reached)

@@ -60,6 +60,8 @@ class RunResult:
     status: str
     reason: str
     statements: list[StatementResult]
+    #: how many of the top-level statements run were reached (the REPL reports the others)
+    reached: int = 0
 
 
 @dataclass(frozen=True)

@@ -286,7 +286,7 @@ class Session:
     def violations(self) -> list:
         return self.recorder.violations
 
-    def start_pose(self) -> StartPose:
+    def start_pose(self, st: CompiledStatement) -> StartPose:
         ws = self._ws
         snap = self.robot.snapshot(ws.q, ws.qd, self._frames)
         tcp = snap.frame(self.spec.tcp)
