@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import re
 import signal
 import sys
 import threading
@@ -183,8 +184,10 @@ class Repl:
         ran = self.session.results[before:]
         for res in ran:
             where = f"line {res.line - offset} " if res.line > offset else ""  # (a procedure of an earlier input)
+            call = _LINE.sub(lambda m: f"line {int(m[1]) - offset}" if int(m[1]) > offset else "an earlier input",
+                             res.call)
             out.append(f"{where}{res.kind}: {res.status} in {res.duration_s:.2f} s"
-                       + (f" — {res.reason}" if res.reason else "") + (f" [{res.call}]" if res.call else ""))
+                       + (f" — {res.reason}" if res.reason else "") + (f" [{call}]" if call else ""))
         rest = len(todo) - result.reached if result is not None else 0
         if ran and rest:
             if ran[-1].status == "interrupted":
@@ -216,6 +219,10 @@ class Repl:
 def _persists(st) -> bool:
     """``let``, ``always`` and ``def`` typed at the REPL last for the session."""
     return isinstance(st, (Let, Always)) or getattr(st, "defines", False)
+
+
+#: A line number in a call stack's text (``visit ← line 9``).
+_LINE = re.compile(r"line (\d+)")
 
 
 def _complete(text: str) -> bool:

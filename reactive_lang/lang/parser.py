@@ -148,7 +148,7 @@ class _ToAst(Transformer_NonRecursive):
 
     @v_args(meta=True)
     def pose(self, meta, items):
-        return ast.PoseLiteral(tuple(i for i in items if isinstance(i, ast.Quantity)), self._span(meta))
+        return ast.PoseLiteral(tuple(i for i in items if isinstance(i, (ast.Quantity, ast.Name))), self._span(meta))
 
     @v_args(meta=True)
     def vector(self, meta, items):
@@ -310,10 +310,15 @@ def _syntax_diagnostic(exc: UnexpectedInput, source: str, file: str) -> Diagnost
 
 
 def _blank_statement(source: str, pos: int) -> str:
-    """Replace the statement containing ``pos`` by spaces (newlines kept, positions preserved)."""
-    start = source.rfind(";", 0, pos) + 1
-    end = source.find(";", pos)
-    end = len(source) if end < 0 else end + 1
+    """Replace the statement containing ``pos`` by spaces (newlines kept, positions preserved): from
+    the end of the statement before (a ``;`` or a block's brace) to its ``;``, or to the brace that
+    ends its block."""
+    start = max(source.rfind(c, 0, pos) for c in ";{}") + 1
+    semi, brace = source.find(";", pos), source.find("}", pos)
+    if brace >= 0 and (semi < 0 or brace < semi):
+        end = brace if brace > start else brace + 1
+    else:
+        end = len(source) if semi < 0 else semi + 1
     chunk = "".join(c if c == "\n" else " " for c in source[start:end])
     return source[:start] + chunk + source[end:]
 

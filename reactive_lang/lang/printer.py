@@ -5,7 +5,8 @@ from __future__ import annotations
 from reactive_lang.lang import ast
 
 
-def _value(v: ast.Value) -> str:
+def format_value(v: ast.Value) -> str:
+    """A number's text as written, or a name."""
     return v.text if isinstance(v, ast.Quantity) else v.id
 
 
@@ -14,21 +15,21 @@ def format_target(t: ast.Target) -> str:
     if isinstance(t, ast.Name):
         return t.id
     if isinstance(t, ast.PoseLiteral):
-        return "pose(" + ", ".join(a.text for a in t.args) + ")"
+        return "pose(" + ", ".join(format_value(a) for a in t.args) + ")"
     if isinstance(t, ast.Offset):
-        return f"{format_target(t.base)} {'+' if t.sign > 0 else '-'} (" + ", ".join(a.text for a in t.vector) + ")"
+        return f"{format_target(t.base)} {'+' if t.sign > 0 else '-'} (" + ", ".join(format_value(a) for a in t.vector) + ")"
     if isinstance(t, ast.Above):
-        return f"above {format_target(t.base)} by {t.distance.text}"
+        return f"above {format_target(t.base)} by {format_value(t.distance)}"
     raise TypeError(t)
 
 
 def _modifier(m: ast.Modifier) -> str:
     out = "\\" + m.name
     if m.args:
-        out += "(" + ", ".join((f"{a.key}=" if a.key else "") + _value(a.value) for a in m.args) + ")"
+        out += "(" + ", ".join((f"{a.key}=" if a.key else "") + format_value(a.value) for a in m.args) + ")"
     if m.condition is not None:
         c = m.condition
-        out += (f" {c.subject}" if c.subject else "") + c.op + _value(c.value)
+        out += (f" {c.subject}" if c.subject else "") + c.op + format_value(c.value)
     return out
 
 

@@ -8,7 +8,7 @@ from typing import ClassVar
 from reactive_lang.lang import ast
 from reactive_lang.lang.compiler import Compiler, GoalStatement, Head
 from reactive_lang.lang.kinds import statement_node
-from reactive_lang.lang.printer import format_with
+from reactive_lang.lang.printer import format_value, format_with
 from reactive_lang.runtime.runners import MoveRunner
 
 
@@ -17,7 +17,7 @@ from reactive_lang.runtime.runners import MoveRunner
 class MoveJ:
     """The AST node: one angle per joint and the statement's own modifiers."""
 
-    joints: tuple[ast.Quantity, ...]
+    joints: tuple[ast.Value, ...]  # numbers, or names of a procedure's parameters
     modifiers: tuple[ast.Modifier, ...]
     span: ast.Span
 
@@ -26,7 +26,7 @@ class MoveJ:
         return cls(items[0], items[1] if len(items) > 1 else (), span)
 
     def format(self) -> str:
-        return "MoveJ [" + ", ".join(j.text for j in self.joints) + "]" + format_with(self.modifiers) + ";"
+        return "MoveJ [" + ", ".join(format_value(j) for j in self.joints) + "]" + format_with(self.modifiers) + ";"
 
     def compile(self, c: Compiler, head: Head) -> "MoveJStatement | None":
         robot = c.robot

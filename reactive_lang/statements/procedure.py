@@ -13,7 +13,7 @@ from typing import ClassVar
 from reactive_lang.lang import ast
 from reactive_lang.lang.compiler import MAX_CALL_DEPTH, CompiledStatement, Compiler, Head
 from reactive_lang.lang.kinds import statement_node
-from reactive_lang.lang.printer import format_block, format_target
+from reactive_lang.lang.printer import format_block, format_target, format_value
 from reactive_lang.runtime.program import Flow
 
 
@@ -53,7 +53,7 @@ class Call:
         return cls(items[0], tuple(items[1:]), span)
 
     def format(self) -> str:
-        args = (a.text if isinstance(a, ast.Quantity) else format_target(a) for a in self.args)
+        args = (format_value(a) if isinstance(a, ast.Quantity) else format_target(a) for a in self.args)
         return f"{self.name.id}({', '.join(args)});"
 
     def compile(self, c: Compiler, head: Head) -> "CallStatement | None":

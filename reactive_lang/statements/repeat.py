@@ -12,7 +12,7 @@ from typing import ClassVar
 from reactive_lang.lang import ast
 from reactive_lang.lang.compiler import CompiledStatement, Compiler, Head
 from reactive_lang.lang.kinds import statement_node
-from reactive_lang.lang.printer import format_block, format_with
+from reactive_lang.lang.printer import format_block, format_value, format_with
 from reactive_lang.runtime.program import Flow
 
 
@@ -32,8 +32,7 @@ class Repeat:
         return cls(items[0], items[1] if len(items) == 3 else (), items[-1], span)
 
     def format(self) -> str:
-        count = self.count.text if isinstance(self.count, ast.Quantity) else self.count.id
-        return f"repeat {count}{format_with(self.modifiers)} " + format_block(self.body)
+        return f"repeat {format_value(self.count)}{format_with(self.modifiers)} " + format_block(self.body)
 
     def compile(self, c: Compiler, head: Head) -> "RepeatStatement | None":
         n = c.count(self.count)

@@ -10,7 +10,7 @@ import numpy as np
 from reactive_lang.lang import ast
 from reactive_lang.lang.compiler import CompiledStatement, Compiler, Head, TargetSpec
 from reactive_lang.lang.kinds import statement_node
-from reactive_lang.lang.printer import format_with
+from reactive_lang.lang.printer import format_value, format_with
 from reactive_lang.runtime.runners import ARRIVED_QD, Outcome, Runner, StatementStatus, Tick
 
 
@@ -28,7 +28,7 @@ class Wait:
         return cls(items[0], items[1] if len(items) > 1 else (), span)
 
     def format(self) -> str:
-        return f"Wait {self.duration.text}{format_with(self.modifiers)};"
+        return f"Wait {format_value(self.duration)}{format_with(self.modifiers)};"
 
     def compile(self, c: Compiler, head: Head) -> "WaitStatement | None":
         d = c.quantity(self.duration, "time", "Wait")
