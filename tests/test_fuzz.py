@@ -111,8 +111,9 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
+from reactive_lang.robot.spec import default_spec  # noqa: E402
 from reactive_lang.sim.scenario import (  # noqa: E402
-    HOME_Q, Scenario, ScenarioError, check_against_limits, load_scenario, parse_scenario,
+    Scenario, ScenarioError, check_against_limits, load_scenario, parse_scenario,
 )
 
 SCENARIO_CASES = 2000 if SLOW else 150
@@ -263,7 +264,7 @@ def invalid_scenario(draw) -> str:
         sc["push"] = [{"start": 0.0, "force": [0.0, 0.0, 1.0]}]
     elif kind == "q0":
         i = draw(st.integers(0, 6))
-        q = list(HOME_Q)
+        q = list(default_spec().home)
         q[i] = draw(st.one_of(_floats(Q_MAX[i] + 1e-6, 4.0), _floats(-4.0, Q_MIN[i] - 1e-6)))
         sc["robot"] = {"q0": q}
     text = _render(sc)

@@ -19,8 +19,9 @@ from reactive_lang.lang.ast import Quantity, Span, to_json
 from reactive_lang.lang.errors import RlangError
 from reactive_lang.lang.parser import MAX_TARGET_DEPTH, parse, read_source
 from reactive_lang.lang.units import split_quantity
+from reactive_lang.robot.spec import default_spec
 from reactive_lang.sim.scenario import (
-    HOME_Q, MAX_TOML_NESTING, Scenario, ScenarioError, check_against_limits, load_scenario, parse_scenario,
+    MAX_TOML_NESTING, Scenario, ScenarioError, check_against_limits, load_scenario, parse_scenario,
     scene_names,
 )
 
@@ -178,7 +179,7 @@ def test_q0_outside_the_joint_limits_is_refused_with_file_line_index_and_range(t
     lim = robot.limits
     for i in range(7):
         for side, edge in ((-1, lim.q_min[i]), (1, lim.q_max[i])):
-            q = list(HOME_Q)
+            q = list(default_spec().home)
             q[i] = float(edge)  # at the limit: accepted
             check_against_limits(Scenario(q0=tuple(q)), lim.q_min, lim.q_max)
             q[i] = float(edge) + side * 1e-3

@@ -246,3 +246,36 @@ def test_the_repl_takes_blocks_over_several_lines_and_keeps_a_def_for_the_sessio
     out = repl.feed("nudge(-2cm);")  # the def of an earlier input lasts
     assert "MoveTo: completed" in out and "[nudge ← line 1]" in out
     assert abs(repl.session.state.tcp_pos[2] - z0) < 2e-3
+
+
+def test_the_examples_of_the_structure_section_of_the_language_reference_compile():
+    from pathlib import Path
+    import re
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "language.md").read_text()
+    section = text.split("## Structure: procedures, loops, conditions")[1].split("\n## ")[0]
+    blocks = re.findall(r"^```\n(.*?)^```", section, flags=re.S | re.M)
+    assert len(blocks) == 2
+    for block in blocks:
+        prog = rl.compile(block)  # (raises rl.ProgramError on any error)
+        assert prog.statements and not prog.warnings
+
+
+def test_ctrl_c_inside_a_loop_at_the_repl_stops_the_loop_and_brakes():
+    import signal
+
+    repl = Repl(Session(None, RunOptions(camera=False)))
+    sent = []
+
+    def ctrl_c(session, command, timings):
+        if session.t >= 0.5 and not sent:
+            sent.append(session.t)
+            os.kill(os.getpid(), signal.SIGINT)
+
+    repl.session.cycle_hooks.append(ctrl_c)
+    out = repl.feed("repeat 50 { MoveTo here + (0, 0, 2cm) with \\speed<=5cm/s; MoveTo here + (0, 0, -2cm); }\nWait 1s;")
+    assert "MoveTo: interrupted" in out and "interrupted: 1 statement(s) of this input not run" in out
+    assert len(repl.session.results) <= 2  # the loop did not go on
+    a = repl.session.log.arrays()
+    assert np.linalg.norm(a["qd"][-1]) < 1e-2 and repl.session.t < sent[0] + 2.5
+    assert "Wait: completed" in repl.feed("Wait 50ms;")  # the session goes on

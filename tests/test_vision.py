@@ -21,7 +21,7 @@ def random_states(robot, n, seed):
         yield base + rng.normal(0, 0.12, 7), rng.normal(0, 0.5, 7)
 
 
-def test_interaction_matrix_and_P_against_finite_differences(robot):
+def test_feature_jacobian_P_its_rate_and_the_depth_against_finite_differences(robot):
     h = 1e-6
     for q, qd in random_states(robot, 10, 0):
         eye = robot.snapshot(q, qd).frame("eye")

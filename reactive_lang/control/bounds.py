@@ -112,18 +112,6 @@ def _offset_kernel(v, a_dec, s, T):
     return max(q, h)
 
 
-def robust_set_offset(v, a_max, T, unc: Uncertainty = NOMINAL, variant: str = "tightened"):
-    """psi(ṗ) of the set the bound keeps, {p + psi(ṗ) <= p_max} (vectorised) [unit].
-
-    The paper's set (18): ṗ²/(2 p̈max) for ṗ > 0.  The tightened one: ``_offset_kernel``.
-    """
-    if variant not in VARIANTS:
-        raise ValueError(f"unknown variant {variant!r}; choose one of {VARIANTS}")
-    a_dec, s, _ = (np.asarray(a_max, float), 0.0, True) if variant == "paper" else tightening(a_max, T, unc)
-    out = np.vectorize(lambda vv, a, ss: _offset_kernel(vv, a, ss, T))(v, a_dec, s)
-    return out[()] if np.ndim(out) == 0 else out
-
-
 def tightening(a_max, T, unc: Uncertainty = NOMINAL):
     """Parameters (A_e, s, valid) of the tightened set I_r (vectorised).
 

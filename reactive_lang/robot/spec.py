@@ -258,11 +258,6 @@ class RobotSpec:
         return self._cache.get("check")
 
     @property
-    def has_camera(self) -> bool:
-        """Whether the robot has an eye-in-hand camera."""
-        return self.camera is not None
-
-    @property
     def nq(self) -> int:
         """Number of actuated joints."""
         return len(self.joint_names)

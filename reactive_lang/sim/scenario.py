@@ -61,7 +61,6 @@ import numpy as np
 
 from reactive_lang.errors import ScenarioError as _ScenarioError
 
-HOME_Q = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
 
 
 class ScenarioError(_ScenarioError, ValueError):

@@ -143,12 +143,6 @@ def silhouette_edges(a, Z, R, lam, out):
         out[k, 3], out[k, 4], out[k, 5] = -lam * s_aa, -lam * s_aZ, -lam * s_ZZ
 
 
-def interaction_matrix(cam: CameraModel, xi: np.ndarray, depth: float) -> np.ndarray:
-    """L (2×6): ξ̇ = L [v; ω] for the camera twist expressed in C, static point (eq. 30)."""
-    x, y = -(np.asarray(xi, float) - cam.center) / cam.focal  # normalised coordinates x_C/z_C, y_C/z_C
-    return _interaction(float(x), float(y), float(depth), cam.focal)
-
-
 @njit(cache=True)
 def _interaction(x, y, z, lam):
     """L at normalised coordinates (x, y) = (x_C, y_C)/z_C and depth z for ξ = -λ (x, y) + centre."""
