@@ -108,7 +108,9 @@ def test_a_let_named_like_a_statement_is_warned_about():
     (w,) = prog.warnings
     assert "'home' is also the statement Home" in w.message and w.severity == "warning"
     line, col, message, hint = w  # as an error's Diagnostic unpacks
-    assert (line, col, message) == (w.line, w.col, w.message) == (1, 1, w.message) and hint
+    assert (line, col) == (w.line, w.col) == (1, 1) and message == w.message
+    assert message.startswith("'home' is also the statement Home: 'MoveTo home' goes to this pose")
+    assert hint == "choose another name to avoid the confusion"
 
 
 def test_the_modifier_placement_error_names_every_kind_that_takes_it():

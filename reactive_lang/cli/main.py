@@ -361,10 +361,10 @@ def _run_with_progress(session, program, out, quiet: bool, recorder, viewer):
     with Progress(TextColumn("[bold]{task.fields[stmt]}"), BarColumn(), TextColumn("{task.fields[simt]}"),
                   TextColumn("{task.fields[status]}"), TimeElapsedColumn(), console=out, transient=True) as bar:
         task = bar.add_task("run", total=horizon, stmt="", simt="", status="")
-        return session.run_program(program, _hook_progress(hooks, bar, task, program))
+        return session.run_program(program, _hook_progress(hooks, bar, task))
 
 
-def _hook_progress(hooks, bar, task, program=None):
+def _hook_progress(hooks, bar, task):
     def progress(session, finished):
         for h in hooks:
             if hasattr(h, "sync"):
@@ -373,8 +373,7 @@ def _hook_progress(hooks, bar, task, program=None):
                 h.capture()
         if bar is not None:
             state = session.state
-            st = program.statements[min(max(state.statement_index, 0), len(program.statements) - 1)]
-            bar.update(task, completed=state.t, stmt=f"line {st.span.line} {st.kind}",
+            bar.update(task, completed=state.t, stmt=state.statement,
                        simt=f"t = {state.t:5.2f} s", status=state.status)
     return progress
 

@@ -58,7 +58,8 @@ class ExecutorCommand(NamedTuple):
         qd_next: joint velocities at the end of the period [rad/s], shape (n,).
         tau: joint torques for the period, B u + h + τ_f within the limits [N·m], shape (n,).
         u: joint accelerations over the period [rad/s²], shape (n,).
-        statement: index of the statement it serves (into the program's statements), -1 when done.
+        statement: index of the statement it serves (into ``Executor.statements``, the executed
+            statements), -1 when done.
         status: the cycle's status name (``OK``, ``SAFE_STOP``, ..., ``DONE`` once the program ended).
     """
 

@@ -77,6 +77,7 @@ class SessionState:
         status: the controller's last status name ("" before the first cycle).
         active: the constraints active in the last cycle.
         constraints: the constraint families of the running statement's plan.
+        statement: the running (or last) statement, ``line 3 MoveTo`` ("" before the first).
     """
 
     t: float
@@ -90,6 +91,7 @@ class SessionState:
     status: str
     active: tuple[str, ...]
     constraints: tuple[str, ...]
+    statement: str = ""
 
 
 class Session:
@@ -160,6 +162,7 @@ class Session:
         self.cycle = ControlCycle(self.controller, self.robot.nq)
         self._last_cmd: Command | None = None
         self._statement_index = -1
+        self._statement_label = ""
         self._plan: Plan | None = None
         self._runner_env = RunnerEnv(self.robot, self.config.period, self.scenario.start_posture(self.spec.home),
                                      self.event,
@@ -216,7 +219,7 @@ class Session:
         return SessionState(ws.t, self._statement_index, ws.q.copy(), ws.qd.copy(), self.sensing.qc.copy(),
                             ws.tcp_pos.copy(), ws.tcp_rot.copy(), self.sensing.force.copy(),
                             cmd.status.name if cmd is not None else "", tuple(cmd.active) if cmd is not None else (),
-                            names)
+                            names, self._statement_label)
 
     # ------------------------------------------------------------------ loading
     def start_state(self) -> StartState:
@@ -300,6 +303,7 @@ class Session:
 
     def statement_started(self, st: CompiledStatement) -> None:
         self._statement_index += 1
+        self._statement_label = f"line {st.span.line} {st.kind}"
         self.recorder.statement_started(st.walls)
 
     def statement_ended(self, st: CompiledStatement, result: StatementResult) -> None:
