@@ -167,17 +167,12 @@ def _start_state(scenario: Scenario, spec: "RobotSpec") -> "StartState":
     return StartState({"tcp": snap.frame(spec.tcp).pos.copy(), "elbow": snap.frame(spec.elbow).pos.copy()})
 
 
-_MODELS: dict[int, Any] = {}
-
-
 def _robot_model(spec: "RobotSpec"):
-    """The kinematic model of ``spec`` (built once per robot)."""
+    """The kinematic model of ``spec``, built once and kept with it (``RobotSpec.keep``: it goes
+    when the spec goes)."""
     from reactive_lang.robot.model import RobotModel
 
-    model = _MODELS.get(id(spec))
-    if model is None or model.spec is not spec:
-        model = _MODELS[id(spec)] = RobotModel(spec)
-    return model
+    return spec.cached("start_model") or spec.keep("start_model", RobotModel(spec))
 
 
 def compile(source: str, file: str = "<string>", robot: str | os.PathLike[str] | None = None, *,
@@ -332,7 +327,7 @@ def finish_run(session: "Session", result: "_SessionResult", log_path: str | os.
             path = summary_path if summary_path is not None else Path(tmp) / "summary.json"
             session.write(result, log_path, path)
             summary = json.loads(Path(path).read_text())
-        log = session.recorder.arrays()
+        log = session.arrays()
     finally:
         session.close()
     return RunResult(summary["status"], summary["reason"], summary, log)

@@ -234,7 +234,8 @@ class RobotSpec:
 
         The keys in use: ``"mjspec"``, ``"mjmodel"`` (the models above), ``"pinocchio"``
         (``robot/loader.pinocchio_model``), ``"check"`` (``model_check``), ``"load_s"`` (a
-        profile's load time [s]), ``"sight_capsules"``, ``"camera_model"``.  What is kept is not
+        profile's load time [s]), ``"sight_capsules"``, ``"camera_model"``, ``"start_model"`` (the
+        kinematic model ``rl.compile`` checks start poses with).  What is kept is not
         pickled: a copy in another process builds its own on first use.
         """
         return self._cache.get(key, default)

@@ -195,6 +195,10 @@ class Session:
     def log(self):
         return self.recorder.log
 
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The log as arrays, with the run's constants (``image_size``, ``object_names``)."""
+        return self.recorder.arrays()
+
     @property
     def events(self) -> list[dict]:
         return self.recorder.events

@@ -101,7 +101,7 @@ def run_trial(spec: TrialSpec) -> dict:
         session = Session(perturb(spec.scenario, spec.seed), RunOptions(nominal=spec.nominal, robot=robot))
         program = session.load(spec.source, spec.file)
         result = session.run_program(program)
-        arrays = session.recorder.arrays()
+        arrays = session.arrays()
         walls = [w for st in program.statements for w in st.walls]
         bounds = [st.visibility.unc_px for st in program.statements if st.visibility is not None]
         row = {"seed": spec.seed, "status": result.status, "reason": result.reason,
