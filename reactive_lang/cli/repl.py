@@ -2,7 +2,8 @@
 
 The core (``Repl.feed``) takes one line at a time and returns what to print, so the REPL can be
 driven by a script (tests, ``rlang repl < file``) exactly as by a person at a prompt_toolkit
-prompt (history, completion of keywords and modifiers, multi-line input until ``;``).
+prompt (history, completion of keywords and modifiers, multi-line input until a ``;`` ends it and
+its braces balance).  ``let``, ``always`` and ``def`` typed at the prompt last for the session.
 """
 
 from __future__ import annotations
@@ -30,10 +31,12 @@ from reactive_lang.runtime.session import RunResult, Session
 HELP = f"""statements end with ';' and run at once on the simulated arm, e.g.
   MoveTo object with \\visibility;      let a = pose(0.4, 0, 0.3);      always \\z-wall>=0.1;
 statements: {", ".join(STATEMENT_KEYWORDS)} (docs/language.md)
+blocks {{ ... }} may span lines (the prompt shows ...... until the braces balance); a def lasts
+for the session; Ctrl-C brakes the arm and ends what runs, a loop included
 commands:
   :help            this text
   :state           robot, joints (by name), TCP pose, active constraints, time
-  :reset           back to the scenario's start (forgets let/always)
+  :reset           back to the scenario's start (forgets let/always/def)
   :plot [DIR]      write the figures of everything run so far (default out/repl)
   :load FILE       run a program file
   :quit            leave (Ctrl-D too)"""

@@ -1,8 +1,9 @@
 """The typed AST of rlang programs: frozen dataclasses, each node carrying its source ``Span``.
 
-Here are the parts every statement shares (quantities, names, targets, modifiers) and the two
-declarations ``let`` and ``always``; each statement kind's own node is in its module of
-``reactive_lang/statements``.
+Here are the parts every statement shares (quantities, names, targets, modifiers), the two
+declarations ``let`` and ``always``, and the conditions of ``if`` and ``while`` (``Compare``,
+``BoolOp``, ``Not``, ``Measure``); each statement kind's own node, blocks included, is in its
+module of ``reactive_lang/statements``.
 
 Quantities are converted to SI at parse time (``units.py``); ``Quantity.dimension`` says what the
 unit was (``None`` for a bare number, whose meaning the compiler takes from the context).

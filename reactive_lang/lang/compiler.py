@@ -1,9 +1,11 @@
 """AST -> compiled statements: targets, limits, constraints and behaviours, checked before motion.
 
 The compiler resolves names and units, validates every modifier against its specification
-(``MODIFIERS``), merges ``always`` declarations into the statements that follow, and checks what can
-be checked before the arm moves (contradictory walls, a start pose that already violates a wall).
-All problems of a file are reported at once as one ``RlangError``.
+(``MODIFIERS``), merges ``always`` declarations into the statements that follow (within their
+block), compiles blocks into a tree (a call holds its procedure's body compiled with its
+arguments), checks conditions (``lang/conditions.py``), and checks what can be checked before the
+arm moves (contradictory walls, a start pose that already violates a wall).  All problems of a
+file are reported at once as one ``RlangError``.
 
 What is left to run time is only what needs the world: where the object is (the camera locates it
 when the statement starts) and the pose to hold during ``Wait``.
