@@ -200,6 +200,8 @@ class Interpreter:
         self._current: CompiledStatement | None = None
         self._t0 = 0.0
         self._failure: tuple[CompiledStatement, Outcome] | None = None
+        #: the runners' environment: their events name the statement's line and the call stack
+        self._env = replace(setup.env, event=self._runner_event)
 
     # ------------------------------------------------------------------ the driver's side
     def start(self, tick: Tick) -> Drive | RunResult:
@@ -331,7 +333,7 @@ class Interpreter:
             plan = lower(st, ctx)
         except LoweringError as exc:
             return Outcome(StatementStatus.FAILED, str(exc))
-        self._runner = runner_for(st, plan, s.env, self.tick.t, pose.tcp_vel)
+        self._runner = runner_for(st, plan, self._env, self.tick.t, pose.tcp_vel)
         return None
 
     def _end(self, outcome: Outcome) -> None:
@@ -347,6 +349,12 @@ class Interpreter:
         self.results.append(res)
         self.plant.statement_ended(st, res)
         self.setup.env.event("statement", statement_event(st, outcome) + (f" [{call}]" if call else ""))
+
+    def _runner_event(self, kind: str, detail: str) -> None:
+        """A runner's event; within a procedure or a loop, with the statement's line and the stack."""
+        if self.stack:
+            detail += f" [line {self._current.span.line}, {self.call_text}]"
+        self.setup.env.event(kind, detail)
 
     def _over(self, t: float) -> str | None:
         """Why the running statement must end now (the run's deadline, a loop's ``\\timeout``)."""
