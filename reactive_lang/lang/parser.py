@@ -244,7 +244,7 @@ def _statement_name_before(exc: UnexpectedToken, source: str) -> tuple[str, int]
     m = re.search(r"([A-Za-z_][A-Za-z0-9_]*)\s*$", before)
     if m is None:
         return None
-    head = "\n".join(line.split("#")[0] for line in before[:m.start()].splitlines()).rstrip()
+    head = "\n".join(line.split("#")[0] for line in before[:m.start()].lstrip("\ufeff").splitlines()).rstrip()
     if head and not head.endswith((";", "{", "}")):
         return None
     return m.group(1), m.start()
