@@ -23,7 +23,7 @@ def summary_table(summary: dict) -> Table:
     t.add_row("simulated time", f"{summary['sim_time_s']:.2f} s ({summary['cycles']} cycles)")
     for s in summary["statements"]:
         t.add_row(f"line {s['line']} {s['kind']}", f"{s['status']} in {_fmt(s['duration_s'], ' s', 2)}"
-                  + (f" — {s['reason']}" if s["reason"] else ""))
+                  + (f" — {s['reason']}" if s["reason"] else "") + (f" [{s['call']}]" if s.get("call") else ""))
     wall = summary["min_wall_margin_m"]
     t.add_row("min wall margin", "—" if wall is None else f"{1e3 * wall:.1f} mm")
     t.add_row("min image margin", _fmt(summary["min_image_margin_px"], " px"))
