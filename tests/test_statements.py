@@ -19,9 +19,10 @@ def test_every_statement_rule_of_the_grammar_builds_a_registered_node():
     from reactive_lang.paths import grammar_path
 
     nodes = statement_nodes()
-    line = next(x for x in grammar_path().read_text().splitlines() if x.startswith("?statement:"))
-    rules = {r.strip() for r in line.split(":", 1)[1].split("|")} - {"let", "always"}  # the grammar's own
-    assert set(nodes) == rules == {"move_to", "move_j", "home", "wait", "stop"}
+    rule = grammar_path().read_text().split("?statement:", 1)[1].split("\n\n", 1)[0]  # (over its lines)
+    rules = {r.strip() for r in rule.split("|")} - {"let", "always"}  # the grammar's own
+    assert set(nodes) == rules == {"move_to", "move_j", "home", "wait", "stop", "procedure", "call", "repeat",
+                                   "while_loop", "if_else", "return_stmt", "break_stmt"}
     assert all(cls.rule == rule for rule, cls in nodes.items())
     assert ast.Home is nodes["home"] and ast.MoveTo is nodes["move_to"]  # ast.<Kind> reaches them
     with pytest.raises(AttributeError):
