@@ -1,0 +1,292 @@
+"""The reference text of every statement and modifier: one source for docs/language.md's tables
+and for the language server's hover and completion documentation.
+
+The prose is here; what a modifier takes (parameters, units, defaults, ranges, the condition,
+the statements it applies to) comes from its spec (``MODIFIERS``).  docs/language.md's two tables
+are generated between ``<!-- generated: … -->`` markers::
+
+    python -m reactive_lang.lang.docs           # rewrite them
+    python -m reactive_lang.lang.docs --check   # exit 1 if they drifted (tests/test_lsp.py checks it too)
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from reactive_lang.lang.modifiers import MODIFIERS, ModSpec
+from reactive_lang.lang.units import SI_UNIT
+
+
+@dataclass(frozen=True)
+class StatementHelp:
+    """A statement's reference entry.
+
+    Attributes:
+        syntax: its form, e.g. ``MoveTo <target> [with <modifier>...];``.
+        meaning: what it does (Markdown).
+        example: one complete statement.
+    """
+
+    syntax: str
+    meaning: str
+    example: str
+
+
+@dataclass(frozen=True)
+class ModifierHelp:
+    """The prose of a modifier's reference entry (the rest is its ``ModSpec``).
+
+    Attributes:
+        effect: what it does (Markdown).
+        default: the default of its condition's value, in words (modifiers with a condition and no
+            parameters: the limit that holds without it), or None.
+        example: an example, for the modifiers whose ``ModSpec.doc`` gives none (``e.g. …``).
+    """
+
+    effect: str
+    default: str | None = None
+    example: str | None = None
+
+
+#: Keyed by the keyword's canonical spelling (``parser.STATEMENT_KEYWORDS``).
+STATEMENTS: dict[str, StatementHelp] = {
+    "MoveTo": StatementHelp(
+        "MoveTo <target> [with <modifier>...];",
+        "task-space goal for the TCP (position and orientation), Ruckig re-planned every cycle",
+        "MoveTo pose(0.4, 0.1, 0.3);"),
+    "MoveJ": StatementHelp(
+        "MoveJ [<n angles>] [with ...];",
+        "joint-space goal, one angle per joint of the robot (7 for the default arm, 6 for the UR5): Ruckig in "
+        "joint space at half the joint speed limits (`\\joint-speed`)",
+        "MoveJ [0, -45deg, 0, -135deg, 0, 90deg, 45deg];"),
+    "Home": StatementHelp(
+        "Home [with ...];",
+        "joint-space move to the robot's home posture (its profile's `home`; the default arm's ready pose; "
+        "`rlang robots --json` shows it), with the modifiers a `MoveJ` takes (`\\joint-speed`, `\\timeout`, "
+        "`\\until`, walls, `\\visibility`, `\\nominal`; not `\\compliant-behaviour`: a joint-space move has no "
+        "task-space admittance, and one declared by `always` does not apply to it)",
+        "Home with \\joint-speed<=0.3;"),
+    "Wait": StatementHelp(
+        "Wait <duration> [with ...];",
+        "hold the pose, still reactive: compliance and constraints stay active; ends when the time is up and "
+        "the arm is at rest",
+        "Wait 2s with \\compliant-behaviour;"),
+    "Stop": StatementHelp("Stop;", "bring the arm to rest and end the program", "Stop;"),
+    "let": StatementHelp("let <name> = <target>;", "a named pose", "let park = pose(0.3, 0, 0.49);"),
+    "always": StatementHelp("always <modifier>...;", "constraints/behaviours for every following statement",
+                            "always \\z-wall>=0.1 \\speed<=0.3;"),
+}
+
+#: Keyed by the modifier's name (a key of ``MODIFIERS``).
+MODIFIER_HELP: dict[str, ModifierHelp] = {
+    "compliant-behaviour": ModifierHelp(
+        "admittance filter on the TCP position (eqs. 13-14) driven by the sensorless force estimate, with "
+        "mass `M` [kg] and damping `D` [N·s/m]",
+        example="\\compliant-behaviour(M=2, D=30)"),
+    "visibility": ModifierHelp(
+        "keep the whole object in the camera image (eq. 33: each edge of its exact silhouette `margin` inside "
+        "the border of the clear view, the image less what the gripper's fingers hide; and the arm's own links "
+        "out of the line of sight), robust (Section 5); each edge moves at most `max_rate`; released once the "
+        "object is nearer than `near` (the end of a grasp)",
+        example="\\visibility(margin=10px)"),
+    "x-wall": ModifierHelp("virtual wall on TCP and elbow (`links`): the allowed side of a plane normal to "
+                           "the world axis"),
+    "speed": ModifierHelp("TCP speed, the norm of its velocity (see \"Motion\" below)", "0.5 m/s"),
+    "accel": ModifierHelp("TCP acceleration, the norm", "2 m/s²"),
+    "orientation-speed": ModifierHelp("the tool's angular speed, the norm", "1 rad/s"),
+    "joint-speed": ModifierHelp("`MoveJ`, `Home`: the share of each joint's speed (and acceleration) limit, a "
+                                "bare number", "0.5"),
+    "timeout": ModifierHelp("fail the statement after this long", "30 s"),
+    "until": ModifierHelp(
+        "guarded move (like RAPID SearchL): on contact the arm brakes to rest at the statement's limits and the "
+        "statement completes; reaching the target without contact is a failure (`no contact`); `here` is then "
+        "the pose it stopped at (about one braking distance past the contact: v²/2a + v·a/2j at the "
+        "statement's limits from a steady speed v, 7.5 mm at 0.1 m/s with the defaults; 4.7 mm in "
+        "`programs/guarded.rl`; `tests/test_braking.py` checks it at 0.3 m/s); a move that starts in contact "
+        "completes at once"),
+    "nominal": ModifierHelp("no robust tightening for this statement", example="\\nominal"),
+}
+
+
+# ----------------------------------------------------------------------------- from the specs
+def modifier_groups() -> dict[str, tuple[str, ...]]:
+    """The modifiers by spec: the first name of each group -> every name that shares its spec
+    (``x-wall``, ``y-wall`` and ``z-wall`` are one)."""
+    groups: dict[int, list[str]] = {}
+    for name, spec in MODIFIERS.items():
+        groups.setdefault(id(spec), []).append(name)
+    return {names[0]: tuple(names) for names in groups.values()}
+
+
+def help_of(name: str) -> ModifierHelp:
+    """The prose of modifier ``name`` (that of the first modifier sharing its spec)."""
+    spec = MODIFIERS[name]
+    first = next(n for n, s in MODIFIERS.items() if s is spec)
+    return MODIFIER_HELP[first]
+
+
+def _number(x: float) -> str:
+    return f"{x:g}"
+
+
+def unit_of(dimension: str | None) -> str:
+    """The SI unit a bare number means for ``dimension`` ('' for a bare number)."""
+    return SI_UNIT.get(dimension, "") if dimension else ""
+
+
+def param_default(name: str, key: str) -> str:
+    """A parameter's default with its unit, e.g. ``0.001 m``."""
+    p = MODIFIERS[name].params[key]
+    text = p.default if isinstance(p.default, str) else _number(p.default)
+    unit = unit_of(p.dimension)
+    return f"{text} {unit}" if unit else text
+
+
+def param_range(name: str, key: str) -> str:
+    """A parameter's allowed values: ``tcp | elbow | both`` or ``[0, 0.1] m``."""
+    p = MODIFIERS[name].params[key]
+    if p.choices:
+        return " | ".join(p.choices)
+    return f"[{_number(p.lo)}, {_number(p.hi)}] {unit_of(p.dimension)}".rstrip()
+
+
+def condition_syntax(spec: ModSpec) -> str:
+    """``>=<length>``, ``force><force>``: the form of a spec's condition ('' without one)."""
+    if spec.condition is None:
+        return ""
+    ops, dim, _, _ = spec.condition
+    subject = f" {spec.subject}" if spec.subject else ""
+    return f"{subject}{'/'.join(ops)}<{(dim or 'number').replace('_', ' ')}>"
+
+
+def arguments(spec: ModSpec) -> str:
+    """``(margin=…, uncertainty=…)>=<length>``: what follows a modifier's name."""
+    params = f"({', '.join(f'{k}=…' for k in spec.params)})" if spec.params else ""
+    return params + condition_syntax(spec)
+
+
+def signature(name: str) -> str:
+    """``\\visibility(margin=…, uncertainty=…)``, ``\\speed<=<velocity>``: a modifier's form."""
+    return f"\\{name}{arguments(MODIFIERS[name])}"
+
+
+def example(name: str) -> str:
+    """An example of modifier ``name``: its spec's ``e.g.`` or its help's."""
+    doc = MODIFIERS[name].doc
+    if "e.g. " in doc:
+        return doc.split("e.g. ")[-1].split(" (")[0]
+    return help_of(name).example or f"\\{name}"
+
+
+def defaults(name: str) -> str:
+    """A modifier's defaults in words: its parameters' (``M = 1, D = 20``) or its condition's."""
+    spec = MODIFIERS[name]
+    if spec.params:
+        return ", ".join(f"{k} = {param_default(name, k)}" for k in spec.params)
+    return help_of(name).default or "—"
+
+
+def applies_to(name: str) -> str:
+    """Where modifier ``name`` may be written, e.g. ``MoveTo, Wait, always``: the kinds its spec
+    lists, and those that take the modifiers of a kind listed (``Home`` those of ``MoveJ``)."""
+    from reactive_lang.lang.kinds import statement_nodes
+
+    listed = MODIFIERS[name].statements
+    alike = [n.__name__ for n in statement_nodes().values() if getattr(n, "modifiers_as", None) in listed]
+    return ", ".join([k for k in listed if k != "always"] + alike + ["always"] * ("always" in listed))
+
+
+# ----------------------------------------------------------------------------- hover text
+def modifier_markdown(name: str) -> str:
+    """The hover documentation of modifier ``name`` (a key of ``MODIFIERS``), Markdown."""
+    spec = MODIFIERS[name]
+    lines = [f"```rlang\n{signature(name)}\n```", spec.doc, "", help_of(name).effect, ""]
+    if spec.params:
+        lines += ["| parameter | default | allowed |", "|---|---|---|"]
+        lines += [f"| `{k}` | {param_default(name, k)} | {param_range(name, k)} |" for k in spec.params]
+        lines.append("")
+    if spec.condition is not None:
+        ops, dim, lo, hi = spec.condition
+        lines.append(f"Condition: `{condition_syntax(spec).strip()}` in [{_number(lo)}, {_number(hi)}] "
+                     f"{unit_of(dim)}".rstrip() + (f"; default {help_of(name).default}" if help_of(name).default
+                                                   else ""))
+        lines.append("")
+    lines += [f"Applies to: {applies_to(name)}", "", f"Example: `{example(name)}`"]
+    return "\n".join(lines)
+
+
+def statement_markdown(keyword: str) -> str:
+    """The hover documentation of the statement ``keyword`` (canonical spelling), Markdown."""
+    h = STATEMENTS[keyword]
+    return f"```rlang\n{h.syntax}\n```\n{h.meaning}\n\nExample: `{h.example}`"
+
+
+# ----------------------------------------------------------------------------- docs/language.md
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def statements_table() -> str:
+    """docs/language.md's statement table."""
+    rows = ["| statement | meaning | example |", "|---|---|---|"]
+    rows += [f"| `{_cell(h.syntax)}` | {_cell(h.meaning)} | `{_cell(h.example)}` |" for h in STATEMENTS.values()]
+    return "\n".join(rows)
+
+
+def modifiers_table() -> str:
+    """docs/language.md's modifier table, one row per spec."""
+    rows = ["| modifier | effect | defaults | allowed | example |", "|---|---|---|---|---|"]
+    for first, names in modifier_groups().items():
+        spec = MODIFIERS[first]
+        if len(names) == 1:
+            form = f"`{_cell(signature(first))}`"
+        else:  # one spec under several names: the names, then its form once
+            form = ", ".join(f"`\\{n}`" for n in names) + f" `{_cell(arguments(spec))}`"
+        allowed = "; ".join(f"`{k}` {_cell(param_range(first, k))}" for k in spec.params)
+        if spec.condition is not None:
+            _, dim, lo, hi = spec.condition
+            allowed += ("; " if allowed else "") + f"[{_number(lo)}, {_number(hi)}] {unit_of(dim)}".rstrip()
+        effect = f"{_cell(help_of(first).effect)} (applies to {applies_to(first)})"
+        rows.append(f"| {form} | {effect} | {_cell(defaults(first))} | {allowed or '—'} | "
+                    f"`{_cell(example(first))}` |")
+    return "\n".join(rows)
+
+
+LANGUAGE_MD = Path(__file__).resolve().parents[2] / "docs" / "language.md"
+_TABLES = {"statements": statements_table, "modifiers": modifiers_table}
+
+
+def render_language_md(text: str) -> str:
+    """``text`` (docs/language.md) with its generated tables rewritten from this module.
+
+    Raises:
+        ValueError: a table's ``<!-- generated: NAME -->`` … ``<!-- end generated -->`` markers are missing.
+    """
+    for name, table in _TABLES.items():
+        pattern = re.compile(rf"(<!-- generated: {name} .*?-->\n).*?(<!-- end generated -->)", re.S)
+        if not pattern.search(text):
+            raise ValueError(f"docs/language.md has no generated {name} table")
+        text = pattern.sub(lambda m: m.group(1) + table() + "\n" + m.group(2), text)
+    return text
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Rewrite docs/language.md's tables; with ``--check``, exit 1 if they are out of date."""
+    args = sys.argv[1:] if argv is None else argv
+    text = LANGUAGE_MD.read_text(encoding="utf-8")
+    new = render_language_md(text)
+    if "--check" in args:
+        if new != text:
+            print(f"{LANGUAGE_MD}: the generated tables are out of date; run python -m reactive_lang.lang.docs",
+                  file=sys.stderr)
+            return 1
+        return 0
+    LANGUAGE_MD.write_text(new, encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
