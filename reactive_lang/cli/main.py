@@ -189,6 +189,13 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--json", action="store_true", help="print one JSON object")
     _add_robot(bench)
 
+    fmt = sub.add_parser("fmt", help="rewrite a program in the canonical layout (comments kept)")
+    fmt.add_argument("program")
+    fmt.add_argument("--check", action="store_true",
+                     help="change nothing: print the diff, exit 1 if the file would change")
+
+    sub.add_parser("lsp", help="the language server, over stdin/stdout (docs/editors.md)")
+
     from reactive_lang.cli.robots import add_robots_parser
 
     add_robots_parser(sub)
@@ -208,6 +215,40 @@ def cmd_ast(args) -> int:
     json.dump(to_json(program), sys.stdout, indent=2, allow_nan=False)  # strict JSON
     print()
     return EXIT_OK
+
+
+def cmd_fmt(args) -> int:
+    """``rlang fmt``: exit 0 formatted (or already so), 1 with ``--check`` if it would change,
+    2 if it does not parse."""
+    import difflib
+
+    from reactive_lang.lang.errors import RlangError
+    from reactive_lang.lang.fmt import format_source
+    from reactive_lang.lang.parser import read_source
+    from reactive_lang.runtime.log import write_text
+
+    try:
+        source = read_source(args.program)
+        text = format_source(source, args.program)
+    except RlangError as exc:
+        print(exc.render(), file=sys.stderr)
+        return EXIT_USAGE
+    if text == source:
+        return EXIT_OK
+    if args.check:
+        sys.stdout.writelines(difflib.unified_diff(source.splitlines(True), text.splitlines(True),
+                                                   args.program, f"{args.program} (formatted)"))
+        print(f"rlang fmt: {args.program} would be reformatted", file=sys.stderr)
+        return EXIT_FAILED
+    write_text(args.program, text)
+    print(f"reformatted {args.program}")
+    return EXIT_OK
+
+
+def cmd_lsp(args) -> int:
+    from reactive_lang.lang.lsp import serve
+
+    return serve()
 
 
 def _scenario(path, seed=None):
@@ -564,7 +605,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_USAGE
     handler = {"run": cmd_run, "check": cmd_check, "ast": cmd_ast, "bench": cmd_bench,
                "repl": cmd_repl, "identify": cmd_identify,
-               "sweep": cmd_sweep, "robots": _cmd_robots}[args.command]
+               "sweep": cmd_sweep, "robots": _cmd_robots, "fmt": cmd_fmt, "lsp": cmd_lsp}[args.command]
     # SIGTERM unwinds like Ctrl-C outside a run's motion (cmd_run installs its own guard)
     with SignalGuard():
         try:

@@ -1,0 +1,260 @@
+"""`rlang lsp` through a real client over stdio (pygls's LanguageClient, lsprotocol types), and the
+reference text's single source (lang/docs.py -> docs/language.md and the hover)."""
+
+from __future__ import annotations
+
+import asyncio
+import re
+import sys
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("pygls")
+
+from lsprotocol import types  # noqa: E402
+from pygls.lsp.client import LanguageClient  # noqa: E402
+
+from reactive_lang.lang import docs  # noqa: E402
+from reactive_lang.lang.modifiers import MODIFIERS  # noqa: E402
+from reactive_lang.lang.parser import STATEMENT_KEYWORDS  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+TIMEOUT = 60.0  # s: the server's first compile imports the simulator's stack
+
+
+class Client:
+    """A client that has started `rlang lsp` and collects its diagnostics per document version."""
+
+    def __init__(self) -> None:
+        self.lc = LanguageClient("test-client", "1")
+        self.diagnostics: asyncio.Queue = asyncio.Queue()
+        self.skipped: list[int | None] = []  # versions next_diagnostics passed over
+
+        @self.lc.feature(types.TEXT_DOCUMENT_PUBLISH_DIAGNOSTICS)
+        def _publish(params: types.PublishDiagnosticsParams) -> None:
+            self.diagnostics.put_nowait(params)
+
+    async def start(self) -> types.InitializeResult:
+        await self.lc.start_io(sys.executable, "-m", "reactive_lang.cli.main", "lsp", cwd=str(ROOT))
+        result = await asyncio.wait_for(self.lc.initialize_async(types.InitializeParams(
+            capabilities=types.ClientCapabilities(), process_id=None, root_uri=None)), TIMEOUT)
+        self.lc.initialized(types.InitializedParams())
+        return result
+
+    async def stop(self) -> None:
+        await asyncio.wait_for(self.lc.shutdown_async(None), TIMEOUT)
+        self.lc.exit(None)
+        await asyncio.wait_for(self.lc.stop(), TIMEOUT)
+
+    async def next_diagnostics(self, uri: str, version: int) -> list[types.Diagnostic]:
+        """The diagnostics published for ``uri`` at ``version`` (earlier versions' are skipped)."""
+        while True:
+            p = await asyncio.wait_for(self.diagnostics.get(), TIMEOUT)
+            if p.uri == uri and p.version == version:
+                return p.diagnostics
+            self.skipped.append(p.version)
+
+    def open(self, uri: str, text: str, version: int = 1) -> None:
+        self.lc.text_document_did_open(types.DidOpenTextDocumentParams(
+            text_document=types.TextDocumentItem(uri=uri, language_id="rlang", version=version, text=text)))
+
+    def change(self, uri: str, text: str, version: int) -> None:
+        self.lc.text_document_did_change(types.DidChangeTextDocumentParams(
+            text_document=types.VersionedTextDocumentIdentifier(uri=uri, version=version),
+            content_changes=[types.TextDocumentContentChangeWholeDocument(text=text)]))
+
+
+def _doc(uri: str) -> types.TextDocumentIdentifier:
+    return types.TextDocumentIdentifier(uri=uri)
+
+
+def _pos(line: int, character: int) -> types.Position:
+    return types.Position(line=line, character=character)
+
+
+TYPO = "let a = pose(0.4, 0.1, 0.3);\nMoveTo a with \\visibilty;\nMoveTo object with \\visibility;\n"
+
+
+def test_a_client_gets_capabilities_a_located_typo_completions_hover_then_no_diagnostics(tmp_path):
+    uri = (tmp_path / "typo.rl").as_uri()
+
+    async def scenario():
+        c = Client()
+        init = await c.start()
+        caps = init.capabilities
+        assert caps.completion_provider is not None and "\\" in caps.completion_provider.trigger_characters
+        assert caps.hover_provider and caps.definition_provider and caps.references_provider
+        assert caps.document_symbol_provider and caps.document_formatting_provider and caps.code_action_provider
+        assert caps.signature_help_provider is not None and caps.text_document_sync is not None
+
+        c.open(uri, TYPO)
+        (d,) = await c.next_diagnostics(uri, 1)
+        assert d.severity == types.DiagnosticSeverity.Error
+        assert (d.range.start.line, d.range.start.character) == (1, 14)  # rlang check: 2:15
+        assert (d.range.end.line, d.range.end.character) == (1, 24)
+        assert "unknown modifier \\visibilty" in d.message and "did you mean \\visibility?" in d.message
+
+        items = (await asyncio.wait_for(c.lc.text_document_completion_async(types.CompletionParams(
+            text_document=_doc(uri), position=_pos(1, 15))), TIMEOUT)).items
+        labels = {i.label for i in items}
+        assert {"\\visibility", "\\compliant-behaviour", "\\speed"} <= labels
+
+        hover = await asyncio.wait_for(c.lc.text_document_hover_async(types.HoverParams(
+            text_document=_doc(uri), position=_pos(1, 17))), TIMEOUT)
+        assert hover is None  # the typo names no modifier
+        hover = await asyncio.wait_for(c.lc.text_document_hover_async(types.HoverParams(
+            text_document=_doc(uri), position=_pos(2, 22))), TIMEOUT)
+        assert "keep the whole object in the camera image" in hover.contents.value
+        assert "| `margin` | 5 px |" in hover.contents.value
+        assert hover.range.start == _pos(2, 19) and hover.range.end == _pos(2, 30)
+
+        c.change(uri, TYPO.replace("visibilty", "visibility"), 2)
+        assert list(await c.next_diagnostics(uri, 2)) == []
+        await c.stop()
+
+    asyncio.run(scenario())
+
+
+PROGRAM = """# scenario: scenarios/paper_push.toml
+let a = pose(0.4, 0.1, 0.3);
+let b = a + (0, 0, 5cm);
+MoveTo a;
+MoveTo  b with \\speed<=2;
+let a = b - (0, 0.1, 0);
+MoveTo a with \\y-wall(links=tpc)>=-0.4;
+"""
+
+
+def test_definitions_references_symbols_signatures_quick_fix_and_formatting(tmp_path):
+    (tmp_path / "scenarios").mkdir()
+    (tmp_path / "scenarios" / "paper_push.toml").write_text(
+        (ROOT / "programs" / "scenarios" / "paper_push.toml").read_text())
+    uri = (tmp_path / "prog.rl").as_uri()
+
+    async def scenario():
+        c = Client()
+        await c.start()
+        lc = c.lc
+        c.open(uri, PROGRAM)
+        diags = await c.next_diagnostics(uri, 1)
+        messages = [d.message for d in diags]
+        assert any("\\speed = 2 is out of range" in m for m in messages), messages
+        typo = next(d for d in diags if "tpc" in d.message)
+        assert "did you mean tcp?" in typo.message
+
+        # the quick fix replaces just the misspelt word
+        actions = await asyncio.wait_for(lc.text_document_code_action_async(types.CodeActionParams(
+            text_document=_doc(uri), range=typo.range, context=types.CodeActionContext(diagnostics=[typo]))), TIMEOUT)
+        (action,) = actions
+        (edit,) = action.edit.changes[uri]
+        assert edit.new_text == "tcp" and edit.range.start == _pos(6, 28) and edit.range.end == _pos(6, 31)
+
+        # the use of `a` in line 7 is the second `let a`; the one in line 4 the first
+        loc = await asyncio.wait_for(lc.text_document_definition_async(types.DefinitionParams(
+            text_document=_doc(uri), position=_pos(6, 7))), TIMEOUT)
+        assert loc.range.start == _pos(5, 4)
+        loc = await asyncio.wait_for(lc.text_document_definition_async(types.DefinitionParams(
+            text_document=_doc(uri), position=_pos(3, 7))), TIMEOUT)
+        assert loc.range.start == _pos(1, 4) and loc.range.end == _pos(1, 5)
+        refs = await asyncio.wait_for(lc.text_document_references_async(types.ReferenceParams(
+            text_document=_doc(uri), position=_pos(1, 4), context=types.ReferenceContext(include_declaration=True))),
+            TIMEOUT)
+        assert [(r.range.start.line, r.range.start.character) for r in refs] == [(1, 4), (2, 8), (3, 7)]
+        refs = await asyncio.wait_for(lc.text_document_references_async(types.ReferenceParams(
+            text_document=_doc(uri), position=_pos(4, 8), context=types.ReferenceContext(include_declaration=False))),
+            TIMEOUT)
+        assert [(r.range.start.line, r.range.start.character) for r in refs] == [(4, 8), (5, 8)]
+
+        syms = await asyncio.wait_for(lc.text_document_document_symbol_async(types.DocumentSymbolParams(
+            text_document=_doc(uri))), TIMEOUT)
+        assert [s.name for s in syms][:3] == ["a", "b", "MoveTo a;"]
+        assert [s.kind for s in syms][:2] == [types.SymbolKind.Variable] * 2 and len(syms) == 6
+
+        # completion: the let names and the scenario's objects as targets; parameters and choices
+        items = (await asyncio.wait_for(lc.text_document_completion_async(types.CompletionParams(
+            text_document=_doc(uri), position=_pos(3, 7))), TIMEOUT)).items
+        by_label = {i.label: i for i in items}
+        assert {"a", "b", "object", "ball", "here", "pose"} <= set(by_label)
+        assert "paper_push.toml: at (0.5, -0.15, 0.05) m" in by_label["ball"].detail
+        items = (await asyncio.wait_for(lc.text_document_completion_async(types.CompletionParams(
+            text_document=_doc(uri), position=_pos(6, 22))), TIMEOUT)).items
+        assert {i.label for i in items} == {"links", "uncertainty", "rate_uncertainty"}
+        assert next(i.detail for i in items if i.label == "uncertainty") == "m, default 0.001 m, [0, 0.1] m"
+        items = (await asyncio.wait_for(lc.text_document_completion_async(types.CompletionParams(
+            text_document=_doc(uri), position=_pos(6, 28))), TIMEOUT)).items
+        assert {i.label for i in items} == {"tcp", "elbow", "both"}
+        items = (await asyncio.wait_for(lc.text_document_completion_async(types.CompletionParams(
+            text_document=_doc(uri), position=_pos(4, 0))), TIMEOUT)).items
+        assert set(STATEMENT_KEYWORDS) <= {i.label for i in items}
+
+        sig = await asyncio.wait_for(lc.text_document_signature_help_async(types.SignatureHelpParams(
+            text_document=_doc(uri), position=_pos(6, 28))), TIMEOUT)
+        assert sig.signatures[0].label.startswith("\\y-wall(links=both, uncertainty=0.001m")
+        assert sig.active_parameter == 0
+
+        # formatting: the printer's layout, comments kept
+        edits = await asyncio.wait_for(lc.text_document_formatting_async(types.DocumentFormattingParams(
+            text_document=_doc(uri), options=types.FormattingOptions(tab_size=2, insert_spaces=True))), TIMEOUT)
+        (edit,) = edits
+        assert "MoveTo b with \\speed<=2;\n" in edit.new_text and edit.new_text.startswith("# scenario:")
+        await c.stop()
+
+    asyncio.run(scenario())
+
+
+def test_a_burst_of_edits_is_compiled_once_for_its_last_version(tmp_path):
+    uri = (tmp_path / "burst.rl").as_uri()
+
+    async def scenario():
+        c = Client()
+        await c.start()
+        c.open(uri, "Stop;\n")
+        assert list(await c.next_diagnostics(uri, 1)) == []
+        for v in range(2, 22):
+            c.change(uri, "MoveTo pose(0.4, 0.1, 0.3) with \\speed<=0.2;\n" * v + "Stop;\n", v)
+        c.change(uri, "Stp;\n", 22)
+        (d,) = await c.next_diagnostics(uri, 22)
+        assert d.range.start == _pos(0, 0)
+        # the edits came faster than the debounce: the burst's 21 versions were compiled a few
+        # times at most (once, unless the loaded machine paused the server mid-burst)
+        assert len(c.skipped) <= 3, c.skipped
+        await c.stop()
+
+    asyncio.run(scenario())
+
+
+# ----------------------------------------------------------------------------- one source of the reference
+def test_language_md_tables_are_generated_from_the_specs_and_the_help():
+    text = (ROOT / "docs" / "language.md").read_text(encoding="utf-8")
+    assert docs.render_language_md(text) == text, "run: python -m reactive_lang.lang.docs"
+
+
+def test_every_statement_and_modifier_has_reference_text():
+    assert set(docs.STATEMENTS) == set(STATEMENT_KEYWORDS)
+    assert set(docs.MODIFIER_HELP) == set(docs.modifier_groups())
+    for name in MODIFIERS:
+        md = docs.modifier_markdown(name)
+        assert docs.help_of(name).effect in md and docs.signature(name) in md
+
+
+def test_the_documented_defaults_are_the_ones_that_apply():
+    from reactive_lang.control.plan import DEFAULT_ACCEL, DEFAULT_ANG_SPEED, DEFAULT_SPEED, joint_motion_limits
+    from reactive_lang.lang.compiler import DEFAULT_TIMEOUT_S
+    import inspect
+
+    fraction = inspect.signature(joint_motion_limits).parameters["fraction"].default
+    assert {n: docs.help_of(n).default for n in ("speed", "accel", "orientation-speed", "joint-speed", "timeout")} == {
+        "speed": f"{DEFAULT_SPEED:g} m/s", "accel": f"{DEFAULT_ACCEL:g} m/s²", "orientation-speed": f"{DEFAULT_ANG_SPEED:g} rad/s",
+        "joint-speed": f"{fraction:g}", "timeout": f"{DEFAULT_TIMEOUT_S:g} s"}
+
+
+def test_every_reference_example_compiles():
+    import reactive_lang as rl
+
+    for kw, h in docs.STATEMENTS.items():
+        rl.compile(("let park = pose(0.3, 0, 0.49);\n" if kw != "let" else "") + h.example)
+    for name in MODIFIERS:
+        statement = "MoveTo pose(0.4, 0.1, 0.3)" if "MoveTo" in MODIFIERS[name].statements else "MoveJ [0, 0, 0, -2, 0, 2, 0]"
+        rl.compile(f"{statement} with {docs.example(name)};")
+    assert re.search(r"\\y-wall", docs.modifiers_table())
