@@ -4,6 +4,7 @@ reference text's single source (lang/docs.py -> docs/language.md and the hover).
 from __future__ import annotations
 
 import asyncio
+import random
 import re
 import sys
 from pathlib import Path
@@ -15,9 +16,11 @@ pytest.importorskip("pygls")
 from lsprotocol import types  # noqa: E402
 from pygls.lsp.client import LanguageClient  # noqa: E402
 
-from reactive_lang.lang import docs  # noqa: E402
+from reactive_lang.lang import docs, lsp  # noqa: E402
+from reactive_lang.lang.ast import to_json  # noqa: E402
+from reactive_lang.lang.incremental import IncrementalParser  # noqa: E402
 from reactive_lang.lang.modifiers import MODIFIERS  # noqa: E402
-from reactive_lang.lang.parser import STATEMENT_KEYWORDS  # noqa: E402
+from reactive_lang.lang.parser import STATEMENT_KEYWORDS, parse_collecting  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 TIMEOUT = 60.0  # s: the server's first compile imports the simulator's stack
@@ -258,3 +261,55 @@ def test_every_reference_example_compiles():
         statement = "MoveTo pose(0.4, 0.1, 0.3)" if "MoveTo" in MODIFIERS[name].statements else "MoveJ [0, 0, 0, -2, 0, 2, 0]"
         rl.compile(f"{statement} with {docs.example(name)};")
     assert re.search(r"\\y-wall", docs.modifiers_table())
+
+
+# ----------------------------------------------------------------------------- the same diagnostics as rlang check
+def _variants(source: str, seed: int, n: int) -> list[str]:
+    """``source`` after ``n`` random edits (insertions of the language's punctuation, deletions),
+    each one a variant, sometimes back to ``source``."""
+    rng = random.Random(seed)
+    chars = list(";()[]{}#\\ \nabc0.5mm,=<>+-")
+    out, cur = [], source
+    for _ in range(n):
+        k = rng.randrange(len(cur))
+        op = rng.random()
+        if op < 0.4:
+            cur = cur[:k] + rng.choice(chars) + cur[k:]
+        elif op < 0.85:
+            cur = cur[:k] + cur[k + rng.randrange(1, 4):]
+        else:
+            cur = source
+        out.append(cur)
+    return out
+
+
+def _parsed(result):
+    program, diags = result
+    return (to_json(program) if program is not None else None), [(d.message, d.span, d.hint) for d in diags]
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_the_incremental_parse_is_the_whole_files_over_random_edits(seed):
+    source = "".join(p.read_text() for p in sorted((ROOT / "programs").glob("*.rl")))
+    parser = IncrementalParser()
+    for text in [source] + _variants(source, seed, 150):
+        assert _parsed(parser.parse(text, "f.rl")) == _parsed(parse_collecting(text, "f.rl"))
+
+
+def test_the_servers_diagnostics_are_rl_compiles(tmp_path):
+    import reactive_lang as rl
+
+    parser = IncrementalParser()
+    base = (ROOT / "programs" / "always_constraints.rl").read_text()
+    warned = base + "let a = pose(0.3, 0, 0.4);\nMoveTo a with \\speed<=0.5;\n"  # a let again; the always speed raised
+    assert rl.compile(warned).warnings
+    for text in [warned] + _variants(warned, 3, 25) + _variants(base + "MoveJ [0, 0];\n", 4, 25):
+        path = tmp_path / "p.rl"
+        try:
+            expected, severity = rl.compile(text, str(path)).warnings, "warning"
+        except rl.ProgramError as exc:
+            expected, severity = exc.diagnostics, "error"
+        got = lsp.check(text, path, parser)
+        assert [(p.message, p.hint, p.range.start.line + 1, p.range.start.character + 1) for p in got] == [
+            (d.message, d.hint, d.line, d.col) for d in expected]
+        assert all(p.severity == severity for p in got)

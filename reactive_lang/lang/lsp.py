@@ -2,8 +2,9 @@
 
 What it offers (docs/editors.md sets editors up for it):
 
-- diagnostics from the compiler (``rl.compile``, as ``rlang check`` reports them: the same messages,
-  lines and columns; warnings as warnings), ``DEBOUNCE_S`` after the last edit of a burst.  A
+- diagnostics from the compiler (as ``rl.compile`` and ``rlang check`` report them: the same
+  messages, lines and columns; warnings as warnings), ``DEBOUNCE_S`` after the last edit of a
+  burst; the statements an edit left unchanged are not parsed again (``lang/incremental.py``).  A
   ``# scenario: PATH`` line (relative to the file) checks against that scenario's start, as
   ``rlang check FILE --scenario PATH`` does;
 - completion of statements, targets (``let`` and procedure names, the scene's objects, ``here``),
@@ -34,11 +35,12 @@ from pygls.workspace.position_codec import ServerTextPosition, ServerTextRange
 
 from reactive_lang import __version__
 from reactive_lang.lang import ast, docs, symbols
-from reactive_lang.lang.compiler import HERE, SCENE_OBJECTS
+from reactive_lang.lang.compiler import HERE, SCENE_OBJECTS, compile_program
 from reactive_lang.lang.errors import RlangError
 from reactive_lang.lang.fmt import format_source
+from reactive_lang.lang.incremental import IncrementalParser
 from reactive_lang.lang.modifiers import MODIFIERS
-from reactive_lang.lang.parser import STATEMENT_KEYWORDS, parse_collecting
+from reactive_lang.lang.parser import STATEMENT_KEYWORDS
 
 #: Diagnostics are computed this long after the last change of a burst of edits [s].
 DEBOUNCE_S = 0.015
@@ -79,28 +81,36 @@ def scenario_of(source: str, path: Path | None) -> tuple[Path, int] | None:
     return base / m.group(1), source.count("\n", 0, m.start())
 
 
-def check(source: str, path: Path | None) -> list[Problem]:
-    """What ``rlang check`` reports for ``source`` (as the file ``path``; None: unsaved), located.
+def check(source: str, path: Path | None, parser: IncrementalParser | None = None) -> list[Problem]:
+    """What ``rlang check`` reports for ``source`` (as the file ``path``; None: unsaved), located:
+    ``rl.compile``'s steps (the scenario, the robot, its start, then ``compiler.compile_source``'s),
+    with the parse from ``parser`` (which reuses the unchanged statements of its previous parse).
 
     A ``# scenario:`` line's scenario is the world of the start-pose checks; one that cannot be
     loaded is an error on that line.
     """
-    import reactive_lang as rl
+    from reactive_lang import api
+    from reactive_lang.errors import RobotError, ScenarioError
 
     lines = source.splitlines()
     scenario = scenario_of(source, path)
     try:
-        program = rl.compile(source, str(path) if path else "<unsaved>",
-                             scenario=scenario[0] if scenario else None)
-    except rl.ProgramError as exc:
-        found = exc.diagnostics
-    except (rl.ScenarioError, rl.RobotError) as exc:
+        sc = api._scenario(scenario[0] if scenario else None)
+        spec = api._robot(sc.robot)
+        start = api._start_state(sc, spec)
+    except (ScenarioError, RobotError) as exc:
         line = scenario[1] if scenario else 0
         end = len(lines[line]) if line < len(lines) else 0
         return [Problem(str(exc), None, "error", ServerTextRange(ServerTextPosition(line, 0),
                                                                   ServerTextPosition(line, end)))]
-    else:
-        found = program.warnings
+    program, found = (parser or IncrementalParser()).parse(source, str(path) if path else "<unsaved>")
+    if program is not None:
+        try:
+            compiled = compile_program(program, source, start, robot=spec)
+        except RlangError as exc:
+            found = sorted(found + exc.diagnostics, key=lambda d: (d.span.line, d.span.column))
+        else:
+            found = found or list(compiled.warnings)
     return [Problem(d.message, d.hint, getattr(d, "severity", "error"), _range(d.span, lines)) for d in found]
 
 
@@ -131,6 +141,7 @@ class _State:
     program: ast.Program | None = None
     version: int | None = None
     pending: asyncio.Task | None = field(default=None, repr=False)
+    parser: IncrementalParser = field(default_factory=IncrementalParser, repr=False)
 
 
 class RlangServer(LanguageServer):
@@ -148,7 +159,7 @@ class RlangServer(LanguageServer):
         """The document's AST: of its present text if it parses, else the last one that did."""
         st = self.state(doc.uri)
         if st.version != doc.version or st.program is None:
-            program, _ = parse_collecting(doc.source, doc.uri)
+            program, _ = st.parser.parse(doc.source, doc.uri)
             st.version = doc.version
             if program is not None:
                 st.program = program
@@ -172,7 +183,7 @@ class RlangServer(LanguageServer):
         lines = list(doc.lines)
         plain = [line.rstrip("\r\n") for line in lines]
         out = []
-        for p in check(doc.source, path):
+        for p in check(doc.source, path, self.state(uri).parser):
             fix = fix_of(p, plain)
             data = None if fix is None else {"range": _json_range(doc.range_to_client_units(fix[0])), "newText": fix[1]}
             severity = types.DiagnosticSeverity.Warning if p.severity == "warning" else types.DiagnosticSeverity.Error

@@ -1,0 +1,118 @@
+"""Benchmark: how fast the editor hears about a change, and how light the language layer starts.
+
+Run: ``python benchmarks/bench_lsp.py [--lines 300] [--edits 30] [--runs 5]``.  It prints
+
+- ``latency``: `rlang lsp` started as an editor starts it, a real client over stdio (pygls's
+  ``LanguageClient``); a program of ``--lines`` lines is opened, then edited ``--edits`` times,
+  one edit at a time (alternately adding and fixing a typo in its middle), and the time from
+  sending each ``didChange`` to receiving its ``publishDiagnostics`` is measured: the debounce
+  (``lsp.DEBOUNCE_S``), the compile and both transfers.  Target (issue 26): median within 50 ms;
+- ``startup``: ``rlang check programs/paper_grasp.rl`` against ``python -c "import numpy, lark"``
+  (the language layer's own needs), the median of ``--runs`` runs each, interleaved, so that both
+  see the same load.  Target (issue 28): at most 2x.
+
+Tests never assert times; this script measures.  The machine is shared: compare figures of one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+BLOCK = """# approach, then the grasp
+let hover_{i} = pose(0.40, 0.05, 0.35) + (0, 0, {i}mm);
+MoveTo hover_{i} with \\speed<=0.2 \\z-wall>=0.1;
+MoveTo object with
+  \\compliant-behaviour(M=2, D=30)
+  \\visibility(margin=10px)
+  \\y-wall>=-0.4;
+Wait 100ms;
+MoveJ [0, -45deg, 0, -135deg, 0, 90deg, 45deg] with \\timeout=10s;
+"""
+
+
+def program(lines: int) -> str:
+    """A valid program of ``lines`` lines (whole blocks of moves, waits, lets and modifiers)."""
+    block_lines = BLOCK.count("\n")
+    return "".join(BLOCK.format(i=i) for i in range(max(1, round(lines / block_lines))))
+
+
+async def latency(lines: int, edits: int) -> list[float]:
+    """The change -> diagnostics times [s] of ``edits`` edits of a ``lines``-line program."""
+    from lsprotocol import types
+    from pygls.lsp.client import LanguageClient
+
+    client = LanguageClient("bench", "1")
+    published: asyncio.Queue = asyncio.Queue()
+
+    @client.feature(types.TEXT_DOCUMENT_PUBLISH_DIAGNOSTICS)
+    def _publish(params):
+        published.put_nowait((time.perf_counter(), params))
+
+    await client.start_io(sys.executable, "-m", "reactive_lang.cli.main", "lsp", cwd=str(ROOT))
+    await client.initialize_async(types.InitializeParams(capabilities=types.ClientCapabilities()))
+    client.initialized(types.InitializedParams())
+    uri = (ROOT / "bench_lsp.rl").as_uri()  # never written: the text travels in the messages
+    good = program(lines)
+    bad = good.replace("\\visibility(margin=10px)", "\\visibilty(margin=10px)", 1 + good.count("\n") // 2 // BLOCK.count("\n"))
+    client.text_document_did_open(types.DidOpenTextDocumentParams(
+        text_document=types.TextDocumentItem(uri=uri, language_id="rlang", version=1, text=good)))
+    await asyncio.wait_for(published.get(), 120)  # the first compile imports the simulator's stack
+    times = []
+    for version in range(2, edits + 2):
+        text = bad if version % 2 else good
+        sent = time.perf_counter()
+        client.text_document_did_change(types.DidChangeTextDocumentParams(
+            text_document=types.VersionedTextDocumentIdentifier(uri=uri, version=version),
+            content_changes=[types.TextDocumentContentChangeWholeDocument(text=text)]))
+        while True:
+            got, params = await asyncio.wait_for(published.get(), 60)
+            if params.version == version:
+                break
+        assert bool(params.diagnostics) == (text is bad), params.diagnostics
+        times.append(got - sent)
+    await client.shutdown_async(None)
+    client.exit(None)
+    await client.stop()
+    return times
+
+
+def startup(runs: int) -> tuple[list[float], list[float]]:
+    """Wall times [s] of ``rlang check programs/paper_grasp.rl`` and of ``import numpy, lark``."""
+    check = [sys.executable, "-m", "reactive_lang.cli.main", "check", "programs/paper_grasp.rl"]
+    bare = [sys.executable, "-c", "import numpy, lark"]
+    a, b = [], []
+    for _ in range(runs):
+        for cmd, out in ((check, a), (bare, b)):
+            t = time.perf_counter()
+            subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True)
+            out.append(time.perf_counter() - t)
+    return a, b
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--lines", type=int, default=300)
+    ap.add_argument("--edits", type=int, default=30)
+    ap.add_argument("--runs", type=int, default=5)
+    args = ap.parse_args()
+    times = asyncio.run(latency(args.lines, args.edits))
+    ms = sorted(1e3 * t for t in times)
+    n = program(args.lines).count("\n")
+    print(f"latency, {n}-line program, {len(ms)} edits: median {statistics.median(ms):.1f} ms, "
+          f"min {ms[0]:.1f} ms, max {ms[-1]:.1f} ms (target: median <= 50 ms)")
+    check, bare = startup(args.runs)
+    mc, mb = statistics.median(check), statistics.median(bare)
+    print(f"startup, median of {args.runs}: rlang check programs/paper_grasp.rl {mc:.2f} s, "
+          f"python -c 'import numpy, lark' {mb:.2f} s: {mc / mb:.1f}x (target: <= 2x)")
+
+
+if __name__ == "__main__":
+    main()
