@@ -4,9 +4,11 @@ Run: ``python benchmarks/bench_lsp.py [--lines 300] [--edits 30] [--runs 5]``.  
 
 - ``latency``: `rlang lsp` started as an editor starts it, a real client over stdio (pygls's
   ``LanguageClient``); a program of ``--lines`` lines is opened, then edited ``--edits`` times,
-  one edit at a time (alternately adding and fixing a typo in its middle), and the time from
-  sending each ``didChange`` to receiving its ``publishDiagnostics`` is measured: the debounce
-  (``lsp.DEBOUNCE_S``), the compile and both transfers.  Target (issue 26): median within 50 ms;
+  one incremental change at a time as editors send them (a typo made and fixed in its middle; a
+  line added at its top and removed, which moves every statement), and the time from sending
+  each ``didChange`` to receiving its ``publishDiagnostics`` is measured: the debounce
+  (``lsp.DEBOUNCE_S``), the parse of what changed, the whole compile and both transfers.
+  Target (issue 26): median within 50 ms;
 - ``startup``: ``rlang check programs/paper_grasp.rl`` against ``python -c "import numpy, lark"``
   (the language layer's own needs), the median of ``--runs`` runs each, interleaved, so that both
   see the same load.  Target (issue 28): at most 2x.
@@ -23,6 +25,10 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from lsprotocol import types
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -44,8 +50,27 @@ def program(lines: int) -> str:
     return "".join(BLOCK.format(i=i) for i in range(max(1, round(lines / block_lines))))
 
 
-async def latency(lines: int, edits: int) -> list[float]:
-    """The change -> diagnostics times [s] of ``edits`` edits of a ``lines``-line program."""
+def _edits(good: str, kind: str, n: int) -> list[tuple[types.Range, str, bool]]:
+    """``n`` incremental edits, as an editor sends them (range, new text, whether the result has an
+    error): ``typo`` misspells ``\\visibility`` in the middle of the program and fixes it again;
+    ``line`` adds a line at the top (every statement moves down) and removes it again."""
+    from lsprotocol import types
+
+    def rng(line, a, b):
+        return types.Range(start=types.Position(line=line, character=a), end=types.Position(line=line, character=b))
+
+    at = good.index("\\visibility", len(good) // 2) + 1
+    line, ch = good.count("\n", 0, at), at - good.rfind("\n", 0, at) - 1
+    if kind == "typo":
+        pair = [(rng(line, ch, ch + 10), "visibilty", True), (rng(line, ch, ch + 9), "visibility", False)]
+    else:
+        pair = [(rng(0, 0, 0), "\n", False), (types.Range(start=types.Position(line=0, character=0),
+                                                         end=types.Position(line=1, character=0)), "", False)]
+    return [pair[i % 2] for i in range(n)]
+
+
+async def latency(lines: int, edits: int, kind: str) -> list[float]:
+    """The change -> diagnostics times [s] of ``edits`` edits (``_edits``) of a ``lines``-line program."""
     from lsprotocol import types
     from pygls.lsp.client import LanguageClient
 
@@ -61,23 +86,22 @@ async def latency(lines: int, edits: int) -> list[float]:
     client.initialized(types.InitializedParams())
     uri = (ROOT / "bench_lsp.rl").as_uri()  # never written: the text travels in the messages
     good = program(lines)
-    bad = good.replace("\\visibility(margin=10px)", "\\visibilty(margin=10px)", 1 + good.count("\n") // 2 // BLOCK.count("\n"))
     client.text_document_did_open(types.DidOpenTextDocumentParams(
         text_document=types.TextDocumentItem(uri=uri, language_id="rlang", version=1, text=good)))
     await asyncio.wait_for(published.get(), 120)  # the first compile imports the simulator's stack
     times = []
-    for version in range(2, edits + 2):
-        text = bad if version % 2 else good
+    for version, (where, text, error) in enumerate(_edits(good, kind, edits), start=2):
         sent = time.perf_counter()
         client.text_document_did_change(types.DidChangeTextDocumentParams(
             text_document=types.VersionedTextDocumentIdentifier(uri=uri, version=version),
-            content_changes=[types.TextDocumentContentChangeWholeDocument(text=text)]))
+            content_changes=[types.TextDocumentContentChangePartial(range=where, text=text)]))
         while True:
             got, params = await asyncio.wait_for(published.get(), 60)
             if params.version == version:
                 break
-        assert bool(params.diagnostics) == (text is bad), params.diagnostics
+        assert bool(params.diagnostics) == error, params.diagnostics
         times.append(got - sent)
+        await asyncio.sleep(0.1)  # typing speed: the next edit after this one's diagnostics
     await client.shutdown_async(None)
     client.exit(None)
     await client.stop()
@@ -103,11 +127,11 @@ def main() -> None:
     ap.add_argument("--edits", type=int, default=30)
     ap.add_argument("--runs", type=int, default=5)
     args = ap.parse_args()
-    times = asyncio.run(latency(args.lines, args.edits))
-    ms = sorted(1e3 * t for t in times)
     n = program(args.lines).count("\n")
-    print(f"latency, {n}-line program, {len(ms)} edits: median {statistics.median(ms):.1f} ms, "
-          f"min {ms[0]:.1f} ms, max {ms[-1]:.1f} ms (target: median <= 50 ms)")
+    for kind, what in (("typo", "a typo made and fixed"), ("line", "a line added at the top and removed")):
+        ms = sorted(1e3 * t for t in asyncio.run(latency(args.lines, args.edits, kind)))
+        print(f"latency, {n}-line program, {len(ms)} edits ({what}): median {statistics.median(ms):.1f} ms, "
+              f"min {ms[0]:.1f} ms, max {ms[-1]:.1f} ms (target: median <= 50 ms)")
     check, bare = startup(args.runs)
     mc, mb = statistics.median(check), statistics.median(bare)
     print(f"startup, median of {args.runs}: rlang check programs/paper_grasp.rl {mc:.2f} s, "
