@@ -17,6 +17,7 @@ The names in ``__all__`` are the public API; every other module and name is priv
 """
 
 import os as _os
+from typing import TYPE_CHECKING
 
 # Offscreen rendering through EGL (Mesa or a GPU driver) unless the user chose otherwise; it must be
 # set before mujoco creates a GL context.
@@ -24,31 +25,55 @@ _os.environ.setdefault("MUJOCO_GL", "egl")
 
 __version__ = "0.1.0"
 
-from reactive_lang.api import (  # noqa: E402  (after MUJOCO_GL)
-    ARM_MJCF,
-    DEFAULT_ROBOT,
-    CameraFeatures,
-    Executor,
-    ExecutorCommand,
-    Program,
-    RunResult,
-    compile,
-    compile_file,
-    load_scenario,
-    parse_scenario,
-    robots,
-    run,
-    sweep,
-    sweep_totals,
-)
-from reactive_lang.errors import (  # noqa: E402
-    Diagnostic,
-    ProgramError,
-    ReactiveLangError,
-    RobotError,
-    ScenarioError,
-)
-from reactive_lang.sim.scenario import Scenario  # noqa: E402
+# The public names, imported when first used (PEP 562): ``import reactive_lang`` loads neither the
+# simulator nor the kernels, so that the language layer (``rlang check``, ``rlang fmt``, the language
+# server) starts light.  Static tools (type checkers, the API reference) read the imports below.
+_LAZY = {
+    **dict.fromkeys(("ARM_MJCF", "DEFAULT_ROBOT", "CameraFeatures", "Executor", "ExecutorCommand", "Program",
+                     "RunResult", "compile", "compile_file", "load_scenario", "parse_scenario", "robots", "run",
+                     "sweep", "sweep_totals"), "reactive_lang.api"),
+    **dict.fromkeys(("Diagnostic", "ProgramError", "ReactiveLangError", "RobotError", "ScenarioError"),
+                    "reactive_lang.errors"),
+    "Scenario": "reactive_lang.sim.scenario",
+}
+
+if TYPE_CHECKING:
+    from reactive_lang.api import (
+        ARM_MJCF,
+        DEFAULT_ROBOT,
+        CameraFeatures,
+        Executor,
+        ExecutorCommand,
+        Program,
+        RunResult,
+        compile,
+        compile_file,
+        load_scenario,
+        parse_scenario,
+        robots,
+        run,
+        sweep,
+        sweep_totals,
+    )
+    from reactive_lang.errors import Diagnostic, ProgramError, ReactiveLangError, RobotError, ScenarioError
+    from reactive_lang.sim.scenario import Scenario
+
+
+def __getattr__(name: str):
+    """A public name, imported from its module on first use (then cached in this module)."""
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "compile", "compile_file", "run", "sweep", "sweep_totals", "load_scenario", "parse_scenario", "robots",

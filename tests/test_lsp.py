@@ -6,6 +6,7 @@ from __future__ import annotations
 import asyncio
 import random
 import re
+import subprocess
 import sys
 from pathlib import Path
 
@@ -313,3 +314,24 @@ def test_the_servers_diagnostics_are_rl_compiles(tmp_path):
         assert [(p.message, p.hint, p.range.start.line + 1, p.range.start.character + 1) for p in got] == [
             (d.message, d.hint, d.line, d.col) for d in expected]
         assert all(p.severity == severity for p in got)
+
+
+# ----------------------------------------------------------------------------- a light start
+HEAVY = ("mujoco", "numba", "cv2", "pinocchio", "ruckig")
+
+
+def test_import_reactive_lang_loads_no_simulator_kernels_or_vision():
+    code = ("import sys, reactive_lang as rl; rl.__version__; rl.Diagnostic; rl.ProgramError\n"
+            f"print(sorted(m for m in {HEAVY!r} if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    assert out.stdout.strip() == "[]", out.stdout
+
+
+def test_every_public_name_resolves_lazily_from_its_module():
+    import reactive_lang as rl
+
+    assert set(rl._LAZY) == set(rl.__all__) - {"__version__"}
+    for name in rl.__all__:
+        assert getattr(rl, name) is not None and name in dir(rl)
+    with pytest.raises(AttributeError):
+        rl.no_such_name  # noqa: B018
