@@ -12,6 +12,7 @@ nav:
   - Python API tutorial: python.md
   - API reference: reference.md
   - Language: language.md
+  - Editors: editors.md
   - Your own robot: robots.md
   - Architecture: architecture.md
   - Contracts: contracts.md

@@ -335,3 +335,57 @@ def test_every_public_name_resolves_lazily_from_its_module():
         assert getattr(rl, name) is not None and name in dir(rl)
     with pytest.raises(AttributeError):
         rl.no_such_name  # noqa: B018
+
+
+# ----------------------------------------------------------------------------- the VS Code extension
+VSCODE = ROOT / "editors" / "vscode"
+
+
+def _rules() -> dict[str, dict]:
+    import json
+
+    return json.loads((VSCODE / "syntaxes" / "rlang.tmLanguage.json").read_text())["repository"]
+
+
+def _highlighted(word: str, scope_prefix: str) -> bool:
+    return any(rule.get("name", "").startswith(scope_prefix) and re.fullmatch(rule["match"], word)
+               for rule in _rules().values() if "match" in rule)
+
+
+def test_every_keyword_terminal_of_the_grammar_is_highlighted_in_any_case():
+    from reactive_lang.lang.parser import KEYWORDS
+
+    assert KEYWORDS and set(STATEMENT_KEYWORDS) <= set(KEYWORDS)
+    for kw in KEYWORDS:
+        for spelling in (kw, kw.lower(), kw.upper()):
+            assert _highlighted(spelling, "keyword."), f"keyword {spelling} of grammar/rlang.lark is not highlighted"
+    for kw in STATEMENT_KEYWORDS:
+        assert _highlighted(kw, "keyword.control.")
+    assert not _highlighted("MoveToX", "keyword.") and not _highlighted("above_1", "keyword.")
+
+
+def test_modifiers_targets_and_comments_are_highlighted():
+    from reactive_lang.lang.compiler import HERE, SCENE_OBJECTS
+
+    for name in MODIFIERS:
+        assert _highlighted(f"\\{name}", "entity.name.function.modifier.")
+    for name in (*SCENE_OBJECTS, HERE):
+        assert _highlighted(name, "constant.language.")
+    assert _highlighted("# a comment", "comment.")
+    assert re.fullmatch(_rules()["quantity"]["match"], "-45deg") and re.fullmatch(_rules()["quantity"]["match"], "1m/s^2")
+
+
+def test_the_extension_starts_rlang_lsp_for_rl_files_with_comments_and_brackets():
+    import json
+
+    pkg = json.loads((VSCODE / "package.json").read_text())
+    (language,) = pkg["contributes"]["languages"]
+    assert language["extensions"] == [".rl"] and (VSCODE / language["configuration"]).is_file()
+    assert all((VSCODE / g["path"]).is_file() for g in pkg["contributes"]["grammars"])
+    assert (VSCODE / pkg["main"]).is_file() and "vscode-languageclient" in pkg["dependencies"]
+    assert pkg["contributes"]["configuration"]["properties"]["rlang.server.command"]["default"] == ["rlang", "lsp"]
+    conf = json.loads((VSCODE / "language-configuration.json").read_text())
+    assert conf["comments"]["lineComment"] == "#"
+    assert {tuple(b) for b in conf["brackets"]} >= {("(", ")"), ("[", "]")}
+    assert {(p["open"], p["close"]) for p in conf["autoClosingPairs"]} >= {("(", ")"), ("[", "]")}
+    assert '"rlang", "lsp"' in (VSCODE / "extension.js").read_text()
