@@ -63,7 +63,7 @@ class Problem:
     range: ServerTextRange
 
 
-def _range(span, lines: list[str]) -> ServerTextRange:
+def _range(span: ast.Span | None) -> ServerTextRange:
     """A compiler span (1-based, the end column inclusive) as a 0-based, end-exclusive range."""
     if span is None:
         return ServerTextRange(ServerTextPosition(0, 0), ServerTextPosition(0, 0))
@@ -111,7 +111,7 @@ def check(source: str, path: Path | None, parser: IncrementalParser | None = Non
             found = sorted(found + exc.diagnostics, key=lambda d: (d.span.line, d.span.column))
         else:
             found = found or list(compiled.warnings)
-    return [Problem(d.message, d.hint, getattr(d, "severity", "error"), _range(d.span, lines)) for d in found]
+    return [Problem(d.message, d.hint, getattr(d, "severity", "error"), _range(d.span)) for d in found]
 
 
 def fix_of(problem: Problem, lines: list[str]) -> tuple[ServerTextRange, str] | None:
@@ -180,8 +180,7 @@ class RlangServer(LanguageServer):
         """Compile document ``uri`` and publish its diagnostics."""
         doc = self.workspace.get_text_document(uri)
         path = Path(to_fs_path(uri)) if uri.startswith("file:") else None
-        lines = list(doc.lines)
-        plain = [line.rstrip("\r\n") for line in lines]
+        plain = [line.rstrip("\r\n") for line in doc.lines]
         out = []
         for p in check(doc.source, path, self.state(uri).parser):
             fix = fix_of(p, plain)
@@ -200,7 +199,7 @@ def _json_range(r: types.Range) -> dict:
 
 
 def _client_range(doc: TextDocument, span: ast.Span) -> types.Range:
-    return doc.range_to_client_units(_range(span, [line.rstrip("\r\n") for line in doc.lines]))
+    return doc.range_to_client_units(_range(span))
 
 
 def _cursor(doc: TextDocument, position: types.Position) -> tuple[str, int, int]:
