@@ -316,7 +316,7 @@ def _blank_statement(source: str, pos: int) -> str:
     start = max(source.rfind(c, 0, pos) for c in ";{}") + 1
     semi, brace = source.find(";", pos), source.find("}", pos)
     if brace >= 0 and (semi < 0 or brace < semi):
-        end = brace if brace > start else brace + 1
+        end = brace if brace > pos else brace + 1  # (the brace itself when it is the unexpected token)
     else:
         end = len(source) if semi < 0 else semi + 1
     chunk = "".join(c if c == "\n" else " " for c in source[start:end])
