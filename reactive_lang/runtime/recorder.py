@@ -137,6 +137,19 @@ def declared_wall_margins(a: dict, walls_by_statement) -> dict[str, float | None
     return out
 
 
+def declared_walls(walls_by_statement) -> list[dict]:
+    """Each wall declared in the run, once: ``axis``, ``side``, ``value`` [m], ``frames`` and the
+    ``statements`` (indices into the log's ``statement``) that declared it (for ``rlang view``)."""
+    out: dict[tuple, dict] = {}
+    for i, walls in enumerate(walls_by_statement):
+        for w in walls:
+            key = (w.axis, w.side, float(w.value), tuple(w.frames))
+            entry = out.setdefault(key, {"axis": w.axis, "side": w.side, "value": float(w.value),
+                                         "frames": list(w.frames), "statements": []})
+            entry["statements"].append(i)
+    return list(out.values())
+
+
 def wall_margins(a: dict, walls) -> dict[str, float | None]:
     """Worst margin [m] per frame (``wall_tcp_m``, ``wall_elbow_m``) of ``walls`` over the log ``a``."""
     out: dict[str, float | None] = {}
@@ -270,6 +283,7 @@ class Recorder:
             "qp_time_us": stats(a["qp_time_us"]),
             "qp_size": {"variables": self.qp_size[0], "constraints": self.qp_size[1]},
             "min_wall_margin_m": min(walls) if walls else None,
+            "walls": declared_walls(self.walls_by_statement),
             "min_image_margin_px": float(np.min(img[vis_rows])) if np.any(vis_rows) else None,
             "max_joint_limit_violation": ratios["joint_limit_violation"],
             "max_torque_ratio": ratios["torque_ratio"],

@@ -368,7 +368,8 @@ class Session:
         return self.recorder.summary(result, self.t, self._ws.tcp_pos,
                                      [{"t": round(t, 4), "kind": k, "detail": d}
                                       for t, k, d in (self.camera.events if self.camera else [])],
-                                     scenario=self.scenario.source, nominal=self.options.nominal)
+                                     scenario=self.scenario.source, nominal=self.options.nominal,
+                                     robot=str(self.spec.profile_path or self.spec.name))
 
     def run_program(self, program: CompiledProgram, progress=None) -> RunResult:
         """``run`` plus bookkeeping for the summary; never raises for a failing run."""

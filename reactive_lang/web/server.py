@@ -1,0 +1,443 @@
+"""The page (viser: a three.js client bundled in its wheel, a websocket to this process).
+
+``ViewServer`` draws one run: the arm from its own model (``RobotScene``), the table, the walls (red
+where a frame comes within ``NEAR_WALL_M``), the ball and objects, the TCP path and the OTG
+reference, the eye camera's image plane with the features, a scrubber, the statements and events,
+and plots of speed and margins up to the scrubbed time.  ``LiveView`` feeds it from a running
+session (a cycle hook).
+
+What the page can do to this process: move the scrubber, pick a statement or event, play.  The
+HTTP side is viser's: it serves its bundled client (``index.html``) and nothing else (404), no path
+of the URL reaches the file system beyond that folder, and nothing is written.
+"""
+
+from __future__ import annotations
+
+import socket
+import sys
+import threading
+import time
+
+import numpy as np
+
+from reactive_lang.web.run_data import NEAR_WALL_M, RunData
+from reactive_lang.web.scene import RobotScene
+
+#: Where the page binds unless told otherwise: this machine only.
+DEFAULT_HOST = "127.0.0.1"
+DEFAULT_PORT = 8080
+#: The plots show this much time up to the scrubbed time [s].
+PLOT_WINDOW_S = 4.0
+#: At most this many points of a path are drawn (longer logs are thinned evenly).
+MAX_PATH_POINTS = 4000
+#: The live page is redrawn at most this often [Hz].
+LIVE_RATE_HZ = 10.0
+
+ARM_COLOR = (236, 120, 20)  # only for primitives without a colour of their own
+WALL_COLOR = (70, 130, 230)
+NEAR_COLOR = (230, 30, 30)
+PATH_COLOR = (30, 90, 220)
+REF_COLOR = (20, 170, 60)
+BALL_COLOR = (255, 115, 0)
+
+
+class ServeError(RuntimeError):
+    """The page cannot be served (a port in use, ...): a usage error (exit 2)."""
+
+
+def check_port(host: str, port: int) -> None:
+    """Raise ``ServeError`` (naming a free port to try) when ``host:port`` cannot be bound."""
+    try:
+        with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as s:
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            s.bind((host, port))
+    except OSError as exc:
+        raise ServeError(f"cannot serve on {host}:{port}: {exc.strerror or exc}; "
+                         f"try another port, e.g. --port {free_port(host)}") from None
+
+
+def free_port(host: str = DEFAULT_HOST) -> int:
+    """A port the OS says is free on ``host`` now."""
+    with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as s:
+        s.bind((host, 0))
+        return s.getsockname()[1]
+
+
+def is_local(host: str) -> bool:
+    return host in ("127.0.0.1", "localhost", "::1")
+
+
+def _thin(n: int, limit: int = MAX_PATH_POINTS) -> np.ndarray:
+    return np.unique(np.linspace(0, n - 1, min(n, limit)).astype(int))
+
+
+def _segments(points: np.ndarray) -> np.ndarray:
+    """A polyline (P, 3) as line segments (P-1, 2, 3); finite points only."""
+    p = points[np.all(np.isfinite(points), axis=1)]
+    if len(p) < 2:
+        p = np.zeros((2, 3))
+    return np.stack([p[:-1], p[1:]], axis=1).astype(np.float32)
+
+
+class ViewServer:
+    """The page for one run (replayed or live).
+
+    Args:
+        scene: the robot's geometry (``RobotScene``).
+        data: the run.
+        host, port: where to listen (``check_port`` first: a port in use is a ``ServeError``).
+        ball_radius: the ball's radius [m].
+        title: shown in the page's title bar.
+    """
+
+    def __init__(self, scene: RobotScene, data: RunData, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
+                 ball_radius: float = 0.03, title: str = "rlang view"):
+        import viser
+
+        check_port(host, port)
+        self.scene, self.data = scene, data
+        self._lock = threading.RLock()
+        self.server = viser.ViserServer(host=host, port=port, label=title, verbose=False)
+        if self.server.get_port() != port:  # viser moves on to the next port when one is taken
+            self.server.stop()
+            raise ServeError(f"cannot serve on {host}:{port}: the port is in use; "
+                             f"try another port, e.g. --port {free_port(host)}")
+        self.host, self.port = host, port
+        self.server.gui.configure_theme(show_share_button=False, control_width="large",
+                                        titlebar_content=None)
+        self._qd_max = np.asarray(scene.spec.limits.qd_max, dtype=float)
+        self._build_scene(ball_radius)
+        self._build_gui()
+        self._playing = threading.Event()
+        threading.Thread(target=self._play_loop, daemon=True, name="rlang-view-play").start()
+        self.set_data(data)
+
+    @property
+    def url(self) -> str:
+        return f"http://{self.host if ':' not in self.host else f'[{self.host}]'}:{self.port}/"
+
+    # ------------------------------------------------------------------ building
+    def _build_scene(self, ball_radius: float) -> None:
+        import trimesh
+
+        sc = self.server.scene
+        sc.set_up_direction("+z")
+        cam = self.server.initial_camera
+        cam.position, cam.look_at = (1.6, -1.3, 1.1), (0.3, 0.0, 0.3)
+        sc.add_box("/table", dimensions=(2.0, 2.0, 0.01), position=(0.0, 0.0, -0.005), color=(150, 155, 160),
+                   cast_shadow=False)
+        sc.add_grid("/table/grid", width=2.0, height=2.0, cell_size=0.1, position=(0.0, 0.0, 0.006),
+                    shadow_opacity=0.0)
+        self._bodies = []
+        for b in self.scene.bodies:
+            mesh = trimesh.Trimesh(b.vertices, b.faces, vertex_colors=b.colors, process=False)
+            self._bodies.append(sc.add_mesh_trimesh(f"/arm/{b.name}", mesh))
+        self._ball = sc.add_icosphere("/ball", radius=ball_radius, color=BALL_COLOR, subdivisions=3)
+        n_obj = self.data.a["object_pos"].shape[1] if "object_pos" in self.data.a else 0
+        self._objects = [sc.add_icosphere(f"/objects/{i}", radius=0.02, color=(120, 60, 200)) for i in range(1, n_obj)]
+        self._tcp = sc.add_frame("/tcp", axes_length=0.06, axes_radius=0.004)
+        self._ref = sc.add_icosphere("/tcp_ref", radius=0.008, color=REF_COLOR)
+        self._path = sc.add_line_segments("/path/tcp", _segments(np.zeros((2, 3))), PATH_COLOR, thickness=0.004)
+        self._ref_path = sc.add_line_segments("/path/ref", _segments(np.zeros((2, 3))), REF_COLOR, thickness=0.003)
+        self._walls: list[tuple] = []
+
+    def _build_gui(self) -> None:
+        from viser import uplot
+
+        gui = self.server.gui
+        gui.add_markdown("**rlang** — a run of the reactive controller")
+        self._time = gui.add_slider("time [s]", min=0.0, max=1.0, step=0.004, initial_value=0.0)
+        self._time.on_update(lambda _: self._on_time())
+        self._play = gui.add_checkbox("play", initial_value=False)
+        self._play.on_update(lambda _: self._playing.set() if self._play.value else self._playing.clear())
+        self._follow = gui.add_checkbox("follow the arm (live)", initial_value=True, visible=False)
+        self._now = gui.add_text("now", initial_value="", disabled=True)
+        self._active = gui.add_text("walls near", initial_value="", disabled=True)
+        self._jump = gui.add_dropdown("jump to", options=("—",), initial_value="—")
+        self._jump.on_update(lambda _: self._on_jump())
+        with gui.add_folder("timeline"):
+            self._timeline = gui.add_markdown("")
+        with gui.add_folder("plots"):
+            empty = (np.zeros(2), np.zeros(2), np.zeros(2))
+            self._speed_plot = gui.add_uplot(
+                empty, (uplot.Series(label="t [s]"), uplot.Series(label="TCP speed [m/s]", stroke="blue", width=2),
+                        uplot.Series(label="joint speed / limit", stroke="red", width=2)),
+                title="speed and its limit (1)", aspect=2.0, scales={"x": {"time": False}})
+            self._margin_plot = gui.add_uplot(
+                (np.zeros(2), np.zeros(2)), (uplot.Series(label="t [s]"), uplot.Series(label="wall margin [m]")),
+                title="wall margins", aspect=2.0, scales={"x": {"time": False}})
+        with gui.add_folder("eye camera"):
+            self._image = gui.add_image(np.full((120, 160, 3), 255, np.uint8), label="image plane, features")
+
+    # ------------------------------------------------------------------ data
+    def set_data(self, data: RunData, follow: bool = False) -> None:
+        """Show ``data`` (a new run, or the live run grown); ``follow``: scrub to its last row."""
+        with self._lock:
+            self.data = data
+            a = data.a
+            t_end = float(a["t"][-1])
+            idx = _thin(data.rows)
+            with self.server.atomic():
+                self._path.points = _segments(a["tcp_pos"][idx])
+                self._ref_path.points = _segments(a["tcp_ref"][idx])
+                self._time.max = max(t_end, 0.004)
+                self._sync_walls()
+                self._speed = data.tcp_speed()
+                self._ratio = data.joint_speed_ratio(self._qd_max)
+                self._margins = [w.margins(a) for w in data.walls]
+                self._timeline.content = self._timeline_text()
+                self._jump.options = ("—", *self._jump_targets())
+                if follow or self._time.value > t_end:
+                    self._time.value = t_end
+            self.show(data.row_at(self._time.value))
+
+    def _sync_walls(self) -> None:
+        """One translucent plane per declared wall (and its red patch), made once."""
+        sc = self.server.scene
+        a = self.data.a
+        centre = np.nanmean(a["tcp_pos"], axis=0)
+        for w in self.data.walls[len(self._walls):]:
+            i = "xyz".index(w.axis)
+            dims = np.array([1.4, 1.4, 1.4])
+            dims[i] = 0.002
+            pos = centre.copy()
+            pos[i] = w.value
+            pos[2] = 0.7 if i != 2 else w.value
+            k = len(self._walls)
+            plane = sc.add_box(f"/walls/{k}", dimensions=tuple(dims), position=tuple(pos), color=WALL_COLOR,
+                               opacity=0.25, cast_shadow=False, receive_shadow=False)
+            patch_dims = np.full(3, 0.08)
+            patch_dims[i] = 0.004
+            patch = sc.add_box(f"/walls/{k}/near", dimensions=tuple(patch_dims), color=NEAR_COLOR, opacity=0.8,
+                               visible=False, cast_shadow=False, receive_shadow=False)
+            sc.add_label(f"/walls/{k}/label", w.label, position=(0.0, 0.0, 0.72))
+            self._walls.append((w, plane, patch))
+
+    def _timeline_text(self) -> str:
+        a = self.data.a
+        lines = ["| t [s] | |", "|---:|---|"]
+        starts = {}
+        for i in np.unique(a["statement"]):
+            starts[int(i)] = float(a["t"][np.argmax(a["statement"] == i)])
+        for i, s in enumerate(self.data.statements):
+            t = starts.get(i)
+            lines.append(f"| {'' if t is None else f'{t:.2f}'} | line {s['line']} **{s['kind']}** {s['status']}"
+                         + (f" — {s['reason']}" if s.get("reason") else "") + " |")
+        for e in self.data.events[:200]:
+            if e["kind"] != "statement":
+                lines.append(f"| {e['t']:.2f} | *{e['kind']}*: {str(e['detail'])[:80]} |")
+        return "\n".join(lines).replace("\\", "\\\\")
+
+    def _jump_targets(self) -> list[str]:
+        a = self.data.a
+        out = []
+        for i, s in enumerate(self.data.statements):
+            rows = np.flatnonzero(a["statement"] == i)
+            if len(rows):
+                out.append(f"{a['t'][rows[0]]:.3f} s: line {s['line']} {s['kind']}")
+        out += [f"{e['t']:.3f} s: {e['kind']}" for e in self.data.events[:200] if e["kind"] != "statement"]
+        return out
+
+    # ------------------------------------------------------------------ drawing
+    def _on_time(self) -> None:
+        self.show(self.data.row_at(self._time.value))
+
+    def _on_jump(self) -> None:
+        choice = self._jump.value
+        if choice != "—":
+            self._time.value = float(choice.split(" s:")[0])
+
+    def show(self, row: int) -> None:
+        """Draw the run at ``row``: the pose, the objects, the walls' state, the plots, the image."""
+        with self._lock:
+            a = self.data.a
+            row = int(np.clip(row, 0, self.data.rows - 1))
+            pos, quat = self.scene.poses(a["q"][row])
+            with self.server.atomic():
+                for h, p, w in zip(self._bodies, pos, quat):
+                    h.position, h.wxyz = p, w
+                self._ball.position = a["ball_pos"][row]
+                for i, h in enumerate(self._objects, start=1):
+                    h.position = a["object_pos"][row, i]
+                self._tcp.position = a["tcp_pos"][row]
+                if "tcp_quat" in a:
+                    self._tcp.wxyz = a["tcp_quat"][row]
+                self._ref.position = a["tcp_ref"][row]
+                near = self._draw_walls(row)
+                self._now.value = (f"t = {a['t'][row]:.3f} s, row {row + 1}/{self.data.rows}, "
+                                   f"{self.data.statement_label(row)}")
+                self._active.value = ", ".join(near) or "none"
+                self._draw_plots(row)
+                self._image.image = self._eye_image(row)
+
+    def _draw_walls(self, row: int) -> list[str]:
+        """Each wall shown while a statement that declared it runs, with a red patch where its
+        nearest frame is within ``NEAR_WALL_M``; returns the near walls' descriptions."""
+        a = self.data.a
+        near = []
+        for (w, plane, patch), m in zip(self._walls, self._margins):
+            active = bool(np.isfinite(m[row]))
+            plane.visible = active
+            frame = min(w.frames, key=lambda f: abs(a[f"{f}_pos"][row]["xyz".index(w.axis)] - w.value))
+            closest = abs(a[f"{frame}_pos"][row]["xyz".index(w.axis)] - w.value)
+            patch.visible = active and closest < NEAR_WALL_M
+            if patch.visible:
+                local = np.asarray(a[f"{frame}_pos"][row], dtype=float) - np.asarray(plane.position, dtype=float)
+                local["xyz".index(w.axis)] = 0.0
+                patch.position = local
+                near.append(f"{w.label}: {frame} at {1e3 * closest:.1f} mm")
+        return near
+
+    def _draw_plots(self, row: int) -> None:
+        a = self.data.a
+        t = a["t"]
+        lo = int(np.searchsorted(t, t[row] - PLOT_WINDOW_S))
+        idx = np.arange(lo, row + 1)
+        if len(idx) < 2:
+            idx = np.array([max(row - 1, 0), row])
+        idx = idx[_thin(len(idx), 600)]
+        self._speed_plot.data = (t[idx], self._speed[idx], self._ratio[idx])
+        if self._margins:
+            margin = np.nanmin(np.stack([m[idx] for m in self._margins]), axis=0) if len(self._margins) > 1 \
+                else self._margins[0][idx]
+            self._margin_plot.data = (t[idx], np.where(np.isfinite(margin), margin, None).astype(float))
+
+    def _eye_image(self, row: int) -> np.ndarray:
+        """The eye camera's image plane at ``row``: the border, the clear-view box (silhouette),
+        the true projection (orange) and the measured features (blue) of the last second."""
+        import cv2
+
+        a = self.data.a
+        w, h = (int(v) for v in a.get("image_size", np.array([320, 240])))
+        scale = 240.0 / max(w, h)
+        img = np.full((int(h * scale), int(w * scale), 3), 255, np.uint8)
+        cv2.rectangle(img, (0, 0), (img.shape[1] - 1, img.shape[0] - 1), (0, 0, 0), 2)
+        if "silhouette" in a and np.all(np.isfinite(a["silhouette"][row])):
+            e0, f0, e1, f1 = (a["silhouette"][row] * scale).astype(int)
+            cv2.rectangle(img, (e0, f0), (e1, f1), (150, 150, 150), 1)
+        lo = int(np.searchsorted(a["t"], a["t"][row] - 1.0))
+        for key, color in (("features_true", (255, 140, 0)), ("features", (30, 90, 220))):
+            if key not in a:
+                continue
+            pts = a[key][lo:row + 1]
+            pts = pts[np.all(np.isfinite(pts), axis=1)] * scale
+            for p in pts.astype(int):
+                cv2.circle(img, (int(p[0]), int(p[1])), 1, color, -1)
+            if len(pts):
+                cv2.circle(img, tuple(int(v) for v in pts[-1]), 5, color, 2)
+        return img
+
+    # ------------------------------------------------------------------ running
+    def _play_loop(self) -> None:
+        """While ``play`` is ticked, advance the scrubber in real time (and wrap at the end)."""
+        while True:
+            self._playing.wait()
+            t0, wall0 = self._time.value, time.monotonic()
+            while self._playing.is_set():
+                time.sleep(1 / 20)
+                t = t0 + time.monotonic() - wall0
+                t_end = float(self.data.a["t"][-1])
+                if t > t_end:
+                    t0, wall0, t = 0.0, time.monotonic(), 0.0
+                self._time.value = t
+
+    def announce(self, out=sys.stderr) -> None:
+        """Print where the page is (and warn when it is open to other machines)."""
+        if not is_local(self.host):
+            print(f"warning: serving on {self.host}:{self.port}: anyone who can reach this machine can see "
+                  "the run (no authentication); prefer SSH port forwarding (docs/view.md)", file=out)
+        print(f"rlang view: serving {self.url}  (Ctrl-C to stop)", file=out, flush=True)
+
+    def serve_forever(self) -> None:
+        """Block until Ctrl-C (``KeyboardInterrupt`` propagates: exit 130), then stop the server."""
+        try:
+            while True:
+                time.sleep(0.5)
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        self._playing.clear()
+        self.server.stop()
+
+
+class LiveView:
+    """Follows a running session on a ``ViewServer``: a cycle hook (``Session.cycle_hooks``) that
+    redraws the page from the session's recorder at most ``LIVE_RATE_HZ`` times a second.
+
+    Args:
+        session: the session (``runtime.session.Session``).
+        view: the page.
+    """
+
+    def __init__(self, session, view: ViewServer, clock=time.monotonic):
+        self.session, self.view, self.clock = session, view, clock
+        self._last = -np.inf
+        view._follow.visible = True
+        session.cycle_hooks.append(self)
+
+    def __call__(self, session, command, timings: dict) -> None:
+        """After a cycle: redraw when the last redraw is older than 1 / ``LIVE_RATE_HZ``."""
+        now = self.clock()
+        if now - self._last >= 1.0 / LIVE_RATE_HZ:
+            self._last = now
+            self.refresh()
+
+    def refresh(self) -> None:
+        """Redraw the page from everything the session has recorded so far."""
+        data = live_data(self.session)
+        if data is not None:
+            self.view.set_data(data, follow=self.view._follow.value)
+
+
+def live_data(session) -> RunData | None:
+    """The session's run so far as ``RunData`` (None before its first cycle)."""
+    from reactive_lang.runtime.recorder import declared_walls
+
+    rec = session.recorder
+    a = rec.arrays()
+    if len(a["t"]) == 0:
+        return None
+    statements = [{"kind": r.kind, "line": r.line, "text": r.text, "status": str(r.status), "reason": r.reason}
+                  for r in rec.results]
+    events = sorted(rec.events, key=lambda e: e["t"])
+    summary = {"statements": statements, "events": events, "walls": declared_walls(rec.walls_by_statement)}
+    return RunData.from_summary(a, summary)
+
+
+def open_replay(run: str, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, robot: str | None = None) -> ViewServer:
+    """The page of a recorded run (``rlang view RUN``).
+
+    Args:
+        run: a ``log.npz`` or the folder holding it (and ``summary.json``).
+        host, port: where to listen.
+        robot: the robot (name or profile) when the summary does not say, or to override it.
+
+    Raises:
+        RunFileError: no readable run there.  RobotError: the robot cannot be loaded.
+        ScenarioError: the run's scenario file is unreadable.  ServeError: the port is taken.
+    """
+    from pathlib import Path
+
+    from reactive_lang.robot.profile import load_robot
+    from reactive_lang.sim.scenario import Scenario, load_scenario
+
+    data = RunData.load(run)
+    scenario = load_scenario(data.scenario) if data.scenario and Path(data.scenario).is_file() else Scenario()
+    scene = RobotScene(load_robot(robot or data.robot))
+    return ViewServer(scene, data, host, port, ball_radius=scenario.ball_radius, title=f"rlang view {run}")
+
+
+def open_live(session, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT) -> tuple[ViewServer, LiveView]:
+    """The live page of a session (``rlang run --serve``, ``rlang repl --serve``): it follows the
+    session through a cycle hook.  Raises ``ServeError`` when the port is taken."""
+    data = live_data(session)
+    if data is None:  # before the first cycle: the start pose
+        state = session.state
+        p = state.tcp_pos[None]
+        data = RunData({"t": np.zeros(1), "q": state.q[None], "tcp_pos": p, "elbow_pos": p, "tcp_ref": p,
+                        "statement": np.zeros(1, int), "status": np.zeros(1, int),
+                        "ball_pos": np.asarray(session.scenario.ball_pos, dtype=float)[None]})
+    view = ViewServer(RobotScene(session.spec), data, host, port, ball_radius=session.scenario.ball_radius,
+                      title="rlang live")
+    return view, LiveView(session, view)
