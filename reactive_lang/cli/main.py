@@ -121,6 +121,8 @@ def _add_robot(parser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from reactive_lang.web.cli import add_serve_flag, add_view_parser
+
     ap = _Parser(prog="rlang", description="reactive_lang: declarative robot programs executed by a "
                                            "robust reactive controller (Zanchettin & Rocco 2017).")
     ap.add_argument("--version", action="version", version=f"rlang {__version__}")
@@ -144,6 +146,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--video", metavar="FILE", help="write an MP4 of the scene camera")
     run.add_argument("--viewer", action="store_true", help="show the MuJoCo viewer (needs a display)")
     run.add_argument("--quiet", action="store_true", help="no progress bar or table")
+    add_serve_flag(run)
     _add_robot(run)
 
     chk = sub.add_parser("check", help="parse and compile a program, report every error")
@@ -181,6 +184,7 @@ def build_parser() -> argparse.ArgumentParser:
     repl.add_argument("--fast", action="store_true",
                       help="run the simulation as fast as it computes (default on a terminal: in real time)")
     _add_robot(repl)
+    add_serve_flag(repl)
 
     bench = sub.add_parser("bench", help="per-cycle timing breakdown (and mink's IK step as the peer)")
     bench.add_argument("program", nargs="?", help="program to time (default: a move with walls)")
@@ -192,6 +196,7 @@ def build_parser() -> argparse.ArgumentParser:
     from reactive_lang.cli.robots import add_robots_parser
 
     add_robots_parser(sub)
+    add_view_parser(sub)
     return ap
 
 
@@ -279,6 +284,10 @@ def cmd_run(args) -> int:
                            {"--plot": args.plot})
     except OutputPathError as exc:
         return _usage_error("run", str(exc))
+    from reactive_lang.web.cli import check_serve, keep_serving, start_live
+
+    if check_serve("run", args.serve):
+        return EXIT_USAGE
     with SignalGuard() as guard:  # start-up: a signal ends the command (exit 130/143)
         try:
             scenario = _scenario(args.scenario, args.seed)
@@ -299,6 +308,12 @@ def cmd_run(args) -> int:
             print(exc.render(), file=sys.stderr)
             return EXIT_USAGE
 
+        live = None
+        if args.serve is not None:
+            live, failed = start_live("run", session, args.serve)
+            if failed:
+                session.close()
+                return failed
         recorder = viewer = None
         try:
             if args.video:
@@ -331,6 +346,8 @@ def cmd_run(args) -> int:
     else:
         out.print(summary_table(summary))
         out.print(f"log: {log_path}   summary: {summary_path}")
+    if live is not None:
+        keep_serving(live)
     if guard.exit_code is not None:
         return guard.exit_code
     return EXIT_OK if res.status == "completed" else EXIT_FAILED
@@ -486,12 +503,24 @@ def cmd_repl(args) -> int:
     from reactive_lang.robot.spec import RobotError
     from reactive_lang.sim.scenario import ScenarioError
 
+    from reactive_lang.web.cli import check_serve, start_live
+
+    if check_serve("repl", args.serve):
+        return EXIT_USAGE
     try:
         scenario = _scenario(args.scenario)
         session = Session(scenario, RunOptions(camera=not args.no_camera, robot=_robot(args.robot, scenario)))
     except (ScenarioError, RobotError) as exc:
         return _usage_error("repl", str(exc))
-    return run_repl(session, realtime=False if args.fast else None)
+    if args.serve is None:
+        return run_repl(session, realtime=False if args.fast else None)
+    live, failed = start_live("repl", session, args.serve)
+    if failed:
+        return failed
+    try:
+        return run_repl(session, realtime=False if args.fast else None)
+    finally:
+        live.view.close()
 
 
 def cmd_bench(args) -> int:
@@ -556,6 +585,12 @@ def _cmd_robots(args) -> int:
     return cmd_robots(args)
 
 
+def _cmd_view(args) -> int:
+    from reactive_lang.web.cli import cmd_view
+
+    return cmd_view(args)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
@@ -564,7 +599,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_USAGE
     handler = {"run": cmd_run, "check": cmd_check, "ast": cmd_ast, "bench": cmd_bench,
                "repl": cmd_repl, "identify": cmd_identify,
-               "sweep": cmd_sweep, "robots": _cmd_robots}[args.command]
+               "sweep": cmd_sweep, "robots": _cmd_robots, "view": _cmd_view}[args.command]
     # SIGTERM unwinds like Ctrl-C outside a run's motion (cmd_run installs its own guard)
     with SignalGuard():
         try:
