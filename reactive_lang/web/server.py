@@ -151,6 +151,8 @@ class ViewServer:
         self._play = gui.add_checkbox("play", initial_value=False)
         self._play.on_update(lambda _: self._playing.set() if self._play.value else self._playing.clear())
         self._follow = gui.add_checkbox("follow the arm (live)", initial_value=True, visible=False)
+        self._show_arm = gui.add_checkbox("show the arm", initial_value=True)
+        self._show_arm.on_update(lambda _: self._set_arm_visible(self._show_arm.value))
         self._now = gui.add_text("now", initial_value="", disabled=True)
         self._active = gui.add_text("walls near", initial_value="", disabled=True)
         self._jump = gui.add_dropdown("jump to", options=("—",), initial_value="—")
@@ -168,6 +170,10 @@ class ViewServer:
                 title="wall margins", aspect=2.0, scales={"x": {"time": False}})
         with gui.add_folder("eye camera"):
             self._image = gui.add_image(np.full((120, 160, 3), 255, np.uint8), label="image plane, features")
+
+    def _set_arm_visible(self, visible: bool) -> None:
+        for h in self._bodies:
+            h.visible = visible
 
     # ------------------------------------------------------------------ data
     def set_data(self, data: RunData, follow: bool = False) -> None:

@@ -1,0 +1,261 @@
+"""``rlang view`` and ``--serve``: the page in a real browser (headless Chromium driven by
+playwright, Debian's ``/usr/bin/chromium``, software WebGL), its security and the live REPL page.
+
+The browser checks look at pixels: the arm's region is where the page changes when the arm is
+hidden (so a canvas that draws nothing fails), and moving the scrubber must change that region.
+"""
+
+from __future__ import annotations
+
+import http.client
+import json
+import os
+import select
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("viser", reason='the browser view needs the "view" extra (pip install -e ".[view]")')
+
+from reactive_lang.cli.main import main  # noqa: E402
+from reactive_lang.web.server import free_port, open_replay  # noqa: E402
+
+CHROMIUM = os.environ.get("RLANG_CHROMIUM", "/usr/bin/chromium")
+#: Software WebGL for a headless browser without a GPU.
+CHROMIUM_ARGS = ["--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"]
+#: The program of the fixture run: short, with a wall it comes close to, and the ball.
+PROGRAM = "MoveTo pose(0.42, 0.0, 0.30) with \\y-wall>=-0.02 \\speed<=0.4;\nMoveTo here + (0, -0.12, 0) with \\y-wall>=-0.02;\n"
+#: In the arm's region, at least this share of pixels must change when the arm is hidden or moved.
+MIN_CHANGED = 0.02
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory) -> Path:
+    """A short run (no camera) written as ``rlang run`` writes it: log.npz and summary.json."""
+    import reactive_lang as rl
+
+    out = tmp_path_factory.mktemp("run")
+    rl.run(rl.compile(PROGRAM, file="view.rl"), camera=False, log_path=out / "log.npz",
+           summary_path=out / "summary.json")
+    return out
+
+
+@pytest.fixture(scope="module")
+def browser():
+    if not Path(CHROMIUM).is_file():
+        pytest.skip(f"no Chromium at {CHROMIUM} (Debian: apt-get install chromium; .ci/run installs it)")
+    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is in the test extra")
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+def _open(browser, url: str):
+    page = browser.new_page(viewport={"width": 960, "height": 600})
+    page.goto(url)
+    page.wait_for_selector("canvas[data-engine]", state="attached", timeout=120_000)
+    _wait_field(page, "now", lambda v: v.startswith("t = "), timeout_s=120)
+    return page
+
+
+#: JS: the text input on the same row as the GUI label ``label`` (viser lays label and input side by side).
+_ROW_INPUT = """(label) => {
+    const lab = Array.from(document.querySelectorAll('label')).find(l => l.innerText.trim() === label);
+    if (!lab) return null;
+    const r = lab.getBoundingClientRect(), cy = (r.top + r.bottom) / 2;
+    let best = null, dist = 12;
+    for (const el of document.querySelectorAll('input')) {
+        const e = el.getBoundingClientRect();
+        if (el.type !== 'text') continue;
+        const d = Math.abs((e.top + e.bottom) / 2 - cy);
+        if (e.width > 0 && e.left >= r.left && d < dist) { best = el; dist = d; }
+    }
+    return best;
+}"""
+
+
+def _field(page, label: str) -> str | None:
+    """The value of the GUI text/number input in the row labelled ``label``."""
+    return page.evaluate(f"(label) => {{ const el = ({_ROW_INPUT})(label); return el ? el.value : null; }}", label)
+
+
+def _wait_field(page, label: str, ok, timeout_s: float = 60.0) -> str:
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        value = _field(page, label)
+        if value is not None and ok(value):
+            return value
+        time.sleep(0.2)
+    raise AssertionError(f"the page's {label!r} field never became as expected (last: {_field(page, label)!r})")
+
+
+def _set_time(page, seconds: float) -> None:
+    """Move the scrubber as a user does: type the time into its box and press Enter."""
+    page.evaluate(f"() => ({_ROW_INPUT})('time [s]').setAttribute('data-test', 'scrubber')")
+    box = page.locator("[data-test=scrubber]")
+    box.fill(f"{seconds:g}")
+    box.press("Enter")
+
+
+def _shot(page) -> np.ndarray:
+    """The 3-D view (left of the control panel) as an RGB array, once the page has settled."""
+    from io import BytesIO
+
+    from PIL import Image
+
+    time.sleep(1.5)  # software WebGL: let the frame after the last update be drawn
+    img = np.asarray(Image.open(BytesIO(page.screenshot(timeout=180_000))).convert("RGB")).astype(int)
+    return img[:, :550]
+
+
+def _changed(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.abs(a - b).sum(axis=2) > 30
+
+
+def test_page_draws_the_arm_and_the_scrubber_moves_it(run_dir, browser):
+    view = open_replay(str(run_dir), port=free_port())
+    try:
+        page = _open(browser, view.url)
+        with_arm = _shot(page)
+        page.get_by_label("show the arm").click()
+        without_arm = _shot(page)
+        arm = _changed(with_arm, without_arm)
+        assert arm.mean() > 0.002, "hiding the arm changed (almost) no pixel: the canvas did not draw the arm"
+        ys, xs = np.nonzero(arm)
+        box = (slice(ys.min(), ys.max() + 1), slice(xs.min(), xs.max() + 1))
+        page.get_by_label("show the arm").click()
+        _set_time(page, float(view.data.a["t"][-1]))
+        _wait_field(page, "now", lambda v: not v.startswith("t = 0.000"))
+        moved = _shot(page)
+        share = _changed(with_arm[box], moved[box]).mean()
+        assert share > MIN_CHANGED, f"the scrubber moved, the arm's region changed by {share:.1%} only"
+        if os.environ.get("RLANG_VIEW_FIGURE"):  # docs/figures/view.png (docs/view.md says how)
+            page.screenshot(path=os.environ["RLANG_VIEW_FIGURE"], timeout=180_000)
+        page.close()
+    finally:
+        view.close()
+
+
+def _get(port: int, path: str) -> int:
+    """The HTTP status of GET ``path`` sent as it is (no client-side normalisation)."""
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
+    try:
+        conn.putrequest("GET", path, skip_accept_encoding=True)
+        conn.endheaders()
+        return conn.getresponse().status
+    finally:
+        conn.close()
+
+
+def test_only_the_pages_own_assets_are_served(run_dir):
+    view = open_replay(str(run_dir), port=free_port())
+    try:
+        assert view.host == "127.0.0.1"
+        assert _get(view.port, "/") == 200
+        for path in ("/log.npz", "/summary.json", f"/{run_dir}/log.npz", "/../../../../etc/passwd",
+                     "/%2e%2e/%2e%2e/%2e%2e/etc/passwd", "/..%2f..%2f..%2fetc/passwd", "/__init__.py",
+                     "/../_viser.py", "/src/main.tsx", "//etc/passwd"):
+            assert _get(view.port, path) in (403, 404), path
+    finally:
+        view.close()
+
+
+def test_summary_names_the_robot_and_the_walls(run_dir):
+    s = json.loads((run_dir / "summary.json").read_text())
+    assert s["robot"] == "rlang-arm"
+    assert s["walls"] == [{"axis": "y", "side": ">=", "value": -0.02, "frames": ["tcp", "elbow"],
+                           "statements": [0, 1]}]
+
+
+def test_the_wall_turns_red_where_the_arm_comes_close(run_dir):
+    view = open_replay(str(run_dir), port=free_port())
+    try:
+        margins = view._margins[0]
+        near = int(np.nanargmin(margins))
+        assert margins[near] < 0.005  # the second move ends at the wall
+        view.show(near)
+        assert view._walls[0][2].visible and "y-wall" in view._active.value
+        view.show(0)
+        assert not view._walls[0][2].visible and view._active.value == "none"
+    finally:
+        view.close()
+
+
+def test_view_usage_errors(run_dir, tmp_path, capsys):
+    assert main(["view", str(tmp_path / "none")]) == 2
+    assert "no run log there" in capsys.readouterr().err
+    (tmp_path / "log.npz").write_bytes(b"not a log")
+    assert main(["view", str(tmp_path)]) == 2
+    assert "not a run log" in capsys.readouterr().err
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        assert main(["view", str(run_dir), "--port", str(port)]) == 2
+        err = capsys.readouterr().err
+        assert f"127.0.0.1:{port}" in err and "try another port, e.g. --port " in err
+
+
+def test_view_without_the_extra_says_how_to_install_it(run_dir, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "viser", None)  # import viser raises ImportError
+    assert main(["view", str(run_dir)]) == 2
+    assert 'pip install -e ".[view]"' in capsys.readouterr().err
+
+
+def test_ctrl_c_ends_the_server_with_130(run_dir):
+    port = free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "reactive_lang.cli.main", "view", str(run_dir), "--port", str(port)],
+                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_line(proc.stderr, "serving http://127.0.0.1:", 120)
+        proc.send_signal(2)
+        assert proc.wait(60) == 130
+    finally:
+        proc.kill()
+
+
+def _wait_line(stream, text: str, timeout_s: float) -> str:
+    end = time.monotonic() + timeout_s
+    seen = []
+    while time.monotonic() < end:
+        ready, _, _ = select.select([stream], [], [], 0.5)
+        if ready:
+            line = stream.readline()
+            seen.append(line)
+            if text in line:
+                return line
+            if not line:
+                break
+    raise AssertionError(f"never printed {text!r}; printed: {''.join(seen)[-2000:]}")
+
+
+def test_live_page_follows_a_repl_session(browser):
+    """``rlang repl --serve``: a statement piped into the REPL moves the arm on the served page."""
+    port = free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "reactive_lang.cli.main", "repl", "--no-camera", "--fast",
+                             "--serve", str(port)], cwd=ROOT, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, bufsize=1)
+    try:
+        _wait_line(proc.stderr, f"serving http://127.0.0.1:{port}/", 180)
+        page = _open(browser, f"http://127.0.0.1:{port}/")
+        before_text = _field(page, "now")
+        before = _shot(page)
+        proc.stdin.write("MoveTo here + (0, 0.15, -0.1);\n")
+        proc.stdin.flush()
+        _wait_line(proc.stdout, "MoveTo: ", 180)
+        after_text = _wait_field(page, "now", lambda v: v != before_text)
+        assert after_text.startswith("t = ") and float(after_text.split()[2]) > 0.3
+        share = _changed(before, _shot(page)).mean()
+        assert share > 0.005, f"the live page changed by {share:.2%} only after the move"
+        proc.stdin.write(":quit\n")
+        proc.stdin.flush()
+        assert proc.wait(60) == 0
+    finally:
+        proc.kill()
