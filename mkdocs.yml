@@ -13,6 +13,7 @@ nav:
   - API reference: reference.md
   - Language: language.md
   - Your own robot: robots.md
+  - The run in the browser: view.md
   - Architecture: architecture.md
   - Contracts: contracts.md
   - Compliance: compliance.md

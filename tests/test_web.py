@@ -136,8 +136,6 @@ def test_page_draws_the_arm_and_the_scrubber_moves_it(run_dir, browser):
         moved = _shot(page)
         share = _changed(with_arm[box], moved[box]).mean()
         assert share > MIN_CHANGED, f"the scrubber moved, the arm's region changed by {share:.1%} only"
-        if os.environ.get("RLANG_VIEW_FIGURE"):  # docs/figures/view.png (docs/view.md says how)
-            page.screenshot(path=os.environ["RLANG_VIEW_FIGURE"], timeout=180_000)
         page.close()
     finally:
         view.close()
