@@ -105,14 +105,14 @@ def _set_time(page, seconds: float) -> None:
 
 
 def _shot(page) -> np.ndarray:
-    """The 3-D view (left of the control panel) as an RGB array, once the page has settled."""
+    """The 3-D canvas alone (the controls sit beside it) as an RGB array, once the page has settled."""
     from io import BytesIO
 
     from PIL import Image
 
     time.sleep(1.5)  # software WebGL: let the frame after the last update be drawn
-    img = np.asarray(Image.open(BytesIO(page.screenshot(timeout=180_000))).convert("RGB")).astype(int)
-    return img[:, :550]
+    png = page.locator("canvas[data-engine]").screenshot(timeout=180_000)
+    return np.asarray(Image.open(BytesIO(png)).convert("RGB")).astype(int)
 
 
 def _changed(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -103,8 +103,8 @@ class ViewServer:
             raise ServeError(f"cannot serve on {host}:{port}: the port is in use; "
                              f"try another port, e.g. --port {free_port(host)}")
         self.host, self.port = host, port
-        self.server.gui.configure_theme(show_share_button=False, control_width="large",
-                                        titlebar_content=None)
+        self.server.gui.configure_theme(show_share_button=False, control_width="large")
+        self.server.gui.main_panel.dock_right()  # beside the 3-D view, not over it
         self._qd_max = np.asarray(scene.spec.limits.qd_max, dtype=float)
         self._build_scene(ball_radius)
         self._build_gui()
