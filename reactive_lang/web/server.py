@@ -133,8 +133,10 @@ class ViewServer:
             mesh = trimesh.Trimesh(b.vertices, b.faces, vertex_colors=b.colors, process=False)
             self._bodies.append(sc.add_mesh_trimesh(f"/arm/{b.name}", mesh))
         self._ball = sc.add_icosphere("/ball", radius=ball_radius, color=BALL_COLOR, subdivisions=3)
-        n_obj = self.data.a["object_pos"].shape[1] if "object_pos" in self.data.a else 0
-        self._objects = [sc.add_icosphere(f"/objects/{i}", radius=0.02, color=(120, 60, 200)) for i in range(1, n_obj)]
+        names = [str(n) for n in self.data.a.get("object_names", ())]
+        #: (index into object_pos, handle) of the objects other than the ball (drawn from ball_pos)
+        self._objects = [(i, sc.add_icosphere(f"/objects/{name}", radius=0.02, color=(120, 60, 200)))
+                         for i, name in enumerate(names) if name != "ball" and "object_pos" in self.data.a]
         self._tcp = sc.add_frame("/tcp", axes_length=0.06, axes_radius=0.004)
         self._ref = sc.add_icosphere("/tcp_ref", radius=0.008, color=REF_COLOR)
         self._path = sc.add_line_segments("/path/tcp", _segments(np.zeros((2, 3))), PATH_COLOR, thickness=0.004)
@@ -263,7 +265,7 @@ class ViewServer:
                 for h, p, w in zip(self._bodies, pos, quat):
                     h.position, h.wxyz = p, w
                 self._ball.position = a["ball_pos"][row]
-                for i, h in enumerate(self._objects, start=1):
+                for i, h in self._objects:
                     h.position = a["object_pos"][row, i]
                 self._tcp.position = a["tcp_pos"][row]
                 if "tcp_quat" in a:
