@@ -33,7 +33,6 @@ MAX_PATH_POINTS = 4000
 #: The live page is redrawn at most this often [Hz].
 LIVE_RATE_HZ = 10.0
 
-ARM_COLOR = (236, 120, 20)  # only for primitives without a colour of their own
 WALL_COLOR = (70, 130, 230)
 NEAR_COLOR = (230, 30, 30)
 PATH_COLOR = (30, 90, 220)
