@@ -305,8 +305,7 @@ class ViewServer:
         idx = idx[_thin(len(idx), 600)]
         self._speed_plot.data = (t[idx], self._speed[idx], self._ratio[idx])
         if self._margins:
-            margin = np.nanmin(np.stack([m[idx] for m in self._margins]), axis=0) if len(self._margins) > 1 \
-                else self._margins[0][idx]
+            margin = np.fmin.reduce(np.stack([m[idx] for m in self._margins]), axis=0)  # NaN: no wall then
             self._margin_plot.data = (t[idx], np.where(np.isfinite(margin), margin, None).astype(float))
 
     def _eye_image(self, row: int) -> np.ndarray:
@@ -353,7 +352,7 @@ class ViewServer:
         if not is_local(self.host):
             print(f"warning: serving on {self.host}:{self.port}: anyone who can reach this machine can see "
                   "the run (no authentication); prefer SSH port forwarding (docs/view.md)", file=out)
-        print(f"rlang view: serving {self.url}  (Ctrl-C to stop)", file=out, flush=True)
+        print(f"rlang: serving {self.url}  (the run in the browser; Ctrl-C to stop)", file=out, flush=True)
 
     def serve_forever(self) -> None:
         """Block until Ctrl-C (``KeyboardInterrupt`` propagates: exit 130), then stop the server."""
