@@ -14,6 +14,7 @@ nav:
   - Language: language.md
   - Editors: editors.md
   - Your own robot: robots.md
+  - The run in the browser: view.md
   - Architecture: architecture.md
   - Contracts: contracts.md
   - Compliance: compliance.md
