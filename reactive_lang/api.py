@@ -159,12 +159,13 @@ class Program:
 def _start_state(scenario: Scenario, spec: "RobotSpec") -> "StartState":
     """The frames the compiler checks before motion, at the scenario's start posture."""
     from reactive_lang.lang.compiler import StartState
-    from reactive_lang.sim.scenario import check_against_limits
+    from reactive_lang.sim.scenario import check_against_limits, table_height
 
     check_against_limits(scenario, spec.limits.q_min, spec.limits.q_max, spec.joint_names)
     q0 = scenario.start_posture(spec.home)
     snap = _robot_model(spec).snapshot(q0, np.zeros(len(q0)), spec.arm_frames)
-    return StartState({"tcp": snap.frame(spec.tcp).pos.copy(), "elbow": snap.frame(spec.elbow).pos.copy()})
+    return StartState({"tcp": snap.frame(spec.tcp).pos.copy(), "elbow": snap.frame(spec.elbow).pos.copy()},
+                      table_height())
 
 
 _MODELS: dict[int, Any] = {}

@@ -147,3 +147,40 @@ def test_the_axis_controller_damps_the_arms_self_motion_at_every_substep(robot):
     v, tau = np.array(seen).T
     assert np.max(np.abs(v[-20:])) < 1e-3  # the explicit PD: ±0.36 rad/s, alternating every substep
     assert np.max(np.abs(tau)) < 0.5 * world.tau_max[2]  # ... and ±87 N·m
+
+
+def test_a_guarded_search_stops_on_the_table_and_a_constant_target_under_it_is_refused(tmp_path):
+    """The table is in the physics (the robot's geoms collide with it): a guarded search towards a
+    point 5 cm under it ends on contact with the fingers on the surface (measured from the log);
+    the same target without ``\\until`` is refused before motion, located, exit 2."""
+    import reactive_lang as rl
+    from reactive_lang.cli.main import main
+    from reactive_lang.sim.scenario import table_height
+
+    res = rl.run(rl.compile("MoveTo pose(0.45, 0, 0.06);\n"
+                            "MoveTo pose(0.45, 0, -0.05) with \\until force>15N \\speed<=0.05;"), camera=False)
+    z = res.log["tcp_pos"][:, 2]
+    assert res.status == "completed", res.reason
+    assert "contact" in res.statements[-1]["reason"] or any(e["kind"] == "contact" for e in res.summary["events"])
+    assert table_height() < z.min() < table_height() + 0.01  # on the table, not through it
+    assert np.max(np.abs(res.log["f_ext_est"][:, 2])) > 15.0  # the contact is in the force estimate
+    with pytest.raises(rl.ProgramError) as err:
+        rl.compile("MoveTo pose(0.45, 0, -0.05) with \\speed<=0.05;")
+    (line, col, message, _), = err.value.diagnostics
+    assert (line, col) == (1, 8) and "below the table" in message
+    program = tmp_path / "under.rl"
+    program.write_text("MoveTo pose(0.45, 0, -0.05);\n")
+    assert main(["run", str(program), "--no-camera"]) == 2
+
+
+def test_an_accidental_contact_with_the_table_shows_in_the_force_estimate():
+    """A move whose TCP target is 2 mm above the table: the fingertips (3.6 mm beyond the TCP)
+    press on it, and the momentum observer sees the table's reaction (f_ext_est in the log)."""
+    import reactive_lang as rl
+
+    res = rl.run(rl.compile("MoveTo pose(0.45, 0, 0.06);\nMoveTo pose(0.45, 0, 0.002) with \\timeout=4s;"),
+                 camera=False)
+    last = res.log["statement"] == 1
+    assert res.log["tcp_pos"][last, 2].min() > 0.0
+    assert np.max(res.log["f_ext_est"][last, 2]) > 8.0, np.max(res.log["f_ext_est"][last, 2])
+

@@ -183,9 +183,17 @@ class CompiledProgram:
 
 @dataclass(frozen=True)
 class StartState:
-    """What the compiler may know of the world before motion: frame positions [m] at the start."""
+    """What the compiler may know of the world before motion.
+
+    Attributes:
+        frames: frame positions [m] (3,) at the start, by name (``tcp``, ``elbow``).
+        table_z: the height [m] of the table's surface in the world (``sim.scenario.table_height``),
+            or None where the world has no table: a constant target below it is refused unless
+            the move is a guarded search (``\\until``).
+    """
 
     frames: dict[str, np.ndarray]
+    table_z: float | None = None
 
 
 def _article(dim: str) -> str:
@@ -536,7 +544,23 @@ class Compiler:
         if settings.visibility is not None and not self.camera:
             self.error("\\visibility needs the camera, and this run has none (--no-camera)",
                        settings.visibility.span or span, "run with the camera, or drop \\visibility")
-        return st.compile(self, Head(span, text, mods, settings))
+        compiled = st.compile(self, Head(span, text, mods, settings))
+        if compiled is not None:
+            self.check_table(compiled, getattr(getattr(st, "target", None), "span", span))
+        return compiled
+
+    def check_table(self, st: CompiledStatement, span: ast.Span) -> None:
+        """A constant Cartesian target below the table's surface (``StartState.table_z``) can never
+        be reached: an error, unless the statement is a guarded search (``\\until``), which is
+        meant to stop on the table."""
+        target, table = st.target, self.start.table_z if self.start is not None else None
+        if table is None or target is None or target.kind != "pose" or st.until_force_n is not None:
+            return
+        z = float(target.pos[2] + target.offset[2])
+        if z < table:
+            self.error(f"the target lies {1e3 * (table - z):.1f} mm below the table's surface (z = {table:g} m): "
+                       "the arm would press into the table", span,
+                       "raise the target, or search for the table with \\until force>...N")
 
 
 def euler_xyz(rx: float, ry: float, rz: float) -> np.ndarray:

@@ -33,7 +33,7 @@ from reactive_lang.runtime.runners import (
     Outcome, Runner, RunnerEnv, RunStatus, StatementStatus, Tick, runner_for, statement_event,
 )
 from reactive_lang.runtime.sensing import Sensing
-from reactive_lang.sim.scenario import Scenario, check_against_limits
+from reactive_lang.sim.scenario import Scenario, check_against_limits, table_height
 from reactive_lang.sim.world import World, WorldError
 from reactive_lang.vision.camera import CameraPipeline, examine
 from reactive_lang.vision.view import robot_camera
@@ -224,7 +224,7 @@ class Session:
     # ------------------------------------------------------------------ loading
     def start_state(self) -> StartState:
         s = self.robot.snapshot(self._ws.q, self._ws.qd, self.spec.arm_frames)
-        return StartState({"tcp": s.frame(self.spec.tcp).pos, "elbow": s.frame(self.spec.elbow).pos})
+        return StartState({"tcp": s.frame(self.spec.tcp).pos, "elbow": s.frame(self.spec.elbow).pos}, table_height())
 
     def load(self, source: str, file: str = "<input>") -> CompiledProgram:
         """Parse and compile against the current pose; raises ``RlangError``."""

@@ -299,6 +299,22 @@ def scene_names() -> tuple[tuple[str, ...], tuple[str, ...]]:
     return sites, bodies
 
 
+@lru_cache(maxsize=1)
+def table_height() -> float:
+    """The height [m] (world z) of the table's surface: the ``floor`` plane of the simulated scene
+    (``paths.SCENE_XML``; a profile's robot stands on the same one, ``scene_parts.xml``).  The
+    robot's geoms collide with it; the compiler refuses a constant target below it."""
+    import mujoco
+
+    from reactive_lang.paths import SCENE_XML
+
+    m = mujoco.MjModel.from_xml_path(str(SCENE_XML))
+    floor = m.geom("floor")
+    if int(floor.type[0]) != mujoco.mjtGeom.mjGEOM_PLANE or not np.allclose(floor.quat, (1, 0, 0, 0)):
+        raise ValueError(f"{SCENE_XML}: the floor must be a level plane")
+    return float(floor.pos[2])
+
+
 def check_against_limits(scenario: "Scenario", q_min, q_max, joint_names=None) -> None:
     """Refuse a start pose outside the robot's joint limits.
 

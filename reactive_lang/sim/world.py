@@ -45,18 +45,22 @@ from reactive_lang.sim.scenario import Scenario, ScenarioError
 #: The scene around a profile's robot (the parts of ``scene.xml`` other than the arm).
 SCENE_PARTS_XML = ASSETS / "scene_parts.xml"
 _PARTS_PREFIX = "scene-parts/"
+#: Contact bit of the robot's geoms (their ``contype``; ``conaffinity`` 0; ``arm.xml``'s default
+#: class for the default arm): they meet the table, whose ``conaffinity`` has this bit
+#: (``scene.xml``), and not each other or the ball.
+ROBOT_CONTACT_BIT = 2
 
 
 def plant_model(spec: RobotSpec) -> mujoco.MjModel:
     """The simulated world for a robot: the default arm's ``scene.xml``, or a profile's robot
     (``spec.mjspec()``) with the scene parts, ``scene.xml``'s options and visual settings, one
     torque motor per arm joint (the robot's own actuators removed; ``ctrlrange`` = the torque
-    limits) and the force/torque sensors at ``tcp``.  The robot's geoms do not collide (as the
-    default arm's), the plant's friction is the model's joint damping and frictionloss (or the
-    profile's ``[friction]`` table, already in ``spec.mjspec()``).
+    limits) and the force/torque sensors at ``tcp``.  The robot's geoms collide with the table and
+    with nothing else (``ROBOT_CONTACT_BIT``), the plant's friction is the model's joint damping and
+    frictionloss (or the profile's ``[friction]`` table, already in ``spec.mjspec()``).
     """
     if spec.source is None:
-        return mujoco.MjModel.from_xml_path(str(SCENE_XML))
+        return mujoco.MjModel.from_xml_path(str(SCENE_XML))  # arm.xml's geoms: ROBOT_CONTACT_BIT
     s = spec.mjspec()
     scene = mujoco.MjSpec.from_file(str(SCENE_XML))
     s.option.timestep, s.option.integrator = scene.option.timestep, scene.option.integrator
@@ -67,7 +71,7 @@ def plant_model(spec: RobotSpec) -> mujoco.MjModel:
         setattr(q, key, getattr(scene.visual.quality, key))
     s.compiler.discardvisual = False  # (a URDF's setting) it would discard the non-colliding geoms
     for geom in s.geoms:
-        geom.contype, geom.conaffinity = 0, 0
+        geom.contype, geom.conaffinity = ROBOT_CONTACT_BIT, 0
     for act in list(s.actuators):
         s.delete(act)
     for sensor in list(s.sensors):

@@ -25,7 +25,9 @@
   <default>
     <default class="arm">
       <joint type="hinge" axis="0 0 1" armature="0.1"/>
-      <geom type="capsule" contype="0" conaffinity="0" group="1" rgba="0.92 0.92 0.95 1"/>
+      <!-- contype 2, conaffinity 0: the links collide with the scene's table (conaffinity 2),
+           never with each other (world.ROBOT_CONTACT_BIT) -->
+      <geom type="capsule" contype="2" conaffinity="0" group="1" rgba="0.92 0.92 0.95 1"/>
       <default class="wrist">
         <joint armature="0.05"/>
       </default>
