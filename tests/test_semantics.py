@@ -24,7 +24,8 @@ def test_the_papers_nominal_run_exits_1_and_names_the_crossing(tmp_path):
                "--summary", str(summ), "--log", str(tmp_path / "l.npz")])
     s = json.loads(summ.read_text())
     a = np.load(tmp_path / "l.npz")
-    crossed = float(np.min(a["tcp_pos"][:, 1] + 0.4))  # the wall is y >= -0.4, from the log
+    # the wall is y >= -0.4, from the log: the rows and the physics steps between them
+    crossed = float(np.min(np.fmin(a["tcp_pos"][:, 1], a["tcp_pos_steps_min"][:, 1]) + 0.4))
     assert crossed < 0 and rc == 1 and s["status"] == "violated"
     v = [e for e in s["events"] if e["kind"] == "violation"]
     assert v and v[0]["detail"].startswith("tcp broke the wall y >= -0.4 (line 6)")

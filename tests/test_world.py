@@ -184,3 +184,41 @@ def test_an_accidental_contact_with_the_table_shows_in_the_force_estimate():
     assert res.log["tcp_pos"][last, 2].min() > 0.0
     assert np.max(res.log["f_ext_est"][last, 2]) > 8.0, np.max(res.log["f_ext_est"][last, 2])
 
+
+def test_a_wall_crossed_between_two_control_cycles_is_found_at_the_physics_steps():
+    """control_dt = 50 ms and a 2 ms, 200 N push: the TCP goes 0.6 mm past the wall and is back
+    before the next control cycle samples it, so the log's rows never show it; the physics steps
+    (``tcp_pos_steps_min``, ``wall_margin_steps_m``) do, and the run is ``violated``."""
+    import reactive_lang as rl
+
+    scenario = rl.parse_scenario("[sim]\ncontrol_dt = 0.05\n[[push]]\nstart = 1.002\nduration = 0.002\n"
+                                 "force = [0.0, -200.0, 0.0]\n", "short_push.toml")
+    res = rl.run(rl.compile("Wait 1.5s with \\y-wall>=-0.0003;"), scenario, camera=False)
+    a = res.log
+    assert a["tcp_pos"][:, 1].min() > -0.0003  # at the control rate the crossing is invisible
+    deepest = -0.0003 - np.nanmin(a["tcp_pos_steps_min"][:, 1])
+    assert deepest > 4e-4  # ... the physics steps show it, 0.6 mm
+    assert np.nanmin(a["wall_margin_steps_m"]) == pytest.approx(-deepest)
+    assert res.status == "violated" and "wall y >= -0.0003" in res.reason, res.reason
+    assert res.summary["min_wall_margin_m"] == pytest.approx(-deepest)
+
+
+def test_joint_limits_are_checked_at_the_physics_steps_between_the_rows():
+    """A joint beyond its position limit, and one beyond its speed limit, only between two rows
+    (the log's ``q_steps_max``, ``qd_steps_absmax``): both are violations, timed at their cycle."""
+    from reactive_lang.robot.spec import default_spec
+    from reactive_lang.runtime.recorder import limit_ratios, statement_violations
+
+    spec = default_spec()
+    lim = spec.limits
+    q = np.tile(np.array(spec.home), (3, 1))
+    a = {"t": np.array([0.0, 0.05, 0.1]), "q": q, "qd": np.zeros((3, 7)), "tau_applied": np.zeros((3, 7)),
+         "q_steps_min": q.copy(), "q_steps_max": q.copy(), "qd_steps_absmax": np.zeros((3, 7))}
+    a["q_steps_max"][1, 3] = lim.q_max[3] + 0.01
+    a["qd_steps_absmax"][2, 0] = 1.1 * lim.qd_max[0]
+    found = {(v.constraint, v.link): v for v in statement_violations(a, (), False, lim, spec.joint_names)}
+    assert found[("joint position limit", "joint4")].amount == pytest.approx(0.01)
+    assert found[("joint position limit", "joint4")].t == 0.05
+    assert found[("joint velocity limit", "joint1")].amount == pytest.approx(10.0)
+    ratios = limit_ratios(a, lim)
+    assert ratios["joint_limit_violation"] == pytest.approx(0.01) and ratios["joint_velocity_ratio"] == pytest.approx(1.1)

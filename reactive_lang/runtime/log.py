@@ -23,6 +23,9 @@ def schema(nq: int = 7, objects: int = 1) -> dict[str, tuple[int, ...]]:
         "qp_time_us": (), "cycle_time_us": (), "status": (), "ball_pos": (3,), "object_pos": (objects, 3),
         "statement": (), "image_margin_true_px": (), "visibility_active": (), "ball_occluded_true": (),
         "silhouette": (4,), "silhouette_true": (4,),
+        "tcp_pos_steps_min": (3,), "tcp_pos_steps_max": (3,), "elbow_pos_steps_min": (3,),
+        "elbow_pos_steps_max": (3,), "q_steps_min": (nq,), "q_steps_max": (nq,), "qd_steps_absmax": (nq,),
+        "wall_margin_steps_m": (),
     }
 
 
@@ -75,6 +78,11 @@ class RunLog:
             self._chunks[k][-1][i] = v
         self._n += 1
         self.rows += 1
+
+    def amend(self, **row) -> None:
+        """Set keys of the last row (what is known only after its cycle: the physics steps')."""
+        for k, v in row.items():
+            self._chunks[k][-1][self._n - 1] = v
 
     def column(self, key: str, start: int = 0) -> np.ndarray:
         """Rows ``start``.. of one key, shape (K - start, *shape); only the chunks they lie in are read."""

@@ -18,14 +18,16 @@ from reactive_lang.control.controller import Command
 from reactive_lang.lang.modifiers import WallSpec
 from reactive_lang.robot.spec import JointLimits
 from reactive_lang.runtime.log import RunLog, stats, write_json, write_npz
-from reactive_lang.sim.world import WorldState
+from reactive_lang.sim.world import StepBounds, WorldState
 from reactive_lang.vision.camera import Features
 from reactive_lang.vision.interaction import CameraModel, sphere_extent, to_camera
 
 #: Every this many cycles the planned Ruckig trajectory is sampled for Fig. 10.
 PLAN_SAMPLE_CYCLES = 50
 #: The log columns the violation check of a statement reads.
-VIOLATION_KEYS = ("t", "q", "qd", "tcp_pos", "elbow_pos", "visibility_active", "image_margin_true_px")
+VIOLATION_KEYS = ("t", "q", "qd", "tcp_pos", "elbow_pos", "visibility_active", "image_margin_true_px",
+                  "tcp_pos_steps_min", "tcp_pos_steps_max", "elbow_pos_steps_min", "elbow_pos_steps_max",
+                  "q_steps_min", "q_steps_max", "qd_steps_absmax")
 #: The scene's objects, in the order of the log's ``object_pos`` (today the ball alone).
 OBJECT_NAMES = ("ball",)
 
@@ -89,24 +91,49 @@ def violated_reason(violations: list[Violation]) -> str:
     return violations[0].text() + (f" (and {more} more violation{'s' if more > 1 else ''})" if more else "")
 
 
+def frame_margin(a: dict, frame: str, wall: WallSpec) -> np.ndarray:
+    """Worst margin [m] (K,) of ``frame`` to ``wall`` in each row of the log ``a``: at the row's
+    state, and, where the log has them (the simulator's), at every physics step of the row's cycle
+    (``{frame}_pos_steps_min``/``_max``: an axis-aligned wall's worst point is a corner of the
+    frame's box)."""
+    m = wall.margin(a[f"{frame}_pos"])
+    for side in ("min", "max"):
+        key = f"{frame}_pos_steps_{side}"
+        if key in a:
+            m = np.fmin(m, wall.margin(a[key]))  # (NaN: a row whose cycle was not stepped)
+    return m
+
+
+def joint_extremes(a: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Lowest q, highest q [rad] and largest |q̇| [rad/s] (K, n) in each row of the log ``a``: at
+    the row's state and, where the log has them, at every physics step of its cycle."""
+    lo, hi, speed = a["q"], a["q"], np.abs(a["qd"])
+    if "q_steps_min" in a:
+        lo, hi = np.fmin(lo, a["q_steps_min"]), np.fmax(hi, a["q_steps_max"])
+        speed = np.fmax(speed, a["qd_steps_absmax"])
+    return lo, hi, speed
+
+
 def statement_violations(a: dict, walls, visibility: bool, limits: JointLimits, joint_names) -> list[Violation]:
-    """What the log ``a`` (one statement's rows) shows broken, from the measured (true) state:
-    the statement's walls (TCP and elbow positions), the joint position and velocity limits, and
-    with ``visibility`` the clear view's border (the ball's exact silhouette, while the constraint
-    was held)."""
+    """What the log ``a`` (one statement's rows) shows broken, from the measured (true) state, at
+    every physics step where the log has them (``frame_margin``, ``joint_extremes``): the
+    statement's walls (TCP and elbow positions), the joint position and velocity limits, and with
+    ``visibility`` the clear view's border (the ball's exact silhouette, while the constraint was
+    held).  A violation's time is the start of the first cycle in which it happened."""
     t = a["t"]
     out: list[Violation] = []
     if not len(t):
         return out
     for w in walls:
         for frame in w.frames:
-            m = w.margin(a[f"{frame}_pos"])
+            m = frame_margin(a, frame, w)
             bad = m < 0
             if np.any(bad):
                 out.append(Violation(f"wall {w.axis} {w.side} {w.value:g} (line {w.span.line})", frame,
                                      -1e3 * float(m.min()), "mm", float(t[np.argmax(bad)])))
-    beyond = np.maximum(limits.q_min - a["q"], a["q"] - limits.q_max)
-    over = np.abs(a["qd"]) / limits.qd_max - 1.0
+    lo, hi, speed = joint_extremes(a)
+    beyond = np.maximum(limits.q_min - lo, hi - limits.q_max)
+    over = speed / limits.qd_max - 1.0
     for name, excess, scale, unit in (("joint position limit", beyond, 1.0, "rad"),
                                       ("joint velocity limit", over, 100.0, "%")):
         for j in np.flatnonzero(np.any(excess > 0, axis=0)):
@@ -130,7 +157,7 @@ def declared_wall_margins(a: dict, walls_by_statement) -> dict[str, float | None
         if not walls:
             continue
         rows = stmt == i
-        part = {f"{frame}_pos": a[f"{frame}_pos"][rows] for frame in ("tcp", "elbow")}
+        part = {k: v[rows] for k, v in a.items() if k.startswith(("tcp_pos", "elbow_pos"))}
         for key, m in wall_margins(part, walls).items():
             worst = [v for v in (out.get(key), m) if v is not None]
             out[key] = min(worst) if worst else None
@@ -138,30 +165,32 @@ def declared_wall_margins(a: dict, walls_by_statement) -> dict[str, float | None
 
 
 def wall_margins(a: dict, walls) -> dict[str, float | None]:
-    """Worst margin [m] per frame (``wall_tcp_m``, ``wall_elbow_m``) of ``walls`` over the log ``a``."""
+    """Worst margin [m] per frame (``wall_tcp_m``, ``wall_elbow_m``) of ``walls`` over the log ``a``
+    (at every physics step where it has them, ``frame_margin``)."""
     out: dict[str, float | None] = {}
     for w in walls:
         for frame in w.frames:
-            m = w.margin(a[f"{frame}_pos"])
+            m = frame_margin(a, frame, w)
             key = f"wall_{frame}_m"
-            worst = [v for v in (out.get(key), float(np.min(m)) if len(m) else None) if v is not None]
+            worst = [v for v in (out.get(key), float(np.nanmin(m)) if len(m) else None) if v is not None]
             out[key] = min(worst) if worst else None
     return out
 
 
 def limit_ratios(a: dict, limits: JointLimits) -> dict[str, float]:
-    """The log's largest joint position, velocity and torque ratios to the limits (> 1: exceeded).
+    """The log's largest joint position, velocity and torque ratios to the limits (> 1: exceeded),
+    the joints' at every physics step where the log has them (``joint_extremes``).
 
     ``joint_position_ratio`` is 1 at a limit, measured over the joint's range beyond it.
     """
-    q = a["q"]
-    if not len(q):
+    if not len(a["q"]):
         return {"joint_position_ratio": 0.0, "joint_velocity_ratio": 0.0, "torque_ratio": 0.0,
                 "joint_limit_violation": 0.0}
     span = limits.q_max - limits.q_min
-    beyond = np.maximum(limits.q_min - q, q - limits.q_max)
+    lo, hi, speed = joint_extremes(a)
+    beyond = np.maximum(limits.q_min - lo, hi - limits.q_max)
     return {"joint_position_ratio": float(np.max(beyond / span + 1.0)),
-            "joint_velocity_ratio": float(np.max(np.abs(a["qd"]) / limits.qd_max)),
+            "joint_velocity_ratio": float(np.max(speed / limits.qd_max)),
             "torque_ratio": float(np.max(np.abs(a["tau_applied"]) / limits.tau_max)),
             "joint_limit_violation": float(max(np.max(beyond), 0.0))}
 
@@ -224,6 +253,18 @@ class Recorder:
                         ball_occluded_true=int(ws.ball_occluded),
                         silhouette=np.concatenate(box) if box is not None else np.full(4, np.nan),
                         silhouette_true=true_box)
+
+    def physics_steps(self, bounds: StepBounds) -> None:
+        """Complete the last row with its cycle's physics steps (``World.step_bounds``): the TCP's
+        and the elbow's boxes, the joints' extremes, and the worst margin [m] of the running
+        statement's walls over them (``wall_margin_steps_m``; NaN without a wall)."""
+        f = bounds.frames
+        boxes = {"tcp_pos_steps_min": f[0], "tcp_pos_steps_max": f[1],
+                 "elbow_pos_steps_min": f[2], "elbow_pos_steps_max": f[3]}
+        walls = self.walls_by_statement[-1] if self.walls_by_statement else ()
+        margins = [float(w.margin(f[0:2] if frame == "tcp" else f[2:4]).min()) for w in walls for frame in w.frames]
+        self.log.amend(**boxes, q_steps_min=bounds.joints[0], q_steps_max=bounds.joints[1],
+                       qd_steps_absmax=bounds.joints[2], wall_margin_steps_m=min(margins) if margins else math.nan)
 
     def sample_plan(self, t: float, points: np.ndarray | None) -> None:
         """Keep the planned trajectory's positions (samples, 3) at time t [s] (Fig. 10)."""

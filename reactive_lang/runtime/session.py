@@ -356,6 +356,7 @@ class Session:
         self.sensing.commanded(cmd.q_next, cmd.qd_next)
         try:
             self._ws = self.world.step(cmd.q_next, cmd.qd_next, cmd.u, cmd.tau)
+            self.recorder.physics_steps(self.world.step_bounds)
         except WorldError as exc:
             self.event("world_error", str(exc))
             self._ws = self.world.state()

@@ -127,6 +127,23 @@ class WorldState:
     ball_occluded: bool = False
 
 
+@dataclass(slots=True)
+class StepBounds:
+    """Where the arm went within one control period, at every physics step: over its states at
+    the substeps' starts (the period's first state, the cycle's measurement, included; the next
+    period's first excluded).
+
+    Attributes:
+        frames: lowest and highest world coordinates [m] of the TCP (rows 0, 1) and of the elbow
+            (rows 2, 3), shape (4, 3).
+        joints: lowest q [rad], highest q [rad] and largest |q̇| [rad/s] of each joint (rows 0-2),
+            shape (3, n).
+    """
+
+    frames: np.ndarray
+    joints: np.ndarray
+
+
 class World:
     """MuJoCo world for one scenario.
 
@@ -176,6 +193,8 @@ class World:
         self._hand_mass = float((self.model.body_subtreemass if self._hand_subtree else self.model.body_mass)[self._hand])
         self._render: RenderThread | None = None
         self._tau_applied = np.zeros(self.nq)
+        #: the last period's bounds at its physics steps (``step``); NaN before the first
+        self.step_bounds = StepBounds(np.full((4, 3), np.nan), np.full((3, self.nq), np.nan))
         # each push resolved once: (push, site id or -1, body id, force (3,), torque (3,))
         self._pushes = []
         for i, push in enumerate(scenario.pushes):
@@ -207,6 +226,7 @@ class World:
         self.kd = diag * 2 * self.spec.axis_damping * self.spec.axis_bandwidth
         self._mode = None  # the actuators' feedback is set for the first step's mode
         self._tau_applied[:] = 0.0
+        self.step_bounds.frames[:], self.step_bounds.joints[:] = np.nan, np.nan
         self.data.xfrc_applied[:] = 0.0
         self._pushing = False
 
@@ -315,14 +335,17 @@ class World:
             self.model.actuator_biasprm[:n, 1] = -self.kp if position else 0.0
             self.model.actuator_biasprm[:n, 2] = -self.kd if position else 0.0
         applied = np.zeros(n)
-        q0 = np.empty(n)
+        q0, qd0 = np.empty(n), np.empty(n)
+        bounds = self.step_bounds
         for j in range(self.substeps):
             # time left to the end of the period at this substep's start
             _axis_ctrl(q_next, qd_next, qdd, tau_ff, period - j * h, self.kp, self.kd, position, d.ctrl)
             self._apply_pushes()
-            q0[:] = d.qpos[:n]
+            q0[:], qd0[:] = d.qpos[:n], d.qvel[:n]
             mujoco.mj_step(self.model, d)
             _add_applied(d.ctrl, self.kp, self.kd, q0, d.qvel, d.actuator_force, self.tau_max, position, applied)
+            # mj_step left the sites at this substep's start, the state (q0, qd0)
+            _track_steps(d.site_xpos, self._tcp, self._elbow, q0, qd0, j == 0, bounds.frames, bounds.joints)
         if not math.isfinite(d.qpos.sum() + d.qvel.sum()):
             raise WorldError(f"physics diverged at t = {self.t:.3f} s")
         self._tau_applied = applied / self.substeps
@@ -373,6 +396,28 @@ def _axis_ctrl(q_next, qd_next, qdd, tau_ff, rem, kp, kd, position, ctrl):
             qd_ref = qd_next[i] - qdd[i] * rem
             u += kp[i] * q_ref + kd[i] * qd_ref
         ctrl[i] = u
+
+
+@njit(cache=True)
+def _track_steps(site_xpos, tcp, elbow, q, qd, first, frames, joints):
+    """Widen one period's ``StepBounds`` by a physics state (reset to it when ``first``):
+    site_xpos (nsite, 3) [m] with the TCP's and the elbow's rows ``tcp``, ``elbow``; q, qd (n,)
+    [rad, rad/s]; frames (4, 3) and joints (3, n): in/out."""
+    for a in range(3):
+        for row, site in ((0, tcp), (2, elbow)):
+            x = site_xpos[site, a]
+            if first or x < frames[row, a]:
+                frames[row, a] = x
+            if first or x > frames[row + 1, a]:
+                frames[row + 1, a] = x
+    for i in range(q.shape[0]):
+        if first or q[i] < joints[0, i]:
+            joints[0, i] = q[i]
+        if first or q[i] > joints[1, i]:
+            joints[1, i] = q[i]
+        v = abs(qd[i])
+        if first or v > joints[2, i]:
+            joints[2, i] = v
 
 
 @njit(cache=True)
