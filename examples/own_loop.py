@@ -2,7 +2,8 @@
 
 The simulation here is yours: a plain ``mujoco.MjModel`` loaded from the default arm's MJCF, stepped
 at 1 ms in your loop, with your own joint PD around the controller's command.  rlang only sees the
-measured joint state every 4 ms and answers with the next command.
+measured joint state, and the motors' torque at each physics step of the period (the momentum
+observer's input), every 4 ms and answers with the next command.
 
 The program asks for a target 5 cm behind a virtual wall: the controller stops the TCP on the
 wall, and the executor ends saying the move was blocked.  The script checks that with MuJoCo's own
@@ -44,16 +45,19 @@ def main() -> dict:
 
     ex = rl.Executor(rl.compile(PROGRAM), dt=DT)
     tcp_x = []
+    motors = np.zeros((SUBSTEPS, model.nu))  # the motors' torque at each physics step of the period
     while not ex.done:
-        cmd = ex.step(data.qpos.copy(), data.qvel.copy(), t=data.time)
-        q0, qd0 = data.qpos.copy(), data.qvel.copy()
-        for k in range(1, SUBSTEPS + 1):  # the reference over the period: constant acceleration cmd.u
-            s = k * DT / SUBSTEPS
-            q_ref, qd_ref = q0 + qd0 * s + 0.5 * cmd.u * s * s, qd0 + cmd.u * s
-            if k == SUBSTEPS:
-                q_ref, qd_ref = cmd.q_next, cmd.qd_next
+        cmd = ex.step(data.qpos.copy(), data.qvel.copy(), t=data.time, tau_applied=motors)
+        for k in range(SUBSTEPS):
+            # the reference: the command's constant-acceleration segment (cmd.u) that ends at
+            # (q_next, qd_next), `rem` before its end; referenced to the command, not to the
+            # measured state, so that the PD holds the arm on it against a push
+            rem = DT - (k + 1) * DT / SUBSTEPS
+            q_ref = cmd.q_next - cmd.qd_next * rem + 0.5 * cmd.u * rem * rem
+            qd_ref = cmd.qd_next - cmd.u * rem
             data.ctrl[:] = np.clip(cmd.tau + kp * (q_ref - data.qpos) + kd * (qd_ref - data.qvel), -limit, limit)
             mujoco.mj_step(model, data)
+            motors[k] = data.qfrc_actuator
             tcp_x.append(float(data.site_xpos[tcp][0]))
     tcp_x = np.array(tcp_x)
     result = {"status": ex.status, "reason": ex.reason, "statement": ex.statements[-1]["status"],

@@ -130,3 +130,74 @@ def test_bad_measurements_are_refused_with_the_argument_named():
         rl.Executor(rl.compile("Wait 1s;"), dt=0.5)
     with pytest.raises(rl.RobotError):
         rl.Executor(rl.compile("Wait 1s;"), robot="no-such-arm")
+
+
+def _own_loop(program, push, motors, reference, seconds=8.0):
+    """A plain-MuJoCo own loop at 1 ms, 4 sub-steps per command, a 10 Hz joint PD; ``push`` (3,)
+    [N] on the hand over [0.5, 2.0) s.  ``reference``: ``command`` (the command's constant-
+    acceleration segment, as examples/own_loop.py) or ``measured`` (that segment restarted from the
+    measured state every period: it holds no position against a push).  ``motors``: what the
+    executor is given as tau_applied: ``instant`` (data.qfrc_actuator after the sub-steps, as
+    MuJoCo reports it) or ``steps`` (its value at each sub-step, (4, 7)).  Returns the executor,
+    the TCP's path (K, 3) [m] and the largest |q̇| / qd_max at each physics step (K,), both from
+    MuJoCo."""
+    model = mujoco.MjModel.from_xml_path(str(rl.ARM_MJCF))
+    model.opt.timestep = 0.001
+    data = mujoco.MjData(model)
+    data.qpos[:] = HOME
+    mujoco.mj_forward(model, data)
+    mass = np.zeros((7, 7))
+    mujoco.mj_fullM(model, data, mass)
+    w = 2 * math.pi * 10.0
+    kp, kd = np.diag(mass) * w * w, np.diag(mass) * 2 * w
+    limit, tcp, hand = model.actuator_ctrlrange[:, 1], model.site("tcp").id, model.body("hand").id
+    ex = rl.Executor(rl.compile(program))
+    qd_max = ex.spec.limits.qd_max
+    steps, path, speed = np.zeros((4, 7)), [], []
+    while not ex.done and data.time < seconds:
+        given = steps if motors == "steps" else data.qfrc_actuator.copy()
+        cmd = ex.step(data.qpos.copy(), data.qvel.copy(), t=data.time, tau_applied=given)
+        q0, qd0 = data.qpos.copy(), data.qvel.copy()
+        for k in range(4):
+            s, rem = (k + 1) * 0.001, 0.003 - k * 0.001
+            if reference == "command":
+                q_ref, qd_ref = cmd.q_next - cmd.qd_next * rem + 0.5 * cmd.u * rem * rem, cmd.qd_next - cmd.u * rem
+            else:
+                q_ref, qd_ref = (q0 + qd0 * s + 0.5 * cmd.u * s * s, qd0 + cmd.u * s) if k < 3 else (cmd.q_next,
+                                                                                                    cmd.qd_next)
+            data.xfrc_applied[hand, :3] = push if 0.5 <= data.time < 2.0 else 0.0
+            data.ctrl[:] = np.clip(cmd.tau + kp * (q_ref - data.qpos) + kd * (qd_ref - data.qvel), -limit, limit)
+            mujoco.mj_step(model, data)
+            steps[k] = data.qfrc_actuator
+            path.append(data.site_xpos[tcp].copy())
+            speed.append(float(np.max(np.abs(data.qvel) / qd_max)))
+    return ex, np.array(path), np.array(speed)
+
+
+def test_a_measured_motion_that_leaves_the_command_ends_in_a_safe_stop_not_a_fling():
+    """The own loop of issue 23: a PD whose reference restarts from the measured state (it holds no
+    position), MuJoCo's instantaneous qfrc_actuator as tau_applied, a compliant Wait, 25 N upwards.
+    The arm leaves its command; the executor used to re-plan from the measurement every ~80 ms and
+    the admittance fed on it (TCP to z = 1.27 m, 6.2 rad/s, no event).  Now: a safe stop, the arm
+    braked and brought to rest, never beyond its joint speed limits (measured in MuJoCo)."""
+    ex, path, speed = _own_loop("Wait 4s with \\compliant-behaviour;", np.array([0.0, 0.0, 25.0]), "instant",
+                                "measured")
+    stops = [e for e in ex.events if e["kind"] == "safe_stop"]
+    assert stops and ex.done and ex.status == "failed" and "safe stop" in ex.reason, (ex.reason, ex.events)
+    assert speed.max() <= 1.0, speed.max()  # measured |q̇| within the limits at every physics step
+    assert speed[-1] * 2.175 < 1e-2  # at rest when the executor is done
+
+
+def test_in_a_loop_referenced_to_the_command_the_instantaneous_motor_torque_works_like_the_steps():
+    """examples/own_loop.py's loop: the PD tracks the command's segment, so MuJoCo's qfrc_actuator
+    after the sub-steps differs little from the period's samples.  Under the same 25 N sideways
+    push the compliant Wait yields the same way with either (paths within 5 % of the yield), completes, and
+    stays within the joint speed limits; the (S, n) samples are the documented input."""
+    runs = {m: _own_loop("Wait 3s with \\compliant-behaviour;", np.array([0.0, 25.0, 0.0]), m, "command")
+            for m in ("instant", "steps")}
+    for ex, path, speed in runs.values():
+        assert ex.status == "completed" and speed.max() <= 1.0, (ex.reason, speed.max())
+        assert np.ptp(path[:, 1]) > 0.1  # it yielded
+    k = min(len(runs["instant"][1]), len(runs["steps"][1]))
+    apart = np.max(np.linalg.norm(runs["instant"][1][:k] - runs["steps"][1][:k], axis=1))
+    assert apart < 0.05 * np.ptp(runs["steps"][1][:, 1])  # 17 mm of a 0.79 m yield

@@ -25,15 +25,17 @@ from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.runtime.cycle import ControlCycle
 from reactive_lang.runtime.recorder import Violation, statement_violations, violated_reason
 from reactive_lang.runtime.runners import (
-    Outcome, RunnerEnv, RunStatus, StatementStatus, Tick, runner_for, statement_event,
+    REST_QD, Outcome, RunnerEnv, RunStatus, StatementStatus, Tick, runner_for, statement_event,
 )
-from reactive_lang.runtime.sensing import Sensing
+from reactive_lang.runtime.sensing import RESYNC_RAD, Sensing
 from reactive_lang.vision.camera import Features
 from reactive_lang.vision.interaction import camera_rotation
 from reactive_lang.vision.view import robot_camera
 
 #: The object's radius the visibility constraint assumes when the caller does not say [m].
 DEFAULT_OBJECT_RADIUS = 0.03
+#: A safe stop brakes for at most this long [s] before the executor is done, at rest or not.
+SAFE_STOP_MAX_S = 2.0
 
 
 class CameraFeatures(NamedTuple):
@@ -98,6 +100,13 @@ class Executor:
     print(ex.status, ex.reason, ex.events)
     ```
 
+    A measured motion that leaves the command beyond the controller's bounds (position mode: a
+    joint more than ``sensing.RESYNC_RAD`` from the commanded position; either mode: a joint
+    faster than its speed limit) ends the statement in a safe stop: a ``safe_stop`` event, the
+    statement and the program fail, and the executor commands a stop at the joint acceleration
+    limits and holds the posture it stops at until the arm is at rest (or ``SAFE_STOP_MAX_S``),
+    then is done.
+
     Sensing the caller does not supply:
 
     - ``t`` omitted: the executor's clock, ``k * dt``.
@@ -158,12 +167,15 @@ class Executor:
         self._rows: _Rows | None = None
         self._features: Features | None = None
         self._frames = spec.frames if spec.camera is not None else spec.arm_frames
+        self._braking_since: float | None = None  # the safe stop's start [s] while braking
+        self._brake_state: tuple[np.ndarray, np.ndarray] | None = None  # its commanded (q, q̇)
 
     # ------------------------------------------------------------------ public
     @property
     def done(self) -> bool:
-        """True once the program ended; read `status` and `reason`."""
-        return self.status != RunStatus.RUNNING
+        """True once the program ended (after a safe stop: once the arm is braked to rest); read
+        `status` and `reason`."""
+        return self.status != RunStatus.RUNNING and self._braking_since is None
 
     def step(self, q: Sequence[float], qd: Sequence[float], t: float | None = None,
              tau_ext: Sequence[float] | None = None,
@@ -178,11 +190,14 @@ class Executor:
             tau_ext: measured external joint torques [N·m], shape (n,); None: the observer's estimate.
             features: the camera's measurement of the object (`CameraFeatures`, or a mapping with its
                 fields), None when there is none.
-            tau_applied: the mean torque the motors applied over the last period [N·m], shape (n,),
-                the observer's input; None: the last command's ``tau`` (then, under a stiff
-                position loop, the loop's own resistance to a push is mistaken for part of the
-                push's balance and the force is underestimated: pass the motors' torque if you
-                have it).
+            tau_applied: the torque the motors applied over the last period [N·m], the
+                observer's input: shape (S, n), the motors' torque at each of the period's S
+                physics steps (e.g. MuJoCo's ``data.qfrc_actuator`` after every ``mj_step``),
+                averaged here; or shape (n,), their mean over the period.  Not one instantaneous
+                reading: under a position loop the torque varies within the period, and the
+                difference reads as an external force.  None: the last command's ``tau`` (then
+                the position loop's own resistance to a push is mistaken for part of the push's
+                balance and the force is underestimated).
 
         Returns:
             The command for the next period; once the program has ended (``done``), a command that
@@ -198,11 +213,20 @@ class Executor:
             raise ValueError(f"the program has ended ({self.status}); create a new Executor to run it again")
         q_, qd_ = self._vector("q", q), self._vector("qd", qd)
         tau_ = self._vector("tau_ext", tau_ext) if tau_ext is not None else None
-        applied = self._vector("tau_applied", tau_applied) if tau_applied is not None else self._last_tau
+        applied = self._torque(tau_applied) if tau_applied is not None else self._last_tau
         now = self._k * self.dt if t is None else float(t)
         if not math.isfinite(now) or (self._t_last is not None and now <= self._t_last):
             raise ValueError(f"t must be finite and increasing: {now!r} after {self._t_last!r}")
         self._t_last, self._k = now, self._k + 1
+        if self._braking_since is not None:
+            return self._brake(q_, qd_, now)
+        departed = self._departure(q_, qd_) if self._runner is not None else ""
+        if departed:  # checked before sensing, which would re-plan from the measurement
+            self._now = now
+            self._event(now, "safe_stop", departed)
+            self._end_statement(Outcome(StatementStatus.FAILED, f"safe stop: {departed}"), now)
+            self._braking_since = now
+            return self._brake(q_, qd_, now)
         if self._sensing is None:
             self._sensing = Sensing(self.robot, self._frames, self._axis_mode, "observer", None, lambda t: False,
                                     lambda: np.zeros(6), self._event_now, q_, qd_, self.dt)
@@ -298,6 +322,42 @@ class Executor:
                                        "pass features= to Executor.step (CameraFeatures), or drop \\visibility "
                                        "and 'object' targets")], self.source)
 
+    # ------------------------------------------------------------------ safe stop
+    def _departure(self, q: np.ndarray, qd: np.ndarray) -> str:
+        """How the measured motion (q, qd) [rad, rad/s] (n,) left the last command beyond the
+        controller's bounds, in words; ``""`` when it did not."""
+        lim = self.spec.limits
+        over = np.abs(qd) / lim.qd_max
+        j = int(np.argmax(over))
+        if over[j] > 1.0:
+            return (f"{self.spec.joint_names[j]} measured at {abs(qd[j]):.2f} rad/s, beyond its speed limit "
+                    f"{lim.qd_max[j]:.3g} rad/s")
+        if self._axis_mode == "position":
+            off = np.abs(q - self._sensing.qc)
+            j = int(np.argmax(off))
+            if off[j] > RESYNC_RAD:
+                return f"{self.spec.joint_names[j]} {off[j]:.3f} rad from its command (bound {RESYNC_RAD:g} rad)"
+        return ""
+
+    def _brake(self, q: np.ndarray, qd: np.ndarray, now: float) -> ExecutorCommand:
+        """A safe stop's command: a stop at the joint acceleration limits from the motion measured
+        when it began, then the posture it stops at held, gravity compensated; where the measured
+        arm is pushed more than ``RESYNC_RAD`` off that command, the stop starts again from the
+        measured motion.  Once the arm is at rest (or after ``SAFE_STOP_MAX_S``) the executor is
+        done and holds."""
+        lim, T = self.spec.limits, self.dt
+        if self._brake_state is None or float(np.max(np.abs(q - self._brake_state[0]))) > RESYNC_RAD:
+            self._brake_state = (q.copy(), qd.copy())
+        qb, qdb = self._brake_state
+        if float(np.linalg.norm(qd)) < REST_QD or now - self._braking_since >= SAFE_STOP_MAX_S:
+            self._braking_since = self._brake_state = None
+            return self._hold(q)
+        u = np.clip(-qdb / T, -lim.qdd_max, lim.qdd_max)
+        qb += T * qdb + 0.5 * T * T * u
+        qdb += T * u
+        tau = np.clip(self.robot.inverse_dynamics(qb, qdb, u), -lim.tau_max, lim.tau_max)
+        return ExecutorCommand(qb.copy(), qdb.copy(), tau, u, -1, "SAFE_STOP")
+
     # ------------------------------------------------------------------ helpers
     def _hold(self, q: np.ndarray) -> ExecutorCommand:
         """At rest where the arm is, gravity compensated: the command once the program has ended."""
@@ -318,6 +378,13 @@ class Executor:
         if not np.all(np.isfinite(a)):
             raise ValueError(f"{name} must be finite, got {a.tolist()}")
         return a
+
+    def _torque(self, value) -> np.ndarray:
+        """``tau_applied`` as the period's mean [N·m] (n,): (n,) as it is, (S, n) averaged."""
+        a = np.asarray(value, dtype=float)
+        if a.ndim == 2 and a.shape[1] == self.n and len(a):
+            a = a.mean(axis=0)
+        return self._vector("tau_applied", a)
 
     def _to_features(self, value) -> Features | None:
         if value is None:
