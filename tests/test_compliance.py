@@ -72,7 +72,8 @@ def test_ideal_wrist_sensor_reads_the_push_for_comparison():
 
 def test_torque_mode_holds_against_a_push_and_yields_only_when_compliant():
     """Torque mode (Fig. 2a): the observer's estimate is compensated, so a stiff Wait deflects only
-    for the observer's lag (1/K_O = 17 ms) and returns to its pose; a compliant one yields."""
+    for the observer's lag (1/K_O = 17 ms) and returns to its pose; a compliant one yields, and
+    stops yielding when the push ends (the admittance's damping)."""
     push = Push(start=0.3, duration=0.6, force=(0.0, 25.0, 0.0))
     sc = Scenario(pushes=(push,), axis_mode="torque", friction_scale=1.3)
     stiff, res, _ = run_source("Wait 2.5s;", sc, camera=False)
@@ -82,5 +83,11 @@ def test_torque_mode_holds_against_a_push_and_yields_only_when_compliant():
     assert np.max(np.abs(y - y[0])) < 0.04  # measured 30 mm (without compensation: wrist > 6 rad/s)
     assert abs(y[-1] - y[0]) < 1e-3  # back at its hold pose
     assert np.max(np.abs(stiff.log.column("qd"))) < 1.5
-    k = np.searchsorted(soft.log.column("t"), 0.9)
-    assert soft.log.column("tcp_pos")[k, 1] - soft.log.column("tcp_pos")[0, 1] > 0.3  # F/D for 0.6 s: ~0.6 m
+    t, ys = soft.log.column("t"), soft.log.column("tcp_pos")[:, 1]
+    k = np.searchsorted(t, 0.9)
+    assert ys[k] - ys[0] > 0.3  # F/D for 0.6 s: ~0.6 m
+    # ... and as a damper: once the push ends (0.9 s), the yield's velocity decays with M/D = 50 ms
+    # (measured: 25 mm further, 9 mm/s at 1.0 s; an undamped filter went on 150 mm, 0.41 m/s)
+    assert np.max(ys[k:]) - ys[k] < 0.05
+    i = np.searchsorted(t, 1.0)
+    assert abs(ys[i + 1] - ys[i - 1]) / (t[i + 1] - t[i - 1]) < 0.1

@@ -141,3 +141,19 @@ def test_after_a_push_towards_the_base_the_recovery_keeps_its_distance_and_compl
     d = np.linalg.norm(a["tcp_pos"][during] - centre, axis=1)
     assert d.max() <= radius + 1e-3, (d.max(), radius)
     assert d.max() >= radius - 1e-2  # the row held it there: the joint line alone would leave
+
+
+def test_an_elbow_pushed_through_its_wall_is_reported_as_the_elbows_violation():
+    """500 N on link4 for 0.5 s against a wall on the elbow alone, 1 mm away: the elbow is carried
+    7 mm through it (measured from the log's elbow_pos).  The end-of-statement check names the
+    elbow, the wall and the amount; the run is not completed."""
+    push = Push(start=0.2, duration=0.5, force=(0.0, -500.0, 0.0), site=None, body="link4")
+    session, result, summary = run_source("Wait 1.5s with \\y-wall(links=elbow)>=-0.001;", Scenario(pushes=(push,)),
+                                          camera=False)
+    a = session.log.arrays()
+    crossed = -0.001 - float(np.min(np.fmin(a["elbow_pos"][:, 1], a["elbow_pos_steps_min"][:, 1])))
+    assert crossed > 0.005
+    assert result.status != "completed"
+    v = [e["detail"] for e in summary["events"] if e["kind"] == "violation"]
+    assert v and v[0].startswith("elbow broke the wall y >= -0.001 (line 1)"), v
+    assert f"by {1e3 * crossed:.3g} mm" in v[0]

@@ -571,3 +571,13 @@ def test_spec_pickles_without_its_models():
                                   b.snapshot(spec.home, np.ones(6), spec.frames).mass)
     assert copy.model_check.mass < 1e-12
     assert pickle.loads(pickle.dumps(default_spec())).model_path == default_spec().model_path
+
+
+def test_a_profile_whose_engines_disagree_is_refused_by_the_loader(tmp_path):
+    """The loader itself checks pinocchio against MuJoCo (not only check_engines called directly):
+    a model whose MJCF sets its own gravity (MuJoCo's bias forces then differ from pinocchio's,
+    which has standard gravity) is refused through load_profile, naming the bias forces."""
+    _profile(tmp_path, ARM.format(free="", extra='\n  <option gravity="0 0 -5"/>'), "arm.xml")
+    with pytest.raises(RobotError, match=r"bias") as err:
+        load_profile(_profile(tmp_path, ARM_PROFILE))
+    assert err.value.key == "model"
