@@ -175,7 +175,8 @@ def test_a_guarded_search_stops_on_the_table_and_a_constant_target_under_it_is_r
 
 def test_an_accidental_contact_with_the_table_shows_in_the_force_estimate():
     """A move whose TCP target is 2 mm above the table: the fingertips (3.6 mm beyond the TCP)
-    press on it, and the momentum observer sees the table's reaction (f_ext_est in the log)."""
+    press on it, and the momentum observer sees the table's reaction (f_ext_est in the log), as
+    the simulator's contact forces have it (f_ext_true: 86.5 N at rest, the estimate 84.7 N)."""
     import reactive_lang as rl
 
     res = rl.run(rl.compile("MoveTo pose(0.45, 0, 0.06);\nMoveTo pose(0.45, 0, 0.002) with \\timeout=4s;"),
@@ -183,6 +184,8 @@ def test_an_accidental_contact_with_the_table_shows_in_the_force_estimate():
     last = res.log["statement"] == 1
     assert res.log["tcp_pos"][last, 2].min() > 0.0
     assert np.max(res.log["f_ext_est"][last, 2]) > 8.0, np.max(res.log["f_ext_est"][last, 2])
+    true, est = res.log["f_ext_true"][-1, :3], res.log["f_ext_est"][-1, :3]
+    assert true[2] > 8.0 and np.linalg.norm(est - true) < 0.1 * np.linalg.norm(true), (true, est)
 
 
 def test_a_wall_crossed_between_two_control_cycles_is_found_at_the_physics_steps():

@@ -104,7 +104,8 @@ class WorldState:
         t: simulated time [s].
         q, qd: joint positions [rad] and velocities [rad/s], shape (n,).
         tau_applied: motor torques applied over the last period [N·m], shape (n,).
-        f_ext_true: true external wrench at the TCP [N, N·m], shape (6,) (force; torque about the TCP).
+        f_ext_true: true external wrench at the TCP [N, N·m], shape (6,) (force; torque about the TCP):
+            the pushes and the table's contact forces on the robot.
         tcp_pos, elbow_pos: true site positions [m], shape (3,); tcp_rot: TCP orientation (3, 3).
         ball_pos: true ball position [m], shape (3,).
         eye_pos, eye_rot: true pose of the ``eye`` camera (MuJoCo convention: looks along -z),
@@ -181,6 +182,8 @@ class World:
         self._eye = self.model.camera(spec.camera.name).id if spec.camera else -1
         self._ball_geom = self.model.geom("ball").id
         self._ray_hit = np.zeros(1, np.int32)
+        self._contact = np.zeros(6)  # one contact's force and torque, contact frame (mj_contactForce)
+        self._floor = self.model.geom("floor").id
         # the eye camera is a sensor: it sees geoms, not the sites drawn as markers for people
         self._eye_option = mujoco.MjvOption()
         self._eye_option.sitegroup[:] = 0
@@ -270,13 +273,22 @@ class World:
         return self.data.site_xpos[site] if site >= 0 else self.data.xipos[body]
 
     def external_wrench_at_tcp(self, t: float) -> np.ndarray:
-        """Sum of the pushes active at t as a wrench at the TCP [N; N·m], shape (6,)."""
+        """The pushes active at t and the table's contact forces on the robot, as one wrench at
+        the TCP [N; N·m], shape (6,)."""
         wrench = np.zeros(6)
         tcp = self.data.site_xpos[self._tcp]
         for push, site, body, force, torque in self._pushes:
             if push.active(t):
                 wrench[:3] += force
                 wrench[3:] += torque + cross3(self._push_point(site, body) - tcp, force)
+        d = self.data
+        for i in range(d.ncon):  # each is the table's (the one geom the robot meets) on a robot geom
+            mujoco.mj_contactForce(self.model, d, i, self._contact)
+            c = d.contact[i]
+            # the contact force, in the contact frame, is geom1's on geom2
+            force = (1.0 if c.geom2 != self._floor else -1.0) * (c.frame.reshape(3, 3).T @ self._contact[:3])
+            wrench[:3] += force
+            wrench[3:] += cross3(c.pos - tcp, force)
         return wrench
 
     def _apply_pushes(self) -> None:
