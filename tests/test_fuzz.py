@@ -369,12 +369,15 @@ def test_runs_in_generated_scenarios_have_summaries_that_agree_with_their_logs(s
     session, result, summary = run_source("MoveTo pose(0.40, 0.05, 0.35); Wait 0.5s;", scenario, camera=False)
     a = session.log.arrays()
     lim = RobotModel().limits
-    q, qd = a["q"], a["qd"]
+    q = a["q"]
+    # the joints at the rows and at the physics steps between them
+    lo, hi = np.fmin(q, a["q_steps_min"]), np.fmax(q, a["q_steps_max"])
+    speed = np.fmax(np.abs(a["qd"]), a["qd_steps_absmax"])
     assert summary["cycles"] == len(a["t"])
-    over = float(max(np.max(lim.q_min - q), np.max(q - lim.q_max), 0.0)) if len(q) else 0.0
+    over = float(max(np.max(lim.q_min - lo), np.max(hi - lim.q_max), 0.0)) if len(q) else 0.0
     assert summary["max_joint_limit_violation"] == pytest.approx(over, abs=1e-12)
     if len(q):
-        assert summary["max_joint_velocity_ratio"] == pytest.approx(float(np.max(np.abs(qd) / lim.qd_max)))
+        assert summary["max_joint_velocity_ratio"] == pytest.approx(float(np.max(speed / lim.qd_max)))
     assert [s["status"] for s in summary["statements"]] == [r.status for r in result.statements]
     if summary["status"] == "completed":
         assert all(s["status"] == "completed" for s in summary["statements"])

@@ -79,6 +79,7 @@ def test_rnea_matches_mj_inverse(robot, mj):
     m = mujoco.MjModel.from_xml_path(str(SCENE_XML))
     m.dof_damping[:] = 0.0  # mj_inverse includes passive forces; pinocchio's RNEA has none
     m.dof_frictionloss[:] = 0.0
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT  # random states reach under the table
     d = mujoco.MjData(m)
     rng = np.random.default_rng(2)
     for q, qd in random_states(robot, seed=2):

@@ -51,8 +51,9 @@ def test_experiment_1_nominal_fails_and_names_the_crossing(experiments):
     (exit 1) and its violation event names the TCP, the wall and the amount the log shows."""
     session, nominal, a = experiments["nominal"]
     assert nominal.status == "violated", (nominal.status, nominal.reason)
-    crossing = WALL_Y - np.min(a["tcp_pos"][:, 1])  # m, from the true TCP positions
-    t_first = a["t"][np.argmax(a["tcp_pos"][:, 1] < WALL_Y)]
+    y = np.fmin(a["tcp_pos"][:, 1], a["tcp_pos_steps_min"][:, 1])  # true TCP: rows and physics steps
+    crossing = WALL_Y - np.min(y)  # m
+    t_first = a["t"][np.argmax(y < WALL_Y)]  # the cycle it first happened in
     violations = [e for e in session.events if e["kind"] == "violation"]
     assert any(e["detail"].startswith("tcp broke the wall y >= -0.4") for e in violations), violations
     v = next(e for e in violations if e["detail"].startswith("tcp broke the wall"))

@@ -84,7 +84,13 @@ def test_golden_program_on_each_builtin(robot, name):
     assert np.all(q >= lim.q_min - 1e-6) and np.all(q <= lim.q_max + 1e-6)
 
 
-@pytest.mark.parametrize("robot", ROBOTS)
+#: The table is in the physics (issue 23 item 5): on the UR5, from its home, the paper's grasp takes
+#: a link through the table's surface (the contact reaches 950 N at 2.8 s, the arm is deflected and
+#: loses sight of the ball).  The controller has no table constraint on the links yet.
+TABLE_IN_THE_WAY = pytest.mark.xfail(strict=True, reason="the UR5's links meet the table on the way")
+
+
+@pytest.mark.parametrize("robot", [pytest.param(r, marks=TABLE_IN_THE_WAY) if r == "ur5" else r for r in ROBOTS])
 def test_paper_program_with_camera_on_each_builtin(robot):
     """The paper's program (\\visibility, compliance, a y-wall) in the paper's scenario (push,
     latency, noise, friction), camera on, starting from the robot's home (the scenario's q0 is the
