@@ -147,3 +147,81 @@ def test_the_axis_controller_damps_the_arms_self_motion_at_every_substep(robot):
     v, tau = np.array(seen).T
     assert np.max(np.abs(v[-20:])) < 1e-3  # the explicit PD: ±0.36 rad/s, alternating every substep
     assert np.max(np.abs(tau)) < 0.5 * world.tau_max[2]  # ... and ±87 N·m
+
+
+def test_a_guarded_search_stops_on_the_table_and_a_constant_target_under_it_is_refused(tmp_path):
+    """The table is in the physics (the robot's geoms collide with it): a guarded search towards a
+    point 5 cm under it ends on contact with the fingers on the surface (measured from the log);
+    the same target without ``\\until`` is refused before motion, located, exit 2."""
+    import reactive_lang as rl
+    from reactive_lang.cli.main import main
+    from reactive_lang.sim.scenario import table_height
+
+    res = rl.run(rl.compile("MoveTo pose(0.45, 0, 0.06);\n"
+                            "MoveTo pose(0.45, 0, -0.05) with \\until force>15N \\speed<=0.05;"), camera=False)
+    z = res.log["tcp_pos"][:, 2]
+    assert res.status == "completed", res.reason
+    assert "contact" in res.statements[-1]["reason"] or any(e["kind"] == "contact" for e in res.summary["events"])
+    assert table_height() < z.min() < table_height() + 0.01  # on the table, not through it
+    assert np.max(np.abs(res.log["f_ext_est"][:, 2])) > 15.0  # the contact is in the force estimate
+    with pytest.raises(rl.ProgramError) as err:
+        rl.compile("MoveTo pose(0.45, 0, -0.05) with \\speed<=0.05;")
+    (line, col, message, _), = err.value.diagnostics
+    assert (line, col) == (1, 8) and "below the table" in message
+    program = tmp_path / "under.rl"
+    program.write_text("MoveTo pose(0.45, 0, -0.05);\n")
+    assert main(["run", str(program), "--no-camera"]) == 2
+
+
+def test_an_accidental_contact_with_the_table_shows_in_the_force_estimate():
+    """A move whose TCP target is 2 mm above the table: the fingertips (3.6 mm beyond the TCP)
+    press on it, and the momentum observer sees the table's reaction (f_ext_est in the log), as
+    the simulator's contact forces have it (f_ext_true: 86.5 N at rest, the estimate 84.7 N)."""
+    import reactive_lang as rl
+
+    res = rl.run(rl.compile("MoveTo pose(0.45, 0, 0.06);\nMoveTo pose(0.45, 0, 0.002) with \\timeout=4s;"),
+                 camera=False)
+    last = res.log["statement"] == 1
+    assert res.log["tcp_pos"][last, 2].min() > 0.0
+    assert np.max(res.log["f_ext_est"][last, 2]) > 8.0, np.max(res.log["f_ext_est"][last, 2])
+    true, est = res.log["f_ext_true"][-1, :3], res.log["f_ext_est"][-1, :3]
+    assert true[2] > 8.0 and np.linalg.norm(est - true) < 0.1 * np.linalg.norm(true), (true, est)
+
+
+def test_a_wall_crossed_between_two_control_cycles_is_found_at_the_physics_steps():
+    """control_dt = 50 ms and a 2 ms, 200 N push: the TCP goes 0.6 mm past the wall and is back
+    before the next control cycle samples it, so the log's rows never show it; the physics steps
+    (``tcp_pos_steps_min``, ``wall_margin_steps_m``) do, and the run is ``violated``."""
+    import reactive_lang as rl
+
+    scenario = rl.parse_scenario("[sim]\ncontrol_dt = 0.05\n[[push]]\nstart = 1.002\nduration = 0.002\n"
+                                 "force = [0.0, -200.0, 0.0]\n", "short_push.toml")
+    res = rl.run(rl.compile("Wait 1.5s with \\y-wall>=-0.0003;"), scenario, camera=False)
+    a = res.log
+    assert a["tcp_pos"][:, 1].min() > -0.0003  # at the control rate the crossing is invisible
+    deepest = -0.0003 - np.nanmin(a["tcp_pos_steps_min"][:, 1])
+    assert deepest > 4e-4  # ... the physics steps show it, 0.6 mm
+    assert np.nanmin(a["wall_margin_steps_m"]) == pytest.approx(-deepest)
+    assert res.status == "violated" and "wall y >= -0.0003" in res.reason, res.reason
+    assert res.summary["min_wall_margin_m"] == pytest.approx(-deepest)
+
+
+def test_joint_limits_are_checked_at_the_physics_steps_between_the_rows():
+    """A joint beyond its position limit, and one beyond its speed limit, only between two rows
+    (the log's ``q_steps_max``, ``qd_steps_absmax``): both are violations, timed at their cycle."""
+    from reactive_lang.robot.spec import default_spec
+    from reactive_lang.runtime.recorder import limit_ratios, statement_violations
+
+    spec = default_spec()
+    lim = spec.limits
+    q = np.tile(np.array(spec.home), (3, 1))
+    a = {"t": np.array([0.0, 0.05, 0.1]), "q": q, "qd": np.zeros((3, 7)), "tau_applied": np.zeros((3, 7)),
+         "q_steps_min": q.copy(), "q_steps_max": q.copy(), "qd_steps_absmax": np.zeros((3, 7))}
+    a["q_steps_max"][1, 3] = lim.q_max[3] + 0.01
+    a["qd_steps_absmax"][2, 0] = 1.1 * lim.qd_max[0]
+    found = {(v.constraint, v.link): v for v in statement_violations(a, (), False, lim, spec.joint_names)}
+    assert found[("joint position limit", "joint4")].amount == pytest.approx(0.01)
+    assert found[("joint position limit", "joint4")].t == 0.05
+    assert found[("joint velocity limit", "joint1")].amount == pytest.approx(10.0)
+    ratios = limit_ratios(a, lim)
+    assert ratios["joint_limit_violation"] == pytest.approx(0.01) and ratios["joint_velocity_ratio"] == pytest.approx(1.1)
