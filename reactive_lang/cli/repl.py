@@ -3,6 +3,11 @@
 The core (``Repl.feed``) takes one line at a time and returns what to print, so the REPL can be
 driven by a script (tests, ``rlang repl < file``) exactly as by a person at a prompt_toolkit
 prompt (history, completion of keywords and modifiers, multi-line input until ``;``).
+
+Each statement's outcome follows ``rlang run``'s rule (``run_outcome``): one that completed while
+the measured arm broke a wall or a limit is ``violated``.  Fed from a pipe, the REPL exits as
+``rlang run`` would: 2 when an input was refused (a syntax, semantic or command error), else 1
+when a statement failed or was violated, else 0.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ from reactive_lang.lang.compiler import MODIFIERS
 from reactive_lang.lang.errors import Diagnostic, RlangError
 from reactive_lang.lang.parser import KEYWORDS, STATEMENT_KEYWORDS, parse, read_source
 from reactive_lang.control.controller import Command
+from reactive_lang.runtime.recorder import run_outcome
 from reactive_lang.runtime.session import RunResult, Session
 
 HELP = f"""statements end with ';' and run at once on the simulated arm, e.g.
@@ -32,13 +38,14 @@ statements: {", ".join(STATEMENT_KEYWORDS)} (docs/language.md)
 commands:
   :help            this text
   :state           robot, joints (by name), TCP pose, active constraints, time
+  :events [N]      the session's events (statements, violations, contacts, ...), or the last N
   :reset           back to the scenario's start (forgets let/always)
   :plot [DIR]      write the figures of everything run so far (default out/repl)
   :load FILE       run a program file
   :quit            leave (Ctrl-D too)"""
 
 WORDS = [k for k in KEYWORDS] + ["\\" + m for m in MODIFIERS] + ["object", "pose", ":help", ":state",
-                                                                 ":reset", ":plot", ":load", ":quit"]
+                                                                 ":events", ":reset", ":plot", ":load", ":quit"]
 
 
 class Pacer:
@@ -85,6 +92,8 @@ class Repl:
         self.buffer: list[str] = []
         self.context: list[str] = []  # let/always statements that persist
         self.done = False
+        #: an input was refused (exit 2 from a pipe); a statement failed or was violated (exit 1)
+        self.refused = self.failed = False
         self.pacer = pacer
         if pacer is not None:
             session.cycle_hooks.append(pacer)
@@ -120,6 +129,8 @@ class Repl:
             return "reset to the scenario's start"
         if name == ":state":
             return self.state()
+        if name == ":events":
+            return self.events(arg.strip())
         if name == ":plot":
             from reactive_lang.cli.paths import OutputPathError, check_output_paths
             from reactive_lang.runtime.plots import write_figures
@@ -127,21 +138,38 @@ class Repl:
             folder = arg.strip() or "out/repl"
             try:
                 check_output_paths(folders={":plot": folder})
-                summary = self.session.summary(RunResult("completed", "", self.session.results))
+                results = self.session.results
+                summary = self.session.summary(RunResult(*run_outcome(results, self.session.recorder.violations),
+                                                         results))
                 files = write_figures(self.session, summary, folder)
             except (OutputPathError, OSError) as exc:
-                return f"error: {exc}"
+                return self._refuse(f"error: {exc}")
             return "wrote " + ", ".join(str(f) for f in files)
         if name == ":load":
             if not arg.strip():
-                return "error: :load needs a file name"
+                return self._refuse("error: :load needs a file name")
             path = Path(arg.strip())
             try:
                 source = read_source(path)
             except RlangError as exc:
-                return exc.render()
+                return self._refuse(exc.render())
             return self.execute(source, str(path))
-        return f"unknown command {name}; :help lists them"
+        return self._refuse(f"unknown command {name}; :help lists them")
+
+    def _refuse(self, text: str) -> str:
+        """``text``, the report of a refused input (a pipe's exit status is then 2)."""
+        self.refused = True
+        return text
+
+    def events(self, arg: str) -> str:
+        """The session's events (since the start or ``:reset``), one a line, or the last ``arg`` of them."""
+        if arg and not (arg.isascii() and arg.isdigit()):
+            return self._refuse(f"error: :events takes a number of events, not {arg!r}")
+        events = sorted(self.session.events, key=lambda e: e["t"])  # as the summary lists them
+        events = events[-int(arg):] if arg and int(arg) else events
+        if not events:
+            return "no events yet"
+        return "\n".join(f"t = {e['t']:8.3f} s  {e['kind']}: {e['detail']}" for e in events)
 
     def state(self) -> str:
         st = self.session.state
@@ -163,7 +191,7 @@ class Repl:
             new = parse(text, file)
             compiled = self.session.load("\n".join(self.context + [text]), file)
         except RlangError as exc:
-            return _in_input(exc, offset, text).render()
+            return self._refuse(_in_input(exc, offset, text).render())
         # only the statements of this input run; let/always persist for the next ones
         n_prior = sum(1 for _ in self._motion_statements("\n".join(self.context)))
         self.context += [_source_of(text, st) for st in new.statements if isinstance(st, (Let, Always))]
@@ -175,14 +203,20 @@ class Repl:
             self.pacer.start(self.session.t)
         with self._ctrl_c_brakes():
             for st in compiled.statements[n_prior:]:
+                seen = len(self.session.recorder.violations)
                 try:
                     res = self.session.execute(st)
                 except Exception as exc:  # a defect must not end the session: report it, keep going
+                    self.failed = True
                     out.append(f"line {st.span.line - offset} {st.kind}: internal error: {type(exc).__name__}: {exc}")
                     break
                 ran += 1
-                out.append(f"line {res.line - offset} {res.kind}: {res.status} in {res.duration_s:.2f} s"
-                           + (f" — {res.reason}" if res.reason else ""))
+                # as a run ends: completed, but the measured arm broke a wall or a limit: violated
+                outcome, why = run_outcome([res], self.session.recorder.violations[seen:])
+                status, reason = (res.status, res.reason) if outcome == "failed" else (outcome, why)
+                self.failed |= outcome != "completed"
+                out.append(f"line {res.line - offset} {res.kind}: {status} in {res.duration_s:.2f} s"
+                           + (f" — {reason}" if reason else ""))
                 rest = len(compiled.statements) - n_prior - ran
                 if res.status == "interrupted":
                     if rest:
@@ -247,6 +281,10 @@ def run_repl(session: Session, stdin=None, stdout=None, realtime: bool | None = 
         session: the session.
         stdin, stdout: the streams (default: the process's).
         realtime: pace the simulation to the wall clock (``Pacer``); None: on a terminal only.
+
+    Returns:
+        The exit status: 0 on a terminal; from a pipe, 2 when an input was refused, else 1 when a
+        statement failed or was violated, else 0 (as ``rlang run``).
     """
     stdin = stdin or sys.stdin
     stdout = stdout or sys.stdout
@@ -279,7 +317,7 @@ def run_repl(session: Session, stdin=None, stdout=None, realtime: bool | None = 
             print(out, file=stdout)
         if repl.done:
             break
-    return 0
+    return 2 if repl.refused else 1 if repl.failed else 0
 
 
 def _feed(repl: Repl, line: str) -> str:
@@ -293,7 +331,8 @@ def _feed(repl: Repl, line: str) -> str:
         return "interrupted"
     except RecursionError:
         repl.buffer = []
-        return "error: the input is nested too deeply"
+        return repl._refuse("error: the input is nested too deeply")
     except Exception as exc:
         repl.buffer = []
+        repl.failed = True
         return f"internal error: {type(exc).__name__}: {exc}"

@@ -533,9 +533,12 @@ class Compiler:
         mods = always + own
         settings = settings_of(mods)
         self.check_walls(settings.walls, first_motion)
-        if settings.visibility is not None and not self.camera:
-            self.error("\\visibility needs the camera, and this run has none (--no-camera)",
-                       settings.visibility.span or span, "run with the camera, or drop \\visibility")
+        if settings.visibility is not None and (not self.camera or self.robot.camera is None):
+            none, fix = ((f"the robot '{self.robot.name}' has none (its profile has no [camera])",
+                          "give the profile a [camera] (docs/robots.md)") if self.robot.camera is None
+                         else ("this run has none (--no-camera)", "run with the camera"))
+            self.error(f"\\visibility needs the camera, and {none}", settings.visibility.span or span,
+                       f"{fix}, or drop \\visibility")
         return st.compile(self, Head(span, text, mods, settings))
 
 

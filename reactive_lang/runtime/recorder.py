@@ -89,6 +89,27 @@ def violated_reason(violations: list[Violation]) -> str:
     return violations[0].text() + (f" (and {more} more violation{'s' if more > 1 else ''})" if more else "")
 
 
+def run_outcome(results: list[StatementResult], violations: list[Violation]) -> tuple[str, str]:
+    """How statements that ran end, with the reason: the rule of ``rlang run``'s summary, which the
+    REPL applies to each statement it runs.
+
+    Args:
+        results: the statements' results, in order.
+        violations: what the measured plant broke while they ran.
+
+    Returns:
+        ``("failed", "line N: Kind: why")`` at the first statement that did not complete, else
+        ``("violated", violated_reason(violations))`` when something was broken, else
+        ``("completed", "")``.
+    """
+    for r in results:
+        if r.status != "completed":
+            return "failed", f"line {r.line}: {r.kind}: {r.reason}"
+    if violations:
+        return "violated", violated_reason(violations)
+    return "completed", ""
+
+
 def statement_violations(a: dict, walls, visibility: bool, limits: JointLimits, joint_names) -> list[Violation]:
     """What the log ``a`` (one statement's rows) shows broken, from the measured (true) state:
     the statement's walls (TCP and elbow positions), the joint position and velocity limits, and
@@ -170,12 +191,13 @@ class Recorder:
     """Log, events and results of one run.
 
     Args:
-        cam: the eye camera's model (ground-truth projections for the log).
+        cam: the eye camera's model (ground-truth projections for the log); None for a robot
+            without a camera (no projections: NaN, a margin of -inf, ``image_size`` (0, 0)).
         object_radius: the object's radius [m].
         limits: the robot's joint limits (summary ratios).
     """
 
-    def __init__(self, cam: CameraModel, object_radius: float, limits: JointLimits):
+    def __init__(self, cam: CameraModel | None, object_radius: float, limits: JointLimits):
         self.cam, self.object_radius, self.limits = cam, object_radius, limits
         self.log = RunLog(nq=len(limits.q_min))
         self.events: list[dict] = []
@@ -235,6 +257,8 @@ class Recorder:
         projection [px], the true image margin [px] of the whole ball (its exact silhouette's
         distance to the nearest border of the clear view: the image less what the hand hides),
         and that silhouette's box (e_lo, f_lo, e_hi, f_hi) [px] (NaN when behind the camera)."""
+        if self.cam is None:
+            return np.full(2, np.nan), -math.inf, np.full(4, np.nan)
         p = to_camera(ws.eye_pos, ws.eye_rot, ws.ball_pos)
         box = sphere_extent(self.cam, p, self.object_radius)
         if box is None:
@@ -247,7 +271,7 @@ class Recorder:
     def arrays(self) -> dict[str, np.ndarray]:
         """The log as arrays (DESIGN.md keys), with ``image_size`` and ``object_names``."""
         a = self.log.arrays()
-        a["image_size"] = np.array([self.cam.width, self.cam.height])
+        a["image_size"] = np.array([self.cam.width, self.cam.height] if self.cam is not None else [0, 0])
         a["object_names"] = np.array(OBJECT_NAMES)
         return a
 

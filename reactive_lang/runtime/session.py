@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import time
 import traceback
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import partial
 from typing import Callable
 
@@ -28,7 +28,7 @@ from reactive_lang.robot.profile import load_robot
 from reactive_lang.robot.sight import LineOfSight
 from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.runtime.cycle import ControlCycle
-from reactive_lang.runtime.recorder import PLAN_SAMPLE_CYCLES, Recorder, RunResult, StatementResult, violated_reason
+from reactive_lang.runtime.recorder import PLAN_SAMPLE_CYCLES, Recorder, RunResult, StatementResult, run_outcome
 from reactive_lang.runtime.runners import (
     Outcome, Runner, RunnerEnv, RunStatus, StatementStatus, Tick, runner_for, statement_event,
 )
@@ -117,7 +117,10 @@ class Session:
         self.config = ControllerConfig(period=self.scenario.control_dt, solver=self.options.solver,
                                        variant=self.options.variant, axis_release_gain=release)
         self.controller = Controller(self.robot, self.config)
-        self.cam = robot_camera(self.spec)  # the eye's intrinsics and what its hand leaves clear
+        if self.spec.camera is None:  # a robot without a camera runs without vision (docs/robots.md)
+            self.options = replace(self.options, camera=False)
+        #: the eye's intrinsics and what its hand leaves clear; None for a robot without a camera
+        self.cam = robot_camera(self.spec) if self.spec.camera is not None else None
         #: the snapshot's frames: the camera's only when there is one
         self._frames = self.spec.frames if self.options.camera else self.spec.arm_frames
         self._interrupt = False
@@ -245,13 +248,10 @@ class Session:
     def _run(self, program: CompiledProgram, progress) -> RunResult:
         for st in program.statements:
             res = self.execute(st, progress)
-            if res.status != StatementStatus.COMPLETED:
-                return RunResult(RunStatus.FAILED, f"line {res.line}: {res.kind}: {res.reason}", self.results)
-            if st.ends_program:
+            if res.status != StatementStatus.COMPLETED or st.ends_program:
                 break
-        if self.recorder.violations:
-            return RunResult(RunStatus.VIOLATED, violated_reason(self.recorder.violations), self.results)
-        return RunResult(RunStatus.COMPLETED, "", self.results)
+        status, reason = run_outcome(self.results, self.recorder.violations)
+        return RunResult(RunStatus(status), reason, self.results)
 
     def execute(self, st: CompiledStatement, progress=None) -> StatementResult:
         """Run one statement to its end; the result is also appended to ``self.results``."""
