@@ -59,54 +59,12 @@ def write_figures(session, summary: dict, out_dir: str | Path) -> list[Path]:
         ax.legend()
         save(fig, "fig5_qp_time.png")
 
-    # Fig. 6/8: bird's-eye view of TCP (blue) and elbow (green) paths with the walls
-    fig, ax = plt.subplots(figsize=(5.5, 5.5))
-    ax.plot(a["tcp_pos"][:, 0], a["tcp_pos"][:, 1], "b-", label="TCP")
-    ax.plot(a["elbow_pos"][:, 0], a["elbow_pos"][:, 1], "g-", label="elbow")
-    f = np.linalg.norm(a["f_ext_true"][:, :3], axis=1)
-    pushed = f > 0
-    if np.any(pushed):
-        i = int(np.argmax(pushed))
-        ax.plot(*a["tcp_pos"][i, :2], "ko")
-        ax.annotate("① push", a["tcp_pos"][i, :2], textcoords="offset points", xytext=(6, 6))
-        j = len(pushed) - 1 - int(np.argmax(pushed[::-1]))
-        ax.plot(*a["tcp_pos"][j, :2], "ks")
-        ax.annotate("② release", a["tcp_pos"][j, :2], textcoords="offset points", xytext=(6, -12))
-    ax.plot(*a["tcp_pos"][-1, :2], "r*", ms=12, label="③ end")
-    for w in session.walls_seen:
-        if w.axis == "y":
-            ax.axhline(w.value, color="r", lw=2, label=f"wall y {w.side} {w.value:g} m")
-        elif w.axis == "x":
-            ax.axvline(w.value, color="r", lw=2, label=f"wall x {w.side} {w.value:g} m")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_title("bird's-eye view")
-    ax.legend(loc="best", fontsize=8)
-    save(fig, "fig6_birdseye.png")
+    # Fig. 6/8: bird's-eye view of TCP (blue) and elbow (green) paths with the walls, and the side view
+    save(paths_figure(plt, a, session.walls_seen), "fig6_birdseye.png")
 
-    # Fig. 7/9: the object in the image
-    W, H = session.cam.width, session.cam.height
-    fig, ax = plt.subplots(figsize=(6, 4.8))
-    ax.plot(a["features_true"][:, 0], a["features_true"][:, 1], "-", color="tab:orange", label="true projection")
-    ax.plot(a["features"][:, 0], a["features"][:, 1], ".", ms=2, color="tab:blue", label="measured (extrapolated)")
-    ax.add_patch(_rect(plt, 0, 0, W, H, "k", "image border"))
-    hidden = session.cam.view.hidden if session.cam.view is not None else None
-    if hidden is not None and hidden.any():
-        ax.imshow(np.ma.masked_where(~hidden, hidden), extent=(0, W, H, 0), cmap="Greys", vmin=0, vmax=1.5,
-                  alpha=0.6, interpolation="nearest")
-        ax.plot([], [], "s", color="0.5", label="hidden by the fingers")
-    (lo_e, lo_f), (hi_e, hi_f) = session.cam.clear
-    m = 5.0 + session.cam.focal * session.scenario.ball_radius / 0.4
-    ax.add_patch(_rect(plt, lo_e + m, lo_f + m, hi_e - lo_e - 2 * m, hi_f - lo_f - 2 * m, "r",
-                       "clear view less margin (at 0.4 m)", ls="--"))
-    ax.set_xlim(-60, W + 60)
-    ax.set_ylim(H + 60, -60)
-    ax.set_xlabel("e [px]")
-    ax.set_ylabel("f [px]")
-    ax.set_title("object position in the camera image")
-    ax.legend(loc="lower right", fontsize=8)
-    save(fig, "fig7_image.png")
+    # Fig. 7/9: the object in the image (a robot without a camera has none)
+    if session.cam is not None:
+        save(image_figure(plt, a, session.cam, session.scenario.ball_radius), "fig7_image.png")
 
     # Fig. 10: 3-D TCP trajectory with the planned trajectories
     fig = plt.figure(figsize=(6, 5))
@@ -154,24 +112,118 @@ def write_figures(session, summary: dict, out_dir: str | Path) -> list[Path]:
     save(fig, "joints.png")
 
     # margins over time
+    save(margins_figure(plt, a, session.walls_seen), "margins.png")
+    return files
+
+
+def releases(active: np.ndarray) -> np.ndarray:
+    """The rows where ``\\visibility`` was released: held (``visibility_active`` 1) in the row
+    before, not in this one (the constraint lets go near the object, and the image margin then
+    goes negative by design, which is no violation)."""
+    held = np.asarray(active) == 1
+    return np.flatnonzero(held[:-1] & ~held[1:]) + 1
+
+
+def distinct_walls(walls) -> list:
+    """``walls`` with one entry per (axis, side, value, frames): the same ``always`` wall compiled
+    again for each REPL input (another span) is one wall to draw."""
+    seen: dict[tuple, object] = {}
+    for w in walls:
+        seen.setdefault((w.axis, w.side, w.value, tuple(w.frames)), w)
+    return list(seen.values())
+
+
+def paths_figure(plt, a: dict, walls):
+    """The TCP's and the elbow's paths seen from above (x-y) and from the side (x-z), with the
+    walls, the push (①, ②) and the end (③)."""
+    fig, axes = plt.subplots(1, 2, figsize=(10.5, 5.2))
+    f = np.linalg.norm(a["f_ext_true"][:, :3], axis=1)
+    pushed = np.flatnonzero(f > 0)
+    for ax, (i, j), title in zip(axes, ((0, 1), (0, 2)), ("top-down view (x-y)", "side view (x-z)")):
+        ax.plot(a["tcp_pos"][:, i], a["tcp_pos"][:, j], "b-", label="TCP")
+        ax.plot(a["elbow_pos"][:, i], a["elbow_pos"][:, j], "g-", label="elbow")
+        if len(pushed):
+            first, last = a["tcp_pos"][pushed[0], [i, j]], a["tcp_pos"][pushed[-1], [i, j]]
+            ax.plot(*first, "ko")
+            ax.annotate("① push", first, textcoords="offset points", xytext=(6, 6))
+            ax.plot(*last, "ks")
+            ax.annotate("② release", last, textcoords="offset points", xytext=(6, -12))
+        if len(a["tcp_pos"]):
+            ax.plot(*a["tcp_pos"][-1, [i, j]], "r*", ms=12, label="③ end")
+        axis_names = "xyz"[i], "xyz"[j]
+        for w in distinct_walls(walls):
+            label = f"wall {w.axis} {w.side} {w.value:g} m"
+            if w.axis == axis_names[1]:
+                ax.axhline(w.value, color="r", lw=2, label=label)
+            elif w.axis == axis_names[0]:
+                ax.axvline(w.value, color="r", lw=2, label=label)
+        ax.set_xlabel(f"{axis_names[0]} [m]")
+        ax.set_ylabel(f"{axis_names[1]} [m]")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title(title)
+        ax.legend(loc="best", fontsize=8)
+    return fig
+
+
+def image_figure(plt, a: dict, cam, ball_radius: float):
+    """The object's true and measured projections in the camera image, coloured while
+    ``\\visibility`` held it, grey where it did not (before it, or after it was released near the
+    object: a marker shows each release)."""
+    W, H = cam.width, cam.height
+    held = a["visibility_active"][:, None] == 1
+    fig, ax = plt.subplots(figsize=(6, 4.8))
+    true = a["features_true"]
+    ax.plot(*np.where(held, true, np.nan).T, "-", color="tab:orange", label="true projection (\\visibility held)")
+    ax.plot(*np.where(held, np.nan, true).T, "-", color="0.6", lw=0.8, label="true projection, not held")
+    ax.plot(*np.where(held, a["features"], np.nan).T, ".", ms=2, color="tab:blue", label="measured (extrapolated)")
+    rel = releases(a["visibility_active"])
+    if len(rel):
+        ax.plot(*true[rel].T, "kx", ms=9, mew=2, label="\\visibility released")
+    ax.add_patch(_rect(plt, 0, 0, W, H, "k", "image border"))
+    hidden = cam.view.hidden if cam.view is not None else None
+    if hidden is not None and hidden.any():
+        ax.imshow(np.ma.masked_where(~hidden, hidden), extent=(0, W, H, 0), cmap="Greys", vmin=0, vmax=1.5,
+                  alpha=0.6, interpolation="nearest")
+        ax.plot([], [], "s", color="0.5", label="hidden by the fingers")
+    (lo_e, lo_f), (hi_e, hi_f) = cam.clear
+    m = 5.0 + cam.focal * ball_radius / 0.4
+    ax.add_patch(_rect(plt, lo_e + m, lo_f + m, hi_e - lo_e - 2 * m, hi_f - lo_f - 2 * m, "r",
+                       "clear view less margin (at 0.4 m)", ls="--"))
+    ax.set_xlim(-60, W + 60)
+    ax.set_ylim(H + 60, -60)
+    ax.set_xlabel("e [px]")
+    ax.set_ylabel("f [px]")
+    ax.set_title("object position in the camera image")
+    ax.legend(loc="lower right", fontsize=8)
+    return fig
+
+
+def margins_figure(plt, a: dict, walls):
+    """Each wall's margin over time (one curve per wall and frame) and the true image margin,
+    coloured while ``\\visibility`` held it, grey where it did not, with each release marked."""
+    t = a["t"]
     fig, ax1 = plt.subplots(figsize=(7, 3.4))
     style = {"tcp": ("b-", "TCP"), "elbow": ("g-", "elbow")}
-    for w in session.walls_seen:
+    for w in distinct_walls(walls):
         for frame in w.frames:
             fmt, label = style[frame]
             ax1.plot(t, 1e3 * w.margin(a[f"{frame}_pos"]), fmt, label=f"{label} to wall {w.axis} {w.side} {w.value:g}")
     ax1.set_xlabel("t [s]")
     ax1.set_ylabel("wall margin [mm]")
     ax2 = ax1.twinx()
-    ax2.plot(t, a["image_margin_true_px"], color="tab:orange", label="image margin (true)")
+    margin = np.where(np.isfinite(a["image_margin_true_px"]), a["image_margin_true_px"], np.nan)
+    held = a["visibility_active"] == 1
+    ax2.plot(t, np.where(held, margin, np.nan), color="tab:orange", label="image margin (true, \\visibility held)")
+    ax2.plot(t, np.where(held, np.nan, margin), color="0.6", lw=0.8, label="image margin, not held")
+    for k, i in enumerate(releases(a["visibility_active"])):
+        ax2.axvline(t[i], color="k", ls="--", lw=0.8, label="\\visibility released" if k == 0 else None)
     ax2.axhline(0, color="tab:orange", ls=":")
     ax2.set_ylabel("image margin [px]")
     h1, l1 = ax1.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
     ax1.legend(h1 + h2, l1 + l2, fontsize=7, loc="best")
     ax1.set_title("constraint margins")
-    save(fig, "margins.png")
-    return files
+    return fig
 
 
 def _rect(plt, x, y, w, h, color, label, ls="-"):
