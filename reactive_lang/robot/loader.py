@@ -168,8 +168,14 @@ def _uniform_site(spec: mujoco.MjSpec, name: str, body, pos: np.ndarray, quat: n
     if (have.parent.name == body.name and np.allclose(np.array(have.pos, float), pos, atol=1e-9)
             and np.allclose(_quat_rot(have.quat), R, atol=1e-9)):
         return
-    raise RobotError(f"the model already has a site '{name}' elsewhere (on '{have.parent.name}'); the profile's "
-                     f"{key} must be that frame (or rename the model's site)", where, key)
+    if have.parent.name != body.name:
+        found = f"on '{have.parent.name}', not on the profile's {key} '{body.name}'"
+    else:  # the right body: the pose differs (an offset, or another site of that body)
+        off = 1e3 * float(np.linalg.norm(np.array(have.pos, float) - pos))
+        turn = np.degrees(np.arccos(np.clip((np.trace(_quat_rot(have.quat).T @ R) - 1) / 2, -1.0, 1.0)))
+        found = f"on '{body.name}' {off:.3g} mm and {turn:.3g} deg from where the profile's {key} puts it"
+    raise RobotError(f"the model already has a site '{name}' {found}; make the profile give that frame, or "
+                     "rename the model's site", where, key)
 
 
 def build_mjspec(source: ModelSource, gripper: GripperSpec | None = None) -> mujoco.MjSpec:

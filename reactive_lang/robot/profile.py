@@ -47,15 +47,32 @@ QDD_FRACTION, QDD_CAP = 0.5, 20.0
 REACH_SAMPLES, REACH_STARTS, REACH_MARGIN_M = 256, 4, 0.005
 
 
+def read_profile_text(path: Path) -> str:
+    """A profile's text: UTF-8, a leading byte-order mark dropped.
+
+    Raises:
+        RobotError: the file is unreadable, or not UTF-8 (located at the line and column of its
+            first bad byte).
+    """
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise RobotError(f"cannot read the profile: {exc.strerror or exc}", path) from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise RobotError(f"cannot read the profile: byte 0x{data[exc.start]:02x} is not UTF-8 (save the file "
+                         "as UTF-8)", path, line=line, column=col) from None
+
+
 class _Profile:
     """The parsed TOML with line lookup for located errors."""
 
     def __init__(self, path: Path):
         self.path = path
-        try:
-            self.text = path.read_text()
-        except OSError as exc:
-            raise RobotError(f"cannot read the profile: {exc.strerror}", path) from None
+        self.text = read_profile_text(path)
         try:
             self.data = tomllib.loads(self.text)
         except tomllib.TOMLDecodeError as exc:
@@ -192,6 +209,21 @@ def _urdf_limits(path: Path) -> dict[str, tuple[float, float]]:
         lim = joint.find("limit")
         if lim is not None:
             out[joint.get("name")] = (float(lim.get("effort", "nan")), float(lim.get("velocity", "nan")))
+    return out
+
+
+def _zero_range_joints(path: Path) -> list[str]:
+    """The MJCF joints written with ``range="0 0"`` (and no ``limited="true"``, which MuJoCo
+    itself refuses with an empty range)."""
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError):  # MuJoCo has read it already; an include it resolves is not ours to parse
+        return []
+    out = []
+    for joint in root.iter("joint"):
+        values = (joint.get("range") or "").split()
+        if values and all(re.fullmatch(r"[+-]?0*\.?0*(e[+-]?\d+)?", v, re.I) for v in values):
+            out.append(joint.get("name") or "(unnamed)")
     return out
 
 
@@ -335,6 +367,12 @@ def load_profile(path: str | Path) -> RobotSpec:
     if any(not j for j in joints):
         raise prof.error("model", "every joint of the arm needs a name")
     count = f"the model's arm has {n} joints ({joints[0]} .. {joints[-1]})"
+    zero = [j for j in (_zero_range_joints(model_path) if fmt == "mjcf" else ()) if j in joints]
+    if zero:
+        raise prof.error("model", f"joint '{zero[0]}' has range=\"0 0\": to MuJoCo that is no range at all (an "
+                                  "unlimited joint, as limited=\"false\"), not a joint held at 0; give its range, "
+                                  "or drop the attribute for a joint that turns freely (its limits are then "
+                                  f"±2π, {UNLIMITED_RANGE[1]:.4f} rad)")
     for key, arr in (("friction.damping", damping), ("friction.frictionloss", frictionloss), ("armature", armature)):
         if arr is not None and len(arr) != n:
             raise prof.error(key, f"has {len(arr)} values; {count}")

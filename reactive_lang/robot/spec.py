@@ -38,11 +38,12 @@ class RobotError(_PublicRobotError, ValueError):
         file: the profile or model file ("" when unknown).
         key: the offending key ("" when the file as a whole is at fault).
         line: its line in the file (1-based; 0 when unknown).
+        column: its column in that line (1-based; 0 when unknown).
     """
 
-    def __init__(self, message: str, file: str | Path = "", key: str = "", line: int = 0) -> None:
-        self.file, self.key, self.line, self.detail = str(file), key, line, message
-        where = self.file + (f":{line}" if line else "")
+    def __init__(self, message: str, file: str | Path = "", key: str = "", line: int = 0, column: int = 0) -> None:
+        self.file, self.key, self.line, self.column, self.detail = str(file), key, line, column, message
+        where = self.file + (f":{line}" if line else "") + (f":{column}" if line and column else "")
         super().__init__(": ".join(x for x in (where, f"'{key}'" if key else "", message) if x))
 
 

@@ -341,7 +341,14 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
 
     Raises:
         ScenarioError: naming the file, the line, the key and what is allowed.
+        TypeError: ``text`` or ``source`` is not a str (for a file, `load_scenario` takes its path).
     """
+    if not isinstance(text, str):
+        raise TypeError(f"parse_scenario() takes the scenario's TOML text (str), not {type(text).__name__}; "
+                        "for a file, load_scenario() takes its path")
+    if not isinstance(source, str):
+        raise TypeError(f"parse_scenario()'s source must be the name its errors give (str), not "
+                        f"{type(source).__name__}")
     text = text[1:] if text.startswith("\ufeff") else text
     depth = _nesting_depth(text)
     if depth > MAX_TOML_NESTING:
@@ -374,7 +381,7 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
     if "q0" in robot:
         kw["q0"] = tuple(float(x) for x in robot["q0"])
     if "name" in robot and "profile" in robot:
-        raise ScenarioError(f"{_where(source, text, 'robot', 'profile', None)} [robot] takes 'name' or 'profile', "
+        raise ScenarioError(f"{_where(source, text, 'robot', 'profile', None)} takes 'name' or 'profile', "
                             "not both")
     if "name" in robot:
         kw["robot"] = robot["name"]
