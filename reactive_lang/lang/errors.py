@@ -6,6 +6,7 @@ Rendered as ``file:line:col: message``, the source line, a caret under the colum
 from __future__ import annotations
 
 import difflib
+import unicodedata
 from dataclasses import dataclass
 
 from reactive_lang.errors import ProgramError
@@ -21,6 +22,11 @@ SHOWN_AFTER = 100
 def shorten(text: str, limit: int = 40) -> str:
     """``text`` for a message, cut to ``limit`` characters with an ellipsis."""
     return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+def describe_character(ch: str) -> str:
+    """A character as a message names it: ``U+200B ZERO WIDTH SPACE``."""
+    return f"U+{ord(ch):04X} {unicodedata.name(ch, '(unnamed)')}"
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,7 @@ does not parse.
 from __future__ import annotations
 
 import math
+import unicodedata
 from functools import lru_cache
 from pathlib import Path
 
@@ -16,7 +17,7 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput
 
 from reactive_lang.lang import ast
 from reactive_lang.lang.kinds import statement_nodes
-from reactive_lang.lang.errors import Diagnostic, RlangError, did_you_mean, shorten
+from reactive_lang.lang.errors import Diagnostic, RlangError, describe_character, did_you_mean, shorten
 from reactive_lang.lang.units import UNITS, convert, split_quantity
 from reactive_lang.paths import grammar_path
 
@@ -258,6 +259,50 @@ def _syntax_diagnostic(exc: UnexpectedInput, source: str, file: str) -> Diagnost
     return Diagnostic(f"unexpected character {ch!r}", span, hint)
 
 
+#: What ends a word around a foreign character, for its message (``'2٠0N'`` in ``force>2٠0N``).
+_WORD_ENDS = set(" \t\r\n\f(),;[]=<>+#")
+
+
+def _foreign_characters(source: str, file: str) -> list[Diagnostic]:
+    """A located error for each word that holds a character outside ASCII (comments aside, where
+    any character is allowed), naming the character: a digit of another script (``0٠5s``, which
+    would read as 05), an invisible one (a zero-width space in ``Mo\u200bveTo``) or a look-alike
+    letter (a Cyrillic ``о`` in ``MоveTo``).  The language's words and numbers are ASCII."""
+    out: list[Diagnostic] = []
+    line, line_start, word_end = 1, 0, -1
+    for i, ch in enumerate(source):
+        if ch == "\n":
+            line, line_start = line + 1, i + 1
+        elif ch == "#":
+            word_end = source.find("\n", i)  # a comment: skip to its end
+        if ch.isascii() or i < word_end or (i == 0 and ch == "\ufeff"):
+            continue
+        start = i
+        while start > line_start and source[start - 1] not in _WORD_ENDS:
+            start -= 1
+        word_end = i
+        while word_end < len(source) and (source[word_end] not in _WORD_ENDS or word_end == i):
+            word_end += 1
+        word = source[start:word_end]
+        shown = "".join(c if c.isascii() or c.isprintable() and not c.isspace() else f"\\u{ord(c):04x}"
+                        for c in word)
+        col = i - line_start + 1
+        span = ast.Span(file, line, col, line, col)
+        category = unicodedata.category(ch)
+        if category == "Nd":
+            why = f"numbers are written with the ASCII digits 0-9 (this is a digit {unicodedata.digit(ch)})"
+            hint = "type the number again with 0-9 and '.'"
+        elif category[0] in "CZ":  # a format, control or space character: nothing to see
+            plain = "".join(c for c in word if c.isascii())
+            why, hint = "an invisible character", f"delete it ('{plain}' is meant)" if plain in KEYWORDS else "delete it"
+        else:
+            plain = "".join(c for c in word if c.isascii())
+            why = "rlang's words are ASCII letters"
+            hint = (did_you_mean(plain, KEYWORDS) if plain else None) or "retype the word in ASCII"
+        out.append(Diagnostic(f"{describe_character(ch)} in '{shorten(shown)}': {why}", span, hint))
+    return out
+
+
 def _blank_statement(source: str, pos: int) -> str:
     """Replace the statement containing ``pos`` by spaces (newlines kept, positions preserved)."""
     start = source.rfind(";", 0, pos) + 1
@@ -324,15 +369,21 @@ def parse_collecting(source: str, file: str = "<input>") -> tuple[ast.Program | 
             if new_text == text:
                 break
             text = new_text
-    if tree is None:
-        return None, diags
+    foreign = _foreign_characters(source, file)
+    if foreign:  # the lexer's error at such a character says less (unexpected name 'Mo'): the one to show
+        lines = {d.span.line for d in foreign}
+        diags = foreign + [d for d in diags if d.span.line not in lines]
+    if tree is None or foreign:
+        return None, sorted(diags, key=lambda d: (d.span.line, d.span.column))
     syntax = bool(diags)
     transformer = _ToAst(file)
     program = transformer.transform(tree)
     diags += transformer.errors
-    diags += _target_depth_errors(program)
+    deep = _target_depth_errors(program)
+    diags += deep
     diags.sort(key=lambda d: (d.span.line, d.span.column))
-    return (None if syntax else program), diags
+    # every later stage walks an offset chain: one over the bound leaves nothing to compile
+    return (None if syntax or deep else program), diags
 
 
 def read_source(path, what: str = "program") -> str:

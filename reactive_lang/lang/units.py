@@ -32,7 +32,7 @@ SI_UNIT = {"length": "m", "angle": "rad", "time": "s", "force": "N", "pixel": "p
 
 
 #: The number part of a QUANTITY token (grammar/rlang.lark): sign, digits, fraction, exponent.
-_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
+_NUMBER = re.compile(r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?")
 
 
 def split_quantity(text: str) -> tuple[float, str | None]:
