@@ -102,3 +102,64 @@ def test_missing_semicolon_and_end_of_file():
 def test_unknown_unit():
     text = render("MoveTo object with \\y-wall>=3kg;")
     assert "bad.rl:1:29: error: unknown unit 'kg' in '3kg'" in text
+
+
+def _rlang(*args, cwd=None):
+    """``rlang ARGS`` in a real process: (exit code, stdout, stderr)."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "reactive_lang.cli.main", *map(str, args)], capture_output=True,
+                         text=True, cwd=cwd, timeout=600)
+    return out.returncode, out.stdout, out.stderr
+
+
+def test_look_alike_digits_and_invisible_characters_are_located_errors_naming_them(tmp_path):
+    """Issue 23 item 16: ``0٠5s`` (U+0660) read as 05 s, ``2٠0N`` as 200 N; a zero-width space in
+    a keyword gave "unexpected name 'Move' ... did you mean MoveJ?".  Every one is an error at
+    its character, naming it; a comment may hold any character."""
+    prog = tmp_path / "p.rl"
+    prog.write_text("Wait 0\u06605s;\n"
+                    "MoveTo pose(0.4, 0, 0.3) with \\until force>2\u06600N;\n"
+                    "Move\u200bTo pose(0.4, 0, 0.3);\n"
+                    "M\u043eveTo pose(0.4, 0, 0.3);  # caf\u00e9 \u0660 in a comment is fine\n"
+                    "Wait 1s;\n", encoding="utf-8")
+    rc, out, err = _rlang("check", prog)
+    errors = [line for line in err.splitlines() if ": error: " in line]
+    assert rc == 2 and "Traceback" not in err, err
+    assert errors == [
+        f"{prog}:1:7: error: U+0660 ARABIC-INDIC DIGIT ZERO in '0\u06605s': numbers are written with the ASCII "
+        "digits 0-9 (this is a digit 0)",
+        f"{prog}:2:45: error: U+0660 ARABIC-INDIC DIGIT ZERO in '2\u06600N': numbers are written with the ASCII "
+        "digits 0-9 (this is a digit 0)",
+        f"{prog}:3:5: error: U+200B ZERO WIDTH SPACE in 'Move\\u200bTo': an invisible character",
+        f"{prog}:4:2: error: U+043E CYRILLIC SMALL LETTER O in 'M\u043eveTo': rlang's words are ASCII letters",
+    ], err
+    assert "hint: delete it ('MoveTo' is meant)" in err and "did you mean MoveJ" not in err
+    prog.write_text("Wait 0.5s;  # \u0660\u200b\n", encoding="utf-8")
+    assert _rlang("check", prog)[0] == 0
+
+
+def test_numbers_are_ascii_digits_only():
+    """Issue 23 item 16: the grammar's and the units' number patterns take ASCII digits only
+    (Python's ``\\d`` and ``float`` take every script's)."""
+    from reactive_lang.lang.units import split_quantity
+
+    with pytest.raises(ValueError):
+        split_quantity("\u0665s")  # ARABIC-INDIC DIGIT FIVE
+    assert "U+0665 ARABIC-INDIC DIGIT FIVE" in render("Wait \u0665s;")
+
+
+def test_a_chain_over_the_bound_is_located_for_check_and_rl_compile(tmp_path):
+    """Issue 23 item 18: 2000 chained offsets gave an unlocated "nested too deeply" from
+    ``rlang check`` and a bare RecursionError from ``rl.compile``."""
+    import reactive_lang as rl
+
+    source = "MoveTo pose(0.4, 0, 0.3)" + " + (0, 0, 0)" * 2000 + ";\n"
+    prog = tmp_path / "deep.rl"
+    prog.write_text(source)
+    rc, _, err = _rlang("check", prog)
+    assert rc == 2 and err.startswith(f"{prog}:1:8: error: 2000 offsets chained on one target; at most 100"), err
+    with pytest.raises(rl.ProgramError) as info:
+        rl.compile(source, "deep.rl")
+    assert str(info.value).startswith("deep.rl:1:8: error: 2000 offsets chained")
