@@ -571,3 +571,99 @@ def test_spec_pickles_without_its_models():
                                   b.snapshot(spec.home, np.ones(6), spec.frames).mass)
     assert copy.model_check.mass < 1e-12
     assert pickle.loads(pickle.dumps(default_spec())).model_path == default_spec().model_path
+
+
+def _rlang(*args, stdin=None):
+    """``rlang ARGS`` in a real process: (exit code, stdout, stderr)."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "reactive_lang.cli.main", *map(str, args)], capture_output=True,
+                         text=True, input=stdin, timeout=900)
+    return out.returncode, out.stdout, out.stderr
+
+
+NO_CAMERA = HERE / "robots" / "rlang_arm_no_camera.toml"
+
+
+def test_a_robot_without_camera_runs_everywhere(tmp_path):
+    """Issue 23 item 11: a profile without ``[camera]`` (optional, docs/robots.md) crashed
+    ``rlang run --no-camera``, ``rl.run(camera=False)`` and ``rlang repl`` with "ValueError:
+    robot ... has no camera", exit 1.  It runs without vision; ``\\visibility`` is refused before
+    motion, naming the robot."""
+    import reactive_lang as rl
+
+    prog = tmp_path / "p.rl"
+    prog.write_text("MoveTo pose(0.40, 0.10, 0.30);\n")
+    summ, log, plots = tmp_path / "s.json", tmp_path / "l.npz", tmp_path / "plots"
+    rc, _, err = _rlang("run", prog, "--robot", NO_CAMERA, "--no-camera", "--quiet", "--summary", summ,
+                        "--log", log, "--plot", plots)
+    s = json.loads(summ.read_text())
+    assert rc == 0 and s["status"] == "completed" and "Traceback" not in err, err
+    a = np.load(log)
+    assert np.abs(a["tcp_pos"][-1] - [0.40, 0.10, 0.30]).max() < 2e-3 and list(a["image_size"]) == [0, 0]
+    assert (plots / "fig6_birdseye.png").is_file() and not (plots / "fig7_image.png").exists()
+    rc, _, err = _rlang("run", prog, "--robot", NO_CAMERA, "--quiet")  # the camera on: the robot has none
+    assert rc == 0 and "Traceback" not in err, err
+    prog.write_text("MoveTo pose(0.40, 0.10, 0.30) with \\visibility;\n")
+    rc, _, err = _rlang("run", prog, "--robot", NO_CAMERA, "--quiet", "--summary", summ)
+    assert rc == 2 and err.startswith(f"{prog}:1:36: error: \\visibility needs the camera, and the robot "
+                                      "'rlang-arm-no-camera' has none (its profile has no [camera])"), err
+    res = rl.run(rl.compile("Wait 50ms;", robot=NO_CAMERA), camera=False)
+    assert res.status == "completed" and res.summary["statements"][0]["status"] == "completed"
+    rc, out, err = _rlang("repl", "--robot", NO_CAMERA, "--fast", stdin="Wait 50ms;\n:state\n")
+    assert rc == 0 and "line 1 Wait: completed" in out and "robot: rlang-arm-no-camera" in out, (out, err)
+
+
+def test_a_profile_that_is_not_utf8_is_a_located_error(tmp_path):
+    """Issue 23 item 15: a profile with a byte that is not UTF-8 gave a UnicodeDecodeError
+    traceback (``read_text``); now exit 2 and one line at its line and column."""
+    bad = tmp_path / "bad.toml"
+    bad.write_bytes(b'name = "caf\xe9"\n' + NO_CAMERA.read_bytes().split(b"\n", 1)[1])
+    prog = tmp_path / "p.rl"
+    prog.write_text("Wait 10ms;\n")
+    rc, _, err = _rlang("check", prog, "--robot", bad)
+    assert rc == 2 and "Traceback" not in err, err
+    assert err.strip().endswith(f"{bad}:1:12: cannot read the profile: byte 0xe9 is not UTF-8 (save the file as "
+                                "UTF-8)") and len(err.strip().splitlines()) == 1, err
+
+
+def test_a_zero_range_says_what_mujoco_means(tmp_path):
+    """Issue 23 item 18: ``range="0 0"`` silently gave ±2π: to MuJoCo it is no range (an
+    unlimited joint), which the profile now refuses, saying so."""
+    _profile(tmp_path, ARM.format(free="", extra="").replace('name="j2" axis="0 1 0" range="-3 3"',
+                                                            'name="j2" axis="0 1 0" range="0 0"'), "arm.xml")
+    path = _profile(tmp_path, ARM_PROFILE)
+    rc, _, err = _rlang("robots", path)
+    assert rc == 2 and "Traceback" not in err, err
+    assert (f"{path}:2: 'model': joint 'j2' has range=\"0 0\": to MuJoCo that is no range at all (an unlimited "
+            "joint, as limited=\"false\"), not a joint held at 0") in err, err
+
+
+def test_a_site_of_the_model_elsewhere_says_where(tmp_path):
+    """Issue 23 item 18: "tcp.frame must be that frame" was shown also when tcp.frame was that
+    frame (the model's site ``tcp`` and the profile's offset disagree)."""
+    arm = ARM.format(free="", extra="").replace('<site name="tip" pos="0.3 0 0"/>',
+                                                '<site name="tip" pos="0.3 0 0"/><site name="tcp" pos="0.2 0 0"/>')
+    _profile(tmp_path, arm, "arm.xml")
+    same = _profile(tmp_path, ARM_PROFILE.replace('frame = "tip"', 'frame = "tcp"\noffset = [0.0, 0.0, 0.05]'))
+    with pytest.raises(RobotError) as err:
+        load_profile(same)
+    assert err.value.key == "tcp.frame" and "must be that frame" not in str(err.value)
+    assert "a site 'tcp' on 'link2' 50 mm and 0 deg from where the profile's tcp.frame puts it" in str(err.value)
+    other = _profile(tmp_path, ARM_PROFILE.replace('frame = "tip"', 'frame = "link1"'), "other.toml")
+    with pytest.raises(RobotError, match="a site 'tcp' on 'link2', not on the profile's tcp.frame 'link1'"):
+        load_profile(other)
+
+
+def test_docs_gripper_column_is_what_rlang_robots_shows():
+    """Issue 23 (newcomers): docs/robots.md said "fixed fingers" for the default arm where
+    ``rlang robots`` shows none (its fingers are geoms of the hand, no joints)."""
+    rc, out, _ = _rlang("robots", "--json")
+    shown = {r["name"]: r["gripper"] for r in json.loads(out)}
+    table = (HERE.parent / "docs" / "robots.md").read_text().split("| name ", 1)[1].split("\n\n", 1)[0]
+    rows = [[c.strip() for c in line.strip("|").split("|")] for line in table.splitlines()[2:]]
+    assert rc == 0 and {r[0].strip("`") for r in rows} == set(shown)
+    for name, *_, gripper in rows:
+        joints = shown[name.strip("`")]
+        assert gripper.startswith("—" if joints is None else f"{len(joints['joints'])} fingers"), (name, gripper)
