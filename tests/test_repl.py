@@ -1,6 +1,7 @@
 """The REPL driven by a script of inputs: statements, persistence, an error and a recovery."""
 
 import io
+import json
 
 from reactive_lang.cli.repl import Repl, run_repl
 from reactive_lang.runtime.session import RunOptions, Session
@@ -136,3 +137,49 @@ def test_a_paced_repl_keeps_the_simulation_to_the_wall_clock():
     repl.feed("Wait 0.2s;")
     assert abs(sum(slept) - before - 0.2) <= period + Pacer.MIN_SLEEP_S
     assert all(dt > 0 for dt in slept)
+
+
+def _rlang(*args, stdin=None):
+    """``rlang ARGS`` in a real process: (exit code, stdout, stderr)."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "reactive_lang.cli.main", *map(str, args)], capture_output=True,
+                         text=True, input=stdin, timeout=900)
+    return out.returncode, out.stdout, out.stderr
+
+
+def test_the_repl_reports_a_broken_wall_as_rlang_run_does_and_lists_events(tmp_path):
+    """Issue 23 item 10: a statement whose measured motion broke its wall was ``completed`` at the
+    REPL where ``rlang run`` says ``violated``; the REPL had no way to show events.  The same
+    program in the same scenario: the REPL names the same outcome and reason, ``:events`` lists
+    the violation, and the piped REPL exits 1 as the run does."""
+    from pathlib import Path
+
+    scenario = tmp_path / "push.toml"  # the paper's push, five times as strong: through the wall
+    scenario.write_text((Path(__file__).parents[1] / "programs" / "scenarios" / "paper_push.toml").read_text()
+                        .replace("force = [0.0, -30.0, 0.0]", "force = [0.0, -150.0, 0.0]"))
+    source = "MoveTo object with \\compliant-behaviour \\y-wall>=-0.4;"
+    prog, summ = tmp_path / "p.rl", tmp_path / "s.json"
+    prog.write_text(source + "\n")
+    rc_run, _, _ = _rlang("run", prog, "--scenario", scenario, "--no-camera", "--quiet", "--summary", summ)
+    s = json.loads(summ.read_text())
+    assert rc_run == 1 and s["status"] == "violated"
+    rc, out, err = _rlang("repl", "--scenario", scenario, "--no-camera", "--fast", stdin=source + "\n:events\n")
+    assert rc == 1 and "Traceback" not in err, (out, err)
+    lines = out.splitlines()
+    assert lines[0].startswith("line 1 MoveTo: violated in ") and lines[0].endswith(f" — {s['reason']}"), lines[0]
+    listed = [line for line in lines[1:] if "violation: tcp broke the wall y >= -0.4 (line 1)" in line]
+    detail = next(e["detail"] for e in s["events"] if e["kind"] == "violation" and e["detail"].startswith("tcp"))
+    assert len(listed) == 1 and listed[0].endswith(detail), lines
+
+
+def test_a_piped_repl_exits_as_rlang_run_would(tmp_path):
+    """Issue 23 item 18: a piped REPL with errors exited 0.  A refused input: 2 (the inputs after
+    it still run); every statement completed: 0."""
+    rc, out, _ = _rlang("repl", "--no-camera", "--fast", stdin="Wait 10ms;\nMoveTo pose(;\nWait 10ms;\n")
+    assert rc == 2 and out.count("Wait: completed") == 2 and "error: unexpected ';'" in out, out
+    rc, out, _ = _rlang("repl", "--no-camera", "--fast", stdin="Wait 10ms;\n:nonsense\n")
+    assert rc == 2 and "unknown command :nonsense" in out
+    rc, out, _ = _rlang("repl", "--no-camera", "--fast", stdin="Wait 10ms;\n:events 1\n")
+    assert rc == 0 and out.splitlines()[1].endswith("statement: line 1 Wait: completed"), out
