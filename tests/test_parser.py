@@ -163,3 +163,16 @@ def test_a_chain_over_the_bound_is_located_for_check_and_rl_compile(tmp_path):
     with pytest.raises(rl.ProgramError) as info:
         rl.compile(source, "deep.rl")
     assert str(info.value).startswith("deep.rl:1:8: error: 2000 offsets chained")
+
+
+def test_the_summary_keeps_the_whole_statement_text(tmp_path):
+    """Issue 23 (newcomers): a statement written on several lines kept only its first line in the
+    summary's ``text``; now all of it, comments dropped and whitespace made single spaces (and a
+    line with two statements gives each its own)."""
+    import json
+
+    prog, summ = tmp_path / "p.rl", tmp_path / "s.json"
+    prog.write_text("Wait 10ms   # the first\n    with \\compliant-behaviour;\nWait 5ms; Wait  6ms;\n")
+    rc, _, err = _rlang("run", prog, "--no-camera", "--quiet", "--summary", summ)
+    texts = [st["text"] for st in json.loads(summ.read_text())["statements"]]
+    assert rc == 0 and texts == ["Wait 10ms with \\compliant-behaviour;", "Wait 5ms;", "Wait 6ms;"], (texts, err)

@@ -67,7 +67,7 @@ class CompiledStatement:
     """One executable statement; each kind is a subclass (``reactive_lang/statements/``).
 
     Attributes:
-        span: where it is in the source; text: its first source line.
+        span: where it is in the source; text: its source text (``Compiler.text``).
         modifiers: the modifier values that apply, ``always`` declarations first (see
             ``lang/modifiers.py``); ``settings`` is what they amount to.
     """
@@ -154,7 +154,7 @@ class Head:
     """What the compiler made of a statement before its kind compiles it.
 
     Attributes:
-        span: where the statement is; text: its first source line.
+        span: where the statement is; text: its source text (``Compiler.text``).
         modifiers: the modifier values that apply (``always`` ones first), validated.
         settings: what they amount to (``Settings``).
     """
@@ -482,7 +482,14 @@ class Compiler:
 
     # -------------------------------------------------------------- statements
     def text(self, span: ast.Span) -> str:
-        return self.lines[span.line - 1].strip() if 1 <= span.line <= len(self.lines) else ""
+        """The source text of ``span`` (a statement), all its lines, comments dropped and each run of
+        whitespace one space: ``MoveTo a with \\speed<=0.3;`` of a statement written on two lines."""
+        if not 1 <= span.line <= span.end_line <= len(self.lines):
+            return ""
+        lines = self.lines[span.line - 1 : span.end_line]
+        lines[-1] = lines[-1][: span.end_column]
+        lines[0] = lines[0][span.column - 1 :]
+        return " ".join(word for line in lines for word in line.split("#", 1)[0].split())
 
     def run(self) -> CompiledProgram:
         always: tuple = ()

@@ -142,6 +142,20 @@ def statement_violations(a: dict, walls, visibility: bool, limits: JointLimits, 
     return out
 
 
+def worst_image_margin(a: dict, cam: CameraModel | None) -> float | None:
+    """The worst true image margin [px] over the rows where ``\\visibility`` held (None without
+    such rows), always finite: a row where the object had no projection (behind the camera,
+    ``-inf`` in the log) makes it at most -(width + height) px, farther out than the image is wide
+    and high."""
+    held = a["visibility_active"] == 1
+    if cam is None or not np.any(held):
+        return None
+    margin = a["image_margin_true_px"][held]
+    finite = margin[np.isfinite(margin)]
+    worst = float(finite.min()) if len(finite) else math.inf
+    return min(worst, -float(cam.width + cam.height)) if len(finite) < len(margin) else worst
+
+
 def declared_wall_margins(a: dict, walls_by_statement) -> dict[str, float | None]:
     """Worst wall margin [m] per frame, each wall measured only over the rows of the statements
     that declared it (``a["statement"]`` indexes ``walls_by_statement``)."""
@@ -281,8 +295,6 @@ class Recorder:
         a = self.log.arrays()
         walls = [m for m in declared_wall_margins(a, self.walls_by_statement).values() if m is not None]
         ratios = limit_ratios(a, self.limits)
-        img = a["image_margin_true_px"]
-        vis_rows = a["visibility_active"] == 1  # the constraint held rows (object beyond the near distance)
         return {
             "status": str(result.status),
             "reason": result.reason,
@@ -294,7 +306,7 @@ class Recorder:
             "qp_time_us": stats(a["qp_time_us"]),
             "qp_size": {"variables": self.qp_size[0], "constraints": self.qp_size[1]},
             "min_wall_margin_m": min(walls) if walls else None,
-            "min_image_margin_px": float(np.min(img[vis_rows])) if np.any(vis_rows) else None,
+            "min_image_margin_px": worst_image_margin(a, self.cam),
             "max_joint_limit_violation": ratios["joint_limit_violation"],
             "max_torque_ratio": ratios["torque_ratio"],
             "max_joint_velocity_ratio": ratios["joint_velocity_ratio"],
