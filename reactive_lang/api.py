@@ -57,6 +57,32 @@ SWEEP_CSV_KEYS = ("seed", "status", "reason", "wall_tcp_m", "wall_elbow_m", "ima
 
 
 # --------------------------------------------------------------------------- robots
+_NUMBER = (int, float, np.integer, np.floating)
+_PATH = (str, os.PathLike)
+
+
+def _check_type(name: str, value: Any, kinds: tuple[type, ...], what: str, optional: bool = False) -> None:
+    """Refuse an argument of the wrong type, before it means something else (``camera="no"`` is
+    truthy).  A bool is a bool only: not a number, not a path.
+
+    Args:
+        name: the argument's name, for the message.
+        value: its value.
+        kinds: the types allowed.
+        what: them in words (``a bool``).
+        optional: None is allowed too.
+
+    Raises:
+        TypeError: ``value`` is none of ``kinds``.
+    """
+    if optional and value is None:
+        return
+    if not isinstance(value, kinds) or (isinstance(value, bool) and bool not in kinds):
+        shown = repr(value) if len(repr(value)) <= 40 else repr(value)[:39] + "…"
+        raise TypeError(f"{name} must be {what}{' or None' if optional else ''}, not {type(value).__name__} "
+                        f"({shown})")
+
+
 def robots() -> list[str]:
     """The built-in robots' names (``robot=`` of `compile`, ``--robot`` of the CLI): the project's
     own arm (`DEFAULT_ROBOT`) first, then ``panda``, ``ur5``, ``xarm7`` ...  A robot profile's
@@ -200,11 +226,13 @@ def compile(source: str, file: str = "<string>", robot: str | os.PathLike[str] |
             ``(line, col, message, hint)``; ``str(err)`` renders them as ``rlang check`` does.
         ScenarioError: ``scenario`` is a path to an invalid scenario.
         RobotError: an unknown robot.
+        TypeError: an argument of the wrong type (a flag is a bool: ``camera="no"`` is refused).
     """
     from reactive_lang.lang.compiler import compile_source
 
     if not isinstance(source, str):
         raise TypeError(f"source must be the program's text (str), not {type(source).__name__}")
+    _check_type("file", file, (str,), "the name diagnostics give (a str)")
     sc = _scenario(scenario)
     spec = _robot(robot if robot is not None else sc.robot)
     compiled = compile_source(source, file, _start_state(sc, spec), robot=spec)
@@ -283,6 +311,10 @@ def _options(camera: bool, nominal: bool, solver: str, variant: str,
     from reactive_lang.robot.friction import FrictionModel
     from reactive_lang.runtime.session import RunOptions
 
+    _check_type("camera", camera, (bool,), "a bool")
+    _check_type("nominal", nominal, (bool,), "a bool")
+    for name, value in (("solver", solver), ("variant", variant), ("force", force)):
+        _check_type(name, value, (str,), "a str")
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver {solver!r}; available: {', '.join(SOLVERS)}")
     if variant not in ("tightened", "paper"):
@@ -294,7 +326,7 @@ def _options(camera: bool, nominal: bool, solver: str, variant: str,
             friction = FrictionModel.from_toml(friction)
         except ValueError as exc:
             raise RobotError(str(exc)) from None
-    return RunOptions(nominal=bool(nominal), camera=bool(camera), solver=solver, variant=variant,
+    return RunOptions(nominal=nominal, camera=camera, solver=solver, variant=variant,
                       friction=friction, force=force)
 
 
@@ -374,7 +406,10 @@ def run(prog: Program, scenario: ScenarioLike = None, camera: bool = True, nomin
         ScenarioError: the scenario is unreadable or invalid.
         RobotError: an unknown robot or an invalid friction model.
         ValueError: an unknown solver, variant or force estimate, or a negative seed.
+        TypeError: an argument of the wrong type (a flag is a bool: ``camera="no"`` is refused).
     """
+    _check_type("log_path", log_path, _PATH, "a path", optional=True)
+    _check_type("summary_path", summary_path, _PATH, "a path", optional=True)
     session, compiled = prepare_run(prog, scenario, camera, nominal, seed, solver=solver, variant=variant,
                                  friction=friction, force=force)
     try:
@@ -410,12 +445,16 @@ class Executor(_Executor):
     Raises:
         RobotError: an unknown robot, or one the program was not compiled for.
         ValueError: ``dt`` or ``axis_mode`` out of range.
+        TypeError: an argument of the wrong type (a flag is a bool: ``camera="no"`` is refused).
     """
 
     def __init__(self, prog: Program, robot: str | os.PathLike[str] | None = None, dt: float = 0.004, *,
                  axis_mode: str = "position", object_radius: float = 0.03) -> None:
         if not isinstance(prog, Program):
             raise TypeError(f"Executor() takes a Program from rl.compile(), not {type(prog).__name__}")
+        _check_type("dt", dt, _NUMBER, "a number [s]")
+        _check_type("axis_mode", axis_mode, (str,), "a str")
+        _check_type("object_radius", object_radius, _NUMBER, "a number [m]")
         spec = prog.spec if robot is None else _robot(robot)
         if spec.name != prog.robot:
             raise RobotError(f"the program was compiled for {prog.robot!r}, not {spec.name!r}: compile it with "
@@ -460,11 +499,20 @@ def sweep(program: Program, scenario: ScenarioLike, trials: int, seed: int = 0, 
         ProgramError: the program cannot run in the scenario.
         ScenarioError: the scenario is unreadable or invalid.
         ValueError: ``trials`` or ``jobs`` below 1, or an unknown executor.
+        TypeError: an argument of the wrong type (a flag is a bool: ``camera="no"`` is refused).
     """
     from reactive_lang.runtime.sweep import EXECUTORS, run_sweep
 
     if not isinstance(program, Program):
         raise TypeError(f"sweep() takes a Program from rl.compile(), not {type(program).__name__}")
+    _check_type("seed", seed, (int, np.integer), "an int")
+    _check_type("nominal", nominal, (bool,), "a bool")
+    _check_type("keep_logs", keep_logs, (bool,), "a bool")
+    _check_type("out", out, _PATH, "a path", optional=True)
+    _check_type("executor", executor, (str,), "a str")
+    _check_type("scheduler", scheduler, (str,), "a str", optional=True)
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress must be a function of one trial's row, or None, not {type(progress).__name__}")
     for name, value in (("trials", trials), ("jobs", jobs)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
             raise ValueError(f"{name} must be an integer >= 1, not {value!r}")
@@ -478,7 +526,7 @@ def sweep(program: Program, scenario: ScenarioLike, trials: int, seed: int = 0, 
     out_dir = Path(out) if out is not None else None
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
-    result = run_sweep(program.source, program.file, base, int(trials), int(seed), int(jobs), bool(nominal),
+    result = run_sweep(program.source, program.file, base, int(trials), int(seed), int(jobs), nominal,
                        out_dir, keep_logs and out_dir is not None, progress, executor, scheduler, robot)
     if out_dir is not None:
         _write_sweep(out_dir, result)
