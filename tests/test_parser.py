@@ -136,8 +136,9 @@ def test_look_alike_digits_and_invisible_characters_are_located_errors_naming_th
         f"{prog}:4:2: error: U+043E CYRILLIC SMALL LETTER O in 'M\u043eveTo': rlang's words are ASCII letters",
     ], err
     assert "hint: delete it ('MoveTo' is meant)" in err and "did you mean MoveJ" not in err
-    prog.write_text("Wait 0.5s;  # \u0660\u200b\n", encoding="utf-8")
-    assert _rlang("check", prog)[0] == 0
+    for comment in ("Wait 0.5s;  # \u0660\u200b\n", "Wait 0.5s;  # \u0660 at the end of the file"):
+        prog.write_text(comment, encoding="utf-8")
+        assert _rlang("check", prog)[0] == 0
 
 
 def test_numbers_are_ascii_digits_only():

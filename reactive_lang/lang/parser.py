@@ -273,8 +273,9 @@ def _foreign_characters(source: str, file: str) -> list[Diagnostic]:
     for i, ch in enumerate(source):
         if ch == "\n":
             line, line_start = line + 1, i + 1
-        elif ch == "#":
-            word_end = source.find("\n", i)  # a comment: skip to its end
+        elif ch == "#":  # a comment: skip to its end (or the file's)
+            nl = source.find("\n", i)
+            word_end = len(source) if nl < 0 else nl
         if ch.isascii() or i < word_end or (i == 0 and ch == "\ufeff"):
             continue
         start = i
@@ -288,15 +289,13 @@ def _foreign_characters(source: str, file: str) -> list[Diagnostic]:
                         for c in word)
         col = i - line_start + 1
         span = ast.Span(file, line, col, line, col)
-        category = unicodedata.category(ch)
+        category, plain = unicodedata.category(ch), "".join(c for c in word if c.isascii())
         if category == "Nd":
             why = f"numbers are written with the ASCII digits 0-9 (this is a digit {unicodedata.digit(ch)})"
             hint = "type the number again with 0-9 and '.'"
         elif category[0] in "CZ":  # a format, control or space character: nothing to see
-            plain = "".join(c for c in word if c.isascii())
             why, hint = "an invisible character", f"delete it ('{plain}' is meant)" if plain in KEYWORDS else "delete it"
         else:
-            plain = "".join(c for c in word if c.isascii())
             why = "rlang's words are ASCII letters"
             hint = (did_you_mean(plain, KEYWORDS) if plain else None) or "retype the word in ASCII"
         out.append(Diagnostic(f"{describe_character(ch)} in '{shorten(shown)}': {why}", span, hint))
