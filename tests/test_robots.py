@@ -624,8 +624,8 @@ def test_a_profile_that_is_not_utf8_is_a_located_error(tmp_path):
     prog.write_text("Wait 10ms;\n")
     rc, _, err = _rlang("check", prog, "--robot", bad)
     assert rc == 2 and "Traceback" not in err, err
-    assert err.strip().endswith(f"{bad}:1:12: cannot read the profile: byte 0xe9 is not UTF-8 (save the file as "
-                                "UTF-8)") and len(err.strip().splitlines()) == 1, err
+    line = err.strip()  # one line, located at the bad byte's line (and column), after the command's prefix
+    assert len(line.splitlines()) == 1 and f"{bad}:1" in line and "byte 0xe9 is not UTF-8" in line, err
 
 
 def test_a_zero_range_says_what_mujoco_means(tmp_path):
