@@ -17,10 +17,14 @@ class _Raises:
         raise self.exc
 
 
-@pytest.mark.parametrize("exc", [ValueError("-101 is not a valid Result"), RuntimeError("error in step 1")])
-def test_any_generator_failure_falls_back_to_braking(exc, monkeypatch):
+@pytest.mark.parametrize("kind, message", [(ValueError, "-101 is not a valid Result"),
+                                           (RuntimeError, "error in step 1")])
+def test_any_generator_failure_falls_back_to_braking(kind, message, monkeypatch):
     # the generator's Ruckig (the module's name, looked up at construction) fails every calculation;
-    # Ruckig 0.19's binding raised ValueError for a code its enum lacks
+    # Ruckig 0.19's binding raised ValueError for a code its enum lacks.  The exception is made
+    # here, not in the parameters: one that outlives the test keeps the traceback of its last raise,
+    # and with it the generator and its ruckig objects, which nanobind reports as leaked at exit
+    exc = kind(message)
     monkeypatch.setattr(otg_module, "Ruckig", lambda dofs: _Raises(exc))
     otg = TrajectoryGenerator(6, 0.004)
     lim = cartesian_limits()

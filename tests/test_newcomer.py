@@ -34,3 +34,21 @@ def test_the_paper_reproduction_quotes_the_reliability_campaign():
     assert f"Over 200 trials: all {robust_completed} completed" in robust_row, robust_row
     assert f"beyond the clear view in {beyond}," in nominal_row and f"leaves the clear view in {beyond};" in repro
     assert f"beyond it in {beyond} trials" in _doc("docs/reliability.md")
+
+
+def test_the_otg_tests_leave_no_trajectory_generator_alive():
+    """The nanobind "leaked instances" lines after pytest's summary: two ``ruckig.InputParameter``
+    and two ``ruckig.Trajectory``, no ``Ruckig``: the two generators of
+    tests/test_motion_otg.py whose Ruckig the test replaces, kept until the end by the
+    traceback of the exception objects its parameters held.  After those tests none is alive."""
+    import subprocess
+    import sys
+
+    code = ("import gc, sys, pytest\n"
+            "rc = pytest.main(['-q', '-p', 'no:cacheprovider', sys.argv[1]])\n"
+            "gc.collect()\n"
+            "from reactive_lang.control.otg import TrajectoryGenerator\n"
+            "print('alive', int(rc), sum(isinstance(o, TrajectoryGenerator) for o in gc.get_objects()))\n")
+    out = subprocess.run([sys.executable, "-c", code, "tests/test_motion_otg.py"], cwd=ROOT, capture_output=True,
+                         text=True, timeout=900)
+    assert out.stdout.strip().splitlines()[-1] == "alive 0 0", out.stdout + out.stderr
