@@ -67,7 +67,7 @@ class CompiledStatement:
     """One executable statement; each kind is a subclass (``reactive_lang/statements/``).
 
     Attributes:
-        span: where it is in the source; text: its first source line.
+        span: where it is in the source; text: its source text (``Compiler.text``).
         modifiers: the modifier values that apply, ``always`` declarations first (see
             ``lang/modifiers.py``); ``settings`` is what they amount to.
     """
@@ -154,7 +154,7 @@ class Head:
     """What the compiler made of a statement before its kind compiles it.
 
     Attributes:
-        span: where the statement is; text: its first source line.
+        span: where the statement is; text: its source text (``Compiler.text``).
         modifiers: the modifier values that apply (``always`` ones first), validated.
         settings: what they amount to (``Settings``).
     """
@@ -490,7 +490,14 @@ class Compiler:
 
     # -------------------------------------------------------------- statements
     def text(self, span: ast.Span) -> str:
-        return self.lines[span.line - 1].strip() if 1 <= span.line <= len(self.lines) else ""
+        """The source text of ``span`` (a statement), all its lines, comments dropped and each run of
+        whitespace one space: ``MoveTo a with \\speed<=0.3;`` of a statement written on two lines."""
+        if not 1 <= span.line <= span.end_line <= len(self.lines):
+            return ""
+        lines = self.lines[span.line - 1 : span.end_line]
+        lines[-1] = lines[-1][: span.end_column]
+        lines[0] = lines[0][span.column - 1 :]
+        return " ".join(word for line in lines for word in line.split("#", 1)[0].split())
 
     def run(self) -> CompiledProgram:
         always: tuple = ()
@@ -541,9 +548,12 @@ class Compiler:
         mods = always + own
         settings = settings_of(mods)
         self.check_walls(settings.walls, first_motion)
-        if settings.visibility is not None and not self.camera:
-            self.error("\\visibility needs the camera, and this run has none (--no-camera)",
-                       settings.visibility.span or span, "run with the camera, or drop \\visibility")
+        if settings.visibility is not None and (not self.camera or self.robot.camera is None):
+            none, fix = ((f"the robot '{self.robot.name}' has none (its profile has no [camera])",
+                          "give the profile a [camera] (docs/robots.md)") if self.robot.camera is None
+                         else ("this run has none (--no-camera)", "run with the camera"))
+            self.error(f"\\visibility needs the camera, and {none}", settings.visibility.span or span,
+                       f"{fix}, or drop \\visibility")
         compiled = st.compile(self, Head(span, text, mods, settings))
         if compiled is not None:
             self.check_table(compiled, getattr(getattr(st, "target", None), "span", span))

@@ -114,6 +114,27 @@ def joint_extremes(a: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return lo, hi, speed
 
 
+def run_outcome(results: list[StatementResult], violations: list[Violation]) -> tuple[str, str]:
+    """How statements that ran end, with the reason: the rule of ``rlang run``'s summary, which the
+    REPL applies to each statement it runs.
+
+    Args:
+        results: the statements' results, in order.
+        violations: what the measured plant broke while they ran.
+
+    Returns:
+        ``("failed", "line N: Kind: why")`` at the first statement that did not complete, else
+        ``("violated", violated_reason(violations))`` when something was broken, else
+        ``("completed", "")``.
+    """
+    for r in results:
+        if r.status != "completed":
+            return "failed", f"line {r.line}: {r.kind}: {r.reason}"
+    if violations:
+        return "violated", violated_reason(violations)
+    return "completed", ""
+
+
 def statement_violations(a: dict, walls, visibility: bool, limits: JointLimits, joint_names) -> list[Violation]:
     """What the log ``a`` (one statement's rows) shows broken, from the measured (true) state, at
     every physics step where the log has them (``frame_margin``, ``joint_extremes``): the
@@ -146,6 +167,20 @@ def statement_violations(a: dict, walls, visibility: bool, limits: JointLimits, 
             out.append(Violation("image border", "camera", -float(a["image_margin_true_px"][bad].min()), "px",
                                  float(t[np.argmax(bad)])))
     return out
+
+
+def worst_image_margin(a: dict, cam: CameraModel | None) -> float | None:
+    """The worst true image margin [px] over the rows where ``\\visibility`` held (None without
+    such rows), always finite: a row where the object had no projection (behind the camera,
+    ``-inf`` in the log) makes it at most -(width + height) px, farther out than the image is wide
+    and high."""
+    held = a["visibility_active"] == 1
+    if cam is None or not np.any(held):
+        return None
+    margin = a["image_margin_true_px"][held]
+    finite = margin[np.isfinite(margin)]
+    worst = float(finite.min()) if len(finite) else math.inf
+    return min(worst, -float(cam.width + cam.height)) if len(finite) < len(margin) else worst
 
 
 def declared_wall_margins(a: dict, walls_by_statement) -> dict[str, float | None]:
@@ -212,12 +247,13 @@ class Recorder:
     """Log, events and results of one run.
 
     Args:
-        cam: the eye camera's model (ground-truth projections for the log).
+        cam: the eye camera's model (ground-truth projections for the log); None for a robot
+            without a camera (no projections: NaN, a margin of -inf, ``image_size`` (0, 0)).
         object_radius: the object's radius [m].
         limits: the robot's joint limits (summary ratios).
     """
 
-    def __init__(self, cam: CameraModel, object_radius: float, limits: JointLimits):
+    def __init__(self, cam: CameraModel | None, object_radius: float, limits: JointLimits):
         self.cam, self.object_radius, self.limits = cam, object_radius, limits
         self.log = RunLog(nq=len(limits.q_min))
         self.events: list[dict] = []
@@ -289,6 +325,8 @@ class Recorder:
         projection [px], the true image margin [px] of the whole ball (its exact silhouette's
         distance to the nearest border of the clear view: the image less what the hand hides),
         and that silhouette's box (e_lo, f_lo, e_hi, f_hi) [px] (NaN when behind the camera)."""
+        if self.cam is None:
+            return np.full(2, np.nan), -math.inf, np.full(4, np.nan)
         p = to_camera(ws.eye_pos, ws.eye_rot, ws.ball_pos)
         box = sphere_extent(self.cam, p, self.object_radius)
         if box is None:
@@ -301,7 +339,7 @@ class Recorder:
     def arrays(self) -> dict[str, np.ndarray]:
         """The log as arrays (DESIGN.md keys), with ``image_size`` and ``object_names``."""
         a = self.log.arrays()
-        a["image_size"] = np.array([self.cam.width, self.cam.height])
+        a["image_size"] = np.array([self.cam.width, self.cam.height] if self.cam is not None else [0, 0])
         a["object_names"] = np.array(OBJECT_NAMES)
         return a
 
@@ -311,8 +349,6 @@ class Recorder:
         a = self.log.arrays()
         walls = [m for m in declared_wall_margins(a, self.walls_by_statement).values() if m is not None]
         ratios = limit_ratios(a, self.limits)
-        img = a["image_margin_true_px"]
-        vis_rows = a["visibility_active"] == 1  # the constraint held rows (object beyond the near distance)
         return {
             "status": str(result.status),
             "reason": result.reason,
@@ -325,7 +361,7 @@ class Recorder:
             "qp_size": {"variables": self.qp_size[0], "constraints": self.qp_size[1]},
             "min_wall_margin_m": min(walls) if walls else None,
             "walls": declared_walls(self.walls_by_statement),
-            "min_image_margin_px": float(np.min(img[vis_rows])) if np.any(vis_rows) else None,
+            "min_image_margin_px": worst_image_margin(a, self.cam),
             "max_joint_limit_violation": ratios["joint_limit_violation"],
             "max_torque_ratio": ratios["torque_ratio"],
             "max_joint_velocity_ratio": ratios["joint_velocity_ratio"],
