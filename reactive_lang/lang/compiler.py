@@ -79,7 +79,7 @@ class CompiledStatement:
     """One executable statement; each kind is a subclass (``reactive_lang/statements/``).
 
     Attributes:
-        span: where it is in the source; text: its first source line.
+        span: where it is in the source; text: its source text (``Compiler.text``).
         modifiers: the modifier values that apply, ``always`` declarations first (see
             ``lang/modifiers.py``); ``settings`` is what they amount to.
     """
@@ -177,7 +177,7 @@ class Head:
     """What the compiler made of a statement before its kind compiles it.
 
     Attributes:
-        span: where the statement is; text: its first source line.
+        span: where the statement is; text: its source text (``Compiler.text``).
         modifiers: the modifier values that apply (``always`` ones first), validated.
         settings: what they amount to (``Settings``).
     """
@@ -206,9 +206,17 @@ class CompiledProgram:
 
 @dataclass(frozen=True)
 class StartState:
-    """What the compiler may know of the world before motion: frame positions [m] at the start."""
+    """What the compiler may know of the world before motion.
+
+    Attributes:
+        frames: frame positions [m] (3,) at the start, by name (``tcp``, ``elbow``).
+        table_z: the height [m] of the table's surface in the world (``sim.scenario.table_height``),
+            or None where the world has no table: a constant target below it is refused unless
+            the move is a guarded search (``\\until``).
+    """
 
     frames: dict[str, np.ndarray]
+    table_z: float | None = None
 
 
 def _article(dim: str) -> str:
@@ -523,14 +531,14 @@ class Compiler:
 
     # -------------------------------------------------------------- statements
     def text(self, span: ast.Span) -> str:
-        """A statement's label: its first source line, or its own text where it shares a line with
-        a block's braces."""
-        if not 1 <= span.line <= len(self.lines):
+        """The source text of ``span`` (a statement), all its lines, comments dropped and each run of
+        whitespace one space: ``MoveTo a with \\speed<=0.3;`` of a statement written on two lines."""
+        if not 1 <= span.line <= span.end_line <= len(self.lines):
             return ""
-        line = self.lines[span.line - 1]
-        if span.end_line == span.line and ("{" in line or "}" in line):
-            return line[span.column - 1:span.end_column].strip()
-        return line.strip()
+        lines = self.lines[span.line - 1 : span.end_line]
+        lines[-1] = lines[-1][: span.end_column]
+        lines[0] = lines[0][span.column - 1 :]
+        return " ".join(word for line in lines for word in line.split("#", 1)[0].split())
 
     def run(self) -> CompiledProgram:
         self.procedures = self.definitions(self.program.statements)
@@ -629,10 +637,29 @@ class Compiler:
         mods = always + own
         settings = settings_of(mods)
         self.check_walls(settings.walls, not self.moved)
-        if settings.visibility is not None and not self.camera:
-            self.error("\\visibility needs the camera, and this run has none (--no-camera)",
-                       settings.visibility.span or span, "run with the camera, or drop \\visibility")
-        return self.leaf(st.compile(self, Head(span, text, mods, settings)), st)
+        if settings.visibility is not None and (not self.camera or self.robot.camera is None):
+            none, fix = ((f"the robot '{self.robot.name}' has none (its profile has no [camera])",
+                          "give the profile a [camera] (docs/robots.md)") if self.robot.camera is None
+                         else ("this run has none (--no-camera)", "run with the camera"))
+            self.error(f"\\visibility needs the camera, and {none}", settings.visibility.span or span,
+                       f"{fix}, or drop \\visibility")
+        compiled = st.compile(self, Head(span, text, mods, settings))
+        if compiled is not None:
+            self.check_table(compiled, getattr(getattr(st, "target", None), "span", span))
+        return self.leaf(compiled, st)
+
+    def check_table(self, st: CompiledStatement, span: ast.Span) -> None:
+        """A constant Cartesian target below the table's surface (``StartState.table_z``) can never
+        be reached: an error, unless the statement is a guarded search (``\\until``), which is
+        meant to stop on the table."""
+        target, table = st.target, self.start.table_z if self.start is not None else None
+        if table is None or target is None or target.kind != "pose" or st.until_force_n is not None:
+            return
+        z = float(target.pos[2] + target.offset[2])
+        if z < table:
+            self.error(f"the target lies {1e3 * (table - z):.1f} mm below the table's surface (z = {table:g} m): "
+                       "the arm would press into the table", span,
+                       "raise the target, or search for the table with \\until force>...N")
 
     def leaf(self, compiled: CompiledStatement | None, st) -> CompiledStatement | None:
         """A statement that moves (or holds) the arm was compiled: the start checks were its."""

@@ -28,7 +28,7 @@ from reactive_lang.lang.compiler import CompiledStatement, TargetSpec
 from reactive_lang.lang.errors import LoweringError
 from reactive_lang.lang.lower import LoweringContext, lower
 from reactive_lang.robot.spec import RobotSpec
-from reactive_lang.runtime.recorder import RunResult, StatementResult, violated_reason
+from reactive_lang.runtime.recorder import RunResult, StatementResult, run_outcome
 from reactive_lang.runtime.runners import (
     Drive, Outcome, Runner, RunnerEnv, RunStatus, StatementStatus, Tick, runner_for, statement_event,
 )
@@ -229,6 +229,19 @@ class Interpreter:
         return self._advance(step)
 
     @property
+    def running(self) -> bool:
+        """A statement is running (its runner drives the cycles)."""
+        return self._runner is not None
+
+    def abort(self, outcome: Outcome, t: float) -> RunResult:
+        """End the running statement at time ``t`` [s] with ``outcome`` decided by the driver (the
+        executor's safe stop), and the program with it: the run's result."""
+        self.tick = replace(self.tick, t=t)
+        self._end(outcome)
+        self._gen.close()
+        return self._result()
+
+    @property
     def call_text(self) -> str:
         """The call stack as text, innermost first: ``visit ← line 9, iteration 2``."""
         parts, line = [], None
@@ -376,10 +389,11 @@ class Interpreter:
                                          f"{f.iteration}: {why}")
 
     def _result(self) -> RunResult:
-        if self._failure is not None:
+        """The run's outcome: ``rlang run``'s rule (``recorder.run_outcome``) over the executed
+        statements, or the failure of a ``while``'s one-cycle hold (not a statement)."""
+        if self._failure is not None and isinstance(self._failure[0], HoldStatement):
             st, o = self._failure
             return RunResult(RunStatus.FAILED, f"line {st.span.line}: {st.kind}: {o.reason}", self.results,
                              self.reached)
-        if self.plant.violations:
-            return RunResult(RunStatus.VIOLATED, violated_reason(self.plant.violations), self.results, self.reached)
-        return RunResult(RunStatus.COMPLETED, "", self.results, self.reached)
+        status, reason = run_outcome(self.results, self.plant.violations)
+        return RunResult(RunStatus(status), reason, self.results, self.reached)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import time
 import traceback
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import partial
 from typing import Callable
 
@@ -31,7 +31,7 @@ from reactive_lang.runtime.recorder import PLAN_SAMPLE_CYCLES, Recorder, RunResu
 from reactive_lang.runtime.program import Interpreter, Setup, StartPose
 from reactive_lang.runtime.runners import RunnerEnv, RunStatus, Tick
 from reactive_lang.runtime.sensing import Sensing
-from reactive_lang.sim.scenario import Scenario, check_against_limits
+from reactive_lang.sim.scenario import Scenario, check_against_limits, table_height
 from reactive_lang.sim.world import World, WorldError
 from reactive_lang.vision.camera import CameraPipeline, examine
 from reactive_lang.vision.view import robot_camera
@@ -117,7 +117,10 @@ class Session:
         self.config = ControllerConfig(period=self.scenario.control_dt, solver=self.options.solver,
                                        variant=self.options.variant, axis_release_gain=release)
         self.controller = Controller(self.robot, self.config)
-        self.cam = robot_camera(self.spec)  # the eye's intrinsics and what its hand leaves clear
+        if self.spec.camera is None:  # a robot without a camera runs without vision (docs/robots.md)
+            self.options = replace(self.options, camera=False)
+        #: the eye's intrinsics and what its hand leaves clear; None for a robot without a camera
+        self.cam = robot_camera(self.spec) if self.spec.camera is not None else None
         #: the snapshot's frames: the camera's only when there is one
         self._frames = self.spec.frames if self.options.camera else self.spec.arm_frames
         self._interrupt = False
@@ -228,7 +231,7 @@ class Session:
     # ------------------------------------------------------------------ loading
     def start_state(self) -> StartState:
         s = self.robot.snapshot(self._ws.q, self._ws.qd, self.spec.arm_frames)
-        return StartState({"tcp": s.frame(self.spec.tcp).pos, "elbow": s.frame(self.spec.elbow).pos})
+        return StartState({"tcp": s.frame(self.spec.tcp).pos, "elbow": s.frame(self.spec.elbow).pos}, table_height())
 
     def load(self, source: str, file: str = "<input>") -> CompiledProgram:
         """Parse and compile against the current pose; raises ``RlangError``."""
@@ -364,6 +367,7 @@ class Session:
         self.sensing.commanded(cmd.q_next, cmd.qd_next)
         try:
             self._ws = self.world.step(cmd.q_next, cmd.qd_next, cmd.u, cmd.tau)
+            self.recorder.physics_steps(self.world.step_bounds)
         except WorldError as exc:
             self.event("world_error", str(exc))
             self._ws = self.world.state()

@@ -298,6 +298,22 @@ def scene_names() -> tuple[tuple[str, ...], tuple[str, ...]]:
     return sites, bodies
 
 
+@lru_cache(maxsize=1)
+def table_height() -> float:
+    """The height [m] (world z) of the table's surface: the ``floor`` plane of the simulated scene
+    (``paths.SCENE_XML``; a profile's robot stands on the same one, ``scene_parts.xml``).  The
+    robot's geoms collide with it; the compiler refuses a constant target below it."""
+    import mujoco
+
+    from reactive_lang.paths import SCENE_XML
+
+    m = mujoco.MjModel.from_xml_path(str(SCENE_XML))
+    floor = m.geom("floor")
+    if int(floor.type[0]) != mujoco.mjtGeom.mjGEOM_PLANE or not np.allclose(floor.quat, (1, 0, 0, 0)):
+        raise ValueError(f"{SCENE_XML}: the floor must be a level plane")
+    return float(floor.pos[2])
+
+
 def check_against_limits(scenario: "Scenario", q_min, q_max, joint_names=None) -> None:
     """Refuse a start pose outside the robot's joint limits.
 
@@ -340,7 +356,14 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
 
     Raises:
         ScenarioError: naming the file, the line, the key and what is allowed.
+        TypeError: ``text`` or ``source`` is not a str (for a file, `load_scenario` takes its path).
     """
+    if not isinstance(text, str):
+        raise TypeError(f"parse_scenario() takes the scenario's TOML text (str), not {type(text).__name__}; "
+                        "for a file, load_scenario() takes its path")
+    if not isinstance(source, str):
+        raise TypeError(f"parse_scenario()'s source must be the name its errors give (str), not "
+                        f"{type(source).__name__}")
     text = text[1:] if text.startswith("\ufeff") else text
     depth = _nesting_depth(text)
     if depth > MAX_TOML_NESTING:
@@ -373,7 +396,7 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
     if "q0" in robot:
         kw["q0"] = tuple(float(x) for x in robot["q0"])
     if "name" in robot and "profile" in robot:
-        raise ScenarioError(f"{_where(source, text, 'robot', 'profile', None)} [robot] takes 'name' or 'profile', "
+        raise ScenarioError(f"{_where(source, text, 'robot', 'profile', None)} takes 'name' or 'profile', "
                             "not both")
     if "name" in robot:
         kw["robot"] = robot["name"]

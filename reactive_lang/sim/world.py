@@ -45,18 +45,22 @@ from reactive_lang.sim.scenario import Scenario, ScenarioError
 #: The scene around a profile's robot (the parts of ``scene.xml`` other than the arm).
 SCENE_PARTS_XML = ASSETS / "scene_parts.xml"
 _PARTS_PREFIX = "scene-parts/"
+#: Contact bit of the robot's geoms (their ``contype``; ``conaffinity`` 0; ``arm.xml``'s default
+#: class for the default arm): they meet the table, whose ``conaffinity`` has this bit
+#: (``scene.xml``), and not each other or the ball.
+ROBOT_CONTACT_BIT = 2
 
 
 def plant_model(spec: RobotSpec) -> mujoco.MjModel:
     """The simulated world for a robot: the default arm's ``scene.xml``, or a profile's robot
     (``spec.mjspec()``) with the scene parts, ``scene.xml``'s options and visual settings, one
     torque motor per arm joint (the robot's own actuators removed; ``ctrlrange`` = the torque
-    limits) and the force/torque sensors at ``tcp``.  The robot's geoms do not collide (as the
-    default arm's), the plant's friction is the model's joint damping and frictionloss (or the
-    profile's ``[friction]`` table, already in ``spec.mjspec()``).
+    limits) and the force/torque sensors at ``tcp``.  The robot's geoms collide with the table and
+    with nothing else (``ROBOT_CONTACT_BIT``), the plant's friction is the model's joint damping and
+    frictionloss (or the profile's ``[friction]`` table, already in ``spec.mjspec()``).
     """
     if spec.source is None:
-        return mujoco.MjModel.from_xml_path(str(SCENE_XML))
+        return mujoco.MjModel.from_xml_path(str(SCENE_XML))  # arm.xml's geoms: ROBOT_CONTACT_BIT
     s = spec.mjspec()
     scene = mujoco.MjSpec.from_file(str(SCENE_XML))
     s.option.timestep, s.option.integrator = scene.option.timestep, scene.option.integrator
@@ -67,7 +71,7 @@ def plant_model(spec: RobotSpec) -> mujoco.MjModel:
         setattr(q, key, getattr(scene.visual.quality, key))
     s.compiler.discardvisual = False  # (a URDF's setting) it would discard the non-colliding geoms
     for geom in s.geoms:
-        geom.contype, geom.conaffinity = 0, 0
+        geom.contype, geom.conaffinity = ROBOT_CONTACT_BIT, 0
     for act in list(s.actuators):
         s.delete(act)
     for sensor in list(s.sensors):
@@ -100,7 +104,8 @@ class WorldState:
         t: simulated time [s].
         q, qd: joint positions [rad] and velocities [rad/s], shape (n,).
         tau_applied: motor torques applied over the last period [N·m], shape (n,).
-        f_ext_true: true external wrench at the TCP [N, N·m], shape (6,) (force; torque about the TCP).
+        f_ext_true: true external wrench at the TCP [N, N·m], shape (6,) (force; torque about the TCP):
+            the pushes and the table's contact forces on the robot.
         tcp_pos, elbow_pos: true site positions [m], shape (3,); tcp_rot: TCP orientation (3, 3).
         ball_pos: true ball position [m], shape (3,).
         eye_pos, eye_rot: true pose of the ``eye`` camera (MuJoCo convention: looks along -z),
@@ -121,6 +126,23 @@ class WorldState:
     eye_pos: np.ndarray
     eye_rot: np.ndarray
     ball_occluded: bool = False
+
+
+@dataclass(slots=True)
+class StepBounds:
+    """Where the arm went within one control period, at every physics step: over its states at
+    the substeps' starts (the period's first state, the cycle's measurement, included; the next
+    period's first excluded).
+
+    Attributes:
+        frames: lowest and highest world coordinates [m] of the TCP (rows 0, 1) and of the elbow
+            (rows 2, 3), shape (4, 3).
+        joints: lowest q [rad], highest q [rad] and largest |q̇| [rad/s] of each joint (rows 0-2),
+            shape (3, n).
+    """
+
+    frames: np.ndarray
+    joints: np.ndarray
 
 
 class World:
@@ -160,6 +182,8 @@ class World:
         self._eye = self.model.camera(spec.camera.name).id if spec.camera else -1
         self._ball_geom = self.model.geom("ball").id
         self._ray_hit = np.zeros(1, np.int32)
+        self._contact = np.zeros(6)  # one contact's force and torque, contact frame (mj_contactForce)
+        self._floor = self.model.geom("floor").id
         # the eye camera is a sensor: it sees geoms, not the sites drawn as markers for people
         self._eye_option = mujoco.MjvOption()
         self._eye_option.sitegroup[:] = 0
@@ -172,6 +196,8 @@ class World:
         self._hand_mass = float((self.model.body_subtreemass if self._hand_subtree else self.model.body_mass)[self._hand])
         self._render: RenderThread | None = None
         self._tau_applied = np.zeros(self.nq)
+        #: the last period's bounds at its physics steps (``step``); NaN before the first
+        self.step_bounds = StepBounds(np.full((4, 3), np.nan), np.full((3, self.nq), np.nan))
         # each push resolved once: (push, site id or -1, body id, force (3,), torque (3,))
         self._pushes = []
         for i, push in enumerate(scenario.pushes):
@@ -203,6 +229,7 @@ class World:
         self.kd = diag * 2 * self.spec.axis_damping * self.spec.axis_bandwidth
         self._mode = None  # the actuators' feedback is set for the first step's mode
         self._tau_applied[:] = 0.0
+        self.step_bounds.frames[:], self.step_bounds.joints[:] = np.nan, np.nan
         self.data.xfrc_applied[:] = 0.0
         self._pushing = False
 
@@ -246,13 +273,22 @@ class World:
         return self.data.site_xpos[site] if site >= 0 else self.data.xipos[body]
 
     def external_wrench_at_tcp(self, t: float) -> np.ndarray:
-        """Sum of the pushes active at t as a wrench at the TCP [N; N·m], shape (6,)."""
+        """The pushes active at t and the table's contact forces on the robot, as one wrench at
+        the TCP [N; N·m], shape (6,)."""
         wrench = np.zeros(6)
         tcp = self.data.site_xpos[self._tcp]
         for push, site, body, force, torque in self._pushes:
             if push.active(t):
                 wrench[:3] += force
                 wrench[3:] += torque + cross3(self._push_point(site, body) - tcp, force)
+        d = self.data
+        for i in range(d.ncon):  # each is the table's (the one geom the robot meets) on a robot geom
+            mujoco.mj_contactForce(self.model, d, i, self._contact)
+            c = d.contact[i]
+            # the contact force, in the contact frame, is geom1's on geom2
+            force = (1.0 if c.geom2 != self._floor else -1.0) * (c.frame.reshape(3, 3).T @ self._contact[:3])
+            wrench[:3] += force
+            wrench[3:] += cross3(c.pos - tcp, force)
         return wrench
 
     def _apply_pushes(self) -> None:
@@ -311,14 +347,17 @@ class World:
             self.model.actuator_biasprm[:n, 1] = -self.kp if position else 0.0
             self.model.actuator_biasprm[:n, 2] = -self.kd if position else 0.0
         applied = np.zeros(n)
-        q0 = np.empty(n)
+        q0, qd0 = np.empty(n), np.empty(n)
+        bounds = self.step_bounds
         for j in range(self.substeps):
             # time left to the end of the period at this substep's start
             _axis_ctrl(q_next, qd_next, qdd, tau_ff, period - j * h, self.kp, self.kd, position, d.ctrl)
             self._apply_pushes()
-            q0[:] = d.qpos[:n]
+            q0[:], qd0[:] = d.qpos[:n], d.qvel[:n]
             mujoco.mj_step(self.model, d)
             _add_applied(d.ctrl, self.kp, self.kd, q0, d.qvel, d.actuator_force, self.tau_max, position, applied)
+            # mj_step left the sites at this substep's start, the state (q0, qd0)
+            _track_steps(d.site_xpos, self._tcp, self._elbow, q0, qd0, j == 0, bounds.frames, bounds.joints)
         if not math.isfinite(d.qpos.sum() + d.qvel.sum()):
             raise WorldError(f"physics diverged at t = {self.t:.3f} s")
         self._tau_applied = applied / self.substeps
@@ -369,6 +408,28 @@ def _axis_ctrl(q_next, qd_next, qdd, tau_ff, rem, kp, kd, position, ctrl):
             qd_ref = qd_next[i] - qdd[i] * rem
             u += kp[i] * q_ref + kd[i] * qd_ref
         ctrl[i] = u
+
+
+@njit(cache=True)
+def _track_steps(site_xpos, tcp, elbow, q, qd, first, frames, joints):
+    """Widen one period's ``StepBounds`` by a physics state (reset to it when ``first``):
+    site_xpos (nsite, 3) [m] with the TCP's and the elbow's rows ``tcp``, ``elbow``; q, qd (n,)
+    [rad, rad/s]; frames (4, 3) and joints (3, n): in/out."""
+    for a in range(3):
+        for row, site in ((0, tcp), (2, elbow)):
+            x = site_xpos[site, a]
+            if first or x < frames[row, a]:
+                frames[row, a] = x
+            if first or x > frames[row + 1, a]:
+                frames[row + 1, a] = x
+    for i in range(q.shape[0]):
+        if first or q[i] < joints[0, i]:
+            joints[0, i] = q[i]
+        if first or q[i] > joints[1, i]:
+            joints[1, i] = q[i]
+        v = abs(qd[i])
+        if first or v > joints[2, i]:
+            joints[2, i] = v
 
 
 @njit(cache=True)
