@@ -17,6 +17,12 @@ The names in ``__all__`` are the public API; every other module and name is priv
 """
 
 import os as _os
+import sys as _sys
+
+if _sys.argv and _os.path.basename(_sys.argv[0]) == "rlang":  # the console script: a signal during
+    from reactive_lang.cli import early as _early  # the imports below ends it cleanly (cli/early.py)
+
+    _early.install()
 
 # Offscreen rendering through EGL (Mesa or a GPU driver) unless the user chose otherwise; it must be
 # set before mujoco creates a GL context.

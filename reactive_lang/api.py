@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Union
@@ -268,13 +267,12 @@ class RunResult:
 
     def save(self, log: str | os.PathLike[str] | None = None,
              summary: str | os.PathLike[str] | None = None) -> None:
-        """Write the log (``.npz``) and/or the summary (``.json``) as ``rlang run`` does (atomically)."""
-        from reactive_lang.runtime.log import write_json, write_npz
+        """Write the log (``.npz``) and/or the summary (``.json``) as ``rlang run`` does (atomically,
+        the summary first).  Raises `OutputWriteError` naming each file not written."""
+        from reactive_lang.runtime.log import write_json, write_npz, write_outputs
 
-        if log is not None:
-            write_npz(log, self.log)
-        if summary is not None:
-            write_json(summary, self.summary)
+        write_outputs([(summary, lambda path: write_json(path, self.summary)),
+                       (log, lambda path: write_npz(path, self.log))])
 
 
 def _options(camera: bool, nominal: bool, solver: str, variant: str,
@@ -325,17 +323,30 @@ def prepare_run(prog: Program, scenario: ScenarioLike = None, camera: bool = Tru
 
 def finish_run(session: "Session", result: "_SessionResult", log_path: str | os.PathLike[str] | None = None,
                summary_path: str | os.PathLike[str] | None = None) -> RunResult:
-    """The `RunResult` of a finished session run (files written if asked); closes the session."""
+    """The `RunResult` of a finished session run (files written if asked); closes the session.
+
+    Raises:
+        OutputWriteError: a file that could not be written (one line each, naming it and the
+            cause; the others are written, the previous files kept); its ``result`` is the run's.
+    """
+    from reactive_lang.runtime.log import OutputWriteError, json_text
+
+    failed = None
     try:
-        with tempfile.TemporaryDirectory(prefix="rlang-summary-") as tmp:
-            # the summary as the file has it (one JSON writer: NaN/inf -> null, numpy -> Python)
-            path = summary_path if summary_path is not None else Path(tmp) / "summary.json"
-            session.write(result, log_path, path)
-            summary = json.loads(Path(path).read_text())
+        try:
+            summary = session.write(result, log_path, summary_path)
+        except OutputWriteError as exc:
+            failed, summary = exc, session.summary(result)  # the same summary (the log is complete)
+        # the summary as the file has it (one JSON writer: NaN/inf -> null, numpy -> Python)
+        summary = json.loads(json_text(summary))
         log = session.recorder.arrays()
     finally:
         session.close()
-    return RunResult(summary["status"], summary["reason"], summary, log)
+    run_result = RunResult(summary["status"], summary["reason"], summary, log)
+    if failed is not None:
+        failed.result = run_result
+        raise failed
+    return run_result
 
 
 def run(prog: Program, scenario: ScenarioLike = None, camera: bool = True, nominal: bool = False,
@@ -445,7 +456,8 @@ def sweep(program: Program, scenario: ScenarioLike, trials: int, seed: int = 0, 
         out: also write ``out/sweep.json`` (``{"trials": [...], "totals": {...}}``) and
             ``out/sweep.csv`` (columns `SWEEP_CSV_KEYS`), as ``rlang sweep --out`` does.
         keep_logs: with ``out``, also each trial's log as ``out/trial-<seed>.npz``.
-        progress: called with each trial's row as it finishes (in completion order).
+        progress: called with each trial's row as it finishes (in completion order).  An
+            exception it raises ends the campaign like Ctrl-C does.
         executor: ``"local"`` processes or ``"dask"`` (a dask.distributed cluster at ``scheduler``).
         scheduler: the dask scheduler's address, e.g. ``"tcp://10.0.0.5:8786"``.
 
@@ -459,9 +471,16 @@ def sweep(program: Program, scenario: ScenarioLike, trials: int, seed: int = 0, 
     Raises:
         ProgramError: the program cannot run in the scenario.
         ScenarioError: the scenario is unreadable or invalid.
-        ValueError: ``trials`` or ``jobs`` below 1, or an unknown executor.
+        ValueError: ``trials`` or ``jobs`` below 1, more than ``MAX_TRIALS`` trials, more local
+            ``jobs`` than the machine's CPUs (`runtime.sweep.campaign_problem`), or an unknown
+            executor.
+
+    An interrupted campaign (Ctrl-C, SIGTERM, any exception) stops its workers at once and, with
+    ``out``, still writes the trials that finished, with ``"partial": true`` in the totals.
+    Worker processes never import the calling script again, so a script needs no
+    ``if __name__ == "__main__":`` guard.
     """
-    from reactive_lang.runtime.sweep import EXECUTORS, run_sweep
+    from reactive_lang.runtime.sweep import EXECUTORS, campaign_problem, run_sweep, totals
 
     if not isinstance(program, Program):
         raise TypeError(f"sweep() takes a Program from rl.compile(), not {type(program).__name__}")
@@ -472,14 +491,30 @@ def sweep(program: Program, scenario: ScenarioLike, trials: int, seed: int = 0, 
         raise ValueError(f"unknown executor {executor!r}; available: {', '.join(EXECUTORS)}")
     if executor == "dask" and not scheduler:
         raise ValueError("the dask executor needs scheduler= (e.g. 'tcp://10.0.0.5:8786')")
+    problem = campaign_problem(int(trials), int(jobs), executor)
+    if problem:
+        raise ValueError(problem)
     base = _scenario(scenario)
     robot = _robot_ref(program)
     compile(program.source, program.file, robot, scenario=base)  # errors before any trial
     out_dir = Path(out) if out is not None else None
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
-    result = run_sweep(program.source, program.file, base, int(trials), int(seed), int(jobs), bool(nominal),
-                       out_dir, keep_logs and out_dir is not None, progress, executor, scheduler, robot)
+    finished: list[dict[str, Any]] = []
+
+    def collect(row: dict[str, Any]) -> None:
+        finished.append(row)
+        if progress:
+            progress(row)
+
+    try:
+        result = run_sweep(program.source, program.file, base, int(trials), int(seed), int(jobs), bool(nominal),
+                           out_dir, keep_logs and out_dir is not None, collect, executor, scheduler, robot)
+    except BaseException:  # Ctrl-C, SIGTERM: the finished trials are kept, marked partial
+        if out_dir is not None:
+            rows = sorted(finished, key=lambda r: r["seed"])
+            _write_sweep(out_dir, {"trials": rows, "totals": totals(rows, partial=True)})
+        raise
     if out_dir is not None:
         _write_sweep(out_dir, result)
     return result["trials"]
@@ -509,13 +544,19 @@ def sweep_totals(trials: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def _write_sweep(out_dir: Path, result: dict[str, Any]) -> None:
-    """``sweep.json`` and ``sweep.csv`` in ``out_dir``."""
+    """``sweep.json`` and ``sweep.csv`` in ``out_dir`` (each atomically, the JSON first).
+
+    Raises:
+        OutputWriteError: a file that could not be written (one line each).
+    """
     import csv
+    import io
 
-    from reactive_lang.runtime.log import write_json
+    from reactive_lang.runtime.log import write_json, write_outputs, write_text
 
-    write_json(out_dir / "sweep.json", result)
-    with open(out_dir / "sweep.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(SWEEP_CSV_KEYS), extrasaction="ignore")
-        w.writeheader()
-        w.writerows(result["trials"])
+    table = io.StringIO(newline="")
+    w = csv.DictWriter(table, fieldnames=list(SWEEP_CSV_KEYS), extrasaction="ignore")
+    w.writeheader()
+    w.writerows(result["trials"])
+    write_outputs([(out_dir / "sweep.json", lambda path: write_json(path, result)),
+                   (out_dir / "sweep.csv", lambda path: write_text(path, table.getvalue()))])

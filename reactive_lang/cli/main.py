@@ -1,5 +1,7 @@
-"""The ``rlang`` command line.  Exit codes: 0 completed, 1 run failed, 2 usage/parse/semantic error,
-130 / 143 ended by Ctrl-C (SIGINT) / SIGTERM (see ``SignalGuard`` and docs/reliability.md).
+"""The ``rlang`` command line.  Exit codes: 0 completed, 1 run failed (or an output could not be
+written), 2 usage/parse/semantic error, 129 / 130 / 143 ended by SIGHUP (a closed terminal) /
+Ctrl-C (SIGINT) / SIGTERM (see ``SignalGuard`` and docs/contracts.md), 141 stdout closed by its
+reader (``rlang ast … | head``).
 
 All commands are thin front ends: ``run`` and ``sweep`` over the Python API (``rl.run``'s
 ``api.prepare_run``/``api.finish_run``, ``rl.sweep``), the others over ``runtime.session.Session``.
@@ -11,42 +13,59 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import signal
 import sys
 from pathlib import Path
 
 from reactive_lang import __version__
+from reactive_lang.cli.early import EXIT_CODES
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
-#: Exit codes of a command ended by a signal (the shell's 128 + signal number): Ctrl-C (SIGINT)
-#: and SIGTERM, during start-up or after an interrupted run has written its log and summary.
-EXIT_SIGINT, EXIT_SIGTERM = 130, 143
+#: Exit codes of a command ended by a signal (the shell's 128 + signal number): a closed terminal
+#: (SIGHUP), Ctrl-C (SIGINT) and SIGTERM, during start-up or after an interrupted run has written
+#: its log and summary.  SIGHUP ends a run as SIGTERM does (brake, write), with its own code.
+EXIT_SIGHUP, EXIT_SIGINT, EXIT_SIGTERM = (EXIT_CODES[s] for s in (signal.SIGHUP, signal.SIGINT, signal.SIGTERM))
+#: stdout's reader went away (``| head``): as a program killed by SIGPIPE.
+EXIT_PIPE = 141
+#: The commands that run the controller (and so its numba kernels).
+_CONTROLLER_COMMANDS = ("run", "sweep", "bench", "repl", "identify")
+_WORDS = {signal.SIGHUP: "hung up (SIGHUP)", signal.SIGINT: "interrupted (Ctrl-C)",
+          signal.SIGTERM: "terminated (SIGTERM)"}
 
 
 class _Terminated(BaseException):
-    """SIGTERM outside a run's motion: unwinds the command (``finally`` blocks run), exit 143.
-    Not a KeyboardInterrupt, so that nothing that handles Ctrl-C (the REPL) swallows it."""
+    """SIGTERM or SIGHUP outside a run's motion: unwinds the command (``finally`` blocks run), exit
+    143 or 129.  Not a KeyboardInterrupt, so that nothing that handles Ctrl-C (the REPL) swallows it.
+
+    Attributes:
+        signum: the signal.
+    """
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
 
 
 class SignalGuard:
-    """SIGINT/SIGTERM handling of one command, from start-up to the last written byte.
+    """SIGINT/SIGTERM/SIGHUP handling of one command, from its first line to the last written byte.
 
-    Three phases, switched by the command:
+    ``main`` installs one guard before anything else (argument parsing, the heavy imports); the
+    commands switch its phase:
 
     - start-up (``on_signal`` None, not deferring): a signal raises ``KeyboardInterrupt``
-      (``_Terminated`` for SIGTERM), which ``main`` turns into exit 130/143 without a traceback;
+      (``_Terminated`` for SIGTERM and SIGHUP), which ``main`` turns into exit 130/143/129 without
+      a traceback.  Each signal is also recorded, so that one a library swallowed is not lost:
+      `raise_received` at the start of motion, and ``main`` when the command returns, act on it;
     - motion (``on_signal`` set, e.g. ``session.interrupt``): the first signal asks the run to
       brake to rest and end; further ones are recorded and change nothing;
     - writing (``defer()``): every signal is only recorded, so that a second Ctrl-C cannot cut
       the log or the summary short.
 
-    The handlers stay installed until the guard is left (after the writes).
+    The handlers stay installed until the guard is left (when ``main`` returns).
     """
 
-    SIGNALS = (signal.SIGINT, signal.SIGTERM)
-    #: the last signal any guard received (a KeyboardInterrupt raised inside a C extension's
-    #: import comes out as ImportError: ``main`` uses this to recognise it)
-    last: int | None = None
+    SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
     def __init__(self) -> None:
         self.received: list[int] = []
@@ -69,14 +88,19 @@ class SignalGuard:
     def _handle(self, signum, frame) -> None:
         first = not self.received
         self.received.append(signum)
-        SignalGuard.last = signum
         if self.deferring:
             return
         if self.on_signal is not None:
             if first:
                 self.on_signal()
             return
-        raise _Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+        self.raise_received()
+
+    def raise_received(self) -> None:
+        """Raise for the first signal received, if any (``KeyboardInterrupt`` or ``_Terminated``)."""
+        if self.received:
+            signum = self.received[0]
+            raise KeyboardInterrupt() if signum == signal.SIGINT else _Terminated(signum)
 
     def defer(self) -> None:
         """From now on, signals are recorded only."""
@@ -84,10 +108,8 @@ class SignalGuard:
 
     @property
     def exit_code(self) -> int | None:
-        """130 (SIGINT) or 143 (SIGTERM) for the first signal received, None without one."""
-        if not self.received:
-            return None
-        return EXIT_SIGTERM if self.received[0] == signal.SIGTERM else EXIT_SIGINT
+        """129, 130 or 143 for the first signal received, None without one."""
+        return EXIT_CODES[self.received[0]] if self.received else None
 
 
 def _usage_error(command: str, message: str) -> int:
@@ -264,6 +286,8 @@ def cmd_run(args) -> int:
     from reactive_lang.cli.render import console, summary_table
     from reactive_lang.control.solvers import SOLVERS
     from reactive_lang.robot.friction import FrictionModel
+    from reactive_lang.runtime.log import OutputWriteError
+    from reactive_lang.runtime.video import video_problem
 
     out = console()
     if args.solver not in SOLVERS:
@@ -276,55 +300,66 @@ def cmd_run(args) -> int:
     summary_path = args.summary or f"out/{stem}/summary.json"
     try:  # every output before anything moves
         check_output_paths({"--log": log_path, "--summary": summary_path, "--video": args.video},
-                           {"--plot": args.plot})
+                           {"--plot": args.plot}, {"--plot": ("*.png",)})
     except OutputPathError as exc:
         return _usage_error("run", str(exc))
-    with SignalGuard() as guard:  # start-up: a signal ends the command (exit 130/143)
-        try:
-            scenario = _scenario(args.scenario, args.seed)
-        except rl.ScenarioError as exc:
-            return _usage_error("run", str(exc))
-        try:
-            friction = FrictionModel.from_toml(args.friction) if args.friction else None
-        except ValueError as exc:  # UnicodeDecodeError too
-            return _usage_error("run", f"--friction {args.friction}: {exc}")
-        try:
-            prog = rl.compile_file(args.program, robot=args.robot, scenario=scenario)
-            session, program = api.prepare_run(prog, scenario, camera=not args.no_camera, nominal=args.nominal,
-                                            solver=args.solver, variant=args.variant, friction=friction,
-                                            force=args.force)
-        except (rl.ScenarioError, rl.RobotError) as exc:
-            return _usage_error("run", str(exc))
-        except rl.ProgramError as exc:
-            print(exc.render(), file=sys.stderr)
-            return EXIT_USAGE
+    if args.video and video_problem(args.video):
+        return _usage_error("run", f"--video {args.video}: {video_problem(args.video)}")
+    guard = args.guard  # start-up: a signal ends the command (exit 130/143/129)
+    try:
+        scenario = _scenario(args.scenario, args.seed)
+    except rl.ScenarioError as exc:
+        return _usage_error("run", str(exc))
+    try:
+        friction = FrictionModel.from_toml(args.friction) if args.friction else None
+    except ValueError as exc:  # UnicodeDecodeError too
+        return _usage_error("run", f"--friction {args.friction}: {exc}")
+    try:
+        prog = rl.compile_file(args.program, robot=args.robot, scenario=scenario)
+        session, program = api.prepare_run(prog, scenario, camera=not args.no_camera, nominal=args.nominal,
+                                        solver=args.solver, variant=args.variant, friction=friction,
+                                        force=args.force)
+    except (rl.ScenarioError, rl.RobotError) as exc:
+        return _usage_error("run", str(exc))
+    except rl.ProgramError as exc:
+        print(exc.render(), file=sys.stderr)
+        return EXIT_USAGE
 
-        recorder = viewer = None
-        try:
-            if args.video:
-                from reactive_lang.runtime.video import VideoRecorder
+    recorder = viewer = None
+    try:
+        if args.video:
+            from reactive_lang.runtime.video import VideoRecorder
 
-                recorder = VideoRecorder(session, args.video)
-            if args.viewer:
-                viewer = _open_viewer(session, out)
-            guard.on_signal = session.interrupt  # motion: the first signal brakes the arm to rest
-            if guard.received:  # a signal during the set-up above, after the session existed
-                session.interrupt()
-            result = _run_with_progress(session, program, out, args.quiet, recorder, viewer)
-        finally:
-            guard.defer()  # writing: further signals are recorded only, nothing is cut short
-            if recorder is not None:
-                recorder.close()
-            if viewer is not None:
-                viewer.close()
+            recorder = VideoRecorder(session, args.video)
+        if args.viewer:
+            viewer = _open_viewer(session, out)
+        guard.raise_received()  # a start-up signal that a library swallowed: end before motion
+        guard.on_signal = session.interrupt  # motion: the first signal brakes the arm to rest
+        result = _run_with_progress(session, program, out, args.quiet, recorder, viewer)
+    except BaseException:
+        session.close()
+        raise
+    finally:
+        guard.defer()  # writing: further signals are recorded only, nothing is cut short
+        if recorder is not None:
+            recorder.close()
+        if viewer is not None:
+            viewer.close()
+    try:
         res = api.finish_run(session, result, log_path, summary_path)  # writes both files, closes the session
-        summary = res.summary
-        if args.plot:
-            from reactive_lang.runtime.plots import write_figures
+    except OutputWriteError as exc:  # one line per file not written; the others are
+        print(f"rlang run: error: {exc}".replace("\n", "\nrlang run: error: "), file=sys.stderr)
+        res = exc.result
+        write_failed = True
+    else:
+        write_failed = False
+    summary = res.summary
+    if args.plot:
+        from reactive_lang.runtime.plots import write_figures
 
-            files = write_figures(session, summary, args.plot)
-            if not args.quiet:
-                out.print(f"figures: {', '.join(str(f) for f in files)}")
+        files = write_figures(session, summary, args.plot)
+        if not args.quiet:
+            out.print(f"figures: {', '.join(str(f) for f in files)}")
     if args.quiet:
         if res.status != "completed":  # failures are printed even when quiet: one line
             print(f"rlang run: {args.program}: {res.status}: {res.reason}", file=sys.stderr)
@@ -333,7 +368,7 @@ def cmd_run(args) -> int:
         out.print(f"log: {log_path}   summary: {summary_path}")
     if guard.exit_code is not None:
         return guard.exit_code
-    return EXIT_OK if res.status == "completed" else EXIT_FAILED
+    return EXIT_OK if res.status == "completed" and not write_failed else EXIT_FAILED
 
 
 def _open_viewer(session, out):
@@ -387,16 +422,22 @@ def cmd_sweep(args) -> int:
     import reactive_lang as rl
     from reactive_lang.cli.paths import OutputPathError, check_output_paths
     from reactive_lang.cli.render import console
+    from reactive_lang.runtime.log import OutputWriteError
+    from reactive_lang.runtime.sweep import campaign_problem
 
     if args.trials < 1 or args.jobs < 1:
         print("rlang sweep: error: --trials and --jobs must be >= 1", file=sys.stderr)
         return EXIT_USAGE
+    problem = campaign_problem(args.trials, args.jobs, args.executor)
+    if problem:
+        return _usage_error("sweep", problem)
     bad_seed = check_seed("--seed", args.seed, args.trials)
     if bad_seed:
         return _usage_error("sweep", bad_seed)
     out_dir = Path(args.out)
     try:  # before any trial runs
-        check_output_paths(folders={"--out": out_dir})
+        check_output_paths(folders={"--out": out_dir},
+                           contents={"--out": ("sweep.json", "sweep.csv", "trial-*.npz")})
     except OutputPathError as exc:
         return _usage_error("sweep", str(exc))
     if args.executor == "dask":
@@ -421,15 +462,30 @@ def cmd_sweep(args) -> int:
     with Progress(TextColumn("[bold]sweep"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[ok]}"),
                   TimeElapsedColumn(), console=out, transient=True) as bar:
         task = bar.add_task("sweep", total=args.trials, ok="")
-        done = {"ok": 0}
+        done = {"ok": 0, "n": 0}
 
         def progress(row):
             done["ok"] += row["status"] == "completed"
+            done["n"] += 1
             bar.update(task, advance=1, ok=f"{done['ok']} completed")
 
-        trials = rl.sweep(program, scenario, args.trials, args.seed, args.jobs, args.nominal, out=out_dir,
-                          keep_logs=args.keep_logs, progress=progress, executor=args.executor,
-                          scheduler=args.scheduler)
+        # the first signal ends the campaign (rl.sweep keeps the finished trials); later ones
+        # are recorded only, so that they do not cut that write short
+        args.guard.on_signal = args.guard.raise_received
+        try:
+            trials = rl.sweep(program, scenario, args.trials, args.seed, args.jobs, args.nominal, out=out_dir,
+                              keep_logs=args.keep_logs, progress=progress, executor=args.executor,
+                              scheduler=args.scheduler)
+        except (KeyboardInterrupt, _Terminated):
+            bar.stop()
+            print(f"rlang sweep: kept the {done['n']} finished trial(s) in {out_dir / 'sweep.json'} "
+                  f"(\"partial\": true)", file=sys.stderr)
+            raise
+        except OutputWriteError as exc:
+            print(f"rlang sweep: error: {exc}".replace("\n", "\nrlang sweep: error: "), file=sys.stderr)
+            return EXIT_FAILED
+        finally:
+            args.guard.defer()
     tot = rl.sweep_totals(trials)
     t = Table(title=f"{args.program} on {program.robot}: {tot['trials']} trials "
                     f"({'nominal' if args.nominal else 'robust'})")
@@ -498,7 +554,7 @@ def cmd_bench(args) -> int:
     from reactive_lang.control.solvers import SOLVERS
     from reactive_lang.lang.errors import RlangError
     from reactive_lang.lang.parser import read_source
-    from reactive_lang.runtime.bench import STAGES, run_bench
+    from reactive_lang.runtime.bench import MAX_CYCLES, MIN_CYCLES, STAGES, run_bench
 
     if args.solver not in SOLVERS:
         return _usage_error("bench", f"--solver {args.solver!r} is unknown; available: {', '.join(SOLVERS)}")
@@ -509,9 +565,9 @@ def cmd_bench(args) -> int:
         except RlangError as exc:
             print(exc.render(), file=sys.stderr)
             return EXIT_USAGE
-    if args.cycles < 100:
-        print("rlang bench: error: --cycles must be at least 100", file=sys.stderr)
-        return EXIT_USAGE
+    if not MIN_CYCLES <= args.cycles <= MAX_CYCLES:
+        return _usage_error("bench", f"--cycles {args.cycles}: give {MIN_CYCLES} to {MAX_CYCLES} "
+                                     f"(the most is about {MAX_CYCLES // 250 // 60} minutes of simulated time)")
     from reactive_lang.robot.profile import load_robot
     from reactive_lang.robot.spec import RobotError
 
@@ -556,33 +612,67 @@ def _cmd_robots(args) -> int:
     return cmd_robots(args)
 
 
+def _say(message: str) -> None:
+    """One line on stderr; a closed terminal (SIGHUP) or stream does not turn it into a traceback."""
+    try:
+        print(message, file=sys.stderr, flush=True)
+    except (OSError, ValueError):
+        pass
+
+
+def _stdout_gone() -> None:
+    """stdout's reader went away: point stdout at /dev/null so that Python's own flush at exit
+    does not fail again (the documented way to handle ``EPIPE``)."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
+
+
 def main(argv: list[str] | None = None) -> int:
-    ap = build_parser()
-    args = ap.parse_args(argv)
-    if args.command is None:
-        ap.print_help()
-        return EXIT_USAGE
-    handler = {"run": cmd_run, "check": cmd_check, "ast": cmd_ast, "bench": cmd_bench,
-               "repl": cmd_repl, "identify": cmd_identify,
-               "sweep": cmd_sweep, "robots": _cmd_robots}[args.command]
-    # SIGTERM unwinds like Ctrl-C outside a run's motion (cmd_run installs its own guard)
-    with SignalGuard():
+    """Run one ``rlang`` command; returns its exit code (the module docstring lists them).
+
+    The signal guard is installed before anything else, so that a signal at any moment of the
+    command ends it with its exit code and one line, never a traceback or a run that goes on.
+    """
+    with SignalGuard() as guard:
+        command = "?"
         try:
-            return handler(args)
-        except _Terminated:
-            print(f"rlang {args.command}: terminated (SIGTERM)", file=sys.stderr)
-            return EXIT_SIGTERM
-        except KeyboardInterrupt:
-            print(f"rlang {args.command}: interrupted (Ctrl-C)", file=sys.stderr)
-            return EXIT_SIGINT
+            ap = build_parser()
+            args = ap.parse_args(argv)
+            if args.command is None:
+                ap.print_help()
+                return EXIT_USAGE
+            command, args.guard = args.command, guard
+            handler = {"run": cmd_run, "check": cmd_check, "ast": cmd_ast, "bench": cmd_bench,
+                       "repl": cmd_repl, "identify": cmd_identify,
+                       "sweep": cmd_sweep, "robots": _cmd_robots}[args.command]
+            if command in _CONTROLLER_COMMANDS:
+                from reactive_lang.runtime.kernels import announce_compiles
+
+                announce_compiles()  # a cold cache is minutes of silence otherwise
+            code = handler(args)
+            if guard.received and code != guard.exit_code and command != "repl":  # the REPL takes Ctrl-C
+                guard.raise_received()  # a signal that a library swallowed: not lost
+            return code
+        except (_Terminated, KeyboardInterrupt) as exc:
+            signum = exc.signum if isinstance(exc, _Terminated) else signal.SIGINT
+            guard.defer()
+            _say(f"rlang {command}: {_WORDS[signum]}")
+            return EXIT_CODES[signum]
+        except BrokenPipeError:
+            guard.defer()
+            _stdout_gone()
+            _say(f"rlang {command}: stdout was closed by its reader; output cut short")
+            return EXIT_PIPE
         except ImportError:
-            if SignalGuard.last is None:
+            if not guard.received:
                 raise
             # a signal during an extension's import (mujoco at start-up) surfaces as ImportError
-            print(f"rlang {args.command}: interrupted during start-up", file=sys.stderr)
-            return EXIT_SIGTERM if SignalGuard.last == signal.SIGTERM else EXIT_SIGINT
+            guard.defer()
+            _say(f"rlang {command}: {_WORDS[guard.received[0]]} during start-up")
+            return guard.exit_code
         except RecursionError:  # a defence in depth: the parser bounds nesting before this
-            print(f"rlang {args.command}: error: the input is nested too deeply", file=sys.stderr)
+            _say(f"rlang {command}: error: the input is nested too deeply")
             return EXIT_USAGE
 
 

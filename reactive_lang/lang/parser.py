@@ -18,6 +18,7 @@ from reactive_lang.lang import ast
 from reactive_lang.lang.kinds import statement_nodes
 from reactive_lang.lang.errors import Diagnostic, RlangError, did_you_mean, shorten
 from reactive_lang.lang.units import UNITS, convert, split_quantity
+from reactive_lang.inputs import InputError, read_text
 from reactive_lang.paths import grammar_path
 
 #: Names of the punctuation and value terminals in messages ("expected ';'"); the keywords'
@@ -336,26 +337,19 @@ def parse_collecting(source: str, file: str = "<input>") -> tuple[ast.Program | 
 
 
 def read_source(path, what: str = "program") -> str:
-    """The text of a source file (UTF-8, a leading byte-order mark dropped).
+    """The text of a source file (`reactive_lang.inputs.read_text`: a regular file of at most
+    ``MAX_INPUT_BYTES``, UTF-8, a leading byte-order mark dropped).
 
     Raises:
-        RlangError: located at the file (unreadable) or at the line and column of the first byte
-            that is not UTF-8.
+        RlangError: located at the file (unreadable, not a regular file, too large) or at the line
+            and column of the first byte that is not UTF-8.
     """
-    p = Path(path)
     try:
-        data = p.read_bytes()
-    except OSError as exc:
-        reason = exc.strerror or str(exc)
-        raise RlangError([Diagnostic(f"cannot read {what}: {reason}", ast.Span(str(p), 1, 1, 1, 1))], None) from None
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = data.count(b"\n", 0, exc.start) + 1
-        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
-        span = ast.Span(str(p), line, col, line, col)
-        raise RlangError([Diagnostic(f"cannot read {what}: byte 0x{data[exc.start]:02x} is not UTF-8",
-                                     span, "save the file as UTF-8")], None) from None
+        return read_text(path, what)
+    except InputError as exc:
+        line, col = exc.line or 1, exc.col or 1
+        span = ast.Span(str(path), line, col, line, col)
+        raise RlangError([Diagnostic(f"cannot read {what}: {exc.reason}", span, exc.hint)], None) from None
 
 
 def parse_file(path) -> ast.Program:

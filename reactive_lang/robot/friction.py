@@ -15,6 +15,8 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
+from reactive_lang.inputs import InputError, read_text
+
 
 def _arr(values: list[float]) -> np.ndarray:
     return np.asarray(values, dtype=float)
@@ -78,8 +80,10 @@ class FrictionModel:
         """Load a friction file; raises ``ValueError`` naming the file and key on bad content."""
         path = Path(path)
         try:
-            data = tomllib.loads(path.read_text())
-        except (OSError, tomllib.TOMLDecodeError) as exc:
+            data = tomllib.loads(read_text(path, "friction model"))
+        except InputError as exc:
+            raise ValueError(str(exc)) from None
+        except tomllib.TOMLDecodeError as exc:
             raise ValueError(f"{path}: cannot read friction model: {exc}") from None
         kwargs: dict = {}
         for key in ("viscous", "coulomb", "band_const", "band_visc"):

@@ -20,6 +20,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from reactive_lang.inputs import InputError, read_text
 from reactive_lang.robot.spec import (
     ELBOW, EYE, TCP, CameraMount, CameraSpec, GripperSpec, JointLimits, ModelSource, RobotError, RobotSpec,
     default_spec,
@@ -53,9 +54,9 @@ class _Profile:
     def __init__(self, path: Path):
         self.path = path
         try:
-            self.text = path.read_text()
-        except OSError as exc:
-            raise RobotError(f"cannot read the profile: {exc.strerror}", path) from None
+            self.text = read_text(path, "the profile")
+        except InputError as exc:
+            raise RobotError(f"cannot read the profile: {exc.reason}", path, line=exc.line or 0) from None
         try:
             self.data = tomllib.loads(self.text)
         except tomllib.TOMLDecodeError as exc:

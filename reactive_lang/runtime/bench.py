@@ -19,6 +19,9 @@ from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.runtime.session import RunOptions, Session
 
 STAGES = ("snapshot", "otg", "rows", "qp1", "qp2", "total")
+#: The fewest and the most timed cycles (``--cycles``): below, the p99 means little; above, a
+#: bench runs for hours (a cycle and mink's peer step take about 1 ms of wall time together).
+MIN_CYCLES, MAX_CYCLES = 100, 1_000_000
 
 DEFAULT_PROGRAM = r"""
 always \y-wall>=-0.25 \z-wall>=0.15;
@@ -72,7 +75,12 @@ def run_bench(cycles: int = 5000, program: str | None = None, solver: str = "daq
 
     Returns:
         The ``bench --json`` document (DESIGN.md), plus ``robot`` (its name) and ``nq``.
+
+    Raises:
+        ValueError: ``cycles`` outside ``MIN_CYCLES``..``MAX_CYCLES``.
     """
+    if not MIN_CYCLES <= cycles <= MAX_CYCLES:
+        raise ValueError(f"cycles must be {MIN_CYCLES} to {MAX_CYCLES}, not {cycles}")
     session = Session(None, RunOptions(camera=False, solver=solver, robot=robot))
     compiled = session.load(program or DEFAULT_PROGRAM, "<bench>")
     times = {k: [] for k in STAGES}

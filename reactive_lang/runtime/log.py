@@ -2,17 +2,24 @@
 
 Keys and shapes are the DESIGN.md contract; keys may be added, never renamed.  Rows are kept in
 fixed-size chunks (no per-cycle reallocation); ``write_npz`` writes to a temporary file in the
-same directory and renames it, so a crash never leaves a half-written log.
+same directory and renames it, so a crash never leaves a half-written log.  An output is a
+regular file or does not exist yet (`output_problem`): the rename never replaces a device, a
+FIFO or a socket.  A write that fails (a full disk) raises `OutputWriteError`, one line naming
+the file and the cause, and the previous file is kept.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import stat
 import tempfile
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
+
+from reactive_lang.inputs import file_kind
 
 def schema(nq: int = 7, objects: int = 1) -> dict[str, tuple[int, ...]]:
     """key -> per-row shape, for a robot of ``nq`` joints in a scene of ``objects`` objects."""
@@ -95,25 +102,83 @@ def _umask() -> int:
     return mask
 
 
+class OutputWriteError(OSError):
+    """An output file that could not be written; ``str()`` is one line per file, naming it and the
+    cause (``cannot write out/log.npz: No space left on device``).  The previous files are kept.
+
+    Attributes:
+        failures: ``(path, cause)`` for each file not written.
+        result: what the write was for (the run's `RunResult`), set by the caller that has it.
+    """
+
+    def __init__(self, failures: list[tuple[str, str]]) -> None:
+        self.failures = failures
+        self.result = None
+        super().__init__("\n".join(f"cannot write {path}: {cause}" for path, cause in failures))
+
+    def __str__(self) -> str:
+        return self.args[0]
+
+
+def output_problem(path: str | Path) -> str | None:
+    """Why ``path`` cannot be an output, or None: an output is a regular file or does not exist
+    yet (renaming over a device node, a FIFO or a socket would replace it, e.g. ``/dev/null``)."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return None  # does not exist (or below something that is not a folder: the write says so)
+    if stat.S_ISREG(mode):
+        return None
+    return f"is {file_kind(mode)}; an output must be a regular file or not exist yet"
+
+
 def _atomic_write(path: Path, write) -> None:
     """Write through a temporary file in the same folder, then rename it over ``path``.
 
     Whatever interrupts the write (an error, a KeyboardInterrupt), the temporary file is removed
     and ``path`` keeps its previous content; the CLI defers signals during its final writes
     (cli/main.py ``SignalGuard``) so that they are not interrupted at all.
+
+    Raises:
+        OutputWriteError: ``path`` is not a regular file (`output_problem`), or the write failed
+            (a full disk, no permission); one line naming ``path`` and the cause.
     """
-    path.parent.mkdir(parents=True, exist_ok=True)
+    problem = output_problem(path)
+    if problem:
+        raise OutputWriteError([(str(path), problem)])
     tmp = None
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
         with os.fdopen(fd, "wb") as fh:
             write(fh)
         os.chmod(tmp, 0o666 & ~_umask())  # as open() would create it (mkstemp makes it 0600)
         os.replace(tmp, path)
         tmp = None
+    except OSError as exc:
+        raise OutputWriteError([(str(path), exc.strerror or str(exc))]) from None
     finally:
         if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
+
+
+def write_outputs(items: list[tuple[str | Path | None, Callable[[Path], None]]]) -> None:
+    """Write several outputs in turn (``(path, write)`` each, skipped when path is None); one that
+    fails does not stop the others.  Callers put the small, precious files first (the summary
+    before the log), so that a nearly full disk still takes them.
+
+    Raises:
+        OutputWriteError: every file that failed, one line each.
+    """
+    failures = []
+    for path, write in items:
+        if path:
+            try:
+                write(Path(path))
+            except OutputWriteError as exc:
+                failures += exc.failures
+    if failures:
+        raise OutputWriteError(failures)
 
 
 def write_npz(path: str | Path, arrays: dict[str, np.ndarray]) -> None:
@@ -121,8 +186,8 @@ def write_npz(path: str | Path, arrays: dict[str, np.ndarray]) -> None:
     _atomic_write(Path(path), lambda fh: np.savez_compressed(fh, **arrays))
 
 
-def write_json(path: str | Path, data: dict) -> None:
-    """Write a JSON document atomically (NaN/inf written as null)."""
+def json_text(data: dict) -> str:
+    """``data`` as the JSON text `write_json` writes (NaN/inf as null, numpy values as Python's)."""
 
     def clean(x):
         if isinstance(x, dict):
@@ -137,8 +202,12 @@ def write_json(path: str | Path, data: dict) -> None:
             return bool(x)
         return x
 
-    text = json.dumps(clean(data), indent=2) + "\n"
-    _atomic_write(Path(path), lambda fh: fh.write(text.encode()))
+    return json.dumps(clean(data), indent=2) + "\n"
+
+
+def write_json(path: str | Path, data: dict) -> None:
+    """Write a JSON document atomically (`json_text`)."""
+    write_text(path, json_text(data))
 
 
 def write_text(path: str | Path, text: str) -> None:

@@ -8,6 +8,7 @@ summary, the campaigns (``sweep``) and the plots alike.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,7 +18,8 @@ import numpy as np
 from reactive_lang.control.controller import Command
 from reactive_lang.lang.modifiers import WallSpec
 from reactive_lang.robot.spec import JointLimits
-from reactive_lang.runtime.log import RunLog, stats, write_json, write_npz
+from reactive_lang.runtime.kernels import first_call_since
+from reactive_lang.runtime.log import RunLog, stats, write_json, write_npz, write_outputs
 from reactive_lang.sim.world import WorldState
 from reactive_lang.vision.camera import Features
 from reactive_lang.vision.interaction import CameraModel, sphere_extent, to_camera
@@ -186,6 +188,9 @@ class Recorder:
         self._statement_row = 0
         self.planned: list[tuple[float, np.ndarray]] = []  # (t, (samples, 3)) for Fig. 10
         self.qp_size = (0, 0)  # the largest stage-1 problem of the run
+        #: rows of the cycles that first called a kernel (compiled it, or loaded it from numba's
+        #: cache): kept in the log, left out of the summary's cycle statistics
+        self.warmup_rows: list[int] = []
 
     def event(self, t: float, kind: str, detail: str) -> None:
         self.events.append({"t": round(t, 4), "kind": kind, "detail": detail})
@@ -207,7 +212,10 @@ class Recorder:
 
     def record(self, ws: WorldState, cmd: Command, features: Features | None, force: np.ndarray,
                tcp_ref: np.ndarray, statement: int, cycle_us: float) -> None:
-        """One cycle's log row: the measured state ``ws`` the cycle started from, its command."""
+        """One cycle's log row: the measured state ``ws`` the cycle started from, its command.
+        A cycle in which a kernel was first called (`kernels.first_call_since`) is warm-up."""
+        if first_call_since(time.perf_counter() - cycle_us * 1e-6):
+            self.warmup_rows.append(self.log.rows)
         if cmd.qp_size[1] > self.qp_size[1]:
             self.qp_size = cmd.qp_size
         true_xi, true_margin, true_box = self._true_projection(ws)
@@ -266,8 +274,9 @@ class Recorder:
             "cycles": self.log.rows,
             "statements": [{"kind": r.kind, "line": r.line, "text": r.text, "status": str(r.status),
                             "reason": r.reason, "duration_s": round(r.duration_s, 4)} for r in result.statements],
-            "cycle_time_us": stats(a["cycle_time_us"]),
-            "qp_time_us": stats(a["qp_time_us"]),
+            "cycle_time_us": stats(np.delete(a["cycle_time_us"], self.warmup_rows)),
+            "qp_time_us": stats(np.delete(a["qp_time_us"], self.warmup_rows)),
+            "warmup_cycles": len(self.warmup_rows),
             "qp_size": {"variables": self.qp_size[0], "constraints": self.qp_size[1]},
             "min_wall_margin_m": min(walls) if walls else None,
             "min_image_margin_px": float(np.min(img[vis_rows])) if np.any(vis_rows) else None,
@@ -280,8 +289,8 @@ class Recorder:
         }
 
     def write(self, summary: dict, log_path: str | Path | None, summary_path: str | Path | None) -> None:
-        """Write the log and the summary (each atomically)."""
-        if log_path:
-            write_npz(log_path, self.arrays())
-        if summary_path:
-            write_json(summary_path, summary)
+        """Write the summary, then the log (each atomically; the small summary first, so that a
+        nearly full disk still takes it).  Raises `OutputWriteError` naming each file not written
+        (the previous files are kept)."""
+        write_outputs([(summary_path, lambda path: write_json(path, summary)),
+                       (log_path, lambda path: write_npz(path, self.arrays()))])

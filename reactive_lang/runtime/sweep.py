@@ -8,13 +8,18 @@ Trials are deterministic per seed; one that crashes is reported with its error, 
 
 from __future__ import annotations
 
+import itertools
 import math
 import multiprocessing
+import os
+import signal
+import sys
 import traceback
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Iterator
 
 import numpy as np
 
@@ -70,11 +75,14 @@ def margins_from_log(a: dict, walls, limits, feature_bound_px: float | None = No
     centre's and the distance's errors count), while the visibility constraint was active, up to
     the first cycle the ball left the image (after that the estimate is meaningless);
     ``within_bounds`` is that error <= Δ.  ``occluded_s``: time the arm itself hid the ball (true line of sight) while
-    the constraint was active.
+    the constraint was active.  The three are None when no visibility constraint was active (no
+    ``\\visibility`` statement, a camera-less trial).
     """
     out = dict(wall_margins(a, walls))
     active = a["visibility_active"] == 1
     out["image_px"] = float(np.min(a["image_margin_true_px"][active])) if np.any(active) else None
+    # every row has the three keys; None where they mean nothing (no \\visibility held)
+    out.update(feature_error_px=None, within_bounds=None, occluded_s=None)
     if feature_bound_px is not None and np.any(active):
         outside = np.flatnonzero(active & (a["image_margin_true_px"] < 0))
         upto = outside[0] if len(outside) else len(active)
@@ -116,7 +124,9 @@ def run_trial(spec: TrialSpec) -> dict:
                 "traceback": traceback.format_exc(limit=4)}
 
 
-def totals(trials: list[dict]) -> dict:
+def totals(trials: list[dict], partial: bool = False) -> dict:
+    """The campaign's counts (``sweep.json``'s ``totals``); ``partial``: the campaign was ended
+    (Ctrl-C, SIGTERM) before every trial had run, and these are the trials that finished."""
     n = len(trials)
 
     def count(pred):
@@ -127,13 +137,14 @@ def totals(trials: list[dict]) -> dict:
 
     return {
         "trials": n,
+        "partial": partial,
         "completed": count(lambda t: t["status"] == "completed"),
         "crashed": count(lambda t: t["status"] == "crashed"),
         "success_rate": count(lambda t: t["status"] == "completed") / n if n else 0.0,
         "visibility_lost": count(lambda t: "visibility lost" in t.get("reason", "")),
         # lost while the arm itself hid the ball (its true projection inside the image)
         "visibility_lost_occluded": count(lambda t: "visibility lost" in t.get("reason", "")
-                                          and t.get("occluded_s", 0) > 0 and (t.get("image_px") or 0) >= 0),
+                                          and (t.get("occluded_s") or 0) > 0 and (t.get("image_px") or 0) >= 0),
         # the declared bounds: trials whose feature error stayed within Δ, and how they fared
         "within_bounds": count(lambda t: t.get("within_bounds")),
         "within_bounds_visibility_kept": count(lambda t: t.get("within_bounds")
@@ -149,6 +160,36 @@ def totals(trials: list[dict]) -> dict:
 
 
 EXECUTORS = ("local", "dask")
+#: The most trials of one campaign: each row stays in memory for the totals and sweep.json.
+MAX_TRIALS = 1_000_000
+
+
+def max_jobs() -> int:
+    """The most local worker processes: this machine's CPUs available to the process (each worker
+    holds its own simulator, about 200 MB; more workers than CPUs only cost memory)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
+def campaign_problem(trials: int, jobs: int, executor: str = "local") -> str | None:
+    """Why a campaign of ``trials`` on ``jobs`` local processes is refused, or None."""
+    if trials < 1 or jobs < 1:
+        return "trials and jobs must be >= 1"
+    if trials > MAX_TRIALS:
+        return f"{trials} trials: at most {MAX_TRIALS} in one campaign (split it over seeds)"
+    if executor == "local" and jobs > max_jobs():
+        return (f"{jobs} jobs: at most {max_jobs()}, the CPUs of this machine (each worker holds "
+                f"its own simulator, about 200 MB)")
+    return None
+
+
+def _specs(source, file, scenario, trials, seed, nominal, out_dir, keep_logs, robot) -> Iterator[TrialSpec]:
+    """The trials, one at a time (a campaign of a million trials is never built up front)."""
+    for i in range(trials):
+        keep = str(out_dir / f"trial-{seed + i}.npz") if (keep_logs and out_dir) else None
+        yield TrialSpec(source, file, scenario, seed + i, nominal, keep, robot)
 
 
 def run_sweep(source: str, file: str, scenario: Scenario, trials: int, seed: int, jobs: int, nominal: bool,
@@ -158,32 +199,104 @@ def run_sweep(source: str, file: str, scenario: Scenario, trials: int, seed: int
     """Run the campaign on ``robot`` (a name or a profile's path; None: the scenario's robot, else
     the project's own arm): trials in parallel processes (``jobs``), in-process (``jobs == 1``), or on
     a dask.distributed cluster (``executor="dask"``, ``scheduler`` its address; the ``cluster``
-    extra).  Each trial depends on its seed alone, so every executor gives the same rows.
+    extra).  Each trial depends on its seed alone, so every executor gives the same rows.  Trials
+    are handed out as workers free up (at most two per worker waiting), never all at once.
 
     Raises:
-        ValueError: ``seed`` negative (numpy's generators refuse it: every trial would crash).
+        ValueError: ``seed`` negative (numpy's generators refuse it: every trial would crash), or
+            a campaign `campaign_problem` refuses.
     """
     if seed < 0:
         raise ValueError(f"the first seed must be a non-negative integer, got {seed}")
-    specs = [TrialSpec(source, file, scenario, seed + i, nominal,
-                       str(out_dir / f"trial-{seed + i}.npz") if (keep_logs and out_dir) else None, robot)
-             for i in range(trials)]
+    problem = campaign_problem(trials, jobs, executor)
+    if problem:
+        raise ValueError(problem)
+    specs = _specs(source, file, scenario, trials, seed, nominal, out_dir, keep_logs, robot)
     rows: list[dict] = []
     if executor == "dask":
-        rows = _run_dask(specs, scheduler, progress)
+        rows = _run_dask(list(specs), scheduler, progress)
     elif jobs <= 1:
         for spec in specs:
             rows.append(run_trial(spec))
             if progress:
                 progress(rows[-1])
     else:
-        # spawn, not fork: a forked child inherits the parent's GL context and library threads
-        # (numba, OpenGL), which can deadlock it
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = {pool.submit(run_trial, s): s for s in specs}
-            rows = _collect(as_completed(futures), futures, progress, "worker died")
+        rows = _run_local(specs, jobs, progress)
     rows.sort(key=lambda r: r["seed"])
     return {"trials": rows, "totals": totals(rows)}
+
+
+def _worker_init() -> None:
+    """A worker leaves Ctrl-C and a closed terminal (sent to the whole process group) to the
+    parent, which ends the campaign and stops the workers itself; it says when it compiles the
+    kernels (its stderr is the parent's)."""
+    from reactive_lang.runtime.kernels import announce_compiles
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    announce_compiles()
+
+
+@contextmanager
+def _main_module_hidden():
+    """Start worker processes without re-running the user's ``__main__``.
+
+    A spawned process first imports the parent's main script again; a script that calls
+    ``rl.sweep(jobs=2)`` without ``if __name__ == "__main__":`` then starts a sweep inside every
+    worker, and every trial crashed.  The workers run only this module's `run_trial` on specs
+    of this package, so they need nothing of ``__main__``: while they start, its file and spec
+    are hidden from multiprocessing (as for an interactive session), then put back.
+    """
+    main = sys.modules.get("__main__")
+    saved = {k: main.__dict__[k] for k in ("__file__", "__spec__") if main is not None and k in main.__dict__}
+    try:
+        if main is not None:
+            main.__dict__.pop("__file__", None)
+            main.__spec__ = None
+        yield
+    finally:
+        if main is not None:
+            main.__dict__.update(saved)
+            if "__spec__" not in saved:
+                del main.__spec__
+
+
+def _run_local(specs: Iterator[TrialSpec], jobs: int, progress) -> list[dict]:
+    """The trials on ``jobs`` local processes, fed as they free up; a worker that dies is a
+    ``crashed`` row (and a fresh pool takes the trials after it).  An exception here (Ctrl-C,
+    SIGTERM) cancels what is queued and stops the workers at once; the rows already given to
+    ``progress`` are the finished trials."""
+    # spawn, not fork: a forked child inherits the parent's GL context and library threads
+    # (numba, OpenGL), which can deadlock it
+    context = multiprocessing.get_context("spawn")
+    pools: list[ProcessPoolExecutor] = []
+    rows: list[dict] = []
+    pending: dict = {}
+
+    def submit(batch) -> None:
+        for spec in batch:
+            if not pools or getattr(pools[-1], "_broken", False):
+                pools.append(ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=_worker_init))
+            with _main_module_hidden():  # a pool starts its workers during its first submissions
+                pending[pools[-1].submit(run_trial, spec)] = spec
+
+    try:
+        submit(itertools.islice(specs, 2 * jobs))
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            finished = {fut: pending.pop(fut) for fut in done}
+            rows += _collect(finished, finished, progress, "worker died")
+            submit(itertools.islice(specs, len(done)))
+    except BaseException:
+        for pool in pools:
+            workers = list((getattr(pool, "_processes", None) or {}).values())  # shutdown forgets them
+            pool.shutdown(wait=False, cancel_futures=True)
+            for proc in workers:  # stop the running trials now
+                proc.terminate()
+        raise
+    for pool in pools:
+        pool.shutdown(wait=True)
+    return rows
 
 
 def _run_dask(specs: list[TrialSpec], scheduler: str | None, progress) -> list[dict]:

@@ -60,6 +60,7 @@ from typing import Any, Callable
 import numpy as np
 
 from reactive_lang.errors import ScenarioError as _ScenarioError
+from reactive_lang.inputs import InputError, read_text
 
 HOME_Q = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
 
@@ -331,8 +332,8 @@ def check_against_limits(scenario: "Scenario", q_min, q_max, joint_names=None) -
 def _source_text(source: str) -> str | None:
     """The scenario's text again (only for a line number in a message); None when unreadable."""
     try:
-        return Path(source).read_bytes().decode("utf-8-sig")
-    except (OSError, UnicodeDecodeError, ValueError):
+        return read_text(source, "scenario")
+    except InputError:
         return None
 
 
@@ -426,20 +427,16 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
 
 
 def load_scenario(path: str | Path | None) -> Scenario:
-    """Load a scenario file (UTF-8, a byte-order mark allowed), or the built-in default when
-    ``path`` is None.  Raises ScenarioError (unreadable, not UTF-8: located at the bad byte)."""
+    """Load a scenario file (`reactive_lang.inputs.read_text`: a regular file, at most
+    ``MAX_INPUT_BYTES``, UTF-8 with a byte-order mark allowed), or the built-in default when
+    ``path`` is None.  Raises ScenarioError (unreadable, not a regular file, too large, not UTF-8:
+    located at the bad byte)."""
     if path is None:
         return Scenario()
-    path = Path(path)
     try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read scenario: {exc.strerror or exc}") from None
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = data.count(b"\n", 0, exc.start) + 1
-        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
-        raise ScenarioError(f"{path}: line {line}, column {col}: cannot read scenario: byte "
-                            f"0x{data[exc.start]:02x} is not UTF-8 (save the file as UTF-8)") from None
+        text = read_text(path, "scenario")
+    except InputError as exc:  # a scenario's location reads "file: line L, column C:"
+        where = f"{exc.path}: line {exc.line}, column {exc.col}" if exc.line is not None else exc.path
+        hint = f" ({exc.hint})" if exc.hint else ""
+        raise ScenarioError(f"{where}: cannot read scenario: {exc.reason}{hint}") from None
     return parse_scenario(text, str(path))
