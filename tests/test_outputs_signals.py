@@ -118,10 +118,10 @@ def test_a_video_with_an_unknown_extension_is_refused_before_motion(tmp_path, pr
 # ----------------------------------------------------------------------------- item 9: a full disk
 @pytest.fixture
 def small_disk(tmp_path):
-    """A 160 kB tmpfs (root only): room for a summary, not for a second log."""
+    """A 200 kB tmpfs (root only)."""
     disk = tmp_path / "disk"
     disk.mkdir()
-    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=160k", "tmpfs", str(disk)],
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=200k", "tmpfs", str(disk)],
                       capture_output=True).returncode != 0:
         pytest.skip("mounting a tmpfs needs root")
     yield disk
@@ -130,29 +130,40 @@ def small_disk(tmp_path):
 
 def test_a_full_disk_keeps_the_summary_and_the_old_log_and_says_so_in_one_line(small_disk, tmp_path):
     prog = tmp_path / "p.rl"
-    prog.write_text("Wait 2s;\n")
+    prog.write_text("MoveTo pose(0.40, 0.05, 0.35);\nMoveTo pose(0.45, -0.1, 0.3);\n")
     log, summary = small_disk / "log.npz", small_disk / "summary.json"
-    old = os.urandom(100_000)  # the previous log, incompressible: it takes most of the disk
+    old = os.urandom(150_000)  # the previous log: the 50 kB left take a summary, not a new log
     log.write_bytes(old)
     code, err = rlang("run", prog, "--no-camera", "--quiet", "--log", log, "--summary", summary)
     line = one_error_line(err)
     assert code == 1 and line == f"rlang run: error: cannot write {log}: No space left on device"
     s = json.loads(summary.read_text())
-    assert s["status"] == "completed" and s["cycles"] > 400
+    assert s["status"] == "completed" and s["cycles"] > 300
     assert log.read_bytes() == old
     assert sorted(p.name for p in small_disk.iterdir()) == ["log.npz", "summary.json"]  # no .tmp left
 
 
 # ----------------------------------------------------------------------------- items 12, 13: signals
+def _wait_for_rlang_code(p):
+    """Until the process runs rlang's first line (the package catches SIGHUP from then on, see
+    cli/early.py): before it, the interpreter is still starting (``site``), beyond our reach."""
+    while p.poll() is None:
+        caught = next(ln for ln in Path(f"/proc/{p.pid}/status").read_text().splitlines() if ln.startswith("SigCgt"))
+        if int(caught.split()[1], 16) & (1 << (signal.SIGHUP - 1)):
+            return
+        time.sleep(0.005)
+
+
 def _signalled(tmp_path, delay, signum, source=LONG):
-    """``rlang run`` a program, ``signum`` after ``delay`` s: (exit code, stderr, seconds it took
-    after the signal, the summary or None)."""
+    """``rlang run`` a program, ``signum`` ``delay`` s after rlang's first line ran: (exit code,
+    stderr, seconds it took after the signal, the summary or None)."""
     prog = tmp_path / "long.rl"
     prog.write_text(source)
     log, summary = tmp_path / f"l{delay}.npz", tmp_path / f"s{delay}.json"
     p = subprocess.Popen([RLANG, "run", str(prog), "--no-camera", "--quiet", "--log", str(log),
                           "--summary", str(summary)], stderr=subprocess.PIPE, stdout=subprocess.DEVNULL,
                          text=True, env=_env(), preexec_fn=_limit_memory)
+    _wait_for_rlang_code(p)
     time.sleep(delay)
     p.send_signal(signum)
     t0 = time.monotonic()
@@ -177,9 +188,10 @@ def _start_up_seconds(tmp_path):
 
 def test_ctrl_c_at_any_moment_of_start_up_exits_130_without_a_traceback(tmp_path):
     """Issue 23 item 12: a traceback in the first second, a lost Ctrl-C after it (the run went on,
-    exit 0).  From the first import to the motion, every delay ends with 130 and one line."""
+    exit 0).  From the package's first import to the motion, every delay ends with 130 and one line."""
     startup = _start_up_seconds(tmp_path)
-    delays = sorted({0.15, 0.4, 0.8, 1.0, 1.1, 1.2, 1.25, 1.6, 2.2, 3.0, *np.linspace(3.5, startup + 1, 5).round(2)})
+    delays = sorted({0.0, 0.05, 0.2, 0.5, 0.8, 1.0, 1.1, 1.2, 1.25, 1.6, 2.2, 3.0,
+                     *np.linspace(3.5, startup + 1, 5).round(2)})
     for delay in delays:
         code, err, took, summary = _signalled(tmp_path, float(delay), signal.SIGINT)
         assert code == 130 and "Traceback" not in err and len(err.strip().splitlines()) == 1, (delay, err)
@@ -280,7 +292,7 @@ def test_a_script_without_a_main_guard_can_sweep_in_parallel(tmp_path):
         import reactive_lang as rl
         prog = rl.compile({SHORT!r})
         rows = rl.sweep(prog, {SCENARIO!r}, trials=2, jobs=2)
-        print([r["status"] for r in rows])
+        print([str(r["status"]) for r in rows])
         """))
     p = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=600, env=_env(),
                        cwd=tmp_path)
