@@ -147,7 +147,9 @@ def test_a_full_disk_keeps_the_summary_and_the_old_log_and_says_so_in_one_line(s
 def _wait_for_rlang_code(p):
     """Until the process runs rlang's first line (the package catches SIGHUP from then on, see
     cli/early.py): before it, the interpreter is still starting (``site``), beyond our reach."""
+    deadline = time.monotonic() + 60
     while p.poll() is None:
+        assert time.monotonic() < deadline, "rlang never installed its start-up signal handlers"
         caught = next(ln for ln in Path(f"/proc/{p.pid}/status").read_text().splitlines() if ln.startswith("SigCgt"))
         if int(caught.split()[1], 16) & (1 << (signal.SIGHUP - 1)):
             return
@@ -253,10 +255,12 @@ def test_campaign_and_bench_sizes_are_bounded_with_a_clear_message(tmp_path, pro
     assert not out.exists()
 
 
-@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_an_interrupted_sweep_keeps_its_finished_trials_marked_partial(tmp_path, prog, signum, code):
+@pytest.mark.parametrize("signum, code, jobs", [(signal.SIGINT, 130, 2), (signal.SIGTERM, 143, 2),
+                                                 (signal.SIGINT, 130, 1)])
+def test_an_interrupted_sweep_keeps_its_finished_trials_marked_partial(tmp_path, prog, signum, code, jobs):
+    """In worker processes or in this one (where a run turns Ctrl-C into an interrupted trial)."""
     out = tmp_path / "o"
-    p = subprocess.Popen([RLANG, "sweep", str(prog), "--scenario", SCENARIO, "--trials", "40", "--jobs", "2",
+    p = subprocess.Popen([RLANG, "sweep", str(prog), "--scenario", SCENARIO, "--trials", "40", "--jobs", str(jobs),
                           "--out", str(out), "--keep-logs"], stderr=subprocess.PIPE, stdout=subprocess.DEVNULL,
                          text=True, env=_env(), preexec_fn=_limit_memory)
     deadline = time.monotonic() + 400
@@ -269,7 +273,7 @@ def test_an_interrupted_sweep_keeps_its_finished_trials_marked_partial(tmp_path,
     assert p.returncode == code and "Traceback" not in err, err
     data = json.loads((out / "sweep.json").read_text())
     assert data["totals"]["partial"] is True and 1 <= data["totals"]["trials"] == len(data["trials"]) < 40
-    assert all(t["status"] != "crashed" for t in data["trials"])
+    assert all(t["status"] != "crashed" and "interrupted" not in str(t["reason"]) for t in data["trials"])
     assert (out / "sweep.csv").read_text().count("\n") == len(data["trials"]) + 1
     assert f"kept the {len(data['trials'])} finished trial(s)" in err
 

@@ -35,8 +35,9 @@ _WORDS = {signal.SIGHUP: "hung up (SIGHUP)", signal.SIGINT: "interrupted (Ctrl-C
 
 
 class _Terminated(BaseException):
-    """SIGTERM or SIGHUP outside a run's motion: unwinds the command (``finally`` blocks run), exit
-    143 or 129.  Not a KeyboardInterrupt, so that nothing that handles Ctrl-C (the REPL) swallows it.
+    """SIGTERM or SIGHUP outside a run's motion, or any signal during a sweep: unwinds the command
+    (``finally`` blocks run), exit 143, 129 or 130.  Not a KeyboardInterrupt, so that nothing that
+    handles Ctrl-C (the REPL, a session's run) swallows it.
 
     Attributes:
         signum: the signal.
@@ -101,6 +102,13 @@ class SignalGuard:
         if self.received:
             signum = self.received[0]
             raise KeyboardInterrupt() if signum == signal.SIGINT else _Terminated(signum)
+
+    def unwind(self) -> None:
+        """Raise ``_Terminated`` for the first signal received, whichever it is: unlike a
+        KeyboardInterrupt, no layer below (a session turning Ctrl-C into an interrupted run)
+        takes it for an outcome, so the command itself ends (``rlang sweep``)."""
+        if self.received:
+            raise _Terminated(self.received[0])
 
     def defer(self) -> None:
         """From now on, signals are recorded only."""
@@ -345,14 +353,11 @@ def cmd_run(args) -> int:
             recorder.close()
         if viewer is not None:
             viewer.close()
+    code = EXIT_OK
     try:
         res = api.finish_run(session, result, log_path, summary_path)  # writes both files, closes the session
     except OutputWriteError as exc:  # one line per file not written; the others are
-        print(f"rlang run: error: {exc}".replace("\n", "\nrlang run: error: "), file=sys.stderr)
-        res = exc.result
-        write_failed = True
-    else:
-        write_failed = False
+        code, res = _write_failed("run", exc), exc.result
     summary = res.summary
     if args.plot:
         from reactive_lang.runtime.plots import write_figures
@@ -368,7 +373,7 @@ def cmd_run(args) -> int:
         out.print(f"log: {log_path}   summary: {summary_path}")
     if guard.exit_code is not None:
         return guard.exit_code
-    return EXIT_OK if res.status == "completed" and not write_failed else EXIT_FAILED
+    return code if res.status == "completed" else EXIT_FAILED
 
 
 def _open_viewer(session, out):
@@ -422,7 +427,6 @@ def cmd_sweep(args) -> int:
     import reactive_lang as rl
     from reactive_lang.cli.paths import OutputPathError, check_output_paths
     from reactive_lang.cli.render import console
-    from reactive_lang.runtime.log import OutputWriteError
     from reactive_lang.runtime.sweep import campaign_problem
 
     if args.trials < 1 or args.jobs < 1:
@@ -469,21 +473,18 @@ def cmd_sweep(args) -> int:
             done["n"] += 1
             bar.update(task, advance=1, ok=f"{done['ok']} completed")
 
-        # the first signal ends the campaign (rl.sweep keeps the finished trials); later ones
-        # are recorded only, so that they do not cut that write short
-        args.guard.on_signal = args.guard.raise_received
+        # the first signal ends the campaign, also a trial running in this process (rl.sweep
+        # keeps the finished trials); later ones are recorded only, not to cut that write short
+        args.guard.on_signal = args.guard.unwind
         try:
             trials = rl.sweep(program, scenario, args.trials, args.seed, args.jobs, args.nominal, out=out_dir,
                               keep_logs=args.keep_logs, progress=progress, executor=args.executor,
                               scheduler=args.scheduler)
-        except (KeyboardInterrupt, _Terminated):
+        except _Terminated:
             bar.stop()
             print(f"rlang sweep: kept the {done['n']} finished trial(s) in {out_dir / 'sweep.json'} "
                   f"(\"partial\": true)", file=sys.stderr)
             raise
-        except OutputWriteError as exc:
-            print(f"rlang sweep: error: {exc}".replace("\n", "\nrlang sweep: error: "), file=sys.stderr)
-            return EXIT_FAILED
         finally:
             args.guard.defer()
     tot = rl.sweep_totals(trials)
@@ -620,6 +621,13 @@ def _say(message: str) -> None:
         pass
 
 
+def _write_failed(command: str, exc: OSError) -> int:
+    """Report an ``OutputWriteError``: one line per file not written; returns exit code 1."""
+    for path, cause in exc.failures:
+        _say(f"rlang {command}: error: cannot write {path}: {cause}")
+    return EXIT_FAILED
+
+
 def _stdout_gone() -> None:
     """stdout's reader went away: point stdout at /dev/null so that Python's own flush at exit
     does not fail again (the documented way to handle ``EPIPE``)."""
@@ -664,6 +672,12 @@ def main(argv: list[str] | None = None) -> int:
             _stdout_gone()
             _say(f"rlang {command}: stdout was closed by its reader; output cut short")
             return EXIT_PIPE
+        except OSError as exc:
+            from reactive_lang.runtime.log import OutputWriteError
+
+            if not isinstance(exc, OutputWriteError):
+                raise
+            return _write_failed(command, exc)  # sweep.json, identify's model: the old file is kept
         except ImportError:
             if not guard.received:
                 raise
