@@ -6,7 +6,6 @@ signals).  Bad input: exit 2 and one located line, never a traceback; nothing is
 import json
 import os
 import resource
-import shutil
 import signal
 import stat
 import subprocess

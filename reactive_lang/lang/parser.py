@@ -9,16 +9,15 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache
-from pathlib import Path
 
 from lark import Lark, Token, Transformer_NonRecursive, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
+from reactive_lang.inputs import InputError, read_text
 from reactive_lang.lang import ast
 from reactive_lang.lang.kinds import statement_nodes
 from reactive_lang.lang.errors import Diagnostic, RlangError, did_you_mean, shorten
 from reactive_lang.lang.units import UNITS, convert, split_quantity
-from reactive_lang.inputs import InputError, read_text
 from reactive_lang.paths import grammar_path
 
 #: Names of the punctuation and value terminals in messages ("expected ';'"); the keywords'
