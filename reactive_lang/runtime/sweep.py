@@ -81,7 +81,7 @@ def margins_from_log(a: dict, walls, limits, feature_bound_px: float | None = No
     out = dict(wall_margins(a, walls))
     active = a["visibility_active"] == 1
     out["image_px"] = float(np.min(a["image_margin_true_px"][active])) if np.any(active) else None
-    # every row has the three keys; None where they mean nothing (no \\visibility held)
+    # every row has the three keys; None where they mean nothing (no visibility constraint held)
     out.update(feature_error_px=None, within_bounds=None, occluded_s=None)
     if feature_bound_px is not None and np.any(active):
         outside = np.flatnonzero(active & (a["image_margin_true_px"] < 0))
