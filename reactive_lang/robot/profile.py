@@ -20,6 +20,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from reactive_lang.inputs import InputError, read_text
 from reactive_lang.robot.spec import (
     ELBOW, EYE, TCP, CameraMount, CameraSpec, GripperSpec, JointLimits, ModelSource, RobotError, RobotSpec,
     default_spec,
@@ -47,32 +48,15 @@ QDD_FRACTION, QDD_CAP = 0.5, 20.0
 REACH_SAMPLES, REACH_STARTS, REACH_MARGIN_M = 256, 4, 0.005
 
 
-def read_profile_text(path: Path) -> str:
-    """A profile's text: UTF-8, a leading byte-order mark dropped.
-
-    Raises:
-        RobotError: the file is unreadable, or not UTF-8 (located at the line and column of its
-            first bad byte).
-    """
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise RobotError(f"cannot read the profile: {exc.strerror or exc}", path) from None
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = data.count(b"\n", 0, exc.start) + 1
-        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
-        raise RobotError(f"cannot read the profile: byte 0x{data[exc.start]:02x} is not UTF-8 (save the file "
-                         "as UTF-8)", path, line=line, column=col) from None
-
-
 class _Profile:
     """The parsed TOML with line lookup for located errors."""
 
     def __init__(self, path: Path):
         self.path = path
-        self.text = read_profile_text(path)
+        try:
+            self.text = read_text(path, "the profile")
+        except InputError as exc:
+            raise RobotError(f"cannot read the profile: {exc.reason}", path, line=exc.line or 0, column=exc.col or 0) from None
         try:
             self.data = tomllib.loads(self.text)
         except tomllib.TOMLDecodeError as exc:
