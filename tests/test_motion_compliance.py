@@ -2,10 +2,11 @@
 within the statement's speed limit."""
 
 import numpy as np
+import pytest
 
-from reactive_lang.control.plan import DEFAULT_SPEED
-from reactive_lang.sim.scenario import load_scenario
-from test_motion_helpers import ROOT, run_log
+from reactive_lang.control.plan import DEFAULT_ACCEL, DEFAULT_SPEED
+from reactive_lang.sim.scenario import Push, Scenario, load_scenario
+from test_motion_helpers import ROOT, rows, run_log
 
 
 def test_compliant_hold_returns_gently_after_a_side_push():
@@ -22,3 +23,67 @@ def test_compliant_hold_returns_gently_after_a_side_push():
     v = np.linalg.norm(np.gradient(p, t, axis=0), axis=1)
     assert v[after].max() <= DEFAULT_SPEED * 1.02  # within the statement's speed
     assert np.linalg.norm(p[-1] - hold) <= 1e-3  # back at the hold pose
+
+
+#: Issue 23 item 2: a compliant hold pushed (20 N, 1.0-2.5 s) towards a wall along the push.
+#: The x-wall case climbed 258 mm (z 0.30 -> 0.558) while it stayed at the wall in x.
+WALL_PUSHES = {
+    "+x into x<=0.50": ((20.0, 0.0, 0.0), "\\x-wall<=0.50"),
+    "+y into y<=0.08": ((0.0, 20.0, 0.0), "\\y-wall<=0.08"),
+    "-y into y>=-0.08": ((0.0, -20.0, 0.0), "\\y-wall>=-0.08"),
+}
+
+
+@pytest.mark.parametrize("name", list(WALL_PUSHES))
+def test_a_hold_pushed_into_a_wall_yields_along_the_push_and_stays_at_the_wall(name):
+    """The arm moves along the push up to the wall, stays there while pushed, moves less than
+    1 cm across the push (sideways or upwards), and is back at its hold pose at the end."""
+    force, wall = WALL_PUSHES[name]
+    push = Push(start=1.0, duration=1.5, force=force)
+    result, a = run_log(f"MoveTo pose(0.42, 0, 0.30);\nWait 4s with \\compliant-behaviour {wall};\n",
+                        Scenario(pushes=(push,)))
+    assert result.status == "completed", result.reason
+    m = rows(a, 1)
+    t, p = a["t"][m], a["tcp_pos"][m]
+    hold = p[0]
+    u = np.asarray(force) / np.linalg.norm(force)
+    rel = p - hold
+    along = rel @ u
+    across = np.linalg.norm(rel - np.outer(along, u), axis=1)
+    assert along.max() >= 0.075  # up to the wall (80 mm away) ...
+    assert along.max() <= 0.080  # ... never through it
+    pushed = (t >= 1.5) & (t <= 2.5)
+    assert along[pushed].min() >= 0.075  # it stays at the wall while pushed
+    assert across.max() <= 0.01, across.max()
+    assert np.linalg.norm(p[-1] - hold) <= 1e-3
+
+
+def filtered_acceleration(t: np.ndarray, p: np.ndarray, window_s: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+    """(|p̈| [m/s²], its times [s]) of positions p (N, 3) at times t (N,): central differences of
+    p smoothed by a centred moving average over ``window_s`` (5 cycles at 4 ms), without the
+    window's width at either end.
+
+    Why filtered: when a push held against a wall lets go, the axis controllers give back the
+    1 mm their PD was deflected by within about 10 ms; unfiltered that reads 4 m/s² for one or two
+    cycles although the reference's acceleration stays within the limit then.  A 20 ms average
+    takes that spring-back out (it spreads 0.5 mm over the window) and keeps anything the
+    reference does for longer, such as the return's acceleration.
+    """
+    n = max(1, int(round(window_s / float(t[1] - t[0]))))
+    kernel = np.ones(n) / n
+    smooth = np.column_stack([np.convolve(p[:, i], kernel, mode="same") for i in range(3)])
+    inner = slice(n, len(t) - n)  # (the average is biased where the window leaves the data)
+    acc = np.gradient(np.gradient(smooth, t, axis=0), t, axis=0)
+    return np.linalg.norm(acc[inner], axis=1), t[inner]
+
+
+def test_the_compliant_return_after_a_push_against_a_wall_keeps_the_acceleration_limit():
+    """Issue 23 item 3: -25 N for 1.2 s on a compliant Wait with a y-wall; the return peaked at
+    4.70 m/s² against the 2 m/s² default (``DEFAULT_ACCEL``)."""
+    push = Push(start=0.5, duration=1.2, force=(0.0, -25.0, 0.0))
+    result, a = run_log("Wait 4s with \\compliant-behaviour \\y-wall>=-0.08;", Scenario(pushes=(push,)))
+    assert result.status == "completed", result.reason
+    acc, t = filtered_acceleration(a["t"], a["tcp_pos"])
+    after = t >= push.start + push.duration
+    assert a["tcp_pos"][:, 1].min() < -0.07  # it was held at the wall
+    assert acc[after].max() <= 1.05 * DEFAULT_ACCEL, acc[after].max()

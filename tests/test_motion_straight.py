@@ -4,6 +4,7 @@ from its start to its target (measured TCP, from the log)."""
 import numpy as np
 import pytest
 
+from conftest import run_source
 from test_motion_helpers import START, chord_deviation, rows, run_log
 
 MOVES = {
@@ -23,3 +24,58 @@ def test_cartesian_move_is_a_straight_line(name):
     start = a["tcp_pos"][rows(a, 1)][0]
     assert chord_deviation(a, 1, start, target) <= 1e-3
     assert np.linalg.norm(a["tcp_pos"][-1] - target) <= 1e-3
+
+
+#: Issue 23 item 1: lines the joints cannot follow at the asked speed (the first three bowed
+#: 45, 1.9 and 3.9 mm at up to 1.10 m/s; the fourth is a line of the same kind not in the issue).
+FAST = {
+    "1.5 m/s, 6 m/s²": ("MoveTo pose(0.60, -0.30, 0.35);", "MoveTo pose(0.30, 0.30, 0.25) with \\speed<=1.5 \\accel<=6;"),
+    "1 m/s": ("MoveTo pose(0.60, -0.30, 0.35);", "MoveTo pose(0.30, 0.30, 0.25) with \\speed<=1;"),
+    "1.5 m/s, 4 m/s²": ("MoveTo pose(0.60, -0.30, 0.35);", "MoveTo pose(0.30, 0.30, 0.25) with \\speed<=1.5 \\accel<=4;"),
+    "unseen": ("MoveTo pose(0.30, -0.40, 0.20);", "MoveTo pose(0.55, 0.35, 0.45) with \\speed<=1.5 \\accel<=6;"),
+}
+
+
+def off_line(a: dict, statement: int, start: np.ndarray, target: np.ndarray) -> float:
+    """Largest distance of the measured TCP from the line through start and target, across it [m]."""
+    rel = a["tcp_pos"][rows(a, statement)] - start
+    u = (np.asarray(target, float) - start) / np.linalg.norm(np.asarray(target, float) - start)
+    return float(np.max(np.linalg.norm(rel - np.outer(rel @ u, u), axis=1)))
+
+
+def _fast_line(name):
+    first, fast = FAST[name]
+    session, result, summary = run_source(first + "\n" + fast + "\n", camera=False)
+    a = session.log.arrays()
+    target = np.array([float(x) for x in fast.split("(")[1].split(")")[0].split(",")])
+    return result, summary, a, target
+
+
+@pytest.mark.parametrize("name", list(FAST))
+def test_a_fast_line_the_joints_cannot_follow_is_slowed_along_it_not_bowed(name):
+    """The move is time-scaled to what the joints can follow (``control/timing.py``): the
+    measured TCP stays within 1 mm of its line and nothing reports a deviation.  (The distance
+    is taken across the line: the 1 m/s move's generator overshoots its target by 1.7 mm along
+    it at the end, with no joint limit active, which is not this defect.)"""
+    result, summary, a, target = _fast_line(name)
+    assert result.status == "completed", result.reason
+    start = a["tcp_pos"][rows(a, 1)][0]
+    assert off_line(a, 1, start, target) <= 1e-3
+    assert np.linalg.norm(a["tcp_pos"][-1] - target) <= 1e-3
+    assert not [e for e in summary["events"] if e["kind"] == "path_deviation"]
+
+
+def test_a_line_that_is_not_kept_says_so_with_the_amount(monkeypatch):
+    """Without the time-scaling the same line bows; the statement reports the deviation the log
+    shows (``path_deviation``), rather than a silent ``completed``."""
+    import reactive_lang.control.controller as controller
+
+    monkeypatch.setattr(controller, "path_time_scale", lambda *args, **kw: 1.0)
+    _, summary, a, target = _fast_line("1.5 m/s, 6 m/s²")
+    start = a["tcp_pos"][rows(a, 1)][0]
+    measured = off_line(a, 1, start, target)
+    assert measured > 2e-3
+    events = [e for e in summary["events"] if e["kind"] == "path_deviation"]
+    assert len(events) == 1 and "line 2 MoveTo" in events[0]["detail"]
+    reported = float(events[0]["detail"].split(" by ")[1].split(" mm")[0]) * 1e-3
+    assert abs(reported - measured) <= 0.1e-3 + 0.05 * measured

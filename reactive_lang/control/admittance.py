@@ -75,6 +75,11 @@ def _reconcile(plan_vel_next, realised_vel, dv, v_max):
     for i in range(3):
         short = realised_vel[i] - (plan_vel_next[i] + dv[i])
         shrink = min(max(short, -dv[i]), 0.0) if dv[i] > 0 else min(max(short, 0.0), -dv[i])
-        new_dv[i] = dv[i] + shrink
-        new_plan[i] = min(max(plan_vel_next[i] + (short - shrink), -v_max[i]), v_max[i])
+        d = dv[i] + shrink
+        p = min(max(plan_vel_next[i] + (short - shrink), -v_max[i]), v_max[i])
+        if d * p < 0.0:  # opposed: the plan's return held by the push; only the net motion is kept
+            c = min(abs(d), abs(p))
+            d -= math.copysign(c, d)
+            p -= math.copysign(c, p)
+        new_dv[i], new_plan[i] = d, p
     return new_dv, new_plan

@@ -24,11 +24,12 @@ from reactive_lang.control.constraints import Constraint, RowContext, RunState
 from reactive_lang.control.constraints.joint import JointBox, TorqueRows
 from reactive_lang.control.constraints.task_limits import TaskAcceleration, TaskVelocity
 from reactive_lang.control.constraints.wall import AXIS_INDEX
-from reactive_lang.control.otg import TrajectoryGenerator
+from reactive_lang.control.otg import MotionLimits, TrajectoryGenerator
 from reactive_lang.control.plan import Plan
 from reactive_lang.control.qp import QpError, QpLayout, QpProblem, QpSolution, elastic
 from reactive_lang.control.redundancy import Stage2Status, resolve
 from reactive_lang.control.solvers import get_solver
+from reactive_lang.control.timing import path_time_scale, scaled_limits
 from reactive_lang.robot.model import RobotModel, Snapshot
 
 
@@ -240,6 +241,7 @@ class _Setup:
     """What a plan needs every cycle, built on its first cycle: its families and QP storage."""
 
     plan: Plan  # held, so its id cannot be reused by another plan while cached
+    limits: MotionLimits  # the plan's limits, time-scaled to what the joints can follow (``timing``)
     families: tuple[Constraint, ...]
     layout: QpLayout
     target: np.ndarray  # planned target coordinates, read-only (the OTG keys its inputs on it)
@@ -248,6 +250,15 @@ class _Setup:
     soft_weights: np.ndarray  # per general row: 0 hard, > 0 its weight when conflicts are relaxed
     no_offset: np.ndarray  # zeros: no admittance acceleration (read-only)
     target_walls: tuple[str, ...]  # the walls the planned target was moved onto (``planned_position``)
+    demand: np.ndarray  # the cost's g of this cycle (``_cost_kernel``), (m,)
+
+
+#: When joint or torque bounds keep the arm from its reference, stage 1 is solved again with the
+#: tracking error along the reference's direction of motion weighted this much of the error
+#: across it (``Controller._keep_path``): the path is kept and its progress given up.
+PATH_PROGRESS_WEIGHT = 1e-3
+#: Below this reference speed (6D norm, m/s and rad/s) there is no direction of motion to keep.
+PATH_SPEED_MIN = 1e-4
 
 
 #: How much farther inside than the robust bound's margin a target behind a wall is planned [m].
@@ -304,6 +315,8 @@ class Controller:
         self._eye = np.eye(self.n)
         self._zero = np.zeros(self.n)
         self._setups: dict[int, _Setup] = {}
+        self._limit_rows = frozenset(self.joint_box.names + self.torque.names)
+        self._scale_key: tuple[MotionLimits, np.ndarray, float] | None = None  # (``_time_scale``)
 
     # ------------------------------------------------------------------ public
     def step(self, meas: Measurement, plan: Plan, run: RunState | None = None) -> Command:
@@ -327,7 +340,7 @@ class Controller:
         status, reasons = Status.OK, []
 
         # steps 1-3: task state and re-planned reference
-        setup = self._setup(plan)
+        setup = self._setup(plan, snap.q)
         task, ref, ref_pos, ref_vel, offset_acc = self._reference(meas, setup)
         if not ref.ok:
             status, reasons = Status.OTG_FALLBACK, ["trajectory generation failed; braking reference"]
@@ -355,6 +368,9 @@ class Controller:
             reasons.append("constraints in conflict; relaxed " + (", ".join(r.row for r in relaxed) or "nothing"))
             unrecoverable = unrecoverable + [f.name for f in setup.families
                                              if f.name not in unrecoverable and set(f.names) & rows]
+        if not relaxed and plan.is_cartesian and self._limits_bind(sol.active):
+            sol, path_fell_back = self._keep_path(problem, sol, setup, task, ref_vel)
+            fell_back = fell_back or path_fell_back
         if fell_back:
             status = max(status, Status.SOLVER_FALLBACK)
             reasons.append(f"{cfg.solver} failed; solved by {cfg.fallback}")
@@ -399,7 +415,7 @@ class Controller:
 
     def problem(self, meas: Measurement, plan: Plan, run: RunState | None = None) -> QpProblem:
         """The stage-1 QP of this cycle (a copy), as ``step`` builds it; for inspection and tests."""
-        setup = self._setup(plan)
+        setup = self._setup(plan, meas.snapshot.q)
         task, _, ref_pos, ref_vel, _ = self._reference(meas, setup)
         bias = _bias(meas)
         return self._build(meas, setup, task, ref_pos, ref_vel, bias, run)[0].copy()
@@ -435,7 +451,7 @@ class Controller:
             # the velocity is ẋ_plan + Δẋ (the anti-windup keeps it so): Δẋ_k = ẋ_k - ẋ_plan
             offset_acc = np.zeros(len(task.x))
             offset_acc[:3] = (adm[2] - (task.xd[:3] - adm[0])) / self.config.period
-        ref = otg.plan(task.x, start_vel, meas.task_acc, task.target, plan.limits, keep_speed=adm is None)
+        ref = otg.plan(task.x, start_vel, meas.task_acc, task.target, setup.limits, keep_speed=adm is None)
         ref_pos, ref_vel = ref.pos, ref.vel
         if adm is not None:
             ref_pos = ref_pos.copy()
@@ -458,10 +474,13 @@ class Controller:
                 unrecoverable.append(family.name)
         cfg, problem = self.config, layout.problem
         _cost_kernel(task.x, task.xd, task.jdot_qdot, ref_pos, ref_vel, task.jac, cfg.period, cfg.q_p, cfg.q_v,
-                     cfg.damping, problem.H, problem.f)
+                     cfg.damping, problem.H, problem.f, setup.demand)
         return problem, ctx, unrecoverable
 
-    def _setup(self, plan: Plan) -> _Setup:
+    def _setup(self, plan: Plan, q: np.ndarray) -> _Setup:
+        """The plan's families, QP storage and planned target, built on its first cycle (at the
+        joints ``q`` [rad] (n,)); a Cartesian move's limits are time-scaled there to what the
+        joints can follow along its line (``timing.path_time_scale``)."""
         setup = self._setups.get(id(plan))
         if setup is None or setup.plan is not plan:
             if len(self._setups) > 64:
@@ -470,18 +489,67 @@ class Controller:
                         *plan.constraints)
             layout = QpLayout(self.n, self.joint_box.names, [f.names for f in families])
             target_walls: tuple[str, ...] = ()
+            limits = plan.limits
             if plan.is_cartesian:
                 pos, target_walls = planned_position(plan)
                 target = np.concatenate([pos, np.zeros(3)])
+                limits = scaled_limits(limits, self._time_scale(plan, pos, q))
             else:
                 target = np.array(plan.target.q, float)
             target.flags.writeable = False
             weights = np.concatenate([np.full(len(f.names), float(f.soft_weight)) for f in families])
             no_offset = np.zeros(len(target))
             no_offset.flags.writeable = False
-            setup = self._setups[id(plan)] = _Setup(plan, families, layout, target, plan.limits.j_max * self.config.period,
-                                                    0.999 * plan.limits.a_max, weights, no_offset, target_walls)
+            setup = self._setups[id(plan)] = _Setup(plan, limits, families, layout, target,
+                                                    limits.j_max * self.config.period, 0.999 * limits.a_max,
+                                                    weights, no_offset, target_walls, np.zeros(len(target)))
         return setup
+
+    def _time_scale(self, plan: Plan, pos: np.ndarray, q: np.ndarray) -> float:
+        """``timing.path_time_scale`` of a Cartesian plan to ``pos`` [m] (3,) from the joints ``q``,
+        computed once per motion: a plan with the same limits and target orientation as the last
+        (``MoveTo object``'s target following the camera) keeps the last one's scale."""
+        key = self._scale_key
+        if key is not None and key[0] is plan.limits and key[1] is plan.target.rot:
+            return key[2]
+        k = path_time_scale(self.robot, q, "tcp", pos, plan.target.rot, plan.limits)
+        self._scale_key = (plan.limits, plan.target.rot, k)
+        return k
+
+    def _limits_bind(self, active: tuple[str, ...]) -> bool:
+        """Whether a joint or torque bound is active at a stage-1 solution."""
+        return any(name in self._limit_rows for name in active)
+
+    def _keep_path(self, problem: QpProblem, sol: QpSolution, setup: _Setup, task: TaskState,
+                   ref_vel: np.ndarray) -> tuple[QpSolution, bool]:
+        """Stage 1 again, the path kept and its progress slowed, when joint or torque bounds
+        bind: (the solution, whether the fallback backend solved it).
+
+        Stage 1 weighs the tracking error equally in every task direction, so a bound that keeps
+        the arm from its reference spreads the shortfall over all of them: a fast line bows, a
+        pushed hold climbs.  This is the time-scaling of the reference with its path-parameter
+        eliminated: along the reference's direction of motion t = ẋ_ref / |ẋ_ref| (6,) the arm
+        may realise less than the reference asks, J u = -g + σ t with σ <= 0 (a row
+        ``path_progress``: tᵀJ u <= -tᵀg), at a cost w/(1 - w) σ² with w = ``PATH_PROGRESS_WEIGHT``;
+        minimised over σ that leaves the cost ½ (J u + g)ᵀ W (J u + g), W = I - (1 - w) t tᵀ.
+        The other rows are the same as the first solve's.  The arm falls behind along its path,
+        never off it, and the trajectory generator re-plans the rest of the path from where it
+        is.  Unchanged when the reference is at rest (|ẋ_ref| below ``PATH_SPEED_MIN``) or the
+        second solve fails.
+        """
+        speed = float(np.sqrt(ref_vel @ ref_vel))
+        if speed < PATH_SPEED_MIN:
+            return sol, False
+        t = ref_vel / speed
+        _path_cost_kernel(problem.H, problem.f, task.jac, t, setup.demand, PATH_PROGRESS_WEIGHT)
+        row = t @ task.jac
+        scaled = QpProblem(problem.H, problem.f, np.vstack([problem.A, row]),
+                           np.append(problem.lower, -np.inf), np.append(problem.upper, -(t @ setup.demand)),
+                           problem.names + ("path_progress",))
+        try:
+            return self._solve(scaled)
+        except QpError:
+            return sol, False
 
     def _solve_relaxed(self, problem: QpProblem, setup: _Setup) -> tuple[QpSolution, list[Relaxation], bool]:
         """Stage 1 with the soft rows elastic (``qp.elastic``): (solution, the rows it violates
@@ -537,9 +605,9 @@ def _all_finite(q, qd, mass, torque, other):
 
 
 @njit(cache=True)
-def _cost_kernel(x, xd, jdqd, ref_pos, ref_vel, J, T, wp, wv, damping, H, f):
+def _cost_kernel(x, xd, jdqd, ref_pos, ref_vel, J, T, wp, wv, damping, H, f, g):
     """H (n, n), f (n,) of the cost (10) on the next-step errors (8b)-(8c), divided by T² and
-    normalised, written in place; x, xd, jdqd (J̇q̇), ref_pos, ref_vel (m,), J (m, n).
+    normalised, and g (m,), written in place; x, xd, jdqd (J̇q̇), ref_pos, ref_vel (m,), J (m, n).
 
     e_p = c_p + T²/2 J u, e_v = c_v + T J u with c_p = x + T ẋ + T²/2 J̇q̇ - x_ref,
     c_v = ẋ + T J̇q̇ - ẋ_ref; H = JᵀJ + damping I, f = Jᵀ g with
@@ -547,7 +615,6 @@ def _cost_kernel(x, xd, jdqd, ref_pos, ref_vel, J, T, wp, wv, damping, H, f):
     """
     m, n = J.shape
     scale = 0.25 * T * T * wp + wv
-    g = np.empty(m)
     for r in range(m):
         c_p = x[r] + T * xd[r] + 0.5 * T * T * jdqd[r] - ref_pos[r]
         c_v = xd[r] + T * jdqd[r] - ref_vel[r]
@@ -564,6 +631,25 @@ def _cost_kernel(x, xd, jdqd, ref_pos, ref_vel, J, T, wp, wv, damping, H, f):
             H[i, j] = acc
             H[j, i] = acc
         H[i, i] += damping
+
+
+@njit(cache=True)
+def _path_cost_kernel(H, f, J, t, g, w):
+    """The cost ½ (J u + g)ᵀ W (J u + g), W = I - (1 - w) t tᵀ, from ``_cost_kernel``'s
+    (W = I), in place: H -= (1 - w) Jᵀt tᵀJ, f -= (1 - w) Jᵀt (t·g).  H (n, n), f (n,), J (m, n),
+    the unit direction t (m,), g (m,), the weight along t, w in (0, 1]."""
+    m, n = J.shape
+    jt = np.zeros(n)
+    tg = 0.0
+    for r in range(m):
+        tg += t[r] * g[r]
+        for i in range(n):
+            jt[i] += J[r, i] * t[r]
+    c = 1.0 - w
+    for i in range(n):
+        f[i] -= c * jt[i] * tg
+        for j in range(n):
+            H[i, j] -= c * jt[i] * jt[j]
 
 
 @njit(cache=True)

@@ -246,7 +246,7 @@ class Executor:
             return False
         env = RunnerEnv(self.robot, self.dt, np.array(self.spec.home), self._event_now, self.cam is not None,
                         lambda: "visibility lost")
-        self._runner = runner_for(st, plan, env, now, tcp.jac[:3] @ qd)
+        self._runner = runner_for(st, plan, env, now, tcp.jac[:3] @ qd, self._index == len(self._statements) - 1)
         self.cycle.restart(plan)
         self._t0, self._rows = now, _Rows([], [], [], [], [])
         return True

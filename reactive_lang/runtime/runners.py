@@ -60,6 +60,12 @@ UNKEPT_GAP_S = 0.2
 #: A relaxation is news only when it changed the command by more than this along a relaxed row's
 #: direction (``Relaxation.du``) [rad/s²]: over one 4 ms period, 4e-5 rad/s.
 RELAXED_MIN_DU = 1e-2
+#: A Cartesian move whose measured TCP leaves the straight line from its start to its target by
+#: more than this, with nothing but the joint limits holding it back (no push, no task
+#: constraint active), reports a ``path_deviation`` event with the amount [m].
+PATH_TOLERANCE_M = 1e-3
+#: Rows that are the joints' own limits, not a task constraint (``Command.active`` names).
+JOINT_ROWS = ("joint", "torque", "path_progress")
 #: Joint speed below which the arm is at rest for Stop and interrupts [rad/s].
 REST_QD = 1e-3
 #: Joint speed below which a move at its target has arrived [rad/s].
@@ -209,10 +215,14 @@ class Runner:
         env: the run.
         t0: start time [s].
         tcp_vel: the TCP's linear velocity at the start [m/s] (3,): the admittance's initial state.
+        final: the program's last statement: it completes only with the arm at rest (joint
+            speed below ``REST_QD``), so the program ends at rest (docs/language.md).
     """
 
-    def __init__(self, st: CompiledStatement, plan: Plan, env: RunnerEnv, t0: float, tcp_vel: np.ndarray):
+    def __init__(self, st: CompiledStatement, plan: Plan, env: RunnerEnv, t0: float, tcp_vel: np.ndarray,
+                 final: bool = False):
         self.st, self.env, self.t0 = st, env, t0
+        self.final = final
         self.plan = plan
         self.goal = plan
         self.admittance = self._admittance(plan, tcp_vel)
@@ -222,6 +232,7 @@ class Runner:
         self._lost_for = 0.0
         self._stop_t: float | None = None  # when braking began
         self._ending: Outcome | None = None  # the outcome once braked to rest (interrupt, timeout)
+        self._settle_t: float | None = None  # when the final statement first completed, still moving
         self._unkept_t, self._unkept = -math.inf, frozenset()
 
     def _admittance(self, plan: Plan, tcp_vel: np.ndarray) -> Admittance | None:
@@ -270,10 +281,17 @@ class Runner:
             self._ending = Outcome(StatementStatus.COMPLETED, f"contact: {f:.1f} N")
             return self._brake(tick)
         outcome = self.done(tick)
-        if outcome is not None and outcome.status == StatementStatus.TIMEOUT \
-                and float(np.linalg.norm(tick.qd)) >= REST_QD:
+        moving = float(np.linalg.norm(tick.qd)) >= REST_QD
+        if outcome is not None and outcome.status == StatementStatus.TIMEOUT and moving:
             self._ending = outcome  # a timeout ends the statement with the arm braked to rest
             return self._brake(tick)
+        if outcome is not None and outcome.status == StatementStatus.COMPLETED and self.final and moving:
+            # the program's last statement goes on holding its goal until the arm is at rest (for
+            # BRAKE_S at most)
+            if self._settle_t is None:
+                self._settle_t = tick.t
+            if tick.t - self._settle_t <= BRAKE_S:
+                return None
         return outcome
 
     def _brake(self, tick: Tick) -> Outcome | None:
@@ -307,8 +325,8 @@ class MoveRunner(Runner):
     constraints) and the Cartesian move again finish the statement.  Tried once per statement.
     """
 
-    def __init__(self, st, plan, env, t0, tcp_vel):
-        super().__init__(st, plan, env, t0, tcp_vel)
+    def __init__(self, st, plan, env, t0, tcp_vel, final=False):
+        super().__init__(st, plan, env, t0, tcp_vel, final)
         self._best, self._best_t = math.inf, t0
         self._recent: deque = deque(maxlen=int(STALL_S / env.period))  # active sets, last second
         self._recovering = self._recovered = False
@@ -316,11 +334,45 @@ class MoveRunner(Runner):
         self._center: np.ndarray | None = None  # the target the recovery keeps the TCP near [m] (3,)
         self._abandoned: str | None = None  # the recovery was abandoned: braking, then blocked
         self._refined_t = -math.inf  # capture time of the estimate the object target last followed
+        # the straight line the move keeps: its start [m] (3,) (None: not a fixed straight line, or
+        # a push or a task constraint has deflected it) and the farthest the TCP was from it [m]
+        self._line_start: np.ndarray | None = None
+        self._line_kept = plan.is_cartesian and st.target.kind != "object"
+        self._line_deviation = 0.0
 
     def done(self, tick: Tick) -> Outcome | None:
+        outcome = self._done(tick)
+        if outcome is not None and self._line_kept and self._line_deviation > PATH_TOLERANCE_M:
+            self.env.event("path_deviation", f"line {self.st.span.line} {self.st.kind}: the TCP left its straight "
+                           f"line by {1e3 * self._line_deviation:.1f} mm (the joint limits held it back)")
+        return outcome
+
+    def _follow_line(self, tick: Tick) -> None:
+        """The TCP's largest distance across the straight line from its start to the target,
+        while only the joint limits act on the move (a push, a task constraint or the recovery
+        end it)."""
+        deflected = (self.plan is not self.goal or float(np.linalg.norm(tick.force)) > 0.0
+                     or any(not a.startswith(JOINT_ROWS) for a in tick.cmd.active))
+        if deflected:
+            self._line_kept = False
+            return
+        if self._line_start is None:
+            self._line_start = tick.tcp_pos.copy()
+            return
+        d = self.goal.target.pos - self._line_start
+        length = float(np.linalg.norm(d))
+        if length == 0.0:
+            return
+        rel = tick.tcp_pos - self._line_start
+        off = rel - (float(rel @ d) / (length * length)) * d  # across the line
+        self._line_deviation = max(self._line_deviation, float(np.linalg.norm(off)))
+
+    def _done(self, tick: Tick) -> Outcome | None:
         self._recent.append(tick.cmd.active)
         if self.st.target.kind == "object":
             self._refine()
+        if self._line_kept:
+            self._follow_line(tick)
         speed = float(np.linalg.norm(tick.qd))
         if self.goal.is_cartesian and self._start_distance is None:
             self._start_distance = float(np.linalg.norm(tick.tcp_pos - self.goal.target.pos))
@@ -422,6 +474,8 @@ class MoveRunner(Runner):
         return posture
 
 
-def runner_for(st: CompiledStatement, plan: Plan, env: RunnerEnv, t0: float, tcp_vel: np.ndarray) -> Runner:
-    """The runner of ``st``'s kind (its class's ``runner``)."""
-    return type(st).runner(st, plan, env, t0, tcp_vel)
+def runner_for(st: CompiledStatement, plan: Plan, env: RunnerEnv, t0: float, tcp_vel: np.ndarray,
+               final: bool = False) -> Runner:
+    """The runner of ``st``'s kind (its class's ``runner``); ``final``: the program's last
+    statement (``Runner``)."""
+    return type(st).runner(st, plan, env, t0, tcp_vel, final)

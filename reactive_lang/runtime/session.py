@@ -122,6 +122,7 @@ class Session:
         self._frames = self.spec.frames if self.options.camera else self.spec.arm_frames
         self._interrupt = False
         self._deadline: float | None = None  # the running program's end of simulated time [s]
+        self._final = False  # the statement being run is the program's last (it ends at rest)
         self._sight: LineOfSight | None = None  # built on the first visibility loss
         #: called after every cycle with (session, command, timings_us); used by ``rlang bench``
         self.cycle_hooks: list[Callable[["Session", Command, dict], None]] = []
@@ -240,10 +241,11 @@ class Session:
         try:
             return self._run(program, progress)
         finally:
-            self._deadline = None
+            self._deadline, self._final = None, False
 
     def _run(self, program: CompiledProgram, progress) -> RunResult:
-        for st in program.statements:
+        for i, st in enumerate(program.statements):
+            self._final = i == len(program.statements) - 1  # it ends at rest (``Runner``)
             res = self.execute(st, progress)
             if res.status != StatementStatus.COMPLETED:
                 return RunResult(RunStatus.FAILED, f"line {res.line}: {res.kind}: {res.reason}", self.results)
@@ -277,7 +279,7 @@ class Session:
                               self.cam if self.camera is not None else None, self.scenario.ball_radius,
                               tcp.pos, tcp.rot, snap.frame(self.spec.elbow).pos, partial(self._locate, snap))
         plan = lower(st, ctx)
-        return runner_for(st, plan, self._runner_env, self.t, tcp.jac[:3] @ ws.qd)
+        return runner_for(st, plan, self._runner_env, self.t, tcp.jac[:3] @ ws.qd, self._final)
 
     def _execute(self, st: CompiledStatement, progress) -> Outcome:
         if self._interrupt:
