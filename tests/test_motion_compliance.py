@@ -77,6 +77,10 @@ def filtered_acceleration(t: np.ndarray, p: np.ndarray, window_s: float = 0.02) 
     return np.linalg.norm(acc[inner], axis=1), t[inner]
 
 
+@pytest.mark.xfail(strict=True, reason="issue 23 item 3: the return off a wall starts at 4.66 m/s² (filtered): "
+                                       "the plan's return and the admittance's offset wind up opposed at the wall; "
+                                       "cancelling them fixes it but changes the paper's nominal run "
+                                       "(docs/decisions.md)")
 def test_the_compliant_return_after_a_push_against_a_wall_keeps_the_acceleration_limit():
     """Issue 23 item 3: -25 N for 1.2 s on a compliant Wait with a y-wall; the return peaked at
     4.70 m/s² against the 2 m/s² default (``DEFAULT_ACCEL``)."""

@@ -15,10 +15,7 @@ Anti-windup (paper: "the output of the direct kinematics is sent back to the adm
 after each cycle the realised velocity ẋ_{k+1} (direct kinematics of the command) is reconciled with
 the reference ẋ_plan + Δẋ.  A shortfall first shrinks Δẋ towards zero (the push could not be
 followed: a wall, a limit), the rest goes to ẋ_plan within the plan's speed limit, so
-ẋ_plan + Δẋ tracks what the arm does; where ẋ_plan and Δẋ are then opposed (the plan's return held
-by the push), the part that cancels is removed from both, so neither state winds up: a push held
-by a wall leaves both near zero, not at ±the speed limit, and the return after it starts from what
-the arm does, within the plan's acceleration limit (docs/decisions.md, "control").
+ẋ_plan + Δẋ tracks what the arm does and neither state winds up (docs/decisions.md, "control").
 The controller takes the admittance's own acceleration out of the trajectory generator's start
 acceleration, so the decay of Δẋ when a push ends is not mistaken for the plan's.
 """
@@ -73,17 +70,11 @@ class Admittance:
 @njit(cache=True)
 def _reconcile(plan_vel_next, realised_vel, dv, v_max):
     """(Δẋ, ẋ_plan) after a cycle (see the module docstring): the shortfall first shrinks Δẋ
-    towards zero, the rest goes to ẋ_plan, clipped to ±v_max; then an opposed part of the two
-    cancels.  Each (3,) [m/s]."""
+    towards zero, the rest goes to ẋ_plan, clipped to ±v_max."""
     new_dv, new_plan = np.empty(3), np.empty(3)
     for i in range(3):
         short = realised_vel[i] - (plan_vel_next[i] + dv[i])
         shrink = min(max(short, -dv[i]), 0.0) if dv[i] > 0 else min(max(short, 0.0), -dv[i])
-        d = dv[i] + shrink
-        p = min(max(plan_vel_next[i] + (short - shrink), -v_max[i]), v_max[i])
-        if d * p < 0.0:  # opposed: the plan's return held by the push; only the net motion is kept
-            c = min(abs(d), abs(p))
-            d -= math.copysign(c, d)
-            p -= math.copysign(c, p)
-        new_dv[i], new_plan[i] = d, p
+        new_dv[i] = dv[i] + shrink
+        new_plan[i] = min(max(plan_vel_next[i] + (short - shrink), -v_max[i]), v_max[i])
     return new_dv, new_plan

@@ -145,8 +145,10 @@ class Command:
         status: worst ``Status`` of the cycle; reason: human-readable cause ('' when OK).
         unkept: the constraint families not kept this cycle: robustly unrecoverable from the
             state, or relaxed because the constraints were in conflict (empty when all held).
-        active: names of the active constraints: those binding at the QP's solution, and the walls
-            the plan's target lies behind (``planned_position``: they hold the arm from its target).
+        active: names of the active constraints: those binding at the QP's solution (with
+            ``path_progress`` when stage 1 was solved again to keep the path, ``_keep_path``), and
+            the walls the plan's target lies behind (``planned_position``: they hold the arm from
+            its target).
         margins: margins the families reported at k (e.g. ``image`` [px] while visibility is on).
         qp_size: (variables, constraints) of stage 1.
         timings_us: per stage: otg, rows, qp1, qp2, total.

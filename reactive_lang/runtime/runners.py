@@ -454,7 +454,7 @@ class MoveRunner(Runner):
             # the move goes on, and its timeout says how far it got
             self._best, self._best_t = err, tick.t
             return None
-        task = [a for a in names if not a.startswith(("joint", "torque"))]
+        task = [a for a in names if not a.startswith(JOINT_ROWS)]
         why = ", ".join(task or names)
         if self._recovering:
             return Outcome(StatementStatus.BLOCKED, f"target not reachable under the constraints: the joint-space "
