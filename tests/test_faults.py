@@ -40,12 +40,19 @@ def test_a_push_no_admissible_motion_can_resist_is_reported_and_limits_still_hol
     assert 0.2 <= unkept_t[0] <= 0.3
 
 
-def test_a_move_stalled_at_joint_limits_after_a_push_recovers_through_joint_space(robot):
+def test_a_move_stalled_at_joint_limits_after_a_push_recovers_through_joint_space(robot, monkeypatch):
     """A 25 N push on compliant moves (the paper's admittance yields ~1 m/s) carries the TCP 0.5 m
     and stretches the elbow against joint 4's limit (20 N no longer does since the straight-line
     generator caps its start acceleration); the Cartesian re-plan cannot unwind that (it stalled
     there before).  The move re-plans in joint space to the target's inverse kinematics from the
-    start posture, then completes; limits and walls hold throughout."""
+    start posture, then completes; limits and walls hold throughout.
+
+    Since stage 1 keeps the push's direction when joint bounds bind (``Controller._keep_path``,
+    issue 23) this push, at 25, 30 or 40 N, no longer stalls the move; the test turns that stage
+    off to bring about the stall the recovery is there for."""
+    import reactive_lang.control.controller as controller
+
+    monkeypatch.setattr(controller.Controller, "_limits_bind", lambda self, active: False)
     program = """
 always \\y-wall>=-0.3 \\z-wall>=0.12;
 MoveTo pose(0.45, -0.20, 0.30) with \\compliant-behaviour;

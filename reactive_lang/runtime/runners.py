@@ -334,17 +334,20 @@ class MoveRunner(Runner):
         self._center: np.ndarray | None = None  # the target the recovery keeps the TCP near [m] (3,)
         self._abandoned: str | None = None  # the recovery was abandoned: braking, then blocked
         self._refined_t = -math.inf  # capture time of the estimate the object target last followed
-        # the straight line the move keeps: its start [m] (3,) (None: not a fixed straight line, or
-        # a push or a task constraint has deflected it) and the farthest the TCP was from it [m]
+        # the straight line the move keeps: whether it is followed (not for a target that follows
+        # the camera, nor once a push, a task constraint or the recovery has deflected it), its
+        # start [m] (3,) (the first tick's TCP) and the farthest the TCP was across it [m]
         self._line_start: np.ndarray | None = None
         self._line_kept = plan.is_cartesian and st.target.kind != "object"
         self._line_deviation = 0.0
 
     def done(self, tick: Tick) -> Outcome | None:
         outcome = self._done(tick)
-        if outcome is not None and self._line_kept and self._line_deviation > PATH_TOLERANCE_M:
-            self.env.event("path_deviation", f"line {self.st.span.line} {self.st.kind}: the TCP left its straight "
-                           f"line by {1e3 * self._line_deviation:.1f} mm (the joint limits held it back)")
+        if outcome is not None and self._line_kept:
+            self._line_kept = False  # reported once (a final statement may complete on several cycles)
+            if self._line_deviation > PATH_TOLERANCE_M:
+                self.env.event("path_deviation", f"line {self.st.span.line} {self.st.kind}: the TCP left its "
+                               f"straight line by {1e3 * self._line_deviation:.1f} mm (the joint limits held it back)")
         return outcome
 
     def _follow_line(self, tick: Tick) -> None:
