@@ -124,18 +124,24 @@ def test_a_push_released_at_a_joints_velocity_limit_does_not_carry_it_past():
     assert row["joint_velocity_ratio"] <= 1.0, row["joint_velocity_ratio"]  # measured 0.996
 
 
-def test_after_a_push_towards_the_base_the_recovery_keeps_its_distance_and_completes():
+def test_after_a_push_towards_the_base_the_recovery_keeps_its_distance_and_completes(monkeypatch):
     """Issue 16 item 8 where it binds: in the paper's campaign, seed 32's push carries the TCP up
     along the wall and stretches the elbow; the straight joint line of the recovery would first
     lead farther from the ball than the 0.77 m it started at (before the Distance row that
     recovery was forbidden and the trial failed).  From the log: the TCP stays within the start
     distance of the recovery's target (its 1 mm box allowed), the distance comes within 1 cm of
-    that limit (the row binds), and the grasp completes."""
+    that limit (the row binds), and the grasp completes.
+
+    Since stage 1 keeps the push's direction when joint bounds bind (``Controller._keep_path``,
+    issue 23) seed 32 no longer stretches the elbow into a stall (it completes without a
+    recovery); the test turns that stage off to bring about the recovery it checks."""
     import re
 
+    import reactive_lang.control.controller as controller
     from reactive_lang.runtime.session import RunOptions, Session
     from reactive_lang.runtime.sweep import perturb
 
+    monkeypatch.setattr(controller.Controller, "_limits_bind", lambda self, active: False)
     root = Path(__file__).resolve().parents[1]
     session = Session(perturb(load_scenario(root / "programs" / "scenarios" / "paper_push.toml"), 32), RunOptions())
     result = session.run_program(session.load((root / "programs" / "paper_grasp.rl").read_text(), "paper_grasp.rl"))
