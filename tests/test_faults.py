@@ -40,12 +40,19 @@ def test_a_push_no_admissible_motion_can_resist_is_reported_and_limits_still_hol
     assert 0.2 <= unkept_t[0] <= 0.3
 
 
-def test_a_move_stalled_at_joint_limits_after_a_push_recovers_through_joint_space(robot):
+def test_a_move_stalled_at_joint_limits_after_a_push_recovers_through_joint_space(robot, monkeypatch):
     """A 25 N push on compliant moves (the paper's admittance yields ~1 m/s) carries the TCP 0.5 m
     and stretches the elbow against joint 4's limit (20 N no longer does since the straight-line
     generator caps its start acceleration); the Cartesian re-plan cannot unwind that (it stalled
     there before).  The move re-plans in joint space to the target's inverse kinematics from the
-    start posture, then completes; limits and walls hold throughout."""
+    start posture, then completes; limits and walls hold throughout.
+
+    Since stage 1 keeps the push's direction when joint bounds bind (``Controller._keep_path``,
+    issue 23) this push, at 25, 30 or 40 N, no longer stalls the move; the test turns that stage
+    off to bring about the stall the recovery is there for."""
+    import reactive_lang.control.controller as controller
+
+    monkeypatch.setattr(controller.Controller, "_limits_bind", lambda self, active: False)
     program = """
 always \\y-wall>=-0.3 \\z-wall>=0.12;
 MoveTo pose(0.45, -0.20, 0.30) with \\compliant-behaviour;
@@ -117,18 +124,24 @@ def test_a_push_released_at_a_joints_velocity_limit_does_not_carry_it_past():
     assert row["joint_velocity_ratio"] <= 1.0, row["joint_velocity_ratio"]  # measured 0.996
 
 
-def test_after_a_push_towards_the_base_the_recovery_keeps_its_distance_and_completes():
+def test_after_a_push_towards_the_base_the_recovery_keeps_its_distance_and_completes(monkeypatch):
     """Issue 16 item 8 where it binds: in the paper's campaign, seed 32's push carries the TCP up
     along the wall and stretches the elbow; the straight joint line of the recovery would first
     lead farther from the ball than the 0.77 m it started at (before the Distance row that
     recovery was forbidden and the trial failed).  From the log: the TCP stays within the start
     distance of the recovery's target (its 1 mm box allowed), the distance comes within 1 cm of
-    that limit (the row binds), and the grasp completes."""
+    that limit (the row binds), and the grasp completes.
+
+    Since stage 1 keeps the push's direction when joint bounds bind (``Controller._keep_path``,
+    issue 23) seed 32 no longer stretches the elbow into a stall (it completes without a
+    recovery); the test turns that stage off to bring about the recovery it checks."""
     import re
 
+    import reactive_lang.control.controller as controller
     from reactive_lang.runtime.session import RunOptions, Session
     from reactive_lang.runtime.sweep import perturb
 
+    monkeypatch.setattr(controller.Controller, "_limits_bind", lambda self, active: False)
     root = Path(__file__).resolve().parents[1]
     session = Session(perturb(load_scenario(root / "programs" / "scenarios" / "paper_push.toml"), 32), RunOptions())
     result = session.run_program(session.load((root / "programs" / "paper_grasp.rl").read_text(), "paper_grasp.rl"))
