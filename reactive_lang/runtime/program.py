@@ -116,6 +116,7 @@ class Frame:
     st: CompiledStatement
     iteration: int = 0
     deadline: float | None = None  # a loop's \timeout ends at this time [s]
+    more: bool = False  # a loop that may run its body again after this iteration
 
     @property
     def is_call(self) -> bool:
@@ -195,6 +196,7 @@ class Interpreter:
         self.tick: Tick | None = None
         self._top = tuple(statements)
         self.reached = 0  # top-level statements reached
+        self._tails: list[bool] = []  # per block being run: its running statement is its last
         self._gen = self.block(self._top)
         self._runner: Runner | None = None
         self._current: CompiledStatement | None = None
@@ -256,14 +258,19 @@ class Interpreter:
     # ------------------------------------------------------------------ the statements' side
     def block(self, body: Sequence[CompiledStatement]) -> Iterator:
         """Run ``body`` in order (a generator); returns the ``Flow`` that ended it, or None."""
-        for st in body:
-            if body is self._top:
-                self.reached += 1
-            run = st.execute(self)
-            flow = (yield from run) if inspect.isgenerator(run) else run
-            if flow is not None:
-                return flow
-        return None
+        self._tails.append(False)
+        try:
+            for i, st in enumerate(body):
+                self._tails[-1] = i == len(body) - 1
+                if body is self._top:
+                    self.reached += 1
+                run = st.execute(self)
+                flow = (yield from run) if inspect.isgenerator(run) else run
+                if flow is not None:
+                    return flow
+            return None
+        finally:
+            self._tails.pop()
 
     def leaf(self, st: CompiledStatement) -> Iterator:
         """Run one statement that moves the arm: lowered and started by the interpreter, ended by
@@ -346,7 +353,7 @@ class Interpreter:
             plan = lower(st, ctx)
         except LoweringError as exc:
             return Outcome(StatementStatus.FAILED, str(exc))
-        self._runner = runner_for(st, plan, self._env, self.tick.t, pose.tcp_vel)
+        self._runner = runner_for(st, plan, self._env, self.tick.t, pose.tcp_vel, self._final(st))
         return None
 
     def _end(self, outcome: Outcome) -> None:
@@ -362,6 +369,11 @@ class Interpreter:
         self.results.append(res)
         self.plant.statement_ended(st, res)
         self.setup.env.event("statement", statement_event(st, outcome) + (f" [{call}]" if call else ""))
+
+    def _final(self, st: CompiledStatement) -> bool:
+        """``st`` is the program's last statement (it completes at rest, ``Runner``): the last of
+        every block around it, in no loop that may run again (a ``while`` always may), or ``Stop``."""
+        return st.ends_program or (all(self._tails) and not any(f.more for f in self.stack))
 
     def _runner_event(self, kind: str, detail: str) -> None:
         """A runner's event; within a procedure or a loop, with the statement's line and the stack."""

@@ -51,7 +51,7 @@ class RepeatStatement(CompiledStatement):
     def execute(self, it):
         with it.loop(self) as frame:
             for i in range(1, self.count + 1):
-                frame.iteration = i
+                frame.iteration, frame.more = i, i < self.count
                 flow = yield from it.block(self.body)
                 if flow is Flow.BREAK:
                     break

@@ -53,6 +53,7 @@ class WhileStatement(CompiledStatement):
 
     def execute(self, it):
         with it.loop(self) as frame:
+            frame.more = True  # (its condition decides only after the iteration)
             while it.holds(self.condition):
                 frame.iteration += 1
                 ran = it.leaves
