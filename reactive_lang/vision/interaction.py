@@ -18,6 +18,7 @@ from numba import njit
 
 from reactive_lang.linalg import cross3
 from reactive_lang.robot.model import FrameState
+from reactive_lang.robot.spec import EYE
 
 if TYPE_CHECKING:
     from reactive_lang.vision.view import ClearView
@@ -29,11 +30,17 @@ R_MJ_C = np.diag([-1.0, 1.0, -1.0])
 @dataclass(frozen=True)
 class CameraModel:
     """Intrinsics: image size [px] and focal length λ [px] (from the vertical field of view), and
-    what of the image the camera's own hand leaves clear (``vision/view.py``; None: all of it)."""
+    what of the image the camera's own hand leaves clear (``vision/view.py``; None: all of it).
+
+    Attributes:
+        frame: the camera's frame in the robot's models and snapshots (``RobotSpec.camera.name``;
+            ``robot_camera`` sets it from the spec).
+    """
 
     width: int = 320
     height: int = 240
     fovy_deg: float = 60.0
+    frame: str = EYE
     view: ClearView | None = field(default=None, compare=False, repr=False)
 
     @cached_property

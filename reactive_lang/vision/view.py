@@ -144,7 +144,7 @@ def hand_mask(model: mujoco.MjModel, camera: str, width: int, height: int, focal
 def _camera(model: mujoco.MjModel, camera: str) -> CameraModel:
     k = model.camera(camera).id
     width, height = (int(x) for x in model.cam_resolution[k])
-    cam = CameraModel(width, height, float(model.cam_fovy[k]))
+    cam = CameraModel(width, height, float(model.cam_fovy[k]), camera)
     return replace(cam, view=_view(hand_mask(model, camera, width, height, cam.focal)))
 
 

@@ -143,6 +143,9 @@ class Sight:
         robot: the robot (a ``RobotSpec``) whose links and eye-in-hand camera the rows use: its
             capsules (``robot/geometry.sight_capsules``), its ``sight_links`` and ``camera.name``;
             None: the project's own arm.
+
+    Raises:
+        ValueError: the robot has no camera.
     """
 
     name = "sight"
@@ -156,7 +159,9 @@ class Sight:
         robot = robot or default_spec()
         self.names, self._body, self._a, self._b, self._r = sight_capsules(robot)
         self._links = tuple(robot.sight_links)
-        self._eye = robot.camera.name if robot.camera is not None else "eye"
+        if robot.camera is None:
+            raise ValueError(f"robot '{robot.name}' has no camera: no line-of-sight rows")
+        self._eye = robot.camera.name
         self.paper = effective_variant(a_max, period, unc, variant) == "paper"
         self._params = {}
         for nominal in (False, True):

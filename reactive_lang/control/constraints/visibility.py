@@ -107,7 +107,8 @@ class Visibility:
     """The visibility rows.
 
     Args:
-        cam: camera intrinsics and clear view (the rows keep the ball inside its clear rectangle).
+        cam: camera intrinsics and clear view (the rows keep the ball inside its clear rectangle),
+            and its frame in the snapshot (``cam.frame``).
         margin_px: margin between the ball's image and the clear rectangle's border [px].
         unc_px, rate_unc_px: Δ and ν on features [px] and rates [px/s] (paper: 8, 4).
         max_rate_px: bound on each edge's rate [px/s].
@@ -161,7 +162,7 @@ class Visibility:
             free_rows(block)
             return True
         snap = ctx.snapshot
-        k = snap.index("eye")
+        k = snap.index(self.cam.frame)
         ok = _visibility_rows(snap.rot[k], snap.jac[k], snap.jdot_qdot[k], snap.qd, feats.point_c, self.ball_radius,
                               self._params[ctx.nominal], self.paper, ctx.period, block.E, block.lo, block.hi,
                               self._edges)
