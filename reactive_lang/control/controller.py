@@ -11,6 +11,7 @@ deceleration the joint bounds allow, torques clipped to their limits) with a sta
 from __future__ import annotations
 
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from enum import IntEnum
 from typing import NamedTuple
@@ -42,6 +43,14 @@ class Status(IntEnum):
     UNRECOVERABLE = 3  #: a robust constraint could not be kept from the current state
     SAFE_STOP = 4  #: no QP solution; maximum-deceleration stop
     INVALID_INPUT = 5  #: NaN/inf in the measurement; stop on the last finite data
+
+
+#: How many plans' setups (families, QP storage, planned target) a controller keeps, least
+#: recently used dropped first.  One controller runs one statement's plan at a time (the session's
+#: warm-up plan before the first), so the cache holds the live plan and a few spent ones; a
+#: dropped setup is only rebuilt if its plan is stepped again, since what a statement latches
+#: lives in its ``RunState``, not here.
+SETUP_CACHE_SIZE = 8
 
 
 @dataclass(frozen=True)
@@ -316,7 +325,7 @@ class Controller:
         self.otg_joint = TrajectoryGenerator(self.n, cfg.period)
         self._eye = np.eye(self.n)
         self._zero = np.zeros(self.n)
-        self._setups: dict[int, _Setup] = {}
+        self._setups: OrderedDict[int, _Setup] = OrderedDict()  # id(plan) -> setup, LRU (``_setup``)
         self._limit_rows = frozenset(self.joint_box.names + self.torque.names)
         self._scale_key: tuple[MotionLimits, np.ndarray, float] | None = None  # (``_time_scale``)
 
@@ -482,11 +491,12 @@ class Controller:
     def _setup(self, plan: Plan, q: np.ndarray) -> _Setup:
         """The plan's families, QP storage and planned target, built on its first cycle (at the
         joints ``q`` [rad] (n,)); a Cartesian move's limits are time-scaled there to what the
-        joints can follow along its line (``timing.path_time_scale``)."""
+        joints can follow along its line (``timing.path_time_scale``).  The last
+        ``SETUP_CACHE_SIZE`` plans' setups are kept (each holds its plan, so no live id is reused)."""
         setup = self._setups.get(id(plan))
-        if setup is None or setup.plan is not plan:
-            if len(self._setups) > 64:
-                self._setups.clear()
+        if setup is not None:
+            self._setups.move_to_end(id(plan))
+        else:
             families = (self.torque, TaskVelocity(plan.xd_max, plan.xdd_max), TaskAcceleration(plan.xdd_max),
                         *plan.constraints)
             layout = QpLayout(self.n, self.joint_box.names, [f.names for f in families])
@@ -505,6 +515,8 @@ class Controller:
             setup = self._setups[id(plan)] = _Setup(plan, limits, families, layout, target,
                                                     limits.j_max * self.config.period, 0.999 * limits.a_max,
                                                     weights, no_offset, target_walls, np.zeros(len(target)))
+            if len(self._setups) > SETUP_CACHE_SIZE:
+                self._setups.popitem(last=False)
         return setup
 
     def _time_scale(self, plan: Plan, pos: np.ndarray, q: np.ndarray) -> float:
