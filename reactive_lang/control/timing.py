@@ -3,8 +3,8 @@
 The trajectory generator plans the TCP's straight line under Cartesian limits; along the line the
 joints need q̇ = q'(s) ṡ and q̈ = q'(s) s̈ + q''(s) ṡ², with s in [0, 1] the line's parameter and
 q(s) its joint path.  Where the Cartesian limits ask more of a joint than its limits allow, the
-QP's joint bounds keep the arm from its reference and the line bows (issue 23: 45 mm at
-1.1 m/s).  A uniform time-scaling t' = k t of the plan keeps its path and slows its progress:
+QP's joint bounds keep the arm from its reference and the line bows (docs/decisions.md, "Fast
+lines are time-scaled to the joints").  A uniform time-scaling t' = k t of the plan keeps its path and slows its progress:
 velocities scale by 1/k, accelerations by 1/k², jerks by 1/k³, so planning with the limits
 scaled so is planning the same line, slower.  ``path_time_scale`` gives the k that keeps the
 joints within their velocity (``VELOCITY_SHARE``) and acceleration limits all along the line.

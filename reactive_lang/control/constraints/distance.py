@@ -10,7 +10,7 @@ change over one period is left to the uncertainty box).  A sphere is a wall whos
 the frame.
 
 The runtime uses it to keep the joint-space recovery of a stalled move from taking the TCP farther
-from the target than the move started (issue 16 item 8): ``lang.lower.joint_plan``.
+from the target than the move started: ``lang.lower.joint_plan`` (why: docs/decisions.md).
 """
 
 from __future__ import annotations
