@@ -194,7 +194,7 @@ def bound_kernel(p, v, p_max, a_max, T, dp, dv, nu_p, nu_v, da, paper, capped, v
     P0 = p + dp + T * vw + nu_p
     V0 = vw + nu_v
     # with w = v+ the condition is T w/2 + psi(w) <= Q (psi = 0 for w <= 0), psi continuous and
-    # increasing: one root, no jump (the knife edge v+ = 0 exactly that the old set's offset made)
+    # increasing: one root, no jump at v+ = 0 (docs/decisions.md, "The tightened set is continuous")
     Q = p_max - P0 + 0.5 * T * V0
     a0 = -V0 / T  # the input that gives v+ = 0
     if Q < 0.0:  # even stopping the velocity leaves p+ outside: the position row binds
