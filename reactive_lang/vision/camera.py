@@ -25,7 +25,6 @@ from concurrent.futures import Future
 from dataclasses import dataclass
 from typing import Callable
 
-import cv2
 import numpy as np
 from numba import njit
 
@@ -76,6 +75,8 @@ def detect_ball(image_rgb: np.ndarray, rim_index: np.ndarray | None = None) -> D
     """
     if image_rgb is None or image_rgb.ndim != 3 or image_rgb.size == 0:
         return None
+    import cv2  # OpenCV only where an image is read: compiling a program does not load it
+
     hsv = cv2.cvtColor(image_rgb, cv2.COLOR_RGB2HSV)
     mask = cv2.inRange(hsv, ORANGE_LO, ORANGE_HI)
     n, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
