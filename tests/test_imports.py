@@ -30,6 +30,11 @@ CASES = {
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_language_layer_loads_no_heavy_module(case: str) -> None:
+    """Compile the paper program, or ``rlang check`` it, then list the ``HEAVY`` modules loaded.
+
+    Args:
+        case: a key of ``CASES``.
+    """
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
     out = subprocess.run([sys.executable, "-c", f"{CASES[case]}\n{_REPORT}"], cwd=ROOT, env=env,
                          capture_output=True, text=True, timeout=300)
