@@ -183,6 +183,10 @@ def test_tightened_set_is_continuous_and_one_step_invariant():
     assert checked > 100  # the offset s (kappa > 0) was exercised
 
 
+#: How many of test_bound_is_tight's generated cases took each branch (filled by the property).
+_TIGHT_CASES = {"recoverable": 0, "active": 0, "unrecoverable": 0}
+
+
 @settings(**SETTINGS)
 @given(problems(), st.sampled_from(["paper", "tightened"]), st.floats(-3, 3), st.floats(0, 1))
 @example(  # found by hypothesis: at rest, 13 µm inside, the bound that stops the worst next velocity
@@ -191,8 +195,9 @@ def test_tightened_set_is_continuous_and_one_step_invariant():
     (0.005336440939552463, 2.0, 0.01, 0.0,
      Uncertainty(dp=0.0, dv=0.0013225455513592344, nu_p=1.4087634318205494e-05, nu_v=0.001953125, da=0.125), 0),
     "tightened", 0.0, 0.0013225455513592344)
-def test_bound_is_tight(prob, variant, v_frac, p_frac):
-    """value keeps the worst next state inside; value + eps does not (the bound is the largest)."""
+def _bound_is_tight(prob, variant, v_frac, p_frac):
+    """value keeps the worst next state inside; value + eps does not (the bound is the largest);
+    from an unrecoverable state the value is maximum braking and even that leaves the set."""
     T, a_max, scale, p_max, unc, _ = prob
     if variant == "paper":
         unc = Uncertainty(dp=unc.dp, dv=unc.dv, da=unc.da)
@@ -202,11 +207,32 @@ def test_bound_is_tight(prob, variant, v_frac, p_frac):
     u = float(b.value)
     pn, vn = worst_next(p, v, u, T, unc)
     if b.recoverable:
+        _TIGHT_CASES["recoverable"] += 1
+        assert -a_max <= u <= a_max
         assert set_value(pn, vn, p_max, a_max, T, unc, variant) <= tol(p_max, scale)
-    if b.active and b.recoverable:
-        eps = 1e-6 * a_max
-        pn, vn = worst_next(p, v, u + eps, T, unc)
-        assert set_value(pn, vn, p_max, a_max, T, unc, variant) > 0
+        if b.active:
+            _TIGHT_CASES["active"] += 1
+            eps = 1e-6 * a_max
+            pn, vn = worst_next(p, v, u + eps, T, unc)
+            assert set_value(pn, vn, p_max, a_max, T, unc, variant) > 0
+    else:
+        # no input >= -a_max keeps the worst next state inside: the bound brakes at the maximum,
+        # and the worst next state under maximum braking is outside the set (up to rounding)
+        _TIGHT_CASES["unrecoverable"] += 1
+        assert u == -a_max and not b.inside
+        assert set_value(pn, vn, p_max, a_max, T, unc, variant) > -tol(p_max, scale)
+
+
+def test_bound_is_tight():
+    """The property over the generated cases, counted: each branch was exercised, the recoverable
+    one (the bound proper, and its tightness where it is active) on most of them."""
+    for k in _TIGHT_CASES:
+        _TIGHT_CASES[k] = 0
+    _bound_is_tight()
+    n = sum(_TIGHT_CASES[k] for k in ("recoverable", "unrecoverable"))
+    assert n >= SETTINGS["max_examples"] // 2, _TIGHT_CASES
+    assert _TIGHT_CASES["recoverable"] >= n // 2, _TIGHT_CASES
+    assert _TIGHT_CASES["active"] >= 10 and _TIGHT_CASES["unrecoverable"] >= 5, _TIGHT_CASES
 
 
 def test_nominal_case_equals_paper_condition():
