@@ -18,10 +18,21 @@ def test_trials_are_deterministic_and_reduced_to_margins():
     a = sweep.run_sweep(PROGRAM, "p.rl", SCENARIO, 2, 10, 1, False, None)
     b = sweep.run_sweep(PROGRAM, "p.rl", SCENARIO, 2, 10, 2, False, None)  # in worker processes
     assert a == b
-    t = a["trials"][0]
-    assert t["seed"] == 10 and t["status"] in ("completed", "failed")
-    for key in ("wall_tcp_m", "wall_elbow_m", "joint_position_ratio", "joint_velocity_ratio", "torque_ratio"):
-        assert isinstance(t[key], float)
+    assert [u["seed"] for u in a["trials"]] == [10, 11]
+    for t in a["trials"]:
+        for key in ("wall_tcp_m", "wall_elbow_m", "joint_position_ratio", "joint_velocity_ratio", "torque_ratio"):
+            assert isinstance(t[key], float)
+        # completed or failed (a control change may make the push defeat the move), never crashed,
+        # and either way the promise held: the y-wall >= -0.3, measured from the log, and the limits
+        assert t["status"] in ("completed", "failed"), t
+        if t["status"] == "completed":
+            assert t["reason"] == ""
+        else:
+            assert "line 1" in t["reason"] and "MoveTo" in t["reason"], t["reason"]
+        assert t["wall_tcp_m"] >= 0.0 and t["wall_elbow_m"] >= 0.0, t
+        assert t["joint_position_ratio"] <= 1.0 and t["torque_ratio"] <= 1.0 + 1e-9, t
+    assert a["totals"]["completed"] == sum(u["status"] == "completed" for u in a["trials"])
+    assert a["totals"]["violations"]["wall_tcp"] == a["totals"]["violations"]["wall_elbow"] == 0
     assert a["totals"]["trials"] == 2 and set(a["totals"]["violations"]) >= {"wall_tcp", "image", "torque"}
 
 
