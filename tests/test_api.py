@@ -169,10 +169,17 @@ def test_sweep_returns_the_trials_as_dicts(tmp_path):
     trials = rl.sweep(prog, scenario, 2, seed=3, jobs=1, out=tmp_path, progress=seen.append)
     assert isinstance(trials, list) and [t["seed"] for t in trials] == [3, 4] and len(seen) == 2
     for t in trials:
-        assert isinstance(t, dict) and t["status"] in ("completed", "failed")
+        assert isinstance(t, dict)
         for key in ("reason", "wall_tcp_m", "wall_elbow_m", "joint_position_ratio", "joint_velocity_ratio",
                     "torque_ratio"):
             assert key in t
+        # completed or failed, never crashed; a failure names the statement; either way the y-wall held
+        assert t["status"] in ("completed", "failed"), t
+        if t["status"] == "completed":
+            assert t["reason"] == ""
+        else:
+            assert "line 1" in t["reason"] and "MoveTo" in t["reason"], t["reason"]
+        assert t["wall_tcp_m"] >= 0.0 and t["wall_elbow_m"] >= 0.0, t
     data = json.loads((tmp_path / "sweep.json").read_text())
     assert data["trials"] == json.loads(json.dumps(trials)) and data["totals"] == rl.sweep_totals(trials)
     assert (tmp_path / "sweep.csv").read_text().startswith("seed,status,reason")
