@@ -39,17 +39,27 @@ def _uses_camera(text: str) -> bool:
     return bool(re.search(r"\\visibility|\bobject\b", re.sub(r"#.*", "", text)))
 
 
-def _check_walls_from_log(prog: rl.Program, log: dict) -> None:
+def _check_walls_from_log(prog: rl.Program, res: rl.RunResult) -> None:
     """Every wall of every statement holds, recomputed from the logged TCP and elbow positions
-    (``always`` walls are part of each statement's walls)."""
+    (``always`` walls are part of each statement's walls).  Every statement with walls that the run
+    reports (it ran: completed, failed, blocked, ...) has log rows to check, and at least one wall
+    was checked when the program has any."""
+    log = res.log
+    ran = {s["line"] for s in res.statements}
+    checked = 0
     for i, st in enumerate(prog.statements):
         rows = log["statement"] == i
+        if st.walls and st.span.line in ran:
+            assert rows.any(), f"line {st.span.line} ran but has no log rows to check its walls against"
         for w in st.walls:
             for frame in w.frames:
                 pos = log[f"{frame}_pos"][rows]
                 k = {"x": 0, "y": 1, "z": 2}[w.axis]
                 margin = pos[:, k] - w.value if w.side == ">=" else w.value - pos[:, k]
                 assert margin.size == 0 or margin.min() >= 0.0, (st.span.line, frame, w, margin.min())
+                checked += int(margin.size > 0)
+    if any(st.walls for st in prog.statements):
+        assert checked > 0, "the program has walls but no log row was checked against one"
 
 
 def _run(name: str, robot: str, scenario=None, camera: bool | None = None):
@@ -78,7 +88,7 @@ def test_golden_program_on_each_builtin(robot, name):
     assert res.status == expected, res.reason
     spec = load_robot(robot)
     assert res.log["q"].shape[1] == spec.nq and res.log["tau"].shape[1] == spec.nq
-    _check_walls_from_log(prog, res.log)
+    _check_walls_from_log(prog, res)
     lim = spec.limits
     q = res.log["q"]
     assert np.all(q >= lim.q_min - 1e-6) and np.all(q <= lim.q_max + 1e-6)
@@ -98,7 +108,7 @@ def test_paper_program_with_camera_on_each_builtin(robot):
     sc = rl.load_scenario(PROGRAMS / "scenarios" / "paper_push.toml").with_(q0=None)
     prog, res = _run("paper_grasp.rl", robot, scenario=sc, camera=True)
     assert res.status == "completed", res.reason
-    _check_walls_from_log(prog, res.log)
+    _check_walls_from_log(prog, res)
     active = res.log["visibility_active"] == 1
     assert active.any()
     assert np.nanmin(res.log["image_margin_true_px"][active]) >= 0.0
@@ -141,7 +151,7 @@ def test_user_mjcf_arm_runs_walls_and_speed_limits(jaco_profile):
     assert res.status == "completed", res.reason
     log = res.log
     assert log["q"].shape[1] == 6
-    _check_walls_from_log(prog, log)
+    _check_walls_from_log(prog, res)
     assert log["tcp_pos"][:, 2].min() >= 0.25 and log["elbow_pos"][:, 2].min() >= 0.25
     assert log["tcp_pos"][:, 1].min() >= -0.12 and log["elbow_pos"][:, 1].min() >= -0.12
     targets = [(0.35, -0.10, 0.40), (0.28, 0.10, 0.32)]
