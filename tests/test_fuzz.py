@@ -387,8 +387,12 @@ def test_runs_in_generated_scenarios_have_summaries_that_agree_with_their_logs(s
 
 @pytest.mark.slow
 @settings(derandomize=not SLOW, database=None, max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.one_of(valid_scenario().map(_render), invalid_scenario()))
-def test_many_generated_scenarios_load_or_fail_cleanly(text):
-    """The bigger scenario run (``-m slow``): valid or invalid, only a Scenario or a one-line
-    ScenarioError naming the file."""
-    _outcome(text)
+@given(st.one_of(valid_scenario().map(lambda sc: (True, _render(sc))),
+                 invalid_scenario().map(lambda text: (False, text))))
+def test_many_generated_scenarios_load_or_fail_cleanly(case):
+    """The bigger scenario run (``-m slow``): each generated scenario, valid or invalid, gets the
+    outcome its generator says: a valid one loads as a Scenario, an invalid one is refused with a
+    one-line ScenarioError naming the file."""
+    valid, text = case
+    out = _outcome(text)
+    assert isinstance(out, Scenario if valid else ScenarioError), (valid, out, text)
