@@ -141,6 +141,46 @@ def test_page_draws_the_arm_and_the_scrubber_moves_it(run_dir, browser):
         view.close()
 
 
+def _ball_share(img: np.ndarray) -> float:
+    """The share of pixels of the rendered ball's dark orange (not the overlays' bright colours)."""
+    r, g = img[..., 0], img[..., 1]
+    return float(((r > 60) & (r > 2 * g) & (r < 220)).mean())
+
+
+def _eye_shot(page, view, row: int) -> np.ndarray:
+    """The page's eye-camera image element as RGB, once the server has shown ``row``'s image."""
+    from io import BytesIO
+
+    from PIL import Image
+
+    end = time.monotonic() + 60
+    while view.image_row != row and time.monotonic() < end:
+        time.sleep(0.1)
+    assert view.image_row == row, f"the eye image of row {row} was never rendered (last: {view.image_row})"
+    time.sleep(1.0)  # the image's bytes reach the page
+    png = page.locator("img[src^='blob:']").first.screenshot(timeout=60_000)
+    return np.asarray(Image.open(BytesIO(png)).convert("RGB")).astype(int)
+
+
+def test_page_shows_the_eye_camera_image_and_the_scrubber_changes_it(run_dir, browser):
+    """The eye camera rendered at the scrubbed state: the ball is in the image element's pixels
+    (a blank or overlay-only image fails) and moving the scrubber changes them."""
+    view = open_replay(str(run_dir), port=free_port())
+    try:
+        page = _open(browser, view.url)
+        first = _eye_shot(page, view, 0)
+        _set_time(page, float(view.data.a["t"][-1]))
+        last = _eye_shot(page, view, view.data.rows - 1)
+        for name, img in (("first", first), ("last", last)):
+            assert img.shape[0] > 50 and img.shape[1] > 50, f"the {name} eye image element is {img.shape[:2]} px"
+            assert _ball_share(img) > 0.001, f"no rendered ball in the {name} eye image: blank or not rendered"
+        share = _changed(first, last).mean()
+        assert share > 0.002, f"the scrubber moved, the eye image changed by {share:.2%} only"
+        page.close()
+    finally:
+        view.close()
+
+
 def _get(port: int, path: str) -> int:
     """The HTTP status of GET ``path`` sent as it is (no client-side normalisation)."""
     conn = http.client.HTTPConnection("127.0.0.1", port, timeout=10)

@@ -3,7 +3,8 @@
 for a joint configuration by MuJoCo's forward kinematics.
 
 Any robot profile works: the meshes come from the compiled plant model (``sim.world.plant_model``),
-so what the browser shows is what was simulated.
+so what the browser shows is what was simulated.  ``RobotScene.eye_image`` renders the robot's
+eye camera offscreen from the same model (``sim.render.RenderThread``, EGL) at a logged state.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import mujoco
 import numpy as np
 
 from reactive_lang.robot.spec import RobotSpec
+from reactive_lang.sim.render import RenderThread
 from reactive_lang.sim.world import plant_model
 
 #: Geom groups drawn (MuJoCo's viewer shows 0-2 by default; 3+ hold collision copies).
@@ -83,6 +85,11 @@ class RobotScene:
         self._qpos_adr = np.array([self.model.jnt_qposadr[mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, j)]
                                    for j in spec.joint_names])
         self.bodies = self._body_meshes()
+        self._ball = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "ball")
+        self._render: RenderThread | None = None
+        # the eye camera is a sensor: it sees geoms, not the sites drawn as markers (as sim/world.py)
+        self._eye_option = mujoco.MjvOption()
+        self._eye_option.sitegroup[:] = 0
 
     def _body_meshes(self) -> list[BodyMesh]:
         import trimesh
@@ -131,3 +138,35 @@ class RobotScene:
         mujoco.mj_kinematics(self.model, self.data)
         ids = [b.body_id for b in self.bodies]
         return self.data.xpos[ids].copy(), self.data.xquat[ids].copy()
+
+    def eye_image(self, q: np.ndarray, ball_pos: np.ndarray, width: int = 320, height: int = 240,
+                  ball_radius: float | None = None) -> np.ndarray | None:
+        """The robot's eye camera's image with the arm at ``q`` and the ball at ``ball_pos``.
+
+        Args:
+            q: joint configuration (n,) [rad].
+            ball_pos: the ball's centre (3,) [m] (NaN: the ball where the model puts it).
+            width, height: image size [px].
+            ball_radius: the ball's radius [m] (None: the model's).
+
+        Returns:
+            RGB (height, width, 3) uint8, rows top to bottom; None when the robot has no camera.
+        """
+        if self.spec.camera is None:
+            return None
+        if self._render is None:
+            self._render = RenderThread(self.model)
+        if self._ball >= 0 and np.all(np.isfinite(ball_pos)):
+            self.model.body_pos[self._ball] = ball_pos
+            if ball_radius is not None:
+                self.model.geom_size[self.model.geom("ball").id, 0] = ball_radius
+        self.data.qpos[self._qpos_adr] = q
+        mujoco.mj_kinematics(self.model, self.data)
+        return self._render.submit(self.data, self.spec.camera.name, width, height,
+                                   option=self._eye_option).result()
+
+    def close(self) -> None:
+        """Release the offscreen renderer (its GL context); idempotent."""
+        if self._render is not None:
+            self._render.close()
+            self._render = None

@@ -2,7 +2,8 @@
 
 ``ViewServer`` draws one run: the arm from its own model (``RobotScene``), the table, the walls (red
 where a frame comes within ``NEAR_WALL_M``), the ball and objects, the TCP path and the OTG
-reference, the eye camera's image plane with the features, a scrubber, the statements and events,
+reference, the eye camera's image (rendered offscreen from the robot's model at the logged state) with
+the features, the clear view and the margin band, a scrubber, the statements and events,
 and plots of speed and margins up to the scrubbed time.  ``LiveView`` feeds it from a running
 session (a cycle hook).
 
@@ -20,6 +21,7 @@ import time
 
 import numpy as np
 
+from reactive_lang.lang.modifiers import VisibilitySpec
 from reactive_lang.web.run_data import NEAR_WALL_M, RunData
 from reactive_lang.web.scene import RobotScene
 
@@ -32,6 +34,11 @@ PLOT_WINDOW_S = 4.0
 MAX_PATH_POINTS = 4000
 #: The live page is redrawn at most this often [Hz].
 LIVE_RATE_HZ = 10.0
+#: The eye camera's image is rendered at most this often while scrubbing or playing [Hz].
+IMAGE_RATE_HZ = 10.0
+#: The band inside the clear view that ``\\visibility`` keeps the ball out of (its default
+#: ``margin_px``, ``lang.modifiers.VisibilitySpec``) [px].
+IMAGE_MARGIN_PX = VisibilitySpec.margin_px
 
 WALL_COLOR = (70, 130, 230)
 NEAR_COLOR = (230, 30, 30)
@@ -105,10 +112,18 @@ class ViewServer:
         self.server.gui.configure_theme(show_share_button=False, control_width="large")
         self.server.gui.main_panel.dock_right()  # beside the 3-D view, not over it
         self._qd_max = np.asarray(scene.spec.limits.qd_max, dtype=float)
+        self._ball_radius = ball_radius
+        self._view = self._clear_view()
+        self._closed = False
+        self._image_row = 0
+        #: the row whose eye image the page shows (None before the first render)
+        self.image_row: int | None = None
+        self._image_wanted = threading.Event()
         self._build_scene(ball_radius)
         self._build_gui()
         self._playing = threading.Event()
         threading.Thread(target=self._play_loop, daemon=True, name="rlang-view-play").start()
+        threading.Thread(target=self._render_loop, daemon=True, name="rlang-view-eye").start()
         self.set_data(data)
 
     @property
@@ -170,7 +185,14 @@ class ViewServer:
                 (np.zeros(2), np.zeros(2)), (uplot.Series(label="t [s]"), uplot.Series(label="wall margin [m]")),
                 title="wall margins", aspect=2.0, scales={"x": {"time": False}})
         with gui.add_folder("eye camera"):
-            self._image = gui.add_image(np.full((120, 160, 3), 255, np.uint8), label="image plane, features")
+            self._image = gui.add_image(np.full((240, 320, 3), 255, np.uint8), label="eye image, features",
+                                        format="png")
+
+    def _clear_view(self):
+        """The eye camera's clear view past the hand (``vision.view``); None without a camera."""
+        from reactive_lang.vision.view import robot_camera
+
+        return robot_camera(self.scene.spec).view if self.scene.spec.camera is not None else None
 
     def _set_arm_visible(self, visible: bool) -> None:
         for h in self._bodies:
@@ -275,7 +297,8 @@ class ViewServer:
                                    f"{self.data.statement_label(row)}")
                 self._active.value = ", ".join(near) or "none"
                 self._draw_plots(row)
-                self._image.image = self._eye_image(row)
+            self._image_row = row
+            self._image_wanted.set()
 
     def _draw_walls(self, row: int) -> list[str]:
         """Each wall shown while a statement that declared it runs, with a red patch where its
@@ -309,29 +332,56 @@ class ViewServer:
             self._margin_plot.data = (t[idx], np.where(np.isfinite(margin), margin, None).astype(float))
 
     def _eye_image(self, row: int) -> np.ndarray:
-        """The eye camera's image plane at ``row``: the border, the clear-view box (silhouette),
-        the true projection (orange) and the measured features (blue) of the last second."""
+        """The eye camera's image at ``row``, rendered from the robot's model (the arm at the logged
+        ``q``, the ball at ``ball_pos``), with the hidden pixels tinted, the clear-view rectangle
+        (green), the margin band inside it (yellow), the true projection (orange) and the measured
+        features (blue) of the last second.  A robot without a camera: the image plane on white."""
         import cv2
 
         a = self.data.a
         w, h = (int(v) for v in a.get("image_size", np.array([320, 240])))
-        scale = 240.0 / max(w, h)
-        img = np.full((int(h * scale), int(w * scale), 3), 255, np.uint8)
-        cv2.rectangle(img, (0, 0), (img.shape[1] - 1, img.shape[0] - 1), (0, 0, 0), 2)
+        img = self.scene.eye_image(a["q"][row], a["ball_pos"][row], w, h, self._ball_radius)
+        if img is None:
+            img = np.full((h, w, 3), 255, np.uint8)
+        img = img.copy()
+        if self._view is not None and self._view.hidden.shape == img.shape[:2]:
+            img[self._view.hidden] = (img[self._view.hidden] // 2 + np.array([60, 0, 60], np.uint8))
         if "silhouette" in a and np.all(np.isfinite(a["silhouette"][row])):
-            e0, f0, e1, f1 = (a["silhouette"][row] * scale).astype(int)
-            cv2.rectangle(img, (e0, f0), (e1, f1), (150, 150, 150), 1)
-        lo = int(np.searchsorted(a["t"], a["t"][row] - 1.0))
-        for key, color in (("features_true", (255, 140, 0)), ("features", (30, 90, 220))):
+            lo, hi = a["silhouette"][row, :2], a["silhouette"][row, 2:]
+        elif self._view is not None:
+            lo, hi = self._view.lo, self._view.hi
+        else:
+            lo, hi = np.zeros(2), np.array([w, h], float)
+        m = IMAGE_MARGIN_PX
+        cv2.rectangle(img, (int(lo[0]), int(lo[1])), (int(hi[0]) - 1, int(hi[1]) - 1), (40, 200, 60), 1)
+        cv2.rectangle(img, (int(lo[0] + m), int(lo[1] + m)), (int(hi[0] - m) - 1, int(hi[1] - m) - 1),
+                      (230, 200, 30), 1)
+        lo_row = int(np.searchsorted(a["t"], a["t"][row] - 1.0))
+        for key, color in (("features_true", (255, 140, 0)), ("features", (60, 140, 255))):
             if key not in a:
                 continue
-            pts = a[key][lo:row + 1]
-            pts = pts[np.all(np.isfinite(pts), axis=1)] * scale
+            pts = a[key][lo_row:row + 1]
+            pts = pts[np.all(np.isfinite(pts), axis=1)]
             for p in pts.astype(int):
                 cv2.circle(img, (int(p[0]), int(p[1])), 1, color, -1)
             if len(pts):
                 cv2.circle(img, tuple(int(v) for v in pts[-1]), 5, color, 2)
         return img
+
+    def _render_loop(self) -> None:
+        """Render the latest requested row's eye image, at most ``IMAGE_RATE_HZ`` times a second
+        (scrubbing asks for many rows; the renders in between are skipped)."""
+        while True:
+            self._image_wanted.wait()
+            self._image_wanted.clear()
+            with self._lock:
+                if self._closed:
+                    return
+                row = self._image_row
+                img = self._eye_image(row)
+            self._image.image = img
+            self.image_row = row
+            time.sleep(1.0 / IMAGE_RATE_HZ)
 
     # ------------------------------------------------------------------ running
     def _play_loop(self) -> None:
@@ -363,8 +413,13 @@ class ViewServer:
             self.close()
 
     def close(self) -> None:
+        """Stop the server, the player and the eye renderer (and free its GL context)."""
         self._playing.clear()
+        self._image_wanted.set()
         self.server.stop()
+        with self._lock:
+            self._closed = True
+            self.scene.close()
 
 
 class LiveView:
