@@ -226,6 +226,23 @@ def test_the_wall_turns_red_where_the_arm_comes_close(run_dir):
         view.close()
 
 
+def test_active_and_near_at_t_is_derived_from_the_log(run_dir):
+    view = open_replay(str(run_dir), port=free_port())
+    try:
+        a, lim, names = view.data.a, view.scene.spec.limits, view.scene.spec.joint_names
+        view.show(0)
+        assert view._near.value == "none"  # the start: at rest, far from the limits
+        a["q"][0, 2] = lim.q_max[2] - 0.01
+        a["qd"][0, 1] = 0.95 * lim.qd_max[1]
+        a["visibility_active"][0] = True
+        a["image_margin_true_px"][0] = 3.0
+        view.show(0)
+        assert view._near.value == (f"\\visibility active, image margin 3.0 px, {names[2]} 0.6° from its limit, "
+                                    f"{names[1]} speed 95% of its limit")
+    finally:
+        view.close()
+
+
 def test_view_usage_errors(run_dir, tmp_path, capsys):
     assert main(["view", str(tmp_path / "none")]) == 2
     assert "no run log there" in capsys.readouterr().err

@@ -17,6 +17,12 @@ from reactive_lang.control.constraints.wall import wall_margin
 
 #: A frame closer than this to a wall turns the wall red on the page [m].
 NEAR_WALL_M = 0.005
+#: A joint closer than this to a position limit is listed as near it [rad].
+NEAR_JOINT_RAD = 0.05
+#: A joint speed above this share of its limit is listed as near it.
+NEAR_SPEED_RATIO = 0.9
+#: The ball's image closer than this to the clear view's border is listed as near it [px].
+NEAR_IMAGE_PX = 10.0
 
 
 class RunFileError(ValueError):
@@ -132,3 +138,38 @@ class RunData:
             s = self.statements[i]
             return f"line {s['line']} {s['kind']}: {s['status']}"
         return f"statement {i}"
+
+    def near_at(self, row: int, q_min: np.ndarray, q_max: np.ndarray, qd_max: np.ndarray,
+                joint_names: tuple[str, ...]) -> list[str]:
+        """What the log says was active or near its bound at ``row`` (the log does not record which
+        constraint rows were active, so this is derived): ``\\visibility`` active
+        (``visibility_active``), the ball's image margin (``image_margin_true_px``) under
+        ``NEAR_IMAGE_PX``, joints within ``NEAR_JOINT_RAD`` of a position limit, and joints above
+        ``NEAR_SPEED_RATIO`` of their speed limit.  The walls are listed apart (``NEAR_WALL_M``).
+
+        Args:
+            row: the log's row.
+            q_min, q_max, qd_max: the robot's limits (n,) [rad], [rad/s].
+            joint_names: the joints' names (n,).
+
+        Returns:
+            One description per item, empty when nothing is near.
+        """
+        a = self.a
+        out = []
+        if "visibility_active" in a and bool(a["visibility_active"][row]):
+            out.append("\\visibility active")
+        if "image_margin_true_px" in a:
+            m = float(a["image_margin_true_px"][row])
+            if np.isfinite(m) and m < NEAR_IMAGE_PX:
+                out.append(f"image margin {m:.1f} px")
+        q = np.asarray(a["q"][row], dtype=float)
+        for i, name in enumerate(joint_names):
+            gap = min(q[i] - q_min[i], q_max[i] - q[i])
+            if gap < NEAR_JOINT_RAD:
+                out.append(f"{name} {np.degrees(gap):.1f}° from its limit")
+        if "qd" in a:
+            ratio = np.abs(np.asarray(a["qd"][row], dtype=float)) / qd_max
+            out += [f"{joint_names[i]} speed {100 * ratio[i]:.0f}% of its limit"
+                    for i in np.flatnonzero(ratio > NEAR_SPEED_RATIO)]
+        return out

@@ -171,6 +171,7 @@ class ViewServer:
         self._show_arm.on_update(lambda _: self._set_arm_visible(self._show_arm.value))
         self._now = gui.add_text("now", initial_value="", disabled=True)
         self._active = gui.add_text("walls near", initial_value="", disabled=True)
+        self._near = gui.add_text("active/near at t", initial_value="", disabled=True)
         self._jump = gui.add_dropdown("jump to", options=("—",), initial_value="—")
         self._jump.on_update(lambda _: self._on_jump())
         with gui.add_folder("timeline"):
@@ -296,6 +297,9 @@ class ViewServer:
                 self._now.value = (f"t = {a['t'][row]:.3f} s, row {row + 1}/{self.data.rows}, "
                                    f"{self.data.statement_label(row)}")
                 self._active.value = ", ".join(near) or "none"
+                lim = self.scene.spec.limits
+                self._near.value = ", ".join(self.data.near_at(row, lim.q_min, lim.q_max, self._qd_max,
+                                                               self.scene.spec.joint_names)) or "none"
                 self._draw_plots(row)
             self._image_row = row
             self._image_wanted.set()
