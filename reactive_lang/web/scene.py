@@ -162,6 +162,7 @@ class RobotScene:
                 self.model.geom_size[self.model.geom("ball").id, 0] = ball_radius
         self.data.qpos[self._qpos_adr] = q
         mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_camlight(self.model, self.data)  # the camera's pose (mj_kinematics leaves it)
         return self._render.submit(self.data, self.spec.camera.name, width, height,
                                    option=self._eye_option).result()
 
