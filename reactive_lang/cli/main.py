@@ -762,16 +762,18 @@ def main(argv: list[str] | None = None) -> int:
             if not isinstance(exc, OutputWriteError):
                 raise
             return _write_failed(command, exc)  # sweep.json, identify's model: the old file is kept
-        except ImportError:
-            if not guard.received:
-                raise
-            # a signal during an extension's import (mujoco at start-up) surfaces as ImportError
-            guard.defer()
-            _say(f"rlang {command}: {_WORDS[guard.received[0]]} during start-up")
-            return guard.exit_code
         except RecursionError:  # a defence in depth: the parser bounds nesting before this
             _say(f"rlang {command}: error: the input is nested too deeply")
             return EXIT_USAGE
+        except Exception:
+            if not guard.received:
+                raise
+            # a signal raised inside a library's machinery can surface as another exception: an
+            # ImportError during an extension's import (mujoco), a RuntimeError from a class body's
+            # __set_name__ (numba's cached_property at import); the signal is what ended it
+            guard.defer()
+            _say(f"rlang {command}: {_WORDS[guard.received[0]]} during start-up")
+            return guard.exit_code
 
 
 if __name__ == "__main__":
