@@ -24,11 +24,10 @@ from typing import TYPE_CHECKING, Any, Callable, Union
 import numpy as np
 
 from reactive_lang.errors import RobotError
-from reactive_lang.runtime.executor import CameraFeatures, ExecutorCommand
-from reactive_lang.runtime.executor import Executor as _Executor
 from reactive_lang.sim.scenario import Scenario
 
 if TYPE_CHECKING:
+    from reactive_lang.embedding import CameraFeatures, Executor, ExecutorCommand
     from reactive_lang.lang.compiler import CompiledStatement, StartState
     from reactive_lang.lang.errors import Diagnostic
     from reactive_lang.robot.friction import FrictionModel
@@ -53,6 +52,21 @@ ScenarioLike = Union[None, str, os.PathLike, Scenario]
 SWEEP_CSV_KEYS = ("seed", "status", "reason", "wall_tcp_m", "wall_elbow_m", "image_px", "joint_position_ratio",
                   "joint_velocity_ratio", "torque_ratio", "feature_error_px", "within_bounds", "occluded_s")
 """The columns of ``sweep.csv`` (``rlang sweep --out DIR`` and ``sweep(..., out=DIR)``), in order."""
+
+
+#: The embedding's names (``embedding.py``), imported on first use: compiling loads no controller.
+_EMBEDDING = ("CameraFeatures", "Executor", "ExecutorCommand")
+
+
+def __getattr__(name: str):
+    """``Executor``, ``CameraFeatures`` and ``ExecutorCommand``, from ``embedding.py`` on first use."""
+    if name not in _EMBEDDING:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    from reactive_lang import embedding
+
+    value = getattr(embedding, name)
+    globals()[name] = value
+    return value
 
 
 # --------------------------------------------------------------------------- robots
@@ -188,6 +202,9 @@ def _start_state(scenario: Scenario, spec: "RobotSpec") -> "StartState":
 
     check_against_limits(scenario, spec.limits.q_min, spec.limits.q_max, spec.joint_names)
     q0 = scenario.start_posture(spec.home)
+    home = spec.cached("home_frames")  # the default arm's, from the disk cache: no model to build
+    if home is not None and np.array_equal(q0, spec.home):
+        return StartState({name: pos.copy() for name, pos in home.items()}, table_height())
     snap = _robot_model(spec).snapshot(q0, np.zeros(len(q0)), spec.arm_frames)
     return StartState({"tcp": snap.frame(spec.tcp).pos.copy(), "elbow": snap.frame(spec.elbow).pos.copy()},
                       table_height())
@@ -424,57 +441,6 @@ def run(prog: Program, scenario: ScenarioLike = None, camera: bool = True, nomin
         session.close()
         raise
     return finish_run(session, result, log_path, summary_path)
-
-
-# --------------------------------------------------------------------------- embedding
-class Executor(_Executor):
-    """The reactive controller alone, stepped by a loop you own (your MuJoCo model, another
-    simulator, a real robot's interface): the same statement runners, stall and violation logic
-    and constraint set as `run`, without a simulator inside.
-
-    ```python
-    ex = rl.Executor(prog, dt=0.004)
-    while not ex.done:
-        cmd = ex.step(q, qd)                  # the measured joint state
-        q, qd = my_plant(cmd.q_next, cmd.qd_next, cmd.tau)
-    print(ex.status, ex.reason)
-    ```
-
-    Args:
-        prog: from `compile`.
-        robot: None (the program's robot), or that robot's name or profile; another raises `RobotError`.
-        dt: the control period [s], 0.001 to 0.05; call `step` once per period.
-        axis_mode: ``"position"``: your axis controllers track ``cmd.q_next``/``cmd.qd_next`` (with
-            ``cmd.tau`` as feed-forward); ``"torque"``: you apply ``cmd.tau``.
-        object_radius: the object's radius for ``\\visibility`` [m].
-        nominal: every uncertainty bound zero (as `run`'s ``nominal``).
-        variant: the robust set, ``"tightened"`` or ``"paper"``.
-        time_budget_s: the program ends after this long [s] from the first `step`, the running
-            statement braked to rest (``timeout``; a runaway ``while`` ends so); None: no limit.
-
-    Raises:
-        RobotError: an unknown robot, or one the program was not compiled for.
-        ValueError: ``dt``, ``axis_mode``, ``variant`` or ``time_budget_s`` out of range.
-        TypeError: an argument of the wrong type (a flag is a bool: ``camera="no"`` is refused).
-    """
-
-    def __init__(self, prog: Program, robot: str | os.PathLike[str] | None = None, dt: float = 0.004, *,
-                 axis_mode: str = "position", object_radius: float = 0.03, nominal: bool = False,
-                 variant: str = "tightened", time_budget_s: float | None = None) -> None:
-        if not isinstance(prog, Program):
-            raise TypeError(f"Executor() takes a Program from rl.compile(), not {type(prog).__name__}")
-        _check_type("dt", dt, _NUMBER, "a number [s]")
-        _check_type("axis_mode", axis_mode, (str,), "a str")
-        _check_type("object_radius", object_radius, _NUMBER, "a number [m]")
-        _check_type("nominal", nominal, (bool,), "a bool")
-        _check_type("variant", variant, (str,), "a str")
-        _check_type("time_budget_s", time_budget_s, _NUMBER, "a number [s]", optional=True)
-        spec = prog.spec if robot is None else _robot(robot)
-        if spec.name != prog.robot:
-            raise RobotError(f"the program was compiled for {prog.robot!r}, not {spec.name!r}: compile it with "
-                             f"robot={spec.name!r}")
-        super().__init__(prog.statements, spec, dt, prog.source, axis_mode, object_radius, nominal=nominal,
-                         variant=variant, time_budget_s=time_budget_s)
 
 
 # --------------------------------------------------------------------------- campaigns

@@ -1,6 +1,8 @@
 """The language layer stays light: compiling a program and ``rlang check`` load none of the modules
 that only running one needs (issues #26, #28).  Each case runs in a fresh interpreter, since this
-one has imported everything already."""
+one has imported everything already, with its own disk cache (``robot/disk_cache.py``): the first
+compile of the default arm reads its MJCF with MuJoCo and keeps what it read; later ones load
+nothing heavy."""
 
 from __future__ import annotations
 
@@ -15,29 +17,46 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "programs" / "paper_grasp.rl"
 
-#: modules that only a run needs.  mujoco, numba and pinocchio still load on compile (the default
-#: robot is read with MuJoCo and the compiler's modifiers build numba-backed constraints), so they
-#: are not listed yet.
-HEAVY = ("cv2",)
+#: modules that only a run needs: the simulator, the kernels' compiler, the kinematics, the vision,
+#: the solvers and the browser view.
+HEAVY = ("cv2", "mujoco", "numba", "pinocchio", "scipy", "qpsolvers", "clarabel", "daqp", "viser")
 
 _REPORT = f"import json, sys; print(json.dumps([m for m in {HEAVY!r} if m in sys.modules]))"
 
 CASES = {
     "compile": f"import reactive_lang as rl; rl.compile(open({str(PAPER)!r}).read())",
     "check": f"from reactive_lang.cli.main import main; assert main(['check', {str(PAPER)!r}]) == 0",
+    "fmt": f"from reactive_lang.cli.main import main; assert main(['fmt', '--check', {str(PAPER)!r}]) in (0, 1)",
 }
 
 
+def _run(code: str, cache: Path) -> list[str]:
+    """Run ``code`` in a fresh interpreter with the disk cache in ``cache``; the HEAVY modules it loaded."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
+           "RLANG_CACHE_DIR": str(cache)}
+    out = subprocess.run([sys.executable, "-c", f"{code}\n{_REPORT}"], cwd=ROOT, env=env,
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+@pytest.fixture(scope="module")
+def warm_cache(tmp_path_factory) -> Path:
+    """A disk cache after one compile: the cold compile read the arm with MuJoCo and kept it."""
+    cache = tmp_path_factory.mktemp("rlang-cache")
+    assert "mujoco" in _run(CASES["compile"], cache), "a cold cache must read the MJCF (else this test proves nothing)"
+    assert sorted(p.name.split("-")[0] for p in cache.iterdir()) == ["default", "lark", "table"]
+    return cache
+
+
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_language_layer_loads_no_heavy_module(case: str) -> None:
-    """Compile the paper program, or ``rlang check`` it, then list the ``HEAVY`` modules loaded.
+def test_language_layer_loads_no_heavy_module(case: str, warm_cache: Path) -> None:
+    """Compile the paper program, ``rlang check`` it or ``rlang fmt --check`` it, then list the
+    ``HEAVY`` modules loaded.
 
     Args:
         case: a key of ``CASES``.
+        warm_cache: the disk cache after a first compile.
     """
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
-    out = subprocess.run([sys.executable, "-c", f"{CASES[case]}\n{_REPORT}"], cwd=ROOT, env=env,
-                         capture_output=True, text=True, timeout=300)
-    assert out.returncode == 0, out.stderr
-    loaded = json.loads(out.stdout.strip().splitlines()[-1])
+    loaded = _run(CASES[case], warm_cache)
     assert loaded == [], f"{case} loaded {loaded}"

@@ -25,9 +25,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from reactive_lang.control.plan import Compliance
+from reactive_lang.jit import njit
 
 
 class Admittance:

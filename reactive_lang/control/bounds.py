@@ -34,7 +34,8 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+
+from reactive_lang.jit import njit
 
 VARIANTS = ("tightened", "paper")
 

@@ -13,36 +13,25 @@ from __future__ import annotations
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
-from enum import IntEnum
 from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
-from numba import njit
 
 from reactive_lang.control.bounds import Uncertainty
 from reactive_lang.control.constraints import Constraint, RowContext, RunState
 from reactive_lang.control.constraints.joint import JointBox, TorqueRows
 from reactive_lang.control.constraints.task_limits import TaskAcceleration, TaskVelocity
-from reactive_lang.control.constraints.wall import AXIS_INDEX
+from reactive_lang.control.constraints.wall import AXIS_INDEX, WALL_TARGET_SLACK
 from reactive_lang.control.otg import MotionLimits, TrajectoryGenerator
 from reactive_lang.control.plan import Plan
 from reactive_lang.control.qp import QpError, QpLayout, QpProblem, QpSolution, elastic
 from reactive_lang.control.redundancy import Stage2Status, resolve
 from reactive_lang.control.solvers import get_solver
+from reactive_lang.control.status import Status
 from reactive_lang.control.timing import path_time_scale, scaled_limits
+from reactive_lang.jit import njit
 from reactive_lang.robot.model import RobotModel, Snapshot
-
-
-class Status(IntEnum):
-    """Cycle status, ordered by severity (a command reports the worst that applied)."""
-
-    OK = 0
-    OTG_FALLBACK = 1  #: Ruckig failed; braking reference used
-    SOLVER_FALLBACK = 2  #: primary QP backend failed; the fallback backend solved it
-    UNRECOVERABLE = 3  #: a robust constraint could not be kept from the current state
-    SAFE_STOP = 4  #: no QP solution; maximum-deceleration stop
-    INVALID_INPUT = 5  #: NaN/inf in the measurement; stop on the last finite data
 
 
 #: How many plans' setups (families, QP storage, planned target) a controller keeps, least
@@ -270,10 +259,6 @@ class _Setup:
 PATH_PROGRESS_WEIGHT = 1e-3
 #: Below this reference speed (6D norm, m/s and rad/s) there is no direction of motion to keep.
 PATH_SPEED_MIN = 1e-4
-
-
-#: How much farther inside than the robust bound's margin a target behind a wall is planned [m].
-WALL_TARGET_SLACK = 5e-4
 
 
 def planned_position(plan: Plan, frame: str = "tcp") -> tuple[np.ndarray, tuple[str, ...]]:

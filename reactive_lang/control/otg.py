@@ -45,7 +45,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+
+from reactive_lang.jit import njit
 from ruckig import ControlInterface, InputParameter, Result, Ruckig, Synchronization, Trajectory
 
 #: Norm groups: the time in which the state across the path is to be undone [s]; it sets the

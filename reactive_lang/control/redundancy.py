@@ -15,9 +15,9 @@ from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
-from numba import njit
 
 from reactive_lang.control.qp import QpError, QpProblem
+from reactive_lang.jit import njit
 
 RANK_TOL = 1e-6
 

@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from reactive_lang.control.controller import WALL_TARGET_SLACK
+from reactive_lang.control.constraints.wall import WALL_TARGET_SLACK
 from reactive_lang.control.plan import Compliance
 from reactive_lang.lang import ast
 from reactive_lang.lang.errors import Diagnostic, RlangError, did_you_mean

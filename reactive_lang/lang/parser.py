@@ -54,8 +54,21 @@ MAX_TARGET_DEPTH = 100
 
 @lru_cache(maxsize=1)
 def _parser() -> Lark:
-    return Lark(grammar_path().read_text(), parser="lalr", propagate_positions=True,
-                maybe_placeholders=False)
+    """The LALR parser of grammar/rlang.lark.  Building its tables takes about 0.2 s, so Lark keeps
+    them in the disk cache (``robot/disk_cache.py``'s folder; Lark checks the grammar's hash when
+    it loads them)."""
+    from reactive_lang.robot.disk_cache import cache_dir, key_of
+
+    text = grammar_path().read_text()
+    folder = cache_dir()
+    cache: str | bool = False
+    if folder is not None:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            cache = str(folder / (key_of("lark", (text.encode(),)) + ".pickle"))
+        except OSError:  # no writable cache: build the tables each time
+            pass
+    return Lark(text, parser="lalr", propagate_positions=True, maybe_placeholders=False, cache=cache)
 
 
 _TOKEN_WORDS, KEYWORDS, STATEMENT_KEYWORDS, STATEMENT_TERMINALS = _grammar_words()

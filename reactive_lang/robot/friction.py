@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 
 from reactive_lang.inputs import InputError, read_text
+from reactive_lang.jit import njit
 
 
 def _arr(values: list[float]) -> np.ndarray:

@@ -8,14 +8,20 @@ type with the mesh's name, ``compiler fitaabb``), which encloses it.
 
 from __future__ import annotations
 
-import mujoco
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from reactive_lang.robot.spec import RobotSpec
 
+if TYPE_CHECKING:  # the simulator's library, loaded where used: the language layer imports this module
+    import mujoco
+
 
 def _fitted_model(spec: RobotSpec) -> mujoco.MjModel:
     """The robot-only model with every mesh geom of the sight links replaced by its fitted capsule."""
+    import mujoco
+
     s = spec.mjspec()
     links = set(spec.sight_links)
     changed = False
@@ -36,6 +42,8 @@ def sight_capsules(spec: RobotSpec):
         (names (k,), body index into ``spec.sight_links`` (k,) int, axis ends a, b in the body
         frame (k, 3) each [m], radii (k,) [m]).
     """
+    import mujoco
+
     cached = spec.cached("sight_capsules")
     if cached is not None:
         return cached

@@ -8,11 +8,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 import pinocchio as pin
-from numba import njit
 
+from reactive_lang.jit import njit
 from reactive_lang.robot.friction import TAU_F, TAU_F_MAX, TAU_F_MIN, FrictionModel, bounds_into
 from reactive_lang.robot.spec import JointLimits, RobotSpec, default_spec
 
@@ -160,11 +159,14 @@ class RobotModel:
         self._ids: dict[tuple[str, ...], tuple[int, ...]] = {}
 
     # ------------------------------------------------------------------ construction
-    def _add_cameras(self, mj: mujoco.MjModel) -> None:
-        """Add every MJCF camera as a pinocchio frame (the parser skips cameras).
+    def _add_cameras(self, mj) -> None:
+        """Add every MJCF camera of ``mj`` (a ``mujoco.MjModel``) as a pinocchio frame (the parser
+        skips cameras).
 
         The frame keeps MuJoCo's camera convention: it looks along its -z axis, y up.
         """
+        import mujoco
+
         for cam in range(mj.ncam):
             name = mujoco.mj_id2name(mj, mujoco.mjtObj.mjOBJ_CAMERA, cam)
             body = mujoco.mj_id2name(mj, mujoco.mjtObj.mjOBJ_BODY, int(mj.cam_bodyid[cam]))

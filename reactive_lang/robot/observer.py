@@ -18,8 +18,8 @@ import math
 
 import numpy as np
 import pinocchio as pin
-from numba import njit
 
+from reactive_lang.jit import njit
 from reactive_lang.robot.model import RobotModel
 
 #: Force dead-band [N]: |F| below it reads as 0; between it and twice it the estimate is blended in

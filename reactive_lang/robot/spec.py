@@ -19,12 +19,15 @@ import math
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
 
 from reactive_lang.errors import RobotError as _PublicRobotError
 from reactive_lang.paths import ARM_XML
+
+if TYPE_CHECKING:  # the simulator's library, loaded where used: the language layer imports this module
+    import mujoco
 
 #: The uniform frame names every loaded robot carries (a site/frame, a site/frame, a camera).
 TCP, ELBOW, EYE = "tcp", "elbow", "eye"
@@ -208,6 +211,8 @@ class RobotSpec:
     def mjspec(self) -> mujoco.MjSpec:
         """A fresh ``MjSpec`` of the robot alone, with the uniform frames (``tcp``, ``elbow``,
         camera ``eye``) and the gripper held: what ``World`` builds its plant around."""
+        import mujoco
+
         if self.source is None:
             return mujoco.MjSpec.from_file(str(self.model_path))
         from reactive_lang.robot.loader import build_mjspec
@@ -223,6 +228,8 @@ class RobotSpec:
         model = self._cache.get("mjmodel")
         if model is None:
             if self.source is None:
+                import mujoco
+
                 model = mujoco.MjModel.from_xml_path(str(self.model_path))
             else:
                 model = self.mjspec().compile()
@@ -236,7 +243,8 @@ class RobotSpec:
         The keys in use: ``"mjspec"``, ``"mjmodel"`` (the models above), ``"pinocchio"``
         (``robot/loader.pinocchio_model``), ``"check"`` (``model_check``), ``"load_s"`` (a
         profile's load time [s]), ``"sight_capsules"``, ``"camera_model"``, ``"start_model"`` (the
-        kinematic model ``rl.compile`` checks start poses with).  What is kept is not
+        kinematic model ``rl.compile`` checks start poses with), ``"home_frames"`` (the TCP's and
+        the elbow's positions at ``home``, {"tcp", "elbow"} -> (3,) [m]).  What is kept is not
         pickled: a copy in another process builds its own on first use.
         """
         return self._cache.get(key, default)
@@ -296,6 +304,8 @@ class RobotSpec:
 
 
 def _numeric(model: mujoco.MjModel, name: str) -> np.ndarray:
+    import mujoco
+
     idx = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, name)
     if idx < 0:
         raise ValueError(f"robot MJCF lacks <numeric name='{name}'>")
@@ -330,11 +340,28 @@ def default_spec() -> RobotSpec:
     """The project's own 7-DOF arm (``sim/assets/arm.xml``, Panda-like; ``shared/data/panda.md``).
 
     Its reach is the Panda's from joint 2 (0.855 m) plus the hand (0.107 m) and the TCP offset
-    (0.1034 m); the home posture is the Panda's ready pose.
+    (0.1034 m); the home posture is the Panda's ready pose.  Read from the MJCF once, then from
+    the disk cache (``robot/disk_cache.py``: compiling loads no MuJoCo), with the TCP and elbow
+    positions at home kept as ``cached("home_frames")``.
     """
+    from reactive_lang.robot import disk_cache
+
+    here = Path(__file__).resolve()
+    spec, home_frames = disk_cache.load("default-spec", (ARM_XML, here, here.with_name("model.py")),
+                                        _build_default_spec)
+    spec.keep("home_frames", home_frames)
+    return spec
+
+
+def _build_default_spec() -> tuple[RobotSpec, dict[str, np.ndarray]]:
+    """``default_spec`` read from the MJCF, and its frames at home: {"tcp", "elbow"} -> [m] (3,)."""
+    import mujoco
+
+    from reactive_lang.robot.model import RobotModel
+
     model = mujoco.MjModel.from_xml_path(str(ARM_XML))
     joints = tuple(f"joint{i}" for i in range(1, 8))
-    return RobotSpec(
+    spec = RobotSpec(
         name="rlang-arm",
         model_path=ARM_XML,
         joint_names=joints,
@@ -347,3 +374,7 @@ def default_spec() -> RobotSpec:
         shoulder=np.array([0.0, 0.0, 0.333]),
         reach_m=0.855 + 0.107 + 0.1034,
     )
+    kinematics = RobotModel(spec)
+    frames = {"tcp": kinematics.frame_pose(spec.home, spec.tcp)[0],
+              "elbow": kinematics.frame_pose(spec.home, spec.elbow)[0]}
+    return spec, frames

@@ -19,7 +19,6 @@ from __future__ import annotations
 import inspect
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
-from enum import Enum
 from typing import Callable, ClassVar, Iterator, Protocol, Sequence
 
 import numpy as np
@@ -28,21 +27,12 @@ from reactive_lang.lang.compiler import CompiledStatement, TargetSpec
 from reactive_lang.lang.errors import LoweringError
 from reactive_lang.lang.lower import LoweringContext, lower
 from reactive_lang.robot.spec import RobotSpec
+from reactive_lang.runtime.flow import Flow
 from reactive_lang.runtime.recorder import RunResult, StatementResult, run_outcome
 from reactive_lang.runtime.runners import (
     Drive, Outcome, Runner, RunnerEnv, RunStatus, StatementStatus, Tick, runner_for, statement_event,
 )
 from reactive_lang.vision.interaction import CameraModel
-
-
-class Flow(Enum):
-    """How a statement ends the blocks around it: ``break`` the innermost loop, ``return`` the
-    procedure, ``Stop`` (END) or a statement that did not complete (FAIL) the program."""
-
-    BREAK = "break"
-    RETURN = "return"
-    END = "end"
-    FAIL = "fail"
 
 
 @dataclass(frozen=True)

@@ -25,20 +25,23 @@ import sys
 from collections import deque
 from dataclasses import dataclass, replace
 from enum import Enum
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
 from reactive_lang.control.admittance import Admittance
 from reactive_lang.control.constraints import RunState
 from reactive_lang.control.constraints.visibility import Visibility
-from reactive_lang.control.controller import Command, Status
+from reactive_lang.control.status import Status
 from reactive_lang.control.plan import JOINT_TOLERANCE, POS_TOLERANCE, ROT_TOLERANCE, CartesianTarget, Plan
 from reactive_lang.lang.compiler import CompiledStatement
 from reactive_lang.lang.lower import brake_plan, hold_plan, joint_plan
 from reactive_lang.linalg import rotation_angle
-from reactive_lang.robot.model import RobotModel
-from reactive_lang.vision.camera import Features
+
+if TYPE_CHECKING:  # what the runners read, not build: the controller's and the model's libraries load at run time
+    from reactive_lang.control.controller import Command
+    from reactive_lang.robot.model import RobotModel
+    from reactive_lang.vision.camera import Features
 
 #: A move that has not come closer to its target for this long, and has (nearly) come to rest, has
 #: stalled [s].  Still moving, it has not: after a push carried the arm away it first coasts and

@@ -303,7 +303,17 @@ def scene_names() -> tuple[tuple[str, ...], tuple[str, ...]]:
 def table_height() -> float:
     """The height [m] (world z) of the table's surface: the ``floor`` plane of the simulated scene
     (``paths.SCENE_XML``; a profile's robot stands on the same one, ``scene_parts.xml``).  The
-    robot's geoms collide with it; the compiler refuses a constant target below it."""
+    robot's geoms collide with it; the compiler refuses a constant target below it.  Read with
+    MuJoCo once, then from the disk cache (``robot/disk_cache.py``: compiling loads no MuJoCo)."""
+    from reactive_lang.paths import SCENE_XML
+    from reactive_lang.robot import disk_cache
+
+    assets = sorted(SCENE_XML.parent.glob("*.xml"))  # the scene and every file it may include
+    return disk_cache.load("table-height", (*assets, Path(__file__).resolve()), _read_table_height)
+
+
+def _read_table_height() -> float:
+    """``table_height`` read from the scene's MJCF."""
     import mujoco
 
     from reactive_lang.paths import SCENE_XML

@@ -33,8 +33,8 @@ from typing import Callable
 
 import mujoco
 import numpy as np
-from numba import njit
 
+from reactive_lang.jit import njit
 from reactive_lang.linalg import cross3
 from reactive_lang.paths import ASSETS, SCENE_XML
 from reactive_lang.robot.spec import RobotSpec, default_spec

@@ -14,7 +14,7 @@ from reactive_lang.lang import ast
 from reactive_lang.lang.compiler import MAX_CALL_DEPTH, CompiledStatement, Compiler, Head
 from reactive_lang.lang.kinds import statement_node
 from reactive_lang.lang.printer import format_block, format_target, format_value
-from reactive_lang.runtime.program import Flow
+from reactive_lang.runtime.flow import Flow
 
 
 @statement_node("procedure")

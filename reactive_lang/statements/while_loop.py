@@ -16,7 +16,7 @@ from reactive_lang.lang import ast
 from reactive_lang.lang.compiler import CompiledStatement, Compiler, Head
 from reactive_lang.lang.kinds import statement_node
 from reactive_lang.lang.printer import format_block, format_condition, format_with
-from reactive_lang.runtime.program import Flow
+from reactive_lang.runtime.flow import Flow
 
 
 @statement_node("while_loop")

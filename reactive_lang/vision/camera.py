@@ -26,8 +26,8 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from numba import njit
 
+from reactive_lang.jit import njit
 from reactive_lang.robot.model import FrameState
 from reactive_lang.vision.interaction import CameraModel, camera_rotation, project
 

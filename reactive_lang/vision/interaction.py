@@ -14,13 +14,13 @@ from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit
 
+from reactive_lang.jit import njit
 from reactive_lang.linalg import cross3
-from reactive_lang.robot.model import FrameState
 from reactive_lang.robot.spec import EYE
 
 if TYPE_CHECKING:
+    from reactive_lang.robot.model import FrameState
     from reactive_lang.vision.view import ClearView
 
 #: MuJoCo camera frame -> paper camera frame C.

@@ -5,6 +5,10 @@ The page needs the ``view`` extra (``pip install -e ".[view]"``); ``require_view
 
 from __future__ import annotations
 
+#: Where the page binds unless told otherwise: this machine only.
+DEFAULT_HOST = "127.0.0.1"
+DEFAULT_PORT = 8080
+
 #: What ``rlang view`` prints when the extra is missing.
 INSTALL_HINT = 'the browser view needs the "view" extra: pip install -e ".[view]"  (or: pip install viser)'
 

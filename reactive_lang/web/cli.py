@@ -5,8 +5,7 @@ from __future__ import annotations
 
 import sys
 
-from reactive_lang.web import require_viewer
-from reactive_lang.web.server import DEFAULT_HOST, DEFAULT_PORT
+from reactive_lang.web import DEFAULT_HOST, DEFAULT_PORT, require_viewer
 
 EXIT_USAGE = 2
 

@@ -22,12 +22,10 @@ import time
 import numpy as np
 
 from reactive_lang.lang.modifiers import VisibilitySpec
+from reactive_lang.web import DEFAULT_HOST, DEFAULT_PORT
 from reactive_lang.web.run_data import NEAR_WALL_M, RunData
 from reactive_lang.web.scene import RobotScene
 
-#: Where the page binds unless told otherwise: this machine only.
-DEFAULT_HOST = "127.0.0.1"
-DEFAULT_PORT = 8080
 #: The plots show this much time up to the scrubbed time [s].
 PLOT_WINDOW_S = 4.0
 #: At most this many points of a path are drawn (longer logs are thinned evenly).

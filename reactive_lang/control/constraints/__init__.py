@@ -16,12 +16,14 @@ treated as immutable all the same.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from reactive_lang.control.qp import Block
-from reactive_lang.robot.model import Snapshot
+
+if TYPE_CHECKING:  # the pinocchio model: the rows only read a snapshot of it
+    from reactive_lang.robot.model import Snapshot
 
 
 @dataclass(slots=True)

@@ -20,11 +20,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from reactive_lang.control.bounds import Uncertainty, effective_variant, upper_kernel
 from reactive_lang.control.constraints import RowContext, free_rows
 from reactive_lang.control.qp import Block
+from reactive_lang.jit import njit
 from reactive_lang.robot.geometry import sight_capsules
 from reactive_lang.robot.spec import default_spec
 from reactive_lang.vision.interaction import camera_rotation

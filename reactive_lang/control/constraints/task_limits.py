@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from reactive_lang.control.constraints import RowContext
 from reactive_lang.control.qp import Block
+from reactive_lang.jit import njit
 
 _AXES = ("x", "y", "z", "rx", "ry", "rz")
 

@@ -19,11 +19,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from numba import njit
 
 from reactive_lang.control.bounds import Uncertainty, bound_kernel, effective_variant, velocity_kernel
 from reactive_lang.control.constraints import RowContext, free_rows
 from reactive_lang.control.qp import Block
+from reactive_lang.jit import njit
 from reactive_lang.vision.interaction import CameraModel, feature_kernel, silhouette_edges
 
 

@@ -11,16 +11,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from numba import njit
 
 from reactive_lang.control.bounds import Uncertainty, bound_kernel, effective_variant
 from reactive_lang.control.constraints import RowContext
 from reactive_lang.control.qp import Block
+from reactive_lang.jit import njit
 
 AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
 
 #: Default wall uncertainty (paper, Section 6.2.2): 1 mm and 1 mm/s, as measurement and model error.
 WALL_UNCERTAINTY = Uncertainty.symmetric(1e-3, 1e-3)
+
+#: How much farther inside than the robust bound's margin a target behind a wall is planned, and
+#: the least margin the compiler accepts for a statement's end point [m].
+WALL_TARGET_SLACK = 5e-4
 
 
 def wall_margin(axis: str, side: str, value: float, points: np.ndarray) -> np.ndarray:
