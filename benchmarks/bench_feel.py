@@ -15,7 +15,7 @@ Rows (``--rows``, default all):
 - ``check``: ``rlang check programs/paper_grasp.rl`` against a bare ``python -c "import numpy,
   lark"``.  Target <= 2x.
 - ``imports``: which heavy modules ``import reactive_lang; reactive_lang.compile(...)`` loads
-  (mujoco, numba, cv2, pinocchio): the language layer should need none of them.
+  (mujoco, numba, cv2, pinocchio, scipy, viser): the language layer should need none of them.
 - ``sweep``: a robust campaign of 20 trials on 2 jobs against one warm run of the same program
   (``rl.run``, camera off, same scenario).  Target <= 4x.
 - ``cycle``: ``rlang bench --json`` (camera off): the total cycle's median against mink's IK step
@@ -44,12 +44,15 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 ROWS = ("cold", "check", "imports", "sweep", "cycle", "camera", "walls")
 SHORT = "MoveTo pose(0.45, 0.10, 0.35) with \\z-wall>=0.2 \\speed<=0.3;\nWait 0.2s;\n"
-HEAVY = ("mujoco", "numba", "cv2", "pinocchio")
+HEAVY = ("mujoco", "numba", "cv2", "pinocchio", "scipy", "viser")
 
 
 def _run(tree: Path, args: list[str], env: dict | None = None, timeout: float = 1800) -> tuple[float, subprocess.CompletedProcess]:
     """Run ``args`` with ``tree`` first on the import path; (wall seconds, completed process)."""
     full = {**os.environ, "PYTHONPATH": str(tree), **(env or {})}
+    # as on a user's machine, Python keeps the modules' bytecode (some sandboxes set this, and then
+    # every start compiles every module from source)
+    full.pop("PYTHONDONTWRITEBYTECODE", None)
     t0 = time.perf_counter()
     proc = subprocess.run(args, cwd=tree, env=full, capture_output=True, text=True, timeout=timeout)
     return time.perf_counter() - t0, proc
