@@ -156,6 +156,20 @@ class CompiledStatement:
         """
         return (yield from it.leaf(self))
 
+    def entered(self) -> tuple | None:
+        """What it runs first, for a zone's look-ahead (``first_motion``): the statements of its
+        body when it runs them with no condition tested first (``repeat``, a call); None for a
+        leaf that is not a move and for a block that tests a condition first (``if``, ``while``):
+        a move before it ends at rest."""
+        return None
+
+    def resumed(self, more: bool) -> tuple | None:
+        """What a block runs at the end of its body, for a zone's look-ahead
+        (``runtime.program.Interpreter.next_motion``): its body again (``repeat`` with iterations
+        left, ``more``), () where the statement after it comes next (``if``, a call), None where
+        a condition is tested first (``while``, the default)."""
+        return None
+
 
 @dataclass(frozen=True, eq=False)
 class GoalStatement(CompiledStatement):
@@ -170,6 +184,28 @@ class GoalStatement(CompiledStatement):
     @property
     def target(self) -> TargetSpec | None:
         return self.goal
+
+
+def first_motion(statements) -> tuple["GoalStatement | None", bool]:
+    """The move that runs first among ``statements`` (compiled, in order), entering the blocks
+    that run their body with no condition tested first (``CompiledStatement.entered``): a
+    zone's look-ahead (docs/language.md, "Fly-by zones").
+
+    Returns:
+        (the move, False); (None, False) where something else that ends a move at rest comes
+        first (a ``Wait``, ``Stop``, ``if``, ``while``, ``break``, ``return``); (None, True) when
+        the statements run nothing at all (none, or an empty ``repeat``).
+    """
+    for st in statements:
+        if isinstance(st, GoalStatement):
+            return st, False
+        body = st.entered()
+        if body is None:
+            return None, False
+        move, through = first_motion(body)
+        if not through:
+            return move, False
+    return None, True
 
 
 @dataclass(frozen=True)
@@ -578,6 +614,7 @@ class Compiler:
         self.conditionals += conditional
         out: list[CompiledStatement] = []
         stopped, warned_stop = None, False  # the first Stop's span; statements after it were warned about
+        top = statements is self.program.statements
         try:
             for st in statements:
                 if stopped is not None and not warned_stop:
@@ -597,12 +634,43 @@ class Compiler:
                     continue
                 compiled = self.statement(st)
                 if compiled is not None:
+                    if out:
+                        self.check_zone(out[-1], compiled)
                     out.append(compiled)
                     if compiled.ends_program and stopped is None:  # the statements after it never run
                         stopped = st.span
+            if top and out:
+                self.check_zone(out[-1], None)
         finally:
             self.always, self.names, self.let_spans, self.loops, self.conditionals = saved
         return tuple(out)
+
+    def check_zone(self, st: CompiledStatement, after: CompiledStatement | None) -> None:
+        """A fly-by zone (``\\zone=r``) of ``st`` against the statement ``after`` it in the same
+        block (None: the program's end).  A zone larger than half the distance from its target to
+        the next move's, both constant, is an error; a zone that can never hand over (a ``Wait``,
+        a condition or the program's end comes next: the move ends at rest) is a warning.  Where
+        the next move is known only at run time (the next iteration, after a call's return) the
+        interpreter reduces the zone to half the distance (``runtime/program.py``)."""
+        r = st.settings.zone
+        if r is None:
+            return
+        span = next((v.span for v in reversed(st.modifiers) if getattr(v, "key", None) == "zone"), None) or st.span
+        move, through = first_motion(() if after is None else (after,))
+        if move is None:
+            if not through:
+                what = "the program's end" if after is None else f"'{after.kind}' (line {after.span.line})"
+                self.warn(f"\\zone has no effect here: {what} comes next, so the move ends at rest", span,
+                          "a zone hands over only to a move that follows with no Wait or condition between")
+            return
+        a, b = st.target, move.target
+        if a is None or b is None or a.kind != "pose" or b.kind != "pose":
+            return
+        half = 0.5 * float(np.linalg.norm((b.pos + b.offset) - (a.pos + a.offset)))
+        if r > half:
+            self.error(f"\\zone={1e3 * r:g}mm is larger than half the distance to the next target "
+                       f"(line {move.span.line}): {1e3 * half:.1f} mm", span,
+                       f"a zone of at most {1e3 * half:.1f} mm (half of {2e3 * half:.1f} mm)")
 
     def let(self, st: ast.Let) -> None:
         t = self.target(st.target)
@@ -643,6 +711,10 @@ class Compiler:
                          else ("this run has none (--no-camera)", "run with the camera"))
             self.error(f"\\visibility needs the camera, and {none}", settings.visibility.span or span,
                        f"{fix}, or drop \\visibility")
+        if settings.zone is not None and settings.until_force_n is not None:
+            self.error("a guarded move (\\until) ends where it touches: it cannot fly by (\\zone)", span,
+                       "drop \\zone or \\until")
+            return None
         compiled = st.compile(self, Head(span, text, mods, settings))
         if compiled is not None:
             self.check_table(compiled, getattr(getattr(st, "target", None), "span", span))

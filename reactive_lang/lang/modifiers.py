@@ -116,6 +116,8 @@ class Settings:
         timeout_s: the statement fails after this long [s] (None: default).
         until_force_n: guarded move: ends when the estimated force exceeds it [N].
         nominal: robust tightening off.
+        zone: fly-by radius [m]: the move hands over to the next motion statement once the TCP is
+            this near its target (None: it ends at rest, RAPID's ``fine``; runtime/program.py).
     """
 
     walls: list[WallSpec] = field(default_factory=list)
@@ -128,6 +130,7 @@ class Settings:
     timeout_s: float | None = None
     until_force_n: float | None = None
     nominal: bool = False
+    zone: float | None = None
 
     # ------------------------------------------------------------- what the settings lower to
     def cartesian_limits(self) -> MotionLimits:
@@ -287,6 +290,9 @@ MODIFIERS: dict[str, ModSpec] = {
     "until": ModSpec({}, ((">", ">="), "force", 0.1, 500.0), subject="force",
                      statements=("MoveTo", "MoveJ"),
                      doc="guarded move: stop on contact, e.g. \\until force>20N", build=_setting("until_force_n")),
+    "zone": ModSpec({}, (("=",), "length", 1e-4, 1.0), statements=("MoveTo",),
+                    doc="fly by: hand over to the next move within this distance of the target, e.g. \\zone=2cm",
+                    build=_setting("zone")),
     "nominal": ModSpec({}, doc="no robust tightening for this statement",
                        build=lambda use: Setting("nominal", True)),
 }

@@ -24,7 +24,7 @@ from typing import Callable, ClassVar, Iterator, Protocol, Sequence
 
 import numpy as np
 
-from reactive_lang.lang.compiler import CompiledStatement, TargetSpec
+from reactive_lang.lang.compiler import CompiledStatement, TargetSpec, first_motion
 from reactive_lang.lang.errors import LoweringError
 from reactive_lang.lang.lower import LoweringContext, lower
 from reactive_lang.robot.spec import RobotSpec
@@ -196,7 +196,8 @@ class Interpreter:
         self.tick: Tick | None = None
         self._top = tuple(statements)
         self.reached = 0  # top-level statements reached
-        self._tails: list[bool] = []  # per block being run: its running statement is its last
+        self._blocks: list[list] = []  # per block being run: [its statements, the running one's index]
+        self._handover = False  # the last statement ended in its zone: the next one blends on from its motion
         self._gen = self.block(self._top)
         self._runner: Runner | None = None
         self._current: CompiledStatement | None = None
@@ -227,6 +228,7 @@ class Interpreter:
         if over is not None and step.status == StatementStatus.INTERRUPTED and not tick.interrupted:
             step = Outcome(StatementStatus.TIMEOUT, over)
             self._loop_ended(over)
+        self._handover = step.handover
         self._end(step)
         return self._advance(step)
 
@@ -258,10 +260,10 @@ class Interpreter:
     # ------------------------------------------------------------------ the statements' side
     def block(self, body: Sequence[CompiledStatement]) -> Iterator:
         """Run ``body`` in order (a generator); returns the ``Flow`` that ended it, or None."""
-        self._tails.append(False)
+        self._blocks.append([body, -1])
         try:
             for i, st in enumerate(body):
-                self._tails[-1] = i == len(body) - 1
+                self._blocks[-1][1] = i
                 if body is self._top:
                     self.reached += 1
                 run = st.execute(self)
@@ -270,7 +272,7 @@ class Interpreter:
                     return flow
             return None
         finally:
-            self._tails.pop()
+            self._blocks.pop()
 
     def leaf(self, st: CompiledStatement) -> Iterator:
         """Run one statement that moves the arm: lowered and started by the interpreter, ended by
@@ -327,7 +329,9 @@ class Interpreter:
                 return self._result()
             outcome = self._begin(st)
             if outcome is None:
-                return self._runner.drive(fresh=True)
+                # a fly-by goes on from the motion it hands over (the cycle keeps its acceleration)
+                return self._runner.drive(fresh=not self._handover)
+            self._handover = False
             self._end(outcome)
 
     def _begin_record(self, st: CompiledStatement) -> None:
@@ -353,7 +357,8 @@ class Interpreter:
             plan = lower(st, ctx)
         except LoweringError as exc:
             return Outcome(StatementStatus.FAILED, str(exc))
-        self._runner = runner_for(st, plan, self._env, self.tick.t, pose.tcp_vel, self._final(st))
+        self._runner = runner_for(st, plan, self._env, self.tick.t, pose.tcp_vel, self._final(st),
+                                  self._zone(st, plan))
         return None
 
     def _end(self, outcome: Outcome) -> None:
@@ -373,7 +378,54 @@ class Interpreter:
     def _final(self, st: CompiledStatement) -> bool:
         """``st`` is the program's last statement (it completes at rest, ``Runner``): the last of
         every block around it, in no loop that may run again (a ``while`` always may), or ``Stop``."""
-        return st.ends_program or (all(self._tails) and not any(f.more for f in self.stack))
+        return st.ends_program or (all(i == len(body) - 1 for body, i in self._blocks)
+                                   and not any(f.more for f in self.stack))
+
+    def next_motion(self) -> CompiledStatement | None:
+        """The move the program runs after the running statement, with nothing between that
+        ends a move at rest: the one a fly-by zone hands over to.  Looked for after it in its
+        block (into the ``repeat`` s and calls there, ``lang.compiler.first_motion``), then in
+        the blocks around it: a ``repeat``'s next iteration, the statements after a call or an
+        ``if``.  None where a ``Wait``, a condition (``if``, ``while``), ``Stop``, ``break``,
+        ``return`` or the program's end comes first (the move ends at rest, RAPID's ``fine``)."""
+        for level in range(len(self._blocks) - 1, -1, -1):
+            body, i = self._blocks[level]
+            move, through = first_motion(body[i + 1:])
+            if not through:
+                return move
+            if level == 0:
+                return None
+            outer, j = self._blocks[level - 1]
+            owner = outer[j]  # the block statement running this body
+            frame = next((f for f in reversed(self.stack) if f.st is owner), None)
+            again = owner.resumed(frame is not None and frame.more)
+            if again is None:
+                return None
+            move, through = first_motion(again)
+            if not through:
+                return move
+        return None
+
+    def _zone(self, st: CompiledStatement, plan) -> float | None:
+        """The fly-by radius of ``st`` [m] (``\\zone``), or None where it ends at rest: it has no
+        zone, is not a Cartesian move, or no move follows it (``next_motion``).  A zone larger
+        than half the distance from its target to the next move's (known only now: the next
+        iteration, after a call) is reduced to that, with a ``zone`` event."""
+        r = st.settings.zone
+        if r is None or not plan.is_cartesian:
+            return None
+        nxt = self.next_motion()
+        if nxt is None:
+            return None
+        goal = nxt.target
+        if goal is not None and goal.kind == "pose":
+            half = 0.5 * float(np.linalg.norm(goal.pos + goal.offset - plan.target.pos))
+            if half < r:
+                self._runner_event("zone", f"line {st.span.line} {st.kind}: \\zone={1e3 * r:g}mm reduced to "
+                                           f"{1e3 * half:.1f} mm, half the distance to the next target "
+                                           f"(line {nxt.span.line})")
+                r = half
+        return r
 
     def _runner_event(self, kind: str, detail: str) -> None:
         """A runner's event; within a procedure or a loop, with the statement's line and the stack."""

@@ -114,6 +114,8 @@ class Outcome:
 
     status: StatementStatus
     reason: str = ""
+    #: a fly-by move ended in its zone (``MoveRunner``): the next statement goes on from its motion
+    handover: bool = False
 
 
 @dataclass(frozen=True)
@@ -234,12 +236,15 @@ class Runner:
         tcp_vel: the TCP's linear velocity at the start [m/s] (3,): the admittance's initial state.
         final: the program's last statement: it completes only with the arm at rest (joint
             speed below ``REST_QD``), so the program ends at rest (docs/language.md).
+        zone: the fly-by radius [m]: a move hands over to the next one once its TCP is this near
+            its target (``MoveRunner``); None: it ends at rest.
     """
 
     def __init__(self, st: CompiledStatement, plan: Plan, env: RunnerEnv, t0: float, tcp_vel: np.ndarray,
-                 final: bool = False):
+                 final: bool = False, zone: float | None = None):
         self.st, self.env, self.t0 = st, env, t0
         self.final = final
+        self.zone = zone
         self.plan = plan
         self.goal = plan
         self.admittance = self._admittance(plan, tcp_vel)
@@ -351,8 +356,8 @@ class MoveRunner(Runner):
     constraints) and the Cartesian move again finish the statement.  Tried once per statement.
     """
 
-    def __init__(self, st, plan, env, t0, tcp_vel, final=False):
-        super().__init__(st, plan, env, t0, tcp_vel, final)
+    def __init__(self, st, plan, env, t0, tcp_vel, final=False, zone=None):
+        super().__init__(st, plan, env, t0, tcp_vel, final, zone)
         self._best, self._best_t = math.inf, t0
         self._recent: deque = deque(maxlen=int(STALL_S / env.period))  # active sets, last second
         self._recovering = self._recovered = False
@@ -419,6 +424,11 @@ class MoveRunner(Runner):
                 return Outcome(StatementStatus.BLOCKED, f"target not reachable under the joint limits: "
                                                         f"{self._abandoned}")
             return None
+        if self.zone is not None and self.plan is self.goal:
+            d = float(np.linalg.norm(tick.tcp_pos - self.goal.target.pos))
+            if d <= self.zone:  # fly by: the next move takes over from here
+                return Outcome(StatementStatus.COMPLETED, f"zone: handed over {1e3 * d:.1f} mm from the target",
+                               handover=True)
         reached, err = target_error(self.plan, tick)
         if reached and speed < ARRIVED_QD:
             if not self._recovering:
@@ -504,7 +514,7 @@ class MoveRunner(Runner):
 
 
 def runner_for(st: CompiledStatement, plan: Plan, env: RunnerEnv, t0: float, tcp_vel: np.ndarray,
-               final: bool = False) -> Runner:
+               final: bool = False, zone: float | None = None) -> Runner:
     """The runner of ``st``'s kind (its class's ``runner``); ``final``: the program's last
-    statement (``Runner``)."""
-    return type(st).runner(st, plan, env, t0, tcp_vel, final)
+    statement, ``zone``: its fly-by radius [m] (``Runner``)."""
+    return type(st).runner(st, plan, env, t0, tcp_vel, final, zone)

@@ -60,3 +60,6 @@ class IfStatement(CompiledStatement):
 
     def execute(self, it):
         return (yield from it.block(self.then if it.holds(self.condition) else self.orelse))
+
+    def resumed(self, more: bool) -> tuple:
+        return ()

@@ -80,6 +80,12 @@ class CallStatement(CompiledStatement):
             flow = yield from it.block(self.body)
         return None if flow is Flow.RETURN else flow
 
+    def entered(self) -> tuple | None:
+        return self.body
+
+    def resumed(self, more: bool) -> tuple:
+        return ()
+
 
 @statement_node("return_stmt")
 @dataclass(frozen=True)

@@ -58,3 +58,9 @@ class RepeatStatement(CompiledStatement):
                 if flow is not None:
                     return flow
         return None
+
+    def entered(self) -> tuple:
+        return self.body
+
+    def resumed(self, more: bool) -> tuple:
+        return self.body if more else ()
