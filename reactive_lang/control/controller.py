@@ -25,7 +25,7 @@ from reactive_lang.control.constraints import Constraint, RowContext, RunState
 from reactive_lang.control.constraints.joint import JointBox, TorqueRows
 from reactive_lang.control.constraints.task_limits import TaskAcceleration, TaskVelocity
 from reactive_lang.control.constraints.wall import AXIS_INDEX
-from reactive_lang.control.otg import MotionLimits, TrajectoryGenerator
+from reactive_lang.control.otg import MotionLimits, OtgResult, TrajectoryGenerator
 from reactive_lang.control.plan import Plan
 from reactive_lang.control.qp import QpError, QpLayout, QpProblem, QpSolution, elastic
 from reactive_lang.control.redundancy import Stage2Status, resolve
@@ -262,6 +262,8 @@ class _Setup:
     no_offset: np.ndarray  # zeros: no admittance acceleration (read-only)
     target_walls: tuple[str, ...]  # the walls the planned target was moved onto (``planned_position``)
     demand: np.ndarray  # the cost's g of this cycle (``_cost_kernel``), (m,)
+    arc_limits: MotionLimits | None = None  # a MoveC's: its progress's limits, time-scaled (``path.Arc``)
+    arc_end: np.ndarray | None = None  # a MoveC's: its length [m] (1,), read-only (the progress's target)
 
 
 #: When joint or torque bounds keep the arm from its reference, stage 1 is solved again with the
@@ -323,6 +325,7 @@ class Controller:
         self._fallback = get_solver(cfg.fallback) if cfg.fallback and cfg.fallback != cfg.solver else None
         self.otg_cartesian = TrajectoryGenerator(6, cfg.period)
         self.otg_joint = TrajectoryGenerator(self.n, cfg.period)
+        self.otg_arc = TrajectoryGenerator(1, cfg.period)  # a MoveC's progress along its arc
         self._eye = np.eye(self.n)
         self._zero = np.zeros(self.n)
         self._setups: OrderedDict[int, _Setup] = OrderedDict()  # id(plan) -> setup, LRU (``_setup``)
@@ -462,7 +465,10 @@ class Controller:
             # the velocity is ẋ_plan + Δẋ (the anti-windup keeps it so): Δẋ_k = ẋ_k - ẋ_plan
             offset_acc = np.zeros(len(task.x))
             offset_acc[:3] = (adm[2] - (task.xd[:3] - adm[0])) / self.config.period
-        ref = otg.plan(task.x, start_vel, meas.task_acc, task.target, setup.limits, keep_speed=adm is None)
+        if setup.arc_limits is not None:
+            ref = self._arc_reference(task, start_vel, meas.task_acc, setup)
+        else:
+            ref = otg.plan(task.x, start_vel, meas.task_acc, task.target, setup.limits, keep_speed=adm is None)
         ref_pos, ref_vel = ref.pos, ref.vel
         if adm is not None:
             ref_pos = ref_pos.copy()
@@ -470,6 +476,35 @@ class Controller:
             ref_pos[:3] += adm[1]
             ref_vel[:3] += adm[2]
         return task, ref, ref_pos, ref_vel, offset_acc
+
+    def _arc_reference(self, task: TaskState, vel: np.ndarray, acc: np.ndarray, setup: _Setup) -> OtgResult:
+        """A ``MoveC``'s reference one period ahead: its progress s along the arc (``path.Arc``)
+        re-planned from the measured state, the arc length of the TCP's nearest point of the arc
+        and the rates along its tangent there, to the arc's end at rest, with the progress's
+        limits (``Arc.progress_limits``, time-scaled); then the arc's point and orientation at
+        the planned progress, with their velocity and acceleration (centripetal included), in
+        the task's coordinates (6,).
+
+        Args:
+            task: this cycle's task state; vel, acc: the start velocity and acceleration (6,).
+            setup: the plan's setup (its arc, the progress's limits and target).
+        """
+        arc = setup.plan.path
+        s = arc.project(task.x[:3])
+        t = arc.tangent(s)
+        prog = self.otg_arc.plan(np.array([s]), np.array([float(t @ vel[:3])]), np.array([float(t @ acc[:3])]),
+                                 setup.arc_end, setup.arc_limits)
+        s1, v1, a1 = float(prog.pos[0]), float(prog.vel[0]), float(prog.acc[0])
+        pos, ref_vel, ref_acc = np.empty(6), np.empty(6), np.empty(6)
+        pos[:3] = arc.point(s1)
+        tangent = arc.tangent(s1)
+        ref_vel[:3] = tangent * v1
+        ref_acc[:3] = tangent * a1 + (arc.center - pos[:3]) * (v1 * v1 / arc.radius ** 2)
+        rate = arc.turn / arc.length  # world angular velocity per unit of progress [rad/m]
+        pos[3:] = pin.log3(arc.rot(s1) @ setup.plan.target.rot.T)
+        ref_vel[3:] = rate * v1
+        ref_acc[3:] = rate * a1
+        return OtgResult(pos, ref_vel, ref_acc, prog.duration, prog.ok)
 
     def _build(self, meas: Measurement, setup: _Setup, task: TaskState, ref_pos: np.ndarray,
                ref_vel: np.ndarray, bias: np.ndarray, run: RunState | None) -> tuple[QpProblem, RowContext, list[str]]:
@@ -502,7 +537,15 @@ class Controller:
             layout = QpLayout(self.n, self.joint_box.names, [f.names for f in families])
             target_walls: tuple[str, ...] = ()
             limits = plan.limits
-            if plan.is_cartesian:
+            arc_limits = arc_end = None
+            if plan.path is not None:  # a MoveC: its progress along the arc is planned
+                target = np.concatenate([plan.target.pos, np.zeros(3)])
+                k = path_time_scale(self.robot, q, "tcp", plan.target.pos, plan.target.rot, limits, arc=plan.path)
+                limits = scaled_limits(limits, k)
+                arc_limits = scaled_limits(plan.path.progress_limits(plan.limits), k)
+                arc_end = np.array([plan.path.length])
+                arc_end.flags.writeable = False
+            elif plan.is_cartesian:
                 pos, target_walls = planned_position(plan)
                 target = np.concatenate([pos, np.zeros(3)])
                 limits = scaled_limits(limits, self._time_scale(plan, pos, q))
@@ -514,7 +557,8 @@ class Controller:
             no_offset.flags.writeable = False
             setup = self._setups[id(plan)] = _Setup(plan, limits, families, layout, target,
                                                     limits.j_max * self.config.period, 0.999 * limits.a_max,
-                                                    weights, no_offset, target_walls, np.zeros(len(target)))
+                                                    weights, no_offset, target_walls, np.zeros(len(target)),
+                                                    arc_limits, arc_end)
             if len(self._setups) > SETUP_CACHE_SIZE:
                 self._setups.popitem(last=False)
         return setup

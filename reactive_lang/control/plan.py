@@ -10,6 +10,7 @@ import numpy as np
 
 from reactive_lang.control.constraints import Constraint
 from reactive_lang.control.otg import MotionLimits
+from reactive_lang.control.path import Arc
 
 #: Task-space defaults for a Panda-sized arm (well inside its 1.7 m/s, 13 m/s² Cartesian limits).
 DEFAULT_SPEED = 0.5  # m/s
@@ -118,6 +119,8 @@ class Plan:
         constraints: sensor/task constraints (8i): walls, visibility.
         nominal: robust tightening off for this statement.
         compliance: admittance parameters, or None for a stiff move.
+        path: the circular arc a Cartesian move follows to its target (``MoveC``), or None: the
+            straight line.
     """
 
     target: CartesianTarget | JointTarget
@@ -127,6 +130,7 @@ class Plan:
     constraints: tuple[Constraint, ...] = ()
     nominal: bool = False
     compliance: Compliance | None = None
+    path: Arc | None = None
 
     @property
     def is_cartesian(self) -> bool:

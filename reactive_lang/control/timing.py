@@ -27,6 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from reactive_lang.control.otg import MotionLimits
+from reactive_lang.control.path import Arc
 from reactive_lang.robot.model import RobotModel
 
 #: The share of each joint's velocity limit a scaled line may plan to use: a line cruises at its
@@ -41,9 +42,10 @@ IK_DAMPING = 1e-6
 
 
 def path_time_scale(robot: RobotModel, q: np.ndarray, frame: str, target_pos: np.ndarray,
-                    target_rot: np.ndarray, limits: MotionLimits) -> float:
+                    target_rot: np.ndarray, limits: MotionLimits, arc: Arc | None = None) -> float:
     """The time-scaling factor k >= 1 the straight move of ``frame`` from its pose at ``q`` to
-    the target needs so that its joints stay within their velocity and acceleration limits.
+    the target (or its move along ``arc``) needs so that its joints stay within their velocity
+    and acceleration limits.
 
     Args:
         robot: the controller's model (kinematics, joint limits).
@@ -52,6 +54,8 @@ def path_time_scale(robot: RobotModel, q: np.ndarray, frame: str, target_pos: np
         target_pos, target_rot: the target [m] (3,) and world_R_target (3, 3).
         limits: the move's Cartesian limits (``plan.cartesian_limits``: position group first,
             orientation group second).
+        arc: the circular path of a ``MoveC`` (``control.path.Arc``), from the pose at ``q``;
+            its progress is limited by ``Arc.progress_limits``.  None: the straight line.
 
     Returns:
         k (1.0 when the limits can be kept as planned, or the line has no length).
@@ -67,6 +71,11 @@ def path_time_scale(robot: RobotModel, q: np.ndarray, frame: str, target_pos: np
     length, angle = float(np.linalg.norm(dp)), float(np.linalg.norm(turn))
     v, a = limits.v_max, limits.a_max
     rates, accels = [], []
+    if arc is not None:
+        progress = arc.progress_limits(limits)
+        rates.append(float(progress.v_max[0]) / arc.length)
+        accels.append(float(progress.a_max[0]) / arc.length)
+        length = angle = 0.0
     if length > 1e-6:
         rates.append(v[0] / length)
         accels.append(a[0] / length)
@@ -85,8 +94,12 @@ def path_time_scale(robot: RobotModel, q: np.ndarray, frame: str, target_pos: np
         s = i * ds
         J = pin.computeFrameJacobian(m, d, q, fid, pin.LOCAL_WORLD_ALIGNED)  # (and the frame's placement)
         now = d.oMf[fid]
-        err[:3] = p0 + s * dp - now.translation
-        err[3:] = pin.log3(r0 @ pin.exp3(s * turn) @ now.rotation.T)  # world frame
+        if arc is None:
+            err[:3] = p0 + s * dp - now.translation
+            err[3:] = pin.log3(r0 @ pin.exp3(s * turn) @ now.rotation.T)  # world frame
+        else:
+            err[:3] = arc.point(s * arc.length) - now.translation
+            err[3:] = pin.log3(arc.rot(s * arc.length) @ now.rotation.T)
         q = q + J.T @ np.linalg.solve(J @ J.T + damp, err)
         path[i] = q
     dq = np.gradient(path, ds, axis=0)  # q'(s)

@@ -64,6 +64,8 @@ class TargetSpec:
         offset: world offset [m] added to the position.
         q: joint goal [rad] for ``joints``.
         object_name: the scene object for ``object``.
+        via: the via point [m] (3,) of a circular move (``MoveC``): the TCP goes on the arc
+            from its start through it to ``pos``; None: a straight line.
     """
 
     kind: str
@@ -72,6 +74,7 @@ class TargetSpec:
     offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
     q: np.ndarray | None = None
     object_name: str | None = None
+    via: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -287,6 +290,9 @@ class Compiler:
         self.let_spans: dict[str, ast.Span] = {}
         self.always: tuple = ()  # the always modifiers in scope
         self.moved = False  # a statement that moves the arm has been compiled (start checks are the first's)
+        #: where the TCP is when the next statement starts, when the program alone decides it (the
+        #: last move's constant target, in the same sequence), else None [m] (3,): a MoveC's start
+        self.last_pose: np.ndarray | None = None
         self.procedures: dict = {}
         self.called: set[str] = set()
         self.calls: list[tuple[str, int]] = []  # the calls being expanded: (procedure, conditionals then)
@@ -612,6 +618,8 @@ class Compiler:
             self.loops = 0
         self.loops += loop
         self.conditionals += conditional
+        if loop:  # a later iteration starts where the body ended
+            self.last_pose = None
         out: list[CompiledStatement] = []
         stopped, warned_stop = None, False  # the first Stop's span; statements after it were warned about
         top = statements is self.program.statements
@@ -641,6 +649,8 @@ class Compiler:
                         stopped = st.span
             if top and out:
                 self.check_zone(out[-1], None)
+            if loop or conditional:  # the arm is where the block left it, or where it was before
+                self.last_pose = None
         finally:
             self.always, self.names, self.let_spans, self.loops, self.conditionals = saved
         return tuple(out)
@@ -737,6 +747,11 @@ class Compiler:
         """A statement that moves (or holds) the arm was compiled: the start checks were its."""
         if not getattr(st, "is_block", False):
             self.moved = True
+            target = getattr(compiled, "target", None)
+            if target is not None and target.kind == "pose":
+                self.last_pose = target.pos + target.offset
+            elif target is not None and target.kind != "hold":
+                self.last_pose = None  # an object's, here (a guarded stop), a joint goal's: known at run time
         return compiled
 
     # -------------------------------------------------------------- structure

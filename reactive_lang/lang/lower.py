@@ -16,6 +16,7 @@ import numpy as np
 
 from reactive_lang.control.constraints.distance import Distance
 from reactive_lang.control.otg import stopping_distance
+from reactive_lang.control.path import Arc
 from reactive_lang.control.plan import CartesianTarget, JointTarget, Plan, cartesian_limits, joint_motion_limits
 from reactive_lang.lang.compiler import CompiledStatement
 from reactive_lang.lang.errors import LoweringError
@@ -73,7 +74,7 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
     Raises:
         LoweringError: the statement cannot run (the arm starts beyond one of its walls, object not
             found, target out of reach, joint goal outside the limits, visibility without a camera,
-            a non-finite target).
+            a non-finite target, a ``MoveC`` whose start, via point and target span no circle).
     """
     check_start(st, ctx)
     settings = st.settings
@@ -104,8 +105,15 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
     why = ctx.robot.reach_error(target)
     if why is not None:
         raise LoweringError(why)
+    path = None
+    if spec.via is not None:  # MoveC: the arc from where the TCP is now
+        try:
+            path = Arc.through(ctx.tcp_pos, spec.via, target, ctx.tcp_rot, rot)
+        except ValueError as exc:
+            raise LoweringError(f"no arc from the start ({', '.join(f'{x:.3f}' for x in ctx.tcp_pos)}) m: "
+                                f"{exc}") from None
     return Plan(CartesianTarget(target, rot.copy()), settings.cartesian_limits(),
-                xd_max=settings.task_velocity_bound(), **common)
+                xd_max=settings.task_velocity_bound(), path=path, **common)
 
 
 def hold_plan(plan: Plan, pos: np.ndarray, rot: np.ndarray) -> Plan:

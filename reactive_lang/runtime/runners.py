@@ -377,18 +377,22 @@ class MoveRunner(Runner):
         if outcome is not None and self._line_kept:
             self._line_kept = False  # reported once (a final statement may complete on several cycles)
             if self._line_deviation > PATH_TOLERANCE_M:
+                path = "straight line" if self.goal.path is None else "arc"
                 self.env.event("path_deviation", f"line {self.st.span.line} {self.st.kind}: the TCP left its "
-                               f"straight line by {1e3 * self._line_deviation:.1f} mm (the joint limits held it back)")
+                               f"{path} by {1e3 * self._line_deviation:.1f} mm (the joint limits held it back)")
         return outcome
 
     def _follow_line(self, tick: Tick) -> None:
-        """The TCP's largest distance across the straight line from its start to the target,
-        while only the joint limits act on the move (a push, a task constraint or the recovery
-        end it)."""
+        """The TCP's largest distance across the straight line from its start to the target (a
+        ``MoveC``'s: from its arc), while only the joint limits act on the move (a push, a task
+        constraint or the recovery end it)."""
         deflected = (self.plan is not self.goal or float(np.linalg.norm(tick.force)) > 0.0
                      or any(not a.startswith(JOINT_ROWS) for a in tick.cmd.active))
         if deflected:
             self._line_kept = False
+            return
+        if self.goal.path is not None:
+            self._line_deviation = max(self._line_deviation, self.goal.path.distance(tick.tcp_pos))
             return
         if self._line_start is None:
             self._line_start = tick.tcp_pos.copy()
