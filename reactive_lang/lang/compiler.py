@@ -292,7 +292,7 @@ class Compiler:
         self.moved = False  # a statement that moves the arm has been compiled (start checks are the first's)
         #: where the TCP is when the next statement starts, when the program alone decides it (the
         #: last move's constant target, in the same sequence), else None [m] (3,): a MoveC's start
-        self.last_pose: np.ndarray | None = None
+        self.last_pose: np.ndarray | None = None if start is None else start.frames.get("tcp")
         self.procedures: dict = {}
         self.called: set[str] = set()
         self.calls: list[tuple[str, int]] = []  # the calls being expanded: (procedure, conditionals then)

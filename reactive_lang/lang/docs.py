@@ -57,6 +57,15 @@ STATEMENTS: dict[str, StatementHelp] = {
         "MoveTo <target> [with <modifier>...];",
         "task-space goal for the TCP (position and orientation), Ruckig re-planned every cycle",
         "MoveTo pose(0.4, 0.1, 0.3);"),
+    "MoveC": StatementHelp(
+        "MoveC <via>, <target> [with <modifier>...];",
+        "circular move of the TCP (RAPID's MoveC): on the arc of the circle through its start, the via point and "
+        "the target, within 1 mm while no constraint acts, at the path speed (the centripetal acceleration "
+        "within half the `\\accel` limit); the orientation turns from the start's to the target's at a constant "
+        "rate (the via point's orientation is not used); both points constant poses; the modifiers of a "
+        "`MoveTo`; three collinear or coincident points are an error before motion "
+        "([fly-by zones and arcs](#fly-by-zones-and-arcs))",
+        "MoveC pose(0.45, 0.10, 0.40), pose(0.45, 0.00, 0.50);"),
     "MoveJ": StatementHelp(
         "MoveJ [<n angles>] [with ...];",
         "joint-space goal, one angle per joint of the robot (7 for the default arm, 6 for the UR5): Ruckig in "
@@ -123,6 +132,14 @@ MODIFIER_HELP: dict[str, ModifierHelp] = {
         "statement's limits from a steady speed v, 7.5 mm at 0.1 m/s with the defaults; 4.7 mm in "
         "`programs/guarded.rl`; `tests/test_braking.py` checks it at 0.3 m/s); a move that starts in contact "
         "completes at once"),
+    "zone": ModifierHelp(
+        "`MoveTo`, `MoveC`: fly by (RAPID's zonedata): once the TCP is within this distance of the target the "
+        "next move takes over from the arm's motion, so the corner is rounded without a stop; the next move is "
+        "looked for across procedure calls and loop iterations; the move ends at rest (RAPID's `fine`) where "
+        "a `Wait`, a condition (`if`, `while`), `Stop`, `break`, `return` or the program's end comes next; at "
+        "most half the distance to the next target (an error where both are constant in sequence, reduced at "
+        "run time with a `zone` event otherwise); not with `\\until` "
+        "([fly-by zones and arcs](#fly-by-zones-and-arcs))", "none: the move ends at rest"),
     "nominal": ModifierHelp("no robust tightening for this statement", example="\\nominal"),
 }
 
