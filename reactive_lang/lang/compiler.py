@@ -668,7 +668,7 @@ class Compiler:
         span = next((v.span for v in reversed(st.modifiers) if getattr(v, "key", None) == "zone"), None) or st.span
         move, through = first_motion(() if after is None else (after,))
         if move is None:
-            if not through:
+            if after is None or not through:
                 what = "the program's end" if after is None else f"'{after.kind}' (line {after.span.line})"
                 self.warn(f"\\zone has no effect here: {what} comes next, so the move ends at rest", span,
                           "a zone hands over only to a move that follows with no Wait or condition between")
