@@ -21,7 +21,7 @@ def test_every_statement_rule_of_the_grammar_builds_a_registered_node():
     nodes = statement_nodes()
     rule = grammar_path().read_text().split("?statement:", 1)[1].split("\n\n", 1)[0]  # (over its lines)
     rules = {r.strip() for r in rule.split("|")} - {"let", "always"}  # the grammar's own
-    assert set(nodes) == rules == {"move_to", "move_j", "home", "wait", "stop", "procedure", "call", "repeat",
+    assert set(nodes) == rules == {"move_to", "move_c", "move_j", "home", "wait", "stop", "procedure", "call", "repeat",
                                    "while_loop", "if_else", "return_stmt", "break_stmt"}
     assert all(cls.rule == rule for rule, cls in nodes.items())
     assert ast.Home is nodes["home"] and ast.MoveTo is nodes["move_to"]  # ast.<Kind> reaches them

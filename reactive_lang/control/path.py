@@ -134,6 +134,13 @@ class Arc:
         """The distance [m] of ``p`` (3,) from the arc."""
         return float(np.linalg.norm(np.asarray(p, float) - self.point(self.project(p))))
 
+    def remaining(self, p: np.ndarray) -> float:
+        """How far ``p`` [m] (3,) is from the arc's end along it: the arc length left from its
+        nearest point, plus its distance from the arc [m] (a move's progress, which the straight
+        distance to the target is not on an arc of more than half a turn)."""
+        s = self.project(p)
+        return self.length - s + float(np.linalg.norm(np.asarray(p, float) - self.point(s)))
+
     def progress_limits(self, limits: MotionLimits) -> MotionLimits:
         """The limits of the progress s [m] under a Cartesian plan's ``limits`` (position group
         first, orientation second, ``plan.cartesian_limits``): the speed within the path speed,

@@ -434,6 +434,8 @@ class MoveRunner(Runner):
                 return Outcome(StatementStatus.COMPLETED, f"zone: handed over {1e3 * d:.1f} mm from the target",
                                handover=True)
         reached, err = target_error(self.plan, tick)
+        if self.plan is self.goal and self.goal.path is not None:
+            err = self.goal.path.remaining(tick.tcp_pos)  # progress along the arc
         if reached and speed < ARRIVED_QD:
             if not self._recovering:
                 if self.st.until_force_n is not None:  # a guarded move that touched nothing (RAPID SearchL)
