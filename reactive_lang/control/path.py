@@ -88,7 +88,8 @@ class Arc:
         radius = float(np.linalg.norm(p0 - center))
         e1 = (p0 - center) / radius
         e2 = np.cross(n, e1)
-        arc = cls(center, radius, e1, e2, 0.0, np.array(rot0, float), pin.log3(np.asarray(rot1, float) @ np.asarray(rot0, float).T))
+        rot0 = np.array(rot0, float)
+        arc = cls(center, radius, e1, e2, 0.0, rot0, pin.log3(np.asarray(rot1, float) @ rot0.T))
         object.__setattr__(arc, "sweep", arc._angle(p2) or 2.0 * math.pi)
         return arc
 

@@ -51,8 +51,9 @@ class MoveC:
             return None
         for spec, node, what in ((via, self.via, "via point"), (target, self.target, "target")):
             if spec.kind != "pose":
-                c.error(f"a MoveC's {what} is a constant pose, got {'an object' if spec.kind == 'object' else spec.kind}",
-                        node.span, "use pose(x, y, z) or a let name; go to an object with MoveTo")
+                got = "an object" if spec.kind == "object" else f"'{spec.kind}'"
+                c.error(f"a MoveC's {what} is a constant pose, got {got}", node.span,
+                        "use pose(x, y, z) or a let name; go to an object with MoveTo")
                 return None
         via_pos, end = via.pos + via.offset, target.pos + target.offset
         c.check_pose(via_pos, head.settings.walls, self.via.span, head.settings.nominal)
