@@ -6,13 +6,13 @@ def corner(p) {
   MoveTo p with \zone=2cm;
 }
 MoveTo pose(0.40, 0.0, 0.40);
-MoveTo pose(0.50, 0.0, 0.40) with \speed<=0.2 \zone=2cm;
+MoveTo pose(0.46, 0.0, 0.40) with \speed<=0.2 \zone=2cm;
 repeat 2 {
-  corner(pose(0.50, 0.10, 0.40));
-  MoveTo pose(0.42, 0.05, 0.40) with \zone=2cm;
-  MoveTo pose(0.50, 0.0, 0.40) with \zone=2cm;
+  corner(pose(0.46, 0.06, 0.40));
+  MoveTo pose(0.41, 0.03, 0.40) with \zone=2cm;
+  MoveTo pose(0.46, 0.0, 0.40) with \zone=2cm;
 }
-MoveTo pose(0.55, -0.05, 0.40);
-Wait 0.2s;
-MoveC pose(0.50, -0.10, 0.40), pose(0.45, -0.05, 0.40) with \zone=1cm;
-MoveTo pose(0.45, -0.05, 0.30);
+MoveTo pose(0.50, -0.04, 0.40);
+Wait 0.1s;
+MoveC pose(0.47, -0.07, 0.40), pose(0.44, -0.04, 0.40) with \zone=1cm;
+MoveTo pose(0.44, -0.04, 0.34);

@@ -49,7 +49,7 @@ def speed(a: dict) -> np.ndarray:
 
 
 #: programs/arc.rl's arcs: (statement index, via, target)
-ARCS = [(1, (0.45, 0.10, 0.40), (0.45, 0.0, 0.50)), (2, (0.52, -0.05, 0.45), (0.40, -0.10, 0.40))]
+ARCS = [(1, (0.45, 0.08, 0.40), (0.45, 0.0, 0.48)), (2, (0.51, -0.04, 0.44), (0.42, -0.08, 0.40))]
 
 
 @pytest.mark.parametrize("k, via, target", ARCS, ids=["vertical", "turning"])
@@ -71,15 +71,15 @@ def test_movec_follows_the_circle_through_start_via_and_target(arc_run, k, via, 
 
 
 def test_movec_keeps_the_path_speed(arc_run):
-    """The turning arc has \\speed<=0.2: the measured speed reaches it and stays within it."""
+    """The turning arc has \\speed<=0.25: the measured speed reaches it and stays within it."""
     _, _, a = arc_run
     v = speed(a)[a["statement"] == 2]
-    assert 0.18 <= v.max() <= 0.2 * 1.01
+    assert 0.24 <= v.max() <= 0.25 * 1.01
 
 
 #: programs/zones.rl's zoned moves: (line, target); each hands over within 2 cm (the MoveC, 1 cm)
-ZONED = {9: (0.50, 0.0, 0.40), 6: (0.50, 0.10, 0.40), 12: (0.42, 0.05, 0.40), 13: (0.50, 0.0, 0.40),
-         17: (0.45, -0.05, 0.40)}
+ZONED = {9: (0.46, 0.0, 0.40), 6: (0.46, 0.06, 0.40), 12: (0.41, 0.03, 0.40), 13: (0.46, 0.0, 0.40),
+         17: (0.44, -0.04, 0.40)}
 
 
 def test_zones_hand_over_across_calls_and_iterations(zone_run):
@@ -112,7 +112,7 @@ def test_a_zone_passes_its_target_within_the_radius_without_slowing_below_5cm_s(
 def test_without_the_zone_the_same_corner_stops(zone_run):
     """The first corner of programs/zones.rl without its \\zone: the TCP comes to rest there."""
     first = "\n".join((ROOT / "programs" / "zones.rl").read_text().splitlines()[7:9])
-    source = first.replace(" \\zone=2cm", "") + "\nMoveTo pose(0.50, 0.10, 0.40);\n"
+    source = first.replace(" \\zone=2cm", "") + "\nMoveTo pose(0.46, 0.06, 0.40);\n"
     result, summary, a = _run(source)
     assert result.status == "completed", result.reason
     d = np.linalg.norm(a["tcp_pos"] - np.array(ZONED[9]), axis=1)
