@@ -16,7 +16,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _run(source: str):
     session, result, summary = run_source(source, camera=False)
-    return result, summary, session.log.arrays()
+    a = session.log.arrays()
+    a["planned"] = session.recorder.planned  # (t, the planned positions (samples, 3)), for Fig. 10
+    return result, summary, a
 
 
 @pytest.fixture(scope="module")
@@ -68,6 +70,16 @@ def test_movec_follows_the_circle_through_start_via_and_target(arc_run, k, via, 
     # before coming near the target
     i_via = int(np.argmin(np.linalg.norm(p - np.asarray(via), axis=1)))
     assert np.linalg.norm(p[:i_via] - np.asarray(target), axis=1).min() > 0.02
+
+
+def test_the_plan_sampled_for_the_plots_is_the_arc(arc_run):
+    _, _, a = arc_run
+    k, via, target = ARCS[0]
+    t = a["t"][a["statement"] == k]
+    start = a["tcp_pos"][a["statement"] == k][0]
+    plans = [pts for when, pts in a["planned"] if t[0] < when <= t[-1]]
+    assert plans
+    assert max(circle_deviation(pts, start, via, target).max() for pts in plans) < 1e-3
 
 
 def test_movec_keeps_the_path_speed(arc_run):

@@ -434,6 +434,16 @@ class Controller:
         bias = _bias(meas)
         return self._build(meas, setup, task, ref_pos, ref_vel, bias, run)[0].copy()
 
+    def planned_positions(self, plan: Plan, samples: int = 50) -> np.ndarray | None:
+        """Positions along the latest reference plan of the Cartesian ``plan`` [m], shape
+        (samples, 3): the trajectory generator's straight plan, or a ``MoveC``'s planned progress
+        along its arc; None before there is one (for Fig. 10)."""
+        if plan.path is None:
+            pts = self.otg_cartesian.sample_last_plan(samples)
+            return None if pts is None else pts[:, :3]
+        progress = self.otg_arc.sample_last_plan(samples)
+        return None if progress is None else np.array([plan.path.point(float(s)) for s in progress[:, 0]])
+
     def stage1(self, problem: QpProblem) -> QpSolution:
         """Stage 1 (8) alone on ``problem`` (e.g. ``problem(meas, plan)``), as ``step`` solves it
         before stage 2: the configured solver's solution, or the fallback backend's when that

@@ -264,7 +264,7 @@ class Session:
             plan = step.plan
             cmd = self._cycle(plan, step.admittance, step.run_state)
             if self.log.rows % PLAN_SAMPLE_CYCLES == 0 and plan.is_cartesian:
-                self.recorder.sample_plan(self.t, self.controller.otg_cartesian.sample_last_plan(40))
+                self.recorder.sample_plan(self.t, self.controller.planned_positions(plan, 40))
             if progress and self.log.rows % 10 == 0:
                 progress(self, None)
             step = it.check(self._tick(cmd))
