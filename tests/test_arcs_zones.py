@@ -174,3 +174,17 @@ def test_a_movec_that_spans_no_circle_from_its_measured_start_fails_before_movin
     st = summary["statements"][2]
     assert st["kind"] == "MoveC" and st["status"] == "failed" and "collinear" in st["reason"]
     assert np.linalg.norm(a["tcp_pos"][-1] - np.array([0.45, 0.0, 0.32])) <= 2e-3
+
+
+def test_a_zone_too_large_for_the_next_target_known_at_run_time_is_reduced():
+    """The next target comes after the loop (the compiler checks only a sequence): the zone is
+    reduced to half the distance when the move starts, with an event, and hands over within it."""
+    result, summary, a = _run("MoveTo pose(0.45, 0.0, 0.40);\n"
+                              "repeat 1 { MoveTo pose(0.45, 0.06, 0.40) with \\zone=2cm; }\n"
+                              "MoveTo pose(0.45, 0.08, 0.40);\n")
+    assert result.status == "completed", result.reason
+    zone = [e for e in summary["events"] if e["kind"] == "zone"]
+    assert len(zone) == 1 and "reduced to 10.0 mm, half the distance to the next target (line 3)" in zone[0]["detail"]
+    assert summary["statements"][1]["reason"].startswith("zone: handed over")
+    p = a["tcp_pos"][a["statement"] == 2][0]  # where it handed over: the next move starts there
+    assert np.linalg.norm(p - np.array([0.45, 0.06, 0.40])) <= 0.010

@@ -358,7 +358,7 @@ class Interpreter:
         except LoweringError as exc:
             return Outcome(StatementStatus.FAILED, str(exc))
         self._runner = runner_for(st, plan, self._env, self.tick.t, pose.tcp_vel, self._final(st),
-                                  self._zone(st, plan))
+                                  self._zone(st, plan, pose.tcp_pos))
         return None
 
     def _end(self, outcome: Outcome) -> None:
@@ -406,24 +406,28 @@ class Interpreter:
                 return move
         return None
 
-    def _zone(self, st: CompiledStatement, plan) -> float | None:
+    def _zone(self, st: CompiledStatement, plan, start: np.ndarray) -> float | None:
         """The fly-by radius of ``st`` [m] (``\\zone``), or None where it ends at rest: it has no
         zone, is not a Cartesian move, or no move follows it (``next_motion``).  A zone larger
         than half the distance from its target to the next move's (known only now: the next
-        iteration, after a call) is reduced to that, with a ``zone`` event."""
+        iteration, after a call), or than half its own path from ``start`` [m] (3,), is reduced
+        to that, with a ``zone`` event."""
         r = st.settings.zone
         if r is None or not plan.is_cartesian:
             return None
         nxt = self.next_motion()
         if nxt is None:
             return None
+        own = plan.path.length if plan.path is not None else float(np.linalg.norm(plan.target.pos - start))
+        limits = [(0.5 * own, "half its own path")]
         goal = nxt.target
         if goal is not None and goal.kind == "pose":
-            half = 0.5 * float(np.linalg.norm(goal.pos + goal.offset - plan.target.pos))
+            limits.append((0.5 * float(np.linalg.norm(goal.pos + goal.offset - plan.target.pos)),
+                           f"half the distance to the next target (line {nxt.span.line})"))
+        for half, what in limits:
             if half < r:
                 self._runner_event("zone", f"line {st.span.line} {st.kind}: \\zone={1e3 * r:g}mm reduced to "
-                                           f"{1e3 * half:.1f} mm, half the distance to the next target "
-                                           f"(line {nxt.span.line})")
+                                           f"{1e3 * half:.1f} mm, {what}")
                 r = half
         return r
 

@@ -429,7 +429,11 @@ class MoveRunner(Runner):
                                                         f"{self._abandoned}")
             return None
         if self.zone is not None and self.plan is self.goal:
-            d = float(np.linalg.norm(tick.tcp_pos - self.goal.target.pos))
+            path = self.goal.path  # an arc's: along it (its start may lie near its target)
+            if path is None:
+                d = float(np.linalg.norm(tick.tcp_pos - self.goal.target.pos))
+            else:
+                d = path.remaining(tick.tcp_pos)
             if d <= self.zone:  # fly by: the next move takes over from here
                 return Outcome(StatementStatus.COMPLETED, f"zone: handed over {1e3 * d:.1f} mm from the target",
                                handover=True)
