@@ -188,3 +188,18 @@ def test_a_zone_too_large_for_the_next_target_known_at_run_time_is_reduced():
     assert summary["statements"][1]["reason"].startswith("zone: handed over")
     p = a["tcp_pos"][a["statement"] == 2][0]  # where it handed over: the next move starts there
     assert np.linalg.norm(p - np.array([0.45, 0.06, 0.40])) <= 0.010
+
+
+def test_a_move_that_cannot_start_after_a_hand_over_brakes_the_arm_to_rest():
+    """The zone hands over ~2 cm before (0.45, 0, 0.40), and from there the MoveC's three points
+    are collinear (from the target, which the compiler sees, they are not): the MoveC fails, and
+    the arm, still moving, is braked to rest."""
+    result, summary, a = _run("MoveTo pose(0.45, 0.0, 0.30);\n"
+                              "MoveTo pose(0.45, 0.0, 0.40) with \\zone=2cm;\n"
+                              "MoveC pose(0.45, 0.02, 0.40), pose(0.45, 0.04, 0.42);\n")
+    assert result.status == "failed"
+    st = summary["statements"][2]
+    assert st["kind"] == "MoveC" and st["status"] == "failed" and "collinear" in st["reason"]
+    v = speed(a)
+    assert v[a["statement"] == 2][0] > 0.1 and v[-3:].max() < 0.01  # moving when it failed, at rest at the end
+    assert np.linalg.norm(a["qd"][-1]) < 1e-2

@@ -153,6 +153,18 @@ class _HoldRunner(Runner):
         return Outcome(StatementStatus.COMPLETED)
 
 
+class _BrakingRunner(Runner):
+    """Brakes the arm to rest, then ends the statement with ``outcome``: a statement that cannot
+    start after a fly-by hand-over, while the arm still moves (``Interpreter._begin``)."""
+
+    def __init__(self, st, plan, env, t0, tcp_vel, outcome: Outcome):
+        super().__init__(st, plan, env, t0, tcp_vel)
+        self._ending = outcome
+
+    def done(self, tick: Tick) -> Outcome:  # (never reached: ``_ending`` brakes first)
+        return self._ending
+
+
 @dataclass(frozen=True, eq=False)
 class HoldStatement(CompiledStatement):
     """One control cycle at rest where the arm is (a ``while`` iteration that moved nothing):
@@ -198,6 +210,7 @@ class Interpreter:
         self.reached = 0  # top-level statements reached
         self._blocks: list[list] = []  # per block being run: [its statements, the running one's index]
         self._handover = False  # the last statement ended in its zone: the next one blends on from its motion
+        self._last_plan = None  # the plan the last statement ended with (a failed start after a hand-over brakes it)
         self._gen = self.block(self._top)
         self._runner: Runner | None = None
         self._current: CompiledStatement | None = None
@@ -228,7 +241,7 @@ class Interpreter:
         if over is not None and step.status == StatementStatus.INTERRUPTED and not tick.interrupted:
             step = Outcome(StatementStatus.TIMEOUT, over)
             self._loop_ended(over)
-        self._handover = step.handover
+        self._handover, self._last_plan = step.handover, self._runner.plan
         self._end(step)
         return self._advance(step)
 
@@ -356,7 +369,12 @@ class Interpreter:
         try:
             plan = lower(st, ctx)
         except LoweringError as exc:
-            return Outcome(StatementStatus.FAILED, str(exc))
+            failed = Outcome(StatementStatus.FAILED, str(exc))
+            if not self._handover:
+                return failed
+            # handed over by a fly-by zone, the arm still moves: it is braked to rest first
+            self._runner = _BrakingRunner(st, self._last_plan, self._env, self.tick.t, pose.tcp_vel, failed)
+            return None
         self._runner = runner_for(st, plan, self._env, self.tick.t, pose.tcp_vel, self._final(st),
                                   self._zone(st, plan, pose.tcp_pos))
         return None
