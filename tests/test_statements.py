@@ -55,7 +55,8 @@ def test_home_refuses_a_modifier_only_moves_to_poses_take():
     with pytest.raises(RlangError) as info:
         rl.compile("Home with \\speed<=0.2;", file="h.rl")
     (d,) = info.value.diagnostics
-    assert "\\speed does not apply to Home (only to MoveTo, MoveC, always)" in d.message and (d.span.line, d.span.column) == (1, 11)
+    assert "\\speed does not apply to Home (only to MoveTo, MoveC, always)" in d.message
+    assert (d.span.line, d.span.column) == (1, 11)
 
 
 def test_a_missing_semicolon_before_home_gets_the_hint():
