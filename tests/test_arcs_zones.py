@@ -203,3 +203,15 @@ def test_a_move_that_cannot_start_after_a_hand_over_brakes_the_arm_to_rest():
     v = speed(a)
     assert v[a["statement"] == 2][0] > 0.1 and v[-3:].max() < 0.01  # moving when it failed, at rest at the end
     assert np.linalg.norm(a["qd"][-1]) < 1e-2
+
+
+def test_movec_keeps_a_wall_its_arc_crosses():
+    """The arc through (0.45, 0.04, 0.33) bulges to y = 0.08 m, beyond the TCP wall y <= 0.05:
+    the measured TCP never crosses it, and the move ends blocked, naming the wall (it does not
+    slide along it: docs/language.md)."""
+    result, summary, a = _run("MoveTo pose(0.45, 0.0, 0.32);\n"
+                              "MoveC pose(0.45, 0.04, 0.33), pose(0.45, 0.0, 0.48) with \\y-wall(links=tcp)<=0.05;\n")
+    st = summary["statements"][1]
+    assert st["status"] == "blocked" and "wall_tcp_y<=0.05" in st["reason"]
+    p = a["tcp_pos"][a["statement"] == 1]
+    assert p[:, 1].max() <= 0.05 and p[:, 1].max() > 0.045  # up to the wall, not beyond
