@@ -117,6 +117,8 @@ class Outcome:
 
     status: StatementStatus
     reason: str = ""
+    #: a fly-by move ended in its zone (``MoveRunner``): the next statement goes on from its motion
+    handover: bool = False
 
 
 @dataclass(frozen=True)
@@ -237,12 +239,15 @@ class Runner:
         tcp_vel: the TCP's linear velocity at the start [m/s] (3,): the admittance's initial state.
         final: the program's last statement: it completes only with the arm at rest (joint
             speed below ``REST_QD``), so the program ends at rest (docs/language.md).
+        zone: the fly-by radius [m]: a move hands over to the next one once its TCP is this near
+            its target (``MoveRunner``); None: it ends at rest.
     """
 
     def __init__(self, st: CompiledStatement, plan: Plan, env: RunnerEnv, t0: float, tcp_vel: np.ndarray,
-                 final: bool = False):
+                 final: bool = False, zone: float | None = None):
         self.st, self.env, self.t0 = st, env, t0
         self.final = final
+        self.zone = zone
         self.plan = plan
         self.goal = plan
         self.admittance = self._admittance(plan, tcp_vel)
@@ -354,8 +359,8 @@ class MoveRunner(Runner):
     constraints) and the Cartesian move again finish the statement.  Tried once per statement.
     """
 
-    def __init__(self, st, plan, env, t0, tcp_vel, final=False):
-        super().__init__(st, plan, env, t0, tcp_vel, final)
+    def __init__(self, st, plan, env, t0, tcp_vel, final=False, zone=None):
+        super().__init__(st, plan, env, t0, tcp_vel, final, zone)
         self._best, self._best_t = math.inf, t0
         self._recent: deque = deque(maxlen=int(STALL_S / env.period))  # active sets, last second
         self._recovering = self._recovered = False
@@ -375,18 +380,22 @@ class MoveRunner(Runner):
         if outcome is not None and self._line_kept:
             self._line_kept = False  # reported once (a final statement may complete on several cycles)
             if self._line_deviation > PATH_TOLERANCE_M:
+                path = "straight line" if self.goal.path is None else "arc"
                 self.env.event("path_deviation", f"line {self.st.span.line} {self.st.kind}: the TCP left its "
-                               f"straight line by {1e3 * self._line_deviation:.1f} mm (the joint limits held it back)")
+                               f"{path} by {1e3 * self._line_deviation:.1f} mm (the joint limits held it back)")
         return outcome
 
     def _follow_line(self, tick: Tick) -> None:
-        """The TCP's largest distance across the straight line from its start to the target,
-        while only the joint limits act on the move (a push, a task constraint or the recovery
-        end it)."""
+        """The TCP's largest distance across the straight line from its start to the target (a
+        ``MoveC``'s: from its arc), while only the joint limits act on the move (a push, a task
+        constraint or the recovery end it)."""
         deflected = (self.plan is not self.goal or float(np.linalg.norm(tick.force)) > 0.0
                      or any(not a.startswith(JOINT_ROWS) for a in tick.cmd.active))
         if deflected:
             self._line_kept = False
+            return
+        if self.goal.path is not None:
+            self._line_deviation = max(self._line_deviation, self.goal.path.distance(tick.tcp_pos))
             return
         if self._line_start is None:
             self._line_start = tick.tcp_pos.copy()
@@ -422,7 +431,18 @@ class MoveRunner(Runner):
                 return Outcome(StatementStatus.BLOCKED, f"target not reachable under the joint limits: "
                                                         f"{self._abandoned}")
             return None
+        if self.zone is not None and self.plan is self.goal:
+            path = self.goal.path  # an arc's: along it (its start may lie near its target)
+            if path is None:
+                d = float(np.linalg.norm(tick.tcp_pos - self.goal.target.pos))
+            else:
+                d = path.remaining(tick.tcp_pos)
+            if d <= self.zone:  # fly by: the next move takes over from here
+                return Outcome(StatementStatus.COMPLETED, f"zone: handed over {1e3 * d:.1f} mm from the target",
+                               handover=True)
         reached, err = target_error(self.plan, tick)
+        if self.plan is self.goal and self.goal.path is not None:
+            err = self.goal.path.remaining(tick.tcp_pos)  # progress along the arc
         if reached and speed < ARRIVED_QD:
             if not self._recovering:
                 if self.st.until_force_n is not None:  # a guarded move that touched nothing (RAPID SearchL)
@@ -507,7 +527,7 @@ class MoveRunner(Runner):
 
 
 def runner_for(st: CompiledStatement, plan: Plan, env: RunnerEnv, t0: float, tcp_vel: np.ndarray,
-               final: bool = False) -> Runner:
+               final: bool = False, zone: float | None = None) -> Runner:
     """The runner of ``st``'s kind (its class's ``runner``); ``final``: the program's last
-    statement (``Runner``)."""
-    return type(st).runner(st, plan, env, t0, tcp_vel, final)
+    statement, ``zone``: its fly-by radius [m] (``Runner``)."""
+    return type(st).runner(st, plan, env, t0, tcp_vel, final, zone)
