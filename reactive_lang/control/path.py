@@ -16,7 +16,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from reactive_lang.control.otg import MotionLimits
 
@@ -88,6 +87,8 @@ class Arc:
         radius = float(np.linalg.norm(p0 - center))
         e1 = (p0 - center) / radius
         e2 = np.cross(n, e1)
+        import pinocchio as pin  # here, not at the top: the compiler builds arcs and loads no kinematics
+
         rot0 = np.array(rot0, float)
         arc = cls(center, radius, e1, e2, 0.0, rot0, pin.log3(np.asarray(rot1, float) @ rot0.T))
         object.__setattr__(arc, "sweep", arc._angle(p2) or 2.0 * math.pi)
@@ -121,6 +122,8 @@ class Arc:
 
     def rot(self, s: float) -> np.ndarray:
         """The orientation at ``s``, world_R_tcp (3, 3)."""
+        import pinocchio as pin
+
         return pin.exp3(self.turn * (s / self.length)) @ self.rot0
 
     def project(self, p: np.ndarray) -> float:
