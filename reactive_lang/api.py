@@ -16,6 +16,7 @@ keys, the same trials.
 from __future__ import annotations
 
 import json
+import math
 import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -181,16 +182,22 @@ class Program:
         return len(self.statements)
 
 
-def _start_state(scenario: Scenario, spec: "RobotSpec") -> "StartState":
-    """The frames the compiler checks before motion, at the scenario's start posture."""
+#: `compile`'s default ``table_z``: the simulator's table surface, at z = 0 m in the world
+#: (``sim.scenario.table_height``; tests/test_api.py checks the two agree).
+SCENE_TABLE_Z = 0.0
+
+
+def _start_state(scenario: Scenario, spec: "RobotSpec", table_z: float | None = SCENE_TABLE_Z) -> "StartState":
+    """The frames the compiler checks before motion, at the scenario's start posture, and the
+    table's height [m] (None: no table)."""
     from reactive_lang.lang.compiler import StartState
-    from reactive_lang.sim.scenario import check_against_limits, table_height
+    from reactive_lang.sim.scenario import check_against_limits
 
     check_against_limits(scenario, spec.limits.q_min, spec.limits.q_max, spec.joint_names)
     q0 = scenario.start_posture(spec.home)
     snap = _robot_model(spec).snapshot(q0, np.zeros(len(q0)), spec.arm_frames)
     return StartState({"tcp": snap.frame(spec.tcp).pos.copy(), "elbow": snap.frame(spec.elbow).pos.copy()},
-                      table_height())
+                      None if table_z is None else float(table_z))
 
 
 def _robot_model(spec: "RobotSpec"):
@@ -202,7 +209,7 @@ def _robot_model(spec: "RobotSpec"):
 
 
 def compile(source: str, file: str = "<string>", robot: str | os.PathLike[str] | None = None, *,
-            scenario: ScenarioLike = None) -> Program:
+            scenario: ScenarioLike = None, table_z: float | None = SCENE_TABLE_Z) -> Program:
     """Parse and compile a program; report every error at once.
 
     Args:
@@ -212,6 +219,11 @@ def compile(source: str, file: str = "<string>", robot: str | os.PathLike[str] |
             robot if it names one, else the project's own arm (`DEFAULT_ROBOT`).
         scenario: the world whose start posture the checks before motion use (e.g. a wall the
             arm already violates at the start); None: the built-in default world.
+        table_z: the height [m] of the surface the robot stands on, in its base's world frame:
+            a constant MoveTo target, or a MoveJ/Home goal posture with a joint or the TCP,
+            below it is refused (unless the move is a guarded search, ``\\until``).  Default:
+            the simulator's table, z = 0 (`SCENE_TABLE_Z`); give your own cell's for an
+            `Executor` on real hardware, or None where there is no such surface.
 
     Returns:
         The compiled `Program`.
@@ -227,14 +239,17 @@ def compile(source: str, file: str = "<string>", robot: str | os.PathLike[str] |
     if not isinstance(source, str):
         raise TypeError(f"source must be the program's text (str), not {type(source).__name__}")
     _check_type("file", file, (str,), "the name diagnostics give (a str)")
+    _check_type("table_z", table_z, _NUMBER, "a number [m]", optional=True)
+    if table_z is not None and not math.isfinite(table_z):
+        raise ValueError(f"table_z must be finite, got {table_z!r}")
     sc = _scenario(scenario)
     spec = _robot(robot if robot is not None else sc.robot)
-    compiled = compile_source(source, file, _start_state(sc, spec), robot=spec)
+    compiled = compile_source(source, file, _start_state(sc, spec, table_z), robot=spec)
     return Program(source, file, spec.name, compiled.statements, compiled.warnings, spec, robot is not None)
 
 
 def compile_file(path: str | os.PathLike[str], robot: str | os.PathLike[str] | None = None, *,
-                 scenario: ScenarioLike = None) -> Program:
+                 scenario: ScenarioLike = None, table_z: float | None = SCENE_TABLE_Z) -> Program:
     """`compile` the program in a file; its path is the ``file`` the diagnostics give.
 
     Raises:
@@ -245,7 +260,7 @@ def compile_file(path: str | os.PathLike[str], robot: str | os.PathLike[str] | N
 
     p = Path(path)
     source = read_source(p)  # a ProgramError located at the unreadable file or its first non-UTF-8 byte
-    return compile(source, str(p), robot, scenario=scenario)
+    return compile(source, str(p), robot, scenario=scenario, table_z=table_z)
 
 
 # --------------------------------------------------------------------------- runs

@@ -225,3 +225,52 @@ def test_joint_limits_are_checked_at_the_physics_steps_between_the_rows():
     assert found[("joint velocity limit", "joint1")].amount == pytest.approx(10.0)
     ratios = limit_ratios(a, lim)
     assert ratios["joint_limit_violation"] == pytest.approx(0.01) and ratios["joint_velocity_ratio"] == pytest.approx(1.1)
+
+
+#: A joint goal that folds the hand down through the table (its TCP 84.7 mm under it), and one
+#: a little less folded whose TCP stays 228 mm above it.
+UNDER_TABLE_GOAL = "[0, 1.7, 0, -0.3, 0, 2.0, 0.8]"
+ABOVE_TABLE_GOAL = "[0, 1.2, 0, -0.5, 0, 2.0, 0.8]"
+
+
+def _mujoco_tcp_z(goal: str) -> float:
+    """The TCP site's height [m] at a joint goal, by MuJoCo's kinematics of the scene (not the
+    compiler's pinocchio model)."""
+    import mujoco
+
+    from reactive_lang.paths import SCENE_XML
+
+    m = mujoco.MjModel.from_xml_path(str(SCENE_XML))
+    d = mujoco.MjData(m)
+    q = [float(v) for v in goal.strip("[]").split(",")]
+    d.qpos[:len(q)] = q
+    mujoco.mj_kinematics(m, d)
+    return float(d.site("tcp").xpos[2])
+
+
+def test_a_joint_goal_under_the_table_is_refused_located_and_table_z_is_a_parameter():
+    """MoveJ and Home goals are checked against the table as a MoveTo target is: a goal posture
+    whose TCP MuJoCo puts under the table is refused before motion, located, unless the move is a
+    guarded search; ``rl.compile(table_z=...)`` moves the table (an Executor user's own cell),
+    None removes it, and the default is the simulator's table."""
+    import reactive_lang as rl
+    from reactive_lang.sim.scenario import table_height
+
+    from reactive_lang.api import SCENE_TABLE_Z
+
+    assert SCENE_TABLE_Z == table_height()
+    assert _mujoco_tcp_z(UNDER_TABLE_GOAL) < table_height() - 0.05 < table_height() + 0.2 < _mujoco_tcp_z(ABOVE_TABLE_GOAL)
+    with pytest.raises(rl.ProgramError) as err:
+        rl.compile(f"MoveTo pose(0.45, 0, 0.3);\nMoveJ {UNDER_TABLE_GOAL};")
+    (line, col, message, _), = err.value.diagnostics
+    assert (line, col) == (2, 1) and "below the table" in message and "tcp" in message
+    rl.compile(f"MoveJ {UNDER_TABLE_GOAL} with \\until force>10N;")  # a guarded search may go there
+    rl.compile(f"MoveJ {ABOVE_TABLE_GOAL};")
+    rl.compile(f"MoveJ {UNDER_TABLE_GOAL};", table_z=None)  # no table
+    with pytest.raises(rl.ProgramError, match="below the table"):
+        rl.compile(f"MoveJ {ABOVE_TABLE_GOAL};", table_z=0.25)  # a higher bench
+    with pytest.raises(rl.ProgramError, match="below the table"):
+        rl.compile("MoveTo pose(0.45, 0, 0.1);", table_z=0.12)
+    rl.compile("MoveTo pose(0.45, 0, -0.05);", table_z=-0.1)
+    with pytest.raises(TypeError):
+        rl.compile("Home;", table_z="0")

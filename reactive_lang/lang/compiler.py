@@ -480,8 +480,18 @@ class Compiler:
     def joint_goal(self, q, head: Head, span: ast.Span) -> TargetSpec:
         """A constant joint goal (``MoveJ``, ``Home``) [rad] (n,) as a target, checked: every frame
         a wall of the statement names (TCP, elbow) is, at the goal posture, on the wall's allowed
-        side and outside its robust margin; otherwise the move could never end (an error)."""
+        side and outside its robust margin; otherwise the move could never end (an error).  And
+        no joint of the arm, nor the TCP, lies below the table's surface (``StartState.table_z``)
+        at the goal posture: the arm would press into the table (an error, unless the move is a
+        guarded search, ``\\until``)."""
         goal = np.array(q, float)
+        table = self.start.table_z if self.start is not None else None
+        if table is not None and head.settings.until_force_n is None:
+            name, z = self.kinematics.lowest_point(goal)
+            if z < table:
+                self.error(f"at the goal posture the arm's {name} lies {1e3 * (table - z):.1f} mm below the table's "
+                           f"surface (z = {table:g} m): the arm would press into the table", span,
+                           "choose joint angles that keep the arm above the table")
         walls = head.settings.walls
         if walls:
             model = self.kinematics

@@ -258,3 +258,12 @@ class RobotModel:
         pin.framesForwardKinematics(self.model, self.data, q)
         oMf = self.data.oMf[self.frame_id(name)]
         return oMf.translation.copy(), oMf.rotation.copy()
+
+    def lowest_point(self, q: np.ndarray) -> tuple[str, float]:
+        """(name, height [m]) of the lowest of the moving joints' origins and the TCP at q: where
+        the arm goes lowest in that posture, by its kinematic chain (a link reaches from one joint
+        to the next)."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        points = [(self.model.names[j], float(self.data.oMi[j].translation[2])) for j in range(2, self.model.njoints)]
+        points.append(("tcp", float(self.data.oMf[self.frame_id(self.spec.tcp)].translation[2])))
+        return min(points, key=lambda p: p[1])
