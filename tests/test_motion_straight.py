@@ -1,6 +1,8 @@
 """Issue 16 item 2: with no constraint active a Cartesian move stays within 1 mm of the segment
 from its start to its target (measured TCP, from the log)."""
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -43,12 +45,45 @@ def off_line(a: dict, statement: int, start: np.ndarray, target: np.ndarray) -> 
     return float(np.max(np.linalg.norm(rel - np.outer(rel @ u, u), axis=1)))
 
 
+@functools.cache
 def _fast_line(name):
+    """(result, summary, log arrays, target) of a fast line's run, once per name for the module;
+    ``_scale_calls[name]`` has its ``timing.path_time_scale`` calls."""
+    return _run_fast_line(name, _scale_calls.setdefault(name, []))
+
+
+def _run_fast_line(name, calls):
+    """``_fast_line`` run now, its time-scaling calls appended to ``calls``."""
+    from reactive_lang.control import controller as ctl
+
     first, fast = FAST[name]
-    session, result, summary = run_source(first + "\n" + fast + "\n", camera=False)
+    inside = [False]
+    scale, step = ctl.path_time_scale, ctl.Controller.step
+
+    def counted_scale(robot, q, frame, pos, rot, limits):
+        start, _ = robot.frame_pose(q, robot.spec.tcp)
+        calls.append((inside[0], float(np.linalg.norm(np.asarray(pos) - start))))
+        return scale(robot, q, frame, pos, rot, limits)
+
+    def flagged_step(self, *args, **kwargs):
+        inside[0] = True
+        try:
+            return step(self, *args, **kwargs)
+        finally:
+            inside[0] = False
+
+    ctl.path_time_scale, ctl.Controller.step = counted_scale, flagged_step
+    try:
+        session, result, summary = run_source(first + "\n" + fast + "\n", camera=False)
+    finally:
+        ctl.path_time_scale, ctl.Controller.step = scale, step
     a = session.log.arrays()
     target = np.array([float(x) for x in fast.split("(")[1].split(")")[0].split(",")])
     return result, summary, a, target
+
+
+#: Per fast line: (inside ``Controller.step``, the line's length [m]) of each time-scaling call.
+_scale_calls: dict[str, list[tuple[bool, float]]] = {}
 
 
 @pytest.mark.parametrize("name", list(FAST))
@@ -71,7 +106,7 @@ def test_a_line_that_is_not_kept_says_so_with_the_amount(monkeypatch):
     import reactive_lang.control.controller as controller
 
     monkeypatch.setattr(controller, "path_time_scale", lambda *args, **kw: 1.0)
-    _, summary, a, target = _fast_line("1.5 m/s, 6 m/s²")
+    _, summary, a, target = _run_fast_line("1.5 m/s, 6 m/s²", [])
     start = a["tcp_pos"][rows(a, 1)][0]
     measured = off_line(a, 1, start, target)
     assert measured > 2e-3
@@ -79,3 +114,18 @@ def test_a_line_that_is_not_kept_says_so_with_the_amount(monkeypatch):
     assert len(events) == 1 and "line 2 MoveTo" in events[0]["detail"]
     reported = float(events[0]["detail"].split(" by ")[1].split(" mm")[0]) * 1e-3
     assert abs(reported - measured) <= 0.1e-3 + 0.05 * measured
+
+
+def test_a_lines_time_scaling_is_computed_where_it_is_lowered_not_in_its_first_control_cycle():
+    """Issue 23 (a side effect of item 1): ``timing.path_time_scale`` took about 4 ms under load
+    in the first control cycle of every Cartesian move, a missed deadline per statement.  It is
+    now computed where the statement is lowered (``Plan.time_scale``): no call inside
+    ``Controller.step`` is for a line (only the warm-up's and the final rest's holds, of no
+    length), and the line still stays within 1 mm of itself (measured from the log)."""
+    result, _, a, target = _fast_line("1.5 m/s, 6 m/s²")
+    assert result.status == "completed", result.reason
+    calls = _scale_calls["1.5 m/s, 6 m/s²"]
+    lines = [within for within, length in calls if length > 1e-3]
+    assert len(lines) == 2 and not any(lines), calls
+    start = a["tcp_pos"][rows(a, 1)][0]
+    assert off_line(a, 1, start, target) <= 1e-3

@@ -491,7 +491,8 @@ class Controller:
     def _setup(self, plan: Plan, q: np.ndarray) -> _Setup:
         """The plan's families, QP storage and planned target, built on its first cycle (at the
         joints ``q`` [rad] (n,)); a Cartesian move's limits are time-scaled there to what the
-        joints can follow along its line (``timing.path_time_scale``).  The last
+        joints can follow along its line (``timing.path_time_scale``; ``Plan.time_scale`` when
+        the plan was made with it, ``time_scale``).  The last
         ``SETUP_CACHE_SIZE`` plans' setups are kept (each holds its plan, so no live id is reused)."""
         setup = self._setups.get(id(plan))
         if setup is not None:
@@ -505,7 +506,8 @@ class Controller:
             if plan.is_cartesian:
                 pos, target_walls = planned_position(plan)
                 target = np.concatenate([pos, np.zeros(3)])
-                limits = scaled_limits(limits, self._time_scale(plan, pos, q))
+                k = plan.time_scale if plan.time_scale is not None else self._time_scale(plan, pos, q)
+                limits = scaled_limits(limits, k)
             else:
                 target = np.array(plan.target.q, float)
             target.flags.writeable = False
@@ -518,6 +520,13 @@ class Controller:
             if len(self._setups) > SETUP_CACHE_SIZE:
                 self._setups.popitem(last=False)
         return setup
+
+    def time_scale(self, plan: Plan, q: np.ndarray) -> float:
+        """``timing.path_time_scale`` of a Cartesian plan from the joints ``q`` [rad] (n,), to the
+        position the trajectory generator plans it to (``planned_position``).  Where a statement is
+        lowered, so that its plan carries it (``Plan.time_scale``) and the first control cycle of
+        the move does not compute it (about 1.5 ms, ``rlang bench``'s ``max_us``)."""
+        return self._time_scale(plan, planned_position(plan)[0], q)
 
     def _time_scale(self, plan: Plan, pos: np.ndarray, q: np.ndarray) -> float:
         """``timing.path_time_scale`` of a Cartesian plan to ``pos`` [m] (3,) from the joints ``q``,

@@ -118,6 +118,10 @@ class Plan:
         constraints: sensor/task constraints (8i): walls, visibility.
         nominal: robust tightening off for this statement.
         compliance: admittance parameters, or None for a stiff move.
+        time_scale: a Cartesian move's time-scaling to what the joints can follow
+            (``timing.path_time_scale``, >= 1), computed where the statement is lowered; None:
+            the controller computes it on the plan's first cycle (a plan made while a statement
+            runs: a hold, a brake).
     """
 
     target: CartesianTarget | JointTarget
@@ -127,6 +131,7 @@ class Plan:
     constraints: tuple[Constraint, ...] = ()
     nominal: bool = False
     compliance: Compliance | None = None
+    time_scale: float | None = None
 
     @property
     def is_cartesian(self) -> bool:

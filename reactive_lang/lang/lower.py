@@ -9,7 +9,7 @@ reason; nothing moves.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
@@ -38,6 +38,9 @@ class LoweringContext:
         tcp_pos, tcp_rot: the TCP pose at the statement's start [m] (3,), world_R_tcp (3, 3).
         elbow_pos: the elbow frame's position at the statement's start [m] (3,).
         locate: where the named object is now [m] (3,), or None if it cannot be found.
+        time_scale: the time-scaling a Cartesian plan needs from the joints at the statement's
+            start (the controller's ``time_scale``), stored in the plan (``Plan.time_scale``) so
+            the move's first control cycle does not compute it; None: that cycle does.
     """
 
     robot: RobotSpec
@@ -50,6 +53,7 @@ class LoweringContext:
     tcp_rot: np.ndarray
     elbow_pos: np.ndarray
     locate: Callable[[str], np.ndarray | None]
+    time_scale: Callable[[Plan], float] | None = None
 
 
 def check_start(st: CompiledStatement, ctx: LoweringContext) -> None:
@@ -104,8 +108,9 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
     why = ctx.robot.reach_error(target)
     if why is not None:
         raise LoweringError(why)
-    return Plan(CartesianTarget(target, rot.copy()), settings.cartesian_limits(),
+    plan = Plan(CartesianTarget(target, rot.copy()), settings.cartesian_limits(),
                 xd_max=settings.task_velocity_bound(), **common)
+    return plan if ctx.time_scale is None else replace(plan, time_scale=ctx.time_scale(plan))
 
 
 def hold_plan(plan: Plan, pos: np.ndarray, rot: np.ndarray) -> Plan:

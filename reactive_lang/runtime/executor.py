@@ -277,7 +277,7 @@ class Executor:
         snap = self._measured
         tcp = snap.frame(self.spec.tcp)
         return StartPose(tcp.pos, tcp.rot, snap.frame(self.spec.elbow).pos, tcp.jac[:3] @ self._qd,
-                         partial(self._locate, st, snap))
+                         partial(self._locate, st, snap), partial(self.controller.time_scale, q=snap.q.copy()))
 
     def object_position(self, name: str) -> np.ndarray | None:
         if self._features is None or self.cam is None:

@@ -24,6 +24,7 @@ from typing import Callable, ClassVar, Iterator, Protocol, Sequence
 
 import numpy as np
 
+from reactive_lang.control.plan import Plan
 from reactive_lang.lang.compiler import CompiledStatement, TargetSpec
 from reactive_lang.lang.errors import LoweringError
 from reactive_lang.lang.lower import LoweringContext, lower
@@ -81,6 +82,8 @@ class StartPose:
         elbow_pos: the elbow frame's position [m] (3,).
         tcp_vel: the TCP's linear velocity [m/s] (3,).
         locate: where the named object is now [m] (3,), or None if it cannot be found.
+        time_scale: a Cartesian plan's time-scaling from the joints now
+            (``LoweringContext.time_scale``), or None.
     """
 
     tcp_pos: np.ndarray
@@ -88,6 +91,7 @@ class StartPose:
     elbow_pos: np.ndarray
     tcp_vel: np.ndarray
     locate: Callable[[str], np.ndarray | None]
+    time_scale: Callable[[Plan], float] | None = None
 
 
 class Plant(Protocol):
@@ -348,7 +352,7 @@ class Interpreter:
             return Outcome(StatementStatus.TIMEOUT, over)
         s, pose = self.setup, self.plant.start_pose(st)
         ctx = LoweringContext(s.robot, s.period, s.variant, s.nominal, s.camera, s.object_radius,
-                              pose.tcp_pos, pose.tcp_rot, pose.elbow_pos, pose.locate)
+                              pose.tcp_pos, pose.tcp_rot, pose.elbow_pos, pose.locate, pose.time_scale)
         try:
             plan = lower(st, ctx)
         except LoweringError as exc:

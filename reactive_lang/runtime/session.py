@@ -301,7 +301,7 @@ class Session:
         snap = self.robot.snapshot(ws.q, ws.qd, self._frames)
         tcp = snap.frame(self.spec.tcp)
         return StartPose(tcp.pos, tcp.rot, snap.frame(self.spec.elbow).pos, tcp.jac[:3] @ ws.qd,
-                         partial(self._locate, snap))
+                         partial(self._locate, snap), partial(self.controller.time_scale, q=ws.q.copy()))
 
     def object_position(self, name: str) -> np.ndarray | None:
         if self.camera is None:
