@@ -132,15 +132,17 @@ def test_bad_measurements_are_refused_with_the_argument_named():
         rl.Executor(rl.compile("Wait 1s;"), robot="no-such-arm")
 
 
-def _own_loop(program, push, motors, reference, seconds=8.0):
+def _own_loop(program, push, motors, reference, seconds=8.0, after_s=0.0):
     """A plain-MuJoCo own loop at 1 ms, 4 sub-steps per command, a 10 Hz joint PD; ``push`` (3,)
     [N] on the hand over [0.5, 2.0) s.  ``reference``: ``command`` (the command's constant-
     acceleration segment, as examples/own_loop.py) or ``measured`` (that segment restarted from the
     measured state every period: it holds no position against a push).  ``motors``: what the
     executor is given as tau_applied: ``instant`` (data.qfrc_actuator after the sub-steps, as
-    MuJoCo reports it) or ``steps`` (its value at each sub-step, (4, 7)).  Returns the executor,
-    the TCP's path (K, 3) [m] and the largest |q̇| / qd_max at each physics step (K,), both from
-    MuJoCo."""
+    MuJoCo reports it), ``steps`` (its value at each sub-step, (4, 7)) or ``zeros`` (a wrong
+    input).  ``after_s``: the loop goes on that long [s] once the executor is done, applying its
+    last command (as a loop that keeps running would).  Returns the executor, the TCP's path
+    (K, 3) [m] and the largest |q̇| / qd_max at each physics step (K,), both from MuJoCo, and the
+    times of the physics steps (K,) [s]."""
     model = mujoco.MjModel.from_xml_path(str(rl.ARM_MJCF))
     model.opt.timestep = 0.001
     data = mujoco.MjData(model)
@@ -153,10 +155,14 @@ def _own_loop(program, push, motors, reference, seconds=8.0):
     limit, tcp, hand = model.actuator_ctrlrange[:, 1], model.site("tcp").id, model.body("hand").id
     ex = rl.Executor(rl.compile(program))
     qd_max = ex.spec.limits.qd_max
-    steps, path, speed = np.zeros((4, 7)), [], []
-    while not ex.done and data.time < seconds:
-        given = steps if motors == "steps" else data.qfrc_actuator.copy()
-        cmd = ex.step(data.qpos.copy(), data.qvel.copy(), t=data.time, tau_applied=given)
+    steps, path, speed, times = np.zeros((4, 7)), [], [], []
+    done_at = None
+    while data.time < seconds and (done_at is None or data.time < done_at + after_s):
+        if not ex.done:
+            given = {"steps": steps, "zeros": np.zeros(7)}.get(motors, data.qfrc_actuator.copy())
+            cmd = ex.step(data.qpos.copy(), data.qvel.copy(), t=data.time, tau_applied=given)
+        elif done_at is None:
+            done_at = data.time
         q0, qd0 = data.qpos.copy(), data.qvel.copy()
         for k in range(4):
             s, rem = (k + 1) * 0.001, 0.003 - k * 0.001
@@ -171,21 +177,44 @@ def _own_loop(program, push, motors, reference, seconds=8.0):
             steps[k] = data.qfrc_actuator
             path.append(data.site_xpos[tcp].copy())
             speed.append(float(np.max(np.abs(data.qvel) / qd_max)))
-    return ex, np.array(path), np.array(speed)
+            times.append(data.time)
+    return ex, np.array(path), np.array(speed), np.array(times)
 
 
 def test_a_measured_motion_that_leaves_the_command_ends_in_a_safe_stop_not_a_fling():
     """The own loop of issue 23: a PD whose reference restarts from the measured state (it holds no
-    position), MuJoCo's instantaneous qfrc_actuator as tau_applied, a compliant Wait, 25 N upwards.
-    The arm leaves its command; the executor used to re-plan from the measurement every ~80 ms and
-    the admittance fed on it (TCP to z = 1.27 m, 6.2 rad/s, no event).  Now: a safe stop, the arm
-    braked and brought to rest, never beyond its joint speed limits (measured in MuJoCo)."""
-    ex, path, speed = _own_loop("Wait 4s with \\compliant-behaviour;", np.array([0.0, 0.0, 25.0]), "instant",
-                                "measured")
+    position), MuJoCo's instantaneous qfrc_actuator as tau_applied, a compliant Wait, 25 N upwards
+    from 0.5 to 2.0 s.  The arm leaves its command; the executor used to re-plan from the
+    measurement every ~80 ms and the admittance fed on it (TCP to z = 1.27 m, 6.2 rad/s, no
+    event).  Then a safe stop braked it, but its hold was gravity alone, and the push went on
+    lifting the TCP to z = 0.91 m (0.33 m after the stop).  Now the stop's torque holds its
+    posture (a joint impedance), the executor is done only once the push is over and the arm
+    rests there, and the loop, running on to 4 s with the last command, keeps it there: measured
+    in MuJoCo, within the joint speed limits throughout."""
+    ex, path, speed, times = _own_loop("Wait 4s with \\compliant-behaviour;", np.array([0.0, 0.0, 25.0]),
+                                       "instant", "measured", seconds=4.0, after_s=4.0)
     stops = [e for e in ex.events if e["kind"] == "safe_stop"]
     assert stops and ex.done and ex.status == "failed" and "safe stop" in ex.reason, (ex.reason, ex.events)
     assert speed.max() <= 1.0, speed.max()  # measured |q̇| within the limits at every physics step
-    assert speed[-1] * 2.175 < 1e-2  # at rest when the executor is done
+    assert times[-1] >= 3.99 and speed[-1] * 2.175 < 1e-2  # at rest at the end
+    braked = times >= stops[0]["t"] + 0.2  # the stop has braked the motion it found
+    drift = np.max(np.linalg.norm(path[braked] - path[braked][0], axis=1))
+    assert drift < 0.01, drift  # held while pushed and after (was 0.33 m upwards)
+    assert path[:, 2].max() - path[0, 2] < 0.1  # (was 0.43 m)
+
+
+def test_a_loop_that_faithfully_follows_a_command_from_a_wrong_torque_input_is_stopped_at_the_start():
+    """A loop that tracks the command faithfully, but passes tau_applied as zeros: the observer
+    then reads the motors' whole torque as an external force, and a compliant Wait with nothing
+    pushing followed it 26 cm at 95 % of the joint speed limits, ``running``, no event.  At the
+    start the arm rests where the program found it, so the executor now ends such a start in a
+    safe stop that names tau_applied; the TCP moves less than 2 mm (measured in MuJoCo)."""
+    ex, path, speed, _ = _own_loop("Wait 3s with \\compliant-behaviour;", np.zeros(3), "zeros", "command",
+                                   seconds=3.0, after_s=0.5)
+    assert ex.done and ex.status == "failed" and "tau_applied" in ex.reason, (ex.status, ex.reason)
+    assert [e["kind"] for e in ex.events].count("safe_stop") == 1
+    assert np.max(np.linalg.norm(path - path[0], axis=1)) < 2e-3
+    assert speed.max() < 0.1
 
 
 def test_in_a_loop_referenced_to_the_command_the_instantaneous_motor_torque_works_like_the_steps():
@@ -193,7 +222,7 @@ def test_in_a_loop_referenced_to_the_command_the_instantaneous_motor_torque_work
     after the sub-steps differs little from the period's samples.  Under the same 25 N sideways
     push the compliant Wait yields the same way with either (paths within 5 % of the yield), completes, and
     stays within the joint speed limits; the (S, n) samples are the documented input."""
-    runs = {m: _own_loop("Wait 3s with \\compliant-behaviour;", np.array([0.0, 25.0, 0.0]), m, "command")
+    runs = {m: _own_loop("Wait 3s with \\compliant-behaviour;", np.array([0.0, 25.0, 0.0]), m, "command")[:3]
             for m in ("instant", "steps")}
     for ex, path, speed in runs.values():
         assert ex.status == "completed" and speed.max() <= 1.0, (ex.reason, speed.max())

@@ -32,8 +32,25 @@ from reactive_lang.vision.view import robot_camera
 
 #: The object's radius the visibility constraint assumes when the caller does not say [m].
 DEFAULT_OBJECT_RADIUS = 0.03
-#: A safe stop brakes for at most this long [s] before the executor is done, at rest or not.
+#: A safe stop brakes and holds for at most this long [s] before the executor is done, at rest
+#: or not (an event then says how far the arm is from the stop's posture).
 SAFE_STOP_MAX_S = 2.0
+#: The bandwidth [rad/s] of the joint impedance a safe stop's torque holds its reference with
+#: (computed torque at the measured state: B(q) (u + ω²(q_ref - q) + 2ω(q̇_ref - q̇)) + h): a loop
+#: that applies ``tau`` but holds no position itself (a PD whose reference restarts from the
+#: measurement) is held by it.  5 Hz: ω·dt = 0.13 at 4 ms, well inside what a torque held over the
+#: period keeps stable.
+SAFE_STOP_BANDWIDTH = 2 * math.pi * 5.0
+#: The start check of the force estimate (``Executor._implausible_start``): a compliant statement
+#: running in the first START_CHECK_S [s] of the program with the estimate above START_FORCE_N [N]
+#: ends in a safe stop.  A wrong ``tau_applied`` (zeros, the torque's sign or twice it) reads
+#: 17-66 N within 20 ms, before a person could push, and a compliant statement would yield to it
+#: faithfully (a hold drifted 26 cm with nothing pushing); the correct input reads 0 N there.
+START_CHECK_S = 0.1
+START_FORCE_N = 15.0
+#: A safe stop ends once the arm is at rest within this of the stop's posture [rad] (each joint):
+#: at rest farther off, something still pushes it, and the stop holds on.
+SAFE_STOP_HOLD_RAD = 5e-3
 
 
 class CameraFeatures(NamedTuple):
@@ -103,8 +120,12 @@ class Executor:
     joint more than ``sensing.RESYNC_RAD`` from the commanded position; either mode: a joint
     faster than its speed limit) ends the statement in a safe stop: a ``safe_stop`` event, the
     statement and the program fail, and the executor commands a stop at the joint acceleration
-    limits and holds the posture it stops at until the arm is at rest (or ``SAFE_STOP_MAX_S``),
-    then is done.
+    limits and holds the posture it stops at, its ``tau`` a joint impedance to it
+    (``SAFE_STOP_BANDWIDTH``), until the arm is at rest there (``SAFE_STOP_HOLD_RAD``; while a
+    push holds it off, the stop holds on), or ``SAFE_STOP_MAX_S``, then is done.  Where the arm
+    is pushed more than ``RESYNC_RAD`` off the stop's posture all the same (the loop applies
+    neither ``q_next`` nor ``tau``), the stop starts again from the measured motion, and a
+    ``safe_stop`` event says that the loop does not hold the posture.
 
     Sensing the caller does not supply:
 
@@ -175,6 +196,8 @@ class Executor:
         self._frames = spec.frames if spec.camera is not None else spec.arm_frames
         self._braking_since: float | None = None  # the safe stop's start [s] while braking
         self._brake_state: tuple[np.ndarray, np.ndarray] | None = None  # its commanded (q, q̇)
+        self._pushed_off = False
+        self._t_first: float | None = None  # the first step's time [s]  # the safe stop's posture was not held once (its event was given)
 
     # ------------------------------------------------------------------ public
     @property
@@ -228,12 +251,9 @@ class Executor:
             return self._brake(q_, qd_, now)
         departed = self._departure(q_, qd_) if self._it is not None and self._it.running else ""
         if departed:  # checked before sensing, which would re-plan from the measurement
-            self._now = now
-            self._event(now, "safe_stop", departed)
-            result = self._it.abort(Outcome(StatementStatus.FAILED, f"safe stop: {departed}"), now)
-            self.status, self.reason = result.status, result.reason
-            self._braking_since = now
-            return self._brake(q_, qd_, now)
+            return self._safe_stop(q_, qd_, now, departed)
+        if self._t_first is None:
+            self._t_first = now
         if self._sensing is None:
             self._sensing = Sensing(self.robot, self._frames, self._axis_mode, "observer", None, lambda t: False,
                                     lambda: np.zeros(6), self._event_now, q_, qd_, self.dt)
@@ -252,6 +272,9 @@ class Executor:
         if isinstance(step, RunResult):
             self.status, self.reason = step.status, step.reason
             return self._hold(q_)
+        implausible = self._implausible_start(step.plan, sensed.force, now) if tau_ is None else ""
+        if implausible:
+            return self._safe_stop(q_, qd_, now, implausible)
         if step.fresh:
             self.cycle.restart(step.plan)
         cmd = self.cycle.step(sensed, step.plan, step.admittance, step.run_state)
@@ -336,23 +359,66 @@ class Executor:
                 return f"{self.spec.joint_names[j]} {off[j]:.3f} rad from its command (bound {RESYNC_RAD:g} rad)"
         return ""
 
+    def _safe_stop(self, q: np.ndarray, qd: np.ndarray, now: float, why: str) -> ExecutorCommand:
+        """End the running statement and the program in a safe stop (``why``: its cause, in
+        words) and return the stop's first command."""
+        self._now = now
+        self._event(now, "safe_stop", why)
+        result = self._it.abort(Outcome(StatementStatus.FAILED, f"safe stop: {why}"), now)
+        self.status, self.reason = result.status, result.reason
+        self._braking_since = now
+        return self._brake(q, qd, now)
+
+    def _implausible_start(self, plan, force: np.ndarray, now: float) -> str:
+        """Why the observer's force estimate [N] (3,) cannot be trusted at the program's start,
+        in words, or ``""``: a compliant plan in the first ``START_CHECK_S`` with more than
+        ``START_FORCE_N``.  At the start the caller's arm is at rest where the program found
+        it, so such a force is either a push already on it or a ``tau_applied`` that is not what
+        the motors applied; a compliant statement would follow it faithfully either way."""
+        f = float(np.linalg.norm(force))
+        if plan.compliance is None or now - self._t_first > START_CHECK_S or f <= START_FORCE_N:
+            return ""
+        return (f"the force estimate reads {f:.0f} N {now - self._t_first:.3f} s after the start: something "
+                "pushes the arm, or tau_applied is not the torque the motors applied over the period "
+                "(pass data.qfrc_actuator at each physics step, or their mean)")
+
     def _brake(self, q: np.ndarray, qd: np.ndarray, now: float) -> ExecutorCommand:
         """A safe stop's command: a stop at the joint acceleration limits from the motion measured
-        when it began, then the posture it stops at held, gravity compensated; where the measured
-        arm is pushed more than ``RESYNC_RAD`` off that command, the stop starts again from the
-        measured motion.  Once the arm is at rest (or after ``SAFE_STOP_MAX_S``) the executor is
-        done and holds."""
+        when it began, then the posture it stops at held; ``tau`` tracks that reference by
+        computed torque at the measured state with a joint impedance of ``SAFE_STOP_BANDWIDTH``,
+        so a loop that applies ``tau`` holds it against a push even if its own PD holds no
+        position.  Where the measured arm is pushed more than ``RESYNC_RAD`` off the reference
+        all the same, the stop starts again from the measured motion (an event says the loop
+        does not hold the posture, once).  Once the arm is at rest within ``SAFE_STOP_HOLD_RAD``
+        of the reference (or after ``SAFE_STOP_MAX_S``, with an event naming how far off it
+        is) the executor is done and holds."""
         lim, T = self.spec.limits, self.dt
-        if self._brake_state is None or float(np.max(np.abs(q - self._brake_state[0]))) > RESYNC_RAD:
+        if self._brake_state is None:
+            self._brake_state = (q.copy(), qd.copy())
+        elif float(np.max(np.abs(q - self._brake_state[0]))) > RESYNC_RAD:
+            off = np.abs(q - self._brake_state[0])
+            j = int(np.argmax(off))
+            if not self._pushed_off:
+                self._event(now, "safe_stop", f"the arm does not hold the stop's posture ({self.spec.joint_names[j]} "
+                                              f"{off[j]:.3f} rad off): the loop must track q_next or apply tau; "
+                                              "braking again from the measured motion")
+                self._pushed_off = True
             self._brake_state = (q.copy(), qd.copy())
         qb, qdb = self._brake_state
-        if float(np.linalg.norm(qd)) < REST_QD or now - self._braking_since >= SAFE_STOP_MAX_S:
+        off = float(np.max(np.abs(q - qb)))
+        resting = float(np.linalg.norm(qd)) < REST_QD and float(np.linalg.norm(qdb)) < REST_QD
+        if (resting and off < SAFE_STOP_HOLD_RAD) or now - self._braking_since >= SAFE_STOP_MAX_S:
+            if not (resting and off < SAFE_STOP_HOLD_RAD):
+                self._event(now, "safe_stop", f"the stop ended after {SAFE_STOP_MAX_S:g} s with the arm "
+                                              f"{'at rest' if resting else 'moving'} {off:.3f} rad from its posture")
             self._braking_since = self._brake_state = None
             return self._hold(q)
         u = np.clip(-qdb / T, -lim.qdd_max, lim.qdd_max)
         qb += T * qdb + 0.5 * T * T * u
         qdb += T * u
-        tau = np.clip(self.robot.inverse_dynamics(qb, qdb, u), -lim.tau_max, lim.tau_max)
+        w = SAFE_STOP_BANDWIDTH
+        tau = np.clip(self.robot.inverse_dynamics(q, qd, u + w * w * (qb - q) + 2.0 * w * (qdb - qd)),
+                      -lim.tau_max, lim.tau_max)
         return ExecutorCommand(qb.copy(), qdb.copy(), tau, u, -1, "SAFE_STOP")
 
     # ------------------------------------------------------------------ helpers
