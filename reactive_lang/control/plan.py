@@ -121,6 +121,10 @@ class Plan:
         compliance: admittance parameters, or None for a stiff move.
         path: the circular arc a Cartesian move follows to its target (``MoveC``), or None: the
             straight line.
+        time_scale: a Cartesian move's time-scaling to what the joints can follow
+            (``timing.path_time_scale``, >= 1), computed where the statement is lowered; None:
+            the controller computes it on the plan's first cycle (a plan made while a statement
+            runs: a hold, a brake).
     """
 
     target: CartesianTarget | JointTarget
@@ -131,6 +135,7 @@ class Plan:
     nominal: bool = False
     compliance: Compliance | None = None
     path: Arc | None = None
+    time_scale: float | None = None
 
     @property
     def is_cartesian(self) -> bool:
