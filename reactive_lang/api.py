@@ -209,12 +209,12 @@ def _start_state(scenario: Scenario, spec: "RobotSpec", table_z: float | None = 
 
     check_against_limits(scenario, spec.limits.q_min, spec.limits.q_max, spec.joint_names)
     q0 = scenario.start_posture(spec.home)
+    table = None if table_z is None else float(table_z)
     home = spec.cached("home_frames")  # the default arm's, from the disk cache: no model to build
     if home is not None and np.array_equal(q0, spec.home):
-        return StartState({name: pos.copy() for name, pos in home.items()}, table_height())
+        return StartState({name: pos.copy() for name, pos in home.items()}, table)
     snap = _robot_model(spec).snapshot(q0, np.zeros(len(q0)), spec.arm_frames)
-    return StartState({"tcp": snap.frame(spec.tcp).pos.copy(), "elbow": snap.frame(spec.elbow).pos.copy()},
-                      None if table_z is None else float(table_z))
+    return StartState({"tcp": snap.frame(spec.tcp).pos.copy(), "elbow": snap.frame(spec.elbow).pos.copy()}, table)
 
 
 def _robot_model(spec: "RobotSpec"):

@@ -45,7 +45,7 @@ def warm_cache(tmp_path_factory) -> Path:
     """A disk cache after one compile: the cold compile read the arm with MuJoCo and kept it."""
     cache = tmp_path_factory.mktemp("rlang-cache")
     assert "mujoco" in _run(CASES["compile"], cache), "a cold cache must read the MJCF (else this test proves nothing)"
-    assert sorted(p.name.split("-")[0] for p in cache.iterdir()) == ["default", "lark", "table"]
+    assert sorted(p.name.split("-")[0] for p in cache.iterdir()) == ["default", "lark"]
     return cache
 
 
