@@ -213,16 +213,10 @@ def _start_state(scenario: Scenario, spec: "RobotSpec", table_z: float | None = 
     home = spec.cached("home_frames")  # the default arm's, from the disk cache: no model to build
     if home is not None and np.array_equal(q0, spec.home):
         return StartState({name: pos.copy() for name, pos in home.items()}, table)
-    snap = _robot_model(spec).snapshot(q0, np.zeros(len(q0)), spec.arm_frames)
+    from reactive_lang.robot.model import RobotModel  # pinocchio: only where the cache has no answer
+
+    snap = RobotModel.kinematics_of(spec).snapshot(q0, np.zeros(len(q0)), spec.arm_frames)
     return StartState({"tcp": snap.frame(spec.tcp).pos.copy(), "elbow": snap.frame(spec.elbow).pos.copy()}, table)
-
-
-def _robot_model(spec: "RobotSpec"):
-    """The kinematic model of ``spec``, built once and kept with it (``RobotSpec.keep``: it goes
-    when the spec goes)."""
-    from reactive_lang.robot.model import RobotModel
-
-    return spec.cached("start_model") or spec.keep("start_model", RobotModel(spec))
 
 
 def compile(source: str, file: str = "<string>", robot: str | os.PathLike[str] | None = None, *,

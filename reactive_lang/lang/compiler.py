@@ -514,10 +514,10 @@ class Compiler:
     @cached_property
     def kinematics(self):
         """The robot's kinematic model (``robot.model.RobotModel``), built once per program, when a
-        joint goal needs it."""
+        joint goal needs it (``RobotModel.kinematics_of``: kept with the robot's spec)."""
         from reactive_lang.robot.model import RobotModel
 
-        return RobotModel(self.robot)
+        return RobotModel.kinematics_of(self.robot)
 
     def joint_goal(self, q, head: Head, span: ast.Span) -> TargetSpec:
         """A constant joint goal (``MoveJ``, ``Home``) [rad] (n,) as a target, checked: every frame

@@ -138,6 +138,14 @@ class RobotModel:
         ValueError: a friction model for another number of joints.
     """
 
+    @classmethod
+    def kinematics_of(cls, spec: RobotSpec) -> "RobotModel":
+        """The kinematic model the compiler checks ``spec``'s postures with (start poses, joint
+        goals), built once and kept with the spec (``RobotSpec.keep("start_model")``: a check in
+        the language server builds no model per keystroke).  Single-threaded use only: it keeps
+        pinocchio's working data."""
+        return spec.cached("start_model") or spec.keep("start_model", cls(spec))
+
     def __init__(self, spec: RobotSpec | None = None, friction: FrictionModel | None = None) -> None:
         self.spec = spec or default_spec()
         if self.spec.source is None:  # the default arm: its MJCF as it is
