@@ -229,7 +229,7 @@ def compile(source: str, file: str = "<string>", robot: str | os.PathLike[str] |
     _check_type("file", file, (str,), "the name diagnostics give (a str)")
     sc = _scenario(scenario)
     spec = _robot(robot if robot is not None else sc.robot)
-    compiled = compile_source(source, file, _start_state(sc, spec), robot=spec)
+    compiled = compile_source(source, file, _start_state(sc, spec), objects=sc.object_names, robot=spec)
     return Program(source, file, spec.name, compiled.statements, compiled.warnings, spec, robot is not None)
 
 

@@ -23,7 +23,7 @@ def _rows(snap, cam, spec):
     vis = Visibility(cam)
     sight = Sight(vis, 0.03, robot=spec)
     feats = Features(cam.center + 20.0, 0.30, np.array([0.02, 0.01, 0.30]), True, 0.0, True)
-    ctx = RowContext(snap, 0.004, np.zeros(snap.qd.shape[0]), features=feats, run=RunState())
+    ctx = RowContext(snap, 0.004, np.zeros(snap.qd.shape[0]), features={"ball": feats}, run=RunState())
     out = []
     for family in (vis, sight):
         n = len(family.names)

@@ -93,11 +93,11 @@ def test_an_internal_error_mid_run_fails_the_run_but_keeps_log_and_summary(tmp_p
     calls = {"n": 0}
     real = camera.examined
 
-    def flaky(frame, rim_index):
+    def flaky(frame, rim_index, look=None):
         calls["n"] += 1
         if calls["n"] > 5:
             raise RuntimeError("GL context lost")
-        return real(frame, rim_index)
+        return real(frame, rim_index, look)
 
     monkeypatch.setattr(camera, "examined", flaky)
     session = Session(Scenario(), RunOptions())

@@ -365,11 +365,11 @@ def test_every_keyword_terminal_of_the_grammar_is_highlighted_in_any_case():
 
 
 def test_modifiers_targets_and_comments_are_highlighted():
-    from reactive_lang.lang.compiler import HERE, SCENE_OBJECTS
+    from reactive_lang.lang.compiler import DEFAULT_OBJECTS, HERE, OBJECT_ALIAS
 
     for name in MODIFIERS:
         assert _highlighted(f"\\{name}", "entity.name.function.modifier.")
-    for name in (*SCENE_OBJECTS, HERE):
+    for name in (OBJECT_ALIAS, *DEFAULT_OBJECTS, HERE):
         assert _highlighted(name, "constant.language.")
     assert _highlighted("# a comment", "comment.")
     assert re.fullmatch(_rules()["quantity"]["match"], "-45deg") and re.fullmatch(_rules()["quantity"]["match"], "1m/s^2")

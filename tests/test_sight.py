@@ -149,7 +149,7 @@ def test_release_latch_lives_in_the_run_state_and_fill_order_does_not_matter(rob
 
     def fill(run, depth, sight_first):
         feats = Features(cam.center.copy(), depth, np.array([0.0, 0.0, depth]), True, 0.0, True)
-        ctx = RowContext(snap, 0.004, np.zeros(7), features=feats, run=run)
+        ctx = RowContext(snap, 0.004, np.zeros(7), features={"ball": feats}, run=run)
         order = (sight, vis) if sight_first else (vis, sight)
         for family in order:
             family.fill(ctx, sight_block if family is sight else vis_block)

@@ -249,7 +249,7 @@ def test_visibility_is_released_for_good_once_the_object_is_near(robot):
     def rows_at(depth, run):
         p_c = np.array([0.0, 0.0, depth])
         feats = Features(CAM.center.copy(), depth, p_c, True, 0.0, True)
-        vis.fill(RowContext(snap, 0.004, np.zeros(7), features=feats, run=run), block)
+        vis.fill(RowContext(snap, 0.004, np.zeros(7), features={"ball": feats}, run=run), block)
         return np.isfinite(block.lo).any() or np.isfinite(block.hi).any()
 
     statement = RunState()  # the statement's latches (the runner passes them every cycle)

@@ -14,7 +14,7 @@ import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
 from enum import IntEnum
-from typing import NamedTuple
+from typing import Mapping, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -101,7 +101,8 @@ class Measurement:
         admittance: (ẋ_plan, Δx_{k+1}, Δẋ_{k+1}) of the admittance filter (eqs. 13-14), each (3,),
             or None: the OTG starts from the measured position with the plan's own linear velocity
             ẋ_plan; the displacement and velocity offset are added to its reference.
-        features: camera features for the visibility constraint, or None.
+        features: each scene object's camera features by name (``vision.camera.Features``, None
+            while not detected), for the visibility constraint; None without a camera.
         tracking: measured minus commanded position of each snapshot frame [m], shape (F, 3)
             (position mode), or None.
         joint_tracking: measured minus commanded joint position [rad] and velocity [rad/s], shape
@@ -116,7 +117,7 @@ class Measurement:
     snapshot: Snapshot
     task_acc: np.ndarray
     admittance: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-    features: object | None = None
+    features: Mapping[str, object] | None = None
     tracking: np.ndarray | None = None
     tau_ext: np.ndarray | None = None
     joint_tracking: np.ndarray | None = None

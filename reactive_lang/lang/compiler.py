@@ -28,13 +28,17 @@ from reactive_lang.lang.errors import Diagnostic, RlangError, did_you_mean
 from reactive_lang.lang.kinds import statement_nodes
 from reactive_lang.lang.parser import STATEMENT_KEYWORDS, parse_collecting
 from reactive_lang.lang.modifiers import (
-    LIMIT_KEYS, MODIFIERS, ModSpec, Param, Setting, Settings, Use, VisibilitySpec, WallSpec, settings_of,
+    LIMIT_KEYS, MODIFIERS, OBJECT, ModSpec, Param, Setting, Settings, Use, VisibilitySpec, WallSpec, settings_of,
 )
 from reactive_lang.lang.units import SI_UNIT, UNITS
 from reactive_lang.robot.spec import RobotSpec, default_spec
 
 
-SCENE_OBJECTS = ("object", "ball")
+#: The default world's objects (``Scenario().object_names``): what a program is compiled against
+#: when no scene is given.
+DEFAULT_OBJECTS = ("ball",)
+#: The name of a scene's first object, whatever it is called (the ball when there is one).
+OBJECT_ALIAS = "object"
 #: The target ``here``: the TCP pose when the statement starts.
 HERE = "here"
 DEFAULT_TIMEOUT_S = 30.0
@@ -63,7 +67,8 @@ class TargetSpec:
         rot: orientation world_R_tcp for ``pose``/``object``.
         offset: world offset [m] added to the position.
         q: joint goal [rad] for ``joints``.
-        object_name: the scene object for ``object``.
+        object_name: the scene object for ``object``: its own name (the alias ``object``
+            resolved to the scene's first).
     """
 
     kind: str
@@ -244,7 +249,7 @@ class Compiler:
         self.nq = robot.nq
         self.lines = source.splitlines() if source else []
         self.start = start
-        self.objects = objects
+        self.objects = tuple(objects)
         self.diags: list[Diagnostic] = []
         self.warnings: list[Diagnostic] = []
         self.names: dict[str, TargetSpec] = {}
@@ -289,6 +294,14 @@ class Compiler:
         return value.value
 
     def checked(self, value: ast.Value, param: Param, what: str) -> float | str | None:
+        if param.dimension == OBJECT:
+            name = self.object_name(value.id) if isinstance(value, ast.Name) else None
+            if name is None:
+                got = value.id if isinstance(value, ast.Name) else value.text
+                self.error(f"{what} must name an object of the scene, not '{got}'", value.span,
+                           (did_you_mean(got, list(self.objects)) if isinstance(value, ast.Name) else None)
+                           or self.objects_hint())
+            return name
         if param.choices:
             if not isinstance(value, ast.Name) or value.id not in param.choices:
                 got = value.id if isinstance(value, ast.Name) else value.text
@@ -307,17 +320,31 @@ class Compiler:
         return x
 
     # -------------------------------------------------------------- targets
+    def object_name(self, name: str) -> str | None:
+        """The scene object ``name`` names (the alias ``object``: the scene's first), or None."""
+        if name == OBJECT_ALIAS and self.objects:
+            return self.objects[0]
+        return name if name in self.objects else None
+
+    def objects_hint(self) -> str:
+        """What names a scene object, for hints."""
+        if not self.objects:
+            return "the scene has no objects"
+        return "the scene's objects: " + ", ".join(self.objects) + f" ('{OBJECT_ALIAS}' is {self.objects[0]})"
+
     def target(self, node: ast.Target) -> TargetSpec | None:
         if isinstance(node, ast.Name):
             if node.id == HERE:
                 return TargetSpec("here")
             if node.id in self.names:
                 return self.names[node.id]
-            if node.id in self.objects:
-                return TargetSpec("object", rot=self.robot.tool_down.copy(), object_name=node.id)
+            obj = self.object_name(node.id)
+            if obj is not None:
+                return TargetSpec("object", rot=self.robot.tool_down.copy(), object_name=obj)
             hint = did_you_mean(node.id, list(self.names) + list(self.objects))
             self.error(f"unknown name '{node.id}'", node.span,
-                       hint or f"define it with 'let {node.id} = pose(x, y, z);' or use 'object'")
+                       hint or f"define it with 'let {node.id} = pose(x, y, z);' or " +
+                       (f"use '{OBJECT_ALIAS}'" if len(self.objects) == 1 else "name one of " + self.objects_hint()))
             return None
         if isinstance(node, ast.PoseLiteral):
             if len(node.args) not in (3, 6):
@@ -386,7 +413,8 @@ class Compiler:
         return tuple(out)
 
     def params(self, m: ast.Modifier, spec: ModSpec) -> dict | None:
-        values = {k: p.default for k, p in spec.params.items()}
+        values = {k: self.object_name(p.default) if p.dimension == OBJECT else p.default
+                  for k, p in spec.params.items()}
         ok = True
         for arg in m.args:
             if arg.key is None:
@@ -606,7 +634,7 @@ class Compiler:
 
     def let(self, st: ast.Let) -> None:
         t = self.target(st.target)
-        if st.name in self.objects or st.name == HERE:
+        if self.object_name(st.name) is not None or st.name in (HERE, OBJECT_ALIAS):
             self.error(f"'{st.name}' is a built-in name and cannot be redefined", st.span)
         elif t is not None:
             keyword = next((k for k in STATEMENT_KEYWORDS if k.lower() == st.name.lower()), None)
@@ -825,14 +853,18 @@ class Compiler:
             return cd.Holding(), None
         if name == "visible":
             obj = node.args[0]
-            if not isinstance(obj, ast.Name) or obj.id not in self.objects:
-                self.error("visible() takes a scene object, e.g. visible(object)", obj.span)
+            name = self.object_name(obj.id) if isinstance(obj, ast.Name) else None
+            if name is None:
+                got = obj.id if isinstance(obj, ast.Name) else self.text(obj.span)
+                self.error(f"visible() takes an object of the scene, not '{got}'", obj.span,
+                           (did_you_mean(got, list(self.objects)) if isinstance(obj, ast.Name) else None)
+                           or self.objects_hint())
                 return None
             if not self.camera or self.robot.camera is None:
                 self.error(f"visible({obj.id}) is never measured: this run has no camera", node.span,
                            "run with the camera, or test something else (force, distance)")
                 return None
-            return cd.Visible(obj.id), None
+            return cd.Visible(name), None
         a, b = self.target(node.args[0]), self.target(node.args[1])
         if a is None or b is None:
             return None
@@ -849,7 +881,7 @@ def euler_xyz(rx: float, ry: float, rz: float) -> np.ndarray:
 
 
 def compile_program(program: ast.Program, source: str | None = None, start: StartState | None = None,
-                    objects: tuple[str, ...] = SCENE_OBJECTS, robot: RobotSpec | None = None,
+                    objects: tuple[str, ...] = DEFAULT_OBJECTS, robot: RobotSpec | None = None,
                     camera: bool = True) -> CompiledProgram:
     """Compile a parsed program.
 
@@ -857,7 +889,8 @@ def compile_program(program: ast.Program, source: str | None = None, start: Star
         program: the AST.
         source: its text (for error rendering and statement labels).
         start: frame positions at the start, for checks before motion (optional).
-        objects: names of the scene's objects.
+        objects: names of the scene's objects (``Scenario.object_names``), first the one
+            ``object`` names.
         robot: the arm the program is for (default: the project's own).
         camera: the run has a camera (without one, ``\\visibility`` is an error).
 
@@ -872,7 +905,7 @@ def compile_program(program: ast.Program, source: str | None = None, start: Star
 
 
 def compile_source(source: str, file: str, start: StartState | None = None,
-                   objects: tuple[str, ...] = SCENE_OBJECTS, robot: RobotSpec | None = None,
+                   objects: tuple[str, ...] = DEFAULT_OBJECTS, robot: RobotSpec | None = None,
                    camera: bool = True) -> CompiledProgram:
     """Parse and compile a program's text, reporting every error at once: the syntax errors, or,
     when the file parses, its value errors (a bad unit, a non-finite number) together with the

@@ -16,7 +16,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from reactive_lang.lang.modifiers import MODIFIERS, ModSpec
+from reactive_lang.lang.modifiers import MODIFIERS, OBJECT, ModSpec
 from reactive_lang.lang.units import SI_UNIT
 
 
@@ -166,6 +166,8 @@ def param_range(name: str, key: str) -> str:
     p = MODIFIERS[name].params[key]
     if p.choices:
         return " | ".join(p.choices)
+    if p.dimension == OBJECT:
+        return "an object of the scene"
     return f"[{_number(p.lo)}, {_number(p.hi)}] {unit_of(p.dimension)}".rstrip()
 
 

@@ -34,7 +34,7 @@ class LoweringContext:
         variant: robust set (``tightened`` or ``paper``).
         nominal: every uncertainty bound zero for the whole run (``--nominal``).
         camera: the eye camera's model, or None when the run has no camera.
-        object_radius: the object's radius [m] (visibility and line of sight).
+        object_radius: a scene object's radius [m] by name (visibility and line of sight).
         tcp_pos, tcp_rot: the TCP pose at the statement's start [m] (3,), world_R_tcp (3, 3).
         elbow_pos: the elbow frame's position at the statement's start [m] (3,).
         locate: where the named object is now [m] (3,), or None if it cannot be found.
@@ -45,7 +45,7 @@ class LoweringContext:
     variant: str
     nominal: bool
     camera: CameraModel | None
-    object_radius: float
+    object_radius: Callable[[str], float]
     tcp_pos: np.ndarray
     tcp_rot: np.ndarray
     elbow_pos: np.ndarray

@@ -35,7 +35,7 @@ from pygls.workspace.position_codec import ServerTextPosition, ServerTextRange
 
 from reactive_lang import __version__
 from reactive_lang.lang import ast, docs, symbols
-from reactive_lang.lang.compiler import HERE, SCENE_OBJECTS, compile_program
+from reactive_lang.lang.compiler import HERE, OBJECT_ALIAS, compile_program
 from reactive_lang.lang.errors import RlangError
 from reactive_lang.lang.fmt import format_source
 from reactive_lang.lang.incremental import IncrementalParser
@@ -106,7 +106,7 @@ def check(source: str, path: Path | None, parser: IncrementalParser | None = Non
     program, found = (parser or IncrementalParser()).parse(source, str(path) if path else "<unsaved>")
     if program is not None:
         try:
-            compiled = compile_program(program, source, start, robot=spec)
+            compiled = compile_program(program, source, start, objects=sc.object_names, robot=spec)
         except RlangError as exc:
             found = sorted(found + exc.diagnostics, key=lambda d: (d.span.line, d.span.column))
         else:
@@ -250,18 +250,25 @@ def _param_detail(name: str, key: str) -> str:
     return f"{unit or 'bare number'}, default {docs.param_default(name, key)}, {docs.param_range(name, key)}"
 
 
-def _scene_detail(source: str, path: Path | None) -> str:
-    scenario = scenario_of(source, path)
-    if scenario is None:
-        return "the scene's object (the default world's ball)"
-    from reactive_lang.sim.scenario import ScenarioError, load_scenario
+def _scene_objects(source: str, path: Path | None) -> list[tuple[str, str]]:
+    """(name, description) of each object a target may name in the document's scene (its
+    ``# scenario:``, else the default world), the alias ``object`` first."""
+    from reactive_lang.sim.scenario import Scenario, ScenarioError, load_scenario
 
+    scenario = scenario_of(source, path)
+    where = scenario[0].name if scenario else "the default world"
     try:
-        sc = load_scenario(scenario[0])
+        sc = load_scenario(scenario[0]) if scenario else Scenario()
     except ScenarioError:
-        return f"the scene's object ({scenario[0].name} does not load)"
-    x, y, z = sc.ball_pos
-    return f"the ball of {scenario[0].name}: at ({x:g}, {y:g}, {z:g}) m, radius {sc.ball_radius:g} m"
+        return [(OBJECT_ALIAS, f"the scene's first object ({where} does not load)")]
+    items = []
+    for o in sc.scene_objects:
+        x, y, z = o.pos
+        items.append((o.name, f"the {o.color} {o.shape} of {where}: at ({x:g}, {y:g}, {z:g}) m, "
+                              f"size {', '.join(f'{v:g}' for v in o.size)} m"))
+    if items:
+        items.insert(0, (OBJECT_ALIAS, f"{sc.scene_objects[0].name}, the first object of {where}"))
+    return items
 
 
 def completions(server: RlangServer, doc: TextDocument, position: types.Position) -> list[types.CompletionItem]:
@@ -294,10 +301,10 @@ def completions(server: RlangServer, doc: TextDocument, position: types.Position
     if re.search(r"(?i)\bwith\b|^\s*always\b", before):
         return _modifier_items(doc, line, char, char)
     path = Path(to_fs_path(doc.uri)) if doc.uri.startswith("file:") else None
-    scene = _scene_detail(doc.source, path)
     items = [types.CompletionItem(label=d.name, kind=types.CompletionItemKind.Variable, detail=_definition_text(doc, d))
              for d in {d.name: d for d in defs if d.kind == "pose"}.values()]
-    items += [types.CompletionItem(label=o, kind=types.CompletionItemKind.Constant, detail=scene) for o in SCENE_OBJECTS]
+    items += [types.CompletionItem(label=o, kind=types.CompletionItemKind.Constant, detail=detail)
+              for o, detail in _scene_objects(doc.source, path)]
     items.append(types.CompletionItem(label=HERE, kind=types.CompletionItemKind.Constant,
                                       detail="the TCP's pose when the statement starts"))
     items += [types.CompletionItem(label=w, kind=types.CompletionItemKind.Keyword, detail=d)

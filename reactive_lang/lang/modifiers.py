@@ -70,6 +70,8 @@ class VisibilitySpec:
         near_m: once the object is closer than this the constraint is released for the rest of the
             statement (the grasp takes it between the fingers) [m].
         lost_s: not fully visible for longer than this ends the run ("visibility lost") [s].
+        of: the scene object kept in view (``\\visibility(of=red_ball)``; the compiler resolves
+            the default, the alias ``object``, to the scene's first).
     """
 
     margin_px: float = 5.0
@@ -79,6 +81,7 @@ class VisibilitySpec:
     near_m: float = 0.12
     lost_s: float = 0.1
     span: ast.Span | None = None
+    of: str = "object"
 
     def apply(self, s: "Settings") -> None:
         s.visibility = self
@@ -147,11 +150,12 @@ class Settings:
             return joint_motion_limits(qd_max, qdd_max)
         return joint_motion_limits(qd_max, qdd_max, self.joint_speed)
 
-    def families(self, frames: dict[str, str], camera, object_radius: float, period: float,
+    def families(self, frames: dict[str, str], camera, object_radius: Callable[[str], float], period: float,
                  variant: str, robot=None) -> tuple:
         """The constraint families: the walls (one block, on the robot's frames: ``frames`` maps
         ``tcp``/``elbow`` to them), visibility and the line of sight with it (on ``robot``'s links,
-        a ``RobotSpec``; None: the default arm).
+        a ``RobotSpec``; None: the default arm), of the object ``\\visibility(of=)`` names, whose
+        radius [m] ``object_radius(name)`` gives.
 
         Raises:
             LoweringError: ``\\visibility`` without a camera (``camera`` None).
@@ -165,9 +169,10 @@ class Settings:
         if v is not None:
             if camera is None:
                 raise LoweringError("\\visibility needs the camera (run without --no-camera)")
+            radius = object_radius(v.of)
             vis = Visibility(camera, v.margin_px, v.unc_px, v.rate_unc_px, v.max_rate_px, v.near_m,
-                             period=period, variant=variant, ball_radius=object_radius)
-            out += [vis, Sight(vis, object_radius, period=period, variant=variant, robot=robot)]
+                             period=period, variant=variant, ball_radius=radius, of=v.of)
+            out += [vis, Sight(vis, radius, period=period, variant=variant, robot=robot)]
         return tuple(out)
 
 
@@ -189,6 +194,10 @@ class Param:
     lo: float | None = None
     hi: float | None = None
     choices: tuple[str, ...] = ()
+
+
+#: The ``Param.dimension`` of a parameter whose value names a scene object (``of=red_ball``).
+OBJECT = "object"
 
 
 @dataclass(frozen=True)
@@ -266,11 +275,12 @@ MODIFIERS: dict[str, ModSpec] = {
                 "uncertainty": Param("pixel", 8.0, 0.0, 50.0),
                 "rate_uncertainty": Param("pixel_rate", 4.0, 0.0, 500.0),
                 "max_rate": Param("pixel_rate", 150.0, 1.0, 5000.0),
-                "near": Param("length", 0.12, 0.0, 1.0)},
-        doc="keep the object fully in the camera image",
+                "near": Param("length", 0.12, 0.0, 1.0),
+                "of": Param(OBJECT, "object")},
+        doc="keep an object (default: the scene's first) fully in the camera image",
         build=lambda use: VisibilitySpec(use.params["margin"], use.params["uncertainty"],
                                          use.params["rate_uncertainty"], use.params["max_rate"],
-                                         use.params["near"], span=use.span)),
+                                         use.params["near"], span=use.span, of=use.params["of"])),
     "x-wall": _WALL, "y-wall": _WALL, "z-wall": _WALL,
     "speed": ModSpec({}, (("<=",), "velocity", 1e-3, 1.5), statements=("MoveTo", "always"),
                      doc="TCP speed bound, e.g. \\speed<=0.2 (m/s)", build=_setting("speed")),

@@ -46,7 +46,7 @@ class ControlCycle:
         if acc is None or plan.is_cartesian != self._cartesian:  # (a recovery, or back from it: from rest)
             acc = np.zeros(n_task)
         self._cartesian = plan.is_cartesian
-        cmd = self.controller.step(Measurement(sensed.snapshot, acc, admittance, sensed.features, sensed.tracking,
+        cmd = self.controller.step(Measurement(sensed.snapshot, acc, admittance, sensed.object_features, sensed.tracking,
                                                sensed.tau_ext, sensed.joint_tracking), plan, run)
         if adm is not None and plan.is_cartesian:
             adm.reconcile(cmd.plan_vel[:3], cmd.task_vel_next[:3])

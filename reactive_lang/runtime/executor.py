@@ -52,6 +52,26 @@ class CameraFeatures(NamedTuple):
     age: float = 0.0
 
 
+class _ForEveryObject(Mapping):
+    """The caller's features, as every object's: an embedded executor is given one object's
+    measurement, of whichever object the running statement names (``RowContext.features``)."""
+
+    def __init__(self, features: Features | None):
+        self._features = features
+
+    def __getitem__(self, name: str) -> Features | None:
+        return self._features
+
+    def __iter__(self):  # one entry, under the alias of a scene's first object
+        return iter(() if self._features is None else ("object",))
+
+    def __len__(self) -> int:
+        return 0 if self._features is None else 1
+
+    def get(self, name, default=None):
+        return self._features
+
+
 class ExecutorCommand(NamedTuple):
     """What the caller's plant should do for the next period (eq. 9).
 
@@ -239,11 +259,12 @@ class Executor:
                                     lambda: np.zeros(6), self._event_now, q_, qd_, self.dt)
         self._now = now
         self._features = self._to_features(features)
-        sensed = self._sensing.sense(now, q_, qd_, applied, tau_, self._features)
+        by_name = _ForEveryObject(self._features) if self._features is not None else None
+        sensed = self._sensing.sense(now, q_, qd_, applied, tau_, by_name)
         measured = sensed.measured
         tcp = measured.frame(self.spec.tcp)
         self._measured, self._qd = measured, qd_
-        tick = Tick(now, q_, qd_, tcp.pos, tcp.rot, sensed.force, self._features, self._last_cmd)
+        tick = Tick(now, q_, qd_, tcp.pos, tcp.rot, sensed.force, by_name, self._last_cmd)
         if self._it is None:
             self._it = Interpreter(self._statements, self._setup(now), self)
             step = self._it.start(tick)
@@ -267,11 +288,15 @@ class Executor:
         env = RunnerEnv(self.robot, self.dt, np.array(self.spec.home), self._event_now, self.cam is not None,
                         lambda: "visibility lost", variant=self._variant)
         if self._budget is None:
-            return Setup(self.spec, self.dt, self._variant, self._nominal, self.cam, self.object_radius, env)
+            return Setup(self.spec, self.dt, self._variant, self._nominal, self.cam, self._radius, env)
         over = (f"the executor's time budget was reached (time_budget_s = {self._budget:g} s); "
                 "the arm was braked to rest")
-        return Setup(self.spec, self.dt, self._variant, self._nominal, self.cam, self.object_radius, env,
+        return Setup(self.spec, self.dt, self._variant, self._nominal, self.cam, self._radius, env,
                      now + self._budget, over)
+
+    def _radius(self, name: str) -> float:
+        """Every object the program names has the radius the executor was given [m]."""
+        return self.object_radius
 
     def start_pose(self, st: CompiledStatement) -> StartPose:
         snap = self._measured
@@ -284,6 +309,11 @@ class Executor:
             return None
         eye = self._measured.frame(self.spec.camera.name)
         return eye.pos + camera_rotation(eye) @ self._features.point_c
+
+    def object_visible(self, name: str) -> bool:
+        """The caller's features (of the object the program names) saw the whole object."""
+        f = self._features
+        return f is not None and f.valid and f.fully_visible
 
     def statement_started(self, st: CompiledStatement) -> None:
         self._index += 1

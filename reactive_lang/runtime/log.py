@@ -28,6 +28,7 @@ def schema(nq: int = 7, objects: int = 1) -> dict[str, tuple[int, ...]]:
         "tcp_pos": (3,), "tcp_quat": (4,), "elbow_pos": (3,), "tcp_ref": (3,),
         "features": (2,), "features_true": (2,), "f_ext_est": (6,), "f_ext_true": (6,),
         "qp_time_us": (), "cycle_time_us": (), "status": (), "ball_pos": (3,), "object_pos": (objects, 3),
+        "object_quat": (objects, 4),
         "statement": (), "image_margin_true_px": (), "visibility_active": (), "ball_occluded_true": (),
         "silhouette": (4,), "silhouette_true": (4,),
         "tcp_pos_steps_min": (3,), "tcp_pos_steps_max": (3,), "elbow_pos_steps_min": (3,),
@@ -52,10 +53,11 @@ class RunLog:
     Args:
         spill_dir: directory for full chunks (None: keep them in memory).
         nq: the robot's joint count (the joint keys' width).
+        objects: how many objects the scene has (``object_pos``'s width).
     """
 
-    def __init__(self, spill_dir: str | Path | None = None, nq: int = 7) -> None:
-        self.schema = schema(nq)
+    def __init__(self, spill_dir: str | Path | None = None, nq: int = 7, objects: int = 1) -> None:
+        self.schema = schema(nq, objects)
         self._chunks: dict[str, list[np.ndarray]] = {k: [] for k in self.schema}
         self._n = 0  # rows in the last chunk
         self.rows = 0

@@ -55,7 +55,7 @@ class Setup:
         variant: robust set (``tightened`` or ``paper``).
         nominal: every uncertainty bound zero for the whole run.
         camera: the robot camera's model, or None when the run has no camera.
-        object_radius: the object's radius [m].
+        object_radius: a scene object's radius [m] by name.
         env: what runners need of the run (events, the camera's estimate, ...).
         deadline: the run ends at this time [s] (braking to rest), None: no limit.
         over_time: the reason a statement gets when the deadline ends it.
@@ -66,7 +66,7 @@ class Setup:
     variant: str
     nominal: bool
     camera: CameraModel | None
-    object_radius: float
+    object_radius: Callable[[str], float]
     env: RunnerEnv
     deadline: float | None = None
     over_time: str = ""
@@ -102,6 +102,9 @@ class Plant(Protocol):
     def object_position(self, name: str) -> np.ndarray | None:
         """Where the named object is believed to be now [m] (3,), None if unknown (conditions)."""
 
+    def object_visible(self, name: str) -> bool:
+        """The camera's latest frame saw the whole of the named object (conditions)."""
+
     def statement_started(self, st: CompiledStatement) -> None:
         """A statement starts (the log's ``statement`` index moves on)."""
 
@@ -133,8 +136,7 @@ class _Reading:
         self.force_n = float(np.linalg.norm(tick.force))
 
     def visible(self, name: str) -> bool:
-        f = self.tick.features
-        return f is not None and f.valid and f.fully_visible
+        return self.plant.object_visible(name)
 
     def position(self, spec: TargetSpec) -> np.ndarray | None:
         if spec.kind == "here":

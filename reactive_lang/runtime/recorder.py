@@ -30,8 +30,6 @@ PLAN_SAMPLE_CYCLES = 50
 VIOLATION_KEYS = ("t", "q", "qd", "tcp_pos", "elbow_pos", "visibility_active", "image_margin_true_px",
                   "tcp_pos_steps_min", "tcp_pos_steps_max", "elbow_pos_steps_min", "elbow_pos_steps_max",
                   "q_steps_min", "q_steps_max", "qd_steps_absmax")
-#: The scene's objects, in the order of the log's ``object_pos`` (today the ball alone).
-OBJECT_NAMES = ("ball",)
 
 
 def _quat(rot: np.ndarray) -> np.ndarray:
@@ -255,13 +253,23 @@ class Recorder:
     Args:
         cam: the eye camera's model (ground-truth projections for the log); None for a robot
             without a camera (no projections: NaN, a margin of -inf, ``image_size`` (0, 0)).
-        object_radius: the object's radius [m].
+        object_radius: each scene object's radius [m] (``object_names`` order), or one radius
+            for a scene of one object.  The image columns (``features``, ``features_true``,
+            the true image margin and silhouette) are of the object the running statement keeps
+            in view (``statement_started``), else of the first.
         limits: the robot's joint limits (summary ratios).
+        object_names: the scene's objects, in the order of ``WorldState.object_pos`` (the log's
+            ``object_names``).
     """
 
-    def __init__(self, cam: CameraModel | None, object_radius: float, limits: JointLimits):
-        self.cam, self.object_radius, self.limits = cam, object_radius, limits
-        self.log = RunLog(nq=len(limits.q_min))
+    def __init__(self, cam: CameraModel | None, object_radius: float | tuple[float, ...], limits: JointLimits,
+                 object_names: tuple[str, ...] = ("ball",)):
+        self.cam, self.limits = cam, limits
+        self.object_names = tuple(object_names)
+        self.radii = tuple(np.broadcast_to(np.asarray(object_radius, float), (max(len(self.object_names), 1),)))
+        self._seen = 0  # index of the object the image columns are of
+        self.object_radius = self.radii[0]
+        self.log = RunLog(nq=len(limits.q_min), objects=len(self.object_names))
         self.events: list[dict] = []
         self.results: list[StatementResult] = []
         self.walls_seen: list[WallSpec] = []  # the walls of every statement executed
@@ -277,7 +285,11 @@ class Recorder:
     def event(self, t: float, kind: str, detail: str) -> None:
         self.events.append({"t": round(t, 4), "kind": kind, "detail": detail})
 
-    def statement_started(self, walls) -> None:
+    def statement_started(self, walls, seen: str | None = None) -> None:
+        """A statement starts: its walls, and ``seen``, the object it keeps in view (None: the
+        scene's first), which the image columns follow."""
+        self._seen = self.object_names.index(seen) if seen in self.object_names else 0
+        self.object_radius = self.radii[self._seen]
         self.walls_seen.extend(w for w in walls if w not in self.walls_seen)
         self.walls_by_statement.append(tuple(walls))
         self._statement_row = self.log.rows
@@ -309,7 +321,8 @@ class Recorder:
                         features=feats,
                         features_true=true_xi, f_ext_est=np.concatenate([force, np.zeros(3)]),
                         f_ext_true=ws.f_ext_true, qp_time_us=cmd.timings_us["qp1"], cycle_time_us=cycle_us,
-                        status=int(cmd.status), ball_pos=ws.ball_pos, object_pos=ws.ball_pos, statement=statement,
+                        status=int(cmd.status), ball_pos=ws.ball_pos, object_pos=ws.object_pos,
+                        object_quat=ws.object_quat, statement=statement,
                         image_margin_true_px=true_margin, visibility_active=int("image" in cmd.margins),
                         ball_occluded_true=int(ws.ball_occluded),
                         silhouette=np.concatenate(box) if box is not None else np.full(4, np.nan),
@@ -333,13 +346,15 @@ class Recorder:
             self.planned.append((t, points[:, :3].copy()))
 
     def _true_projection(self, ws: WorldState) -> tuple[np.ndarray, float, np.ndarray]:
-        """Ground truth from the simulator's camera pose, for the log only: the ball centre's exact
-        projection [px], the true image margin [px] of the whole ball (its exact silhouette's
+        """Ground truth from the simulator's camera pose, for the log only: the followed object's centre's
+        exact projection [px], the true image margin [px] of the whole object (its exact silhouette's
         distance to the nearest border of the clear view: the image less what the hand hides),
         and that silhouette's box (e_lo, f_lo, e_hi, f_hi) [px] (NaN when behind the camera)."""
         if self.cam is None:
             return np.full(2, np.nan), -math.inf, np.full(4, np.nan)
-        p = to_camera(ws.eye_pos, ws.eye_rot, ws.ball_pos)
+        if not len(ws.object_pos):
+            return np.full(2, np.nan), -math.inf, np.full(4, np.nan)
+        p = to_camera(ws.eye_pos, ws.eye_rot, ws.object_pos[self._seen])
         box = sphere_extent(self.cam, p, self.object_radius)
         if box is None:
             return np.full(2, np.nan), -math.inf, np.full(4, np.nan)
@@ -352,7 +367,7 @@ class Recorder:
         """The log as arrays (DESIGN.md keys), with ``image_size`` and ``object_names``."""
         a = self.log.arrays()
         a["image_size"] = np.array([self.cam.width, self.cam.height] if self.cam is not None else [0, 0])
-        a["object_names"] = np.array(OBJECT_NAMES)
+        a["object_names"] = np.array(self.object_names)
         return a
 
     def summary(self, result: RunResult, t: float, final_tcp: np.ndarray, extra_events: list[dict],

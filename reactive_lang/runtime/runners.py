@@ -25,7 +25,7 @@ import sys
 from collections import deque
 from dataclasses import dataclass, replace
 from enum import Enum
-from typing import Callable
+from typing import Callable, Mapping
 
 import numpy as np
 
@@ -142,7 +142,8 @@ class Tick:
         q, qd: measured joint positions [rad] and velocities [rad/s], shape (n,).
         tcp_pos, tcp_rot: the TCP's pose from the measured joints [m] (3,), world_R_tcp (3, 3).
         force: the estimated external force at the TCP [N], shape (3,).
-        features: the camera's latest features, or None.
+        features: the camera's latest features of each scene object by name (None while not
+            detected), or None without a camera.
         cmd: the cycle's command.
         interrupted: an interrupt (Ctrl-C, SIGTERM) was requested.
     """
@@ -153,7 +154,7 @@ class Tick:
     tcp_pos: np.ndarray
     tcp_rot: np.ndarray
     force: np.ndarray
-    features: Features | None
+    features: Mapping[str, Features | None] | None
     cmd: Command
     interrupted: bool = False
 
@@ -169,8 +170,8 @@ class RunnerEnv:
         event: records an event (kind, detail).
         camera: the run has a camera (visibility can be lost).
         visibility_lost: the reason for a visibility loss at the present state.
-        estimate: the camera's latest full detection of the object: (world position [m] (3,),
-            distance from the camera [m], capture time [s]), or None (no camera, none yet).
+        estimate: the camera's latest full detection of the named object: (world position [m]
+            (3,), distance from the camera [m], capture time [s]), or None (no camera, none yet).
         variant: the run's robust set (``tightened`` or ``paper``), for the rows a runner adds.
     """
 
@@ -180,7 +181,7 @@ class RunnerEnv:
     event: Callable[[str, str], None]
     camera: bool
     visibility_lost: Callable[[], str]
-    estimate: Callable[[], tuple[np.ndarray, float, float] | None] = lambda: None
+    estimate: Callable[[str], tuple[np.ndarray, float, float] | None] = lambda name: None
     variant: str = "tightened"
 
 
@@ -288,7 +289,8 @@ class Runner:
             if cmd.status == Status.INVALID_INPUT:
                 return Outcome(StatementStatus.FAILED, cmd.reason)
         if self._vis is not None and self.env.camera:
-            seen = tick.features is not None and tick.features.fully_visible
+            f = tick.features.get(self._vis.of) if tick.features else None
+            seen = f is not None and f.fully_visible
             released = self.run_state.is_released(self._vis.name)
             self._lost_for = 0.0 if (seen or released) else self._lost_for + self.env.period
             if self._lost_for > self.st.visibility.lost_s:
@@ -445,7 +447,7 @@ class MoveRunner(Runner):
         """``MoveTo object``: the target follows the camera's estimate as the camera approaches
         (nearer estimates are better: the bias of a blob near the image border shrinks), until the
         object is nearer than ``REFINE_MIN_DISTANCE_M``."""
-        est = self.env.estimate()
+        est = self.env.estimate(self.st.target.object_name)
         if est is None or est[2] <= self._refined_t or est[1] < REFINE_MIN_DISTANCE_M:
             return
         self._refined_t = est[2]

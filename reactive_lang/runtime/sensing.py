@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Mapping
 
 import numpy as np
 
@@ -28,7 +28,8 @@ class Sensed:
     Attributes:
         snapshot: kinematics and dynamics at the control state.
         measured: the snapshot at the measured joint state (TCP and elbow frames at least).
-        features: the camera's features, or None without a camera.
+        features: the camera's features of the scene's first object, or None.
+        object_features: each object's features by name (an object not detected yet is None).
         force: estimated external force at the TCP [N], shape (3,).
         tau_ext: external joint torque to compensate (torque mode), or None [N·m] (n,).
         tracking: measured minus controlled frame positions [m] (F, 3), or None (torque mode).
@@ -39,6 +40,7 @@ class Sensed:
     snapshot: Snapshot
     measured: Snapshot
     features: Features | None
+    object_features: Mapping[str, Features | None]
     force: np.ndarray
     tau_ext: np.ndarray | None
     tracking: np.ndarray | None
@@ -54,7 +56,8 @@ class Sensing:
         frames: the frames the control snapshot carries.
         axis_mode: ``position`` (the axis PD tracks the command, Fig. 2b) or ``torque`` (Fig. 2a).
         force: ``observer`` (sensorless momentum observer, the paper's setting) or ``ideal``.
-        camera: the camera pipeline, or None.
+        camera: the camera pipeline of each scene object, by name (the first object's features
+            are ``features``, every object's ``object_features``), or None.
         occluded: whether the scenario hides the object at a time [s].
         wrench: the ideal wrist sensor's wrench [N, N·m] (6,) (``force = "ideal"``).
         event: records an event (kind, detail).
@@ -63,7 +66,7 @@ class Sensing:
     """
 
     def __init__(self, robot: RobotModel, frames: tuple[str, ...], axis_mode: str, force: str,
-                 camera: CameraPipeline | None, occluded: Callable[[float], bool], wrench: Callable[[], np.ndarray],
+                 camera: Mapping[str, CameraPipeline] | None, occluded: Callable[[float], bool], wrench: Callable[[], np.ndarray],
                  event: Callable[[str, str], None], q0: np.ndarray, qd0: np.ndarray, period: float):
         self.robot, self.frames, self.axis_mode, self.force_source = robot, frames, axis_mode, force
         self.camera, self._occluded, self._wrench, self._event = camera, occluded, wrench, event
@@ -73,6 +76,8 @@ class Sensing:
         self.qc, self.qdc = np.array(q0, float), np.array(qd0, float)
         self.force = np.zeros(3)
         self.features: Features | None = None
+        #: each object's features, by name (None before its first detection); empty without a camera
+        self.object_features: dict[str, Features | None] = {}
         self._hidden = False
         self._commanded = False
 
@@ -101,7 +106,7 @@ class Sensing:
         self._commanded = True
 
     def sense(self, t: float, q_meas: np.ndarray, qd_meas: np.ndarray, tau_applied: np.ndarray,
-              tau_ext: np.ndarray | None = None, features: Features | None = None) -> Sensed:
+              tau_ext: np.ndarray | None = None, features: Mapping[str, Features | None] | None = None) -> Sensed:
         """One cycle's sensing from the measured joint state.
 
         Args:
@@ -111,20 +116,24 @@ class Sensing:
                 (the observer's input).
             tau_ext: a measured external joint torque [N·m] (n,) to use instead of the observer's
                 estimate (a joint torque sensor), or None.
-            features: the camera's features when they come from outside (no ``camera`` pipeline).
+            features: each object's features by name when they come from outside (no ``camera``
+                pipeline), or None.
         """
         q, qd = self.control_state(q_meas, qd_meas)
         s0 = time.perf_counter()
         snap = self.robot.snapshot(q, qd, self.frames)
         snapshot_us = (time.perf_counter() - s0) * 1e6
-        if self.camera is not None:
+        if self.camera:
             hidden = self._occluded(t)
             if hidden != self._hidden:
                 self._hidden = hidden
                 self._event("occlusion", "object hidden" if hidden else "object visible again")
-            self.features = self.camera.update(t, snap.frame(self.robot.spec.camera.name), hidden)
+            eye = snap.frame(self.robot.spec.camera.name)
+            self.object_features = {name: cam.update(t, eye, hidden) for name, cam in self.camera.items()}
+            self.features = next(iter(self.object_features.values()))
         else:
-            self.features = features
+            self.object_features = features if features is not None else {}
+            self.features = next(iter(self.object_features.values()), None)
         measured = snap
         tracking = joint_tracking = None
         if self.axis_mode == "position":
@@ -145,4 +154,4 @@ class Sensing:
             self.force = self.observer.wrench(tcp_jac)
         if self.axis_mode != "torque":
             tau_ext = None  # position mode: the axis PD holds the arm; the estimate only feeds admittance
-        return Sensed(snap, measured, self.features, self.force, tau_ext, tracking, joint_tracking, snapshot_us)
+        return Sensed(snap, measured, self.features, self.object_features, self.force, tau_ext, tracking, joint_tracking, snapshot_us)

@@ -21,6 +21,7 @@ from reactive_lang.control.constraints.wall import Wall, Walls
 from reactive_lang.control.controller import Command, Controller, ControllerConfig, Measurement
 from reactive_lang.control.plan import CartesianTarget, Plan, cartesian_limits
 from reactive_lang.lang.compiler import CompiledProgram, CompiledStatement, StartState, compile_source
+from reactive_lang.lang.errors import LoweringError, did_you_mean
 from reactive_lang.robot.friction import FrictionModel
 from reactive_lang.robot.model import RobotModel
 from reactive_lang.robot.profile import load_robot
@@ -149,17 +150,23 @@ class Session:
             self.world.close()
         self.world = World(self.scenario, self.spec)
         self.rng = np.random.default_rng(self.scenario.seed)
-        self.camera = None
+        #: one camera pipeline per scene object, by name (none without a camera); ``camera`` is
+        #: the first object's (the default of ``\visibility``)
+        self.cameras: dict[str, CameraPipeline] = {}
         if self.options.camera:
-            examine_frame = partial(examine, rim_index=self.cam.rim_index)
-            self.camera = CameraPipeline(lambda: self.world.render_async(self.spec.camera.name, self.cam.width,
-                                                                         self.cam.height, then=examine_frame),
-                                         self.cam, self.scenario.ball_radius, self.scenario.camera_rate_hz,
-                                         self.scenario.camera_latency_s, self.scenario.pixel_noise_px, self.rng,
-                                         self.scenario.extrapolation)
-        self.recorder = Recorder(self.cam, self.scenario.ball_radius, self.spec.limits)
+            for obj in self.scenario.scene_objects:
+                examine_frame = partial(examine, rim_index=self.cam.rim_index, look=obj)
+                self.cameras[obj.name] = CameraPipeline(
+                    partial(self.world.render_async, self.spec.camera.name, self.cam.width, self.cam.height,
+                            then=examine_frame),
+                    self.cam, obj, self.scenario.camera_rate_hz, self.scenario.camera_latency_s,
+                    self.scenario.pixel_noise_px, self.rng, self.scenario.extrapolation)
+        self.camera = next(iter(self.cameras.values()), None)
+        self.recorder = Recorder(self.cam, tuple(o.radius for o in self.scenario.scene_objects) or self.scenario.ball_radius,
+                                 self.spec.limits, self.scenario.object_names)
+        self._seen: str | None = None  # the object the running statement keeps in view
         self._ws = self.world.state()
-        self.sensing = Sensing(self.robot, self._frames, self.scenario.axis_mode, self.options.force, self.camera,
+        self.sensing = Sensing(self.robot, self._frames, self.scenario.axis_mode, self.options.force, self.cameras or None,
                                self._occluded, self.world.sensor_wrench, self.event, self._ws.q, self._ws.qd,
                                self.config.period)
         self.cycle = ControlCycle(self.controller, self.robot.nq)
@@ -170,7 +177,7 @@ class Session:
         self._runner_env = RunnerEnv(self.robot, self.config.period, self.scenario.start_posture(self.spec.home),
                                      self.event,
                                      self.camera is not None, self._visibility_lost,
-                                     self.camera.estimate if self.camera is not None else lambda: None,
+                                     lambda name: self._pipeline(name).estimate() if self.cameras else None,
                                      self.options.variant)
 
     def close(self) -> None:
@@ -235,8 +242,8 @@ class Session:
 
     def load(self, source: str, file: str = "<input>") -> CompiledProgram:
         """Parse and compile against the current pose; raises ``RlangError``."""
-        return compile_source(source, file, self.start_state(), robot=self.spec,
-                               camera=self.options.camera)
+        return compile_source(source, file, self.start_state(), objects=self.scenario.object_names,
+                              robot=self.spec, camera=self.options.camera)
 
     # ------------------------------------------------------------------ execution
     def run(self, program: CompiledProgram, progress: Callable[["Session", StatementResult | None], None] | None = None
@@ -283,12 +290,12 @@ class Session:
 
     def _setup(self, deadline: float) -> Setup:
         return Setup(self.spec, self.config.period, self.options.variant, self.options.nominal,
-                     self.cam if self.camera is not None else None, self.scenario.ball_radius, self._runner_env,
+                     self.cam if self.camera is not None else None, self._radius, self._runner_env,
                      deadline, self._over_time())
 
     def _tick(self, cmd: Command | None) -> Tick:
         ws = self._ws
-        return Tick(ws.t, ws.q, ws.qd, ws.tcp_pos, ws.tcp_rot, self.sensing.force, self.sensing.features, cmd,
+        return Tick(ws.t, ws.q, ws.qd, ws.tcp_pos, ws.tcp_rot, self.sensing.force, self.sensing.object_features, cmd,
                     self._interrupt)
 
     # the interpreter's plant (``runtime.program.Plant``)
@@ -305,13 +312,46 @@ class Session:
 
     def object_position(self, name: str) -> np.ndarray | None:
         if self.camera is None:
-            return np.asarray(self.world.state().ball_pos, float)
-        return self.camera.locate()
+            return self._true_position(name)
+        return self._pipeline(name).locate()
+
+    def object_visible(self, name: str) -> bool:
+        if self.camera is None:
+            return False
+        f = self.sensing.object_features.get(self.scenario.object_names[self._index(name)])
+        return f is not None and f.valid and f.fully_visible
+
+    def _first_radius(self) -> float:
+        """The radius [m] of the scene's first object (what ``\visibility`` keeps in the image)."""
+        objects = self.scenario.scene_objects
+        return objects[0].radius if objects else self.scenario.ball_radius
+
+    def _radius(self, name: str) -> float:
+        """The radius [m] of the sphere about the named object's centre that holds it."""
+        return self.scenario.scene_objects[self._index(name)].radius
+
+    def _index(self, name: str) -> int:
+        """The index of the object called ``name`` in the scene.  Raises ``LoweringError`` (the
+        statement fails) naming the scene's objects for a name it does not have (a program
+        compiled for another scene)."""
+        names = self.scenario.object_names
+        if name in names:
+            return names.index(name)
+        hint = did_you_mean(name, list(names))
+        raise LoweringError(f"the scene has no object '{name}'" + (f"; {hint}" if hint else "")
+                            + f" (its objects: {', '.join(names) or 'none'})")
+
+    def _true_position(self, name: str) -> np.ndarray:
+        return np.asarray(self.world.state().object_pos[self._index(name)], float)
+
+    def _pipeline(self, name: str) -> CameraPipeline:
+        return self.cameras[self.scenario.object_names[self._index(name)]]
 
     def statement_started(self, st: CompiledStatement) -> None:
         self._statement_index += 1
         self._statement_label = f"line {st.span.line} {st.kind}"
-        self.recorder.statement_started(st.walls)
+        self._seen = st.visibility.of if st.visibility is not None else None
+        self.recorder.statement_started(st.walls, self._seen)
 
     def statement_ended(self, st: CompiledStatement, result: StatementResult) -> None:
         self.recorder.statement_ended(st.walls, st.visibility is not None and self.camera is not None,
@@ -325,11 +365,11 @@ class Session:
     def _locate(self, snap, name: str) -> np.ndarray | None:
         """Where the named object is: from the camera, or the scene's known pose without one."""
         if self.camera is None:
-            pos = np.asarray(self.world.state().ball_pos)
+            pos = self._true_position(name)
             self.event("located", f"{name} at ({pos[0]:.3f}, {pos[1]:.3f}, {pos[2]:.3f}) m: the scene's true "
                                   "position (no camera)")
             return pos
-        pos = self.camera.snapshot_now(self.t, snap.frame(self.spec.camera.name))
+        pos = self._pipeline(name).snapshot_now(self.t, snap.frame(self.spec.camera.name))
         if pos is not None:
             self.event("located", f"{name} at ({pos[0]:.3f}, {pos[1]:.3f}, {pos[2]:.3f}) m")
         return pos
@@ -341,7 +381,7 @@ class Session:
         if point is not None:
             if self._sight is None:
                 self._sight = LineOfSight(self.spec)
-            link = self._sight.blocker(self._ws.q, point, self.scenario.ball_radius)
+            link = self._sight.blocker(self._ws.q, point, self._first_radius())
             if link is not None:
                 return f"visibility lost: the arm's own {link} hides the object"
         return "visibility lost"
@@ -359,7 +399,8 @@ class Session:
         snap = sensed.snapshot
         cycle_us = (time.perf_counter() - c0) * 1e6
         self._last_cmd = cmd
-        self.recorder.record(ws, cmd, sensed.features, sensed.force,
+        seen = sensed.object_features.get(self._seen, sensed.features) if self._seen else sensed.features
+        self.recorder.record(ws, cmd, seen, sensed.force,
                              cmd.ref_pos[:3] if plan.is_cartesian else snap.frame(self.spec.tcp).pos,
                              self._statement_index, cycle_us)
         for hook in self.cycle_hooks:
@@ -379,7 +420,7 @@ class Session:
         """The run summary (DESIGN.md keys)."""
         return self.recorder.summary(result, self.t, self._ws.tcp_pos,
                                      [{"t": round(t, 4), "kind": k, "detail": d}
-                                      for t, k, d in (self.camera.events if self.camera else [])],
+                                      for cam in self.cameras.values() for t, k, d in cam.events],
                                      scenario=self.scenario.source, nominal=self.options.nominal,
                                      robot=str(self.spec.profile_path or self.spec.name))
 

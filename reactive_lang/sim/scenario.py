@@ -14,7 +14,16 @@ The ranges, and why each is bounded there (docs/reliability.md lists them too):
 - ``[robot] name`` (a built-in robot, ``rlang robots``) or ``profile`` (a robot profile TOML, relative
   to the scenario file): the robot; ``--robot`` on the command line wins.
 - ``[robot] friction_scale`` in [0, 10]: the plant's friction x this (the controller models 1x).
-- ``[ball] pos`` within 3 m of the origin, ``radius`` in [5 mm, 0.5 m].
+- ``[ball] pos`` within 3 m of the origin, ``radius`` in [5 mm, 0.5 m]: the scene's default object,
+  welded in place and colliding with nothing (the object named ``ball``, alias ``object``).
+- ``[[object]]`` (any number; ``SceneObject``): ``name`` (an identifier, unique, not ``object`` or
+  ``here``), ``shape`` (``sphere``, ``box`` or ``cylinder``), ``size`` (radius | box half-sizes |
+  [radius, half-height], each in [5 mm, 0.5 m]), ``pos`` within 3 m of the origin, ``color`` (one of
+  ``COLORS``, a different one for each object: the camera tells them apart by it), ``mass`` in
+  (0, 20] kg (default 0.1), ``yaw`` about world z in [-2π, 2π] rad (default 0), ``fixed`` (default
+  false: the object is free, collides with the table, the arm and the other objects, and must not
+  start below the table; true: welded where it is and colliding with nothing, like the ball).
+  With ``[[object]]`` entries the ball is in the scene only when ``[ball]`` is given too.
 - ``[camera] rate_hz`` in [1, 250] (at most one frame per control cycle), ``latency_s`` in [0, 1],
   ``pixel_noise_px`` in [0, 50].
 - ``[sim] physics_dt`` in [0.1, 10] ms, ``control_dt`` in [1, 50] ms and a whole multiple of it,
@@ -35,6 +44,14 @@ Example::
     [ball]
     pos = [0.45, 0.05, 0.05]                             # m, world
     radius = 0.03                                        # m
+    [[object]]
+    name = "blue_box"
+    shape = "box"                                        # sphere | box | cylinder
+    size = [0.03, 0.02, 0.02]                            # m: radius | half-sizes | [radius, half-height]
+    pos = [0.5, -0.1, 0.02]                              # m, world
+    color = "blue"
+    mass = 0.1                                           # kg
+    yaw = 0.3                                            # rad, about world z
     [camera]
     rate_hz = 30.0
     latency_s = 0.033
@@ -51,6 +68,7 @@ Example::
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass, replace
 from functools import lru_cache
@@ -96,6 +114,61 @@ class Occlusion:
     duration: float
 
 
+#: The colours an object may have: name -> RGB in [0, 1] (the camera's hue ranges are
+#: ``vision.camera.HUE_RANGES``, one per name; ``orange`` is the ball's).
+COLORS: dict[str, tuple[float, float, float]] = {
+    "red": (1.0, 0.1, 0.1), "orange": (1.0, 0.45, 0.0), "yellow": (1.0, 0.95, 0.0),
+    "green": (0.1, 1.0, 0.2), "cyan": (0.0, 0.85, 1.0), "blue": (0.1, 0.3, 1.0),
+    "purple": (0.7, 0.1, 1.0),
+}
+SHAPES = ("sphere", "box", "cylinder")
+#: How many ``size`` values each shape takes.
+SHAPE_SIZES = {"sphere": 1, "box": 3, "cylinder": 2}
+#: The name of the ``[ball]`` object and the alias of the scene's first object.
+BALL, ALIAS = "ball", "object"
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+
+
+@dataclass(frozen=True)
+class SceneObject:
+    """One object of the scene (``[ball]`` or an ``[[object]]`` entry).
+
+    Attributes:
+        name: its name in programs and in the log's ``object_names``.
+        shape: ``sphere``, ``box`` or ``cylinder`` (upright).
+        size: radius | box half-sizes (x, y, z) | (radius, half-height) [m].
+        pos: its centre's world position at the start [m] (3,).
+        color: a name of ``COLORS``.
+        mass: [kg] (a free object's).
+        yaw: rotation about world z [rad].
+        fixed: welded in place, colliding with nothing (the ball); else free (a free joint).
+    """
+
+    name: str
+    shape: str = "sphere"
+    size: tuple[float, ...] = (0.03,)
+    pos: tuple[float, float, float] = (0.45, 0.05, 0.05)
+    color: str = "orange"
+    mass: float = 0.1
+    yaw: float = 0.0
+    fixed: bool = False
+
+    @property
+    def radius(self) -> float:
+        """The radius of the smallest sphere about its centre that holds it [m] (what the
+        visibility constraint keeps in the image)."""
+        if self.shape == "sphere":
+            return float(self.size[0])
+        if self.shape == "box":
+            return float(np.linalg.norm(self.size))
+        return float(math.hypot(self.size[0], self.size[1]))
+
+    @property
+    def half_height(self) -> float:
+        """Half its extent along world z [m]."""
+        return float(self.size[0] if self.shape == "sphere" else self.size[2] if self.shape == "box" else self.size[1])
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A validated scenario; all values in SI units."""
@@ -105,6 +178,10 @@ class Scenario:
     friction_scale: float = 1.0
     ball_pos: tuple[float, float, float] = (0.45, 0.05, 0.05)
     ball_radius: float = 0.03
+    #: the ``[ball]`` is in the scene (with ``[[object]]`` entries only when ``[ball]`` is given)
+    ball: bool = True
+    #: the ``[[object]]`` entries, in file order
+    objects: tuple[SceneObject, ...] = ()
     camera_rate_hz: float = 30.0
     camera_latency_s: float = 0.033
     pixel_noise_px: float = 0.0
@@ -121,6 +198,28 @@ class Scenario:
     def with_(self, **changes: Any) -> "Scenario":
         """A copy with fields replaced (used by sweeps and tests)."""
         return replace(self, **changes)
+
+    @property
+    def scene_objects(self) -> tuple[SceneObject, ...]:
+        """Every object of the scene, in the order of the log's ``object_names``: the ball (when in
+        the scene) first, then the ``[[object]]`` entries."""
+        ball = (SceneObject(BALL, "sphere", (self.ball_radius,), tuple(self.ball_pos), "orange", fixed=True),)
+        return (ball if self.ball else ()) + tuple(self.objects)
+
+    @property
+    def object_names(self) -> tuple[str, ...]:
+        return tuple(o.name for o in self.scene_objects)
+
+    def scene_object(self, name: str) -> SceneObject:
+        """The object called ``name``; ``object`` is the scene's first (the ball when there is
+        one).  Raises KeyError for an unknown name."""
+        objects = self.scene_objects
+        if name == ALIAS and objects:
+            return objects[0]
+        for o in objects:
+            if o.name == name:
+                return o
+        raise KeyError(name)
 
     def start_posture(self, home) -> np.ndarray:
         """The joint positions the arm starts at [rad] (n,): ``q0``, or the robot's ``home`` when
@@ -166,6 +265,10 @@ def _string(v: Any) -> tuple[bool, str]:
     return isinstance(v, str) and bool(v), "a non-empty string"
 
 
+def _boolean(v: Any) -> tuple[bool, str]:
+    return isinstance(v, bool), "true or false"
+
+
 def _integer(v: Any) -> tuple[bool, str]:
     return isinstance(v, int) and not isinstance(v, bool) and v >= 0, "a non-negative integer"
 
@@ -190,9 +293,13 @@ _SCHEMA: dict[str, dict[str, Callable]] = {
              "force": _vector(3, -PUSH_FORCE_MAX, PUSH_FORCE_MAX), "torque": _vector(3, -PUSH_TORQUE_MAX, PUSH_TORQUE_MAX),
              "site": _string, "body": _string},
     "occlusion": {"start": _number(0.0), "duration": _number(0.0, 3600.0, open_lo=True)},
+    "object": {"name": _string, "shape": _choice(*SHAPES), "size": _vector((1, 3), 0.005, 0.5),
+               "pos": _vector(3, -3.0, 3.0), "color": _choice(*COLORS), "mass": _number(0.0, 20.0, open_lo=True),
+               "yaw": _number(-2 * math.pi, 2 * math.pi), "fixed": _boolean},
 }
-_REQUIRED = {"push": ("start", "duration", "force"), "occlusion": ("start", "duration")}
-_ARRAYS = ("push", "occlusion")
+_REQUIRED = {"push": ("start", "duration", "force"), "occlusion": ("start", "duration"),
+             "object": ("name", "shape", "size", "pos", "color")}
+_ARRAYS = ("push", "occlusion", "object")
 
 
 def _line_of(text: str | None, section: str, key: str | None, index: int = 0) -> int | None:
@@ -440,12 +547,53 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
     kw["pushes"] = tuple(pushes)
     kw["occlusions"] = tuple(Occlusion(float(o["start"]), float(o["duration"]))
                              for o in sections.get("occlusion", []))
+    if "object" in sections:
+        kw["ball"] = "ball" in sections
+        kw["objects"] = _objects(source, text, sections["object"], kw["ball"])
     scenario = Scenario(**kw)
     ratio = scenario.control_dt / scenario.physics_dt
     if abs(ratio - round(ratio)) > 1e-9:
         raise ScenarioError(f"{source}: [sim] control_dt must be a whole multiple of physics_dt "
                             f"(got {scenario.control_dt} / {scenario.physics_dt})")
     return scenario
+
+
+def _objects(source: str, text: str, entries: list[dict], ball: bool) -> tuple[SceneObject, ...]:
+    """The validated ``[[object]]`` entries (each table's keys and ranges already checked)."""
+    reserved = (ALIAS, "here")  # the alias, and the target the TCP is at
+    seen = {BALL: "[ball]"} if ball else {}
+    colors = {"orange": BALL} if ball else {}
+    floor = table_height()
+    out = []
+    for i, e in enumerate(entries):
+        def where(key: str | None) -> str:
+            return _where(source, text, "object", key, i)
+        name = e["name"]
+        if not _IDENT.match(name) or name in reserved:
+            raise ScenarioError(f"{where('name')} 'name' = {_short_repr(name)} is invalid; expected an identifier "
+                                f"(letters, digits, _) other than {' and '.join(reserved)}")
+        if name in seen:
+            raise ScenarioError(f"{where('name')} 'name' = {name!r} is taken (by {seen[name]}); each object needs "
+                                "its own name")
+        seen[name] = f"[[object]] #{i + 1}"
+        count = SHAPE_SIZES[e["shape"]]
+        if len(e["size"]) != count:
+            raise ScenarioError(f"{where('size')} 'size' = {_short_repr(e['size'])} is invalid; a {e['shape']} "
+                                f"takes {count} value{'s' * (count > 1)} "
+                                f"({ {'sphere': 'radius', 'box': 'half-sizes x, y, z', 'cylinder': 'radius, half-height'}[e['shape']] } [m])")
+        if e["color"] in colors:
+            raise ScenarioError(f"{where('color')} 'color' = {e['color']!r} is taken by '{colors[e['color']]}'; the "
+                                f"camera tells objects apart by colour: choose another of {', '.join(COLORS)}")
+        colors[e["color"]] = name
+        obj = SceneObject(name, e["shape"], tuple(float(x) for x in e["size"]), tuple(float(x) for x in e["pos"]),
+                          e["color"], float(e.get("mass", 0.1)), float(e.get("yaw", 0.0)), bool(e.get("fixed", False)))
+        bottom = obj.pos[2] - obj.half_height
+        if not obj.fixed and bottom < floor - 1e-3:
+            raise ScenarioError(f"{where('pos')} 'pos' puts the free object '{name}' {1e3 * (floor - bottom):.0f} mm "
+                                f"into the table (its bottom at z = {bottom:g} m, the table at {floor:g} m); "
+                                f"raise it to z >= {floor + obj.half_height:g} m or make it fixed = true")
+        out.append(obj)
+    return tuple(out)
 
 
 def load_scenario(path: str | Path | None) -> Scenario:

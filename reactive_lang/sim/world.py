@@ -1,4 +1,9 @@
-"""The simulated world: MuJoCo physics of the arm and the ball, the axis controller, pushes.
+"""The simulated world: MuJoCo physics of the arm and the scene's objects, the axis controller, pushes.
+
+The scene's objects (``Scenario.scene_objects``) are bodies named as in the scenario, each with one
+geom of the same name: a fixed one (the ball) is welded to the world and collides with nothing, a
+free one has a free joint (after the arm's joints in the state) and collides with the table, the
+arm and the other objects (``ROBOT_CONTACT_BIT``).
 
 The plant is the robot's own model plus the scene (``plant_model``): ``scene.xml`` for the default
 arm, the robot's ``MjSpec`` with the scene parts, one torque motor per joint and the TCP's
@@ -39,7 +44,7 @@ from reactive_lang.linalg import cross3
 from reactive_lang.paths import ASSETS, SCENE_XML
 from reactive_lang.robot.spec import RobotSpec, default_spec
 from reactive_lang.sim.render import RenderThread
-from reactive_lang.sim.scenario import Scenario, ScenarioError
+from reactive_lang.sim.scenario import COLORS, SceneObject, Scenario, ScenarioError
 
 
 #: The scene around a profile's robot (the parts of ``scene.xml`` other than the arm).
@@ -51,16 +56,28 @@ _PARTS_PREFIX = "scene-parts/"
 ROBOT_CONTACT_BIT = 2
 
 
-def plant_model(spec: RobotSpec) -> mujoco.MjModel:
+#: The MuJoCo geom type of each object shape.
+_GEOM_TYPES = {"sphere": mujoco.mjtGeom.mjGEOM_SPHERE, "box": mujoco.mjtGeom.mjGEOM_BOX,
+               "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER}
+
+
+def plant_model(spec: RobotSpec, objects: tuple[SceneObject, ...] | None = None) -> mujoco.MjModel:
     """The simulated world for a robot: the default arm's ``scene.xml``, or a profile's robot
     (``spec.mjspec()``) with the scene parts, ``scene.xml``'s options and visual settings, one
     torque motor per arm joint (the robot's own actuators removed; ``ctrlrange`` = the torque
     limits) and the force/torque sensors at ``tcp``.  The robot's geoms collide with the table and
     with nothing else (``ROBOT_CONTACT_BIT``), the plant's friction is the model's joint damping and
     frictionloss (or the profile's ``[friction]`` table, already in ``spec.mjspec()``).
+
+    ``objects`` None keeps the scene files' one ``ball`` (its position and radius are the caller's
+    to set); otherwise the ball is replaced by these objects (``add_objects``).
     """
     if spec.source is None:
-        return mujoco.MjModel.from_xml_path(str(SCENE_XML))  # arm.xml's geoms: ROBOT_CONTACT_BIT
+        if objects is None:
+            return mujoco.MjModel.from_xml_path(str(SCENE_XML))  # arm.xml's geoms: ROBOT_CONTACT_BIT
+        s = mujoco.MjSpec.from_file(str(SCENE_XML))
+        add_objects(s, objects)
+        return s.compile()
     s = spec.mjspec()
     scene = mujoco.MjSpec.from_file(str(SCENE_XML))
     s.option.timestep, s.option.integrator = scene.option.timestep, scene.option.integrator
@@ -89,7 +106,43 @@ def plant_model(spec: RobotSpec) -> mujoco.MjModel:
                 item.name = item.name[len(_PARTS_PREFIX):]
     for name, kind in (("ft_force", mujoco.mjtSensor.mjSENS_FORCE), ("ft_torque", mujoco.mjtSensor.mjSENS_TORQUE)):
         s.add_sensor(name=name, type=kind, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=spec.tcp)
+    if objects is not None:
+        add_objects(s, objects)
     return s.compile()
+
+
+def add_objects(s: mujoco.MjSpec, objects: tuple[SceneObject, ...]) -> None:
+    """Replace the scene's ``ball`` body by ``objects``: a body and a geom named for each, at its
+    position and yaw; a free one gets a free joint, its mass and contacts with the table, the arm
+    and the other objects (``ROBOT_CONTACT_BIT``: the table's ``conaffinity`` and the arm's
+    ``contype``), torsional friction too (``condim`` 4, for a grasp); a fixed one is welded and
+    collides with nothing."""
+    s.delete(s.body("ball"))
+    for o in objects:
+        half = 0.5 * o.yaw
+        body = s.worldbody.add_body(name=o.name, pos=list(o.pos), quat=[math.cos(half), 0.0, 0.0, math.sin(half)])
+        size = list(o.size) + [0.0] * (3 - len(o.size))
+        contact = 0 if o.fixed else ROBOT_CONTACT_BIT
+        body.add_geom(name=o.name, type=_GEOM_TYPES[o.shape], size=size, rgba=[*COLORS[o.color], 1.0],
+                      mass=o.mass, contype=contact, conaffinity=contact, condim=1 if o.fixed else 4)
+        if not o.fixed:
+            body.add_freejoint(name=f"{o.name}_free")
+            body.mass, body.inertia, body.explicitinertial = o.mass, _inertia(o), True
+            body.ipos, body.iquat = [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]  # at its centre
+
+
+def _inertia(o: SceneObject) -> list[float]:
+    """The principal moments of inertia [kg m²] of a solid object (3,), about its centre (the
+    scene's compiler does not take them from the geoms)."""
+    m = o.mass
+    if o.shape == "sphere":
+        return [0.4 * m * o.size[0] ** 2] * 3
+    if o.shape == "box":
+        a, b, c = o.size
+        return [m * (b * b + c * c) / 3, m * (a * a + c * c) / 3, m * (a * a + b * b) / 3]
+    r, h = o.size
+    side = m * (3 * r * r + 4 * h * h) / 12
+    return [side, side, 0.5 * m * r * r]
 
 
 class WorldError(RuntimeError):
@@ -107,11 +160,16 @@ class WorldState:
         f_ext_true: true external wrench at the TCP [N, N·m], shape (6,) (force; torque about the TCP):
             the pushes and the table's contact forces on the robot.
         tcp_pos, elbow_pos: true site positions [m], shape (3,); tcp_rot: TCP orientation (3, 3).
-        ball_pos: true ball position [m], shape (3,).
+        ball_pos: true position of the object ``ball`` [m], shape (3,); NaN when the scene has none.
         eye_pos, eye_rot: true pose of the ``eye`` camera (MuJoCo convention: looks along -z),
             position [m] (3,) and world_R_camera (3, 3); NaN for a robot without a camera.
-        ball_occluded: the line of sight from the camera to the ball's centre meets another
-            geom first (the arm hiding the ball from its own camera).
+        ball_occluded: the line of sight from the camera to the first object's centre meets
+            another geom first (the arm hiding it from its own camera).
+        object_pos: true positions of the scene's objects [m], shape (n_objects, 3)
+            (``World.objects`` order).
+        object_quat: their orientations, unit quaternions (w, x, y, z), shape (n_objects, 4).
+        object_occluded: the line of sight to each object's centre meets another geom first,
+            shape (n_objects,) bool.
     """
 
     t: float
@@ -126,6 +184,9 @@ class WorldState:
     eye_pos: np.ndarray
     eye_rot: np.ndarray
     ball_occluded: bool = False
+    object_pos: np.ndarray | None = None
+    object_quat: np.ndarray | None = None
+    object_occluded: np.ndarray | None = None
 
 
 @dataclass(slots=True)
@@ -158,13 +219,20 @@ class World:
     def __init__(self, scenario: Scenario, spec: RobotSpec | None = None) -> None:
         self.scenario = scenario
         self.spec = spec = spec or default_spec()
-        self.model = plant_model(spec)
+        #: the scene's objects, in the order of ``WorldState.object_pos``
+        self.objects = scenario.scene_objects
+        only_ball = scenario.ball and not scenario.objects  # the scene files' own ball
+        self.model = plant_model(spec, None if only_ball else self.objects)
         self.model.opt.timestep = scenario.physics_dt
         self.model.dof_damping[:] *= scenario.friction_scale
         self.model.dof_frictionloss[:] *= scenario.friction_scale
-        ball = self.model.body("ball").id
-        self.model.body_pos[ball] = scenario.ball_pos
-        self.model.geom_size[self.model.geom("ball").id, 0] = scenario.ball_radius
+        if only_ball:
+            self.model.body_pos[self.model.body("ball").id] = scenario.ball_pos
+            self.model.geom_size[self.model.geom("ball").id, 0] = scenario.ball_radius
+        self._bodies = np.array([self.model.body(o.name).id for o in self.objects], int)
+        self._geoms = np.array([self.model.geom(o.name).id for o in self.objects], int)
+        #: index of ``ball`` in ``objects``, -1 when the scene has none
+        self._ball = next((i for i, o in enumerate(self.objects) if o.name == "ball"), -1)
         self.data = mujoco.MjData(self.model)
         self.nq = spec.nq
         self.substeps = int(round(scenario.control_dt / scenario.physics_dt))
@@ -178,12 +246,14 @@ class World:
         self._mode: str | None = None
         self._tcp = self.model.site(spec.tcp).id
         self._elbow = self.model.site(spec.elbow).id
-        self._ball = ball
         self._eye = self.model.camera(spec.camera.name).id if spec.camera else -1
-        self._ball_geom = self.model.geom("ball").id
         self._ray_hit = np.zeros(1, np.int32)
         self._contact = np.zeros(6)  # one contact's force and torque, contact frame (mj_contactForce)
         self._floor = self.model.geom("floor").id
+        # the robot's geoms: those of the bodies under the TCP's root body (its contacts are the
+        # external wrench; an object's on the table are not)
+        root = int(self.model.body_rootid[self.model.site_bodyid[self._tcp]])
+        self._robot_geom = self.model.body_rootid[self.model.geom_bodyid] == root
         # the eye camera is a sensor: it sees geoms, not the sites drawn as markers for people
         self._eye_option = mujoco.MjvOption()
         self._eye_option.sitegroup[:] = 0
@@ -246,12 +316,13 @@ class World:
         d = self.data
         mujoco.mj_kinematics(self.model, d)
         mujoco.mj_camlight(self.model, d)
-        ball = d.xpos[self._ball]
-        if self._eye >= 0:
+        pos = d.xpos[self._bodies]
+        occluded = np.zeros(len(self._bodies), bool)
+        if self._eye >= 0:  # (no camera: nothing to hide an object from)
             eye = d.cam_xpos[self._eye]
-            mujoco.mj_ray(self.model, d, eye, ball - eye, None, 1, -1, self._ray_hit)
-        else:  # no camera: nothing to hide the ball from
-            self._ray_hit[0] = self._ball_geom
+            for i, geom in enumerate(self._geoms):
+                mujoco.mj_ray(self.model, d, eye, pos[i] - eye, None, 1, -1, self._ray_hit)
+                occluded[i] = self._ray_hit[0] != geom
         return WorldState(
             t=self.t,
             q=d.qpos[: self.nq].copy(),
@@ -260,11 +331,14 @@ class World:
             f_ext_true=self.external_wrench_at_tcp(self.t),
             tcp_pos=d.site_xpos[self._tcp].copy(),
             elbow_pos=d.site_xpos[self._elbow].copy(),
-            ball_pos=d.xpos[self._ball].copy(),
+            ball_pos=pos[self._ball].copy() if self._ball >= 0 else np.full(3, np.nan),
             tcp_rot=d.site_xmat[self._tcp].reshape(3, 3).copy(),
             eye_pos=d.cam_xpos[self._eye].copy() if self._eye >= 0 else np.full(3, np.nan),
             eye_rot=d.cam_xmat[self._eye].reshape(3, 3).copy() if self._eye >= 0 else np.full((3, 3), np.nan),
-            ball_occluded=bool(self._ray_hit[0] != self._ball_geom),
+            ball_occluded=bool(occluded[0]) if len(occluded) else False,
+            object_pos=pos,
+            object_quat=d.xquat[self._bodies],
+            object_occluded=occluded,
         )
 
     # ------------------------------------------------------------------ pushes
@@ -282,11 +356,14 @@ class World:
                 wrench[:3] += force
                 wrench[3:] += torque + cross3(self._push_point(site, body) - tcp, force)
         d = self.data
-        for i in range(d.ncon):  # each is the table's (the one geom the robot meets) on a robot geom
-            mujoco.mj_contactForce(self.model, d, i, self._contact)
+        for i in range(d.ncon):  # the table's or an object's on a robot geom; the others are not the robot's
             c = d.contact[i]
+            on_robot = self._robot_geom[c.geom2]
+            if not on_robot and not self._robot_geom[c.geom1]:
+                continue
+            mujoco.mj_contactForce(self.model, d, i, self._contact)
             # the contact force, in the contact frame, is geom1's on geom2
-            force = (1.0 if c.geom2 != self._floor else -1.0) * (c.frame.reshape(3, 3).T @ self._contact[:3])
+            force = (1.0 if on_robot else -1.0) * (c.frame.reshape(3, 3).T @ self._contact[:3])
             wrench[:3] += force
             wrench[3:] += cross3(c.pos - tcp, force)
         return wrench

@@ -1,4 +1,13 @@
-"""Eye-in-hand camera: MuJoCo renders ``eye``, OpenCV finds the orange ball in the pixels.
+"""Eye-in-hand camera: MuJoCo renders ``eye``, OpenCV finds each object in the pixels by its colour.
+
+One pipeline follows one object (its ``ObjectLook``: colour, shape, size): the largest region of
+its colour (``HUE_RANGES``) is the object.  A sphere's centre comes from the region's centroid and
+area (``sphere_from_blob``).  A box's or an upright cylinder's from its top face, the brightest part
+of the region under the scene's overhead light: the ray through that face's centroid meets the
+plane of the top (the object's known height: where the scene put it) half its height above the
+centre (``solid_from_blob``); a box's yaw is the image direction of its top face's long side
+(``cv2.minAreaRect``) turned into the world through the camera's pose (``Detection.angle``,
+``CameraPipeline.yaw``).
 
 Frames are taken at the scenario's rate (30 Hz) and their detections become available after its
 latency.  Between frames the features are extrapolated to the control rate, two ways:
@@ -22,8 +31,8 @@ from __future__ import annotations
 import math
 from collections import deque
 from concurrent.futures import Future
-from dataclasses import dataclass
-from typing import Callable
+from dataclasses import dataclass, field
+from typing import Callable, Protocol
 
 import numpy as np
 from numba import njit
@@ -34,6 +43,36 @@ from reactive_lang.vision.interaction import CameraModel, camera_rotation, proje
 #: HSV range of the orange ball (OpenCV hue 0-180).
 ORANGE_LO = np.array([5, 120, 80], np.uint8)
 ORANGE_HI = np.array([25, 255, 255], np.uint8)
+#: Each object colour's HSV ranges (OpenCV hue 0-180; saturation and value as the ball's), one
+#: or two (red wraps around hue 0); the names are ``sim.scenario.COLORS``'.
+HUE_RANGES: dict[str, tuple[tuple[int, int], ...]] = {
+    "red": ((0, 4), (170, 180)), "orange": ((5, 25),), "yellow": ((26, 36),), "green": ((40, 80),),
+    "cyan": ((82, 100),), "blue": ((101, 126),), "purple": ((130, 165),),
+}
+#: A box's or cylinder's top face: its region's pixels at least this fraction of its brightest
+#: value (the sides, lit at grazing incidence, are darker).
+TOP_FACE_VALUE = 0.92
+
+
+class ObjectLook(Protocol):
+    """What the camera knows of an object (``sim.scenario.SceneObject`` is one)."""
+
+    name: str
+    shape: str  # sphere | box | cylinder
+    size: tuple[float, ...]  # radius | half-sizes | (radius, half-height) [m]
+    color: str  # a key of HUE_RANGES
+    pos: tuple[float, float, float]  # where the scene put it [m] (the height of a box's top)
+
+
+@dataclass(frozen=True)
+class Ball:
+    """The default object: the orange sphere ``ball`` of this radius [m]."""
+
+    size: tuple[float, ...] = (0.03,)
+    name: str = "ball"
+    shape: str = "sphere"
+    color: str = "orange"
+    pos: tuple[float, float, float] = (0.0, 0.0, 0.0)
 MIN_AREA_PX = 4.0
 #: Linear extrapolation never reaches further than this past the latest frame [s].
 MAX_EXTRAPOLATION_S = 0.2
@@ -52,6 +91,9 @@ class Detection:
         area: blob area [px²] (for the depth estimate).
         touches_border: the blob reaches the image border (not fully visible).
         lo, hi: the blob's bounding box (pixel edges, continuous image coordinates) [px], each (2,).
+        top: a box's or cylinder's top face: its centroid (e, f) [px] (NaN for a sphere).
+        top_px: a box's or cylinder's top face: its pixels' centres (e, f) [px], shape (N, 2)
+            (empty for a sphere).
     """
 
     center: np.ndarray
@@ -60,25 +102,35 @@ class Detection:
     touches_border: bool
     lo: np.ndarray
     hi: np.ndarray
+    top: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    top_px: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
 
-def detect_ball(image_rgb: np.ndarray, rim_index: np.ndarray | None = None) -> Detection | None:
-    """Largest orange connected region: centroid, size and whether it may be cut off.
+def detect_ball(image_rgb: np.ndarray, rim_index: np.ndarray | None = None,
+                look: ObjectLook | None = None) -> Detection | None:
+    """Largest connected region of the object's colour: centroid, size and whether it may be cut
+    off (and a box's or cylinder's top face, a box's side direction).
 
     Args:
         image_rgb: (H, W, 3) uint8, rows top to bottom.
         rim_index: flat indices of the pixels where a blob may be cut off (``CameraModel.rim_index``:
             the border and the edge of what the hand hides); None: the image border.
+        look: the object; None: the orange ball.
 
     Returns:
-        The detection, or None when no orange region of at least ``MIN_AREA_PX`` pixels exists.
+        The detection, or None when no region of its colour of at least ``MIN_AREA_PX`` pixels exists.
     """
     if image_rgb is None or image_rgb.ndim != 3 or image_rgb.size == 0:
         return None
     import cv2  # OpenCV only where an image is read: compiling a program does not load it
 
     hsv = cv2.cvtColor(image_rgb, cv2.COLOR_RGB2HSV)
-    mask = cv2.inRange(hsv, ORANGE_LO, ORANGE_HI)
+    color = "orange" if look is None else look.color
+    mask = None
+    for h_lo, h_hi in HUE_RANGES[color]:
+        part = cv2.inRange(hsv, np.array([h_lo, ORANGE_LO[1], ORANGE_LO[2]], np.uint8),
+                           np.array([h_hi, ORANGE_HI[1], ORANGE_HI[2]], np.uint8))
+        mask = part if mask is None else mask | part
     n, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
     if n < 2:
         return None
@@ -95,8 +147,22 @@ def detect_ball(image_rgb: np.ndarray, rim_index: np.ndarray | None = None) -> D
         touches = bool(np.any(labels.ravel()[rim_index] == k))
     # pixel centres sit at +0.5 in the continuous image coordinates of the projection model
     center = centroids[k] + 0.5
-    return Detection(center, 0.5 * max(w, h), area, bool(touches), np.array([x, y], float),
-                     np.array([x + w, y + h], float))
+    det = Detection(center, 0.5 * max(w, h), area, bool(touches), np.array([x, y], float),
+                    np.array([x + w, y + h], float))
+    if look is not None and look.shape != "sphere":
+        _top_face(det, labels == k, hsv[..., 2], look)
+    return det
+
+
+def _top_face(det: Detection, region: np.ndarray, value: np.ndarray, look: ObjectLook) -> None:
+    """Fill a box's or cylinder's ``det.top`` (and a box's ``det.top_px``) from its region (H, W)
+    bool and the image's HSV value (H, W)."""
+    v = value[region]
+    f, e = np.nonzero(region & (value >= TOP_FACE_VALUE * float(v.max())))
+    if len(e) < 3:
+        return
+    det.top_px = np.stack([e, f], 1) + 0.5
+    det.top = det.top_px.mean(0)
 
 
 def sphere_from_blob(cam: CameraModel, det: Detection, ball_radius: float) -> np.ndarray:
@@ -123,6 +189,60 @@ def sphere_from_blob(cam: CameraModel, det: Detection, ball_radius: float) -> np
     return direction / np.linalg.norm(direction) * dist
 
 
+def solid_from_blob(cam: CameraModel, det: Detection, look: ObjectLook, R: np.ndarray,
+                    o: np.ndarray) -> np.ndarray | None:
+    """A box's or upright cylinder's centre in the world [m] (3,): its top face's pixels laid back
+    on the plane of its top, z = ``look.pos[2]`` + its half-height, and the centre of the smallest
+    rectangle (box) or circle (cylinder) around them there is half its height above the centre
+    (the image centroid of a face seen at a slant is not its centre's image: 2 mm off at 17 cm);
+    None when the face was not seen or a ray does not go down to it.
+
+    Args:
+        cam: the camera's intrinsics; det: the detection (``det.top``).
+        look: the object; R, o: the camera's pose at capture, world_R_C (3, 3) and position [m] (3,).
+    """
+    import cv2
+
+    if len(det.top_px) < 3:
+        return None
+    half = look.size[2] if look.shape == "box" else look.size[1]
+    pts = _on_plane(cam, det.top_px, R, o, look.pos[2] + half)
+    if pts is None:
+        return None
+    xy = pts[:, :2].astype(np.float32)
+    center = cv2.minAreaRect(xy)[0] if look.shape == "box" else cv2.minEnclosingCircle(xy)[0]
+    return np.array([center[0], center[1], look.pos[2]])
+
+
+def _on_plane(cam: CameraModel, px: np.ndarray, R: np.ndarray, o: np.ndarray, z: float) -> np.ndarray | None:
+    """Where the rays through pixels px (N, 2) [px] meet the plane of height z [m]: (N, 3) [m], or
+    None when a ray does not go down to it (camera pose world_R_C R (3, 3), position o [m] (3,))."""
+    rays = np.stack([-(px[:, 0] - cam.center[0]) / cam.focal, -(px[:, 1] - cam.center[1]) / cam.focal,
+                     np.ones(len(px))], 1) @ R.T
+    if np.any(rays[:, 2] >= -1e-9) or (z - o[2]) / rays[0, 2] <= 0:
+        return None
+    return o + ((z - o[2]) / rays[:, 2])[:, None] * rays
+
+
+def world_yaw(cam: CameraModel, det: Detection, look: ObjectLook, R: np.ndarray, o: np.ndarray) -> float:
+    """A box's yaw about world z [rad] in (-π/2, π/2] (a box looks the same turned by π): its top
+    face's pixels laid back on the plane of its top (as ``solid_from_blob``), and the long side of
+    the smallest rectangle around them there (``cv2.minAreaRect``), the box's x axis when its x
+    half-size is the larger.  NaN without a top face (a sphere, a cylinder, a face not seen)."""
+    import cv2
+
+    if len(det.top_px) < 3:
+        return math.nan
+    pts = _on_plane(cam, det.top_px, R, o, look.pos[2] + look.size[2])
+    if pts is None:
+        return math.nan
+    (_, _), (w, h), deg = cv2.minAreaRect(pts[:, :2].astype(np.float32))
+    yaw = math.radians(deg) + (0.0 if w >= h else 0.5 * math.pi)  # the rectangle's long side
+    yaw -= 0.0 if look.size[0] >= look.size[1] else 0.5 * math.pi
+    yaw = math.atan2(math.sin(yaw), math.cos(yaw))
+    return yaw - math.pi if yaw > 0.5 * math.pi else yaw + math.pi if yaw <= -0.5 * math.pi else yaw
+
+
 @njit(cache=True)
 def _sphere_angles(r_m, area):
     """(tan θ, sin²α) of a sphere whose image has its centroid at r_m and the given area (both on
@@ -144,12 +264,13 @@ def _sphere_angles(r_m, area):
     return t, s2
 
 
-def examine(image_rgb: np.ndarray | None, rim_index: np.ndarray | None = None) -> tuple[bool, Detection | None]:
-    """(the frame is usable, the ball's detection or None) for one camera frame; an empty or
-    non-finite image is not usable.  ``rim_index``: as for ``detect_ball``."""
+def examine(image_rgb: np.ndarray | None, rim_index: np.ndarray | None = None,
+            look: ObjectLook | None = None) -> tuple[bool, Detection | None]:
+    """(the frame is usable, the object's detection or None) for one camera frame; an empty or
+    non-finite image is not usable.  ``rim_index``, ``look``: as for ``detect_ball``."""
     if image_rgb is None or image_rgb.size == 0 or not np.all(np.isfinite(image_rgb)):
         return False, None
-    return True, detect_ball(image_rgb, rim_index)
+    return True, detect_ball(image_rgb, rim_index, look)
 
 
 #: What a camera's ``render`` returns: the image (None when no frame came), or a future of
@@ -157,11 +278,12 @@ def examine(image_rgb: np.ndarray | None, rim_index: np.ndarray | None = None) -
 Frame = np.ndarray | None | Future
 
 
-def examined(frame: Frame, rim_index: np.ndarray | None) -> tuple[bool, Detection | None]:
+def examined(frame: Frame, rim_index: np.ndarray | None, look: ObjectLook | None = None
+             ) -> tuple[bool, Detection | None]:
     """``examine``'s result for a camera's frame: the future's result when the frame was examined
-    on another thread, else ``examine(frame, rim_index)`` here.  ``CameraPipeline`` looks this
+    on another thread, else ``examine(frame, rim_index, look)`` here.  ``CameraPipeline`` looks this
     name up at every frame it delivers (tests replace it to inject a failure in the loop)."""
-    return frame.result() if isinstance(frame, Future) else examine(frame, rim_index)
+    return frame.result() if isinstance(frame, Future) else examine(frame, rim_index, look)
 
 
 @dataclass(slots=True)
@@ -193,14 +315,15 @@ class CameraPipeline:
             resolved only when the frame's latency has passed, so rendering and detection overlap
             the loop.
         cam: intrinsics and clear view (a blob reaching the hand's silhouette is partial).
-        ball_radius: known object radius [m] (depth from apparent size).
+        look: the object it follows (``ObjectLook``), or a radius [m]: the orange ball's
+            (depth from apparent size).
         rate_hz, latency_s: frame rate and detection latency.
         pixel_noise_px: std of Gaussian noise added to the centroid [px].
         rng: random generator (seeded by the scenario).
         extrapolation: ``linear`` or ``kinematic`` (module docstring).
     """
 
-    def __init__(self, render: Callable[[], Frame], cam: CameraModel, ball_radius: float, rate_hz: float, latency_s: float,
+    def __init__(self, render: Callable[[], Frame], cam: CameraModel, look: ObjectLook | float, rate_hz: float, latency_s: float,
                  pixel_noise_px: float, rng: np.random.Generator, extrapolation: str = "kinematic"):
         if extrapolation not in EXTRAPOLATIONS:
             raise ValueError(f"unknown extrapolation {extrapolation!r}; choose one of {EXTRAPOLATIONS}")
@@ -208,7 +331,8 @@ class CameraPipeline:
         self._tracks: deque = deque(maxlen=2)  # (t_capture, center (2,), distance)
         self.render = render
         self.cam = cam
-        self.ball_radius = ball_radius
+        self.look = Ball((float(look),)) if isinstance(look, (int, float)) else look
+        self._yaw = math.nan
         self.period = 1.0 / rate_hz
         self.latency = latency_s
         self.noise = pixel_noise_px
@@ -232,7 +356,7 @@ class CameraPipeline:
 
     def _measure(self, t_cap: float, frame: Frame, hidden: bool, shift: np.ndarray | None) -> Detection | None:
         """The frame's detection as the controller receives it (pixel noise ``shift`` added), or None."""
-        ok, det = examined(frame, self.cam.rim_index)
+        ok, det = examined(frame, self.cam.rim_index, self.look)
         if not ok:
             self.dropped += 1
             self.events.append((t_cap, "frame_dropped", "empty or corrupt camera frame"))
@@ -240,7 +364,7 @@ class CameraPipeline:
             return None
         if shift is not None:
             det = Detection(det.center + shift, det.radius, det.area, det.touches_border, det.lo + shift,
-                            det.hi + shift)
+                            det.hi + shift, det.top + shift, det.top_px + shift)
         return det
 
     def _deliver(self, t: float) -> None:
@@ -252,8 +376,16 @@ class CameraPipeline:
                 # a partial blob has a biased centroid and area: keep the last full estimate
                 self._visible = False
                 continue
-            p_c = sphere_from_blob(self.cam, det, self.ball_radius)
-            self._point_w = R @ p_c + o
+            if self.look.shape == "sphere":
+                p_c = sphere_from_blob(self.cam, det, self.look.size[0])
+                self._point_w = R @ p_c + o
+            else:
+                point = solid_from_blob(self.cam, det, self.look, R, o)
+                if point is None:
+                    self._visible = False
+                    continue
+                self._point_w, p_c = point, R.T @ (point - o)
+                self._yaw = world_yaw(self.cam, det, self.look, R, o)
             self._visible = True
             # the centre's projection, not the blob's centroid (sphere_from_blob)
             self._tracks.append((t_cap, self.cam.center - self.cam.focal * p_c[:2] / p_c[2],
@@ -301,6 +433,11 @@ class CameraPipeline:
         """World position of the object from the latest delivered detection [m], or None."""
         return None if self._point_w is None else self._point_w.copy()
 
+    def yaw(self) -> float:
+        """A box's yaw about world z from the latest delivered detection [rad] in (-π/2, π/2];
+        NaN for a sphere or cylinder, or before the first detection."""
+        return self._yaw
+
     def estimate(self) -> tuple[np.ndarray, float, float] | None:
         """The latest full detection: (world position [m] (3,), its distance from the camera [m],
         capture time [s]), or None before the first."""
@@ -312,7 +449,7 @@ class CameraPipeline:
     def snapshot_now(self, t: float, eye: FrameState) -> np.ndarray | None:
         """Take a picture now (no latency) and return the object's world position, or None."""
         frame = Future()
-        frame.set_result(examined(self.render(), self.cam.rim_index))
+        frame.set_result(examined(self.render(), self.cam.rim_index, self.look))
         if frame.result()[1] is None:
             return None
         self._pending.append((t, t, frame, False, None, camera_rotation(eye).copy(), eye.pos.copy()))

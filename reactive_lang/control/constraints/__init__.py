@@ -16,7 +16,7 @@ treated as immutable all the same.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Mapping, Protocol
 
 import numpy as np
 
@@ -55,7 +55,9 @@ class RowContext:
         bias: the torque the motors must add to B u + τ_f [N·m], shape (n,): h(q, q̇), less the
             estimated external torque where the controller compensates it (torque mode).
         nominal: uncertainty bounds set to zero (``--nominal`` / ``\\nominal``).
-        features: measured image features and rates (None when no camera).
+        features: each scene object's measured image features by name (``vision.camera.Features``,
+            None while not detected; the mapping None without a camera): a family reads the object
+            it was given (``Visibility.of``).
         tracking: measured minus commanded position of each snapshot frame [m], shape (F, 3) in
             ``snapshot.frame_names`` order (position mode: the axis controller's tracking error,
             e.g. its deflection under a push), or None.
@@ -74,7 +76,7 @@ class RowContext:
     period: float
     bias: np.ndarray
     nominal: bool = False
-    features: object | None = None
+    features: Mapping[str, object] | None = None
     tracking: np.ndarray | None = None
     joint_tracking: np.ndarray | None = None
     margins: dict[str, float] = field(default_factory=dict)

@@ -193,7 +193,7 @@ class Sight:
         return view
 
     def fill(self, ctx: RowContext, block: Block) -> bool:
-        feats, snap = ctx.features, ctx.snapshot
+        feats, snap = self.visibility.features(ctx), ctx.snapshot
         if self.visibility.is_released(ctx) or feats is None or not feats.valid:
             free_rows(block)
             return True

@@ -117,6 +117,7 @@ class Visibility:
         period: control period [s].
         variant: robust set (``effective_variant`` decides what the uncertainty allows).
         ball_radius: the object's known radius [m] (its silhouette from the estimated centre).
+        of: the name of the object kept in view (its features in ``RowContext.features``).
     """
 
     name = "visibility"
@@ -125,8 +126,9 @@ class Visibility:
     def __init__(self, cam: CameraModel, margin_px: float = 5.0, unc_px: float = 8.0,
                  rate_unc_px: float = 4.0, max_rate_px: float = 150.0, near_m: float = 0.12,
                  accel_px: float = 1000.0, period: float = 0.004, variant: str = "tightened",
-                 ball_radius: float = 0.03):
+                 ball_radius: float = 0.03, of: str = "ball"):
         self.cam = cam
+        self.of = of
         self.ball_radius = float(ball_radius)
         self._edges = np.empty(4)
         self.margin_px = margin_px
@@ -147,17 +149,22 @@ class Visibility:
             (params[CLEAR_E_LO], params[CLEAR_F_LO]), (params[CLEAR_E_HI], params[CLEAR_F_HI]) = cam.clear
             self._params[nominal] = params
 
+    def features(self, ctx: RowContext):
+        """The features of the object kept in view this cycle (``vision.camera.Features``), or
+        None (no camera, not detected yet)."""
+        return ctx.features.get(self.of) if ctx.features else None
+
     def is_released(self, ctx: RowContext) -> bool:
         """Whether the rows are released this cycle: latched in the context's run state, or latched
         now (the object nearer than ``near_m``).  Idempotent, so the line-of-sight rows may ask it
         in any order."""
-        feats = ctx.features
+        feats = self.features(ctx)
         if feats is not None and feats.valid and feats.depth < self.near_m:
             ctx.run.release(self.name)
         return ctx.run.is_released(self.name)
 
     def fill(self, ctx: RowContext, block: Block) -> bool:
-        feats = ctx.features
+        feats = self.features(ctx)
         if self.is_released(ctx) or feats is None or not feats.valid:
             free_rows(block)
             return True
