@@ -159,3 +159,13 @@ def test_the_camera_finds_each_object_by_colour_and_a_box_s_yaw():
         pos, yaw = found[obj.name]
         assert np.linalg.norm(pos - obj.pos) < 2e-3, obj.name
         assert abs(yaw - obj.yaw) < np.radians(1.5), (obj.name, yaw)
+
+
+def test_the_session_gives_a_box_s_yaw_from_the_camera():
+    session = Session(load_scenario(SCENE))
+    try:  # a picture of the box, as a statement's start takes
+        session._locate(session.robot.snapshot(session._ws.q, session._ws.qd, session._frames), "blue_box")
+        assert abs(session.object_yaw("blue_box") - 0.4) < np.radians(1.5)
+        assert np.isnan(session.object_yaw("red_ball"))  # a sphere
+    finally:
+        session.close()

@@ -215,7 +215,9 @@ class Executor:
             t: the measurement's time [s], increasing; None: ``k * dt``.
             tau_ext: measured external joint torques [N·m], shape (n,); None: the observer's estimate.
             features: the camera's measurement of the object (`CameraFeatures`, or a mapping with its
-                fields), None when there is none.
+                fields), None when there is none: of the object the running statement names
+                (its target, ``\\visibility(of=)``, ``visible()``); the executor is given one
+                object's measurement at a time, whatever its name.
             tau_applied: the torque the motors applied over the last period [N·m], the
                 observer's input: shape (S, n), the motors' torque at each of the period's S
                 physics steps (e.g. MuJoCo's ``data.qfrc_actuator`` after every ``mj_step``),

@@ -9,6 +9,7 @@ a running session is ``Session.state``.
 
 from __future__ import annotations
 
+import math
 import time
 import traceback
 from dataclasses import dataclass, replace
@@ -314,6 +315,16 @@ class Session:
         if self.camera is None:
             return self._true_position(name)
         return self._pipeline(name).locate()
+
+    def object_yaw(self, name: str) -> float:
+        """A box's yaw about world z [rad] in (-π/2, π/2], for a grasp to turn the hand to it: the
+        camera's latest estimate (``CameraPipeline.yaw``; NaN before one, or for a sphere or
+        cylinder), or without a camera the scene's true yaw."""
+        if self.camera is None:
+            w, x, y, z = self.world.state().object_quat[self._index(name)]
+            yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+            return yaw - math.pi if yaw > 0.5 * math.pi else yaw + math.pi if yaw <= -0.5 * math.pi else yaw
+        return self._pipeline(name).yaw()
 
     def object_visible(self, name: str) -> bool:
         if self.camera is None:
