@@ -103,7 +103,7 @@ MODIFIER_HELP: dict[str, ModifierHelp] = {
         "mass `M` [kg] and damping `D` [N·s/m]",
         example="\\compliant-behaviour(M=2, D=30)"),
     "visibility": ModifierHelp(
-        "keep the whole of the object `of` names (default: the scene's first) in the camera image (eq. 33: each edge of its exact silhouette `margin` inside "
+        "keep the whole object in the camera image (the object `of` names, default the scene's first; eq. 33: each edge of its exact silhouette `margin` inside "
         "the border of the clear view, the image less what the gripper's fingers hide; and the arm's own links "
         "out of the line of sight), robust (Section 5); each edge moves at most `max_rate`; released once the "
         "object is nearer than `near` (the end of a grasp)",
