@@ -342,6 +342,10 @@ class Compiler:
             if obj is not None:
                 return TargetSpec("object", rot=self.robot.tool_down.copy(), object_name=obj)
             hint = did_you_mean(node.id, list(self.names) + list(self.objects))
+            if node.id == OBJECT_ALIAS:  # (a scene without objects)
+                hint = "the scene has no objects: add [ball] or [[object]] entries to the scenario"
+            elif not self.objects:
+                hint = hint or f"define it with 'let {node.id} = pose(x, y, z);' (the scene has no objects)"
             self.error(f"unknown name '{node.id}'", node.span,
                        hint or f"define it with 'let {node.id} = pose(x, y, z);' or " +
                        (f"use '{OBJECT_ALIAS}'" if len(self.objects) == 1 else "name one of " + self.objects_hint()))
