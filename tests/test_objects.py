@@ -123,6 +123,9 @@ def test_an_unknown_object_name_is_a_located_error_with_a_hint():
     assert rl.compile("MoveTo above object by 5cm;", scenario=SCENE).statements[0].target.object_name == "blue_box"
     with pytest.raises(rl.ProgramError, match="unknown name 'blue_box'"):
         rl.compile("MoveTo blue_box;")
+    with pytest.raises(rl.ProgramError) as err:  # a scene of no objects has nothing for the alias
+        rl.compile("MoveTo object;", scenario=parse_scenario("object = []\n", "empty.toml"))
+    assert "the scene has no objects" in err.value.diagnostics[0].hint
 
 
 def test_a_program_compiled_for_another_scene_fails_at_run_time_naming_the_scene_objects():
