@@ -255,7 +255,7 @@ def compile(source: str, file: str = "<string>", robot: str | os.PathLike[str] |
         raise ValueError(f"table_z must be finite, got {table_z!r}")
     sc = _scenario(scenario)
     spec = _robot(robot if robot is not None else sc.robot)
-    compiled = compile_source(source, file, _start_state(sc, spec, table_z), robot=spec)
+    compiled = compile_source(source, file, _start_state(sc, spec, table_z), objects=sc.object_names, robot=spec)
     return Program(source, file, spec.name, compiled.statements, compiled.warnings, spec, robot is not None)
 
 

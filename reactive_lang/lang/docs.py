@@ -16,7 +16,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from reactive_lang.lang.modifiers import MODIFIERS, ModSpec
+from reactive_lang.lang.modifiers import MODIFIERS, OBJECT, ModSpec
 from reactive_lang.lang.units import SI_UNIT
 
 
@@ -112,7 +112,7 @@ MODIFIER_HELP: dict[str, ModifierHelp] = {
         "mass `M` [kg] and damping `D` [N·s/m]",
         example="\\compliant-behaviour(M=2, D=30)"),
     "visibility": ModifierHelp(
-        "keep the whole object in the camera image (eq. 33: each edge of its exact silhouette `margin` inside "
+        "keep the whole object in the camera image (the object `of` names, default the scene's first; eq. 33: each edge of its exact silhouette `margin` inside "
         "the border of the clear view, the image less what the gripper's fingers hide; and the arm's own links "
         "out of the line of sight), robust (Section 5); each edge moves at most `max_rate`; released once the "
         "object is nearer than `near` (the end of a grasp)",
@@ -183,6 +183,8 @@ def param_range(name: str, key: str) -> str:
     p = MODIFIERS[name].params[key]
     if p.choices:
         return " | ".join(p.choices)
+    if p.dimension == OBJECT:
+        return "an object of the scene"
     return f"[{_number(p.lo)}, {_number(p.hi)}] {unit_of(p.dimension)}".rstrip()
 
 
