@@ -13,7 +13,17 @@ TOL = 1e-9
 @pytest.fixture(scope="module")
 def mj():
     m = mujoco.MjModel.from_xml_path(str(SCENE_XML))
-    return m, mujoco.MjData(m)
+    return m, fingers_at_opening(m, mujoco.MjData(m))
+
+
+def fingers_at_opening(m, d):
+    """The plant's fingers where the controller's model locks them (``RobotSpec.gripper``)."""
+    from reactive_lang.robot.spec import default_spec
+
+    g = default_spec().gripper
+    for name, value in zip(g.joints, g.opening):
+        d.qpos[m.joint(name).qposadr[0]] = value
+    return d
 
 
 def random_states(robot, n=25, seed=0):
@@ -80,7 +90,7 @@ def test_rnea_matches_mj_inverse(robot, mj):
     m.dof_damping[:] = 0.0  # mj_inverse includes passive forces; pinocchio's RNEA has none
     m.dof_frictionloss[:] = 0.0
     m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT  # random states reach under the table
-    d = mujoco.MjData(m)
+    d = fingers_at_opening(m, mujoco.MjData(m))
     rng = np.random.default_rng(2)
     for q, qd in random_states(robot, seed=2):
         qdd = rng.normal(0, 3, 7)
@@ -114,7 +124,7 @@ def test_friction_band_covers_the_plants_friction_up_to_30_percent_above_nominal
     _, lo, hi = robot.friction_model.bounds(qd)
 
     def inside(scale):
-        tau = scale * (plant.dof_damping * qd + plant.dof_frictionloss * np.sign(qd))
+        tau = scale * (plant.dof_damping[:7] * qd + plant.dof_frictionloss[:7] * np.sign(qd))  # the arm's joints
         return bool(np.all((tau >= lo) & (tau <= hi)))
 
     assert all(inside(s) for s in (0.8, 1.0, 1.15, 1.3))

@@ -5,8 +5,10 @@ import itertools
 
 import mujoco
 import numpy as np
+import pytest
 
 from reactive_lang.paths import SCENE_XML
+from reactive_lang.robot.spec import default_spec
 from reactive_lang.sim.scenario import Scenario
 from reactive_lang.sim.world import World
 from reactive_lang.vision.camera import detect_ball
@@ -16,20 +18,37 @@ from reactive_lang.vision.view import ClearView, largest_clear_rectangle, robot_
 CAM = robot_camera()
 
 
-def test_hidden_pixels_are_exactly_the_hand_the_renderer_draws():
-    """The ray-cast mask against MuJoCo's segmentation render of the same camera: pixel for pixel."""
+@pytest.mark.parametrize("width", [None, 0.08, 0.03])
+def test_hidden_pixels_are_exactly_the_hand_the_renderer_draws(width):
+    """The ray-cast mask against MuJoCo's segmentation render of the same camera, pixel for pixel,
+    with the fingers at the start opening and at two others (the mask follows the opening)."""
     model = mujoco.MjModel.from_xml_path(str(SCENE_XML))
     data = mujoco.MjData(model)
+    gripper = default_spec().gripper
+    for name, start in zip(gripper.joints, gripper.opening):
+        data.qpos[model.joint(name).qposadr[0]] = start if width is None else width / 2
     mujoco.mj_forward(model, data)
     with mujoco.Renderer(model, CAM.height, CAM.width) as renderer:
         renderer.enable_segmentation_rendering()
         renderer.update_scene(data, "eye")
         seg = renderer.render()
     hand = model.body("hand").id
-    hand_geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == hand]
+    hand_geoms = [g for g in range(model.ngeom) if hand in (model.geom_bodyid[g], model.body_parentid[model.geom_bodyid[g]])]
     drawn = np.isin(seg[..., 0], hand_geoms) & (seg[..., 1] == mujoco.mjtObj.mjOBJ_GEOM)
-    assert drawn.sum() > 1000  # the fingers are in view
-    np.testing.assert_array_equal(CAM.view.hidden, drawn)
+    assert drawn.sum() > 500  # the fingers are in view (wide open, mostly out of it)
+    cam = robot_camera(width=width)
+    if width is None:
+        np.testing.assert_array_equal(cam.view.hidden, drawn)
+    else:  # other openings: equal but for single pixels on the silhouette's edges (rasterisation)
+        edge = np.zeros_like(drawn)
+        edge[1:] |= drawn[1:] != drawn[:-1]
+        edge[:-1] |= drawn[1:] != drawn[:-1]
+        edge[:, 1:] |= drawn[:, 1:] != drawn[:, :-1]
+        edge[:, :-1] |= drawn[:, 1:] != drawn[:, :-1]
+        differ = cam.view.hidden != drawn
+        assert not (differ & ~edge).any() and differ.sum() < 0.05 * drawn.sum()
+        assert (robot_camera(width=width - 0.02).view.hidden != cam.view.hidden).sum() > 100  # it follows
+    assert cam is robot_camera(width=width)  # cached per opening
 
 
 def test_clear_rectangle_is_the_largest_free_one():

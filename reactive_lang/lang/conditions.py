@@ -31,7 +31,7 @@ class Reading(Protocol):
     """The latest measurement, as conditions read it."""
 
     force_n: float  #: the norm of the estimated TCP force [N]
-    holding: bool  #: a gripper holds something (always False: no gripper yet)
+    holding: bool  #: the gripper holds an object (a confirmed ``Grasp`` not yet released or dropped)
 
     def visible(self, name: str) -> bool:
         """The camera sees the whole object ``name`` now."""
@@ -82,7 +82,7 @@ class Visible:
 
 @dataclass(frozen=True)
 class Holding:
-    """``holding``: false until a gripper exists."""
+    """``holding``: the gripper holds an object (``runtime/hand.py``; false for a robot without a gripper)."""
 
     def evaluate(self, r: Reading) -> bool:
         return r.holding

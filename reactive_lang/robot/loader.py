@@ -35,6 +35,7 @@ import numpy as np
 import pinocchio as pin
 
 from reactive_lang.robot.spec import ELBOW, EYE, TCP, GripperSpec, ModelSource, RobotError, RobotSpec
+from reactive_lang.robot.model import lock_fingers
 
 #: Agreement required between pinocchio and MuJoCo (``check_engines``): mass matrix and bias
 #: forces relative to their largest entry (plus an absolute floor), frame positions [m] and
@@ -154,6 +155,24 @@ def _lock_joint(spec: mujoco.MjSpec, joint, value: float) -> None:
         body.pos = np.array(body.pos, float) + R @ (p - _quat_rot(rot) @ p)
         body.quat = _quat_mul(body.quat, rot)
     spec.delete(joint)
+
+
+def fingers_welded(spec: RobotSpec, opening: tuple[float, ...] | None = None) -> mujoco.MjModel:
+    """The robot-only MuJoCo model with an actuated gripper's fingers welded at ``opening`` (each
+    finger joint's position [m or rad], default the spec's ``opening``) and their actuators removed:
+    what is rigid with the hand at that opening (the camera's clear view, ``vision/view.py``) and the
+    arm alone (mink's peer step, ``runtime/bench.py``).  A spec whose plant holds the fingers
+    already (no actuated gripper) gives its ``mujoco_model()``."""
+    g = spec.gripper
+    if g is None or not g.actuated:
+        return spec.mujoco_model()
+    s = spec.mjspec()
+    for act in list(s.actuators):
+        if act.target in g.joints:
+            s.delete(act)
+    for name, value in zip(g.joints, opening or g.opening):
+        _lock_joint(s, s.joint(name), value)
+    return s.compile()
 
 
 def _uniform_site(spec: mujoco.MjSpec, name: str, body, pos: np.ndarray, quat: np.ndarray, where, key: str,
@@ -358,14 +377,7 @@ def build_pinocchio(spec: RobotSpec) -> pin.Model:
     finally:
         if tmp is not None:
             tmp.unlink(missing_ok=True)
-    if spec.gripper is not None:
-        q = pin.neutral(model)
-        ids = []
-        for name, value in zip(spec.gripper.joints, spec.gripper.opening):
-            jid = model.getJointId(name)
-            ids.append(jid)
-            q[model.joints[jid].idx_q] = value
-        model = pin.buildReducedModel(model, ids, q)
+    model = lock_fingers(model, spec)
     if source.armature is not None and len(source.armature) == model.nv:
         model.armature = np.array(source.armature, float)
     pin_joints = tuple(model.names[i] for i in range(1, model.njoints))

@@ -127,6 +127,21 @@ def plant_friction(spec: RobotSpec) -> FrictionModel:
                          band_visc=BAND_VISC_SCALE * damping + BAND_VISC_FLOOR)
 
 
+def lock_fingers(model: pin.Model, spec: RobotSpec) -> pin.Model:
+    """``model`` without the gripper's finger joints, each locked at its ``opening``
+    (``pinocchio.buildReducedModel``): the controller's model has the arm's joints only; the
+    fingers' mass stays, at the start opening (15 g moving by 2 cm on the default arm)."""
+    if spec.gripper is None:
+        return model
+    q = pin.neutral(model)
+    ids = []
+    for name, value in zip(spec.gripper.joints, spec.gripper.opening):
+        jid = model.getJointId(name)
+        ids.append(jid)
+        q[model.joints[jid].idx_q] = value
+    return pin.buildReducedModel(model, ids, q)
+
+
 class RobotModel:
     """Pinocchio model of the arm plus its limits and friction model.
 
@@ -141,8 +156,8 @@ class RobotModel:
 
     def __init__(self, spec: RobotSpec | None = None, friction: FrictionModel | None = None) -> None:
         self.spec = spec or default_spec()
-        if self.spec.source is None:  # the default arm: its MJCF as it is
-            self.model = pin.buildModelFromMJCF(str(self.spec.model_path))
+        if self.spec.source is None:  # the default arm: its MJCF, the fingers locked at their opening
+            self.model = lock_fingers(pin.buildModelFromMJCF(str(self.spec.model_path)), self.spec)
             self._add_cameras(self.spec.mujoco_model())
         else:  # a profile's robot: built (and checked against MuJoCo) by the loader
             from reactive_lang.robot.loader import pinocchio_model
@@ -158,6 +173,9 @@ class RobotModel:
         self.limits = self.spec.limits
         self._frame_ids = {f.name: i for i, f in enumerate(self.model.frames)}
         self._ids: dict[tuple[str, ...], tuple[int, ...]] = {}
+        self._bare_inertia: pin.Inertia | None = None  # the TCP link's own, while a payload is set
+        #: the payload carried now [kg] (``set_payload``)
+        self.payload_kg = 0.0
 
     # ------------------------------------------------------------------ construction
     def _add_cameras(self, mj: mujoco.MjModel) -> None:
@@ -176,6 +194,24 @@ class RobotModel:
                           parent.placement * local, pin.FrameType.OP_FRAME)
             )
         self.data = self.model.createData()
+
+    # ------------------------------------------------------------------ payload
+    def set_payload(self, mass: float, pos: np.ndarray | None = None, radius: float = 0.0) -> None:
+        """Carry a payload from now on (a held object): ``mass`` [kg], a solid sphere of ``radius``
+        [m] centred at ``pos`` [m] (3,) in the TCP frame (default: at the TCP), added to the
+        inertia of the TCP's link, so that B(q), h(q, q̇), the torque limits' rows and the force
+        observer include it.  ``mass`` 0 removes it (the link's own inertia back)."""
+        fid = self.frame_id(self.spec.tcp)
+        frame = self.model.frames[fid]
+        joint = frame.parentJoint
+        if self._bare_inertia is None:
+            self._bare_inertia = self.model.inertias[joint].copy()
+        inertia = self._bare_inertia.copy()
+        if mass > 0.0:
+            lever = frame.placement.act(np.zeros(3) if pos is None else np.asarray(pos, float))
+            inertia = inertia + pin.Inertia(float(mass), lever, np.eye(3) * (0.4 * mass * radius * radius))
+        self.model.inertias[joint] = inertia
+        self.payload_kg = max(float(mass), 0.0)
 
     # ------------------------------------------------------------------ queries
     def frame_id(self, name: str) -> int:

@@ -106,18 +106,50 @@ class CameraMount:
 
 @dataclass(frozen=True)
 class GripperSpec:
-    """A gripper's finger joints (not part of the arm's ``nq``: held at ``opening`` in both engines).
+    """A gripper's finger joints (not part of the arm's ``nq``: the controller's model holds them
+    at ``opening``).
 
     Attributes:
         joints: the finger joints' names in the model.
         lower, upper: each finger joint's range [m or rad], shape (k,).
-        opening: the position they are held at [m or rad], shape (k,).
+        opening: the position they start at (and where the controller's model holds them) [m or
+            rad], shape (k,).
+        actuators: the plant's position actuators of the fingers, one per joint, or () when the
+            plant holds the fingers welded at ``opening`` (a profile's hand, so far).
+        force_max: the largest grip force per finger [N].
     """
 
     joints: tuple[str, ...]
     lower: tuple[float, ...]
     upper: tuple[float, ...]
     opening: tuple[float, ...]
+    actuators: tuple[str, ...] = ()
+    force_max: float = 70.0
+
+    @property
+    def actuated(self) -> bool:
+        """The plant moves the fingers (``Open``, ``Close``, ``Grasp`` work)."""
+        return bool(self.actuators)
+
+    @property
+    def max_width(self) -> float:
+        """The widest opening between the pads [m] (the fingers' upper limits summed)."""
+        return float(sum(self.upper))
+
+
+@dataclass(frozen=True, slots=True)
+class GripperCommand:
+    """What the fingers are asked to do (a runner's ``Drive``, the plant's ``command_gripper``).
+
+    Attributes:
+        width: the opening between the pads to go to [m].
+        force: the largest force each finger may close with [N].
+        speed: how fast the opening changes [m/s].
+    """
+
+    width: float
+    force: float
+    speed: float
 
 
 @dataclass(frozen=True)
@@ -346,4 +378,6 @@ def default_spec() -> RobotSpec:
         limits=limits_from_mjcf(model, joints),
         shoulder=np.array([0.0, 0.0, 0.333]),
         reach_m=0.855 + 0.107 + 0.1034,
+        gripper=GripperSpec(("finger_joint1", "finger_joint2"), (0.0, 0.0), (0.04, 0.04), (0.022, 0.022),
+                            ("finger1", "finger2"), force_max=70.0),
     )

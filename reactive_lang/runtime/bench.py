@@ -37,10 +37,13 @@ class _MinkPeer:
 
     def __init__(self, spec: RobotSpec) -> None:
         import mink
+
+        from reactive_lang.robot.loader import fingers_welded
         import mujoco
 
         self.mink = mink
-        self.model = copy.deepcopy(spec.mujoco_model())  # the spec's model is shared: read only
+        # the spec's model is shared (read only): a copy, with an actuated gripper's fingers welded
+        self.model = copy.deepcopy(fingers_welded(spec))
         if self.model.nq != spec.nq:
             raise ValueError(f"{spec.name}: the MuJoCo model has {self.model.nq} coordinates, the arm {spec.nq}")
         for i, name in enumerate(spec.joint_names):  # the ranges the controller uses

@@ -126,11 +126,11 @@ class Frame:
 class _Reading:
     """The latest measurement, as conditions read it (``lang.conditions.Reading``)."""
 
-    holding = False  # no gripper yet
-
-    def __init__(self, tick: Tick, plant: Plant):
+    def __init__(self, tick: Tick, plant: Plant, hand=None):
         self.tick, self.plant = tick, plant
         self.force_n = float(np.linalg.norm(tick.force))
+        #: the gripper holds an object (``runtime/hand.py``; False without a gripper)
+        self.holding = hand is not None and hand.held is not None
 
     def visible(self, name: str) -> bool:
         f = self.tick.features
@@ -287,7 +287,7 @@ class Interpreter:
 
     def holds(self, condition) -> bool:
         """``condition`` (``lang.conditions``) on the latest measurement."""
-        return bool(condition.evaluate(_Reading(self.tick, self.plant)))
+        return bool(condition.evaluate(_Reading(self.tick, self.plant, self.setup.env.hand)))
 
     @contextmanager
     def loop(self, st: CompiledStatement) -> Iterator[Frame]:

@@ -313,7 +313,7 @@ class Recorder:
                         image_margin_true_px=true_margin, visibility_active=int("image" in cmd.margins),
                         ball_occluded_true=int(ws.ball_occluded),
                         silhouette=np.concatenate(box) if box is not None else np.full(4, np.nan),
-                        silhouette_true=true_box)
+                        silhouette_true=true_box, gripper_width=ws.gripper_width)
 
     def physics_steps(self, bounds: StepBounds) -> None:
         """Complete the last row with its cycle's physics steps (``World.step_bounds``): the TCP's

@@ -38,6 +38,8 @@ from reactive_lang.lang.compiler import CompiledStatement
 from reactive_lang.lang.lower import brake_plan, hold_plan, joint_plan
 from reactive_lang.linalg import rotation_angle
 from reactive_lang.robot.model import RobotModel
+from reactive_lang.robot.spec import GripperCommand
+from reactive_lang.runtime.hand import GripperReading, Hand
 from reactive_lang.vision.camera import Features
 
 #: A move that has not come closer to its target for this long, and has (nearly) come to rest, has
@@ -125,12 +127,15 @@ class Drive:
         admittance: the statement's admittance filter, or None.
         run_state: the constraint families' latches of the statement.
         fresh: the statement has just started (the control cycle restarts from the measured state).
+        gripper: what the fingers do (the run's ``Hand.command``), None for a robot without an
+            actuated gripper.
     """
 
     plan: Plan
     admittance: Admittance | None
     run_state: RunState
     fresh: bool = False
+    gripper: GripperCommand | None = None
 
 
 @dataclass(frozen=True)
@@ -145,6 +150,7 @@ class Tick:
         features: the camera's latest features, or None.
         cmd: the cycle's command.
         interrupted: an interrupt (Ctrl-C, SIGTERM) was requested.
+        gripper: the gripper's measured opening and force, None without one (or not measured).
     """
 
     t: float
@@ -156,6 +162,7 @@ class Tick:
     features: Features | None
     cmd: Command
     interrupted: bool = False
+    gripper: GripperReading | None = None
 
 
 @dataclass(frozen=True)
@@ -172,6 +179,7 @@ class RunnerEnv:
         estimate: the camera's latest full detection of the object: (world position [m] (3,),
             distance from the camera [m], capture time [s]), or None (no camera, none yet).
         variant: the run's robust set (``tightened`` or ``paper``), for the rows a runner adds.
+        hand: the run's gripper (``runtime/hand.py``), None for a robot without an actuated one.
     """
 
     robot: RobotModel
@@ -182,6 +190,7 @@ class RunnerEnv:
     visibility_lost: Callable[[], str]
     estimate: Callable[[], tuple[np.ndarray, float, float] | None] = lambda: None
     variant: str = "tightened"
+    hand: Hand | None = None
 
 
 def statement_event(st: CompiledStatement, outcome: Outcome) -> str:
@@ -266,7 +275,8 @@ class Runner:
 
     def drive(self, fresh: bool = False) -> "Drive":
         """What the next cycle runs: the plan, the admittance and the latches as they are now."""
-        return Drive(self.plan, self.admittance, self.run_state, fresh)
+        hand = self.env.hand
+        return Drive(self.plan, self.admittance, self.run_state, fresh, hand.command if hand is not None else None)
 
     def _check(self, tick: Tick) -> Outcome | None:
         """The policy common to every kind, then the kind's ``done``: the outcome, or None."""
@@ -299,6 +309,12 @@ class Runner:
             return self._brake(tick)
         if not np.all(np.isfinite(tick.q)):
             return Outcome(StatementStatus.FAILED, "non-finite robot state")
+        hand = self.env.hand
+        dropped = hand.slipped(tick.gripper) if hand is not None else None
+        if dropped is not None:  # the held object slipped out: the statement cannot go on
+            self.env.event("drop", dropped)
+            hand.let_go()
+            return Outcome(StatementStatus.FAILED, dropped)
         limit = self.st.until_force_n
         if limit is not None and float(np.linalg.norm(tick.force)) > limit:
             f = float(np.linalg.norm(tick.force))
@@ -366,6 +382,8 @@ class MoveRunner(Runner):
         self._line_start: np.ndarray | None = None
         self._line_kept = plan.is_cartesian and st.target.kind != "object"
         self._line_deviation = 0.0
+        #: what the target is offset from the object it follows [m] (3,) (``MoveTo object``)
+        self.offset = st.target.offset
 
     def done(self, tick: Tick) -> Outcome | None:
         outcome = self._done(tick)
@@ -449,7 +467,7 @@ class MoveRunner(Runner):
         if est is None or est[2] <= self._refined_t or est[1] < REFINE_MIN_DISTANCE_M:
             return
         self._refined_t = est[2]
-        target = est[0] + self.st.target.offset
+        target = est[0] + self.offset
         if np.linalg.norm(target - self.goal.target.pos) <= REFINE_STEP_M:
             return
         following = self.plan is self.goal

@@ -27,6 +27,7 @@ from reactive_lang.robot.profile import load_robot
 from reactive_lang.robot.sight import LineOfSight
 from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.runtime.cycle import ControlCycle
+from reactive_lang.runtime.hand import GripperReading, Hand, ObjectInfo
 from reactive_lang.runtime.recorder import PLAN_SAMPLE_CYCLES, Recorder, RunResult, StatementResult
 from reactive_lang.runtime.program import Interpreter, Setup, StartPose
 from reactive_lang.runtime.runners import RunnerEnv, RunStatus, Tick
@@ -167,11 +168,16 @@ class Session:
         self._statement_index = -1
         self._statement_label = ""
         self._plan: Plan | None = None
+        self._gripper_cmd = None  # the fingers' command the world has
+        gripper = self.spec.gripper
+        self.robot.set_payload(0.0)  # nothing held at the start
+        #: the run's gripper, None for a robot without an actuated one
+        self.hand = Hand(gripper, self.robot, self._object_info) if gripper is not None and gripper.actuated else None
         self._runner_env = RunnerEnv(self.robot, self.config.period, self.scenario.start_posture(self.spec.home),
                                      self.event,
                                      self.camera is not None, self._visibility_lost,
                                      self.camera.estimate if self.camera is not None else lambda: None,
-                                     self.options.variant)
+                                     self.options.variant, self.hand)
 
     def close(self) -> None:
         """Release the offscreen renderers now, on this thread (a GL context collected later from
@@ -262,6 +268,9 @@ class Session:
             if step.fresh:
                 self.cycle.restart(step.plan)
             plan = step.plan
+            if step.gripper is not None and step.gripper != self._gripper_cmd:
+                self.world.command_gripper(step.gripper)
+                self._gripper_cmd = step.gripper
             cmd = self._cycle(plan, step.admittance, step.run_state)
             if self.log.rows % PLAN_SAMPLE_CYCLES == 0 and plan.is_cartesian:
                 self.recorder.sample_plan(self.t, self.controller.otg_cartesian.sample_last_plan(40))
@@ -288,8 +297,9 @@ class Session:
 
     def _tick(self, cmd: Command | None) -> Tick:
         ws = self._ws
+        grip = GripperReading(ws.gripper_width, ws.gripper_force) if self.hand is not None else None
         return Tick(ws.t, ws.q, ws.qd, ws.tcp_pos, ws.tcp_rot, self.sensing.force, self.sensing.features, cmd,
-                    self._interrupt)
+                    self._interrupt, grip)
 
     # the interpreter's plant (``runtime.program.Plant``)
     @property
@@ -307,6 +317,13 @@ class Session:
         if self.camera is None:
             return np.asarray(self.world.state().ball_pos, float)
         return self.camera.locate()
+
+    def _object_info(self, name: str) -> ObjectInfo | None:
+        """What the run knows of a scene object the gripper may take (the scenario's ``[ball]``)."""
+        if name not in ("ball", "object"):
+            return None
+        r = self.scenario.ball_radius
+        return ObjectInfo(2 * r, self.scenario.ball_mass, r)
 
     def statement_started(self, st: CompiledStatement) -> None:
         self._statement_index += 1

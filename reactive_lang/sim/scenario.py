@@ -14,7 +14,9 @@ The ranges, and why each is bounded there (docs/reliability.md lists them too):
 - ``[robot] name`` (a built-in robot, ``rlang robots``) or ``profile`` (a robot profile TOML, relative
   to the scenario file): the robot; ``--robot`` on the command line wins.
 - ``[robot] friction_scale`` in [0, 10]: the plant's friction x this (the controller models 1x).
-- ``[ball] pos`` within 3 m of the origin, ``radius`` in [5 mm, 0.5 m].
+- ``[ball] pos`` within 3 m of the origin, ``radius`` in [5 mm, 0.5 m]; ``free`` (true/false, default
+  false: welded in place, touching nothing) makes it a free body that rests on the table, meets the
+  fingers and can be grasped; ``mass`` in [1 g, 2 kg] (default 50 g).
 - ``[camera] rate_hz`` in [1, 250] (at most one frame per control cycle), ``latency_s`` in [0, 1],
   ``pixel_noise_px`` in [0, 50].
 - ``[sim] physics_dt`` in [0.1, 10] ms, ``control_dt`` in [1, 50] ms and a whole multiple of it,
@@ -35,6 +37,8 @@ Example::
     [ball]
     pos = [0.45, 0.05, 0.05]                             # m, world
     radius = 0.03                                        # m
+    free = false                                         # true: a free body the gripper can pick
+    mass = 0.05                                          # kg
     [camera]
     rate_hz = 30.0
     latency_s = 0.033
@@ -105,6 +109,8 @@ class Scenario:
     friction_scale: float = 1.0
     ball_pos: tuple[float, float, float] = (0.45, 0.05, 0.05)
     ball_radius: float = 0.03
+    ball_free: bool = False
+    ball_mass: float = 0.05
     camera_rate_hz: float = 30.0
     camera_latency_s: float = 0.033
     pixel_noise_px: float = 0.0
@@ -166,6 +172,10 @@ def _string(v: Any) -> tuple[bool, str]:
     return isinstance(v, str) and bool(v), "a non-empty string"
 
 
+def _boolean(v: Any) -> tuple[bool, str]:
+    return isinstance(v, bool), "true or false"
+
+
 def _integer(v: Any) -> tuple[bool, str]:
     return isinstance(v, int) and not isinstance(v, bool) and v >= 0, "a non-negative integer"
 
@@ -181,7 +191,8 @@ _SCHEMA: dict[str, dict[str, Callable]] = {
     "": {"seed": _integer},
     "robot": {"q0": _vector((1, 12), -4.0, 4.0), "axis_mode": _choice("position", "torque"),
               "friction_scale": _number(0.0, 10.0), "name": _string, "profile": _string},
-    "ball": {"pos": _vector(3, -3.0, 3.0), "radius": _number(0.005, 0.5)},
+    "ball": {"pos": _vector(3, -3.0, 3.0), "radius": _number(0.005, 0.5), "free": _boolean,
+             "mass": _number(0.001, 2.0)},
     "camera": {"rate_hz": _number(1.0, 250.0), "latency_s": _number(0.0, 1.0),
                "pixel_noise_px": _number(0.0, 50.0), "extrapolation": _choice("linear", "kinematic")},
     "sim": {"physics_dt": _number(1e-4, PHYSICS_DT_MAX), "control_dt": _number(1e-3, CONTROL_DT_MAX),
@@ -412,6 +423,10 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
         kw["ball_pos"] = tuple(float(x) for x in ball["pos"])
     if "radius" in ball:
         kw["ball_radius"] = float(ball["radius"])
+    if "free" in ball:
+        kw["ball_free"] = ball["free"]
+    if "mass" in ball:
+        kw["ball_mass"] = float(ball["mass"])
     for key, attr in (("rate_hz", "camera_rate_hz"), ("latency_s", "camera_latency_s"),
                       ("pixel_noise_px", "pixel_noise_px")):
         if key in cam:

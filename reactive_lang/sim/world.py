@@ -37,7 +37,7 @@ from numba import njit
 
 from reactive_lang.linalg import cross3
 from reactive_lang.paths import ASSETS, SCENE_XML
-from reactive_lang.robot.spec import RobotSpec, default_spec
+from reactive_lang.robot.spec import GripperCommand, RobotSpec, default_spec
 from reactive_lang.sim.render import RenderThread
 from reactive_lang.sim.scenario import Scenario, ScenarioError
 
@@ -51,16 +51,41 @@ _PARTS_PREFIX = "scene-parts/"
 ROBOT_CONTACT_BIT = 2
 
 
-def plant_model(spec: RobotSpec) -> mujoco.MjModel:
+#: The pad friction of a free ball (sliding, torsional, rolling; MuJoCo takes the larger of the two
+#: geoms' values): with the fingers' 1.2 and a 20 N grip a 50 g ball is held 50 times over.
+FREE_BALL_FRICTION = (1.0, 0.01, 0.0001)
+
+
+def free_ball(s: mujoco.MjSpec, radius: float, mass: float) -> None:
+    """Make the scene's ``ball`` a free body of ``mass`` [kg] (a solid sphere of ``radius`` [m])
+    that meets the table and the robot's geoms (contact bit ``ROBOT_CONTACT_BIT`` both ways) with
+    torsional friction (condim 4): it rests on the table, and the fingers hold it by friction."""
+    body = s.body("ball")
+    body.add_freejoint(name="ball")
+    body.mass, body.explicitinertial = mass, True
+    body.inertia = [0.4 * mass * radius * radius] * 3
+    body.ipos = [0.0, 0.0, 0.0]
+    geom = s.geom("ball")
+    geom.contype = geom.conaffinity = ROBOT_CONTACT_BIT
+    geom.condim, geom.friction = 4, list(FREE_BALL_FRICTION)
+
+
+def plant_model(spec: RobotSpec, scenario: Scenario | None = None) -> mujoco.MjModel:
     """The simulated world for a robot: the default arm's ``scene.xml``, or a profile's robot
     (``spec.mjspec()``) with the scene parts, ``scene.xml``'s options and visual settings, one
     torque motor per arm joint (the robot's own actuators removed; ``ctrlrange`` = the torque
     limits) and the force/torque sensors at ``tcp``.  The robot's geoms collide with the table and
     with nothing else (``ROBOT_CONTACT_BIT``), the plant's friction is the model's joint damping and
-    frictionloss (or the profile's ``[friction]`` table, already in ``spec.mjspec()``).
+    frictionloss (or the profile's ``[friction]`` table, already in ``spec.mjspec()``).  A
+    scenario's ``[ball] free = true`` makes the ball a free body (``free_ball``).
     """
+    free = scenario is not None and scenario.ball_free
     if spec.source is None:
-        return mujoco.MjModel.from_xml_path(str(SCENE_XML))  # arm.xml's geoms: ROBOT_CONTACT_BIT
+        if not free:
+            return mujoco.MjModel.from_xml_path(str(SCENE_XML))  # arm.xml's geoms: ROBOT_CONTACT_BIT
+        scene = mujoco.MjSpec.from_file(str(SCENE_XML))
+        free_ball(scene, scenario.ball_radius, scenario.ball_mass)
+        return scene.compile()
     s = spec.mjspec()
     scene = mujoco.MjSpec.from_file(str(SCENE_XML))
     s.option.timestep, s.option.integrator = scene.option.timestep, scene.option.integrator
@@ -89,6 +114,8 @@ def plant_model(spec: RobotSpec) -> mujoco.MjModel:
                 item.name = item.name[len(_PARTS_PREFIX):]
     for name, kind in (("ft_force", mujoco.mjtSensor.mjSENS_FORCE), ("ft_torque", mujoco.mjtSensor.mjSENS_TORQUE)):
         s.add_sensor(name=name, type=kind, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=spec.tcp)
+    if free:
+        free_ball(s, scenario.ball_radius, scenario.ball_mass)
     return s.compile()
 
 
@@ -112,6 +139,10 @@ class WorldState:
             position [m] (3,) and world_R_camera (3, 3); NaN for a robot without a camera.
         ball_occluded: the line of sight from the camera to the ball's centre meets another
             geom first (the arm hiding the ball from its own camera).
+        gripper_width: the opening between the finger pads [m] (the finger joints' sum), NaN
+            without an actuated gripper.
+        gripper_force: the fingers' servo force, their mean magnitude [N] (what a gripper reports
+            of its grip), NaN without an actuated gripper.
     """
 
     t: float
@@ -126,6 +157,8 @@ class WorldState:
     eye_pos: np.ndarray
     eye_rot: np.ndarray
     ball_occluded: bool = False
+    gripper_width: float = math.nan
+    gripper_force: float = math.nan
 
 
 @dataclass(slots=True)
@@ -158,17 +191,21 @@ class World:
     def __init__(self, scenario: Scenario, spec: RobotSpec | None = None) -> None:
         self.scenario = scenario
         self.spec = spec = spec or default_spec()
-        self.model = plant_model(spec)
+        self.model = plant_model(spec, scenario)
         self.model.opt.timestep = scenario.physics_dt
         self.model.dof_damping[:] *= scenario.friction_scale
         self.model.dof_frictionloss[:] *= scenario.friction_scale
         ball = self.model.body("ball").id
-        self.model.body_pos[ball] = scenario.ball_pos
+        if scenario.ball_free:  # where the free joint starts (mj_resetData)
+            adr = int(self.model.joint("ball").qposadr[0])
+            self.model.qpos0[adr : adr + 7] = (*scenario.ball_pos, 1.0, 0.0, 0.0, 0.0)
+        else:
+            self.model.body_pos[ball] = scenario.ball_pos
         self.model.geom_size[self.model.geom("ball").id, 0] = scenario.ball_radius
         self.data = mujoco.MjData(self.model)
         self.nq = spec.nq
         self.substeps = int(round(scenario.control_dt / scenario.physics_dt))
-        self.tau_max = self.model.actuator_ctrlrange[:, 1].copy()
+        self.tau_max = self.model.actuator_ctrlrange[: self.nq, 1].copy()
         # the motors as affine actuators: ctrl is the torque before the PD's state feedback, the
         # total is clamped to the torque limits (forcerange), ctrl itself is not
         self.model.actuator_ctrllimited[: self.nq] = 0
@@ -183,7 +220,6 @@ class World:
         self._ball_geom = self.model.geom("ball").id
         self._ray_hit = np.zeros(1, np.int32)
         self._contact = np.zeros(6)  # one contact's force and torque, contact frame (mj_contactForce)
-        self._floor = self.model.geom("floor").id
         # the eye camera is a sensor: it sees geoms, not the sites drawn as markers for people
         self._eye_option = mujoco.MjvOption()
         self._eye_option.sitegroup[:] = 0
@@ -191,9 +227,19 @@ class World:
         self._ft_torque = int(self.model.sensor("ft_torque").adr[0])
         # the sensor sits between the TCP's body (the default arm's "hand") and its parent: it
         # carries that body's subtree (a profile's hand may hold welded fingers)
-        self._hand = self.model.body("hand").id if spec.source is None else int(self.model.site_bodyid[self._tcp])
-        self._hand_subtree = spec.source is not None
-        self._hand_mass = float((self.model.body_subtreemass if self._hand_subtree else self.model.body_mass)[self._hand])
+        # carries that body's subtree (the default arm's moving fingers, a profile's welded ones)
+        self._hand = int(self.model.site_bodyid[self._tcp])
+        self._hand_mass = float(self.model.body_subtreemass[self._hand])
+        # the geoms of the robot (its body tree), for the contacts the robot feels
+        self._robot_geom = self.model.body_rootid[self.model.geom_bodyid] == self.model.body_rootid[self._hand]
+        # an actuated gripper: its joints' qpos addresses, its actuators, the servo's reference
+        # per finger [m] moving to the target at the commanded speed (World.command_gripper)
+        g = spec.gripper
+        self.gripper = g if g is not None and g.actuated else None
+        if self.gripper is not None:
+            self._fingers = np.array([self.model.joint(j).qposadr[0] for j in g.joints])
+            self._finger_act = np.array([self.model.actuator(a).id for a in g.actuators])
+            self._finger_lo, self._finger_hi = np.array(g.lower), np.array(g.upper)
         self._render: RenderThread | None = None
         self._tau_applied = np.zeros(self.nq)
         #: the last period's bounds at its physics steps (``step``); NaN before the first
@@ -232,6 +278,34 @@ class World:
         self.step_bounds.frames[:], self.step_bounds.joints[:] = np.nan, np.nan
         self.data.xfrc_applied[:] = 0.0
         self._pushing = False
+        if self.gripper is not None:
+            opening = np.array(self.gripper.opening)
+            self.data.qpos[self._fingers] = opening
+            self._finger_ref = opening.copy()
+            self.command_gripper(GripperCommand(float(opening.sum()), self.gripper.force_max, 0.1))
+            self.data.ctrl[self._finger_act] = opening
+            mujoco.mj_forward(self.model, self.data)
+
+    def command_gripper(self, cmd: GripperCommand) -> None:
+        """Set the fingers' goal: each finger goes to half the width (within its range) at half
+        the speed, pushing with at most ``cmd.force`` (the servo's force limit).  Without an
+        actuated gripper: nothing."""
+        if self.gripper is None:
+            return
+        k = len(self._fingers)
+        self._finger_goal = np.clip(np.full(k, cmd.width / k), self._finger_lo, self._finger_hi)
+        self._finger_step = cmd.speed / k * self.model.opt.timestep
+        # a finger's joint grows as it opens: closing is its servo's negative force, limited to
+        # the commanded grip; opening keeps the full force
+        force = min(max(cmd.force, 0.0), self.gripper.force_max)
+        self.model.actuator_forcerange[self._finger_act] = (-force, self.gripper.force_max)
+
+    def _move_fingers(self) -> None:
+        """One physics step of the fingers' reference towards their goal; closing pushes with at
+        most the commanded force (the servo's force limit, ``command_gripper``)."""
+        ref = self._finger_ref
+        ref += np.clip(self._finger_goal - ref, -self._finger_step, self._finger_step)
+        self.data.ctrl[self._finger_act] = ref
 
     @property
     def t(self) -> float:
@@ -265,6 +339,9 @@ class World:
             eye_pos=d.cam_xpos[self._eye].copy() if self._eye >= 0 else np.full(3, np.nan),
             eye_rot=d.cam_xmat[self._eye].reshape(3, 3).copy() if self._eye >= 0 else np.full((3, 3), np.nan),
             ball_occluded=bool(self._ray_hit[0] != self._ball_geom),
+            gripper_width=float(d.qpos[self._fingers].sum()) if self.gripper is not None else math.nan,
+            gripper_force=(float(np.abs(d.actuator_force[self._finger_act]).mean()) if self.gripper is not None
+                           else math.nan),
         )
 
     # ------------------------------------------------------------------ pushes
@@ -282,11 +359,14 @@ class World:
                 wrench[:3] += force
                 wrench[3:] += torque + cross3(self._push_point(site, body) - tcp, force)
         d = self.data
-        for i in range(d.ncon):  # each is the table's (the one geom the robot meets) on a robot geom
-            mujoco.mj_contactForce(self.model, d, i, self._contact)
+        robot = self._robot_geom
+        for i in range(d.ncon):  # the table's or the ball's on a robot geom (not the ball's on the table)
             c = d.contact[i]
+            if robot[c.geom1] == robot[c.geom2]:
+                continue
+            mujoco.mj_contactForce(self.model, d, i, self._contact)
             # the contact force, in the contact frame, is geom1's on geom2
-            force = (1.0 if c.geom2 != self._floor else -1.0) * (c.frame.reshape(3, 3).T @ self._contact[:3])
+            force = (1.0 if robot[c.geom2] else -1.0) * (c.frame.reshape(3, 3).T @ self._contact[:3])
             wrench[:3] += force
             wrench[3:] += cross3(c.pos - tcp, force)
         return wrench
@@ -315,7 +395,7 @@ class World:
         t = R @ d.sensordata[self._ft_torque : self._ft_torque + 3]
         hand = self._hand
         weight = self._hand_mass * m.opt.gravity
-        lever = (d.subtree_com[hand] if self._hand_subtree else d.xipos[hand]) - d.site_xpos[self._tcp]
+        lever = d.subtree_com[hand] - d.site_xpos[self._tcp]
         # the sensor reports the hand's load on link7 with the opposite sign of the external load
         return np.concatenate([-f - weight, -t - cross3(lever, weight)])
 
@@ -353,6 +433,8 @@ class World:
             # time left to the end of the period at this substep's start
             _axis_ctrl(q_next, qd_next, qdd, tau_ff, period - j * h, self.kp, self.kd, position, d.ctrl)
             self._apply_pushes()
+            if self.gripper is not None:
+                self._move_fingers()
             q0[:], qd0[:] = d.qpos[:n], d.qvel[:n]
             mujoco.mj_step(self.model, d)
             _add_applied(d.ctrl, self.kp, self.kd, q0, d.qvel, d.actuator_force, self.tau_max, position, applied)

@@ -148,17 +148,38 @@ def _camera(model: mujoco.MjModel, camera: str) -> CameraModel:
     return replace(cam, view=_view(hand_mask(model, camera, width, height, cam.focal)))
 
 
-def robot_camera(spec: RobotSpec | None = None) -> CameraModel:
+#: Finger openings closer than this share one clear view (``robot_camera``'s cache) [m].
+OPENING_STEP_M = 1e-3
+
+
+def robot_camera(spec: RobotSpec | None = None, width: float | None = None) -> CameraModel:
     """The robot's eye-in-hand camera: its resolution and field of view, and the clear view past
-    the hand (from the robot's own model, ``spec.mujoco_model()``; computed once per spec, ~0.1 s).
+    the hand with the fingers at an opening (from the robot's own model with the fingers welded
+    there, ``robot.loader.fingers_welded``; computed once per spec and opening, ~0.1 s each).
+
+    Args:
+        spec: the robot (default: the project's own arm).
+        width: the opening between the pads [m] (None: the start opening, ``gripper.opening``),
+            shared equally by the fingers, rounded to ``OPENING_STEP_M``; ignored for a gripper the
+            plant holds welded.
 
     Raises:
         ValueError: the robot has no camera.
     """
+    from reactive_lang.robot.loader import fingers_welded
+
     spec = spec or default_spec()
     if spec.camera is None:
         raise ValueError(f"robot '{spec.name}' has no camera")
-    cam = spec.cached("camera_model")
+    g = spec.gripper
+    if width is None or g is None or not g.actuated:
+        key, opening = "camera_model", None
+    else:
+        steps = int(round(width / OPENING_STEP_M))
+        key = f"camera_model@{steps}"
+        k = len(g.joints)
+        opening = tuple(min(max(steps * OPENING_STEP_M / k, lo), hi) for lo, hi in zip(g.lower, g.upper))
+    cam = spec.cached(key)
     if cam is None:
-        cam = spec.keep("camera_model", _camera(spec.mujoco_model(), spec.camera.name))
+        cam = spec.keep(key, _camera(fingers_welded(spec, opening), spec.camera.name))
     return cam

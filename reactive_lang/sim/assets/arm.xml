@@ -31,6 +31,13 @@
       <default class="wrist">
         <joint armature="0.05"/>
       </default>
+      <default class="finger">
+        <joint type="slide" range="0 0.04" damping="5" armature="0.05" frictionloss="0"/>
+        <geom type="box" size="0.01 0.008 0.027" rgba="0.3 0.3 0.32 1" friction="1.2 0.01 0.0001" condim="4"/>
+        <!-- force-limited position servo per finger: 0.04 m of error gives 80 N, clamped at 70 N
+             (World.command_gripper lowers the clamp to the commanded grasp force) -->
+        <position kp="2000" kv="40" ctrlrange="0 0.04" forcerange="-70 70"/>
+      </default>
     </default>
   </default>
 
@@ -78,11 +85,25 @@
                     <joint name="joint7" class="wrist" range="-2.8973 2.8973" damping="0.2" frictionloss="0.15"/>
                     <geom size="0.04" fromto="0 0 -0.03 0 0 0.08"/>
                     <body name="hand" pos="0 0 0.107" quat="0.92387953 0 0 -0.38268343">
-                      <!-- camera and mount; the gripper's mass is in link7's identified inertia -->
+                      <!-- camera and mount; the hand's own mass is in link7's identified inertia -->
                       <inertial pos="0.04 0 0.035" mass="0.1" diaginertia="0.0001 0.0001 0.0001"/>
                       <geom name="palm" type="box" size="0.025 0.1 0.025" pos="0 0 0.03" rgba="0.3 0.3 0.32 1"/>
-                      <geom name="finger_left" type="box" size="0.01 0.008 0.027" pos="0 0.03 0.08" rgba="0.3 0.3 0.32 1"/>
-                      <geom name="finger_right" type="box" size="0.01 0.008 0.027" pos="0 -0.03 0.08" rgba="0.3 0.3 0.32 1"/>
+                      <!-- two fingers, each on a slide joint along the hand's y axis (the Panda hand's
+                           0-0.04 m per finger, 70 N): the joint is the pad's inner face's distance from
+                           the TCP axis, so the opening between the pads is their sum.  The fingers'
+                           mass is the Panda's (15 g each).  Their pads carry torsional friction
+                           (condim 4) so that a held object does not spin out.  The start opening,
+                           0.022 m each, is the fixed fingers' of earlier versions (RobotSpec.gripper). -->
+                      <body name="finger_left" pos="0 0 0.0584">
+                        <inertial pos="0 0.008 0.0216" mass="0.015" diaginertia="4e-6 4e-6 1e-6"/>
+                        <joint name="finger_joint1" class="finger" axis="0 1 0"/>
+                        <geom name="finger_left" class="finger" pos="0 0.008 0.0216"/>
+                      </body>
+                      <body name="finger_right" pos="0 0 0.0584">
+                        <inertial pos="0 -0.008 0.0216" mass="0.015" diaginertia="4e-6 4e-6 1e-6"/>
+                        <joint name="finger_joint2" class="finger" axis="0 -1 0"/>
+                        <geom name="finger_right" class="finger" pos="0 -0.008 0.0216"/>
+                      </body>
                       <site name="tcp" pos="0 0 0.1034" size="0.01" rgba="0.1 0.1 0.9 1"/>
                       <!-- eye-in-hand camera on the palm's side, looking along the approach
                            direction (hand +z), tilted 13.5 deg towards the TCP axis so that the two
@@ -109,5 +130,7 @@
     <motor name="motor5" joint="joint5" ctrlrange="-12 12"/>
     <motor name="motor6" joint="joint6" ctrlrange="-12 12"/>
     <motor name="motor7" joint="joint7" ctrlrange="-12 12"/>
+    <position name="finger1" class="finger" joint="finger_joint1"/>
+    <position name="finger2" class="finger" joint="finger_joint2"/>
   </actuator>
 </mujoco>
