@@ -32,22 +32,26 @@ def main() -> dict:
     model = mujoco.MjModel.from_xml_path(str(rl.ARM_MJCF))
     model.opt.timestep = DT / SUBSTEPS
     data = mujoco.MjData(model)
-    data.qpos[:] = HOME
+    # the arm's 7 joints come first; the gripper's two finger joints and their position servos
+    # follow (arm.xml): the fingers are held at the start opening, where the controller's model has them
+    arm = slice(0, 7)
+    data.qpos[arm] = HOME
+    data.qpos[7:9] = data.ctrl[7:9] = 0.022
     mujoco.mj_forward(model, data)
     tcp = model.site("tcp").id
-    limit = model.actuator_ctrlrange[:, 1]
+    limit = model.actuator_ctrlrange[arm, 1]
 
     # our own axis controller: a joint PD (10 Hz, critically damped) on the diagonal inertia
     mass = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, mass)
     w = 2 * math.pi * 10.0
-    kp, kd = np.diag(mass) * w * w, np.diag(mass) * 2 * w
+    kp, kd = np.diag(mass)[arm] * w * w, np.diag(mass)[arm] * 2 * w
 
     ex = rl.Executor(rl.compile(PROGRAM), dt=DT)
     tcp_x = []
-    motors = np.zeros((SUBSTEPS, model.nu))  # the motors' torque at each physics step of the period
+    motors = np.zeros((SUBSTEPS, 7))  # the motors' torque at each physics step of the period
     while not ex.done:
-        cmd = ex.step(data.qpos.copy(), data.qvel.copy(), t=data.time, tau_applied=motors)
+        cmd = ex.step(data.qpos[arm].copy(), data.qvel[arm].copy(), t=data.time, tau_applied=motors)
         for k in range(SUBSTEPS):
             # the reference: the command's constant-acceleration segment (cmd.u) that ends at
             # (q_next, qd_next), `rem` before its end; referenced to the command, not to the
@@ -55,9 +59,10 @@ def main() -> dict:
             rem = DT - (k + 1) * DT / SUBSTEPS
             q_ref = cmd.q_next - cmd.qd_next * rem + 0.5 * cmd.u * rem * rem
             qd_ref = cmd.qd_next - cmd.u * rem
-            data.ctrl[:] = np.clip(cmd.tau + kp * (q_ref - data.qpos) + kd * (qd_ref - data.qvel), -limit, limit)
+            data.ctrl[arm] = np.clip(cmd.tau + kp * (q_ref - data.qpos[arm]) + kd * (qd_ref - data.qvel[arm]),
+                                     -limit, limit)
             mujoco.mj_step(model, data)
-            motors[k] = data.qfrc_actuator
+            motors[k] = data.qfrc_actuator[arm]
             tcp_x.append(float(data.site_xpos[tcp][0]))
     tcp_x = np.array(tcp_x)
     result = {"status": ex.status, "reason": ex.reason, "statement": ex.statements[-1]["status"],

@@ -37,13 +37,14 @@ class _Plant:
         self.model = mujoco.MjModel.from_xml_path(str(rl.ARM_MJCF))
         self.model.opt.timestep = dt / 4
         self.data = mujoco.MjData(self.model)
-        self.data.qpos[:] = HOME
+        self.data.qpos[:7] = HOME  # the arm's joints; the fingers (7, 8) held at the start opening
+        self.data.qpos[7:9] = self.data.ctrl[7:9] = 0.022
         mujoco.mj_forward(self.model, self.data)
         mass = np.zeros((self.model.nv, self.model.nv))
         mujoco.mj_fullM(self.model, self.data, mass)
         w = 2 * math.pi * 10.0
-        self.kp, self.kd = np.diag(mass) * w * w, np.diag(mass) * 2 * w
-        self.limit = self.model.actuator_ctrlrange[:, 1]
+        self.kp, self.kd = np.diag(mass)[:7] * w * w, np.diag(mass)[:7] * 2 * w
+        self.limit = self.model.actuator_ctrlrange[:7, 1]
         self.tcp = self.model.site("tcp").id
 
     def apply(self, cmd, force=None):
@@ -51,10 +52,10 @@ class _Plant:
         for _ in range(4):
             if force is not None:
                 self.data.xfrc_applied[self.model.body("hand").id, :3] = force(self.data.time)
-            u = cmd.tau + self.kp * (cmd.q_next - self.data.qpos) + self.kd * (cmd.qd_next - self.data.qvel)
-            self.data.ctrl[:] = np.clip(u, -self.limit, self.limit)
+            u = cmd.tau + self.kp * (cmd.q_next - self.data.qpos[:7]) + self.kd * (cmd.qd_next - self.data.qvel[:7])
+            self.data.ctrl[:7] = np.clip(u, -self.limit, self.limit)
             mujoco.mj_step(self.model, self.data)
-            self.applied += self.data.actuator_force / 4
+            self.applied += self.data.actuator_force[:7] / 4
 
     @property
     def tcp_pos(self):
@@ -65,7 +66,8 @@ def _drive(ex, plant, seconds=15.0, force=None, motors=False):
     path = []
     while not ex.done and plant.data.time < seconds:
         extra = {"tau_applied": plant.applied} if motors and hasattr(plant, "applied") else {}
-        plant.apply(ex.step(plant.data.qpos.copy(), plant.data.qvel.copy(), t=plant.data.time, **extra), force)
+        plant.apply(ex.step(plant.data.qpos[:7].copy(), plant.data.qvel[:7].copy(), t=plant.data.time, **extra),
+                    force)
         path.append(plant.tcp_pos)
     return np.array(path)
 
@@ -144,20 +146,21 @@ def _own_loop(program, push, motors, reference, seconds=8.0):
     model = mujoco.MjModel.from_xml_path(str(rl.ARM_MJCF))
     model.opt.timestep = 0.001
     data = mujoco.MjData(model)
-    data.qpos[:] = HOME
+    data.qpos[:7] = HOME  # the arm's joints; the fingers (7, 8) held at the start opening
+    data.qpos[7:9] = data.ctrl[7:9] = 0.022
     mujoco.mj_forward(model, data)
-    mass = np.zeros((7, 7))
+    mass = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, mass)
     w = 2 * math.pi * 10.0
-    kp, kd = np.diag(mass) * w * w, np.diag(mass) * 2 * w
-    limit, tcp, hand = model.actuator_ctrlrange[:, 1], model.site("tcp").id, model.body("hand").id
+    kp, kd = np.diag(mass)[:7] * w * w, np.diag(mass)[:7] * 2 * w
+    limit, tcp, hand = model.actuator_ctrlrange[:7, 1], model.site("tcp").id, model.body("hand").id
     ex = rl.Executor(rl.compile(program))
     qd_max = ex.spec.limits.qd_max
     steps, path, speed = np.zeros((4, 7)), [], []
     while not ex.done and data.time < seconds:
-        given = steps if motors == "steps" else data.qfrc_actuator.copy()
-        cmd = ex.step(data.qpos.copy(), data.qvel.copy(), t=data.time, tau_applied=given)
-        q0, qd0 = data.qpos.copy(), data.qvel.copy()
+        given = steps if motors == "steps" else data.qfrc_actuator[:7].copy()
+        cmd = ex.step(data.qpos[:7].copy(), data.qvel[:7].copy(), t=data.time, tau_applied=given)
+        q0, qd0 = data.qpos[:7].copy(), data.qvel[:7].copy()
         for k in range(4):
             s, rem = (k + 1) * 0.001, 0.003 - k * 0.001
             if reference == "command":
@@ -166,11 +169,12 @@ def _own_loop(program, push, motors, reference, seconds=8.0):
                 q_ref, qd_ref = (q0 + qd0 * s + 0.5 * cmd.u * s * s, qd0 + cmd.u * s) if k < 3 else (cmd.q_next,
                                                                                                     cmd.qd_next)
             data.xfrc_applied[hand, :3] = push if 0.5 <= data.time < 2.0 else 0.0
-            data.ctrl[:] = np.clip(cmd.tau + kp * (q_ref - data.qpos) + kd * (qd_ref - data.qvel), -limit, limit)
+            data.ctrl[:7] = np.clip(cmd.tau + kp * (q_ref - data.qpos[:7]) + kd * (qd_ref - data.qvel[:7]),
+                                    -limit, limit)
             mujoco.mj_step(model, data)
-            steps[k] = data.qfrc_actuator
+            steps[k] = data.qfrc_actuator[:7]
             path.append(data.site_xpos[tcp].copy())
-            speed.append(float(np.max(np.abs(data.qvel) / qd_max)))
+            speed.append(float(np.max(np.abs(data.qvel[:7]) / qd_max)))
     return ex, np.array(path), np.array(speed)
 
 

@@ -47,18 +47,19 @@ def _mujoco_loop(ex: rl.Executor, dt: float = 0.004) -> np.ndarray:
     model = mujoco.MjModel.from_xml_path(str(rl.ARM_MJCF))
     model.opt.timestep = dt / 4
     data = mujoco.MjData(model)
-    data.qpos[:] = HOME
+    data.qpos[:7] = HOME  # the arm's joints; the fingers (7, 8) held at the start opening
+    data.qpos[7:9] = data.ctrl[7:9] = 0.022
     mujoco.mj_forward(model, data)
     mass = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, mass)
     w = 2 * math.pi * 10.0
-    kp, kd = np.diag(mass) * w * w, np.diag(mass) * 2 * w
-    limit = model.actuator_ctrlrange[:, 1]
+    kp, kd = np.diag(mass)[:7] * w * w, np.diag(mass)[:7] * 2 * w
+    limit = model.actuator_ctrlrange[:7, 1]
     while not ex.done:
-        cmd = ex.step(data.qpos.copy(), data.qvel.copy(), t=data.time)
+        cmd = ex.step(data.qpos[:7].copy(), data.qvel[:7].copy(), t=data.time)
         for _ in range(4):
-            data.ctrl[:] = np.clip(cmd.tau + kp * (cmd.q_next - data.qpos) + kd * (cmd.qd_next - data.qvel),
-                                   -limit, limit)
+            data.ctrl[:7] = np.clip(cmd.tau + kp * (cmd.q_next - data.qpos[:7]) + kd * (cmd.qd_next - data.qvel[:7]),
+                                    -limit, limit)
             mujoco.mj_step(model, data)
     return data.site_xpos[model.site("tcp").id].copy()
 

@@ -116,6 +116,9 @@ class Settings:
         timeout_s: the statement fails after this long [s] (None: default).
         until_force_n: guarded move: ends when the estimated force exceeds it [N].
         nominal: robust tightening off.
+        grip_width: the fingers' opening ``Open`` and ``Close`` go to [m] (None: fully open or
+            closed).
+        grip_force: the force each finger closes with, ``Close`` and ``Grasp`` [N] (None: default).
     """
 
     walls: list[WallSpec] = field(default_factory=list)
@@ -128,6 +131,8 @@ class Settings:
     timeout_s: float | None = None
     until_force_n: float | None = None
     nominal: bool = False
+    grip_width: float | None = None
+    grip_force: float | None = None
 
     # ------------------------------------------------------------- what the settings lower to
     def cartesian_limits(self) -> MotionLimits:
@@ -225,7 +230,7 @@ class ModSpec:
     params: dict[str, Param]
     condition: tuple[tuple[str, ...], str | None, float | None, float | None] | None = None
     subject: str | None = None
-    statements: tuple[str, ...] = ("MoveTo", "MoveJ", "Wait", "always")
+    statements: tuple[str, ...] = ("MoveTo", "MoveJ", "Wait", "Grasp", "Release", "Open", "Close", "always")
     doc: str = ""
     build: Callable[[Use], object] = lambda use: None
 
@@ -258,7 +263,7 @@ _WALL = ModSpec(
 MODIFIERS: dict[str, ModSpec] = {
     "compliant-behaviour": ModSpec(
         params={"M": Param(None, 1.0, 0.01, 100.0), "D": Param(None, 20.0, 0.1, 1000.0)},
-        statements=("MoveTo", "Wait", "always"),  # a joint-space move has no task-space admittance
+        statements=("MoveTo", "Wait", "Grasp", "Release", "always"),  # a joint move has no task-space admittance
         doc="yield to pushes: admittance filter with mass M [kg] and damping D [N·s/m]",
         build=lambda use: Setting("compliance", Compliance(np.full(3, use.params["M"]), np.full(3, use.params["D"])))),
     "visibility": ModSpec(
@@ -267,26 +272,35 @@ MODIFIERS: dict[str, ModSpec] = {
                 "rate_uncertainty": Param("pixel_rate", 4.0, 0.0, 500.0),
                 "max_rate": Param("pixel_rate", 150.0, 1.0, 5000.0),
                 "near": Param("length", 0.12, 0.0, 1.0)},
+        statements=("MoveTo", "MoveJ", "Wait", "Grasp", "always"),
         doc="keep the object fully in the camera image",
         build=lambda use: VisibilitySpec(use.params["margin"], use.params["uncertainty"],
                                          use.params["rate_uncertainty"], use.params["max_rate"],
                                          use.params["near"], span=use.span)),
     "x-wall": _WALL, "y-wall": _WALL, "z-wall": _WALL,
-    "speed": ModSpec({}, (("<=",), "velocity", 1e-3, 1.5), statements=("MoveTo", "always"),
-                     doc="TCP speed bound, e.g. \\speed<=0.2 (m/s)", build=_setting("speed")),
-    "accel": ModSpec({}, (("<=",), "acceleration", 1e-2, 10.0), statements=("MoveTo", "always"),
+    "speed": ModSpec({}, (("<=", "="), "velocity", 1e-3, 1.5),
+                     statements=("MoveTo", "Grasp", "Release", "Open", "Close", "always"),
+                     doc="TCP speed bound, e.g. \\speed<=0.2 (m/s); the fingers' on Open and Close",
+                     build=_setting("speed")),
+    "accel": ModSpec({}, (("<=",), "acceleration", 1e-2, 10.0), statements=("MoveTo", "Grasp", "Release", "always"),
                      doc="TCP acceleration bound, e.g. \\accel<=1 (m/s^2)", build=_setting("accel")),
-    "orientation-speed": ModSpec({}, (("<=",), "angular_velocity", 1e-3, 10.0), statements=("MoveTo", "always"),
+    "orientation-speed": ModSpec({}, (("<=",), "angular_velocity", 1e-3, 10.0),
+                                 statements=("MoveTo", "Grasp", "Release", "always"),
                                  doc="tool angular speed bound, e.g. \\orientation-speed<=45deg/s (rad/s)",
                                  build=_setting("orientation_speed")),
     "joint-speed": ModSpec({}, (("<=",), None, 0.01, 1.0), statements=("MoveJ", "always"),
                            doc="a joint move's share of each joint's speed limit, e.g. \\joint-speed<=0.2",
                            build=_setting("joint_speed")),
-    "timeout": ModSpec({}, (("=",), "time", 1e-3, 3600.0), statements=("MoveTo", "MoveJ", "Repeat", "While"),
+    "timeout": ModSpec({}, (("=",), "time", 1e-3, 3600.0),
+                       statements=("MoveTo", "MoveJ", "Grasp", "Release", "Open", "Close", "Repeat", "While"),
                        doc="fail the statement after this long, e.g. \\timeout=5s", build=_setting("timeout_s")),
     "until": ModSpec({}, ((">", ">="), "force", 0.1, 500.0), subject="force",
                      statements=("MoveTo", "MoveJ"),
                      doc="guarded move: stop on contact, e.g. \\until force>20N", build=_setting("until_force_n")),
     "nominal": ModSpec({}, doc="no robust tightening for this statement",
                        build=lambda use: Setting("nominal", True)),
+    "width": ModSpec({}, (("=",), "length", 0.0, 0.5), statements=("Open", "Close"),
+                     doc="the fingers' opening, e.g. \\width=4cm (m)", build=_setting("grip_width")),
+    "force": ModSpec({}, (("=",), "force", 0.5, 500.0), statements=("Close", "Grasp"),
+                     doc="the grip force per finger, e.g. \\force=30N (N)", build=_setting("grip_force")),
 }

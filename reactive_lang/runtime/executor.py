@@ -20,7 +20,8 @@ from reactive_lang.errors import ProgramError
 from reactive_lang.lang.compiler import CompiledStatement
 from reactive_lang.lang.errors import Diagnostic
 from reactive_lang.robot.model import RobotModel
-from reactive_lang.robot.spec import RobotSpec
+from reactive_lang.robot.spec import GripperCommand, RobotSpec
+from reactive_lang.runtime.hand import GripperReading, Hand, ObjectInfo
 from reactive_lang.runtime.cycle import ControlCycle
 from reactive_lang.runtime.program import Interpreter, Setup, StartPose
 from reactive_lang.runtime.recorder import RunResult, Violation, statement_violations
@@ -63,6 +64,8 @@ class ExecutorCommand(NamedTuple):
         statement: index of the statement it serves (into ``Executor.statements``, the executed
             statements), -1 when done.
         status: the cycle's status name (``OK``, ``SAFE_STOP``, ..., ``DONE`` once the program ended).
+        gripper: what the fingers should do (opening [m], force per finger [N], speed [m/s]), None
+            for a robot without an actuated gripper or once the program ended.
     """
 
     q_next: np.ndarray
@@ -71,6 +74,7 @@ class ExecutorCommand(NamedTuple):
     u: np.ndarray
     statement: int
     status: str
+    gripper: GripperCommand | None = None
 
 
 @dataclass(frozen=True)
@@ -123,7 +127,9 @@ class Executor:
             controller plans from its own command within the tracking error, as the session's
             position mode) or ``torque`` (the caller applies ``tau``; the controller plans from the
             measured state).
-        object_radius: the object's radius for ``\\visibility`` [m].
+        object_radius: the object's radius for ``\\visibility`` [m] (and its width, twice that,
+            for ``Grasp``).
+        object_mass: the object's mass for ``Grasp`` [kg] (the payload while it is held).
 
     Attributes:
         done: True once the program ended; `step` then raises.
@@ -137,7 +143,7 @@ class Executor:
 
     def __init__(self, statements: Sequence[CompiledStatement], spec: RobotSpec, dt: float = 0.004,
                  source: str | None = None, axis_mode: str = "position",
-                 object_radius: float = DEFAULT_OBJECT_RADIUS, *, nominal: bool = False,
+                 object_radius: float = DEFAULT_OBJECT_RADIUS, *, object_mass: float = 0.05, nominal: bool = False,
                  variant: str = "tightened", time_budget_s: float | None = None) -> None:
         if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not 1e-3 <= dt <= 0.05:
             raise ValueError(f"dt must be a period in [0.001, 0.05] s, not {dt!r}")
@@ -156,6 +162,10 @@ class Executor:
         self.cycle = ControlCycle(self.controller, self.n)
         self.cam = robot_camera(spec) if spec.camera is not None else None
         self.object_radius = float(object_radius)
+        g, r = spec.gripper, self.object_radius
+        #: the gripper's command and what it holds (None for a robot without an actuated gripper)
+        self.hand = (Hand(g, self.robot, lambda name: ObjectInfo(2 * r, float(object_mass), r))
+                     if g is not None and g.actuated else None)
         self._statements = tuple(statements)
         self._axis_mode = axis_mode
         self._nominal, self._variant, self._budget = bool(nominal), variant, time_budget_s
@@ -186,7 +196,8 @@ class Executor:
     def step(self, q: Sequence[float], qd: Sequence[float], t: float | None = None,
              tau_ext: Sequence[float] | None = None,
              features: CameraFeatures | Mapping[str, Any] | None = None,
-             tau_applied: Sequence[float] | None = None) -> ExecutorCommand:
+             tau_applied: Sequence[float] | None = None,
+             gripper: Sequence[float] | None = None) -> ExecutorCommand:
         """One control cycle from the measured state.
 
         Args:
@@ -204,6 +215,8 @@ class Executor:
                 difference reads as an external force.  None: the last command's ``tau`` (then
                 the position loop's own resistance to a push is mistaken for part of the push's
                 balance and the force is underestimated).
+            gripper: the gripper's measured (opening [m], force per finger [N]), needed by the
+                gripper statements (``Grasp`` judges its grip from it); None: not measured.
 
         Returns:
             The command for the next period; once the program has ended (``done``), a command that
@@ -243,7 +256,8 @@ class Executor:
         measured = sensed.measured
         tcp = measured.frame(self.spec.tcp)
         self._measured, self._qd = measured, qd_
-        tick = Tick(now, q_, qd_, tcp.pos, tcp.rot, sensed.force, self._features, self._last_cmd)
+        grip = None if gripper is None else GripperReading(*(float(x) for x in gripper))
+        tick = Tick(now, q_, qd_, tcp.pos, tcp.rot, sensed.force, self._features, self._last_cmd, False, grip)
         if self._it is None:
             self._it = Interpreter(self._statements, self._setup(now), self)
             step = self._it.start(tick)
@@ -260,12 +274,12 @@ class Executor:
         rows = self._rows
         rows.t.append(now), rows.q.append(q_), rows.qd.append(qd_), rows.tcp.append(tcp.pos.copy())
         rows.elbow.append(measured.frame(self.spec.elbow).pos.copy())
-        return ExecutorCommand(cmd.q_next, cmd.qd_next, cmd.tau, cmd.u, self._index, cmd.status.name)
+        return ExecutorCommand(cmd.q_next, cmd.qd_next, cmd.tau, cmd.u, self._index, cmd.status.name, step.gripper)
 
     # ------------------------------------------------------------------ the interpreter's plant
     def _setup(self, now: float) -> Setup:
         env = RunnerEnv(self.robot, self.dt, np.array(self.spec.home), self._event_now, self.cam is not None,
-                        lambda: "visibility lost", variant=self._variant)
+                        lambda: "visibility lost", variant=self._variant, hand=self.hand)
         if self._budget is None:
             return Setup(self.spec, self.dt, self._variant, self._nominal, self.cam, self.object_radius, env)
         over = (f"the executor's time budget was reached (time_budget_s = {self._budget:g} s); "

@@ -68,6 +68,7 @@ def free_ball(s: mujoco.MjSpec, radius: float, mass: float) -> None:
     geom = s.geom("ball")
     geom.contype = geom.conaffinity = ROBOT_CONTACT_BIT
     geom.condim, geom.friction = 4, list(FREE_BALL_FRICTION)
+    geom.solref = [-30000.0, -300.0]  # as stiff as the finger pads (arm.xml)
 
 
 def plant_model(spec: RobotSpec, scenario: Scenario | None = None) -> mujoco.MjModel:
@@ -281,7 +282,6 @@ class World:
         if self.gripper is not None:
             opening = np.array(self.gripper.opening)
             self.data.qpos[self._fingers] = opening
-            self._finger_ref = opening.copy()
             self.command_gripper(GripperCommand(float(opening.sum()), self.gripper.force_max, 0.1))
             self.data.ctrl[self._finger_act] = opening
             mujoco.mj_forward(self.model, self.data)
@@ -293,6 +293,9 @@ class World:
         if self.gripper is None:
             return
         k = len(self._fingers)
+        # the reference starts where the fingers are (a finger stopped by a gripped object has its
+        # reference beyond it: opening from there would push on for a while)
+        self._finger_ref = np.clip(self.data.qpos[self._fingers], self._finger_lo, self._finger_hi)
         self._finger_goal = np.clip(np.full(k, cmd.width / k), self._finger_lo, self._finger_hi)
         self._finger_step = cmd.speed / k * self.model.opt.timestep
         # a finger's joint grows as it opens: closing is its servo's negative force, limited to

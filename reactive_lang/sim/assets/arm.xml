@@ -33,7 +33,10 @@
       </default>
       <default class="finger">
         <joint type="slide" range="0 0.04" damping="5" armature="0.05" frictionloss="0"/>
-        <geom type="box" size="0.01 0.008 0.027" rgba="0.3 0.3 0.32 1" friction="1.2 0.01 0.0001" condim="4"/>
+        <!-- stiff pads (direct stiffness 30 kN/m, damping 300 N·s/m): MuJoCo's default contact is
+             soft in proportion to the bodies' mass, and pinched a 50 g ball 12 mm deep at 20 N -->
+        <geom type="box" size="0.01 0.008 0.027" rgba="0.3 0.3 0.32 1" friction="1.2 0.01 0.0001" condim="4"
+              solref="-30000 -300"/>
         <!-- force-limited position servo per finger: 0.04 m of error gives 80 N, clamped at 70 N
              (World.command_gripper lowers the clamp to the commanded grasp force) -->
         <position kp="2000" kv="40" ctrlrange="0 0.04" forcerange="-70 70"/>
