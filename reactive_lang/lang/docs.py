@@ -75,6 +75,30 @@ STATEMENTS: dict[str, StatementHelp] = {
         "the arm is at rest",
         "Wait 2s with \\compliant-behaviour;"),
     "Stop": StatementHelp("Stop;", "bring the arm to rest and end the program", "Stop;"),
+    "Grasp": StatementHelp(
+        "Grasp <object> [with ...];",
+        "take the object in the fingers: the TCP to 10 cm above it (its position from the camera, as for "
+        "`MoveTo object`) while the fingers open, straight down to the grip, close with `\\force` (default 20 N "
+        "per finger), then confirm from the gripper's opening and force; held, the object's mass goes into the "
+        "controller's dynamics and torque limits and `holding` is true, else the statement fails with the reason "
+        "(`missed ball: the fingers closed to 36 mm …`). The modifiers a `MoveTo` takes apply to the motion. "
+        "Held by friction: an object that slips out later is a `drop` event and fails the statement running",
+        "Grasp ball with \\speed<=0.3;"),
+    "Release": StatementHelp(
+        "Release [with ...];",
+        "let go of the held object: the fingers open fully with the arm held, then the TCP retreats 8 cm "
+        "straight up (a move, with the modifiers a `MoveTo` takes)",
+        "Release;"),
+    "Open": StatementHelp(
+        "Open [with \\width=… \\speed=…];",
+        "open the fingers fully, or to `\\width`, at the statement's own `\\speed` (the opening's rate, "
+        "default 0.1 m/s), the arm held; fails if they stop short",
+        "Open with \\width=5cm;"),
+    "Close": StatementHelp(
+        "Close [with \\width=… \\force=… \\speed=…];",
+        "close the fingers fully, or to `\\width`, pushing with at most `\\force` per finger; completes "
+        "when they have settled, at the opening or against what is between them (`Grasp` takes an object)",
+        "Close with \\force=30N;"),
     "let": StatementHelp("let <name> = <target>;", "a named pose", "let park = pose(0.3, 0, 0.49);"),
     "always": StatementHelp("always <modifier>...;", "constraints/behaviours for every following statement",
                             "always \\z-wall>=0.1 \\speed<=0.3;"),
@@ -110,7 +134,9 @@ MODIFIER_HELP: dict[str, ModifierHelp] = {
         example="\\visibility(margin=10px)"),
     "x-wall": ModifierHelp("virtual wall on TCP and elbow (`links`): the allowed side of a plane normal to "
                            "the world axis"),
-    "speed": ModifierHelp("TCP speed, the norm of its velocity (see \"Motion\" below)", "0.5 m/s"),
+    "speed": ModifierHelp("TCP speed, the norm of its velocity (see \"Motion\" below); on `Open` and `Close` "
+                          "the fingers' (the opening's rate, default 0.1 m/s; an `always \\speed` does not "
+                          "apply to them)", "0.5 m/s"),
     "accel": ModifierHelp("TCP acceleration, the norm", "2 m/s²"),
     "orientation-speed": ModifierHelp("the tool's angular speed, the norm", "1 rad/s"),
     "joint-speed": ModifierHelp("`MoveJ`, `Home`: the share of each joint's speed (and acceleration) limit, a "
@@ -124,6 +150,10 @@ MODIFIER_HELP: dict[str, ModifierHelp] = {
         "`programs/guarded.rl`; `tests/test_braking.py` checks it at 0.3 m/s); a move that starts in contact "
         "completes at once"),
     "nominal": ModifierHelp("no robust tightening for this statement", example="\\nominal"),
+    "width": ModifierHelp("`Open`, `Close`: the opening between the finger pads to go to (the default arm: "
+                          "0 to 8 cm)", "fully open (`Open`), closed (`Close`)"),
+    "force": ModifierHelp("`Close`, `Grasp`: the largest force each finger pushes with (the default arm: "
+                          "up to 70 N)", "20 N"),
 }
 
 
