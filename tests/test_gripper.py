@@ -139,3 +139,19 @@ def test_gripper_statements_compile_only_with_fingers_and_in_range():
     assert "70 N" in str(err.value)
     prog = rl.compile("Grasp ball with \\force=30N \\speed<=0.2;\nif holding { Release; }")
     assert [s.kind for s in prog.statements] == ["Grasp", "if"]
+
+
+def test_the_executor_commands_the_fingers_and_reads_them_back():
+    """rl.Executor: the step result carries the gripper command; the statement ends when the
+    caller's measured opening has settled (a first-order gripper stands in for the caller's)."""
+    ex = rl.Executor(rl.compile("Open with \\width=6cm;"))
+    q, qd, width = np.array(ex.spec.home, float), np.zeros(7), 0.044
+    commands = []
+    while not ex.done and len(commands) < 500:
+        cmd = ex.step(q, qd, gripper=(width, 0.0))
+        if cmd.gripper is not None:
+            commands.append(cmd.gripper)
+            width += (cmd.gripper.width - width) * 0.2  # the caller's fingers follow
+    assert ex.status == "completed", ex.reason
+    assert commands and all(abs(c.width - 0.06) < 1e-12 for c in commands)
+    assert abs(width - 0.06) < 1e-3 and len(commands) < 100

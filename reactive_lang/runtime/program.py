@@ -33,6 +33,7 @@ from reactive_lang.runtime.runners import (
     Drive, Outcome, Runner, RunnerEnv, RunStatus, StatementStatus, Tick, runner_for, statement_event,
 )
 from reactive_lang.vision.interaction import CameraModel
+from reactive_lang.vision.view import robot_camera
 
 
 class Flow(Enum):
@@ -347,7 +348,11 @@ class Interpreter:
             self._loop_ended(over)
             return Outcome(StatementStatus.TIMEOUT, over)
         s, pose = self.setup, self.plant.start_pose(st)
-        ctx = LoweringContext(s.robot, s.period, s.variant, s.nominal, s.camera, s.object_radius,
+        camera, hand = s.camera, s.env.hand
+        if camera is not None and hand is not None:  # the clear view past the fingers as they are now
+            grip = self.tick.gripper
+            camera = robot_camera(s.robot, grip.width if grip is not None else hand.command.width)
+        ctx = LoweringContext(s.robot, s.period, s.variant, s.nominal, camera, s.object_radius,
                               pose.tcp_pos, pose.tcp_rot, pose.elbow_pos, pose.locate)
         try:
             plan = lower(st, ctx)
