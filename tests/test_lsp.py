@@ -259,7 +259,9 @@ def test_every_reference_example_compiles():
     for kw, h in docs.STATEMENTS.items():
         rl.compile(("let park = pose(0.3, 0, 0.49);\n" if kw != "let" else "") + h.example)
     for name in MODIFIERS:
-        statement = "MoveTo pose(0.4, 0.1, 0.3)" if "MoveTo" in MODIFIERS[name].statements else "MoveJ [0, 0, 0, -2, 0, 2, 0]"
+        kinds = MODIFIERS[name].statements
+        statement = ("MoveTo pose(0.4, 0.1, 0.3)" if "MoveTo" in kinds else "MoveJ [0, 0, 0, -2, 0, 2, 0]"
+                     if "MoveJ" in kinds else kinds[0])  # the gripper's (\\width: Open)
         rl.compile(f"{statement} with {docs.example(name)};")
     assert re.search(r"\\y-wall", docs.modifiers_table())
 

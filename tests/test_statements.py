@@ -22,7 +22,8 @@ def test_every_statement_rule_of_the_grammar_builds_a_registered_node():
     rule = grammar_path().read_text().split("?statement:", 1)[1].split("\n\n", 1)[0]  # (over its lines)
     rules = {r.strip() for r in rule.split("|")} - {"let", "always"}  # the grammar's own
     assert set(nodes) == rules == {"move_to", "move_j", "home", "wait", "stop", "procedure", "call", "repeat",
-                                   "while_loop", "if_else", "return_stmt", "break_stmt"}
+                                   "while_loop", "if_else", "return_stmt", "break_stmt",
+                                   "grasp", "release", "gripper_open", "gripper_close"}
     assert all(cls.rule == rule for rule, cls in nodes.items())
     assert ast.Home is nodes["home"] and ast.MoveTo is nodes["move_to"]  # ast.<Kind> reaches them
     with pytest.raises(AttributeError):
@@ -55,7 +56,7 @@ def test_home_refuses_a_modifier_only_moves_to_poses_take():
     with pytest.raises(RlangError) as info:
         rl.compile("Home with \\speed<=0.2;", file="h.rl")
     (d,) = info.value.diagnostics
-    assert "\\speed does not apply to Home (only to MoveTo, always)" in d.message and (d.span.line, d.span.column) == (1, 11)
+    assert "\\speed does not apply to Home (only to MoveTo, Grasp, Release, Open, Close, always)" in d.message and (d.span.line, d.span.column) == (1, 11)
 
 
 def test_a_missing_semicolon_before_home_gets_the_hint():
