@@ -503,8 +503,9 @@ def test_default_arm_through_a_profile_is_the_same_robot():
         for key in ("pos", "rot", "jac", "jdot_qdot", "mass", "bias"):
             np.testing.assert_array_equal(getattr(sa, key), getattr(sb, key))
     mj, mj_ref = spec.mujoco_model(), ref.mujoco_model()
+    # the profile holds the fingers (welded at the start opening, no finger servos); the default arm moves them
     assert (mj.nbody, mj.ngeom, mj.nsite, mj.ncam, mj.nu) == (mj_ref.nbody, mj_ref.ngeom, mj_ref.nsite, mj_ref.ncam,
-                                                             mj_ref.nu)
+                                                             mj_ref.nu - len(ref.gripper.actuators))
 
 
 def test_plant_built_from_a_spec_simulates_like_scene_xml():
@@ -523,9 +524,12 @@ def test_plant_built_from_a_spec_simulates_like_scene_xml():
         states = [w.step(q_goal, np.zeros(7), np.zeros(7), c, "position" if k < 100 else "torque")
                   for w, c in zip(worlds, cmds)]
     a, b = states
-    np.testing.assert_allclose(a.q, b.q, atol=1e-10)
-    np.testing.assert_allclose(a.tcp_pos, b.tcp_pos, atol=1e-10)
-    np.testing.assert_allclose(a.eye_pos, b.eye_pos, atol=1e-10)
+    # scene.xml's fingers are servoed (15 g each on a 2 kN/m servo: they give way by micrometres under
+    # the arm's accelerations), the profile's are welded: 1e-7 rad apart after 0.6 s (was 1e-10 with
+    # both fixed; the TCP 2.5e-8 m, the sensor's wrench 2e-9)
+    np.testing.assert_allclose(a.q, b.q, atol=5e-7)
+    np.testing.assert_allclose(a.tcp_pos, b.tcp_pos, atol=1e-7)
+    np.testing.assert_allclose(a.eye_pos, b.eye_pos, atol=1e-7)
     np.testing.assert_allclose(a.ball_pos, b.ball_pos, atol=0)
     np.testing.assert_allclose(worlds[0].sensor_wrench(), worlds[1].sensor_wrench(), atol=1e-8)
     assert np.abs(a.q - ref.home).max() > 0.05  # it moved

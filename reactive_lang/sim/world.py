@@ -52,7 +52,7 @@ ROBOT_CONTACT_BIT = 2
 
 
 #: The pad friction of a free ball (sliding, torsional, rolling; MuJoCo takes the larger of the two
-#: geoms' values): with the fingers' 1.2 and a 20 N grip a 50 g ball is held 50 times over.
+#: geoms' values): with the fingers' 1.2, two pads at 20 N hold 48 N, a 50 g ball's weight 100 times.
 FREE_BALL_FRICTION = (1.0, 0.01, 0.0001)
 
 
@@ -227,7 +227,6 @@ class World:
         self._ft_force = int(self.model.sensor("ft_force").adr[0])
         self._ft_torque = int(self.model.sensor("ft_torque").adr[0])
         # the sensor sits between the TCP's body (the default arm's "hand") and its parent: it
-        # carries that body's subtree (a profile's hand may hold welded fingers)
         # carries that body's subtree (the default arm's moving fingers, a profile's welded ones)
         self._hand = int(self.model.site_bodyid[self._tcp])
         self._hand_mass = float(self.model.body_subtreemass[self._hand])
@@ -388,10 +387,11 @@ class World:
         self._pushing = bool(active)
 
     def sensor_wrench(self) -> np.ndarray:
-        """The "ideal" force/torque sensor between link7 and the hand (the TCP's body and what is
-        welded to it, for a profile's robot), as the external wrench on the hand at the TCP [N; N·m]
-        (6,), world frame: the reading with the hand's own weight removed (its inertial forces are
-        neglected; the default arm's hand weighs 0.1 kg)."""
+        """The "ideal" force/torque sensor between link7 and the hand (the TCP's body and the
+        bodies below it: the default arm's fingers, a profile's welded ones), as the external wrench
+        on the hand at the TCP [N; N·m] (6,), world frame: the reading with the hand's own weight
+        removed (its inertial forces are neglected; the default arm's hand and fingers weigh 0.13 kg).
+        A held object is a load on the fingers: the reading carries its weight."""
         m, d = self.model, self.data
         R = d.site_xmat[self._tcp].reshape(3, 3)
         f = R @ d.sensordata[self._ft_force : self._ft_force + 3]
