@@ -84,6 +84,10 @@ class RobotScene:
         self.data = mujoco.MjData(self.model)
         self._qpos_adr = np.array([self.model.jnt_qposadr[mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, j)]
                                    for j in spec.joint_names])
+        g = spec.gripper
+        if g is not None and g.actuated:  # the fingers at their start opening (the plant's, sim/world.py)
+            for name, value in zip(g.joints, g.opening):
+                self.data.qpos[self.model.joint(name).qposadr[0]] = value
         self.bodies = self._body_meshes()
         self._ball = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "ball")
         self._render: RenderThread | None = None
