@@ -34,6 +34,7 @@ from reactive_lang.runtime.runners import (
     Drive, Outcome, Runner, RunnerEnv, RunStatus, StatementStatus, Tick, runner_for, statement_event,
 )
 from reactive_lang.vision.interaction import CameraModel
+from reactive_lang.vision.view import robot_camera
 
 
 @dataclass(frozen=True)
@@ -123,11 +124,11 @@ class Frame:
 class _Reading:
     """The latest measurement, as conditions read it (``lang.conditions.Reading``)."""
 
-    holding = False  # no gripper yet
-
-    def __init__(self, tick: Tick, plant: Plant):
+    def __init__(self, tick: Tick, plant: Plant, hand=None):
         self.tick, self.plant = tick, plant
         self.force_n = float(np.linalg.norm(tick.force))
+        #: the gripper holds an object (``runtime/hand.py``; False without a gripper)
+        self.holding = hand is not None and hand.held is not None
 
     def visible(self, name: str) -> bool:
         return self.plant.object_visible(name)
@@ -298,7 +299,7 @@ class Interpreter:
 
     def holds(self, condition) -> bool:
         """``condition`` (``lang.conditions``) on the latest measurement."""
-        return bool(condition.evaluate(_Reading(self.tick, self.plant)))
+        return bool(condition.evaluate(_Reading(self.tick, self.plant, self.setup.env.hand)))
 
     @contextmanager
     def loop(self, st: CompiledStatement) -> Iterator[Frame]:
@@ -360,7 +361,11 @@ class Interpreter:
             self._loop_ended(over)
             return Outcome(StatementStatus.TIMEOUT, over)
         s, pose = self.setup, self.plant.start_pose(st)
-        ctx = LoweringContext(s.robot, s.period, s.variant, s.nominal, s.camera, s.object_radius,
+        camera, hand = s.camera, s.env.hand
+        if camera is not None and hand is not None:  # the clear view past the fingers as they are now
+            grip = self.tick.gripper
+            camera = robot_camera(s.robot, grip.width if grip is not None else hand.command.width)
+        ctx = LoweringContext(s.robot, s.period, s.variant, s.nominal, camera, s.object_radius,
                               pose.tcp_pos, pose.tcp_rot, pose.elbow_pos, pose.locate, pose.time_scale)
         try:
             plan = lower(st, ctx)

@@ -29,6 +29,7 @@ from reactive_lang.robot.profile import load_robot
 from reactive_lang.robot.sight import LineOfSight
 from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.runtime.cycle import ControlCycle
+from reactive_lang.runtime.hand import GripperReading, Hand, ObjectInfo
 from reactive_lang.runtime.recorder import PLAN_SAMPLE_CYCLES, Recorder, RunResult, StatementResult
 from reactive_lang.runtime.program import Interpreter, Setup, StartPose
 from reactive_lang.runtime.runners import RunnerEnv, RunStatus, Tick
@@ -175,11 +176,16 @@ class Session:
         self._statement_index = -1
         self._statement_label = ""
         self._plan: Plan | None = None
+        self._gripper_cmd = None  # the fingers' command the world has
+        gripper = self.spec.gripper
+        self.robot.set_payload(0.0)  # nothing held at the start
+        #: the run's gripper, None for a robot without an actuated one
+        self.hand = Hand(gripper, self.robot, self._object_info) if gripper is not None and gripper.actuated else None
         self._runner_env = RunnerEnv(self.robot, self.config.period, self.scenario.start_posture(self.spec.home),
                                      self.event,
                                      self.camera is not None, self._visibility_lost,
                                      lambda name: self._pipeline(name).estimate() if self.cameras else None,
-                                     self.options.variant)
+                                     self.options.variant, self.hand)
 
     def close(self) -> None:
         """Release the offscreen renderers now, on this thread (a GL context collected later from
@@ -270,6 +276,9 @@ class Session:
             if step.fresh:
                 self.cycle.restart(step.plan)
             plan = step.plan
+            if step.gripper is not None and step.gripper != self._gripper_cmd:
+                self.world.command_gripper(step.gripper)
+                self._gripper_cmd = step.gripper
             cmd = self._cycle(plan, step.admittance, step.run_state)
             if self.log.rows % PLAN_SAMPLE_CYCLES == 0 and plan.is_cartesian:
                 self.recorder.sample_plan(self.t, self.controller.planned_positions(plan, 40))
@@ -296,8 +305,9 @@ class Session:
 
     def _tick(self, cmd: Command | None) -> Tick:
         ws = self._ws
+        grip = GripperReading(ws.gripper_width, ws.gripper_force) if self.hand is not None else None
         return Tick(ws.t, ws.q, ws.qd, ws.tcp_pos, ws.tcp_rot, self.sensing.force, self.sensing.object_features, cmd,
-                    self._interrupt)
+                    self._interrupt, grip)
 
     # the interpreter's plant (``runtime.program.Plant``)
     @property
@@ -357,6 +367,17 @@ class Session:
 
     def _pipeline(self, name: str) -> CameraPipeline:
         return self.cameras[self.scenario.object_names[self._index(name)]]
+
+    def _object_info(self, name: str) -> ObjectInfo | None:
+        """What the run knows of a scene object the gripper may take: its extent across the
+        fingers (a sphere's or cylinder's diameter, a box's narrower side), mass and radius; None
+        for a name the scene lacks."""
+        try:
+            o = self.scenario.scene_object(name)
+        except KeyError:
+            return None
+        width = 2 * (min(o.size[0], o.size[1]) if o.shape == "box" else o.size[0])
+        return ObjectInfo(width, o.mass, o.radius)
 
     def statement_started(self, st: CompiledStatement) -> None:
         self._statement_index += 1

@@ -15,7 +15,9 @@ The ranges, and why each is bounded there (docs/reliability.md lists them too):
   to the scenario file): the robot; ``--robot`` on the command line wins.
 - ``[robot] friction_scale`` in [0, 10]: the plant's friction x this (the controller models 1x).
 - ``[ball] pos`` within 3 m of the origin, ``radius`` in [5 mm, 0.5 m]: the scene's default object,
-  welded in place and colliding with nothing (the object named ``ball``, alias ``object``).
+  welded in place and colliding with nothing (the object named ``ball``, alias ``object``);
+  ``free`` (true/false, default false) makes it a free body that rests on the table, meets the
+  fingers and can be grasped; ``mass`` in [1 g, 2 kg] (default 50 g).
 - ``[[object]]`` (any number; ``SceneObject``): ``name`` (an identifier, unique, not ``object`` or
   ``here``), ``shape`` (``sphere``, ``box`` or ``cylinder``), ``size`` (radius | box half-sizes |
   [radius, half-height], each in [5 mm, 0.5 m]), ``pos`` within 3 m of the origin, ``color`` (one of
@@ -44,6 +46,8 @@ Example::
     [ball]
     pos = [0.45, 0.05, 0.05]                             # m, world
     radius = 0.03                                        # m
+    free = false                                         # true: a free body the gripper can pick
+    mass = 0.05                                          # kg
     [[object]]
     name = "blue_box"
     shape = "box"                                        # sphere | box | cylinder
@@ -182,6 +186,8 @@ class Scenario:
     ball: bool = True
     #: the ``[[object]]`` entries, in file order
     objects: tuple[SceneObject, ...] = ()
+    ball_free: bool = False
+    ball_mass: float = 0.05
     camera_rate_hz: float = 30.0
     camera_latency_s: float = 0.033
     pixel_noise_px: float = 0.0
@@ -203,7 +209,8 @@ class Scenario:
     def scene_objects(self) -> tuple[SceneObject, ...]:
         """Every object of the scene, in the order of the log's ``object_names``: the ball (when in
         the scene) first, then the ``[[object]]`` entries."""
-        ball = (SceneObject(BALL, "sphere", (self.ball_radius,), tuple(self.ball_pos), "orange", fixed=True),)
+        ball = (SceneObject(BALL, "sphere", (self.ball_radius,), tuple(self.ball_pos), "orange",
+                            mass=self.ball_mass, fixed=not self.ball_free),)
         return (ball if self.ball else ()) + tuple(self.objects)
 
     @property
@@ -284,7 +291,8 @@ _SCHEMA: dict[str, dict[str, Callable]] = {
     "": {"seed": _integer},
     "robot": {"q0": _vector((1, 12), -4.0, 4.0), "axis_mode": _choice("position", "torque"),
               "friction_scale": _number(0.0, 10.0), "name": _string, "profile": _string},
-    "ball": {"pos": _vector(3, -3.0, 3.0), "radius": _number(0.005, 0.5)},
+    "ball": {"pos": _vector(3, -3.0, 3.0), "radius": _number(0.005, 0.5), "free": _boolean,
+             "mass": _number(0.001, 2.0)},
     "camera": {"rate_hz": _number(1.0, 250.0), "latency_s": _number(0.0, 1.0),
                "pixel_noise_px": _number(0.0, 50.0), "extrapolation": _choice("linear", "kinematic")},
     "sim": {"physics_dt": _number(1e-4, PHYSICS_DT_MAX), "control_dt": _number(1e-3, CONTROL_DT_MAX),
@@ -529,6 +537,10 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
         kw["ball_pos"] = tuple(float(x) for x in ball["pos"])
     if "radius" in ball:
         kw["ball_radius"] = float(ball["radius"])
+    if "free" in ball:
+        kw["ball_free"] = ball["free"]
+    if "mass" in ball:
+        kw["ball_mass"] = float(ball["mass"])
     for key, attr in (("rate_hz", "camera_rate_hz"), ("latency_s", "camera_latency_s"),
                       ("pixel_noise_px", "pixel_noise_px")):
         if key in cam:

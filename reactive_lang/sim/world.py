@@ -42,7 +42,7 @@ import numpy as np
 from reactive_lang.jit import njit
 from reactive_lang.linalg import cross3
 from reactive_lang.paths import ASSETS, SCENE_XML
-from reactive_lang.robot.spec import RobotSpec, default_spec
+from reactive_lang.robot.spec import GripperCommand, RobotSpec, default_spec
 from reactive_lang.sim.render import RenderThread
 from reactive_lang.sim.scenario import COLORS, SceneObject, Scenario, ScenarioError
 
@@ -59,6 +59,12 @@ ROBOT_CONTACT_BIT = 2
 #: The MuJoCo geom type of each object shape.
 _GEOM_TYPES = {"sphere": mujoco.mjtGeom.mjGEOM_SPHERE, "box": mujoco.mjtGeom.mjGEOM_BOX,
                "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER}
+#: A free object's friction (sliding, torsional, rolling; MuJoCo takes the larger of the two geoms'
+#: values): with the finger pads' 1.2, two pads at 20 N hold 48 N, a 50 g ball's weight 100 times.
+GRASP_FRICTION = (1.0, 0.01, 0.0001)
+#: A free object's contact stiffness (solref: stiffness, damping), as stiff as the finger pads
+#: (arm.xml): with MuJoCo's default the pads sank 12 mm into a 50 g ball.
+GRASP_SOLREF = (-30000.0, -300.0)
 
 
 def plant_model(spec: RobotSpec, objects: tuple[SceneObject, ...] | None = None) -> mujoco.MjModel:
@@ -115,7 +121,8 @@ def add_objects(s: mujoco.MjSpec, objects: tuple[SceneObject, ...]) -> None:
     """Replace the scene's ``ball`` body by ``objects``: a body and a geom named for each, at its
     position and yaw; a free one gets a free joint, its mass and contacts with the table, the arm
     and the other objects (``ROBOT_CONTACT_BIT``: the table's ``conaffinity`` and the arm's
-    ``contype``), torsional friction too (``condim`` 4, for a grasp); a fixed one is welded and
+    ``contype``), torsional friction too (``condim`` 4) and the grip's friction and stiffness
+    (``GRASP_FRICTION``, ``GRASP_SOLREF``), for a grasp; a fixed one is welded and
     collides with nothing."""
     s.delete(s.body("ball"))
     for o in objects:
@@ -123,9 +130,10 @@ def add_objects(s: mujoco.MjSpec, objects: tuple[SceneObject, ...]) -> None:
         body = s.worldbody.add_body(name=o.name, pos=list(o.pos), quat=[math.cos(half), 0.0, 0.0, math.sin(half)])
         size = list(o.size) + [0.0] * (3 - len(o.size))
         contact = 0 if o.fixed else ROBOT_CONTACT_BIT
-        body.add_geom(name=o.name, type=_GEOM_TYPES[o.shape], size=size, rgba=[*COLORS[o.color], 1.0],
-                      mass=o.mass, contype=contact, conaffinity=contact, condim=1 if o.fixed else 4)
-        if not o.fixed:
+        geom = body.add_geom(name=o.name, type=_GEOM_TYPES[o.shape], size=size, rgba=[*COLORS[o.color], 1.0],
+                             mass=o.mass, contype=contact, conaffinity=contact, condim=1 if o.fixed else 4)
+        if not o.fixed:  # graspable: held by the finger pads' friction (no weld)
+            geom.friction, geom.solref = list(GRASP_FRICTION), list(GRASP_SOLREF)
             body.add_freejoint(name=f"{o.name}_free")
             body.mass, body.inertia, body.explicitinertial = o.mass, _inertia(o), True
             body.ipos, body.iquat = [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]  # at its centre
@@ -170,6 +178,10 @@ class WorldState:
         object_quat: their orientations, unit quaternions (w, x, y, z), shape (n_objects, 4).
         object_occluded: the line of sight to each object's centre meets another geom first,
             shape (n_objects,) bool.
+        gripper_width: the opening between the finger pads [m] (the finger joints' sum), NaN
+            without an actuated gripper.
+        gripper_force: the fingers' servo force, their mean magnitude [N] (what a gripper reports
+            of its grip), NaN without an actuated gripper.
     """
 
     t: float
@@ -187,6 +199,8 @@ class WorldState:
     object_pos: np.ndarray | None = None
     object_quat: np.ndarray | None = None
     object_occluded: np.ndarray | None = None
+    gripper_width: float = math.nan
+    gripper_force: float = math.nan
 
 
 @dataclass(slots=True)
@@ -221,7 +235,8 @@ class World:
         self.spec = spec = spec or default_spec()
         #: the scene's objects, in the order of ``WorldState.object_pos``
         self.objects = scenario.scene_objects
-        only_ball = scenario.ball and not scenario.objects  # the scene files' own ball
+        # the scene files' own ball, welded: the default scene exactly as its files are
+        only_ball = scenario.ball and not scenario.objects and not scenario.ball_free
         self.model = plant_model(spec, None if only_ball else self.objects)
         self.model.opt.timestep = scenario.physics_dt
         self.model.dof_damping[:] *= scenario.friction_scale
@@ -236,7 +251,7 @@ class World:
         self.data = mujoco.MjData(self.model)
         self.nq = spec.nq
         self.substeps = int(round(scenario.control_dt / scenario.physics_dt))
-        self.tau_max = self.model.actuator_ctrlrange[:, 1].copy()
+        self.tau_max = self.model.actuator_ctrlrange[: self.nq, 1].copy()
         # the motors as affine actuators: ctrl is the torque before the PD's state feedback, the
         # total is clamped to the torque limits (forcerange), ctrl itself is not
         self.model.actuator_ctrllimited[: self.nq] = 0
@@ -260,10 +275,19 @@ class World:
         self._ft_force = int(self.model.sensor("ft_force").adr[0])
         self._ft_torque = int(self.model.sensor("ft_torque").adr[0])
         # the sensor sits between the TCP's body (the default arm's "hand") and its parent: it
-        # carries that body's subtree (a profile's hand may hold welded fingers)
-        self._hand = self.model.body("hand").id if spec.source is None else int(self.model.site_bodyid[self._tcp])
-        self._hand_subtree = spec.source is not None
-        self._hand_mass = float((self.model.body_subtreemass if self._hand_subtree else self.model.body_mass)[self._hand])
+        # carries that body's subtree (the default arm's moving fingers, a profile's welded ones)
+        self._hand = int(self.model.site_bodyid[self._tcp])
+        self._hand_mass = float(self.model.body_subtreemass[self._hand])
+        # the geoms of the robot (its body tree), for the contacts the robot feels
+        self._robot_geom = self.model.body_rootid[self.model.geom_bodyid] == self.model.body_rootid[self._hand]
+        # an actuated gripper: its joints' qpos addresses, its actuators, the servo's reference
+        # per finger [m] moving to the target at the commanded speed (World.command_gripper)
+        g = spec.gripper
+        self.gripper = g if g is not None and g.actuated else None
+        if self.gripper is not None:
+            self._fingers = np.array([self.model.joint(j).qposadr[0] for j in g.joints])
+            self._finger_act = np.array([self.model.actuator(a).id for a in g.actuators])
+            self._finger_lo, self._finger_hi = np.array(g.lower), np.array(g.upper)
         self._render: RenderThread | None = None
         self._tau_applied = np.zeros(self.nq)
         #: the last period's bounds at its physics steps (``step``); NaN before the first
@@ -302,6 +326,36 @@ class World:
         self.step_bounds.frames[:], self.step_bounds.joints[:] = np.nan, np.nan
         self.data.xfrc_applied[:] = 0.0
         self._pushing = False
+        if self.gripper is not None:
+            opening = np.array(self.gripper.opening)
+            self.data.qpos[self._fingers] = opening
+            self.command_gripper(GripperCommand(float(opening.sum()), self.gripper.force_max, 0.1))
+            self.data.ctrl[self._finger_act] = opening
+            mujoco.mj_forward(self.model, self.data)
+
+    def command_gripper(self, cmd: GripperCommand) -> None:
+        """Set the fingers' goal: each finger goes to half the width (within its range) at half
+        the speed, pushing with at most ``cmd.force`` (the servo's force limit).  Without an
+        actuated gripper: nothing."""
+        if self.gripper is None:
+            return
+        k = len(self._fingers)
+        # the reference starts where the fingers are (a finger stopped by a gripped object has its
+        # reference beyond it: opening from there would push on for a while)
+        self._finger_ref = np.clip(self.data.qpos[self._fingers], self._finger_lo, self._finger_hi)
+        self._finger_goal = np.clip(np.full(k, cmd.width / k), self._finger_lo, self._finger_hi)
+        self._finger_step = cmd.speed / k * self.model.opt.timestep
+        # a finger's joint grows as it opens: closing is its servo's negative force, limited to
+        # the commanded grip; opening keeps the full force
+        force = min(max(cmd.force, 0.0), self.gripper.force_max)
+        self.model.actuator_forcerange[self._finger_act] = (-force, self.gripper.force_max)
+
+    def _move_fingers(self) -> None:
+        """One physics step of the fingers' reference towards their goal; closing pushes with at
+        most the commanded force (the servo's force limit, ``command_gripper``)."""
+        ref = self._finger_ref
+        ref += np.clip(self._finger_goal - ref, -self._finger_step, self._finger_step)
+        self.data.ctrl[self._finger_act] = ref
 
     @property
     def t(self) -> float:
@@ -339,6 +393,9 @@ class World:
             object_pos=pos,
             object_quat=d.xquat[self._bodies],
             object_occluded=occluded,
+            gripper_width=float(d.qpos[self._fingers].sum()) if self.gripper is not None else math.nan,
+            gripper_force=(float(np.abs(d.actuator_force[self._finger_act]).mean()) if self.gripper is not None
+                           else math.nan),
         )
 
     # ------------------------------------------------------------------ pushes
@@ -356,14 +413,14 @@ class World:
                 wrench[:3] += force
                 wrench[3:] += torque + cross3(self._push_point(site, body) - tcp, force)
         d = self.data
-        for i in range(d.ncon):  # the table's or an object's on a robot geom; the others are not the robot's
-            c = d.contact[i]
-            on_robot = self._robot_geom[c.geom2]
-            if not on_robot and not self._robot_geom[c.geom1]:
+        robot = self._robot_geom
+        for i in range(d.ncon):  # the table's or an object's on a robot geom (not an object's on the table,
+            c = d.contact[i]     # nor a finger's on the other finger)
+            if robot[c.geom1] == robot[c.geom2]:
                 continue
             mujoco.mj_contactForce(self.model, d, i, self._contact)
             # the contact force, in the contact frame, is geom1's on geom2
-            force = (1.0 if on_robot else -1.0) * (c.frame.reshape(3, 3).T @ self._contact[:3])
+            force = (1.0 if robot[c.geom2] else -1.0) * (c.frame.reshape(3, 3).T @ self._contact[:3])
             wrench[:3] += force
             wrench[3:] += cross3(c.pos - tcp, force)
         return wrench
@@ -382,17 +439,18 @@ class World:
         self._pushing = bool(active)
 
     def sensor_wrench(self) -> np.ndarray:
-        """The "ideal" force/torque sensor between link7 and the hand (the TCP's body and what is
-        welded to it, for a profile's robot), as the external wrench on the hand at the TCP [N; N·m]
-        (6,), world frame: the reading with the hand's own weight removed (its inertial forces are
-        neglected; the default arm's hand weighs 0.1 kg)."""
+        """The "ideal" force/torque sensor between link7 and the hand (the TCP's body and the
+        bodies below it: the default arm's fingers, a profile's welded ones), as the external wrench
+        on the hand at the TCP [N; N·m] (6,), world frame: the reading with the hand's own weight
+        removed (its inertial forces are neglected; the default arm's hand and fingers weigh 0.13 kg).
+        A held object is a load on the fingers: the reading carries its weight."""
         m, d = self.model, self.data
         R = d.site_xmat[self._tcp].reshape(3, 3)
         f = R @ d.sensordata[self._ft_force : self._ft_force + 3]
         t = R @ d.sensordata[self._ft_torque : self._ft_torque + 3]
         hand = self._hand
         weight = self._hand_mass * m.opt.gravity
-        lever = (d.subtree_com[hand] if self._hand_subtree else d.xipos[hand]) - d.site_xpos[self._tcp]
+        lever = d.subtree_com[hand] - d.site_xpos[self._tcp]
         # the sensor reports the hand's load on link7 with the opposite sign of the external load
         return np.concatenate([-f - weight, -t - cross3(lever, weight)])
 
@@ -430,6 +488,8 @@ class World:
             # time left to the end of the period at this substep's start
             _axis_ctrl(q_next, qd_next, qdd, tau_ff, period - j * h, self.kp, self.kd, position, d.ctrl)
             self._apply_pushes()
+            if self.gripper is not None:
+                self._move_fingers()
             q0[:], qd0[:] = d.qpos[:n], d.qvel[:n]
             mujoco.mj_step(self.model, d)
             _add_applied(d.ctrl, self.kp, self.kd, q0, d.qvel, d.actuator_force, self.tau_max, position, applied)
