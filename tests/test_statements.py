@@ -56,7 +56,7 @@ def test_home_refuses_a_modifier_only_moves_to_poses_take():
     with pytest.raises(RlangError) as info:
         rl.compile("Home with \\speed<=0.2;", file="h.rl")
     (d,) = info.value.diagnostics
-    assert "\\speed does not apply to Home (only to MoveTo, MoveC, Grasp, Release, Open, Close, always)" in d.message
+    assert "\\speed does not apply to Home (only to MoveTo, Grasp, Release, Open, Close, MoveC, always)" in d.message
     assert (d.span.line, d.span.column) == (1, 11)
 
 

@@ -185,9 +185,12 @@ class GoalStatement(CompiledStatement):
 
     Attributes:
         goal: where it goes.
+        flown_into: whether a move before it may fly by into it (``\\zone``); False for a statement
+            that must start at rest (``Grasp``, ``Release``: RAPID's ``fine`` before them).
     """
 
     goal: TargetSpec | None = None
+    flown_into: ClassVar[bool] = True
 
     @property
     def target(self) -> TargetSpec | None:
@@ -201,12 +204,13 @@ def first_motion(statements) -> tuple["GoalStatement | None", bool]:
 
     Returns:
         (the move, False); (None, False) where something else that ends a move at rest comes
-        first (a ``Wait``, ``Stop``, ``if``, ``while``, ``break``, ``return``); (None, True) when
+        first (a ``Wait``, ``Stop``, ``if``, ``while``, ``break``, ``return``, a ``Grasp`` or a
+        ``Release``: ``GoalStatement.flown_into``); (None, True) when
         the statements run nothing at all (none, or an empty ``repeat``).
     """
     for st in statements:
         if isinstance(st, GoalStatement):
-            return st, False
+            return (st, False) if st.flown_into else (None, False)
         body = st.entered()
         if body is None:
             return None, False

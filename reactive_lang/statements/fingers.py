@@ -65,8 +65,8 @@ class FingerRunner(Runner):
     is between them (``Close``), fails if ``st.must_reach`` and they stopped short of it (``Open``
     against something), times out after ``st.timeout_s``."""
 
-    def __init__(self, st, plan, env, t0, tcp_vel, final=False):
-        super().__init__(st, plan, env, t0, tcp_vel, final)
+    def __init__(self, st, plan, env, t0, tcp_vel, final=False, zone=None):
+        super().__init__(st, plan, env, t0, tcp_vel, final, zone)
         self._settle = Settle(env.period)
         if env.hand is not None:
             env.hand.move(st.width_m(env.hand.spec), st.force_n, st.finger_speed)

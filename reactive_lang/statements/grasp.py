@@ -79,8 +79,8 @@ class GraspRunner(MoveRunner):
     ``MoveRunner``'s moves (arrival, stall, recovery, timeout), then the fingers close and the grip
     is judged."""
 
-    def __init__(self, st, plan, env, t0, tcp_vel, final=False):
-        super().__init__(st, plan, env, t0, tcp_vel, final)
+    def __init__(self, st, plan, env, t0, tcp_vel, final=False, zone=None):
+        super().__init__(st, plan, env, t0, tcp_vel, final, zone)
         self.phase = "approach"
         self._settle = Settle(env.period)
         self._refusal: str | None = None
@@ -136,6 +136,8 @@ class GraspRunner(MoveRunner):
 @dataclass(frozen=True, eq=False)
 class GraspStatement(GoalStatement):
     """``Grasp object``: its goal is the pre-grasp, the object ``APPROACH_M`` below it."""
+
+    flown_into: ClassVar[bool] = False  # it starts at rest: a zone before it ends at rest
 
     kind: ClassVar[str] = "Grasp"
     runner: ClassVar[type] = GraspRunner

@@ -56,8 +56,8 @@ class Release:
 class ReleaseRunner(MoveRunner):
     """Holds the pose while the fingers open, then retreats as a move (``MoveRunner``)."""
 
-    def __init__(self, st, plan, env, t0, tcp_vel, final=False):
-        super().__init__(st, plan, env, t0, tcp_vel, final)
+    def __init__(self, st, plan, env, t0, tcp_vel, final=False, zone=None):
+        super().__init__(st, plan, env, t0, tcp_vel, final, zone)
         self._opening = env.hand is not None
         if self._opening:
             env.hand.let_go()
@@ -83,6 +83,8 @@ class ReleaseRunner(MoveRunner):
 @dataclass(frozen=True, eq=False)
 class ReleaseStatement(GoalStatement):
     """``Release``: its goal is the retreat, ``RETREAT_M`` above the TCP's pose at the start."""
+
+    flown_into: ClassVar[bool] = False  # it starts at rest: a zone before it ends at rest
 
     kind: ClassVar[str] = "Release"
     runner: ClassVar[type] = ReleaseRunner
