@@ -299,6 +299,14 @@ def planned_position(plan: Plan, frame: str = "tcp") -> tuple[np.ndarray, tuple[
     return pos, tuple(moved)
 
 
+def _labelled(active: tuple[str, ...], labels: dict[str, str]) -> tuple[str, ...]:
+    """The active rows by what they stand for this cycle (``RunState.labels``: the obstacle rows'
+    pairs), the others by their own label."""
+    if not labels:
+        return active
+    return tuple([labels.get(a, a) for a in active])
+
+
 def _bias(meas: Measurement) -> np.ndarray:
     """The torque the motors add to B u + τ_f: h(q, q̇), less the external torque the controller
     compensates (torque mode), shape (n,)."""
@@ -414,7 +422,7 @@ class Controller:
             task_vel_next=task_vel_next,
             status=status,
             reason="; ".join(reasons),
-            active=sol.active + setup.target_walls if setup.target_walls else sol.active,
+            active=_labelled(sol.active, ctx.run.labels) + setup.target_walls,
             unkept=tuple(unrecoverable),
             margins=ctx.margins,
             qp_size=problem.size,

@@ -33,9 +33,13 @@ class RunState:
         released: names of the families released for the rest of the statement: they write free
             rows from then on (``visibility``, and the line-of-sight rows with it, once the object
             came nearer than the constraint's ``near_m``).
+        labels: what a row of a family whose rows change meaning from cycle to cycle stands for
+            this cycle: row label -> name (the obstacle rows: ``obstacle_0`` ->
+            ``obstacle:post/hand/palm``); the controller reports active rows by these names.
     """
 
     released: set[str] = field(default_factory=set)
+    labels: dict[str, str] = field(default_factory=dict)
 
     def release(self, name: str) -> None:
         """Release family ``name`` for the rest of the statement."""

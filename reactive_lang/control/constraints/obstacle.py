@@ -1,0 +1,398 @@
+"""Keep every link of the arm clear of the scene's obstacles and of the table, robust per Section 5.
+
+Each link is a set of capsules (``robot/geometry.link_capsules``: its collision geoms, enclosed);
+each obstacle a core (a point for a sphere, a vertical segment for a capsule, the box itself) with
+a radius, the table the half-space above its surface.  For a capsule k and an obstacle m the
+constrained scalar is the distance between their surfaces,
+
+    d = |X - Y| - r_k - r_m,   X on the link's axis, Y on the obstacle's core, closest,
+
+with n = (X - Y)/|X - Y| (the table: n = +z, X the axis end nearer to it).  X moves with its link
+frame (offset o = X - p_link): ẋ_X = (J_v - [o]× J_ω) q̇, so
+
+    ḋ = n·ẋ_X,   d̈ = n·ẍ_X + ẋ_Xᵀ H ẋ_X,   ẍ_X = J_X u + J̇q̇_v + α×o + ω×(ω×o),
+
+where H = (P_S - n nᵀ)/|X - Y| is the Hessian of the distance to the core at X (P_S projects on
+the core's directions X lies beyond: all three for a point or a segment's end, the two across a
+segment's axis, the box's axes X is outside of; 0 for the table).  The sliding of X along the
+link's axis is neglected (as the line-of-sight rows do), and so is the change of the terms over
+one period: the uncertainty box and the clearance cover them.  The row is
+
+    n·J_X u >= d̈_inf - n·ẍ_X(u=0) - ẋ_XᵀHẋ_X,
+
+with d̈_inf from the one robust closed form (``bounds.bound_kernel``, mirrored as a ``>=`` wall),
+so d >= clearance holds for every admissible next state under the declared uncertainty.
+
+Broad phase: only the pairs whose bounding spheres (the table: the capsule's lowest point) come
+within ``horizon_m`` of the clearance are measured, and the nearest ``max_rows`` of those get rows;
+the family's other rows are free (E = 0).  The QP's row count is fixed per plan (``QpLayout``), so
+``max_rows`` is its budget: the work per cycle is the broad phase (cheap, per pair) plus the rows
+of what is near, not of the whole scene.  Each row's current pair is written into
+``RunState.labels`` (row label -> ``obstacle:<name>/<link capsule>``), so that a blocked move's
+reason and the controller's active set name the obstacle, not a row number.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from reactive_lang.control.bounds import Uncertainty, bound_kernel, effective_variant
+from reactive_lang.control.constraints import RowContext
+from reactive_lang.control.constraints.wall import WALL_UNCERTAINTY
+from reactive_lang.control.qp import Block
+from reactive_lang.robot.geometry import Obstacle, link_capsules
+from reactive_lang.robot.spec import RobotSpec
+
+#: Default clearance between any link and any obstacle or the table [m] (``\clearance``).
+DEFAULT_CLEARANCE_M = 0.02
+#: A pair gets a row while its bounding spheres are within this of the clearance [m]: beyond the
+#: distance the arm can close in a few periods at its speed limits, with room for the nearest
+#: ``max_rows`` to be chosen.
+HORIZON_M = 0.15
+#: Rows a plan reserves for the nearest pairs (the QP's budget; ``Obstacles.max_rows``).
+MAX_ROWS = 12
+#: Name of the table in rows, events and reasons.
+TABLE = "table"
+
+#: Core kinds (``Obstacles``' kind array).
+POINT, SEGMENT, BOX, PLANE = range(4)
+#: Entries of the parameter vector: clearance [m], horizon [m], a_max [m/s²], the uncertainty box.
+CLEARANCE, HORIZON, A_MAX, DP, DV, NU_P, NU_V, DA = range(8)
+PARAMS = 8
+#: Rows of the candidate array (CAND_ROWS, pairs): margin, capsule, obstacle.
+C_MARGIN, C_CAPSULE, C_OBSTACLE = range(3)
+
+
+@njit(cache=True, inline="always")
+def _ends(pos, rot, i, a, b, A, B):
+    """The axis ends A, B (3,) in the world of a capsule with ends a, b (3,) in frame row i."""
+    for r in range(3):
+        sa, sb = pos[i, r], pos[i, r]
+        for c in range(3):
+            sa += rot[i, r, c] * a[c]
+            sb += rot[i, r, c] * b[c]
+        A[r], B[r] = sa, sb
+
+
+@njit(cache=True, inline="always")
+def _box_gap(x0, x1, x2, c, h):
+    """|x - box| [m] for the box centre c, half-sizes h (3,)."""
+    s = 0.0
+    for i, x in ((0, x0), (1, x1), (2, x2)):
+        v = min(max(x, c[i] - h[i]), c[i] + h[i])
+        s += (x - v) * (x - v)
+    return math.sqrt(s)
+
+
+@njit(cache=True)
+def closest_pair(A, B, kind, c, h, X, Y):
+    """Closest points X (on segment A-B) and Y (on an obstacle's core) and the directions of the
+    core X lies beyond, for one pair.  Returns (|X - Y| [m], mask) with mask a bit per world axis
+    (bit i: the distance's Hessian has that axis, ``P_S``); for a segment's interior, -1: the two
+    axes across it (z).
+
+    Args:
+        A, B: the link capsule's axis ends in the world [m] (3,).
+        kind: ``POINT``, ``SEGMENT`` (vertical, half-length h[2]), ``BOX`` (half-sizes h) or
+            ``PLANE`` (z = c[2], the allowed side above).
+        c, h: the core's centre and half-extents [m] (3,).
+        X, Y: out (3,).
+    """
+    if kind == PLANE:
+        low = A if A[2] <= B[2] else B
+        for i in range(3):
+            X[i] = low[i]
+            Y[i] = low[i]
+        Y[2] = c[2]
+        return X[2] - c[2], 0
+    if kind == POINT or kind == SEGMENT:
+        # the closest points of A-B and the vertical segment c ± h[2] ez (Ericson 5.1.9, ``sight._closest``)
+        d1x, d1y, d1z = B[0] - A[0], B[1] - A[1], B[2] - A[2]
+        hz = h[2]
+        rx, ry, rz = A[0] - c[0], A[1] - c[1], A[2] - (c[2] - hz)
+        aa = d1x * d1x + d1y * d1y + d1z * d1z
+        e = 4.0 * hz * hz
+        f = 2.0 * hz * rz
+        if aa <= 1e-12 and e <= 1e-12:
+            s, t = 0.0, 0.0
+        elif aa <= 1e-12:
+            s, t = 0.0, min(max(f / e, 0.0), 1.0)
+        else:
+            cc = d1x * rx + d1y * ry + d1z * rz
+            if e <= 1e-12:
+                s, t = min(max(-cc / aa, 0.0), 1.0), 0.0
+            else:
+                bb = 2.0 * hz * d1z
+                den = aa * e - bb * bb
+                s = min(max((bb * f - cc * e) / den, 0.0), 1.0) if den > 1e-12 else 0.0
+                t = (bb * s + f) / e
+                if t < 0.0:
+                    t, s = 0.0, min(max(-cc / aa, 0.0), 1.0)
+                elif t > 1.0:
+                    t, s = 1.0, min(max((bb - cc) / aa, 0.0), 1.0)
+        X[0], X[1], X[2] = A[0] + s * d1x, A[1] + s * d1y, A[2] + s * d1z
+        Y[0], Y[1], Y[2] = c[0], c[1], c[2] - hz + 2.0 * hz * t
+        mask = -1 if kind == SEGMENT and 0.0 < t < 1.0 else 7
+        return math.sqrt((X[0] - Y[0]) ** 2 + (X[1] - Y[1]) ** 2 + (X[2] - Y[2]) ** 2), mask
+    # a box: the distance to it is convex along the segment, a golden-section search finds its minimum
+    lo, hi = 0.0, 1.0
+    g = 0.5 * (math.sqrt(5.0) - 1.0)
+    m1, m2 = hi - g, g
+    f1 = _box_gap(A[0] + m1 * (B[0] - A[0]), A[1] + m1 * (B[1] - A[1]), A[2] + m1 * (B[2] - A[2]), c, h)
+    f2 = _box_gap(A[0] + m2 * (B[0] - A[0]), A[1] + m2 * (B[1] - A[1]), A[2] + m2 * (B[2] - A[2]), c, h)
+    for _ in range(36):
+        if f1 <= f2:
+            hi, m2, f2 = m2, m1, f1
+            m1 = hi - g * (hi - lo)
+            f1 = _box_gap(A[0] + m1 * (B[0] - A[0]), A[1] + m1 * (B[1] - A[1]), A[2] + m1 * (B[2] - A[2]), c, h)
+        else:
+            lo, m1, f1 = m1, m2, f2
+            m2 = lo + g * (hi - lo)
+            f2 = _box_gap(A[0] + m2 * (B[0] - A[0]), A[1] + m2 * (B[1] - A[1]), A[2] + m2 * (B[2] - A[2]), c, h)
+    s = 0.5 * (lo + hi)
+    mask = 0
+    d2 = 0.0
+    for i in range(3):
+        X[i] = A[i] + s * (B[i] - A[i])
+        Y[i] = min(max(X[i], c[i] - h[i]), c[i] + h[i])
+        if abs(X[i] - Y[i]) > 1e-12:
+            mask |= 1 << i
+        d2 += (X[i] - Y[i]) ** 2
+    return math.sqrt(d2), mask
+
+
+@njit(cache=True)
+def pair_row(pos, rot, jac, jdqd, qd, link, a, b, r_cap, kind, c, h, r_obs, E, work):
+    """One pair's distance and row: (d [m], ḋ [m/s], drift [m/s²]) with d̈ = E·u + drift, E (n,)
+    written in place.  pos (F, 3), rot (F, 3, 3), jac (F, 6, n), jdqd (F, 6), qd (n,): the
+    snapshot's; link: the capsule's frame row; a, b (3,): its axis ends in that frame; r_cap,
+    r_obs: the radii [m]; kind, c, h: the obstacle's core (``closest_pair``); work: (4, 3)
+    scratch."""
+    A, B, X, Y = work[0], work[1], work[2], work[3]
+    _ends(pos, rot, link, a, b, A, B)
+    rho, mask = closest_pair(A, B, kind, c, h, X, Y)
+    if kind == PLANE:
+        nx, ny, nz = 0.0, 0.0, 1.0
+    elif rho < 1e-9:  # X on the core itself: away from the core's centre
+        nx, ny, nz = X[0] - c[0], X[1] - c[1], X[2] - c[2]
+        nd = math.sqrt(nx * nx + ny * ny + nz * nz)
+        if nd < 1e-9:
+            nx, ny, nz, nd = 0.0, 0.0, 1.0, 1.0
+        nx, ny, nz = nx / nd, ny / nd, nz / nd
+    else:
+        nx, ny, nz = (X[0] - Y[0]) / rho, (X[1] - Y[1]) / rho, (X[2] - Y[2]) / rho
+    d = rho - r_cap - r_obs
+    ox, oy, oz = X[0] - pos[link, 0], X[1] - pos[link, 1], X[2] - pos[link, 2]
+    wx = wy = wz = 0.0
+    vx = vy = vz = 0.0
+    for j in range(qd.shape[0]):
+        jx, jy, jz = jac[link, 3, j], jac[link, 4, j], jac[link, 5, j]
+        cx = jac[link, 0, j] + jy * oz - jz * oy  # J_v + J_ω × o
+        cy = jac[link, 1, j] + jz * ox - jx * oz
+        cz = jac[link, 2, j] + jx * oy - jy * ox
+        E[j] = nx * cx + ny * cy + nz * cz
+        vx += cx * qd[j]
+        vy += cy * qd[j]
+        vz += cz * qd[j]
+        wx += jx * qd[j]
+        wy += jy * qd[j]
+        wz += jz * qd[j]
+    ax, ay, az = jdqd[link, 3], jdqd[link, 4], jdqd[link, 5]
+    # α × o + ω × (ω × o)
+    px, py, pz = wy * oz - wz * oy, wz * ox - wx * oz, wx * oy - wy * ox
+    accx = jdqd[link, 0] + ay * oz - az * oy + wy * pz - wz * py
+    accy = jdqd[link, 1] + az * ox - ax * oz + wz * px - wx * pz
+    accz = jdqd[link, 2] + ax * oy - ay * ox + wx * py - wy * px
+    rate = nx * vx + ny * vy + nz * vz
+    curv = 0.0
+    if kind != PLANE and rho > 1e-6:
+        if mask == -1:  # across a vertical segment
+            curv = vx * vx + vy * vy
+        else:
+            curv = ((vx * vx if mask & 1 else 0.0) + (vy * vy if mask & 2 else 0.0)
+                    + (vz * vz if mask & 4 else 0.0))
+        curv = max(curv - rate * rate, 0.0) / rho
+    return d, rate, nx * accx + ny * accy + nz * accz + curv
+
+
+@njit(cache=True)
+def _broad(pos, rot, link, a, b, r_cap, kind, c, bound_r, horizon, clearance, cand, work):
+    """Pairs whose bounding volumes are within ``horizon`` of the clearance, into ``cand``
+    (3, pairs): rows ``C_MARGIN`` (a lower bound of the margin), ``C_CAPSULE``, ``C_OBSTACLE``;
+    returns their count.  work: (4, 3) scratch."""
+    count = 0
+    A, B = work[0], work[1]
+    for k in range(link.shape[0]):
+        _ends(pos, rot, link[k], a[k], b[k], A, B)
+        mx, my, mz = 0.5 * (A[0] + B[0]), 0.5 * (A[1] + B[1]), 0.5 * (A[2] + B[2])
+        half = 0.5 * math.sqrt((B[0] - A[0]) ** 2 + (B[1] - A[1]) ** 2 + (B[2] - A[2]) ** 2)
+        for m in range(kind.shape[0]):
+            if kind[m] == PLANE:
+                gap = min(A[2], B[2]) - c[m, 2] - r_cap[k]
+            else:
+                gap = (math.sqrt((mx - c[m, 0]) ** 2 + (my - c[m, 1]) ** 2 + (mz - c[m, 2]) ** 2)
+                       - half - r_cap[k] - bound_r[m])
+            if gap - clearance <= horizon:
+                cand[C_MARGIN, count] = gap - clearance
+                cand[C_CAPSULE, count] = k
+                cand[C_OBSTACLE, count] = m
+                count += 1
+    return count
+
+
+@njit(cache=True)
+def _obstacle_rows(pos, rot, jac, jdqd, qd, e_q, link, a, b, r_cap, kind, c, h, r_obs, bound_r, params, paper,
+                   v_return, T, cand, chosen, E, lo, hi, margins, work):
+    """The rows of the nearest pairs into E (R, n), lo, hi (R,), the rest free; ``chosen`` (2, R)
+    gets each row's (capsule, obstacle), -1 for a free row, ``margins`` (R,) its margin d -
+    clearance [m].  e_q: measured minus commanded joints (n,) [rad] (position mode; zeros
+    otherwise): the real link is E·e_q farther.  work: (4, 3) scratch.  Returns (every row
+    recoverable, pairs measured)."""
+    count = _broad(pos, rot, link, a, b, r_cap, kind, c, bound_r, params[HORIZON], params[CLEARANCE], cand, work)
+    R = E.shape[0]
+    # narrow phase over the candidates: the true margin
+    for p in range(count):
+        k, m = int(cand[C_CAPSULE, p]), int(cand[C_OBSTACLE, p])
+        _ends(pos, rot, link[k], a[k], b[k], work[0], work[1])
+        rho, _ = closest_pair(work[0], work[1], kind[m], c[m], h[m], work[2], work[3])
+        cand[C_MARGIN, p] = rho - r_cap[k] - r_obs[m] - params[CLEARANCE]
+    order = np.argsort(cand[C_MARGIN, :count])
+    ok = True
+    for row in range(R):
+        if row >= count:
+            chosen[0, row], chosen[1, row] = -1, -1
+            for j in range(E.shape[1]):
+                E[row, j] = 0.0
+            lo[row], hi[row] = -np.inf, np.inf
+            margins[row] = np.inf
+            continue
+        p = order[row]
+        k, m = int(cand[C_CAPSULE, p]), int(cand[C_OBSTACLE, p])
+        chosen[0, row], chosen[1, row] = k, m
+        d, v, drift = pair_row(pos, rot, jac, jdqd, qd, link[k], a[k], b[k], r_cap[k], kind[m], c[m], h[m],
+                               r_obs[m], E[row], work)
+        shift = 0.0
+        for j in range(E.shape[1]):
+            shift += E[row, j] * e_q[j]
+        # d >= clearance is an upper bound on -d (a ``>=`` wall, mirrored), the real link's distance d + shift
+        val, _, _, rec = bound_kernel(-d, -v, -(params[CLEARANCE] - shift), params[A_MAX], T, params[DP],
+                                      params[DV], params[NU_P], params[NU_V], params[DA], paper, False, v_return)
+        lo[row], hi[row] = -val - drift, np.inf
+        margins[row] = d + shift - params[CLEARANCE]
+        ok = ok and rec
+    return ok, count
+
+
+class Obstacles:
+    """Every link capsule against every obstacle and the table: one family, ``max_rows`` rows for
+    the nearest pairs (module docstring).
+
+    Args:
+        obstacles: the scene's obstacles (``robot.geometry.Obstacle``).
+        robot: the robot whose links keep clear (its ``link_capsules``).
+        table_z: the table's surface height [m] (world z), or None for no table.
+        clearance: the least distance kept between any link and any obstacle [m].
+        a_max: deceleration of a distance the invariant set assumes [m/s²].
+        unc: uncertainty of distances and their rates (default the walls', 1 mm and 1 mm/s).
+        period: control period [s]; variant: robust set.
+        max_rows: the rows reserved (the QP's budget for what is near).
+        horizon: the broad phase's reach beyond the clearance [m].
+        held: extra capsules on the hand for a held object (the gripper's hook): (frame, a (3,),
+            b (3,), radius) in the frame, each [m]; () for none.
+    """
+
+    name = "obstacles"
+    soft_weight = 1e4  # as a wall
+
+    def __init__(self, obstacles: tuple[Obstacle, ...], robot: RobotSpec, table_z: float | None = None,
+                 clearance: float = DEFAULT_CLEARANCE_M, a_max: float = 1.0, unc: Uncertainty = WALL_UNCERTAINTY,
+                 period: float = 0.004, variant: str = "tightened", max_rows: int = MAX_ROWS,
+                 horizon: float = HORIZON_M, held: tuple = ()):
+        caps = link_capsules(robot)
+        self.obstacles = tuple(obstacles)
+        self.clearance = float(clearance)
+        self.links = caps.links + tuple(dict.fromkeys(f for f, *_ in held if f not in caps.links))
+        self.capsule_names = caps.names + tuple(f"held{i}" for i in range(len(held)))
+        self._body = np.concatenate([caps.body, np.array([self.links.index(f) for f, *_ in held], np.int64)])
+        self._a = np.vstack([caps.a] + [np.asarray(x[1], float).reshape(1, 3) for x in held])
+        self._b = np.vstack([caps.b] + [np.asarray(x[2], float).reshape(1, 3) for x in held])
+        self._r = np.concatenate([caps.radius, np.array([float(x[3]) for x in held])])
+        self.obstacle_names = tuple(o.name for o in self.obstacles) + ((TABLE,) if table_z is not None else ())
+        kinds = [{"sphere": POINT, "capsule": SEGMENT, "box": BOX}[o.shape] for o in self.obstacles]
+        centres = [np.asarray(o.pos, float) for o in self.obstacles]
+        halves = [o.half_extent for o in self.obstacles]
+        radii = [o.radius for o in self.obstacles]
+        bound = [o.bounding_radius for o in self.obstacles]
+        if table_z is not None:
+            kinds.append(PLANE)
+            centres.append(np.array([0.0, 0.0, float(table_z)]))
+            halves.append(np.zeros(3))
+            radii.append(0.0)
+            bound.append(0.0)
+        self._kind = np.array(kinds, np.int64)
+        self._c = np.array(centres, float).reshape(-1, 3)
+        self._h = np.array(halves, float).reshape(-1, 3)
+        self._ro = np.array(radii, float)
+        self._bound = np.array(bound, float)
+        self.max_rows = int(max_rows)
+        self.names = tuple(f"obstacle_{i}" for i in range(self.max_rows))
+        self.paper = effective_variant(a_max, period, unc, variant) == "paper"
+        self._params = {}
+        for nominal in (False, True):
+            p = np.empty(PARAMS)
+            p[CLEARANCE], p[HORIZON], p[A_MAX] = self.clearance, horizon, a_max
+            p[DP], p[DV], p[NU_P], p[NU_V], p[DA] = (0.0,) * 5 if nominal else (unc.dp, unc.dv, unc.nu_p, unc.nu_v,
+                                                                                 unc.da)
+            self._params[nominal] = p
+        pairs = len(self._r) * len(self._kind)
+        self._cand = np.empty((3, max(pairs, 1)))
+        self._chosen = np.full((2, self.max_rows), -1, np.int64)
+        self._margins = np.empty(self.max_rows)
+        self._rows: dict[tuple[str, ...], np.ndarray] = {}
+        self._zero: np.ndarray | None = None
+        self._work = np.empty((4, 3))
+        self._pair_names = [[self.pair_name(k, m) for m in range(len(self._kind))] for k in range(len(self._r))]
+
+    def pair_name(self, capsule: int, obstacle: int) -> str:
+        """``obstacle:<name>/<link capsule>`` of a pair (indices into ``capsule_names`` and
+        ``obstacle_names``)."""
+        return f"obstacle:{self.obstacle_names[obstacle]}/{self.capsule_names[capsule]}"
+
+    def link_rows(self, snapshot_frames: tuple[str, ...]) -> np.ndarray:
+        """Each capsule's row in a snapshot with ``snapshot_frames`` (k,) int (``KeyError``: a link
+        frame the snapshot lacks)."""
+        rows = self._rows.get(snapshot_frames)
+        if rows is None:
+            index = {f: i for i, f in enumerate(snapshot_frames)}
+            missing = [f for f in self.links if f not in index]
+            if missing:
+                raise KeyError(f"the snapshot lacks the link frames {missing} the obstacle rows need")
+            rows = self._rows[snapshot_frames] = np.array([index[f] for f in self.links], np.int64)[self._body]
+        return rows
+
+    def fill(self, ctx: RowContext, block: Block) -> bool:
+        snap = ctx.snapshot
+        rows = self.link_rows(snap.frame_names)
+        if ctx.joint_tracking is not None:
+            e_q = ctx.joint_tracking[0]
+        else:
+            if self._zero is None or self._zero.shape[0] != snap.q.shape[0]:
+                self._zero = np.zeros(snap.q.shape[0])
+            e_q = self._zero
+        ok, _ = _obstacle_rows(snap.pos, snap.rot, snap.jac, snap.jdot_qdot, snap.qd, e_q, rows, self._a, self._b,
+                               self._r, self._kind, self._c, self._h, self._ro, self._bound,
+                               self._params[ctx.nominal], self.paper, ctx.return_speed, ctx.period, self._cand,
+                               self._chosen, block.E, block.lo, block.hi, self._margins, self._work)
+        labels, names, pairs = ctx.run.labels, self.names, self._pair_names
+        for row, (k, m) in enumerate(self._chosen.T.tolist()):
+            if k < 0:
+                for rest in names[row:]:
+                    labels.pop(rest, None)
+                break
+            labels[names[row]] = pairs[k][m]
+        if self.max_rows and self._chosen[0, 0] >= 0:
+            ctx.margins["obstacles"] = float(self._margins[0])
+        return bool(ok)
