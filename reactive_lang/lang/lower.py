@@ -38,6 +38,9 @@ class LoweringContext:
         tcp_pos, tcp_rot: the TCP pose at the statement's start [m] (3,), world_R_tcp (3, 3).
         elbow_pos: the elbow frame's position at the statement's start [m] (3,).
         locate: where the named object is now [m] (3,), or None if it cannot be found.
+        obstacles: the scene's obstacles (``robot.geometry.Obstacle``): every link keeps the
+            statement's clearance from each (``control/constraints/obstacle.py``).
+        table_z: the table's surface height [m], kept clear of the same way; None: no table.
     """
 
     robot: RobotSpec
@@ -50,6 +53,8 @@ class LoweringContext:
     tcp_rot: np.ndarray
     elbow_pos: np.ndarray
     locate: Callable[[str], np.ndarray | None]
+    obstacles: tuple = ()
+    table_z: float | None = None
 
 
 def check_start(st: CompiledStatement, ctx: LoweringContext) -> None:
@@ -79,6 +84,7 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
     settings = st.settings
     families = settings.families({"tcp": ctx.robot.tcp, "elbow": ctx.robot.elbow}, ctx.camera, ctx.object_radius,
                                  ctx.period, ctx.variant, robot=ctx.robot)
+    families += settings.obstacle_families(ctx.obstacles, ctx.table_z, ctx.robot, ctx.period, ctx.variant)
     common = dict(constraints=families, nominal=ctx.nominal or st.nominal, compliance=st.compliance)
     spec = st.target
     if spec is None or spec.kind == "hold":

@@ -16,6 +16,7 @@ from typing import Callable
 import numpy as np
 
 from reactive_lang.control.bounds import Uncertainty
+from reactive_lang.control.constraints.obstacle import DEFAULT_CLEARANCE_M, Obstacles
 from reactive_lang.control.constraints.sight import Sight
 from reactive_lang.control.constraints.visibility import Visibility
 from reactive_lang.control.constraints.wall import Wall, Walls, wall_margin
@@ -116,6 +117,8 @@ class Settings:
         timeout_s: the statement fails after this long [s] (None: default).
         until_force_n: guarded move: ends when the estimated force exceeds it [N].
         nominal: robust tightening off.
+        clearance: the least distance every link keeps from the obstacles and the table [m]
+            (None: ``obstacle.DEFAULT_CLEARANCE_M``).
     """
 
     walls: list[WallSpec] = field(default_factory=list)
@@ -128,6 +131,7 @@ class Settings:
     timeout_s: float | None = None
     until_force_n: float | None = None
     nominal: bool = False
+    clearance: float | None = None
 
     # ------------------------------------------------------------- what the settings lower to
     def cartesian_limits(self) -> MotionLimits:
@@ -169,6 +173,17 @@ class Settings:
                              period=period, variant=variant, ball_radius=object_radius)
             out += [vis, Sight(vis, object_radius, period=period, variant=variant, robot=robot)]
         return tuple(out)
+
+
+    def obstacle_families(self, obstacles: tuple, table_z: float | None, robot, period: float,
+                          variant: str) -> tuple:
+        """The obstacle rows (one ``Obstacles`` family): every link of ``robot`` (a ``RobotSpec``)
+        kept ``clearance`` from each of ``obstacles`` and from the table at ``table_z`` [m]; ()
+        when there is neither.  (Always on: no modifier is needed, ``\\clearance`` sets the distance.)"""
+        if not obstacles and table_z is None:
+            return ()
+        clearance = DEFAULT_CLEARANCE_M if self.clearance is None else self.clearance
+        return (Obstacles(tuple(obstacles), robot, table_z, clearance, period=period, variant=variant),)
 
 
 def settings_of(values: tuple) -> Settings:
@@ -287,6 +302,9 @@ MODIFIERS: dict[str, ModSpec] = {
     "until": ModSpec({}, ((">", ">="), "force", 0.1, 500.0), subject="force",
                      statements=("MoveTo", "MoveJ"),
                      doc="guarded move: stop on contact, e.g. \\until force>20N", build=_setting("until_force_n")),
+    "clearance": ModSpec({}, ((">=",), "length", 0.0, 0.5), statements=("MoveTo", "MoveJ", "Wait", "always"),
+                         doc="least distance of every link from the obstacles and the table, e.g. \\clearance>=5cm",
+                         build=_setting("clearance")),
     "nominal": ModSpec({}, doc="no robust tightening for this statement",
                        build=lambda use: Setting("nominal", True)),
 }

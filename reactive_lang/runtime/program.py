@@ -59,6 +59,8 @@ class Setup:
         env: what runners need of the run (events, the camera's estimate, ...).
         deadline: the run ends at this time [s] (braking to rest), None: no limit.
         over_time: the reason a statement gets when the deadline ends it.
+        obstacles: the scene's obstacles every link keeps clear of (``robot.geometry.Obstacle``).
+        table_z: the table's surface height [m], which every link keeps clear of; None: no table.
     """
 
     robot: RobotSpec
@@ -70,6 +72,8 @@ class Setup:
     env: RunnerEnv
     deadline: float | None = None
     over_time: str = ""
+    obstacles: tuple = ()
+    table_z: float | None = None
 
 
 @dataclass(frozen=True)
@@ -348,7 +352,7 @@ class Interpreter:
             return Outcome(StatementStatus.TIMEOUT, over)
         s, pose = self.setup, self.plant.start_pose(st)
         ctx = LoweringContext(s.robot, s.period, s.variant, s.nominal, s.camera, s.object_radius,
-                              pose.tcp_pos, pose.tcp_rot, pose.elbow_pos, pose.locate)
+                              pose.tcp_pos, pose.tcp_rot, pose.elbow_pos, pose.locate, s.obstacles, s.table_z)
         try:
             plan = lower(st, ctx)
         except LoweringError as exc:

@@ -22,6 +22,7 @@ from reactive_lang.control.controller import Command, Controller, ControllerConf
 from reactive_lang.control.plan import CartesianTarget, Plan, cartesian_limits
 from reactive_lang.lang.compiler import CompiledProgram, CompiledStatement, StartState, compile_source
 from reactive_lang.robot.friction import FrictionModel
+from reactive_lang.robot.geometry import link_capsules
 from reactive_lang.robot.model import RobotModel
 from reactive_lang.robot.profile import load_robot
 from reactive_lang.robot.sight import LineOfSight
@@ -123,6 +124,8 @@ class Session:
         self.cam = robot_camera(self.spec) if self.spec.camera is not None else None
         #: the snapshot's frames: the camera's only when there is one
         self._frames = self.spec.frames if self.options.camera else self.spec.arm_frames
+        # and the links the obstacle rows keep clear of the table and the obstacles
+        self._frames += tuple(f for f in link_capsules(self.spec).links if f not in self._frames)
         self._interrupt = False
         self._sight: LineOfSight | None = None  # built on the first visibility loss
         #: called after every cycle with (session, command, timings_us); used by ``rlang bench``
@@ -284,7 +287,7 @@ class Session:
     def _setup(self, deadline: float) -> Setup:
         return Setup(self.spec, self.config.period, self.options.variant, self.options.nominal,
                      self.cam if self.camera is not None else None, self.scenario.ball_radius, self._runner_env,
-                     deadline, self._over_time())
+                     deadline, self._over_time(), self.scenario.obstacles, table_height())
 
     def _tick(self, cmd: Command | None) -> Tick:
         ws = self._ws

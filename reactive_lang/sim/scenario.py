@@ -23,6 +23,10 @@ The ranges, and why each is bounded there (docs/reliability.md lists them too):
   ``|torque|`` <= 200 N·m per component, at ``site`` (a site of the scene) or ``body`` (a moving body
   of the scene).
 - ``[[occlusion]] start`` >= 0, ``duration`` in (0, 3600] s.
+- ``[[obstacle]] shape`` ``box`` | ``sphere`` | ``capsule``, ``size`` its half-sizes (3) | radius (1) |
+  radius and half-length (2, the axis vertical), each in [1 mm, 2 m], ``pos`` within 3 m of the
+  origin, an optional unique ``name`` (default ``obstacle_<i>``, i from 1).  Static, colliding with
+  the arm (``sim/world.py``); every link keeps a clearance from each (``control/constraints/obstacle.py``).
 
 Example::
 
@@ -46,6 +50,11 @@ Example::
     force = [0, -25, 0]  # N, world frame
     torque = [0, 0, 0]   # N·m, optional
     site = "tcp"         # point of application: a site (default tcp) or `body = "link5"`
+    [[obstacle]]
+    name = "post"
+    shape = "box"        # box | sphere | capsule
+    size = [0.03, 0.03, 0.20]   # m: half-sizes | [radius] | [radius, half-length]
+    pos = [0.45, 0.0, 0.20]     # m, world (the centre)
 """
 
 from __future__ import annotations
@@ -61,6 +70,7 @@ import numpy as np
 
 from reactive_lang.errors import ScenarioError as _ScenarioError
 from reactive_lang.inputs import InputError, read_text
+from reactive_lang.robot.geometry import OBSTACLE_SHAPES, Obstacle
 
 
 
@@ -117,6 +127,7 @@ class Scenario:
     seed: int = 0
     source: str = "<built-in default>"
     robot: str | None = None
+    obstacles: tuple[Obstacle, ...] = ()
 
     def with_(self, **changes: Any) -> "Scenario":
         """A copy with fields replaced (used by sweeps and tests)."""
@@ -190,9 +201,12 @@ _SCHEMA: dict[str, dict[str, Callable]] = {
              "force": _vector(3, -PUSH_FORCE_MAX, PUSH_FORCE_MAX), "torque": _vector(3, -PUSH_TORQUE_MAX, PUSH_TORQUE_MAX),
              "site": _string, "body": _string},
     "occlusion": {"start": _number(0.0), "duration": _number(0.0, 3600.0, open_lo=True)},
+    "obstacle": {"name": _string, "shape": _choice(*OBSTACLE_SHAPES), "size": _vector((1, 3), 1e-3, 2.0),
+                 "pos": _vector(3, -3.0, 3.0)},
 }
-_REQUIRED = {"push": ("start", "duration", "force"), "occlusion": ("start", "duration")}
-_ARRAYS = ("push", "occlusion")
+_REQUIRED = {"push": ("start", "duration", "force"), "occlusion": ("start", "duration"),
+             "obstacle": ("shape", "size", "pos")}
+_ARRAYS = ("push", "occlusion", "obstacle")
 
 
 def _line_of(text: str | None, section: str, key: str | None, index: int = 0) -> int | None:
@@ -440,12 +454,37 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
     kw["pushes"] = tuple(pushes)
     kw["occlusions"] = tuple(Occlusion(float(o["start"]), float(o["duration"]))
                              for o in sections.get("occlusion", []))
+    kw["obstacles"] = _obstacles(source, text, sections.get("obstacle", []))
     scenario = Scenario(**kw)
     ratio = scenario.control_dt / scenario.physics_dt
     if abs(ratio - round(ratio)) > 1e-9:
         raise ScenarioError(f"{source}: [sim] control_dt must be a whole multiple of physics_dt "
                             f"(got {scenario.control_dt} / {scenario.physics_dt})")
     return scenario
+
+
+def _obstacles(source: str, text: str, items: list[dict]) -> tuple[Obstacle, ...]:
+    """The ``[[obstacle]]`` entries (each table already checked against the schema): as many
+    ``size`` values as the shape takes, unique names.
+
+    Raises:
+        ScenarioError: located at the entry's key.
+    """
+    out: list[Obstacle] = []
+    for i, o in enumerate(items):
+        shape, size = o["shape"], o["size"]
+        want = OBSTACLE_SHAPES[shape]
+        if len(size) != want:
+            what = {"sphere": "[radius]", "box": "the half-sizes [x, y, z]", "capsule": "[radius, half-length]"}[shape]
+            raise ScenarioError(f"{_where(source, text, 'obstacle', 'size', i)} 'size' = {_short_repr(size)} is "
+                                f"invalid for a {shape}; expected {want} number{'s' if want > 1 else ''}: {what} in m")
+        name = o.get("name", f"obstacle_{i + 1}")
+        if name == "table" or any(prev.name == name for prev in out):
+            why = "the table's name" if name == "table" else "already an obstacle's name"
+            raise ScenarioError(f"{_where(source, text, 'obstacle', 'name', i)} 'name' = {name!r} is {why}; "
+                                "each obstacle needs its own")
+        out.append(Obstacle(name, shape, tuple(float(x) for x in size), tuple(float(x) for x in o["pos"])))
+    return tuple(out)
 
 
 def load_scenario(path: str | Path | None) -> Scenario:

@@ -51,16 +51,38 @@ _PARTS_PREFIX = "scene-parts/"
 ROBOT_CONTACT_BIT = 2
 
 
-def plant_model(spec: RobotSpec) -> mujoco.MjModel:
+#: Colour of the obstacles in the plant (RGBA).
+OBSTACLE_RGBA = (0.55, 0.35, 0.25, 1.0)
+
+
+def add_obstacles(s: mujoco.MjSpec, obstacles) -> None:
+    """The scenario's obstacles (``robot.geometry.Obstacle``) as static geoms of the world body,
+    named ``obstacle:<name>``: they collide with the robot's geoms (``conaffinity`` =
+    ``ROBOT_CONTACT_BIT``) and with nothing else.  A capsule's axis is world z (MuJoCo's size: its
+    radius and half-length, as the scenario's)."""
+    types = {"box": mujoco.mjtGeom.mjGEOM_BOX, "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
+             "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE}
+    for o in obstacles:
+        size = list(o.size) + [0.0] * (3 - len(o.size))
+        s.worldbody.add_geom(name=f"obstacle:{o.name}", type=types[o.shape], size=size, pos=list(o.pos),
+                             rgba=list(OBSTACLE_RGBA), contype=0, conaffinity=ROBOT_CONTACT_BIT)
+
+
+def plant_model(spec: RobotSpec, obstacles=()) -> mujoco.MjModel:
     """The simulated world for a robot: the default arm's ``scene.xml``, or a profile's robot
     (``spec.mjspec()``) with the scene parts, ``scene.xml``'s options and visual settings, one
     torque motor per arm joint (the robot's own actuators removed; ``ctrlrange`` = the torque
     limits) and the force/torque sensors at ``tcp``.  The robot's geoms collide with the table and
     with nothing else (``ROBOT_CONTACT_BIT``), the plant's friction is the model's joint damping and
-    frictionloss (or the profile's ``[friction]`` table, already in ``spec.mjspec()``).
+    frictionloss (or the profile's ``[friction]`` table, already in ``spec.mjspec()``); and the
+    scenario's ``obstacles`` (``add_obstacles``).
     """
     if spec.source is None:
-        return mujoco.MjModel.from_xml_path(str(SCENE_XML))  # arm.xml's geoms: ROBOT_CONTACT_BIT
+        if not obstacles:
+            return mujoco.MjModel.from_xml_path(str(SCENE_XML))  # arm.xml's geoms: ROBOT_CONTACT_BIT
+        scene = mujoco.MjSpec.from_file(str(SCENE_XML))
+        add_obstacles(scene, obstacles)
+        return scene.compile()
     s = spec.mjspec()
     scene = mujoco.MjSpec.from_file(str(SCENE_XML))
     s.option.timestep, s.option.integrator = scene.option.timestep, scene.option.integrator
@@ -89,6 +111,7 @@ def plant_model(spec: RobotSpec) -> mujoco.MjModel:
                 item.name = item.name[len(_PARTS_PREFIX):]
     for name, kind in (("ft_force", mujoco.mjtSensor.mjSENS_FORCE), ("ft_torque", mujoco.mjtSensor.mjSENS_TORQUE)):
         s.add_sensor(name=name, type=kind, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=spec.tcp)
+    add_obstacles(s, obstacles)
     return s.compile()
 
 
@@ -158,7 +181,7 @@ class World:
     def __init__(self, scenario: Scenario, spec: RobotSpec | None = None) -> None:
         self.scenario = scenario
         self.spec = spec = spec or default_spec()
-        self.model = plant_model(spec)
+        self.model = plant_model(spec, scenario.obstacles)
         self.model.opt.timestep = scenario.physics_dt
         self.model.dof_damping[:] *= scenario.friction_scale
         self.model.dof_frictionloss[:] *= scenario.friction_scale
@@ -183,7 +206,6 @@ class World:
         self._ball_geom = self.model.geom("ball").id
         self._ray_hit = np.zeros(1, np.int32)
         self._contact = np.zeros(6)  # one contact's force and torque, contact frame (mj_contactForce)
-        self._floor = self.model.geom("floor").id
         # the eye camera is a sensor: it sees geoms, not the sites drawn as markers for people
         self._eye_option = mujoco.MjvOption()
         self._eye_option.sitegroup[:] = 0
@@ -273,7 +295,7 @@ class World:
         return self.data.site_xpos[site] if site >= 0 else self.data.xipos[body]
 
     def external_wrench_at_tcp(self, t: float) -> np.ndarray:
-        """The pushes active at t and the table's contact forces on the robot, as one wrench at
+        """The pushes active at t and the table's and obstacles' contact forces on the robot, as one wrench at
         the TCP [N; N·m], shape (6,)."""
         wrench = np.zeros(6)
         tcp = self.data.site_xpos[self._tcp]
@@ -282,11 +304,13 @@ class World:
                 wrench[:3] += force
                 wrench[3:] += torque + cross3(self._push_point(site, body) - tcp, force)
         d = self.data
-        for i in range(d.ncon):  # each is the table's (the one geom the robot meets) on a robot geom
+        for i in range(d.ncon):  # each is the table's or an obstacle's (what the robot meets) on a robot geom
             mujoco.mj_contactForce(self.model, d, i, self._contact)
             c = d.contact[i]
-            # the contact force, in the contact frame, is geom1's on geom2
-            force = (1.0 if c.geom2 != self._floor else -1.0) * (c.frame.reshape(3, 3).T @ self._contact[:3])
+            # the contact force, in the contact frame, is geom1's on geom2; the robot's geoms are
+            # those with a contact type (the table and the obstacles have none)
+            robot_second = self.model.geom_contype[c.geom2] != 0
+            force = (1.0 if robot_second else -1.0) * (c.frame.reshape(3, 3).T @ self._contact[:3])
             wrench[:3] += force
             wrench[3:] += cross3(c.pos - tcp, force)
         return wrench
