@@ -1,0 +1,182 @@
+"""Obstacles (issue 25): ``[[obstacle]]`` in the scenario and the plant, and the obstacle rows
+(control/constraints/obstacle.py) checked against MuJoCo's own distance function, finite
+differences and a simulated worst case."""
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+import reactive_lang as rl
+from reactive_lang.control.bounds import bound_kernel
+from reactive_lang.control.constraints import RowContext
+from reactive_lang.control.constraints.obstacle import BOX, PLANE, POINT, SEGMENT, Obstacles, pair_row
+from reactive_lang.control.qp import Block
+from reactive_lang.robot.geometry import Obstacle, link_capsules
+from reactive_lang.robot.model import RobotModel
+from reactive_lang.robot.spec import default_spec
+from reactive_lang.sim.scenario import ScenarioError, parse_scenario
+from reactive_lang.sim.world import plant_model
+
+ROOT = Path(__file__).resolve().parents[1]
+PROGRAMS = ROOT / "programs"
+
+
+def min_distance(log_q, obstacles, name):
+    """The least MuJoCo distance (``mj_geomDistance``) between any arm geom and the obstacle
+    ``name`` over the logged joint positions (K, n) [m]."""
+    m = plant_model(default_spec(), obstacles)
+    d = mujoco.MjData(m)
+    post = m.geom(f"obstacle:{name}").id
+    arm = [g for g in range(m.ngeom) if m.geom_contype[g] != 0]
+    worst = np.inf
+    for q in log_q:
+        d.qpos[: len(q)] = q
+        mujoco.mj_kinematics(m, d)
+        worst = min(worst, min(mujoco.mj_geomDistance(m, d, g, post, 1.0, None) for g in arm))
+    return worst
+
+
+@pytest.fixture(scope="module")
+def past_post():
+    sc = rl.load_scenario(PROGRAMS / "scenarios" / "post.toml")
+    prog = rl.compile((PROGRAMS / "past_post.rl").read_text(), "past_post.rl", scenario=sc)
+    return sc, rl.run(prog, scenario=sc, camera=False, seed=0)
+
+
+def test_a_move_past_a_post_in_its_path_never_touches_it(past_post):
+    """The post is in the straight path (the same program without it takes the fingers 4 mm
+    inside it: docs/decisions.md), yet every arm geom stays at a distance >= 0 from it at every
+    logged cycle, recomputed from the logged joints with MuJoCo's own distance; the move slid
+    past (it completed, and its TCP left the straight line towards -x)."""
+    sc, res = past_post
+    assert res.status == "completed", res.reason
+    log = res.log
+    assert min_distance(log["q"], sc.obstacles, "post") >= 0.0
+    second = log["statement"] == 1
+    assert log["tcp_pos"][second, 0].min() < 0.45 - 0.01  # it went round the post
+    assert np.linalg.norm(log["tcp_pos"][-1] - (0.45, 0.25, 0.22)) <= 2e-3
+
+
+def test_a_blocked_move_ends_blocked_naming_the_obstacle_without_touching_it():
+    """A tall box straight across the hand's path: no way round for a local controller; the
+    move ends ``blocked`` naming the obstacle, and no arm geom ever meets it (MuJoCo's distance)."""
+    text = ("[[obstacle]]\nname = \"wall_post\"\nshape = \"box\"\nsize = [0.03, 0.03, 0.25]\n"
+            "pos = [0.45, 0.0, 0.25]\n")
+    sc = parse_scenario(text, "blocked.toml").with_(max_time_s=6.0)
+    prog = rl.compile("MoveTo pose(0.45, -0.25, 0.30);\nMoveTo pose(0.45, 0.25, 0.30);\n", "b.rl", scenario=sc)
+    res = rl.run(prog, scenario=sc, camera=False, seed=0)
+    assert res.status != "completed"
+    last = res.summary["statements"][-1]
+    assert last["status"] == "blocked", last
+    assert "obstacle:wall_post" in last["reason"]
+    assert min_distance(res.log["q"], sc.obstacles, "wall_post") >= 0.0
+
+
+def test_obstacle_entries_are_validated_with_located_messages():
+    with pytest.raises(ScenarioError, match=r"x.toml: line 3: \[\[obstacle\]\] #1 'size'.*box.*3 numbers"):
+        parse_scenario('[[obstacle]]\nshape = "box"\nsize = [0.1, 0.1]\npos = [0, 0, 0]\n', "x.toml")
+    with pytest.raises(ScenarioError, match="missing required key 'pos'"):
+        parse_scenario('[[obstacle]]\nshape = "sphere"\nsize = [0.1]\n', "x.toml")
+    with pytest.raises(ScenarioError, match="'name' = 'a' is already"):
+        parse_scenario('[[obstacle]]\nname="a"\nshape="sphere"\nsize=[0.1]\npos=[0,0,0]\n'
+                       '[[obstacle]]\nname="a"\nshape="sphere"\nsize=[0.1]\npos=[1,0,0]\n', "x.toml")
+    sc = parse_scenario('[[obstacle]]\nshape = "capsule"\nsize = [0.02, 0.1]\npos = [0.4, 0, 0.1]\n')
+    assert sc.obstacles == (Obstacle("obstacle_1", "capsule", (0.02, 0.1), (0.4, 0.0, 0.1)),)
+
+
+# --------------------------------------------------------------------------- the row
+@pytest.fixture(scope="module")
+def model():
+    return RobotModel()
+
+
+CASES = [  # (kind, centre, half-extents, radius)
+    (POINT, (0.45, 0.05, 0.35), (0.0, 0.0, 0.0), 0.04),
+    (SEGMENT, (0.40, -0.10, 0.30), (0.0, 0.0, 0.15), 0.03),
+    (BOX, (0.50, 0.0, 0.25), (0.05, 0.08, 0.10), 0.0),
+    (PLANE, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0),
+]
+
+
+@pytest.mark.parametrize("case", range(len(CASES)))
+@pytest.mark.parametrize("seed", range(3))
+def test_the_distance_rows_jacobian_against_finite_differences(model, case, seed):
+    """E = ∂d/∂q (the closest points' normal through the link's Jacobian) against central
+    differences of the distance recomputed from the pose, for each core kind and every link
+    capsule; and for the table (an axis end, no sliding) the drift too: E u + drift = d̈."""
+    kind, c, h, r_obs = CASES[case]
+    c, h = np.array(c), np.array(h)
+    caps = link_capsules(model.spec)
+    frames = caps.links
+    rng = np.random.default_rng(seed)
+    q = model.spec.home + rng.uniform(-0.3, 0.3, model.nq)
+    qd = rng.uniform(-0.8, 0.8, model.nq)
+    u = rng.uniform(-2.0, 2.0, model.nq)
+    work = np.empty((4, 3))
+
+    def dist(qq, k):
+        s = model.snapshot(qq, np.zeros(model.nq), frames)
+        return pair_row(s.pos, s.rot, s.jac, s.jdot_qdot, s.qd, caps.body[k], caps.a[k], caps.b[k],
+                        caps.radius[k], kind, c, h, r_obs, np.empty(model.nq), work)[0]
+
+    snap = model.snapshot(q, qd, frames)
+    eps = 1e-6
+    for k in range(len(caps.names)):
+        E = np.empty(model.nq)
+        d, rate, drift = pair_row(snap.pos, snap.rot, snap.jac, snap.jdot_qdot, snap.qd, caps.body[k], caps.a[k],
+                                  caps.b[k], caps.radius[k], kind, c, h, r_obs, E, work)
+        grad = np.array([(dist(q + eps * e, k) - dist(q - eps * e, k)) / (2 * eps) for e in np.eye(model.nq)])
+        assert E == pytest.approx(grad, abs=1e-5), caps.names[k]
+        assert rate == pytest.approx(grad @ qd, abs=1e-5)
+        if kind == PLANE:
+            t = 1e-4
+
+            def along(s):
+                return dist(q + qd * s + 0.5 * u * s * s, k)
+
+            dd = (along(t) - 2 * along(0.0) + along(-t)) / (t * t)
+            assert E @ u + drift == pytest.approx(dd, rel=1e-3, abs=1e-3)
+
+
+def test_the_family_names_its_rows_by_pair_and_keeps_only_what_is_near(model):
+    """Only the pairs within the horizon get rows (a far obstacle none), each row's label names
+    its pair, and the rows are the one robust bound of the distance (d >= clearance)."""
+    near = Obstacle("near", "sphere", (0.04,), (0.55, 0.0, 0.45))
+    far = Obstacle("far", "sphere", (0.04,), (2.5, 2.5, 0.5))
+    fam = Obstacles((near, far), model.spec, table_z=None, clearance=0.02)
+    snap = model.snapshot(model.spec.home, np.zeros(model.nq), fam.links)
+    block = Block(np.zeros((fam.max_rows, model.nq)), np.zeros(fam.max_rows), np.zeros(fam.max_rows))
+    ctx = RowContext(snap, 0.004, np.zeros(model.nq), nominal=True)
+    assert fam.fill(ctx, block)
+    labels = set(ctx.run.labels.values())
+    assert labels and all(v.startswith("obstacle:near/") for v in labels)
+    used = np.isfinite(block.lo)
+    assert used.sum() == len(labels) and not np.isfinite(block.lo[~used]).any()
+    assert np.all(block.E[~used] == 0.0)
+
+
+def test_a_distance_driven_inwards_by_the_worst_input_never_goes_below_the_clearance(model):
+    """Invariance (Section 5) for the obstacle row, as tests/test_bounds.py does for walls: a
+    distance d measured with errors up to the family's box (1 mm, 1 mm/s, drawn at random each
+    cycle), driven by the most inward acceleration its bound allows (the QP's worst choice), never
+    comes nearer than the clearance.  The bound is computed with the family's own parameters and
+    set (``Obstacles``: the walls' box makes it the paper's, exact for measurement error)."""
+    from reactive_lang.control.constraints import obstacle as ob
+
+    fam = Obstacles((), model.spec, table_z=0.0, clearance=0.02)
+    p, T = fam._params[False], 0.004
+    rng = np.random.default_rng(5)
+    worst = np.inf
+    for trial in range(15):
+        d, v = rng.uniform(0.05, 0.15), -rng.uniform(0.0, 0.3)
+        for _ in range(800):
+            md = d + rng.uniform(-p[ob.DP], p[ob.DP])
+            mv = v + rng.uniform(-p[ob.DV], p[ob.DV])
+            val = bound_kernel(-md, -mv, -p[ob.CLEARANCE], p[ob.A_MAX], T, p[ob.DP], p[ob.DV], p[ob.NU_P],
+                               p[ob.NU_V], p[ob.DA], fam.paper, False, np.inf)[0]
+            a = -val  # the row: d̈ >= -val; the worst input takes exactly that
+            d, v = d + T * v + 0.5 * T * T * a, v + T * a
+            worst = min(worst, d)
+    assert 0.02 - 1e-9 <= worst < 0.02 + 5e-3, worst  # driven to the clearance, not below
