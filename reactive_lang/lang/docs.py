@@ -123,6 +123,12 @@ MODIFIER_HELP: dict[str, ModifierHelp] = {
         "statement's limits from a steady speed v, 7.5 mm at 0.1 m/s with the defaults; 4.7 mm in "
         "`programs/guarded.rl`; `tests/test_braking.py` checks it at 0.3 m/s); a move that starts in contact "
         "completes at once"),
+    "clearance": ModifierHelp(
+        "the least distance every link of the arm keeps from each `[[obstacle]]` of the scenario and from the "
+        "table (always on; this sets the distance): one row per link capsule and obstacle that come near, "
+        "robust (Section 5) like the walls; a move blocked by an obstacle slides along it where it can and "
+        "otherwise ends `blocked`, naming it (`obstacle:<name>/<link>`)", "2 cm",
+        example="\\clearance>=5cm"),
     "nominal": ModifierHelp("no robust tightening for this statement", example="\\nominal"),
 }
 
