@@ -226,6 +226,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--cycles", type=int, default=5000, help="timed control cycles (default 5000)")
     bench.add_argument("--solver", default="daqp", help="QP backend")
     bench.add_argument("--json", action="store_true", help="print one JSON object")
+    bench.add_argument("--scenario", help="the world (TOML): its obstacles get rows, and mink's peer step a "
+                                          "CollisionAvoidanceLimit on the same geometry")
+    bench.add_argument("--camera", action="store_true", help="run the eye camera (time \\visibility's rows)")
     _add_robot(bench)
 
     fmt = sub.add_parser("fmt", help="rewrite a program in the canonical layout (comments kept)")
@@ -653,8 +656,16 @@ def cmd_bench(args) -> int:
         spec = load_robot(args.robot)
     except RobotError as exc:
         return _usage_error("bench", str(exc))
+    scenario = None
+    if args.scenario:
+        from reactive_lang.sim.scenario import ScenarioError, load_scenario
+
+        try:
+            scenario = load_scenario(args.scenario)
+        except ScenarioError as exc:
+            return _usage_error("bench", str(exc))
     try:
-        result = run_bench(args.cycles, source, args.solver, robot=spec)
+        result = run_bench(args.cycles, source, args.solver, robot=spec, scenario=scenario, camera=args.camera)
     except RlangError as exc:
         print(exc.render(), file=sys.stderr)
         return EXIT_USAGE

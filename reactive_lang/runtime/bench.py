@@ -6,6 +6,12 @@ Each cycle records the snapshot, trajectory generation, rows, stage-1 and stage-
 total; in the same run, at every cycle, one step of mink's ``solve_ik`` (a FrameTask on the TCP and
 a PostureTask, ConfigurationLimit and VelocityLimit, daqp) is timed on the same MJCF at the arm's
 current configuration, so both figures share the machine's state.
+
+With a scenario (``rlang bench --scenario FILE``) the session runs in its world: its obstacles and
+the table get the obstacle rows, and mink's step gets the same geometry as a
+``CollisionAvoidanceLimit`` (every arm geom against every obstacle and the table, mink's own
+broad phase), the peer of the obstacle rows.  ``camera=True`` runs the eye camera, so that a
+program's ``\\visibility`` rows are timed too.
 """
 
 from __future__ import annotations
@@ -17,6 +23,8 @@ import numpy as np
 
 from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.runtime.session import RunOptions, Session
+from reactive_lang.sim.scenario import Scenario, table_height
+from reactive_lang.sim.world import ROBOT_CONTACT_BIT, add_obstacles
 
 STAGES = ("snapshot", "otg", "rows", "qp1", "qp2", "total")
 #: The fewest and the most timed cycles (``--cycles``): below, the p99 means little; above, a
@@ -35,12 +43,19 @@ class _MinkPeer:
     from (``spec.mujoco_model()``: for a URDF robot its fingers welded, the uniform ``tcp`` site
     added), the TCP site ``spec.tcp``, the joint ranges and velocity limits of ``spec.limits``."""
 
-    def __init__(self, spec: RobotSpec) -> None:
+    def __init__(self, spec: RobotSpec, obstacles: tuple = ()) -> None:
         import mink
         import mujoco
 
         self.mink = mink
-        self.model = copy.deepcopy(spec.mujoco_model())  # the spec's model is shared: read only
+        if obstacles:  # the robot with the scene's obstacles and the table, for the collision limit
+            s = spec.mjspec()
+            add_obstacles(s, obstacles)
+            s.worldbody.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.05],
+                                 pos=[0, 0, table_height()], contype=0, conaffinity=ROBOT_CONTACT_BIT)
+            self.model = s.compile()
+        else:
+            self.model = copy.deepcopy(spec.mujoco_model())  # the spec's model is shared: read only
         if self.model.nq != spec.nq:
             raise ValueError(f"{spec.name}: the MuJoCo model has {self.model.nq} coordinates, the arm {spec.nq}")
         for i, name in enumerate(spec.joint_names):  # the ranges the controller uses
@@ -52,6 +67,14 @@ class _MinkPeer:
         self.posture = mink.PostureTask(self.model, cost=1e-2)
         qd_max = dict(zip(spec.joint_names, spec.limits.qd_max))
         self.limits = [mink.ConfigurationLimit(self.model), mink.VelocityLimit(self.model, qd_max)]
+        self.collision_pairs = 0
+        if obstacles:
+            world = {f"obstacle:{o.name}" for o in obstacles} | {"table"}
+            scene = [g for g in range(self.model.ngeom) if self.model.geom(g).name in world]
+            arm = [g for g in range(self.model.ngeom) if g not in scene and self.model.geom_bodyid[g] != 0
+                   and int(self.model.body_weldid[self.model.geom_bodyid[g]]) != 0]
+            self.limits.append(mink.CollisionAvoidanceLimit(self.model, [(arm, scene)]))
+            self.collision_pairs = len(arm) * len(scene)
         self.config.update(np.asarray(spec.home, float).copy())
         self.posture.set_target_from_configuration(self.config)
         target = self.config.get_transform_frame_to_world(spec.tcp, "site")
@@ -70,8 +93,9 @@ class _MinkPeer:
 
 
 def run_bench(cycles: int = 5000, program: str | None = None, solver: str = "daqp",
-              robot: RobotSpec | None = None) -> dict:
-    """Collect ``cycles`` timed cycles on ``robot`` (None: the project's own arm).
+              robot: RobotSpec | None = None, scenario: Scenario | None = None, camera: bool = False) -> dict:
+    """Collect ``cycles`` timed cycles on ``robot`` (None: the project's own arm), in ``scenario``'s
+    world (None: the built-in one), with the eye camera when ``camera``.
 
     Returns:
         The ``bench --json`` document (DESIGN.md), plus ``robot`` (its name) and ``nq``.
@@ -81,12 +105,12 @@ def run_bench(cycles: int = 5000, program: str | None = None, solver: str = "daq
     """
     if not MIN_CYCLES <= cycles <= MAX_CYCLES:
         raise ValueError(f"cycles must be {MIN_CYCLES} to {MAX_CYCLES}, not {cycles}")
-    session = Session(None, RunOptions(camera=False, solver=solver, robot=robot))
+    session = Session(scenario, RunOptions(camera=camera, solver=solver, robot=robot))
     compiled = session.load(program or DEFAULT_PROGRAM, "<bench>")
     times = {k: [] for k in STAGES}
     peer_times: list[tuple[float, float]] = []
     try:
-        peer = _MinkPeer(session.spec)
+        peer = _MinkPeer(session.spec, session.scenario.obstacles)
     except ImportError:
         peer = None
     sizes = []
@@ -121,7 +145,8 @@ def run_bench(cycles: int = 5000, program: str | None = None, solver: str = "daq
     out["nq"] = session.spec.nq
     if peer_times:
         a = np.asarray(peer_times[:cycles])
-        out["peer_mink"] = {"median_us": float(np.median(a[:, 0])), "p99_us": float(np.percentile(a[:, 0], 99))}
+        out["peer_mink"] = {"median_us": float(np.median(a[:, 0])), "p99_us": float(np.percentile(a[:, 0], 99)),
+                            "collision_pairs": peer.collision_pairs}
         out["ratio_total_to_mink"] = out["total"]["median_us"] / out["peer_mink"]["median_us"]
         out["peer_mink_with_update"] = {"median_us": float(np.median(a[:, 1])),
                                         "p99_us": float(np.percentile(a[:, 1], 99))}

@@ -51,8 +51,8 @@ _PARTS_PREFIX = "scene-parts/"
 ROBOT_CONTACT_BIT = 2
 
 
-#: Colour of the obstacles in the plant (RGBA).
-OBSTACLE_RGBA = (0.55, 0.35, 0.25, 1.0)
+#: Colour of the obstacles in the plant (RGBA): a grey blue, far from any colour the camera looks for.
+OBSTACLE_RGBA = (0.35, 0.45, 0.6, 1.0)
 
 
 def add_obstacles(s: mujoco.MjSpec, obstacles) -> None:
