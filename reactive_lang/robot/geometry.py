@@ -149,15 +149,17 @@ def _enclosing_capsule(gtype: int, size: np.ndarray) -> tuple[np.ndarray, float]
 
 
 def _collision_model(spec: RobotSpec) -> mujoco.MjModel:
-    """The robot-only model with every mesh geom replaced by the box MuJoCo fits to the mesh's
-    bounding box (``compiler fitaabb``), which encloses the mesh."""
+    """The robot-only model with every mesh geom replaced by the capsule MuJoCo fits to the mesh's
+    bounding box (``compiler fitaabb``, as the line-of-sight capsules): a link's mesh is round
+    about its long axis, so the capsule of the box's larger half-width holds it (the box's own
+    enclosing capsule, sqrt(b² + c²), put the UR5's upper arm 5.6 cm into the table at its home)."""
     if spec.source is None:
         return spec.mujoco_model()
     s = spec.mjspec()
     changed = False
     for geom in s.geoms:
         if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
-            geom.type = mujoco.mjtGeom.mjGEOM_BOX
+            geom.type = mujoco.mjtGeom.mjGEOM_CAPSULE
             changed = True
     if not changed:
         return spec.mujoco_model()

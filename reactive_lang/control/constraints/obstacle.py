@@ -25,7 +25,8 @@ so d >= clearance holds for every admissible next state under the declared uncer
 
 Broad phase: only the pairs whose bounding spheres (the table: the capsule's lowest point) come
 within ``horizon_m`` of the clearance are measured, and the nearest ``max_rows`` of those get rows;
-the family's other rows are free (E = 0).  The QP's row count is fixed per plan (``QpLayout``), so
+the family's other rows are free (E = 0), and so is a pair whose distance no joint moves (E = 0:
+a base link over the table, turning about the vertical).  The QP's row count is fixed per plan (``QpLayout``), so
 ``max_rows`` is its budget: the work per cycle is the broad phase (cheap, per pair) plus the rows
 of what is near, not of the whole scene.  Each row's current pair is written into
 ``RunState.labels`` (row label -> ``obstacle:<name>/<link capsule>``), so that a blocked move's
@@ -261,28 +262,34 @@ def _obstacle_rows(pos, rot, jac, jdqd, qd, e_q, link, a, b, r_cap, kind, c, h, 
         cand[C_MARGIN, p] = rho - r_cap[k] - r_obs[m] - params[CLEARANCE]
     order = np.argsort(cand[C_MARGIN, :count])
     ok = True
-    for row in range(R):
-        if row >= count:
-            chosen[0, row], chosen[1, row] = -1, -1
-            for j in range(E.shape[1]):
-                E[row, j] = 0.0
-            lo[row], hi[row] = -np.inf, np.inf
-            margins[row] = np.inf
-            continue
-        p = order[row]
+    row = 0
+    for p in order:
+        if row >= R:
+            break
         k, m = int(cand[C_CAPSULE, p]), int(cand[C_OBSTACLE, p])
-        chosen[0, row], chosen[1, row] = k, m
         d, v, drift = pair_row(pos, rot, jac, jdqd, qd, link[k], a[k], b[k], r_cap[k], kind[m], c[m], h[m],
                                r_obs[m], E[row], work)
         shift = 0.0
+        norm2 = 0.0
         for j in range(E.shape[1]):
             shift += E[row, j] * e_q[j]
+            norm2 += E[row, j] * E[row, j]
+        if norm2 < 1e-12:  # no joint moves this distance here (a base link over the table): nothing to keep
+            continue
+        chosen[0, row], chosen[1, row] = k, m
         # d >= clearance is an upper bound on -d (a ``>=`` wall, mirrored), the real link's distance d + shift
         val, _, _, rec = bound_kernel(-d, -v, -(params[CLEARANCE] - shift), params[A_MAX], T, params[DP],
                                       params[DV], params[NU_P], params[NU_V], params[DA], paper, False, v_return)
         lo[row], hi[row] = -val - drift, np.inf
         margins[row] = d + shift - params[CLEARANCE]
         ok = ok and rec
+        row += 1
+    for rest in range(row, R):
+        chosen[0, rest], chosen[1, rest] = -1, -1
+        for j in range(E.shape[1]):
+            E[rest, j] = 0.0
+        lo[rest], hi[rest] = -np.inf, np.inf
+        margins[rest] = np.inf
     return ok, count
 
 
