@@ -65,13 +65,36 @@ def test_a_blocked_move_ends_blocked_naming_the_obstacle_without_touching_it():
     text = ("[[obstacle]]\nname = \"wall_post\"\nshape = \"box\"\nsize = [0.03, 0.03, 0.25]\n"
             "pos = [0.45, 0.0, 0.25]\n")
     sc = parse_scenario(text, "blocked.toml").with_(max_time_s=6.0)
-    prog = rl.compile("MoveTo pose(0.45, -0.25, 0.30);\nMoveTo pose(0.45, 0.25, 0.30);\n", "b.rl", scenario=sc)
+    prog = rl.compile("always \\clearance>=4cm;\nMoveTo pose(0.45, -0.25, 0.30);\nMoveTo pose(0.45, 0.25, 0.30);\n",
+                      "b.rl", scenario=sc)
     res = rl.run(prog, scenario=sc, camera=False, seed=0)
     assert res.status != "completed"
     last = res.summary["statements"][-1]
     assert last["status"] == "blocked", last
     assert "obstacle:wall_post" in last["reason"]
-    assert min_distance(res.log["q"], sc.obstacles, "wall_post") >= 0.0
+    # never touched, and \clearance>=4cm held (the capsules enclose the geoms: at least as far)
+    assert min_distance(res.log["q"], sc.obstacles, "wall_post") >= 0.04 - 1e-3
+
+
+def test_a_move_to_just_above_the_table_keeps_every_link_off_it():
+    """The table is an obstacle for every link: a target 2 mm above it (where the fingertips
+    pressed on it with 86 N before, tests/test_world.py) stops with every arm geom at least the
+    default clearance above the table by MuJoCo's distance (the capsules enclose the geoms)."""
+    res = rl.run(rl.compile("MoveTo pose(0.45, 0, 0.06);\nMoveTo pose(0.45, 0, 0.002) with \\timeout=3s;"),
+                 camera=False)
+    m = plant_model(default_spec())
+    d = mujoco.MjData(m)
+    floor = m.geom("floor").id
+    # the moving arm's geoms (the base stands on the table)
+    arm = [g for g in range(m.ngeom) if m.geom_contype[g] != 0 and m.body_weldid[m.geom_bodyid[g]] != 0]
+    worst = np.inf
+    for q in res.log["q"][::4]:
+        d.qpos[: len(q)] = q
+        mujoco.mj_kinematics(m, d)
+        worst = min(worst, min(mujoco.mj_geomDistance(m, d, g, floor, 1.0, None) for g in arm))
+    assert worst >= 0.02 - 1e-3, worst
+    assert np.abs(res.log["f_ext_true"][:, 2]).max() < 1.0  # no contact force
+    assert res.summary["statements"][-1]["status"] in ("blocked", "timeout")
 
 
 def test_obstacle_entries_are_validated_with_located_messages():
@@ -180,3 +203,14 @@ def test_a_distance_driven_inwards_by_the_worst_input_never_goes_below_the_clear
             d, v = d + T * v + 0.5 * T * T * a, v + T * a
             worst = min(worst, d)
     assert 0.02 - 1e-9 <= worst < 0.02 + 5e-3, worst  # driven to the clearance, not below
+
+
+def test_clearance_modifier_sets_the_rows_distance_and_its_documented_default(model):
+    from reactive_lang.control.constraints.obstacle import DEFAULT_CLEARANCE_M
+    from reactive_lang.lang import docs
+
+    prog = rl.compile("MoveTo pose(0.4, 0.0, 0.3) with \\clearance>=5cm;\nMoveTo pose(0.4, 0.1, 0.3);\n")
+    fams = [st.settings.obstacle_families((), 0.0, model.spec, 0.004, "tightened") for st in prog.statements]
+    assert [f[0].clearance for f in fams] == [0.05, DEFAULT_CLEARANCE_M]
+    assert docs.help_of("clearance").default == f"{100 * DEFAULT_CLEARANCE_M:g} cm"
+    assert fams[0][0].obstacle_names == ("table",)

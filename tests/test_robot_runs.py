@@ -94,10 +94,12 @@ def test_golden_program_on_each_builtin(robot, name):
     assert np.all(q >= lim.q_min - 1e-6) and np.all(q <= lim.q_max + 1e-6)
 
 
-#: The table is in the physics (issue 23 item 5): on the UR5, from its home, the paper's grasp takes
-#: a link through the table's surface (the contact reaches 950 N at 2.8 s, the arm is deflected and
-#: loses sight of the ball).  The controller has no table constraint on the links yet.
-TABLE_IN_THE_WAY = pytest.mark.xfail(strict=True, reason="the UR5's links meet the table on the way")
+#: The table is in the physics (issue 23 item 5): on the UR5, from its home, the paper's grasp took
+#: a link through the table's surface (the contact reached 950 N at 2.8 s, the arm was deflected and
+#: lost sight of the ball).  With the obstacle rows (issue 25) the links keep 2 cm above the table,
+#: and the move ends blocked by them (upper arm and forearm, 31 cm from the ball): from the UR5's
+#: home, in that posture family, the grasp needs the links lower than the table allows.
+TABLE_IN_THE_WAY = pytest.mark.xfail(strict=True, reason="the UR5's links cannot reach the ball above the table")
 
 
 @pytest.mark.parametrize("robot", [pytest.param(r, marks=TABLE_IN_THE_WAY) if r == "ur5" else r for r in ROBOTS])

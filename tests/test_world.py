@@ -176,11 +176,13 @@ def test_a_guarded_search_stops_on_the_table_and_a_constant_target_under_it_is_r
 def test_an_accidental_contact_with_the_table_shows_in_the_force_estimate():
     """A move whose TCP target is 2 mm above the table: the fingertips (3.6 mm beyond the TCP)
     press on it, and the momentum observer sees the table's reaction (f_ext_est in the log), as
-    the simulator's contact forces have it (f_ext_true: 86.5 N at rest, the estimate 84.7 N)."""
+    the simulator's contact forces have it (f_ext_true: 86.5 N at rest, the estimate 84.7 N).  A
+    guarded move with a threshold it never reaches: any other move keeps its links 2 cm off the
+    table (the obstacle rows, tests/test_obstacles.py)."""
     import reactive_lang as rl
 
-    res = rl.run(rl.compile("MoveTo pose(0.45, 0, 0.06);\nMoveTo pose(0.45, 0, 0.002) with \\timeout=4s;"),
-                 camera=False)
+    res = rl.run(rl.compile("MoveTo pose(0.45, 0, 0.06);\n"
+                            "MoveTo pose(0.45, 0, 0.002) with \\until force>400N \\timeout=4s;"), camera=False)
     last = res.log["statement"] == 1
     assert res.log["tcp_pos"][last, 2].min() > 0.0
     assert np.max(res.log["f_ext_est"][last, 2]) > 8.0, np.max(res.log["f_ext_est"][last, 2])

@@ -127,7 +127,8 @@ MODIFIER_HELP: dict[str, ModifierHelp] = {
         "the least distance every link of the arm keeps from each `[[obstacle]]` of the scenario and from the "
         "table (always on; this sets the distance): one row per link capsule and obstacle that come near, "
         "robust (Section 5) like the walls; a move blocked by an obstacle slides along it where it can and "
-        "otherwise ends `blocked`, naming it (`obstacle:<name>/<link>`)", "2 cm",
+        "otherwise ends `blocked`, naming it (`obstacle:<name>/<link>`); a guarded move (`\\until`) has none "
+        "unless it sets `\\clearance` (touching is its purpose)", "2 cm",
         example="\\clearance>=5cm"),
     "nominal": ModifierHelp("no robust tightening for this statement", example="\\nominal"),
 }

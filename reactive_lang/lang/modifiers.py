@@ -179,9 +179,13 @@ class Settings:
                           variant: str) -> tuple:
         """The obstacle rows (one ``Obstacles`` family): every link of ``robot`` (a ``RobotSpec``)
         kept ``clearance`` from each of ``obstacles`` and from the table at ``table_z`` [m]; ()
-        when there is neither.  (Always on: no modifier is needed, ``\\clearance`` sets the distance.)"""
+        when there is neither, and for a guarded move (``\\until``) that sets no ``\\clearance``:
+        its purpose is the contact.  (Always on: no modifier is needed, ``\\clearance`` sets the distance.)"""
         if not obstacles and table_z is None:
             return ()
+        if self.until_force_n is not None and self.clearance is None:
+            return ()  # a guarded move is made to touch (a surface, an obstacle): \\clearance keeps its links off
+
         clearance = DEFAULT_CLEARANCE_M if self.clearance is None else self.clearance
         return (Obstacles(tuple(obstacles), robot, table_z, clearance, period=period, variant=variant),)
 
