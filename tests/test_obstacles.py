@@ -214,3 +214,20 @@ def test_clearance_modifier_sets_the_rows_distance_and_its_documented_default(mo
     assert [f[0].clearance for f in fams] == [0.05, DEFAULT_CLEARANCE_M]
     assert docs.help_of("clearance").default == f"{100 * DEFAULT_CLEARANCE_M:g} cm"
     assert fams[0][0].obstacle_names == ("table",)
+
+
+def test_bench_with_a_scene_times_mink_with_its_collision_limit(capsys):
+    """``rlang bench --scenario``: the obstacle rows' budget is in the QP, and mink's peer step has
+    a CollisionAvoidanceLimit over the moving arm geoms against the ten obstacles and the table."""
+    import json
+
+    from reactive_lang.cli.main import main
+
+    bench = ROOT / "benchmarks"
+    assert main(["bench", str(bench / "obstacles.rl"), "--scenario", str(bench / "obstacles.toml"),
+                 "--cycles", "100", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    arm = len([g for g in range(default_spec().mujoco_model().ngeom)])
+    assert 0 < out["peer_mink"]["collision_pairs"] <= arm * 11
+    assert out["peer_mink"]["collision_pairs"] % 11 == 0  # ten obstacles and the table
+    assert out["qp_size"]["constraints"] >= 7 + 12
