@@ -72,6 +72,7 @@ def test_a_blocked_move_ends_blocked_naming_the_obstacle_without_touching_it():
     last = res.summary["statements"][-1]
     assert last["status"] == "blocked", last
     assert "obstacle:wall_post" in last["reason"]
+    assert any(e["kind"] == "obstacle" and "blocked by wall_post" in e["detail"] for e in res.summary["events"])
     # never touched, and \clearance>=4cm held (the capsules enclose the geoms: at least as far)
     assert min_distance(res.log["q"], sc.obstacles, "wall_post") >= 0.04 - 1e-3
 
@@ -225,7 +226,7 @@ def test_bench_with_a_scene_times_mink_with_its_collision_limit(capsys):
 
     bench = ROOT / "benchmarks"
     assert main(["bench", str(bench / "obstacles.rl"), "--scenario", str(bench / "obstacles.toml"),
-                 "--cycles", "100", "--json"]) == 0
+                 "--camera", "--cycles", "100", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     arm = len([g for g in range(default_spec().mujoco_model().ngeom)])
     assert 0 < out["peer_mink"]["collision_pairs"] <= arm * 11

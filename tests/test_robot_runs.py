@@ -28,6 +28,11 @@ DOES_NOT_FIT = {
     ("ur5", "movej_tour.rl"): "7 joint angles for a 6-joint arm: MoveJ takes 6 joint angles",
     ("xarm7", "movej_tour.rl"): "joint4 = -2.0 rad is outside the xArm7's range [-0.192, 3.927] rad",
 }
+#: Golden programs that end otherwise on an arm, and why: (robot, program) -> the reason's text.
+BLOCKED_ON = {
+    # the Panda's right fingertip meets the post head on: the local controller stops before it
+    ("panda", "past_post.rl"): "obstacle:post/panda_rightfinger",
+}
 
 
 def _scenario_of(path: Path):
@@ -85,7 +90,11 @@ def test_golden_program_on_each_builtin(robot, name):
         return
     prog, res = _run(name, robot)
     expected = json.loads((GOLDEN / name.replace(".rl", ".summary.json")).read_text())["status"]
-    assert res.status == expected, res.reason
+    if (robot, name) in BLOCKED_ON:
+        assert res.status == "failed" and res.summary["statements"][-1]["status"] == "blocked", res.reason
+        assert BLOCKED_ON[robot, name] in res.reason
+    else:
+        assert res.status == expected, res.reason
     spec = load_robot(robot)
     assert res.log["q"].shape[1] == spec.nq and res.log["tau"].shape[1] == spec.nq
     _check_walls_from_log(prog, res)

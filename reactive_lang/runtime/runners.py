@@ -31,6 +31,7 @@ import numpy as np
 
 from reactive_lang.control.admittance import Admittance
 from reactive_lang.control.constraints import RunState
+from reactive_lang.control.constraints.obstacle import PAIR_PREFIX
 from reactive_lang.control.constraints.visibility import Visibility
 from reactive_lang.control.controller import Command, Status
 from reactive_lang.control.plan import JOINT_TOLERANCE, POS_TOLERANCE, ROT_TOLERANCE, CartesianTarget, Plan
@@ -485,6 +486,10 @@ class MoveRunner(Runner):
             return None
         task = [a for a in names if not a.startswith(JOINT_ROWS)]
         why = ", ".join(task or names)
+        held = sorted({a.split("/", 1)[0][len(PAIR_PREFIX):] for a in task if a.startswith(PAIR_PREFIX)})
+        if held:  # the obstacle rows held the move back: which obstacles (the table among them)
+            self.env.event("obstacle", f"line {self.st.span.line} {self.st.kind}: blocked by "
+                           + ", ".join(held) + f" ({distance_text(self.goal, tick)})")
         if self._recovering:
             return Outcome(StatementStatus.BLOCKED, f"target not reachable under the constraints: the joint-space "
                            f"recovery stalled too, {err:.3f} rad from its posture (active: {why})")

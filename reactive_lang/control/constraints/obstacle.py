@@ -57,6 +57,8 @@ HORIZON_M = 0.15
 MAX_ROWS = 12
 #: Name of the table in rows, events and reasons.
 TABLE = "table"
+#: How a row's pair is named (``Obstacles.pair_name``, ``Command.active``): ``obstacle:<obstacle>/<capsule>``.
+PAIR_PREFIX = "obstacle:"
 
 #: Core kinds (``Obstacles``' kind array).
 POINT, SEGMENT, BOX, PLANE = range(4)
@@ -366,7 +368,7 @@ class Obstacles:
     def pair_name(self, capsule: int, obstacle: int) -> str:
         """``obstacle:<name>/<link capsule>`` of a pair (indices into ``capsule_names`` and
         ``obstacle_names``)."""
-        return f"obstacle:{self.obstacle_names[obstacle]}/{self.capsule_names[capsule]}"
+        return f"{PAIR_PREFIX}{self.obstacle_names[obstacle]}/{self.capsule_names[capsule]}"
 
     def link_rows(self, snapshot_frames: tuple[str, ...]) -> np.ndarray:
         """Each capsule's row in a snapshot with ``snapshot_frames`` (k,) int (``KeyError``: a link
