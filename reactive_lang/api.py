@@ -451,6 +451,9 @@ class Executor(_Executor):
         variant: the robust set, ``"tightened"`` or ``"paper"``.
         time_budget_s: the program ends after this long [s] from the first `step`, the running
             statement braked to rest (``timeout``; a runaway ``while`` ends so); None: no limit.
+        scenario: the world your loop runs in, as `run`'s: its ``[[obstacle]]`` entries and the
+            table get the obstacle rows (every link keeps its clearance); None: no world known,
+            no obstacle rows.
 
     Raises:
         RobotError: an unknown robot, or one the program was not compiled for.
@@ -460,7 +463,8 @@ class Executor(_Executor):
 
     def __init__(self, prog: Program, robot: str | os.PathLike[str] | None = None, dt: float = 0.004, *,
                  axis_mode: str = "position", object_radius: float = 0.03, nominal: bool = False,
-                 variant: str = "tightened", time_budget_s: float | None = None) -> None:
+                 variant: str = "tightened", time_budget_s: float | None = None,
+                 scenario: ScenarioLike = None) -> None:
         if not isinstance(prog, Program):
             raise TypeError(f"Executor() takes a Program from rl.compile(), not {type(prog).__name__}")
         _check_type("dt", dt, _NUMBER, "a number [s]")
@@ -473,8 +477,13 @@ class Executor(_Executor):
         if spec.name != prog.robot:
             raise RobotError(f"the program was compiled for {prog.robot!r}, not {spec.name!r}: compile it with "
                              f"robot={spec.name!r}")
+        world = {}
+        if scenario is not None:
+            from reactive_lang.sim.scenario import table_height
+
+            world = dict(obstacles=_scenario(scenario).obstacles, table_z=table_height())
         super().__init__(prog.statements, spec, dt, prog.source, axis_mode, object_radius, nominal=nominal,
-                         variant=variant, time_budget_s=time_budget_s)
+                         variant=variant, time_budget_s=time_budget_s, **world)
 
 
 # --------------------------------------------------------------------------- campaigns

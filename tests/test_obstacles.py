@@ -98,6 +98,33 @@ def test_a_move_to_just_above_the_table_keeps_every_link_off_it():
     assert res.summary["statements"][-1]["status"] in ("blocked", "timeout")
 
 
+def test_the_executor_keeps_the_links_off_the_table_and_the_obstacles_of_its_scenario():
+    """``rl.Executor(prog, scenario=...)``: the same rows in a loop the caller owns (here an ideal
+    plant, q = q_next): a move to 2 mm above the table stops with every arm geom the clearance
+    above it; without a scenario the executor knows no world and has no obstacle rows."""
+    prog = rl.compile("MoveTo pose(0.45, 0, 0.002) with \\timeout=2s;")
+    m = plant_model(default_spec())
+    d = mujoco.MjData(m)
+    floor = m.geom("floor").id
+    arm = [g for g in range(m.ngeom) if m.geom_contype[g] != 0 and m.body_weldid[m.geom_bodyid[g]] != 0]
+    worst = {}
+    for world in (None, PROGRAMS / "scenarios" / "post.toml"):
+        ex = rl.Executor(prog, scenario=world)
+        q, qd = np.array(default_spec().home), np.zeros(7)
+        lowest = np.inf
+        for _ in range(700):
+            if ex.done:
+                break
+            cmd = ex.step(q, qd)
+            q, qd = cmd.q_next, cmd.qd_next
+            d.qpos[:7] = q
+            mujoco.mj_kinematics(m, d)
+            lowest = min(lowest, min(mujoco.mj_geomDistance(m, d, g, floor, 1.0, None) for g in arm))
+        worst[world is None] = lowest
+    assert worst[False] >= 0.02 - 1e-3, worst
+    assert worst[True] < 0.0, worst  # no world: the fingers go into the (unknown) table
+
+
 def test_obstacle_entries_are_validated_with_located_messages():
     with pytest.raises(ScenarioError, match=r"x.toml: line 3: \[\[obstacle\]\] #1 'size'.*box.*3 numbers"):
         parse_scenario('[[obstacle]]\nshape = "box"\nsize = [0.1, 0.1]\npos = [0, 0, 0]\n', "x.toml")

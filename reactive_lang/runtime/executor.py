@@ -19,6 +19,7 @@ from reactive_lang.control.controller import Controller, ControllerConfig
 from reactive_lang.errors import ProgramError
 from reactive_lang.lang.compiler import CompiledStatement
 from reactive_lang.lang.errors import Diagnostic
+from reactive_lang.robot.geometry import link_capsules
 from reactive_lang.robot.model import RobotModel
 from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.runtime.cycle import ControlCycle
@@ -124,6 +125,8 @@ class Executor:
             position mode) or ``torque`` (the caller applies ``tau``; the controller plans from the
             measured state).
         object_radius: the object's radius for ``\\visibility`` [m].
+        obstacles: the world's obstacles (``robot.geometry.Obstacle``) every link keeps clear of.
+        table_z: the table's surface height [m], kept clear of the same way; None: no table.
 
     Attributes:
         done: True once the program ended; `step` then raises.
@@ -138,7 +141,8 @@ class Executor:
     def __init__(self, statements: Sequence[CompiledStatement], spec: RobotSpec, dt: float = 0.004,
                  source: str | None = None, axis_mode: str = "position",
                  object_radius: float = DEFAULT_OBJECT_RADIUS, *, nominal: bool = False,
-                 variant: str = "tightened", time_budget_s: float | None = None) -> None:
+                 variant: str = "tightened", time_budget_s: float | None = None, obstacles: Sequence = (),
+                 table_z: float | None = None) -> None:
         if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not 1e-3 <= dt <= 0.05:
             raise ValueError(f"dt must be a period in [0.001, 0.05] s, not {dt!r}")
         if axis_mode not in ("position", "torque"):
@@ -173,6 +177,9 @@ class Executor:
         self._rows: _Rows | None = None
         self._features: Features | None = None
         self._frames = spec.frames if spec.camera is not None else spec.arm_frames
+        self._obstacles, self._table_z = tuple(obstacles), table_z
+        if self._obstacles or table_z is not None:  # the links the obstacle rows keep clear
+            self._frames += tuple(f for f in link_capsules(spec).links if f not in self._frames)
         self._braking_since: float | None = None  # the safe stop's start [s] while braking
         self._brake_state: tuple[np.ndarray, np.ndarray] | None = None  # its commanded (q, q̇)
 
@@ -266,12 +273,13 @@ class Executor:
     def _setup(self, now: float) -> Setup:
         env = RunnerEnv(self.robot, self.dt, np.array(self.spec.home), self._event_now, self.cam is not None,
                         lambda: "visibility lost", variant=self._variant)
+        world = dict(obstacles=self._obstacles, table_z=self._table_z)
         if self._budget is None:
-            return Setup(self.spec, self.dt, self._variant, self._nominal, self.cam, self.object_radius, env)
+            return Setup(self.spec, self.dt, self._variant, self._nominal, self.cam, self.object_radius, env, **world)
         over = (f"the executor's time budget was reached (time_budget_s = {self._budget:g} s); "
                 "the arm was braked to rest")
         return Setup(self.spec, self.dt, self._variant, self._nominal, self.cam, self.object_radius, env,
-                     now + self._budget, over)
+                     now + self._budget, over, **world)
 
     def start_pose(self, st: CompiledStatement) -> StartPose:
         snap = self._measured
