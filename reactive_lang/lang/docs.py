@@ -166,6 +166,13 @@ MODIFIER_HELP: dict[str, ModifierHelp] = {
         "most half the distance to the next target (an error where both are constant in sequence, reduced at "
         "run time with a `zone` event otherwise); not with `\\until` "
         "([fly-by zones and arcs](#fly-by-zones-and-arcs))", "none: the move ends at rest"),
+    "clearance": ModifierHelp(
+        "the least distance every link of the arm keeps from each `[[obstacle]]` of the scenario and from the "
+        "table (always on; this sets the distance): one row per link capsule and obstacle that come near, "
+        "robust (Section 5) like the walls; a move blocked by an obstacle slides along it where it can and "
+        "otherwise ends `blocked`, naming it (`obstacle:<name>/<link>`); a guarded move (`\\until`) has none "
+        "unless it sets `\\clearance` (touching is its purpose)", "2 cm",
+        example="\\clearance>=5cm"),
     "nominal": ModifierHelp("no robust tightening for this statement", example="\\nominal"),
     "width": ModifierHelp("`Open`, `Close`: the opening between the finger pads to go to (the default arm: "
                           "0 to 8 cm)", "fully open (`Open`), closed (`Close`)"),

@@ -42,6 +42,9 @@ class LoweringContext:
         time_scale: the time-scaling a Cartesian plan needs from the joints at the statement's
             start (the controller's ``time_scale``), stored in the plan (``Plan.time_scale``) so
             the move's first control cycle does not compute it; None: that cycle does.
+        obstacles: the scene's obstacles (``robot.geometry.Obstacle``): every link keeps the
+            statement's clearance from each (``control/constraints/obstacle.py``).
+        table_z: the table's surface height [m], kept clear of the same way; None: no table.
     """
 
     robot: RobotSpec
@@ -55,6 +58,8 @@ class LoweringContext:
     elbow_pos: np.ndarray
     locate: Callable[[str], np.ndarray | None]
     time_scale: Callable[[Plan], float] | None = None
+    obstacles: tuple = ()
+    table_z: float | None = None
 
 
 def check_start(st: CompiledStatement, ctx: LoweringContext) -> None:
@@ -84,6 +89,7 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
     settings = st.settings
     families = settings.families({"tcp": ctx.robot.tcp, "elbow": ctx.robot.elbow}, ctx.camera, ctx.object_radius,
                                  ctx.period, ctx.variant, robot=ctx.robot)
+    families += settings.obstacle_families(ctx.obstacles, ctx.table_z, ctx.robot, ctx.period, ctx.variant)
     common = dict(constraints=families, nominal=ctx.nominal or st.nominal, compliance=st.compliance)
     spec = st.target
     if spec is None or spec.kind == "hold":

@@ -16,6 +16,7 @@ from typing import Callable
 import numpy as np
 
 from reactive_lang.control.bounds import Uncertainty
+from reactive_lang.control.constraints.obstacle import DEFAULT_CLEARANCE_M, Obstacles
 from reactive_lang.control.constraints.sight import Sight
 from reactive_lang.control.constraints.visibility import Visibility
 from reactive_lang.control.constraints.wall import Wall, Walls, wall_margin
@@ -124,6 +125,8 @@ class Settings:
         grip_width: the fingers' opening ``Open`` and ``Close`` go to [m] (None: fully open or
             closed).
         grip_force: the force each finger closes with, ``Close`` and ``Grasp`` [N] (None: default).
+        clearance: the least distance every link keeps from the obstacles and the table [m]
+            (None: ``obstacle.DEFAULT_CLEARANCE_M``).
     """
 
     walls: list[WallSpec] = field(default_factory=list)
@@ -139,6 +142,7 @@ class Settings:
     zone: float | None = None
     grip_width: float | None = None
     grip_force: float | None = None
+    clearance: float | None = None
 
     # ------------------------------------------------------------- what the settings lower to
     def cartesian_limits(self) -> MotionLimits:
@@ -182,6 +186,21 @@ class Settings:
                              period=period, variant=variant, ball_radius=radius, of=v.of)
             out += [vis, Sight(vis, radius, period=period, variant=variant, robot=robot)]
         return tuple(out)
+
+
+    def obstacle_families(self, obstacles: tuple, table_z: float | None, robot, period: float,
+                          variant: str) -> tuple:
+        """The obstacle rows (one ``Obstacles`` family): every link of ``robot`` (a ``RobotSpec``)
+        kept ``clearance`` from each of ``obstacles`` and from the table at ``table_z`` [m]; ()
+        when there is neither, and for a guarded move (``\\until``) that sets no ``\\clearance``:
+        its purpose is the contact.  (Always on: no modifier is needed, ``\\clearance`` sets the distance.)"""
+        if not obstacles and table_z is None:
+            return ()
+        if self.until_force_n is not None and self.clearance is None:
+            return ()  # a guarded move is made to touch (a surface, an obstacle): \\clearance keeps its links off
+
+        clearance = DEFAULT_CLEARANCE_M if self.clearance is None else self.clearance
+        return (Obstacles(tuple(obstacles), robot, table_z, clearance, period=period, variant=variant),)
 
 
 def settings_of(values: tuple) -> Settings:
@@ -313,6 +332,9 @@ MODIFIERS: dict[str, ModSpec] = {
     "zone": ModSpec({}, (("=",), "length", 1e-4, 1.0), statements=("MoveTo",),
                     doc="fly by: hand over to the next move within this distance of the target, e.g. \\zone=2cm",
                     build=_setting("zone")),
+    "clearance": ModSpec({}, ((">=",), "length", 0.0, 0.5), statements=("MoveTo", "MoveJ", "Wait", "always"),
+                         doc="least distance of every link from the obstacles and the table, e.g. \\clearance>=5cm",
+                         build=_setting("clearance")),
     "nominal": ModSpec({}, doc="no robust tightening for this statement",
                        build=lambda use: Setting("nominal", True)),
     "width": ModSpec({}, (("=",), "length", 0.0, 0.5), statements=("Open", "Close"),

@@ -166,13 +166,21 @@ def fingers_welded(spec: RobotSpec, opening: tuple[float, ...] | None = None) ->
     g = spec.gripper
     if g is None or not g.actuated:
         return spec.mujoco_model()
+    return fingers_welded_spec(spec, opening).compile()
+
+
+def fingers_welded_spec(spec: RobotSpec, opening: tuple[float, ...] | None = None) -> mujoco.MjSpec:
+    """``fingers_welded``'s model before it is compiled (an ``MjSpec`` to add to: mink's peer adds
+    the scene's obstacles); the robot's own ``mjspec()`` where no gripper is actuated."""
     s = spec.mjspec()
-    for act in list(s.actuators):
-        if act.target in g.joints:
-            s.delete(act)
-    for name, value in zip(g.joints, opening or g.opening):
-        _lock_joint(s, s.joint(name), value)
-    return s.compile()
+    g = spec.gripper
+    if g is not None and g.actuated:
+        for act in list(s.actuators):
+            if act.target in g.joints:
+                s.delete(act)
+        for name, value in zip(g.joints, opening or g.opening):
+            _lock_joint(s, s.joint(name), value)
+    return s
 
 
 def _uniform_site(spec: mujoco.MjSpec, name: str, body, pos: np.ndarray, quat: np.ndarray, where, key: str,

@@ -51,6 +51,8 @@ class Setup:
         env: what runners need of the run (events, the camera's estimate, ...).
         deadline: the run ends at this time [s] (braking to rest), None: no limit.
         over_time: the reason a statement gets when the deadline ends it.
+        obstacles: the scene's obstacles every link keeps clear of (``robot.geometry.Obstacle``).
+        table_z: the table's surface height [m], which every link keeps clear of; None: no table.
     """
 
     robot: RobotSpec
@@ -62,6 +64,8 @@ class Setup:
     env: RunnerEnv
     deadline: float | None = None
     over_time: str = ""
+    obstacles: tuple = ()
+    table_z: float | None = None
 
 
 @dataclass(frozen=True)
@@ -366,7 +370,8 @@ class Interpreter:
             grip = self.tick.gripper
             camera = robot_camera(s.robot, grip.width if grip is not None else hand.command.width)
         ctx = LoweringContext(s.robot, s.period, s.variant, s.nominal, camera, s.object_radius,
-                              pose.tcp_pos, pose.tcp_rot, pose.elbow_pos, pose.locate, pose.time_scale)
+                              pose.tcp_pos, pose.tcp_rot, pose.elbow_pos, pose.locate, pose.time_scale,
+                              obstacles=s.obstacles, table_z=s.table_z)
         try:
             plan = lower(st, ctx)
         except LoweringError as exc:

@@ -66,23 +66,42 @@ GRASP_FRICTION = (1.0, 0.01, 0.0001)
 #: (arm.xml): with MuJoCo's default the pads sank 12 mm into a 50 g ball.
 GRASP_SOLREF = (-30000.0, -300.0)
 
+#: Colour of the obstacles in the plant (RGBA): a grey blue, far from any colour the camera looks for.
+OBSTACLE_RGBA = (0.35, 0.45, 0.6, 1.0)
 
-def plant_model(spec: RobotSpec, objects: tuple[SceneObject, ...] | None = None) -> mujoco.MjModel:
+
+def add_obstacles(s: mujoco.MjSpec, obstacles) -> None:
+    """The scenario's obstacles (``robot.geometry.Obstacle``) as static geoms of the world body,
+    named ``obstacle:<name>``: they collide with the robot's geoms (``conaffinity`` =
+    ``ROBOT_CONTACT_BIT``) and with nothing else.  A capsule's axis is world z (MuJoCo's size: its
+    radius and half-length, as the scenario's)."""
+    types = {"box": mujoco.mjtGeom.mjGEOM_BOX, "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
+             "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE}
+    for o in obstacles:
+        size = list(o.size) + [0.0] * (3 - len(o.size))
+        s.worldbody.add_geom(name=f"obstacle:{o.name}", type=types[o.shape], size=size, pos=list(o.pos),
+                             rgba=list(OBSTACLE_RGBA), contype=0, conaffinity=ROBOT_CONTACT_BIT)
+
+
+def plant_model(spec: RobotSpec, objects: tuple[SceneObject, ...] | None = None, obstacles=()) -> mujoco.MjModel:
     """The simulated world for a robot: the default arm's ``scene.xml``, or a profile's robot
     (``spec.mjspec()``) with the scene parts, ``scene.xml``'s options and visual settings, one
     torque motor per arm joint (the robot's own actuators removed; ``ctrlrange`` = the torque
     limits) and the force/torque sensors at ``tcp``.  The robot's geoms collide with the table and
     with nothing else (``ROBOT_CONTACT_BIT``), the plant's friction is the model's joint damping and
-    frictionloss (or the profile's ``[friction]`` table, already in ``spec.mjspec()``).
+    frictionloss (or the profile's ``[friction]`` table, already in ``spec.mjspec()``); and the
+    scenario's ``obstacles`` (``add_obstacles``).
 
     ``objects`` None keeps the scene files' one ``ball`` (its position and radius are the caller's
     to set); otherwise the ball is replaced by these objects (``add_objects``).
     """
     if spec.source is None:
-        if objects is None:
+        if objects is None and not obstacles:
             return mujoco.MjModel.from_xml_path(str(SCENE_XML))  # arm.xml's geoms: ROBOT_CONTACT_BIT
         s = mujoco.MjSpec.from_file(str(SCENE_XML))
-        add_objects(s, objects)
+        if objects is not None:
+            add_objects(s, objects)
+        add_obstacles(s, obstacles)
         return s.compile()
     s = spec.mjspec()
     scene = mujoco.MjSpec.from_file(str(SCENE_XML))
@@ -114,6 +133,7 @@ def plant_model(spec: RobotSpec, objects: tuple[SceneObject, ...] | None = None)
         s.add_sensor(name=name, type=kind, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=spec.tcp)
     if objects is not None:
         add_objects(s, objects)
+    add_obstacles(s, obstacles)
     return s.compile()
 
 
@@ -237,7 +257,7 @@ class World:
         self.objects = scenario.scene_objects
         # the scene files' own ball, welded: the default scene exactly as its files are
         only_ball = scenario.ball and not scenario.objects and not scenario.ball_free
-        self.model = plant_model(spec, None if only_ball else self.objects)
+        self.model = plant_model(spec, None if only_ball else self.objects, scenario.obstacles)
         self.model.opt.timestep = scenario.physics_dt
         self.model.dof_damping[:] *= scenario.friction_scale
         self.model.dof_frictionloss[:] *= scenario.friction_scale
@@ -404,7 +424,7 @@ class World:
         return self.data.site_xpos[site] if site >= 0 else self.data.xipos[body]
 
     def external_wrench_at_tcp(self, t: float) -> np.ndarray:
-        """The pushes active at t and the table's contact forces on the robot, as one wrench at
+        """The pushes active at t and the table's and obstacles' contact forces on the robot, as one wrench at
         the TCP [N; N·m], shape (6,)."""
         wrench = np.zeros(6)
         tcp = self.data.site_xpos[self._tcp]
