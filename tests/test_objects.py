@@ -37,7 +37,7 @@ def test_move_to_a_named_object_ends_at_it_and_leaves_the_other_in_place(to_box)
     a = to_box.log
     assert to_box.status == "completed", to_box.reason
     assert list(a["object_names"]) == ["blue_box", "red_ball"] and a["object_pos"].shape == (len(a["t"]), 2, 3)
-    np.testing.assert_allclose(a["object_pos"][0, BOX], [0.45, -0.10, 0.02])
+    np.testing.assert_allclose(a["object_pos"][0, BOX], [0.45, -0.10, 0.10])
     assert np.linalg.norm(a["tcp_pos"][-1] - a["object_pos"][-1, BOX]) < 2e-3  # located by the camera
     moved = np.linalg.norm(a["object_pos"][:, BALL] - a["object_pos"][0, BALL], axis=1)
     assert moved.max() < 1e-3  # the free ball rests where it lies (it settles 0.3 mm into the table)

@@ -26,7 +26,7 @@ PROGRAMS = ROOT / "programs"
 def min_distance(log_q, obstacles, name):
     """The least MuJoCo distance (``mj_geomDistance``) between any arm geom and the obstacle
     ``name`` over the logged joint positions (K, n) [m]."""
-    m = plant_model(default_spec(), obstacles)
+    m = plant_model(default_spec(), obstacles=obstacles)
     d = mujoco.MjData(m)
     post = m.geom(f"obstacle:{name}").id
     arm = [g for g in range(m.ngeom) if m.geom_contype[g] != 0]

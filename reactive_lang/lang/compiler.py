@@ -99,6 +99,9 @@ class CompiledStatement:
     runner: ClassVar[type]
     #: the program ends after it (``Stop``)
     ends_program: ClassVar[bool] = False
+    #: the gripper's fingers may come down to the table (``Grasp``, ``Release``: they reach around
+    #: an object resting on it): their capsules get no table rows; every other link keeps its clearance
+    fingers_to_table: ClassVar[bool] = False
 
     span: ast.Span
     text: str

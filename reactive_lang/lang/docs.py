@@ -171,7 +171,9 @@ MODIFIER_HELP: dict[str, ModifierHelp] = {
         "table (always on; this sets the distance): one row per link capsule and obstacle that come near, "
         "robust (Section 5) like the walls; a move blocked by an obstacle slides along it where it can and "
         "otherwise ends `blocked`, naming it (`obstacle:<name>/<link>`); a guarded move (`\\until`) has none "
-        "unless it sets `\\clearance` (touching is its purpose)", "2 cm",
+        "unless it sets `\\clearance` (touching is its purpose); in a `Grasp`, a `Release` and every move "
+        "while an object is held the gripper's fingers have no row with the table (they reach around an "
+        "object resting on it, or put one down)", "2 cm",
         example="\\clearance>=5cm"),
     "nominal": ModifierHelp("no robust tightening for this statement", example="\\nominal"),
     "width": ModifierHelp("`Open`, `Close`: the opening between the finger pads to go to (the default arm: "

@@ -45,6 +45,8 @@ class LoweringContext:
         obstacles: the scene's obstacles (``robot.geometry.Obstacle``): every link keeps the
             statement's clearance from each (``control/constraints/obstacle.py``).
         table_z: the table's surface height [m], kept clear of the same way; None: no table.
+        holding: the gripper holds an object: its fingers may come to the table (to put it down),
+            as in a ``Grasp`` (``CompiledStatement.fingers_to_table``).
     """
 
     robot: RobotSpec
@@ -60,6 +62,7 @@ class LoweringContext:
     time_scale: Callable[[Plan], float] | None = None
     obstacles: tuple = ()
     table_z: float | None = None
+    holding: bool = False
 
 
 def check_start(st: CompiledStatement, ctx: LoweringContext) -> None:
@@ -89,7 +92,8 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
     settings = st.settings
     families = settings.families({"tcp": ctx.robot.tcp, "elbow": ctx.robot.elbow}, ctx.camera, ctx.object_radius,
                                  ctx.period, ctx.variant, robot=ctx.robot)
-    families += settings.obstacle_families(ctx.obstacles, ctx.table_z, ctx.robot, ctx.period, ctx.variant)
+    families += settings.obstacle_families(ctx.obstacles, ctx.table_z, ctx.robot, ctx.period, ctx.variant,
+                                           st.fingers_to_table or ctx.holding)
     common = dict(constraints=families, nominal=ctx.nominal or st.nominal, compliance=st.compliance)
     spec = st.target
     if spec is None or spec.kind == "hold":

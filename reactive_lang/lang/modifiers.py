@@ -26,6 +26,7 @@ from reactive_lang.control.plan import (
 )
 from reactive_lang.lang import ast
 from reactive_lang.lang.errors import LoweringError
+from reactive_lang.robot.geometry import finger_links
 
 #: Comparison of a wall: the allowed side.
 WALL_SIDES = (">=", "<=")
@@ -189,18 +190,20 @@ class Settings:
 
 
     def obstacle_families(self, obstacles: tuple, table_z: float | None, robot, period: float,
-                          variant: str) -> tuple:
+                          variant: str, fingers_to_table: bool = False) -> tuple:
         """The obstacle rows (one ``Obstacles`` family): every link of ``robot`` (a ``RobotSpec``)
-        kept ``clearance`` from each of ``obstacles`` and from the table at ``table_z`` [m]; ()
+        kept ``clearance`` from each of ``obstacles`` and from the table at ``table_z`` [m], the
+        gripper's fingers excepted from the table with ``fingers_to_table`` (``Grasp``, ``Release``); ()
         when there is neither, and for a guarded move (``\\until``) that sets no ``\\clearance``:
         its purpose is the contact.  (Always on: no modifier is needed, ``\\clearance`` sets the distance.)"""
         if not obstacles and table_z is None:
             return ()
         if self.until_force_n is not None and self.clearance is None:
             return ()  # a guarded move is made to touch (a surface, an obstacle): \\clearance keeps its links off
-
         clearance = DEFAULT_CLEARANCE_M if self.clearance is None else self.clearance
-        return (Obstacles(tuple(obstacles), robot, table_z, clearance, period=period, variant=variant),)
+        spared = finger_links(robot) if fingers_to_table else ()
+        return (Obstacles(tuple(obstacles), robot, table_z, clearance, period=period, variant=variant,
+                          table_spared=spared),)
 
 
 def settings_of(values: tuple) -> Settings:

@@ -220,3 +220,12 @@ def link_capsules(spec: RobotSpec) -> LinkCapsules:
     out = LinkCapsules(tuple(names), tuple(links), np.array(body, np.int64), np.array(a).reshape(-1, 3),
                        np.array(b).reshape(-1, 3), np.array(r, float))
     return spec.keep("link_capsules", out)
+
+
+def finger_links(spec: RobotSpec) -> tuple[str, ...]:
+    """The bodies an actuated gripper's finger joints move (their link frames), () without one."""
+    g = spec.gripper
+    if g is None or not g.actuated:
+        return ()
+    m = spec.mujoco_model()
+    return tuple(m.body(int(m.joint(j).bodyid[0])).name for j in g.joints)

@@ -371,7 +371,8 @@ class Interpreter:
             camera = robot_camera(s.robot, grip.width if grip is not None else hand.command.width)
         ctx = LoweringContext(s.robot, s.period, s.variant, s.nominal, camera, s.object_radius,
                               pose.tcp_pos, pose.tcp_rot, pose.elbow_pos, pose.locate, pose.time_scale,
-                              obstacles=s.obstacles, table_z=s.table_z)
+                              obstacles=s.obstacles, table_z=s.table_z,
+                              holding=hand is not None and hand.held is not None)
         try:
             plan = lower(st, ctx)
         except LoweringError as exc:

@@ -138,6 +138,7 @@ class GraspStatement(GoalStatement):
     """``Grasp object``: its goal is the pre-grasp, the object ``APPROACH_M`` below it."""
 
     flown_into: ClassVar[bool] = False  # it starts at rest: a zone before it ends at rest
+    fingers_to_table: ClassVar[bool] = True  # the fingers reach around an object on the table
 
     kind: ClassVar[str] = "Grasp"
     runner: ClassVar[type] = GraspRunner

@@ -85,6 +85,7 @@ class ReleaseStatement(GoalStatement):
     """``Release``: its goal is the retreat, ``RETREAT_M`` above the TCP's pose at the start."""
 
     flown_into: ClassVar[bool] = False  # it starts at rest: a zone before it ends at rest
+    fingers_to_table: ClassVar[bool] = True  # the fingers reach around an object on the table
 
     kind: ClassVar[str] = "Release"
     runner: ClassVar[type] = ReleaseRunner

@@ -38,12 +38,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from reactive_lang.control.bounds import Uncertainty, bound_kernel, effective_variant
 from reactive_lang.control.constraints import RowContext
 from reactive_lang.control.constraints.wall import WALL_UNCERTAINTY
 from reactive_lang.control.qp import Block
+from reactive_lang.jit import njit
 from reactive_lang.robot.geometry import Obstacle, link_capsules
 from reactive_lang.robot.spec import RobotSpec
 
@@ -222,10 +222,11 @@ def pair_row(pos, rot, jac, jdqd, qd, link, a, b, r_cap, kind, c, h, r_obs, E, w
 
 
 @njit(cache=True)
-def _broad(pos, rot, link, a, b, r_cap, kind, c, bound_r, horizon, clearance, cand, work):
+def _broad(pos, rot, link, a, b, r_cap, kind, c, bound_r, horizon, clearance, table_ok, cand, work):
     """Pairs whose bounding volumes are within ``horizon`` of the clearance, into ``cand``
     (3, pairs): rows ``C_MARGIN`` (a lower bound of the margin), ``C_CAPSULE``, ``C_OBSTACLE``;
-    returns their count.  work: (4, 3) scratch."""
+    returns their count.  table_ok: (k,) whether capsule k has a pair with the table; work: (4, 3)
+    scratch."""
     count = 0
     A, B = work[0], work[1]
     for k in range(link.shape[0]):
@@ -234,6 +235,8 @@ def _broad(pos, rot, link, a, b, r_cap, kind, c, bound_r, horizon, clearance, ca
         half = 0.5 * math.sqrt((B[0] - A[0]) ** 2 + (B[1] - A[1]) ** 2 + (B[2] - A[2]) ** 2)
         for m in range(kind.shape[0]):
             if kind[m] == PLANE:
+                if not table_ok[k]:
+                    continue
                 gap = min(A[2], B[2]) - c[m, 2] - r_cap[k]
             else:
                 gap = (math.sqrt((mx - c[m, 0]) ** 2 + (my - c[m, 1]) ** 2 + (mz - c[m, 2]) ** 2)
@@ -247,14 +250,15 @@ def _broad(pos, rot, link, a, b, r_cap, kind, c, bound_r, horizon, clearance, ca
 
 
 @njit(cache=True)
-def _obstacle_rows(pos, rot, jac, jdqd, qd, e_q, link, a, b, r_cap, kind, c, h, r_obs, bound_r, params, paper,
-                   v_return, T, cand, chosen, E, lo, hi, margins, work):
+def _obstacle_rows(pos, rot, jac, jdqd, qd, e_q, link, a, b, r_cap, kind, c, h, r_obs, bound_r, table_ok, params,
+                   paper, v_return, T, cand, chosen, E, lo, hi, margins, work):
     """The rows of the nearest pairs into E (R, n), lo, hi (R,), the rest free; ``chosen`` (2, R)
     gets each row's (capsule, obstacle), -1 for a free row, ``margins`` (R,) its margin d -
     clearance [m].  e_q: measured minus commanded joints (n,) [rad] (position mode; zeros
-    otherwise): the real link is E·e_q farther.  work: (4, 3) scratch.  Returns (every row
-    recoverable, pairs measured)."""
-    count = _broad(pos, rot, link, a, b, r_cap, kind, c, bound_r, params[HORIZON], params[CLEARANCE], cand, work)
+    otherwise): the real link is E·e_q farther.  table_ok: (k,) capsule k has a pair with the
+    table.  work: (4, 3) scratch.  Returns (every row recoverable, pairs measured)."""
+    count = _broad(pos, rot, link, a, b, r_cap, kind, c, bound_r, params[HORIZON], params[CLEARANCE], table_ok,
+                   cand, work)
     R = E.shape[0]
     # narrow phase over the candidates: the true margin
     for p in range(count):
@@ -311,6 +315,8 @@ class Obstacles:
         horizon: the broad phase's reach beyond the clearance [m].
         held: extra capsules on the hand for a held object (the gripper's hook): (frame, a (3,),
             b (3,), radius) in the frame, each [m]; () for none.
+        table_spared: link frames whose capsules get no row with the table (the fingers of a
+            ``Grasp``, which reach around an object resting on it).
     """
 
     name = "obstacles"
@@ -319,7 +325,7 @@ class Obstacles:
     def __init__(self, obstacles: tuple[Obstacle, ...], robot: RobotSpec, table_z: float | None = None,
                  clearance: float = DEFAULT_CLEARANCE_M, a_max: float = 1.0, unc: Uncertainty = WALL_UNCERTAINTY,
                  period: float = 0.004, variant: str = "tightened", max_rows: int = MAX_ROWS,
-                 horizon: float = HORIZON_M, held: tuple = ()):
+                 horizon: float = HORIZON_M, held: tuple = (), table_spared: tuple[str, ...] = ()):
         caps = link_capsules(robot)
         self.obstacles = tuple(obstacles)
         self.clearance = float(clearance)
@@ -356,6 +362,8 @@ class Obstacles:
             p[DP], p[DV], p[NU_P], p[NU_V], p[DA] = (0.0,) * 5 if nominal else (unc.dp, unc.dv, unc.nu_p, unc.nu_v,
                                                                                  unc.da)
             self._params[nominal] = p
+        spared = set(table_spared)
+        self._table_ok = np.array([self.links[j] not in spared for j in self._body], np.bool_)
         pairs = len(self._r) * len(self._kind)
         self._cand = np.empty((3, max(pairs, 1)))
         self._chosen = np.full((2, self.max_rows), -1, np.int64)
@@ -392,7 +400,7 @@ class Obstacles:
                 self._zero = np.zeros(snap.q.shape[0])
             e_q = self._zero
         ok, _ = _obstacle_rows(snap.pos, snap.rot, snap.jac, snap.jdot_qdot, snap.qd, e_q, rows, self._a, self._b,
-                               self._r, self._kind, self._c, self._h, self._ro, self._bound,
+                               self._r, self._kind, self._c, self._h, self._ro, self._bound, self._table_ok,
                                self._params[ctx.nominal], self.paper, ctx.return_speed, ctx.period, self._cand,
                                self._chosen, block.E, block.lo, block.hi, self._margins, self._work)
         labels, names, pairs = ctx.run.labels, self.names, self._pair_names
