@@ -79,3 +79,13 @@ def test_a_line_that_is_not_kept_says_so_with_the_amount(monkeypatch):
     assert len(events) == 1 and "line 2 MoveTo" in events[0]["detail"]
     reported = float(events[0]["detail"].split(" by ")[1].split(" mm")[0]) * 1e-3
     assert abs(reported - measured) <= 0.1e-3 + 0.05 * measured
+    # the log's active rows (``active_rows``): stage 1 was solved again to keep the path
+    # (``path_progress``) in some cycles, and only in cycles where a joint or torque bound was active
+    # at the first solution's place (the second solve keeps them: ``Controller._keep_path``)
+    from reactive_lang.control.active import ACTIVE_FAMILIES
+
+    masks = a["active_rows"]
+    col = {f: masks[:, i] for i, f in enumerate(ACTIVE_FAMILIES)}
+    kept = col["path_progress"] != 0
+    assert masks.min() >= 0 and kept.sum() >= 5, f"path_progress active in {kept.sum()} cycles"
+    assert np.all((col["joint"][kept] != 0) | (col["torque"][kept] != 0))

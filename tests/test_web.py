@@ -32,16 +32,19 @@ CHROMIUM_ARGS = ["--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-s
 PROGRAM = "MoveTo pose(0.42, 0.0, 0.30) with \\y-wall>=-0.02 \\speed<=0.4;\nMoveTo here + (0, -0.12, 0) with \\y-wall>=-0.02;\n"
 #: In the arm's region, at least this share of pixels must change when the arm is hidden or moved.
 MIN_CHANGED = 0.02
+#: The eye image's ball (its drawn box's centre) lies this close to the log's ``features_true`` [px].
+BALL_PX = 3.0
 ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory) -> Path:
-    """A short run (no camera) written as ``rlang run`` writes it: log.npz and summary.json."""
+    """A short run written as ``rlang run`` writes it: log.npz and summary.json (with the camera:
+    the log's ``features_true`` place the ball in the eye image)."""
     import reactive_lang as rl
 
     out = tmp_path_factory.mktemp("run")
-    rl.run(rl.compile(PROGRAM, file="view.rl"), camera=False, log_path=out / "log.npz",
+    rl.run(rl.compile(PROGRAM, file="view.rl"), camera=True, log_path=out / "log.npz",
            summary_path=out / "summary.json")
     return out
 
@@ -58,7 +61,7 @@ def browser():
 
 
 def _open(browser, url: str):
-    page = browser.new_page(viewport={"width": 960, "height": 600})
+    page = browser.new_page(viewport={"width": 960, "height": 800})
     page.goto(url)
     page.wait_for_selector("canvas[data-engine]", state="attached", timeout=120_000)
     _wait_field(page, "now", lambda v: v.startswith("t = "), timeout_s=120)
@@ -141,10 +144,24 @@ def test_page_draws_the_arm_and_the_scrubber_moves_it(run_dir, browser):
         view.close()
 
 
+def _ball_pixels(img: np.ndarray) -> np.ndarray:
+    """Where the rendered ball's dark orange is (not the overlays' bright colours, not the purple
+    tint of the pixels the hand hides), (H, W) bool."""
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return (r > 60) & (r > 2 * g) & (r < 220) & (2 * b < r)
+
+
 def _ball_share(img: np.ndarray) -> float:
-    """The share of pixels of the rendered ball's dark orange (not the overlays' bright colours)."""
-    r, g = img[..., 0], img[..., 1]
-    return float(((r > 60) & (r > 2 * g) & (r < 220)).mean())
+    """The share of the image's pixels that are the rendered ball's."""
+    return float(_ball_pixels(img).mean())
+
+
+def _ball_centre(img: np.ndarray, image_size: np.ndarray) -> np.ndarray:
+    """The centre of the ball's drawn pixels' box, in the camera image's pixels (the element on
+    the page may be scaled), shape (2,) [px]."""
+    ys, xs = np.nonzero(_ball_pixels(img))
+    scale = np.asarray(image_size, float) / np.array([img.shape[1], img.shape[0]])
+    return scale * np.array([(xs.min() + xs.max() + 1) / 2, (ys.min() + ys.max() + 1) / 2])
 
 
 def _eye_shot(page, view, row: int) -> np.ndarray:
@@ -158,7 +175,12 @@ def _eye_shot(page, view, row: int) -> np.ndarray:
         time.sleep(0.1)
     assert view.image_row == row, f"the eye image of row {row} was never rendered (last: {view.image_row})"
     time.sleep(1.0)  # the image's bytes reach the page
-    png = page.locator("img[src^='blob:']").first.screenshot(timeout=60_000)
+    # the page's pixels in the element's box (an element screenshot waits for the element to keep
+    # its box over two animation frames, which a loaded machine's software renderer may never give)
+    image = page.locator("img[src^='blob:']").first
+    image.scroll_into_view_if_needed(timeout=60_000)
+    box = image.bounding_box(timeout=60_000)
+    png = page.screenshot(clip=box, timeout=60_000)
     return np.asarray(Image.open(BytesIO(png)).convert("RGB")).astype(int)
 
 
@@ -174,6 +196,11 @@ def test_page_shows_the_eye_camera_image_and_the_scrubber_changes_it(run_dir, br
         for name, img in (("first", first), ("last", last)):
             assert img.shape[0] > 50 and img.shape[1] > 50, f"the {name} eye image element is {img.shape[:2]} px"
             assert _ball_share(img) > 0.001, f"no rendered ball in the {name} eye image: blank or not rendered"
+        for row, img in ((0, first), (view.data.rows - 1, last)):  # drawn where the camera saw it
+            true = view.data.a["features_true"][row]
+            drawn = _ball_centre(img, view.data.a["image_size"])
+            assert np.all(np.isfinite(true)) and np.linalg.norm(drawn - true) <= BALL_PX, \
+                f"row {row}: the ball is drawn at {drawn.round(1)} px, the log's features_true is {true.round(1)}"
         share = _changed(first, last).mean()
         assert share > 0.002, f"the scrubber moved, the eye image changed by {share:.2%} only"
         page.close()
@@ -226,7 +253,30 @@ def test_the_wall_turns_red_where_the_arm_comes_close(run_dir):
         view.close()
 
 
-def test_active_and_near_at_t_is_derived_from_the_log(run_dir):
+def test_active_at_t_is_what_the_log_says_the_controller_had_active(run_dir):
+    """``active at t`` reads the log's ``active_rows``: the second move's target lies behind the
+    wall, which holds the arm there (``planned_position``); the first move never touches it."""
+    from reactive_lang.control.active import ACTIVE_FAMILIES
+
+    view = open_replay(str(run_dir), port=free_port())
+    try:
+        a, names = view.data.a, view.scene.spec.joint_names
+        walls = a["active_rows"][:, ACTIVE_FAMILIES.index("walls")]
+        assert not np.any(walls[a["statement"] == 0]) and walls[-1] == 1
+        view.show(0)
+        assert view._qp_active.value == "none"
+        view.show(view.data.rows - 1)
+        assert view._qp_active.value == "\\y-wall>=-0.02 (tcp, elbow)"
+        a["active_rows"][0] = 0
+        a["active_rows"][0, ACTIVE_FAMILIES.index("joint")] = 0b100
+        a["active_rows"][0, ACTIVE_FAMILIES.index("task_velocity")] = 0b100
+        view.show(0)
+        assert view._qp_active.value == f"{names[2]} bound, TCP speed z"
+    finally:
+        view.close()
+
+
+def test_near_at_t_is_derived_from_the_log(run_dir):
     view = open_replay(str(run_dir), port=free_port())
     try:
         a, lim, names = view.data.a, view.scene.spec.limits, view.scene.spec.joint_names
@@ -312,5 +362,77 @@ def test_live_page_follows_a_repl_session(browser):
         proc.stdin.write(":quit\n")
         proc.stdin.flush()
         assert proc.wait(60) == 0
+    finally:
+        proc.kill()
+
+
+def test_a_host_other_than_this_machine_warns(run_dir, monkeypatch, capsys):
+    """``rlang view --host``: 127.0.0.1 (the default) serves quietly; another address binds there
+    and warns that anyone who can reach the machine sees the run."""
+    from reactive_lang.web import server
+
+    bound = []
+    monkeypatch.setattr(server.ViewServer, "serve_forever", lambda self: (bound.append(self.host), self.close()))
+    for host, warned in (("127.0.0.1", False), ("0.0.0.0", True)):
+        assert main(["view", str(run_dir), "--host", host, "--port", str(free_port())]) == 0
+        err = capsys.readouterr().err
+        assert f"serving http://{host}:" in err and bound[-1] == host
+        assert ("warning: serving on 0.0.0.0:" in err and "no authentication" in err) == warned, err
+
+
+class _Lines:
+    """A child's stream read line by line on a thread (so a full pipe never blocks the child)."""
+
+    def __init__(self, stream):
+        import threading
+
+        self.lines: list[str] = []
+        self._thread = threading.Thread(target=lambda: self.lines.extend(iter(stream.readline, "")), daemon=True)
+        self._thread.start()
+
+    def wait_for(self, text: str, timeout_s: float) -> None:
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            if any(text in line for line in self.lines):
+                return
+            time.sleep(0.2)
+        raise AssertionError(f"never printed {text!r}; printed: {''.join(self.lines)[-2000:]}")
+
+    def has(self, text: str) -> bool:
+        return any(text in line for line in list(self.lines))
+
+
+#: A run long enough to watch live: back and forth along y.
+LIVE_PROGRAM = "repeat 40 { MoveTo pose(0.45, 0.15, 0.30) with \\speed<=0.5; MoveTo pose(0.45, -0.15, 0.30) with \\speed<=0.5; }\n"
+
+
+def test_the_live_page_of_run_serve_follows_the_run(browser, tmp_path):
+    """``rlang run PROGRAM --serve PORT``: while the run goes on, the served page's time advances
+    and the arm's pixels change; Ctrl-C brakes the run, and the page stays up until a second one."""
+    program = tmp_path / "live.rl"
+    program.write_text(LIVE_PROGRAM)
+    port = free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "reactive_lang.cli.main", "run", str(program), "--no-camera",
+                             "--quiet", "--log", str(tmp_path / "log.npz"), "--summary", str(tmp_path / "s.json"),
+                             "--serve", str(port)], cwd=ROOT, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, bufsize=1)
+    err = _Lines(proc.stderr)
+    try:
+        err.wait_for(f"serving http://127.0.0.1:{port}/", 180)
+        page = _open(browser, f"http://127.0.0.1:{port}/")
+        first_text, first = _field(page, "now"), _shot(page)
+        later_text = _wait_field(page, "now", lambda v: v.startswith("t = ") and v != first_text)
+        later = _shot(page)
+        assert not err.has("the run has ended"), "the run ended before the page could follow it: make it longer"
+        t_first, t_later = float(first_text.split()[2]), float(later_text.split()[2])
+        assert t_later > t_first, f"the live page's time went from {t_first} s to {t_later} s"
+        share = _changed(first, later).mean()
+        assert share > 0.005, f"the live page changed by {share:.2%} only while the arm moved"
+        proc.send_signal(2)  # the first Ctrl-C brakes the run; its files are written
+        err.wait_for("the page stays up until Ctrl-C", 120)
+        assert (tmp_path / "log.npz").is_file()
+        proc.send_signal(2)
+        assert proc.wait(60) == 130
+        page.close()
     finally:
         proc.kill()

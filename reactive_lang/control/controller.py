@@ -20,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
+from reactive_lang.control.active import ACTIVE_FAMILIES, active_masks, row_bits
 from reactive_lang.control.bounds import Uncertainty
 from reactive_lang.control.constraints import Constraint, RowContext, RunState
 from reactive_lang.control.constraints.joint import JointBox, TorqueRows
@@ -158,6 +159,10 @@ class Command:
             ``path_progress`` when stage 1 was solved again to keep the path, ``_keep_path``), and
             the walls the plan's target lies behind (``planned_position``: they hold the arm from
             its target).
+        active_rows: ``active`` as one bit mask per ``ACTIVE_FAMILIES`` column (``active_masks``),
+            shape (len(ACTIVE_FAMILIES),): bit j of a column is the family's j-th row (the joint
+            box's and the torque rows' bit j is joint j + 1; a walls family's rows are its walls in
+            order).  All zero in a safe stop.
         margins: margins the families reported at k (e.g. ``image`` [px] while visibility is on).
         qp_size: (variables, constraints) of stage 1.
         timings_us: per stage: otg, rows, qp1, qp2, total.
@@ -189,6 +194,7 @@ class Command:
     plan_duration: float
     stage2: Stage2Status = Stage2Status.OK
     relaxed: tuple[Relaxation, ...] = ()
+    active_rows: np.ndarray = field(default_factory=lambda: np.zeros(len(ACTIVE_FAMILIES), dtype=np.int64))
 
 
 @dataclass(slots=True)
@@ -262,6 +268,7 @@ class _Setup:
     no_offset: np.ndarray  # zeros: no admittance acceleration (read-only)
     target_walls: tuple[str, ...]  # the walls the planned target was moved onto (``planned_position``)
     demand: np.ndarray  # the cost's g of this cycle (``_cost_kernel``), (m,)
+    row_bits: dict[str, tuple[int, int]]  # row label -> its ``active_rows`` column and bit (``row_bits``)
 
 
 #: When joint or torque bounds keep the arm from its reference, stage 1 is solved again with the
@@ -402,6 +409,7 @@ class Controller:
             task.jdot_qdot, task.xd, ref.acc, offset_acc, setup.jerk_step, setup.acc_cap, ref.ok, T)
         timings = {"otg": (t1 - t0) * 1e6, "rows": (t2 - t1) * 1e6, "qp1": (t3 - t2) * 1e6,
                    "qp2": (t4 - t3) * 1e6, "total": (time.perf_counter() - t0) * 1e6}
+        active = sol.active + setup.target_walls if setup.target_walls else sol.active
         return Command(
             q_next=q_next,
             qd_next=qd_next,
@@ -414,7 +422,7 @@ class Controller:
             task_vel_next=task_vel_next,
             status=status,
             reason="; ".join(reasons),
-            active=sol.active + setup.target_walls if setup.target_walls else sol.active,
+            active=active,
             unkept=tuple(unrecoverable),
             margins=ctx.margins,
             qp_size=problem.size,
@@ -422,6 +430,7 @@ class Controller:
             plan_duration=ref.duration,
             stage2=stage2,
             relaxed=tuple(relaxed),
+            active_rows=active_masks(active, setup.row_bits),
         )
 
     def problem(self, meas: Measurement, plan: Plan, run: RunState | None = None) -> QpProblem:
@@ -514,7 +523,8 @@ class Controller:
             no_offset.flags.writeable = False
             setup = self._setups[id(plan)] = _Setup(plan, limits, families, layout, target,
                                                     limits.j_max * self.config.period, 0.999 * limits.a_max,
-                                                    weights, no_offset, target_walls, np.zeros(len(target)))
+                                                    weights, no_offset, target_walls, np.zeros(len(target)),
+                                                    row_bits(self.joint_box.names, families))
             if len(self._setups) > SETUP_CACHE_SIZE:
                 self._setups.popitem(last=False)
         return setup

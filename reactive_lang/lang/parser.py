@@ -201,7 +201,16 @@ class _ToAst(Transformer_NonRecursive):
 
 
 def _expected(exc: UnexpectedInput) -> list[str]:
-    allowed = getattr(exc, "expected", None) or getattr(exc, "allowed", None) or set()
+    """What the parser could have taken where ``exc`` happened, in words: the terminals of its
+    state's row of the parse table.  Not the contextual lexer's set (``exc.allowed``): that one
+    lacks the keywords, which its ``NAME`` retypes, and a state's lexer may be shared by states
+    that accept different terminals."""
+    state = getattr(exc, "state", None)
+    table = getattr(getattr(state, "parse_conf", None), "parse_table", None)
+    if table is not None:
+        allowed = {t for t in table.states[state.position] if t.isupper()}
+    else:
+        allowed = getattr(exc, "expected", None) or getattr(exc, "allowed", None) or set()
     return sorted({_TOKEN_WORDS.get(t, t.lower()) for t in allowed if not t.startswith("__")})
 
 

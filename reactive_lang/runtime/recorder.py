@@ -15,6 +15,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from reactive_lang.control.active import ACTIVE_FAMILIES, ACTIVE_BITS, bits_of
 from reactive_lang.control.controller import Command
 from reactive_lang.lang.modifiers import WallSpec
 from reactive_lang.robot.spec import JointLimits
@@ -205,13 +206,18 @@ def declared_wall_margins(a: dict, walls_by_statement) -> dict[str, float | None
     return out
 
 
+def _wall_key(w: WallSpec) -> tuple:
+    """What makes two declared walls one entry of the summary's ``walls``."""
+    return (w.axis, w.side, float(w.value), tuple(w.frames))
+
+
 def declared_walls(walls_by_statement) -> list[dict]:
     """Each wall declared in the run, once: ``axis``, ``side``, ``value`` [m], ``frames`` and the
     ``statements`` (indices into the log's ``statement``) that declared it (for ``rlang view``)."""
     out: dict[tuple, dict] = {}
     for i, walls in enumerate(walls_by_statement):
         for w in walls:
-            key = (w.axis, w.side, float(w.value), tuple(w.frames))
+            key = _wall_key(w)
             entry = out.setdefault(key, {"axis": w.axis, "side": w.side, "value": float(w.value),
                                          "frames": list(w.frames), "statements": []})
             entry["statements"].append(i)
@@ -268,6 +274,11 @@ class Recorder:
         self.walls_by_statement: list[tuple[WallSpec, ...]] = []  # index: the log's ``statement``
         self.violations: list[Violation] = []
         self._statement_row = 0
+        #: the declared walls' indices (``declared_walls`` order) by their key (``_wall_key``)
+        self._declared: dict[tuple, int] = {}
+        #: per row of the running statement's walls family (its walls, each once per frame, in
+        #: ``Modifiers.families`` order), the index of its declared wall
+        self._wall_rows: list[int] = []
         self.planned: list[tuple[float, np.ndarray]] = []  # (t, (samples, 3)) for Fig. 10
         self.qp_size = (0, 0)  # the largest stage-1 problem of the run
         #: rows of the cycles that first called a kernel (compiled it, or loaded it from numba's
@@ -281,6 +292,8 @@ class Recorder:
         self.walls_seen.extend(w for w in walls if w not in self.walls_seen)
         self.walls_by_statement.append(tuple(walls))
         self._statement_row = self.log.rows
+        self._wall_rows = [self._declared.setdefault(_wall_key(w), len(self._declared))
+                           for w in walls for _ in w.frames]
 
     def statement_ended(self, walls, visibility: bool, joint_names) -> list[Violation]:
         """Check the statement's rows for violations; each becomes a ``violation`` event."""
@@ -313,7 +326,20 @@ class Recorder:
                         image_margin_true_px=true_margin, visibility_active=int("image" in cmd.margins),
                         ball_occluded_true=int(ws.ball_occluded),
                         silhouette=np.concatenate(box) if box is not None else np.full(4, np.nan),
-                        silhouette_true=true_box)
+                        silhouette_true=true_box, active_rows=self._active_rows(cmd))
+
+    def _active_rows(self, cmd: Command) -> np.ndarray:
+        """``cmd.active_rows`` with the walls column's bits moved from the rows of the statement's
+        walls family to the run's declared walls (bit k: the summary's k-th ``walls`` entry, any of
+        its frames)."""
+        masks = np.asarray(cmd.active_rows, dtype=np.int64).copy()
+        col = ACTIVE_FAMILIES.index("walls")
+        if masks[col]:
+            rows = self._wall_rows
+            masks[col] = 0
+            for j in bits_of(cmd.active_rows[col]):
+                masks[col] |= 1 << min(rows[j] if j < len(rows) else ACTIVE_BITS - 1, ACTIVE_BITS - 1)
+        return masks
 
     def physics_steps(self, bounds: StepBounds) -> None:
         """Complete the last row with its cycle's physics steps (``World.step_bounds``): the TCP's

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from reactive_lang.control.active import active_labels
 from reactive_lang.control.constraints.wall import wall_margin
 
 #: A frame closer than this to a wall turns the wall red on the page [m].
@@ -139,10 +140,23 @@ class RunData:
             return f"line {s['line']} {s['kind']}: {s['status']}"
         return f"statement {i}"
 
+    def active_at(self, row: int, joint_names: tuple[str, ...]) -> list[str] | None:
+        """The constraint rows active at the stage-1 solution of ``row``'s cycle, as the controller
+        reported them (the log's ``active_rows``, ``control.active.active_labels``; walls by their
+        labels); None for a log without the key.
+
+        Args:
+            row: the log's row.
+            joint_names: the joints' names (n,).
+        """
+        if "active_rows" not in self.a:
+            return None
+        return active_labels(self.a["active_rows"][row], joint_names, tuple(w.label for w in self.walls))
+
     def near_at(self, row: int, q_min: np.ndarray, q_max: np.ndarray, qd_max: np.ndarray,
                 joint_names: tuple[str, ...]) -> list[str]:
-        """What the log says was active or near its bound at ``row`` (the log does not record which
-        constraint rows were active, so this is derived): ``\\visibility`` active
+        """What the log's measurements say was held or near its bound at ``row`` (derived, beside
+        the rows the controller reports active, ``active_at``): ``\\visibility`` active
         (``visibility_active``), the ball's image margin (``image_margin_true_px``) under
         ``NEAR_IMAGE_PX``, joints within ``NEAR_JOINT_RAD`` of a position limit, and joints above
         ``NEAR_SPEED_RATIO`` of their speed limit.  The walls are listed apart (``NEAR_WALL_M``).

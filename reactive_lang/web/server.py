@@ -171,7 +171,8 @@ class ViewServer:
         self._show_arm.on_update(lambda _: self._set_arm_visible(self._show_arm.value))
         self._now = gui.add_text("now", initial_value="", disabled=True)
         self._active = gui.add_text("walls near", initial_value="", disabled=True)
-        self._near = gui.add_text("active/near at t", initial_value="", disabled=True)
+        self._qp_active = gui.add_text("active at t", initial_value="", disabled=True)
+        self._near = gui.add_text("near at t", initial_value="", disabled=True)
         self._jump = gui.add_dropdown("jump to", options=("—",), initial_value="—")
         self._jump.on_update(lambda _: self._on_jump())
         with gui.add_folder("timeline"):
@@ -298,6 +299,8 @@ class ViewServer:
                                    f"{self.data.statement_label(row)}")
                 self._active.value = ", ".join(near) or "none"
                 lim = self.scene.spec.limits
+                active = self.data.active_at(row, self.scene.spec.joint_names)
+                self._qp_active.value = "not in this log" if active is None else ", ".join(active) or "none"
                 self._near.value = ", ".join(self.data.near_at(row, lim.q_min, lim.q_max, self._qd_max,
                                                                self.scene.spec.joint_names)) or "none"
                 self._draw_plots(row)
@@ -401,8 +404,10 @@ class ViewServer:
                     t0, wall0, t = 0.0, time.monotonic(), 0.0
                 self._time.value = t
 
-    def announce(self, out=sys.stderr) -> None:
-        """Print where the page is (and warn when it is open to other machines)."""
+    def announce(self, out=None) -> None:
+        """Print where the page is (and warn when it is open to other machines) on ``out``
+        (None: the ``sys.stderr`` of the moment)."""
+        out = sys.stderr if out is None else out
         if not is_local(self.host):
             print(f"warning: serving on {self.host}:{self.port}: anyone who can reach this machine can see "
                   "the run (no authentication); prefer SSH port forwarding (docs/view.md)", file=out)
