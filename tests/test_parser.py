@@ -178,3 +178,22 @@ def test_the_summary_keeps_the_whole_statement_text(tmp_path):
     rc, _, err = _rlang("run", prog, "--no-camera", "--quiet", "--summary", summ)
     texts = [st["text"] for st in json.loads(summ.read_text())["statements"]]
     assert rc == 0 and texts == ["Wait 10ms with \\compliant-behaviour;", "Wait 5ms;", "Wait 6ms;"], (texts, err)
+
+
+def _keyword_names():
+    from reactive_lang.lang.parser import KEYWORDS
+
+    assert len(KEYWORDS) >= 20
+    return [name for kw in KEYWORDS for name in (f"{kw.lower()}s", f"{kw}_2", f"{kw.upper()}X")]
+
+
+@pytest.mark.parametrize("name", _keyword_names())
+def test_a_name_that_starts_with_a_keyword_is_a_name(name):
+    """Every keyword of the grammar (a new one included) leaves the names it begins usable as a
+    ``let`` name, a target and a call's argument: ``let poses = pose(...); MoveTo poses;``
+    (grammar/rlang.lark's keyword comment: a keyword at a priority above NAME's breaks this)."""
+    prog = parse(f"let {name} = pose(0.4, 0, 0.3);\nMoveTo {name} with \\speed<=0.1;\n"
+                 f"def visit(p) {{ MoveTo p; }}\nvisit({name});\n")
+    let, move, _, call = prog.statements
+    assert let.name == name and isinstance(move.target, ast.Name) and move.target.id == name
+    assert [a.id for a in call.args] == [name]
