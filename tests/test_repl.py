@@ -183,3 +183,76 @@ def test_a_piped_repl_exits_as_rlang_run_would(tmp_path):
     assert rc == 2 and "unknown command :nonsense" in out
     rc, out, _ = _rlang("repl", "--no-camera", "--fast", stdin="Wait 10ms;\n:events 1\n")
     assert rc == 0 and out.splitlines()[1].endswith("statement: line 1 Wait: completed"), out
+
+
+def test_an_else_on_the_line_after_the_ifs_brace_continues_the_if():
+    """An ``if`` whose block has closed waits for the next line: an ``else`` there joins it; any
+    other line runs the ``if`` first and is then an input of its own; the end of a piped input
+    runs a waiting ``if``."""
+    repl = Repl(Session(None, RunOptions(camera=False)))
+    assert repl.feed("if force > 1000N {") == "" and repl.feed("  Wait 10ms;") == ""
+    assert repl.feed("}") == "" and repl.prompt.startswith("....")  # an else may follow
+    assert repl.feed("else {") == "" and repl.feed("  Wait 20ms;") == ""
+    out = repl.feed("}")
+    assert "error" not in out and out.splitlines() == [line for line in out.splitlines() if "line 5 Wait: completed" in line]
+    assert repl.feed("if force > 1000N { Wait 10ms; }") == ""
+    out = repl.feed("Wait 30ms;")  # not an else: the if runs (its condition false: nothing), then the Wait
+    assert "error" not in out and "Wait: completed" in out and repl.prompt == "rlang> "
+    out = io.StringIO()
+    run_repl(Session(None, RunOptions(camera=False)), io.StringIO("if force < 1000N { Wait 10ms; }\n"), out)
+    assert "line 1 Wait: completed" in out.getvalue()
+
+
+def test_an_else_typed_on_the_next_line_at_a_terminal_joins_the_if(tmp_path):
+    """The same at a real terminal (tmux): prompt_toolkit's prompt, a line at a time."""
+    import os
+    import shutil
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    import pytest
+
+    if shutil.which("tmux") is None:
+        pytest.skip("no tmux to drive a terminal (Debian: apt-get install tmux)")
+    sock, root = f"rlang-repl-{os.getpid()}", Path(__file__).resolve().parents[1]
+    tmux = ["tmux", "-L", sock]
+    env = {**os.environ, "HOME": str(tmp_path), "TERM": "xterm"}  # the REPL's history file goes to tmp_path
+    subprocess.run([*tmux, "new-session", "-d", "-s", "t", "-x", "160", "-y", "50", "-c", str(root),
+                    f"{sys.executable} -m reactive_lang.cli.main repl --no-camera --fast; sleep 600"],
+                   env=env, check=True)
+
+    def screen() -> str:
+        return subprocess.run([*tmux, "capture-pane", "-p", "-t", "t", "-S", "-200"], capture_output=True,
+                              text=True).stdout
+
+    def prompts_shown() -> int:
+        return sum(line.startswith(("rlang>", "......")) for line in screen().splitlines())
+
+    def wait_for(*texts: str, timeout_s: float = 300) -> str:
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            shown = screen()
+            if any(text in shown for text in texts):
+                return shown
+            time.sleep(0.3)
+        raise AssertionError(f"the terminal never showed {texts!r}:\n{screen()}")
+
+    try:
+        wait_for("rlang>")  # (the pane's lines come without their trailing blanks)
+        for line in ("if force > 1000N {", "  MoveTo here + (0, 0, 0.02);", "}", "else {",
+                     "  MoveTo here + (0, 0, -0.03);", "}"):
+            prompts = prompts_shown()
+            # (tmux reads an argument's trailing ';' as its command separator: escaped)
+            subprocess.run([*tmux, "send-keys", "-t", "t", "-l", line[:-1] + "\\;" if line.endswith(";") else line],
+                           check=True)
+            wait_for(line.strip(), timeout_s=60)
+            subprocess.run([*tmux, "send-keys", "-t", "t", "Enter"], check=True)
+            end = time.monotonic() + 120
+            while prompts_shown() <= prompts and time.monotonic() < end:  # the next prompt: typed at it
+                time.sleep(0.2)
+        shown = wait_for("MoveTo: ", "error")
+        assert "line 5 MoveTo: completed" in shown and "error" not in shown, shown
+    finally:
+        subprocess.run([*tmux, "kill-server"], capture_output=True)

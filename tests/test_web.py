@@ -407,13 +407,13 @@ LIVE_PROGRAM = "repeat 40 { MoveTo pose(0.45, 0.15, 0.30) with \\speed<=0.5; Mov
 
 
 def test_the_live_page_of_run_serve_follows_the_run(browser, tmp_path):
-    """``rlang run PROGRAM --serve PORT``: while the run goes on, the served page's time advances
+    """``rlang run PROGRAM --serve PORT --realtime``: while the run goes on, the served page's time advances
     and the arm's pixels change; Ctrl-C brakes the run, and the page stays up until a second one."""
     program = tmp_path / "live.rl"
     program.write_text(LIVE_PROGRAM)
     port = free_port()
     proc = subprocess.Popen([sys.executable, "-m", "reactive_lang.cli.main", "run", str(program), "--no-camera",
-                             "--quiet", "--log", str(tmp_path / "log.npz"), "--summary", str(tmp_path / "s.json"),
+                             "--quiet", "--realtime", "--log", str(tmp_path / "log.npz"), "--summary", str(tmp_path / "s.json"),
                              "--serve", str(port)], cwd=ROOT, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True, bufsize=1)
     err = _Lines(proc.stderr)

@@ -182,6 +182,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--viewer", action="store_true", help="show the MuJoCo viewer (needs a display)")
     run.add_argument("--quiet", action="store_true", help="no progress bar or table")
     add_serve_flag(run)
+    run.add_argument("--realtime", action="store_true",
+                     help="keep the simulation to the wall clock (to watch it, e.g. with --serve); default: as fast "
+                          "as it computes")
     _add_robot(run)
 
     chk = sub.add_parser("check", help="parse and compile a program, report every error")
@@ -388,6 +391,10 @@ def cmd_run(args) -> int:
         print(exc.render(), file=sys.stderr)
         return EXIT_USAGE
 
+    if args.realtime:
+        from reactive_lang.cli.repl import Pacer
+
+        session.cycle_hooks.append(Pacer())
     live = None
     if args.serve is not None:
         live, failed = start_live("run", session, args.serve)

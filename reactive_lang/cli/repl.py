@@ -3,7 +3,9 @@
 The core (``Repl.feed``) takes one line at a time and returns what to print, so the REPL can be
 driven by a script (tests, ``rlang repl < file``) exactly as by a person at a prompt_toolkit
 prompt (history, completion of keywords and modifiers, multi-line input until a ``;`` ends it and
-its braces balance).  ``let``, ``always`` and ``def`` typed at the prompt last for the session.
+its braces balance).  An ``if`` whose last block has closed waits for the next line: one that
+starts with ``else`` continues it, any other (an empty line, the end of the input) runs it first.
+``let``, ``always`` and ``def`` typed at the prompt last for the session.
 
 Each statement's outcome follows ``rlang run``'s rule (``run_outcome``): one that completed while
 the measured arm broke a wall or a limit is ``violated``.  Fed from a pipe, the REPL exits as
@@ -37,7 +39,8 @@ from reactive_lang.runtime.session import RunResult, Session
 HELP = f"""statements end with ';' and run at once on the simulated arm, e.g.
   MoveTo object with \\visibility;      let a = pose(0.4, 0, 0.3);      always \\z-wall>=0.1;
 statements: {", ".join(STATEMENT_KEYWORDS)} (docs/language.md)
-blocks {{ ... }} may span lines (the prompt shows ...... until the braces balance); a def lasts
+blocks {{ ... }} may span lines (the prompt shows ...... until the braces balance); after an
+if's block, the next line may start with else (an empty line runs the if); a def lasts
 for the session; Ctrl-C brakes the arm and ends what runs, a loop included
 commands:
   :help            this text
@@ -110,13 +113,26 @@ class Repl:
     def feed(self, line: str) -> str:
         """Process one input line; returns the text to show (may be empty)."""
         stripped = line.strip()
+        if self.buffer and _open_if("\n".join(self.buffer)) and not _ELSE.match(line):
+            out = self.flush()  # the if takes no else: it runs, then this line is an input of its own
+            more = self.feed(line)
+            return "\n".join(x for x in (out, more) if x)
         if not self.buffer and stripped.startswith(":"):
             return self.command(stripped)
         if not stripped and not self.buffer:
             return ""
         self.buffer.append(line)
         text = "\n".join(self.buffer)
-        if not _complete(text):
+        if not _complete(text) or _open_if(text):
+            return ""
+        self.buffer = []
+        return self.execute(text, "<repl>")
+
+    def flush(self) -> str:
+        """Run the input waiting for its end (an ``if`` that might still take an ``else``), as it
+        is; nothing when none is waiting or it is not complete."""
+        text = "\n".join(self.buffer)
+        if not self.buffer or not _complete(text):
             return ""
         self.buffer = []
         return self.execute(text, "<repl>")
@@ -265,8 +281,41 @@ _LINE = re.compile(r"line (\d+)")
 def _complete(text: str) -> bool:
     """The input is complete: its braces balance (or close too much: the parser says so) and it
     ends a statement (``;``) or a block (``}``)."""
-    code = "\n".join(line.split("#")[0] for line in text.splitlines()).rstrip()
+    code = _code(text)
     return code.count("{") <= code.count("}") and code.endswith((";", "}"))
+
+
+#: A line that continues an ``if`` with its ``else``.
+_ELSE = re.compile(r"\s*else\b", re.IGNORECASE)
+_IF = re.compile(r"\s*if\b", re.IGNORECASE)
+
+
+def _code(text: str) -> str:
+    return "\n".join(line.split("#")[0] for line in text.splitlines()).rstrip()
+
+
+def _open_if(text: str) -> bool:
+    """The input is complete and its last top-level statement is an ``if`` (or ``else if``) chain
+    whose last block is not a plain ``else``'s: a next line starting with ``else`` continues it."""
+    code = _code(text)
+    if not code.endswith("}") or code.count("{") != code.count("}"):
+        return False
+    depth, start, heads = 0, 0, []  # heads: the text before each top-level block of the statement
+    for i, c in enumerate(code):
+        if c == "{":
+            if depth == 0:
+                head = code[start:i]
+                if heads and not _ELSE.match(head):  # a block's end began a new statement
+                    heads = []
+                heads.append(head)
+            depth += 1
+        elif c == "}":
+            depth -= 1
+            if depth == 0:
+                start = i + 1
+        elif c == ";" and depth == 0:
+            start, heads = i + 1, []
+    return bool(heads) and bool(_IF.match(heads[0])) and heads[-1].strip().lower() != "else"
 
 
 def _in_input(exc: RlangError, offset: int, text: str) -> RlangError:
@@ -331,6 +380,10 @@ def run_repl(session: Session, stdin=None, stdout=None, realtime: bool | None = 
             out = _feed(repl, line)
             if out:
                 print(out, file=stdout)
+        if not repl.done:
+            out = _feed(repl, None)
+            if out:
+                print(out, file=stdout)
         return 0
     for line in stdin:
         out = _feed(repl, line.rstrip("\n"))
@@ -338,14 +391,19 @@ def run_repl(session: Session, stdin=None, stdout=None, realtime: bool | None = 
             print(out, file=stdout)
         if repl.done:
             break
+    else:
+        out = _feed(repl, None)  # the end of the input: an if waiting for an else runs
+        if out:
+            print(out, file=stdout)
     return 2 if repl.refused else 1 if repl.failed else 0
 
 
-def _feed(repl: Repl, line: str) -> str:
-    """``repl.feed`` that never ends the REPL: Ctrl-C outside a motion (while compiling, plotting)
-    drops the input, and an unexpected error is reported as one line."""
+def _feed(repl: Repl, line: str | None) -> str:
+    """``repl.feed`` (``repl.flush`` for ``None``: the end of the input) that never ends the REPL:
+    Ctrl-C outside a motion (while compiling, plotting) drops the input, and an unexpected error
+    is reported as one line."""
     try:
-        return repl.feed(line)
+        return repl.flush() if line is None else repl.feed(line)
     except KeyboardInterrupt:
         repl.buffer = []
         repl.session.clear_interrupt()
