@@ -279,3 +279,20 @@ def test_ctrl_c_inside_a_loop_at_the_repl_stops_the_loop_and_brakes():
     a = repl.session.log.arrays()
     assert np.linalg.norm(a["qd"][-1]) < 1e-2 and repl.session.t < sent[0] + 2.5
     assert "Wait: completed" in repl.feed("Wait 50ms;")  # the session goes on
+
+
+def test_a_program_that_ends_in_a_while_ends_at_rest(tmp_path):
+    """The last motion of a ``while`` body cannot know it is the program's last (the loop may run
+    again); when the loop ends the program, the arm is held until at rest, as after a last
+    statement, and the summary's statements are only the program's (the hold is the last one's)."""
+    from reactive_lang.runtime.runners import REST_QD
+
+    src = ("MoveTo pose(0.45, 0.0, 0.30);\n"
+           "while distance(here, pose(0.45, 0.12, 0.30)) > 3cm { MoveTo here + (0, 0.04, 0) with \\speed<=0.5; }\n")
+    res = rl.run(rl.compile(src, file="w.rl"), camera=False, log_path=tmp_path / "log.npz",
+                 summary_path=tmp_path / "s.json")
+    a = np.load(tmp_path / "log.npz")
+    assert res.status == "completed" and [s["kind"] for s in res.statements] == ["MoveTo"] * 4
+    speed = float(np.linalg.norm(a["qd"][-1]))
+    assert speed < 5 * REST_QD, f"the run ended with the joints at {speed:.3g} rad/s"
+    assert np.all(a["statement"][-20:] == 3)

@@ -30,7 +30,7 @@ from reactive_lang.lang.lower import LoweringContext, lower
 from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.runtime.recorder import RunResult, StatementResult, run_outcome
 from reactive_lang.runtime.runners import (
-    Drive, Outcome, Runner, RunnerEnv, RunStatus, StatementStatus, Tick, runner_for, statement_event,
+    REST_QD, Drive, Outcome, Runner, RunnerEnv, RunStatus, StatementStatus, Tick, runner_for, statement_event,
 )
 from reactive_lang.vision.interaction import CameraModel
 
@@ -202,6 +202,8 @@ class Interpreter:
         self._current: CompiledStatement | None = None
         self._t0 = 0.0
         self._failure: tuple[CompiledStatement, Outcome] | None = None
+        #: the last motion started was the program's last (``_final``); the end's settle has run
+        self._last_final, self._settled = False, False
         #: the runners' environment: their events name the statement's line and the call stack
         self._env = replace(setup.env, event=self._runner_event)
 
@@ -324,11 +326,25 @@ class Interpreter:
             try:
                 st = self._gen.send(outcome)
             except StopIteration:
+                if self._settle():
+                    return self._runner.drive(fresh=True)
                 return self._result()
             outcome = self._begin(st)
             if outcome is None:
                 return self._runner.drive(fresh=True)
             self._end(outcome)
+
+    def _settle(self) -> bool:
+        """At the program's end, when its last motion could not know it was the last (inside a
+        ``while``, which may always run again) and the arm still moves: hold where it is until it
+        is at rest, as a last statement does (``Runner``'s ``final``), its cycles the last
+        statement's; whether that hold has started."""
+        if self._settled or self._last_final or self._failure is not None or self._current is None:
+            return False
+        self._settled = True
+        if float(np.linalg.norm(self.tick.qd)) < REST_QD:
+            return False
+        return self._begin(HoldStatement(self._current.span, self._current.text), final=True) is None
 
     def _begin_record(self, st: CompiledStatement) -> None:
         self._current, self._t0 = st, self.tick.t
@@ -336,9 +352,10 @@ class Interpreter:
             self.leaves += 1
             self.plant.statement_started(st)
 
-    def _begin(self, st: CompiledStatement) -> Outcome | None:
-        """Lower ``st`` at the measured state and start its runner: None, or the outcome of a
-        statement that cannot start (nothing moves)."""
+    def _begin(self, st: CompiledStatement, final: bool = False) -> Outcome | None:
+        """Lower ``st`` at the measured state and start its runner (``final``: it completes at rest
+        whether or not it is the program's last, ``_final``): None, or the outcome of a statement
+        that cannot start (nothing moves)."""
         self._begin_record(st)
         if self.tick.interrupted:
             return Outcome(StatementStatus.INTERRUPTED, "interrupted before start")
@@ -353,7 +370,10 @@ class Interpreter:
             plan = lower(st, ctx)
         except LoweringError as exc:
             return Outcome(StatementStatus.FAILED, str(exc))
-        self._runner = runner_for(st, plan, self._env, self.tick.t, pose.tcp_vel, self._final(st))
+        final = final or self._final(st)
+        if not isinstance(st, HoldStatement):
+            self._last_final = final
+        self._runner = runner_for(st, plan, self._env, self.tick.t, pose.tcp_vel, final)
         return None
 
     def _end(self, outcome: Outcome) -> None:
