@@ -85,3 +85,53 @@ def test_fmt_of_a_file_that_does_not_parse_is_exit_2_and_changes_nothing(tmp_pat
     with pytest.raises(RlangError):
         format_source("Stop")
     assert main(["fmt", str(tmp_path / "missing.rl")]) == 2
+
+
+BLOCKS = """repeat 3 {
+  # go there
+  MoveTo pose(0.4, 0, 0.3);  # there
+  Wait   1s;
+  # end of loop
+}
+if force > 2N {
+  Stop;  # stop
+} else if force > 1N {
+  # middle
+  Wait 2s;
+} else {
+  repeat 2 { Wait 1s;
+    # inner end
+  }
+  # outer end
+}
+"""
+
+
+def test_comments_inside_blocks_stay_in_their_blocks():
+    """A comment inside a ``repeat`` or an ``if``'s block stays in that block, where it was: at
+    the end of its statement's line, before the next statement, or before the closing brace; the
+    layout is round-trip stable and the program unchanged."""
+    out = format_source(BLOCKS)
+    assert out == """repeat 3 {
+  # go there
+  MoveTo pose(0.4, 0, 0.3);  # there
+  Wait 1s;
+  # end of loop
+}
+if force > 2N {
+  Stop;  # stop
+} else if force > 1N {
+  # middle
+  Wait 2s;
+} else {
+  repeat 2 {
+    Wait 1s;
+    # inner end
+  }
+  # outer end
+}
+"""
+    from reactive_lang.lang.printer import format_program
+
+    assert format_source(out) == out
+    assert format_program(parse(out)) == format_program(parse(BLOCKS))

@@ -408,7 +408,7 @@ LIVE_PROGRAM = "repeat 40 { MoveTo pose(0.45, 0.15, 0.30) with \\speed<=0.5; Mov
 
 def test_the_live_page_of_run_serve_follows_the_run(browser, tmp_path):
     """``rlang run PROGRAM --serve PORT --realtime``: while the run goes on, the served page's time advances
-    and the arm's pixels change; Ctrl-C brakes the run, and the page stays up until a second one."""
+    and the arm's pixels change; Ctrl-C brakes the run and ends the command (130), its files written."""
     program = tmp_path / "live.rl"
     program.write_text(LIVE_PROGRAM)
     port = free_port()
@@ -428,11 +428,10 @@ def test_the_live_page_of_run_serve_follows_the_run(browser, tmp_path):
         assert t_later > t_first, f"the live page's time went from {t_first} s to {t_later} s"
         share = _changed(first, later).mean()
         assert share > 0.005, f"the live page changed by {share:.2%} only while the arm moved"
-        proc.send_signal(2)  # the first Ctrl-C brakes the run; its files are written
-        err.wait_for("the page stays up until Ctrl-C", 120)
-        assert (tmp_path / "log.npz").is_file()
-        proc.send_signal(2)
-        assert proc.wait(60) == 130
+        proc.send_signal(2)  # Ctrl-C during the run: the arm brakes, the files are written, exit 130
+        assert proc.wait(120) == 130
+        err.wait_for("interrupted: arm brought to rest", 10)
+        assert (tmp_path / "log.npz").is_file() and (tmp_path / "s.json").is_file()
         page.close()
     finally:
         proc.kill()
