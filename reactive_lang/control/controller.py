@@ -32,6 +32,7 @@ from reactive_lang.control.redundancy import Stage2Status, resolve
 from reactive_lang.control.solvers import get_solver
 from reactive_lang.control.timing import path_time_scale, scaled_limits
 from reactive_lang.robot.model import RobotModel, Snapshot
+from reactive_lang.robot.spec import TCP
 
 
 class Status(IntEnum):
@@ -327,7 +328,7 @@ class Controller:
         self._zero = np.zeros(self.n)
         self._setups: OrderedDict[int, _Setup] = OrderedDict()  # id(plan) -> setup, LRU (``_setup``)
         self._limit_rows = frozenset(self.joint_box.names + self.torque.names)
-        self._scale_key: tuple[MotionLimits, np.ndarray, float] | None = None  # (``_time_scale``)
+        self._scale_key: tuple[MotionLimits, np.ndarray, float, str] | None = None  # (``_time_scale``)
 
     # ------------------------------------------------------------------ public
     def step(self, meas: Measurement, plan: Plan, run: RunState | None = None) -> Command:
@@ -448,7 +449,7 @@ class Controller:
         next cycle's OTG start acceleration must not count as the plan's."""
         snap, plan = meas.snapshot, setup.plan
         if plan.is_cartesian:
-            task = cartesian_task(snap, setup.target, plan.target.rot)
+            task = cartesian_task(snap, setup.target, plan.target.rot, plan.frame)
             otg = self.otg_cartesian
         else:
             task = TaskState(snap.q, snap.qd, self._eye, self._zero, setup.target)
@@ -497,13 +498,14 @@ class Controller:
         if setup is not None:
             self._setups.move_to_end(id(plan))
         else:
-            families = (self.torque, TaskVelocity(plan.xd_max, plan.xdd_max), TaskAcceleration(plan.xdd_max),
-                        *plan.constraints)
+            frame = plan.frame if plan.is_cartesian else TCP
+            families = (self.torque, TaskVelocity(plan.xd_max, plan.xdd_max, frame),
+                        TaskAcceleration(plan.xdd_max, frame), *plan.constraints)
             layout = QpLayout(self.n, self.joint_box.names, [f.names for f in families])
             target_walls: tuple[str, ...] = ()
             limits = plan.limits
             if plan.is_cartesian:
-                pos, target_walls = planned_position(plan)
+                pos, target_walls = planned_position(plan, plan.frame)
                 target = np.concatenate([pos, np.zeros(3)])
                 limits = scaled_limits(limits, self._time_scale(plan, pos, q))
             else:
@@ -524,10 +526,10 @@ class Controller:
         computed once per motion: a plan with the same limits and target orientation as the last
         (``MoveTo object``'s target following the camera) keeps the last one's scale."""
         key = self._scale_key
-        if key is not None and key[0] is plan.limits and key[1] is plan.target.rot:
+        if key is not None and key[0] is plan.limits and key[1] is plan.target.rot and key[3] == plan.frame:
             return key[2]
-        k = path_time_scale(self.robot, q, "tcp", pos, plan.target.rot, plan.limits)
-        self._scale_key = (plan.limits, plan.target.rot, k)
+        k = path_time_scale(self.robot, q, plan.frame, pos, plan.target.rot, plan.limits)
+        self._scale_key = (plan.limits, plan.target.rot, k, plan.frame)
         return k
 
     def _limits_bind(self, active: tuple[str, ...]) -> bool:

@@ -10,6 +10,8 @@ import numpy as np
 
 from reactive_lang.control.constraints import Constraint
 from reactive_lang.control.otg import MotionLimits
+from reactive_lang.robot.spec import TCP
+from reactive_lang.robot.tool import Tool
 
 #: Task-space defaults for a Panda-sized arm (well inside its 1.7 m/s, 13 m/s² Cartesian limits).
 DEFAULT_SPEED = 0.5  # m/s
@@ -118,6 +120,8 @@ class Plan:
         constraints: sensor/task constraints (8i): walls, visibility.
         nominal: robust tightening off for this statement.
         compliance: admittance parameters, or None for a stiff move.
+        tool: the active tool (``\\tool=``), or None for the robot's TCP: a Cartesian target,
+            the task limits, the walls on the TCP and the admittance are all on its frame.
     """
 
     target: CartesianTarget | JointTarget
@@ -127,6 +131,17 @@ class Plan:
     constraints: tuple[Constraint, ...] = ()
     nominal: bool = False
     compliance: Compliance | None = None
+    tool: Tool | None = None
+
+    @property
+    def frame(self) -> str:
+        """The controlled frame: the active tool's, or the TCP (``tcp``)."""
+        return TCP if self.tool is None else self.tool.frame
+
+    def controlled(self, tcp_pos: np.ndarray, tcp_rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The controlled frame's pose from the TCP's [m] (3,), (3, 3): the tool's, or the TCP's
+        itself."""
+        return (tcp_pos, tcp_rot) if self.tool is None else self.tool.point(tcp_pos, tcp_rot)
 
     @property
     def is_cartesian(self) -> bool:

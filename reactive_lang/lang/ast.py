@@ -77,7 +77,28 @@ class Above:
     span: Span
 
 
-Target = Union[Name, PoseLiteral, Offset, Above]
+@dataclass(frozen=True)
+class ToolOffset:
+    """``base + tool(dx, dy, dz)`` (sign -1 for ``-``): an offset along the active tool's own axes
+    at the target (RAPID's ``RelTool``)."""
+
+    base: "Target"
+    vector: tuple[Quantity, Quantity, Quantity]
+    sign: int
+    span: Span
+
+
+@dataclass(frozen=True)
+class InFrame:
+    """``base in frame``: the target ``base`` (a ``pose(...)``, with offsets) given in the
+    coordinates of a declared frame or a scene object (``frame``: its name)."""
+
+    base: "Target"
+    frame: Name
+    span: Span
+
+
+Target = Union[Name, PoseLiteral, Offset, Above, ToolOffset, InFrame]
 Value = Union[Quantity, Name]
 
 
@@ -108,12 +129,34 @@ class Modifier:
     args: tuple[Arg, ...]
     condition: Condition | None
     span: Span
+    #: ``\\z-wall>=0.05 in fixture``: the frame a wall is given in (None: the world)
+    frame: Name | None = None
 
 
 @dataclass(frozen=True)
 class Let:
     name: str
     target: Target
+    span: Span
+
+
+@dataclass(frozen=True)
+class FrameDef:
+    """``frame name = pose(...) [in parent];``: a frame in the world, or in the frame (or scene
+    object) ``parent``."""
+
+    name: Name
+    pose: PoseLiteral
+    parent: Name | None
+    span: Span
+
+
+@dataclass(frozen=True)
+class ToolDef:
+    """``tool name = pose(...);``: a tool's point and axes in the TCP frame."""
+
+    name: Name
+    pose: PoseLiteral
     span: Span
 
 

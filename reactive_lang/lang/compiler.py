@@ -13,7 +13,7 @@ when the statement starts) and the pose to hold during ``Wait``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
 from typing import ClassVar
 
@@ -32,6 +32,7 @@ from reactive_lang.lang.modifiers import (
 )
 from reactive_lang.lang.units import SI_UNIT, UNITS
 from reactive_lang.robot.spec import RobotSpec, default_spec
+from reactive_lang.robot.tool import Tool
 
 
 SCENE_OBJECTS = ("object", "ball")
@@ -64,6 +65,9 @@ class TargetSpec:
         offset: world offset [m] added to the position.
         q: joint goal [rad] for ``joints``.
         object_name: the scene object for ``object``.
+        tool_offset: for ``here``, an offset [m] (3,) along the controlled frame's own axes at
+            the statement's start (``here + tool(dx, dy, dz)``); other kinds fold it into
+            ``offset`` at compile time, where their orientation is known.
     """
 
     kind: str
@@ -72,6 +76,29 @@ class TargetSpec:
     offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
     q: np.ndarray | None = None
     object_name: str | None = None
+    tool_offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+@dataclass(frozen=True)
+class FrameValue:
+    """A declared frame, resolved: world_T_frame = world_T_base · (rot, pos).
+
+    Attributes:
+        rot: base_R_frame, shape (3, 3).
+        pos: the frame's origin in the base [m], shape (3,).
+        base: None (the base is the world: the frame is constant), or the scene object whose
+            measured pose is the base (a measured frame; objects are taken world-aligned).
+        span: its definition.
+    """
+
+    rot: np.ndarray
+    pos: np.ndarray
+    base: str | None
+    span: ast.Span | None = None
+
+    def world(self, pos: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A point [m] (3,) and a rotation (3, 3) given in the frame, in the frame's base."""
+        return self.rot @ pos + self.pos, self.rot @ rot
 
 
 @dataclass(frozen=True, eq=False)
@@ -249,6 +276,9 @@ class Compiler:
         self.warnings: list[Diagnostic] = []
         self.names: dict[str, TargetSpec] = {}
         self.let_spans: dict[str, ast.Span] = {}
+        self.frames: dict[str, FrameValue] = {}  # the frames in scope
+        self.tools: dict[str, Tool] = {}  # the tools in scope
+        self.declared: dict[str, ast.Span] = {}  # every frame and tool name of the program, first definition
         self.always: tuple = ()  # the always modifiers in scope
         self.moved = False  # a statement that moves the arm has been compiled (start checks are the first's)
         self.procedures: dict = {}
@@ -342,10 +372,146 @@ class Compiler:
             if base is None or d is None:
                 return None
             return replace(base, offset=base.offset + np.array([0.0, 0.0, d]))
+        if isinstance(node, ast.ToolOffset):
+            base = self.target(node.base)
+            vec = [self.quantity(a, "length", "a tool offset") for a in node.vector]
+            if base is None or any(v is None for v in vec):
+                return None
+            d = node.sign * np.array(vec, float)
+            if base.kind == "here":  # the orientation is the one at the statement's start
+                return replace(base, tool_offset=base.tool_offset + d)
+            return replace(base, offset=base.offset + base.rot @ d)
+        if isinstance(node, ast.InFrame):
+            return self.in_frame(node)
         if isinstance(node, ast.Quantity):  # a procedure's parameter bound to a number
             self.error(f"a pose is wanted here, got the number '{node.text}'", node.span, self.argument_hint(node))
             return None
         raise AssertionError(node)  # pragma: no cover - the grammar has no other target
+
+    def in_frame(self, node: ast.InFrame) -> TargetSpec | None:
+        """``base in f``: a ``pose(...)`` (with its offsets) given in the frame ``f``, to the world
+        (a constant frame) or to the scene object ``f`` is measured from."""
+        root = node.base
+        while isinstance(root, (ast.Offset, ast.ToolOffset, ast.Above)):
+            root = root.base
+        if not isinstance(root, ast.PoseLiteral):
+            what = f"'{root.id}'" if isinstance(root, ast.Name) else "this target"
+            self.error(f"only a pose(...) is given in a frame: {what} is a target in the world already", root.span,
+                       "write pose(x, y, z) in frame, or drop the 'in'")
+            return None
+        frame = self.frame_ref(node.frame)
+        local = self.target(node.base)
+        if frame is None or local is None:
+            return None
+        pos, rot = frame.world(local.pos + local.offset, local.rot)
+        if frame.base is None:
+            return TargetSpec("pose", pos=pos, rot=rot)
+        return TargetSpec("object", rot=rot, offset=pos, object_name=frame.base)
+
+    def frame_ref(self, node) -> FrameValue | None:
+        """The frame a name after ``in`` refers to: a declared frame in scope, or a scene object
+        (its measured pose, world-aligned), or None after an error."""
+        if not isinstance(node, ast.Name):
+            self.error("a frame's name is wanted after 'in'", node.span, self.argument_hint(node))
+            return None
+        if node.id in self.frames:
+            return self.frames[node.id]
+        if node.id in self.objects:
+            return FrameValue(np.eye(3), np.zeros(3), node.id)
+        if node.id in self.tools:
+            self.error(f"'{node.id}' is a tool, not a frame", node.span,
+                       "targets are given in frames (frame f = pose(...);); a tool moves with the arm")
+            return None
+        known = list(self.frames) + list(self.objects)
+        self.error(f"unknown frame '{node.id}'", node.span,
+                   did_you_mean(node.id, known) or f"define it with 'frame {node.id} = pose(x, y, z);' "
+                                                   f"(frames: {', '.join(known)})")
+        return None
+
+    def tool_ref(self, node) -> Tool | None:
+        """The tool ``\\tool=name`` names, or None after an error."""
+        if not isinstance(node, ast.Name):
+            self.error("\\tool takes a tool's name, e.g. \\tool=probe", node.span, self.argument_hint(node))
+            return None
+        if node.id in self.tools:
+            return self.tools[node.id]
+        if node.id in self.frames:
+            self.error(f"'{node.id}' is a frame, not a tool", node.span, "declare a tool with tool t = pose(x, y, z);")
+            return None
+        self.error(f"unknown tool '{node.id}'", node.span,
+                   did_you_mean(node.id, list(self.tools)) or f"define it with 'tool {node.id} = pose(x, y, z);'")
+        return None
+
+    def declare(self, defs) -> None:
+        """The ``frame`` and ``tool`` definitions of a block, in scope for the whole block (a frame
+        may be given in one defined later in it): each name once in the program, every frame
+        resolved (a circular chain is an error)."""
+        pending: dict[str, ast.FrameDef] = {}
+        for d in defs:
+            name = d.name.id if isinstance(d.name, ast.Name) else None
+            if name is None:
+                self.error("a frame or tool needs a name", d.span)
+                continue
+            first = self.declared.get(name)
+            if name in self.objects or name == HERE:
+                self.error(f"'{name}' is a built-in name and cannot be a frame or a tool", d.name.span,
+                           "choose another name" if name == HERE else
+                           f"'in {name}' already gives a target in the measured pose of {name}")
+                continue
+            if first is not None and first != d.span:
+                self.error(f"'{name}' is already defined (line {first.line}): a frame or tool is defined once",
+                           d.name.span, "choose another name")
+                continue
+            self.declared[name] = d.span
+            if isinstance(d, ast.ToolDef):
+                pose = self.frame_pose(d.pose)
+                if pose is not None:
+                    self.tools[name] = Tool(name, pose[1], pose[0])
+            else:
+                pending[name] = d
+        for name in list(pending):
+            if name in pending:  # (not resolved already as another's base)
+                self.resolve_frame(name, pending, ())
+
+    def resolve_frame(self, name: str, pending: dict, chain: tuple[str, ...]) -> FrameValue | None:
+        """Resolve the pending frame ``name`` (and the pending frames it is given in)."""
+        d = pending[name]
+        parent = d.parent
+        base: FrameValue | None = FrameValue(np.eye(3), np.zeros(3), None)
+        if parent is not None:
+            if isinstance(parent, ast.Name) and parent.id in chain + (name,):
+                loop = " in ".join(chain[chain.index(parent.id):] + (name, parent.id)) if parent.id in chain \
+                    else f"{name} in {name}"
+                self.error(f"circular frame definition: {loop}", parent.span,
+                           "a frame is given in the world, a scene object or another frame, never in itself")
+                pending.pop(name, None)
+                return None
+            if isinstance(parent, ast.Name) and parent.id in pending:
+                base = self.resolve_frame(parent.id, pending, chain + (name,))
+                if base is None:
+                    pending.pop(name, None)
+                    return None
+            else:
+                base = self.frame_ref(parent)
+        pose = self.frame_pose(d.pose)
+        pending.pop(name, None)
+        if base is None or pose is None:
+            return None
+        pos, rot = base.world(pose[1], pose[0])
+        value = self.frames[name] = FrameValue(rot, pos, base.base, d.span)
+        return value
+
+    def frame_pose(self, node: ast.PoseLiteral) -> tuple[np.ndarray, np.ndarray] | None:
+        """A frame's or tool's ``pose(x, y, z[, rx, ry, rz])``: (rotation (3, 3), position [m] (3,));
+        without angles its axes are its base's."""
+        if len(node.args) not in (3, 6):
+            self.error(f"pose takes 3 (x, y, z) or 6 (x, y, z, rx, ry, rz) values, got {len(node.args)}", node.span)
+            return None
+        xyz = [self.quantity(a, "length", "a pose position") for a in node.args[:3]]
+        ang = [self.quantity(a, "angle", "a pose angle") for a in node.args[3:]]
+        if any(v is None for v in xyz + ang):
+            return None
+        return (euler_xyz(*ang) if ang else np.eye(3)), np.array(xyz, float)
 
     def argument_hint(self, node) -> str | None:
         """Which procedure's parameter ``node`` was passed as, if it was a call's argument."""
@@ -382,8 +548,38 @@ class Compiler:
             if params is None or cond is False:
                 continue
             op, value = cond if cond is not None else (None, None)
-            out.append(spec.build(Use(m.name.lower(), params, op, value, m.span)))
+            built = spec.build(Use(m.name.lower(), params, op, value, m.span))
+            if m.frame is not None:
+                built = self.wall_in_frame(m, built)
+                if built is None:
+                    continue
+            out.append(built)
         return tuple(out)
+
+    def wall_in_frame(self, m: ast.Modifier, wall) -> WallSpec | None:
+        """``\\z-wall>=0.05 in f``: the wall across the frame's own axis, as a wall across the world
+        axis that one lies along (a frame turned by multiples of 90 degrees), or None after an
+        error.  A wall stays a plane across a world axis; one across a slanted axis is refused."""
+        if not isinstance(wall, WallSpec):
+            self.error(f"only a wall is given in a frame, not \\{m.name}", m.frame.span, "drop the 'in ...'")
+            return None
+        frame = self.frame_ref(m.frame)
+        if frame is None:
+            return None
+        if frame.base is not None:
+            self.error(f"a wall in a measured frame (in {frame.base}) is not supported: walls are fixed before "
+                       "motion", m.frame.span, "give the wall in the world or in a declared frame")
+            return None
+        normal = frame.rot[:, "xyz".index(wall.axis)]
+        k = int(np.argmax(np.abs(normal)))
+        if abs(abs(normal[k]) - 1.0) > 1e-6:
+            self.error(f"the {wall.axis} axis of '{m.frame.id}' is not along a world axis: a wall across it "
+                       "would be slanted, and walls are planes across x, y or z", m.frame.span,
+                       "turn the frame by multiples of 90deg, or give the wall in the world")
+            return None
+        sign = 1.0 if normal[k] > 0 else -1.0
+        side = wall.side if sign > 0 else ("<=" if wall.side == ">=" else ">=")
+        return replace(wall, axis="xyz"[k], side=side, value=float(frame.pos[k] + sign * wall.value))
 
     def params(self, m: ast.Modifier, spec: ModSpec) -> dict | None:
         values = {k: p.default for k, p in spec.params.items()}
@@ -428,6 +624,9 @@ class Compiler:
         if c.op not in ops:
             self.error(f"\\{m.name} takes {' or '.join(ops)}, not {c.op}", c.span)
             return False
+        if dim == "tool":
+            tool = self.tool_ref(c.value)
+            return False if tool is None else (c.op, tool)
         v = self.checked(c.value, Param(dim, 0.0, lo, hi), f"\\{m.name}")
         return False if v is None else (c.op, v)
 
@@ -459,11 +658,13 @@ class Compiler:
                     self.error("the robot's start already violates this wall: " + ", ".join(bad), w.span,
                                "move the wall or start the arm on the allowed side")
 
-    def check_pose(self, pos: np.ndarray, walls, span: ast.Span, nominal: bool = False) -> None:
-        """A constant Cartesian target: within reach, and on the allowed side of the statement's
-        own TCP walls, farther from each than the robust bound keeps the TCP (its position
+    def check_pose(self, pos: np.ndarray, walls, span: ast.Span, nominal: bool = False,
+                   tool: Tool | None = None, rot: np.ndarray | None = None) -> None:
+        """A constant Cartesian target of the controlled point (the TCP, or ``tool``'s point
+        with orientation ``rot``): the TCP within reach, and the point on the allowed side of the
+        statement's own TCP walls, farther from each than the robust bound keeps the TCP (its position
         uncertainty plus the planner's slack; ``controller.planned_position``)."""
-        why = self.robot.reach_error(pos)
+        why = self.robot.reach_error(pos if tool is None else tool.tcp_of(pos, rot)[0])
         if why is not None:
             self.error(why, span)
             return
@@ -487,7 +688,9 @@ class Compiler:
             model = self.kinematics
             for frame, name in (("tcp", self.robot.tcp), ("elbow", self.robot.elbow)):
                 if any(frame in w.frames for w in walls):
-                    pos, _ = model.frame_pose(goal, name)
+                    pos, rot = model.frame_pose(goal, name)
+                    if frame == "tcp" and head.settings.tool is not None:  # the walls on the TCP hold the tool's point
+                        pos = head.settings.tool.point(pos, rot)[0]
                     self.check_frame(f"the goal posture's {frame}", frame, pos, walls, span, head.settings.nominal)
         return TargetSpec("joints", q=goal)
 
@@ -571,7 +774,8 @@ class Compiler:
         block ends; ``loop``: the block is a loop's body (``break`` may end it); ``conditional``:
         it runs only when a condition holds; ``procedure``: a procedure's body (``return`` may end
         it, and a ``break`` there cannot end a loop around the call)."""
-        saved = (self.always, dict(self.names), dict(self.let_spans), self.loops, self.conditionals)
+        saved = (self.always, dict(self.names), dict(self.let_spans), self.loops, self.conditionals,
+                 dict(self.frames), dict(self.tools))
         if procedure:
             self.loops = 0
         self.loops += loop
@@ -579,7 +783,10 @@ class Compiler:
         out: list[CompiledStatement] = []
         stopped, warned_stop = None, False  # the first Stop's span; statements after it were warned about
         try:
+            self.declare([st for st in statements if isinstance(st, (ast.FrameDef, ast.ToolDef))])
             for st in statements:
+                if isinstance(st, (ast.FrameDef, ast.ToolDef)):
+                    continue  # (declared for the whole block above)
                 if stopped is not None and not warned_stop:
                     self.warn(f"this statement is never executed: the program stops at line {stopped.line}", st.span,
                               "remove it, or move the Stop")
@@ -601,7 +808,8 @@ class Compiler:
                     if compiled.ends_program and stopped is None:  # the statements after it never run
                         stopped = st.span
         finally:
-            self.always, self.names, self.let_spans, self.loops, self.conditionals = saved
+            (self.always, self.names, self.let_spans, self.loops, self.conditionals, self.frames,
+             self.tools) = saved
         return tuple(out)
 
     def let(self, st: ast.Let) -> None:
@@ -839,6 +1047,24 @@ class Compiler:
         return cd.Distance(a, b), "length"
 
     # -------------------------------------------------------------- statements
+def tools_in(statements) -> tuple[Tool, ...]:
+    """Every tool a statement of ``statements`` (compiled, with the blocks they hold) uses,
+    once each: the frames a driver's snapshots must carry before those statements run."""
+    found: dict[int, Tool] = {}
+    stack = list(statements)
+    while stack:
+        st = stack.pop()
+        if not isinstance(st, CompiledStatement):
+            continue
+        if st.settings.tool is not None:
+            found.setdefault(id(st.settings.tool), st.settings.tool)
+        for f in fields(st):
+            value = getattr(st, f.name)
+            if isinstance(value, tuple):
+                stack.extend(value)
+    return tuple(found.values())
+
+
 def euler_xyz(rx: float, ry: float, rz: float) -> np.ndarray:
     """Rotation from XYZ Euler angles [rad]: R = Rx(rx) Ry(ry) Rz(rz)."""
     cx, sx, cy, sy, cz, sz = np.cos(rx), np.sin(rx), np.cos(ry), np.sin(ry), np.cos(rz), np.sin(rz)

@@ -57,7 +57,8 @@ def check_start(st: CompiledStatement, ctx: LoweringContext) -> None:
     naming the wall, the frame and by how much.  (The controller's invariant sets assume the
     allowed side; recovering from the wrong side is the program's business, e.g. a move there
     before the wall is declared.)"""
-    where = {"tcp": ctx.tcp_pos, "elbow": ctx.elbow_pos}
+    tool = st.settings.tool
+    where = {"tcp": ctx.tcp_pos if tool is None else tool.point(ctx.tcp_pos, ctx.tcp_rot)[0], "elbow": ctx.elbow_pos}
     for w in st.walls:
         for frame in w.frames:
             m = float(w.margin(where[frame]))
@@ -77,12 +78,15 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
     """
     check_start(st, ctx)
     settings = st.settings
-    families = settings.families({"tcp": ctx.robot.tcp, "elbow": ctx.robot.elbow}, ctx.camera, ctx.object_radius,
+    tool = settings.tool  # the controlled point: the tool's frame, or the TCP
+    point = ctx.robot.tcp if tool is None else tool.frame
+    families = settings.families({"tcp": point, "elbow": ctx.robot.elbow}, ctx.camera, ctx.object_radius,
                                  ctx.period, ctx.variant, robot=ctx.robot)
-    common = dict(constraints=families, nominal=ctx.nominal or st.nominal, compliance=st.compliance)
+    common = dict(constraints=families, nominal=ctx.nominal or st.nominal, compliance=st.compliance, tool=tool)
+    here_pos, here_rot = (ctx.tcp_pos, ctx.tcp_rot) if tool is None else tool.point(ctx.tcp_pos, ctx.tcp_rot)
     spec = st.target
     if spec is None or spec.kind == "hold":
-        return Plan(CartesianTarget(ctx.tcp_pos.copy(), ctx.tcp_rot.copy()), cartesian_limits(), **common)
+        return Plan(CartesianTarget(here_pos.copy(), here_rot.copy()), cartesian_limits(), **common)
     if spec.kind == "joints":
         why = ctx.robot.joint_limit_error(spec.q)
         if why is not None:
@@ -95,13 +99,13 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
         if pos is None:
             raise LoweringError(f"'{spec.object_name}' is not visible: the camera found no object to go to")
     elif spec.kind == "here":
-        pos, rot = ctx.tcp_pos.copy(), ctx.tcp_rot.copy()
+        pos, rot = here_pos.copy(), here_rot.copy()
     else:
         pos = spec.pos
-    target = pos + spec.offset
+    target = pos + spec.offset + rot @ spec.tool_offset
     if not np.all(np.isfinite(target)):
         raise LoweringError("target position is not finite")
-    why = ctx.robot.reach_error(target)
+    why = ctx.robot.reach_error(target if tool is None else tool.tcp_of(target, rot)[0])
     if why is not None:
         raise LoweringError(why)
     return Plan(CartesianTarget(target, rot.copy()), settings.cartesian_limits(),
@@ -112,7 +116,7 @@ def hold_plan(plan: Plan, pos: np.ndarray, rot: np.ndarray) -> Plan:
     """Brake and hold the TCP at (pos [m] (3,), rot (3, 3)) under ``plan``'s constraints, with
     its compliance (a compliant statement stays compliant while it stops)."""
     return Plan(CartesianTarget(pos.copy(), rot.copy()), plan.limits if plan.is_cartesian else cartesian_limits(),
-                constraints=plan.constraints, nominal=plan.nominal, compliance=plan.compliance)
+                constraints=plan.constraints, nominal=plan.nominal, compliance=plan.compliance, tool=plan.tool)
 
 
 def brake_plan(plan: Plan, pos: np.ndarray, rot: np.ndarray, twist: np.ndarray, q: np.ndarray,
@@ -144,7 +148,7 @@ def brake_plan(plan: Plan, pos: np.ndarray, rot: np.ndarray, twist: np.ndarray, 
         if q_limits is not None:
             stop = np.clip(stop, q_limits[0], q_limits[1])
         return Plan(JointTarget(stop), lim, constraints=plan.constraints, nominal=plan.nominal,
-                    compliance=plan.compliance)
+                    compliance=plan.compliance, tool=plan.tool)
     stop_pos, stop_rot = pos, rot
     for part, (lo, hi) in enumerate(((0, 3), (3, 6))):
         w = twist[lo:hi]
@@ -170,13 +174,14 @@ def joint_plan(goal: Plan, posture: np.ndarray, robot: RobotSpec, within: float 
             centre of ``within``).
         posture: the joint goal [rad] (n,).
         robot: the robot description.
-        within: if given, the TCP is also kept within this distance [m] of ``goal``'s target
-            (a ``Distance`` family): the recovery never takes it farther than the move started.
+        within: if given, the controlled point (the TCP, or ``goal``'s tool) is also kept within
+            this distance [m] of ``goal``'s target (a ``Distance`` family): the recovery never takes
+            it farther than the move started.
         period: control period [s]; variant: robust set (for ``within``).
     """
     lim = robot.limits
     constraints = goal.constraints
     if within is not None:
-        constraints = constraints + (Distance(robot.tcp, goal.target.pos, within, period=period, variant=variant),)
+        constraints = constraints + (Distance(goal.frame, goal.target.pos, within, period=period, variant=variant),)
     return Plan(JointTarget(posture), joint_motion_limits(lim.qd_max, lim.qdd_max), constraints=constraints,
-                nominal=goal.nominal)
+                nominal=goal.nominal, tool=goal.tool)

@@ -25,6 +25,7 @@ from reactive_lang.control.plan import (
 )
 from reactive_lang.lang import ast
 from reactive_lang.lang.errors import LoweringError
+from reactive_lang.robot.tool import Tool
 
 #: Comparison of a wall: the allowed side.
 WALL_SIDES = (">=", "<=")
@@ -116,6 +117,7 @@ class Settings:
         timeout_s: the statement fails after this long [s] (None: default).
         until_force_n: guarded move: ends when the estimated force exceeds it [N].
         nominal: robust tightening off.
+        tool: the active tool (``\\tool=t``), or None for the robot's TCP.
     """
 
     walls: list[WallSpec] = field(default_factory=list)
@@ -128,6 +130,7 @@ class Settings:
     timeout_s: float | None = None
     until_force_n: float | None = None
     nominal: bool = False
+    tool: Tool | None = None
 
     # ------------------------------------------------------------- what the settings lower to
     def cartesian_limits(self) -> MotionLimits:
@@ -150,7 +153,7 @@ class Settings:
     def families(self, frames: dict[str, str], camera, object_radius: float, period: float,
                  variant: str, robot=None) -> tuple:
         """The constraint families: the walls (one block, on the robot's frames: ``frames`` maps
-        ``tcp``/``elbow`` to them), visibility and the line of sight with it (on ``robot``'s links,
+        ``tcp``/``elbow`` to them, ``tcp`` to the active tool's frame when there is one), visibility and the line of sight with it (on ``robot``'s links,
         a ``RobotSpec``; None: the default arm).
 
         Raises:
@@ -289,4 +292,8 @@ MODIFIERS: dict[str, ModSpec] = {
                      doc="guarded move: stop on contact, e.g. \\until force>20N", build=_setting("until_force_n")),
     "nominal": ModSpec({}, doc="no robust tightening for this statement",
                        build=lambda use: Setting("nominal", True)),
+    # (the condition's dimension "tool": the compiler looks the name up among the declared tools)
+    "tool": ModSpec({}, (("=",), "tool", None, None),
+                    doc="control this tool's point and axes instead of the TCP, e.g. \\tool=probe",
+                    build=lambda use: Setting("tool", use.value, use.span)),
 }

@@ -116,6 +116,16 @@ class _ToAst(Transformer_NonRecursive):
         return ast.Let(rest[0].id, rest[1], self._span(meta))
 
     @v_args(meta=True)
+    def frame_def(self, meta, items):
+        rest = [i for i in items if not isinstance(i, Token)]
+        return ast.FrameDef(rest[0], rest[1], rest[2] if len(rest) > 2 else None, self._span(meta))
+
+    @v_args(meta=True)
+    def tool_def(self, meta, items):
+        rest = [i for i in items if not isinstance(i, Token)]
+        return ast.ToolDef(rest[0], rest[1], self._span(meta))
+
+    @v_args(meta=True)
     def always(self, meta, items):
         return ast.Always(tuple(i for i in items if isinstance(i, ast.Modifier)), self._span(meta))
 
@@ -168,6 +178,21 @@ class _ToAst(Transformer_NonRecursive):
         return ast.Offset(items[0], items[1], -1, self._span(meta))
 
     @v_args(meta=True)
+    def tool_plus(self, meta, items):
+        rest = [i for i in items if not isinstance(i, Token)]
+        return ast.ToolOffset(rest[0], rest[1], 1, self._span(meta))
+
+    @v_args(meta=True)
+    def tool_minus(self, meta, items):
+        rest = [i for i in items if not isinstance(i, Token)]
+        return ast.ToolOffset(rest[0], rest[1], -1, self._span(meta))
+
+    @v_args(meta=True)
+    def in_frame(self, meta, items):
+        rest = [i for i in items if not isinstance(i, Token)]
+        return ast.InFrame(rest[0], rest[1], self._span(meta))
+
+    @v_args(meta=True)
     def above(self, meta, items):
         rest = [i for i in items if not isinstance(i, Token)]
         return ast.Above(rest[0], rest[1], self._span(meta))
@@ -177,7 +202,8 @@ class _ToAst(Transformer_NonRecursive):
         name = str(items[0])[1:]
         args = next((i for i in items[1:] if isinstance(i, tuple)), ())
         cond = next((i for i in items[1:] if isinstance(i, ast.Condition)), None)
-        return ast.Modifier(name, args, cond, self._span(meta))
+        frame = items[-1] if len(items) > 2 and isinstance(items[-2], Token) and items[-2].type == "IN" else None
+        return ast.Modifier(name, args, cond, self._span(meta), frame)
 
     @v_args(meta=True)
     def args(self, meta, items):
@@ -373,7 +399,7 @@ def _target_depth_errors(program: ast.Program) -> list[Diagnostic]:
     out = []
     for st in program.statements:
         node, depth = getattr(st, "target", None), 0
-        while isinstance(node, (ast.Offset, ast.Above)):
+        while isinstance(node, (ast.Offset, ast.Above, ast.ToolOffset, ast.InFrame)):
             depth += 1
             node = node.base
         if depth > MAX_TARGET_DEPTH:

@@ -18,6 +18,11 @@ def format_target(t: ast.Target) -> str:
         return "pose(" + ", ".join(format_value(a) for a in t.args) + ")"
     if isinstance(t, ast.Offset):
         return f"{format_target(t.base)} {'+' if t.sign > 0 else '-'} (" + ", ".join(format_value(a) for a in t.vector) + ")"
+    if isinstance(t, ast.ToolOffset):
+        return f"{format_target(t.base)} {'+' if t.sign > 0 else '-'} tool(" + ", ".join(
+            format_value(a) for a in t.vector) + ")"
+    if isinstance(t, ast.InFrame):
+        return f"{format_target(t.base)} in {format_target(t.frame)}"
     if isinstance(t, ast.Above):
         return f"above {format_target(t.base)} by {format_value(t.distance)}"
     raise TypeError(t)
@@ -30,6 +35,8 @@ def _modifier(m: ast.Modifier) -> str:
     if m.condition is not None:
         c = m.condition
         out += (f" {c.subject}" if c.subject else "") + c.op + format_value(c.value)
+    if m.frame is not None:
+        out += f" in {m.frame.id}"
     return out
 
 
@@ -69,6 +76,11 @@ def format_statement(st) -> str:
     """The canonical text of one statement (a kind's node formats itself)."""
     if isinstance(st, ast.Let):
         return f"let {st.name} = {format_target(st.target)};"
+    if isinstance(st, ast.FrameDef):
+        parent = f" in {st.parent.id}" if st.parent is not None else ""
+        return f"frame {st.name.id} = {format_target(st.pose)}{parent};"
+    if isinstance(st, ast.ToolDef):
+        return f"tool {st.name.id} = {format_target(st.pose)};"
     if isinstance(st, ast.Always):
         return "always " + " ".join(_modifier(m) for m in st.modifiers) + ";"
     return st.format()

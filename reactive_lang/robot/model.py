@@ -177,6 +177,22 @@ class RobotModel:
             )
         self.data = self.model.createData()
 
+    def add_tool(self, tool) -> str:
+        """Add ``tool`` (a ``robot.tool.Tool``) as a frame fixed to the TCP and return its frame
+        name; a tool of that name already in the model takes the new geometry (a REPL session that
+        declares it again)."""
+        name = tool.frame
+        tcp_id = self.frame_id(self.spec.tcp)
+        tcp = self.model.frames[tcp_id]
+        placement = tcp.placement * pin.SE3(np.array(tool.rot, float), np.array(tool.pos, float))
+        if name in self._frame_ids:
+            self.model.frames[self._frame_ids[name]].placement = placement
+            return name
+        self.model.addFrame(pin.Frame(name, tcp.parentJoint, tcp_id, placement, pin.FrameType.OP_FRAME))
+        self.data = self.model.createData()
+        self._frame_ids[name] = self.model.getFrameId(name)
+        return name
+
     # ------------------------------------------------------------------ queries
     def frame_id(self, name: str) -> int:
         """Pinocchio frame index of ``name``; ``KeyError`` if the MJCF has no such site/camera."""

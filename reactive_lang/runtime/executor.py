@@ -17,7 +17,7 @@ import numpy as np
 
 from reactive_lang.control.controller import Controller, ControllerConfig
 from reactive_lang.errors import ProgramError
-from reactive_lang.lang.compiler import CompiledStatement
+from reactive_lang.lang.compiler import CompiledStatement, tools_in
 from reactive_lang.lang.errors import Diagnostic
 from reactive_lang.robot.model import RobotModel
 from reactive_lang.robot.spec import RobotSpec
@@ -237,6 +237,8 @@ class Executor:
         if self._sensing is None:
             self._sensing = Sensing(self.robot, self._frames, self._axis_mode, "observer", None, lambda t: False,
                                     lambda: np.zeros(6), self._event_now, q_, qd_, self.dt)
+            for tool in tools_in(self._statements):  # (the snapshot is taken before the statement's plan is known)
+                self._sensing.use_tool(tool)
         self._now = now
         self._features = self._to_features(features)
         sensed = self._sensing.sense(now, q_, qd_, applied, tau_, self._features)

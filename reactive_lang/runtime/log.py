@@ -25,7 +25,7 @@ def schema(nq: int = 7, objects: int = 1) -> dict[str, tuple[int, ...]]:
     """key -> per-row shape, for a robot of ``nq`` joints in a scene of ``objects`` objects."""
     return {
         "t": (), "q": (nq,), "qd": (nq,), "u": (nq,), "tau": (nq,), "tau_applied": (nq,),
-        "tcp_pos": (3,), "tcp_quat": (4,), "elbow_pos": (3,), "tcp_ref": (3,),
+        "tcp_pos": (3,), "tool_pos": (3,), "tcp_quat": (4,), "elbow_pos": (3,), "tcp_ref": (3,),
         "features": (2,), "features_true": (2,), "f_ext_est": (6,), "f_ext_true": (6,),
         "qp_time_us": (), "cycle_time_us": (), "status": (), "ball_pos": (3,), "object_pos": (objects, 3),
         "statement": (), "image_margin_true_px": (), "visibility_active": (), "ball_occluded_true": (),

@@ -293,8 +293,10 @@ class Recorder:
         return found
 
     def record(self, ws: WorldState, cmd: Command, features: Features | None, force: np.ndarray,
-               tcp_ref: np.ndarray, statement: int, cycle_us: float) -> None:
-        """One cycle's log row: the measured state ``ws`` the cycle started from, its command.
+               tcp_ref: np.ndarray, statement: int, cycle_us: float, tool_pos: np.ndarray | None = None) -> None:
+        """One cycle's log row: the measured state ``ws`` the cycle started from, its command;
+        ``tool_pos``: the active tool's point in the world [m] (3,), true (from the simulated TCP),
+        None for the TCP itself (no tool).
         A cycle in which a kernel was first called (`kernels.first_call_since`) is warm-up."""
         if first_call_since(time.perf_counter() - cycle_us * 1e-6):
             self.warmup_rows.append(self.log.rows)
@@ -305,7 +307,8 @@ class Recorder:
         feats = features.xi if valid else np.full(2, np.nan)
         box = sphere_extent(self.cam, features.point_c, self.object_radius) if valid else None
         self.log.append(t=ws.t, q=ws.q, qd=ws.qd, u=cmd.u, tau=cmd.tau, tau_applied=ws.tau_applied,
-                        tcp_pos=ws.tcp_pos, tcp_quat=_quat(ws.tcp_rot), elbow_pos=ws.elbow_pos, tcp_ref=tcp_ref,
+                        tcp_pos=ws.tcp_pos, tool_pos=ws.tcp_pos if tool_pos is None else tool_pos,
+                        tcp_quat=_quat(ws.tcp_rot), elbow_pos=ws.elbow_pos, tcp_ref=tcp_ref,
                         features=feats,
                         features_true=true_xi, f_ext_est=np.concatenate([force, np.zeros(3)]),
                         f_ext_true=ws.f_ext_true, qp_time_us=cmd.timings_us["qp1"], cycle_time_us=cycle_us,

@@ -140,7 +140,9 @@ class Tick:
     Attributes:
         t: time [s].
         q, qd: measured joint positions [rad] and velocities [rad/s], shape (n,).
-        tcp_pos, tcp_rot: the TCP's pose from the measured joints [m] (3,), world_R_tcp (3, 3).
+        tcp_pos, tcp_rot: the TCP's pose from the measured joints [m] (3,), world_R_tcp (3, 3);
+            a runner sees the pose of the frame its plan controls (``controlled``: the active
+            tool's, where the statement has one).
         force: the estimated external force at the TCP [N], shape (3,).
         features: the camera's latest features, or None.
         cmd: the cycle's command.
@@ -187,6 +189,15 @@ class RunnerEnv:
 def statement_event(st: CompiledStatement, outcome: Outcome) -> str:
     """The ``statement`` event's detail: ``line 3 MoveTo: blocked (why)``."""
     return f"line {st.span.line} {st.kind}: {outcome.status}" + (f" ({outcome.reason})" if outcome.reason else "")
+
+
+def controlled(tick: Tick, plan: Plan) -> Tick:
+    """``tick`` with the pose of the frame ``plan`` controls in place of the TCP's (itself when the
+    plan has no tool): a runner compares that pose with the plan's target."""
+    if plan.tool is None:
+        return tick
+    pos, rot = plan.tool.point(tick.tcp_pos, tick.tcp_rot)
+    return replace(tick, tcp_pos=pos, tcp_rot=rot)
 
 
 def target_error(plan: Plan, tick: Tick) -> tuple[bool, float]:
@@ -261,7 +272,7 @@ class Runner:
 
     def check(self, tick: Tick) -> "Drive | Outcome":
         """After a cycle: what the next cycle runs (``Drive``), or the statement's outcome."""
-        outcome = self._check(tick)
+        outcome = self._check(controlled(tick, self.goal))
         return self.drive() if outcome is None else outcome
 
     def drive(self, fresh: bool = False) -> "Drive":
@@ -326,8 +337,8 @@ class Runner:
         still moves."""
         if self._stop_t is None:
             self._stop_t = tick.t
-            spec = self.env.robot.spec
-            twist = self.env.robot.snapshot(tick.q, tick.qd, (spec.tcp,)).frame(spec.tcp).jac @ tick.qd
+            spec, frame = self.env.robot.spec, self.goal.frame
+            twist = self.env.robot.snapshot(tick.q, tick.qd, (frame,)).frame(frame).jac @ tick.qd
             self.plan = brake_plan(self.plan, tick.tcp_pos, tick.tcp_rot, twist, tick.q, tick.qd, tick.cmd.task_acc,
                                    (spec.limits.q_min, spec.limits.q_max))
             # (the admittance stays: a compliant statement yields to a push while it stops)
@@ -496,7 +507,7 @@ class MoveRunner(Runner):
         """The target's IK posture from the start posture (None, with an event, if there is none
         within the joint limits)."""
         g = self.goal.target
-        posture = self.env.robot.inverse_kinematics(g.pos, g.rot, self.env.start_posture)
+        posture = self.env.robot.inverse_kinematics(g.pos, g.rot, self.env.start_posture, frame=self.goal.frame)
         if posture is None:
             self.env.event("recovery", "no joint-space recovery: the target has no inverse-kinematics solution "
                                        "within the joint limits from the start posture")

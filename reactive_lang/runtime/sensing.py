@@ -75,6 +75,20 @@ class Sensing:
         self.features: Features | None = None
         self._hidden = False
         self._commanded = False
+        self._tools: dict[str, object] = {}  # the tools the snapshots carry, by frame
+
+    def use_tool(self, tool) -> None:
+        """Carry ``tool``'s frame (a ``robot.tool.Tool``; None: nothing) in the snapshots from
+        now on, next to the TCP and the elbow (its tracking error is measured like theirs); the
+        model gets the frame, or the tool's new geometry, once."""
+        if tool is None or self._tools.get(tool.frame) is tool:
+            return
+        self._tools[tool.frame] = tool
+        self.robot.add_tool(tool)
+        if tool.frame not in self.frames:
+            n = len(self.arm_frames)
+            self.arm_frames = self.arm_frames + (tool.frame,)
+            self.frames = self.frames[:n] + (tool.frame,) + self.frames[n:]
 
     def control_state(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The joint state Algorithm 1 runs on.

@@ -354,14 +354,16 @@ class Session:
         c0 = time.perf_counter()
         self._plan = plan
         ws = self._ws
+        self.sensing.use_tool(plan.tool)  # (the frame its plan controls)
         sensed = self.sensing.sense(ws.t, ws.q, ws.qd, ws.tau_applied)
         cmd = self.cycle.step(sensed, plan, adm, run)
         snap = sensed.snapshot
         cycle_us = (time.perf_counter() - c0) * 1e6
         self._last_cmd = cmd
+        tool_pos = ws.tcp_pos if plan.tool is None else plan.tool.point(ws.tcp_pos, ws.tcp_rot)[0]
         self.recorder.record(ws, cmd, sensed.features, sensed.force,
-                             cmd.ref_pos[:3] if plan.is_cartesian else snap.frame(self.spec.tcp).pos,
-                             self._statement_index, cycle_us)
+                             cmd.ref_pos[:3] if plan.is_cartesian else snap.frame(plan.frame).pos,
+                             self._statement_index, cycle_us, tool_pos)
         for hook in self.cycle_hooks:
             hook(self, cmd, {"snapshot": sensed.snapshot_us, **cmd.timings_us})
         self.sensing.commanded(cmd.q_next, cmd.qd_next)

@@ -33,7 +33,8 @@ class MoveTo:
         if target is None:
             return None
         if target.kind == "pose":  # a constant target: reach and its own walls, before motion
-            c.check_pose(target.pos + target.offset, head.settings.walls, self.target.span, head.settings.nominal)
+            c.check_pose(target.pos + target.offset, head.settings.walls, self.target.span, head.settings.nominal,
+                         head.settings.tool, target.rot)
         return MoveToStatement(head.span, head.text, head.modifiers, target)
 
 
