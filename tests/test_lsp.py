@@ -260,7 +260,8 @@ def test_every_reference_example_compiles():
         rl.compile(("let park = pose(0.3, 0, 0.49);\n" if kw != "let" else "") + h.example)
     for name in MODIFIERS:
         statement = "MoveTo pose(0.4, 0.1, 0.3)" if "MoveTo" in MODIFIERS[name].statements else "MoveJ [0, 0, 0, -2, 0, 2, 0]"
-        rl.compile(f"{statement} with {docs.example(name)};")
+        declared = "tool probe = pose(0, 0, 0.05);\n" if name == "tool" else ""  # (its example names a tool)
+        rl.compile(f"{declared}{statement} with {docs.example(name)};")
     assert re.search(r"\\y-wall", docs.modifiers_table())
 
 

@@ -82,7 +82,7 @@ def render(source):
 def test_unknown_keyword_has_location_caret_and_hint():
     text = render("MovTo object;")
     assert text.splitlines()[0] == ("bad.rl:1:1: error: unexpected name 'MovTo': a statement starts with "
-                                   "MoveTo, MoveJ, Home, Wait, Stop, let, always, def, repeat, while, if, return, "
+                                   "MoveTo, MoveJ, Home, Wait, Stop, let, always, frame, tool, def, repeat, while, if, return, "
                                    "break, or a procedure's name (a call)")
     assert text.splitlines()[2] == "  ^~~~~"
     assert "hint: did you mean MoveTo?" in text

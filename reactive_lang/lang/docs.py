@@ -78,6 +78,16 @@ STATEMENTS: dict[str, StatementHelp] = {
     "let": StatementHelp("let <name> = <target>;", "a named pose", "let park = pose(0.3, 0, 0.49);"),
     "always": StatementHelp("always <modifier>...;", "constraints/behaviours for every following statement",
                             "always \\z-wall>=0.1 \\speed<=0.3;"),
+    "frame": StatementHelp("frame <name> = pose(x, y, z[, rx, ry, rz]) [in <frame>];",
+                           "a work-object frame (RAPID `wobjdata`): its origin and axes in the world, in another "
+                           "frame, or in a scene object's measured pose (`in ball`); targets are then given in it "
+                           "with `pose(...) in <name>` ([frames and tools](#frames-and-tools))",
+                           "frame fixture = pose(0.40, 0.00, 0.10, 0, 0, 90deg);"),
+    "tool": StatementHelp("tool <name> = pose(x, y, z[, rx, ry, rz]);",
+                          "a tool (RAPID `tooldata`): its point and axes in the TCP frame; `\\tool=<name>` makes "
+                          "a statement control that point instead of the TCP "
+                          "([frames and tools](#frames-and-tools))",
+                          "tool probe = pose(0, 0, 0.05);"),
     "def": StatementHelp("def <name>(<params>) { ... }",
                          "a procedure; its parameters stand for poses, objects or quantities; call it with "
                          "`<name>(<args>);` ([structure](#structure-procedures-loops-conditions))",
@@ -124,6 +134,11 @@ MODIFIER_HELP: dict[str, ModifierHelp] = {
         "`programs/guarded.rl`; `tests/test_braking.py` checks it at 0.3 m/s); a move that starts in contact "
         "completes at once"),
     "nominal": ModifierHelp("no robust tightening for this statement", example="\\nominal"),
+    "tool": ModifierHelp(
+        "the statement controls this tool's point and axes (declared by `tool <name> = pose(...)`) instead of "
+        "the TCP: its target, speed and acceleration limits, the walls on the TCP (`links=tcp`), the "
+        "compliance point and `here`; the log's `tool_pos` is its point",
+        example="\\tool=probe"),
 }
 
 
@@ -178,6 +193,14 @@ def condition_syntax(spec: ModSpec) -> str:
     return f"{subject}{'/'.join(ops)}<{(dim or 'number').replace('_', ' ')}>"
 
 
+def condition_values(spec: ModSpec) -> str:
+    """The values a spec's condition allows: ``[0.001, 1.5] m/s``, or ``a declared tool's name``."""
+    _, dim, lo, hi = spec.condition
+    if dim == "tool":
+        return "a declared tool's name"
+    return f"[{_number(lo)}, {_number(hi)}] {unit_of(dim)}".rstrip()
+
+
 def arguments(spec: ModSpec) -> str:
     """``(margin=…, uncertainty=…)>=<length>``: what follows a modifier's name."""
     params = f"({', '.join(f'{k}=…' for k in spec.params)})" if spec.params else ""
@@ -226,9 +249,8 @@ def modifier_markdown(name: str) -> str:
         lines.append("")
     if spec.condition is not None:
         ops, dim, lo, hi = spec.condition
-        lines.append(f"Condition: `{condition_syntax(spec).strip()}` in [{_number(lo)}, {_number(hi)}] "
-                     f"{unit_of(dim)}".rstrip() + (f"; default {help_of(name).default}" if help_of(name).default
-                                                   else ""))
+        lines.append(f"Condition: `{condition_syntax(spec).strip()}`: {condition_values(spec)}"
+                     + (f"; default {help_of(name).default}" if help_of(name).default else ""))
         lines.append("")
     lines += [f"Applies to: {applies_to(name)}", "", f"Example: `{example(name)}`"]
     return "\n".join(lines)
@@ -263,8 +285,7 @@ def modifiers_table() -> str:
             form = ", ".join(f"`\\{n}`" for n in names) + f" `{_cell(arguments(spec))}`"
         allowed = "; ".join(f"`{k}` {_cell(param_range(first, k))}" for k in spec.params)
         if spec.condition is not None:
-            _, dim, lo, hi = spec.condition
-            allowed += ("; " if allowed else "") + f"[{_number(lo)}, {_number(hi)}] {unit_of(dim)}".rstrip()
+            allowed += ("; " if allowed else "") + condition_values(spec)
         effect = f"{_cell(help_of(first).effect)} (applies to {applies_to(first)})"
         rows.append(f"| {form} | {effect} | {_cell(defaults(first))} | {allowed or '—'} | "
                     f"`{_cell(example(first))}` |")

@@ -388,7 +388,8 @@ def _references(ls: RlangServer, params: types.ReferenceParams) -> list[types.Lo
     return [types.Location(uri=doc.uri, range=_client_range(doc, s)) for s in spans]
 
 
-_SYMBOL_KINDS = {"pose": types.SymbolKind.Variable, "procedure": types.SymbolKind.Function}
+_SYMBOL_KINDS = {"pose": types.SymbolKind.Variable, "procedure": types.SymbolKind.Function,
+                 "frame": types.SymbolKind.Struct, "tool": types.SymbolKind.Object}
 
 
 @server.feature(types.TEXT_DOCUMENT_DOCUMENT_SYMBOL)

@@ -16,7 +16,7 @@ from typing import Any, Iterator
 from reactive_lang.lang import ast
 
 #: Node class name -> what it defines (an LSP symbol kind's name).
-DEFINITIONS = {"Let": "pose", "Def": "procedure"}
+DEFINITIONS = {"Let": "pose", "Def": "procedure", "FrameDef": "frame", "ToolDef": "tool"}
 #: Node class names that use a definition by their ``name`` (a procedure call).
 USES = ("Call",)
 
@@ -27,7 +27,7 @@ class Symbol:
 
     Attributes:
         name: what it defines.
-        kind: ``pose`` (``let``) or ``procedure`` (``def``).
+        kind: ``pose`` (``let``), ``procedure`` (``def``), ``frame`` or ``tool``.
         span: the name where it is defined.
         statement: the whole defining statement.
         params: a procedure's parameter names (``()`` for a pose).
@@ -78,7 +78,8 @@ def definitions(program: ast.Program, source_lines: list[str]) -> list[Symbol]:
     for node in walk(program.statements):
         kind = DEFINITIONS.get(type(node).__name__)
         if kind is not None:
-            out.append(Symbol(node.name, kind, name_span(source_lines, node.span, node.name), node.span,
+            name = node.name if isinstance(node.name, str) else node.name.id  # (a frame's, a tool's: an ast.Name)
+            out.append(Symbol(name, kind, name_span(source_lines, node.span, name), node.span,
                               _param_names(node)))
     return out
 
