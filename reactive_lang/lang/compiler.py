@@ -28,7 +28,7 @@ from reactive_lang.lang.errors import Diagnostic, RlangError, did_you_mean
 from reactive_lang.lang.kinds import statement_nodes
 from reactive_lang.lang.parser import STATEMENT_KEYWORDS, parse_collecting
 from reactive_lang.lang.modifiers import (
-    LIMIT_KEYS, MODIFIERS, ModSpec, Param, Setting, Settings, Use, VisibilitySpec, WallSpec, settings_of,
+    LIMIT_KEYS, MODIFIERS, TOOL_POINT, ModSpec, Param, Setting, Settings, Use, VisibilitySpec, WallSpec, settings_of,
 )
 from reactive_lang.lang.units import SI_UNIT, UNITS
 from reactive_lang.robot.spec import RobotSpec, default_spec
@@ -668,7 +668,7 @@ class Compiler:
         if why is not None:
             self.error(why, span)
             return
-        self.check_frame("the target", "tcp", pos, walls, span, nominal)
+        self.check_frame("the target", "tcp" if tool is None else TOOL_POINT, pos, walls, span, nominal)
 
     @cached_property
     def kinematics(self):
@@ -686,11 +686,12 @@ class Compiler:
         walls = head.settings.walls
         if walls:
             model = self.kinematics
-            for frame, name in (("tcp", self.robot.tcp), ("elbow", self.robot.elbow)):
+            tool = head.settings.tool  # (with one, the walls on the TCP hold the tool's point)
+            for frame, name in (("tcp" if tool is None else TOOL_POINT, self.robot.tcp), ("elbow", self.robot.elbow)):
                 if any(frame in w.frames for w in walls):
                     pos, rot = model.frame_pose(goal, name)
-                    if frame == "tcp" and head.settings.tool is not None:  # the walls on the TCP hold the tool's point
-                        pos = head.settings.tool.point(pos, rot)[0]
+                    if frame == TOOL_POINT:
+                        pos = tool.point(pos, rot)[0]
                     self.check_frame(f"the goal posture's {frame}", frame, pos, walls, span, head.settings.nominal)
         return TargetSpec("joints", q=goal)
 

@@ -19,6 +19,7 @@ from reactive_lang.control.otg import stopping_distance
 from reactive_lang.control.plan import CartesianTarget, JointTarget, Plan, cartesian_limits, joint_motion_limits
 from reactive_lang.lang.compiler import CompiledStatement
 from reactive_lang.lang.errors import LoweringError
+from reactive_lang.lang.modifiers import TOOL_POINT
 from reactive_lang.linalg import axis_angle
 from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.vision.interaction import CameraModel
@@ -58,7 +59,9 @@ def check_start(st: CompiledStatement, ctx: LoweringContext) -> None:
     allowed side; recovering from the wrong side is the program's business, e.g. a move there
     before the wall is declared.)"""
     tool = st.settings.tool
-    where = {"tcp": ctx.tcp_pos if tool is None else tool.point(ctx.tcp_pos, ctx.tcp_rot)[0], "elbow": ctx.elbow_pos}
+    where = {"tcp": ctx.tcp_pos, "elbow": ctx.elbow_pos}
+    if tool is not None:
+        where[TOOL_POINT] = tool.point(ctx.tcp_pos, ctx.tcp_rot)[0]
     for w in st.walls:
         for frame in w.frames:
             m = float(w.margin(where[frame]))
@@ -80,7 +83,7 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
     settings = st.settings
     tool = settings.tool  # the controlled point: the tool's frame, or the TCP
     point = ctx.robot.tcp if tool is None else tool.frame
-    families = settings.families({"tcp": point, "elbow": ctx.robot.elbow}, ctx.camera, ctx.object_radius,
+    families = settings.families({"tcp": ctx.robot.tcp, TOOL_POINT: point, "elbow": ctx.robot.elbow}, ctx.camera, ctx.object_radius,
                                  ctx.period, ctx.variant, robot=ctx.robot)
     common = dict(constraints=families, nominal=ctx.nominal or st.nominal, compliance=st.compliance, tool=tool)
     here_pos, here_rot = (ctx.tcp_pos, ctx.tcp_rot) if tool is None else tool.point(ctx.tcp_pos, ctx.tcp_rot)

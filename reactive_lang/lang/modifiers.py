@@ -10,7 +10,7 @@ carries something new, one value class here (``docs/architecture.md``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -40,7 +40,8 @@ class WallSpec:
         axis: ``x``, ``y`` or ``z`` (world axes).
         side: ``>=`` or ``<=``: the allowed half-space.
         value: the wall's position along the axis [m].
-        frames: the robot frames it applies to (``tcp``, ``elbow``).
+        frames: the robot frames it applies to (``tcp``, ``elbow``; ``tool``: the active tool's
+            point, in place of the TCP).
         unc: uncertainty of the frames' positions and velocities (Section 5).
         span: where it was declared.
     """
@@ -153,7 +154,7 @@ class Settings:
     def families(self, frames: dict[str, str], camera, object_radius: float, period: float,
                  variant: str, robot=None) -> tuple:
         """The constraint families: the walls (one block, on the robot's frames: ``frames`` maps
-        ``tcp``/``elbow`` to them, ``tcp`` to the active tool's frame when there is one), visibility and the line of sight with it (on ``robot``'s links,
+        ``tcp``/``elbow``/``tool`` to them), visibility and the line of sight with it (on ``robot``'s links,
         a ``RobotSpec``; None: the default arm).
 
         Raises:
@@ -174,11 +175,19 @@ class Settings:
         return tuple(out)
 
 
+#: The frame name a wall on the TCP acts on while a tool is active (the tool's point: its log
+#: column is ``tool_pos``).
+TOOL_POINT = "tool"
+
+
 def settings_of(values: tuple) -> Settings:
-    """Apply modifier values in order into a fresh ``Settings``."""
+    """Apply modifier values in order into a fresh ``Settings``; with a tool active, the walls on
+    the TCP act on the tool's point (frame ``TOOL_POINT``) instead."""
     s = Settings()
     for v in values:
         v.apply(s)
+    if s.tool is not None:
+        s.walls = [replace(w, frames=tuple(TOOL_POINT if f == "tcp" else f for f in w.frames)) for w in s.walls]
     return s
 
 

@@ -82,10 +82,12 @@ class _Rows:
     qd: list
     tcp: list
     elbow: list
+    tool: list  # the active tool's point (the TCP's without one)
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {"t": np.array(self.t), "q": np.array(self.q), "qd": np.array(self.qd),
-                "tcp_pos": np.array(self.tcp).reshape(-1, 3), "elbow_pos": np.array(self.elbow).reshape(-1, 3)}
+                "tcp_pos": np.array(self.tcp).reshape(-1, 3), "elbow_pos": np.array(self.elbow).reshape(-1, 3),
+                "tool_pos": np.array(self.tool).reshape(-1, 3)}
 
 
 class Executor:
@@ -262,6 +264,7 @@ class Executor:
         rows = self._rows
         rows.t.append(now), rows.q.append(q_), rows.qd.append(qd_), rows.tcp.append(tcp.pos.copy())
         rows.elbow.append(measured.frame(self.spec.elbow).pos.copy())
+        rows.tool.append(step.plan.controlled(tcp.pos, tcp.rot)[0].copy())
         return ExecutorCommand(cmd.q_next, cmd.qd_next, cmd.tau, cmd.u, self._index, cmd.status.name)
 
     # ------------------------------------------------------------------ the interpreter's plant
@@ -289,7 +292,7 @@ class Executor:
 
     def statement_started(self, st: CompiledStatement) -> None:
         self._index += 1
-        self._rows = _Rows([], [], [], [], [])
+        self._rows = _Rows([], [], [], [], [], [])
         if self._features is None and st.visibility is not None:
             self._fail_missing(st, "camera features (\\visibility keeps the object in the image)", self._now)
 

@@ -203,7 +203,7 @@ def margins_figure(plt, a: dict, walls):
     coloured while ``\\visibility`` held it, grey where it did not, with each release marked."""
     t = a["t"]
     fig, ax1 = plt.subplots(figsize=(7, 3.4))
-    style = {"tcp": ("b-", "TCP"), "elbow": ("g-", "elbow")}
+    style = {"tcp": ("b-", "TCP"), "tool": ("m-", "tool"), "elbow": ("g-", "elbow")}
     for w in distinct_walls(walls):
         for frame in w.frames:
             fmt, label = style[frame]

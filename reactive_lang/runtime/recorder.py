@@ -27,7 +27,7 @@ from reactive_lang.vision.interaction import CameraModel, sphere_extent, to_came
 #: Every this many cycles the planned Ruckig trajectory is sampled for Fig. 10.
 PLAN_SAMPLE_CYCLES = 50
 #: The log columns the violation check of a statement reads.
-VIOLATION_KEYS = ("t", "q", "qd", "tcp_pos", "elbow_pos", "visibility_active", "image_margin_true_px",
+VIOLATION_KEYS = ("t", "q", "qd", "tcp_pos", "tool_pos", "elbow_pos", "visibility_active", "image_margin_true_px",
                   "tcp_pos_steps_min", "tcp_pos_steps_max", "elbow_pos_steps_min", "elbow_pos_steps_max",
                   "q_steps_min", "q_steps_max", "qd_steps_absmax")
 #: The scene's objects, in the order of the log's ``object_pos`` (today the ball alone).
@@ -198,7 +198,7 @@ def declared_wall_margins(a: dict, walls_by_statement) -> dict[str, float | None
         if not walls:
             continue
         rows = stmt == i
-        part = {k: v[rows] for k, v in a.items() if k.startswith(("tcp_pos", "elbow_pos"))}
+        part = {k: v[rows] for k, v in a.items() if k.startswith(("tcp_pos", "tool_pos", "elbow_pos"))}
         for key, m in wall_margins(part, walls).items():
             worst = [v for v in (out.get(key), m) if v is not None]
             out[key] = min(worst) if worst else None
@@ -326,7 +326,8 @@ class Recorder:
         boxes = {"tcp_pos_steps_min": f[0], "tcp_pos_steps_max": f[1],
                  "elbow_pos_steps_min": f[2], "elbow_pos_steps_max": f[3]}
         walls = self.walls_by_statement[-1] if self.walls_by_statement else ()
-        margins = [float(w.margin(f[0:2] if frame == "tcp" else f[2:4]).min()) for w in walls for frame in w.frames]
+        boxed = {"tcp": f[0:2], "elbow": f[2:4]}  # (a tool's point has no boxes: its rows are checked per cycle)
+        margins = [float(w.margin(boxed[frame]).min()) for w in walls for frame in w.frames if frame in boxed]
         self.log.amend(**boxes, q_steps_min=bounds.joints[0], q_steps_max=bounds.joints[1],
                        qd_steps_absmax=bounds.joints[2], wall_margin_steps_m=min(margins) if margins else math.nan)
 

@@ -1,0 +1,190 @@
+"""Work-object frames and tools (#27): the syntax round-trips, the compiler's located errors, and
+the golden programs ``programs/frames.rl`` and ``programs/tool.rl`` checked from their logs (one
+run each, shared by the module)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from reactive_lang.lang.compiler import compile_source
+from reactive_lang.lang.errors import RlangError
+from reactive_lang.lang.parser import parse
+from reactive_lang.lang.printer import format_program
+from tests.conftest import run_source
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+# ----------------------------------------------------------------------------- independent geometry
+def rot_x(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def rot_z(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def quat_matrix(q: np.ndarray) -> np.ndarray:
+    """The rotation of a unit quaternion (w, x, y, z)."""
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def rows_of(a: dict, k: int) -> np.ndarray:
+    return np.flatnonzero(a["statement"] == k)
+
+
+# ----------------------------------------------------------------------------- syntax
+SYNTAX = """frame fixture = pose(0.40, 0.00, 0.10, 0, 0, 90deg);
+frame slot = pose(0.05, 0, 0) in fixture;
+tool probe = pose(0, 0, 0.05);
+always \\tool=probe;
+MoveTo pose(0.05, 0.00, 0.20) in fixture;
+MoveTo pose(0.45, 0.00, 0.25) with \\tool=probe \\z-wall>=0.05 in fixture;
+MoveTo here + tool(0, 0, -5cm) + (0, 0, 1cm);
+MoveTo pose(0, 0, 0.1) + (0, 0, 1cm) in ball - tool(0, 0, 1mm);
+let p = pose(0, 0, 0.1) in slot;
+"""
+
+
+def test_the_new_syntax_prints_back_to_itself():
+    program = parse(SYNTAX, "s.rl")
+    assert format_program(program) == SYNTAX
+    assert format_program(parse(format_program(program))) == SYNTAX
+
+
+def test_a_target_in_a_frame_compiles_to_the_frame_definition_in_the_world():
+    c = compile_source("frame f = pose(0.40, -0.10, 0.10, 0, 0, 90deg);\n"
+                       "frame g = pose(0.05, -0.05, 0, 0, 0, -90deg) in f;\n"
+                       "MoveTo pose(0.05, 0.00, 0.20) + (0, 0, 1cm) in f;\nMoveTo pose(0, 0, 0.15) in g;\n", "f.rl")
+    first, second = (st.target for st in c.statements)
+    R, p = rot_z(np.pi / 2), np.array([0.40, -0.10, 0.10])
+    down = np.diag([1.0, -1.0, -1.0])
+    np.testing.assert_allclose(first.pos + first.offset, R @ [0.05, 0.0, 0.21] + p, atol=1e-12)
+    np.testing.assert_allclose(first.rot, R @ down, atol=1e-12)
+    np.testing.assert_allclose(second.pos + second.offset, R @ [0.05, -0.05, 0.0] + p + [0, 0, 0.15], atol=1e-12)
+    np.testing.assert_allclose(second.rot, down, atol=1e-12)  # g turned back: the world's axes
+
+
+def test_a_wall_in_a_turned_frame_is_the_world_wall_it_lies_on():
+    c = compile_source("frame f = pose(0.40, -0.10, 0.10, 0, 0, 90deg);\n"
+                       "MoveTo pose(0.40, 0.0, 0.30) with \\x-wall>=0.05 in f \\z-wall<=0.30 in f;\n", "w.rl")
+    x, z = c.statements[0].walls
+    # f's x axis is the world's +y: x_f >= 0.05 is y >= -0.10 + 0.05; its z is the world's z
+    assert (x.axis, x.side, round(x.value, 12)) == ("y", ">=", -0.05)
+    assert (z.axis, z.side, round(z.value, 12)) == ("z", "<=", 0.40)
+    c = compile_source("frame f = pose(0, 0.3, 0, 0, 0, -90deg);\nMoveTo pose(0.40, 0.0, 0.30) with \\x-wall>=0.1 in f;\n",
+                       "w.rl")
+    (w,) = c.statements[0].walls  # f's x is the world's -y: x_f >= 0.1 is y <= 0.3 - 0.1
+    assert (w.axis, w.side, round(w.value, 12)) == ("y", "<=", 0.2)
+
+
+ERRORS = {
+    "unknown frame": ("frame fixture = pose(0.4, 0, 0.1);\nMoveTo pose(0, 0, 0.2) in fixtur;\n",
+                      2, 27, "unknown frame 'fixtur'", "did you mean fixture"),
+    "unknown tool": ("tool probe = pose(0, 0, 0.05);\nMoveTo pose(0.4, 0, 0.3) with \\tool=prob;\n",
+                     2, 37, "unknown tool 'prob'", "did you mean probe"),
+    "circular frames": ("frame a = pose(0, 0, 0.1) in b;\nframe b = pose(0.1, 0, 0) in a;\nMoveTo pose(0, 0, 0.2) in a;\n",
+                        2, 30, "circular frame definition: a in b in a", None),
+    "a frame in itself": ("frame a = pose(0, 0, 0.1) in a;\n", 1, 30, "circular frame definition: a in a", None),
+    "redefined frame": ("frame f = pose(0.4, 0, 0.1);\nrepeat 2 { frame f = pose(0.3, 0, 0.1); }\n",
+                        2, 18, "'f' is already defined (line 1)", None),
+    "a tool named like a frame": ("frame f = pose(0.4, 0, 0.1);\ntool f = pose(0, 0, 0.05);\n",
+                                  2, 6, "'f' is already defined (line 1)", None),
+    "a frame named like the ball": ("frame ball = pose(0.4, 0, 0.1);\n", 1, 7, "'ball' is a built-in name", None),
+    "a world target in a frame": ("frame f = pose(0.4, 0, 0.1);\nMoveTo here in f;\n",
+                                  2, 8, "only a pose(...) is given in a frame", None),
+    "a tool as a frame": ("tool t = pose(0, 0, 0.05);\nMoveTo pose(0, 0, 0.2) in t;\n", 2, 27, "'t' is a tool, not a frame", None),
+    "a slanted wall": ("frame f = pose(0.4, 0, 0.1, 0, 30deg, 0);\nMoveTo pose(0.4, 0, 0.3) with \\z-wall>=0 in f;\n",
+                       2, 45, "is not along a world axis", None),
+    "a wall in a measured frame": ("MoveTo pose(0.4, 0, 0.3) with \\z-wall>=0.1 in ball;\n",
+                                   1, 47, "a wall in a measured frame", None),
+    "a frame out of scope": ("repeat 1 { frame f = pose(0.4, 0, 0.1); }\nMoveTo pose(0, 0, 0.2) in f;\n",
+                             2, 27, "unknown frame 'f'", None),
+}
+
+
+@pytest.mark.parametrize("name", list(ERRORS))
+def test_each_frame_and_tool_error_is_located_before_motion(name):
+    source, line, col, message, hint = ERRORS[name]
+    with pytest.raises(RlangError) as exc:
+        compile_source(source, "e.rl")
+    found = [(d.span.line, d.span.column, d.message, d.hint) for d in exc.value.diagnostics]
+    assert any((ln, c) == (line, col) and message in m and (hint is None or hint in (h or ""))
+               for ln, c, m, h in found), found
+
+
+def test_frames_are_in_scope_for_their_whole_block_and_inner_blocks():
+    compile_source("MoveTo pose(0, 0, 0.2) in f;\nframe f = pose(0.4, 0, 0.1);\n"
+                   "repeat 2 { MoveTo pose(0, 0, 0.25) in f with \\tool=t; }\ntool t = pose(0, 0, 0.05);\n", "s.rl")
+
+
+# ----------------------------------------------------------------------------- frames.rl, from the log
+@pytest.fixture(scope="module")
+def frames_run():
+    session, result, summary = run_source((ROOT / "programs" / "frames.rl").read_text(), camera=False)
+    return session.arrays(), summary
+
+
+def test_targets_in_a_turned_and_moved_frame_are_reached_within_2mm(frames_run):
+    a, summary = frames_run
+    assert summary["status"] == "completed", summary["reason"]
+    R, p = rot_z(np.pi / 2), np.array([0.30, -0.05, 0.30])  # fixture
+    R2, p2 = R @ rot_z(-np.pi / 2), R @ [0.05, -0.05, 0.0] + p  # slot, defined in the fixture
+    for k, target, rot in ((0, R @ [0.05, 0.0, 0.12] + p, R @ np.diag([1.0, -1.0, -1.0])),
+                           (1, R2 @ [0.0, 0.0, 0.10] + p2, R2 @ np.diag([1.0, -1.0, -1.0]))):
+        end = rows_of(a, k)[-1]
+        assert np.linalg.norm(a["tcp_pos"][end] - target) < 2e-3, (k, a["tcp_pos"][end], target)
+        turn = quat_matrix(a["tcp_quat"][end]).T @ rot
+        assert np.arccos(np.clip((np.trace(turn) - 1) / 2, -1, 1)) < 0.02  # the frame's orientation too
+    # the wall in the fixture (z_f >= 0.05: world z >= 0.35) held the TCP over the whole statement
+    assert a["tcp_pos"][rows_of(a, 1), 2].min() >= 0.35
+
+
+def test_a_target_in_the_ball_frame_is_the_ball_plus_the_offset(frames_run):
+    a, _ = frames_run
+    end = rows_of(a, 2)[-1]
+    assert np.linalg.norm(a["tcp_pos"][end] - (a["ball_pos"][end] + [0, 0, 0.25])) < 2e-3
+
+
+# ----------------------------------------------------------------------------- tool.rl, from the log
+PROBE = np.array([0.02, 0.0, 0.05])
+
+
+@pytest.fixture(scope="module")
+def tool_run():
+    session, result, summary = run_source((ROOT / "programs" / "tool.rl").read_text(), camera=False)
+    return session.arrays(), summary
+
+
+def test_with_a_tool_its_point_reaches_the_target_and_the_tcp_is_offset_by_it(tool_run):
+    a, summary = tool_run
+    assert summary["status"] == "completed", summary["reason"]
+    end = rows_of(a, 0)[-1]
+    target, rot = np.array([0.45, 0.0, 0.25]), rot_x(np.pi) @ rot_z(np.radians(30))
+    assert np.linalg.norm(a["tool_pos"][end] - target) < 2e-3
+    logged = quat_matrix(a["tcp_quat"][end])
+    np.testing.assert_allclose(a["tcp_pos"][end], a["tool_pos"][end] - logged @ PROBE, atol=1e-6)
+    assert np.linalg.norm(a["tcp_pos"][end] - (target - rot @ PROBE)) < 2e-3
+    assert np.linalg.norm(a["tcp_pos"][end] - target) > 0.05  # (the TCP itself is not at the target)
+
+
+def test_a_wall_on_the_tcp_holds_the_tools_point(tool_run):
+    a, _ = tool_run
+    rows = rows_of(a, 1)
+    assert a["tool_pos"][rows, 2].max() <= 0.26
+    assert a["tcp_pos"][rows, 2].min() > 0.26  # the TCP was beyond it all along: the wall is on the tool
+    assert np.linalg.norm(a["tool_pos"][rows[-1]] - [0.45, 0.10, 0.22]) < 2e-3
+
+
+def test_here_plus_tool_moves_5cm_along_the_tools_own_z_axis(tool_run):
+    a, _ = tool_run
+    rows = rows_of(a, 2)
+    start, end = rows[0], rows[-1]
+    z_axis = quat_matrix(a["tcp_quat"][start])[:, 2]  # the probe's axes are the TCP's
+    np.testing.assert_allclose(a["tool_pos"][end] - a["tool_pos"][start], -0.05 * z_axis, atol=2e-3)
