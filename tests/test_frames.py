@@ -188,3 +188,22 @@ def test_here_plus_tool_moves_5cm_along_the_tools_own_z_axis(tool_run):
     start, end = rows[0], rows[-1]
     z_axis = quat_matrix(a["tcp_quat"][start])[:, 2]  # the probe's axes are the TCP's
     np.testing.assert_allclose(a["tool_pos"][end] - a["tool_pos"][start], -0.05 * z_axis, atol=2e-3)
+
+
+# ----------------------------------------------------------------------------- docs/language.md
+def test_the_rapid_and_urscript_examples_compile_and_the_rest_await_movec_and_zones():
+    text = (ROOT / "docs" / "language.md").read_text()
+    table = text.split("<!-- rapid examples -->", 1)[1].split("<!-- end rapid examples -->", 1)[0]
+    rows = [r for r in table.strip().splitlines()[2:]]
+    assert [r.split("|")[1].split()[0].strip("`").split("(")[0] for r in rows] == [
+        "MoveL", "MoveJ", "MoveC", "SearchL", "WaitTime", "wobjdata", "tooldata", "zonedata", "RelTool", "Offs"]
+    prelude = ("frame fixture = pose(0.40, 0.00, 0.10, 0, 0, 90deg);\ntool probe = pose(0, 0, 0.05);\n"
+               "let park = pose(0.30, 0.00, 0.45);\n")
+    waiting = 0
+    for row in rows:
+        example = row.rsplit("|", 2)[1].strip().strip("`")
+        if "*needs" in row:  # (MoveC and \zone: the other half of #27)
+            waiting += 1
+            continue
+        compile_source(prelude + example + "\n", "example.rl")
+    assert waiting == 2

@@ -20,7 +20,7 @@ def test_every_statement_rule_of_the_grammar_builds_a_registered_node():
 
     nodes = statement_nodes()
     rule = grammar_path().read_text().split("?statement:", 1)[1].split("\n\n", 1)[0]  # (over its lines)
-    rules = {r.strip() for r in rule.split("|")} - {"let", "always"}  # the grammar's own
+    rules = {r.strip() for r in rule.split("|")} - {"let", "always", "frame_def", "tool_def"}  # the declarations
     assert set(nodes) == rules == {"move_to", "move_j", "home", "wait", "stop", "procedure", "call", "repeat",
                                    "while_loop", "if_else", "return_stmt", "break_stmt"}
     assert all(cls.rule == rule for rule, cls in nodes.items())
