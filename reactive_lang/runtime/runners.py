@@ -225,10 +225,10 @@ def _row_unit(row: str) -> str:
     """The unit of a constraint row's value (``Relaxation.slack``), from its name."""
     if row.startswith(("visibility", "sight")):
         return "px/s²" if row.startswith("visibility") else "m/s²"
-    if row.startswith("tcp_vel_"):
-        return "rad/s" if row[len("tcp_vel_"):].startswith("r") else "m/s"
-    if row.startswith("tcp_acc_"):
-        return "rad/s²" if row[len("tcp_acc_"):].startswith("r") else "m/s²"
+    if "_vel_" in row:  # (``tcp_vel_x``, a tool's ``tool:probe_vel_rx``)
+        return "rad/s" if row.rpartition("_vel_")[2].startswith("r") else "m/s"
+    if "_acc_" in row:
+        return "rad/s²" if row.rpartition("_acc_")[2].startswith("r") else "m/s²"
     if row.startswith(("wall", "distance")):
         return "m/s²"
     return "(row units)"
