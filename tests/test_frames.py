@@ -104,6 +104,8 @@ ERRORS = {
                        2, 45, "is not along a world axis", None),
     "a wall in a measured frame": ("MoveTo pose(0.4, 0, 0.3) with \\z-wall>=0.1 in ball;\n",
                                    1, 47, "a wall in a measured frame", None),
+    "a speed in a frame": ("frame f = pose(0.4, 0, 0.1);\nMoveTo pose(0.4, 0, 0.3) with \\speed<=0.1 in f;\n",
+                           2, 46, "only a wall is given in a frame", None),
     "a frame out of scope": ("repeat 1 { frame f = pose(0.4, 0, 0.1); }\nMoveTo pose(0, 0, 0.2) in f;\n",
                              2, 27, "unknown frame 'f'", None),
 }

@@ -88,13 +88,11 @@ class FrameValue:
         pos: the frame's origin in the base [m], shape (3,).
         base: None (the base is the world: the frame is constant), or the scene object whose
             measured pose is the base (a measured frame; objects are taken world-aligned).
-        span: its definition.
     """
 
     rot: np.ndarray
     pos: np.ndarray
     base: str | None
-    span: ast.Span | None = None
 
     def world(self, pos: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """A point [m] (3,) and a rotation (3, 3) given in the frame, in the frame's base."""
@@ -498,7 +496,7 @@ class Compiler:
         if base is None or pose is None:
             return None
         pos, rot = base.world(pose[1], pose[0])
-        value = self.frames[name] = FrameValue(rot, pos, base.base, d.span)
+        value = self.frames[name] = FrameValue(rot, pos, base.base)
         return value
 
     def frame_pose(self, node: ast.PoseLiteral) -> tuple[np.ndarray, np.ndarray] | None:
