@@ -12,7 +12,7 @@ unit was (``None`` for a bare number, whose meaning the compiler takes from the 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields, is_dataclass, replace
+from dataclasses import asdict, dataclass, field, fields, is_dataclass, replace
 from typing import Any, Union
 
 
@@ -129,8 +129,9 @@ class Modifier:
     args: tuple[Arg, ...]
     condition: Condition | None
     span: Span
-    #: ``\\z-wall>=0.05 in fixture``: the frame a wall is given in (None: the world)
-    frame: Name | None = None
+    #: ``\\z-wall>=0.05 in fixture``: the frame a wall is given in (None: the world; left out
+    #: of ``to_json`` then, so that a modifier's JSON is what it was before frames existed)
+    frame: Name | None = field(default=None, metadata={"json_omit_none": True})
 
 
 @dataclass(frozen=True)
@@ -259,6 +260,8 @@ def to_json(node: Any) -> Any:
         out: dict[str, Any] = {"node": type(node).__name__}
         for f in fields(node):
             value = getattr(node, f.name)
+            if value is None and f.metadata.get("json_omit_none"):
+                continue
             out[f.name] = asdict(value) if isinstance(value, Span) else to_json(value)
         return out
     if isinstance(node, (tuple, list)):
