@@ -209,3 +209,17 @@ def test_the_rapid_and_urscript_examples_compile_and_the_rest_await_movec_and_zo
             continue
         compile_source(prelude + example + "\n", "example.rl")
     assert waiting == 2
+
+
+def test_here_in_a_condition_is_the_active_tools_point():
+    from types import SimpleNamespace
+
+    from reactive_lang.runtime.program import _Reading
+
+    c = compile_source("tool probe = pose(0.02, 0, 0.05);\nalways \\tool=probe;\n"
+                       "if distance(here + tool(0, 0, 1cm), pose(0.4, 0, 0.3)) < 1mm { Wait 0.1s; }\n", "c.rl")
+    condition = c.statements[0].condition
+    tcp_rot = rot_x(np.pi)  # the TCP pointing down: the probe's point is 5 cm below it, 2 cm along x
+    tick = SimpleNamespace(tcp_pos=np.array([0.38, 0.0, 0.36]), tcp_rot=tcp_rot, force=np.zeros(3))
+    distance = condition.left.evaluate(_Reading(tick, None))
+    np.testing.assert_allclose(distance, 0.0, atol=1e-12)  # 0.38 + 0.02, 0.36 - 0.05 - 0.01

@@ -1043,7 +1043,7 @@ class Compiler:
         a, b = self.target(node.args[0]), self.target(node.args[1])
         if a is None or b is None:
             return None
-        return cd.Distance(a, b), "length"
+        return cd.Distance(a, b, settings_of(self.always).tool), "length"
 
     # -------------------------------------------------------------- statements
 def tools_in(statements) -> tuple[Tool, ...]:

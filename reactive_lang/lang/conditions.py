@@ -36,8 +36,9 @@ class Reading(Protocol):
     def visible(self, name: str) -> bool:
         """The camera sees the whole object ``name`` now."""
 
-    def position(self, spec: TargetSpec) -> np.ndarray | None:
-        """Where ``spec`` (``here``, a pose, an object) is now [m] (3,); None if not known."""
+    def position(self, spec: TargetSpec, tool=None) -> np.ndarray | None:
+        """Where ``spec`` (``here``, a pose, an object) is now [m] (3,); None if not known;
+        ``here`` is the point of ``tool`` (a ``robot.tool.Tool``) where one is active."""
 
 
 @dataclass(frozen=True)
@@ -64,9 +65,10 @@ class Distance:
 
     a: TargetSpec
     b: TargetSpec
+    tool: object | None = None  # the tool active where it is written (``always \\tool=``): ``here`` is its point
 
     def evaluate(self, r: Reading) -> float:
-        pa, pb = r.position(self.a), r.position(self.b)
+        pa, pb = r.position(self.a, self.tool), r.position(self.b, self.tool)
         return math.inf if pa is None or pb is None else float(np.linalg.norm(pa - pb))
 
 

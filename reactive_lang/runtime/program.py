@@ -136,9 +136,12 @@ class _Reading:
         f = self.tick.features
         return f is not None and f.valid and f.fully_visible
 
-    def position(self, spec: TargetSpec) -> np.ndarray | None:
+    def position(self, spec: TargetSpec, tool=None) -> np.ndarray | None:
         if spec.kind == "here":
-            base = self.tick.tcp_pos
+            pos, rot = self.tick.tcp_pos, self.tick.tcp_rot
+            if tool is not None:
+                pos, rot = tool.point(pos, rot)
+            base = pos + rot @ spec.tool_offset
         elif spec.kind == "object":
             base = self.plant.object_position(spec.object_name)
         else:
