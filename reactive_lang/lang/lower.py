@@ -83,8 +83,8 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
     settings = st.settings
     tool = settings.tool  # the controlled point: the tool's frame, or the TCP
     point = ctx.robot.tcp if tool is None else tool.frame
-    families = settings.families({"tcp": ctx.robot.tcp, TOOL_POINT: point, "elbow": ctx.robot.elbow}, ctx.camera, ctx.object_radius,
-                                 ctx.period, ctx.variant, robot=ctx.robot)
+    frames = {"tcp": ctx.robot.tcp, TOOL_POINT: point, "elbow": ctx.robot.elbow}
+    families = settings.families(frames, ctx.camera, ctx.object_radius, ctx.period, ctx.variant, robot=ctx.robot)
     common = dict(constraints=families, nominal=ctx.nominal or st.nominal, compliance=st.compliance, tool=tool)
     here_pos, here_rot = (ctx.tcp_pos, ctx.tcp_rot) if tool is None else tool.point(ctx.tcp_pos, ctx.tcp_rot)
     spec = st.target
