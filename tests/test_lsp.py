@@ -262,7 +262,8 @@ def test_every_reference_example_compiles():
         kinds = MODIFIERS[name].statements
         statement = ("MoveTo pose(0.4, 0.1, 0.3)" if "MoveTo" in kinds else "MoveJ [0, 0, 0, -2, 0, 2, 0]"
                      if "MoveJ" in kinds else kinds[0])  # the gripper's (\\width: Open)
-        rl.compile(f"{statement} with {docs.example(name)};")
+        declared = "tool probe = pose(0, 0, 0.05);\n" if name == "tool" else ""  # (its example names a tool)
+        rl.compile(f"{declared}{statement} with {docs.example(name)};")
     assert re.search(r"\\y-wall", docs.modifiers_table())
 
 

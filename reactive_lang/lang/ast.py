@@ -12,7 +12,7 @@ unit was (``None`` for a bare number, whose meaning the compiler takes from the 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields, is_dataclass, replace
+from dataclasses import asdict, dataclass, field, fields, is_dataclass, replace
 from typing import Any, Union
 
 
@@ -77,7 +77,28 @@ class Above:
     span: Span
 
 
-Target = Union[Name, PoseLiteral, Offset, Above]
+@dataclass(frozen=True)
+class ToolOffset:
+    """``base + tool(dx, dy, dz)`` (sign -1 for ``-``): an offset along the active tool's own axes
+    at the target (RAPID's ``RelTool``)."""
+
+    base: "Target"
+    vector: tuple[Quantity, Quantity, Quantity]
+    sign: int
+    span: Span
+
+
+@dataclass(frozen=True)
+class InFrame:
+    """``base in frame``: the target ``base`` (a ``pose(...)``, with offsets) given in the
+    coordinates of a declared frame or a scene object (``frame``: its name)."""
+
+    base: "Target"
+    frame: Name
+    span: Span
+
+
+Target = Union[Name, PoseLiteral, Offset, Above, ToolOffset, InFrame]
 Value = Union[Quantity, Name]
 
 
@@ -108,12 +129,35 @@ class Modifier:
     args: tuple[Arg, ...]
     condition: Condition | None
     span: Span
+    #: ``\\z-wall>=0.05 in fixture``: the frame a wall is given in (None: the world; left out
+    #: of ``to_json`` then, so that a modifier's JSON is what it was before frames existed)
+    frame: Name | None = field(default=None, metadata={"json_omit_none": True})
 
 
 @dataclass(frozen=True)
 class Let:
     name: str
     target: Target
+    span: Span
+
+
+@dataclass(frozen=True)
+class FrameDef:
+    """``frame name = pose(...) [in parent];``: a frame in the world, or in the frame (or scene
+    object) ``parent``."""
+
+    name: Name
+    pose: PoseLiteral
+    parent: Name | None
+    span: Span
+
+
+@dataclass(frozen=True)
+class ToolDef:
+    """``tool name = pose(...);``: a tool's point and axes in the TCP frame."""
+
+    name: Name
+    pose: PoseLiteral
     span: Span
 
 
@@ -216,6 +260,8 @@ def to_json(node: Any) -> Any:
         out: dict[str, Any] = {"node": type(node).__name__}
         for f in fields(node):
             value = getattr(node, f.name)
+            if value is None and f.metadata.get("json_omit_none"):
+                continue
             out[f.name] = asdict(value) if isinstance(value, Span) else to_json(value)
         return out
     if isinstance(node, (tuple, list)):

@@ -10,7 +10,7 @@ carries something new, one value class here (``docs/architecture.md``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -27,6 +27,7 @@ from reactive_lang.control.plan import (
 from reactive_lang.lang import ast
 from reactive_lang.lang.errors import LoweringError
 from reactive_lang.robot.geometry import finger_links
+from reactive_lang.robot.tool import Tool
 
 #: Comparison of a wall: the allowed side.
 WALL_SIDES = (">=", "<=")
@@ -41,7 +42,8 @@ class WallSpec:
         axis: ``x``, ``y`` or ``z`` (world axes).
         side: ``>=`` or ``<=``: the allowed half-space.
         value: the wall's position along the axis [m].
-        frames: the robot frames it applies to (``tcp``, ``elbow``).
+        frames: the robot frames it applies to (``tcp``, ``elbow``; ``tool``: the active tool's
+            point, in place of the TCP).
         unc: uncertainty of the frames' positions and velocities (Section 5).
         span: where it was declared.
     """
@@ -128,6 +130,7 @@ class Settings:
         grip_force: the force each finger closes with, ``Close`` and ``Grasp`` [N] (None: default).
         clearance: the least distance every link keeps from the obstacles and the table [m]
             (None: ``obstacle.DEFAULT_CLEARANCE_M``).
+        tool: the active tool (``\\tool=t``), or None for the robot's TCP.
     """
 
     walls: list[WallSpec] = field(default_factory=list)
@@ -144,6 +147,7 @@ class Settings:
     grip_width: float | None = None
     grip_force: float | None = None
     clearance: float | None = None
+    tool: Tool | None = None
 
     # ------------------------------------------------------------- what the settings lower to
     def cartesian_limits(self) -> MotionLimits:
@@ -166,7 +170,7 @@ class Settings:
     def families(self, frames: dict[str, str], camera, object_radius: Callable[[str], float], period: float,
                  variant: str, robot=None) -> tuple:
         """The constraint families: the walls (one block, on the robot's frames: ``frames`` maps
-        ``tcp``/``elbow`` to them), visibility and the line of sight with it (on ``robot``'s links,
+        ``tcp``/``elbow``/``tool`` to them), visibility and the line of sight with it (on ``robot``'s links,
         a ``RobotSpec``; None: the default arm), of the object ``\\visibility(of=)`` names, whose
         radius [m] ``object_radius(name)`` gives.
 
@@ -206,11 +210,19 @@ class Settings:
                           table_spared=spared),)
 
 
+#: The frame name a wall on the TCP acts on while a tool is active (the tool's point: its log
+#: column is ``tool_pos``).
+TOOL_POINT = "tool"
+
+
 def settings_of(values: tuple) -> Settings:
-    """Apply modifier values in order into a fresh ``Settings``."""
+    """Apply modifier values in order into a fresh ``Settings``; with a tool active, the walls on
+    the TCP act on the tool's point (frame ``TOOL_POINT``) instead."""
     s = Settings()
     for v in values:
         v.apply(s)
+    if s.tool is not None:
+        s.walls = [replace(w, frames=tuple(TOOL_POINT if f == "tcp" else f for f in w.frames)) for w in s.walls]
     return s
 
 
@@ -344,4 +356,8 @@ MODIFIERS: dict[str, ModSpec] = {
                      doc="the fingers' opening, e.g. \\width=4cm (m)", build=_setting("grip_width")),
     "force": ModSpec({}, (("=",), "force", 0.5, 500.0), statements=("Close", "Grasp"),
                      doc="the grip force per finger, e.g. \\force=30N (N)", build=_setting("grip_force")),
+    # (the condition's dimension "tool": the compiler looks the name up among the declared tools)
+    "tool": ModSpec({}, (("=",), "tool", None, None),
+                    doc="control this tool's point and axes instead of the TCP, e.g. \\tool=probe",
+                    build=lambda use: Setting("tool", use.value, use.span)),
 }

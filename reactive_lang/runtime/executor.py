@@ -17,7 +17,7 @@ import numpy as np
 
 from reactive_lang.control.controller import Controller, ControllerConfig
 from reactive_lang.errors import ProgramError
-from reactive_lang.lang.compiler import CompiledStatement
+from reactive_lang.lang.compiler import CompiledStatement, tools_in
 from reactive_lang.lang.errors import Diagnostic
 from reactive_lang.robot.geometry import link_capsules
 from reactive_lang.robot.model import RobotModel
@@ -124,10 +124,12 @@ class _Rows:
     qd: list
     tcp: list
     elbow: list
+    tool: list  # the active tool's point (the TCP's without one)
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {"t": np.array(self.t), "q": np.array(self.q), "qd": np.array(self.qd),
-                "tcp_pos": np.array(self.tcp).reshape(-1, 3), "elbow_pos": np.array(self.elbow).reshape(-1, 3)}
+                "tcp_pos": np.array(self.tcp).reshape(-1, 3), "elbow_pos": np.array(self.elbow).reshape(-1, 3),
+                "tool_pos": np.array(self.tool).reshape(-1, 3)}
 
 
 class Executor:
@@ -299,6 +301,8 @@ class Executor:
         if self._sensing is None:
             self._sensing = Sensing(self.robot, self._frames, self._axis_mode, "observer", None, lambda t: False,
                                     lambda: np.zeros(6), self._event_now, q_, qd_, self.dt)
+            for tool in tools_in(self._statements):  # (the snapshot is taken before the statement's plan is known)
+                self._sensing.use_tool(tool)
         self._now = now
         self._features = self._to_features(features)
         by_name = _ForEveryObject(self._features) if self._features is not None else None
@@ -327,6 +331,7 @@ class Executor:
         rows = self._rows
         rows.t.append(now), rows.q.append(q_), rows.qd.append(qd_), rows.tcp.append(tcp.pos.copy())
         rows.elbow.append(measured.frame(self.spec.elbow).pos.copy())
+        rows.tool.append(step.plan.controlled(tcp.pos, tcp.rot)[0].copy())
         return ExecutorCommand(cmd.q_next, cmd.qd_next, cmd.tau, cmd.u, self._index, cmd.status.name, step.gripper)
 
     # ------------------------------------------------------------------ the interpreter's plant
@@ -364,7 +369,7 @@ class Executor:
 
     def statement_started(self, st: CompiledStatement) -> None:
         self._index += 1
-        self._rows = _Rows([], [], [], [], [])
+        self._rows = _Rows([], [], [], [], [], [])
         if self._features is None and st.visibility is not None:
             self._fail_missing(st, "camera features (\\visibility keeps the object in the image)", self._now)
 

@@ -137,9 +137,12 @@ class _Reading:
     def visible(self, name: str) -> bool:
         return self.plant.object_visible(name)
 
-    def position(self, spec: TargetSpec) -> np.ndarray | None:
+    def position(self, spec: TargetSpec, tool=None) -> np.ndarray | None:
         if spec.kind == "here":
-            base = self.tick.tcp_pos
+            pos, rot = self.tick.tcp_pos, self.tick.tcp_rot
+            if tool is not None:
+                pos, rot = tool.point(pos, rot)
+            base = pos + rot @ spec.tool_offset
         elif spec.kind == "object":
             base = self.plant.object_position(spec.object_name)
         else:

@@ -28,7 +28,7 @@ from reactive_lang.vision.interaction import CameraModel, sphere_extent, to_came
 #: Every this many cycles the planned Ruckig trajectory is sampled for Fig. 10.
 PLAN_SAMPLE_CYCLES = 50
 #: The log columns the violation check of a statement reads.
-VIOLATION_KEYS = ("t", "q", "qd", "tcp_pos", "elbow_pos", "visibility_active", "image_margin_true_px",
+VIOLATION_KEYS = ("t", "q", "qd", "tcp_pos", "tool_pos", "elbow_pos", "visibility_active", "image_margin_true_px",
                   "tcp_pos_steps_min", "tcp_pos_steps_max", "elbow_pos_steps_min", "elbow_pos_steps_max",
                   "q_steps_min", "q_steps_max", "qd_steps_absmax")
 
@@ -197,7 +197,7 @@ def declared_wall_margins(a: dict, walls_by_statement) -> dict[str, float | None
         if not walls:
             continue
         rows = stmt == i
-        part = {k: v[rows] for k, v in a.items() if k.startswith(("tcp_pos", "elbow_pos"))}
+        part = {k: v[rows] for k, v in a.items() if k.startswith(("tcp_pos", "tool_pos", "elbow_pos"))}
         for key, m in wall_margins(part, walls).items():
             worst = [v for v in (out.get(key), m) if v is not None]
             out[key] = min(worst) if worst else None
@@ -318,8 +318,10 @@ class Recorder:
         return found
 
     def record(self, ws: WorldState, cmd: Command, features: Features | None, force: np.ndarray,
-               tcp_ref: np.ndarray, statement: int, cycle_us: float) -> None:
-        """One cycle's log row: the measured state ``ws`` the cycle started from, its command.
+               tcp_ref: np.ndarray, statement: int, cycle_us: float, tool_pos: np.ndarray | None = None) -> None:
+        """One cycle's log row: the measured state ``ws`` the cycle started from, its command;
+        ``tool_pos``: the active tool's point in the world [m] (3,), true (from the simulated TCP),
+        None for the TCP itself (no tool).
         A cycle in which a kernel was first called (`kernels.first_call_since`) is warm-up."""
         if first_call_since(time.perf_counter() - cycle_us * 1e-6):
             self.warmup_rows.append(self.log.rows)
@@ -330,7 +332,8 @@ class Recorder:
         feats = features.xi if valid else np.full(2, np.nan)
         box = sphere_extent(self.cam, features.point_c, self.object_radius) if valid else None
         self.log.append(t=ws.t, q=ws.q, qd=ws.qd, u=cmd.u, tau=cmd.tau, tau_applied=ws.tau_applied,
-                        tcp_pos=ws.tcp_pos, tcp_quat=_quat(ws.tcp_rot), elbow_pos=ws.elbow_pos, tcp_ref=tcp_ref,
+                        tcp_pos=ws.tcp_pos, tool_pos=ws.tcp_pos if tool_pos is None else tool_pos,
+                        tcp_quat=_quat(ws.tcp_rot), elbow_pos=ws.elbow_pos, tcp_ref=tcp_ref,
                         features=feats,
                         features_true=true_xi, f_ext_est=np.concatenate([force, np.zeros(3)]),
                         f_ext_true=ws.f_ext_true, qp_time_us=cmd.timings_us["qp1"], cycle_time_us=cycle_us,
@@ -363,7 +366,8 @@ class Recorder:
         boxes = {"tcp_pos_steps_min": f[0], "tcp_pos_steps_max": f[1],
                  "elbow_pos_steps_min": f[2], "elbow_pos_steps_max": f[3]}
         walls = self.walls_by_statement[-1] if self.walls_by_statement else ()
-        margins = [float(w.margin(f[0:2] if frame == "tcp" else f[2:4]).min()) for w in walls for frame in w.frames]
+        boxed = {"tcp": f[0:2], "elbow": f[2:4]}  # (a tool's point has no boxes: its rows are checked per cycle)
+        margins = [float(w.margin(boxed[frame]).min()) for w in walls for frame in w.frames if frame in boxed]
         self.log.amend(**boxes, q_steps_min=bounds.joints[0], q_steps_max=bounds.joints[1],
                        qd_steps_absmax=bounds.joints[2], wall_margin_steps_m=min(margins) if margins else math.nan)
 

@@ -151,7 +151,9 @@ class Tick:
     Attributes:
         t: time [s].
         q, qd: measured joint positions [rad] and velocities [rad/s], shape (n,).
-        tcp_pos, tcp_rot: the TCP's pose from the measured joints [m] (3,), world_R_tcp (3, 3).
+        tcp_pos, tcp_rot: the TCP's pose from the measured joints [m] (3,), world_R_tcp (3, 3);
+            a runner sees the pose of the frame its plan controls (``controlled``: the active
+            tool's, where the statement has one).
         force: the estimated external force at the TCP [N], shape (3,).
         features: the camera's latest features of each scene object by name (None while not
             detected), or None without a camera.
@@ -205,6 +207,15 @@ def statement_event(st: CompiledStatement, outcome: Outcome) -> str:
     return f"line {st.span.line} {st.kind}: {outcome.status}" + (f" ({outcome.reason})" if outcome.reason else "")
 
 
+def controlled(tick: Tick, plan: Plan) -> Tick:
+    """``tick`` with the pose of the frame ``plan`` controls in place of the TCP's (itself when the
+    plan has no tool): a runner compares that pose with the plan's target."""
+    if plan.tool is None:
+        return tick
+    pos, rot = plan.tool.point(tick.tcp_pos, tick.tcp_rot)
+    return replace(tick, tcp_pos=pos, tcp_rot=rot)
+
+
 def target_error(plan: Plan, tick: Tick) -> tuple[bool, float]:
     """(reached, distance) of the measured state to ``plan``'s target; the distance is
     position + 0.1 m/rad · angle [m] for a Cartesian target, the largest joint error [rad] else."""
@@ -230,10 +241,10 @@ def _row_unit(row: str) -> str:
     """The unit of a constraint row's value (``Relaxation.slack``), from its name."""
     if row.startswith(("visibility", "sight")):
         return "px/s²" if row.startswith("visibility") else "m/s²"
-    if row.startswith("tcp_vel_"):
-        return "rad/s" if row[len("tcp_vel_"):].startswith("r") else "m/s"
-    if row.startswith("tcp_acc_"):
-        return "rad/s²" if row[len("tcp_acc_"):].startswith("r") else "m/s²"
+    if "_vel_" in row:  # (``tcp_vel_x``, a tool's ``tool:probe_vel_rx``)
+        return "rad/s" if row.rpartition("_vel_")[2].startswith("r") else "m/s"
+    if "_acc_" in row:
+        return "rad/s²" if row.rpartition("_acc_")[2].startswith("r") else "m/s²"
     if row.startswith(("wall", "distance")):
         return "m/s²"
     return "(row units)"
@@ -280,7 +291,7 @@ class Runner:
 
     def check(self, tick: Tick) -> "Drive | Outcome":
         """After a cycle: what the next cycle runs (``Drive``), or the statement's outcome."""
-        outcome = self._check(tick)
+        outcome = self._check(controlled(tick, self.goal))
         return self.drive() if outcome is None else outcome
 
     def drive(self, fresh: bool = False) -> "Drive":
@@ -353,8 +364,8 @@ class Runner:
         still moves."""
         if self._stop_t is None:
             self._stop_t = tick.t
-            spec = self.env.robot.spec
-            twist = self.env.robot.snapshot(tick.q, tick.qd, (spec.tcp,)).frame(spec.tcp).jac @ tick.qd
+            spec, frame = self.env.robot.spec, self.goal.frame
+            twist = self.env.robot.snapshot(tick.q, tick.qd, (frame,)).frame(frame).jac @ tick.qd
             self.plan = brake_plan(self.plan, tick.tcp_pos, tick.tcp_rot, twist, tick.q, tick.qd, tick.cmd.task_acc,
                                    (spec.limits.q_min, spec.limits.q_max))
             # (the admittance stays: a compliant statement yields to a push while it stops)
@@ -544,7 +555,7 @@ class MoveRunner(Runner):
         """The target's IK posture from the start posture (None, with an event, if there is none
         within the joint limits)."""
         g = self.goal.target
-        posture = self.env.robot.inverse_kinematics(g.pos, g.rot, self.env.start_posture)
+        posture = self.env.robot.inverse_kinematics(g.pos, g.rot, self.env.start_posture, frame=self.goal.frame)
         if posture is None:
             self.env.event("recovery", "no joint-space recovery: the target has no inverse-kinematics solution "
                                        "within the joint limits from the start posture")

@@ -49,6 +49,10 @@ class MoveC:
         via, target = c.target(self.via), c.target(self.target)
         if via is None or target is None:
             return None
+        if head.settings.tool is not None:
+            c.error("MoveC does not take a tool yet: its arc is the TCP's", head.span,
+                    "move the TCP on the arc (no \\tool on this statement), or the tool with MoveTo")
+            return None
         for spec, node, what in ((via, self.via, "via point"), (target, self.target, "target")):
             if spec.kind != "pose":
                 got = "an object" if spec.kind == "object" else f"'{spec.kind}'"
