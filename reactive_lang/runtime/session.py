@@ -322,7 +322,13 @@ class Session:
         snap = self.robot.snapshot(ws.q, ws.qd, self._frames)
         tcp = snap.frame(self.spec.tcp)
         return StartPose(tcp.pos, tcp.rot, snap.frame(self.spec.elbow).pos, tcp.jac[:3] @ ws.qd,
-                         partial(self._locate, snap), partial(self.controller.time_scale, q=ws.q.copy()))
+                         partial(self._locate, snap), partial(self._time_scale, q=ws.q.copy()))
+
+    def _time_scale(self, plan: Plan, q: np.ndarray) -> float:
+        """The controller's ``time_scale`` of a plan being lowered, its tool's frame in the model
+        first (the plan's cycles carry it from then on)."""
+        self.sensing.use_tool(plan.tool)
+        return self.controller.time_scale(plan, q)
 
     def object_position(self, name: str) -> np.ndarray | None:
         if self.camera is None:
