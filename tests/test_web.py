@@ -435,3 +435,61 @@ def test_the_live_page_of_run_serve_follows_the_run(browser, tmp_path):
         page.close()
     finally:
         proc.kill()
+
+
+def test_objects_are_drawn_by_shape_and_colour_and_obstacles_where_they_stand():
+    """The page draws a scene's objects as what they are (a blue box, not a stand-in sphere) at
+    the log's true pose, each row, and its obstacles where the scenario puts them; a scene without
+    a ball shows none (its ``ball_pos`` is NaN)."""
+    import reactive_lang as rl
+    from reactive_lang.robot.spec import default_spec
+    from reactive_lang.web.run_data import RunData
+    from reactive_lang.web.scene import RobotScene
+    from reactive_lang.web.server import ViewServer
+
+    sc = rl.parse_scenario('[[object]]\nname = "blue_box"\nshape = "box"\nsize = [0.03, 0.02, 0.01]\n'
+                           'pos = [0.45, -0.1, 0.01]\ncolor = "blue"\n'
+                           '[[obstacle]]\nname = "post"\nshape = "capsule"\nsize = [0.03, 0.2]\npos = [0.5, 0.1, 0.2]\n')
+    spec = default_spec()
+    k = 3
+    quat = np.array([[np.cos(0.2), 0.0, 0.0, np.sin(0.2)]] * k)[:, None]  # 0.4 rad about z
+    pos = np.array([[0.45, -0.1, 0.01], [0.45, -0.1, 0.05], [0.40, -0.1, 0.09]])[:, None]
+    p = np.tile([0.3, 0.0, 0.5], (k, 1))
+    data = RunData({"t": np.arange(k) * 0.004, "q": np.tile(spec.home, (k, 1)), "tcp_pos": p, "elbow_pos": p,
+                    "tcp_ref": p, "statement": np.zeros(k, int), "status": np.zeros(k, int),
+                    "ball_pos": np.full((k, 3), np.nan), "object_names": np.array(["blue_box"]),
+                    "object_pos": pos, "object_quat": quat})
+    view = ViewServer(RobotScene(spec), data, port=free_port(), scenario=sc)
+    try:
+        (index, box), = view._objects
+        mesh = view._meshes["/objects/blue_box"]
+        assert index == 0 and np.allclose(mesh.extents, [0.06, 0.04, 0.02])
+        assert np.allclose(mesh.visual.vertex_colors[0, :3], np.round(np.array([0.1, 0.3, 1.0]) * 255))  # its blue
+        for row in (0, 2):
+            view.show(row)
+            assert np.allclose(box.position, pos[row, 0]) and np.allclose(box.wxyz, quat[row, 0])
+        assert not view._ball.visible
+        (post,) = view._obstacles
+        assert np.allclose(post.position, [0.5, 0.1, 0.2])
+        extent = view._meshes["/obstacles/post"].extents
+        assert np.allclose(extent, [0.06, 0.06, 0.46], atol=2e-3)  # 2 x half-length + 2 radii tall
+    finally:
+        view.close()
+
+
+def test_the_fingers_are_drawn_at_the_logged_opening():
+    """The replay poses the gripper's fingers from the log's ``gripper_width`` (the finger joints'
+    sum): opened from 2 cm to 8 cm, each finger body moves 3 cm sideways, the hand not at all."""
+    from reactive_lang.robot.spec import default_spec
+    from reactive_lang.web.scene import RobotScene
+
+    spec = default_spec()
+    scene = RobotScene(spec)
+    names = [b.name for b in scene.bodies]
+    fingers = [i for i, n in enumerate(names) if n.startswith("finger")]
+    assert len(fingers) == 2, names
+    closed, _ = scene.poses(spec.home, 0.02)
+    opened, _ = scene.poses(spec.home, 0.08)
+    moved = np.linalg.norm(opened - closed, axis=1)
+    assert np.allclose(moved[fingers], 0.03, atol=1e-6)
+    assert np.allclose(np.delete(moved, fingers), 0.0, atol=1e-9)

@@ -9,6 +9,7 @@ eye camera offscreen from the same model (``sim.render.RenderThread``, EGL) at a
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -85,9 +86,11 @@ class RobotScene:
         self._qpos_adr = np.array([self.model.jnt_qposadr[mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, j)]
                                    for j in spec.joint_names])
         g = spec.gripper
-        if g is not None and g.actuated:  # the fingers at their start opening (the plant's, sim/world.py)
-            for name, value in zip(g.joints, g.opening):
-                self.data.qpos[self.model.joint(name).qposadr[0]] = value
+        #: the finger joints' qpos addresses (an actuated gripper's), empty without one
+        self._fingers = np.array([self.model.joint(j).qposadr[0] for j in g.joints], int) if (
+            g is not None and g.actuated) else np.zeros(0, int)
+        if len(self._fingers):  # the fingers at their start opening (the plant's, sim/world.py)
+            self.data.qpos[self._fingers] = g.opening
         self.bodies = self._body_meshes()
         self._ball = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "ball")
         self._render: RenderThread | None = None
@@ -132,13 +135,17 @@ class RobotScene:
             out.append(BodyMesh(name, body, np.concatenate(verts), np.concatenate(faces), np.concatenate(colors)))
         return out
 
-    def poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The bodies' world poses at the joint configuration ``q`` (n,) [rad].
+    def poses(self, q: np.ndarray, gripper_width: float = math.nan) -> tuple[np.ndarray, np.ndarray]:
+        """The bodies' world poses at the joint configuration ``q`` (n,) [rad], the fingers at
+        ``gripper_width`` [m] (the log's, the finger joints' sum, shared equally; NaN: where
+        they were last).
 
         Returns:
             (positions (B, 3) [m], orientations (B, 4) as w, x, y, z), in the order of ``bodies``.
         """
         self.data.qpos[self._qpos_adr] = q
+        if len(self._fingers) and math.isfinite(gripper_width):
+            self.data.qpos[self._fingers] = gripper_width / len(self._fingers)
         mujoco.mj_kinematics(self.model, self.data)
         ids = [b.body_id for b in self.bodies]
         return self.data.xpos[ids].copy(), self.data.xquat[ids].copy()

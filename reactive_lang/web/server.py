@@ -14,6 +14,7 @@ of the URL reaches the file system beyond that folder, and nothing is written.
 
 from __future__ import annotations
 
+import math
 import socket
 import sys
 import threading
@@ -92,10 +93,13 @@ class ViewServer:
         host, port: where to listen (``check_port`` first: a port in use is a ``ServeError``).
         ball_radius: the ball's radius [m].
         title: shown in the page's title bar.
+        scenario: the run's world (``sim.scenario.Scenario``): its objects are drawn by their shape,
+            size and colour, at the log's ``object_pos``/``object_quat``, and its obstacles where
+            they stand; None: the ball alone.
     """
 
     def __init__(self, scene: RobotScene, data: RunData, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
-                 ball_radius: float = 0.03, title: str = "rlang view"):
+                 ball_radius: float = 0.03, title: str = "rlang view", scenario=None):
         import viser
 
         check_port(host, port)
@@ -117,7 +121,7 @@ class ViewServer:
         #: the row whose eye image the page shows (None before the first render)
         self.image_row: int | None = None
         self._image_wanted = threading.Event()
-        self._build_scene(ball_radius)
+        self._build_scene(ball_radius, scenario)
         self._build_gui()
         self._playing = threading.Event()
         threading.Thread(target=self._play_loop, daemon=True, name="rlang-view-play").start()
@@ -129,7 +133,7 @@ class ViewServer:
         return f"http://{self.host if ':' not in self.host else f'[{self.host}]'}:{self.port}/"
 
     # ------------------------------------------------------------------ building
-    def _build_scene(self, ball_radius: float) -> None:
+    def _build_scene(self, ball_radius: float, scenario=None) -> None:
         import trimesh
 
         sc = self.server.scene
@@ -146,9 +150,28 @@ class ViewServer:
             self._bodies.append(sc.add_mesh_trimesh(f"/arm/{b.name}", mesh))
         self._ball = sc.add_icosphere("/ball", radius=ball_radius, color=BALL_COLOR, subdivisions=3)
         names = [str(n) for n in self.data.a.get("object_names", ())]
-        #: (index into object_pos, handle) of the objects other than the ball (drawn from ball_pos)
-        self._objects = [(i, sc.add_icosphere(f"/objects/{name}", radius=0.02, color=(120, 60, 200)))
-                         for i, name in enumerate(names) if name != "ball" and "object_pos" in self.data.a]
+        known = {o.name: o for o in (scenario.scene_objects if scenario is not None else ())}
+        #: the meshes drawn for the scene's objects and obstacles, by node name
+        self._meshes: dict[str, trimesh.Trimesh] = {}
+        #: (index into object_pos, handle) of the objects other than the ball (drawn from ball_pos):
+        #: by their shape and colour where the scenario is known, else as small purple spheres
+        self._objects = []
+        for i, name in enumerate(names):
+            if name == "ball" or "object_pos" not in self.data.a:
+                continue
+            node = f"/objects/{name}"
+            if name in known:
+                o = known[name]
+                self._meshes[node] = _shape_mesh(o.shape, o.size, o.color)
+                self._objects.append((i, sc.add_mesh_trimesh(node, self._meshes[node])))
+            else:
+                self._objects.append((i, sc.add_icosphere(node, radius=0.02, color=(120, 60, 200))))
+        #: the scenario's obstacles, static: drawn once
+        self._obstacles = []
+        for o in (scenario.obstacles if scenario is not None else ()):
+            node = f"/obstacles/{o.name}"
+            self._meshes[node] = _shape_mesh(o.shape, o.size, None)
+            self._obstacles.append(sc.add_mesh_trimesh(node, self._meshes[node], position=tuple(o.pos)))
         self._tcp = sc.add_frame("/tcp", axes_length=0.06, axes_radius=0.004)
         self._ref = sc.add_icosphere("/tcp_ref", radius=0.008, color=REF_COLOR)
         self._path = sc.add_line_segments("/path/tcp", _segments(np.zeros((2, 3))), PATH_COLOR, thickness=0.004)
@@ -281,13 +304,19 @@ class ViewServer:
         with self._lock:
             a = self.data.a
             row = int(np.clip(row, 0, self.data.rows - 1))
-            pos, quat = self.scene.poses(a["q"][row])
+            width = float(a["gripper_width"][row]) if "gripper_width" in a else math.nan
+            pos, quat = self.scene.poses(a["q"][row], width)
             with self.server.atomic():
                 for h, p, w in zip(self._bodies, pos, quat):
                     h.position, h.wxyz = p, w
-                self._ball.position = a["ball_pos"][row]
+                ball = a["ball_pos"][row]
+                self._ball.visible = bool(np.all(np.isfinite(ball)))  # NaN: the scene has no ball
+                if self._ball.visible:
+                    self._ball.position = ball
                 for i, h in self._objects:
                     h.position = a["object_pos"][row, i]
+                    if "object_quat" in a:
+                        h.wxyz = a["object_quat"][row, i]
                 self._tcp.position = a["tcp_pos"][row]
                 if "tcp_quat" in a:
                     self._tcp.wxyz = a["tcp_quat"][row]
@@ -473,6 +502,29 @@ def live_data(session) -> RunData | None:
     return RunData.from_summary(a, summary)
 
 
+def _shape_mesh(shape: str, size: tuple[float, ...], color: str | None):
+    """A trimesh of a scene object (``sphere``, ``box``, ``cylinder``: colour by name, ``COLORS``)
+    or an obstacle (also ``capsule``; ``color`` None: the plant's obstacle colour), centred at its
+    origin, sizes as the scenario gives them (radius | half-sizes | radius and half-height or
+    half-length) [m]."""
+    import trimesh
+
+    from reactive_lang.sim.scenario import COLORS
+    from reactive_lang.sim.world import OBSTACLE_RGBA
+
+    if shape == "sphere":
+        mesh = trimesh.creation.icosphere(subdivisions=2, radius=size[0])
+    elif shape == "box":
+        mesh = trimesh.creation.box(extents=[2.0 * x for x in size])
+    elif shape == "cylinder":
+        mesh = trimesh.creation.cylinder(radius=size[0], height=2.0 * size[1])
+    else:  # a capsule along world z, its half-length between the caps' centres
+        mesh = trimesh.creation.capsule(height=2.0 * size[1], radius=size[0])
+    rgba = OBSTACLE_RGBA if color is None else (*COLORS[color], 1.0)
+    mesh.visual.vertex_colors = np.tile(np.round(np.asarray(rgba) * 255).astype(np.uint8), (len(mesh.vertices), 1))
+    return mesh
+
+
 def open_replay(run: str, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, robot: str | None = None) -> ViewServer:
     """The page of a recorded run (``rlang view RUN``).
 
@@ -493,7 +545,8 @@ def open_replay(run: str, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, ro
     data = RunData.load(run)
     scenario = load_scenario(data.scenario) if data.scenario and Path(data.scenario).is_file() else Scenario()
     scene = RobotScene(load_robot(robot or data.robot))
-    return ViewServer(scene, data, host, port, ball_radius=scenario.ball_radius, title=f"rlang view {run}")
+    return ViewServer(scene, data, host, port, ball_radius=scenario.ball_radius, title=f"rlang view {run}",
+                      scenario=scenario)
 
 
 def open_live(session, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT) -> tuple[ViewServer, LiveView]:
@@ -507,5 +560,5 @@ def open_live(session, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT) -> tu
                         "statement": np.zeros(1, int), "status": np.zeros(1, int),
                         "ball_pos": np.asarray(session.scenario.ball_pos, dtype=float)[None]})
     view = ViewServer(RobotScene(session.spec), data, host, port, ball_radius=session.scenario.ball_radius,
-                      title="rlang live")
+                      title="rlang live", scenario=session.scenario)
     return view, LiveView(session, view)
