@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import os
 import statistics
 import subprocess
 import sys
@@ -112,11 +113,14 @@ def startup(runs: int) -> tuple[list[float], list[float]]:
     """Wall times [s] of ``rlang check programs/paper_grasp.rl`` and of ``import numpy, lark``."""
     check = [sys.executable, "-m", "reactive_lang.cli.main", "check", "programs/paper_grasp.rl"]
     bare = [sys.executable, "-c", "import numpy, lark"]
+    # as on a user's machine, Python keeps the modules' bytecode (a sandbox that sets this makes
+    # every start compile every module from source)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     a, b = [], []
     for _ in range(runs):
         for cmd, out in ((check, a), (bare, b)):
             t = time.perf_counter()
-            subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True)
+            subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, env=env)
             out.append(time.perf_counter() - t)
     return a, b
 

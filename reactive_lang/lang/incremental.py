@@ -54,19 +54,37 @@ def pieces(source: str) -> tuple[list[tuple[int, int]], bool]:
     return out, unfinished
 
 
+#: Values that hold no span: returned as they are, without a look inside.
+_LEAVES = (str, int, float, bool, type(None))
+#: Per node class: None (not a node: returned as it is) or whether its instances are slotted.
+_KINDS: dict[type, bool | None] = {}
+
+
+def _kind(t: type) -> bool | None:
+    """Whether ``t``'s instances are slotted dataclasses (True), dataclasses with a ``__dict__``
+    (False) or not dataclasses at all (None); computed once per class."""
+    if t not in _KINDS:
+        _KINDS[t] = (not hasattr(t, "__dictoffset__") or t.__dictoffset__ == 0) if is_dataclass(t) else None
+    return _KINDS[t]
+
+
 def _shift(node: Any, lines: int) -> Any:
     """``node`` with every span ``lines`` lines further down."""
-    if isinstance(node, ast.Span):
+    t = type(node)
+    if t in _LEAVES:
+        return node
+    if t is ast.Span:
         return ast.Span(node.file, node.line + lines, node.column, node.end_line + lines, node.end_column)
-    if isinstance(node, tuple):
-        return tuple(_shift(x, lines) for x in node)
-    if is_dataclass(node) and not isinstance(node, type):
-        if not hasattr(node, "__dict__"):  # a slotted node: through its constructor
-            return replace(node, **{f.name: _shift(getattr(node, f.name), lines) for f in fields(node) if f.init})
-        new = object.__new__(type(node))  # a copy without __init__: 3x faster than replace()
-        new.__dict__.update({k: _shift(v, lines) for k, v in node.__dict__.items()})
-        return new
-    return node
+    if t is tuple:
+        return tuple([_shift(x, lines) for x in node])
+    slotted = _kind(t)
+    if slotted is None:
+        return node
+    if slotted:  # through its constructor
+        return replace(node, **{f.name: _shift(getattr(node, f.name), lines) for f in fields(node) if f.init})
+    new = object.__new__(t)  # a copy without __init__: 3x faster than replace()
+    new.__dict__.update({k: v if type(v) in _LEAVES else _shift(v, lines) for k, v in node.__dict__.items()})
+    return new
 
 
 class IncrementalParser:
