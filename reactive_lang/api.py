@@ -216,7 +216,7 @@ def _start_state(scenario: Scenario, spec: "RobotSpec", table_z: float | None = 
     from reactive_lang.robot.model import RobotModel  # pinocchio: only where the cache has no answer
 
     snap = RobotModel.kinematics_of(spec).snapshot(q0, np.zeros(len(q0)), spec.arm_frames)
-    return StartState({"tcp": snap.frame(spec.tcp).pos.copy(), "elbow": snap.frame(spec.elbow).pos.copy()}, table)
+    return StartState(spec.frame_positions(snap), table)
 
 
 def compile(source: str, file: str = "<string>", robot: str | os.PathLike[str] | None = None, *,

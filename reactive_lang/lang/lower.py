@@ -96,7 +96,7 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
     settings = st.settings
     tool = settings.tool  # the controlled point: the tool's frame, or the TCP
     point = ctx.robot.tcp if tool is None else tool.frame
-    frames = {"tcp": ctx.robot.tcp, TOOL_POINT: point, "elbow": ctx.robot.elbow}
+    frames = {**ctx.robot.named_frames, TOOL_POINT: point}
     families = settings.families(frames, ctx.camera, ctx.object_radius, ctx.period, ctx.variant, robot=ctx.robot)
     families += settings.obstacle_families(ctx.obstacles, ctx.table_z, ctx.robot, ctx.period, ctx.variant,
                                            st.fingers_to_table or ctx.holding)

@@ -310,6 +310,17 @@ class RobotSpec:
         return (self.tcp, self.elbow)
 
     @property
+    def named_frames(self) -> dict[str, str]:
+        """The frames programs name (a wall's ``links=``, the start checks) -> the model's frames:
+        ``tcp`` and ``elbow``; the one place the vocabulary is written out (a tool adds ``tool``,
+        ``lang.modifiers.TOOL_POINT``, where it is active)."""
+        return {"tcp": self.tcp, "elbow": self.elbow}
+
+    def frame_positions(self, snapshot) -> dict[str, np.ndarray]:
+        """``named_frames``' positions [m] (3,) in ``snapshot`` (a ``robot.model.Snapshot``), copies."""
+        return {name: snapshot.frame(frame).pos.copy() for name, frame in self.named_frames.items()}
+
+    @property
     def frames(self) -> tuple[str, ...]:
         """The frames a snapshot carries with the camera on: TCP, elbow, camera, sight links."""
         if self.camera is None:
@@ -409,6 +420,5 @@ def _build_default_spec() -> tuple[RobotSpec, dict[str, np.ndarray]]:
                             ("finger1", "finger2"), force_max=70.0),
     )
     kinematics = RobotModel(spec)
-    frames = {"tcp": kinematics.frame_pose(spec.home, spec.tcp)[0],
-              "elbow": kinematics.frame_pose(spec.home, spec.elbow)[0]}
+    frames = {name: kinematics.frame_pose(spec.home, frame)[0] for name, frame in spec.named_frames.items()}
     return spec, frames

@@ -248,7 +248,7 @@ class Session:
     # ------------------------------------------------------------------ loading
     def start_state(self) -> StartState:
         s = self.robot.snapshot(self._ws.q, self._ws.qd, self.spec.arm_frames)
-        return StartState({"tcp": s.frame(self.spec.tcp).pos, "elbow": s.frame(self.spec.elbow).pos}, table_height())
+        return StartState(self.spec.frame_positions(s), table_height())
 
     def load(self, source: str, file: str = "<input>") -> CompiledProgram:
         """Parse and compile against the current pose; raises ``RlangError``."""
