@@ -193,22 +193,20 @@ def test_here_plus_tool_moves_5cm_along_the_tools_own_z_axis(tool_run):
 
 
 # ----------------------------------------------------------------------------- docs/language.md
-def test_the_rapid_and_urscript_examples_compile_and_the_rest_await_movec_and_zones():
+def test_every_rapid_and_urscript_example_compiles():
+    """docs/language.md's table for RAPID and URScript programmers: one row per instruction the
+    issue names, each example compiled (the prelude its text gives)."""
     text = (ROOT / "docs" / "language.md").read_text()
     table = text.split("<!-- rapid examples -->", 1)[1].split("<!-- end rapid examples -->", 1)[0]
     rows = [r for r in table.strip().splitlines()[2:]]
-    assert [r.split("|")[1].split()[0].strip("`").split("(")[0] for r in rows] == [
-        "MoveL", "MoveJ", "MoveC", "SearchL", "WaitTime", "wobjdata", "tooldata", "zonedata", "RelTool", "Offs"]
+    assert [r.split("|")[1].split()[0].strip("`,").split("(")[0] for r in rows] == [
+        "MoveL", "MoveJ", "MoveC", "SearchL", "WaitTime", "wobjdata", "tooldata", "zonedata", "RelTool", "Offs",
+        "VelSet"]
     prelude = ("frame fixture = pose(0.40, 0.00, 0.10, 0, 0, 90deg);\ntool probe = pose(0, 0, 0.05);\n"
                "let park = pose(0.30, 0.00, 0.45);\n")
-    waiting = 0
     for row in rows:
         example = row.rsplit("|", 2)[1].strip().strip("`")
-        if "*needs" in row:  # (MoveC and \zone: the other half of #27)
-            waiting += 1
-            continue
         compile_source(prelude + example + "\n", "example.rl")
-    assert waiting == 2
 
 
 def test_here_in_a_condition_is_the_active_tools_point():

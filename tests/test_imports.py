@@ -60,3 +60,20 @@ def test_language_layer_loads_no_heavy_module(case: str, warm_cache: Path) -> No
     """
     loaded = _run(CASES[case], warm_cache)
     assert loaded == [], f"{case} loaded {loaded}"
+
+
+def test_the_disk_cache_keys_a_file_by_its_place_and_its_bytes(tmp_path):
+    """Two checkouts with the same arm.xml must not share the cached spec: it holds the file's
+    absolute path (``RobotSpec.model_path``), so a copy elsewhere makes a new entry; the same file
+    edited makes a new entry too."""
+    from reactive_lang.robot.disk_cache import key_of
+
+    a, b = tmp_path / "a" / "arm.xml", tmp_path / "b" / "arm.xml"
+    for f in (a, b):
+        f.parent.mkdir()
+        f.write_text("<mujoco/>")
+    assert key_of("spec", (a,)) != key_of("spec", (b,))
+    before = key_of("spec", (a,))
+    a.write_text("<mujoco model='x'/>")
+    assert key_of("spec", (a,)) != before
+    assert key_of("spec", (a,)) == key_of("spec", (a,))

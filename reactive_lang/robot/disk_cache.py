@@ -39,12 +39,14 @@ def cache_dir() -> Path | None:
 
 def key_of(kind: str, sources: Iterable[Path | bytes]) -> str:
     """The entry's name: ``kind`` and a hash of the package version and each source (a file's
-    bytes, or bytes given as they are)."""
+    resolved path and bytes, or bytes given as they are)."""
     from reactive_lang import __version__
 
     h = hashlib.sha256(f"{kind}\0{__version__}\0".encode())
     for src in sources:
-        data = src if isinstance(src, bytes) else Path(src).read_bytes()
+        # a file by where it is too: what is derived may hold its path (a spec's model_path), and
+        # two checkouts of the same files must not share an entry
+        data = src if isinstance(src, bytes) else str(Path(src).resolve()).encode() + b"\0" + Path(src).read_bytes()
         h.update(len(data).to_bytes(8, "little"))
         h.update(data)
     return f"{kind}-{h.hexdigest()[:32]}"
