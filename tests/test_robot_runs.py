@@ -1,5 +1,6 @@
 """Issue 18: everything follows the robot.  The golden programs and the paper's program run on the
-built-in robots, a user's own MJCF arm (dm_control's Kinova Jaco, described only by a profile) runs
+built-in robots (each program on one arm at least, each arm every statement kind: see
+``_golden_runs``), a user's own MJCF arm (dm_control's Kinova Jaco, described only by a profile) runs
 a program with walls and speed limits, and the CLI (``--robot``, ``rlang robots``), sweep, identify,
 bench, the REPL and the plots take the robot.  Every promise is checked from the log (``tcp_pos``,
 ``elbow_pos``, ``q``, ``image_margin_true_px``), not from the controller's belief.
@@ -71,13 +72,52 @@ def _run(name: str, robot: str, scenario=None, camera: bool | None = None):
     return prog, rl.run(prog, scenario=sc, camera=cam, seed=0)
 
 
-GOLDEN_RUNS = [(r, p.name) for r in ROBOTS for p in sorted(PROGRAMS.glob("*.rl")) if p.name != "paper_grasp.rl"]
+def _statement_kinds(path: Path) -> set[str]:
+    """The statement keywords (parser.STATEMENT_KEYWORDS: MoveTo, MoveC, MoveJ, Wait, Stop, let,
+    always, def, repeat, ...) a program uses, comments left out."""
+    from reactive_lang.lang.parser import STATEMENT_KEYWORDS
+
+    text = re.sub(r"#.*", "", path.read_text())
+    return {k for k in STATEMENT_KEYWORDS if re.search(rf"(?<![\w\\]){k}\b", text)}
+
+
+def _golden_runs() -> list[tuple[str, str]]:
+    """Which golden program runs on which built-in arm (paper_grasp.rl: its own test below).
+
+    Not every program on every arm (that was 3 x 10 runs, a tenth of the suite's time): a subset
+    that still checks the promise on each arm.  Each program runs on one arm at least (round robin
+    over the arms, by name, among the arms it fits), and each arm then gets programs until it has
+    run every statement kind that any program fitting it uses (greedy: the program that adds most
+    kinds, then by name) — so every arm runs MoveTo, MoveC, Wait, Stop, always, let, def, repeat
+    (and MoveJ where a program's MoveJ fits it), and a program added to programs/ joins
+    automatically.  Every pair in DOES_NOT_FIT is kept: its refusal costs no motion."""
+    names = [p.name for p in sorted(PROGRAMS.glob("*.rl")) if p.name != "paper_grasp.rl"]
+    kinds = {n: _statement_kinds(PROGRAMS / n) for n in names}
+    runs = {r: [n for n in names if (r, n) in DOES_NOT_FIT] for r in ROBOTS}
+    fits = {r: [n for n in names if (r, n) not in DOES_NOT_FIT] for r in ROBOTS}
+    for i, n in enumerate(n for n in names if any(n in fits[r] for r in ROBOTS)):
+        arms = [r for r in ROBOTS if n in fits[r]]
+        runs[arms[i % len(arms)]].append(n)
+    for r in ROBOTS:
+        covered = set().union(*(kinds[n] for n in runs[r] if n in fits[r]))
+        needed = set().union(*(kinds[n] for n in fits[r]))
+        while covered < needed:
+            # the first by name among equals: max keeps the first of its maxima
+            best = max((n for n in fits[r] if n not in runs[r]), key=lambda n: len(kinds[n] - covered))
+            runs[r].append(best)
+            covered |= kinds[best]
+    return [(r, n) for r in ROBOTS for n in names if n in runs[r]]
+
+
+GOLDEN_RUNS = _golden_runs()
 
 
 @pytest.mark.parametrize("robot,name", GOLDEN_RUNS, ids=[f"{r}-{n[:-3]}" for r, n in GOLDEN_RUNS])
 def test_golden_program_on_each_builtin(robot, name):
     """The golden programs that fit the arm end as on the default arm (the golden summary's status:
-    ``wall_slide`` ends blocked by design); those that do not fit are refused before motion."""
+    ``wall_slide`` ends blocked by design); those that do not fit are refused before motion.  Which
+    program runs on which arm: ``_golden_runs`` (each program on one arm at least, each arm every
+    statement kind)."""
     if (robot, name) in DOES_NOT_FIT:
         with pytest.raises(rl.ProgramError) as err:
             _run(name, robot)
