@@ -1,6 +1,7 @@
 """Shared fixtures.  MUJOCO_GL must be chosen before mujoco is first imported."""
 
 import os
+from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -32,3 +33,32 @@ def run_source(source: str, scenario=None, **options):
     program = session.load(source, "test.rl")
     result = session.run_program(program)
     return session, result, session.summary(result)
+
+
+_SHARED_RUNS: dict = {}
+
+
+def shared_run(source: str, file: str, scenario_path=None, **options):
+    """A headless run that several tests only read, run once per pytest session.
+
+    The same program, scenario file and options give the same (deterministic) run, so tests in
+    different files that check it (e.g. tests/test_golden.py's summary of paper_grasp.rl and
+    tests/test_paper.py's robust experiment) share it.  The caller must not change what it gets.
+
+    Args:
+        source: program text.
+        file: its file name (for spans and the summary).
+        scenario_path: scenario TOML path, or None for the default scenario.
+        **options: ``RunOptions`` fields.
+
+    Returns:
+        (session, result) of the finished run.
+    """
+    from reactive_lang.runtime.session import RunOptions, Session
+    from reactive_lang.sim.scenario import load_scenario
+
+    key = (source, file, None if scenario_path is None else str(Path(scenario_path).resolve()), RunOptions(**options))
+    if key not in _SHARED_RUNS:
+        session = Session(None if scenario_path is None else load_scenario(scenario_path), RunOptions(**options))
+        _SHARED_RUNS[key] = session, session.run_program(session.load(source, file))
+    return _SHARED_RUNS[key]

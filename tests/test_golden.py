@@ -11,8 +11,8 @@ import pytest
 
 from reactive_lang.lang.ast import to_json
 from reactive_lang.lang.parser import parse
-from reactive_lang.runtime.session import RunOptions, Session
-from reactive_lang.sim.scenario import load_scenario
+from conftest import shared_run
+from reactive_lang.runtime.session import Session
 
 ROOT = Path(__file__).resolve().parents[1]
 PROGRAMS = sorted((ROOT / "programs").glob("*.rl"))
@@ -20,8 +20,9 @@ GOLDEN = Path(__file__).parent / "golden" / "programs"
 
 
 def scenario_of(path: Path):
+    """The scenario file a program names in its ``# scenario:`` comment, or None."""
     m = re.search(r"^# scenario: (\S+)", path.read_text(), re.M)
-    return load_scenario(path.parent / m.group(1)) if m else None
+    return path.parent / m.group(1) if m else None
 
 
 def outcome(session: Session, result) -> dict:
@@ -67,6 +68,6 @@ def test_ast_golden(path, update_goldens):
 
 @pytest.mark.parametrize("path", PROGRAMS, ids=lambda p: p.stem)
 def test_run_golden(path, update_goldens):
-    session = Session(scenario_of(path), RunOptions())
-    result = session.run_program(session.load(path.read_text(), path.name))
+    """Each program's run with default options (shared: tests/test_paper.py reads paper_grasp's)."""
+    session, result = shared_run(path.read_text(), path.name, scenario_of(path))
     check(GOLDEN / f"{path.stem}.summary.json", outcome(session, result), update_goldens)

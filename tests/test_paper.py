@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reactive_lang.runtime.session import RunOptions, Session
+from conftest import shared_run
 from reactive_lang.sim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -15,8 +15,9 @@ WALL_Y = -0.4
 
 
 def run(nominal: bool):
-    session = Session(load_scenario(SCENARIO), RunOptions(nominal=nominal))
-    result = session.run_program(session.load(PROGRAM, "paper_grasp.rl"))
+    """(session, result, log arrays) of the paper's program in its scenario; the robust run is
+    tests/test_golden.py's run of programs/paper_grasp.rl (the same program, scenario and options)."""
+    session, result = shared_run(PROGRAM, "paper_grasp.rl", SCENARIO, nominal=nominal)
     return session, result, session.log.arrays()
 
 
