@@ -14,8 +14,14 @@ PROGRAM = "MoveTo pose(0.40, 0.0, 0.35) with \\compliant-behaviour \\y-wall>=-0.
 SCENARIO = load_scenario(ROOT / "programs" / "scenarios" / "push_side.toml")
 
 
-def test_trials_are_deterministic_and_reduced_to_margins():
-    a = sweep.run_sweep(PROGRAM, "p.rl", SCENARIO, 2, 10, 1, False, None)
+@pytest.fixture(scope="module")
+def seeds_10_11() -> dict:
+    """Seeds 10 and 11 of the campaign, run in this process (the reference of the executors)."""
+    return sweep.run_sweep(PROGRAM, "p.rl", SCENARIO, 2, 10, 1, False, None)
+
+
+def test_trials_are_deterministic_and_reduced_to_margins(seeds_10_11):
+    a = seeds_10_11
     b = sweep.run_sweep(PROGRAM, "p.rl", SCENARIO, 2, 10, 2, False, None)  # in worker processes
     assert a == b
     assert [u["seed"] for u in a["trials"]] == [10, 11]
@@ -72,12 +78,12 @@ def test_sweep_command_writes_json_csv_and_logs(tmp_path):
     assert sorted(p.name for p in out.glob("trial-*.npz")) == ["trial-0.npz", "trial-1.npz"]
 
 
-def test_dask_executor_matches_the_local_one(tmp_path):
+def test_dask_executor_matches_the_local_one(tmp_path, seeds_10_11):
     """The same seeds on a dask LocalCluster (two spawned worker processes) give the same rows."""
     distributed = pytest.importorskip("distributed")
-    local = sweep.run_sweep(PROGRAM, "p.rl", SCENARIO, 2, 30, 1, False, None)
+    local = seeds_10_11
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        remote = sweep.run_sweep(PROGRAM, "p.rl", SCENARIO, 2, 30, 1, False, None, executor="dask",
+        remote = sweep.run_sweep(PROGRAM, "p.rl", SCENARIO, 2, 10, 1, False, None, executor="dask",
                                  scheduler=cluster.scheduler_address)
     assert remote == local
     assert all(t["status"] != "crashed" for t in remote["trials"])
