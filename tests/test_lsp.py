@@ -69,6 +69,24 @@ class Client:
             content_changes=[types.TextDocumentContentChangeWholeDocument(text=text)]))
 
 
+@pytest.fixture(scope="module")
+def server():
+    """One ``rlang lsp`` for the module's client tests (each start imports the simulator's stack
+    on its first compile: seconds): (event loop, its Client, the server's InitializeResult).  Each
+    test runs its scenario in that loop on its own documents; at the end the server is shut down
+    and exits (``Client.stop`` waits for both)."""
+    loop = asyncio.new_event_loop()
+
+    async def start():
+        c = Client()
+        return c, await c.start()
+
+    c, init = loop.run_until_complete(start())
+    yield loop, c, init
+    loop.run_until_complete(c.stop())
+    loop.close()
+
+
 def _doc(uri: str) -> types.TextDocumentIdentifier:
     return types.TextDocumentIdentifier(uri=uri)
 
@@ -80,12 +98,11 @@ def _pos(line: int, character: int) -> types.Position:
 TYPO = "let a = pose(0.4, 0.1, 0.3);\nMoveTo a with \\visibilty;\nMoveTo object with \\visibility;\n"
 
 
-def test_a_client_gets_capabilities_a_located_typo_completions_hover_then_no_diagnostics(tmp_path):
+def test_a_client_gets_capabilities_a_located_typo_completions_hover_then_no_diagnostics(tmp_path, server):
     uri = (tmp_path / "typo.rl").as_uri()
+    loop, c, init = server
 
     async def scenario():
-        c = Client()
-        init = await c.start()
         caps = init.capabilities
         assert caps.completion_provider is not None and "\\" in caps.completion_provider.trigger_characters
         assert caps.hover_provider and caps.definition_provider and caps.references_provider
@@ -115,9 +132,8 @@ def test_a_client_gets_capabilities_a_located_typo_completions_hover_then_no_dia
 
         c.change(uri, TYPO.replace("visibilty", "visibility"), 2)
         assert list(await c.next_diagnostics(uri, 2)) == []
-        await c.stop()
 
-    asyncio.run(scenario())
+    loop.run_until_complete(scenario())
 
 
 PROGRAM = """# scenario: scenarios/paper_push.toml
@@ -130,15 +146,15 @@ MoveTo a with \\y-wall(links=tpc)>=-0.4;
 """
 
 
-def test_definitions_references_symbols_signatures_quick_fix_and_formatting(tmp_path):
+def test_definitions_references_symbols_signatures_quick_fix_and_formatting(tmp_path, server):
     (tmp_path / "scenarios").mkdir()
     (tmp_path / "scenarios" / "paper_push.toml").write_text(
         (ROOT / "programs" / "scenarios" / "paper_push.toml").read_text())
     uri = (tmp_path / "prog.rl").as_uri()
 
+    loop, c, _ = server
+
     async def scenario():
-        c = Client()
-        await c.start()
         lc = c.lc
         c.open(uri, PROGRAM)
         diags = await c.next_diagnostics(uri, 1)
@@ -202,30 +218,28 @@ def test_definitions_references_symbols_signatures_quick_fix_and_formatting(tmp_
             text_document=_doc(uri), options=types.FormattingOptions(tab_size=2, insert_spaces=True))), TIMEOUT)
         (edit,) = edits
         assert "MoveTo b with \\speed<=2;\n" in edit.new_text and edit.new_text.startswith("# scenario:")
-        await c.stop()
 
-    asyncio.run(scenario())
+    loop.run_until_complete(scenario())
 
 
-def test_a_burst_of_edits_is_compiled_once_for_its_last_version(tmp_path):
+def test_a_burst_of_edits_is_compiled_once_for_its_last_version(tmp_path, server):
     uri = (tmp_path / "burst.rl").as_uri()
+    loop, c, _ = server
 
     async def scenario():
-        c = Client()
-        await c.start()
         c.open(uri, "Stop;\n")
         assert list(await c.next_diagnostics(uri, 1)) == []
         for v in range(2, 22):
             c.change(uri, "MoveTo pose(0.4, 0.1, 0.3) with \\speed<=0.2;\n" * v + "Stop;\n", v)
         c.change(uri, "Stp;\n", 22)
+        c.skipped.clear()  # from here on: only the burst's versions
         (d,) = await c.next_diagnostics(uri, 22)
         assert d.range.start == _pos(0, 0)
         # the edits came faster than the debounce: the burst's 21 versions were compiled far fewer
         # times (once, unless the loaded machine paused the server mid-burst)
         assert len(c.skipped) <= 10, c.skipped
-        await c.stop()
 
-    asyncio.run(scenario())
+    loop.run_until_complete(scenario())
 
 
 # ----------------------------------------------------------------------------- one source of the reference
