@@ -177,6 +177,13 @@ def _signalled(tmp_path, delay, signum, source=LONG):
     return p.returncode, err, took, json.loads(summary.read_text()) if summary.exists() else None
 
 
+@pytest.fixture(scope="module")
+def startup_s(tmp_path_factory):
+    """``_start_up_seconds``, measured once for the signal tests of this module (they run one
+    after the other, so the load it measures is the same)."""
+    return _start_up_seconds(tmp_path_factory.mktemp("startup"))
+
+
 def _start_up_seconds(tmp_path):
     """Wall time of a whole short run: the start-up on this machine now, and a little more."""
     prog = tmp_path / "short.rl"
@@ -187,10 +194,10 @@ def _start_up_seconds(tmp_path):
     return time.monotonic() - t0
 
 
-def test_ctrl_c_at_any_moment_of_start_up_exits_130_without_a_traceback(tmp_path):
+def test_ctrl_c_at_any_moment_of_start_up_exits_130_without_a_traceback(tmp_path, startup_s):
     """Issue 23 item 12: a traceback in the first second, a lost Ctrl-C after it (the run went on,
     exit 0).  From the package's first import to the motion, every delay ends with 130 and one line."""
-    startup = _start_up_seconds(tmp_path)
+    startup = startup_s
     delays = sorted({0.0, 0.05, 0.2, 0.5, 0.8, 1.0, 1.1, 1.2, 1.25, 1.6, 2.2, 3.0,
                      *np.linspace(3.5, startup + 1, 5).round(2)})
     for delay in delays:
@@ -201,9 +208,9 @@ def test_ctrl_c_at_any_moment_of_start_up_exits_130_without_a_traceback(tmp_path
 
 
 @pytest.mark.parametrize("signum, code", [(signal.SIGHUP, 129), (signal.SIGTERM, 143)])
-def test_a_closed_terminal_ends_a_run_like_sigterm_with_log_and_summary(tmp_path, signum, code):
+def test_a_closed_terminal_ends_a_run_like_sigterm_with_log_and_summary(tmp_path, startup_s, signum, code):
     """Issue 23 item 13: SIGHUP killed the run at once, without log or summary."""
-    delay = _start_up_seconds(tmp_path) + 4.0  # in motion: the long program moves for minutes
+    delay = startup_s + 4.0  # in motion: the long program moves for minutes
     got, err, took, summary = _signalled(tmp_path, delay, signum)
     assert got == code and "Traceback" not in err, err
     assert summary is not None and summary["status"] == "failed", err
