@@ -57,6 +57,20 @@ def browser():
         b.close()
 
 
+@pytest.fixture(scope="module")
+def replay_page(run_dir, browser):
+    """The replay of ``run_dir`` served and open in one page, for the pixel tests (opening a page
+    takes seconds of software WebGL): (the server's view, the page).  Each test first moves the
+    scrubber to where it starts."""
+    view = open_replay(str(run_dir), port=free_port())
+    try:
+        page = _open(browser, view.url)
+        yield view, page
+        page.close()
+    finally:
+        view.close()
+
+
 def _open(browser, url: str):
     page = browser.new_page(viewport={"width": 960, "height": 600})
     page.goto(url)
@@ -119,26 +133,28 @@ def _changed(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.abs(a - b).sum(axis=2) > 30
 
 
-def test_page_draws_the_arm_and_the_scrubber_moves_it(run_dir, browser):
-    view = open_replay(str(run_dir), port=free_port())
-    try:
-        page = _open(browser, view.url)
-        with_arm = _shot(page)
-        page.get_by_label("show the arm").click()
-        without_arm = _shot(page)
-        arm = _changed(with_arm, without_arm)
-        assert arm.mean() > 0.002, "hiding the arm changed (almost) no pixel: the canvas did not draw the arm"
-        ys, xs = np.nonzero(arm)
-        box = (slice(ys.min(), ys.max() + 1), slice(xs.min(), xs.max() + 1))
-        page.get_by_label("show the arm").click()
-        _set_time(page, float(view.data.a["t"][-1]))
-        _wait_field(page, "now", lambda v: not v.startswith("t = 0.000"))
-        moved = _shot(page)
-        share = _changed(with_arm[box], moved[box]).mean()
-        assert share > MIN_CHANGED, f"the scrubber moved, the arm's region changed by {share:.1%} only"
-        page.close()
-    finally:
-        view.close()
+def _to_start(page) -> None:
+    """The scrubber back at t = 0 (a shared page: where the test before left it)."""
+    _set_time(page, 0.0)
+    _wait_field(page, "now", lambda v: v.startswith("t = 0.000"))
+
+
+def test_page_draws_the_arm_and_the_scrubber_moves_it(replay_page):
+    view, page = replay_page
+    _to_start(page)
+    with_arm = _shot(page)
+    page.get_by_label("show the arm").click()
+    without_arm = _shot(page)
+    arm = _changed(with_arm, without_arm)
+    assert arm.mean() > 0.002, "hiding the arm changed (almost) no pixel: the canvas did not draw the arm"
+    ys, xs = np.nonzero(arm)
+    box = (slice(ys.min(), ys.max() + 1), slice(xs.min(), xs.max() + 1))
+    page.get_by_label("show the arm").click()
+    _set_time(page, float(view.data.a["t"][-1]))
+    _wait_field(page, "now", lambda v: not v.startswith("t = 0.000"))
+    moved = _shot(page)
+    share = _changed(with_arm[box], moved[box]).mean()
+    assert share > MIN_CHANGED, f"the scrubber moved, the arm's region changed by {share:.1%} only"
 
 
 def _ball_share(img: np.ndarray) -> float:
@@ -162,23 +178,19 @@ def _eye_shot(page, view, row: int) -> np.ndarray:
     return np.asarray(Image.open(BytesIO(png)).convert("RGB")).astype(int)
 
 
-def test_page_shows_the_eye_camera_image_and_the_scrubber_changes_it(run_dir, browser):
+def test_page_shows_the_eye_camera_image_and_the_scrubber_changes_it(replay_page):
     """The eye camera rendered at the scrubbed state: the ball is in the image element's pixels
     (a blank or overlay-only image fails) and moving the scrubber changes them."""
-    view = open_replay(str(run_dir), port=free_port())
-    try:
-        page = _open(browser, view.url)
-        first = _eye_shot(page, view, 0)
-        _set_time(page, float(view.data.a["t"][-1]))
-        last = _eye_shot(page, view, view.data.rows - 1)
-        for name, img in (("first", first), ("last", last)):
-            assert img.shape[0] > 50 and img.shape[1] > 50, f"the {name} eye image element is {img.shape[:2]} px"
-            assert _ball_share(img) > 0.001, f"no rendered ball in the {name} eye image: blank or not rendered"
-        share = _changed(first, last).mean()
-        assert share > 0.002, f"the scrubber moved, the eye image changed by {share:.2%} only"
-        page.close()
-    finally:
-        view.close()
+    view, page = replay_page
+    _to_start(page)
+    first = _eye_shot(page, view, 0)
+    _set_time(page, float(view.data.a["t"][-1]))
+    last = _eye_shot(page, view, view.data.rows - 1)
+    for name, img in (("first", first), ("last", last)):
+        assert img.shape[0] > 50 and img.shape[1] > 50, f"the {name} eye image element is {img.shape[:2]} px"
+        assert _ball_share(img) > 0.001, f"no rendered ball in the {name} eye image: blank or not rendered"
+    share = _changed(first, last).mean()
+    assert share > 0.002, f"the scrubber moved, the eye image changed by {share:.2%} only"
 
 
 def _get(port: int, path: str) -> int:
