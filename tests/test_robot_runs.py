@@ -84,8 +84,8 @@ def _statement_kinds(path: Path) -> set[str]:
 def _golden_runs() -> list[tuple[str, str]]:
     """Which golden program runs on which built-in arm (paper_grasp.rl: its own test below).
 
-    Not every program on every arm (that was 3 x 10 runs, a tenth of the suite's time): a subset
-    that still checks the promise on each arm.  Each program runs on one arm at least (round robin
+    Not every program on every arm (3 x 10 runs before, 26 of them in motion): a subset that still
+    checks the promise on each arm.  Each program runs on one arm at least (round robin
     over the arms, by name, among the arms it fits), and each arm then gets programs until it has
     run every statement kind that any program fitting it uses (greedy: the program that adds most
     kinds, then by name) — so every arm runs MoveTo, MoveC, Wait, Stop, always, let, def, repeat
@@ -110,6 +110,22 @@ def _golden_runs() -> list[tuple[str, str]]:
 
 
 GOLDEN_RUNS = _golden_runs()
+
+
+def test_the_golden_subset_runs_every_program_and_every_statement_kind_on_every_arm():
+    """What ``_golden_runs`` promises, from the programs' text: each program that fits an arm runs
+    on one at least, each arm runs every statement kind of the programs that fit it, and every
+    pair that does not fit is checked for its refusal."""
+    names = [p.name for p in sorted(PROGRAMS.glob("*.rl")) if p.name != "paper_grasp.rl"]
+    assert {n for _, n in GOLDEN_RUNS} == set(names)
+    assert set(DOES_NOT_FIT) <= set(GOLDEN_RUNS)
+    for r in ROBOTS:
+        fitting = [n for n in names if (r, n) not in DOES_NOT_FIT]
+        ran = [n for robot, n in GOLDEN_RUNS if robot == r and (r, n) not in DOES_NOT_FIT]
+        assert set().union(*map(_statement_kinds, (PROGRAMS / n for n in ran))) == \
+            set().union(*map(_statement_kinds, (PROGRAMS / n for n in fitting))), r
+    assert {"MoveTo", "MoveC", "Wait", "Stop"} <= _statement_kinds(PROGRAMS / "zones.rl") | _statement_kinds(
+        PROGRAMS / "always_constraints.rl")  # the kinds the keyword search must find
 
 
 @pytest.mark.parametrize("robot,name", GOLDEN_RUNS, ids=[f"{r}-{n[:-3]}" for r, n in GOLDEN_RUNS])
