@@ -57,10 +57,11 @@ def browser():
         b.close()
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="class")
 def replay_page(run_dir, browser):
-    """The replay of ``run_dir`` served and open in one page, for the pixel tests (opening a page
-    takes seconds of software WebGL): (the server's view, the page).  Each test first moves the
+    """The replay of ``run_dir`` served and open in one page, for the pixel tests of
+    ``TestReplayPage`` (opening a page takes seconds of software WebGL): (the server's view, the
+    page), closed after them as each test closed its own before.  Each test first moves the
     scrubber to where it starts."""
     view = open_replay(str(run_dir), port=free_port())
     try:
@@ -139,24 +140,6 @@ def _to_start(page) -> None:
     _wait_field(page, "now", lambda v: v.startswith("t = 0.000"))
 
 
-def test_page_draws_the_arm_and_the_scrubber_moves_it(replay_page):
-    view, page = replay_page
-    _to_start(page)
-    with_arm = _shot(page)
-    page.get_by_label("show the arm").click()
-    without_arm = _shot(page)
-    arm = _changed(with_arm, without_arm)
-    assert arm.mean() > 0.002, "hiding the arm changed (almost) no pixel: the canvas did not draw the arm"
-    ys, xs = np.nonzero(arm)
-    box = (slice(ys.min(), ys.max() + 1), slice(xs.min(), xs.max() + 1))
-    page.get_by_label("show the arm").click()
-    _set_time(page, float(view.data.a["t"][-1]))
-    _wait_field(page, "now", lambda v: not v.startswith("t = 0.000"))
-    moved = _shot(page)
-    share = _changed(with_arm[box], moved[box]).mean()
-    assert share > MIN_CHANGED, f"the scrubber moved, the arm's region changed by {share:.1%} only"
-
-
 def _ball_share(img: np.ndarray) -> float:
     """The share of pixels of the rendered ball's dark orange (not the overlays' bright colours)."""
     r, g = img[..., 0], img[..., 1]
@@ -178,19 +161,39 @@ def _eye_shot(page, view, row: int) -> np.ndarray:
     return np.asarray(Image.open(BytesIO(png)).convert("RGB")).astype(int)
 
 
-def test_page_shows_the_eye_camera_image_and_the_scrubber_changes_it(replay_page):
-    """The eye camera rendered at the scrubbed state: the ball is in the image element's pixels
-    (a blank or overlay-only image fails) and moving the scrubber changes them."""
-    view, page = replay_page
-    _to_start(page)
-    first = _eye_shot(page, view, 0)
-    _set_time(page, float(view.data.a["t"][-1]))
-    last = _eye_shot(page, view, view.data.rows - 1)
-    for name, img in (("first", first), ("last", last)):
-        assert img.shape[0] > 50 and img.shape[1] > 50, f"the {name} eye image element is {img.shape[:2]} px"
-        assert _ball_share(img) > 0.001, f"no rendered ball in the {name} eye image: blank or not rendered"
-    share = _changed(first, last).mean()
-    assert share > 0.002, f"the scrubber moved, the eye image changed by {share:.2%} only"
+class TestReplayPage:
+    """The pixel tests on one served replay page (``replay_page``)."""
+
+    def test_page_draws_the_arm_and_the_scrubber_moves_it(self, replay_page):
+        view, page = replay_page
+        _to_start(page)
+        with_arm = _shot(page)
+        page.get_by_label("show the arm").click()
+        without_arm = _shot(page)
+        arm = _changed(with_arm, without_arm)
+        assert arm.mean() > 0.002, "hiding the arm changed (almost) no pixel: the canvas did not draw the arm"
+        ys, xs = np.nonzero(arm)
+        box = (slice(ys.min(), ys.max() + 1), slice(xs.min(), xs.max() + 1))
+        page.get_by_label("show the arm").click()
+        _set_time(page, float(view.data.a["t"][-1]))
+        _wait_field(page, "now", lambda v: not v.startswith("t = 0.000"))
+        moved = _shot(page)
+        share = _changed(with_arm[box], moved[box]).mean()
+        assert share > MIN_CHANGED, f"the scrubber moved, the arm's region changed by {share:.1%} only"
+
+    def test_page_shows_the_eye_camera_image_and_the_scrubber_changes_it(self, replay_page):
+        """The eye camera rendered at the scrubbed state: the ball is in the image element's pixels
+        (a blank or overlay-only image fails) and moving the scrubber changes them."""
+        view, page = replay_page
+        _to_start(page)
+        first = _eye_shot(page, view, 0)
+        _set_time(page, float(view.data.a["t"][-1]))
+        last = _eye_shot(page, view, view.data.rows - 1)
+        for name, img in (("first", first), ("last", last)):
+            assert img.shape[0] > 50 and img.shape[1] > 50, f"the {name} eye image element is {img.shape[:2]} px"
+            assert _ball_share(img) > 0.001, f"no rendered ball in the {name} eye image: blank or not rendered"
+        share = _changed(first, last).mean()
+        assert share > 0.002, f"the scrubber moved, the eye image changed by {share:.2%} only"
 
 
 def _get(port: int, path: str) -> int:
