@@ -60,6 +60,21 @@ def browser():
         b.close()
 
 
+@pytest.fixture(scope="class")
+def replay_page(run_dir, browser):
+    """The replay of ``run_dir`` served and open in one page, for the pixel tests of
+    ``TestReplayPage`` (opening a page takes seconds of software WebGL): (the server's view, the
+    page), closed after them as each test closed its own before.  Each test first moves the
+    scrubber to where it starts."""
+    view = open_replay(str(run_dir), port=free_port())
+    try:
+        page = _open(browser, view.url)
+        yield view, page
+        page.close()
+    finally:
+        view.close()
+
+
 def _open(browser, url: str):
     page = browser.new_page(viewport={"width": 960, "height": 800})
     page.goto(url)
@@ -122,26 +137,10 @@ def _changed(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.abs(a - b).sum(axis=2) > 30
 
 
-def test_page_draws_the_arm_and_the_scrubber_moves_it(run_dir, browser):
-    view = open_replay(str(run_dir), port=free_port())
-    try:
-        page = _open(browser, view.url)
-        with_arm = _shot(page)
-        page.get_by_label("show the arm").click()
-        without_arm = _shot(page)
-        arm = _changed(with_arm, without_arm)
-        assert arm.mean() > 0.002, "hiding the arm changed (almost) no pixel: the canvas did not draw the arm"
-        ys, xs = np.nonzero(arm)
-        box = (slice(ys.min(), ys.max() + 1), slice(xs.min(), xs.max() + 1))
-        page.get_by_label("show the arm").click()
-        _set_time(page, float(view.data.a["t"][-1]))
-        _wait_field(page, "now", lambda v: not v.startswith("t = 0.000"))
-        moved = _shot(page)
-        share = _changed(with_arm[box], moved[box]).mean()
-        assert share > MIN_CHANGED, f"the scrubber moved, the arm's region changed by {share:.1%} only"
-        page.close()
-    finally:
-        view.close()
+def _to_start(page) -> None:
+    """The scrubber back at t = 0 (a shared page: where the test before left it)."""
+    _set_time(page, 0.0)
+    _wait_field(page, "now", lambda v: v.startswith("t = 0.000"))
 
 
 def _ball_pixels(img: np.ndarray) -> np.ndarray:
@@ -184,12 +183,31 @@ def _eye_shot(page, view, row: int) -> np.ndarray:
     return np.asarray(Image.open(BytesIO(png)).convert("RGB")).astype(int)
 
 
-def test_page_shows_the_eye_camera_image_and_the_scrubber_changes_it(run_dir, browser):
-    """The eye camera rendered at the scrubbed state: the ball is in the image element's pixels
-    (a blank or overlay-only image fails) and moving the scrubber changes them."""
-    view = open_replay(str(run_dir), port=free_port())
-    try:
-        page = _open(browser, view.url)
+class TestReplayPage:
+    """The pixel tests on one served replay page (``replay_page``)."""
+
+    def test_page_draws_the_arm_and_the_scrubber_moves_it(self, replay_page):
+        view, page = replay_page
+        _to_start(page)
+        with_arm = _shot(page)
+        page.get_by_label("show the arm").click()
+        without_arm = _shot(page)
+        arm = _changed(with_arm, without_arm)
+        assert arm.mean() > 0.002, "hiding the arm changed (almost) no pixel: the canvas did not draw the arm"
+        ys, xs = np.nonzero(arm)
+        box = (slice(ys.min(), ys.max() + 1), slice(xs.min(), xs.max() + 1))
+        page.get_by_label("show the arm").click()
+        _set_time(page, float(view.data.a["t"][-1]))
+        _wait_field(page, "now", lambda v: not v.startswith("t = 0.000"))
+        moved = _shot(page)
+        share = _changed(with_arm[box], moved[box]).mean()
+        assert share > MIN_CHANGED, f"the scrubber moved, the arm's region changed by {share:.1%} only"
+
+    def test_page_shows_the_eye_camera_image_and_the_scrubber_changes_it(self, replay_page):
+        """The eye camera rendered at the scrubbed state: the ball is in the image element's pixels
+        (a blank or overlay-only image fails) and moving the scrubber changes them."""
+        view, page = replay_page
+        _to_start(page)
         first = _eye_shot(page, view, 0)
         _set_time(page, float(view.data.a["t"][-1]))
         last = _eye_shot(page, view, view.data.rows - 1)
@@ -203,9 +221,6 @@ def test_page_shows_the_eye_camera_image_and_the_scrubber_changes_it(run_dir, br
                 f"row {row}: the ball is drawn at {drawn.round(1)} px, the log's features_true is {true.round(1)}"
         share = _changed(first, last).mean()
         assert share > 0.002, f"the scrubber moved, the eye image changed by {share:.2%} only"
-        page.close()
-    finally:
-        view.close()
 
 
 def _get(port: int, path: str) -> int:
