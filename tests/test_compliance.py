@@ -66,8 +66,12 @@ def test_ideal_wrist_sensor_reads_the_push_for_comparison():
     session, _, _ = run_source("Wait 0.5s;", sc, camera=False, force="ideal")
     a = session.log.arrays()
     k = np.searchsorted(a["t"], 0.21)
-    # 0.2 N: the 0.1 kg hand's inertial force in the first cycles after the push begins
-    np.testing.assert_allclose(a["f_ext_est"][k:, :3], a["f_ext_true"][k:, :3], atol=0.2)
+    # the inertial force of what hangs below the sensor (the hand and its fingers: the model's
+    # subtree mass, 0.13 kg) at the 2 m/s² the hand reaches in the first cycles after the push begins
+    hand = session.world.model.site_bodyid[session.world.model.site("tcp").id]
+    tol = 2.0 * float(session.world.model.body_subtreemass[hand])
+    assert 0.1 < tol < 0.3
+    np.testing.assert_allclose(a["f_ext_est"][k:, :3], a["f_ext_true"][k:, :3], atol=tol)
 
 
 def test_torque_mode_holds_against_a_push_and_yields_only_when_compliant():

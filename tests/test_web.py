@@ -435,8 +435,12 @@ def test_the_live_page_of_run_serve_follows_the_run(browser, tmp_path):
     try:
         err.wait_for(f"serving http://127.0.0.1:{port}/", 180)
         page = _open(browser, f"http://127.0.0.1:{port}/")
-        first_text, first = _field(page, "now"), _shot(page)
-        later_text = _wait_field(page, "now", lambda v: v.startswith("t = ") and v != first_text)
+        first_text = _wait_field(page, "now", lambda v: v.startswith("t = "))
+        first = _shot(page)
+        # a second of the run later (--realtime: about a second of the clock), the arm has gone
+        # some 20 cm along its line: the page must show that, not a frame or two of it
+        later_text = _wait_field(page, "now", lambda v: v.startswith("t = ")
+                                 and float(v.split()[2]) >= float(first_text.split()[2]) + 1.0)
         later = _shot(page)
         assert not err.has("the run has ended"), "the run ended before the page could follow it: make it longer"
         t_first, t_later = float(first_text.split()[2]), float(later_text.split()[2])
