@@ -24,10 +24,14 @@ PROGRAMS = ROOT / "programs"
 GOLDEN = ROOT / "tests" / "golden" / "programs"
 ROBOTS = ("panda", "ur5", "xarm7")
 
-#: Golden programs that cannot fit an arm, and why (the compiler says so before motion).
+#: Golden programs that cannot fit an arm, and what the compiler's refusal before motion says.
 DOES_NOT_FIT = {
-    ("ur5", "movej_tour.rl"): "7 joint angles for a 6-joint arm: MoveJ takes 6 joint angles",
-    ("xarm7", "movej_tour.rl"): "joint4 = -2.0 rad is outside the xArm7's range [-0.192, 3.927] rad",
+    ("ur5", "movej_tour.rl"): "MoveJ takes 6 joint angles, got 7",
+    ("xarm7", "movej_tour.rl"): "joint4 = -2.000 rad is outside its limits [-0.192, 3.927] rad",
+    # the gripper statements need actuated fingers: only the project's own arm has them so far
+    ("panda", "pick_place.rl"): "Grasp needs a gripper, and the robot 'panda' has a gripper its plant holds fixed",
+    ("ur5", "pick_place.rl"): "Grasp needs a gripper, and the robot 'ur5' has no gripper",
+    ("xarm7", "pick_place.rl"): "Grasp needs a gripper, and the robot 'xarm7' has no gripper",
 }
 #: Golden programs that end otherwise on an arm, and why: (robot, program) -> the reason's text.
 BLOCKED_ON = {
@@ -142,7 +146,7 @@ def test_golden_program_on_each_builtin(robot, name):
     if (robot, name) in DOES_NOT_FIT:
         with pytest.raises(rl.ProgramError) as err:
             _run(name, robot)
-        assert "MoveJ" in str(err.value) or "joint" in str(err.value)
+        assert DOES_NOT_FIT[robot, name] in str(err.value)
         return
     prog, res = _run(name, robot)
     expected = json.loads((GOLDEN / name.replace(".rl", ".summary.json")).read_text())["status"]
