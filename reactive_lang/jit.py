@@ -1,9 +1,9 @@
 """numba's ``njit``, imported when a kernel is first called rather than when its module loads.
 
 Importing numba costs about a second (llvmlite), and every control module defines kernels, so a
-plain ``from numba import njit`` at the top of each made the language layer (``rlang check``, the
-language server, ``rl.compile``) load the compiler although parsing and compiling a program never
-runs a kernel (issues #26, #28).  ``njit`` here records the function and its options; the first call
+plain ``from numba import njit`` at the top of each would make the language layer (``rlang check``,
+the language server, ``rl.compile``) load the compiler although parsing and compiling a program
+never runs a kernel.  ``njit`` here records the function and its options; the first call
 of any kernel imports numba once and turns every recorded function into its numba dispatcher, with
 the same options, so the compiled code and numba's on-disk cache are exactly those of
 ``numba.njit(**options)(fn)``.

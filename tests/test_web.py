@@ -417,8 +417,10 @@ class _Lines:
         return any(text in line for line in list(self.lines))
 
 
-#: A run long enough to watch live: back and forth along y.
-LIVE_PROGRAM = "repeat 40 { MoveTo pose(0.45, 0.15, 0.30) with \\speed<=0.5; MoveTo pose(0.45, -0.15, 0.30) with \\speed<=0.5; }\n"
+#: A run to watch live, back and forth along y, far longer than the test needs (some 12 minutes at
+#: --realtime): the test ends it with Ctrl-C once the page has followed it, so a slow page load on a
+#: busy machine cannot outlast it.
+LIVE_PROGRAM = "repeat 400 { MoveTo pose(0.45, 0.15, 0.30) with \\speed<=0.5; MoveTo pose(0.45, -0.15, 0.30) with \\speed<=0.5; }\n"
 
 
 def test_the_live_page_of_run_serve_follows_the_run(browser, tmp_path):
