@@ -428,9 +428,11 @@ def test_the_live_page_of_run_serve_follows_the_run(browser, tmp_path):
     and the arm's pixels change; Ctrl-C brakes the run and ends the command (130), its files written."""
     program = tmp_path / "live.rl"
     program.write_text(LIVE_PROGRAM)
+    scenario = tmp_path / "long.toml"  # the default world stops a run after 60 s of simulated time
+    scenario.write_text("[sim]\nmax_time_s = 1800\n")
     port = free_port()
     proc = subprocess.Popen([sys.executable, "-m", "reactive_lang.cli.main", "run", str(program), "--no-camera",
-                             "--quiet", "--realtime", "--log", str(tmp_path / "log.npz"), "--summary", str(tmp_path / "s.json"),
+                             "--scenario", str(scenario), "--quiet", "--realtime", "--log", str(tmp_path / "log.npz"), "--summary", str(tmp_path / "s.json"),
                              "--serve", str(port)], cwd=ROOT, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True, bufsize=1)
     err = _Lines(proc.stderr)
