@@ -441,16 +441,21 @@ def test_the_live_page_of_run_serve_follows_the_run(browser, tmp_path):
         page = _open(browser, f"http://127.0.0.1:{port}/")
         first_text = _wait_field(page, "now", lambda v: v.startswith("t = "))
         first = _shot(page)
-        # a second of the run later (--realtime: about a second of the clock), the arm has gone
-        # some 20 cm along its line: the page must show that, not a frame or two of it
-        later_text = _wait_field(page, "now", lambda v: v.startswith("t = ")
-                                 and float(v.split()[2]) >= float(first_text.split()[2]) + 1.0)
-        later = _shot(page)
+        # the arm goes back and forth (about 2 s a period), so two frames a half-period apart can show
+        # it at mirrored places, near the middle even the same: later frames, every half second of
+        # the run, until one shows the arm moved (some 20 cm a second) or 3 s of the run have gone by
+        t_first = float(first_text.split()[2])
+        share, t_later = 0.0, t_first
+        for offset in (1.0, 1.5, 2.0, 2.5, 3.0):
+            later_text = _wait_field(page, "now", lambda v, o=offset: v.startswith("t = ")
+                                     and float(v.split()[2]) >= t_first + o)
+            t_later = float(later_text.split()[2])
+            share = max(share, _changed(first, _shot(page)).mean())
+            if share > 0.005:
+                break
         assert not err.has("the run has ended"), "the run ended before the page could follow it: make it longer"
-        t_first, t_later = float(first_text.split()[2]), float(later_text.split()[2])
         assert t_later > t_first, f"the live page's time went from {t_first} s to {t_later} s"
-        share = _changed(first, later).mean()
-        assert share > 0.005, f"the live page changed by {share:.2%} only while the arm moved"
+        assert share > 0.005, f"the live page changed by {share:.2%} at most in {t_later - t_first:.1f} s while the arm moved"
         proc.send_signal(2)  # Ctrl-C during the run: the arm brakes, the files are written, exit 130
         assert proc.wait(120) == 130
         err.wait_for("interrupted: arm brought to rest", 10)
