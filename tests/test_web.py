@@ -369,9 +369,12 @@ def test_live_page_follows_a_repl_session(browser):
         before = _shot(page)
         proc.stdin.write("MoveTo here + (0, 0.15, -0.1);\n")
         proc.stdin.flush()
-        _wait_line(proc.stdout, "MoveTo: ", 180)
-        after_text = _wait_field(page, "now", lambda v: v != before_text)
-        assert after_text.startswith("t = ") and float(after_text.split()[2]) > 0.3
+        line = _wait_line(proc.stdout, "MoveTo: ", 180)
+        duration = float(line.split("completed in ")[1].split()[0])
+        # the page ends showing the statement's end (the live redraws come at most 10 a second,
+        # and the last one is made when the statement ends), not a frame before it
+        after_text = _wait_field(page, "now", lambda v: v.startswith("t = ") and float(v.split()[2]) >= duration - 0.01)
+        assert after_text != before_text
         share = _changed(before, _shot(page)).mean()
         assert share > 0.005, f"the live page changed by {share:.2%} only after the move"
         proc.stdin.write(":quit\n")

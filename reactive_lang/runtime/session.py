@@ -133,6 +133,9 @@ class Session:
         self._sight: LineOfSight | None = None  # built on the first visibility loss
         #: called after every cycle with (session, command, timings_us); used by ``rlang bench``
         self.cycle_hooks: list[Callable[["Session", Command, dict], None]] = []
+        #: called with (session) when a ``run_statements`` ends, however it ends (the live page's
+        #: last redraw: its cycle hook redraws at most 10 times a second)
+        self.end_hooks: list[Callable[["Session"], None]] = []
         self.reset()
         self._warm_up()
 
@@ -272,6 +275,13 @@ class Session:
             progress: called with (session, the result) when a statement ends, and with
                 (session, None) every 10 cycles.
         """
+        try:
+            return self._interpret(statements, progress)
+        finally:
+            for hook in self.end_hooks:
+                hook(self)
+
+    def _interpret(self, statements, progress) -> RunResult:
         it = Interpreter(statements, self._setup(self.t + self.scenario.max_time_s), self)
         step = it.start(self._tick(None))
         done = 0

@@ -91,7 +91,6 @@ def start_live(command: str, session, port: int):
 def keep_serving(live) -> None:
     """After a run: the page stays up (the finished run, to scrub) until Ctrl-C, which ends only
     the page (the command keeps the run's exit code)."""
-    live.refresh()
     print("rlang run: the run has ended; the page stays up until Ctrl-C", file=sys.stderr, flush=True)
     try:
         live.view.serve_forever()

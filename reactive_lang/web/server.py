@@ -124,8 +124,13 @@ class ViewServer:
         self._build_scene(ball_radius, scenario)
         self._build_gui()
         self._playing = threading.Event()
-        threading.Thread(target=self._play_loop, daemon=True, name="rlang-view-play").start()
-        threading.Thread(target=self._render_loop, daemon=True, name="rlang-view-eye").start()
+        self._closing = threading.Event()
+        #: the player and the eye renderer; ``close`` ends and joins them (a daemon thread still in
+        #: native code, e.g. OpenCV's PNG encoder, when the interpreter exits aborts the process)
+        self._threads = (threading.Thread(target=self._play_loop, daemon=True, name="rlang-view-play"),
+                         threading.Thread(target=self._render_loop, daemon=True, name="rlang-view-eye"))
+        for thread in self._threads:
+            thread.start()
         self.set_data(data)
 
     @property
@@ -415,16 +420,20 @@ class ViewServer:
                 img = self._eye_image(row)
             self._image.image = img
             self.image_row = row
-            time.sleep(1.0 / IMAGE_RATE_HZ)
+            if self._closing.wait(1.0 / IMAGE_RATE_HZ):
+                return
 
     # ------------------------------------------------------------------ running
     def _play_loop(self) -> None:
         """While ``play`` is ticked, advance the scrubber in real time (and wrap at the end)."""
         while True:
             self._playing.wait()
+            if self._closing.is_set():
+                return
             t0, wall0 = self._time.value, time.monotonic()
             while self._playing.is_set():
-                time.sleep(1 / 20)
+                if self._closing.wait(1 / 20):
+                    return
                 t = t0 + time.monotonic() - wall0
                 t_end = float(self.data.a["t"][-1])
                 if t > t_end:
@@ -449,12 +458,18 @@ class ViewServer:
             self.close()
 
     def close(self) -> None:
-        """Stop the server, the player and the eye renderer (and free its GL context)."""
-        self._playing.clear()
-        self._image_wanted.set()
-        self.server.stop()
+        """Stop the player and the eye renderer (their threads joined), the server, and free the
+        renderer's GL context; idempotent."""
+        self._closing.set()
         with self._lock:
             self._closed = True
+        self._playing.set()  # wake both loops: each sees the closing and returns
+        self._image_wanted.set()
+        for thread in self._threads:
+            if thread is not threading.current_thread():
+                thread.join(timeout=10.0)
+        self.server.stop()
+        with self._lock:
             self.scene.close()
 
 
@@ -472,6 +487,7 @@ class LiveView:
         self._last = -np.inf
         view._follow.visible = True
         session.cycle_hooks.append(self)
+        session.end_hooks.append(lambda _: self.refresh())
 
     def __call__(self, session, command, timings: dict) -> None:
         """After a cycle: redraw when the last redraw is older than 1 / ``LIVE_RATE_HZ``."""
