@@ -25,10 +25,6 @@ if _sys.argv and _os.path.basename(_sys.argv[0]) == "rlang":  # the console scri
 
     _early.install()
 
-# Offscreen rendering through EGL (Mesa or a GPU driver) unless the user chose otherwise; it must be
-# set before mujoco creates a GL context.
-_os.environ.setdefault("MUJOCO_GL", "egl")
-
 __version__ = "0.1.0"
 
 # The public names, imported when first used (PEP 562): ``import reactive_lang`` loads neither the

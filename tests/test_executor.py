@@ -5,7 +5,7 @@ import importlib.util
 import math
 from pathlib import Path
 
-import mujoco
+from reactive_lang.mjgl import mujoco
 import numpy as np
 import pytest
 

@@ -1,6 +1,6 @@
 """Pinocchio (controller model) against MuJoCo (plant) on the same MJCF, and J̇q̇ against FD."""
 
-import mujoco
+from reactive_lang.mjgl import mujoco
 import numpy as np
 import pytest
 
@@ -117,7 +117,7 @@ def test_friction_band_covers_the_plants_friction_up_to_30_percent_above_nominal
     damping and dry friction in arm.xml, scaled as the scenarios do) must lie inside it at every
     speed up to the velocity limits, for friction_scale in [0.8, 1.3] (the shipped scenarios use
     1.3).  The band does not cover arbitrary scales: at 1.6 it fails (checked too)."""
-    import mujoco
+    from reactive_lang.mjgl import mujoco
 
     plant = mujoco.MjModel.from_xml_path(str(robot.spec.model_path))
     qd = np.linspace(-1.0, 1.0, 401)[:, None] * robot.limits.qd_max

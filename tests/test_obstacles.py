@@ -4,7 +4,7 @@ differences and a simulated worst case."""
 
 from pathlib import Path
 
-import mujoco
+from reactive_lang.mjgl import mujoco
 import numpy as np
 import pytest
 

@@ -5,7 +5,7 @@ plain MuJoCo loop; the static checks before motion; the printer and the REPL on 
 import math
 import os
 
-import mujoco
+from reactive_lang.mjgl import mujoco
 import numpy as np
 import pytest
 

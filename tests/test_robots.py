@@ -4,7 +4,7 @@ import json
 import math
 from pathlib import Path
 
-import mujoco
+from reactive_lang.mjgl import mujoco
 import numpy as np
 import pytest
 
@@ -344,7 +344,7 @@ def test_rlang_robots_json(capsys):
 def test_sight_capsules_default_arm_are_its_capsules_and_cylinder():
     """The default arm's line-of-sight geometry, read independently from arm.xml: the base
     cylinder and one capsule per link 1-6, each the geom's axis (±half-length along its z) and radius."""
-    import mujoco
+    from reactive_lang.mjgl import mujoco
 
     from reactive_lang.robot.geometry import sight_capsules
 

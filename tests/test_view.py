@@ -3,7 +3,7 @@ blobs cut by a finger are partial."""
 
 import itertools
 
-import mujoco
+from reactive_lang.mjgl import mujoco
 import numpy as np
 import pytest
 

@@ -121,7 +121,7 @@ def test_detector_rejects_images_without_the_ball():
 def test_async_frames_show_the_capture_instant_and_match_synchronous_ones():
     """The render thread rasterises the state at submission even when the physics has moved on,
     and a pipeline fed with futures (latency 50 ms) measures exactly what a synchronous one does."""
-    import mujoco
+    from reactive_lang.mjgl import mujoco
 
     from reactive_lang.vision.camera import examine
 

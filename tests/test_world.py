@@ -96,7 +96,7 @@ def test_scenario_errors_name_file_key_and_allowed(text, needle):
 def test_eye_camera_sees_geoms_not_site_markers_and_the_world_knows_when_the_arm_hides_the_ball():
     """Sites (the blue TCP marker between the fingers) are drawn for people, not for the eye-in-hand
     camera: it hid the ball in the last centimetres of a grasp.  The true line of sight is logged."""
-    import mujoco
+    from reactive_lang.mjgl import mujoco
 
     world = World(Scenario())
     blue = lambda im: int(np.sum((im[..., 2] > 150) & (im[..., 0] < 60) & (im[..., 1] < 60)))
@@ -125,7 +125,7 @@ def test_the_axis_controller_damps_the_arms_self_motion_at_every_substep(robot):
     (set from the mass matrix's diagonal) once drove a 500 Hz limit cycle there that grew until the
     motors saturated every millisecond.  Kicked in that mode, the velocity must decay smoothly,
     seen at every physics substep, not only at the control instants."""
-    import mujoco
+    from reactive_lang.mjgl import mujoco
 
     q0 = (0.0, 0.0, 0.0, -1.6, 0.0, 1.6, 0.0)
     world = World(Scenario(q0=q0))
@@ -238,7 +238,7 @@ ABOVE_TABLE_GOAL = "[0, 1.2, 0, -0.5, 0, 2.0, 0.8]"
 def _mujoco_tcp_z(goal: str) -> float:
     """The TCP site's height [m] at a joint goal, by MuJoCo's kinematics of the scene (not the
     compiler's pinocchio model)."""
-    import mujoco
+    from reactive_lang.mjgl import mujoco
 
     from reactive_lang.paths import SCENE_XML
 

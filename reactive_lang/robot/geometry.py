@@ -17,12 +17,12 @@ import numpy as np
 from reactive_lang.robot.spec import RobotSpec
 
 if TYPE_CHECKING:  # the simulator's library, loaded where used: the language layer imports this module
-    import mujoco
+    from reactive_lang.mjgl import mujoco
 
 
 def _fitted_model(spec: RobotSpec) -> mujoco.MjModel:
     """The robot-only model with every mesh geom of the sight links replaced by its fitted capsule."""
-    import mujoco
+    from reactive_lang.mjgl import mujoco
 
     s = spec.mjspec()
     links = set(spec.sight_links)
@@ -44,7 +44,7 @@ def sight_capsules(spec: RobotSpec):
         (names (k,), body index into ``spec.sight_links`` (k,) int, axis ends a, b in the body
         frame (k, 3) each [m], radii (k,) [m]).
     """
-    import mujoco
+    from reactive_lang.mjgl import mujoco
 
     cached = spec.cached("sight_capsules")
     if cached is not None:
@@ -141,7 +141,7 @@ def _enclosing_capsule(gtype: int, size: np.ndarray) -> tuple[np.ndarray, float]
     own (a cylinder's rim is inside the capsule of its radius); a box's capsule runs along its
     longest half-size a with radius sqrt(b² + c²) (its corners on the capsule's surface); a
     sphere is a capsule of length 0; an ellipsoid, a box of its half-axes."""
-    import mujoco
+    from reactive_lang.mjgl import mujoco
 
     G = mujoco.mjtGeom
     if gtype in (int(G.mjGEOM_CAPSULE), int(G.mjGEOM_CYLINDER)):
@@ -162,7 +162,7 @@ def _collision_model(spec: RobotSpec) -> mujoco.MjModel:
     bounding box (``compiler fitaabb``, as the line-of-sight capsules): a link's mesh is round
     about its long axis, so the capsule of the box's larger half-width holds it (the box's own
     enclosing capsule, sqrt(b² + c²), put the UR5's upper arm 5.6 cm into the table at its home)."""
-    import mujoco
+    from reactive_lang.mjgl import mujoco
 
     if spec.source is None:
         return spec.mujoco_model()
@@ -185,7 +185,7 @@ def link_capsules(spec: RobotSpec) -> LinkCapsules:
     cached on the spec.  A held object's geometry is not here: it joins the obstacle rows as an
     extra capsule on the hand (``control/constraints/obstacle.py``, ``Obstacles(held=...)``).
     """
-    import mujoco
+    from reactive_lang.mjgl import mujoco
 
     cached = spec.cached("link_capsules")
     if cached is not None:

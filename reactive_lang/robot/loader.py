@@ -30,7 +30,7 @@ from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 
-import mujoco
+from reactive_lang.mjgl import mujoco
 import numpy as np
 import pinocchio as pin
 

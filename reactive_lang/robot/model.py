@@ -191,7 +191,7 @@ class RobotModel:
 
         The frame keeps MuJoCo's camera convention: it looks along its -z axis, y up.
         """
-        import mujoco
+        from reactive_lang.mjgl import mujoco
 
         for cam in range(mj.ncam):
             name = mujoco.mj_id2name(mj, mujoco.mjtObj.mjOBJ_CAMERA, cam)

@@ -26,7 +26,7 @@ from reactive_lang.robot.spec import (
 )
 
 if TYPE_CHECKING:  # the simulator's library, loaded where used: the language layer imports this module
-    import mujoco
+    from reactive_lang.mjgl import mujoco
 
 PROFILES = Path(__file__).resolve().parent / "profiles"
 #: The default arm's name (``default_spec().name``), accepted by ``load_robot``.
@@ -152,7 +152,7 @@ def _resolve_model(prof: _Profile, dirs: tuple[Path, ...]) -> Path:
 
 
 def _camera(prof: _Profile) -> CameraMount | None:
-    import mujoco
+    from reactive_lang.mjgl import mujoco
 
     table = prof.get("camera")
     if table is None:
@@ -216,7 +216,7 @@ def _zero_range_joints(path: Path) -> list[str]:
 
 
 def _numeric(model: mujoco.MjModel, name: str) -> np.ndarray | None:
-    import mujoco
+    from reactive_lang.mjgl import mujoco
 
     idx = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, name)
     if idx < 0:
@@ -227,7 +227,7 @@ def _numeric(model: mujoco.MjModel, name: str) -> np.ndarray | None:
 
 def _actuator_torques(model: mujoco.MjModel, n: int) -> np.ndarray:
     """Each joint's torque limit from the actuators that drive it [N·m] (NaN where none)."""
-    import mujoco
+    from reactive_lang.mjgl import mujoco
 
     tau = np.full(n, np.nan)
     for a in range(model.nu):
@@ -253,14 +253,14 @@ def _reach(model: mujoco.MjModel, q: np.ndarray, lo: np.ndarray, hi: np.ndarray)
     consecutive joint anchors from the shoulder to the TCP (constant: consecutive anchors are fixed
     in one link).  ``REACH_MARGIN_M`` is added for what the ascent may miss.
     """
-    import mujoco
+    from reactive_lang.mjgl import mujoco
 
     n = len(q)
     d = mujoco.MjData(model)
     tcp_id = model.site(TCP).id
 
     def tcp_at(x: np.ndarray) -> np.ndarray:
-        import mujoco
+        from reactive_lang.mjgl import mujoco
 
         d.qpos[:n] = x
         mujoco.mj_kinematics(model, d)
@@ -470,7 +470,7 @@ def _gripper(prof: _Profile) -> GripperSpec | None:
 def _default_accel(model: mujoco.MjModel, home: np.ndarray, tau: np.ndarray) -> np.ndarray:
     """Acceleration limits where neither profile nor model give them [rad/s²] (n,):
     ``QDD_FRACTION`` of (tau_max - |gravity torque|) / B_ii at home, capped at ``QDD_CAP``."""
-    import mujoco
+    from reactive_lang.mjgl import mujoco
 
     n = len(home)
     d = mujoco.MjData(model)

@@ -9,7 +9,7 @@ ground truth), so the run's reason can name the link.
 
 from __future__ import annotations
 
-import mujoco
+from reactive_lang.mjgl import mujoco
 import numpy as np
 
 from reactive_lang.robot.spec import RobotSpec, default_spec

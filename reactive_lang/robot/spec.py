@@ -27,9 +27,7 @@ from reactive_lang.errors import RobotError as _PublicRobotError
 from reactive_lang.paths import ARM_XML
 
 if TYPE_CHECKING:  # the simulator's library, loaded where used: the language layer imports this module
-    import mujoco
-
-#: The uniform frame names every loaded robot carries (a site/frame, a site/frame, a camera).
+    from reactive_lang.mjgl import mujoco
 TCP, ELBOW, EYE = "tcp", "elbow", "eye"
 
 
@@ -243,7 +241,7 @@ class RobotSpec:
     def mjspec(self) -> mujoco.MjSpec:
         """A fresh ``MjSpec`` of the robot alone, with the uniform frames (``tcp``, ``elbow``,
         camera ``eye``) and the gripper held: what ``World`` builds its plant around."""
-        import mujoco
+        from reactive_lang.mjgl import mujoco
 
         if self.source is None:
             return mujoco.MjSpec.from_file(str(self.model_path))
@@ -260,7 +258,7 @@ class RobotSpec:
         model = self._cache.get("mjmodel")
         if model is None:
             if self.source is None:
-                import mujoco
+                from reactive_lang.mjgl import mujoco
 
                 model = mujoco.MjModel.from_xml_path(str(self.model_path))
             else:
@@ -347,7 +345,7 @@ class RobotSpec:
 
 
 def _numeric(model: mujoco.MjModel, name: str) -> np.ndarray:
-    import mujoco
+    from reactive_lang.mjgl import mujoco
 
     idx = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, name)
     if idx < 0:
@@ -398,7 +396,7 @@ def default_spec() -> RobotSpec:
 
 def _build_default_spec() -> tuple[RobotSpec, dict[str, np.ndarray]]:
     """``default_spec`` read from the MJCF, and its frames at home: {"tcp", "elbow"} -> [m] (3,)."""
-    import mujoco
+    from reactive_lang.mjgl import mujoco
 
     from reactive_lang.robot.model import RobotModel
 

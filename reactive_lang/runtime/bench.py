@@ -46,7 +46,7 @@ class _MinkPeer:
     def __init__(self, spec: RobotSpec, obstacles: tuple = ()) -> None:
         import mink
 
-        import mujoco
+        from reactive_lang.mjgl import mujoco
 
         from reactive_lang.robot.loader import fingers_welded, fingers_welded_spec
 

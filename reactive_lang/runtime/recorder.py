@@ -12,7 +12,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import mujoco
+from reactive_lang.mjgl import mujoco
 import numpy as np
 
 from reactive_lang.control.active import ACTIVE_FAMILIES, ACTIVE_BITS, bits_of

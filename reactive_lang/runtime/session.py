@@ -37,6 +37,7 @@ from reactive_lang.runtime.runners import RunnerEnv, RunStatus, Tick
 from reactive_lang.runtime.sensing import Sensing
 from reactive_lang.sim.scenario import Scenario, check_against_limits, table_height
 from reactive_lang.sim.world import World, WorldError
+from reactive_lang.sim.render import RenderError
 from reactive_lang.vision.camera import CameraPipeline, examine
 from reactive_lang.vision.view import robot_camera
 
@@ -483,6 +484,8 @@ class Session:
             return self.run(program, progress)
         except WorldError as exc:
             return RunResult(RunStatus.FAILED, f"simulation error: {exc}", self.results)
+        except RenderError as exc:
+            return RunResult(RunStatus.FAILED, str(exc), self.results)
         except KeyboardInterrupt:
             return RunResult(RunStatus.FAILED, "interrupted", self.results)
         except Exception as exc:  # a defect of ours (or of a library) must not lose the run's data

@@ -11,18 +11,35 @@ image does not depend on when the thread gets to it, so runs stay deterministic.
 
 from __future__ import annotations
 
+import os
 import queue
 import threading
 import weakref
 from concurrent.futures import Future
 from typing import Callable
 
-import mujoco  # MUJOCO_GL defaults to egl in reactive_lang/__init__.py
+from reactive_lang.mjgl import mujoco
 import numpy as np
 
 #: Scene features off for the offscreen cameras: shadows, reflections, skybox, haze (5 ms vs 46 ms).
 _OFF = (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION,
         mujoco.mjtRndFlag.mjRND_SKYBOX, mujoco.mjtRndFlag.mjRND_HAZE)
+
+
+class RenderError(RuntimeError):
+    """The offscreen renderer could not start: no OpenGL context in this process."""
+
+
+def _cannot_render(exc: Exception) -> RenderError:
+    """The error, with what MuJoCo's GL backend is and how to choose another."""
+    context = getattr(mujoco, "GLContext", None)  # absent: mujoco imported with MUJOCO_GL=disable
+    backend = context.__module__.removeprefix("mujoco.") if context is not None else "none"
+    chosen = os.environ.get("MUJOCO_GL", "")
+    why = (f"MUJOCO_GL={chosen}" if chosen == backend else
+           "mujoco was imported before MUJOCO_GL was set, and chose it itself")
+    return RenderError(f"the eye camera cannot render offscreen: {exc}; MuJoCo's GL backend is {backend} ({why}). "
+                       "Set MUJOCO_GL=egl (or osmesa) before mujoco is first imported, or run without the camera "
+                       "(--no-camera, camera=False)")
 
 
 class _Worker:
@@ -80,7 +97,11 @@ class RenderThread:
         key = (width, height)
         r = self._renderers.get(key)
         if r is None:
-            r = self._worker.submit(lambda: mujoco.Renderer(self.model, height, width)).result()  # GL context there
+            made = self._worker.submit(lambda: mujoco.Renderer(self.model, height, width))  # GL context there
+            failure = made.exception()  # mujoco's FatalError or a backend's own error
+            if failure is not None:
+                raise _cannot_render(failure)
+            r = made.result()
             for flag in _OFF:
                 r.scene.flags[flag] = 0
             self._renderers[key] = r

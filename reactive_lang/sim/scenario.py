@@ -417,7 +417,7 @@ def scene_names() -> tuple[tuple[str, ...], tuple[str, ...]]:
     A body welded to the world (the base ``link0``, the fixed ball) cannot be pushed: only bodies
     that a joint moves are listed.
     """
-    import mujoco
+    from reactive_lang.mjgl import mujoco
 
     from reactive_lang.paths import SCENE_XML
 
@@ -442,7 +442,7 @@ def table_height() -> float:
 
 def _read_table_height() -> float:
     """``table_height`` read from the scene's MJCF."""
-    import mujoco
+    from reactive_lang.mjgl import mujoco
 
     from reactive_lang.paths import SCENE_XML
 

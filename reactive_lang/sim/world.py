@@ -36,7 +36,7 @@ from concurrent.futures import Future
 from dataclasses import dataclass
 from typing import Callable
 
-import mujoco
+from reactive_lang.mjgl import mujoco
 import numpy as np
 
 from reactive_lang.jit import njit

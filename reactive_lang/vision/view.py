@@ -13,7 +13,7 @@ image; the detector calls a blob that touches the hand's silhouette partial, lik
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-import mujoco
+from reactive_lang.mjgl import mujoco
 import numpy as np
 
 from reactive_lang.robot.spec import RobotSpec, default_spec

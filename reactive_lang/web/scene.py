@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import mujoco
+from reactive_lang.mjgl import mujoco
 import numpy as np
 
 from reactive_lang.robot.spec import RobotSpec
