@@ -27,8 +27,8 @@ from reactive_lang.vision.interaction import CameraModel
 
 
 @dataclass(frozen=True)
-class LoweringContext:
-    """What lowering needs of the run.
+class RunSettings:
+    """What lowering needs of the run, the same for every statement.
 
     Attributes:
         robot: the robot description.
@@ -37,17 +37,9 @@ class LoweringContext:
         nominal: every uncertainty bound zero for the whole run (``--nominal``).
         camera: the eye camera's model, or None when the run has no camera.
         object_radius: a scene object's radius [m] by name (visibility and line of sight).
-        tcp_pos, tcp_rot: the TCP pose at the statement's start [m] (3,), world_R_tcp (3, 3).
-        elbow_pos: the elbow frame's position at the statement's start [m] (3,).
-        locate: where the named object is now [m] (3,), or None if it cannot be found.
-        time_scale: the time-scaling a Cartesian plan needs from the joints at the statement's
-            start (the controller's ``time_scale``), stored in the plan (``Plan.time_scale``) so
-            the move's first control cycle does not compute it; None: that cycle does.
         obstacles: the scene's obstacles (``robot.geometry.Obstacle``): every link keeps the
             statement's clearance from each (``control/constraints/obstacle.py``).
         table_z: the table's surface height [m], kept clear of the same way; None: no table.
-        holding: the gripper holds an object: its fingers may come to the table (to put it down),
-            as in a ``Grasp`` (``CompiledStatement.fingers_to_table``).
     """
 
     robot: RobotSpec
@@ -56,13 +48,32 @@ class LoweringContext:
     nominal: bool
     camera: CameraModel | None
     object_radius: Callable[[str], float]
+    obstacles: tuple = ()
+    table_z: float | None = None
+
+
+@dataclass(frozen=True)
+class LoweringContext:
+    """What lowering needs: the run's settings and the measured state the statement starts at.
+
+    Attributes:
+        run: the run's settings (the camera's model as the fingers' opening is now).
+        tcp_pos, tcp_rot: the TCP pose at the statement's start [m] (3,), world_R_tcp (3, 3).
+        elbow_pos: the elbow frame's position at the statement's start [m] (3,).
+        locate: where the named object is now [m] (3,), or None if it cannot be found.
+        time_scale: the time-scaling a Cartesian plan needs from the joints at the statement's
+            start (the controller's ``time_scale``), stored in the plan (``Plan.time_scale``) so
+            the move's first control cycle does not compute it; None: that cycle does.
+        holding: the gripper holds an object: its fingers may come to the table (to put it down),
+            as in a ``Grasp`` (``CompiledStatement.fingers_to_table``).
+    """
+
+    run: RunSettings
     tcp_pos: np.ndarray
     tcp_rot: np.ndarray
     elbow_pos: np.ndarray
     locate: Callable[[str], np.ndarray | None]
     time_scale: Callable[[Plan], float] | None = None
-    obstacles: tuple = ()
-    table_z: float | None = None
     holding: bool = False
 
 
@@ -93,23 +104,23 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
             a non-finite target, a ``MoveC`` whose start, via point and target span no circle).
     """
     check_start(st, ctx)
-    settings = st.settings
+    settings, run = st.settings, ctx.run
     tool = settings.tool  # the controlled point: the tool's frame, or the TCP
-    point = ctx.robot.tcp if tool is None else tool.frame
-    frames = {**ctx.robot.named_frames, TOOL_POINT: point}
-    families = settings.families(frames, ctx.camera, ctx.object_radius, ctx.period, ctx.variant, robot=ctx.robot)
-    families += settings.obstacle_families(ctx.obstacles, ctx.table_z, ctx.robot, ctx.period, ctx.variant,
+    point = run.robot.tcp if tool is None else tool.frame
+    frames = {**run.robot.named_frames, TOOL_POINT: point}
+    families = settings.families(frames, run.camera, run.object_radius, run.period, run.variant, robot=run.robot)
+    families += settings.obstacle_families(run.obstacles, run.table_z, run.robot, run.period, run.variant,
                                            st.fingers_to_table or ctx.holding)
-    common = dict(constraints=families, nominal=ctx.nominal or st.nominal, compliance=st.compliance, tool=tool)
+    common = dict(constraints=families, nominal=run.nominal or st.nominal, compliance=st.compliance, tool=tool)
     here_pos, here_rot = (ctx.tcp_pos, ctx.tcp_rot) if tool is None else tool.point(ctx.tcp_pos, ctx.tcp_rot)
     spec = st.target
     if spec is None or spec.kind == "hold":
         return Plan(CartesianTarget(here_pos.copy(), here_rot.copy()), cartesian_limits(), **common)
     if spec.kind == "joints":
-        why = ctx.robot.joint_limit_error(spec.q)
+        why = run.robot.joint_limit_error(spec.q)
         if why is not None:
             raise LoweringError(why)
-        lim = ctx.robot.limits
+        lim = run.robot.limits
         return Plan(JointTarget(spec.q.copy()), settings.joint_limits(lim.qd_max, lim.qdd_max), **common)
     rot = spec.rot
     if spec.kind == "object":
@@ -123,7 +134,7 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
     target = pos + spec.offset + rot @ spec.tool_offset
     if not np.all(np.isfinite(target)):
         raise LoweringError("target position is not finite")
-    why = ctx.robot.reach_error(target if tool is None else tool.tcp_of(target, rot)[0])
+    why = run.robot.reach_error(target if tool is None else tool.tcp_of(target, rot)[0])
     if why is not None:
         raise LoweringError(why)
     path = None

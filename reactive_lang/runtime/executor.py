@@ -19,6 +19,7 @@ from reactive_lang.control.controller import Controller, ControllerConfig
 from reactive_lang.errors import ProgramError
 from reactive_lang.lang.compiler import CompiledStatement, tools_in
 from reactive_lang.lang.errors import Diagnostic
+from reactive_lang.lang.lower import RunSettings
 from reactive_lang.robot.geometry import link_capsules
 from reactive_lang.robot.model import RobotModel
 from reactive_lang.robot.spec import GripperCommand, RobotSpec
@@ -338,13 +339,13 @@ class Executor:
     def _setup(self, now: float) -> Setup:
         env = RunnerEnv(self.robot, self.dt, np.array(self.spec.home), self._event_now, self.cam is not None,
                         lambda: "visibility lost", variant=self._variant, hand=self.hand)
-        world = dict(obstacles=self._obstacles, table_z=self._table_z)
+        run = RunSettings(self.spec, self.dt, self._variant, self._nominal, self.cam, self._radius, self._obstacles,
+                          self._table_z)
         if self._budget is None:
-            return Setup(self.spec, self.dt, self._variant, self._nominal, self.cam, self._radius, env, **world)
+            return Setup(run, env)
         over = (f"the executor's time budget was reached (time_budget_s = {self._budget:g} s); "
                 "the arm was braked to rest")
-        return Setup(self.spec, self.dt, self._variant, self._nominal, self.cam, self._radius, env,
-                     now + self._budget, over, **world)
+        return Setup(run, env, now + self._budget, over)
 
     def _radius(self, name: str) -> float:
         """Every object the program names has the radius the executor was given [m]."""

@@ -26,7 +26,7 @@ import numpy as np
 from reactive_lang.control.plan import Plan
 from reactive_lang.lang.compiler import CompiledStatement, TargetSpec, first_motion
 from reactive_lang.lang.errors import LoweringError
-from reactive_lang.lang.lower import LoweringContext, lower
+from reactive_lang.lang.lower import LoweringContext, RunSettings, lower
 from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.runtime.flow import Flow
 from reactive_lang.runtime.recorder import RunResult, StatementResult, run_outcome
@@ -42,30 +42,16 @@ class Setup:
     """What the interpreter needs of the run, the same for every statement.
 
     Attributes:
-        robot: the robot description.
-        period: control period [s].
-        variant: robust set (``tightened`` or ``paper``).
-        nominal: every uncertainty bound zero for the whole run.
-        camera: the robot camera's model, or None when the run has no camera.
-        object_radius: a scene object's radius [m] by name.
+        run: what lowering needs of the run (``lang.lower.RunSettings``).
         env: what runners need of the run (events, the camera's estimate, ...).
         deadline: the run ends at this time [s] (braking to rest), None: no limit.
         over_time: the reason a statement gets when the deadline ends it.
-        obstacles: the scene's obstacles every link keeps clear of (``robot.geometry.Obstacle``).
-        table_z: the table's surface height [m], which every link keeps clear of; None: no table.
     """
 
-    robot: RobotSpec
-    period: float
-    variant: str
-    nominal: bool
-    camera: CameraModel | None
-    object_radius: Callable[[str], float]
+    run: RunSettings
     env: RunnerEnv
     deadline: float | None = None
     over_time: str = ""
-    obstacles: tuple = ()
-    table_z: float | None = None
 
 
 @dataclass(frozen=True)
@@ -384,14 +370,11 @@ class Interpreter:
         if over is not None:
             self._loop_ended(over)
             return Outcome(StatementStatus.TIMEOUT, over)
-        s, pose = self.setup, self.plant.start_pose(st)
-        camera, hand = s.camera, s.env.hand
-        if camera is not None and hand is not None:  # the clear view past the fingers as they are now
+        run, pose, hand = self.setup.run, self.plant.start_pose(st), self.setup.env.hand
+        if run.camera is not None and hand is not None:  # the clear view past the fingers as they are now
             grip = self.tick.gripper
-            camera = robot_camera(s.robot, grip.width if grip is not None else hand.command.width)
-        ctx = LoweringContext(s.robot, s.period, s.variant, s.nominal, camera, s.object_radius,
-                              pose.tcp_pos, pose.tcp_rot, pose.elbow_pos, pose.locate, pose.time_scale,
-                              obstacles=s.obstacles, table_z=s.table_z,
+            run = replace(run, camera=robot_camera(run.robot, grip.width if grip is not None else hand.command.width))
+        ctx = LoweringContext(run, pose.tcp_pos, pose.tcp_rot, pose.elbow_pos, pose.locate, pose.time_scale,
                               holding=hand is not None and hand.held is not None)
         try:
             plan = lower(st, ctx)

@@ -23,6 +23,7 @@ from reactive_lang.control.controller import Command, Controller, ControllerConf
 from reactive_lang.control.plan import CartesianTarget, Plan, cartesian_limits
 from reactive_lang.lang.compiler import CompiledProgram, CompiledStatement, StartState, compile_source
 from reactive_lang.lang.errors import LoweringError, did_you_mean
+from reactive_lang.lang.lower import RunSettings
 from reactive_lang.robot.friction import FrictionModel
 from reactive_lang.robot.geometry import link_capsules
 from reactive_lang.robot.model import RobotModel
@@ -313,9 +314,10 @@ class Session:
         return self.results[-1] if len(self.results) > n else None
 
     def _setup(self, deadline: float) -> Setup:
-        return Setup(self.spec, self.config.period, self.options.variant, self.options.nominal,
-                     self.cam if self.camera is not None else None, self._radius, self._runner_env,
-                     deadline, self._over_time(), self.scenario.obstacles, table_height())
+        run = RunSettings(self.spec, self.config.period, self.options.variant, self.options.nominal,
+                          self.cam if self.camera is not None else None, self._radius, self.scenario.obstacles,
+                          table_height())
+        return Setup(run, self._runner_env, deadline, self._over_time())
 
     def _tick(self, cmd: Command | None) -> Tick:
         ws = self._ws
