@@ -239,7 +239,8 @@ def test_the_repl_takes_blocks_over_several_lines_and_keeps_a_def_for_the_sessio
     z0 = repl.session.state.tcp_pos[2]
     assert repl.feed("def nudge(d) {") == "" and repl.prompt.startswith("....")
     assert repl.feed("  MoveTo here + (0, 0, d);") == ""
-    assert "error" not in repl.feed("}") and not repl.buffer  # complete: the braces balance
+    # complete (the braces balance), and quiet: no "never called", a def lasts to be called later
+    assert repl.feed("}") == "" and not repl.buffer
     assert repl.feed("repeat 2 {") == ""
     out = repl.feed("  nudge(1cm); }")
     assert out.count("MoveTo: completed") == 2 and "[nudge ← line 2, iteration 2 of line 1]" in out

@@ -216,9 +216,11 @@ class Repl:
         # only the statements of this input run; let/always persist for the next ones
         n_prior = sum(1 for _ in self._motion_statements("\n".join(self.context)))
         self.context += [_source_of(text, st) for st in new.statements if _persists(st)]
-        # the compiler's warnings about this input (a statement after Stop, a duplicate modifier)
+        # the compiler's warnings about this input (a statement after Stop, a duplicate modifier);
+        # not "never called" for a def typed here: it lasts for the session, to be called later
+        defined = {st.name.span for st in new.statements if getattr(st, "defines", False)}
         out = [replace(w, span=_shift(w.span, offset)).render(text) for w in compiled.warnings
-               if w.span is None or w.span.line > offset]
+               if (w.span is None or w.span.line > offset) and _shift(w.span, offset) not in defined]
         todo = compiled.statements[n_prior:]
         if self.pacer is not None:
             self.pacer.start(self.session.t)
