@@ -19,6 +19,7 @@ from pygls.lsp.client import LanguageClient  # noqa: E402
 
 from reactive_lang.lang import docs, lsp  # noqa: E402
 from reactive_lang.lang.ast import to_json  # noqa: E402
+from reactive_lang.lang.compile_memo import StatementMemo  # noqa: E402
 from reactive_lang.lang.incremental import IncrementalParser  # noqa: E402
 from reactive_lang.lang.modifiers import MODIFIERS  # noqa: E402
 from reactive_lang.lang.parser import STATEMENT_KEYWORDS, parse_collecting  # noqa: E402
@@ -314,23 +315,134 @@ def test_the_incremental_parse_is_the_whole_files_over_random_edits(seed):
         assert _parsed(parser.parse(text, "f.rl")) == _parsed(parse_collecting(text, "f.rl"))
 
 
+def _same_as_rl_compile(text: str, path: Path, parser: IncrementalParser, memo: StatementMemo) -> list:
+    """The server's diagnostics of ``text`` (parsed and compiled with ``parser`` and ``memo``),
+    checked to be ``rl.compile``'s: messages, hints, lines, columns and severities."""
+    import reactive_lang as rl
+
+    try:
+        expected, severity = rl.compile(text, str(path)).warnings, "warning"
+    except rl.ProgramError as exc:
+        expected, severity = exc.diagnostics, "error"
+    got = lsp.check(text, path, parser, memo)
+    assert [(p.message, p.hint, p.range.start.line + 1, p.range.start.character + 1) for p in got] == [
+        (d.message, d.hint, d.line, d.col) for d in expected], text
+    assert all(p.severity == severity for p in got)
+    return got
+
+
 def test_the_servers_diagnostics_are_rl_compiles(tmp_path):
     import reactive_lang as rl
 
-    parser = IncrementalParser()
+    parser, memo = IncrementalParser(), StatementMemo()
     base = (ROOT / "programs" / "always_constraints.rl").read_text()
     warned = base + "let a = pose(0.3, 0, 0.4);\nMoveTo a with \\speed<=0.5;\n"  # a let again; the always speed raised
     assert rl.compile(warned).warnings
     for text in [warned] + _variants(warned, 3, 25) + _variants(base + "MoveJ [0, 0];\n", 4, 25):
-        path = tmp_path / "p.rl"
-        try:
-            expected, severity = rl.compile(text, str(path)).warnings, "warning"
-        except rl.ProgramError as exc:
-            expected, severity = exc.diagnostics, "error"
-        got = lsp.check(text, path, parser)
-        assert [(p.message, p.hint, p.range.start.line + 1, p.range.start.character + 1) for p in got] == [
-            (d.message, d.hint, d.line, d.col) for d in expected]
-        assert all(p.severity == severity for p in got)
+        _same_as_rl_compile(text, tmp_path / "p.rl", parser, memo)
+
+
+#: Every kind of top-level statement the compile memo meets: lets used later, always, frames and a
+#: tool, fly-by zones, arcs (which start where the last move left the arm), a block, a procedure,
+#: a Stop (the random edits copy statements after it).
+MEMO_PROGRAM = """frame fixture = pose(0.30, -0.05, 0.30, 0, 0, 90deg);
+tool probe = pose(0.02, 0, 0.05);
+let a = pose(0.40, 0.10, 0.30);
+let b = a + (0, -0.1, 0);
+always \\speed<=0.3;
+def visit(p) {
+  MoveTo p with \\zone=1cm;
+}
+MoveTo a;
+MoveTo b with \\zone=2cm;
+MoveTo pose(0.45, 0.0, 0.32);
+MoveC pose(0.45, 0.08, 0.40), pose(0.45, 0.0, 0.48);
+MoveTo pose(0.05, 0.00, 0.12) in fixture with \\tool=probe;
+visit(a);
+repeat 2 {
+  MoveTo b;
+}
+Wait 0.1s;
+MoveTo a with \\z-wall>=0.12;
+MoveJ [0, -45deg, 0, -135deg, 0, 90deg, 45deg];
+Stop;
+"""
+
+
+def _line_edits(source: str, seed: int, n: int) -> list[str]:
+    """``source`` after ``n`` random edits that mostly keep it parsable: a line added (blank or a
+    copy of another), removed or swapped with the next, or one digit changed; sometimes back to
+    ``source``."""
+    rng = random.Random(seed)
+    out, cur = [], source
+    for _ in range(n):
+        lines = cur.split("\n")
+        k = rng.randrange(len(lines))
+        op = rng.random()
+        if op < 0.2:
+            lines.insert(k, rng.choice(["", "  ", "# a comment", lines[rng.randrange(len(lines))]]))
+        elif op < 0.35 and len(lines) > 2:
+            del lines[k]
+        elif op < 0.5 and k + 1 < len(lines):
+            lines[k], lines[k + 1] = lines[k + 1], lines[k]
+        elif op < 0.9:
+            digits = [i for i, ch in enumerate(lines[k]) if ch.isdigit()]
+            if digits:
+                i = rng.choice(digits)
+                lines[k] = lines[k][:i] + rng.choice("0123456789") + lines[k][i + 1:]
+        else:
+            lines = source.split("\n")
+        cur = "\n".join(lines)
+        out.append(cur)
+    return out
+
+
+@pytest.mark.parametrize("seed", [5, 6])
+def test_the_compile_memos_diagnostics_are_rl_compiles_over_random_line_edits(tmp_path, seed):
+    parser, memo = IncrementalParser(), StatementMemo()
+    for text in [MEMO_PROGRAM] + _line_edits(MEMO_PROGRAM, seed, 40):
+        _same_as_rl_compile(text, tmp_path / "p.rl", parser, memo)
+
+
+def test_the_compile_memo_compiles_again_what_reads_an_edited_let(tmp_path):
+    path = tmp_path / "p.rl"
+    parser, memo = IncrementalParser(), StatementMemo()
+    assert _same_as_rl_compile(MEMO_PROGRAM, path, parser, memo) == []
+    # a line added at the top moves every statement: the lets and moves are taken from the memo
+    # (2 + 7), only the two next to a zone are compiled again (and always, the def and the blocks)
+    assert _same_as_rl_compile("\n" + MEMO_PROGRAM, path, parser, memo) == []
+    assert (memo.reused, memo.compiled) == (9, 2)
+    # the let the moves read now lies below the table: the moves to a and to b (given in a), the
+    # call visit(a) and the move in the repeat are refused, each at its own line (one line down)
+    below = MEMO_PROGRAM.replace("let a = pose(0.40, 0.10, 0.30)", "let a = pose(0.40, 0.10, -0.30)")
+    lines = {p.range.start.line + 1 for p in _same_as_rl_compile("\n" + below, path, parser, memo)}
+    assert lines == {10, 11, 15, 17, 20}, lines  # MoveTo a; MoveTo b; visit(a); repeat's MoveTo b; MoveTo a with
+    assert _same_as_rl_compile(MEMO_PROGRAM, path, parser, memo) == []
+    # a let renamed: the statements that name it are errors again
+    renamed = MEMO_PROGRAM.replace("let a =", "let c =")
+    assert {p.range.start.line + 1 for p in _same_as_rl_compile(renamed, path, parser, memo)} == {4, 9, 10, 14, 16, 19}
+    assert _same_as_rl_compile(MEMO_PROGRAM, path, parser, memo) == []
+    # a move changed: it is compiled again (with the two next to a zone), the rest reused
+    assert _same_as_rl_compile(MEMO_PROGRAM.replace("Wait 0.1s", "Wait 0.2s"), path, parser, memo) == []
+    assert (memo.reused, memo.compiled) == (8, 3)
+    # an always changed: the moves after it that reach below its wall are refused
+    walled = MEMO_PROGRAM.replace("always \\speed<=0.3;", "always \\speed<=0.3 \\z-wall>=0.35;")
+    assert {9, 19} <= {p.range.start.line + 1 for p in _same_as_rl_compile(walled, path, parser, memo)}
+
+
+def test_the_compile_memo_keys_a_move_on_whether_the_arm_moved_and_where_it_went(tmp_path):
+    path = tmp_path / "p.rl"
+    parser, memo = IncrementalParser(), StatementMemo()
+    # the start checks are the first motion's: the same wall after a Wait is no error
+    walled = "MoveTo pose(0.4, 0.1, 0.3) with \\z-wall<=0.35;\n"  # the TCP starts at z = 0.49 m
+    assert _same_as_rl_compile("Wait 0.1s;\n" + walled, path, parser, memo) == []
+    (first,) = _same_as_rl_compile(walled, path, parser, memo)
+    assert "start already violates" in first.message
+    # a MoveC starts where the last move's target is: from (0.45, 0, 0.32) its points lie on a line
+    arc = "MoveC pose(0.45, 0.08, 0.40), pose(0.45, 0.16, 0.48);\n"
+    assert _same_as_rl_compile("MoveTo pose(0.45, 0.0, 0.30);\n" + arc, path, parser, memo) == []
+    (line,) = _same_as_rl_compile("MoveTo pose(0.45, 0.0, 0.32);\n" + arc, path, parser, memo)
+    assert line.message.startswith("no arc from the previous target") and line.range.start.line == 1
 
 
 # ----------------------------------------------------------------------------- a light start

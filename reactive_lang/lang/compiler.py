@@ -313,8 +313,9 @@ class Compiler:
     constant Cartesian target) and ``joint_goal`` (a constant joint goal, checked)."""
 
     def __init__(self, program: ast.Program, source: str | None, start: StartState | None,
-                 objects: tuple[str, ...], robot: RobotSpec, camera: bool = True):
+                 objects: tuple[str, ...], robot: RobotSpec, camera: bool = True, memo=None):
         self.program = program
+        self.memo = memo  # a compile_memo.StatementMemo (top-level statements reused), or None
         self.robot = robot
         self.camera = camera
         self.nq = robot.nq
@@ -346,6 +347,10 @@ class Compiler:
 
     def warn(self, message: str, span: ast.Span, hint: str | None = None) -> None:
         self.warnings.append(Diagnostic(message, span, hint, severity="warning"))
+
+    def diags_and_warnings(self) -> tuple[int, int]:
+        """How many errors and warnings were found so far."""
+        return len(self.diags), len(self.warnings)
 
     # -------------------------------------------------------------- values
     def quantity(self, value: ast.Value, dim: str | None, what: str) -> float | None:
@@ -875,8 +880,11 @@ class Compiler:
         out: list[CompiledStatement] = []
         stopped, warned_stop = None, False  # the first Stop's span; statements after it were warned about
         top = statements is self.program.statements
+        memo = self.memo if top else None
         try:
             self.declare([st for st in statements if isinstance(st, (ast.FrameDef, ast.ToolDef))])
+            if memo is not None:
+                memo.begin(self)
             for st in statements:
                 if isinstance(st, (ast.FrameDef, ast.ToolDef)):
                     continue  # (declared for the whole block above)
@@ -884,18 +892,21 @@ class Compiler:
                     self.warn(f"this statement is never executed: the program stops at line {stopped.line}", st.span,
                               "remove it, or move the Stop")
                     warned_stop = True
-                if isinstance(st, ast.Let):
-                    self.let(st)
-                    continue
-                if isinstance(st, ast.Always):
-                    self.always += self.modifiers(st.modifiers, "always")
-                    continue
-                if getattr(st, "defines", False):
-                    if statements is not self.program.statements:
+                if isinstance(st, (ast.Let, ast.Always)) or getattr(st, "defines", False):
+                    before = memo.snapshot(self) if memo is not None else None
+                    if isinstance(st, ast.Let):
+                        if memo is not None and self.reused_let(st, memo):
+                            continue
+                        self.let(st)
+                    elif isinstance(st, ast.Always):
+                        self.always += self.modifiers(st.modifiers, "always")
+                    elif statements is not self.program.statements:
                         self.error("a procedure is defined only at the top level of a program", st.span,
                                    "move the def out of the block")
+                    if memo is not None:
+                        memo.after(self, st, before)
                     continue
-                compiled = self.statement(st)
+                compiled = self.reused_or_compiled(st, out[-1] if out else None, memo)
                 if compiled is not None:
                     if out:
                         self.check_zone(out[-1], compiled)
@@ -910,6 +921,35 @@ class Compiler:
             (self.always, self.names, self.let_spans, self.loops, self.conditionals, self.frames,
              self.tools) = saved
         return tuple(out)
+
+    def reused_let(self, st: ast.Let, memo) -> bool:
+        """Whether ``memo`` (at the top level) keeps what ``let`` statement ``st`` sets, and it is set."""
+        step = memo.step(self, st)
+        if step is None:
+            return False
+        self.names[st.name] = step
+        self.let_spans[st.name] = st.span
+        return True
+
+    def reused_or_compiled(self, st, previous: CompiledStatement | None, memo) -> CompiledStatement | None:
+        """``statement(st)``; with ``memo`` (at the top level), the compiled form the memo keeps of
+        ``st`` where it would compile the same (``lang/compile_memo.py``).  ``previous``: the
+        statement compiled before it in the block (its fly-by zone is checked against ``st``)."""
+        if memo is None:
+            return self.statement(st)
+        if getattr(st, "is_block", False):
+            before = memo.snapshot(self)
+            compiled = self.statement(st)
+            memo.after(self, st, before)
+            return compiled
+        key = memo.key(self, st, previous)
+        compiled = memo.get(key)
+        if compiled is not None:
+            return self.leaf(compiled, st)
+        counts = self.diags_and_warnings()
+        compiled = self.statement(st)
+        memo.put(key, compiled, counts == self.diags_and_warnings())
+        return compiled
 
     def check_zone(self, st: CompiledStatement, after: CompiledStatement | None) -> None:
         """A fly-by zone (``\\zone=r``) of ``st`` against the statement ``after`` it in the same
@@ -1235,6 +1275,22 @@ def compile_program(program: ast.Program, source: str | None = None, start: Star
     if c.diags:
         raise RlangError(c.diags, source)
     return result
+
+
+def diagnose(program: ast.Program, source: str, start: StartState | None, objects: tuple[str, ...],
+             robot: RobotSpec, memo=None) -> tuple[list[Diagnostic], tuple[Diagnostic, ...]]:
+    """What ``compile_program`` reports of ``program``: (its errors, sorted; its warnings), with
+    the top-level statements that compiled without a diagnostic in ``memo``'s last compile reused
+    where nothing they read changed (``lang/compile_memo.StatementMemo``; the language server's).
+    Arguments as ``compile_program``.  The compiled program is not returned: a reused statement
+    keeps the span of where it was compiled."""
+    c = Compiler(program, source, start, objects, robot, memo=memo)
+    try:
+        result = c.run()
+    finally:
+        if memo is not None:
+            memo.finish()
+    return c.diags, result.warnings
 
 
 def compile_source(source: str, file: str, start: StartState | None = None,

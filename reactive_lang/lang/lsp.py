@@ -4,7 +4,8 @@ What it offers (docs/editors.md sets editors up for it):
 
 - diagnostics from the compiler (as ``rl.compile`` and ``rlang check`` report them: the same
   messages, lines and columns; warnings as warnings), ``DEBOUNCE_S`` after the last edit of a
-  burst; the statements an edit left unchanged are not parsed again (``lang/incremental.py``).  A
+  burst; the statements an edit left unchanged are not parsed again (``lang/incremental.py``) nor,
+  where nothing they read changed, compiled again (``lang/compile_memo.py``).  A
   ``# scenario: PATH`` line (relative to the file) checks against that scenario's start, as
   ``rlang check FILE --scenario PATH`` does;
 - completion of statements, targets (``let`` and procedure names, the scene's objects, ``here``),
@@ -35,7 +36,8 @@ from pygls.workspace.position_codec import ServerTextPosition, ServerTextRange
 
 from reactive_lang import __version__
 from reactive_lang.lang import ast, docs, symbols
-from reactive_lang.lang.compiler import HERE, OBJECT_ALIAS, compile_program
+from reactive_lang.lang.compile_memo import StatementMemo
+from reactive_lang.lang.compiler import HERE, OBJECT_ALIAS, diagnose
 from reactive_lang.lang.errors import RlangError
 from reactive_lang.lang.fmt import format_source
 from reactive_lang.lang.incremental import IncrementalParser
@@ -81,10 +83,12 @@ def scenario_of(source: str, path: Path | None) -> tuple[Path, int] | None:
     return base / m.group(1), source.count("\n", 0, m.start())
 
 
-def check(source: str, path: Path | None, parser: IncrementalParser | None = None) -> list[Problem]:
+def check(source: str, path: Path | None, parser: IncrementalParser | None = None,
+          memo: StatementMemo | None = None) -> list[Problem]:
     """What ``rlang check`` reports for ``source`` (as the file ``path``; None: unsaved), located:
     ``rl.compile``'s steps (the scenario, the robot, its start, then ``compiler.compile_source``'s),
-    with the parse from ``parser`` (which reuses the unchanged statements of its previous parse).
+    with the parse from ``parser`` (which reuses the unchanged statements of its previous parse)
+    and the compile reusing ``memo``'s statements (those that read nothing an edit changed).
 
     A ``# scenario:`` line's scenario is the world of the start-pose checks; one that cannot be
     loaded is an error on that line.
@@ -105,12 +109,11 @@ def check(source: str, path: Path | None, parser: IncrementalParser | None = Non
                                                                   ServerTextPosition(line, end)))]
     program, found = (parser or IncrementalParser()).parse(source, str(path) if path else "<unsaved>")
     if program is not None:
-        try:
-            compiled = compile_program(program, source, start, objects=sc.object_names, robot=spec)
-        except RlangError as exc:
-            found = sorted(found + exc.diagnostics, key=lambda d: (d.span.line, d.span.column))
+        errors, warnings = diagnose(program, source, start, sc.object_names, spec, memo)
+        if errors:
+            found = sorted(found + errors, key=lambda d: (d.span.line, d.span.column))
         else:
-            found = found or list(compiled.warnings)
+            found = found or list(warnings)
     return [Problem(d.message, d.hint, getattr(d, "severity", "error"), _range(d.span)) for d in found]
 
 
@@ -142,6 +145,7 @@ class _State:
     version: int | None = None
     pending: asyncio.Task | None = field(default=None, repr=False)
     parser: IncrementalParser = field(default_factory=IncrementalParser, repr=False)
+    memo: StatementMemo = field(default_factory=StatementMemo, repr=False)
 
 
 class RlangServer(LanguageServer):
@@ -182,7 +186,8 @@ class RlangServer(LanguageServer):
         path = Path(to_fs_path(uri)) if uri.startswith("file:") else None
         plain = [line.rstrip("\r\n") for line in doc.lines]
         out = []
-        for p in check(doc.source, path, self.state(uri).parser):
+        st = self.state(uri)
+        for p in check(doc.source, path, st.parser, st.memo):
             fix = fix_of(p, plain)
             data = None if fix is None else {"range": _json_range(doc.range_to_client_units(fix[0])), "newText": fix[1]}
             severity = types.DiagnosticSeverity.Warning if p.severity == "warning" else types.DiagnosticSeverity.Error
