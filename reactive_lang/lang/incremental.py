@@ -55,36 +55,65 @@ def pieces(source: str) -> tuple[list[tuple[int, int]], bool]:
 
 
 #: Values that hold no span: returned as they are, without a look inside.
-_LEAVES = (str, int, float, bool, type(None))
-#: Per node class: None (not a node: returned as it is) or whether its instances are slotted.
-_KINDS: dict[type, bool | None] = {}
+_LEAVES = frozenset({str, int, float, bool, type(None)})
+#: Per class: its ``_shifter`` (None: not a node, returned as it is).
+_SHIFTERS: dict[type, Any] = {}
 
 
-def _kind(t: type) -> bool | None:
-    """Whether ``t``'s instances are slotted dataclasses (True), dataclasses with a ``__dict__``
-    (False) or not dataclasses at all (None); computed once per class."""
-    if t not in _KINDS:
-        _KINDS[t] = (not hasattr(t, "__dictoffset__") or t.__dictoffset__ == 0) if is_dataclass(t) else None
-    return _KINDS[t]
+def _moved_span(span: ast.Span, lines: int) -> ast.Span:
+    """``span`` ``lines`` lines further down (built without the frozen dataclass's ``__init__``: 3x faster)."""
+    new = object.__new__(ast.Span)
+    new.__dict__.update({"file": span.file, "line": span.line + lines, "column": span.column,
+                         "end_line": span.end_line + lines, "end_column": span.end_column})
+    return new
+
+
+def _copy(node: Any, lines: int) -> Any:
+    """A dataclass node with every span ``lines`` lines further down, field by field."""
+    if not hasattr(type(node), "__dict__") or not hasattr(node, "__dict__"):  # slotted: through its constructor
+        return replace(node, **{f.name: _shift(getattr(node, f.name), lines) for f in fields(node) if f.init})
+    new = object.__new__(type(node))  # a copy without __init__ (frozen dataclasses set fields slowly)
+    new.__dict__.update({k: _shift(v, lines) for k, v in node.__dict__.items()})
+    return new
+
+
+def _shifter(t: type) -> Any:
+    """For a dataclass node class ``t`` with a ``__dict__``: a function (node, lines) -> the node
+    with its spans ``lines`` lines further down, its fields unrolled (generated once per class: a
+    line added at the top of a file moves every statement, and this is most of the parse then);
+    ``_copy`` for other dataclasses; None for other classes."""
+    if not is_dataclass(t):
+        return None
+    if "__slots__" in t.__dict__:
+        return _copy
+    names = [f.name for f in fields(t)]
+    code = ["def shift(node, k):", "    d = node.__dict__", f"    if len(d) != {len(names)}:",
+            "        return _copy(node, k)"]
+    for i, name in enumerate(names):
+        code += [f"    v = d[{name!r}]", "    c = v.__class__",
+                 f"    v{i} = v if c in _LEAVES else _moved_span(v, k) if c is Span else _shift(v, k)"]
+    code += ["    new = _new(T)",
+             "    new.__dict__.update({" + ", ".join(f"{n!r}: v{i}" for i, n in enumerate(names)) + "})",
+             "    return new"]
+    scope = {"_copy": _copy, "_LEAVES": _LEAVES, "_moved_span": _moved_span, "Span": ast.Span, "_shift": _shift,
+             "_new": object.__new__, "T": t}
+    exec("\n".join(code), scope)  # noqa: S102 (the code is built from the class's field names only)
+    return scope["shift"]
 
 
 def _shift(node: Any, lines: int) -> Any:
     """``node`` with every span ``lines`` lines further down."""
-    t = type(node)
+    t = node.__class__
     if t in _LEAVES:
         return node
     if t is ast.Span:
-        return ast.Span(node.file, node.line + lines, node.column, node.end_line + lines, node.end_column)
+        return _moved_span(node, lines)
     if t is tuple:
         return tuple([_shift(x, lines) for x in node])
-    slotted = _kind(t)
-    if slotted is None:
-        return node
-    if slotted:  # through its constructor
-        return replace(node, **{f.name: _shift(getattr(node, f.name), lines) for f in fields(node) if f.init})
-    new = object.__new__(t)  # a copy without __init__: 3x faster than replace()
-    new.__dict__.update({k: v if type(v) in _LEAVES else _shift(v, lines) for k, v in node.__dict__.items()})
-    return new
+    if t not in _SHIFTERS:
+        _SHIFTERS[t] = _shifter(t)
+    shifter = _SHIFTERS[t]
+    return node if shifter is None else shifter(node, lines)
 
 
 class IncrementalParser:
