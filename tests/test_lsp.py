@@ -17,7 +17,7 @@ pytest.importorskip("pygls")
 from lsprotocol import types  # noqa: E402
 from pygls.lsp.client import LanguageClient  # noqa: E402
 
-from reactive_lang.lang import docs, lsp  # noqa: E402
+from reactive_lang.lang import ast, docs, lsp  # noqa: E402
 from reactive_lang.lang.ast import to_json  # noqa: E402
 from reactive_lang.lang.compile_memo import StatementMemo  # noqa: E402
 from reactive_lang.lang.incremental import IncrementalParser  # noqa: E402
@@ -402,6 +402,12 @@ def test_the_compile_memos_diagnostics_are_rl_compiles_over_random_line_edits(tm
     parser, memo = IncrementalParser(), StatementMemo()
     for text in [MEMO_PROGRAM] + _line_edits(MEMO_PROGRAM, seed, 40):
         _same_as_rl_compile(text, tmp_path / "p.rl", parser, memo)
+        # the stand-ins for moved statements (what the server compiles) place as the whole file parses
+        program, _ = parser.parse(text, str(tmp_path / "p.rl"), stand_ins=True)
+        whole, _ = parse_collecting(text, str(tmp_path / "p.rl"))
+        if whole is not None:
+            assert [st.span for st in program.statements] == [st.span for st in whole.statements]
+            assert to_json(ast.Program(tuple(map(parser.place, program.statements)), whole.file)) == to_json(whole)
 
 
 def test_the_compile_memo_compiles_again_what_reads_an_edited_let(tmp_path):
@@ -421,6 +427,8 @@ def test_the_compile_memo_compiles_again_what_reads_an_edited_let(tmp_path):
     # a let renamed: the statements that name it are errors again
     renamed = MEMO_PROGRAM.replace("let a =", "let c =")
     assert {p.range.start.line + 1 for p in _same_as_rl_compile(renamed, path, parser, memo)} == {4, 9, 10, 14, 16, 19}
+    moved = {p.range.start.line + 1 for p in _same_as_rl_compile("\n" + renamed, path, parser, memo)}
+    assert moved == {5, 10, 11, 15, 17, 20}  # (the statements that moved, compiled again where they are)
     assert _same_as_rl_compile(MEMO_PROGRAM, path, parser, memo) == []
     # a move changed: it is compiled again (with the two next to a zone), the rest reused
     assert _same_as_rl_compile(MEMO_PROGRAM.replace("Wait 0.1s", "Wait 0.2s"), path, parser, memo) == []
@@ -428,6 +436,12 @@ def test_the_compile_memo_compiles_again_what_reads_an_edited_let(tmp_path):
     # an always changed: the moves after it that reach below its wall are refused
     walled = MEMO_PROGRAM.replace("always \\speed<=0.3;", "always \\speed<=0.3 \\z-wall>=0.35;")
     assert {9, 19} <= {p.range.start.line + 1 for p in _same_as_rl_compile(walled, path, parser, memo)}
+    assert {10, 20} <= {p.range.start.line + 1 for p in _same_as_rl_compile("\n" + walled, path, parser, memo)}
+    # a frame defined twice, then moved: the second definition is refused where it now is
+    twice = MEMO_PROGRAM + "frame fixture = pose(0.1, 0, 0);\n"
+    for text, line in ((twice, 22), ("\n" + twice, 23)):
+        (p,) = _same_as_rl_compile(text, path, parser, memo)
+        assert "already defined" in p.message and p.range.start.line + 1 == line
 
 
 def test_the_compile_memo_keys_a_move_on_whether_the_arm_moved_and_where_it_went(tmp_path):

@@ -313,9 +313,11 @@ class Compiler:
     constant Cartesian target) and ``joint_goal`` (a constant joint goal, checked)."""
 
     def __init__(self, program: ast.Program, source: str | None, start: StartState | None,
-                 objects: tuple[str, ...], robot: RobotSpec, camera: bool = True, memo=None):
+                 objects: tuple[str, ...], robot: RobotSpec, camera: bool = True, memo=None, place=None):
         self.program = program
         self.memo = memo  # a compile_memo.StatementMemo (top-level statements reused), or None
+        #: a top-level statement itself, of a stand-in for it (``IncrementalParser.parse(stand_ins=True)``)
+        self.place = place or (lambda statement: statement)
         self.robot = robot
         self.camera = camera
         self.nq = robot.nq
@@ -839,7 +841,8 @@ class Compiler:
         return " ".join(word for line in lines for word in line.split("#", 1)[0].split())
 
     def run(self) -> CompiledProgram:
-        self.procedures = self.definitions(self.program.statements)
+        self.procedures = self.definitions([self.place(st) if getattr(st, "defines", False) else st
+                                            for st in self.program.statements])
         out = self.block(self.program.statements)
         for name, proc in self.procedures.items():
             if name not in self.called:
@@ -882,7 +885,7 @@ class Compiler:
         top = statements is self.program.statements
         memo = self.memo if top else None
         try:
-            self.declare([st for st in statements if isinstance(st, (ast.FrameDef, ast.ToolDef))])
+            self.declare([self.place(st) for st in statements if isinstance(st, (ast.FrameDef, ast.ToolDef))])
             if memo is not None:
                 memo.begin(self)
             for st in statements:
@@ -897,9 +900,9 @@ class Compiler:
                     if isinstance(st, ast.Let):
                         if memo is not None and self.reused_let(st, memo):
                             continue
-                        self.let(st)
+                        self.let(self.place(st))
                     elif isinstance(st, ast.Always):
-                        self.always += self.modifiers(st.modifiers, "always")
+                        self.always += self.modifiers(self.place(st).modifiers, "always")
                     elif statements is not self.program.statements:
                         self.error("a procedure is defined only at the top level of a program", st.span,
                                    "move the def out of the block")
@@ -936,10 +939,10 @@ class Compiler:
         ``st`` where it would compile the same (``lang/compile_memo.py``).  ``previous``: the
         statement compiled before it in the block (its fly-by zone is checked against ``st``)."""
         if memo is None:
-            return self.statement(st)
+            return self.statement(self.place(st))
         if getattr(st, "is_block", False):
             before = memo.snapshot(self)
-            compiled = self.statement(st)
+            compiled = self.statement(self.place(st))
             memo.after(self, st, before)
             return compiled
         key = memo.key(self, st, previous)
@@ -947,7 +950,7 @@ class Compiler:
         if compiled is not None:
             return self.leaf(compiled, st)
         counts = self.diags_and_warnings()
-        compiled = self.statement(st)
+        compiled = self.statement(self.place(st))
         memo.put(key, compiled, counts == self.diags_and_warnings())
         return compiled
 
@@ -1278,13 +1281,15 @@ def compile_program(program: ast.Program, source: str | None = None, start: Star
 
 
 def diagnose(program: ast.Program, source: str, start: StartState | None, objects: tuple[str, ...],
-             robot: RobotSpec, memo=None) -> tuple[list[Diagnostic], tuple[Diagnostic, ...]]:
+             robot: RobotSpec, memo=None, place=None) -> tuple[list[Diagnostic], tuple[Diagnostic, ...]]:
     """What ``compile_program`` reports of ``program``: (its errors, sorted; its warnings), with
     the top-level statements that compiled without a diagnostic in ``memo``'s last compile reused
     where nothing they read changed (``lang/compile_memo.StatementMemo``; the language server's).
-    Arguments as ``compile_program``.  The compiled program is not returned: a reused statement
-    keeps the span of where it was compiled."""
-    c = Compiler(program, source, start, objects, robot, memo=memo)
+    ``place``: a top-level statement itself for a stand-in of it (``IncrementalParser.place``: the
+    program may have stand-ins for the statements that moved, of which only the span is read
+    where the memo has the statement).  Other arguments as ``compile_program``.  The compiled
+    program is not returned: a reused statement keeps the span of where it was compiled."""
+    c = Compiler(program, source, start, objects, robot, memo=memo, place=place)
     try:
         result = c.run()
     finally:

@@ -116,29 +116,79 @@ def _shift(node: Any, lines: int) -> Any:
     return node if shifter is None else shifter(node, lines)
 
 
+class _Piece:
+    """A piece of the file at its place (line, column): its statements and diagnostics.  A piece
+    without errors that moved there is built (shifted) only when asked: until then ``origin``
+    holds the statements at its earlier line."""
+
+    __slots__ = ("line", "statements", "diagnostics", "origin", "stand_ins")
+
+    def __init__(self, line: int, statements: tuple | None, diagnostics: list,
+                 origin: tuple[int, tuple] | None = None) -> None:
+        self.line = line
+        self.statements = statements  # None: it does not parse (or, with an origin, not built yet)
+        self.diagnostics = diagnostics
+        self.origin = origin  # (line, statements) it was parsed at, while not built
+        self.stand_ins: tuple | None = None
+
+    def built(self) -> tuple:
+        """Its statements at its place (shifted from its origin once)."""
+        if self.origin is not None:
+            line, statements = self.origin
+            self.statements, self.origin, self.stand_ins = _shift(statements, self.line - line), None, None
+        return self.statements
+
+    def standing_in(self) -> tuple:
+        """Its statements where built, else stand-ins: each statement with its own span at this
+        place but its parts (targets, modifiers, ...) as at its origin (``parse(stand_ins=True)``)."""
+        if self.origin is None:
+            return self.statements
+        if self.stand_ins is None:
+            line, statements = self.origin
+            self.stand_ins = tuple([_stand_in(st, self.line - line) for st in statements])
+        return self.stand_ins
+
+
+def _stand_in(node: Any, lines: int) -> Any:
+    """A copy of statement ``node`` whose own span is ``lines`` lines further down, its parts not."""
+    new = object.__new__(type(node))
+    new.__dict__.update(node.__dict__)
+    new.__dict__["span"] = _moved_span(node.span, lines)
+    return new
+
+
 class IncrementalParser:
     """``parse`` is ``parser.parse_collecting``, reusing the pieces of the previous call."""
 
     def __init__(self) -> None:
-        self._placed: dict[tuple, tuple] = {}  # (line, column, text) -> (statements or None, diagnostics)
+        self._placed: dict[tuple, _Piece] = {}  # (line, column, text) -> the piece there
         self._moved: dict[tuple, tuple] = {}  # (column, text) -> (line, statements) of a piece without errors
+        self._standing: dict[int, tuple] = {}  # id(stand-in) -> (stand-in, its piece, its index there)
 
-    def _piece(self, file: str, line: int, column: int, text: str) -> tuple:
+    def _piece(self, file: str, line: int, column: int, text: str) -> _Piece:
         placed = self._placed.get((line, column, text))
         if placed is not None:
             return placed
         moved = self._moved.get((column, text))
         if moved is not None:
-            return _shift(moved[1], line - moved[0]), []
+            return _Piece(line, None, [], moved)
         program, diags = parse_collecting("\n" * (line - 1) + " " * column + text, file)
-        return (program.statements if program is not None else None), diags
+        return _Piece(line, program.statements if program is not None else None, diags)
 
-    def parse(self, source: str, file: str = "<input>") -> tuple[ast.Program | None, list[Diagnostic]]:
-        """As ``parser.parse_collecting(source, file)``."""
+    def parse(self, source: str, file: str = "<input>", *,
+              stand_ins: bool = False) -> tuple[ast.Program | None, list[Diagnostic]]:
+        """As ``parser.parse_collecting(source, file)``.
+
+        Args:
+            stand_ins: a statement that moved to another line (a line added above it) may be a
+                stand-in: its own ``span`` at its new place, its parts' spans at its old one.
+                ``place`` gives the statement itself.  For the compiler with a memo, which reads
+                only the span of a statement it reuses (``compiler.diagnose``).
+        """
         spans, unfinished = pieces(source)
         if unfinished:
             return parse_collecting(source, file)
-        placed, moved = {}, {}
+        placed, moved, standing = {}, {}, {}
         statements: list = []
         diags: list[Diagnostic] = []
         ok = True
@@ -149,17 +199,31 @@ class IncrementalParser:
             column = (start - source.rfind("\n", 0, start) - 1) if nl else column + (start - last)
             last = start
             text = source[start:end]
-            stmts, found = self._piece(file, line, column, text)
-            placed[(line, column, text)] = (stmts, found)
+            piece = self._piece(file, line, column, text)
+            placed[(line, column, text)] = piece
+            found = piece.diagnostics
+            if piece.origin is not None and stand_ins:
+                stmts = piece.standing_in()
+                standing.update((id(st), (st, piece, i)) for i, st in enumerate(stmts))
+                moved[(column, text)] = piece.origin
+            else:
+                stmts = piece.built()
             if stmts is None:
                 ok = False
             else:
                 statements += stmts
-                if not found:
+                if not found and (column, text) not in moved:
                     moved[(column, text)] = (line, stmts)
             diags += found
             if len(diags) >= _MANY_ERRORS or any(d.message.startswith(_END_OF_FILE) for d in found):
                 return parse_collecting(source, file)
-        self._placed, self._moved = placed, moved
+        self._placed, self._moved, self._standing = placed, moved, standing
         diags.sort(key=lambda d: (d.span.line, d.span.column))
         return (ast.Program(tuple(statements), file) if ok else None), diags
+
+    def place(self, statement: Any) -> Any:
+        """``statement`` of the last ``parse``, itself where it is a stand-in (built once)."""
+        found = self._standing.get(id(statement))
+        if found is None or found[0] is not statement:
+            return statement
+        return found[1].built()[found[2]]

@@ -107,9 +107,10 @@ def check(source: str, path: Path | None, parser: IncrementalParser | None = Non
         end = len(lines[line]) if line < len(lines) else 0
         return [Problem(str(exc), None, "error", ServerTextRange(ServerTextPosition(line, 0),
                                                                   ServerTextPosition(line, end)))]
-    program, found = (parser or IncrementalParser()).parse(source, str(path) if path else "<unsaved>")
+    parser = parser or IncrementalParser()
+    program, found = parser.parse(source, str(path) if path else "<unsaved>", stand_ins=True)
     if program is not None:
-        errors, warnings = diagnose(program, source, start, sc.object_names, spec, memo)
+        errors, warnings = diagnose(program, source, start, sc.object_names, spec, memo, parser.place)
         if errors:
             found = sorted(found + errors, key=lambda d: (d.span.line, d.span.column))
         else:
