@@ -3,9 +3,10 @@
 What it offers (docs/editors.md sets editors up for it):
 
 - diagnostics from the compiler (as ``rl.compile`` and ``rlang check`` report them: the same
-  messages, lines and columns; warnings as warnings), ``DEBOUNCE_S`` after the last edit of a
-  burst; the statements an edit left unchanged are not parsed again (``lang/incremental.py``) nor,
-  where nothing they read changed, compiled again (``lang/compile_memo.py``).  A
+  messages, lines and columns; warnings as warnings), at once for an edit that follows a pause,
+  ``DEBOUNCE_S`` after the last edit of a burst; the statements an edit left unchanged are not
+  parsed again (``lang/incremental.py``) nor, where nothing they read changed, compiled again
+  (``lang/compile_memo.py``).  A
   ``# scenario: PATH`` line (relative to the file) checks against that scenario's start, as
   ``rlang check FILE --scenario PATH`` does;
 - completion of statements, targets (``let`` and procedure names, the scene's objects, ``here``),
@@ -25,6 +26,7 @@ from __future__ import annotations
 
 import asyncio
 import re
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -44,7 +46,9 @@ from reactive_lang.lang.incremental import IncrementalParser
 from reactive_lang.lang.modifiers import MODIFIERS
 from reactive_lang.lang.parser import STATEMENT_KEYWORDS
 
-#: Diagnostics are computed this long after the last change of a burst of edits [s].
+#: A change this long after the document's last one was handled starts a burst of edits: its
+#: diagnostics are computed at once; the later changes of the burst (each within this long of the
+#: one before) are compiled this long after the last of them [s].
 DEBOUNCE_S = 0.015
 #: ``# scenario: PATH``: the world a program is written for (PATH relative to the program's file).
 SCENARIO_LINE = re.compile(r"^#\s*scenario:\s*(\S.*?)\s*$", re.M)
@@ -145,6 +149,8 @@ class _State:
     program: ast.Program | None = None
     version: int | None = None
     pending: asyncio.Task | None = field(default=None, repr=False)
+    #: when its last change was handled (``time.monotonic``) [s]
+    changed: float = float("-inf")
     parser: IncrementalParser = field(default_factory=IncrementalParser, repr=False)
     memo: StatementMemo = field(default_factory=StatementMemo, repr=False)
 
@@ -171,11 +177,18 @@ class RlangServer(LanguageServer):
         return st.program
 
     def schedule(self, uri: str) -> None:
-        """Publish the diagnostics of ``uri`` ``DEBOUNCE_S`` after now, unless another edit comes first."""
+        """``uri`` changed: publish its diagnostics now where the change starts a burst of edits
+        (the last change was handled ``DEBOUNCE_S`` or longer ago), else ``DEBOUNCE_S`` after now,
+        unless another edit comes first."""
         st = self.state(uri)
         if st.pending is not None:
             st.pending.cancel()
-        st.pending = asyncio.get_running_loop().create_task(self._publish_later(uri))
+            st.pending = None
+        if time.monotonic() - st.changed >= DEBOUNCE_S:
+            self.publish(uri)
+        else:
+            st.pending = asyncio.get_running_loop().create_task(self._publish_later(uri))
+        st.changed = time.monotonic()  # (after the compile: the changes that queued up during it are a burst)
 
     async def _publish_later(self, uri: str) -> None:
         await asyncio.sleep(DEBOUNCE_S)
