@@ -6,8 +6,9 @@ Run: ``python benchmarks/bench_lsp.py [--lines 300] [--edits 30] [--runs 5]``.  
   ``LanguageClient``); a program of ``--lines`` lines is opened, then edited ``--edits`` times,
   one incremental change at a time as editors send them (a typo made and fixed in its middle; a
   line added at its top and removed, which moves every statement), and the time from sending
-  each ``didChange`` to receiving its ``publishDiagnostics`` is measured: the debounce
-  (``lsp.DEBOUNCE_S``), the parse of what changed, the whole compile and both transfers.
+  each ``didChange`` to receiving its ``publishDiagnostics`` is measured: the parse and the
+  compile of what changed and both transfers (an edit after a pause is compiled at once; the
+  later edits of a burst ``lsp.DEBOUNCE_S`` after the last).
   Target (issue 26): median within 50 ms;
 - ``startup``: ``rlang check programs/paper_grasp.rl`` against ``python -c "import numpy, lark"``
   (the language layer's own needs), the median of ``--runs`` runs each, interleaved, so that both
