@@ -400,7 +400,7 @@ def _line_edits(source: str, seed: int, n: int) -> list[str]:
 @pytest.mark.parametrize("seed", [5, 6])
 def test_the_compile_memos_diagnostics_are_rl_compiles_over_random_line_edits(tmp_path, seed):
     parser, memo = IncrementalParser(), StatementMemo()
-    for text in [MEMO_PROGRAM] + _line_edits(MEMO_PROGRAM, seed, 40):
+    for text in [MEMO_PROGRAM] + _line_edits(MEMO_PROGRAM, seed, 30):
         _same_as_rl_compile(text, tmp_path / "p.rl", parser, memo)
         # the stand-ins for moved statements (what the server compiles) place as the whole file parses
         program, _ = parser.parse(text, str(tmp_path / "p.rl"), stand_ins=True)

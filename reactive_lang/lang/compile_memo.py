@@ -12,13 +12,14 @@ compiled without a diagnostic, keyed by
 - whether the arm has moved before it (the start checks are the first motion's) and the pose the
   last move left the TCP at (a ``MoveC`` starts there).
 
-Only a statement that compiled without any diagnostic is reused, so that no message or span of an
-earlier place is ever reported: positions decide nothing else in the compiler (they only order
-spans, which a line added or removed above both keeps).  ``let``, ``always``, blocks, procedure
-definitions and calls, and any statement next to a fly-by zone (``\\zone`` is checked against the
-neighbouring move, with both lines in the message) are compiled every time.  A reused statement's
-compiled form keeps the span of the place it was compiled at, which is why the memo serves only
-diagnostics (``compiler.diagnose``), never a program to run.
+A ``let`` is reused the same way (the pose it gives, and the environment it leaves).  Only a
+statement that compiled without any diagnostic is reused, so that no message or span of an earlier
+place is ever reported: positions decide nothing else in the compiler (they only order spans,
+which a line added or removed above both keeps).  ``always``, blocks, procedure definitions and
+calls, and any statement next to a fly-by zone (``\\zone`` is checked against the neighbouring
+move, with both lines in the message) are compiled every time.  A reused statement's compiled form
+keeps the span of the place it was compiled at, which is why the memo serves only diagnostics
+(``compiler.diagnose``), never a program to run.
 
 tests/test_lsp.py checks ``diagnose`` with a memo against ``rl.compile`` over random edits.
 """
@@ -37,8 +38,8 @@ _PLAIN = (str, int, float, bool, type(None))
 
 
 class Unkeyable(Exception):
-    """A value of the environment has no comparable form (the memo then compiles every statement
-    until the environment is next set)."""
+    """A value of the environment has no comparable form (the memo then reuses nothing for the
+    rest of that compile)."""
 
 
 def canon(value: Any) -> Any:
@@ -110,13 +111,13 @@ class StatementMemo:
 
     @staticmethod
     def snapshot(c) -> tuple:
-        """What ``after`` compares with: the compiler's ``always`` and (copies of) its names,
-        frames and tools."""
+        """What ``after`` compares with: the compiler's ``always``, (copies of) its names, frames
+        and tools, and how many diagnostics it has found."""
         return c.always, dict(c.names), dict(c.frames), dict(c.tools), c.diags_and_warnings()
 
     def after(self, c, st, before: tuple) -> None:
-        """Top-level statement ``st``, one compiled every time, was compiled; ``before``: the
-        ``snapshot`` before it."""
+        """Top-level statement ``st`` was compiled, one that is not a move (a ``let`` the memo did
+        not keep, ``always``, a block, a definition); ``before``: the ``snapshot`` before it."""
         if self.env is None:
             return
         if isinstance(st, ast.Let):  # it sets one name (or leaves it as it was)

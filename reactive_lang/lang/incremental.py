@@ -1,15 +1,16 @@
 """Parsing as the user types: ``parse_collecting`` of a whole file, from the parses of its
 statements, each reused while its text is unchanged (the language server's 50 ms budget).
 
-A file is cut after every ``;`` outside comments (and braces, once the grammar has blocks): the parser's error recovery is per
-statement (``parser.parse_collecting``), so each piece parses as it does in the whole file.  A
-piece is parsed with its line and column (newlines and spaces before it), so that its spans and
-messages are the file's; a piece unchanged but moved to another line (a line added above it) is
-reused with its spans shifted.  Where the pieces' errors would not be the whole file's (its last
-statement unfinished: the end of the file is an error, and then only the syntax errors are
-reported; a piece whose parse reaches its end inside a statement; very many errors) the whole file
-is parsed.  tests/test_lsp.py checks the results against
-``parse_collecting`` over random edits.
+A file is cut after every ``;`` outside comments (and braces, once the grammar has blocks): the
+parser's error recovery is per statement (``parser.parse_collecting``), so each piece parses as it
+does in the whole file.  A piece is parsed with its line and column (newlines and spaces before it),
+so that its spans and messages are the file's; a piece unchanged but moved to another line (a line
+added above it) is reused with its spans shifted, or, for the compiler with a memo, as stand-ins
+(each statement with its own span at its new place, its parts as they were: shifted only if it is
+compiled).  Where the pieces' errors would not be the whole file's (its last statement unfinished:
+the end of the file is an error, and then only the syntax errors are reported; a piece whose parse
+reaches its end inside a statement; very many errors) the whole file is parsed.  tests/test_lsp.py
+checks the results against ``parse_collecting`` over random edits.
 """
 
 from __future__ import annotations
@@ -61,7 +62,7 @@ _SHIFTERS: dict[type, Any] = {}
 
 
 def _moved_span(span: ast.Span, lines: int) -> ast.Span:
-    """``span`` ``lines`` lines further down (built without the frozen dataclass's ``__init__``: 3x faster)."""
+    """``span`` ``lines`` lines further down (built without the frozen ``__init__``: 3x faster)."""
     new = object.__new__(ast.Span)
     new.__dict__.update({"file": span.file, "line": span.line + lines, "column": span.column,
                          "end_line": span.end_line + lines, "end_column": span.end_column})
@@ -70,7 +71,7 @@ def _moved_span(span: ast.Span, lines: int) -> ast.Span:
 
 def _copy(node: Any, lines: int) -> Any:
     """A dataclass node with every span ``lines`` lines further down, field by field."""
-    if not hasattr(type(node), "__dict__") or not hasattr(node, "__dict__"):  # slotted: through its constructor
+    if not hasattr(node, "__dict__"):  # slotted: through its constructor
         return replace(node, **{f.name: _shift(getattr(node, f.name), lines) for f in fields(node) if f.init})
     new = object.__new__(type(node))  # a copy without __init__ (frozen dataclasses set fields slowly)
     new.__dict__.update({k: _shift(v, lines) for k, v in node.__dict__.items()})
