@@ -237,7 +237,7 @@ def test_a_burst_of_edits_is_compiled_once_for_its_last_version(tmp_path, server
         (d,) = await c.next_diagnostics(uri, 22)
         assert d.range.start == _pos(0, 0)
         # the edits came faster than the debounce: the burst's 21 versions were compiled far fewer
-        # times (once, unless the loaded machine paused the server mid-burst)
+        # times (its first at once, then its last, unless the loaded machine paused the server mid-burst)
         assert len(c.skipped) <= 10, c.skipped
 
     loop.run_until_complete(scenario())
