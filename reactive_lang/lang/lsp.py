@@ -3,8 +3,10 @@
 What it offers (docs/editors.md sets editors up for it):
 
 - diagnostics from the compiler (as ``rl.compile`` and ``rlang check`` report them: the same
-  messages, lines and columns; warnings as warnings), ``DEBOUNCE_S`` after the last edit of a
-  burst; the statements an edit left unchanged are not parsed again (``lang/incremental.py``).  A
+  messages, lines and columns; warnings as warnings), at once for an edit that follows a pause,
+  ``DEBOUNCE_S`` after the last edit of a burst; the statements an edit left unchanged are not
+  parsed again (``lang/incremental.py``) nor, where nothing they read changed, compiled again
+  (``lang/compile_memo.py``).  A
   ``# scenario: PATH`` line (relative to the file) checks against that scenario's start, as
   ``rlang check FILE --scenario PATH`` does;
 - completion of statements, targets (``let`` and procedure names, the scene's objects, ``here``),
@@ -24,6 +26,7 @@ from __future__ import annotations
 
 import asyncio
 import re
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -35,14 +38,17 @@ from pygls.workspace.position_codec import ServerTextPosition, ServerTextRange
 
 from reactive_lang import __version__
 from reactive_lang.lang import ast, docs, symbols
-from reactive_lang.lang.compiler import HERE, OBJECT_ALIAS, compile_program
+from reactive_lang.lang.compile_memo import StatementMemo
+from reactive_lang.lang.compiler import HERE, OBJECT_ALIAS, diagnose
 from reactive_lang.lang.errors import RlangError
 from reactive_lang.lang.fmt import format_source
 from reactive_lang.lang.incremental import IncrementalParser
 from reactive_lang.lang.modifiers import MODIFIERS
 from reactive_lang.lang.parser import STATEMENT_KEYWORDS
 
-#: Diagnostics are computed this long after the last change of a burst of edits [s].
+#: A change this long after the document's last one was handled starts a burst of edits: its
+#: diagnostics are computed at once; the later changes of the burst (each within this long of the
+#: one before) are compiled this long after the last of them [s].
 DEBOUNCE_S = 0.015
 #: ``# scenario: PATH``: the world a program is written for (PATH relative to the program's file).
 SCENARIO_LINE = re.compile(r"^#\s*scenario:\s*(\S.*?)\s*$", re.M)
@@ -81,10 +87,12 @@ def scenario_of(source: str, path: Path | None) -> tuple[Path, int] | None:
     return base / m.group(1), source.count("\n", 0, m.start())
 
 
-def check(source: str, path: Path | None, parser: IncrementalParser | None = None) -> list[Problem]:
+def check(source: str, path: Path | None, parser: IncrementalParser | None = None,
+          memo: StatementMemo | None = None) -> list[Problem]:
     """What ``rlang check`` reports for ``source`` (as the file ``path``; None: unsaved), located:
     ``rl.compile``'s steps (the scenario, the robot, its start, then ``compiler.compile_source``'s),
-    with the parse from ``parser`` (which reuses the unchanged statements of its previous parse).
+    with the parse from ``parser`` (which reuses the unchanged statements of its previous parse)
+    and the compile reusing ``memo``'s statements (those that read nothing an edit changed).
 
     A ``# scenario:`` line's scenario is the world of the start-pose checks; one that cannot be
     loaded is an error on that line.
@@ -103,14 +111,14 @@ def check(source: str, path: Path | None, parser: IncrementalParser | None = Non
         end = len(lines[line]) if line < len(lines) else 0
         return [Problem(str(exc), None, "error", ServerTextRange(ServerTextPosition(line, 0),
                                                                   ServerTextPosition(line, end)))]
-    program, found = (parser or IncrementalParser()).parse(source, str(path) if path else "<unsaved>")
+    parser = parser or IncrementalParser()
+    program, found = parser.parse(source, str(path) if path else "<unsaved>", stand_ins=True)
     if program is not None:
-        try:
-            compiled = compile_program(program, source, start, objects=sc.object_names, robot=spec)
-        except RlangError as exc:
-            found = sorted(found + exc.diagnostics, key=lambda d: (d.span.line, d.span.column))
+        errors, warnings = diagnose(program, source, start, sc.object_names, spec, memo, parser.place)
+        if errors:
+            found = sorted(found + errors, key=lambda d: (d.span.line, d.span.column))
         else:
-            found = found or list(compiled.warnings)
+            found = found or list(warnings)
     return [Problem(d.message, d.hint, getattr(d, "severity", "error"), _range(d.span)) for d in found]
 
 
@@ -141,7 +149,10 @@ class _State:
     program: ast.Program | None = None
     version: int | None = None
     pending: asyncio.Task | None = field(default=None, repr=False)
+    #: when its last change was handled (``time.monotonic``) [s]
+    changed: float = float("-inf")
     parser: IncrementalParser = field(default_factory=IncrementalParser, repr=False)
+    memo: StatementMemo = field(default_factory=StatementMemo, repr=False)
 
 
 class RlangServer(LanguageServer):
@@ -166,11 +177,18 @@ class RlangServer(LanguageServer):
         return st.program
 
     def schedule(self, uri: str) -> None:
-        """Publish the diagnostics of ``uri`` ``DEBOUNCE_S`` after now, unless another edit comes first."""
+        """``uri`` changed: publish its diagnostics now where the change starts a burst of edits
+        (the last change was handled ``DEBOUNCE_S`` or longer ago), else ``DEBOUNCE_S`` after now,
+        unless another edit comes first."""
         st = self.state(uri)
         if st.pending is not None:
             st.pending.cancel()
-        st.pending = asyncio.get_running_loop().create_task(self._publish_later(uri))
+            st.pending = None
+        if time.monotonic() - st.changed >= DEBOUNCE_S:
+            self.publish(uri)
+        else:
+            st.pending = asyncio.get_running_loop().create_task(self._publish_later(uri))
+        st.changed = time.monotonic()  # (after the compile: the changes that queued up during it are a burst)
 
     async def _publish_later(self, uri: str) -> None:
         await asyncio.sleep(DEBOUNCE_S)
@@ -182,7 +200,8 @@ class RlangServer(LanguageServer):
         path = Path(to_fs_path(uri)) if uri.startswith("file:") else None
         plain = [line.rstrip("\r\n") for line in doc.lines]
         out = []
-        for p in check(doc.source, path, self.state(uri).parser):
+        st = self.state(uri)
+        for p in check(doc.source, path, st.parser, st.memo):
             fix = fix_of(p, plain)
             data = None if fix is None else {"range": _json_range(doc.range_to_client_units(fix[0])), "newText": fix[1]}
             severity = types.DiagnosticSeverity.Warning if p.severity == "warning" else types.DiagnosticSeverity.Error
