@@ -192,6 +192,36 @@ def test_here_plus_tool_moves_5cm_along_the_tools_own_z_axis(tool_run):
     np.testing.assert_allclose(a["tool_pos"][end] - a["tool_pos"][start], -0.05 * z_axis, atol=2e-3)
 
 
+# ----------------------------------------------------------------------------- MoveC with a tool, from the log
+ARC_TOOL = """tool probe = pose(0.02, 0, 0.05);
+MoveTo pose(0.45, 0.00, 0.30) with \\tool=probe;
+always \\tool=probe;
+MoveC pose(0.50, -0.04, 0.38), pose(0.42, -0.06, 0.34, 180deg, 0, 30deg) with \\speed<=0.3;
+"""
+
+
+@pytest.fixture(scope="module")
+def arc_tool_run():
+    session, result, summary = run_source(ARC_TOOL, camera=False)
+    return session.arrays(), summary
+
+
+def test_movec_with_a_tool_moves_the_tools_point_on_the_arc(arc_tool_run):
+    """The probe's point on the circle through its start, the via point and the target, the
+    tool turning 30 deg on the way."""
+    from tests.test_arcs_zones import circle_deviation
+
+    a, summary = arc_tool_run
+    assert summary["status"] == "completed", summary["reason"]
+    via, target = (0.50, -0.04, 0.38), (0.42, -0.06, 0.34)
+    rows = rows_of(a, 1)
+    p, tcp = a["tool_pos"][rows], a["tcp_pos"][rows]
+    assert circle_deviation(p, p[0], via, target).max() <= 1e-3  # the probe's point on its circle
+    assert np.linalg.norm(p - np.asarray(via), axis=1).min() <= 1e-3
+    assert np.linalg.norm(p[-1] - np.asarray(target)) <= 2e-3
+    assert circle_deviation(tcp, tcp[0], via, target).max() > 0.02  # (the TCP is not on it: it is 5 cm off)
+
+
 # ----------------------------------------------------------------------------- docs/language.md
 def test_every_rapid_and_urscript_example_compiles():
     """docs/language.md's table for RAPID and URScript programmers: one row per instruction the

@@ -587,7 +587,8 @@ class Controller:
         the move does not compute it (about 1.5 ms, ``rlang bench``'s ``max_us``).  A ``MoveC``'s
         is sampled along its arc."""
         if plan.path is not None:
-            return path_time_scale(self.robot, q, "tcp", plan.target.pos, plan.target.rot, plan.limits, arc=plan.path)
+            return path_time_scale(self.robot, q, plan.frame, plan.target.pos, plan.target.rot, plan.limits,
+                                   arc=plan.path)
         return self._time_scale(plan, planned_position(plan)[0], q)
 
     def _time_scale(self, plan: Plan, pos: np.ndarray, q: np.ndarray) -> float:

@@ -333,6 +333,7 @@ class Compiler:
         #: where the TCP is when the next statement starts, when the program alone decides it (the
         #: last move's constant target, in the same sequence), else None [m] (3,): a MoveC's start
         self.last_pose: np.ndarray | None = None if start is None else start.frames.get("tcp")
+        self.last_tool: Tool | None = None  # the tool whose point ``last_pose`` is (None: the TCP's)
         self.procedures: dict = {}
         self.called: set[str] = set()
         self.calls: list[tuple[str, int]] = []  # the calls being expanded: (procedure, conditionals then)
@@ -1006,6 +1007,7 @@ class Compiler:
             target = getattr(compiled, "target", None)
             if target is not None and target.kind == "pose":
                 self.last_pose = target.pos + target.offset
+                self.last_tool = compiled.settings.tool
             elif target is not None and target.kind != "hold":
                 self.last_pose = None  # an object's, here (a guarded stop), a joint goal's: known at run time
         return compiled

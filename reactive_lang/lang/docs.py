@@ -59,8 +59,8 @@ STATEMENTS: dict[str, StatementHelp] = {
         "MoveTo pose(0.4, 0.1, 0.3);"),
     "MoveC": StatementHelp(
         "MoveC <via>, <target> [with <modifier>...];",
-        "circular move of the TCP (RAPID's MoveC): on the arc of the circle through its start, the via point and "
-        "the target, within 1 mm while no constraint acts, at the path speed (the centripetal acceleration "
+        "circular move of the TCP, or with `\\tool` of the tool's point (RAPID's MoveC): on the arc of the circle "
+        "through its start, the via point and the target, within 1 mm while no constraint acts, at the path speed (the centripetal acceleration "
         "within half the `\\accel` limit); the orientation turns from the start's to the target's at a constant "
         "rate (the via point's orientation is not used); both points constant poses; the modifiers of a "
         "`MoveTo`; three collinear or coincident points are an error before motion "

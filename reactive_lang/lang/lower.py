@@ -127,11 +127,11 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
     if why is not None:
         raise LoweringError(why)
     path = None
-    if spec.via is not None:  # MoveC: the arc from where the TCP is now
+    if spec.via is not None:  # MoveC: the arc of the controlled point (the TCP or the tool) from where it is now
         try:
-            path = Arc.through(ctx.tcp_pos, spec.via, target, ctx.tcp_rot, rot)
+            path = Arc.through(here_pos, spec.via, target, here_rot, rot)
         except ValueError as exc:
-            raise LoweringError(f"no arc from the start ({', '.join(f'{x:.3f}' for x in ctx.tcp_pos)}) m: "
+            raise LoweringError(f"no arc from the start ({', '.join(f'{x:.3f}' for x in here_pos)}) m: "
                                 f"{exc}") from None
     plan = Plan(CartesianTarget(target, rot.copy()), settings.cartesian_limits(),
                 xd_max=settings.task_velocity_bound(), path=path, **common)

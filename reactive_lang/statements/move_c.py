@@ -1,6 +1,6 @@
 """``MoveC via, target [with modifiers];``: a circular move of the TCP, RAPID's ``MoveC``.
 
-The TCP follows the arc of the circle through its start, the via point and the target, from the
+The controlled point (the TCP, or the active tool's point with ``\\tool``) follows the arc of the circle through its start, the via point and the target, from the
 start through the via point to the target, at the path speed (``control/path.py``: the
 controller plans the progress along the arc, ``Controller._arc_reference``); the orientation
 turns from the start's to the target's at a constant rate.  It takes the modifiers a ``MoveTo``
@@ -49,10 +49,6 @@ class MoveC:
         via, target = c.target(self.via), c.target(self.target)
         if via is None or target is None:
             return None
-        if head.settings.tool is not None:
-            c.error("MoveC does not take a tool yet: its arc is the TCP's", head.span,
-                    "move the TCP on the arc (no \\tool on this statement), or the tool with MoveTo")
-            return None
         for spec, node, what in ((via, self.via, "via point"), (target, self.target, "target")):
             if spec.kind != "pose":
                 got = "an object" if spec.kind == "object" else f"'{spec.kind}'"
@@ -60,9 +56,10 @@ class MoveC:
                         "use pose(x, y, z) or a let name; go to an object with MoveTo")
                 return None
         via_pos, end = via.pos + via.offset, target.pos + target.offset
-        c.check_pose(via_pos, head.settings.walls, self.via.span, head.settings.nominal)
-        c.check_pose(end, head.settings.walls, self.target.span, head.settings.nominal)
-        start = c.last_pose
+        tool = head.settings.tool
+        c.check_pose(via_pos, head.settings.walls, self.via.span, head.settings.nominal, tool, via.rot)
+        c.check_pose(end, head.settings.walls, self.target.span, head.settings.nominal, tool, target.rot)
+        start = c.last_pose if c.last_tool is tool else None  # (the previous target of the same point)
         if start is not None:
             why = collinear_error(start, via_pos, end)
             if why is not None:
@@ -79,7 +76,8 @@ class MoveC:
 
 @dataclass(frozen=True, eq=False)
 class MoveCStatement(GoalStatement):
-    """``MoveC via, target``: a circular move of the TCP (``goal.via`` the via point [m] (3,))."""
+    """``MoveC via, target``: a circular move of the controlled point (the TCP or the active tool's;
+    ``goal.via`` the via point [m] (3,))."""
 
     kind: ClassVar[str] = "MoveC"
     runner: ClassVar[type] = MoveRunner
