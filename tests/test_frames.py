@@ -192,6 +192,39 @@ def test_here_plus_tool_moves_5cm_along_the_tools_own_z_axis(tool_run):
     np.testing.assert_allclose(a["tool_pos"][end] - a["tool_pos"][start], -0.05 * z_axis, atol=2e-3)
 
 
+# ----------------------------------------------------------------------------- a box's measured frame, from the log
+BOX_YAW = np.radians(30)
+
+
+@pytest.fixture(scope="module")
+def box_frame_run():
+    """A target in a frame defined in a box's measured frame, the box turned 30 deg about z (the
+    camera estimates its yaw: the run has one)."""
+    from dataclasses import replace
+
+    from reactive_lang.sim.scenario import load_scenario
+
+    scene = load_scenario(ROOT / "programs" / "scenarios" / "two_objects.toml")
+    box, ball = scene.objects
+    scene = scene.with_(objects=(replace(box, yaw=float(BOX_YAW)), ball))
+    session, result, summary = run_source("frame grip = pose(0.04, 0, 0.12, 0, 0, 20deg) in blue_box;\n"
+                                          "MoveTo pose(0, 0.03, 0) in grip;\n", scenario=scene)
+    return session.arrays(), summary
+
+
+def test_a_target_in_a_box_s_frame_turns_with_the_box_s_yaw(box_frame_run):
+    a, summary = box_frame_run
+    assert summary["status"] == "completed", summary["reason"]
+    end = rows_of(a, 0)[-1]
+    box_rot, box_pos = quat_matrix(a["object_quat"][end, 0]), a["object_pos"][end, 0]  # the true pose
+    assert abs(np.arctan2(box_rot[1, 0], box_rot[0, 0]) - BOX_YAW) < 1e-6
+    grip_rot, grip_pos = box_rot @ rot_z(np.radians(20)), box_rot @ [0.04, 0.0, 0.12] + box_pos
+    target, rot = grip_rot @ [0.0, 0.03, 0.0] + grip_pos, grip_rot @ np.diag([1.0, -1.0, -1.0])
+    assert np.linalg.norm(a["tcp_pos"][end] - target) < 2e-3, (a["tcp_pos"][end], target)
+    turn = quat_matrix(a["tcp_quat"][end]).T @ rot
+    assert np.arccos(np.clip((np.trace(turn) - 1) / 2, -1, 1)) < 0.02  # turned with the box, 50 deg in all
+
+
 # ----------------------------------------------------------------------------- MoveC with a tool, from the log
 ARC_TOOL = """tool probe = pose(0.02, 0, 0.05);
 MoveTo pose(0.45, 0.00, 0.30) with \\tool=probe;

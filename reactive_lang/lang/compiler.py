@@ -75,6 +75,11 @@ class TargetSpec:
         tool_offset: for ``here``, an offset [m] (3,) along the controlled frame's own axes at
             the statement's start (``here + tool(dx, dy, dz)``); other kinds fold it into
             ``offset`` at compile time, where their orientation is known.
+        frame_offset: for ``object``, a target given in the object's measured frame
+            (``pose(...) in red_box``, or in a frame defined in it): its position in that frame
+            [m] (3,), ``rot`` then its orientation in that frame; lowering turns both by the
+            object's measured yaw about world z (``lower.object_frame``).  None: ``rot`` is the
+            world's and the target is the object's position plus ``offset``.
     """
 
     kind: str
@@ -85,6 +90,7 @@ class TargetSpec:
     object_name: str | None = None
     via: np.ndarray | None = None
     tool_offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    frame_offset: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -95,7 +101,8 @@ class FrameValue:
         rot: base_R_frame, shape (3, 3).
         pos: the frame's origin in the base [m], shape (3,).
         base: None (the base is the world: the frame is constant), or the scene object whose
-            measured pose is the base (a measured frame; objects are taken world-aligned).
+            measured pose is the base (a measured frame: the object's position, its axes turned
+            by its measured yaw about world z, ``lower.object_frame``).
     """
 
     rot: np.ndarray
@@ -459,6 +466,8 @@ class Compiler:
             d = node.sign * np.array(vec, float)
             if base.kind == "here":  # the orientation is the one at the statement's start
                 return replace(base, tool_offset=base.tool_offset + d)
+            if base.frame_offset is not None:  # (rot is in the object's frame, as the position)
+                return replace(base, frame_offset=base.frame_offset + base.rot @ d)
             return replace(base, offset=base.offset + base.rot @ d)
         if isinstance(node, ast.InFrame):
             return self.in_frame(node)
@@ -485,11 +494,11 @@ class Compiler:
         pos, rot = frame.world(local.pos + local.offset, local.rot)
         if frame.base is None:
             return TargetSpec("pose", pos=pos, rot=rot)
-        return TargetSpec("object", rot=rot, offset=pos, object_name=frame.base)
+        return TargetSpec("object", rot=rot, object_name=frame.base, frame_offset=pos)
 
     def frame_ref(self, node) -> FrameValue | None:
         """The frame a name after ``in`` refers to: a declared frame in scope, or a scene object
-        (its measured pose, world-aligned), or None after an error."""
+        (its measured pose), or None after an error."""
         if not isinstance(node, ast.Name):
             self.error("a frame's name is wanted after 'in'", node.span, self.argument_hint(node))
             return None

@@ -48,6 +48,9 @@ class LoweringContext:
         table_z: the table's surface height [m], kept clear of the same way; None: no table.
         holding: the gripper holds an object: its fingers may come to the table (to put it down),
             as in a ``Grasp`` (``CompiledStatement.fingers_to_table``).
+        object_yaw: the yaw about world z [rad] of the named object's measured frame now (a
+            box's estimate; 0 for a sphere or cylinder), for a target in it; None: 0 (the frame
+            world-aligned).
     """
 
     robot: RobotSpec
@@ -64,6 +67,24 @@ class LoweringContext:
     obstacles: tuple = ()
     table_z: float | None = None
     holding: bool = False
+    object_yaw: Callable[[str], float] | None = None
+
+
+def object_frame(yaw: float) -> np.ndarray:
+    """The axes of an object's measured frame, world_R_object (3, 3): turned by its yaw [rad]
+    about world z (the camera measures a box's yaw, up to a half turn; it sees no turn of a sphere
+    or a cylinder, nor a tilt)."""
+    return axis_angle(np.array([0.0, 0.0, 1.0]), yaw)
+
+
+def object_offset(spec, plan_rot: np.ndarray) -> np.ndarray:
+    """Where an ``object`` target lies from the object [m] (3,), in the world, once lowered to a
+    plan whose target orientation is ``plan_rot`` (3, 3): ``spec.offset``, plus for a target in
+    the object's frame its position there turned as its orientation was (``plan_rot spec.rotᵀ``,
+    the frame's axes at lowering)."""
+    if spec.frame_offset is None:
+        return spec.offset
+    return spec.offset + plan_rot @ spec.rot.T @ spec.frame_offset
 
 
 def check_start(st: CompiledStatement, ctx: LoweringContext) -> None:
@@ -116,6 +137,9 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
         pos = ctx.locate(spec.object_name)
         if pos is None:
             raise LoweringError(f"'{spec.object_name}' is not visible: the camera found no object to go to")
+        if spec.frame_offset is not None:  # given in the object's measured frame: turned by its yaw
+            axes = object_frame(ctx.object_yaw(spec.object_name) if ctx.object_yaw is not None else 0.0)
+            pos, rot = pos + axes @ spec.frame_offset, axes @ rot
     elif spec.kind == "here":
         pos, rot = here_pos.copy(), here_rot.copy()
     else:

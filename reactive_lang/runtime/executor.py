@@ -354,13 +354,18 @@ class Executor:
         snap = self._measured
         tcp = snap.frame(self.spec.tcp)
         return StartPose(tcp.pos, tcp.rot, snap.frame(self.spec.elbow).pos, tcp.jac[:3] @ self._qd,
-                         partial(self._locate, st, snap), partial(self.controller.time_scale, q=snap.q.copy()))
+                         partial(self._locate, st, snap), partial(self.controller.time_scale, q=snap.q.copy()),
+                         self.frame_yaw)
 
     def object_position(self, name: str) -> np.ndarray | None:
         if self._features is None or self.cam is None:
             return None
         eye = self._measured.frame(self.spec.camera.name)
         return eye.pos + camera_rotation(eye) @ self._features.point_c
+
+    def frame_yaw(self, name: str) -> float:
+        """0: the caller's features give the object's position only (its frame world-aligned)."""
+        return 0.0
 
     def object_visible(self, name: str) -> bool:
         """The caller's features (of the object the program names) saw the whole object."""

@@ -26,7 +26,7 @@ import numpy as np
 from reactive_lang.control.plan import Plan
 from reactive_lang.lang.compiler import CompiledStatement, TargetSpec, first_motion
 from reactive_lang.lang.errors import LoweringError
-from reactive_lang.lang.lower import LoweringContext, lower
+from reactive_lang.lang.lower import LoweringContext, lower, object_frame
 from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.runtime.flow import Flow
 from reactive_lang.runtime.recorder import RunResult, StatementResult, run_outcome
@@ -79,6 +79,8 @@ class StartPose:
         locate: where the named object is now [m] (3,), or None if it cannot be found.
         time_scale: a Cartesian plan's time-scaling from the joints now
             (``LoweringContext.time_scale``), or None.
+        object_yaw: the yaw of the named object's measured frame now [rad]
+            (``LoweringContext.object_yaw``), or None: world-aligned.
     """
 
     tcp_pos: np.ndarray
@@ -87,6 +89,7 @@ class StartPose:
     tcp_vel: np.ndarray
     locate: Callable[[str], np.ndarray | None]
     time_scale: Callable[[Plan], float] | None = None
+    object_yaw: Callable[[str], float] | None = None
 
 
 class Plant(Protocol):
@@ -103,6 +106,10 @@ class Plant(Protocol):
 
     def object_visible(self, name: str) -> bool:
         """The camera's latest frame saw the whole of the named object (conditions)."""
+
+    def frame_yaw(self, name: str) -> float:
+        """The yaw about world z [rad] of the named object's measured frame now (a target given
+        in it, ``LoweringContext.object_yaw``)."""
 
     def statement_started(self, st: CompiledStatement) -> None:
         """A statement starts (the log's ``statement`` index moves on)."""
@@ -145,6 +152,8 @@ class _Reading:
             base = pos + rot @ spec.tool_offset
         elif spec.kind == "object":
             base = self.plant.object_position(spec.object_name)
+            if base is not None and spec.frame_offset is not None:  # given in its measured frame
+                base = base + object_frame(self.plant.frame_yaw(spec.object_name)) @ spec.frame_offset
         else:
             base = spec.pos
         return None if base is None else base + spec.offset
@@ -392,7 +401,7 @@ class Interpreter:
         ctx = LoweringContext(s.robot, s.period, s.variant, s.nominal, camera, s.object_radius,
                               pose.tcp_pos, pose.tcp_rot, pose.elbow_pos, pose.locate, pose.time_scale,
                               obstacles=s.obstacles, table_z=s.table_z,
-                              holding=hand is not None and hand.held is not None)
+                              holding=hand is not None and hand.held is not None, object_yaw=pose.object_yaw)
         try:
             plan = lower(st, ctx)
         except LoweringError as exc:

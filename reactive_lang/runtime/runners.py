@@ -36,7 +36,7 @@ from reactive_lang.control.constraints.visibility import Visibility
 from reactive_lang.control.status import Status
 from reactive_lang.control.plan import JOINT_TOLERANCE, POS_TOLERANCE, ROT_TOLERANCE, CartesianTarget, Plan
 from reactive_lang.lang.compiler import CompiledStatement
-from reactive_lang.lang.lower import brake_plan, hold_plan, joint_plan
+from reactive_lang.lang.lower import brake_plan, hold_plan, joint_plan, object_offset
 from reactive_lang.linalg import rotation_angle
 from reactive_lang.robot.spec import GripperCommand
 from reactive_lang.runtime.hand import GripperReading, Hand
@@ -405,7 +405,7 @@ class MoveRunner(Runner):
         self._line_kept = plan.is_cartesian and st.target.kind != "object"
         self._line_deviation = 0.0
         #: what the target is offset from the object it follows [m] (3,) (``MoveTo object``)
-        self.offset = st.target.offset
+        self.offset = object_offset(st.target, plan.target.rot) if st.target.kind == "object" else st.target.offset
 
     def done(self, tick: Tick) -> Outcome | None:
         outcome = self._done(tick)

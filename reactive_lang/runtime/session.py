@@ -322,7 +322,7 @@ class Session:
         snap = self.robot.snapshot(ws.q, ws.qd, self._frames)
         tcp = snap.frame(self.spec.tcp)
         return StartPose(tcp.pos, tcp.rot, snap.frame(self.spec.elbow).pos, tcp.jac[:3] @ ws.qd,
-                         partial(self._locate, snap), partial(self._time_scale, q=ws.q.copy()))
+                         partial(self._locate, snap), partial(self._time_scale, q=ws.q.copy()), self.frame_yaw)
 
     def _time_scale(self, plan: Plan, q: np.ndarray) -> float:
         """The controller's ``time_scale`` of a plan being lowered, its tool's frame in the model
@@ -344,6 +344,15 @@ class Session:
             yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
             return yaw - math.pi if yaw > 0.5 * math.pi else yaw + math.pi if yaw <= -0.5 * math.pi else yaw
         return self._pipeline(name).yaw()
+
+    def frame_yaw(self, name: str) -> float:
+        """The yaw about world z [rad] of the named object's measured frame (``pose(...) in
+        red_box``): a box's ``object_yaw``, 0 while it has none; 0 for a sphere or a cylinder
+        (the camera sees no turn of one about its axis)."""
+        if self.scenario.scene_objects[self._index(name)].shape != "box":
+            return 0.0
+        yaw = self.object_yaw(name)
+        return 0.0 if math.isnan(yaw) else yaw
 
     def object_visible(self, name: str) -> bool:
         if self.camera is None:

@@ -66,7 +66,7 @@ class Grasp:
         target = c.target(self.target)
         if target is None:
             return None
-        if target.kind != "object" or np.any(target.offset != 0):
+        if target.kind != "object" or np.any(target.offset != 0) or target.frame_offset is not None:
             c.error("Grasp takes a scene object, e.g. 'Grasp ball;'", self.target.span,
                     "the object's name, without an offset: the grasp finds its own approach")
             return None
