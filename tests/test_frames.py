@@ -22,6 +22,11 @@ def rot_x(a: float) -> np.ndarray:
     return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
 
 
+def rot_y(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
 def rot_z(a: float) -> np.ndarray:
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
@@ -84,6 +89,52 @@ def test_a_wall_in_a_turned_frame_is_the_world_wall_it_lies_on():
     assert (w.axis, w.side, round(w.value, 12)) == ("y", "<=", 0.2)
 
 
+def test_a_wall_in_a_slanted_frame_is_the_half_space_across_its_axis():
+    c = compile_source("frame f = pose(0.40, 0.0, 0.10, 0, 30deg, 0);\n"
+                       "MoveTo pose(0.40, 0.0, 0.30) with \\z-wall>=0.05 in f \\x-wall<=0.1 in f;\n", "w.rl")
+    z, x = c.statements[0].walls
+    R, o = rot_y(np.radians(30)), np.array([0.40, 0.0, 0.10])
+    for w, axis, side, value in ((z, 2, ">=", 0.05), (x, 0, "<=", 0.1)):
+        np.testing.assert_allclose(w.normal, R[:, axis], atol=1e-12)
+        assert w.side == side and abs(w.value - (value + R[:, axis] @ o)) < 1e-12
+    probe = np.array([[0.5, 0.1, 0.2], [0.3, -0.1, 0.15]])
+    np.testing.assert_allclose(z.margin(probe), (probe - o) @ R[:, 2] - 0.05, atol=1e-12)
+    np.testing.assert_allclose(x.margin(probe), 0.1 - (probe - o) @ R[:, 0], atol=1e-12)
+
+
+def test_a_slanted_wall_s_row_is_the_normal_through_the_jacobian(robot):
+    """The controller's row of the half-space n·p >= d is nᵀJ u >= p̈_inf(n·p, n·ṗ) - nᵀJ̇q̇
+    (the one robust bound, ``bounds.bound_kernel``); along a world axis it is the axis wall's row,
+    bit for bit."""
+    from reactive_lang.control.bounds import bound_kernel
+    from reactive_lang.control.constraints.wall import WALL_UNCERTAINTY, Wall, Walls
+    from reactive_lang.control.controller import Controller, Measurement
+    from reactive_lang.control.plan import CartesianTarget, Plan, cartesian_limits
+    from reactive_lang.robot.spec import default_spec
+
+    q = default_spec().home.copy()
+    qd = np.linspace(-0.2, 0.3, 7)
+    snap = robot.snapshot(q, qd)
+    tcp = snap.frame("tcp")
+    n = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    d = float(n @ tcp.pos) - 0.03
+    y = float(tcp.pos[1]) - 0.03
+    walls = Walls([Wall("tcp", "y", ">=", y), Wall("tcp", "x", ">=", y, normal=(0.0, 1.0, 0.0)),
+                   Wall("tcp", "x", ">=", d, normal=tuple(n))])
+    plan = Plan(CartesianTarget(tcp.pos, tcp.rot), cartesian_limits(), constraints=(walls,))
+    problem = Controller(robot).problem(Measurement(snap, np.zeros(6)), plan)
+    rows = [problem.names.index(w.name) - problem.n for w in walls.walls]  # (names: the box's first)
+    A, lo = problem.A, problem.lower[problem.n:]
+    np.testing.assert_array_equal(A[rows[1]], A[rows[0]])
+    assert lo[rows[1]] == lo[rows[0]]
+    np.testing.assert_allclose(A[rows[2]], n @ tcp.jac[:3], atol=1e-12)
+    v = float(n @ (tcp.jac[:3] @ qd))
+    u = WALL_UNCERTAINTY  # (the wall's bound: uncapped, the frame coming back at the plan's speed)
+    bound = -bound_kernel(-float(n @ tcp.pos), -v, -d, 1.0, 0.004, u.dp, u.dv, u.nu_p, u.nu_v, u.da,
+                          walls.walls[2].variant == "paper", False, plan.return_speed)[0]
+    assert abs(lo[rows[2]] - (bound - n @ snap.jdot_qdot[snap.index("tcp")][:3])) < 1e-9
+
+
 ERRORS = {
     "unknown frame": ("frame fixture = pose(0.4, 0, 0.1);\nMoveTo pose(0, 0, 0.2) in fixtur;\n",
                       2, 27, "unknown frame 'fixtur'", "did you mean fixture"),
@@ -100,8 +151,9 @@ ERRORS = {
     "a world target in a frame": ("frame f = pose(0.4, 0, 0.1);\nMoveTo here in f;\n",
                                   2, 8, "only a pose(...) is given in a frame", None),
     "a tool as a frame": ("tool t = pose(0, 0, 0.05);\nMoveTo pose(0, 0, 0.2) in t;\n", 2, 27, "'t' is a tool, not a frame", None),
-    "a slanted wall": ("frame f = pose(0.4, 0, 0.1, 0, 30deg, 0);\nMoveTo pose(0.4, 0, 0.3) with \\z-wall>=0 in f;\n",
-                       2, 45, "is not along a world axis", None),
+    "a target beyond a slanted wall": ("frame f = pose(0.4, 0, 0.1, 0, 30deg, 0);\n"
+                                       "MoveTo pose(0.3, 0, 0.1) with \\z-wall>=0 in f;\n",
+                                       2, 8, "lies beyond its own wall z >= 0 in f", None),
     "a wall in a measured frame": ("MoveTo pose(0.4, 0, 0.3) with \\z-wall>=0.1 in ball;\n",
                                    1, 47, "a wall in a measured frame", None),
     "a speed in a frame": ("frame f = pose(0.4, 0, 0.1);\nMoveTo pose(0.4, 0, 0.3) with \\speed<=0.1 in f;\n",
@@ -223,6 +275,38 @@ def test_a_target_in_a_box_s_frame_turns_with_the_box_s_yaw(box_frame_run):
     assert np.linalg.norm(a["tcp_pos"][end] - target) < 2e-3, (a["tcp_pos"][end], target)
     turn = quat_matrix(a["tcp_quat"][end]).T @ rot
     assert np.arccos(np.clip((np.trace(turn) - 1) / 2, -1, 1)) < 0.02  # turned with the box, 50 deg in all
+
+
+# ----------------------------------------------------------------------------- a slanted wall, from the log
+#: a plane tilted 45 deg about y, its allowed side up and towards -x; the arc from its start below
+#: the circle's centre (0.45, 0.05, 0.40) through (0.53, 0.05, 0.40) would cut 1 cm into it
+SLOPE = np.array([0.4995, 0.05, 0.3505]), rot_y(np.radians(-45))[:, 2]
+SLANTED = """frame slope = pose(0.4995, 0.05, 0.3505, 0, -45deg, 0);
+MoveTo pose(0.45, 0.05, 0.32);
+MoveC pose(0.53, 0.05, 0.40), pose(0.45, 0.05, 0.48) with \\z-wall>=0 in slope \\speed<=0.3;
+"""
+
+
+@pytest.fixture(scope="module")
+def slanted_run():
+    session, result, summary = run_source(SLANTED, camera=False)
+    return session.arrays(), summary
+
+
+def test_a_slanted_wall_holds_the_tcp_on_its_side_of_the_plane(slanted_run):
+    a, summary = slanted_run
+    origin, normal = SLOPE
+    rows = rows_of(a, 1)
+    margin = (a["tcp_pos"][rows] - origin) @ normal  # the plane, from the log alone
+    worst = np.minimum.reduce([(a[f"tcp_pos_steps_{m}"][rows] - origin) @ normal for m in ("min", "max")])
+    assert margin.min() >= 0.0 and np.nanmin(worst) >= -1e-4  # (a box's corners: within its size)
+    assert margin.min() < 5e-3  # it came to the wall: the arc itself cuts 1 cm into the plane
+    phi = np.radians(np.linspace(-90, 0, 200))
+    arc = np.array([0.45, 0.05, 0.40]) + 0.08 * np.stack([np.cos(phi), np.zeros_like(phi), np.sin(phi)], axis=1)
+    assert ((arc - origin) @ normal).min() < -9e-3
+    # an arc does not slide along a wall: it ends blocked there, naming the slanted wall
+    assert summary["status"] == "failed" and "active: wall_tcp_n(-0.707,0,0.707)" in summary["reason"]
+    assert summary["walls"][0]["normal"] == pytest.approx(list(normal))
 
 
 # ----------------------------------------------------------------------------- MoveC with a tool, from the log

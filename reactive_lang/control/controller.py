@@ -23,7 +23,7 @@ from reactive_lang.control.bounds import Uncertainty
 from reactive_lang.control.constraints import Constraint, RowContext, RunState
 from reactive_lang.control.constraints.joint import JointBox, TorqueRows
 from reactive_lang.control.constraints.task_limits import TaskAcceleration, TaskVelocity
-from reactive_lang.control.constraints.wall import AXIS_INDEX, WALL_TARGET_SLACK
+from reactive_lang.control.constraints.wall import WALL_TARGET_SLACK
 from reactive_lang.control.otg import MotionLimits, OtgResult, TrajectoryGenerator
 from reactive_lang.control.plan import Plan
 from reactive_lang.control.qp import QpError, QpLayout, QpProblem, QpSolution, elastic
@@ -290,7 +290,7 @@ def planned_position(plan: Plan, frame: str = "tcp") -> tuple[np.ndarray, tuple[
         for wall in getattr(family, "walls", ()):
             if wall.frame == frame and wall.margin(pos) < 0.0:
                 inset = WALL_TARGET_SLACK + (0.0 if plan.nominal else float(wall.unc.dp + wall.unc.nu_p))
-                pos[AXIS_INDEX[wall.axis]] = wall.value + (inset if wall.side == ">=" else -inset)
+                pos = wall.onto(pos, inset)
                 moved.append(wall.name)
     return pos, tuple(moved)
 

@@ -645,9 +645,10 @@ class Compiler:
         return tuple(out)
 
     def wall_in_frame(self, m: ast.Modifier, wall) -> WallSpec | None:
-        """``\\z-wall>=0.05 in f``: the wall across the frame's own axis, as a wall across the world
-        axis that one lies along (a frame turned by multiples of 90 degrees), or None after an
-        error.  A wall stays a plane across a world axis; one across a slanted axis is refused."""
+        """``\\z-wall>=0.05 in f``: the wall across the frame's own axis in the world, or None after
+        an error: across the world axis that one lies along (a frame turned by multiples of 90
+        degrees), or else the slanted half-space ``n·p side value + n·o`` of the frame's axis n and
+        origin o (``WallSpec.normal``)."""
         if not isinstance(wall, WallSpec):
             self.error(f"only a wall is given in a frame, not \\{m.name}", m.frame.span, "drop the 'in ...'")
             return None
@@ -660,11 +661,9 @@ class Compiler:
             return None
         normal = frame.rot[:, "xyz".index(wall.axis)]
         k = int(np.argmax(np.abs(normal)))
-        if abs(abs(normal[k]) - 1.0) > 1e-6:
-            self.error(f"the {wall.axis} axis of '{m.frame.id}' is not along a world axis: a wall across it "
-                       "would be slanted, and walls are planes across x, y or z", m.frame.span,
-                       "turn the frame by multiples of 90deg, or give the wall in the world")
-            return None
+        if abs(abs(normal[k]) - 1.0) > 1e-6:  # slanted
+            return replace(wall, value=float(wall.value + normal @ frame.pos), normal=tuple(float(c) for c in normal),
+                           given=f"{wall.axis} {wall.side} {wall.value:g} in {m.frame.id}")
         sign = 1.0 if normal[k] > 0 else -1.0
         side = wall.side if sign > 0 else ("<=" if wall.side == ">=" else ">=")
         return replace(wall, axis="xyz"[k], side=side, value=float(frame.pos[k] + sign * wall.value))
@@ -723,7 +722,8 @@ class Compiler:
     def check_walls(self, walls: list[WallSpec], first_motion: bool) -> None:
         by_axis: dict[str, list[WallSpec]] = {}
         for w in walls:
-            by_axis.setdefault(w.axis, []).append(w)
+            if w.normal is None:  # (walls across a world axis: opposite sides of one coordinate)
+                by_axis.setdefault(w.axis, []).append(w)
         for axis, ws in by_axis.items():
             lows = [w for w in ws if w.side == ">="]
             highs = [w for w in ws if w.side == "<="]
@@ -739,6 +739,11 @@ class Compiler:
                 for frame in w.frames:
                     p = self.start.frames.get(frame)
                     if p is None:
+                        continue
+                    if w.normal is not None:  # slanted: by how much it is beyond
+                        m = float(w.margin(p))
+                        if m < 0:
+                            bad.append(f"{frame} {-1e3 * m:.1f} mm beyond {w.text}")
                         continue
                     x = p["xyz".index(w.axis)]
                     if (w.side == ">=" and x < w.value) or (w.side == "<=" and x > w.value):
@@ -803,10 +808,10 @@ class Compiler:
             m = float(w.margin(pos))
             inset = WALL_TARGET_SLACK + (0.0 if nominal else float(w.unc.dp + w.unc.nu_p))
             if m < 0:
-                self.error(f"{what} lies beyond its own wall {w.axis} {w.side} {w.value:g} (line {w.span.line}) "
+                self.error(f"{what} lies beyond its own wall {w.text} (line {w.span.line}) "
                            f"by {-1e3 * m:.1f} mm: the move could never end", span, "move the target or the wall")
             elif m < inset:
-                self.error(f"{what} lies {1e3 * m:.1f} mm inside its wall {w.axis} {w.side} {w.value:g} "
+                self.error(f"{what} lies {1e3 * m:.1f} mm inside its wall {w.text} "
                            f"(line {w.span.line}), within the {1e3 * inset:.1f} mm the robust bound keeps the {frame} "
                            "from it: the move could never end", span,
                            "move the target or the wall, or lower the wall's uncertainty")

@@ -100,8 +100,8 @@ def check_start(st: CompiledStatement, ctx: LoweringContext) -> None:
         for frame in w.frames:
             m = float(w.margin(where[frame]))
             if m < 0:
-                raise LoweringError(f"the {frame} starts {-1e3 * m:.1f} mm beyond the wall {w.axis} {w.side} "
-                                    f"{w.value:g} (line {w.span.line}): refused before motion (bring the arm "
+                raise LoweringError(f"the {frame} starts {-1e3 * m:.1f} mm beyond the wall {w.text} "
+                                    f"(line {w.span.line}): refused before motion (bring the arm "
                                     "to the allowed side first)")
 
 

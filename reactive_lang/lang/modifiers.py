@@ -39,13 +39,16 @@ class WallSpec:
     """``\\<axis>-wall<side><value>`` on the listed frames.
 
     Attributes:
-        axis: ``x``, ``y`` or ``z`` (world axes).
+        axis: ``x``, ``y`` or ``z`` (world axes; a slanted wall's: the axis of its frame).
         side: ``>=`` or ``<=``: the allowed half-space.
-        value: the wall's position along the axis [m].
+        value: the wall's position along the axis [m] (a slanted wall's: along its normal).
         frames: the robot frames it applies to (``tcp``, ``elbow``; ``tool``: the active tool's
             point, in place of the TCP).
         unc: uncertainty of the frames' positions and velocities (Section 5).
         span: where it was declared.
+        normal: a slanted wall's unit world normal (3,) (a wall across a turned frame's axis,
+            ``\\z-wall>=0 in slope``): the half-space ``n·p side value``; None: across ``axis``.
+        given: a slanted wall as written (``z >= 0 in slope``), for messages.
     """
 
     axis: str
@@ -54,10 +57,17 @@ class WallSpec:
     frames: tuple[str, ...]
     unc: Uncertainty
     span: ast.Span
+    normal: tuple[float, float, float] | None = None
+    given: str = ""
 
     def margin(self, points: np.ndarray) -> np.ndarray:
         """Signed distance [m] of ``points`` (..., 3) to the wall, positive on the allowed side."""
-        return wall_margin(self.axis, self.side, self.value, points)
+        return wall_margin(self.axis, self.side, self.value, points, self.normal)
+
+    @property
+    def text(self) -> str:
+        """The wall in words: ``y >= -0.05``; a slanted one as written, ``z >= 0 in slope``."""
+        return self.given if self.normal is not None else f"{self.axis} {self.side} {self.value:g}"
 
     def apply(self, s: "Settings") -> None:
         s.walls.append(self)
@@ -178,8 +188,8 @@ class Settings:
             LoweringError: ``\\visibility`` without a camera (``camera`` None).
         """
         out: list = []
-        walls = [Wall(frames[frame], w.axis, w.side, w.value, unc=w.unc, variant=variant, period=period)
-                 for w in self.walls for frame in w.frames]
+        walls = [Wall(frames[frame], w.axis, w.side, w.value, unc=w.unc, variant=variant, period=period,
+                      normal=w.normal) for w in self.walls for frame in w.frames]
         if walls:
             out.append(Walls(walls))
         v = self.visibility

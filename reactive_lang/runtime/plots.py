@@ -129,7 +129,7 @@ def distinct_walls(walls) -> list:
     again for each REPL input (another span) is one wall to draw."""
     seen: dict[tuple, object] = {}
     for w in walls:
-        seen.setdefault((w.axis, w.side, w.value, tuple(w.frames)), w)
+        seen.setdefault((w.axis, w.side, w.value, tuple(w.frames), w.normal), w)
     return list(seen.values())
 
 
@@ -152,8 +152,13 @@ def paths_figure(plt, a: dict, walls):
             ax.plot(*a["tcp_pos"][-1, [i, j]], "r*", ms=12, label="③ end")
         axis_names = "xyz"[i], "xyz"[j]
         for w in distinct_walls(walls):
-            label = f"wall {w.axis} {w.side} {w.value:g} m"
-            if w.axis == axis_names[1]:
+            label = f"wall {w.text} m" if w.normal is None else f"wall {w.text}"
+            if w.normal is not None:  # slanted: a line where the view looks along the plane
+                n = np.asarray(w.normal)
+                if abs(n[3 - i - j]) < 1e-9:  # (3 - i - j: the axis the view looks along)
+                    a0 = np.array([n[i], n[j]]) * w.value  # the plane's point nearest the origin
+                    ax.axline(tuple(a0), tuple(a0 + [-n[j], n[i]]), color="r", lw=2, label=label)
+            elif w.axis == axis_names[1]:
                 ax.axhline(w.value, color="r", lw=2, label=label)
             elif w.axis == axis_names[0]:
                 ax.axvline(w.value, color="r", lw=2, label=label)
@@ -207,7 +212,7 @@ def margins_figure(plt, a: dict, walls):
     for w in distinct_walls(walls):
         for frame in w.frames:
             fmt, label = style[frame]
-            ax1.plot(t, 1e3 * w.margin(a[f"{frame}_pos"]), fmt, label=f"{label} to wall {w.axis} {w.side} {w.value:g}")
+            ax1.plot(t, 1e3 * w.margin(a[f"{frame}_pos"]), fmt, label=f"{label} to wall {w.text}")
     ax1.set_xlabel("t [s]")
     ax1.set_ylabel("wall margin [mm]")
     ax2 = ax1.twinx()

@@ -17,6 +17,7 @@ import numpy as np
 
 from reactive_lang.control.active import ACTIVE_FAMILIES, ACTIVE_BITS, bits_of
 from reactive_lang.control.controller import Command
+from reactive_lang.control.constraints.wall import worst_corner
 from reactive_lang.lang.modifiers import WallSpec
 from reactive_lang.robot.spec import JointLimits
 from reactive_lang.runtime.kernels import first_call_since
@@ -99,11 +100,13 @@ def violated_reason(violations: list[Violation]) -> str:
 def frame_margin(a: dict, frame: str, wall: WallSpec) -> np.ndarray:
     """Worst margin [m] (K,) of ``frame`` to ``wall`` in each row of the log ``a``: at the row's
     state, and, where the log has them (the simulator's), at every physics step of the row's cycle
-    (``{frame}_pos_steps_min``/``_max``: an axis-aligned wall's worst point is a corner of the
-    frame's box)."""
+    (``{frame}_pos_steps_min``/``_max``: a wall's worst point is a corner of the frame's box, the
+    min or max corner for one across a world axis, ``worst_corner`` for a slanted one)."""
     m = wall.margin(a[f"{frame}_pos"])
-    for side in ("min", "max"):
-        key = f"{frame}_pos_steps_{side}"
+    lo, hi = a.get(f"{frame}_pos_steps_min"), a.get(f"{frame}_pos_steps_max")
+    if wall.normal is not None and lo is not None and hi is not None:
+        return np.fmin(m, wall.margin(worst_corner(wall.side, lo, hi, wall.normal)))
+    for key in (f"{frame}_pos_steps_min", f"{frame}_pos_steps_max"):
         if key in a:
             m = np.fmin(m, wall.margin(a[key]))  # (NaN: a row whose cycle was not stepped)
     return m
@@ -155,7 +158,7 @@ def statement_violations(a: dict, walls, visibility: bool, limits: JointLimits, 
             m = frame_margin(a, frame, w)
             bad = m < 0
             if np.any(bad):
-                out.append(Violation(f"wall {w.axis} {w.side} {w.value:g} (line {w.span.line})", frame,
+                out.append(Violation(f"wall {w.text} (line {w.span.line})", frame,
                                      -1e3 * float(m.min()), "mm", float(t[np.argmax(bad)])))
     lo, hi, speed = joint_extremes(a)
     beyond = np.maximum(limits.q_min - lo, hi - limits.q_max)
@@ -206,18 +209,22 @@ def declared_wall_margins(a: dict, walls_by_statement) -> dict[str, float | None
 
 def _wall_key(w: WallSpec) -> tuple:
     """What makes two declared walls one entry of the summary's ``walls``."""
-    return (w.axis, w.side, float(w.value), tuple(w.frames))
+    return (w.axis, w.side, float(w.value), tuple(w.frames), w.normal)
 
 
 def declared_walls(walls_by_statement) -> list[dict]:
     """Each wall declared in the run, once: ``axis``, ``side``, ``value`` [m], ``frames`` and the
-    ``statements`` (indices into the log's ``statement``) that declared it (for ``rlang view``)."""
+    ``statements`` (indices into the log's ``statement``) that declared it (for ``rlang view``); a
+    slanted wall adds its unit world ``normal`` (the half-space ``normal·p side value``; its
+    ``axis`` is then its frame's)."""
     out: dict[tuple, dict] = {}
     for i, walls in enumerate(walls_by_statement):
         for w in walls:
             key = _wall_key(w)
             entry = out.setdefault(key, {"axis": w.axis, "side": w.side, "value": float(w.value),
                                          "frames": list(w.frames), "statements": []})
+            if w.normal is not None:
+                entry["normal"] = list(w.normal)
             entry["statements"].append(i)
     return list(out.values())
 
@@ -367,7 +374,8 @@ class Recorder:
                  "elbow_pos_steps_min": f[2], "elbow_pos_steps_max": f[3]}
         walls = self.walls_by_statement[-1] if self.walls_by_statement else ()
         boxed = {"tcp": f[0:2], "elbow": f[2:4]}  # (a tool's point has no boxes: its rows are checked per cycle)
-        margins = [float(w.margin(boxed[frame]).min()) for w in walls for frame in w.frames if frame in boxed]
+        margins = [float(w.margin(boxed[frame] if w.normal is None else worst_corner(w.side, *boxed[frame], w.normal)).min())
+                   for w in walls for frame in w.frames if frame in boxed]
         self.log.amend(**boxes, q_steps_min=bounds.joints[0], q_steps_max=bounds.joints[1],
                        qd_steps_absmax=bounds.joints[2], wall_margin_steps_m=min(margins) if margins else math.nan)
 

@@ -33,21 +33,27 @@ class RunFileError(ValueError):
 @dataclass
 class Wall:
     """A declared wall (``summary["walls"]``): ``axis`` ``side`` ``value`` [m] on ``frames``,
-    declared by the log's ``statements`` (indices)."""
+    declared by the log's ``statements`` (indices); a slanted one's unit world ``normal`` (3,):
+    the half-space ``normal·p side value``."""
 
     axis: str
     side: str
     value: float
     frames: tuple[str, ...]
     statements: tuple[int, ...]
+    normal: tuple[float, float, float] | None = None
 
     @property
     def label(self) -> str:
+        if self.normal is not None:
+            n = ", ".join(f"{c:.3g}" for c in self.normal)
+            return f"wall ({n})·p{self.side}{self.value:.3g} ({', '.join(self.frames)})"
         return f"\\{self.axis}-wall{self.side}{self.value:g} ({', '.join(self.frames)})"
 
     def margins(self, a: dict) -> np.ndarray:
         """The smallest margin [m] of its frames per row (K,), NaN in rows of other statements."""
-        m = np.min([wall_margin(self.axis, self.side, self.value, a[f"{f}_pos"]) for f in self.frames], axis=0)
+        m = np.min([wall_margin(self.axis, self.side, self.value, a[f"{f}_pos"], self.normal) for f in self.frames],
+                   axis=0)
         return np.where(np.isin(a["statement"], self.statements), m, np.nan)
 
 
@@ -108,7 +114,8 @@ class RunData:
     @classmethod
     def from_summary(cls, a: dict, summary: dict) -> "RunData":
         """From a log's arrays and a summary dict (``Session.summary``; {} when there is none)."""
-        walls = [Wall(w["axis"], w["side"], float(w["value"]), tuple(w["frames"]), tuple(w["statements"]))
+        walls = [Wall(w["axis"], w["side"], float(w["value"]), tuple(w["frames"]), tuple(w["statements"]),
+                      tuple(w["normal"]) if w.get("normal") is not None else None)
                  for w in summary.get("walls") or []]
         return cls(a, list(summary.get("statements") or []), list(summary.get("events") or []), walls,
                    summary.get("robot"), summary.get("scenario"))

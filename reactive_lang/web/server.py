@@ -22,6 +22,7 @@ import time
 
 import numpy as np
 
+from reactive_lang.control.constraints.wall import wall_margin
 from reactive_lang.lang.modifiers import VisibilitySpec
 from reactive_lang.web import DEFAULT_HOST, DEFAULT_PORT
 from reactive_lang.web.run_data import NEAR_WALL_M, RunData
@@ -70,6 +71,29 @@ def free_port(host: str = DEFAULT_HOST) -> int:
 
 def is_local(host: str) -> bool:
     return host in ("127.0.0.1", "localhost", "::1")
+
+
+def _to_wall(w, p: np.ndarray) -> float:
+    """The signed distance [m] of the point ``p`` (3,) from the wall ``w`` (``run_data.Wall``)."""
+    return float(wall_margin(w.axis, w.side, w.value, p, w.normal))
+
+
+def _z_to(n: np.ndarray) -> np.ndarray:
+    """The unit quaternion (w, x, y, z) turning the z axis onto the unit vector ``n`` (3,)."""
+    axis = np.cross([0.0, 0.0, 1.0], n)
+    s, c = float(np.linalg.norm(axis)), float(n[2])
+    if s < 1e-12:
+        return np.array([1.0, 0.0, 0.0, 0.0]) if c > 0 else np.array([0.0, 1.0, 0.0, 0.0])
+    half = 0.5 * math.atan2(s, c)
+    return np.concatenate([[math.cos(half)], math.sin(half) * axis / s])
+
+
+def _quat_matrix(q: np.ndarray) -> np.ndarray:
+    """The rotation (3, 3) of the unit quaternion ``q`` (w, x, y, z)."""
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
 
 
 def _thin(n: int, limit: int = MAX_PATH_POINTS) -> np.ndarray:
@@ -249,15 +273,22 @@ class ViewServer:
         a = self.data.a
         centre = np.nanmean(a["tcp_pos"], axis=0)
         for w in self.data.walls[len(self._walls):]:
-            i = "xyz".index(w.axis)
+            i = "xyz".index(w.axis) if w.normal is None else 2  # (a slanted plane: its box's z along the normal)
             dims = np.array([1.4, 1.4, 1.4])
             dims[i] = 0.002
-            pos = centre.copy()
-            pos[i] = w.value
-            pos[2] = 0.7 if i != 2 else w.value
             k = len(self._walls)
-            plane = sc.add_box(f"/walls/{k}", dimensions=tuple(dims), position=tuple(pos), color=WALL_COLOR,
-                               opacity=0.25, cast_shadow=False, receive_shadow=False)
+            if w.normal is None:
+                pos = centre.copy()
+                pos[i] = w.value
+                pos[2] = 0.7 if i != 2 else w.value
+                plane = sc.add_box(f"/walls/{k}", dimensions=tuple(dims), position=tuple(pos), color=WALL_COLOR,
+                                   opacity=0.25, cast_shadow=False, receive_shadow=False)
+            else:  # the plane's point nearest the run's mean TCP, turned so that its z is the normal
+                n = np.asarray(w.normal, float)
+                pos = centre + (w.value - n @ centre) * n
+                plane = sc.add_box(f"/walls/{k}", dimensions=tuple(dims), position=tuple(pos),
+                                   wxyz=tuple(_z_to(n)), color=WALL_COLOR, opacity=0.25, cast_shadow=False,
+                                   receive_shadow=False)
             patch_dims = np.full(3, 0.08)
             patch_dims[i] = 0.004
             patch = sc.add_box(f"/walls/{k}/near", dimensions=tuple(patch_dims), color=NEAR_COLOR, opacity=0.8,
@@ -342,12 +373,16 @@ class ViewServer:
         for (w, plane, patch), m in zip(self._walls, self._margins):
             active = bool(np.isfinite(m[row]))
             plane.visible = active
-            frame = min(w.frames, key=lambda f: abs(a[f"{f}_pos"][row]["xyz".index(w.axis)] - w.value))
-            closest = abs(a[f"{frame}_pos"][row]["xyz".index(w.axis)] - w.value)
+            frame = min(w.frames, key=lambda f: abs(_to_wall(w, a[f"{f}_pos"][row])))
+            closest = abs(_to_wall(w, a[f"{frame}_pos"][row]))
             patch.visible = active and closest < NEAR_WALL_M
             if patch.visible:
                 local = np.asarray(a[f"{frame}_pos"][row], dtype=float) - np.asarray(plane.position, dtype=float)
-                local["xyz".index(w.axis)] = 0.0
+                if w.normal is None:
+                    local["xyz".index(w.axis)] = 0.0
+                else:  # in the turned plane's frame, on it
+                    local = _quat_matrix(np.asarray(plane.wxyz, float)).T @ local
+                    local[2] = 0.0
                 patch.position = local
                 near.append(f"{w.label}: {frame} at {1e3 * closest:.1f} mm")
         return near
