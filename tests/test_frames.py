@@ -154,8 +154,6 @@ ERRORS = {
     "a target beyond a slanted wall": ("frame f = pose(0.4, 0, 0.1, 0, 30deg, 0);\n"
                                        "MoveTo pose(0.3, 0, 0.1) with \\z-wall>=0 in f;\n",
                                        2, 8, "lies beyond its own wall z >= 0 in f", None),
-    "a wall in a measured frame": ("MoveTo pose(0.4, 0, 0.3) with \\z-wall>=0.1 in ball;\n",
-                                   1, 47, "a wall in a measured frame", None),
     "a speed in a frame": ("frame f = pose(0.4, 0, 0.1);\nMoveTo pose(0.4, 0, 0.3) with \\speed<=0.1 in f;\n",
                            2, 46, "only a wall is given in a frame", None),
     "a frame out of scope": ("repeat 1 { frame f = pose(0.4, 0, 0.1); }\nMoveTo pose(0, 0, 0.2) in f;\n",
@@ -260,13 +258,15 @@ def box_frame_run():
     box, ball = scene.objects
     scene = scene.with_(objects=(replace(box, yaw=float(BOX_YAW)), ball))
     session, result, summary = run_source("frame grip = pose(0.04, 0, 0.12, 0, 0, 20deg) in blue_box;\n"
-                                          "MoveTo pose(0, 0.03, 0) in grip;\n", scenario=scene)
+                                          "MoveTo pose(0, 0.03, 0) in grip;\n"
+                                          "MoveTo here + (0.12, 0.08, 0) with \\x-wall<=0.07 in blue_box \\timeout=0.8s;\n",
+                                          scenario=scene)
     return session.arrays(), summary
 
 
 def test_a_target_in_a_box_s_frame_turns_with_the_box_s_yaw(box_frame_run):
     a, summary = box_frame_run
-    assert summary["status"] == "completed", summary["reason"]
+    assert summary["statements"][0]["status"] == "completed", summary["statements"][0]["reason"]
     end = rows_of(a, 0)[-1]
     box_rot, box_pos = quat_matrix(a["object_quat"][end, 0]), a["object_pos"][end, 0]  # the true pose
     assert abs(np.arctan2(box_rot[1, 0], box_rot[0, 0]) - BOX_YAW) < 1e-6
@@ -275,6 +275,23 @@ def test_a_target_in_a_box_s_frame_turns_with_the_box_s_yaw(box_frame_run):
     assert np.linalg.norm(a["tcp_pos"][end] - target) < 2e-3, (a["tcp_pos"][end], target)
     turn = quat_matrix(a["tcp_quat"][end]).T @ rot
     assert np.arccos(np.clip((np.trace(turn) - 1) / 2, -1, 1)) < 0.02  # turned with the box, 50 deg in all
+
+
+def test_a_wall_in_a_box_s_frame_is_placed_by_its_measured_pose(box_frame_run):
+    """``\\x-wall<=0.07 in blue_box``: the plane across the box's own x axis (turned 30 deg), 7 cm
+    from its centre, placed where the camera measured the box; the move's target lies beyond it."""
+    a, summary = box_frame_run
+    rows = rows_of(a, 1)
+    box_rot, box_pos = quat_matrix(a["object_quat"][rows[0], 0]), a["object_pos"][rows[0], 0]  # the true pose
+    normal = box_rot[:, 0]
+    margin = 0.07 - (a["tcp_pos"][rows] - box_pos) @ normal
+    assert margin.min() >= 0.0
+    assert margin[-1] < 4e-3  # held at the wall (its robust margin: 2.5 mm), short of the target
+    target = a["tcp_pos"][rows[0]] + [0.12, 0.08, 0.0]
+    assert 0.07 - (target - box_pos) @ normal < -0.05
+    assert summary["statements"][1]["status"] == "timeout"  # (a blocked move would take a second at rest to say so)
+    (placed,) = [w for w in summary["walls"] if 1 in w["statements"]]  # the camera's estimate of the yaw
+    assert np.degrees(np.arccos(np.clip(np.dot(placed["normal"], normal), -1, 1))) < 1.5
 
 
 # ----------------------------------------------------------------------------- a slanted wall, from the log

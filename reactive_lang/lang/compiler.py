@@ -648,22 +648,19 @@ class Compiler:
         """``\\z-wall>=0.05 in f``: the wall across the frame's own axis in the world, or None after
         an error: across the world axis that one lies along (a frame turned by multiples of 90
         degrees), or else the slanted half-space ``n·p side value + n·o`` of the frame's axis n and
-        origin o (``WallSpec.normal``)."""
+        origin o (``WallSpec.normal``); in a measured frame, that half-space in the object's
+        coordinates (``WallSpec.base``), placed in the world when the statement starts."""
         if not isinstance(wall, WallSpec):
             self.error(f"only a wall is given in a frame, not \\{m.name}", m.frame.span, "drop the 'in ...'")
             return None
         frame = self.frame_ref(m.frame)
         if frame is None:
             return None
-        if frame.base is not None:
-            self.error(f"a wall in a measured frame (in {frame.base}) is not supported: walls are fixed before "
-                       "motion", m.frame.span, "give the wall in the world or in a declared frame")
-            return None
         normal = frame.rot[:, "xyz".index(wall.axis)]
         k = int(np.argmax(np.abs(normal)))
-        if abs(abs(normal[k]) - 1.0) > 1e-6:  # slanted
+        if frame.base is not None or abs(abs(normal[k]) - 1.0) > 1e-6:  # measured (placed at run time), or slanted
             return replace(wall, value=float(wall.value + normal @ frame.pos), normal=tuple(float(c) for c in normal),
-                           given=f"{wall.axis} {wall.side} {wall.value:g} in {m.frame.id}")
+                           given=f"{wall.axis} {wall.side} {wall.value:g} in {m.frame.id}", base=frame.base)
         sign = 1.0 if normal[k] > 0 else -1.0
         side = wall.side if sign > 0 else ("<=" if wall.side == ">=" else ">=")
         return replace(wall, axis="xyz"[k], side=side, value=float(frame.pos[k] + sign * wall.value))
@@ -721,6 +718,7 @@ class Compiler:
     # -------------------------------------------------------------- checks
     def check_walls(self, walls: list[WallSpec], first_motion: bool) -> None:
         by_axis: dict[str, list[WallSpec]] = {}
+        walls = [w for w in walls if w.base is None]  # (a measured frame's are placed at run time)
         for w in walls:
             if w.normal is None:  # (walls across a world axis: opposite sides of one coordinate)
                 by_axis.setdefault(w.axis, []).append(w)
@@ -801,9 +799,10 @@ class Compiler:
 
     def check_frame(self, what: str, frame: str, pos: np.ndarray, walls, span: ast.Span, nominal: bool) -> None:
         """``frame`` at ``pos`` [m] (3,) where a statement ends: on the allowed side of each of the
-        statement's walls on that frame, and farther from it than the robust bound keeps the frame."""
+        statement's walls on that frame, and farther from it than the robust bound keeps the frame
+        (not a wall in a measured frame: placed at run time, ``lower.check_start``)."""
         for w in walls:
-            if frame not in w.frames:
+            if frame not in w.frames or w.base is not None:
                 continue
             m = float(w.margin(pos))
             inset = WALL_TARGET_SLACK + (0.0 if nominal else float(w.unc.dp + w.unc.nu_p))

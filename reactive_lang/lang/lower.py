@@ -20,7 +20,7 @@ from reactive_lang.control.path import Arc
 from reactive_lang.control.plan import CartesianTarget, JointTarget, Plan, cartesian_limits, joint_motion_limits
 from reactive_lang.lang.compiler import CompiledStatement
 from reactive_lang.lang.errors import LoweringError
-from reactive_lang.lang.modifiers import TOOL_POINT
+from reactive_lang.lang.modifiers import TOOL_POINT, WallSpec
 from reactive_lang.linalg import axis_angle
 from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.vision.interaction import CameraModel
@@ -87,6 +87,37 @@ def object_offset(spec, plan_rot: np.ndarray) -> np.ndarray:
     return spec.offset + plan_rot @ spec.rot.T @ spec.frame_offset
 
 
+def place_walls(st: CompiledStatement, locate: Callable[[str], np.ndarray | None],
+                object_yaw: Callable[[str], float] | None) -> CompiledStatement:
+    """``st`` with its walls in measured frames (``WallSpec.base``) placed in the world: the
+    object's measured frame now (``locate``: its position [m] (3,); ``object_yaw``: its yaw [rad],
+    None for world-aligned) turns the wall's normal and moves its plane; ``st`` itself when it has
+    none.
+
+    Raises:
+        LoweringError: the object is not found (the statement cannot start).
+    """
+    if not any(w.base is not None for w in st.walls):
+        return st
+    placed = []
+    for m in st.modifiers:
+        if isinstance(m, WallSpec) and m.base is not None:
+            pos = locate(m.base)
+            if pos is None:
+                raise LoweringError(f"'{m.base}' is not visible: the camera found no object to place the wall "
+                                    f"{m.text} (line {m.span.line}) on")
+            n = object_frame(object_yaw(m.base) if object_yaw is not None else 0.0) @ np.asarray(m.normal)
+            m = replace(m, normal=tuple(float(c) for c in n), value=float(m.value + n @ pos), base=None)
+        placed.append(m)
+    return replace(st, modifiers=tuple(placed))
+
+
+def without_measured_walls(st: CompiledStatement) -> CompiledStatement:
+    """``st`` without the walls in measured frames (a statement that failed to place them: what
+    the recorder keeps for it)."""
+    return replace(st, modifiers=tuple(m for m in st.modifiers if not (isinstance(m, WallSpec) and m.base is not None)))
+
+
 def check_start(st: CompiledStatement, ctx: LoweringContext) -> None:
     """A statement may not start with the arm beyond one of its walls: it is refused (no motion),
     naming the wall, the frame and by how much.  (The controller's invariant sets assume the
@@ -113,6 +144,7 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
             found, target out of reach, joint goal outside the limits, visibility without a camera,
             a non-finite target, a ``MoveC`` whose start, via point and target span no circle).
     """
+    st = place_walls(st, ctx.locate, ctx.object_yaw)  # (the interpreter has placed them already)
     check_start(st, ctx)
     settings = st.settings
     tool = settings.tool  # the controlled point: the tool's frame, or the TCP

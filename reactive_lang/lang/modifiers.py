@@ -49,6 +49,10 @@ class WallSpec:
         normal: a slanted wall's unit world normal (3,) (a wall across a turned frame's axis,
             ``\\z-wall>=0 in slope``): the half-space ``n·p side value``; None: across ``axis``.
         given: a slanted wall as written (``z >= 0 in slope``), for messages.
+        base: a wall in a measured frame (``\\z-wall>=0.02 in red_box``): the scene object whose
+            frame ``normal`` and ``value`` are given in (the wall is ``normal·p side value`` in
+            the object's coordinates); ``lower.place_walls`` puts it in the world when the
+            statement starts.  None: ``normal`` and ``value`` are the world's.
     """
 
     axis: str
@@ -59,6 +63,7 @@ class WallSpec:
     span: ast.Span
     normal: tuple[float, float, float] | None = None
     given: str = ""
+    base: str | None = None
 
     def margin(self, points: np.ndarray) -> np.ndarray:
         """Signed distance [m] of ``points`` (..., 3) to the wall, positive on the allowed side."""

@@ -26,7 +26,7 @@ import numpy as np
 from reactive_lang.control.plan import Plan
 from reactive_lang.lang.compiler import CompiledStatement, TargetSpec, first_motion
 from reactive_lang.lang.errors import LoweringError
-from reactive_lang.lang.lower import LoweringContext, lower, object_frame
+from reactive_lang.lang.lower import LoweringContext, lower, object_frame, place_walls, without_measured_walls
 from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.runtime.flow import Flow
 from reactive_lang.runtime.recorder import RunResult, StatementResult, run_outcome
@@ -382,10 +382,23 @@ class Interpreter:
             self.leaves += 1
             self.plant.statement_started(st)
 
+    def _placed(self, st: CompiledStatement) -> tuple[CompiledStatement, str | None]:
+        """``st`` with its walls in measured frames placed in the world from the measured state
+        now (``lower.place_walls``: the recorder checks the placed walls), and None; or, where an
+        object cannot be found, ``st`` without them and the reason (the statement then fails)."""
+        if not any(w.base is not None for w in st.walls):
+            return st, None
+        pose = self.plant.start_pose(st)
+        try:
+            return place_walls(st, pose.locate, pose.object_yaw), None
+        except LoweringError as exc:
+            return without_measured_walls(st), str(exc)
+
     def _begin(self, st: CompiledStatement, final: bool = False) -> Outcome | None:
         """Lower ``st`` at the measured state and start its runner (``final``: it completes at rest
         whether or not it is the program's last, ``_final``): None, or the outcome of a statement
         that cannot start (nothing moves)."""
+        st, unplaced = self._placed(st)
         self._begin_record(st)
         if self.tick.interrupted:
             return Outcome(StatementStatus.INTERRUPTED, "interrupted before start")
@@ -403,6 +416,8 @@ class Interpreter:
                               obstacles=s.obstacles, table_z=s.table_z,
                               holding=hand is not None and hand.held is not None, object_yaw=pose.object_yaw)
         try:
+            if unplaced is not None:
+                raise LoweringError(unplaced)
             plan = lower(st, ctx)
         except LoweringError as exc:
             failed = Outcome(StatementStatus.FAILED, str(exc))

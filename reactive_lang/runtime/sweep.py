@@ -110,7 +110,7 @@ def run_trial(spec: TrialSpec) -> dict:
         program = session.load(spec.source, spec.file)
         result = session.run_program(program)
         arrays = session.arrays()
-        walls = [w for st in program.statements for w in st.walls]
+        walls = [w for st in program.statements for w in st.walls if w.base is None]  # (measured: placed per run)
         bounds = [st.visibility.unc_px for st in program.statements if st.visibility is not None]
         row = {"seed": spec.seed, "status": result.status, "reason": result.reason,
                **margins_from_log(arrays, walls, session.robot.limits,
