@@ -215,3 +215,38 @@ def test_movec_keeps_a_wall_its_arc_crosses():
     assert st["status"] == "blocked" and "wall_tcp_y<=0.05" in st["reason"]
     p = a["tcp_pos"][a["statement"] == 1]
     assert p[:, 1].max() <= 0.05 and p[:, 1].max() > 0.045  # up to the wall, not beyond
+
+
+#: a joint-space tour with fly-by zones: MoveJ into MoveJ (a corner), MoveJ into MoveTo
+JOINT_ZONES = ("MoveJ [0, -30deg, 0, -130deg, 0, 100deg, 45deg] with \\zone=3cm;\n"
+               "MoveJ [20deg, -10deg, 0, -110deg, 0, 100deg, 45deg] with \\zone=3cm;\n"
+               "MoveTo pose(0.55, 0.14, 0.40);\n")
+
+
+@pytest.fixture(scope="module")
+def joint_zone_run():
+    return _run(JOINT_ZONES)
+
+
+def test_a_joint_move_s_zone_passes_its_goal_posture_s_tcp_within_the_radius_without_slowing(joint_zone_run):
+    """\\zone on MoveJ (RAPID's MoveJ ... z30): measured from where the goal posture puts the TCP
+    (forward kinematics here, of the logged model), handed over without a stop to the next
+    MoveJ and to a MoveTo; the last target reached."""
+    from reactive_lang.robot.model import RobotModel
+
+    result, summary, a = joint_zone_run
+    assert result.status == "completed", result.reason
+    robot = RobotModel()
+    v = speed(a)
+    for k, q in ((0, [0, -30, 0, -130, 0, 100, 45]), (1, [20, -10, 0, -110, 0, 100, 45])):
+        assert summary["statements"][k]["reason"].startswith("zone: handed over")
+        via = robot.frame_pose(np.radians(q), robot.spec.tcp)[0]
+        d = np.linalg.norm(a["tcp_pos"] - via, axis=1)
+        assert d.min() <= 0.03
+        assert v[d <= 0.03].min() >= 0.05, (k, v[d <= 0.03].min())
+    assert np.linalg.norm(a["tcp_pos"][-1] - [0.55, 0.14, 0.40]) <= 2e-3
+
+
+def test_compiler_checks_a_joint_move_s_zone_from_its_goal_posture():
+    errs = _errors("Home with \\zone=30cm;\nMoveTo pose(0.40, 0.0, 0.40);\n")
+    assert errs and errs[0].startswith("1:11 \\zone=300mm is larger than half the distance to the next target (line 2)")

@@ -943,14 +943,29 @@ class Compiler:
                 self.warn(f"\\zone has no effect here: {what} comes next, so the move ends at rest", span,
                           "a zone hands over only to a move that follows with no Wait or condition between")
             return
-        a, b = st.target, move.target
-        if a is None or b is None or a.kind != "pose" or b.kind != "pose":
+        a, b = self.end_point(st), self.end_point(move)
+        if a is None or b is None:
             return
-        half = 0.5 * float(np.linalg.norm((b.pos + b.offset) - (a.pos + a.offset)))
+        half = 0.5 * float(np.linalg.norm(b - a))
         if r > half:
             self.error(f"\\zone={1e3 * r:g}mm is larger than half the distance to the next target "
                        f"(line {move.span.line}): {1e3 * half:.1f} mm", span,
                        f"a zone of at most {1e3 * half:.1f} mm (half of {2e3 * half:.1f} mm)")
+
+    def end_point(self, st: CompiledStatement) -> np.ndarray | None:
+        """Where a move leaves its controlled point when the program alone decides it [m] (3,): a
+        constant pose's position; at a joint goal (``MoveJ``, ``Home``) the TCP, or the tool's
+        point, in the goal posture; None where it is known only at run time."""
+        t = st.target
+        if t is None:
+            return None
+        if t.kind == "pose":
+            return t.pos + t.offset
+        if t.kind == "joints":
+            pos, rot = self.kinematics.frame_pose(t.q, self.robot.tcp)
+            tool = st.settings.tool
+            return pos if tool is None else tool.point(pos, rot)[0]
+        return None
 
     def let(self, st: ast.Let) -> None:
         t = self.target(st.target)

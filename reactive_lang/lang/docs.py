@@ -170,7 +170,8 @@ MODIFIER_HELP: dict[str, ModifierHelp] = {
         "`programs/guarded.rl`; `tests/test_braking.py` checks it at 0.3 m/s); a move that starts in contact "
         "completes at once"),
     "zone": ModifierHelp(
-        "`MoveTo`, `MoveC`: fly by (RAPID's zonedata): once the TCP is within this distance of the target the "
+        "`MoveTo`, `MoveC`, `MoveJ`, `Home`: fly by (RAPID's zonedata): once the TCP is within this distance of "
+        "the target (a joint move's: of where its goal posture puts the TCP) the "
         "next move takes over from the arm's motion, so the corner is rounded without a stop; the next move is "
         "looked for across procedure calls and loop iterations; the move ends at rest (RAPID's `fine`) where "
         "a `Wait`, a condition (`if`, `while`), `Stop`, `break`, `return` or the program's end comes next; at "

@@ -139,7 +139,7 @@ class Settings:
         until_force_n: guarded move: ends when the estimated force exceeds it [N].
         nominal: robust tightening off.
         zone: fly-by radius [m]: the move hands over to the next motion statement once the TCP is
-            this near its target (None: it ends at rest, RAPID's ``fine``; runtime/program.py).
+            this near its target (a joint move's: near where the goal posture puts it) (None: it ends at rest, RAPID's ``fine``; runtime/program.py).
         grip_width: the fingers' opening ``Open`` and ``Close`` go to [m] (None: fully open or
             closed).
         grip_force: the force each finger closes with, ``Close`` and ``Grasp`` [N] (None: default).
@@ -359,7 +359,7 @@ MODIFIERS: dict[str, ModSpec] = {
     "until": ModSpec({}, ((">", ">="), "force", 0.1, 500.0), subject="force",
                      statements=("MoveTo", "MoveJ"),
                      doc="guarded move: stop on contact, e.g. \\until force>20N", build=_setting("until_force_n")),
-    "zone": ModSpec({}, (("=",), "length", 1e-4, 1.0), statements=("MoveTo",),
+    "zone": ModSpec({}, (("=",), "length", 1e-4, 1.0), statements=("MoveTo", "MoveJ"),
                     doc="fly by: hand over to the next move within this distance of the target, e.g. \\zone=2cm",
                     build=_setting("zone")),
     "clearance": ModSpec({}, ((">=",), "length", 0.0, 0.5), statements=("MoveTo", "MoveJ", "Wait", "always"),

@@ -31,7 +31,8 @@ from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.runtime.flow import Flow
 from reactive_lang.runtime.recorder import RunResult, StatementResult, run_outcome
 from reactive_lang.runtime.runners import (
-    REST_QD, Drive, Outcome, Runner, RunnerEnv, RunStatus, StatementStatus, Tick, runner_for, statement_event,
+    REST_QD, Drive, Outcome, Runner, RunnerEnv, RunStatus, StatementStatus, Tick, goal_point, runner_for,
+    statement_event,
 )
 from reactive_lang.vision.interaction import CameraModel
 from reactive_lang.vision.view import robot_camera
@@ -480,21 +481,22 @@ class Interpreter:
 
     def _zone(self, st: CompiledStatement, plan, start: np.ndarray) -> float | None:
         """The fly-by radius of ``st`` [m] (``\\zone``), or None where it ends at rest: it has no
-        zone, is not a Cartesian move, or no move follows it (``next_motion``).  A zone larger
+        zone, or no move follows it (``next_motion``).  A zone larger
         than half the distance from its target to the next move's (known only now: the next
         iteration, after a call), or than half its own path from ``start`` [m] (3,), is reduced
         to that, with a ``zone`` event."""
         r = st.settings.zone
-        if r is None or not plan.is_cartesian:
+        if r is None:
             return None
         nxt = self.next_motion()
         if nxt is None:
             return None
-        own = plan.path.length if plan.path is not None else float(np.linalg.norm(plan.target.pos - start))
+        end = goal_point(plan, self._env.robot)  # (a joint move's: the TCP in its goal posture)
+        own = plan.path.length if plan.path is not None else float(np.linalg.norm(end - start))
         limits = [(0.5 * own, "half its own path")]
         goal = nxt.target
         if goal is not None and goal.kind == "pose":
-            limits.append((0.5 * float(np.linalg.norm(goal.pos + goal.offset - plan.target.pos)),
+            limits.append((0.5 * float(np.linalg.norm(goal.pos + goal.offset - end)),
                            f"half the distance to the next target (line {nxt.span.line})"))
         for half, what in limits:
             if half < r:

@@ -216,6 +216,16 @@ def controlled(tick: Tick, plan: Plan) -> Tick:
     return replace(tick, tcp_pos=pos, tcp_rot=rot)
 
 
+def goal_point(plan: Plan, robot: RobotModel) -> np.ndarray:
+    """Where the plan's controlled point (the TCP, or its tool's point) ends [m] (3,): a
+    Cartesian target's position, or, at a joint goal, that point in the goal posture (forward
+    kinematics of ``robot``): what a fly-by zone is measured from."""
+    if plan.is_cartesian:
+        return plan.target.pos
+    pos, rot = robot.frame_pose(plan.target.q, robot.spec.tcp)
+    return plan.controlled(pos, rot)[0]
+
+
 def target_error(plan: Plan, tick: Tick) -> tuple[bool, float]:
     """(reached, distance) of the measured state to ``plan``'s target; the distance is
     position + 0.1 m/rad · angle [m] for a Cartesian target, the largest joint error [rad] else."""
@@ -404,6 +414,7 @@ class MoveRunner(Runner):
         self._line_start: np.ndarray | None = None
         self._line_kept = plan.is_cartesian and st.target.kind != "object"
         self._line_deviation = 0.0
+        self._zone_point: np.ndarray | None = None  # where the zone is measured from (``goal_point``) [m] (3,)
         #: what the target is offset from the object it follows [m] (3,) (``MoveTo object``)
         self.offset = object_offset(st.target, plan.target.rot) if st.target.kind == "object" else st.target.offset
 
@@ -465,8 +476,10 @@ class MoveRunner(Runner):
             return None
         if self.zone is not None and self.plan is self.goal:
             path = self.goal.path  # an arc's: along it (its start may lie near its target)
-            if path is None:
-                d = float(np.linalg.norm(tick.tcp_pos - self.goal.target.pos))
+            if path is None:  # (a joint move's: from the point's place in the goal posture)
+                if self._zone_point is None:
+                    self._zone_point = goal_point(self.goal, self.env.robot)
+                d = float(np.linalg.norm(tick.tcp_pos - self._zone_point))
             else:
                 d = path.remaining(tick.tcp_pos)
             if d <= self.zone:  # fly by: the next move takes over from here
