@@ -268,6 +268,35 @@ def test_the_wall_turns_red_where_the_arm_comes_close(run_dir):
         view.close()
 
 
+def test_a_slanted_wall_is_drawn_turned_to_its_normal_and_turns_red_near_the_arm(run_dir, tmp_path):
+    """The fixture run's summary with a slanted wall added (its plane 2 mm from the TCP's closest
+    approach): the page's plane turned so that its z is the normal, its near patch on the plane."""
+    import shutil
+
+    a = dict(np.load(run_dir / "log.npz", allow_pickle=False))
+    n = np.array([0.6, -0.8, 0.0])
+    value = float((a["tcp_pos"] @ n).min()) - 0.002
+    summary = json.loads((run_dir / "summary.json").read_text())
+    summary["walls"].append({"axis": "z", "side": ">=", "value": value, "frames": ["tcp"], "statements": [0, 1],
+                             "normal": list(n)})
+    shutil.copy(run_dir / "log.npz", tmp_path / "log.npz")
+    (tmp_path / "summary.json").write_text(json.dumps(summary))
+    view = open_replay(str(tmp_path), port=free_port())
+    try:
+        w, plane, patch = view._walls[1]
+        wxyz = np.asarray(plane.wxyz, float)
+        z = 2 * np.array([wxyz[1] * wxyz[3] + wxyz[0] * wxyz[2], wxyz[2] * wxyz[3] - wxyz[0] * wxyz[1],
+                          0.5 - wxyz[1] ** 2 - wxyz[2] ** 2])  # the box's z axis in the world
+        np.testing.assert_allclose(z, n, atol=1e-9)
+        assert abs(n @ np.asarray(plane.position) - value) < 1e-9  # on the plane
+        near = int(np.nanargmin(view._margins[1]))
+        view.show(near)
+        assert patch.visible and abs(np.asarray(patch.position)[2]) < 1e-12
+        assert "wall (0.6, -0.8, 0)·p>=" in view._active.value  # (named as the summary gives it)
+    finally:
+        view.close()
+
+
 def test_active_at_t_is_what_the_log_says_the_controller_had_active(run_dir):
     """``active at t`` reads the log's ``active_rows``: the second move's target lies behind the
     wall, which holds the arm there (``planned_position``); the first move never touches it."""
