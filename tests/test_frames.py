@@ -326,6 +326,23 @@ def test_a_slanted_wall_holds_the_tcp_on_its_side_of_the_plane(slanted_run):
     assert summary["walls"][0]["normal"] == pytest.approx(list(normal))
 
 
+def test_the_plots_draw_a_slanted_wall_where_the_view_looks_along_its_plane(slanted_run):
+    from reactive_lang.runtime.plots import _plt, margins_figure, paths_figure
+
+    a, _ = slanted_run
+    walls = compile_source(SLANTED, "s.rl").statements[1].walls
+    plt = _plt()
+    fig = paths_figure(plt, a, walls)
+    labels = [[ln.get_label() for ln in ax.get_lines()] for ax in fig.axes]
+    assert "wall z >= 0 in slope" not in labels[0] and "wall z >= 0 in slope" in labels[1]  # x-y view, x-z view
+    plt.close(fig)
+    fig = margins_figure(plt, a, walls)
+    (curve,) = [ln for ln in fig.axes[0].get_lines() if ln.get_label() == "TCP to wall z >= 0 in slope"]
+    rows = np.isfinite(curve.get_ydata())
+    np.testing.assert_allclose(curve.get_ydata()[rows], 1e3 * ((a["tcp_pos"] - SLOPE[0]) @ SLOPE[1])[rows], atol=1e-9)
+    plt.close(fig)
+
+
 # ----------------------------------------------------------------------------- MoveC with a tool, from the log
 ARC_TOOL = """tool probe = pose(0.02, 0, 0.05);
 MoveTo pose(0.45, 0.00, 0.30) with \\tool=probe;
