@@ -121,7 +121,7 @@ def test_a_slanted_wall_s_row_is_the_normal_through_the_jacobian(robot):
     y = float(tcp.pos[1]) - 0.03
     walls = Walls([Wall("tcp", "y", ">=", y), Wall("tcp", "x", ">=", y, normal=(0.0, 1.0, 0.0)),
                    Wall("tcp", "x", ">=", d, normal=tuple(n))])
-    plan = Plan(CartesianTarget(tcp.pos, tcp.rot), cartesian_limits(), constraints=(walls,))
+    plan = Plan(CartesianTarget(tcp.pos, tcp.rot), cartesian_limits(), constraints=(walls,), time_scale=1.0)
     problem = Controller(robot).problem(Measurement(snap, np.zeros(6)), plan)
     rows = [problem.names.index(w.name) - problem.n for w in walls.walls]  # (names: the box's first)
     A, lo = problem.A, problem.lower[problem.n:]
