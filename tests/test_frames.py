@@ -22,6 +22,11 @@ def rot_x(a: float) -> np.ndarray:
     return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
 
 
+def rot_y(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
 def rot_z(a: float) -> np.ndarray:
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
@@ -84,6 +89,52 @@ def test_a_wall_in_a_turned_frame_is_the_world_wall_it_lies_on():
     assert (w.axis, w.side, round(w.value, 12)) == ("y", "<=", 0.2)
 
 
+def test_a_wall_in_a_slanted_frame_is_the_half_space_across_its_axis():
+    c = compile_source("frame f = pose(0.40, 0.0, 0.10, 0, 30deg, 0);\n"
+                       "MoveTo pose(0.40, 0.0, 0.30) with \\z-wall>=0.05 in f \\x-wall<=0.1 in f;\n", "w.rl")
+    z, x = c.statements[0].walls
+    R, o = rot_y(np.radians(30)), np.array([0.40, 0.0, 0.10])
+    for w, axis, side, value in ((z, 2, ">=", 0.05), (x, 0, "<=", 0.1)):
+        np.testing.assert_allclose(w.normal, R[:, axis], atol=1e-12)
+        assert w.side == side and abs(w.value - (value + R[:, axis] @ o)) < 1e-12
+    probe = np.array([[0.5, 0.1, 0.2], [0.3, -0.1, 0.15]])
+    np.testing.assert_allclose(z.margin(probe), (probe - o) @ R[:, 2] - 0.05, atol=1e-12)
+    np.testing.assert_allclose(x.margin(probe), 0.1 - (probe - o) @ R[:, 0], atol=1e-12)
+
+
+def test_a_slanted_wall_s_row_is_the_normal_through_the_jacobian(robot):
+    """The controller's row of the half-space n·p >= d is nᵀJ u >= p̈_inf(n·p, n·ṗ) - nᵀJ̇q̇
+    (the one robust bound, ``bounds.bound_kernel``); along a world axis it is the axis wall's row,
+    bit for bit."""
+    from reactive_lang.control.bounds import bound_kernel
+    from reactive_lang.control.constraints.wall import WALL_UNCERTAINTY, Wall, Walls
+    from reactive_lang.control.controller import Controller, Measurement
+    from reactive_lang.control.plan import CartesianTarget, Plan, cartesian_limits
+    from reactive_lang.robot.spec import default_spec
+
+    q = default_spec().home.copy()
+    qd = np.linspace(-0.2, 0.3, 7)
+    snap = robot.snapshot(q, qd)
+    tcp = snap.frame("tcp")
+    n = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    d = float(n @ tcp.pos) - 0.03
+    y = float(tcp.pos[1]) - 0.03
+    walls = Walls([Wall("tcp", "y", ">=", y), Wall("tcp", "x", ">=", y, normal=(0.0, 1.0, 0.0)),
+                   Wall("tcp", "x", ">=", d, normal=tuple(n))])
+    plan = Plan(CartesianTarget(tcp.pos, tcp.rot), cartesian_limits(), constraints=(walls,), time_scale=1.0)
+    problem = Controller(robot).problem(Measurement(snap, np.zeros(6)), plan)
+    rows = [problem.names.index(w.name) - problem.n for w in walls.walls]  # (names: the box's first)
+    A, lo = problem.A, problem.lower[problem.n:]
+    np.testing.assert_array_equal(A[rows[1]], A[rows[0]])
+    assert lo[rows[1]] == lo[rows[0]]
+    np.testing.assert_allclose(A[rows[2]], n @ tcp.jac[:3], atol=1e-12)
+    v = float(n @ (tcp.jac[:3] @ qd))
+    u = WALL_UNCERTAINTY  # (the wall's bound: uncapped, the frame coming back at the plan's speed)
+    bound = -bound_kernel(-float(n @ tcp.pos), -v, -d, 1.0, 0.004, u.dp, u.dv, u.nu_p, u.nu_v, u.da,
+                          walls.walls[2].variant == "paper", False, plan.return_speed)[0]
+    assert abs(lo[rows[2]] - (bound - n @ snap.jdot_qdot[snap.index("tcp")][:3])) < 1e-9
+
+
 ERRORS = {
     "unknown frame": ("frame fixture = pose(0.4, 0, 0.1);\nMoveTo pose(0, 0, 0.2) in fixtur;\n",
                       2, 27, "unknown frame 'fixtur'", "did you mean fixture"),
@@ -100,10 +151,9 @@ ERRORS = {
     "a world target in a frame": ("frame f = pose(0.4, 0, 0.1);\nMoveTo here in f;\n",
                                   2, 8, "only a pose(...) is given in a frame", None),
     "a tool as a frame": ("tool t = pose(0, 0, 0.05);\nMoveTo pose(0, 0, 0.2) in t;\n", 2, 27, "'t' is a tool, not a frame", None),
-    "a slanted wall": ("frame f = pose(0.4, 0, 0.1, 0, 30deg, 0);\nMoveTo pose(0.4, 0, 0.3) with \\z-wall>=0 in f;\n",
-                       2, 45, "is not along a world axis", None),
-    "a wall in a measured frame": ("MoveTo pose(0.4, 0, 0.3) with \\z-wall>=0.1 in ball;\n",
-                                   1, 47, "a wall in a measured frame", None),
+    "a target beyond a slanted wall": ("frame f = pose(0.4, 0, 0.1, 0, 30deg, 0);\n"
+                                       "MoveTo pose(0.3, 0, 0.1) with \\z-wall>=0 in f;\n",
+                                       2, 8, "lies beyond its own wall z >= 0 in f", None),
     "a speed in a frame": ("frame f = pose(0.4, 0, 0.1);\nMoveTo pose(0.4, 0, 0.3) with \\speed<=0.1 in f;\n",
                            2, 46, "only a wall is given in a frame", None),
     "a frame out of scope": ("repeat 1 { frame f = pose(0.4, 0, 0.1); }\nMoveTo pose(0, 0, 0.2) in f;\n",
@@ -190,6 +240,137 @@ def test_here_plus_tool_moves_5cm_along_the_tools_own_z_axis(tool_run):
     start, end = rows[0], rows[-1]
     z_axis = quat_matrix(a["tcp_quat"][start])[:, 2]  # the probe's axes are the TCP's
     np.testing.assert_allclose(a["tool_pos"][end] - a["tool_pos"][start], -0.05 * z_axis, atol=2e-3)
+
+
+# ----------------------------------------------------------------------------- a box's measured frame, from the log
+BOX_YAW = np.radians(30)
+
+
+@pytest.fixture(scope="module")
+def box_frame_run():
+    """A target in a frame defined in a box's measured frame, the box turned 30 deg about z (the
+    camera estimates its yaw: the run has one)."""
+    from dataclasses import replace
+
+    from reactive_lang.sim.scenario import load_scenario
+
+    scene = load_scenario(ROOT / "programs" / "scenarios" / "two_objects.toml")
+    box, ball = scene.objects
+    scene = scene.with_(objects=(replace(box, yaw=float(BOX_YAW)), ball))
+    session, result, summary = run_source("frame grip = pose(0.04, 0, 0.12, 0, 0, 20deg) in blue_box;\n"
+                                          "MoveTo pose(0, 0.03, 0) in grip;\n"
+                                          "MoveTo here + (0.12, 0.08, 0) with \\x-wall<=0.07 in blue_box \\timeout=0.8s;\n",
+                                          scenario=scene)
+    return session.arrays(), summary
+
+
+def test_a_target_in_a_box_s_frame_turns_with_the_box_s_yaw(box_frame_run):
+    a, summary = box_frame_run
+    assert summary["statements"][0]["status"] == "completed", summary["statements"][0]["reason"]
+    end = rows_of(a, 0)[-1]
+    box_rot, box_pos = quat_matrix(a["object_quat"][end, 0]), a["object_pos"][end, 0]  # the true pose
+    assert abs(np.arctan2(box_rot[1, 0], box_rot[0, 0]) - BOX_YAW) < 1e-6
+    grip_rot, grip_pos = box_rot @ rot_z(np.radians(20)), box_rot @ [0.04, 0.0, 0.12] + box_pos
+    target, rot = grip_rot @ [0.0, 0.03, 0.0] + grip_pos, grip_rot @ np.diag([1.0, -1.0, -1.0])
+    assert np.linalg.norm(a["tcp_pos"][end] - target) < 2e-3, (a["tcp_pos"][end], target)
+    turn = quat_matrix(a["tcp_quat"][end]).T @ rot
+    assert np.arccos(np.clip((np.trace(turn) - 1) / 2, -1, 1)) < 0.02  # turned with the box, 50 deg in all
+
+
+def test_a_wall_in_a_box_s_frame_is_placed_by_its_measured_pose(box_frame_run):
+    """``\\x-wall<=0.07 in blue_box``: the plane across the box's own x axis (turned 30 deg), 7 cm
+    from its centre, placed where the camera measured the box; the move's target lies beyond it."""
+    a, summary = box_frame_run
+    rows = rows_of(a, 1)
+    box_rot, box_pos = quat_matrix(a["object_quat"][rows[0], 0]), a["object_pos"][rows[0], 0]  # the true pose
+    normal = box_rot[:, 0]
+    margin = 0.07 - (a["tcp_pos"][rows] - box_pos) @ normal
+    assert margin.min() >= 0.0
+    assert margin[-1] < 4e-3  # held at the wall (its robust margin: 2.5 mm), short of the target
+    target = a["tcp_pos"][rows[0]] + [0.12, 0.08, 0.0]
+    assert 0.07 - (target - box_pos) @ normal < -0.05
+    assert summary["statements"][1]["status"] == "timeout"  # (a blocked move would take a second at rest to say so)
+    (placed,) = [w for w in summary["walls"] if 1 in w["statements"]]  # the camera's estimate of the yaw
+    assert np.degrees(np.arccos(np.clip(np.dot(placed["normal"], normal), -1, 1))) < 1.5
+
+
+# ----------------------------------------------------------------------------- a slanted wall, from the log
+#: a plane tilted 45 deg about y, its allowed side up and towards -x; the arc from its start below
+#: the circle's centre (0.45, 0.05, 0.40) through (0.53, 0.05, 0.40) would cut 1 cm into it
+SLOPE = np.array([0.4995, 0.05, 0.3505]), rot_y(np.radians(-45))[:, 2]
+SLANTED = """frame slope = pose(0.4995, 0.05, 0.3505, 0, -45deg, 0);
+MoveTo pose(0.45, 0.05, 0.32);
+MoveC pose(0.53, 0.05, 0.40), pose(0.45, 0.05, 0.48) with \\z-wall>=0 in slope \\speed<=0.3;
+"""
+
+
+@pytest.fixture(scope="module")
+def slanted_run():
+    session, result, summary = run_source(SLANTED, camera=False)
+    return session.arrays(), summary
+
+
+def test_a_slanted_wall_holds_the_tcp_on_its_side_of_the_plane(slanted_run):
+    a, summary = slanted_run
+    origin, normal = SLOPE
+    rows = rows_of(a, 1)
+    margin = (a["tcp_pos"][rows] - origin) @ normal  # the plane, from the log alone
+    worst = np.minimum.reduce([(a[f"tcp_pos_steps_{m}"][rows] - origin) @ normal for m in ("min", "max")])
+    assert margin.min() >= 0.0 and np.nanmin(worst) >= -1e-4  # (a box's corners: within its size)
+    assert margin.min() < 5e-3  # it came to the wall: the arc itself cuts 1 cm into the plane
+    phi = np.radians(np.linspace(-90, 0, 200))
+    arc = np.array([0.45, 0.05, 0.40]) + 0.08 * np.stack([np.cos(phi), np.zeros_like(phi), np.sin(phi)], axis=1)
+    assert ((arc - origin) @ normal).min() < -9e-3
+    # an arc does not slide along a wall: it ends blocked there, naming the slanted wall
+    assert summary["status"] == "failed" and "active: wall_tcp_n(-0.707,0,0.707)" in summary["reason"]
+    assert summary["walls"][0]["normal"] == pytest.approx(list(normal))
+
+
+def test_the_plots_draw_a_slanted_wall_where_the_view_looks_along_its_plane(slanted_run):
+    from reactive_lang.runtime.plots import _plt, margins_figure, paths_figure
+
+    a, _ = slanted_run
+    walls = compile_source(SLANTED, "s.rl").statements[1].walls
+    plt = _plt()
+    fig = paths_figure(plt, a, walls)
+    labels = [[ln.get_label() for ln in ax.get_lines()] for ax in fig.axes]
+    assert "wall z >= 0 in slope" not in labels[0] and "wall z >= 0 in slope" in labels[1]  # x-y view, x-z view
+    plt.close(fig)
+    fig = margins_figure(plt, a, walls)
+    (curve,) = [ln for ln in fig.axes[0].get_lines() if ln.get_label() == "TCP to wall z >= 0 in slope"]
+    rows = np.isfinite(curve.get_ydata())
+    np.testing.assert_allclose(curve.get_ydata()[rows], 1e3 * ((a["tcp_pos"] - SLOPE[0]) @ SLOPE[1])[rows], atol=1e-9)
+    plt.close(fig)
+
+
+# ----------------------------------------------------------------------------- MoveC with a tool, from the log
+ARC_TOOL = """tool probe = pose(0.02, 0, 0.05);
+MoveTo pose(0.45, 0.00, 0.30) with \\tool=probe;
+always \\tool=probe;
+MoveC pose(0.50, -0.04, 0.38), pose(0.42, -0.06, 0.34, 180deg, 0, 30deg) with \\speed<=0.3;
+"""
+
+
+@pytest.fixture(scope="module")
+def arc_tool_run():
+    session, result, summary = run_source(ARC_TOOL, camera=False)
+    return session.arrays(), summary
+
+
+def test_movec_with_a_tool_moves_the_tools_point_on_the_arc(arc_tool_run):
+    """The probe's point on the circle through its start, the via point and the target, the
+    tool turning 30 deg on the way."""
+    from tests.test_arcs_zones import circle_deviation
+
+    a, summary = arc_tool_run
+    assert summary["status"] == "completed", summary["reason"]
+    via, target = (0.50, -0.04, 0.38), (0.42, -0.06, 0.34)
+    rows = rows_of(a, 1)
+    p, tcp = a["tool_pos"][rows], a["tcp_pos"][rows]
+    assert circle_deviation(p, p[0], via, target).max() <= 1e-3  # the probe's point on its circle
+    assert np.linalg.norm(p - np.asarray(via), axis=1).min() <= 1e-3
+    assert np.linalg.norm(p[-1] - np.asarray(target)) <= 2e-3
+    assert circle_deviation(tcp, tcp[0], via, target).max() > 0.02  # (the TCP is not on it: it is 5 cm off)
 
 
 # ----------------------------------------------------------------------------- docs/language.md

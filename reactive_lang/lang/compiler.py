@@ -75,6 +75,11 @@ class TargetSpec:
         tool_offset: for ``here``, an offset [m] (3,) along the controlled frame's own axes at
             the statement's start (``here + tool(dx, dy, dz)``); other kinds fold it into
             ``offset`` at compile time, where their orientation is known.
+        frame_offset: for ``object``, a target given in the object's measured frame
+            (``pose(...) in red_box``, or in a frame defined in it): its position in that frame
+            [m] (3,), ``rot`` then its orientation in that frame; lowering turns both by the
+            object's measured yaw about world z (``lower.object_frame``).  None: ``rot`` is the
+            world's and the target is the object's position plus ``offset``.
     """
 
     kind: str
@@ -85,6 +90,7 @@ class TargetSpec:
     object_name: str | None = None
     via: np.ndarray | None = None
     tool_offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    frame_offset: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -95,7 +101,8 @@ class FrameValue:
         rot: base_R_frame, shape (3, 3).
         pos: the frame's origin in the base [m], shape (3,).
         base: None (the base is the world: the frame is constant), or the scene object whose
-            measured pose is the base (a measured frame; objects are taken world-aligned).
+            measured pose is the base (a measured frame: the object's position, its axes turned
+            by its measured yaw about world z, ``lower.object_frame``).
     """
 
     rot: np.ndarray
@@ -336,6 +343,7 @@ class Compiler:
         #: where the TCP is when the next statement starts, when the program alone decides it (the
         #: last move's constant target, in the same sequence), else None [m] (3,): a MoveC's start
         self.last_pose: np.ndarray | None = None if start is None else start.frames.get("tcp")
+        self.last_tool: Tool | None = None  # the tool whose point ``last_pose`` is (None: the TCP's)
         self.procedures: dict = {}
         self.called: set[str] = set()
         self.calls: list[tuple[str, int]] = []  # the calls being expanded: (procedure, conditionals then)
@@ -465,6 +473,8 @@ class Compiler:
             d = node.sign * np.array(vec, float)
             if base.kind == "here":  # the orientation is the one at the statement's start
                 return replace(base, tool_offset=base.tool_offset + d)
+            if base.frame_offset is not None:  # (rot is in the object's frame, as the position)
+                return replace(base, frame_offset=base.frame_offset + base.rot @ d)
             return replace(base, offset=base.offset + base.rot @ d)
         if isinstance(node, ast.InFrame):
             return self.in_frame(node)
@@ -491,11 +501,11 @@ class Compiler:
         pos, rot = frame.world(local.pos + local.offset, local.rot)
         if frame.base is None:
             return TargetSpec("pose", pos=pos, rot=rot)
-        return TargetSpec("object", rot=rot, offset=pos, object_name=frame.base)
+        return TargetSpec("object", rot=rot, object_name=frame.base, frame_offset=pos)
 
     def frame_ref(self, node) -> FrameValue | None:
         """The frame a name after ``in`` refers to: a declared frame in scope, or a scene object
-        (its measured pose, world-aligned), or None after an error."""
+        (its measured pose), or None after an error."""
         if not isinstance(node, ast.Name):
             self.error("a frame's name is wanted after 'in'", node.span, self.argument_hint(node))
             return None
@@ -642,26 +652,22 @@ class Compiler:
         return tuple(out)
 
     def wall_in_frame(self, m: ast.Modifier, wall) -> WallSpec | None:
-        """``\\z-wall>=0.05 in f``: the wall across the frame's own axis, as a wall across the world
-        axis that one lies along (a frame turned by multiples of 90 degrees), or None after an
-        error.  A wall stays a plane across a world axis; one across a slanted axis is refused."""
+        """``\\z-wall>=0.05 in f``: the wall across the frame's own axis in the world, or None after
+        an error: across the world axis that one lies along (a frame turned by multiples of 90
+        degrees), or else the slanted half-space ``n·p side value + n·o`` of the frame's axis n and
+        origin o (``WallSpec.normal``); in a measured frame, that half-space in the object's
+        coordinates (``WallSpec.base``), placed in the world when the statement starts."""
         if not isinstance(wall, WallSpec):
             self.error(f"only a wall is given in a frame, not \\{m.name}", m.frame.span, "drop the 'in ...'")
             return None
         frame = self.frame_ref(m.frame)
         if frame is None:
             return None
-        if frame.base is not None:
-            self.error(f"a wall in a measured frame (in {frame.base}) is not supported: walls are fixed before "
-                       "motion", m.frame.span, "give the wall in the world or in a declared frame")
-            return None
         normal = frame.rot[:, "xyz".index(wall.axis)]
         k = int(np.argmax(np.abs(normal)))
-        if abs(abs(normal[k]) - 1.0) > 1e-6:
-            self.error(f"the {wall.axis} axis of '{m.frame.id}' is not along a world axis: a wall across it "
-                       "would be slanted, and walls are planes across x, y or z", m.frame.span,
-                       "turn the frame by multiples of 90deg, or give the wall in the world")
-            return None
+        if frame.base is not None or abs(abs(normal[k]) - 1.0) > 1e-6:  # measured (placed at run time), or slanted
+            return replace(wall, value=float(wall.value + normal @ frame.pos), normal=tuple(float(c) for c in normal),
+                           given=f"{wall.axis} {wall.side} {wall.value:g} in {m.frame.id}", base=frame.base)
         sign = 1.0 if normal[k] > 0 else -1.0
         side = wall.side if sign > 0 else ("<=" if wall.side == ">=" else ">=")
         return replace(wall, axis="xyz"[k], side=side, value=float(frame.pos[k] + sign * wall.value))
@@ -719,8 +725,10 @@ class Compiler:
     # -------------------------------------------------------------- checks
     def check_walls(self, walls: list[WallSpec], first_motion: bool) -> None:
         by_axis: dict[str, list[WallSpec]] = {}
+        walls = [w for w in walls if w.base is None]  # (a measured frame's are placed at run time)
         for w in walls:
-            by_axis.setdefault(w.axis, []).append(w)
+            if w.normal is None:  # (walls across a world axis: opposite sides of one coordinate)
+                by_axis.setdefault(w.axis, []).append(w)
         for axis, ws in by_axis.items():
             lows = [w for w in ws if w.side == ">="]
             highs = [w for w in ws if w.side == "<="]
@@ -736,6 +744,11 @@ class Compiler:
                 for frame in w.frames:
                     p = self.start.frames.get(frame)
                     if p is None:
+                        continue
+                    if w.normal is not None:  # slanted: by how much it is beyond
+                        m = float(w.margin(p))
+                        if m < 0:
+                            bad.append(f"{frame} {-1e3 * m:.1f} mm beyond {w.text}")
                         continue
                     x = p["xyz".index(w.axis)]
                     if (w.side == ">=" and x < w.value) or (w.side == "<=" and x > w.value):
@@ -793,17 +806,18 @@ class Compiler:
 
     def check_frame(self, what: str, frame: str, pos: np.ndarray, walls, span: ast.Span, nominal: bool) -> None:
         """``frame`` at ``pos`` [m] (3,) where a statement ends: on the allowed side of each of the
-        statement's walls on that frame, and farther from it than the robust bound keeps the frame."""
+        statement's walls on that frame, and farther from it than the robust bound keeps the frame
+        (not a wall in a measured frame: placed at run time, ``lower.check_start``)."""
         for w in walls:
-            if frame not in w.frames:
+            if frame not in w.frames or w.base is not None:
                 continue
             m = float(w.margin(pos))
             inset = WALL_TARGET_SLACK + (0.0 if nominal else float(w.unc.dp + w.unc.nu_p))
             if m < 0:
-                self.error(f"{what} lies beyond its own wall {w.axis} {w.side} {w.value:g} (line {w.span.line}) "
+                self.error(f"{what} lies beyond its own wall {w.text} (line {w.span.line}) "
                            f"by {-1e3 * m:.1f} mm: the move could never end", span, "move the target or the wall")
             elif m < inset:
-                self.error(f"{what} lies {1e3 * m:.1f} mm inside its wall {w.axis} {w.side} {w.value:g} "
+                self.error(f"{what} lies {1e3 * m:.1f} mm inside its wall {w.text} "
                            f"(line {w.span.line}), within the {1e3 * inset:.1f} mm the robust bound keeps the {frame} "
                            "from it: the move could never end", span,
                            "move the target or the wall, or lower the wall's uncertainty")
@@ -972,14 +986,29 @@ class Compiler:
                 self.warn(f"\\zone has no effect here: {what} comes next, so the move ends at rest", span,
                           "a zone hands over only to a move that follows with no Wait or condition between")
             return
-        a, b = st.target, move.target
-        if a is None or b is None or a.kind != "pose" or b.kind != "pose":
+        a, b = self.end_point(st), self.end_point(move)
+        if a is None or b is None:
             return
-        half = 0.5 * float(np.linalg.norm((b.pos + b.offset) - (a.pos + a.offset)))
+        half = 0.5 * float(np.linalg.norm(b - a))
         if r > half:
             self.error(f"\\zone={1e3 * r:g}mm is larger than half the distance to the next target "
                        f"(line {move.span.line}): {1e3 * half:.1f} mm", span,
                        f"a zone of at most {1e3 * half:.1f} mm (half of {2e3 * half:.1f} mm)")
+
+    def end_point(self, st: CompiledStatement) -> np.ndarray | None:
+        """Where a move leaves its controlled point when the program alone decides it [m] (3,): a
+        constant pose's position; at a joint goal (``MoveJ``, ``Home``) the TCP, or the tool's
+        point, in the goal posture; None where it is known only at run time."""
+        t = st.target
+        if t is None:
+            return None
+        if t.kind == "pose":
+            return t.pos + t.offset
+        if t.kind == "joints":
+            pos, rot = self.kinematics.frame_pose(t.q, self.robot.tcp)
+            tool = st.settings.tool
+            return pos if tool is None else tool.point(pos, rot)[0]
+        return None
 
     def let(self, st: ast.Let) -> None:
         t = self.target(st.target)
@@ -1049,6 +1078,7 @@ class Compiler:
             target = getattr(compiled, "target", None)
             if target is not None and target.kind == "pose":
                 self.last_pose = target.pos + target.offset
+                self.last_tool = compiled.settings.tool
             elif target is not None and target.kind != "hold":
                 self.last_pose = None  # an object's, here (a guarded stop), a joint goal's: known at run time
         return compiled

@@ -59,8 +59,8 @@ STATEMENTS: dict[str, StatementHelp] = {
         "MoveTo pose(0.4, 0.1, 0.3);"),
     "MoveC": StatementHelp(
         "MoveC <via>, <target> [with <modifier>...];",
-        "circular move of the TCP (RAPID's MoveC): on the arc of the circle through its start, the via point and "
-        "the target, within 1 mm while no constraint acts, at the path speed (the centripetal acceleration "
+        "circular move of the TCP, or with `\\tool` of the tool's point (RAPID's MoveC): on the arc of the circle "
+        "through its start, the via point and the target, within 1 mm while no constraint acts, at the path speed (the centripetal acceleration "
         "within half the `\\accel` limit); the orientation turns from the start's to the target's at a constant "
         "rate (the via point's orientation is not used); both points constant poses; the modifiers of a "
         "`MoveTo`; three collinear or coincident points are an error before motion "
@@ -152,7 +152,8 @@ MODIFIER_HELP: dict[str, ModifierHelp] = {
         "object is nearer than `near` (the end of a grasp)",
         example="\\visibility(margin=10px)"),
     "x-wall": ModifierHelp("virtual wall on TCP and elbow (`links`): the allowed side of a plane normal to "
-                           "the world axis"),
+                           "the world axis; `... in <frame>`: normal to the frame's axis, slanted where the "
+                           "frame is ([frames and tools](#frames-and-tools))"),
     "speed": ModifierHelp("TCP speed, the norm of its velocity (see \"Motion\" below); on `Open` and `Close` "
                           "the fingers' (the opening's rate, default 0.1 m/s; an `always \\speed` does not "
                           "apply to them)", "0.5 m/s"),
@@ -169,7 +170,8 @@ MODIFIER_HELP: dict[str, ModifierHelp] = {
         "`programs/guarded.rl`; `tests/test_braking.py` checks it at 0.3 m/s); a move that starts in contact "
         "completes at once"),
     "zone": ModifierHelp(
-        "`MoveTo`, `MoveC`: fly by (RAPID's zonedata): once the TCP is within this distance of the target the "
+        "`MoveTo`, `MoveC`, `MoveJ`, `Home`: fly by (RAPID's zonedata): once the TCP is within this distance of "
+        "the target (a joint move's: of where its goal posture puts the TCP) the "
         "next move takes over from the arm's motion, so the corner is rounded without a stop; the next move is "
         "looked for across procedure calls and loop iterations; the move ends at rest (RAPID's `fine`) where "
         "a `Wait`, a condition (`if`, `while`), `Stop`, `break`, `return` or the program's end comes next; at "

@@ -20,7 +20,7 @@ from reactive_lang.control.path import Arc
 from reactive_lang.control.plan import CartesianTarget, JointTarget, Plan, cartesian_limits, joint_motion_limits
 from reactive_lang.lang.compiler import CompiledStatement
 from reactive_lang.lang.errors import LoweringError
-from reactive_lang.lang.modifiers import TOOL_POINT
+from reactive_lang.lang.modifiers import TOOL_POINT, WallSpec
 from reactive_lang.linalg import axis_angle
 from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.vision.interaction import CameraModel
@@ -66,6 +66,9 @@ class LoweringContext:
             the move's first control cycle does not compute it; None: that cycle does.
         holding: the gripper holds an object: its fingers may come to the table (to put it down),
             as in a ``Grasp`` (``CompiledStatement.fingers_to_table``).
+        object_yaw: the yaw about world z [rad] of the named object's measured frame now (a
+            box's estimate; 0 for a sphere or cylinder), for a target in it; None: 0 (the frame
+            world-aligned).
     """
 
     run: RunSettings
@@ -75,6 +78,55 @@ class LoweringContext:
     locate: Callable[[str], np.ndarray | None]
     time_scale: Callable[[Plan], float] | None = None
     holding: bool = False
+    object_yaw: Callable[[str], float] | None = None
+
+
+def object_frame(yaw: float) -> np.ndarray:
+    """The axes of an object's measured frame, world_R_object (3, 3): turned by its yaw [rad]
+    about world z (the camera measures a box's yaw, up to a half turn; it sees no turn of a sphere
+    or a cylinder, nor a tilt)."""
+    return axis_angle(np.array([0.0, 0.0, 1.0]), yaw)
+
+
+def object_offset(spec, plan_rot: np.ndarray) -> np.ndarray:
+    """Where an ``object`` target lies from the object [m] (3,), in the world, once lowered to a
+    plan whose target orientation is ``plan_rot`` (3, 3): ``spec.offset``, plus for a target in
+    the object's frame its position there turned as its orientation was (``plan_rot spec.rotᵀ``,
+    the frame's axes at lowering)."""
+    if spec.frame_offset is None:
+        return spec.offset
+    return spec.offset + plan_rot @ spec.rot.T @ spec.frame_offset
+
+
+def place_walls(st: CompiledStatement, locate: Callable[[str], np.ndarray | None],
+                object_yaw: Callable[[str], float] | None) -> CompiledStatement:
+    """``st`` with its walls in measured frames (``WallSpec.base``) placed in the world: the
+    object's measured frame now (``locate``: its position [m] (3,); ``object_yaw``: its yaw [rad],
+    None for world-aligned) turns the wall's normal and moves its plane; ``st`` itself when it has
+    none.
+
+    Raises:
+        LoweringError: the object is not found (the statement cannot start).
+    """
+    if not any(w.base is not None for w in st.walls):
+        return st
+    placed = []
+    for m in st.modifiers:
+        if isinstance(m, WallSpec) and m.base is not None:
+            pos = locate(m.base)
+            if pos is None:
+                raise LoweringError(f"'{m.base}' is not visible: the camera found no object to place the wall "
+                                    f"{m.text} (line {m.span.line}) on")
+            n = object_frame(object_yaw(m.base) if object_yaw is not None else 0.0) @ np.asarray(m.normal)
+            m = replace(m, normal=tuple(float(c) for c in n), value=float(m.value + n @ pos), base=None)
+        placed.append(m)
+    return replace(st, modifiers=tuple(placed))
+
+
+def without_measured_walls(st: CompiledStatement) -> CompiledStatement:
+    """``st`` without the walls in measured frames (a statement that failed to place them: what
+    the recorder keeps for it)."""
+    return replace(st, modifiers=tuple(m for m in st.modifiers if not (isinstance(m, WallSpec) and m.base is not None)))
 
 
 def check_start(st: CompiledStatement, ctx: LoweringContext) -> None:
@@ -90,8 +142,8 @@ def check_start(st: CompiledStatement, ctx: LoweringContext) -> None:
         for frame in w.frames:
             m = float(w.margin(where[frame]))
             if m < 0:
-                raise LoweringError(f"the {frame} starts {-1e3 * m:.1f} mm beyond the wall {w.axis} {w.side} "
-                                    f"{w.value:g} (line {w.span.line}): refused before motion (bring the arm "
+                raise LoweringError(f"the {frame} starts {-1e3 * m:.1f} mm beyond the wall {w.text} "
+                                    f"(line {w.span.line}): refused before motion (bring the arm "
                                     "to the allowed side first)")
 
 
@@ -103,6 +155,7 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
             found, target out of reach, joint goal outside the limits, visibility without a camera,
             a non-finite target, a ``MoveC`` whose start, via point and target span no circle).
     """
+    st = place_walls(st, ctx.locate, ctx.object_yaw)  # (the interpreter has placed them already)
     check_start(st, ctx)
     settings, run = st.settings, ctx.run
     tool = settings.tool  # the controlled point: the tool's frame, or the TCP
@@ -127,6 +180,9 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
         pos = ctx.locate(spec.object_name)
         if pos is None:
             raise LoweringError(f"'{spec.object_name}' is not visible: the camera found no object to go to")
+        if spec.frame_offset is not None:  # given in the object's measured frame: turned by its yaw
+            axes = object_frame(ctx.object_yaw(spec.object_name) if ctx.object_yaw is not None else 0.0)
+            pos, rot = pos + axes @ spec.frame_offset, axes @ rot
     elif spec.kind == "here":
         pos, rot = here_pos.copy(), here_rot.copy()
     else:
@@ -138,11 +194,11 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
     if why is not None:
         raise LoweringError(why)
     path = None
-    if spec.via is not None:  # MoveC: the arc from where the TCP is now
+    if spec.via is not None:  # MoveC: the arc of the controlled point (the TCP or the tool) from where it is now
         try:
-            path = Arc.through(ctx.tcp_pos, spec.via, target, ctx.tcp_rot, rot)
+            path = Arc.through(here_pos, spec.via, target, here_rot, rot)
         except ValueError as exc:
-            raise LoweringError(f"no arc from the start ({', '.join(f'{x:.3f}' for x in ctx.tcp_pos)}) m: "
+            raise LoweringError(f"no arc from the start ({', '.join(f'{x:.3f}' for x in here_pos)}) m: "
                                 f"{exc}") from None
     plan = Plan(CartesianTarget(target, rot.copy()), settings.cartesian_limits(),
                 xd_max=settings.task_velocity_bound(), path=path, **common)

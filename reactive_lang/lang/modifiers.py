@@ -39,13 +39,20 @@ class WallSpec:
     """``\\<axis>-wall<side><value>`` on the listed frames.
 
     Attributes:
-        axis: ``x``, ``y`` or ``z`` (world axes).
+        axis: ``x``, ``y`` or ``z`` (world axes; a slanted wall's: the axis of its frame).
         side: ``>=`` or ``<=``: the allowed half-space.
-        value: the wall's position along the axis [m].
+        value: the wall's position along the axis [m] (a slanted wall's: along its normal).
         frames: the robot frames it applies to (``tcp``, ``elbow``; ``tool``: the active tool's
             point, in place of the TCP).
         unc: uncertainty of the frames' positions and velocities (Section 5).
         span: where it was declared.
+        normal: a slanted wall's unit world normal (3,) (a wall across a turned frame's axis,
+            ``\\z-wall>=0 in slope``): the half-space ``n·p side value``; None: across ``axis``.
+        given: a slanted wall as written (``z >= 0 in slope``), for messages.
+        base: a wall in a measured frame (``\\z-wall>=0.02 in red_box``): the scene object whose
+            frame ``normal`` and ``value`` are given in (the wall is ``normal·p side value`` in
+            the object's coordinates); ``lower.place_walls`` puts it in the world when the
+            statement starts.  None: ``normal`` and ``value`` are the world's.
     """
 
     axis: str
@@ -54,10 +61,18 @@ class WallSpec:
     frames: tuple[str, ...]
     unc: Uncertainty
     span: ast.Span
+    normal: tuple[float, float, float] | None = None
+    given: str = ""
+    base: str | None = None
 
     def margin(self, points: np.ndarray) -> np.ndarray:
         """Signed distance [m] of ``points`` (..., 3) to the wall, positive on the allowed side."""
-        return wall_margin(self.axis, self.side, self.value, points)
+        return wall_margin(self.axis, self.side, self.value, points, self.normal)
+
+    @property
+    def text(self) -> str:
+        """The wall in words: ``y >= -0.05``; a slanted one as written, ``z >= 0 in slope``."""
+        return self.given if self.normal is not None else f"{self.axis} {self.side} {self.value:g}"
 
     def apply(self, s: "Settings") -> None:
         s.walls.append(self)
@@ -124,7 +139,7 @@ class Settings:
         until_force_n: guarded move: ends when the estimated force exceeds it [N].
         nominal: robust tightening off.
         zone: fly-by radius [m]: the move hands over to the next motion statement once the TCP is
-            this near its target (None: it ends at rest, RAPID's ``fine``; runtime/program.py).
+            this near its target (a joint move's: near where the goal posture puts it) (None: it ends at rest, RAPID's ``fine``; runtime/program.py).
         grip_width: the fingers' opening ``Open`` and ``Close`` go to [m] (None: fully open or
             closed).
         grip_force: the force each finger closes with, ``Close`` and ``Grasp`` [N] (None: default).
@@ -178,8 +193,8 @@ class Settings:
             LoweringError: ``\\visibility`` without a camera (``camera`` None).
         """
         out: list = []
-        walls = [Wall(frames[frame], w.axis, w.side, w.value, unc=w.unc, variant=variant, period=period)
-                 for w in self.walls for frame in w.frames]
+        walls = [Wall(frames[frame], w.axis, w.side, w.value, unc=w.unc, variant=variant, period=period,
+                      normal=w.normal) for w in self.walls for frame in w.frames]
         if walls:
             out.append(Walls(walls))
         v = self.visibility
@@ -344,7 +359,7 @@ MODIFIERS: dict[str, ModSpec] = {
     "until": ModSpec({}, ((">", ">="), "force", 0.1, 500.0), subject="force",
                      statements=("MoveTo", "MoveJ"),
                      doc="guarded move: stop on contact, e.g. \\until force>20N", build=_setting("until_force_n")),
-    "zone": ModSpec({}, (("=",), "length", 1e-4, 1.0), statements=("MoveTo",),
+    "zone": ModSpec({}, (("=",), "length", 1e-4, 1.0), statements=("MoveTo", "MoveJ"),
                     doc="fly by: hand over to the next move within this distance of the target, e.g. \\zone=2cm",
                     build=_setting("zone")),
     "clearance": ModSpec({}, ((">=",), "length", 0.0, 0.5), statements=("MoveTo", "MoveJ", "Wait", "always"),

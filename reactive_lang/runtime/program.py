@@ -26,12 +26,14 @@ import numpy as np
 from reactive_lang.control.plan import Plan
 from reactive_lang.lang.compiler import CompiledStatement, TargetSpec, first_motion
 from reactive_lang.lang.errors import LoweringError
-from reactive_lang.lang.lower import LoweringContext, RunSettings, lower
+from reactive_lang.lang.lower import (LoweringContext, RunSettings, lower, object_frame, place_walls,
+                                      without_measured_walls)
 from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.runtime.flow import Flow
 from reactive_lang.runtime.recorder import RunResult, StatementResult, run_outcome
 from reactive_lang.runtime.runners import (
-    REST_QD, Drive, Outcome, Runner, RunnerEnv, RunStatus, StatementStatus, Tick, runner_for, statement_event,
+    REST_QD, Drive, Outcome, Runner, RunnerEnv, RunStatus, StatementStatus, Tick, goal_point, runner_for,
+    statement_event,
 )
 from reactive_lang.vision.interaction import CameraModel
 from reactive_lang.vision.view import robot_camera
@@ -65,6 +67,8 @@ class StartPose:
         locate: where the named object is now [m] (3,), or None if it cannot be found.
         time_scale: a Cartesian plan's time-scaling from the joints now
             (``LoweringContext.time_scale``), or None.
+        object_yaw: the yaw of the named object's measured frame now [rad]
+            (``LoweringContext.object_yaw``), or None: world-aligned.
     """
 
     tcp_pos: np.ndarray
@@ -73,6 +77,7 @@ class StartPose:
     tcp_vel: np.ndarray
     locate: Callable[[str], np.ndarray | None]
     time_scale: Callable[[Plan], float] | None = None
+    object_yaw: Callable[[str], float] | None = None
 
 
 class Plant(Protocol):
@@ -89,6 +94,10 @@ class Plant(Protocol):
 
     def object_visible(self, name: str) -> bool:
         """The camera's latest frame saw the whole of the named object (conditions)."""
+
+    def frame_yaw(self, name: str) -> float:
+        """The yaw about world z [rad] of the named object's measured frame now (a target given
+        in it, ``LoweringContext.object_yaw``)."""
 
     def statement_started(self, st: CompiledStatement) -> None:
         """A statement starts (the log's ``statement`` index moves on)."""
@@ -131,6 +140,8 @@ class _Reading:
             base = pos + rot @ spec.tool_offset
         elif spec.kind == "object":
             base = self.plant.object_position(spec.object_name)
+            if base is not None and spec.frame_offset is not None:  # given in its measured frame
+                base = base + object_frame(self.plant.frame_yaw(spec.object_name)) @ spec.frame_offset
         else:
             base = spec.pos
         return None if base is None else base + spec.offset
@@ -359,10 +370,23 @@ class Interpreter:
             self.leaves += 1
             self.plant.statement_started(st)
 
+    def _placed(self, st: CompiledStatement) -> tuple[CompiledStatement, str | None]:
+        """``st`` with its walls in measured frames placed in the world from the measured state
+        now (``lower.place_walls``: the recorder checks the placed walls), and None; or, where an
+        object cannot be found, ``st`` without them and the reason (the statement then fails)."""
+        if not any(w.base is not None for w in st.walls):
+            return st, None
+        pose = self.plant.start_pose(st)
+        try:
+            return place_walls(st, pose.locate, pose.object_yaw), None
+        except LoweringError as exc:
+            return without_measured_walls(st), str(exc)
+
     def _begin(self, st: CompiledStatement, final: bool = False) -> Outcome | None:
         """Lower ``st`` at the measured state and start its runner (``final``: it completes at rest
         whether or not it is the program's last, ``_final``): None, or the outcome of a statement
         that cannot start (nothing moves)."""
+        st, unplaced = self._placed(st)
         self._begin_record(st)
         if self.tick.interrupted:
             return Outcome(StatementStatus.INTERRUPTED, "interrupted before start")
@@ -375,8 +399,10 @@ class Interpreter:
             grip = self.tick.gripper
             run = replace(run, camera=robot_camera(run.robot, grip.width if grip is not None else hand.command.width))
         ctx = LoweringContext(run, pose.tcp_pos, pose.tcp_rot, pose.elbow_pos, pose.locate, pose.time_scale,
-                              holding=hand is not None and hand.held is not None)
+                              holding=hand is not None and hand.held is not None, object_yaw=pose.object_yaw)
         try:
+            if unplaced is not None:
+                raise LoweringError(unplaced)
             plan = lower(st, ctx)
         except LoweringError as exc:
             failed = Outcome(StatementStatus.FAILED, str(exc))
@@ -439,21 +465,22 @@ class Interpreter:
 
     def _zone(self, st: CompiledStatement, plan, start: np.ndarray) -> float | None:
         """The fly-by radius of ``st`` [m] (``\\zone``), or None where it ends at rest: it has no
-        zone, is not a Cartesian move, or no move follows it (``next_motion``).  A zone larger
+        zone, or no move follows it (``next_motion``).  A zone larger
         than half the distance from its target to the next move's (known only now: the next
         iteration, after a call), or than half its own path from ``start`` [m] (3,), is reduced
         to that, with a ``zone`` event."""
         r = st.settings.zone
-        if r is None or not plan.is_cartesian:
+        if r is None:
             return None
         nxt = self.next_motion()
         if nxt is None:
             return None
-        own = plan.path.length if plan.path is not None else float(np.linalg.norm(plan.target.pos - start))
+        end = goal_point(plan, self._env.robot)  # (a joint move's: the TCP in its goal posture)
+        own = plan.path.length if plan.path is not None else float(np.linalg.norm(end - start))
         limits = [(0.5 * own, "half its own path")]
         goal = nxt.target
         if goal is not None and goal.kind == "pose":
-            limits.append((0.5 * float(np.linalg.norm(goal.pos + goal.offset - plan.target.pos)),
+            limits.append((0.5 * float(np.linalg.norm(goal.pos + goal.offset - end)),
                            f"half the distance to the next target (line {nxt.span.line})"))
         for half, what in limits:
             if half < r:

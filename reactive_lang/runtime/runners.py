@@ -36,7 +36,7 @@ from reactive_lang.control.constraints.visibility import Visibility
 from reactive_lang.control.status import Status
 from reactive_lang.control.plan import JOINT_TOLERANCE, POS_TOLERANCE, ROT_TOLERANCE, CartesianTarget, Plan
 from reactive_lang.lang.compiler import CompiledStatement
-from reactive_lang.lang.lower import brake_plan, hold_plan, joint_plan
+from reactive_lang.lang.lower import brake_plan, hold_plan, joint_plan, object_offset
 from reactive_lang.linalg import rotation_angle
 from reactive_lang.robot.spec import GripperCommand
 from reactive_lang.runtime.hand import GripperReading, Hand
@@ -214,6 +214,16 @@ def controlled(tick: Tick, plan: Plan) -> Tick:
         return tick
     pos, rot = plan.tool.point(tick.tcp_pos, tick.tcp_rot)
     return replace(tick, tcp_pos=pos, tcp_rot=rot)
+
+
+def goal_point(plan: Plan, robot: RobotModel) -> np.ndarray:
+    """Where the plan's controlled point (the TCP, or its tool's point) ends [m] (3,): a
+    Cartesian target's position, or, at a joint goal, that point in the goal posture (forward
+    kinematics of ``robot``): what a fly-by zone is measured from."""
+    if plan.is_cartesian:
+        return plan.target.pos
+    pos, rot = robot.frame_pose(plan.target.q, robot.spec.tcp)
+    return plan.controlled(pos, rot)[0]
 
 
 def target_error(plan: Plan, tick: Tick) -> tuple[bool, float]:
@@ -404,8 +414,9 @@ class MoveRunner(Runner):
         self._line_start: np.ndarray | None = None
         self._line_kept = plan.is_cartesian and st.target.kind != "object"
         self._line_deviation = 0.0
+        self._zone_point: np.ndarray | None = None  # where the zone is measured from (``goal_point``) [m] (3,)
         #: what the target is offset from the object it follows [m] (3,) (``MoveTo object``)
-        self.offset = st.target.offset
+        self.offset = object_offset(st.target, plan.target.rot) if st.target.kind == "object" else st.target.offset
 
     def done(self, tick: Tick) -> Outcome | None:
         outcome = self._done(tick)
@@ -465,8 +476,10 @@ class MoveRunner(Runner):
             return None
         if self.zone is not None and self.plan is self.goal:
             path = self.goal.path  # an arc's: along it (its start may lie near its target)
-            if path is None:
-                d = float(np.linalg.norm(tick.tcp_pos - self.goal.target.pos))
+            if path is None:  # (a joint move's: from the point's place in the goal posture)
+                if self._zone_point is None:
+                    self._zone_point = goal_point(self.goal, self.env.robot)
+                d = float(np.linalg.norm(tick.tcp_pos - self._zone_point))
             else:
                 d = path.remaining(tick.tcp_pos)
             if d <= self.zone:  # fly by: the next move takes over from here
