@@ -32,6 +32,9 @@ DOES_NOT_FIT = {
     ("panda", "pick_place.rl"): "Grasp needs a gripper, and the robot 'panda' has a gripper its plant holds fixed",
     ("ur5", "pick_place.rl"): "Grasp needs a gripper, and the robot 'ur5' has no gripper",
     ("xarm7", "pick_place.rl"): "Grasp needs a gripper, and the robot 'xarm7' has no gripper",
+    ("panda", "stack.rl"): "Grasp needs a gripper, and the robot 'panda' has a gripper its plant holds fixed",
+    ("ur5", "stack.rl"): "Grasp needs a gripper, and the robot 'ur5' has no gripper",
+    ("xarm7", "stack.rl"): "Grasp needs a gripper, and the robot 'xarm7' has no gripper",
 }
 #: Golden programs that end otherwise on an arm, and why: (robot, program) -> the reason's text.
 BLOCKED_ON = {

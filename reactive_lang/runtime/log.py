@@ -29,7 +29,7 @@ def schema(nq: int = 7, objects: int = 1) -> dict[str, tuple[int, ...]]:
         "tcp_pos": (3,), "tool_pos": (3,), "tcp_quat": (4,), "elbow_pos": (3,), "tcp_ref": (3,),
         "features": (2,), "features_true": (2,), "f_ext_est": (6,), "f_ext_true": (6,),
         "qp_time_us": (), "cycle_time_us": (), "status": (), "ball_pos": (3,), "object_pos": (objects, 3),
-        "object_quat": (objects, 4),
+        "object_quat": (objects, 4), "object_pos_est": (objects, 3),
         "statement": (), "image_margin_true_px": (), "visibility_active": (), "ball_occluded_true": (),
         "silhouette": (4,), "silhouette_true": (4,),
         "tcp_pos_steps_min": (3,), "tcp_pos_steps_max": (3,), "elbow_pos_steps_min": (3,),

@@ -318,10 +318,12 @@ class Recorder:
         return found
 
     def record(self, ws: WorldState, cmd: Command, features: Features | None, force: np.ndarray,
-               tcp_ref: np.ndarray, statement: int, cycle_us: float, tool_pos: np.ndarray | None = None) -> None:
+               tcp_ref: np.ndarray, statement: int, cycle_us: float, tool_pos: np.ndarray | None = None,
+               object_est: np.ndarray | None = None) -> None:
         """One cycle's log row: the measured state ``ws`` the cycle started from, its command;
         ``tool_pos``: the active tool's point in the world [m] (3,), true (from the simulated TCP),
-        None for the TCP itself (no tool).
+        None for the TCP itself (no tool); ``object_est``: each object's camera estimate [m] (n, 3)
+        (NaN where none; None: none at all).
         A cycle in which a kernel was first called (`kernels.first_call_since`) is warm-up."""
         if first_call_since(time.perf_counter() - cycle_us * 1e-6):
             self.warmup_rows.append(self.log.rows)
@@ -343,7 +345,8 @@ class Recorder:
                         ball_occluded_true=int(ws.ball_occluded),
                         silhouette=np.concatenate(box) if box is not None else np.full(4, np.nan),
                         silhouette_true=true_box, gripper_width=ws.gripper_width,
-                        active_rows=self._active_rows(cmd))
+                        active_rows=self._active_rows(cmd),
+                        **({} if object_est is None else {"object_pos_est": object_est}))
 
     def _active_rows(self, cmd: Command) -> np.ndarray:
         """``cmd.active_rows`` with the walls column's bits moved from the rows of the statement's

@@ -165,7 +165,8 @@ class Session:
                     partial(self.world.render_async, self.spec.camera.name, self.cam.width, self.cam.height,
                             then=examine_frame),
                     self.cam, obj, self.scenario.camera_rate_hz, self.scenario.camera_latency_s,
-                    self.scenario.pixel_noise_px, self.rng, self.scenario.extrapolation)
+                    self.scenario.pixel_noise_px, self.rng, self.scenario.extrapolation,
+                    occluder=partial(self._held_sphere, obj.name))
         self.camera = next(iter(self.cameras.values()), None)
         self.recorder = Recorder(self.cam, tuple(o.radius for o in self.scenario.scene_objects) or self.scenario.ball_radius,
                                  self.spec.limits, self.scenario.object_names)
@@ -184,6 +185,7 @@ class Session:
         self.robot.set_payload(0.0)  # nothing held at the start
         #: the run's gripper, None for a robot without an actuated one
         self.hand = Hand(gripper, self.robot, self._object_info) if gripper is not None and gripper.actuated else None
+        self._held: str | None = None  # what the camera pipelines know the hand holds
         self._runner_env = RunnerEnv(self.robot, self.config.period, self.scenario.start_posture(self.spec.home),
                                      self.event,
                                      self.camera is not None, self._visibility_lost,
@@ -431,9 +433,41 @@ class Session:
     def _occluded(self, t: float) -> bool:
         return any(o.start <= t < o.start + o.duration for o in self.scenario.occlusions)
 
+    def _held_sphere(self, name: str) -> tuple[np.ndarray, float] | None:
+        """The sphere about what the gripper holds, if it is not ``name`` (its estimated centre
+        [m] (3,), radius [m]): what may hide ``name`` from the eye camera; None when nothing else
+        is held."""
+        held = self._held
+        if held is None or held == name:
+            return None
+        pos = self.cameras[held].locate()
+        return None if pos is None else (pos, self._radius(held))
+
+    def _follow_hand(self) -> None:
+        """Tell the camera pipelines what the gripper took or let go of since the last cycle."""
+        held = self.hand.held if self.hand is not None else None
+        if held == self._held:
+            return
+        if self._held in self.cameras:
+            self.cameras[self._held].let_go()
+        if held in self.cameras:
+            self.cameras[held].hold()
+        self._held = held
+
+    def _estimates(self) -> np.ndarray:
+        """Each scene object's camera estimate [m] (n, 3) (NaN before its first detection, or
+        without a camera)."""
+        est = np.full((len(self.scenario.object_names), 3), np.nan)
+        for i, name in enumerate(self.scenario.object_names):
+            pos = self.cameras[name].locate() if name in self.cameras else None
+            if pos is not None:
+                est[i] = pos
+        return est
+
     def _cycle(self, plan: Plan, adm, run=None) -> Command:
         c0 = time.perf_counter()
         self._plan = plan
+        self._follow_hand()
         ws = self._ws
         self.sensing.use_tool(plan.tool)  # (the frame its plan controls)
         sensed = self.sensing.sense(ws.t, ws.q, ws.qd, ws.tau_applied)
@@ -445,7 +479,7 @@ class Session:
         seen = sensed.object_features.get(self._seen, sensed.features) if self._seen else sensed.features
         self.recorder.record(ws, cmd, seen, sensed.force,
                              cmd.ref_pos[:3] if plan.is_cartesian else snap.frame(plan.frame).pos,
-                             self._statement_index, cycle_us, tool_pos)
+                             self._statement_index, cycle_us, tool_pos, self._estimates())
         for hook in self.cycle_hooks:
             hook(self, cmd, {"snapshot": sensed.snapshot_us, **cmd.timings_us})
         self.sensing.commanded(cmd.q_next, cmd.qd_next)

@@ -38,7 +38,7 @@ import numpy as np
 
 from reactive_lang.jit import njit
 from reactive_lang.robot.model import FrameState
-from reactive_lang.vision.interaction import CameraModel, camera_rotation, project
+from reactive_lang.vision.interaction import CameraModel, camera_rotation, project, sphere_extent
 
 #: HSV range of the orange ball (OpenCV hue 0-180).
 ORANGE_LO = np.array([5, 120, 80], np.uint8)
@@ -74,6 +74,8 @@ class Ball:
     color: str = "orange"
     pos: tuple[float, float, float] = (0.0, 0.0, 0.0)
 MIN_AREA_PX = 4.0
+#: A blob this near the image of what the gripper holds may be cut off by it [px].
+OCCLUDER_MARGIN_PX = 2.0
 #: Linear extrapolation never reaches further than this past the latest frame [s].
 MAX_EXTRAPOLATION_S = 0.2
 EXTRAPOLATIONS = ("linear", "kinematic")
@@ -190,9 +192,9 @@ def sphere_from_blob(cam: CameraModel, det: Detection, ball_radius: float) -> np
 
 
 def solid_from_blob(cam: CameraModel, det: Detection, look: ObjectLook, R: np.ndarray,
-                    o: np.ndarray) -> np.ndarray | None:
+                    o: np.ndarray, center_z: float | None = None) -> np.ndarray | None:
     """A box's or upright cylinder's centre in the world [m] (3,): its top face's pixels laid back
-    on the plane of its top, z = ``look.pos[2]`` + its half-height, and the centre of the smallest
+    on the plane of its top, z = ``center_z`` + its half-height, and the centre of the smallest
     rectangle (box) or circle (cylinder) around them there is half its height above the centre
     (the image centroid of a face seen at a slant is not its centre's image: 2 mm off at 17 cm);
     None when the face was not seen or a ray does not go down to it.
@@ -200,18 +202,21 @@ def solid_from_blob(cam: CameraModel, det: Detection, look: ObjectLook, R: np.nd
     Args:
         cam: the camera's intrinsics; det: the detection (``det.top``).
         look: the object; R, o: the camera's pose at capture, world_R_C (3, 3) and position [m] (3,).
+        center_z: the height of the object's centre [m] where it rests (None: ``look.pos[2]``,
+            where the scene put it).
     """
     import cv2
 
     if len(det.top_px) < 3:
         return None
+    z = look.pos[2] if center_z is None else center_z
     half = look.size[2] if look.shape == "box" else look.size[1]
-    pts = _on_plane(cam, det.top_px, R, o, look.pos[2] + half)
+    pts = _on_plane(cam, det.top_px, R, o, z + half)
     if pts is None:
         return None
     xy = pts[:, :2].astype(np.float32)
     center = cv2.minAreaRect(xy)[0] if look.shape == "box" else cv2.minEnclosingCircle(xy)[0]
-    return np.array([center[0], center[1], look.pos[2]])
+    return np.array([center[0], center[1], z])
 
 
 def _on_plane(cam: CameraModel, px: np.ndarray, R: np.ndarray, o: np.ndarray, z: float) -> np.ndarray | None:
@@ -224,16 +229,18 @@ def _on_plane(cam: CameraModel, px: np.ndarray, R: np.ndarray, o: np.ndarray, z:
     return o + ((z - o[2]) / rays[:, 2])[:, None] * rays
 
 
-def world_yaw(cam: CameraModel, det: Detection, look: ObjectLook, R: np.ndarray, o: np.ndarray) -> float:
+def world_yaw(cam: CameraModel, det: Detection, look: ObjectLook, R: np.ndarray, o: np.ndarray,
+              center_z: float | None = None) -> float:
     """A box's yaw about world z [rad] in (-π/2, π/2] (a box looks the same turned by π): its top
-    face's pixels laid back on the plane of its top (as ``solid_from_blob``), and the long side of
+    face's pixels laid back on the plane of its top (as ``solid_from_blob``, ``center_z`` too), and the long side of
     the smallest rectangle around them there (``cv2.minAreaRect``), the box's x axis when its x
     half-size is the larger.  NaN without a top face (a sphere, a cylinder, a face not seen)."""
     import cv2
 
     if len(det.top_px) < 3:
         return math.nan
-    pts = _on_plane(cam, det.top_px, R, o, look.pos[2] + look.size[2])
+    z = look.pos[2] if center_z is None else center_z
+    pts = _on_plane(cam, det.top_px, R, o, z + look.size[2])
     if pts is None:
         return math.nan
     (_, _), (w, h), deg = cv2.minAreaRect(pts[:, :2].astype(np.float32))
@@ -321,10 +328,20 @@ class CameraPipeline:
         pixel_noise_px: std of Gaussian noise added to the centroid [px].
         rng: random generator (seeded by the scenario).
         extrapolation: ``linear`` or ``kinematic`` (module docstring).
+        occluder: what the gripper holds in front of the camera, as the sphere about it (its world
+            centre [m] (3,), radius [m]), or None; asked at each capture (None: nothing held).  A
+            blob whose box meets that sphere's image (``OCCLUDER_MARGIN_PX`` wider) may be cut off
+            by it, and is treated as partial.
+
+    A held object (``hold``) is not looked for: it is where the hand carries it, its centre fixed
+    in the camera frame at the offset of its estimate when it was taken.  Let go (``let_go``), it
+    rests near the height where it was released (on the table, or on another object), and its
+    top face is laid back on that height from then on (``rest_z``).
     """
 
     def __init__(self, render: Callable[[], Frame], cam: CameraModel, look: ObjectLook | float, rate_hz: float, latency_s: float,
-                 pixel_noise_px: float, rng: np.random.Generator, extrapolation: str = "kinematic"):
+                 pixel_noise_px: float, rng: np.random.Generator, extrapolation: str = "kinematic",
+                 occluder: Callable[[], tuple[np.ndarray, float] | None] | None = None):
         if extrapolation not in EXTRAPOLATIONS:
             raise ValueError(f"unknown extrapolation {extrapolation!r}; choose one of {EXTRAPOLATIONS}")
         self.extrapolation = extrapolation
@@ -333,6 +350,13 @@ class CameraPipeline:
         self.cam = cam
         self.look = Ball((float(look),)) if isinstance(look, (int, float)) else look
         self._yaw = math.nan
+        #: the height of the object's centre where it rests [m] (where the scene put it, until a
+        #: release puts it elsewhere): a box's or cylinder's top face is laid back on it
+        self.rest_z = float(self.look.pos[2])
+        self.occluder = occluder
+        #: while held: its centre in the camera frame [m] (3,); NaN: held, taken at the next update
+        self._held_c: np.ndarray | None = None
+        self._carried_t = 0.0
         self.period = 1.0 / rate_hz
         self.latency = latency_s
         self.noise = pixel_noise_px
@@ -350,8 +374,9 @@ class CameraPipeline:
         # the noise is drawn at capture, whatever the detection: the random sequence does not
         # depend on when (or on which thread) the frame is examined
         shift = self.rng.normal(0.0, self.noise, 2) if self.noise > 0 else None
+        occluder = self.occluder() if self.occluder is not None else None
         self._pending.append((t + self.latency, t, self.render(), hidden, shift, camera_rotation(eye).copy(),
-                              eye.pos.copy()))
+                              eye.pos.copy(), occluder))
         self.frames += 1
 
     def _measure(self, t_cap: float, frame: Frame, hidden: bool, shift: np.ndarray | None) -> Detection | None:
@@ -369,10 +394,12 @@ class CameraPipeline:
 
     def _deliver(self, t: float) -> None:
         while self._pending and self._pending[0][0] <= t + 1e-9:
-            _, t_cap, frame, hidden, shift, R, o = self._pending.popleft()
+            _, t_cap, frame, hidden, shift, R, o, occluder = self._pending.popleft()
             det = self._measure(t_cap, frame, hidden, shift)
             self._last_capture = t_cap
-            if det is None or det.touches_border:
+            if self._held_c is not None:
+                continue  # held: where the hand carries it (``update``), not looked for
+            if det is None or det.touches_border or self._occluded(det, occluder, R, o):
                 # a partial blob has a biased centroid and area: keep the last full estimate
                 self._visible = False
                 continue
@@ -380,20 +407,52 @@ class CameraPipeline:
                 p_c = sphere_from_blob(self.cam, det, self.look.size[0])
                 self._point_w = R @ p_c + o
             else:
-                point = solid_from_blob(self.cam, det, self.look, R, o)
+                point = solid_from_blob(self.cam, det, self.look, R, o, self.rest_z)
                 if point is None:
                     self._visible = False
                     continue
                 self._point_w, p_c = point, R.T @ (point - o)
-                self._yaw = world_yaw(self.cam, det, self.look, R, o)
+                self._yaw = world_yaw(self.cam, det, self.look, R, o, self.rest_z)
             self._visible = True
             # the centre's projection, not the blob's centroid (sphere_from_blob)
             self._tracks.append((t_cap, self.cam.center - self.cam.focal * p_c[:2] / p_c[2],
                                  float(np.linalg.norm(p_c))))
 
+    def _occluded(self, det: Detection, occluder: tuple[np.ndarray, float] | None, R: np.ndarray,
+                  o: np.ndarray) -> bool:
+        """Whether the blob's box meets the image of the held object's sphere (``occluder``, seen
+        from the camera pose R, o at capture), ``OCCLUDER_MARGIN_PX`` wider; a sphere the camera
+        is inside of, or not wholly in front of, hides the whole image."""
+        if occluder is None:
+            return False
+        box = sphere_extent(self.cam, R.T @ (occluder[0] - o), occluder[1])
+        if box is None:
+            return True
+        lo, hi = box[0] - OCCLUDER_MARGIN_PX, box[1] + OCCLUDER_MARGIN_PX
+        return bool(np.all(det.lo <= hi) and np.all(lo <= det.hi))
+
+    def hold(self) -> None:
+        """The gripper holds the object from now on: it is carried at its estimate's offset in the
+        camera frame, taken at the next ``update`` (nothing if it was never located)."""
+        if self._point_w is not None:
+            self._held_c = np.full(3, np.nan)
+
+    def let_go(self) -> None:
+        """The gripper let go of the object (released, or dropped): it rests near where it was
+        carried, at that height (``rest_z``), until a detection says where."""
+        if self._held_c is not None and self._point_w is not None:
+            self.rest_z = float(self._point_w[2])
+        self._held_c = None
+
+    @property
+    def held(self) -> bool:
+        """Whether the object is held (``hold``)."""
+        return self._held_c is not None
+
     def update(self, t: float, eye: FrameState, hidden: bool = False) -> Features | None:
         """Advance to time t: take a frame when due, deliver detections past their latency, and
-        return the extrapolated features (None before the first detection)."""
+        return the extrapolated features (None before the first detection).  A held object's
+        estimate is carried with the camera."""
         if t + 1e-9 >= self._next_frame:
             self._capture(t, eye, hidden)
             self._next_frame += self.period
@@ -402,6 +461,13 @@ class CameraPipeline:
         self._deliver(t)
         if self._point_w is None:
             return None
+        if self._held_c is not None:
+            R = camera_rotation(eye)
+            if np.isnan(self._held_c[0]):
+                self._held_c = R.T @ (self._point_w - eye.pos)
+            self._point_w = R @ self._held_c + eye.pos
+            self._carried_t = t
+            return self.features_of(self._point_w, eye, t)
         if self.extrapolation == "linear":
             return self._linear(t)
         return self.features_of(self._point_w, eye, t)
@@ -440,9 +506,12 @@ class CameraPipeline:
 
     def estimate(self) -> tuple[np.ndarray, float, float] | None:
         """The latest full detection: (world position [m] (3,), its distance from the camera [m],
-        capture time [s]), or None before the first."""
+        capture time [s]), or None before the first; while held, where it is carried (its distance
+        from the camera, the time of the last update)."""
         if self._point_w is None:
             return None
+        if self._held_c is not None and not np.isnan(self._held_c[0]):
+            return self._point_w.copy(), float(np.linalg.norm(self._held_c)), self._carried_t
         t_cap, _, dist = self._tracks[-1]
         return self._point_w.copy(), dist, t_cap
 
@@ -450,8 +519,11 @@ class CameraPipeline:
         """Take a picture now (no latency) and return the object's world position, or None."""
         frame = Future()
         frame.set_result(examined(self.render(), self.cam.rim_index, self.look))
+        if self._held_c is not None:
+            return self.locate()
         if frame.result()[1] is None:
             return None
-        self._pending.append((t, t, frame, False, None, camera_rotation(eye).copy(), eye.pos.copy()))
+        occluder = self.occluder() if self.occluder is not None else None
+        self._pending.append((t, t, frame, False, None, camera_rotation(eye).copy(), eye.pos.copy(), occluder))
         self._deliver(t)
         return self.locate()
