@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import time
 import traceback
+from concurrent.futures import Future
 from dataclasses import dataclass, replace
 from functools import partial
 from typing import Callable
@@ -37,7 +38,7 @@ from reactive_lang.runtime.runners import RunnerEnv, RunStatus, Tick
 from reactive_lang.runtime.sensing import Sensing
 from reactive_lang.sim.scenario import Scenario, check_against_limits, table_height
 from reactive_lang.sim.world import World, WorldError
-from reactive_lang.vision.camera import CameraPipeline, examine
+from reactive_lang.vision.camera import CameraPipeline, FramePart, examine_each
 from reactive_lang.vision.view import robot_camera
 
 __all__ = ["RunOptions", "RunResult", "Session", "SessionState", "StatementResult"]
@@ -158,12 +159,11 @@ class Session:
         #: one camera pipeline per scene object, by name (none without a camera); ``camera`` is
         #: the first object's (the default of ``\visibility``)
         self.cameras: dict[str, CameraPipeline] = {}
+        self._frame: tuple[tuple, Future] | None = None  # the eye's latest frame (``_eye_frame``)
         if self.options.camera:
             for obj in self.scenario.scene_objects:
-                examine_frame = partial(examine, rim_index=self.cam.rim_index, look=obj)
                 self.cameras[obj.name] = CameraPipeline(
-                    partial(self.world.render_async, self.spec.camera.name, self.cam.width, self.cam.height,
-                            then=examine_frame),
+                    partial(self._eye_frame, obj.name),
                     self.cam, obj, self.scenario.camera_rate_hz, self.scenario.camera_latency_s,
                     self.scenario.pixel_noise_px, self.rng, self.scenario.extrapolation,
                     occluder=partial(self._held_sphere, obj.name))
@@ -432,6 +432,17 @@ class Session:
     # ------------------------------------------------------------------ one cycle
     def _occluded(self, t: float) -> bool:
         return any(o.start <= t < o.start + o.duration for o in self.scenario.occlusions)
+
+    def _eye_frame(self, name: str) -> FramePart:
+        """The eye camera's frame of the world as it is now, examined for the named object: one
+        render per state of the world, examined for every object on the render thread
+        (``examine_each``), whichever pipeline asks first."""
+        key = (self.world.data.time, self.world.data.qpos.tobytes())
+        if self._frame is None or self._frame[0] != key:
+            examine_all = partial(examine_each, rim_index=self.cam.rim_index, looks=self.scenario.scene_objects)
+            self._frame = key, self.world.render_async(self.spec.camera.name, self.cam.width, self.cam.height,
+                                                       then=examine_all)
+        return FramePart(self._frame[1], name)
 
     def _held_sphere(self, name: str) -> tuple[np.ndarray, float] | None:
         """The sphere about what the gripper holds, if it is not ``name`` (its estimated centre

@@ -280,6 +280,29 @@ def examine(image_rgb: np.ndarray | None, rim_index: np.ndarray | None = None,
     return True, detect_ball(image_rgb, rim_index, look)
 
 
+def examine_each(image_rgb: np.ndarray | None, rim_index: np.ndarray | None,
+                 looks: tuple[ObjectLook, ...]) -> dict[str, tuple[bool, Detection | None]]:
+    """``examine`` of one frame for each object, by name: one render serves every object's
+    pipeline (``FramePart``)."""
+    return {look.name: examine(image_rgb, rim_index, look) for look in looks}
+
+
+class FramePart(Future):
+    """One object's part of a frame examined for several (a future of ``examine_each``): its
+    ``result()`` is that object's ``examine`` result.
+
+    Args:
+        whole: the future of ``examine_each``'s dict; name: the object's name.
+    """
+
+    def __init__(self, whole: Future, name: str) -> None:
+        super().__init__()
+        self._whole, self._name = whole, name
+
+    def result(self, timeout: float | None = None):
+        return self._whole.result(timeout)[self._name]
+
+
 #: What a camera's ``render`` returns: the image (None when no frame came), or a future of
 #: ``examine(image)`` when the frame is rendered and examined on another thread.
 Frame = np.ndarray | None | Future
