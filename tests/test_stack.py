@@ -69,3 +69,23 @@ def test_a_carried_box_is_located_where_it_is_and_where_it_was_let_go(stack):
     assert np.linalg.norm(est[after] - true[after], axis=1).max() < 5e-3
     # the last estimate is a fresh detection after the release (it differs from the carried one)
     assert np.linalg.norm(est[-1] - est[np.flatnonzero(held)[-1]]) > 2e-4
+
+
+def test_the_scene_figure_draws_each_object_s_path_from_the_log(stack, tmp_path):
+    """``runtime/plots.scene_figure``: from above and from the side, each object's line is its
+    logged true path; the side view has the table; ``scene.png`` is written."""
+    from reactive_lang.runtime.plots import _plt, scene_figure
+
+    _, log, scene = stack
+    plt = _plt()
+    fig = scene_figure(plt, log, scene)
+    for ax, (i, j) in zip(fig.axes, ((0, 1), (0, 2))):
+        lines = {line.get_label(): line for line in ax.get_lines()}
+        for k, name in enumerate(log["object_names"]):
+            np.testing.assert_array_equal(lines[name].get_xdata(), log["object_pos"][:, k, i])
+            np.testing.assert_array_equal(lines[name].get_ydata(), log["object_pos"][:, k, j])
+        assert len(ax.patches) == 2 * len(scene.objects)  # each outline where it started and ended
+    assert lines["table"].get_ydata()[0] == table_height()
+    fig.savefig(tmp_path / "scene.png", dpi=40)
+    plt.close(fig)
+    assert (tmp_path / "scene.png").stat().st_size > 5_000

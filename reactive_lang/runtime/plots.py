@@ -62,6 +62,10 @@ def write_figures(session, summary: dict, out_dir: str | Path) -> list[Path]:
     # Fig. 6/8: bird's-eye view of TCP (blue) and elbow (green) paths with the walls, and the side view
     save(paths_figure(plt, a, session.walls_seen), "fig6_birdseye.png")
 
+    # the scene from above and from the side: the objects' paths, the obstacles, the table
+    if session.scenario.scene_objects or session.scenario.obstacles:
+        save(scene_figure(plt, a, session.scenario), "scene.png")
+
     # Fig. 7/9: the object in the image (a robot without a camera has none)
     if session.cam is not None:
         save(image_figure(plt, a, session.cam, session.scenario.ball_radius), "fig7_image.png")
@@ -159,6 +163,66 @@ def paths_figure(plt, a: dict, walls):
                 ax.axvline(w.value, color="r", lw=2, label=label)
         ax.set_xlabel(f"{axis_names[0]} [m]")
         ax.set_ylabel(f"{axis_names[1]} [m]")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title(title)
+        ax.legend(loc="best", fontsize=8)
+    return fig
+
+
+def _outline(plt, ax, shape: str, size, pos, yaw: float, axes: tuple[int, int], **style):
+    """Draw an object's or obstacle's outline on ``ax`` in the view of world ``axes`` (0, 1): from
+    above, (0, 2): from the side: a circle for a sphere (and a cylinder or capsule from above), a
+    rectangle for the rest (a box from above turned by its yaw [rad])."""
+    from matplotlib.patches import Circle, Polygon
+
+    i, j = axes
+    if shape == "sphere" or (j == 1 and shape in ("cylinder", "capsule")):
+        ax.add_patch(Circle((pos[i], pos[j]), size[0], fill=False, **style))
+        return
+    if shape == "box":
+        half = np.array(size, float)
+    elif shape == "cylinder":
+        half = np.array([size[0], size[0], size[1]])
+    else:  # a capsule: its axis along z, its radius round it
+        half = np.array([size[0], size[0], size[1] + size[0]])
+    corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * half[[i, j]]
+    if j == 1 and yaw:
+        c, s_ = np.cos(yaw), np.sin(yaw)
+        corners = corners @ np.array([[c, s_], [-s_, c]])
+    ax.add_patch(Polygon(corners + np.array([pos[i], pos[j]]), closed=True, fill=False, **style))
+
+
+def scene_figure(plt, a: dict, scenario):
+    """The scene from above (x-y) and from the side (x-z): each object's path (the log's true
+    ``object_pos``, in its colour, its outline where it started, dashed, and where it ended), the
+    obstacles, the table's top (side view) and the TCP's path (grey).
+
+    Args:
+        a: the run's log arrays (``object_pos`` (K, n, 3), ``tcp_pos`` (K, 3)).
+        scenario: the run's ``sim.scenario.Scenario`` (objects in ``object_pos`` order, obstacles).
+    """
+    from reactive_lang.sim.scenario import COLORS, table_height
+
+    fig, axes = plt.subplots(1, 2, figsize=(10.5, 5.2))
+    objects = scenario.scene_objects
+    pos = a["object_pos"]
+    for ax, view, title in zip(axes, ((0, 1), (0, 2)), ("scene from above (x-y)", "scene from the side (x-z)")):
+        i, j = view
+        ax.plot(a["tcp_pos"][:, i], a["tcp_pos"][:, j], "-", color="0.6", lw=1, label="TCP")
+        for k, obj in enumerate(objects):
+            color = COLORS.get(obj.color, (0.3, 0.3, 0.3))
+            path = pos[:, k]
+            ax.plot(path[:, i], path[:, j], "-", color=color, lw=2, label=obj.name)
+            if len(path):
+                _outline(plt, ax, obj.shape, obj.size, path[0], obj.yaw, view, color=color, ls="--", lw=1)
+                _outline(plt, ax, obj.shape, obj.size, path[-1], obj.yaw, view, color=color, lw=1.5)
+        for ob in scenario.obstacles:
+            _outline(plt, ax, ob.shape, ob.size, ob.pos, 0.0, view, color="k", hatch="//", lw=1)
+            ax.annotate(ob.name, (ob.pos[i], ob.pos[j]), fontsize=8, ha="center")
+        if j == 2:
+            ax.axhline(table_height(), color="saddlebrown", lw=2, label="table")
+        ax.set_xlabel(f"{'xyz'[i]} [m]")
+        ax.set_ylabel(f"{'xyz'[j]} [m]")
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_title(title)
         ax.legend(loc="best", fontsize=8)
