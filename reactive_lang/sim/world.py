@@ -521,13 +521,14 @@ class World:
         return self.state()
 
     # ------------------------------------------------------------------ rendering
-    def render_async(self, camera: str = "eye", width: int = 320, height: int = 240,
+    def render_async(self, camera: "str | mujoco.MjvCamera" = "eye", width: int = 320, height: int = 240,
                      then: Callable[[np.ndarray], object] | None = None, sites: bool | None = None) -> Future:
         """Capture the current state from a camera; the image (or ``then(image)``) arrives as a
         future from the render thread (``sim/render.py``).
 
         Args:
-            camera: the camera's name; width, height: image size [px].
+            camera: the camera's name, or a free ``mujoco.MjvCamera`` (the video's close-up);
+                width, height: image size [px].
             then: optional function applied to the image on the render thread.
             sites: draw the site markers (MuJoCo's default option); None: not for the robot's
                 camera (``RobotSpec.camera``, ``eye`` on the default arm), which is a sensor and
@@ -536,11 +537,11 @@ class World:
         if self._render is None:
             self._render = RenderThread(self.model)
         if sites is None:  # the robot's own camera is a sensor, whatever its name
-            sites = self.spec.camera is None or camera != self.spec.camera.name
+            sites = self.spec.camera is None or not isinstance(camera, str) or camera != self.spec.camera.name
         option = None if sites else self._eye_option
         return self._render.submit(self.data, camera, width, height, then, option)
 
-    def render(self, camera: str = "eye", width: int = 320, height: int = 240,
+    def render(self, camera: "str | mujoco.MjvCamera" = "eye", width: int = 320, height: int = 240,
                sites: bool | None = None) -> np.ndarray:
         """RGB image (height, width, 3) uint8 from a camera, rows top to bottom; ``sites`` as for
         ``render_async``."""
