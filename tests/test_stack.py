@@ -4,7 +4,7 @@ blue box and let go on its top; the blue box and the red ball are left where the
 from the log's true positions (``object_pos``); the camera's estimates (``object_pos_est``) are
 checked against them while the box is carried and after it is let go.
 
-One run (~6 s simulated), shared with tests/test_golden.py's summary of the program.
+One run (5.4 s simulated), shared with tests/test_golden.py's summary of the program.
 """
 
 from pathlib import Path
