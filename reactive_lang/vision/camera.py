@@ -467,11 +467,6 @@ class CameraPipeline:
             self.rest_z = float(self._point_w[2])
         self._held_c = None
 
-    @property
-    def held(self) -> bool:
-        """Whether the object is held (``hold``)."""
-        return self._held_c is not None
-
     def update(self, t: float, eye: FrameState, hidden: bool = False) -> Features | None:
         """Advance to time t: take a frame when due, deliver detections past their latency, and
         return the extrapolated features (None before the first detection).  A held object's
