@@ -89,3 +89,24 @@ def test_the_scene_figure_draws_each_object_s_path_from_the_log(stack, tmp_path)
     fig.savefig(tmp_path / "scene.png", dpi=40)
     plt.close(fig)
     assert (tmp_path / "scene.png").stat().st_size > 5_000
+
+
+def _yaw(quat: np.ndarray) -> np.ndarray:
+    """Yaw about world z [rad] of (w, x, y, z) quaternions (..., 4)."""
+    w, x, y, z = np.moveaxis(quat, -1, 0)
+    return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+def test_the_grasp_turns_the_hand_to_the_box_s_yaw(stack):
+    """The green box lies turned by 0.5 rad: the hand turns to the camera's estimate of it, the
+    fingers close across its 40 mm side and leave its yaw as it was (fingers closing at the start
+    orientation squared it to yaw 0, across its 50 mm side); held, it turns with the hand."""
+    _, log, scene = stack
+    box, hand, k = _yaw(log["object_quat"][:, GREEN]), _yaw(log["tcp_quat"]), log["statement"]
+    held = np.flatnonzero((k >= LIFT) & (k <= LOWER))
+    assert scene.objects[GREEN].yaw == 0.5
+    assert abs(box[held[0]] - 0.5) < np.radians(2)  # gripped as it lay
+    assert abs(hand[held[0]] - hand[0] - 0.5) < np.radians(2)  # the hand turned to it
+    in_hand = np.angle(np.exp(2j * (box[held] - hand[held]))) / 2  # a box is the same turned by π
+    assert np.ptp(in_hand) < np.radians(2)
+    assert abs(log["gripper_width"][held].mean() - 2 * scene.objects[GREEN].size[1]) < 2e-3

@@ -87,7 +87,8 @@ STATEMENTS: dict[str, StatementHelp] = {
     "Grasp": StatementHelp(
         "Grasp <object> [with ...];",
         "take the object in the fingers: the TCP to 10 cm above it (its position from the camera, as for "
-        "`MoveTo object`) while the fingers open, straight down to the grip, close with `\\force` (default 20 N "
+        "`MoveTo object`) while the fingers open (a box: the hand turns about the vertical to the yaw the "
+        "camera estimates, the fingers across its narrower side), straight down to the grip, close with `\\force` (default 20 N "
         "per finger), then confirm from the gripper's opening and force; held, the object's mass goes into the "
         "controller's dynamics and torque limits and `holding` is true, else the statement fails with the reason "
         "(`missed ball: the fingers closed to 36 mm …`). The modifiers a `MoveTo` takes apply to the motion. "

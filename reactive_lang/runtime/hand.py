@@ -60,11 +60,14 @@ class ObjectInfo:
         width: its extent across the fingers [m] (a sphere's diameter).
         mass: its mass [kg].
         radius: the radius of the sphere that stands for its inertia [m].
+        across: a box's axis the fingers close along, as its angle from the box's x axis about
+            world z [rad] (0: x, π/2: y, the narrower side's); NaN for a round object (any).
     """
 
     width: float
     mass: float
     radius: float
+    across: float = math.nan
 
 
 class Settle:

@@ -189,6 +189,8 @@ class RunnerEnv:
             (3,), distance from the camera [m], capture time [s]), or None (no camera, none yet).
         variant: the run's robust set (``tightened`` or ``paper``), for the rows a runner adds.
         hand: the run's gripper (``runtime/hand.py``), None for a robot without an actuated one.
+        object_yaw: a box's yaw about world z [rad] as the run knows it (the camera's estimate), NaN
+            when unknown or for a round object.
     """
 
     robot: RobotModel
@@ -200,6 +202,7 @@ class RunnerEnv:
     estimate: Callable[[str], tuple[np.ndarray, float, float] | None] = lambda name: None
     variant: str = "tightened"
     hand: Hand | None = None
+    object_yaw: Callable[[str], float] = lambda name: math.nan
 
 
 def statement_event(st: CompiledStatement, outcome: Outcome) -> str:

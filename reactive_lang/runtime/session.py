@@ -190,7 +190,7 @@ class Session:
                                      self.event,
                                      self.camera is not None, self._visibility_lost,
                                      lambda name: self._pipeline(name).estimate() if self.cameras else None,
-                                     self.options.variant, self.hand)
+                                     self.options.variant, self.hand, self.object_yaw)
 
     def close(self) -> None:
         """Release the offscreen renderers now, on this thread (a GL context collected later from
@@ -388,7 +388,8 @@ class Session:
         except KeyError:
             return None
         width = 2 * (min(o.size[0], o.size[1]) if o.shape == "box" else o.size[0])
-        return ObjectInfo(width, o.mass, o.radius)
+        across = (0.0 if o.size[0] <= o.size[1] else 0.5 * math.pi) if o.shape == "box" else math.nan
+        return ObjectInfo(width, o.mass, o.radius, across)
 
     def statement_started(self, st: CompiledStatement) -> None:
         self._statement_index += 1

@@ -5,7 +5,9 @@ modifiers (``\\speed``, walls, ``\\compliant-behaviour``, ...), in four phases:
 
 1. approach: the TCP to ``APPROACH_M`` above the object (the pre-grasp; the object located by the
    camera, its estimate followed as for ``MoveTo object``) while the fingers open to the object's
-   width plus ``OPEN_MARGIN_M``;
+   width plus ``OPEN_MARGIN_M``; for a box the hand turns about the vertical, by the least angle,
+   so that the fingers close across its narrower side at its yaw (the camera's estimate,
+   ``RunnerEnv.object_yaw``);
 2. descend: straight down until the object's centre is ``GRIP_DEPTH_M`` above the TCP (the pads
    hold it near their middle, their tips clear of the table under a resting 60 mm ball);
 3. close: the fingers close with ``\\force`` (default ``hand.DEFAULT_FORCE_N`` per finger) until
@@ -97,6 +99,24 @@ class GraspRunner(MoveRunner):
                              f"{1e3 * hand.spec.max_width:.0f} mm")
         else:
             hand.move(min(info.width + OPEN_MARGIN_M, hand.spec.max_width))
+            self._turn_to(info.across + env.object_yaw(name))
+
+    def _turn_to(self, angle: float) -> None:
+        """Turn the goal's orientation about world z by the least angle that makes the fingers
+        close along the world direction ``angle`` [rad] (a box's narrower side: the fingers' axis,
+        the TCP's y axis, is the same turned by π); nothing for NaN (a round object)."""
+        if not math.isfinite(angle):
+            return
+        rot = self.goal.target.rot
+        axis = rot[:, 1]
+        turn = angle - math.atan2(axis[1], axis[0])
+        turn -= math.pi * round(turn / math.pi)  # into [-π/2, π/2]
+        c, s = math.cos(turn), math.sin(turn)
+        rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        following = self.plan is self.goal
+        self.goal = replace(self.goal, target=CartesianTarget(self.goal.target.pos, rz @ rot))
+        if following:
+            self.plan = self.goal
 
     def done(self, tick: Tick) -> Outcome | None:
         if self._refusal is not None:
