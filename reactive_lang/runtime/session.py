@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import time
 import traceback
+from concurrent.futures import Future
 from dataclasses import dataclass, replace
 from functools import partial
 from typing import Callable
@@ -36,10 +37,10 @@ from reactive_lang.runtime.recorder import PLAN_SAMPLE_CYCLES, Recorder, RunResu
 from reactive_lang.runtime.program import Interpreter, Setup, StartPose
 from reactive_lang.runtime.runners import RunnerEnv, RunStatus, Tick
 from reactive_lang.runtime.sensing import Sensing
+from reactive_lang.sim.render import RenderError
 from reactive_lang.sim.scenario import Scenario, check_against_limits, table_height
 from reactive_lang.sim.world import World, WorldError
-from reactive_lang.sim.render import RenderError
-from reactive_lang.vision.camera import CameraPipeline, examine
+from reactive_lang.vision.camera import CameraPipeline, FramePart, examine_each
 from reactive_lang.vision.view import robot_camera
 
 __all__ = ["RunOptions", "RunResult", "Session", "SessionState", "StatementResult"]
@@ -163,14 +164,14 @@ class Session:
         #: one camera pipeline per scene object, by name (none without a camera); ``camera`` is
         #: the first object's (the default of ``\visibility``)
         self.cameras: dict[str, CameraPipeline] = {}
+        self._frame: tuple[tuple, Future] | None = None  # the eye's latest frame (``_eye_frame``)
         if self.options.camera:
             for obj in self.scenario.scene_objects:
-                examine_frame = partial(examine, rim_index=self.cam.rim_index, look=obj)
                 self.cameras[obj.name] = CameraPipeline(
-                    partial(self.world.render_async, self.spec.camera.name, self.cam.width, self.cam.height,
-                            then=examine_frame),
+                    partial(self._eye_frame, obj.name),
                     self.cam, obj, self.scenario.camera_rate_hz, self.scenario.camera_latency_s,
-                    self.scenario.pixel_noise_px, self.rng, self.scenario.extrapolation)
+                    self.scenario.pixel_noise_px, self.rng, self.scenario.extrapolation,
+                    occluder=partial(self._held_sphere, obj.name))
         self.camera = next(iter(self.cameras.values()), None)
         self.recorder = Recorder(self.cam, tuple(o.radius for o in self.scenario.scene_objects) or self.scenario.ball_radius,
                                  self.spec.limits, self.scenario.object_names)
@@ -189,11 +190,12 @@ class Session:
         self.robot.set_payload(0.0)  # nothing held at the start
         #: the run's gripper, None for a robot without an actuated one
         self.hand = Hand(gripper, self.robot, self._object_info) if gripper is not None and gripper.actuated else None
+        self._held: str | None = None  # what the camera pipelines know the hand holds
         self._runner_env = RunnerEnv(self.robot, self.config.period, self.scenario.start_posture(self.spec.home),
                                      self.event,
                                      self.camera is not None, self._visibility_lost,
                                      lambda name: self._pipeline(name).estimate() if self.cameras else None,
-                                     self.options.variant, self.hand)
+                                     self.options.variant, self.hand, self.object_yaw)
 
     def close(self) -> None:
         """Release the offscreen renderers now, on this thread (a GL context collected later from
@@ -408,7 +410,8 @@ class Session:
         except KeyError:
             return None
         width = 2 * (min(o.size[0], o.size[1]) if o.shape == "box" else o.size[0])
-        return ObjectInfo(width, o.mass, o.radius)
+        across = (0.0 if o.size[0] <= o.size[1] else 0.5 * math.pi) if o.shape == "box" else math.nan
+        return ObjectInfo(width, o.mass, o.radius, across)
 
     def statement_started(self, st: CompiledStatement) -> None:
         self._statement_index += 1
@@ -453,9 +456,52 @@ class Session:
     def _occluded(self, t: float) -> bool:
         return any(o.start <= t < o.start + o.duration for o in self.scenario.occlusions)
 
+    def _eye_frame(self, name: str) -> FramePart:
+        """The eye camera's frame of the world as it is now, examined for the named object: one
+        render per state of the world, examined for every object on the render thread
+        (``examine_each``), whichever pipeline asks first."""
+        key = (self.world.data.time, self.world.data.qpos.tobytes())
+        if self._frame is None or self._frame[0] != key:
+            examine_all = partial(examine_each, rim_index=self.cam.rim_index, looks=self.scenario.scene_objects)
+            self._frame = key, self.world.render_async(self.spec.camera.name, self.cam.width, self.cam.height,
+                                                       then=examine_all)
+        return FramePart(self._frame[1], name)
+
+    def _held_sphere(self, name: str) -> tuple[np.ndarray, float] | None:
+        """The sphere about what the gripper holds, if it is not ``name`` (its estimated centre
+        [m] (3,), radius [m]): what may hide ``name`` from the eye camera; None when nothing else
+        is held."""
+        held = self._held
+        if held is None or held == name:
+            return None
+        pos = self.cameras[held].locate()
+        return None if pos is None else (pos, self._radius(held))
+
+    def _follow_hand(self) -> None:
+        """Tell the camera pipelines what the gripper took or let go of since the last cycle."""
+        held = self.hand.held if self.hand is not None else None
+        if held == self._held:
+            return
+        if self._held in self.cameras:
+            self.cameras[self._held].let_go()
+        if held in self.cameras:
+            self.cameras[held].hold()
+        self._held = held
+
+    def _estimates(self) -> np.ndarray:
+        """Each scene object's camera estimate [m] (n, 3) (NaN before its first detection, or
+        without a camera)."""
+        est = np.full((len(self.scenario.object_names), 3), np.nan)
+        for i, name in enumerate(self.scenario.object_names):
+            pos = self.cameras[name].locate() if name in self.cameras else None
+            if pos is not None:
+                est[i] = pos
+        return est
+
     def _cycle(self, plan: Plan, adm, run=None) -> Command:
         c0 = time.perf_counter()
         self._plan = plan
+        self._follow_hand()
         ws = self._ws
         self.sensing.use_tool(plan.tool)  # (the frame its plan controls)
         sensed = self.sensing.sense(ws.t, ws.q, ws.qd, ws.tau_applied)
@@ -467,7 +513,7 @@ class Session:
         seen = sensed.object_features.get(self._seen, sensed.features) if self._seen else sensed.features
         self.recorder.record(ws, cmd, seen, sensed.force,
                              cmd.ref_pos[:3] if plan.is_cartesian else snap.frame(plan.frame).pos,
-                             self._statement_index, cycle_us, tool_pos)
+                             self._statement_index, cycle_us, tool_pos, self._estimates())
         for hook in self.cycle_hooks:
             hook(self, cmd, {"snapshot": sensed.snapshot_us, **cmd.timings_us})
         self.sensing.commanded(cmd.q_next, cmd.qd_next)
