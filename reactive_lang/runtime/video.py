@@ -28,7 +28,7 @@ CLOSE_UP_SHARE = 0.4
 def close_up_camera(tcp_pos: np.ndarray):
     """The free camera of the close-up, looking at the hand whose TCP is at ``tcp_pos`` [m] (3,)
     (a ``mujoco.MjvCamera``; its vertical field of view is the model's ``vis.global.fovy``)."""
-    import mujoco
+    from reactive_lang.mjgl import mujoco
 
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
