@@ -77,6 +77,26 @@ def test_a_blocked_move_ends_blocked_naming_the_obstacle_without_touching_it():
     assert min_distance(res.log["q"], sc.obstacles, "wall_post") >= 0.04 - 1e-3
 
 
+def test_a_held_ball_keeps_the_clearance_from_an_obstacle_as_the_links_do():
+    """Carry a gripped ball towards a low block whose face the fingers alone would keep 2 cm from,
+    with the ball, which sticks out 2 cm past them, only 5 mm off it: the held ball joins the rows
+    (a sphere on the TCP), and the log's true ball position keeps the 2 cm (\\clearance's default)
+    from the block; the move ends blocked naming the ball."""
+    text = (Path(ROOT / "programs" / "scenarios" / "pick_place.toml").read_text().replace("max_time_s = 40.0", "max_time_s = 12.0")
+            + '[[obstacle]]\nname = "block"\nshape = "box"\nsize = [0.03, 0.10, 0.06]\npos = [0.37, 0.05, 0.06]\n')
+    sc = parse_scenario(text, "held.toml")
+    prog = rl.compile("Grasp ball with \\speed<=0.3;\nMoveTo here + (0, 0, 0.10) with \\speed<=0.2;\n"
+                      "MoveTo here + (-0.12, 0, 0) with \\speed<=0.2;\n", "held.rl", scenario=sc)
+    res = rl.run(prog, scenario=sc, camera=False, seed=0)
+    kinds = [(s["kind"], s["status"]) for s in res.summary["statements"]]
+    assert kinds == [("Grasp", "completed"), ("MoveTo", "completed"), ("MoveTo", "blocked")], kinds
+    assert "obstacle:block/held/ball" in res.summary["statements"][-1]["reason"]
+    ball = res.log["object_pos"][:, 0]  # the simulator's, not the controller's belief
+    assert ball[-1, 2] > 0.10  # still carried, at the block's height (its top at 0.12 m)
+    gap = (ball[:, 0] - sc.ball_radius) - (0.37 + 0.03)  # the ball's surface to the block's face
+    assert gap.min() >= 0.02 - 1e-3, f"the held ball came {1e3 * gap.min():.1f} mm from the block"
+
+
 def test_a_move_to_just_above_the_table_keeps_every_link_off_it():
     """The table is an obstacle for every link: a target 2 mm above it (where the fingertips
     pressed on it with 86 N before, tests/test_world.py) stops with every arm geom at least the

@@ -186,7 +186,9 @@ MODIFIER_HELP: dict[str, ModifierHelp] = {
         "otherwise ends `blocked`, naming it (`obstacle:<name>/<link>`); a guarded move (`\\until`) has none "
         "unless it sets `\\clearance` (touching is its purpose); in a `Grasp`, a `Release` and every move "
         "while an object is held the gripper's fingers have no row with the table (they reach around an "
-        "object resting on it, or put one down)", "2 cm",
+        "object resting on it, or put one down); a held object keeps the same distance from the obstacles, "
+        "as the sphere about its centre that holds it (`obstacle:<name>/held/<object>`), and may touch the "
+        "table", "2 cm",
         example="\\clearance>=5cm"),
     "nominal": ModifierHelp("no robust tightening for this statement", example="\\nominal"),
     "width": ModifierHelp("`Open`, `Close`: the opening between the finger pads to go to (the default arm: "

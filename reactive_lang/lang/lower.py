@@ -22,6 +22,7 @@ from reactive_lang.lang.compiler import CompiledStatement
 from reactive_lang.lang.errors import LoweringError
 from reactive_lang.lang.modifiers import TOOL_POINT, WallSpec
 from reactive_lang.linalg import axis_angle
+from reactive_lang.robot.geometry import HeldObject
 from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.vision.interaction import CameraModel
 
@@ -64,8 +65,10 @@ class LoweringContext:
         time_scale: the time-scaling a Cartesian plan needs from the joints at the statement's
             start (the controller's ``time_scale``), stored in the plan (``Plan.time_scale``) so
             the move's first control cycle does not compute it; None: that cycle does.
-        holding: the gripper holds an object: its fingers may come to the table (to put it down),
-            as in a ``Grasp`` (``CompiledStatement.fingers_to_table``).
+        held: the object the gripper holds, a sphere in the TCP frame (``robot.geometry.HeldObject``,
+            ``Hand.held_object``); None: nothing held.  Held, it keeps the statement's
+            clearance from every obstacle as the links do, and it and the fingers may come to the
+            table (to put it down), as in a ``Grasp`` (``CompiledStatement.fingers_to_table``).
         object_yaw: the yaw about world z [rad] of the named object's measured frame now (a
             box's estimate; 0 for a sphere or cylinder), for a target in it; None: 0 (the frame
             world-aligned).
@@ -77,7 +80,7 @@ class LoweringContext:
     elbow_pos: np.ndarray
     locate: Callable[[str], np.ndarray | None]
     time_scale: Callable[[Plan], float] | None = None
-    holding: bool = False
+    held: HeldObject | None = None
     object_yaw: Callable[[str], float] | None = None
 
 
@@ -163,7 +166,7 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
     frames = {**run.robot.named_frames, TOOL_POINT: point}
     families = settings.families(frames, run.camera, run.object_radius, run.period, run.variant, robot=run.robot)
     families += settings.obstacle_families(run.obstacles, run.table_z, run.robot, run.period, run.variant,
-                                           st.fingers_to_table or ctx.holding)
+                                           st.fingers_to_table or ctx.held is not None, ctx.held)
     common = dict(constraints=families, nominal=run.nominal or st.nominal, compliance=st.compliance, tool=tool)
     here_pos, here_rot = (ctx.tcp_pos, ctx.tcp_rot) if tool is None else tool.point(ctx.tcp_pos, ctx.tcp_rot)
     spec = st.target

@@ -209,10 +209,12 @@ class Settings:
 
 
     def obstacle_families(self, obstacles: tuple, table_z: float | None, robot, period: float,
-                          variant: str, fingers_to_table: bool = False) -> tuple:
+                          variant: str, fingers_to_table: bool = False, held=None) -> tuple:
         """The obstacle rows (one ``Obstacles`` family): every link of ``robot`` (a ``RobotSpec``)
-        kept ``clearance`` from each of ``obstacles`` and from the table at ``table_z`` [m], the
-        gripper's fingers excepted from the table with ``fingers_to_table`` (``Grasp``, ``Release``); ()
+        and a ``held`` object (``robot.geometry.HeldObject``, or None) kept
+        ``clearance`` from each of ``obstacles`` and from the table at ``table_z`` [m], the
+        gripper's fingers and the held object excepted from the table with ``fingers_to_table``
+        (``Grasp``, ``Release``, moves while holding: an object is put down on it); ()
         when there is neither, and for a guarded move (``\\until``) that sets no ``\\clearance``:
         its purpose is the contact.  (Always on: no modifier is needed, ``\\clearance`` sets the distance.)"""
         if not obstacles and table_z is None:
@@ -222,7 +224,7 @@ class Settings:
         clearance = DEFAULT_CLEARANCE_M if self.clearance is None else self.clearance
         spared = finger_links(robot) if fingers_to_table else ()
         return (Obstacles(tuple(obstacles), robot, table_z, clearance, period=period, variant=variant,
-                          table_spared=spared),)
+                          held=() if held is None else (held,), table_spared=spared),)
 
 
 #: The frame name a wall on the TCP acts on while a tool is active (the tool's point: its log

@@ -178,12 +178,28 @@ def _collision_model(spec: RobotSpec) -> mujoco.MjModel:
     return s.compile()
 
 
+@dataclass(frozen=True)
+class HeldObject:
+    """An object in the gripper, as the obstacle rows keep it clear: the sphere about its centre
+    that holds it, fixed in the TCP frame while it is held.
+
+    Attributes:
+        name: the object's name (the rows' labels: ``obstacle:post/held/ball``).
+        centre: its centre in the TCP frame [m] (3,).
+        radius: the sphere's radius [m].
+    """
+
+    name: str
+    centre: np.ndarray
+    radius: float
+
+
 def link_capsules(spec: RobotSpec) -> LinkCapsules:
     """The capsules enclosing the robot's colliding geoms (``contype`` or ``conaffinity`` non-zero,
     or any geom of a profile's robot, whose plant makes them all collide) on moving bodies, each
     in its body's frame (every body is a frame of the controller's pinocchio model, MJCF or URDF),
-    cached on the spec.  A held object's geometry is not here: it joins the obstacle rows as an
-    extra capsule on the hand (``control/constraints/obstacle.py``, ``Obstacles(held=...)``).
+    cached on the spec.  A held object's geometry is not here: it joins the obstacle rows as a
+    sphere on the TCP (``HeldObject``, ``Obstacles(held=...)``).
     """
     from reactive_lang.mjgl import mujoco
 

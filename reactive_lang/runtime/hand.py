@@ -17,6 +17,9 @@ from collections import deque
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable
 
+import numpy as np
+
+from reactive_lang.robot.geometry import HeldObject
 from reactive_lang.robot.spec import GripperCommand, GripperSpec
 
 if TYPE_CHECKING:  # the model the payload goes into (pinocchio: loaded by the run, not the compiler)
@@ -101,6 +104,8 @@ class Hand:
         command: what the fingers do now (``Drive.gripper``).
         held: the name of the object held, or None.
         held_width: the opening at which the grip was confirmed [m] (NaN when nothing is held).
+        held_object: the held object as the obstacle rows keep it clear of the obstacles (a
+            sphere on the TCP, ``robot.geometry.HeldObject``), None when nothing is held.
     """
 
     def __init__(self, spec: GripperSpec, robot: RobotModel, objects: Callable[[str], ObjectInfo | None]) -> None:
@@ -108,6 +113,7 @@ class Hand:
         self.command = GripperCommand(float(sum(spec.opening)), DEFAULT_FORCE_N, DEFAULT_SPEED)
         self.held: str | None = None
         self.held_width = math.nan
+        self.held_object: HeldObject | None = None
 
     def move(self, width: float, force: float | None = None, speed: float | None = None) -> GripperCommand:
         """Command an opening [m] (clipped to the gripper's range), a force [N] and a speed [m/s]
@@ -117,9 +123,10 @@ class Hand:
                                       speed or DEFAULT_SPEED)
         return self.command
 
-    def grip(self, name: str, reading: GripperReading | None) -> str | None:
-        """Judge a closed grip on ``name``: hold it (its mass into the model) and return None, or
-        the reason it is not held (a miss)."""
+    def grip(self, name: str, reading: GripperReading | None, centre: np.ndarray) -> str | None:
+        """Judge a closed grip on ``name``, whose centre is at ``centre`` in the TCP frame [m] (3,):
+        hold it (its mass into the model, its sphere into ``held_object``) and return None, or the
+        reason it is not held (a miss)."""
         info = self.objects(name)
         if reading is None or info is None:
             return f"cannot confirm the grip on {name}: no gripper reading" if reading is None else \
@@ -131,6 +138,7 @@ class Hand:
             return (f"no grip on {name}: the fingers stopped at {1e3 * reading.width:.1f} mm pushing only "
                     f"{reading.force:.1f} N of the {self.command.force:g} N commanded")
         self.held, self.held_width = name, reading.width
+        self.held_object = HeldObject(name, np.asarray(centre, float).copy(), float(info.radius))
         self.robot.set_payload(info.mass, radius=info.radius)
         return None
 
@@ -143,5 +151,5 @@ class Hand:
 
     def let_go(self) -> None:
         """Nothing is held any more (released or dropped): the payload leaves the model."""
-        self.held, self.held_width = None, math.nan
+        self.held, self.held_width, self.held_object = None, math.nan, None
         self.robot.set_payload(0.0)

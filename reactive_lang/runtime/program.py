@@ -399,7 +399,7 @@ class Interpreter:
             grip = self.tick.gripper
             run = replace(run, camera=robot_camera(run.robot, grip.width if grip is not None else hand.command.width))
         ctx = LoweringContext(run, pose.tcp_pos, pose.tcp_rot, pose.elbow_pos, pose.locate, pose.time_scale,
-                              holding=hand is not None and hand.held is not None, object_yaw=pose.object_yaw)
+                              held=hand.held_object if hand is not None else None, object_yaw=pose.object_yaw)
         try:
             if unplaced is not None:
                 raise LoweringError(unplaced)

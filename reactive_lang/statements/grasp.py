@@ -133,7 +133,9 @@ class GraspRunner(MoveRunner):
             self.env.hand.move(0.0, self.st.settings.grip_force)
             return None
         if self._settle(tick.gripper):
-            why = self.env.hand.grip(self.st.goal.object_name, tick.gripper)
+            # held as the grasp put it: its centre GRIP_DEPTH_M above the TCP (world z)
+            centre = tick.tcp_rot.T @ np.array([0.0, 0.0, GRIP_DEPTH_M])
+            why = self.env.hand.grip(self.st.goal.object_name, tick.gripper, centre)
             return Outcome(StatementStatus.COMPLETED) if why is None else Outcome(StatementStatus.FAILED, why)
         return self._timeout(tick)
 

@@ -44,7 +44,7 @@ from reactive_lang.control.constraints import RowContext
 from reactive_lang.control.constraints.wall import WALL_UNCERTAINTY
 from reactive_lang.control.qp import Block
 from reactive_lang.jit import njit
-from reactive_lang.robot.geometry import Obstacle, link_capsules
+from reactive_lang.robot.geometry import HeldObject, Obstacle, link_capsules
 from reactive_lang.robot.spec import RobotSpec
 
 #: Default clearance between any link and any obstacle or the table [m] (``\clearance``).
@@ -313,8 +313,9 @@ class Obstacles:
         period: control period [s]; variant: robust set.
         max_rows: the rows reserved (the QP's budget for what is near).
         horizon: the broad phase's reach beyond the clearance [m].
-        held: extra capsules on the hand for a held object (the gripper's hook): (frame, a (3,),
-            b (3,), radius) in the frame, each [m]; () for none.
+        held: the objects the gripper holds (``robot.geometry.HeldObject``): each a sphere on
+            the TCP frame, kept clear of the obstacles as a link is, with no row with the table
+            (a held object is put down on it); () for none.
         table_spared: link frames whose capsules get no row with the table (the fingers of a
             ``Grasp``, which reach around an object resting on it).
     """
@@ -325,16 +326,18 @@ class Obstacles:
     def __init__(self, obstacles: tuple[Obstacle, ...], robot: RobotSpec, table_z: float | None = None,
                  clearance: float = DEFAULT_CLEARANCE_M, a_max: float = 1.0, unc: Uncertainty = WALL_UNCERTAINTY,
                  period: float = 0.004, variant: str = "tightened", max_rows: int = MAX_ROWS,
-                 horizon: float = HORIZON_M, held: tuple = (), table_spared: tuple[str, ...] = ()):
+                 horizon: float = HORIZON_M, held: tuple[HeldObject, ...] = (),
+                 table_spared: tuple[str, ...] = ()):
         caps = link_capsules(robot)
         self.obstacles = tuple(obstacles)
         self.clearance = float(clearance)
-        self.links = caps.links + tuple(dict.fromkeys(f for f, *_ in held if f not in caps.links))
-        self.capsule_names = caps.names + tuple(f"held{i}" for i in range(len(held)))
-        self._body = np.concatenate([caps.body, np.array([self.links.index(f) for f, *_ in held], np.int64)])
-        self._a = np.vstack([caps.a] + [np.asarray(x[1], float).reshape(1, 3) for x in held])
-        self._b = np.vstack([caps.b] + [np.asarray(x[2], float).reshape(1, 3) for x in held])
-        self._r = np.concatenate([caps.radius, np.array([float(x[3]) for x in held])])
+        self.links = caps.links + ((robot.tcp,) if held and robot.tcp not in caps.links else ())
+        self.capsule_names = caps.names + tuple(f"held/{h.name}" for h in held)
+        self._body = np.concatenate([caps.body, np.full(len(held), self.links.index(robot.tcp) if held else 0, np.int64)])
+        centres = [np.asarray(h.centre, float).reshape(1, 3) for h in held]
+        self._a = np.vstack([caps.a] + centres)  # a sphere: a capsule of zero length
+        self._b = np.vstack([caps.b] + centres)
+        self._r = np.concatenate([caps.radius, np.array([float(h.radius) for h in held])])
         self.obstacle_names = tuple(o.name for o in self.obstacles) + ((TABLE,) if table_z is not None else ())
         kinds = [{"sphere": POINT, "capsule": SEGMENT, "box": BOX}[o.shape] for o in self.obstacles]
         centres = [np.asarray(o.pos, float) for o in self.obstacles]
@@ -363,7 +366,7 @@ class Obstacles:
                                                                                  unc.da)
             self._params[nominal] = p
         spared = set(table_spared)
-        self._table_ok = np.array([self.links[j] not in spared for j in self._body], np.bool_)
+        self._table_ok = np.array([self.links[j] not in spared for j in caps.body] + [False] * len(held), np.bool_)
         pairs = len(self._r) * len(self._kind)
         self._cand = np.empty((3, max(pairs, 1)))
         self._chosen = np.full((2, self.max_rows), -1, np.int64)
