@@ -166,11 +166,7 @@ def paths_figure(plt, a: dict, walls):
                 ax.axhline(w.value, color="r", lw=2, label=label)
             elif w.axis == axis_names[0]:
                 ax.axvline(w.value, color="r", lw=2, label=label)
-        ax.set_xlabel(f"{axis_names[0]} [m]")
-        ax.set_ylabel(f"{axis_names[1]} [m]")
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.set_title(title)
-        ax.legend(loc="best", fontsize=8)
+        _finish_view(ax, f"{axis_names[0]} [m]", f"{axis_names[1]} [m]", title)
     return fig
 
 
@@ -226,12 +222,17 @@ def scene_figure(plt, a: dict, scenario):
             ax.annotate(ob.name, (ob.pos[i], ob.pos[j]), fontsize=8, ha="center")
         if j == 2:
             ax.axhline(table_height(), color="saddlebrown", lw=2, label="table")
-        ax.set_xlabel(f"{'xyz'[i]} [m]")
-        ax.set_ylabel(f"{'xyz'[j]} [m]")
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.set_title(title)
-        ax.legend(loc="best", fontsize=8)
+        _finish_view(ax, f"{'xyz'[i]} [m]", f"{'xyz'[j]} [m]", title)
     return fig
+
+
+def _finish_view(ax, xlabel: str, ylabel: str, title: str) -> None:
+    """A view of the scene's axes labelled, to scale, titled, with its legend."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title(title)
+    ax.legend(loc="best", fontsize=8)
 
 
 def image_figure(plt, a: dict, cam, ball_radius: float):
