@@ -85,6 +85,7 @@ def _entry(**kw) -> str:
     (_entry(shape="box"), "x.toml: line 4: [[object]] #1 'size' = [0.03] is invalid; a box takes 3 values"),
     (_entry(name="object"), "x.toml: line 2: [[object]] #1 'name' = 'object' is invalid"),
     (_entry(name="2x"), "x.toml: line 2: [[object]] #1 'name' = '2x' is invalid"),
+    (_entry(name="MoveTo"), "x.toml: line 2: [[object]] #1 'name' = 'MoveTo' is a keyword of the language"),
     (_entry() + _entry(color="blue"), "x.toml: line 8: [[object]] #2 'name' = 'a' is taken (by [[object]] #1)"),
     (_entry() + _entry(name="b"), "x.toml: line 12: [[object]] #2 'color' = 'red' is taken by 'a'"),
     ("[ball]\n" + _entry(color="orange"), "'color' = 'orange' is taken by 'ball'"),

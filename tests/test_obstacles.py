@@ -157,6 +157,26 @@ def test_obstacle_entries_are_validated_with_located_messages():
     assert sc.obstacles == (Obstacle("obstacle_1", "capsule", (0.02, 0.1), (0.4, 0.0, 0.1)),)
 
 
+def test_an_obstacle_that_overlaps_the_arm_at_its_start_is_refused_naming_it_and_the_link():
+    """A scene whose obstacle the arm starts inside could only be left by force (the run used to
+    struggle for 30 s and time out, "QP failed" on the way): refused before any cycle, located at
+    the obstacle's entry, with the link and the overlap; a scene whose obstacle is merely near
+    starts (the nearest gap checked against MuJoCo's own distance)."""
+    text = '[[obstacle]]\nname = "inbase"\nshape = "sphere"\nsize = [0.3]\npos = [0.0, 0.0, 0.2]\n'
+    with pytest.raises(ScenarioError, match=r"inbase.toml: (line 1: )?\[\[obstacle\]\] #1: the arm's link1/\S+ "
+                                            r"starts \d+ mm inside obstacle 'inbase'"):
+        rl.run(rl.compile("Wait 0.1s;"), scenario=parse_scenario(text, "inbase.toml"), camera=False)
+    from reactive_lang.runtime.session import RunOptions, Session
+
+    near = parse_scenario(text.replace("size = [0.3]", "size = [0.05]").replace("0.0, 0.0, 0.2", "0.45, 0.0, 0.3"),
+                          "near.toml")
+    session = Session(near, RunOptions(camera=False))
+    q = session.state.q
+    snap = session.robot.snapshot(q, np.zeros_like(q), session._frames)
+    gap, pair = Obstacles(near.obstacles, session.spec).gaps(snap)[0]
+    assert 0 < gap <= min_distance(q[None], near.obstacles, "inbase") + 1e-6  # the capsules enclose the geoms
+
+
 # --------------------------------------------------------------------------- the row
 @pytest.fixture(scope="module")
 def model():

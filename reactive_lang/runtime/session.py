@@ -19,6 +19,7 @@ from typing import Callable
 
 import numpy as np
 
+from reactive_lang.control.constraints.obstacle import PAIR_PREFIX, Obstacles
 from reactive_lang.control.constraints.wall import Wall, Walls
 from reactive_lang.control.controller import Command, Controller, ControllerConfig, Measurement
 from reactive_lang.control.plan import CartesianTarget, Plan, cartesian_limits
@@ -38,7 +39,7 @@ from reactive_lang.runtime.program import Interpreter, Setup, StartPose
 from reactive_lang.runtime.runners import RunnerEnv, RunStatus, Tick
 from reactive_lang.runtime.sensing import Sensing
 from reactive_lang.sim.render import RenderError
-from reactive_lang.sim.scenario import Scenario, check_against_limits, table_height
+from reactive_lang.sim.scenario import Scenario, ScenarioError, check_against_limits, obstacle_entry, table_height
 from reactive_lang.sim.world import World, WorldError
 from reactive_lang.vision.camera import CameraPipeline, FramePart, examine_each
 from reactive_lang.vision.view import robot_camera
@@ -132,6 +133,7 @@ class Session:
         self._frames = self.spec.frames if self.options.camera else self.spec.arm_frames
         # and the links the obstacle rows keep clear of the table and the obstacles
         self._frames += tuple(f for f in link_capsules(self.spec).links if f not in self._frames)
+        self._check_start_clear()
         self._interrupt = False
         self._sight: LineOfSight | None = None  # built on the first visibility loss
         #: called after every cycle with (session, command, timings_us); used by ``rlang bench``
@@ -141,6 +143,24 @@ class Session:
         self.end_hooks: list[Callable[["Session"], None]] = []
         self.reset()
         self._warm_up()
+
+    def _check_start_clear(self) -> None:
+        """Refuse a scene where an obstacle overlaps the arm at its start posture: the obstacle
+        rows could only push the arm out, and no statement could run as written.
+
+        Raises:
+            ScenarioError: naming the obstacle's entry, the link and the overlap.
+        """
+        if not self.scenario.obstacles:
+            return
+        q = self.scenario.start_posture(self.spec.home)
+        snap = self.robot.snapshot(q, np.zeros_like(q), self._frames)
+        gap, pair = Obstacles(self.scenario.obstacles, self.spec).gaps(snap)[0]
+        if gap < 0:
+            obstacle, link = pair.removeprefix(PAIR_PREFIX).split("/", 1)
+            raise ScenarioError(f"{obstacle_entry(self.scenario, obstacle)}: the arm's {link} starts "
+                                f"{1e3 * -gap:.0f} mm inside obstacle '{obstacle}' (at the start posture); "
+                                "move the obstacle or the start ([robot] q0)")
 
     def _warm_up(self) -> None:
         """Load the compiled kernels (numba's cache, ~0.5 s) before the first cycle, not in it."""

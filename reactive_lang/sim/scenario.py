@@ -453,6 +453,12 @@ def _read_table_height() -> float:
     return float(floor.pos[2])
 
 
+def obstacle_entry(scenario: "Scenario", name: str) -> str:
+    """``file: line N: [[obstacle]] #i`` of the obstacle ``name``, for messages."""
+    index = [o.name for o in scenario.obstacles].index(name)
+    return _where(scenario.source, _source_text(scenario.source), "obstacle", None, index)
+
+
 def check_against_limits(scenario: "Scenario", q_min, q_max, joint_names=None) -> None:
     """Refuse a start pose outside the robot's joint limits.
 
@@ -594,6 +600,13 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
     return scenario
 
 
+def _keywords() -> frozenset[str]:
+    """The language's keywords (``MoveTo``, ``frame`` ...), which no object may be named."""
+    from reactive_lang.lang.parser import KEYWORDS  # (the grammar's spellings)
+
+    return frozenset(KEYWORDS)
+
+
 def _objects(source: str, text: str, entries: list[dict], ball: bool) -> tuple[SceneObject, ...]:
     """The validated ``[[object]]`` entries (each table's keys and ranges already checked)."""
     reserved = (ALIAS, "here")  # the alias, and the target the TCP is at
@@ -608,6 +621,9 @@ def _objects(source: str, text: str, entries: list[dict], ball: bool) -> tuple[S
         if not _IDENT.match(name) or name in reserved:
             raise ScenarioError(f"{where('name')} 'name' = {_short_repr(name)} is invalid; expected an identifier "
                                 f"(letters, digits, _) other than {' and '.join(reserved)}")
+        if name in _keywords():
+            raise ScenarioError(f"{where('name')} 'name' = {name!r} is a keyword of the language: a program could "
+                                "not name the object; choose another name")
         if name in seen:
             raise ScenarioError(f"{where('name')} 'name' = {name!r} is taken (by {seen[name]}); each object needs "
                                 "its own name")

@@ -381,6 +381,26 @@ class Obstacles:
         ``obstacle_names``)."""
         return f"{PAIR_PREFIX}{self.obstacle_names[obstacle]}/{self.capsule_names[capsule]}"
 
+    def gaps(self, snapshot) -> list[tuple[float, str]]:
+        """Every pair's gap at the snapshot's state, surface to surface [m] (negative: they
+        overlap by that much), with the pair's name (``pair_name``), the nearest first; the table's
+        pairs where a capsule has a row with it.  For checks, not the control cycle.
+
+        Args:
+            snapshot: the kinematics (``robot.model.Snapshot``) with the link frames.
+        """
+        rows = self.link_rows(snapshot.frame_names)
+        ends, X, Y = np.empty((2, 3)), np.empty(3), np.empty(3)
+        out = []
+        for k, row in enumerate(rows.tolist()):
+            _ends(snapshot.pos, snapshot.rot, row, self._a[k], self._b[k], ends[0], ends[1])
+            for m, kind in enumerate(self._kind.tolist()):
+                if kind == PLANE and not self._table_ok[k]:
+                    continue
+                d, _ = closest_pair(ends[0], ends[1], kind, self._c[m], self._h[m], X, Y)
+                out.append((float(d - self._r[k] - self._ro[m]), self.pair_name(k, m)))
+        return sorted(out)
+
     def link_rows(self, snapshot_frames: tuple[str, ...]) -> np.ndarray:
         """Each capsule's row in a snapshot with ``snapshot_frames`` (k,) int (``KeyError``: a link
         frame the snapshot lacks)."""
