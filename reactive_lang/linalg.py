@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from reactive_lang.jit import njit
@@ -20,7 +22,7 @@ def rotation_angle(a: np.ndarray, b: np.ndarray) -> float:
     of its rotation vector, from atan2(|vee(R - Rᵀ)|/2, (tr R - 1)/2), accurate at 0 and near π."""
     R = a @ b.T
     s = 0.5 * np.sqrt((R[2, 1] - R[1, 2]) ** 2 + (R[0, 2] - R[2, 0]) ** 2 + (R[1, 0] - R[0, 1]) ** 2)
-    return float(np.arctan2(s, 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)))
+    return float(math.atan2(s, 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)))
 
 
 def axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:

@@ -10,6 +10,7 @@ deceleration the joint bounds allow, torques clipped to their limits) with a sta
 
 from __future__ import annotations
 
+import math
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -236,8 +237,8 @@ def _task_kernel(k, pos, rot, target_rot, jac, qd, x, xd):
         xd[r] = acc
     if c < -0.98:
         return False
-    theta = np.arccos(min(c, 1.0))
-    scale = 1.0 + theta * theta / 6.0 if theta < 1e-4 else theta / np.sin(theta)  # θ / sin θ
+    theta = math.acos(min(c, 1.0))
+    scale = 1.0 + theta * theta / 6.0 if theta < 1e-4 else theta / math.sin(theta)  # θ / sin θ
     x[3] = 0.5 * scale * (R[2, 1] - R[1, 2])
     x[4] = 0.5 * scale * (R[0, 2] - R[2, 0])
     x[5] = 0.5 * scale * (R[1, 0] - R[0, 1])

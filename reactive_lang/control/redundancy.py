@@ -11,6 +11,7 @@ in closed form); otherwise a small QP in z.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -91,8 +92,13 @@ def _null_space(J, tol):
                         minor[r, col] = J[r, j]
                         col += 1
             c[i] = (-1.0) ** i * _det(minor)
-        norm_c = np.sqrt(np.sum(c * c))
-        frob = np.sqrt(np.sum(J * J))
+        norm2 = frob2 = 0.0  # sums in numba's np.sum order (numpy's own sums pairwise)
+        for i in range(n):
+            norm2 += c[i] * c[i]
+        for r in range(m):
+            for j in range(n):
+                frob2 += J[r, j] * J[r, j]
+        norm_c, frob = math.sqrt(norm2), math.sqrt(frob2)
         if frob > 0.0 and norm_c > tol * frob ** n:
             return (c / norm_c).reshape(n, 1)
     _, s, vt = np.linalg.svd(J)

@@ -8,6 +8,7 @@ fit on the simulated plant (paper, Section 6.2).
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -114,6 +115,6 @@ def bounds_into(qd, viscous, coulomb, band_const, band_visc, v_eps, out):
     for k in range(qd.shape[0]):
         for i in range(qd.shape[1]):
             v = qd[k, i]
-            tau = viscous[i] * v + coulomb[i] * np.tanh(v / v_eps)
+            tau = viscous[i] * v + coulomb[i] * math.tanh(v / v_eps)
             half = band_const[i] + band_visc[i] * abs(v)
             out[TAU_F, k, i], out[TAU_F_MIN, k, i], out[TAU_F_MAX, k, i] = tau, tau - half, tau + half
