@@ -21,7 +21,8 @@ def rotation_angle(a: np.ndarray, b: np.ndarray) -> float:
     """Angle [rad] of the rotation a bᵀ between two rotation matrices (3, 3), in [0, π]: the norm
     of its rotation vector, from atan2(|vee(R - Rᵀ)|/2, (tr R - 1)/2), accurate at 0 and near π."""
     R = a @ b.T
-    s = 0.5 * np.sqrt((R[2, 1] - R[1, 2]) ** 2 + (R[0, 2] - R[2, 0]) ** 2 + (R[1, 0] - R[0, 1]) ** 2)
+    wx, wy, wz = R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]
+    s = 0.5 * np.sqrt(wx * wx + wy * wy + wz * wz)
     return float(math.atan2(s, 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)))
 
 

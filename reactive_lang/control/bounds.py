@@ -109,7 +109,7 @@ def _offset_kernel(v, a_dec, s, T):
     if s <= 0.0:
         return q
     v_m = a_dec * T - s
-    h = (v + s) ** 2 / (2.0 * a_dec) if v >= v_m else 0.5 * a_dec * T * T + T * (v - v_m)
+    h = (v + s) * (v + s) / (2.0 * a_dec) if v >= v_m else 0.5 * a_dec * T * T + T * (v - v_m)
     return max(q, h)
 
 

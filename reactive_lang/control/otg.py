@@ -174,7 +174,7 @@ def _to_path_frame(x, v, a, target, groups, table, last_u, basis, work, keep_spe
             i = idx[r]
             ex, ev, ea = abs(xs[i]), abs(vs[i]), abs(acs[i])
             wv = min(max((ev + ex / tau) / v_max[i], VEL_FLOOR), SHARE_CAP)
-            wa = min(max((ea + ev / tau + ex / tau ** 2) / a_max[i], ACC_FLOOR), SHARE_CAP)
+            wa = min(max((ea + ev / tau + ex / (tau * tau)) / a_max[i], ACC_FLOOR), SHARE_CAP)
             vlim[i], alim[i] = wv * v_max[i], wa * a_max[i]
             # a speed across the path beyond its share (a push) is braked, not cut: until it is,
             # it takes that much more of the norm

@@ -139,7 +139,8 @@ def closest_pair(A, B, kind, c, h, X, Y):
         X[0], X[1], X[2] = A[0] + s * d1x, A[1] + s * d1y, A[2] + s * d1z
         Y[0], Y[1], Y[2] = c[0], c[1], c[2] - hz + 2.0 * hz * t
         mask = -1 if kind == SEGMENT and 0.0 < t < 1.0 else 7
-        return math.sqrt((X[0] - Y[0]) ** 2 + (X[1] - Y[1]) ** 2 + (X[2] - Y[2]) ** 2), mask
+        dx, dy, dz = X[0] - Y[0], X[1] - Y[1], X[2] - Y[2]
+        return math.sqrt(dx * dx + dy * dy + dz * dz), mask
     # a box: the distance to it is convex along the segment, a golden-section search finds its minimum
     lo, hi = 0.0, 1.0
     g = 0.5 * (math.sqrt(5.0) - 1.0)
@@ -163,7 +164,7 @@ def closest_pair(A, B, kind, c, h, X, Y):
         Y[i] = min(max(X[i], c[i] - h[i]), c[i] + h[i])
         if abs(X[i] - Y[i]) > 1e-12:
             mask |= 1 << i
-        d2 += (X[i] - Y[i]) ** 2
+        d2 += (X[i] - Y[i]) * (X[i] - Y[i])
     return math.sqrt(d2), mask
 
 
@@ -232,14 +233,16 @@ def _broad(pos, rot, link, a, b, r_cap, kind, c, bound_r, horizon, clearance, ta
     for k in range(link.shape[0]):
         _ends(pos, rot, link[k], a[k], b[k], A, B)
         mx, my, mz = 0.5 * (A[0] + B[0]), 0.5 * (A[1] + B[1]), 0.5 * (A[2] + B[2])
-        half = 0.5 * math.sqrt((B[0] - A[0]) ** 2 + (B[1] - A[1]) ** 2 + (B[2] - A[2]) ** 2)
+        lx, ly, lz = B[0] - A[0], B[1] - A[1], B[2] - A[2]
+        half = 0.5 * math.sqrt(lx * lx + ly * ly + lz * lz)
         for m in range(kind.shape[0]):
             if kind[m] == PLANE:
                 if not table_ok[k]:
                     continue
                 gap = min(A[2], B[2]) - c[m, 2] - r_cap[k]
             else:
-                gap = (math.sqrt((mx - c[m, 0]) ** 2 + (my - c[m, 1]) ** 2 + (mz - c[m, 2]) ** 2)
+                dx, dy, dz = mx - c[m, 0], my - c[m, 1], mz - c[m, 2]
+                gap = (math.sqrt(dx * dx + dy * dy + dz * dz)
                        - half - r_cap[k] - bound_r[m])
             if gap - clearance <= horizon:
                 cand[C_MARGIN, count] = gap - clearance
@@ -266,7 +269,7 @@ def _obstacle_rows(pos, rot, jac, jdqd, qd, e_q, link, a, b, r_cap, kind, c, h, 
         _ends(pos, rot, link[k], a[k], b[k], work[0], work[1])
         rho, _ = closest_pair(work[0], work[1], kind[m], c[m], h[m], work[2], work[3])
         cand[C_MARGIN, p] = rho - r_cap[k] - r_obs[m] - params[CLEARANCE]
-    order = np.argsort(cand[C_MARGIN, :count])
+    order = np.argsort(cand[C_MARGIN, :count], kind="mergesort")  # stable: ties keep the pair order
     ok = True
     row = 0
     for p in order:
