@@ -1,27 +1,67 @@
-"""numba's ``njit``, imported when a kernel is first called rather than when its module loads.
+"""numba's ``njit``, deferred: no kernel is compiled in the user's way.
 
 Importing numba costs about a second (llvmlite), and every control module defines kernels, so a
 plain ``from numba import njit`` at the top of each would make the language layer (``rlang check``,
 the language server, ``rl.compile``) load the compiler although parsing and compiling a program
 never runs a kernel.  ``njit`` here records the function and its options; the first call
-of any kernel imports numba once and turns every recorded function into its numba dispatcher, with
+of any kernel imports numba once and makes every recorded function's numba dispatcher, with
 the same options, so the compiled code and numba's on-disk cache are exactly those of
 ``numba.njit(**options)(fn)``.
 
+Compiling every kernel takes about a minute (the first run after an install, or with a fresh
+``NUMBA_CACHE_DIR``); loading them from numba's cache a fraction of a second.  So a kernel that is
+not in the cache is compiled in the background, by a separate Python process (its own core and
+its own interpreter lock), while the kernel's own Python source serves the calls; one line on
+stderr (``NOTICE``) says so.  Each call that finds its kernel still uninterpreted looks in the
+cache again (at most every ``PROBE_S``) and, once the compiled code is there, loads it and calls
+it from then on.  The Python source gives the same results as the compiled kernel, bit for bit
+(``tests/test_jit.py`` checks every kernel the test runs call; the kernels use ``math``'s scalar
+functions, which numba also takes from the C library), so a run's figures do not depend on when
+the switch happens.  The compiling process finishes what it was asked even when the run ends
+first, so the next run finds more in the cache.  Should it fail, the kernels are compiled in the
+calling process, as numba would (an error then shows as numba's own).  ``RLANG_JIT=sync``
+compiles in the calling process from the start (the compiling process itself runs so).
+
 Kernels call each other through their modules' globals, which numba reads when it compiles the
-caller; so that it finds dispatchers there, ``materialize`` also replaces the stand-ins in the
-globals of every loaded ``reactive_lang`` module (the kernel's own and those that imported it by
-name).  After that, calls from Python go straight to numba; a reference kept elsewhere (an
-attribute, a tuple) still works through the stand-in's forwarding ``__call__``.
+caller; so that it finds dispatchers there, a kernel's stand-in in the globals of every loaded
+``reactive_lang`` module (its own and those that imported it by name) is replaced by its
+dispatcher once that is compiled or loaded.  After that, calls from Python go straight to numba;
+a reference kept elsewhere (an attribute, a tuple) still works through the stand-in's forwarding
+``__call__``.  A kernel served by its Python source calls the other kernels' Python sources.
 """
 
 from __future__ import annotations
 
+import base64
+import os
+import pickle
+import subprocess
 import sys
+import threading
+import time
+import types as pytypes
 from typing import Any, Callable
 
+import numpy as np
+
+#: The line ``notice`` prints, once per process, when a kernel first compiles (here or in the background).
+NOTICE = "rlang: compiling controller kernels (once after install; the run goes on meanwhile) …"
+#: Seconds between two looks in the cache for a kernel the Python source still serves.
+PROBE_S = 0.1
+
 _PENDING: list["LazyKernel"] = []
+_KERNELS: dict[int, "LazyKernel"] = {}  # id(dispatcher) -> its kernel
 _numba_njit: Callable[..., Any] | None = None
+_background = os.environ.get("RLANG_JIT", "") != "sync"
+_compiler: subprocess.Popen | None = None
+_compiler_pid = 0  # the process that started _compiler (a forked child starts its own)
+_sent = 0  # requests sent to it: each one's number is its place in that sequence
+_replies = b""  # what the compiling process has written and _reported not yet split
+_done: set[int] | None = set()  # the requests it reported compiled (None: it cannot report, look anyway)
+_noticed = False
+_notice_stream: Any = None  # where notice() prints (None: nowhere); set by announce()
+_lock = threading.RLock()
+_slow_at = -float("inf")  # perf_counter of the last call served by Python source or a cache load
 
 
 class LazyKernel:
@@ -30,6 +70,7 @@ class LazyKernel:
     Attributes:
         py_func: the Python function, as numba's dispatchers name it.
         options: the keyword arguments for ``numba.njit``.
+        dispatcher: numba's dispatcher (None before the first call of any kernel).
     """
 
     def __init__(self, fn: Callable[..., Any], options: dict[str, Any]) -> None:
@@ -41,47 +82,132 @@ class LazyKernel:
         self.__doc__ = fn.__doc__
         self.__module__ = fn.__module__
         self.__wrapped__ = fn
+        self._compiled = False  # the dispatcher serves the calls from now on
+        self._python: Callable[..., Any] | None = None  # py_func calling the other kernels' sources
+        self._asked: dict[tuple, int] = {}  # signature -> its request's number (``_ask``)
+        self._next_probe = 0.0
 
     def __call__(self, *args: Any, **kwargs: Any) -> Any:
         if self.dispatcher is None:
             materialize()
-        return self.dispatcher(*args, **kwargs)
+        if self._compiled or kwargs or not (_background and self.options.get("cache")):
+            return self.dispatcher(*args, **kwargs)
+        global _slow_at
+        typeof = self.dispatcher.typeof_pyval
+        sig = tuple(typeof(a) for a in args)
+        if self._ready(sig):
+            return self.dispatcher(*args)
+        _slow_at = time.perf_counter()
+        with np.errstate(all="ignore"):  # numba's arithmetic does not warn either
+            return self.python()(*args)
+
+    @property
+    def _numba_type_(self) -> Any:
+        """numba's type of this kernel as a global of another kernel compiled here: its dispatcher's."""
+        if self.dispatcher is None:
+            materialize()
+        return self.dispatcher._numba_type_
+
+    def _ready(self, sig: tuple) -> bool:
+        """Whether the dispatcher can serve ``sig`` now: loaded from numba's cache, or compiled
+        here once the compiling process has failed.  A signature not in the cache on its first
+        look is sent to the compiling process; the cache is looked at again when that process
+        reports it done (it is asked at most every ``PROBE_S``)."""
+        now = time.monotonic()
+        if now < self._next_probe:
+            return False
+        self._next_probe = now + PROBE_S
+        with _lock:
+            if not _background:
+                self._compiled = True
+                return True
+            request = self._asked.get(sig)
+            if request is None or _reported(request):
+                if _load_cached(self.dispatcher, sig):
+                    self._use_dispatcher()
+                    return True
+            if request is None:
+                number = _ask(self, sig)
+                if number is not None:
+                    self._asked[sig] = number
+                    return False
+            elif _compiler is not None and _compiler.poll() is None:
+                return False
+            _compile_here()  # the compiling process is gone: compile as numba would
+            return True
+
+    def _use_dispatcher(self) -> None:
+        self._compiled = True
+        _replace_globals({id(self): self.dispatcher})
+
+    def python(self) -> Callable[..., Any]:
+        """``py_func`` with a copy of its module's globals in which every kernel is its own
+        ``python()``: the whole call runs in the interpreter."""
+        if self._python is None:
+            namespace = dict(vars(sys.modules[self.__module__]))
+            self._python = pytypes.FunctionType(self.py_func.__code__, namespace, self.__name__,
+                                                self.py_func.__defaults__, self.py_func.__closure__)
+            self._python.__kwdefaults__ = self.py_func.__kwdefaults__
+            for attr, value in namespace.items():
+                kernel = value if isinstance(value, LazyKernel) else _KERNELS.get(id(value))
+                if kernel is not None:
+                    namespace[attr] = kernel.python()
+        return self._python
 
     def __repr__(self) -> str:
         return f"<kernel {self.__module__}.{self.__qualname__}{'' if self.dispatcher is None else ' (numba)'}>"
 
 
 def njit(fn: Callable[..., Any] | None = None, **options: Any):
-    """``numba.njit`` with its options, deferred: ``@njit(cache=True)`` or ``@njit``.
-
-    Once numba is loaded (a kernel has run), this is ``numba.njit`` itself.
-    """
+    """``numba.njit`` with its options, deferred: ``@njit(cache=True)`` or ``@njit``."""
     def wrap(f: Callable[..., Any]):
-        if _numba_njit is not None:
-            return _numba_njit(**options)(f)
         kernel = LazyKernel(f, options)
         _PENDING.append(kernel)
+        if _numba_njit is not None:
+            materialize()
         return kernel
 
     return wrap(fn) if fn is not None else wrap
 
 
 def materialize() -> None:
-    """Import numba and turn every recorded kernel into its dispatcher (idempotent, cheap after
-    the first call: creating a dispatcher compiles nothing; numba compiles or loads from its cache
-    on each kernel's first call)."""
+    """Import numba and make every recorded kernel's dispatcher (idempotent, cheap after the first
+    call: creating a dispatcher compiles nothing; numba compiles or loads from its cache on each
+    kernel's first call).  Kernels to be inlined into others are never called from Python: their
+    stand-ins are replaced by their dispatchers at once (every stand-in, with ``RLANG_JIT=sync``)."""
     global _numba_njit
-    if _numba_njit is None:
-        import numba
+    with _lock:
+        if _numba_njit is None:
+            import numba
+            from numba.core import event
 
-        _numba_njit = numba.njit
-    if not _PENDING:
-        return
-    done = {}
-    for kernel in _PENDING:
-        kernel.dispatcher = _numba_njit(**kernel.options)(kernel.py_func)
-        done[id(kernel)] = kernel.dispatcher
-    _PENDING.clear()
+            _numba_njit = numba.njit
+
+            class CompileNotice(event.Listener):
+                """``notice()`` when this process starts compiling a kernel."""
+
+                def on_start(self, event: Any) -> None:
+                    notice()
+
+                def on_end(self, event: Any) -> None:
+                    pass
+
+            event.register("numba:compile", CompileNotice())
+        if not _PENDING:
+            return
+        done = {}
+        for kernel in _PENDING:
+            kernel.dispatcher = _numba_njit(**kernel.options)(kernel.py_func)
+            _KERNELS[id(kernel.dispatcher)] = kernel
+            if not _background or kernel.options.get("inline", "never") != "never":
+                kernel._compiled = True
+                done[id(kernel)] = kernel.dispatcher
+        _PENDING.clear()
+        _replace_globals(done)
+
+
+def _replace_globals(done: dict[int, Any]) -> None:
+    """In every loaded ``reactive_lang`` module, the stand-ins named by id in ``done`` by their values."""
     for name, module in list(sys.modules.items()):
         if module is None or not (name == "reactive_lang" or name.startswith("reactive_lang.")):
             continue
@@ -89,3 +215,170 @@ def materialize() -> None:
         for attr, value in list(namespace.items()):
             if isinstance(value, LazyKernel) and id(value) in done:
                 namespace[attr] = done[id(value)]
+
+
+def announce(stream: Any = None) -> None:
+    """Have ``notice`` print on ``stream`` (default: stderr at the time of the notice)."""
+    global _notice_stream
+    _notice_stream = stream if stream is not None else sys
+
+
+def notice() -> None:
+    """Print ``NOTICE`` on the stream ``announce`` named, the first time in this process."""
+    global _noticed
+    if not _noticed and _notice_stream is not None:
+        _noticed = True
+        try:
+            print(NOTICE, file=sys.stderr if _notice_stream is sys else _notice_stream, flush=True)
+        except (OSError, ValueError):  # a closed stream must not stop the run
+            pass
+
+
+def slow_since(t0: float) -> bool:
+    """Whether a kernel call after ``t0`` [``time.perf_counter()`` s] was served by its Python
+    source or loaded the kernel from numba's cache (a cycle slower than the compiled one)."""
+    return _slow_at >= t0
+
+
+def compiler_lock_path() -> str:
+    """The file the compiling process holds locked while it works (one per numba cache folder:
+    two runs started together do not compile the same kernels twice at once)."""
+    import hashlib
+    import tempfile
+
+    where = os.environ.get("NUMBA_CACHE_DIR") or os.path.dirname(os.path.abspath(__file__))
+    key = hashlib.sha1(os.path.abspath(where).encode()).hexdigest()[:16]
+    return os.path.join(tempfile.gettempdir(), f"rlang-jit-{key}.lock")
+
+
+def wait_compiled(timeout: float = 600.0) -> bool:
+    """Wait until no process compiles kernels into this numba cache (``compiler_lock_path``);
+    whether it ended within ``timeout`` [s]."""
+    try:
+        import fcntl
+    except ImportError:  # no advisory locks here: nothing to wait on
+        return True
+    end = time.monotonic() + timeout
+    with open(compiler_lock_path(), "a") as f:
+        while True:
+            try:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                fcntl.flock(f, fcntl.LOCK_UN)
+                return True
+            except OSError:
+                if time.monotonic() > end:
+                    return False
+                time.sleep(0.1)
+
+
+def _load_cached(dispatcher: Any, sig: tuple) -> bool:
+    """Whether ``dispatcher`` has ``sig`` compiled, after loading it from numba's cache if it is
+    there (what ``Dispatcher.compile`` does before it compiles)."""
+    from numba.core.compiler_lock import global_compiler_lock
+
+    with global_compiler_lock:
+        if sig in dispatcher.overloads:
+            return True
+        cres = dispatcher._cache.load_overload(sig, dispatcher.targetctx)
+        if cres is None:
+            return False
+        global _slow_at
+        _slow_at = time.perf_counter()
+        dispatcher._cache_hits[sig] += 1
+        if not cres.objectmode:
+            dispatcher.targetctx.insert_user_function(cres.entry_point, cres.fndesc, [cres.library])
+        dispatcher.add_overload(cres)
+        return True
+
+
+def _ask(kernel: LazyKernel, sig: tuple) -> int | None:
+    """Send (kernel, sig) to the compiling process, started on the first request; the request's
+    number, or None when it cannot take it (it could not start, or has ended)."""
+    global _compiler, _compiler_pid, _done, _sent, _replies
+    if _compiler is None or _compiler_pid != os.getpid():
+        notice()
+        code = ("import sys, json; sys.path[:0] = json.loads(sys.argv[1]); "
+                "from reactive_lang.jit import _serve; _serve()")
+        env = {**os.environ, "RLANG_JIT": "sync"}
+        try:
+            _compiler = subprocess.Popen([sys.executable, "-c", code, _json_path()], stdin=subprocess.PIPE,
+                                         stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env)
+        except OSError:
+            _compiler = None
+            return None
+        _compiler_pid, _sent, _replies = os.getpid(), 0, b""
+        try:
+            os.set_blocking(_compiler.stdout.fileno(), False)
+            _done = set()
+        except OSError:  # a pipe that cannot be polled: look in the cache at every probe
+            _done = None
+    try:
+        _compiler.stdin.write(base64.b64encode(pickle.dumps((kernel.__module__, kernel.__name__, sig))) + b"\n")
+        _compiler.stdin.flush()
+    except (OSError, ValueError):
+        return None
+    _sent += 1
+    return _sent - 1 if _compiler.poll() is None else None
+
+
+def _reported(request: int) -> bool:
+    """Whether the compiling process has reported request number ``request`` done (reads what it
+    wrote so far: one number a line)."""
+    global _replies
+    if _done is None:
+        return True
+    if request in _done:
+        return True
+    if _compiler is not None and _compiler_pid == os.getpid():
+        try:
+            while chunk := os.read(_compiler.stdout.fileno(), 1 << 16):
+                _replies += chunk
+        except (BlockingIOError, OSError, ValueError):
+            pass
+        *lines, _replies = _replies.split(b"\n")
+        _done.update(int(line) for line in lines)
+    return request in _done
+
+
+def _json_path() -> str:
+    import json
+
+    return json.dumps([p for p in sys.path if isinstance(p, str)])
+
+
+def _compile_here() -> None:
+    """Stop compiling in the background: every kernel compiles in this process from now on."""
+    global _background
+    _background = False
+    done = {}
+    for kernel in _KERNELS.values():
+        kernel._compiled = True
+        done[id(kernel)] = kernel.dispatcher
+    _replace_globals(done)
+
+
+def _serve() -> None:
+    """The compiling process: compile each (module, kernel, signature) read from stdin into
+    numba's cache, until stdin closes; one at a time per cache folder (``compiler_lock_path``)."""
+    import importlib
+
+    try:
+        import fcntl
+
+        lock = open(compiler_lock_path(), "a")
+        fcntl.flock(lock, fcntl.LOCK_EX)
+    except ImportError:
+        pass
+
+    for number, line in enumerate(sys.stdin.buffer):
+        module, name, sig = pickle.loads(base64.b64decode(line))
+        kernel = getattr(importlib.import_module(module), name)
+        if isinstance(kernel, LazyKernel):
+            materialize()
+            kernel = kernel.dispatcher
+        kernel.compile(sig)
+        try:
+            sys.stdout.buffer.write(b"%d\n" % number)
+            sys.stdout.buffer.flush()
+        except OSError:  # the run has ended: the cache is for the next one
+            pass
