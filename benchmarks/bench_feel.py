@@ -9,9 +9,11 @@ of ``--repeats`` runs (default 3); each row prints its target as a same-run rati
 Rows (``--rows``, default all):
 
 - ``cold``: the first ``rlang run`` of a short camera-less program with an empty numba cache
-  (``NUMBA_CACHE_DIR`` a fresh folder), against a second run with that cache warm.  Target: cold
-  <= 1.3x warm.  Also reports whether the cold run printed anything while it compiled (with its
-  output redirected to a file).
+  (``NUMBA_CACHE_DIR`` a fresh folder), against a second run with that cache warm (once a tree
+  that compiles in the background has finished: ``background_after_s`` is how long that took
+  after the cold run's end).  Target: cold <= 1.3x warm.  Also reports whether the cold run
+  printed anything while it compiled (with its output redirected to a file) and whether its log
+  equals the warm run's, bit for bit.
 - ``check``: ``rlang check programs/paper_grasp.rl`` against a bare ``python -c "import numpy,
   lark"``.  Target <= 2x.
 - ``imports``: which heavy modules ``import reactive_lang; reactive_lang.compile(...)`` loads
@@ -45,6 +47,8 @@ ROOT = Path(__file__).resolve().parents[1]
 ROWS = ("cold", "check", "imports", "sweep", "cycle", "camera", "walls")
 SHORT = "MoveTo pose(0.45, 0.10, 0.35) with \\z-wall>=0.2 \\speed<=0.3;\nWait 0.2s;\n"
 HEAVY = ("mujoco", "numba", "cv2", "pinocchio", "scipy", "viser")
+#: Waits until a tree that compiles its kernels in the background has finished (``jit.wait_compiled``).
+WAIT = [sys.executable, "-c", "from reactive_lang import jit\nif hasattr(jit, 'wait_compiled'): jit.wait_compiled()"]
 
 
 def _run(tree: Path, args: list[str], env: dict | None = None, timeout: float = 1800) -> tuple[float, subprocess.CompletedProcess]:
@@ -69,9 +73,20 @@ def row_cold(tree: Path, work: Path) -> dict:
     env = {"NUMBA_CACHE_DIR": str(cache)}
     out = ["run", str(prog), "--no-camera", "--log", str(work / "c.npz"), "--summary", str(work / "c.json")]
     cold, p1 = _run(tree, _rlang(*out), env)
+    out = ["run", str(prog), "--no-camera", "--log", str(work / "w.npz"), "--summary", str(work / "w.json")]
+    background, _ = _run(tree, WAIT, env)  # the warm run finds what the background compiled
     warm, p2 = _run(tree, _rlang(*out), env)
+    same = _same_log(work / "c.npz", work / "w.npz") if p1.returncode == p2.returncode == 0 else False
     return {"cold_s": cold, "warm_s": warm, "ratio": cold / warm, "target": "<= 1.3",
+            "background_after_s": background, "cold_log_equals_warm": same,
             "cold_printed": bool((p1.stdout + p1.stderr).strip()), "rc": [p1.returncode, p2.returncode]}
+
+
+def _same_log(a: Path, b: Path) -> bool:
+    """Whether two runs' logs hold the same values, bit for bit, timings (``*_us``) aside."""
+    x, y = np.load(a), np.load(b)
+    return x.files == y.files and all(k.endswith("_us") or np.array_equal(x[k], y[k], equal_nan=x[k].dtype.kind == "f")
+                                      for k in x.files)
 
 
 def row_check(tree: Path, work: Path) -> dict:
@@ -176,6 +191,7 @@ def main() -> None:
                 (tmp / "warm.rl").write_text(SHORT)
                 _run(tree, _rlang("run", str(tmp / "warm.rl"), "--no-camera", "--log", str(tmp / "w.npz"),
                                   "--summary", str(tmp / "w.json")))
+                _run(tree, WAIT)
             results: dict = {row: {name: [] for name in trees} for row in args.rows}
             for row in args.rows:
                 for rep in range(args.repeats):
