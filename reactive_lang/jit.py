@@ -298,14 +298,19 @@ def _ask(kernel: LazyKernel, sig: tuple) -> int | None:
     if _compiler is None or _compiler_pid != os.getpid():
         notice()
         code = ("import sys, json; sys.path[:0] = json.loads(sys.argv[1]); "
-                "from reactive_lang.jit import _serve; _serve()")
+                "from reactive_lang.jit import _serve; _serve(int(sys.argv[2]))")
         env = {**os.environ, "RLANG_JIT": "sync"}
+        lock = _take_lock()  # handed to the compiling process: held from now until it ends
         try:
-            _compiler = subprocess.Popen([sys.executable, "-c", code, _json_path()], stdin=subprocess.PIPE,
-                                         stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env)
+            _compiler = subprocess.Popen([sys.executable, "-c", code, _json_path(), str(lock)], stdin=subprocess.PIPE,
+                                         stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env,
+                                         pass_fds=() if lock < 0 else (lock,))
         except OSError:
             _compiler = None
             return None
+        finally:
+            if lock >= 0:
+                os.close(lock)
         _compiler_pid, _sent, _replies = os.getpid(), 0, b""
         try:
             os.set_blocking(_compiler.stdout.fileno(), False)
@@ -357,18 +362,36 @@ def _compile_here() -> None:
     _replace_globals(done)
 
 
-def _serve() -> None:
-    """The compiling process: compile each (module, kernel, signature) read from stdin into
-    numba's cache, until stdin closes; one at a time per cache folder (``compiler_lock_path``)."""
-    import importlib
-
+def _take_lock() -> int:
+    """A descriptor of ``compiler_lock_path`` locked here, or -1 when another process holds it
+    (or there are no advisory locks)."""
     try:
         import fcntl
-
-        lock = open(compiler_lock_path(), "a")
-        fcntl.flock(lock, fcntl.LOCK_EX)
     except ImportError:
-        pass
+        return -1
+    fd = os.open(compiler_lock_path(), os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        return fd
+    except OSError:
+        os.close(fd)
+        return -1
+
+
+def _serve(lock: int) -> None:
+    """The compiling process: compile each (module, kernel, signature) read from stdin into
+    numba's cache, until stdin closes; one at a time per cache folder: ``lock`` is the locked
+    descriptor of ``compiler_lock_path`` the caller handed over, or -1 to wait for the lock here."""
+    import importlib
+
+    if lock < 0:
+        try:
+            import fcntl
+
+            held = open(compiler_lock_path(), "a")  # held until the process ends
+            fcntl.flock(held, fcntl.LOCK_EX)
+        except ImportError:
+            pass
 
     for number, line in enumerate(sys.stdin.buffer):
         module, name, sig = pickle.loads(base64.b64decode(line))

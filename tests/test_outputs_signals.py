@@ -320,11 +320,16 @@ def test_camera_less_trials_have_every_contract_key():
 
 
 # ----------------------------------------------------------------------------- newcomer items
-def test_a_cold_first_run_says_it_compiles_and_keeps_the_compile_out_of_the_cycle_times(tmp_path, prog):
-    """With an empty numba cache: one line on stderr (redirected to a file), and the summary's
-    cycle_time_us.max without the compile that the log still shows; a warm run says nothing."""
+def test_a_cold_first_run_says_it_compiles_and_logs_what_a_warm_run_logs(tmp_path, prog, monkeypatch):
+    """With an empty numba cache: one line on stderr (redirected to a file); the kernels compile in
+    the background while their Python source serves the cycles (warm-up, kept out of the summary's
+    cycle statistics), and the log is the warm run's bit for bit.  The warm run (once the
+    background compile has ended) says nothing."""
+    from reactive_lang import jit
+
     cache = tmp_path / "numba-cache"
     env = _env(NUMBA_CACHE_DIR=str(cache))
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(cache))
     runs = []
     for name in ("cold", "warm"):
         with open(tmp_path / f"{name}.err", "w") as err:
@@ -332,11 +337,14 @@ def test_a_cold_first_run_says_it_compiles_and_keeps_the_compile_out_of_the_cycl
                                 "--summary", str(tmp_path / f"{name}.json")], stdout=subprocess.DEVNULL, stderr=err,
                                env=env, timeout=900)
         assert p.returncode == 0
+        assert jit.wait_compiled(900)
         runs.append(((tmp_path / f"{name}.err").read_text(), json.loads((tmp_path / f"{name}.json").read_text()),
-                     np.load(tmp_path / f"{name}.npz")["cycle_time_us"]))
+                     np.load(tmp_path / f"{name}.npz")))
     (cold_err, cold, cold_log), (warm_err, warm, warm_log) = runs
-    assert cold_err.splitlines() == ["rlang: compiling the controller's numba kernels (once after an install or a "
-                                     "change; 1-3 minutes; later runs load them from the cache)"]
+    assert cold_err.splitlines() == [jit.NOTICE]
     assert warm_err == ""
-    assert cold_log.max() > 1e6 > cold["cycle_time_us"]["max"]  # a compile of seconds, left out
-    assert cold["warmup_cycles"] >= 1 and warm["warmup_cycles"] >= 1
+    assert cold_log.files == warm_log.files
+    for key in cold_log.files:
+        if not key.endswith("_us"):  # timings
+            assert np.array_equal(cold_log[key], warm_log[key], equal_nan=cold_log[key].dtype.kind == "f"), key
+    assert cold["warmup_cycles"] > warm["warmup_cycles"] >= 1
