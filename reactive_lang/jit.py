@@ -11,16 +11,17 @@ the same options, so the compiled code and numba's on-disk cache are exactly tho
 Compiling every kernel takes about a minute (the first run after an install, or with a fresh
 ``NUMBA_CACHE_DIR``); loading them from numba's cache a fraction of a second.  So a kernel that is
 not in the cache is compiled in the background, by a separate Python process (its own core and
-its own interpreter lock), while the kernel's own Python source serves the calls; one line on
-stderr (``NOTICE``) says so.  Each call that finds its kernel still uninterpreted looks in the
-cache again (at most every ``PROBE_S``) and, once the compiled code is there, loads it and calls
-it from then on.  The Python source gives the same results as the compiled kernel, bit for bit
-(``tests/test_jit.py`` checks every kernel the test runs call; the kernels use ``math``'s scalar
-functions, which numba also takes from the C library), so a run's figures do not depend on when
-the switch happens.  The compiling process finishes what it was asked even when the run ends
-first, so the next run finds more in the cache.  Should it fail, the kernels are compiled in the
-calling process, as numba would (an error then shows as numba's own).  ``RLANG_JIT=sync``
-compiles in the calling process from the start (the compiling process itself runs so).
+its own interpreter lock), while the kernel's own Python source serves the calls; one line
+(``NOTICE``, once ``announce`` was called) says so.  The compiling process takes the kernel whose
+interpreted call was dearest first and reports each one done; the next call of that kernel loads
+it from the cache and calls numba's code from then on.  The Python source gives the same results
+as the compiled kernel, bit for bit (the kernels use ``math``'s scalar functions, which numba
+also takes from the C library, products rather than powers, and loops rather than numpy's
+pairwise sums), so a run's figures do not depend on when each kernel switches.  The compiling
+process finishes what it was asked even when the run ends first, so the next run finds more in
+the cache.  Should it fail, the kernels are compiled in the calling process, as numba would (an
+error then shows as numba's own).  ``RLANG_JIT=sync`` compiles in the calling process from the
+start (the compiling process itself runs so).
 
 Kernels call each other through their modules' globals, which numba reads when it compiles the
 caller; so that it finds dispatchers there, a kernel's stand-in in the globals of every loaded
@@ -48,6 +49,7 @@ import numpy as np
 NOTICE = "rlang: compiling controller kernels (once after install; the run goes on meanwhile) …"
 #: Seconds between two looks in the cache for a kernel the Python source still serves.
 PROBE_S = 0.1
+_ASK = object()  # LazyKernel._ready: not in the cache, not asked for yet
 
 _PENDING: list["LazyKernel"] = []
 _KERNELS: dict[int, "LazyKernel"] = {}  # id(dispatcher) -> its kernel
@@ -93,13 +95,20 @@ class LazyKernel:
         if self._compiled or kwargs or not (_background and self.options.get("cache")):
             return self.dispatcher(*args, **kwargs)
         global _slow_at
-        typeof = self.dispatcher.typeof_pyval
-        sig = tuple(typeof(a) for a in args)
-        if self._ready(sig):
-            return self.dispatcher(*args)
-        _slow_at = time.perf_counter()
+        ready: bool | object = False
+        if time.monotonic() >= self._next_probe:  # numba's typing of the arguments costs ~40 µs
+            typeof = self.dispatcher.typeof_pyval
+            sig = tuple(typeof(a) for a in args)
+            ready = self._ready(sig)
+            if ready is True:
+                return self.dispatcher(*args)
+        t0 = time.perf_counter()
         with np.errstate(all="ignore"):  # numba's arithmetic does not warn either
-            return self.python()(*args)
+            result = self.python()(*args)
+        _slow_at = time.perf_counter()
+        if ready is _ASK:
+            self._request(sig, _slow_at - t0)
+        return result
 
     @property
     def _numba_type_(self) -> Any:
@@ -108,15 +117,12 @@ class LazyKernel:
             materialize()
         return self.dispatcher._numba_type_
 
-    def _ready(self, sig: tuple) -> bool:
+    def _ready(self, sig: tuple) -> bool | object:
         """Whether the dispatcher can serve ``sig`` now: loaded from numba's cache, or compiled
-        here once the compiling process has failed.  A signature not in the cache on its first
-        look is sent to the compiling process; the cache is looked at again when that process
+        here once the compiling process has failed; ``_ASK`` for a signature not in the cache on
+        its first look (``_request`` it).  The cache is looked at again when the compiling process
         reports it done (it is asked at most every ``PROBE_S``)."""
-        now = time.monotonic()
-        if now < self._next_probe:
-            return False
-        self._next_probe = now + PROBE_S
+        self._next_probe = time.monotonic() + PROBE_S
         with _lock:
             if not _background:
                 self._compiled = True
@@ -127,14 +133,21 @@ class LazyKernel:
                     self._use_dispatcher()
                     return True
             if request is None:
-                number = _ask(self, sig)
-                if number is not None:
-                    self._asked[sig] = number
-                    return False
-            elif _compiler is not None and _compiler.poll() is None:
+                return _ASK
+            if _compiler is not None and _compiler.poll() is None:
                 return False
             _compile_here()  # the compiling process is gone: compile as numba would
             return True
+
+    def _request(self, sig: tuple, cost: float) -> None:
+        """Send ``sig`` to the compiling process, with what an interpreted call cost [s] (the
+        dearest kernels are compiled first); compile here when it cannot take it."""
+        with _lock:
+            number = _ask(self, sig, cost) if _background else None
+            if number is None:
+                _compile_here()
+            else:
+                self._asked[sig] = number
 
     def _use_dispatcher(self) -> None:
         self._compiled = True
@@ -291,7 +304,7 @@ def _load_cached(dispatcher: Any, sig: tuple) -> bool:
         return True
 
 
-def _ask(kernel: LazyKernel, sig: tuple) -> int | None:
+def _ask(kernel: LazyKernel, sig: tuple, cost: float) -> int | None:
     """Send (kernel, sig) to the compiling process, started on the first request; the request's
     number, or None when it cannot take it (it could not start, or has ended)."""
     global _compiler, _compiler_pid, _done, _sent, _replies
@@ -318,7 +331,7 @@ def _ask(kernel: LazyKernel, sig: tuple) -> int | None:
         except OSError:  # a pipe that cannot be polled: look in the cache at every probe
             _done = None
     try:
-        _compiler.stdin.write(base64.b64encode(pickle.dumps((kernel.__module__, kernel.__name__, sig))) + b"\n")
+        _compiler.stdin.write(base64.b64encode(pickle.dumps((kernel.__module__, kernel.__name__, sig, cost))) + b"\n")
         _compiler.stdin.flush()
     except (OSError, ValueError):
         return None
@@ -379,10 +392,25 @@ def _take_lock() -> int:
 
 
 def _serve(lock: int) -> None:
-    """The compiling process: compile each (module, kernel, signature) read from stdin into
-    numba's cache, until stdin closes; one at a time per cache folder: ``lock`` is the locked
-    descriptor of ``compiler_lock_path`` the caller handed over, or -1 to wait for the lock here."""
+    """The compiling process: compile each (module, kernel, signature, cost) read from stdin into
+    numba's cache, the dearest interpreted call among those waiting first, until stdin closes;
+    one at a time per cache folder: ``lock`` is the locked descriptor of ``compiler_lock_path`` the
+    caller handed over, or -1 to wait for the lock here."""
+    import heapq
     import importlib
+
+    waiting: list[tuple[float, int, bytes]] = []
+    arrived = threading.Condition()
+    closed = []
+
+    def read() -> None:
+        for number, line in enumerate(sys.stdin.buffer):
+            with arrived:
+                heapq.heappush(waiting, (-pickle.loads(base64.b64decode(line))[3], number, line))
+                arrived.notify()
+        with arrived:
+            closed.append(True)
+            arrived.notify()
 
     if lock < 0:
         try:
@@ -393,8 +421,14 @@ def _serve(lock: int) -> None:
         except ImportError:
             pass
 
-    for number, line in enumerate(sys.stdin.buffer):
-        module, name, sig = pickle.loads(base64.b64decode(line))
+    threading.Thread(target=read, daemon=True).start()
+    while True:
+        with arrived:
+            arrived.wait_for(lambda: waiting or closed)
+            if not waiting:
+                return
+            _, number, line = heapq.heappop(waiting)
+        module, name, sig, _ = pickle.loads(base64.b64decode(line))
         kernel = getattr(importlib.import_module(module), name)
         if isinstance(kernel, LazyKernel):
             materialize()
