@@ -132,11 +132,13 @@ class LazyKernel:
                 if _load_cached(self.dispatcher, sig):
                     self._use_dispatcher()
                     return True
-            if request is None:
-                return _ASK
-            if _compiler is not None and _compiler.poll() is None:
+                if request is None:
+                    return _ASK
+            elif _compiler is not None and _compiler.poll() is None:
                 return False
-            _compile_here()  # the compiling process is gone: compile as numba would
+            # compiled there but not in the cache (none could be written), or the compiling
+            # process is gone: compile here, as numba would
+            _compile_here()
             return True
 
     def _request(self, sig: tuple, cost: float) -> None:
@@ -389,6 +391,18 @@ def _take_lock() -> int:
     except OSError:
         os.close(fd)
         return -1
+
+
+def _forget_compiler() -> None:
+    """In a forked child: the compiling process is its parent's (it starts its own when needed)."""
+    global _compiler, _compiler_pid, _sent, _replies, _done
+    _compiler, _compiler_pid, _sent, _replies, _done = None, 0, 0, b"", set()
+    for kernel in _KERNELS.values():
+        kernel._asked.clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_compiler)
 
 
 def _serve(lock: int) -> None:
