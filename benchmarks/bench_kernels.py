@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import os
 import re
 import sys
 import time
@@ -39,6 +40,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+os.environ["RLANG_JIT"] = "sync"  # the kernels compile here: the compiled code is timed, never the source
 
 from reactive_lang.control import admittance, bounds, controller, otg, redundancy  # noqa: E402
 from reactive_lang.control.constraints import sight, task_limits, visibility, wall  # noqa: E402

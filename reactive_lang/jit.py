@@ -138,7 +138,7 @@ class LazyKernel:
                 return False
             # compiled there but not in the cache (none could be written), or the compiling
             # process is gone: compile here, as numba would
-            _compile_here()
+            compile_here()
             return True
 
     def _request(self, sig: tuple, cost: float) -> None:
@@ -147,7 +147,7 @@ class LazyKernel:
         with _lock:
             number = _ask(self, sig, cost) if _background else None
             if number is None:
-                _compile_here()
+                compile_here()
             else:
                 self._asked[sig] = number
 
@@ -366,8 +366,9 @@ def _json_path() -> str:
     return json.dumps([p for p in sys.path if isinstance(p, str)])
 
 
-def _compile_here() -> None:
-    """Stop compiling in the background: every kernel compiles in this process from now on."""
+def compile_here() -> None:
+    """Stop compiling in the background: every kernel compiles in this process from now on (what
+    a benchmark of the compiled code wants; a kernel already served by numba stays so)."""
     global _background
     _background = False
     done = {}

@@ -21,6 +21,7 @@ import time
 
 import numpy as np
 
+from reactive_lang import jit
 from reactive_lang.robot.spec import RobotSpec
 from reactive_lang.runtime.session import RunOptions, Session
 from reactive_lang.sim.scenario import Scenario, table_height
@@ -108,6 +109,7 @@ def run_bench(cycles: int = 5000, program: str | None = None, solver: str = "daq
     """
     if not MIN_CYCLES <= cycles <= MAX_CYCLES:
         raise ValueError(f"cycles must be {MIN_CYCLES} to {MAX_CYCLES}, not {cycles}")
+    jit.compile_here()  # the compiled kernels are timed, never their Python source
     session = Session(scenario, RunOptions(camera=camera, solver=solver, robot=robot))
     compiled = session.load(program or DEFAULT_PROGRAM, "<bench>")
     times = {k: [] for k in STAGES}
