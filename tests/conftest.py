@@ -4,6 +4,9 @@ import os
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+# the suite times and checks the compiled kernels: a cold cache compiles them in the foreground, once
+# (tests/test_jit.py and the cold CLI run in tests/test_outputs_signals.py drop this for their runs)
+os.environ.setdefault("RLANG_JIT", "sync")
 
 import pytest  # noqa: E402
 

@@ -329,6 +329,7 @@ def test_a_cold_first_run_says_it_compiles_and_logs_what_a_warm_run_logs(tmp_pat
 
     cache = tmp_path / "numba-cache"
     env = _env(NUMBA_CACHE_DIR=str(cache))
+    env.pop("RLANG_JIT", None)  # as a user runs it (the suite compiles in the foreground)
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(cache))
     runs = []
     for name in ("cold", "warm"):
