@@ -51,7 +51,8 @@ ScenarioLike = Union[None, str, os.PathLike, Scenario]
 """A scenario argument: None (the built-in default world), a TOML file's path, or a `Scenario`."""
 
 SWEEP_CSV_KEYS = ("seed", "status", "reason", "wall_tcp_m", "wall_elbow_m", "image_px", "joint_position_ratio",
-                  "joint_velocity_ratio", "torque_ratio", "feature_error_px", "within_bounds", "occluded_s")
+                  "joint_velocity_ratio", "torque_ratio", "feature_error_px", "within_bounds", "occluded_s",
+                  "grasp_failed", "drops", "obstacle_gap_m")
 """The columns of ``sweep.csv`` (``rlang sweep --out DIR`` and ``sweep(..., out=DIR)``), in order."""
 
 

@@ -15,6 +15,7 @@ import pytest
 import reactive_lang as rl
 from reactive_lang.errors import ProgramError
 from reactive_lang.runtime.session import RunOptions, Session
+from reactive_lang.runtime.sweep import task_outcomes
 from reactive_lang.sim.scenario import load_scenario, table_height
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -77,20 +78,25 @@ def test_a_missed_grasp_fails_and_names_the_miss():
     """A ball welded in place meets nothing (the scenario's default, ``free = false``): the fingers
     close through it, and the grasp says so from their opening."""
     welded = SCENARIO.with_(ball_free=False)
-    session, _, summary, log = _run("Grasp ball;", welded)
+    session, result, summary, log = _run("Grasp ball;", welded)
     st = summary["statements"][0]
     assert st["status"] == "failed" and st["reason"].startswith("missed ball: the fingers closed to")
     assert log["gripper_width"][-1] < 0.8 * 2 * welded.ball_radius
     assert session.hand.held is None
+    # a campaign's trial counts it as a failed grasp, without a drop
+    outcome = task_outcomes(result, session.recorder.events, log, session.spec, ())
+    assert outcome == {"grasp_failed": True, "drops": 0, "obstacle_gap_m": None}
 
 
 def test_an_object_too_heavy_for_the_grip_slips_out_a_drop_fails_the_move():
     """1 kg held with 3 N per finger (friction 1.2: 7 N < 9.8 N): the grasp holds it on the table,
     the lift loses it; the drop is an event and the MoveTo fails."""
     heavy = SCENARIO.with_(ball_mass=1.0)
-    session, _, summary, log = _run("Grasp ball with \\force=3N;\nMoveTo here + (0, 0, 0.10);", heavy)
+    session, result, summary, log = _run("Grasp ball with \\force=3N;\nMoveTo here + (0, 0, 0.10);", heavy)
     kinds = [(s["kind"], s["status"]) for s in summary["statements"]]
     assert kinds == [("Grasp", "completed"), ("MoveTo", "failed")]
+    outcome = task_outcomes(result, session.recorder.events, log, session.spec, ())
+    assert not outcome["grasp_failed"] and outcome["drops"] == 1  # (a campaign's trial: dropped)
     assert summary["statements"][1]["reason"].startswith("dropped ball")
     assert any(e["kind"] == "drop" for e in summary["events"])
     assert log["object_pos"][:, 0, 2].max() - log["object_pos"][0, 0, 2] < 0.05  # it was not carried up

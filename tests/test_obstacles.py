@@ -59,6 +59,22 @@ def test_a_move_past_a_post_in_its_path_never_touches_it(past_post):
     assert np.linalg.norm(log["tcp_pos"][-1] - (0.45, 0.25, 0.22)) <= 2e-3
 
 
+def test_a_campaigns_obstacle_distance_is_mujocos_over_the_logged_joints(past_post, monkeypatch):
+    """``rlang sweep``'s ``obstacle_gap_m``: MuJoCo's least distance between the arm (its fingers
+    at the logged opening) and the obstacles over every tenth logged cycle (and the last) is the
+    least over all cycles to a millimetre (the arm moves at most 0.5 m/s, and the nearest approach
+    is a slow slide), never below it, and agrees with the fingers-closed distance of the tests'
+    own ``min_distance`` where the fingers are not the nearest part."""
+    from reactive_lang.runtime import sweep
+
+    sc, res = past_post
+    gap = sweep.obstacle_gap(res.log, default_spec(), sc.obstacles)
+    monkeypatch.setattr(sweep, "GAP_STRIDE", 1)
+    every = sweep.obstacle_gap(res.log, default_spec(), sc.obstacles)
+    assert 0.0 <= every <= gap <= every + 1e-3, (every, gap)
+    assert gap <= min_distance(res.log["q"], sc.obstacles, "post") + 1e-9  # open fingers reach no less near
+
+
 def test_a_blocked_move_ends_blocked_naming_the_obstacle_without_touching_it():
     """A tall box straight across the hand's path: no way round for a local controller; the
     move ends ``blocked`` naming the obstacle, and no arm geom ever meets it (MuJoCo's distance)."""

@@ -42,6 +42,19 @@ def test_trials_are_deterministic_and_reduced_to_margins(seeds_10_11):
     assert a["totals"]["trials"] == 2 and set(a["totals"]["violations"]) >= {"wall_tcp", "image", "torque"}
 
 
+def test_the_totals_count_failed_grasps_drops_and_collisions(seeds_10_11):
+    """A trial's task outcomes reach the totals: a failed grasp, a drop, an obstacle distance below
+    zero; a scene without obstacles or gripper (the paper's) has them empty, counted as none."""
+    for t in seeds_10_11["trials"]:
+        assert t["grasp_failed"] is False and t["drops"] == 0 and t["obstacle_gap_m"] is None
+    base = {"status": "failed", "reason": ""}
+    rows = [base | {"seed": 0, "grasp_failed": True, "drops": 0, "obstacle_gap_m": 0.02},
+            base | {"seed": 1, "grasp_failed": False, "drops": 2, "obstacle_gap_m": -0.001},
+            base | {"seed": 2, "grasp_failed": False, "drops": 0, "obstacle_gap_m": None}]
+    tot = sweep.totals(rows)
+    assert (tot["grasp_failed"], tot["dropped"], tot["violations"]["obstacle"]) == (1, 1, 1)
+
+
 def test_perturbations_differ_per_seed_and_stay_in_range():
     s1, s2 = sweep.perturb(SCENARIO, 1), sweep.perturb(SCENARIO, 2)
     assert s1 != s2 and s1 == sweep.perturb(SCENARIO, 1)

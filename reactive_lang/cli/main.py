@@ -572,6 +572,8 @@ def cmd_sweep(args) -> int:
     t.add_row("  of which the arm hid the ball", str(tot["visibility_lost_occluded"]))
     t.add_row("feature error within the declared bound", str(tot["within_bounds"]))
     t.add_row("  of which visibility kept", str(tot["within_bounds_visibility_kept"]))
+    t.add_row("grasp failed", str(tot["grasp_failed"]))
+    t.add_row("object dropped", str(tot["dropped"]))
     t.add_row("crashed", str(tot["crashed"]))
     for k, v in tot["violations"].items():
         t.add_row(f"{k} violations", str(v))

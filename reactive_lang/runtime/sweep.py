@@ -2,7 +2,9 @@
 
 Each trial perturbs the scenario within the declared uncertainty (push magnitude, direction,
 start and duration; pixel noise and latency; plant friction; the ball's position), runs the
-program headless in its own process, and reduces its log to the worst margin of every constraint.
+program headless in its own process, and reduces its log to the worst margin of every constraint,
+and to a task's outcomes: grasps that failed, objects dropped, and the least distance between the
+arm and the scene's obstacles, recomputed by MuJoCo from the logged joints.
 Trials are deterministic per seed; one that crashes is reported with its error, never lost.
 """
 
@@ -98,6 +100,52 @@ def margins_from_log(a: dict, walls, limits, feature_bound_px: float | None = No
     return out
 
 
+#: A trial's obstacle distance is recomputed every this many logged rows (40 ms), and at the last.
+GAP_STRIDE = 10
+
+
+def obstacle_gap(a: dict, spec, obstacles) -> float | None:
+    """The least distance between any geom of the arm (its fingers at the logged opening) and any
+    obstacle, over a run's logged joints, by MuJoCo's own distance (``mj_geomDistance``) on the
+    plant's model, every ``GAP_STRIDE`` rows and the last [m]; negative: they interpenetrated (a
+    collision); None for a scene without obstacles.
+
+    Args:
+        a: the run's log (``q`` (K, n) [rad], ``gripper_width`` (K,) [m] where there is one).
+        spec: the robot (``RobotSpec``).
+        obstacles: the scene's obstacles (``robot.geometry.Obstacle``).
+    """
+    if not obstacles or len(a["t"]) == 0:
+        return None
+    from reactive_lang.mjgl import mujoco
+    from reactive_lang.sim.world import plant_model
+
+    m = plant_model(spec, objects=(), obstacles=tuple(obstacles))
+    d = mujoco.MjData(m)
+    posts = [m.geom(f"obstacle:{o.name}").id for o in obstacles]
+    arm = [g for g in range(m.ngeom) if m.geom_contype[g] != 0 and m.geom_bodyid[g] != 0 and g not in posts]
+    fingers = ([m.joint(j).qposadr[0] for j in spec.gripper.joints]
+               if spec.gripper is not None and spec.gripper.actuated and "gripper_width" in a else [])
+    rows = sorted({*range(0, len(a["t"]), GAP_STRIDE), len(a["t"]) - 1})
+    worst = math.inf
+    for k in rows:
+        q = a["q"][k]
+        d.qpos[: len(q)] = q
+        for adr in fingers:  # each finger half the opening
+            d.qpos[adr] = 0.5 * float(a["gripper_width"][k])
+        mujoco.mj_kinematics(m, d)
+        worst = min(worst, min(mujoco.mj_geomDistance(m, d, g, p, 1.0, None) for g in arm for p in posts))
+    return float(worst)
+
+
+def task_outcomes(result, events: list[dict], a: dict, spec, obstacles) -> dict:
+    """A trial's task outcomes: ``grasp_failed`` (a ``Grasp`` did not complete), ``drops`` (the
+    ``drop`` events: a held object slipped out) and ``obstacle_gap_m`` (`obstacle_gap`)."""
+    return {"grasp_failed": any(s.kind == "Grasp" and s.status != "completed" for s in result.statements),
+            "drops": sum(1 for e in events if e["kind"] == "drop"),
+            "obstacle_gap_m": obstacle_gap(a, spec, obstacles)}
+
+
 def run_trial(spec: TrialSpec) -> dict:
     """Run one trial; never raises (a crash becomes status ``crashed``)."""
     try:
@@ -106,7 +154,8 @@ def run_trial(spec: TrialSpec) -> dict:
         from reactive_lang.runtime.session import RunOptions, Session
 
         robot = load_robot(spec.robot) if spec.robot is not None else None
-        session = Session(perturb(spec.scenario, spec.seed), RunOptions(nominal=spec.nominal, robot=robot))
+        scenario = perturb(spec.scenario, spec.seed)
+        session = Session(scenario, RunOptions(nominal=spec.nominal, robot=robot))
         program = session.load(spec.source, spec.file)
         result = session.run_program(program)
         arrays = session.arrays()
@@ -114,7 +163,8 @@ def run_trial(spec: TrialSpec) -> dict:
         bounds = [st.visibility.unc_px for st in program.statements if st.visibility is not None]
         row = {"seed": spec.seed, "status": result.status, "reason": result.reason,
                **margins_from_log(arrays, walls, session.robot.limits,
-                                  (0.0 if spec.nominal else min(bounds)) if bounds else None)}
+                                  (0.0 if spec.nominal else min(bounds)) if bounds else None),
+               **task_outcomes(result, session.recorder.events, arrays, session.spec, scenario.obstacles)}
         if spec.keep_log:
             write_npz(spec.keep_log, arrays)
         session.close()
@@ -150,8 +200,12 @@ def totals(trials: list[dict], partial: bool = False) -> dict:
         "within_bounds_visibility_kept": count(lambda t: t.get("within_bounds")
                                                and "visibility lost" not in t.get("reason", "")
                                                and (t.get("image_px") is None or t["image_px"] >= 0)),
+        # a task's: trials whose grasp failed, and whose held object slipped out
+        "grasp_failed": count(lambda t: t.get("grasp_failed")),
+        "dropped": count(lambda t: (t.get("drops") or 0) > 0),
         "violations": {
             "wall_tcp": neg("wall_tcp_m"), "wall_elbow": neg("wall_elbow_m"), "image": neg("image_px"),
+            "obstacle": neg("obstacle_gap_m"),
             "joint_position": count(lambda t: t.get("joint_position_ratio", 0) > 1.0),
             "joint_velocity": count(lambda t: t.get("joint_velocity_ratio", 0) > 1.0 + 1e-9),
             "torque": count(lambda t: t.get("torque_ratio", 0) > 1.0 + 1e-9),
