@@ -20,21 +20,27 @@ if TYPE_CHECKING:  # the simulator's library, loaded where used: the language la
     from reactive_lang.mjgl import mujoco
 
 
-def _fitted_model(spec: RobotSpec) -> mujoco.MjModel:
-    """The robot-only model with every mesh geom of the sight links replaced by its fitted capsule."""
+def _meshes_as_capsules(spec: RobotSpec, links: set[str] | None = None) -> mujoco.MjModel:
+    """The robot-only model with every mesh geom (of ``links``' bodies; None: of every body)
+    replaced by the capsule MuJoCo fits to the mesh's bounding box (``compiler fitaabb``); the
+    model itself where there is no such mesh."""
     from reactive_lang.mjgl import mujoco
 
     s = spec.mjspec()
-    links = set(spec.sight_links)
     changed = False
     for geom in s.geoms:
-        if geom.type == mujoco.mjtGeom.mjGEOM_MESH and geom.parent.name in links:
+        if geom.type == mujoco.mjtGeom.mjGEOM_MESH and (links is None or geom.parent.name in links):
             geom.type = mujoco.mjtGeom.mjGEOM_CAPSULE
             changed = True
     if not changed:
         return spec.mujoco_model()
     s.compiler.fitaabb = True
     return s.compile()
+
+
+def _fitted_model(spec: RobotSpec) -> mujoco.MjModel:
+    """The robot-only model with every mesh geom of the sight links replaced by its fitted capsule."""
+    return _meshes_as_capsules(spec, set(spec.sight_links))
 
 
 def sight_capsules(spec: RobotSpec):
@@ -162,20 +168,9 @@ def _collision_model(spec: RobotSpec) -> mujoco.MjModel:
     bounding box (``compiler fitaabb``, as the line-of-sight capsules): a link's mesh is round
     about its long axis, so the capsule of the box's larger half-width holds it (the box's own
     enclosing capsule, sqrt(b² + c²), put the UR5's upper arm 5.6 cm into the table at its home)."""
-    from reactive_lang.mjgl import mujoco
-
     if spec.source is None:
         return spec.mujoco_model()
-    s = spec.mjspec()
-    changed = False
-    for geom in s.geoms:
-        if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
-            geom.type = mujoco.mjtGeom.mjGEOM_CAPSULE
-            changed = True
-    if not changed:
-        return spec.mujoco_model()
-    s.compiler.fitaabb = True
-    return s.compile()
+    return _meshes_as_capsules(spec)
 
 
 @dataclass(frozen=True)
