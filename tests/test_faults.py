@@ -134,14 +134,17 @@ def test_after_a_push_towards_the_base_the_recovery_keeps_its_distance_and_compl
 
     Since stage 1 keeps the push's direction when joint bounds bind (``Controller._keep_path``,
     issue 23) seed 32 no longer stretches the elbow into a stall (it completes without a
-    recovery); the test turns that stage off to bring about the recovery it checks."""
+    recovery), nor since the admittance hands a decaying offset over to the plan (issue 23 item
+    3); the test turns both off to bring about the recovery it checks."""
     import re
 
+    import reactive_lang.control.admittance as admittance
     import reactive_lang.control.controller as controller
     from reactive_lang.runtime.session import RunOptions, Session
     from reactive_lang.runtime.sweep import perturb
 
     monkeypatch.setattr(controller.Controller, "_limits_bind", lambda self, active: False)
+    monkeypatch.setattr(admittance, "_hand_over", lambda dv, dv_next, plan_vel, wound: plan_vel)
     root = Path(__file__).resolve().parents[1]
     session = Session(perturb(load_scenario(root / "programs" / "scenarios" / "paper_push.toml"), 32), RunOptions())
     result = session.run_program(session.load((root / "programs" / "paper_grasp.rl").read_text(), "paper_grasp.rl"))

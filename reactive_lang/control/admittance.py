@@ -48,13 +48,21 @@ class Admittance:
         self.dv = np.zeros(3)
         self.plan_vel = np.zeros(3) if plan_vel is None else np.asarray(plan_vel, float).copy()
         self.v_max = np.ascontiguousarray(np.broadcast_to(np.asarray(v_max, float), (3,)))
+        self.wound = np.zeros(3, dtype=np.bool_)
 
     def step(self, force: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Advance with the estimated force μ [N]; returns (Δx, Δẋ) for the reference [m, m/s]."""
+        """Advance with the estimated force μ [N]; returns (Δx, Δẋ) for the reference [m, m/s].
+
+        On an axis where a push held by a wall or a limit has wound ẋ_plan and Δẋ up against each
+        other (``_hand_over``), the part of Δẋ that decays is handed over to ẋ_plan, so that the
+        plan starts its return from what the arm does instead of from its own wound-up speed.
+        """
         T = self.period
         acc = self.minv * (force - self.damping * self.dv)
         dx = T * self.dv + 0.5 * T * T * acc
-        self.dv = self.dv + T * acc
+        dv = self.dv + T * acc
+        self.plan_vel = _hand_over(self.dv, dv, self.plan_vel, self.wound)
+        self.dv = dv
         return dx, self.dv.copy()
 
     def reconcile(self, plan_vel_next: np.ndarray, realised_vel: np.ndarray) -> None:
@@ -65,6 +73,45 @@ class Admittance:
             self.plan_vel = np.nan_to_num(realised_vel)
             return
         self.dv, self.plan_vel = _reconcile(plan_vel_next, realised_vel, self.dv, self.v_max)
+
+
+#: An axis is wound when ẋ_plan and Δẋ oppose each other, each at least this fast [m/s] ...
+WOUND_SPEED = 0.05
+#: ... and cancel to within this fraction of the smaller of the two: the arm is held still.
+WOUND_NET = 0.2
+
+
+@njit(cache=True)
+def _hand_over(dv, dv_next, plan_vel, wound):
+    """ẋ_plan after Δẋ went from ``dv`` to ``dv_next`` [m/s] (3,); ``wound`` (3,) is updated in
+    place.
+
+    A push that a wall (or a joint bound) stops leaves the arm at rest with ẋ_plan at the
+    statement's speed towards the hold pose and Δẋ equal and opposite.  When the push ends, Δẋ
+    decays in M/D, and a ẋ_plan kept at full speed would make the return jump to that speed in
+    those 50 ms, several times the statement's acceleration.  So on a wound axis (latched from
+    the moment both oppose, each at least ``WOUND_SPEED``, their sum at most ``WOUND_NET`` of the
+    smaller, until Δẋ has decayed to zero) ẋ_plan shrinks towards zero by as much as Δẋ decays,
+    never past zero: ẋ_plan + Δẋ keeps what the arm does, and the generator plans the return from
+    there within its limits.  A steady or growing push hands nothing over, and neither does an
+    axis that is not wound (a free push: the arm moves with ẋ_plan + Δẋ), so the yield under a
+    push is unchanged.
+    """
+    out = plan_vel.copy()
+    for i in range(3):
+        a, b = abs(plan_vel[i]), abs(dv[i])
+        if plan_vel[i] * dv[i] < 0.0 and a >= WOUND_SPEED and b >= WOUND_SPEED \
+                and abs(plan_vel[i] + dv[i]) <= WOUND_NET * min(a, b):
+            wound[i] = True
+        if not wound[i]:
+            continue
+        if dv_next[i] * dv[i] <= 0.0:  # Δẋ has decayed through zero: the hold is over
+            wound[i] = False
+            continue
+        decay = abs(dv[i]) - abs(dv_next[i])
+        if decay > 0.0 and plan_vel[i] * dv[i] < 0.0:
+            out[i] = math.copysign(max(abs(plan_vel[i]) - decay, 0.0), plan_vel[i])
+    return out
 
 
 @njit(cache=True)

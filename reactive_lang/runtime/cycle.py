@@ -38,8 +38,8 @@ class ControlCycle:
         """The command for this cycle (``run``: the statement's latches, ``Runner.run_state``)."""
         admittance = None
         if adm is not None:
-            plan_vel = adm.plan_vel.copy()
             dx, dv_next = adm.step(sensed.force)
+            plan_vel = adm.plan_vel.copy()
             admittance = (plan_vel, dx, dv_next)
         n_task = 6 if plan.is_cartesian else self.nq
         acc = self.task_acc
