@@ -178,6 +178,9 @@ def fingers_welded_spec(spec: RobotSpec, opening: tuple[float, ...] | None = Non
         for act in list(s.actuators):
             if act.target in g.joints:
                 s.delete(act)
+        for eq in list(s.equalities):  # the fingers' coupling (a profile's hand)
+            if eq.type == mujoco.mjtEq.mjEQ_JOINT and {eq.name1, eq.name2} - {""} <= set(g.joints):
+                s.delete(eq)
         for name, value in zip(g.joints, opening or g.opening):
             _lock_joint(s, s.joint(name), value)
     return s
@@ -234,27 +237,30 @@ def build_mjspec(source: ModelSource, gripper: GripperSpec | None = None) -> muj
     if len(roots) > 1:
         raise RobotError(f"the model has {len(roots)} body trees ({', '.join(b.name for b in roots)}); "
                          "a robot file must hold the robot alone", where, "model")
-    locked = dict(zip(gripper.joints, gripper.opening)) if gripper else {}
-    for name in locked:
+    fingers = set(gripper.joints) if gripper else set()
+    for name in sorted(fingers):
         if spec.joint(name) is None:
             raise RobotError(f"the model has no joint '{name}'; {_close(name, _names(spec.joints))}",
                              where, "gripper.joints")
+    held = gripper is not None and not gripper.actuated
     for eq in list(spec.equalities):
         names = {eq.name1, eq.name2} - {""}
-        if eq.type == mujoco.mjtEq.mjEQ_JOINT and names and names <= set(locked):
-            spec.delete(eq)  # the fingers' mimic coupling: both are held
-            continue
+        if eq.type == mujoco.mjtEq.mjEQ_JOINT and names and names <= fingers:
+            if held:
+                spec.delete(eq)  # the fingers' mimic coupling: both are held
+            continue  # actuated: the fingers' coupling (a URDF mimic), kept in the plant
         kind = str(eq.type).split(".")[-1].replace("mjEQ_", "").lower()
         raise RobotError(f"the model has a closed chain ({kind} equality {eq.name or ''} between "
                          f"{' and '.join(sorted(names))}); only serial arms are supported", where, "model")
-    for act in list(spec.actuators):
-        if act.target in locked:
-            spec.delete(act)
     for tendon in list(spec.tendons):
         raise RobotError(f"the model has a tendon ('{tendon.name}'); only joint-driven serial arms are "
                          "supported", where, "model")
-    for name, value in locked.items():
-        _lock_joint(spec, spec.joint(name), value)
+    if held:
+        for act in list(spec.actuators):
+            if act.target in fingers:
+                spec.delete(act)
+        for name, value in zip(gripper.joints, gripper.opening):
+            _lock_joint(spec, spec.joint(name), value)
     if source.damping is not None:
         for joint, value in zip(_arm_joints(spec), source.damping):
             joint.damping = [value, 0.0, 0.0]  # (MuJoCo 4: the linear term of the damping polynomial)
@@ -489,6 +495,10 @@ def check_engines(spec: RobotSpec, model: pin.Model, configs: int = CHECK_CONFIG
     rng = np.random.default_rng(0)
     full = np.zeros((mj.nv, mj.nv))
     worst = {"mass": 0.0, "bias": 0.0, "pos_m": 0.0, "rot": 0.0}
+    g = spec.gripper
+    if g is not None and g.actuated:  # MuJoCo's fingers where pinocchio's are locked (lock_fingers)
+        for name, value in zip(g.joints, g.opening):
+            d.qpos[mj.joint(name).qposadr[0]] = value
     for _ in range(configs):
         q = rng.uniform(lo, hi)
         qd = rng.uniform(-1.0, 1.0, n) * np.minimum(lim.qd_max, 3.0)

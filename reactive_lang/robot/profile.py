@@ -37,7 +37,7 @@ _TOP = {"name", "model", "elbow", "home", "velocity_limits", "acceleration_limit
 _TABLES = {
     "tcp": {"frame", "offset"},
     "camera": {"name", "frame", "pos", "quat", "rotation", "fovy", "resolution"},
-    "gripper": {"joints", "opening", "range"},
+    "gripper": {"joints", "opening", "range", "force", "held", "grip_depth"},
     "friction": {"damping", "frictionloss"},
 }
 _REQUIRED = ("name", "model", "elbow", "home", "tcp")
@@ -267,9 +267,9 @@ def _reach(model: mujoco.MjModel, q: np.ndarray, lo: np.ndarray, hi: np.ndarray)
         return d.site_xpos[tcp_id]
 
     tcp_at(q)
-    anchors = d.xanchor[: model.njnt].copy()
+    anchors = d.xanchor[:n].copy()  # the arm's (a gripper's finger joints come after them)
     tcp = d.site_xpos[tcp_id].copy()
-    if model.njnt < 2:
+    if n < 2:
         return anchors[0].copy(), float(np.linalg.norm(tcp - anchors[0]))
     a1, axis = anchors[0], d.xaxis[0].copy()
     shoulder = a1 + axis * float((anchors[1] - a1) @ axis)
@@ -356,13 +356,15 @@ def load_profile(path: str | Path) -> RobotSpec:
         model = compile_robot(mjspec, source)
     except RobotError as exc:
         raise prof.error(exc.key, exc.detail) if exc.file == str(path) and not exc.line else exc from None
-    joints = tuple(model.joint(j).name for j in range(model.njnt))
+    fingers = set(gripper.joints) if gripper is not None and gripper.actuated else set()
+    joints = tuple(model.joint(j).name for j in range(model.njnt) if model.joint(j).name not in fingers)
     n = len(joints)
     if n == 0:
         raise prof.error("model", "the model has no joints")
     if any(not j for j in joints):
         raise prof.error("model", "every joint of the arm needs a name")
     count = f"the model's arm has {n} joints ({joints[0]} .. {joints[-1]})"
+    gripper = _check_gripper(prof, model, gripper, n, _urdf_limits(model_path) if fmt == "urdf" else {})
     zero = [j for j in (_zero_range_joints(model_path) if fmt == "mjcf" else ()) if j in joints]
     if zero:
         raise prof.error("model", f"joint '{zero[0]}' has range=\"0 0\": to MuJoCo that is no range at all (an "
@@ -449,11 +451,17 @@ def _model_camera(prof: _Profile, source: ModelSource, mjspec: mujoco.MjSpec) ->
 
 
 def _gripper(prof: _Profile) -> GripperSpec | None:
+    """The ``[gripper]`` table as written (the model's checks: ``_check_gripper``); an actuated
+    gripper's ``force_max`` is NaN where the profile gives no ``force`` (the model's, filled in by
+    ``_check_gripper``)."""
     if prof.get("gripper") is None:
         return None
     joints = prof.get("gripper.joints")
-    if not isinstance(joints, list) or not joints or not all(isinstance(j, str) for j in joints):
+    if not isinstance(joints, list) or not joints or not all(isinstance(j, str) and j for j in joints):
         raise prof.error("gripper.joints", "the finger joints' names, a non-empty list of strings")
+    if len(set(joints)) != len(joints):
+        twice = next(j for j in joints if joints.count(j) > 1)
+        raise prof.error("gripper.joints", f"joint '{twice}' is named twice")
     k = len(joints)
     rng = prof.get("gripper.range")
     if (not isinstance(rng, list) or len(rng) != 2 or
@@ -464,7 +472,62 @@ def _gripper(prof: _Profile) -> GripperSpec | None:
         opening = np.full(k, float(rng[1]))
     if not np.all((opening >= rng[0]) & (opening <= rng[1])):
         raise prof.error("gripper.opening", f"must lie in the range {rng}")
-    return GripperSpec(tuple(joints), (float(rng[0]),) * k, (float(rng[1]),) * k, tuple(float(x) for x in opening))
+    held = prof.get("gripper.held", False)
+    if not isinstance(held, bool):
+        raise prof.error("gripper.held", f"true (the fingers welded at `opening`) or false (actuated), got {held!r}")
+    force = prof.get("gripper.force")
+    if force is not None and (isinstance(force, bool) or not isinstance(force, (int, float))
+                              or not 0 < force <= 1e4):
+        raise prof.error("gripper.force", f"the largest grip force per finger [N], 0 to 10000, got {force!r}")
+    depth = prof.get("gripper.grip_depth", 0.0)
+    if isinstance(depth, bool) or not isinstance(depth, (int, float)) or not -0.1 <= depth <= 0.1:
+        raise prof.error("gripper.grip_depth", f"the gripped object's centre above the TCP [m], -0.1 to 0.1, "
+                                               f"got {depth!r}")
+    for key in ("force", "grip_depth"):
+        if held and prof.get(f"gripper.{key}") is not None:
+            raise prof.error(f"gripper.{key}", f"a held gripper (held = true) does not move: drop `{key}` or `held`")
+    return GripperSpec(tuple(joints), (float(rng[0]),) * k, (float(rng[1]),) * k, tuple(float(x) for x in opening),
+                       actuators=() if held else tuple(f"finger{i + 1}" for i in range(k)),
+                       force_max=math.nan if force is None else float(force), grip_depth=float(depth))
+
+
+def _check_gripper(prof: _Profile, model: mujoco.MjModel, gripper: GripperSpec | None, n: int,
+                   urdf: dict[str, tuple[float, float]]) -> GripperSpec | None:
+    """An actuated gripper against the compiled robot model (``n`` arm joints): each finger joint a
+    slide joint with a range that holds ``range``, after the arm's joints; its force the profile's,
+    else the URDF's ``<limit effort>`` or the force range of the model's actuators on the fingers."""
+    if gripper is None or not gripper.actuated:
+        return gripper
+    from reactive_lang.mjgl import mujoco
+
+    forces = []
+    for name, lo, hi in zip(gripper.joints, gripper.lower, gripper.upper):
+        j = model.joint(name).id
+        if model.jnt_type[j] != mujoco.mjtJoint.mjJNT_SLIDE:
+            kind = str(mujoco.mjtJoint(model.jnt_type[j])).split(".")[-1].replace("mjJNT_", "").lower()
+            raise prof.error("gripper.joints", f"finger joint '{name}' is a {kind} joint; an actuated finger "
+                                               "moves on a slide (prismatic) joint, in m (or hold it: held = true)")
+        if int(model.jnt_dofadr[j]) < n:
+            raise prof.error("gripper.joints", f"finger joint '{name}' comes before the arm's last joint; the "
+                                               "fingers must be on the bodies after the arm's joints")
+        if model.jnt_limited[j]:
+            a, b = (float(x) for x in model.jnt_range[j])
+            if lo < a - 1e-9 or hi > b + 1e-9:
+                raise prof.error("gripper.range", f"[{lo:g}, {hi:g}] m is outside finger joint '{name}''s "
+                                                  f"range in the model [{a:g}, {b:g}] m")
+        force = urdf.get(name, (math.nan,))[0]
+        for a in range(model.nu):
+            if (model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT and model.actuator_trnid[a, 0] == j
+                    and model.actuator_forcelimited[a]):
+                force = float(np.abs(model.actuator_forcerange[a]).max())
+        forces.append(force)
+    if math.isnan(gripper.force_max):
+        force = min(forces)
+        if not (math.isfinite(force) and force > 0):
+            raise prof.error("gripper", "missing: the model gives no finger force (no URDF effort or actuator "
+                                        "forcerange on the finger joints); give force = <N per finger>")
+        gripper = GripperSpec(**{**gripper.__dict__, "force_max": force})
+    return gripper
 
 
 def _default_accel(model: mujoco.MjModel, home: np.ndarray, tau: np.ndarray) -> np.ndarray:

@@ -116,8 +116,14 @@ class GripperSpec:
         opening: the position they start at (and where the controller's model holds them) [m or
             rad], shape (k,).
         actuators: the plant's position actuators of the fingers, one per joint, or () when the
-            plant holds the fingers welded at ``opening`` (a profile's hand, so far).
+            plant holds the fingers welded at ``opening`` (a profile's ``[gripper] held = true``).
         force_max: the largest grip force per finger [N].
+        stiffness, damping: the finger servos' gains [N/m, N·s/m] where the plant builds them (a
+            profile's hand; the default arm's are ``arm.xml``'s, the same values).
+        grip_depth: ``Grasp`` closes the fingers with the object's centre this far above the TCP
+            [m] (the tool pointing down): where the pads hold it best.  The default arm's pads
+            reach 3.6 mm below its TCP and 50 mm above it (0.015: gripped at the TCP, a ball slid
+            off their tips); a profile's TCP is between the fingertips' pads (0 by default).
     """
 
     joints: tuple[str, ...]
@@ -126,6 +132,9 @@ class GripperSpec:
     opening: tuple[float, ...]
     actuators: tuple[str, ...] = ()
     force_max: float = 70.0
+    stiffness: float = 2000.0
+    damping: float = 40.0
+    grip_depth: float = 0.015
 
     @property
     def actuated(self) -> bool:
@@ -415,7 +424,7 @@ def _build_default_spec() -> tuple[RobotSpec, dict[str, np.ndarray]]:
         shoulder=np.array([0.0, 0.0, 0.333]),
         reach_m=0.855 + 0.107 + 0.1034,
         gripper=GripperSpec(("finger_joint1", "finger_joint2"), (0.0, 0.0), (0.04, 0.04), (0.022, 0.022),
-                            ("finger1", "finger2"), force_max=70.0),
+                            ("finger1", "finger2"), force_max=70.0, grip_depth=0.015),
     )
     kinematics = RobotModel(spec)
     frames = {name: kinematics.frame_pose(spec.home, frame)[0] for name, frame in spec.named_frames.items()}

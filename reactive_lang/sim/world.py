@@ -87,8 +87,10 @@ def plant_model(spec: RobotSpec, objects: tuple[SceneObject, ...] | None = None,
     """The simulated world for a robot: the default arm's ``scene.xml``, or a profile's robot
     (``spec.mjspec()``) with the scene parts, ``scene.xml``'s options and visual settings, one
     torque motor per arm joint (the robot's own actuators removed; ``ctrlrange`` = the torque
-    limits) and the force/torque sensors at ``tcp``.  The robot's geoms collide with the table and
-    with nothing else (``ROBOT_CONTACT_BIT``), the plant's friction is the model's joint damping and
+    limits), an actuated gripper's force-limited position servo per finger after them
+    (``GripperSpec``: ``actuators``, ``stiffness``, ``damping``, ``force_max``) and the force/torque
+    sensors at ``tcp``.  The robot's geoms collide with the table, the obstacles and the free
+    objects, not with each other (``ROBOT_CONTACT_BIT``), the plant's friction is the model's joint damping and
     frictionloss (or the profile's ``[friction]`` table, already in ``spec.mjspec()``); and the
     scenario's ``obstacles`` (``add_obstacles``).
 
@@ -121,6 +123,12 @@ def plant_model(spec: RobotSpec, objects: tuple[SceneObject, ...] | None = None,
     for joint, tau in zip(spec.joint_names, spec.limits.tau_max):
         s.add_actuator(name=f"motor_{joint}", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT,
                        ctrllimited=True, ctrlrange=[-tau, tau])
+    g = spec.gripper
+    if g is not None and g.actuated:  # a force-limited position servo per finger, after the motors
+        for name, joint, lo, hi in zip(g.actuators, g.joints, g.lower, g.upper):
+            act = s.add_actuator(name=name, target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT, ctrllimited=True,
+                                 ctrlrange=[lo, hi], forcelimited=True, forcerange=[-g.force_max, g.force_max])
+            act.set_to_position(kp=g.stiffness, kv=g.damping)
     parts = mujoco.MjSpec.from_file(str(SCENE_PARTS_XML))
     frame = s.worldbody.add_frame()
     for body in parts.worldbody.bodies:

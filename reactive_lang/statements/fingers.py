@@ -23,9 +23,11 @@ def check_gripper(c: Compiler, kind: str, span: ast.Span) -> bool:
     g = c.robot.gripper
     if g is not None and g.actuated:
         return True
-    why = "has no gripper" if g is None else "has a gripper its plant holds fixed (no finger actuators)"
+    why = ("has no gripper (its profile has no [gripper] table)" if g is None else
+           "has a gripper its plant holds fixed ([gripper] held = true)")
     c.error(f"{kind} needs a gripper, and the robot '{c.robot.name}' {why}", span,
-            "use the project's own arm (its fingers are actuated), or drop the gripper statement")
+            "use a robot whose profile names its finger joints in [gripper] (rlang robots: the gripper "
+            "column; docs/robots.md), or drop the gripper statement")
     return False
 
 

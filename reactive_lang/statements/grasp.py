@@ -8,7 +8,7 @@ modifiers (``\\speed``, walls, ``\\compliant-behaviour``, ...), in four phases:
    width plus ``OPEN_MARGIN_M``; for a box the hand turns about the vertical, by the least angle,
    so that the fingers close across its narrower side at its yaw (the camera's estimate,
    ``RunnerEnv.object_yaw``);
-2. descend: straight down until the object's centre is ``GRIP_DEPTH_M`` above the TCP (the pads
+2. descend: straight down until the object's centre is the gripper's ``grip_depth`` above the TCP (the pads
    hold it near their middle, their tips clear of the table under a resting 60 mm ball);
 3. close: the fingers close with ``\\force`` (default ``hand.DEFAULT_FORCE_N`` per finger) until
    they settle;
@@ -39,9 +39,6 @@ from reactive_lang.statements.fingers import check_force, check_gripper
 
 #: The pre-grasp: this far above the object [m].
 APPROACH_M = 0.10
-#: The object's centre this far above the TCP when the fingers close [m]: the default arm's pads
-#: reach 3.6 mm below the TCP and 50 mm above it; gripped at the TCP, a ball slid off their tips.
-GRIP_DEPTH_M = 0.015
 #: The fingers open to the object's width plus this before the descent [m].
 OPEN_MARGIN_M = 0.015
 
@@ -133,16 +130,16 @@ class GraspRunner(MoveRunner):
             self.env.hand.move(0.0, self.st.settings.grip_force)
             return None
         if self._settle(tick.gripper):
-            # held as the grasp put it: its centre GRIP_DEPTH_M above the TCP (world z)
-            centre = tick.tcp_rot.T @ np.array([0.0, 0.0, GRIP_DEPTH_M])
+            # held as the grasp put it: its centre the gripper's grip_depth above the TCP (world z)
+            centre = tick.tcp_rot.T @ np.array([0.0, 0.0, self.env.hand.spec.grip_depth])
             why = self.env.hand.grip(self.st.goal.object_name, tick.gripper, centre)
             return Outcome(StatementStatus.COMPLETED) if why is None else Outcome(StatementStatus.FAILED, why)
         return self._timeout(tick)
 
     def _descend(self, tick: Tick) -> None:
         """From the pre-grasp straight down to the grip (the target less its approach offset, less
-        ``GRIP_DEPTH_M``)."""
-        self.offset = np.array([0.0, 0.0, -GRIP_DEPTH_M])
+        the gripper's ``grip_depth``)."""
+        self.offset = np.array([0.0, 0.0, -self.env.hand.spec.grip_depth])
         obj = self.goal.target.pos - self.st.goal.offset + self.offset
         self.goal = self.plan = replace(self.goal, target=CartesianTarget(obj, self.goal.target.rot))
         self._best, self._best_t, self._start_distance = math.inf, tick.t, None
