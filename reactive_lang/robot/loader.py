@@ -249,6 +249,11 @@ def build_mjspec(source: ModelSource, gripper: GripperSpec | None = None) -> muj
             if held:
                 spec.delete(eq)  # the fingers' mimic coupling: both are held
             continue  # actuated: the fingers' coupling (a URDF mimic), kept in the plant
+        if eq.type == mujoco.mjtEq.mjEQ_JOINT and len(names) == 2:
+            a, b = sorted(names)
+            raise RobotError(f"joints '{a}' and '{b}' are coupled (a joint equality, or a URDF <mimic>): an "
+                             "arm's joints must be independent; a gripper's coupled fingers are named together "
+                             "in [gripper] joints", where, "gripper.joints" if gripper else "model")
         kind = str(eq.type).split(".")[-1].replace("mjEQ_", "").lower()
         raise RobotError(f"the model has a closed chain ({kind} equality {eq.name or ''} between "
                          f"{' and '.join(sorted(names))}); only serial arms are supported", where, "model")

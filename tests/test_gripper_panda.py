@@ -1,0 +1,118 @@
+"""Issue 25: the Panda profile's own hand grasps.  A profile's ``[gripper]`` names the finger joints;
+the plant moves them (a force-limited position servo per finger, the URDF's mimic coupling kept),
+the controller's model holds them at the start opening.  One short run (grasp the scenario's ball,
+lift it 8 cm; ~3 s simulated, no camera) is checked from the log's true ``object_pos`` and
+``gripper_width``; the profile's errors and the refusal on an arm without fingers cost no motion.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import reactive_lang as rl
+from reactive_lang.errors import ProgramError
+from reactive_lang.mjgl import mujoco
+from reactive_lang.robot.model import RobotModel
+from reactive_lang.robot.profile import PROFILES, load_profile, load_robot
+from reactive_lang.robot.spec import RobotError
+from reactive_lang.runtime.session import RunOptions, Session
+from reactive_lang.sim.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = load_scenario(ROOT / "programs" / "scenarios" / "pick_place.toml").with_(max_time_s=6.0)
+LIFT_M = 0.08
+PANDA = (PROFILES / "panda.toml").read_text()
+GRIPPER = PANDA[PANDA.index("[gripper]"):]
+
+
+@pytest.fixture(scope="module")
+def lift():
+    spec = load_robot("panda")
+    session = Session(SCENARIO, RunOptions(camera=False, robot=spec))
+    source = f"Grasp ball with \\speed<=0.4;\nMoveTo here + (0, 0, {LIFT_M}) with \\speed<=0.3;\n"
+    result = session.run_program(session.load(source, "lift.rl"))
+    return session, session.summary(result), session.arrays()
+
+
+def test_the_panda_grasps_the_ball_by_friction_and_lifts_it(lift):
+    session, summary, log = lift
+    assert summary["status"] == "completed", summary["reason"]
+    ball, tcp, k = log["object_pos"][:, 0], log["tcp_pos"], log["statement"]
+    start = ball[0]
+    assert ball[-1, 2] - start[2] > LIFT_M - 0.01  # it rose with the hand ...
+    lifting = np.flatnonzero(k == 1)
+    offset = ball[lifting] - tcp[lifting]
+    assert np.ptp(offset, axis=0).max() < 5e-3  # ... held still in the fingers all the way up
+    assert np.linalg.norm(offset[-1]) < 0.01  # between the pads (the TCP)
+    # no weld: the plant's only equality is the fingers' coupling (the URDF's mimic), a joint one
+    model = session.world.model
+    assert model.neq == 1 and model.eq_type[0] == mujoco.mjtEq.mjEQ_JOINT
+    assert session.hand.held == "ball" and session.robot.payload_kg == pytest.approx(SCENARIO.ball_mass)
+
+
+def test_the_fingers_width_is_logged_open_then_on_the_ball(lift):
+    session, _, log = lift
+    width, k = log["gripper_width"], log["statement"]
+    assert np.all(np.isfinite(width))
+    assert width[0] == pytest.approx(0.08, abs=1e-4)  # the profile's opening: 2 x 4 cm
+    diameter = 2 * SCENARIO.ball_radius
+    held = width[k == 1]
+    assert np.all((held > diameter - 4e-3) & (held < diameter))  # squeezing the 60 mm ball
+    # the logged width is the plant's two finger joints, moved together (the coupling)
+    world = session.world
+    q = [world.data.qpos[world.model.joint(j).qposadr[0]] for j in session.spec.gripper.joints]
+    assert sum(q) == pytest.approx(width[-1], abs=2e-3) and abs(q[0] - q[1]) < 1e-3
+
+
+def test_the_finger_joints_are_not_arm_joints_and_the_engines_agree():
+    spec = load_robot("panda")
+    assert spec.nq == 7 and spec.gripper.actuated and spec.gripper.force_max == 70.0
+    assert spec.mujoco_model().nq == 9  # the plant's fingers ...
+    assert RobotModel(spec).nq == 7  # ... not the controller's
+    check = spec.model_check
+    assert check.mass < 1e-9 and check.bias < 1e-9 and check.pos_m < 1e-9
+
+
+def _profile(tmp_path, gripper: str) -> Path:
+    path = tmp_path / "panda.toml"
+    path.write_text(PANDA.replace(GRIPPER, gripper))
+    return path
+
+
+@pytest.mark.parametrize("gripper,key,message", [
+    ('[gripper]\njoints = ["panda_finger_joint1", "panda_fingerjoint2"]\nrange = [0.0, 0.04]\n',
+     "gripper.joints", "the model has no joint 'panda_fingerjoint2'; did you mean 'panda_finger_joint2'"),
+    ('[gripper]\njoints = ["panda_finger_joint1", "panda_finger_joint2", "panda_joint7"]\nrange = [0.0, 0.04]\n',
+     "gripper.joints", "finger joint 'panda_joint7' is a hinge joint"),
+    ('[gripper]\njoints = ["panda_finger_joint1"]\nrange = [0.0, 0.04]\n', "gripper.joints",
+     "joints 'panda_finger_joint1' and 'panda_finger_joint2' are coupled (a joint equality, or a URDF <mimic>)"),
+    ('[gripper]\njoints = ["panda_finger_joint1", "panda_finger_joint2"]\nrange = [0.0, 0.05]\n',
+     "gripper.range", "outside finger joint 'panda_finger_joint1''s range in the model [0, 0.04]"),
+    ('[gripper]\njoints = ["panda_finger_joint1", "panda_finger_joint1"]\nrange = [0.0, 0.04]\n',
+     "gripper.joints", "named twice"),
+    ('[gripper]\njoints = ["panda_finger_joint1", "panda_finger_joint2"]\nrange = [0.0, 0.04]\nheld = true\n'
+     'force = 50\n', "gripper.force", "held = true"),
+])
+def test_a_bad_gripper_table_is_a_located_error(tmp_path, gripper, key, message):
+    path = _profile(tmp_path, gripper)
+    with pytest.raises(RobotError) as err:
+        load_profile(path)
+    lines = path.read_text().splitlines()
+    line = 1 + next(i for i, text in enumerate(lines) if text.startswith(key.split(".")[1] + " ="))
+    assert err.value.key == key and err.value.file == str(path) and err.value.line == line, str(err.value)
+    assert message in str(err.value)
+
+
+def test_gripper_statements_are_refused_without_fingers_to_move(tmp_path):
+    """On the UR5 (no [gripper]) and on a Panda whose hand is held, before motion, at the statement."""
+    with pytest.raises(ProgramError) as err:
+        rl.compile("MoveTo here + (0, 0, 0.01);\n  Close with \\width=2cm;", "prog.rl", robot="ur5")
+    assert str(err.value).startswith("prog.rl:2:3: error: Close needs a gripper, and the robot 'ur5' has no "
+                                     "gripper (its profile has no [gripper] table)")
+    held = _profile(tmp_path, '[gripper]\njoints = ["panda_finger_joint1", "panda_finger_joint2"]\n'
+                              'range = [0.0, 0.04]\nheld = true\n')
+    spec = load_profile(held)
+    assert not spec.gripper.actuated and spec.mujoco_model().nq == 7  # welded at the opening
+    with pytest.raises(ProgramError, match=r"prog.rl:1:1: error: Grasp needs a gripper, .* held = true"):
+        rl.compile("Grasp ball;", "prog.rl", robot=held, scenario=SCENARIO)
