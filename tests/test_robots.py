@@ -49,7 +49,8 @@ def test_builtin_loads_with_uniform_frames(name):
     spec = load_robot(name)
     assert spec.name == name and spec.camera is not None
     mj = spec.mujoco_model()
-    assert mj.nq == mj.nv == spec.nq  # the gripper is held: not part of the arm's state
+    fingers = len(spec.gripper.joints) if spec.gripper is not None and spec.gripper.actuated else 0
+    assert mj.nq == mj.nv == spec.nq + fingers  # the plant's fingers: not part of the arm's state
     assert mj.site(TCP) and mj.site(ELBOW) and mj.camera(EYE)
     assert spec.tcp == TCP and spec.elbow == ELBOW and spec.camera.name == EYE
     robot = RobotModel(spec)
@@ -88,8 +89,12 @@ def test_pinocchio_agrees_with_mujoco(name):
     d = mujoco.MjData(mj)
     rng = np.random.default_rng(7)
     q = rng.uniform(np.maximum(spec.limits.q_min, -3), np.minimum(spec.limits.q_max, 3))
-    qd = rng.uniform(-1, 1, spec.nq)
-    d.qpos[:], d.qvel[:] = q, qd
+    n = spec.nq
+    qd = rng.uniform(-1, 1, n)
+    d.qpos[:n], d.qvel[:n] = q, qd
+    g = spec.gripper  # an actuated gripper's fingers (MuJoCo's joints after the arm's) at the opening
+    for joint, value in zip(g.joints, g.opening) if g is not None and g.actuated else ():
+        d.qpos[mj.joint(joint).qposadr[0]] = value
     mujoco.mj_forward(mj, d)
     snap = robot.snapshot(q, qd, spec.frames)
     np.testing.assert_allclose(snap.frame(TCP).pos, d.site_xpos[mj.site(TCP).id], atol=1e-9)
@@ -97,11 +102,11 @@ def test_pinocchio_agrees_with_mujoco(name):
     np.testing.assert_allclose(snap.frame(EYE).rot, d.cam_xmat[mj.camera(EYE).id].reshape(3, 3), atol=1e-9)
     full = np.zeros((mj.nv, mj.nv))
     mujoco.mj_fullM(mj, d, full)
-    np.testing.assert_allclose(snap.mass, full, atol=1e-9)
-    np.testing.assert_allclose(snap.bias, d.qfrc_bias, atol=1e-8)
+    np.testing.assert_allclose(snap.mass, full[:n, :n], atol=1e-9)
+    np.testing.assert_allclose(snap.bias, d.qfrc_bias[:n], atol=1e-8)
     jp, jr = np.zeros((3, mj.nv)), np.zeros((3, mj.nv))
     mujoco.mj_jacSite(mj, d, jp, jr, mj.site(TCP).id)
-    np.testing.assert_allclose(snap.frame(TCP).jac, np.vstack([jp, jr]), atol=1e-9)
+    np.testing.assert_allclose(snap.frame(TCP).jac, np.vstack([jp, jr])[:, :n], atol=1e-9)
 
 
 def test_check_refuses_disagreeing_engines():
@@ -125,7 +130,8 @@ def test_plant_holds_still_at_home(name):
     spec = load_robot(name)
     robot = RobotModel(spec)
     world = World(Scenario(q0=tuple(spec.home)), spec)
-    assert world.model.nu == spec.nq and world.model.nq == spec.nq
+    fingers = len(spec.gripper.joints) if spec.gripper is not None and spec.gripper.actuated else 0
+    assert world.model.nu == world.model.nq == spec.nq + fingers  # a motor per joint, a servo per finger
     np.testing.assert_allclose(world.tau_max, spec.limits.tau_max)
     state = world.state()
     start = state.tcp_pos.copy()
@@ -503,9 +509,10 @@ def test_default_arm_through_a_profile_is_the_same_robot():
         for key in ("pos", "rot", "jac", "jdot_qdot", "mass", "bias"):
             np.testing.assert_array_equal(getattr(sa, key), getattr(sb, key))
     mj, mj_ref = spec.mujoco_model(), ref.mujoco_model()
-    # the profile holds the fingers (welded at the start opening, no finger servos); the default arm moves them
-    assert (mj.nbody, mj.ngeom, mj.nsite, mj.ncam, mj.nu) == (mj_ref.nbody, mj_ref.ngeom, mj_ref.nsite, mj_ref.ncam,
-                                                             mj_ref.nu - len(ref.gripper.actuators))
+    # the profile's fingers are actuated as the default arm's: the same joints, servos and grip
+    assert (mj.nbody, mj.ngeom, mj.nsite, mj.ncam, mj.nu, mj.njnt) == (mj_ref.nbody, mj_ref.ngeom, mj_ref.nsite,
+                                                                      mj_ref.ncam, mj_ref.nu, mj_ref.njnt)
+    assert spec.gripper == ref.gripper
 
 
 def test_plant_built_from_a_spec_simulates_like_scene_xml():
@@ -524,14 +531,14 @@ def test_plant_built_from_a_spec_simulates_like_scene_xml():
         states = [w.step(q_goal, np.zeros(7), np.zeros(7), c, "position" if k < 100 else "torque")
                   for w, c in zip(worlds, cmds)]
     a, b = states
-    # scene.xml's fingers are servoed (15 g each on a 2 kN/m servo: they give way by micrometres under
-    # the arm's accelerations), the profile's are welded: 1e-7 rad apart after 0.6 s (was 1e-10 with
-    # both fixed; the TCP 2.5e-8 m, the sensor's wrench 2e-9)
-    np.testing.assert_allclose(a.q, b.q, atol=5e-7)
-    np.testing.assert_allclose(a.tcp_pos, b.tcp_pos, atol=1e-7)
-    np.testing.assert_allclose(a.eye_pos, b.eye_pos, atol=1e-7)
-    np.testing.assert_allclose(a.ball_pos, b.ball_pos, atol=0)
-    np.testing.assert_allclose(worlds[0].sensor_wrench(), worlds[1].sensor_wrench(), atol=1e-8)
+    # both plants servo the fingers (scene.xml: arm.xml's own servos; the profile's: the plant's, built
+    # from [gripper] with the same gains and force): the same to the last bit (1e-7 rad apart when the
+    # profile's fingers were welded)
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(a.tcp_pos, b.tcp_pos)
+    np.testing.assert_array_equal(a.eye_pos, b.eye_pos)
+    np.testing.assert_array_equal(a.ball_pos, b.ball_pos)
+    np.testing.assert_array_equal(worlds[0].sensor_wrench(), worlds[1].sensor_wrench())
     assert np.abs(a.q - ref.home).max() > 0.05  # it moved
 
 
