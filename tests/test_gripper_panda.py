@@ -1,8 +1,9 @@
 """Issue 25: the Panda profile's own hand grasps.  A profile's ``[gripper]`` names the finger joints;
 the plant moves them (a force-limited position servo per finger, the URDF's mimic coupling kept),
-the controller's model holds them at the start opening.  One short run (grasp the scenario's ball,
-lift it 8 cm; ~3 s simulated, no camera) is checked from the log's true ``object_pos`` and
-``gripper_width``; the profile's errors and the refusal on an arm without fingers cost no motion.
+the controller's model holds them at the start opening.  One run of ``programs/pick_place.rl`` on
+the Panda (no camera, ~6 s simulated; ``tests/test_robot_runs.py`` leaves that pair to this file) is
+checked from the log's true ``object_pos`` and ``gripper_width``; the profile's errors and the
+refusal on an arm without fingers cost no motion.
 """
 
 from pathlib import Path
@@ -17,48 +18,71 @@ from reactive_lang.robot.model import RobotModel
 from reactive_lang.robot.profile import PROFILES, load_profile, load_robot
 from reactive_lang.robot.spec import RobotError
 from reactive_lang.runtime.session import RunOptions, Session
-from reactive_lang.sim.scenario import load_scenario
+from reactive_lang.sim.scenario import load_scenario, table_height
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENARIO = load_scenario(ROOT / "programs" / "scenarios" / "pick_place.toml").with_(max_time_s=6.0)
-LIFT_M = 0.08
+SCENARIO = load_scenario(ROOT / "programs" / "scenarios" / "pick_place.toml")
+PLACE = np.array([0.50, -0.10])  # where pick_place.rl puts the ball: 15 cm sideways of (0.50, 0.05)
 PANDA = (PROFILES / "panda.toml").read_text()
 GRIPPER = PANDA[PANDA.index("[gripper]"):]
 
 
 @pytest.fixture(scope="module")
-def lift():
-    spec = load_robot("panda")
-    session = Session(SCENARIO, RunOptions(camera=False, robot=spec))
-    source = f"Grasp ball with \\speed<=0.4;\nMoveTo here + (0, 0, {LIFT_M}) with \\speed<=0.3;\n"
-    result = session.run_program(session.load(source, "lift.rl"))
-    return session, session.summary(result), session.arrays()
+def pick_place():
+    """pick_place.rl on the Panda, with every payload the hand puts into the controller's model
+    recorded ((simulated time [s], mass [kg]))."""
+    session = Session(SCENARIO, RunOptions(camera=False, robot=load_robot("panda")))
+    payloads, set_payload = [], session.robot.set_payload
+
+    def recorded(mass, *args, **kwargs):
+        payloads.append((session.world.t, mass))
+        set_payload(mass, *args, **kwargs)
+
+    session.robot.set_payload = recorded
+    result = session.run_program(session.load((ROOT / "programs" / "pick_place.rl").read_text(), "pick_place.rl"))
+    return session, session.summary(result), session.arrays(), payloads
 
 
-def test_the_panda_grasps_the_ball_by_friction_and_lifts_it(lift):
-    session, summary, log = lift
+def test_the_panda_picks_the_ball_by_friction_lifts_it_and_places_it(pick_place):
+    session, summary, log, _ = pick_place
     assert summary["status"] == "completed", summary["reason"]
+    assert [s["kind"] for s in summary["statements"]] == ["Grasp", "MoveTo", "MoveTo", "MoveTo", "Release"]
     ball, tcp, k = log["object_pos"][:, 0], log["tcp_pos"], log["statement"]
     start = ball[0]
-    assert ball[-1, 2] - start[2] > LIFT_M - 0.01  # it rose with the hand ...
-    lifting = np.flatnonzero(k == 1)
-    offset = ball[lifting] - tcp[lifting]
-    assert np.ptp(offset, axis=0).max() < 5e-3  # ... held still in the fingers all the way up
-    assert np.linalg.norm(offset[-1]) < 0.01  # between the pads (the TCP)
+    assert ball[:, 2].max() - start[2] > 0.09  # it rose with the hand (10 cm) ...
+    carried = np.flatnonzero((k >= 1) & (k <= 3))
+    offset = ball[carried] - tcp[carried]
+    # ... held in the fingers, up, across and down: it creeps down by 5 mm in 2.6 s under MuJoCo's soft
+    # friction (the default arm's grip: 4 mm), and the table stops it as the hand comes down
+    assert np.linalg.norm(offset, axis=1).max() < 0.01
+    assert np.linalg.norm(offset[0]) < 0.01  # between the pads (the TCP)
+    assert np.linalg.norm(ball[-1, :2] - PLACE) < 0.02  # put down at the place, resting on the table
+    assert abs(ball[-1, 2] - (table_height() + SCENARIO.ball_radius)) < 2e-3
     # no weld: the plant's only equality is the fingers' coupling (the URDF's mimic), a joint one
     model = session.world.model
     assert model.neq == 1 and model.eq_type[0] == mujoco.mjtEq.mjEQ_JOINT
-    assert session.hand.held == "ball" and session.robot.payload_kg == pytest.approx(SCENARIO.ball_mass)
+    assert {model.joint(model.eq_obj1id[0]).name, model.joint(model.eq_obj2id[0]).name} == \
+        set(session.spec.gripper.joints)
 
 
-def test_the_fingers_width_is_logged_open_then_on_the_ball(lift):
-    session, _, log = lift
+def test_the_held_ball_is_in_the_controllers_dynamics_while_held(pick_place):
+    _, _, log, payloads = pick_place
+    k, t = log["statement"], log["t"]
+    (t_grip, mass), (t_release, zero) = payloads[-2:]
+    assert mass == pytest.approx(SCENARIO.ball_mass) and zero == 0.0
+    assert t[k == 0][-1] - 0.02 <= t_grip <= t[k == 1][0] + 0.02  # at the end of the Grasp ...
+    assert t[k == 4][0] <= t_release  # ... to the Release
+
+
+def test_the_fingers_width_is_logged_open_then_on_the_ball(pick_place):
+    session, _, log, _ = pick_place
     width, k = log["gripper_width"], log["statement"]
     assert np.all(np.isfinite(width))
     assert width[0] == pytest.approx(0.08, abs=1e-4)  # the profile's opening: 2 x 4 cm
     diameter = 2 * SCENARIO.ball_radius
-    held = width[k == 1]
+    held = width[(k >= 1) & (k <= 3)]
     assert np.all((held > diameter - 4e-3) & (held < diameter))  # squeezing the 60 mm ball
+    assert width[-1] > diameter + 0.01  # let go
     # the logged width is the plant's two finger joints, moved together (the coupling)
     world = session.world
     q = [world.data.qpos[world.model.joint(j).qposadr[0]] for j in session.spec.gripper.joints]

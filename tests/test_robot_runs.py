@@ -28,13 +28,15 @@ ROBOTS = ("panda", "ur5", "xarm7")
 DOES_NOT_FIT = {
     ("ur5", "movej_tour.rl"): "MoveJ takes 6 joint angles, got 7",
     ("xarm7", "movej_tour.rl"): "joint4 = -2.000 rad is outside its limits [-0.192, 3.927] rad",
-    # the gripper statements need actuated fingers: only the project's own arm has them so far
-    ("panda", "pick_place.rl"): "Grasp needs a gripper, and the robot 'panda' has a gripper its plant holds fixed",
+    # the gripper statements need fingers the plant moves: the Panda's hand (its [gripper]) has them
     ("ur5", "pick_place.rl"): "Grasp needs a gripper, and the robot 'ur5' has no gripper",
     ("xarm7", "pick_place.rl"): "Grasp needs a gripper, and the robot 'xarm7' has no gripper",
-    ("panda", "stack.rl"): "Grasp needs a gripper, and the robot 'panda' has a gripper its plant holds fixed",
     ("ur5", "stack.rl"): "Grasp needs a gripper, and the robot 'ur5' has no gripper",
     ("xarm7", "stack.rl"): "Grasp needs a gripper, and the robot 'xarm7' has no gripper",
+}
+#: Golden programs run on an arm by another test file (with more checks): not run again here.
+RUN_ELSEWHERE = {
+    ("panda", "pick_place.rl"): "tests/test_gripper_panda.py",
 }
 #: Golden programs that end otherwise on an arm, and why: (robot, program) -> the reason's text.
 BLOCKED_ON = {
@@ -102,7 +104,8 @@ def _golden_runs() -> list[tuple[str, str]]:
     run every statement kind that any program fitting it uses (greedy: the program that adds most
     kinds, then by name) — so every arm runs MoveTo, MoveC, Wait, Stop, always, let, def, repeat
     (and MoveJ where a program's MoveJ fits it), and a program added to programs/ joins
-    automatically.  Every pair in DOES_NOT_FIT is kept: its refusal costs no motion."""
+    automatically.  Every pair in DOES_NOT_FIT is kept: its refusal costs no motion.  A pair in
+    RUN_ELSEWHERE counts as run, and is left out."""
     names = [p.name for p in sorted(PROGRAMS.glob("*.rl")) if p.name != "paper_grasp.rl"]
     kinds = {n: _statement_kinds(PROGRAMS / n) for n in names}
     runs = {r: [n for n in names if (r, n) in DOES_NOT_FIT] for r in ROBOTS}
@@ -118,7 +121,7 @@ def _golden_runs() -> list[tuple[str, str]]:
             best = max((n for n in fits[r] if n not in runs[r]), key=lambda n: len(kinds[n] - covered))
             runs[r].append(best)
             covered |= kinds[best]
-    return [(r, n) for r in ROBOTS for n in names if n in runs[r]]
+    return [(r, n) for r in ROBOTS for n in names if n in runs[r] and (r, n) not in RUN_ELSEWHERE]
 
 
 GOLDEN_RUNS = _golden_runs()
@@ -133,7 +136,7 @@ def test_the_golden_subset_runs_every_program_and_every_statement_kind_on_every_
     assert set(DOES_NOT_FIT) <= set(GOLDEN_RUNS)
     for r in ROBOTS:
         fitting = [n for n in names if (r, n) not in DOES_NOT_FIT]
-        ran = [n for robot, n in GOLDEN_RUNS if robot == r and (r, n) not in DOES_NOT_FIT]
+        ran = [n for robot, n in (*GOLDEN_RUNS, *RUN_ELSEWHERE) if robot == r and (r, n) not in DOES_NOT_FIT]
         assert set().union(*map(_statement_kinds, (PROGRAMS / n for n in ran))) == \
             set().union(*map(_statement_kinds, (PROGRAMS / n for n in fitting))), r
     assert {"MoveTo", "MoveC", "Wait", "Stop"} <= _statement_kinds(PROGRAMS / "zones.rl") | _statement_kinds(
