@@ -57,7 +57,9 @@ def describe(spec: RobotSpec) -> dict:
         "camera": None if spec.camera is None else {"name": spec.camera.name, "width": spec.camera.width,
                                                     "height": spec.camera.height, "fovy_deg": spec.camera.fovy_deg},
         "gripper": None if spec.gripper is None else {"joints": list(spec.gripper.joints),
-                                                      "range": [spec.gripper.lower[0], spec.gripper.upper[0]]},
+                                                      "range": [spec.gripper.lower[0], spec.gripper.upper[0]],
+                                                      "actuated": spec.gripper.actuated,
+                                                      "force_max": spec.gripper.force_max},
         "redundant": spec.nq > 6,
         "engine_check": None if check is None else {"mass": check.mass, "bias": check.bias, "pos_m": check.pos_m,
                                                     "seconds": round(check.seconds, 4)},
@@ -94,7 +96,8 @@ def cmd_robots(args) -> int:
             f"{lim.qd_max.min():.2f}–{lim.qd_max.max():.2f}",
             f"{lim.tau_max.min():.0f}–{lim.tau_max.max():.0f}",
             "—" if spec.camera is None else f"{spec.camera.width}×{spec.camera.height}",
-            "—" if spec.gripper is None else f"{len(spec.gripper.joints)} fingers",
+            "—" if spec.gripper is None else
+            f"{len(spec.gripper.joints)} fingers, {'actuated' if spec.gripper.actuated else 'held'}",
         )
     table.caption = "* no null space: stage 2 (redundancy) is skipped; reach is an upper bound from the shoulder"
     out = console()

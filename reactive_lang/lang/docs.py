@@ -191,10 +191,11 @@ MODIFIER_HELP: dict[str, ModifierHelp] = {
         "table", "2 cm",
         example="\\clearance>=5cm"),
     "nominal": ModifierHelp("no robust tightening for this statement", example="\\nominal"),
-    "width": ModifierHelp("`Open`, `Close`: the opening between the finger pads to go to (the default arm: "
-                          "0 to 8 cm)", "fully open (`Open`), closed (`Close`)"),
-    "force": ModifierHelp("`Close`, `Grasp`: the largest force each finger pushes with (the default arm: "
-                          "up to 70 N)", "20 N"),
+    "width": ModifierHelp("`Open`, `Close`: the opening between the finger pads to go to, within the robot's "
+                          "gripper's range (`[gripper] range`; the default arm and the Panda: 0 to 8 cm)",
+                          "fully open (`Open`), closed (`Close`)"),
+    "force": ModifierHelp("`Close`, `Grasp`: the largest force each finger pushes with, up to the robot's "
+                          "gripper's (`[gripper] force`; the default arm and the Panda: 70 N)", "20 N"),
     "tool": ModifierHelp(
         "the statement controls this tool's point and axes (declared by `tool <name> = pose(...)`) instead of "
         "the TCP: its target, speed and acceleration limits, the walls on the TCP (`links=tcp`), the "
