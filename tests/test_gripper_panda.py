@@ -30,12 +30,14 @@ GRIPPER = PANDA[PANDA.index("[gripper]"):]
 @pytest.fixture(scope="module")
 def pick_place():
     """pick_place.rl on the Panda, with every payload the hand puts into the controller's model
-    recorded ((simulated time [s], mass [kg]))."""
+    recorded ((simulated time [s], mass [kg], the plant's finger joints then [m] (2,)))."""
     session = Session(SCENARIO, RunOptions(camera=False, robot=load_robot("panda")))
     payloads, set_payload = [], session.robot.set_payload
+    world = session.world
+    fingers = [world.model.joint(j).qposadr[0] for j in session.spec.gripper.joints]
 
     def recorded(mass, *args, **kwargs):
-        payloads.append((session.world.t, mass))
+        payloads.append((world.t, mass, world.data.qpos[fingers].copy()))
         set_payload(mass, *args, **kwargs)
 
     session.robot.set_payload = recorded
@@ -68,7 +70,7 @@ def test_the_panda_picks_the_ball_by_friction_lifts_it_and_places_it(pick_place)
 def test_the_held_ball_is_in_the_controllers_dynamics_while_held(pick_place):
     _, _, log, payloads = pick_place
     k, t = log["statement"], log["t"]
-    (t_grip, mass), (t_release, zero) = payloads[-2:]
+    (t_grip, mass, _), (t_release, zero, _) = payloads[-2:]
     assert mass == pytest.approx(SCENARIO.ball_mass) and zero == 0.0
     assert t[k == 0][-1] - 0.02 <= t_grip <= t[k == 1][0] + 0.02  # at the end of the Grasp ...
     assert t[k == 4][0] <= t_release  # ... to the Release
@@ -83,10 +85,10 @@ def test_the_fingers_width_is_logged_open_then_on_the_ball(pick_place):
     held = width[(k >= 1) & (k <= 3)]
     assert np.all((held > diameter - 4e-3) & (held < diameter))  # squeezing the 60 mm ball
     assert width[-1] > diameter + 0.01  # let go
-    # the logged width is the plant's two finger joints, moved together (the coupling)
-    world = session.world
-    q = [world.data.qpos[world.model.joint(j).qposadr[0]] for j in session.spec.gripper.joints]
-    assert sum(q) == pytest.approx(width[-1], abs=2e-3) and abs(q[0] - q[1]) < 1e-3
+    # the logged width is the plant's two finger joints, moved together (the coupling): at the grip
+    t_grip, _, q = pick_place[3][-2]
+    assert q.sum() == pytest.approx(width[np.searchsorted(log["t"], t_grip)], abs=5e-4)
+    assert abs(q[0] - q[1]) < 5e-4 and 0.027 < q[0] < 0.03
 
 
 def test_the_finger_joints_are_not_arm_joints_and_the_engines_agree():
