@@ -1,8 +1,8 @@
 """Issue 25: the Panda profile's own hand grasps.  A profile's ``[gripper]`` names the finger joints;
 the plant moves them (a force-limited position servo per finger, the URDF's mimic coupling kept),
 the controller's model holds them at the start opening.  One run of ``programs/pick_place.rl`` on
-the Panda (no camera, ~6 s simulated; ``tests/test_robot_runs.py`` leaves that pair to this file) is
-checked from the log's true ``object_pos`` and ``gripper_width``; the profile's errors and the
+the Panda, then ``Close`` and ``Open`` (no camera, ~7 s simulated; ``tests/test_robot_runs.py`` leaves
+that pair to this file) is checked from the log's true ``object_pos`` and ``gripper_width``; the profile's errors and the
 refusal on an arm without fingers cost no motion.
 """
 
@@ -23,6 +23,8 @@ from reactive_lang.sim.scenario import load_scenario, table_height
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = load_scenario(ROOT / "programs" / "scenarios" / "pick_place.toml")
 PLACE = np.array([0.50, -0.10])  # where pick_place.rl puts the ball: 15 cm sideways of (0.50, 0.05)
+#: After the golden program, the fingers on their own (the hand 8 cm above the ball put down).
+AFTER = "Close with \\width=2cm \\force=30N;\nOpen with \\width=5cm \\speed=0.2;\n"
 PANDA = (PROFILES / "panda.toml").read_text()
 GRIPPER = PANDA[PANDA.index("[gripper]"):]
 
@@ -41,14 +43,16 @@ def pick_place():
         set_payload(mass, *args, **kwargs)
 
     session.robot.set_payload = recorded
-    result = session.run_program(session.load((ROOT / "programs" / "pick_place.rl").read_text(), "pick_place.rl"))
+    source = (ROOT / "programs" / "pick_place.rl").read_text() + AFTER
+    result = session.run_program(session.load(source, "pick_place.rl"))
     return session, session.summary(result), session.arrays(), payloads
 
 
 def test_the_panda_picks_the_ball_by_friction_lifts_it_and_places_it(pick_place):
     session, summary, log, _ = pick_place
     assert summary["status"] == "completed", summary["reason"]
-    assert [s["kind"] for s in summary["statements"]] == ["Grasp", "MoveTo", "MoveTo", "MoveTo", "Release"]
+    assert [s["kind"] for s in summary["statements"]] == ["Grasp", "MoveTo", "MoveTo", "MoveTo", "Release",
+                                                           "Close", "Open"]
     ball, tcp, k = log["object_pos"][:, 0], log["tcp_pos"], log["statement"]
     start = ball[0]
     assert ball[:, 2].max() - start[2] > 0.09  # it rose with the hand (10 cm) ...
@@ -73,7 +77,7 @@ def test_the_held_ball_is_in_the_controllers_dynamics_while_held(pick_place):
     (t_grip, mass, _), (t_release, zero, _) = payloads[-2:]
     assert mass == pytest.approx(SCENARIO.ball_mass) and zero == 0.0
     assert t[k == 0][-1] - 0.02 <= t_grip <= t[k == 1][0] + 0.02  # at the end of the Grasp ...
-    assert t[k == 4][0] <= t_release  # ... to the Release
+    assert t[k == 4][0] <= t_release <= t[k == 4][-1]  # ... to the Release
 
 
 def test_the_fingers_width_is_logged_open_then_on_the_ball(pick_place):
@@ -84,7 +88,12 @@ def test_the_fingers_width_is_logged_open_then_on_the_ball(pick_place):
     diameter = 2 * SCENARIO.ball_radius
     held = width[(k >= 1) & (k <= 3)]
     assert np.all((held > diameter - 4e-3) & (held < diameter))  # squeezing the 60 mm ball
-    assert width[-1] > diameter + 0.01  # let go
+    assert width[k == 4][-1] > diameter + 0.01  # let go
+    # Close and Open on their own: to 2 cm, then to 5 cm, the hand far above the ball (which rolls
+    # on by 2 mm from its put-down, on the table)
+    assert abs(width[k == 5][-1] - 0.02) < 2e-3 and abs(width[-1] - 0.05) < 2e-3
+    ball, tcp = log["object_pos"][k >= 5, 0], log["tcp_pos"][k >= 5]
+    assert np.ptp(ball[:, 2]) < 1e-4 and np.all(tcp[:, 2] - ball[:, 2] > 0.07)
     # the logged width is the plant's two finger joints, moved together (the coupling): at the grip
     t_grip, _, q = pick_place[3][-2]
     assert q.sum() == pytest.approx(width[np.searchsorted(log["t"], t_grip)], abs=5e-4)
