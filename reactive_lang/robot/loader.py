@@ -2,7 +2,8 @@
 
 ``build_mjspec(source, gripper)`` gives the robot-only MuJoCo model (``mujoco.MjSpec``): the file as
 MuJoCo reads it (a URDF with its ``package://`` mesh paths resolved, its visual (DAE) meshes
-dropped and its fixed links kept as bodies), the gripper's finger joints held at their opening
+dropped and its fixed links kept as bodies), the gripper's finger joints kept with their coupling
+(the plant servos them, ``sim/world.plant_model``) or, for a held gripper, held at their opening
 (the joint removed, the finger welded in place), plus the uniform frames: a site ``tcp`` at the
 profile's TCP, a site ``elbow`` at the elbow body's origin, a camera ``eye`` at the profile's
 camera mount.
@@ -209,11 +210,13 @@ def _uniform_site(spec: mujoco.MjSpec, name: str, body, pos: np.ndarray, quat: n
 
 
 def build_mjspec(source: ModelSource, gripper: GripperSpec | None = None) -> mujoco.MjSpec:
-    """The robot-only ``MjSpec`` with the gripper held and the uniform frames added.
+    """The robot-only ``MjSpec`` with the gripper's fingers (an actuated gripper's joints and
+    their coupling kept; a held one's welded at its opening) and the uniform frames added.
 
     Raises:
-        RobotError: the file does not load, has a floating base, a ball joint or a closed chain,
-            or a frame of the profile does not exist.
+        RobotError: the file does not load, has a floating base, a ball joint or a closed chain
+            (a coupling of joints other than the gripper's fingers), a finger joint that is not in
+            it, or a frame of the profile does not exist.
     """
     where = source.profile or source.path
     try:

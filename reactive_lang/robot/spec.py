@@ -249,7 +249,8 @@ class RobotSpec:
     # ------------------------------------------------------------------ the models
     def mjspec(self) -> mujoco.MjSpec:
         """A fresh ``MjSpec`` of the robot alone, with the uniform frames (``tcp``, ``elbow``,
-        camera ``eye``) and the gripper held: what ``World`` builds its plant around."""
+        camera ``eye``) and the gripper's fingers (joints after the arm's, or welded where held):
+        what ``World`` builds its plant around."""
         from reactive_lang.mjgl import mujoco
 
         if self.source is None:

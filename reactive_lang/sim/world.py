@@ -303,7 +303,7 @@ class World:
         self._ft_force = int(self.model.sensor("ft_force").adr[0])
         self._ft_torque = int(self.model.sensor("ft_torque").adr[0])
         # the sensor sits between the TCP's body (the default arm's "hand") and its parent: it
-        # carries that body's subtree (the default arm's moving fingers, a profile's welded ones)
+        # carries that body's subtree (the moving fingers, or a held gripper's welded ones)
         self._hand = int(self.model.site_bodyid[self._tcp])
         self._hand_mass = float(self.model.body_subtreemass[self._hand])
         # the geoms of the robot (its body tree), for the contacts the robot feels
@@ -468,7 +468,7 @@ class World:
 
     def sensor_wrench(self) -> np.ndarray:
         """The "ideal" force/torque sensor between link7 and the hand (the TCP's body and the
-        bodies below it: the default arm's fingers, a profile's welded ones), as the external wrench
+        bodies below it: the fingers, moving or held), as the external wrench
         on the hand at the TCP [N; N·m] (6,), world frame: the reading with the hand's own weight
         removed (its inertial forces are neglected; the default arm's hand and fingers weigh 0.13 kg).
         A held object is a load on the fingers: the reading carries its weight."""
