@@ -409,7 +409,7 @@ def load_profile(path: str | Path) -> RobotSpec:
     if qdd is None:
         qdd = _numeric(model, "qdd_max")
         if qdd is None or len(qdd) != n:
-            qdd = _default_accel(model, home, tau)
+            qdd = _default_accel(model, home, tau, gripper)
     bw = prof.get("axis_bandwidth_hz", 20.0)
     if not isinstance(bw, (int, float)) or not 0.5 <= bw <= 200:
         raise prof.error("axis_bandwidth_hz", f"the simulated axis controller's bandwidth in Hz, 0.5 to 200, got {bw!r}")
@@ -530,14 +530,18 @@ def _check_gripper(prof: _Profile, model: mujoco.MjModel, gripper: GripperSpec |
     return gripper
 
 
-def _default_accel(model: mujoco.MjModel, home: np.ndarray, tau: np.ndarray) -> np.ndarray:
+def _default_accel(model: mujoco.MjModel, home: np.ndarray, tau: np.ndarray,
+                   gripper: GripperSpec | None = None) -> np.ndarray:
     """Acceleration limits where neither profile nor model give them [rad/s²] (n,):
-    ``QDD_FRACTION`` of (tau_max - |gravity torque|) / B_ii at home, capped at ``QDD_CAP``."""
+    ``QDD_FRACTION`` of (tau_max - |gravity torque|) / B_ii at home (an actuated gripper's fingers
+    at their opening, where the controller's model holds them), capped at ``QDD_CAP``."""
     from reactive_lang.mjgl import mujoco
 
     n = len(home)
     d = mujoco.MjData(model)
     d.qpos[:n] = home
+    for name, value in zip(gripper.joints, gripper.opening) if gripper is not None and gripper.actuated else ():
+        d.qpos[model.joint(name).qposadr[0]] = value
     mujoco.mj_forward(model, d)
     full = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, d, full)
