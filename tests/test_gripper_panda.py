@@ -1,9 +1,9 @@
 """Issue 25: the Panda profile's own hand grasps.  A profile's ``[gripper]`` names the finger joints;
 the plant moves them (a force-limited position servo per finger, the URDF's mimic coupling kept),
 the controller's model holds them at the start opening.  One run of ``programs/pick_place.rl`` on
-the Panda, then ``Close`` and ``Open`` (no camera, ~7 s simulated; ``tests/test_robot_runs.py`` leaves
-that pair to this file) is checked from the log's true ``object_pos`` and ``gripper_width``; the profile's errors and the
-refusal on an arm without fingers cost no motion.
+the Panda, then ``Close`` and ``Open`` (no camera, ~7 s simulated; ``tests/test_robot_runs.py``
+leaves that pair to this file) is checked from the log's true ``object_pos`` and
+``gripper_width``; the profile's errors and the refusal on an arm without fingers cost no motion.
 """
 
 from pathlib import Path
