@@ -2,7 +2,8 @@
 
 ``build_mjspec(source, gripper)`` gives the robot-only MuJoCo model (``mujoco.MjSpec``): the file as
 MuJoCo reads it (a URDF with its ``package://`` mesh paths resolved, its visual (DAE) meshes
-dropped and its fixed links kept as bodies), the gripper's finger joints held at their opening
+dropped and its fixed links kept as bodies), the gripper's finger joints kept with their coupling
+(the plant servos them, ``sim/world.plant_model``) or, for a held gripper, held at their opening
 (the joint removed, the finger welded in place), plus the uniform frames: a site ``tcp`` at the
 profile's TCP, a site ``elbow`` at the elbow body's origin, a camera ``eye`` at the profile's
 camera mount.
@@ -178,6 +179,9 @@ def fingers_welded_spec(spec: RobotSpec, opening: tuple[float, ...] | None = Non
         for act in list(s.actuators):
             if act.target in g.joints:
                 s.delete(act)
+        for eq in list(s.equalities):  # the fingers' coupling (a profile's hand)
+            if eq.type == mujoco.mjtEq.mjEQ_JOINT and {eq.name1, eq.name2} - {""} <= set(g.joints):
+                s.delete(eq)
         for name, value in zip(g.joints, opening or g.opening):
             _lock_joint(s, s.joint(name), value)
     return s
@@ -206,11 +210,13 @@ def _uniform_site(spec: mujoco.MjSpec, name: str, body, pos: np.ndarray, quat: n
 
 
 def build_mjspec(source: ModelSource, gripper: GripperSpec | None = None) -> mujoco.MjSpec:
-    """The robot-only ``MjSpec`` with the gripper held and the uniform frames added.
+    """The robot-only ``MjSpec`` with the gripper's fingers (an actuated gripper's joints and
+    their coupling kept; a held one's welded at its opening) and the uniform frames added.
 
     Raises:
-        RobotError: the file does not load, has a floating base, a ball joint or a closed chain,
-            or a frame of the profile does not exist.
+        RobotError: the file does not load, has a floating base, a ball joint or a closed chain
+            (a coupling of joints other than the gripper's fingers), a finger joint that is not in
+            it, or a frame of the profile does not exist.
     """
     where = source.profile or source.path
     try:
@@ -234,27 +240,35 @@ def build_mjspec(source: ModelSource, gripper: GripperSpec | None = None) -> muj
     if len(roots) > 1:
         raise RobotError(f"the model has {len(roots)} body trees ({', '.join(b.name for b in roots)}); "
                          "a robot file must hold the robot alone", where, "model")
-    locked = dict(zip(gripper.joints, gripper.opening)) if gripper else {}
-    for name in locked:
+    fingers = set(gripper.joints) if gripper else set()
+    for name in sorted(fingers):
         if spec.joint(name) is None:
             raise RobotError(f"the model has no joint '{name}'; {_close(name, _names(spec.joints))}",
                              where, "gripper.joints")
+    held = gripper is not None and not gripper.actuated
     for eq in list(spec.equalities):
         names = {eq.name1, eq.name2} - {""}
-        if eq.type == mujoco.mjtEq.mjEQ_JOINT and names and names <= set(locked):
-            spec.delete(eq)  # the fingers' mimic coupling: both are held
-            continue
+        if eq.type == mujoco.mjtEq.mjEQ_JOINT and names and names <= fingers:
+            if held:
+                spec.delete(eq)  # the fingers' mimic coupling: both are held
+            continue  # actuated: the fingers' coupling (a URDF mimic), kept in the plant
+        if eq.type == mujoco.mjtEq.mjEQ_JOINT and len(names) == 2:
+            a, b = sorted(names)
+            raise RobotError(f"joints '{a}' and '{b}' are coupled (a joint equality, or a URDF <mimic>): an "
+                             "arm's joints must be independent; a gripper's coupled fingers are named together "
+                             "in [gripper] joints", where, "gripper.joints" if gripper else "model")
         kind = str(eq.type).split(".")[-1].replace("mjEQ_", "").lower()
         raise RobotError(f"the model has a closed chain ({kind} equality {eq.name or ''} between "
                          f"{' and '.join(sorted(names))}); only serial arms are supported", where, "model")
-    for act in list(spec.actuators):
-        if act.target in locked:
-            spec.delete(act)
     for tendon in list(spec.tendons):
         raise RobotError(f"the model has a tendon ('{tendon.name}'); only joint-driven serial arms are "
                          "supported", where, "model")
-    for name, value in locked.items():
-        _lock_joint(spec, spec.joint(name), value)
+    if held:
+        for act in list(spec.actuators):
+            if act.target in fingers:
+                spec.delete(act)
+        for name, value in zip(gripper.joints, gripper.opening):
+            _lock_joint(spec, spec.joint(name), value)
     if source.damping is not None:
         for joint, value in zip(_arm_joints(spec), source.damping):
             joint.damping = [value, 0.0, 0.0]  # (MuJoCo 4: the linear term of the damping polynomial)
@@ -489,6 +503,10 @@ def check_engines(spec: RobotSpec, model: pin.Model, configs: int = CHECK_CONFIG
     rng = np.random.default_rng(0)
     full = np.zeros((mj.nv, mj.nv))
     worst = {"mass": 0.0, "bias": 0.0, "pos_m": 0.0, "rot": 0.0}
+    g = spec.gripper
+    if g is not None and g.actuated:  # MuJoCo's fingers where pinocchio's are locked (lock_fingers)
+        for name, value in zip(g.joints, g.opening):
+            d.qpos[mj.joint(name).qposadr[0]] = value
     for _ in range(configs):
         q = rng.uniform(lo, hi)
         qd = rng.uniform(-1.0, 1.0, n) * np.minimum(lim.qd_max, 3.0)

@@ -87,8 +87,10 @@ def plant_model(spec: RobotSpec, objects: tuple[SceneObject, ...] | None = None,
     """The simulated world for a robot: the default arm's ``scene.xml``, or a profile's robot
     (``spec.mjspec()``) with the scene parts, ``scene.xml``'s options and visual settings, one
     torque motor per arm joint (the robot's own actuators removed; ``ctrlrange`` = the torque
-    limits) and the force/torque sensors at ``tcp``.  The robot's geoms collide with the table and
-    with nothing else (``ROBOT_CONTACT_BIT``), the plant's friction is the model's joint damping and
+    limits), an actuated gripper's force-limited position servo per finger after them
+    (``GripperSpec``: ``actuators``, ``stiffness``, ``damping``, ``force_max``) and the force/torque
+    sensors at ``tcp``.  The robot's geoms collide with the table, the obstacles and the free
+    objects, not with each other (``ROBOT_CONTACT_BIT``), the plant's friction is the model's joint damping and
     frictionloss (or the profile's ``[friction]`` table, already in ``spec.mjspec()``); and the
     scenario's ``obstacles`` (``add_obstacles``).
 
@@ -121,6 +123,12 @@ def plant_model(spec: RobotSpec, objects: tuple[SceneObject, ...] | None = None,
     for joint, tau in zip(spec.joint_names, spec.limits.tau_max):
         s.add_actuator(name=f"motor_{joint}", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT,
                        ctrllimited=True, ctrlrange=[-tau, tau])
+    g = spec.gripper
+    if g is not None and g.actuated:  # a force-limited position servo per finger, after the motors
+        for name, joint, lo, hi in zip(g.actuators, g.joints, g.lower, g.upper):
+            act = s.add_actuator(name=name, target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT, ctrllimited=True,
+                                 ctrlrange=[lo, hi], forcelimited=True, forcerange=[-g.force_max, g.force_max])
+            act.set_to_position(kp=g.stiffness, kv=g.damping)
     parts = mujoco.MjSpec.from_file(str(SCENE_PARTS_XML))
     frame = s.worldbody.add_frame()
     for body in parts.worldbody.bodies:
@@ -295,7 +303,7 @@ class World:
         self._ft_force = int(self.model.sensor("ft_force").adr[0])
         self._ft_torque = int(self.model.sensor("ft_torque").adr[0])
         # the sensor sits between the TCP's body (the default arm's "hand") and its parent: it
-        # carries that body's subtree (the default arm's moving fingers, a profile's welded ones)
+        # carries that body's subtree (the moving fingers, or a held gripper's welded ones)
         self._hand = int(self.model.site_bodyid[self._tcp])
         self._hand_mass = float(self.model.body_subtreemass[self._hand])
         # the geoms of the robot (its body tree), for the contacts the robot feels
@@ -460,7 +468,7 @@ class World:
 
     def sensor_wrench(self) -> np.ndarray:
         """The "ideal" force/torque sensor between link7 and the hand (the TCP's body and the
-        bodies below it: the default arm's fingers, a profile's welded ones), as the external wrench
+        bodies below it: the fingers, moving or held), as the external wrench
         on the hand at the TCP [N; N·m] (6,), world frame: the reading with the hand's own weight
         removed (its inertial forces are neglected; the default arm's hand and fingers weigh 0.13 kg).
         A held object is a load on the fingers: the reading carries its weight."""
