@@ -211,8 +211,10 @@ def test_a_wall_crossed_between_two_control_cycles_is_found_at_the_physics_steps
 def test_joint_limits_are_checked_at_the_physics_steps_between_the_rows():
     """A joint beyond its position limit, and one beyond its speed limit, only between two rows
     (the log's ``q_steps_max``, ``qd_steps_absmax``): both are violations, timed at their cycle."""
+    from reactive_lang.control.bounds import Uncertainty
+    from reactive_lang.control.constraints.joint import JointBox
     from reactive_lang.robot.spec import default_spec
-    from reactive_lang.runtime.recorder import limit_ratios, statement_violations
+    from reactive_lang.runtime.recorder import LogTruth, limit_ratios, statement_violations
 
     spec = default_spec()
     lim = spec.limits
@@ -221,7 +223,8 @@ def test_joint_limits_are_checked_at_the_physics_steps_between_the_rows():
          "q_steps_min": q.copy(), "q_steps_max": q.copy(), "qd_steps_absmax": np.zeros((3, 7))}
     a["q_steps_max"][1, 3] = lim.q_max[3] + 0.01
     a["qd_steps_absmax"][2, 0] = 1.1 * lim.qd_max[0]
-    found = {(v.constraint, v.link): v for v in statement_violations(a, (), False, lim, spec.joint_names)}
+    found = {(v.constraint, v.link): v for v in statement_violations(LogTruth(a.get, spec.joint_names), (),
+                                                                                 JointBox(lim, 0.004, Uncertainty.symmetric(0.0, 0.0)))}
     assert found[("joint position limit", "joint4")].amount == pytest.approx(0.01)
     assert found[("joint position limit", "joint4")].t == 0.05
     assert found[("joint velocity limit", "joint1")].amount == pytest.approx(10.0)

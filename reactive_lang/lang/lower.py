@@ -66,8 +66,8 @@ class LoweringContext:
             start (the controller's ``time_scale``), stored in the plan (``Plan.time_scale``) so
             the move's first control cycle does not compute it; None: that cycle does.
         held: the object the gripper holds, a sphere in the TCP frame (``robot.geometry.HeldObject``,
-            ``Hand.held_object``); None: nothing held.  Held, it keeps the statement's
-            clearance from every obstacle as the links do, and it and the fingers may come to the
+            ``Hand.held_object``); None: nothing held.  Held, it keeps the statement's walls on
+            the hand (``Settings.families``) and its clearance from every obstacle as the links do, and it and the fingers may come to the
             table (to put it down), as in a ``Grasp`` (``CompiledStatement.fingers_to_table``).
         object_yaw: the yaw about world z [rad] of the named object's measured frame now (a
             box's estimate; 0 for a sphere or cylinder), for a target in it; None: 0 (the frame
@@ -164,7 +164,8 @@ def lower(st: CompiledStatement, ctx: LoweringContext) -> Plan:
     tool = settings.tool  # the controlled point: the tool's frame, or the TCP
     point = run.robot.tcp if tool is None else tool.frame
     frames = {**run.robot.named_frames, TOOL_POINT: point}
-    families = settings.families(frames, run.camera, run.object_radius, run.period, run.variant, robot=run.robot)
+    families = settings.families(frames, run.camera, run.object_radius, run.period, run.variant, robot=run.robot,
+                                 held=ctx.held)
     families += settings.obstacle_families(run.obstacles, run.table_z, run.robot, run.period, run.variant,
                                            st.fingers_to_table or ctx.held is not None, ctx.held)
     common = dict(constraints=families, nominal=run.nominal or st.nominal, compliance=st.compliance, tool=tool)

@@ -183,18 +183,25 @@ class Settings:
         return joint_motion_limits(qd_max, qdd_max, self.joint_speed)
 
     def families(self, frames: dict[str, str], camera, object_radius: Callable[[str], float], period: float,
-                 variant: str, robot=None) -> tuple:
+                 variant: str, robot=None, held=None) -> tuple:
         """The constraint families: the walls (one block, on the robot's frames: ``frames`` maps
-        ``tcp``/``elbow``/``tool`` to them), visibility and the line of sight with it (on ``robot``'s links,
-        a ``RobotSpec``; None: the default arm), of the object ``\\visibility(of=)`` names, whose
-        radius [m] ``object_radius(name)`` gives.
+        ``tcp``/``elbow``/``tool`` to them; with a ``held`` object, a ``robot.geometry.HeldObject``,
+        each wall on the hand, the TCP's or the tool's, also keeps its sphere), visibility and the
+        line of sight with it (on ``robot``'s links, a ``RobotSpec``; None: the default arm), of the
+        object ``\\visibility(of=)`` names, whose radius [m] ``object_radius(name)`` gives.
 
         Raises:
             LoweringError: ``\\visibility`` without a camera (``camera`` None).
         """
         out: list = []
         walls = [Wall(frames[frame], w.axis, w.side, w.value, unc=w.unc, variant=variant, period=period,
-                      normal=w.normal) for w in self.walls for frame in w.frames]
+                      normal=w.normal, link=frame, label=f"wall {w.text} (line {w.span.line})")
+                 for w in self.walls for frame in w.frames]
+        if held is not None:  # the held object's sphere, centred in the TCP frame, on the hand's walls
+            walls += [Wall(frames["tcp"], w.axis, w.side, w.value, unc=w.unc, variant=variant, period=period,
+                           normal=w.normal, label=f"wall {w.text} (line {w.span.line})", held=held.name,
+                           offset=tuple(float(c) for c in held.centre), radius=float(held.radius))
+                      for w in self.walls if set(w.frames) & {"tcp", TOOL_POINT}]
         if walls:
             out.append(Walls(walls))
         v = self.visibility

@@ -26,7 +26,7 @@ from reactive_lang.robot.spec import GripperCommand, RobotSpec
 from reactive_lang.runtime.hand import GripperReading, Hand, ObjectInfo
 from reactive_lang.runtime.cycle import ControlCycle
 from reactive_lang.runtime.program import Interpreter, Setup, StartPose
-from reactive_lang.runtime.recorder import RunResult, Violation, statement_violations
+from reactive_lang.runtime.recorder import FamiliesRun, LogTruth, RunResult, Violation, statement_violations
 from reactive_lang.runtime.runners import REST_QD, Outcome, RunnerEnv, RunStatus, StatementStatus, Tick
 from reactive_lang.runtime.sensing import RESYNC_RAD, Sensing
 from reactive_lang.vision.camera import Features
@@ -229,6 +229,7 @@ class Executor:
         self._last_cmd = None
         self._last_tau = np.zeros(self.n)
         self._rows: _Rows | None = None
+        self._families = FamiliesRun()  # the constraint families the running statement ran
         self._features: Features | None = None
         self._frames = spec.frames if spec.camera is not None else spec.arm_frames
         self._obstacles, self._table_z = tuple(obstacles), table_z
@@ -327,6 +328,8 @@ class Executor:
         if step.fresh:
             self.cycle.restart(step.plan)
         cmd = self.cycle.step(sensed, step.plan, step.admittance, step.run_state)
+        self._sensing.carry(step.plan.constraints)  # (the frames its families read, from the next step)
+        self._families.saw(step.plan.constraints)
         self._sensing.commanded(cmd.q_next, cmd.qd_next)
         self._last_cmd, self._last_tau = cmd, cmd.tau
         rows = self._rows
@@ -376,17 +379,25 @@ class Executor:
     def statement_started(self, st: CompiledStatement) -> None:
         self._index += 1
         self._rows = _Rows([], [], [], [], [], [])
+        self._families = FamiliesRun()
         if self._features is None and st.visibility is not None:
             self._fail_missing(st, "camera features (\\visibility keeps the object in the image)", self._now)
 
     def statement_ended(self, st: CompiledStatement, result) -> None:
-        found = statement_violations(self._rows.arrays(), st.walls, False, self.spec.limits, self.spec.joint_names)
+        truth = LogTruth(self._rows.arrays().get, self.spec.joint_names, kinematics=self._frame_positions)
+        found = statement_violations(truth, self._families.families, self.controller.joint_box)
         for v in found:
             self._event(v.t, "violation", v.text())
         self.violations += found
         self.statements.append({"kind": result.kind, "line": result.line, "text": result.text,
                                 "status": str(result.status), "reason": result.reason,
                                 "duration_s": round(result.duration_s, 4), "call": result.call})
+
+    def _frame_positions(self, q: np.ndarray, frame: str) -> np.ndarray:
+        """The world position [m] (K, 3) of a frame of the robot's model at each measured joint
+        row q (K, n): what a family checks of a frame the rows have no column of."""
+        zero = np.zeros(self.n)
+        return np.array([self.robot.snapshot(row, zero, (frame,)).pos[0] for row in q]).reshape(-1, 3)
 
     def _locate(self, st: CompiledStatement, snap, name: str) -> np.ndarray | None:
         """The object's world position from the caller's features at the statement's start."""

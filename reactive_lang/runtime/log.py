@@ -34,13 +34,13 @@ def schema(nq: int = 7, objects: int = 1) -> dict[str, tuple[int, ...]]:
         "silhouette": (4,), "silhouette_true": (4,),
         "tcp_pos_steps_min": (3,), "tcp_pos_steps_max": (3,), "elbow_pos_steps_min": (3,),
         "elbow_pos_steps_max": (3,), "q_steps_min": (nq,), "q_steps_max": (nq,), "qd_steps_absmax": (nq,),
-        "wall_margin_steps_m": (), "gripper_width": (), "active_rows": (len(ACTIVE_FAMILIES),),
+        "wall_margin_steps_m": (), "gripper_width": (), "active_rows": (len(ACTIVE_FAMILIES),), "held": (),
     }
 
 
 #: The default arm's schema (7 joints, the ball).
 SCHEMA = schema()
-INT_KEYS = {"status", "statement", "visibility_active", "ball_occluded_true", "active_rows"}
+INT_KEYS = {"status", "statement", "visibility_active", "ball_occluded_true", "active_rows", "held"}
 CHUNK = 4096
 
 

@@ -11,14 +11,17 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 from reactive_lang.mjgl import mujoco
 import numpy as np
 
 from reactive_lang.control.active import ACTIVE_FAMILIES, ACTIVE_BITS, bits_of
 from reactive_lang.control.controller import Command
-from reactive_lang.control.constraints.wall import worst_corner
-from reactive_lang.lang.modifiers import WallSpec
+from reactive_lang.control.constraints import Checked, GroundTruth, Violation
+from reactive_lang.control.constraints.joint import joint_extremes
+from reactive_lang.control.constraints.wall import stepped_margin, worst_corner
+from reactive_lang.lang.modifiers import TOOL_POINT, WallSpec
 from reactive_lang.robot.spec import JointLimits
 from reactive_lang.runtime.kernels import first_call_since
 from reactive_lang.runtime.log import RunLog, stats, write_json, write_npz, write_outputs
@@ -28,10 +31,9 @@ from reactive_lang.vision.interaction import CameraModel, sphere_extent, to_came
 
 #: Every this many cycles the planned Ruckig trajectory is sampled for Fig. 10.
 PLAN_SAMPLE_CYCLES = 50
-#: The log columns the violation check of a statement reads.
-VIOLATION_KEYS = ("t", "q", "qd", "tcp_pos", "tool_pos", "elbow_pos", "visibility_active", "image_margin_true_px",
-                  "tcp_pos_steps_min", "tcp_pos_steps_max", "elbow_pos_steps_min", "elbow_pos_steps_max",
-                  "q_steps_min", "q_steps_max", "qd_steps_absmax")
+#: The frames the log keeps as ``<frame>_pos`` columns (programs' names: the TCP, the elbow, the
+#: active tool's point), which ``LogTruth.positions`` reads.
+LOGGED_FRAMES = ("tcp", "elbow", "tool")
 
 
 def _quat(rot: np.ndarray) -> np.ndarray:
@@ -68,29 +70,6 @@ class RunResult:
     reached: int = 0
 
 
-@dataclass(frozen=True)
-class Violation:
-    """A declared constraint or a joint limit the measured plant broke during a statement.
-
-    Attributes:
-        constraint: what was broken, in words (``wall y >= -0.4 (line 3)``, ``joint position limit``,
-            ``joint velocity limit``, ``image border``).
-        link: the frame or joint that broke it (``tcp``, ``elbow``, ``joint3``, ``camera``).
-        amount: how far at worst, in ``unit``.
-        unit: ``mm``, ``rad``, ``%`` (over the limit) or ``px``.
-        t: when it first happened [s].
-    """
-
-    constraint: str
-    link: str
-    amount: float
-    unit: str
-    t: float
-
-    def text(self) -> str:
-        return f"{self.link} broke the {self.constraint} by {self.amount:.3g} {self.unit} at t = {self.t:.3f} s"
-
-
 def violated_reason(violations: list[Violation]) -> str:
     """The reason of a run that broke something: the first violation, and how many more."""
     more = len(violations) - 1
@@ -100,26 +79,10 @@ def violated_reason(violations: list[Violation]) -> str:
 def frame_margin(a: dict, frame: str, wall: WallSpec) -> np.ndarray:
     """Worst margin [m] (K,) of ``frame`` to ``wall`` in each row of the log ``a``: at the row's
     state, and, where the log has them (the simulator's), at every physics step of the row's cycle
-    (``{frame}_pos_steps_min``/``_max``: a wall's worst point is a corner of the frame's box, the
-    min or max corner for one across a world axis, ``worst_corner`` for a slanted one)."""
-    m = wall.margin(a[f"{frame}_pos"])
+    (``{frame}_pos_steps_min``/``_max``, ``wall.stepped_margin``)."""
     lo, hi = a.get(f"{frame}_pos_steps_min"), a.get(f"{frame}_pos_steps_max")
-    if wall.normal is not None and lo is not None and hi is not None:
-        return np.fmin(m, wall.margin(worst_corner(wall.side, lo, hi, wall.normal)))
-    for key in (f"{frame}_pos_steps_min", f"{frame}_pos_steps_max"):
-        if key in a:
-            m = np.fmin(m, wall.margin(a[key]))  # (NaN: a row whose cycle was not stepped)
-    return m
-
-
-def joint_extremes(a: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Lowest q, highest q [rad] and largest |q̇| [rad/s] (K, n) in each row of the log ``a``: at
-    the row's state and, where the log has them, at every physics step of its cycle."""
-    lo, hi, speed = a["q"], a["q"], np.abs(a["qd"])
-    if "q_steps_min" in a:
-        lo, hi = np.fmin(lo, a["q_steps_min"]), np.fmax(hi, a["q_steps_max"])
-        speed = np.fmax(speed, a["qd_steps_absmax"])
-    return lo, hi, speed
+    return stepped_margin(wall.margin, wall.side, wall.normal, a[f"{frame}_pos"],
+                          None if lo is None or hi is None else (lo, hi))
 
 
 def run_outcome(results: list[StatementResult], violations: list[Violation]) -> tuple[str, str]:
@@ -143,38 +106,92 @@ def run_outcome(results: list[StatementResult], violations: list[Violation]) -> 
     return "completed", ""
 
 
-def statement_violations(a: dict, walls, visibility: bool, limits: JointLimits, joint_names) -> list[Violation]:
-    """What the log ``a`` (one statement's rows) shows broken, from the measured (true) state, at
-    every physics step where the log has them (``frame_margin``, ``joint_extremes``): the
-    statement's walls (TCP and elbow positions), the joint position and velocity limits, and with
-    ``visibility`` the clear view's border (the ball's exact silhouette, while the constraint was
-    held).  A violation's time is the start of the first cycle in which it happened."""
-    t = a["t"]
-    out: list[Violation] = []
-    if not len(t):
-        return out
-    for w in walls:
-        for frame in w.frames:
-            m = frame_margin(a, frame, w)
-            bad = m < 0
-            if np.any(bad):
-                out.append(Violation(f"wall {w.text} (line {w.span.line})", frame,
-                                     -1e3 * float(m.min()), "mm", float(t[np.argmax(bad)])))
-    lo, hi, speed = joint_extremes(a)
-    beyond = np.maximum(limits.q_min - lo, hi - limits.q_max)
-    over = speed / limits.qd_max - 1.0
-    for name, excess, scale, unit in (("joint position limit", beyond, 1.0, "rad"),
-                                      ("joint velocity limit", over, 100.0, "%")):
-        for j in np.flatnonzero(np.any(excess > 0, axis=0)):
-            col = excess[:, j]
-            out.append(Violation(name, joint_names[j], scale * float(col.max()), unit, float(t[np.argmax(col > 0)])))
-    if visibility:
-        held = a["visibility_active"] == 1
-        bad = held & (a["image_margin_true_px"] < 0)
-        if np.any(bad):
-            out.append(Violation("image border", "camera", -float(a["image_margin_true_px"][bad].min()), "px",
-                                 float(t[np.argmax(bad)])))
-    return out
+class LogTruth:
+    """The plant's ground truth over one statement's rows (``constraints.GroundTruth``), read
+    from the log's columns as the families' checks ask for them (a spilled log reads only those).
+
+    Args:
+        column: a log column's rows by key, None for a key the log lacks (a dict's ``get``).
+        joint_names: the robot's joints (the ``q`` columns' order).
+        object_names: the scene's objects (``object_pos``'s order, the ``held`` column's indices).
+        kinematics: the plant's world position [m] (K, 3) of a frame (a site or body of its
+            model) at joints q (K, n) [rad]: the frames the log has no column of; None: none
+            but the logged ones (``KeyError``).
+    """
+
+    def __init__(self, column: Callable[[str], np.ndarray | None], joint_names: tuple[str, ...],
+                 object_names: tuple[str, ...] = (),
+                 kinematics: Callable[[np.ndarray, str], np.ndarray] | None = None):
+        self._column, self.joint_names, self.object_names = column, tuple(joint_names), tuple(object_names)
+        self._kinematics = kinematics
+        self._cache: dict[str, np.ndarray | None] = {}
+        self.t = self.column("t")
+
+    def column(self, key: str) -> np.ndarray | None:
+        if key not in self._cache:
+            self._cache[key] = self._column(key)
+        return self._cache[key]
+
+    def positions(self, frame: str) -> np.ndarray:
+        logged = self.column(f"{frame}_pos") if frame in LOGGED_FRAMES else None
+        if logged is not None:
+            return logged
+        if self._kinematics is None:
+            raise KeyError(f"the log has no positions of frame {frame!r} and no kinematics to compute them")
+        key = f"<kinematics>{frame}"
+        if key not in self._cache:
+            self._cache[key] = self._kinematics(self.column("q"), frame)
+        return self._cache[key]
+
+    def boxes(self, frame: str) -> tuple[np.ndarray, np.ndarray] | None:
+        if frame not in LOGGED_FRAMES:
+            return None
+        lo, hi = self.column(f"{frame}_pos_steps_min"), self.column(f"{frame}_pos_steps_max")
+        return None if lo is None or hi is None else (lo, hi)
+
+    def object_pos(self, name: str) -> np.ndarray | None:
+        pos = self.column("object_pos")
+        if pos is None or name not in self.object_names:
+            return None
+        return pos[:, self.object_names.index(name)]
+
+    def held(self, name: str) -> np.ndarray:
+        held = self.column("held")
+        if held is None or name not in self.object_names:
+            return np.zeros(len(self.t), bool)
+        return held == self.object_names.index(name)
+
+
+class FamiliesRun:
+    """The constraint families of the plans one statement ran, each once, in the order first seen
+    (what its violation check measures: ``statement_violations``)."""
+
+    def __init__(self) -> None:
+        self.families: list = []
+        self._last: tuple | None = None
+
+    def saw(self, families: tuple) -> None:
+        """A cycle ran a plan with these families (cheap when they are the last cycle's)."""
+        if families is self._last:
+            return
+        self._last = families
+        self.families += [f for f in families if not any(f is g for g in self.families)]
+
+
+def statement_violations(truth: GroundTruth, families, joint_box: Checked | None = None) -> list[Violation]:
+    """What ``truth`` (one statement's rows of the measured, true state) shows broken, as the
+    families that check themselves (``constraints.Checked``) find it, in order: the walls, the
+    robot's joint limits (``joint_box``, the controller's ``JointBox``: always on), then the other
+    families in the order the plans had them (visibility: the image border).  The order is the
+    violations' (the run's reason names the first); each family's check reads the truth at every
+    physics step where it has them.  A violation's time is the start of the first cycle in which it
+    happened."""
+    if not len(truth.t):
+        return []
+    checked = [f for f in families if isinstance(f, Checked)]
+    order = ([f for f in checked if f.name == "walls"] + ([joint_box] if joint_box is not None else [])
+             + [f for f in checked if f.name != "walls"])
+    return [v for f in order for v in f.check(truth)]
 
 
 def worst_image_margin(a: dict, cam: CameraModel | None) -> float | None:
@@ -244,7 +261,7 @@ def wall_margins(a: dict, walls) -> dict[str, float | None]:
 
 def limit_ratios(a: dict, limits: JointLimits) -> dict[str, float]:
     """The log's largest joint position, velocity and torque ratios to the limits (> 1: exceeded),
-    the joints' at every physics step where the log has them (``joint_extremes``).
+    the joints' at every physics step where the log has them (``joint.joint_extremes``).
 
     ``joint_position_ratio`` is 1 at a limit, measured over the joint's range beyond it.
     """
@@ -252,7 +269,7 @@ def limit_ratios(a: dict, limits: JointLimits) -> dict[str, float]:
         return {"joint_position_ratio": 0.0, "joint_velocity_ratio": 0.0, "torque_ratio": 0.0,
                 "joint_limit_violation": 0.0}
     span = limits.q_max - limits.q_min
-    lo, hi, speed = joint_extremes(a)
+    lo, hi, speed = joint_extremes(a.get)
     beyond = np.maximum(limits.q_min - lo, hi - limits.q_max)
     return {"joint_position_ratio": float(np.max(beyond / span + 1.0)),
             "joint_velocity_ratio": float(np.max(speed / limits.qd_max)),
@@ -273,11 +290,21 @@ class Recorder:
         limits: the robot's joint limits (summary ratios).
         object_names: the scene's objects, in the order of ``WorldState.object_pos`` (the log's
             ``object_names``).
+        kinematics: the plant's world position [m] (K, 3) of any frame of the robot (a site or
+            body of the simulated model) at true joints q (K, n) (``World.frame_positions``): the
+            ground truth of a frame a family checks that the log has no column of
+            (``LogTruth``); None: only the logged frames.
+        joint_names: the robot's joints, as violations name them (default ``joint1`` ...).
     """
 
     def __init__(self, cam: CameraModel | None, object_radius: float | tuple[float, ...], limits: JointLimits,
-                 object_names: tuple[str, ...] = ("ball",)):
+                 object_names: tuple[str, ...] = ("ball",),
+                 kinematics: Callable[[np.ndarray, str], np.ndarray] | None = None, joint_names: tuple[str, ...] = ()):
         self.cam, self.limits = cam, limits
+        self.joint_names = tuple(joint_names) or tuple(f"joint{i + 1}" for i in range(len(limits.q_min)))
+        self.kinematics = kinematics
+        #: the families of the running statement's plans (its violation check)
+        self.families = FamiliesRun()
         self.object_names = tuple(object_names)
         self.radii = tuple(np.broadcast_to(np.asarray(object_radius, float), (max(len(self.object_names), 1),)))
         self._seen = 0  # index of the object the image columns are of
@@ -311,14 +338,30 @@ class Recorder:
         self.walls_seen.extend(w for w in walls if w not in self.walls_seen)
         self.walls_by_statement.append(tuple(walls))
         self._statement_row = self.log.rows
-        self._wall_rows = [self._declared.setdefault(_wall_key(w), len(self._declared))
-                           for w in walls for _ in w.frames]
+        self.families = FamiliesRun()
+        declared = [self._declared.setdefault(_wall_key(w), len(self._declared)) for w in walls]
+        # the walls family's rows: each wall once per frame, then each of the hand's once for a
+        # held object's sphere (``Settings.families``)
+        self._wall_rows = ([i for i, w in zip(declared, walls) for _ in w.frames]
+                           + [i for i, w in zip(declared, walls) if set(w.frames) & {"tcp", TOOL_POINT}])
 
-    def statement_ended(self, walls, visibility: bool, joint_names) -> list[Violation]:
-        """Check the statement's rows for violations; each becomes a ``violation`` event."""
-        # only the columns the check reads: with a spilled log, the others' chunks stay on disk
-        rows = {k: self.log.column(k, self._statement_row) for k in VIOLATION_KEYS}
-        found = statement_violations(rows, walls, visibility, self.limits, joint_names)
+    def plan_ran(self, families: tuple) -> None:
+        """A cycle of the running statement ran a plan with these constraint families (its
+        violation check measures each, ``FamiliesRun``)."""
+        self.families.saw(families)
+
+    def truth(self, start: int = 0) -> LogTruth:
+        """The ground truth of the log's rows ``start``.. (``LogTruth``)."""
+        schema = self.log.schema
+        return LogTruth(lambda key: self.log.column(key, start) if key in schema else None,
+                        self.joint_names, self.object_names, self.kinematics)
+
+    def statement_ended(self, joint_box: Checked | None = None) -> list[Violation]:
+        """Check the statement's rows against the plant, family by family (``statement_violations``:
+        the families of the plans it ran, ``plan_ran``, and the controller's joint box); each
+        violation becomes a ``violation`` event."""
+        # only the columns the checks read: with a spilled log, the others' chunks stay on disk
+        found = statement_violations(self.truth(self._statement_row), self.families.families, joint_box)
         for v in found:
             self.event(v.t, "violation", v.text())
         self.violations += found
@@ -326,11 +369,12 @@ class Recorder:
 
     def record(self, ws: WorldState, cmd: Command, features: Features | None, force: np.ndarray,
                tcp_ref: np.ndarray, statement: int, cycle_us: float, tool_pos: np.ndarray | None = None,
-               object_est: np.ndarray | None = None) -> None:
+               object_est: np.ndarray | None = None, held: str | None = None) -> None:
         """One cycle's log row: the measured state ``ws`` the cycle started from, its command;
         ``tool_pos``: the active tool's point in the world [m] (3,), true (from the simulated TCP),
         None for the TCP itself (no tool); ``object_est``: each object's camera estimate [m] (n, 3)
-        (NaN where none; None: none at all).
+        (NaN where none; None: none at all); ``held``: the object the gripper holds (the log's
+        ``held``: its index in ``object_names``, -1 for none).
         A cycle in which a kernel was first called (`kernels.first_call_since`) is warm-up."""
         if first_call_since(time.perf_counter() - cycle_us * 1e-6):
             self.warmup_rows.append(self.log.rows)
@@ -352,6 +396,7 @@ class Recorder:
                         ball_occluded_true=int(ws.ball_occluded),
                         silhouette=np.concatenate(box) if box is not None else np.full(4, np.nan),
                         silhouette_true=true_box, gripper_width=ws.gripper_width,
+                        held=self.object_names.index(held) if held in self.object_names else -1,
                         active_rows=self._active_rows(cmd),
                         **({} if object_est is None else {"object_pos_est": object_est}))
 

@@ -73,6 +73,7 @@ class Sensing:
         self.period = period
         self.observer = MomentumObserver(robot)
         self.arm_frames = robot.spec.arm_frames
+        self._carried: tuple | None = None  # the families whose frames ``carry`` added last
         self.qc, self.qdc = np.array(q0, float), np.array(qd0, float)
         self.force = np.zeros(3)
         self.features: Features | None = None
@@ -94,6 +95,17 @@ class Sensing:
             n = len(self.arm_frames)
             self.arm_frames = self.arm_frames + (tool.frame,)
             self.frames = self.frames[:n] + (tool.frame,) + self.frames[n:]
+
+    def carry(self, families: tuple) -> None:
+        """Carry in the snapshots from now on every frame the constraint families ``families``
+        read (their ``needs``: any link or frame of the robot's model) that they do not carry yet
+        (cheap when ``families`` is the last call's)."""
+        if families is self._carried:
+            return
+        self._carried = families
+        extra = [f for c in families for f in getattr(c, "needs", ()) if f not in self.frames]
+        if extra:
+            self.frames = self.frames + tuple(dict.fromkeys(extra))
 
     def control_state(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The joint state Algorithm 1 runs on.

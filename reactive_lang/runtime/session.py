@@ -194,7 +194,8 @@ class Session:
                     occluder=partial(self._held_sphere, obj.name))
         self.camera = next(iter(self.cameras.values()), None)
         self.recorder = Recorder(self.cam, tuple(o.radius for o in self.scenario.scene_objects) or self.scenario.ball_radius,
-                                 self.spec.limits, self.scenario.object_names)
+                                 self.spec.limits, self.scenario.object_names, self.world.frame_positions,
+                                 self.spec.joint_names)
         self._seen: str | None = None  # the object the running statement keeps in view
         self._ws = self.world.state()
         self.sensing = Sensing(self.robot, self._frames, self.scenario.axis_mode, self.options.force, self.cameras or None,
@@ -440,8 +441,7 @@ class Session:
         self.recorder.statement_started(st.walls, self._seen)
 
     def statement_ended(self, st: CompiledStatement, result: StatementResult) -> None:
-        self.recorder.statement_ended(st.walls, st.visibility is not None and self.camera is not None,
-                                      self.spec.joint_names)
+        self.recorder.statement_ended(self.controller.joint_box)
         self.results.append(result)
 
     def _over_time(self) -> str:
@@ -524,6 +524,8 @@ class Session:
         self._follow_hand()
         ws = self._ws
         self.sensing.use_tool(plan.tool)  # (the frame its plan controls)
+        self.sensing.carry(plan.constraints)  # (the frames its families read)
+        self.recorder.plan_ran(plan.constraints)
         sensed = self.sensing.sense(ws.t, ws.q, ws.qd, ws.tau_applied)
         cmd = self.cycle.step(sensed, plan, adm, run)
         snap = sensed.snapshot
@@ -533,7 +535,7 @@ class Session:
         seen = sensed.object_features.get(self._seen, sensed.features) if self._seen else sensed.features
         self.recorder.record(ws, cmd, seen, sensed.force,
                              cmd.ref_pos[:3] if plan.is_cartesian else snap.frame(plan.frame).pos,
-                             self._statement_index, cycle_us, tool_pos, self._estimates())
+                             self._statement_index, cycle_us, tool_pos, self._estimates(), self._held)
         for hook in self.cycle_hooks:
             hook(self, cmd, {"snapshot": sensed.snapshot_us, **cmd.timings_us})
         self.sensing.commanded(cmd.q_next, cmd.qd_next)

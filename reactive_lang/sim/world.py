@@ -521,6 +521,35 @@ class World:
         return self.state()
 
     # ------------------------------------------------------------------ rendering
+    def frame_positions(self, q: np.ndarray, frame: str) -> np.ndarray:
+        """MuJoCo's world position [m] (K, 3) of the plant's site, body or camera ``frame`` (in
+        that order: ``tcp``, ``elbow``; any link; ``eye``) at each row of the arm's joints ``q``
+        (K, n) [rad], the plant's other joints as they are now: the ground truth of a frame the
+        log has no column of (``runtime.recorder.LogTruth``), from MuJoCo's own kinematics.
+
+        Raises:
+            KeyError: the plant has no site, body or camera of that name.
+        """
+        for kind in ("site", "body", "camera"):
+            try:
+                index = getattr(self.model, kind)(frame).id
+                break
+            except KeyError:
+                continue
+        else:
+            raise KeyError(f"the plant of {self.spec.name} has no site, body or camera {frame!r}")
+        data = mujoco.MjData(self.model)
+        data.qpos[:] = self.data.qpos
+        where = {"site": data.site_xpos, "body": data.xpos, "camera": data.cam_xpos}[kind]
+        out = np.empty((len(q), 3))
+        for k, row in enumerate(np.asarray(q, float).reshape(-1, self.nq)):
+            data.qpos[: self.nq] = row
+            mujoco.mj_kinematics(self.model, data)
+            if kind == "camera":
+                mujoco.mj_camlight(self.model, data)
+            out[k] = where[index]
+        return out
+
     def render_async(self, camera: "str | mujoco.MjvCamera" = "eye", width: int = 320, height: int = 240,
                      then: Callable[[np.ndarray], object] | None = None, sites: bool | None = None) -> Future:
         """Capture the current state from a camera; the image (or ``then(image)``) arrives as a

@@ -8,6 +8,13 @@ visibility constraint released once the object came near) lives in the context's
 which the caller keeps for the statement.  A family with nothing to say this cycle (the visibility
 constraint released) writes free rows (E = 0, ±inf).
 
+A family also says what it needs and checks itself: ``needs`` names the robot frames (any link of
+the model) its rows read, which the snapshot then carries, and ``check(truth)`` measures it
+against the plant's ground truth over a statement's rows (``GroundTruth``: the simulator's in a
+simulated run, the measured state under ``rl.Executor``), returning the ``Violation`` s found.
+The recorder calls every family's check the same way, so a new family is checked against the
+real plant with no change to the recorder (``runtime/recorder.py``).
+
 Per-cycle value types in the control path (``RowContext``, ``Snapshot``, ``Command``, ...) are
 slotted dataclasses, not frozen ones: a frozen ``__init__`` costs about 0.1 µs per field.  They are
 treated as immutable all the same.
@@ -16,7 +23,7 @@ treated as immutable all the same.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Mapping, Protocol
+from typing import TYPE_CHECKING, Mapping, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -88,6 +95,89 @@ class RowContext:
     margins: dict[str, float] = field(default_factory=dict)
     return_speed: float = np.inf
     run: RunState = field(default_factory=RunState)
+
+
+@dataclass(frozen=True)
+class Violation:
+    """A declared constraint or a joint limit the measured plant broke during a statement.
+
+    Attributes:
+        constraint: what was broken, in words (``wall y >= -0.4 (line 3)``, ``joint position limit``,
+            ``joint velocity limit``, ``image border``).
+        link: the frame, object or joint that broke it (``tcp``, ``elbow``, ``held ball``,
+            ``joint3``, ``camera``).
+        amount: how far at worst, in ``unit``.
+        unit: ``mm``, ``rad``, ``%`` (over the limit) or ``px``.
+        t: when it first happened [s].
+    """
+
+    constraint: str
+    link: str
+    amount: float
+    unit: str
+    t: float
+
+    def text(self) -> str:
+        return f"{self.link} broke the {self.constraint} by {self.amount:.3g} {self.unit} at t = {self.t:.3f} s"
+
+
+def first_breach(constraint: str, link: str, margin: np.ndarray, t: np.ndarray, scale: float = 1e3,
+                 unit: str = "mm") -> Violation | None:
+    """The ``Violation`` of a margin (K,) that must stay >= 0 over rows at times ``t`` [s] (K,):
+    its worst depth (``-scale`` times the least margin, in ``unit``) and the time of the first row
+    below 0; None when there was none (NaN rows do not count)."""
+    bad = margin < 0
+    if not np.any(bad):
+        return None
+    return Violation(constraint, link, -scale * float(margin[bad].min()), unit, float(t[np.argmax(bad)]))
+
+
+class GroundTruth(Protocol):
+    """What the plant really did over one statement's rows, for the families' checks
+    (``Checked.check``): the recorder's log in a simulated run, the measured rows under
+    ``rl.Executor``.
+
+    Attributes:
+        t: each row's time [s], shape (K,).
+    """
+
+    t: np.ndarray
+
+    def column(self, key: str) -> np.ndarray | None:
+        """A log column over the rows (DESIGN.md keys: ``q`` (K, n), ``visibility_active`` (K,),
+        ...), None where this truth has none."""
+
+    def positions(self, frame: str) -> np.ndarray:
+        """The true world position [m] (K, 3) of a frame: ``tcp``, ``elbow`` or ``tool`` as
+        programs name them (the log's ``*_pos`` columns), or any frame or link of the robot's
+        model (a site or body of its MJCF: the plant's kinematics at each row's true joints)."""
+
+    def boxes(self, frame: str) -> tuple[np.ndarray, np.ndarray] | None:
+        """The lowest and highest world coordinates [m] (K, 3) each that ``frame`` took over the
+        physics steps of each row's cycle (NaN: a row whose cycle was not stepped), or None where
+        the truth has no steps of it (a frame checked per row)."""
+
+    def object_pos(self, name: str) -> np.ndarray | None:
+        """The named scene object's true centre [m] (K, 3), None without such an object."""
+
+    def held(self, name: str) -> np.ndarray:
+        """Whether the gripper held the named object in each row (K,) bool."""
+
+
+@runtime_checkable
+class Checked(Protocol):
+    """A constraint family that checks itself against the plant (module docstring).
+
+    Attributes:
+        needs: the robot frames (model names: sites, bodies) its rows read; the snapshot carries
+            them (``Plan.needs``).
+    """
+
+    needs: tuple[str, ...]
+
+    def check(self, truth: GroundTruth) -> list[Violation]:
+        """What the plant broke of this family over ``truth``'s rows, in the order found."""
+        ...
 
 
 class Constraint(Protocol):

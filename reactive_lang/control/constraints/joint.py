@@ -2,12 +2,26 @@
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 
 from reactive_lang.control.bounds import NOMINAL, JointLimitBounds, Uncertainty, torque_bounds
-from reactive_lang.control.constraints import RowContext
+from reactive_lang.control.constraints import GroundTruth, RowContext, Violation, first_breach
 from reactive_lang.control.qp import Block
 from reactive_lang.robot.model import JointLimits
+
+
+def joint_extremes(column: Callable[[str], np.ndarray | None]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Lowest q, highest q [rad] and largest |q̇| [rad/s] (K, n) in each row of a log (``column``:
+    its rows by key, None for a key it lacks): at the row's state and, where the log has them,
+    at every physics step of its cycle (``q_steps_min``, ``q_steps_max``, ``qd_steps_absmax``)."""
+    q = column("q")
+    lo, hi, speed = q, q, np.abs(column("qd"))
+    if column("q_steps_min") is not None:
+        lo, hi = np.fmin(lo, column("q_steps_min")), np.fmax(hi, column("q_steps_max"))
+        speed = np.fmax(speed, column("qd_steps_absmax"))
+    return lo, hi, speed
 
 
 class JointBox:
@@ -34,6 +48,7 @@ class JointBox:
     """
 
     name = "joint"
+    needs: tuple[str, ...] = ()
 
     def __init__(self, limits: JointLimits, period: float, unc: Uncertainty, variant: str = "tightened",
                  release_gain: float = 0.0):
@@ -44,6 +59,21 @@ class JointBox:
                                          period, NOMINAL, variant=variant)
         self.names = tuple(f"joint{i + 1}" for i in range(len(limits.q_min)))
         self.release_gain = float(release_gain)
+
+    def check(self, truth: GroundTruth) -> list[Violation]:
+        """The joints the plant took beyond their position limits, then those beyond their speed
+        limits, over ``truth``'s rows at every physics step where it has them (``joint_extremes``),
+        each named as ``truth.joint_names``."""
+        lim = self.limits
+        lo, hi, speed = joint_extremes(truth.column)
+        beyond = np.maximum(lim.q_min - lo, hi - lim.q_max)
+        over = speed / lim.qd_max - 1.0
+        out = []
+        for name, excess, scale, unit in (("joint position limit", beyond, 1.0, "rad"),
+                                          ("joint velocity limit", over, 100.0, "%")):
+            for j in np.flatnonzero(np.any(excess > 0, axis=0)):
+                out.append(first_breach(name, truth.joint_names[j], -excess[:, j], truth.t, scale, unit))
+        return out
 
     def fill(self, ctx: RowContext, block: Block) -> bool:
         s = ctx.snapshot

@@ -335,6 +335,8 @@ class Obstacles:
         self.obstacles = tuple(obstacles)
         self.clearance = float(clearance)
         self.links = caps.links + ((robot.tcp,) if held and robot.tcp not in caps.links else ())
+        #: the frames the rows read: the links with capsules (and the TCP, with a held object)
+        self.needs = self.links
         self.capsule_names = caps.names + tuple(f"held/{h.name}" for h in held)
         self._body = np.concatenate([caps.body, np.full(len(held), self.links.index(robot.tcp) if held else 0, np.int64)])
         centres = [np.asarray(h.centre, float).reshape(1, 3) for h in held]

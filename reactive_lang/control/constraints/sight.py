@@ -162,6 +162,8 @@ class Sight:
         if robot.camera is None:
             raise ValueError(f"robot '{robot.name}' has no camera: no line-of-sight rows")
         self._eye = robot.camera.name
+        #: the frames the rows read: the camera and the sight links
+        self.needs = (self._eye,) + self._links
         self.paper = effective_variant(a_max, period, unc, variant) == "paper"
         self._params = {}
         for nominal in (False, True):

@@ -21,7 +21,7 @@ import numpy as np
 
 
 from reactive_lang.control.bounds import Uncertainty, bound_kernel, effective_variant, velocity_kernel
-from reactive_lang.control.constraints import RowContext, free_rows
+from reactive_lang.control.constraints import GroundTruth, RowContext, Violation, first_breach, free_rows
 from reactive_lang.control.qp import Block
 from reactive_lang.jit import njit
 from reactive_lang.vision.interaction import CameraModel, feature_kernel, silhouette_edges
@@ -139,6 +139,7 @@ class Visibility:
         self.period = period
         self.paper = effective_variant(accel_px, period, self.unc, variant) == "paper"
         self.names = ("visibility_e-", "visibility_e+", "visibility_f-", "visibility_f+")
+        self.needs = (cam.frame,)
         self._params = {}
         for nominal in (False, True):
             params = np.empty(VIS_PARAMS)
@@ -148,6 +149,15 @@ class Visibility:
             params[WIDTH], params[HEIGHT], params[FOCAL] = cam.width, cam.height, cam.focal
             (params[CLEAR_E_LO], params[CLEAR_F_LO]), (params[CLEAR_E_HI], params[CLEAR_F_HI]) = cam.clear
             self._params[nominal] = params
+
+    def check(self, truth: GroundTruth) -> list[Violation]:
+        """The image border broken: the object's true silhouette outside the clear view
+        (``image_margin_true_px`` < 0) in a row where the rows held (``visibility_active``)."""
+        active, margin = truth.column("visibility_active"), truth.column("image_margin_true_px")
+        if active is None or margin is None:
+            return []
+        found = first_breach("image border", "camera", np.where(active == 1, margin, np.nan), truth.t, 1.0, "px")
+        return [found] if found is not None else []
 
     def features(self, ctx: RowContext):
         """The features of the object kept in view this cycle (``vision.camera.Features``), or

@@ -5,6 +5,14 @@ J_axis u >= p̈_inf - J̇q̇_axis with p̈_inf from ``bounds.lower_bound``.  A w
 is the half-space n·p >= d (or <=) of a unit world normal n: its row is nᵀJ u >= p̈_inf - nᵀJ̇q̇,
 the same bound on the coordinate n·p.  A statement's walls are one ``Walls`` family (one kernel
 call, one block of rows per cycle).
+
+While the gripper holds an object, each wall also keeps the object's sphere (``HeldObject``: its
+centre X fixed in the TCP frame, at offset o from the TCP, radius r) inside: a row of the same
+closed form on the coordinate n·X against the plane moved in by r, with X's Jacobian J_v + J_ω×o
+and drift J̇q̇_v + α×o + ω×(ω×o), as the obstacle rows move a capsule's point
+(``obstacle.pair_row``).  The family checks itself (``Walls.check``): each frame's true positions
+and, where the simulator stepped it, its boxes over the physics steps; a held object's true
+centre while it was held.
 """
 
 from __future__ import annotations
@@ -15,7 +23,7 @@ import numpy as np
 
 
 from reactive_lang.control.bounds import Uncertainty, bound_kernel, effective_variant
-from reactive_lang.control.constraints import RowContext
+from reactive_lang.control.constraints import GroundTruth, RowContext, Violation, first_breach
 from reactive_lang.control.qp import Block
 from reactive_lang.jit import njit
 
@@ -48,6 +56,26 @@ def worst_corner(side: str, lo: np.ndarray, hi: np.ndarray, normal: np.ndarray) 
     return np.where(toward_low, lo, hi)
 
 
+def stepped_margin(margin, side: str, normal, pos: np.ndarray,
+                   boxes: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
+    """Worst margin [m] (K,) of a frame to a wall in each row: at the row's position ``pos``
+    (K, 3) and, with ``boxes`` (the frame's lowest and highest coordinates over the row's physics
+    steps, (K, 3) each; NaN where a cycle was not stepped), at the boxes' worst point (a corner:
+    the min or max corner for a wall across a world axis, ``worst_corner`` for a slanted one).
+
+    Args:
+        margin: the wall's signed distance of points (..., 3) -> (...) [m], >= 0 inside.
+        side, normal: the wall's side and unit normal (None: across a world axis).
+    """
+    m = margin(pos)
+    if boxes is None:
+        return m
+    lo, hi = boxes
+    if normal is not None:
+        return np.fmin(m, margin(worst_corner(side, lo, hi, normal)))
+    return np.fmin(np.fmin(m, margin(lo)), margin(hi))
+
+
 @dataclass(frozen=True)
 class Wall:
     """Keep ``frame``'s ``axis`` coordinate on one side of ``value``.
@@ -74,19 +102,53 @@ class Wall:
     period: float = 0.004
     #: a slanted wall's unit world normal (3,): the half-space ``n·p side value``; None: across ``axis``
     normal: tuple[float, float, float] | None = None
+    #: the frame as checks name it (``tcp``, ``elbow``, ``tool``: the log's ``*_pos`` columns);
+    #: "": ``frame``
+    link: str = ""
+    #: the constraint in words for a violation (``wall y >= -0.4 (line 3)``); "": ``name``
+    label: str = ""
+    #: a held object's name (``HeldObject.name``): the row keeps its sphere, centre ``offset`` [m]
+    #: (3,) in ``frame`` (the TCP) and ``radius`` [m], inside the wall; None: the frame's origin
+    held: str | None = None
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    radius: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "variant", effective_variant(self.a_max, self.period, self.unc, self.variant))
 
     @property
     def name(self) -> str:
+        who = self.frame if self.held is None else f"held({self.held})"
         if self.normal is not None:
-            return f"wall_{self.frame}_n({','.join(f'{c:.3g}' for c in self.normal)}){self.side}{self.value:g}"
-        return f"wall_{self.frame}_{self.axis}{self.side}{self.value:g}"
+            return f"wall_{who}_n({','.join(f'{c:.3g}' for c in self.normal)}){self.side}{self.value:g}"
+        return f"wall_{who}_{self.axis}{self.side}{self.value:g}"
+
+    @property
+    def checked_as(self) -> str:
+        """What a violation of this row names: the frame (``link``), or ``held(<object>)``."""
+        return f"held({self.held})" if self.held is not None else (self.link or self.frame)
 
     def margin(self, pos: np.ndarray) -> float:
         """Signed distance to the wall [m], >= 0 on the allowed side."""
         return float(wall_margin(self.axis, self.side, self.value, pos, self.normal))
+
+    def margins(self, points: np.ndarray) -> np.ndarray:
+        """``margin`` of points (..., 3) [m] -> (...)."""
+        return wall_margin(self.axis, self.side, self.value, points, self.normal)
+
+    def check(self, truth: GroundTruth) -> Violation | None:
+        """This row's breach over ``truth``'s rows, None if it held: the frame's true position
+        and physics-step boxes (``stepped_margin``); a held object's surface from its true centre,
+        over the rows it was held."""
+        if self.held is None:
+            link = self.link or self.frame
+            m = stepped_margin(self.margins, self.side, self.normal, truth.positions(link), truth.boxes(link))
+        else:
+            centre = truth.object_pos(self.held)
+            if centre is None:
+                return None
+            m = np.where(truth.held(self.held), self.margins(centre) - self.radius, np.nan)
+        return first_breach(self.label or self.name, self.checked_as, m, truth.t)
 
     def onto(self, pos: np.ndarray, inset: float) -> np.ndarray:
         """``pos`` [m] (3,) moved onto the wall, ``inset`` [m] inside its allowed side (along its
@@ -104,32 +166,66 @@ class Wall:
 RETURN_MIN_SHARE = 0.1
 
 #: Rows of the wall parameters (``Walls``' (WALL_PARAMS, walls) array), one column per wall
-#: (``NX``..``NZ``: a slanted wall's normal).
-SIGN, VALUE, A_MAX, DP, DV, NU_P, NU_V, DA, NX, NY, NZ = range(11)
-WALL_PARAMS = 11
-#: Rows of the wall index array (2, walls): the snapshot frame row and the world axis (-1: the
-#: wall has a normal, ``NX``..``NZ``).
-FRAME, AXIS = 0, 1
+#: (``NX``..``NZ``: a slanted wall's normal; ``OX``..``OZ``, ``RADIUS``: a held object's sphere,
+#: its centre in the frame and its radius).
+SIGN, VALUE, A_MAX, DP, DV, NU_P, NU_V, DA, NX, NY, NZ, OX, OY, OZ, RADIUS = range(15)
+WALL_PARAMS = 15
+#: Rows of the wall index array (3, walls): the snapshot frame row, the world axis (-1: the
+#: wall has a normal, ``NX``..``NZ``) and whether the row keeps a sphere on the frame (1) or the
+#: frame's origin (0).
+FRAME, AXIS, SPHERE = 0, 1, 2
 
 
 @njit(cache=True)
-def _wall_rows(pos, jac, jdqd, qd, track, index, params, paper, v_return, T, E, lo, hi):
+def _sphere_point(pos, rot, jac, jdqd, qd, k, params, i, X, JX, AX):
+    """The world position X (3,), the Jacobian JX (3, n) and the drift AX (3,) (ẍ = JX u + AX)
+    of wall ``i``'s sphere centre, at ``params[OX:OZ + 1, i]`` in frame row k: X = p + R o,
+    JX = J_v + J_ω × o_w, AX = J̇q̇_v + α × o_w + ω × (ω × o_w) with o_w = R o (the obstacle
+    rows' ``pair_row``)."""
+    ox = oy = oz = 0.0
+    for c, r in ((0, OX), (1, OY), (2, OZ)):
+        o = params[r, i]
+        ox += rot[k, 0, c] * o
+        oy += rot[k, 1, c] * o
+        oz += rot[k, 2, c] * o
+    X[0], X[1], X[2] = pos[k, 0] + ox, pos[k, 1] + oy, pos[k, 2] + oz
+    wx = wy = wz = 0.0
+    for j in range(qd.shape[0]):
+        jx, jy, jz = jac[k, 3, j], jac[k, 4, j], jac[k, 5, j]
+        JX[0, j] = jac[k, 0, j] + jy * oz - jz * oy
+        JX[1, j] = jac[k, 1, j] + jz * ox - jx * oz
+        JX[2, j] = jac[k, 2, j] + jx * oy - jy * ox
+        wx += jx * qd[j]
+        wy += jy * qd[j]
+        wz += jz * qd[j]
+    ax, ay, az = jdqd[k, 3], jdqd[k, 4], jdqd[k, 5]
+    px, py, pz = wy * oz - wz * oy, wz * ox - wx * oz, wx * oy - wy * ox
+    AX[0] = jdqd[k, 0] + ay * oz - az * oy + wy * pz - wz * py
+    AX[1] = jdqd[k, 1] + az * ox - ax * oz + wz * px - wx * pz
+    AX[2] = jdqd[k, 2] + ax * oy - ay * ox + wx * py - wy * px
+
+
+@njit(cache=True)
+def _wall_rows(pos, rot, jac, jdqd, qd, track, index, params, paper, v_return, T, E, lo, hi, X, JX, AX):
     """One row per wall into E (walls, n), lo, hi (walls,).
 
     Args:
-        pos, jac, jdqd, qd: the snapshot's frame positions (F, 3), Jacobians (F, 6, n), J̇q̇
-            (F, 6) and the joint velocity (n,).
-        track: measured minus commanded frame positions (F, 3) [m].
-        index: (2, walls) int: rows ``FRAME`` (snapshot frame) and ``AXIS`` (0, 1, 2; -1: the
-            wall's coordinate is n·p, n its normal).
+        pos, rot, jac, jdqd, qd: the snapshot's frame positions (F, 3), rotations (F, 3, 3),
+            Jacobians (F, 6, n), J̇q̇ (F, 6) and the joint velocity (n,).
+        track: measured minus commanded frame positions (F, 3) [m] (a sphere's row takes its
+            frame's).
+        index: (3, walls) int: rows ``FRAME`` (snapshot frame), ``AXIS`` (0, 1, 2; -1: the
+            wall's coordinate is n·p, n its normal) and ``SPHERE`` (1: a held object's sphere).
         params: (WALL_PARAMS, walls) float: rows ``SIGN`` (+1 for ``<=``, -1 for ``>=``),
             ``VALUE`` [m], ``A_MAX`` [m/s²], the uncertainty ``DP``, ``DV``, ``NU_P``,
-            ``NU_V``, ``DA`` and a slanted wall's unit normal ``NX``, ``NY``, ``NZ``.
+            ``NU_V``, ``DA``, a slanted wall's unit normal ``NX``, ``NY``, ``NZ`` and a sphere's
+            centre in the frame ``OX``, ``OY``, ``OZ`` [m] and ``RADIUS`` [m].
         paper: (walls,) bool: the paper's set (eq. 22) instead of the tightened one.
         v_return: the statement's speed [m/s]: a frame beyond its wall is brought back along the
             wall's normal at sqrt(v_return² - (its speed along the wall)²), so that the return
             does not add to its motion along the wall beyond the limit, and at no less than
             ``RETURN_MIN_SHARE`` of v_return.
+        X, JX, AX: scratch (3,), (3, n), (3,) for a sphere's centre (``_sphere_point``).
 
     Returns:
         True when every wall is robustly recoverable.
@@ -137,12 +233,19 @@ def _wall_rows(pos, jac, jdqd, qd, track, index, params, paper, v_return, T, E, 
     ok = True
     for i in range(index.shape[1]):
         k, a, sg = index[FRAME, i], index[AXIS, i], params[SIGN, i]
+        limit = params[VALUE, i]
+        if index[SPHERE, i]:  # the sphere's centre, against the plane moved in by its radius
+            _sphere_point(pos, rot, jac, jdqd, qd, k, params, i, X, JX, AX)
+            p_, J_, A_ = X, JX, AX
+            limit -= sg * params[RADIUS, i]
+        else:
+            p_, J_, A_ = pos[k], jac[k], jdqd[k]
         v = 0.0
-        speed2 = 0.0  # the frame's squared linear speed
+        speed2 = 0.0  # the point's squared linear speed
         for c in range(3):
             vc = 0.0
             for j in range(qd.shape[0]):
-                vc += jac[k, c, j] * qd[j]
+                vc += J_[c, j] * qd[j]
             speed2 += vc * vc
             if c == a:
                 v = vc
@@ -150,26 +253,26 @@ def _wall_rows(pos, jac, jdqd, qd, track, index, params, paper, v_return, T, E, 
                 v += params[NX + c, i] * vc
         if a >= 0:  # across a world axis: that coordinate
             for j in range(qd.shape[0]):
-                E[i, j] = jac[k, a, j]
-            x, drift, off = pos[k, a], jdqd[k, a], track[k, a]
+                E[i, j] = J_[a, j]
+            x, drift, off = p_[a], A_[a], track[k, a]
         else:  # slanted: the coordinate n·p, its row nᵀJ
             x, drift, off = 0.0, 0.0, 0.0
             for j in range(qd.shape[0]):
                 E[i, j] = 0.0
             for c in range(3):
                 nc = params[NX + c, i]
-                x += nc * pos[k, c]
-                drift += nc * jdqd[k, c]
+                x += nc * p_[c]
+                drift += nc * A_[c]
                 off += nc * track[k, c]
                 for j in range(qd.shape[0]):
-                    E[i, j] += nc * jac[k, c, j]
+                    E[i, j] += nc * J_[c, j]
         # a frame beyond its wall comes back at the statement's speed counting the speed it has
         # along the wall: the return adds no more than the speed limit allows
         along2 = max(speed2 - v * v, 0.0)
         back = v_return
         if v_return < np.inf:  # (and never less than a share of it: a frame beyond always comes back)
             back = max(np.sqrt(max(v_return * v_return - along2, 0.0)), RETURN_MIN_SHARE * v_return)
-        limit = params[VALUE, i] - off
+        limit -= off
         val, _, _, rec = bound_kernel(sg * x, sg * v, sg * limit, params[A_MAX, i], T, params[DP, i],
                                       params[DV, i], params[NU_P, i], params[NU_V, i], params[DA, i], paper[i],
                                       False, back)
@@ -183,7 +286,8 @@ def _wall_rows(pos, jac, jdqd, qd, track, index, params, paper, v_return, T, E, 
 
 
 class Walls:
-    """All walls of a plan as one constraint family: one row per wall.
+    """All walls of a plan as one constraint family: one row per wall (and per wall, while an
+    object is held, one for its sphere: ``Wall.held``).
 
     ``>=`` walls are ``upper_bound`` mirrored (sign -1), as ``bounds.lower_bound`` does; one kernel
     call writes every row.
@@ -193,6 +297,9 @@ class Walls:
     the paper's 1 mm bound).  That error is measured (``RowContext.tracking``), so each wall is
     moved by it for this cycle: the commanded frame keeps the real one on the allowed side; the
     error's change over one period is left to the uncertainty box.
+
+    Attributes:
+        needs: the frames the rows read (``Checked``).
     """
 
     name = "walls"
@@ -201,9 +308,10 @@ class Walls:
     def __init__(self, walls: list[Wall] | tuple[Wall, ...]):
         self.walls = tuple(walls)
         self.names = tuple(w.name for w in self.walls)
-        self._frames = tuple(dict.fromkeys(w.frame for w in self.walls))  # distinct, in order
+        self.needs = tuple(dict.fromkeys(w.frame for w in self.walls))  # distinct, in order
         self._axis = np.array([-1 if w.normal is not None else AXIS_INDEX[w.axis] for w in self.walls],
                               dtype=np.int64)
+        self._sphere = np.array([w.held is not None for w in self.walls], dtype=np.int64)
         self._params = {}
         for nominal in (False, True):
             params = np.empty((WALL_PARAMS, len(self.walls)))
@@ -214,22 +322,34 @@ class Walls:
                 params[row] = [0.0 if nominal else getattr(w.unc, key) for w in self.walls]
             for c, row in enumerate((NX, NY, NZ)):
                 params[row] = [0.0 if w.normal is None else float(w.normal[c]) for w in self.walls]
+            for c, row in enumerate((OX, OY, OZ)):
+                params[row] = [float(w.offset[c]) for w in self.walls]
+            params[RADIUS] = [float(w.radius) for w in self.walls]
             self._params[nominal] = params
         self._paper = np.array([w.variant == "paper" for w in self.walls], dtype=np.bool_)
         self._index: dict[tuple[str, ...], np.ndarray] = {}
         self._no_tracking: dict[int, np.ndarray] = {}  # zero tracking error per frame count
+        self._scratch: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # a sphere's X, JX, AX
+
+    def check(self, truth: GroundTruth) -> list[Violation]:
+        """Each row's breach over ``truth``'s rows (``Wall.check``), in row order."""
+        return [v for v in (w.check(truth) for w in self.walls) if v is not None]
 
     def fill(self, ctx: RowContext, block: Block) -> bool:
         snap = ctx.snapshot
         index = self._index.get(snap.frame_names)
         if index is None:  # where this snapshot stacks each wall's frame
             frame = [snap.index(w.frame) for w in self.walls]
-            index = self._index[snap.frame_names] = np.array([frame, self._axis], dtype=np.int64).reshape(2, -1)  # FRAME, AXIS
+            index = self._index[snap.frame_names] = np.array([frame, self._axis, self._sphere],
+                                                             dtype=np.int64).reshape(3, -1)  # FRAME, AXIS, SPHERE
         track = ctx.tracking
         if track is None:
             track = self._no_tracking.get(len(snap.frame_names))
             if track is None:
                 track = self._no_tracking[len(snap.frame_names)] = np.zeros((len(snap.frame_names), 3))
-        return _wall_rows(snap.pos, snap.jac, snap.jdot_qdot, snap.qd, track, index, self._params[ctx.nominal],
-                          self._paper, ctx.return_speed, ctx.period, block.E, block.lo, block.hi)
-
+        n = snap.qd.shape[0]
+        if self._scratch is None or self._scratch[1].shape[1] != n:
+            self._scratch = (np.empty(3), np.empty((3, n)), np.empty(3))
+        return _wall_rows(snap.pos, snap.rot, snap.jac, snap.jdot_qdot, snap.qd, track, index,
+                          self._params[ctx.nominal], self._paper, ctx.return_speed, ctx.period, block.E, block.lo,
+                          block.hi, *self._scratch)

@@ -1,0 +1,67 @@
+"""While the gripper holds an object, the object keeps every wall on the hand (issue 25): its
+sphere (centre fixed in the TCP frame, radius) gets a row of the walls' robust closed form, and
+the recorder checks it from the object's true position."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import reactive_lang as rl
+from reactive_lang.control.constraints.wall import Wall
+from reactive_lang.runtime.recorder import LogTruth
+from reactive_lang.sim.scenario import parse_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+#: The wall the carried ball is taken towards: the TCP's target is 2 cm inside it, the gripped
+#: ball (centred on the TCP, 3 cm radius) would reach 1 cm beyond it.
+WALL_X = 0.36
+RADIUS = 0.03
+
+
+@pytest.fixture(scope="module")
+def carried():
+    text = (ROOT / "programs" / "scenarios" / "pick_place.toml").read_text().replace("max_time_s = 40.0",
+                                                                                       "max_time_s = 12.0")
+    sc = parse_scenario(text, "held_wall.toml")
+    prog = rl.compile("Grasp ball with \\speed<=0.3;\nMoveTo here + (0, 0, 0.10) with \\speed<=0.2;\n"
+                      f"MoveTo here + (-0.12, 0, 0) with \\speed<=0.2 \\x-wall(links=tcp)>={WALL_X};\n",
+                      "held_wall.rl", scenario=sc)
+    return rl.run(prog, scenario=sc, camera=False, seed=0)
+
+
+def test_a_held_ball_keeps_the_wall_the_fingers_alone_would_pass(carried):
+    res = carried
+    kinds = [(s["kind"], s["status"]) for s in res.summary["statements"]]
+    assert kinds == [("Grasp", "completed"), ("MoveTo", "completed"), ("MoveTo", "blocked")], kinds
+    assert f"wall_held(ball)_x>={WALL_X:g}" in res.summary["statements"][-1]["reason"]
+    a = res.log
+    last = a["statement"] == 2
+    held = last & (a["held"] == 0)  # the log's held column: the ball in the fingers
+    assert held.sum() == last.sum()
+    ball = a["object_pos"][:, 0]  # the simulator's, not the controller's belief
+    assert np.linalg.norm(ball[held] - a["tcp_pos"][held], axis=1).max() < 0.02  # carried with the hand
+    surface = ball[held, 0] - RADIUS
+    assert surface.min() >= WALL_X - 1e-3, f"the held ball went {1e3 * (WALL_X - surface.min()):.1f} mm past the wall"
+    # the TCP alone stayed well inside: its own row was not what stopped the move
+    assert a["tcp_pos"][held, 0].min() > WALL_X + 0.02
+    assert not [e for e in res.summary["events"] if e["kind"] == "violation"]
+
+
+def test_the_recorder_checks_a_held_object_from_its_true_position(carried):
+    """The held row's check (``Wall.check``, as the recorder calls it) on the run's log: the
+    ball's true surface against a wall 5 mm further in is a violation found at the row it first
+    crossed it, by the depth MuJoCo's object position gives; over the rows it was not held
+    (before the grasp), nothing counts."""
+    a = carried.log
+    truth = LogTruth(a.get, tuple(f"joint{i + 1}" for i in range(7)), ("ball",))
+    inner = WALL_X + 0.005
+    row = Wall("tcp", "x", ">=", inner, held="ball", radius=RADIUS, label=f"wall x >= {inner:g} (line 3)")
+    found = row.check(truth)
+    surface = np.where(a["held"] == 0, a["object_pos"][:, 0, 0] - RADIUS, np.nan)
+    assert found is not None and found.link == "held(ball)" and found.constraint == f"wall x >= {inner:g} (line 3)"
+    assert found.amount == pytest.approx(1e3 * (inner - np.nanmin(surface)), rel=1e-9)
+    assert found.t == a["t"][np.argmax(surface < inner)]
+    # before the grasp the ball rests at x = 0.50 - 0.03: a wall beyond that is broken only once held
+    far = Wall("tcp", "x", ">=", 0.49, held="ball", radius=RADIUS).check(truth)
+    assert far is not None and far.t >= a["t"][np.argmax(a["held"] == 0)]
