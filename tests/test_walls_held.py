@@ -65,3 +65,31 @@ def test_the_recorder_checks_a_held_object_from_its_true_position(carried):
     # before the grasp the ball rests at x = 0.50 - 0.03: a wall beyond that is broken only once held
     far = Wall("tcp", "x", ">=", 0.49, held="ball", radius=RADIUS).check(truth)
     assert far is not None and far.t >= a["t"][np.argmax(a["held"] == 0)]
+
+
+@pytest.mark.parametrize("normal", [None, (0.6, 0.0, 0.8)])
+def test_a_held_spheres_row_is_the_walls_closed_form_at_its_centre(normal):
+    """The sphere's row (centre o in the TCP frame, radius r) is exactly the row of a wall on a
+    frame fixed at o (a tool's, whose Jacobian and J̇q̇ pinocchio computes) moved in by r: the
+    one closed form, at a point the kernel moves itself (``_sphere_point``); slanted too."""
+    from reactive_lang.control.constraints import RowContext
+    from reactive_lang.control.constraints.wall import Walls
+    from reactive_lang.control.qp import Block
+    from reactive_lang.robot.model import RobotModel
+    from reactive_lang.robot.tool import Tool
+
+    robot = RobotModel()
+    centre = np.array([0.01, -0.02, 0.05])
+    frame = robot.add_tool(Tool("ball_centre", centre))
+    rng = np.random.default_rng(3)
+    q, qd = np.array(robot.spec.home) + 0.1 * rng.standard_normal(7), 0.5 * rng.standard_normal(7)
+    snap = robot.snapshot(q, qd, ("tcp", "elbow", frame))
+    for side, value in ((">=", 0.1), ("<=", 0.9)):
+        held = Walls([Wall("tcp", "z", side, value, normal=normal, held="ball", offset=tuple(centre), radius=0.03)])
+        moved = Walls([Wall(frame, "z", side, value + (0.03 if side == ">=" else -0.03), normal=normal)])
+        rows = []
+        for family in (held, moved):
+            block = Block(np.empty((1, 7)), np.empty(1), np.empty(1))
+            family.fill(RowContext(snap, 0.004, np.zeros(7)), block)
+            rows.append(np.concatenate([block.E[0], block.lo, block.hi]))
+        assert np.allclose(rows[0], rows[1], rtol=1e-9, atol=1e-9), (side, rows)

@@ -154,7 +154,9 @@ MODIFIER_HELP: dict[str, ModifierHelp] = {
         example="\\visibility(margin=10px)"),
     "x-wall": ModifierHelp("virtual wall on TCP and elbow (`links`): the allowed side of a plane normal to "
                            "the world axis; `... in <frame>`: normal to the frame's axis, slanted where the "
-                           "frame is ([frames and tools](#frames-and-tools))"),
+                           "frame is ([frames and tools](#frames-and-tools)); while the gripper holds an "
+                           "object, a wall on the TCP also keeps the object's sphere inside (its row "
+                           "`wall_held(<object>)_…`, checked from the object's true position)"),
     "speed": ModifierHelp("TCP speed, the norm of its velocity (see \"Motion\" below); on `Open` and `Close` "
                           "the fingers' (the opening's rate, default 0.1 m/s; an `always \\speed` does not "
                           "apply to them)", "0.5 m/s"),
