@@ -269,7 +269,7 @@ def limit_ratios(a: dict, limits: JointLimits) -> dict[str, float]:
         return {"joint_position_ratio": 0.0, "joint_velocity_ratio": 0.0, "torque_ratio": 0.0,
                 "joint_limit_violation": 0.0}
     span = limits.q_max - limits.q_min
-    lo, hi, speed = joint_extremes(a.get)
+    lo, hi, speed = joint_extremes(lambda key: a[key] if key in a else None)
     beyond = np.maximum(limits.q_min - lo, hi - limits.q_max)
     return {"joint_position_ratio": float(np.max(beyond / span + 1.0)),
             "joint_velocity_ratio": float(np.max(speed / limits.qd_max)),
