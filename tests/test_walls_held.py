@@ -24,8 +24,8 @@ def carried():
     text = (ROOT / "programs" / "scenarios" / "pick_place.toml").read_text().replace("max_time_s = 40.0",
                                                                                        "max_time_s = 12.0")
     sc = parse_scenario(text, "held_wall.toml")
-    prog = rl.compile("Grasp ball with \\speed<=0.3;\nMoveTo here + (0, 0, 0.10) with \\speed<=0.2;\n"
-                      f"MoveTo here + (-0.12, 0, 0) with \\speed<=0.2 \\x-wall(links=tcp)>={WALL_X};\n",
+    prog = rl.compile("Grasp ball with \\speed<=0.5;\n"
+                      f"MoveTo here + (-0.12, 0, 0.08) with \\speed<=0.3 \\x-wall(links=tcp)>={WALL_X};\n",
                       "held_wall.rl", scenario=sc)
     return rl.run(prog, scenario=sc, camera=False, seed=0)
 
@@ -33,10 +33,10 @@ def carried():
 def test_a_held_ball_keeps_the_wall_the_fingers_alone_would_pass(carried):
     res = carried
     kinds = [(s["kind"], s["status"]) for s in res.summary["statements"]]
-    assert kinds == [("Grasp", "completed"), ("MoveTo", "completed"), ("MoveTo", "blocked")], kinds
+    assert kinds == [("Grasp", "completed"), ("MoveTo", "blocked")], kinds
     assert f"wall_held(ball)_x>={WALL_X:g}" in res.summary["statements"][-1]["reason"]
     a = res.log
-    last = a["statement"] == 2
+    last = a["statement"] == 1
     held = last & (a["held"] == 0)  # the log's held column: the ball in the fingers
     assert held.sum() == last.sum()
     ball = a["object_pos"][:, 0]  # the simulator's, not the controller's belief
@@ -56,10 +56,10 @@ def test_the_recorder_checks_a_held_object_from_its_true_position(carried):
     a = carried.log
     truth = LogTruth(a.get, tuple(f"joint{i + 1}" for i in range(7)), ("ball",))
     inner = WALL_X + 0.005
-    row = Wall("tcp", "x", ">=", inner, held="ball", radius=RADIUS, label=f"wall x >= {inner:g} (line 3)")
+    row = Wall("tcp", "x", ">=", inner, held="ball", radius=RADIUS, label=f"wall x >= {inner:g} (line 2)")
     found = row.check(truth)
     surface = np.where(a["held"] == 0, a["object_pos"][:, 0, 0] - RADIUS, np.nan)
-    assert found is not None and found.link == "held(ball)" and found.constraint == f"wall x >= {inner:g} (line 3)"
+    assert found is not None and found.link == "held(ball)" and found.constraint == f"wall x >= {inner:g} (line 2)"
     assert found.amount == pytest.approx(1e3 * (inner - np.nanmin(surface)), rel=1e-9)
     assert found.t == a["t"][np.argmax(surface < inner)]
     # before the grasp the ball rests at x = 0.50 - 0.03: a wall beyond that is broken only once held
