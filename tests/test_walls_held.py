@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import reactive_lang as rl
+from reactive_lang.control.active import ACTIVE_FAMILIES
 from reactive_lang.control.constraints.wall import Wall
 from reactive_lang.runtime.recorder import LogTruth
 from reactive_lang.sim.scenario import parse_scenario
@@ -46,6 +47,9 @@ def test_a_held_ball_keeps_the_wall_the_fingers_alone_would_pass(carried):
     # the TCP alone stayed well inside: its own row was not what stopped the move
     assert a["tcp_pos"][held, 0].min() > WALL_X + 0.02
     assert not [e for e in res.summary["events"] if e["kind"] == "violation"]
+    # the log's active rows give the held row as its declared wall's bit, the summary's first wall
+    walls = a["active_rows"][held, ACTIVE_FAMILIES.index("walls")]
+    assert (walls & 1).any() and not (walls & ~1).any()
 
 
 def test_the_recorder_checks_a_held_object_from_its_true_position(carried):
