@@ -410,7 +410,9 @@ def _serve(lock: int) -> None:
     """The compiling process: compile each (module, kernel, signature, cost) read from stdin into
     numba's cache, the dearest interpreted call among those waiting first, until stdin closes;
     one at a time per cache folder: ``lock`` is the locked descriptor of ``compiler_lock_path`` the
-    caller handed over, or -1 to wait for the lock here."""
+    caller handed over, or -1 to wait for the lock here.  The lock is held only while requests
+    wait: an idle process (its run has every kernel it asked for, and goes on) lets another
+    process's compiler work (a campaign's parent must not starve its workers' compilers)."""
     import heapq
     import importlib
 
@@ -427,22 +429,33 @@ def _serve(lock: int) -> None:
             closed.append(True)
             arrived.notify()
 
-    if lock < 0:
-        try:
-            import fcntl
+    try:
+        import fcntl
+    except ImportError:  # no advisory locks here
+        fcntl = None
+    held = [lock]  # the locked descriptor, or -1 while not held
 
-            held = open(compiler_lock_path(), "a")  # held until the process ends
-            fcntl.flock(held, fcntl.LOCK_EX)
-        except ImportError:
-            pass
+    def hold() -> None:
+        if fcntl is not None and held[0] < 0:
+            fd = os.open(compiler_lock_path(), os.O_RDWR | os.O_CREAT, 0o666)
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            held[0] = fd
+
+    def let_go() -> None:
+        if held[0] >= 0:
+            os.close(held[0])  # (closing the only descriptor releases the lock)
+            held[0] = -1
 
     threading.Thread(target=read, daemon=True).start()
     while True:
         with arrived:
+            if not waiting and not closed:
+                let_go()
             arrived.wait_for(lambda: waiting or closed)
             if not waiting:
                 return
             _, number, line = heapq.heappop(waiting)
+        hold()
         module, name, sig, _ = pickle.loads(base64.b64decode(line))
         kernel = getattr(importlib.import_module(module), name)
         if isinstance(kernel, LazyKernel):
