@@ -257,3 +257,45 @@ def test_visibility_is_released_for_good_once_the_object_is_near(robot):
     assert not rows_at(0.11, statement)  # near: released
     assert not rows_at(0.13, statement) and not rows_at(0.30, statement)  # and stays released
     assert rows_at(0.13, RunState())  # the next statement's constraint starts held
+
+
+def _whole_image_detection(img, rim_index):
+    """The detector's figures from a labelling of the whole image (the reference the detector's
+    labelling of its colour's box only must equal): centroid, box, area, cut off."""
+    import cv2
+
+    hsv = cv2.cvtColor(img, cv2.COLOR_RGB2HSV)
+    mask = cv2.inRange(hsv, np.array([5, 120, 80], np.uint8), np.array([25, 255, 255], np.uint8))
+    n, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    if n < 2:
+        return None
+    k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    x, y, w, h, area = (int(v) for v in stats[k])
+    return centroids[k] + 0.5, (x, y, x + w, y + h), area, bool(np.any(labels.ravel()[rim_index] == k))
+
+
+def test_the_detector_labels_its_colours_box_only_and_finds_what_a_whole_image_labelling_does():
+    """The regions are labelled in the box bounding the colour's pixels (performance): several
+    blobs at odd offsets, two of the same area, some on the rim, give the whole image's answer to
+    the bit."""
+    import cv2
+
+    rng = np.random.default_rng(3)
+    found = 0
+    for _ in range(60):
+        img = np.full((240, 320, 3), 90, np.uint8)
+        for _ in range(rng.integers(1, 5)):  # triangles: centroids that are not half pixels
+            corner = rng.integers([-5, -5], [320, 240])
+            cv2.fillPoly(img, [(corner + rng.integers(-15, 15, (3, 2))).astype(np.int32)], (255, 110, 0))
+        if rng.random() < 0.3:  # two blobs of one area, the later one in raster order larger in x
+            img[201:211, 11:21] = img[21:31, 291:301] = (255, 110, 0)
+        rim = np.flatnonzero(rng.random(240 * 320) < 0.05)
+        det, ref = detect_ball(img, rim), _whole_image_detection(img, rim)
+        if ref is None or ref[2] < 4:
+            assert det is None
+            continue
+        found += 1
+        center, box, area, touches = ref
+        assert np.array_equal(det.center, center) and det.area == area and det.touches_border == touches
+        assert np.array_equal(np.concatenate([det.lo, det.hi]), np.array(box, float))
+    assert found > 40

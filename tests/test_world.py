@@ -276,3 +276,29 @@ def test_a_joint_goal_under_the_table_is_refused_located_and_table_z_is_a_parame
     rl.compile("MoveTo pose(0.45, 0, -0.05);", table_z=-0.1)
     with pytest.raises(TypeError):
         rl.compile("Home;", table_z="0")
+
+
+def test_the_geoms_out_of_the_eye_cameras_view_are_left_out_and_the_image_is_the_same():
+    """``cull_unseen`` (performance) drops the arm's links behind the eye camera before the frame
+    is rasterised, and keeps the forearm that hides the ball in a Monte Carlo trial's state."""
+    from reactive_lang.mjgl import mujoco
+    from reactive_lang.sim.render import _OFF, cull_unseen
+
+    world = World(Scenario(ball_pos=(0.4865, -0.1357, 0.05)))
+    renderer = mujoco.Renderer(world.model, 240, 320)
+    for flag in _OFF:
+        renderer.scene.flags[flag] = 0
+    left_out = []
+    for q in (None, [0.2276, -0.9489, -2.2822, -0.0705, -0.076, 0.3898, -2.0621]):
+        if q is not None:
+            world.data.qpos[:7] = q
+            mujoco.mj_forward(world.model, world.data)
+        renderer.update_scene(world.data, camera="eye", scene_option=world._eye_option)
+        whole = renderer.render()
+        renderer.update_scene(world.data, camera="eye", scene_option=world._eye_option)
+        left_out.append(cull_unseen(renderer.scene, 320 / 240))
+        assert np.array_equal(renderer.render(), whole)
+        assert np.array_equal(world.render("eye"), whole)
+    renderer.close()
+    world.close()
+    assert left_out[0] >= 5 and 0 < left_out[1] < left_out[0], left_out

@@ -7,10 +7,16 @@ an EGL context is current in one thread only).  MuJoCo releases the GIL while it
 a machine with a spare core a frame costs the control loop only the scene copy; the camera's
 latency (Section 6.2: 50 ms in the paper's scenario) leaves the render thread time to finish.  The
 image does not depend on when the thread gets to it, so runs stay deterministic.
+
+Before it rasterises a frame, the render thread leaves out the geoms wholly outside the camera's
+view (``cull_unseen``: the arm's links behind the eye camera, most of the time): such a geom
+draws no pixel, and with shadows and reflections off it changes none, so the image is the same to
+the bit, at less of the software rasteriser's time.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import queue
 import threading
@@ -24,6 +30,56 @@ import numpy as np
 #: Scene features off for the offscreen cameras: shadows, reflections, skybox, haze (5 ms vs 46 ms).
 _OFF = (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION,
         mujoco.mjtRndFlag.mjRND_SKYBOX, mujoco.mjtRndFlag.mjRND_HAZE)
+
+
+#: Slack of ``cull_unseen``: a geom is left out only when its bounding sphere, this much wider
+#: (relative, and [m]), is outside the cone about the view by at least ``_CULL_SLACK_RAD``.
+_CULL_SLACK_REL, _CULL_SLACK_M, _CULL_SLACK_RAD = 0.05, 1e-3, 1e-3
+
+
+def cull_unseen(scene: mujoco.MjvScene, aspect: float) -> int:
+    """Leave out of ``scene`` (set to ``mjGEOM_NONE``, which ``mjr_render`` skips) the model geoms
+    whose bounding sphere lies wholly outside the cone that holds the camera's view frustum.
+
+    The cone is about the camera ``mjr_render`` draws a mono scene from (the average of the
+    scene's two eye cameras), its half-angle that of the frustum's corners; the test is
+    conservative (``_CULL_SLACK_*``), so a geom that may show a pixel is always kept.  Stereo and
+    orthographic scenes are left as they are.  The next ``mjv_updateScene`` brings every geom back.
+
+    Args:
+        scene: the scene as ``mjv_updateScene`` left it.
+        aspect: the viewport's width over its height.
+
+    Returns:
+        How many geoms were left out.
+    """
+    if scene.stereo != mujoco.mjtStereo.mjSTEREO_NONE:
+        return 0
+    cam = mujoco.mjv_averageCamera(scene.camera[0], scene.camera[1])
+    near = cam.frustum_near
+    if cam.orthographic or near <= 0:
+        return 0
+    half_h = max(abs(cam.frustum_top), abs(cam.frustum_bottom))
+    half_w = (cam.frustum_width if cam.frustum_width > 0 else 0.5 * aspect * (cam.frustum_top - cam.frustum_bottom))
+    cone = math.atan(math.hypot(half_h, half_w + abs(cam.frustum_center)) / near) + _CULL_SLACK_RAD
+    eye, ahead = np.asarray(cam.pos, float), np.asarray(cam.forward, float)
+    ahead = ahead / np.linalg.norm(ahead)
+    left_out = 0
+    for i in range(scene.ngeom):
+        g = scene.geoms[i]
+        radius = g.modelrbound
+        if g.objtype != mujoco.mjtObj.mjOBJ_GEOM or radius <= 0 or g.type == mujoco.mjtGeom.mjGEOM_NONE:
+            continue  # decor, planes (unbounded)
+        radius = radius * (1.0 + _CULL_SLACK_REL) + _CULL_SLACK_M
+        to = np.asarray(g.pos, float) - eye
+        dist = math.sqrt(float(to @ to))
+        if dist <= radius:
+            continue  # the camera is inside its bounds
+        off_axis = math.acos(max(-1.0, min(1.0, float(to @ ahead) / dist)))
+        if off_axis - math.asin(radius / dist) > cone:
+            g.type = mujoco.mjtGeom.mjGEOM_NONE
+            left_out += 1
+    return left_out
 
 
 class RenderError(RuntimeError):
@@ -131,7 +187,13 @@ class RenderThread:
             r.update_scene(data, camera=camera, scene_option=option)
             for flag in _OFF:
                 r.scene.flags[flag] = 0
-            job = (lambda: then(r.render())) if then is not None else r.render
+            aspect = width / height
+
+            def frame() -> np.ndarray:
+                cull_unseen(r.scene, aspect)
+                return r.render()
+
+            job = (lambda: then(frame())) if then is not None else frame
             future = self._inflight[key] = self._worker.submit(job)
             return future
 

@@ -126,14 +126,33 @@ def detect_ball(image_rgb: np.ndarray, rim_index: np.ndarray | None = None,
         return None
     import cv2  # OpenCV only where an image is read: compiling a program does not load it
 
-    hsv = cv2.cvtColor(image_rgb, cv2.COLOR_RGB2HSV)
+    return _detect(cv2.cvtColor(image_rgb, cv2.COLOR_RGB2HSV), rim_index, look)
+
+
+def _detect(hsv: np.ndarray, rim_index: np.ndarray | None, look: ObjectLook | None) -> Detection | None:
+    """``detect_ball`` on the image already in HSV (H, W, 3) uint8 (one conversion serves every
+    object of a frame).
+
+    The regions are labelled in the box that bounds the colour's pixels only (the rest of the image
+    has none): the same regions, numbered in the same order (the box starts at even pixel
+    coordinates, so OpenCV's 2×2 block scan meets them in the same order as in the whole image),
+    with the same statistics once shifted back; each centroid is recomputed from its exact integer
+    sum, as OpenCV computes it in the whole image, so the detection is the same to the bit.
+    """
+    import cv2
+
     color = "orange" if look is None else look.color
     mask = None
     for h_lo, h_hi in HUE_RANGES[color]:
         part = cv2.inRange(hsv, np.array([h_lo, ORANGE_LO[1], ORANGE_LO[2]], np.uint8),
                            np.array([h_hi, ORANGE_HI[1], ORANGE_HI[2]], np.uint8))
         mask = part if mask is None else mask | part
-    n, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    bx, by, bw, bh = cv2.boundingRect(mask)
+    if bw == 0:
+        return None
+    x0, y0 = bx - bx % 2, by - by % 2
+    x1, y1 = bx + bw, by + bh
+    n, labels, stats, centroids = cv2.connectedComponentsWithStats(mask[y0:y1, x0:x1], connectivity=8)
     if n < 2:
         return None
     k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
@@ -142,28 +161,35 @@ def detect_ball(image_rgb: np.ndarray, rim_index: np.ndarray | None = None,
         return None
     x, y, w, h = (int(stats[k, c]) for c in (cv2.CC_STAT_LEFT, cv2.CC_STAT_TOP, cv2.CC_STAT_WIDTH,
                                                cv2.CC_STAT_HEIGHT))
+    x, y = x + x0, y + y0
     H, W = mask.shape
     if rim_index is None:
         touches = x <= 0 or y <= 0 or x + w >= W or y + h >= H
-    else:
-        touches = bool(np.any(labels.ravel()[rim_index] == k))
+    else:  # the rim's pixels in the labelled box (outside it no region reaches)
+        rows, cols = np.divmod(rim_index, W)
+        inside = (rows >= y0) & (rows < y1) & (cols >= x0) & (cols < x1)
+        touches = bool(np.any(labels[rows[inside] - y0, cols[inside] - x0] == k))
+    # the centroid as OpenCV's in the whole image: its exact integer pixel sums over the area;
     # pixel centres sit at +0.5 in the continuous image coordinates of the projection model
-    center = centroids[k] + 0.5
+    sums = np.rint(centroids[k] * area) + np.array([x0, y0]) * area
+    center = sums / area + 0.5
     det = Detection(center, 0.5 * max(w, h), area, bool(touches), np.array([x, y], float),
                     np.array([x + w, y + h], float))
     if look is not None and look.shape != "sphere":
-        _top_face(det, labels == k, hsv[..., 2], look)
+        _top_face(det, labels == k, hsv[y0:y1, x0:x1, 2], look, (x0, y0))
     return det
 
 
-def _top_face(det: Detection, region: np.ndarray, value: np.ndarray, look: ObjectLook) -> None:
-    """Fill a box's or cylinder's ``det.top`` (and a box's ``det.top_px``) from its region (H, W)
-    bool and the image's HSV value (H, W)."""
+def _top_face(det: Detection, region: np.ndarray, value: np.ndarray, look: ObjectLook,
+              offset: tuple[int, int] = (0, 0)) -> None:
+    """Fill a box's or cylinder's ``det.top`` (and a box's ``det.top_px``) from its region (h, w)
+    bool and the image's HSV value (h, w) there, the part of the image whose top left pixel is at
+    ``offset`` (e, f) [px]."""
     v = value[region]
     f, e = np.nonzero(region & (value >= TOP_FACE_VALUE * float(v.max())))
     if len(e) < 3:
         return
-    det.top_px = np.stack([e, f], 1) + 0.5
+    det.top_px = np.stack([e + offset[0], f + offset[1]], 1) + 0.5
     det.top = det.top_px.mean(0)
 
 
@@ -271,20 +297,33 @@ def _sphere_angles(r_m, area):
     return t, s2
 
 
+def _usable(image_rgb: np.ndarray | None) -> bool:
+    """Whether a camera frame can be examined: not empty, and finite (an integer image always is)."""
+    return (image_rgb is not None and image_rgb.size > 0
+            and (image_rgb.dtype.kind in "biu" or bool(np.all(np.isfinite(image_rgb)))))
+
+
 def examine(image_rgb: np.ndarray | None, rim_index: np.ndarray | None = None,
             look: ObjectLook | None = None) -> tuple[bool, Detection | None]:
     """(the frame is usable, the object's detection or None) for one camera frame; an empty or
     non-finite image is not usable.  ``rim_index``, ``look``: as for ``detect_ball``."""
-    if image_rgb is None or image_rgb.size == 0 or not np.all(np.isfinite(image_rgb)):
+    if not _usable(image_rgb):
         return False, None
     return True, detect_ball(image_rgb, rim_index, look)
 
 
 def examine_each(image_rgb: np.ndarray | None, rim_index: np.ndarray | None,
                  looks: tuple[ObjectLook, ...]) -> dict[str, tuple[bool, Detection | None]]:
-    """``examine`` of one frame for each object, by name: one render serves every object's
-    pipeline (``FramePart``)."""
-    return {look.name: examine(image_rgb, rim_index, look) for look in looks}
+    """``examine`` of one frame for each object, by name: one render and one HSV conversion serve
+    every object's pipeline (``FramePart``)."""
+    if not _usable(image_rgb):
+        return {look.name: (False, None) for look in looks}
+    if image_rgb.ndim != 3 or not looks:
+        return {look.name: (True, None) for look in looks}
+    import cv2
+
+    hsv = cv2.cvtColor(image_rgb, cv2.COLOR_RGB2HSV)
+    return {look.name: (True, _detect(hsv, rim_index, look)) for look in looks}
 
 
 class FramePart(Future):
@@ -369,6 +408,8 @@ class CameraPipeline:
             raise ValueError(f"unknown extrapolation {extrapolation!r}; choose one of {EXTRAPOLATIONS}")
         self.extrapolation = extrapolation
         self._tracks: deque = deque(maxlen=2)  # (t_capture, center (2,), distance)
+        #: the latest track, its feature rate [px/s] (2,) and distance rate [m/s] (``_linear``)
+        self._rates: tuple | None = None
         self.render = render
         self.cam = cam
         self.look = Ball((float(look),)) if isinstance(look, (int, float)) else look
@@ -491,12 +532,16 @@ class CameraPipeline:
         return self.features_of(self._point_w, eye, t)
 
     def _linear(self, t: float) -> Features:
-        t1, c1, d1 = self._tracks[-1]
-        rate, drate = np.zeros(2), 0.0
-        if len(self._tracks) == 2:
-            t0, c0, d0 = self._tracks[0]
-            if t1 - t0 > 1e-6:
-                rate, drate = (c1 - c0) / (t1 - t0), (d1 - d0) / (t1 - t0)
+        last = self._tracks[-1]
+        if self._rates is None or self._rates[0] is not last:  # a new detection: its rates, once
+            t1, c1, d1 = last
+            rate, drate = np.zeros(2), 0.0
+            if len(self._tracks) == 2:
+                t0, c0, d0 = self._tracks[0]
+                if t1 - t0 > 1e-6:
+                    rate, drate = (c1 - c0) / (t1 - t0), (d1 - d0) / (t1 - t0)
+            self._rates = last, rate, drate
+        (t1, c1, d1), rate, drate = self._rates
         h = min(t - t1, MAX_EXTRAPOLATION_S)
         xi = c1 + rate * h
         dist = max(d1 + drate * h, 1e-3)
