@@ -280,7 +280,8 @@ def test_a_joint_goal_under_the_table_is_refused_located_and_table_z_is_a_parame
 
 def test_the_geoms_out_of_the_eye_cameras_view_are_left_out_and_the_image_is_the_same():
     """``cull_unseen`` (performance) drops the arm's links behind the eye camera before the frame
-    is rasterised, and keeps the forearm that hides the ball in a Monte Carlo trial's state."""
+    is rasterised, and keeps the forearm that hides the ball in a Monte Carlo trial's state; the
+    world's renderer, its framebuffer the image's size, draws the same image as one in the model's."""
     from reactive_lang.mjgl import mujoco
     from reactive_lang.sim.render import _OFF, cull_unseen
 

@@ -11,7 +11,8 @@ image does not depend on when the thread gets to it, so runs stay deterministic.
 Before it rasterises a frame, the render thread leaves out the geoms wholly outside the camera's
 view (``cull_unseen``: the arm's links behind the eye camera, most of the time): such a geom
 draws no pixel, and with shadows and reflections off it changes none, so the image is the same to
-the bit, at less of the software rasteriser's time.
+the bit, at less of the software rasteriser's time; and each renderer's offscreen framebuffer is
+its image's size (``_sized_renderer``), not the model's largest.
 """
 
 from __future__ import annotations
@@ -80,6 +81,22 @@ def cull_unseen(scene: mujoco.MjvScene, aspect: float) -> int:
             g.type = mujoco.mjtGeom.mjGEOM_NONE
             left_out += 1
     return left_out
+
+
+def _sized_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
+    """A renderer whose offscreen framebuffer is the image's size rather than the model's
+    (``visual/global`` offwidth × offheight, the largest image any camera asks for): the
+    rasteriser then clears and keeps only the image's pixels (a 320×240 frame in the 640×480
+    buffer cost 14 % more), and the image is the same.  A size beyond the model's buffer gets
+    MuJoCo's own error, as before."""
+    g = model.vis.global_
+    declared = g.offwidth, g.offheight
+    if width <= declared[0] and height <= declared[1]:
+        g.offwidth, g.offheight = width, height
+    try:
+        return mujoco.Renderer(model, height, width)
+    finally:
+        g.offwidth, g.offheight = declared
 
 
 class RenderError(RuntimeError):
@@ -153,7 +170,7 @@ class RenderThread:
         key = (width, height)
         r = self._renderers.get(key)
         if r is None:
-            made = self._worker.submit(lambda: mujoco.Renderer(self.model, height, width))  # GL context there
+            made = self._worker.submit(lambda: _sized_renderer(self.model, width, height))  # GL context there
             failure = made.exception()  # mujoco's FatalError or a backend's own error
             if failure is not None:
                 raise _cannot_render(failure)
