@@ -15,7 +15,6 @@ keys, the same trials.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from dataclasses import dataclass, field, replace
@@ -383,6 +382,8 @@ def finish_run(session: "Session", result: "_SessionResult", log_path: str | os.
         OutputWriteError: a file that could not be written (one line each, naming it and the
             cause; the others are written, the previous files kept); its ``result`` is the run's.
     """
+    import json
+
     from reactive_lang.runtime.log import OutputWriteError, json_text
 
     failed = None

@@ -36,7 +36,6 @@ from __future__ import annotations
 import base64
 import os
 import pickle
-import subprocess
 import sys
 import threading
 import time
@@ -317,6 +316,8 @@ def _ask(kernel: LazyKernel, sig: tuple, cost: float) -> int | None:
         env = {**os.environ, "RLANG_JIT": "sync"}
         lock = _take_lock()  # handed to the compiling process: held from now until it ends
         try:
+            import subprocess  # here: the language layer imports this module, not the compiler
+
             _compiler = subprocess.Popen([sys.executable, "-c", code, _json_path(), str(lock)], stdin=subprocess.PIPE,
                                          stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env,
                                          pass_fds=() if lock < 0 else (lock,))

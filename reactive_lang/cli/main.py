@@ -12,7 +12,6 @@ All commands are thin front ends: ``run`` and ``sweep`` over the Python API (``r
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import signal
 import sys
@@ -249,6 +248,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def cmd_ast(args) -> int:
+    import json
+
     from reactive_lang.lang.ast import to_json
     from reactive_lang.lang.errors import RlangError
     from reactive_lang.lang.parser import parse_file
@@ -679,6 +680,8 @@ def cmd_bench(args) -> int:
         print(exc.render(), file=sys.stderr)
         return EXIT_USAGE
     if args.json:
+        import json
+
         json.dump(result, sys.stdout, indent=2)
         print()
         return EXIT_OK

@@ -8,7 +8,6 @@ in ``main``'s handler table.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 from reactive_lang.robot.profile import builtin_names, load_robot
@@ -79,6 +78,8 @@ def cmd_robots(args) -> int:
         return EXIT_USAGE
     rows = [describe(s) for s in specs]
     if args.json:
+        import json
+
         print(json.dumps(rows, indent=2))
         return EXIT_OK
     from rich.table import Table

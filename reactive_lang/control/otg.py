@@ -43,11 +43,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from reactive_lang.jit import njit
-from ruckig import ControlInterface, InputParameter, Result, Ruckig, Synchronization, Trajectory
+
+if TYPE_CHECKING:
+    from ruckig import ControlInterface, InputParameter, Result, Ruckig, Synchronization, Trajectory
 
 #: Norm groups: the time in which the state across the path is to be undone [s]; it sets the
 #: shares of the velocity and acceleration limits the coordinates across the path get.
@@ -101,8 +104,32 @@ class MotionLimits:
         return self._groups
 
 
-#: The calculation's results that give a trajectory.
-_SUCCESS = (Result.Working, Result.Finished)
+#: The calculation's results that give a trajectory (set with Ruckig's names, `_import_ruckig`).
+_SUCCESS: tuple = ()
+#: What this module takes from Ruckig, imported on first use (`_import_ruckig`).
+_RUCKIG = ("ControlInterface", "InputParameter", "Result", "Ruckig", "Synchronization", "Trajectory")
+
+
+def _import_ruckig() -> None:
+    """Ruckig's names as this module's globals, on first use: the language layer imports this
+    module (`MotionLimits`) and generates no trajectory.  A name set already (a test's stand-in
+    for ``Ruckig``) is kept."""
+    global _SUCCESS
+    if _SUCCESS:
+        return
+    import ruckig
+
+    for name in _RUCKIG:
+        globals().setdefault(name, getattr(ruckig, name))
+    _SUCCESS = (ruckig.Result.Working, ruckig.Result.Finished)
+
+
+def __getattr__(name: str):
+    """Ruckig's names as attributes of the module before first use (``monkeypatch.setattr``)."""
+    if name in _RUCKIG:
+        _import_ruckig()
+        return globals()[name]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 #: Rows of the path-frame work array (5, dofs).
 XS, VS, AS, VLIM, ALIM = range(5)
@@ -248,6 +275,7 @@ class TrajectoryGenerator:
     """
 
     def __init__(self, dofs: int, period: float) -> None:
+        _import_ruckig()
         self.dofs = dofs
         self.period = period
         self._otg = Ruckig(dofs)  # this module's name, looked up here (tests replace it to inject failures)
@@ -391,6 +419,7 @@ def stopping_distance(v: np.ndarray, a: np.ndarray, a_max: np.ndarray, j_max: np
     a = np.clip(np.asarray(a, float), -a_max, a_max)
     k = v.shape[0]
     out = None
+    _import_ruckig()
     inp = InputParameter(k)
     inp.control_interface = ControlInterface.Velocity
     inp.synchronization = Synchronization.No

@@ -5,7 +5,6 @@ Rendered as ``file:line:col: message``, the source line, a caret under the colum
 
 from __future__ import annotations
 
-import difflib
 import unicodedata
 from dataclasses import dataclass
 
@@ -102,6 +101,8 @@ class LoweringError(Exception):
 
 def did_you_mean(word: str, options, prefix: str = "") -> str | None:
     """'did you mean X?' for the closest option by edit distance, or None."""
+    import difflib  # here: only a misspelling needs it
+
     close = difflib.get_close_matches(word.lower(), [o.lower() for o in options], n=1, cutoff=0.6)
     if not close:
         return None

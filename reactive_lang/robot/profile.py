@@ -12,8 +12,6 @@ from __future__ import annotations
 import math
 import re
 import time
-import tomllib
-import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -59,6 +57,8 @@ class _Profile:
             self.text = read_text(path, "the profile")
         except InputError as exc:
             raise RobotError(f"cannot read the profile: {exc.reason}", path, line=exc.line or 0, column=exc.col or 0) from None
+        import tomllib  # here: the default arm (a compile's) is read from no profile
+
         try:
             self.data = tomllib.loads(self.text)
         except tomllib.TOMLDecodeError as exc:
@@ -192,6 +192,8 @@ def _camera(prof: _Profile) -> CameraMount | None:
 
 def _urdf_limits(path: Path) -> dict[str, tuple[float, float]]:
     """(effort [N·m], velocity [rad/s]) of each URDF joint with a <limit>."""
+    import xml.etree.ElementTree as ET
+
     out = {}
     for joint in ET.parse(path).getroot().iter("joint"):
         lim = joint.find("limit")
@@ -203,6 +205,8 @@ def _urdf_limits(path: Path) -> dict[str, tuple[float, float]]:
 def _zero_range_joints(path: Path) -> list[str]:
     """The MJCF joints written with ``range="0 0"`` (and no ``limited="true"``, which MuJoCo
     itself refuses with an empty range)."""
+    import xml.etree.ElementTree as ET
+
     try:
         root = ET.parse(path).getroot()
     except (ET.ParseError, OSError):  # MuJoCo has read it already; an include it resolves is not ours to parse

@@ -82,7 +82,6 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
@@ -513,6 +512,8 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
     depth = _nesting_depth(text)
     if depth > MAX_TOML_NESTING:
         raise ScenarioError(f"{source}: arrays or tables nested {depth} deep; at most {MAX_TOML_NESTING}")
+    import tomllib  # here: the built-in default world (a compile's) reads no TOML
+
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
