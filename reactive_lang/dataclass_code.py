@@ -30,7 +30,10 @@ from types import CodeType
 #: At most this many texts are kept (every dataclass of a process passes through, other packages' too).
 MAX_ENTRIES = 4096
 
-_table: dict[str, CodeType] = {}
+#: text -> its compiled code, marshalled: as read from the table on disk, plus what this process compiled
+_table: dict[str, bytes] = {}
+#: text -> its code, for the texts this process has used (unmarshalled or compiled)
+_code: dict[str, CodeType] = {}
 _grew = False
 
 
@@ -38,13 +41,21 @@ def _exec(source, globals=None, locals=None, /):  # noqa: A002 - the builtin's o
     """``exec`` for ``dataclasses``: a text's code from the table (compiled and added if absent)."""
     global _grew
     if isinstance(source, str):
-        code = _table.get(source)
+        code = _code.get(source)
         if code is None:
-            # as builtins.exec compiles it, called from dataclasses.py (no __future__ flags)
-            code = compile(source, "<string>", "exec", dont_inherit=True)
-            if len(_table) < MAX_ENTRIES:
-                _table[source] = code
-                _grew = True
+            stored = _table.get(source)
+            if stored is not None:
+                try:
+                    code = marshal.loads(stored)
+                except (EOFError, ValueError, TypeError):  # a damaged entry: compiled again
+                    code = None
+            if not isinstance(code, CodeType):
+                # as builtins.exec compiles it, called from dataclasses.py (no __future__ flags)
+                code = compile(source, "<string>", "exec", dont_inherit=True)
+                if len(_table) < MAX_ENTRIES:
+                    _table[source] = marshal.dumps(code)
+                    _grew = True
+            _code[source] = code
         source = code
     if globals is None:  # the caller's, as the builtin would take them
         frame = sys._getframe(1)
@@ -91,7 +102,7 @@ def install() -> None:
         with open(path, "rb") as f:
             table = marshal.load(f)
         if isinstance(table, dict):
-            _table.update((k, v) for k, v in table.items() if isinstance(k, str) and isinstance(v, CodeType))
+            _table.update((k, v) for k, v in table.items() if isinstance(k, str) and isinstance(v, bytes))
     except (OSError, EOFError, ValueError, TypeError):  # absent, truncated, another version's
         pass
     dataclasses.exec = _exec

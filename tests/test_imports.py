@@ -69,7 +69,7 @@ def test_a_warm_start_compiles_no_dataclass_method(warm_cache: Path) -> None:
     table of compiled code (``reactive_lang/dataclass_code.py``): none is compiled again, and the
     table is not written back."""
     code = ("import reactive_lang as rl; from reactive_lang import dataclass_code as d; "
-            f"rl.compile(open({str(PAPER)!r}).read()); print(len(d._table), d._grew)")
+            f"rl.compile(open({str(PAPER)!r}).read()); print(len(d._code), d._grew)")
     out = _fresh(code, warm_cache)
     assert out.returncode == 0, out.stderr
     size, grew = out.stdout.split()
