@@ -63,6 +63,7 @@ _noticed = False
 _notice_stream: Any = None  # where notice() prints (None: nowhere); set by announce()
 _lock = threading.RLock()
 _slow_at = -float("inf")  # perf_counter of the last call served by Python source or a cache load
+_probed = False  # start_early has looked at the cache
 
 
 class LazyKernel:
@@ -305,34 +306,83 @@ def _load_cached(dispatcher: Any, sig: tuple) -> bool:
         return True
 
 
-def _ask(kernel: LazyKernel, sig: tuple, cost: float) -> int | None:
-    """Send (kernel, sig) to the compiling process, started on the first request; the request's
-    number, or None when it cannot take it (it could not start, or has ended)."""
-    global _compiler, _compiler_pid, _done, _sent, _replies
-    if _compiler is None or _compiler_pid != os.getpid():
-        notice()
-        code = ("import sys, json; sys.path[:0] = json.loads(sys.argv[1]); "
-                "from reactive_lang.jit import _serve; _serve(int(sys.argv[2]))")
-        env = {**os.environ, "RLANG_JIT": "sync"}
-        lock = _take_lock()  # handed to the compiling process: held from now until it ends
-        try:
-            import subprocess  # here: the language layer imports this module, not the compiler
+def _index_path(kernel: LazyKernel) -> str | None:
+    """Where numba keeps ``kernel``'s cache index, by its cache locators' rules (without importing
+    numba): in ``NUMBA_CACHE_DIR``'s folder for the module's folder, else in the module's
+    ``__pycache__``; None where numba would look elsewhere (a module folder it cannot write)."""
+    import hashlib
 
-            _compiler = subprocess.Popen([sys.executable, "-c", code, _json_path(), str(lock)], stdin=subprocess.PIPE,
-                                         stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env,
-                                         pass_fds=() if lock < 0 else (lock,))
-        except OSError:
-            _compiler = None
-            return None
-        finally:
-            if lock >= 0:
-                os.close(lock)
-        _compiler_pid, _sent, _replies = os.getpid(), 0, b""
-        try:
-            os.set_blocking(_compiler.stdout.fileno(), False)
-            _done = set()
-        except OSError:  # a pipe that cannot be polled: look in the cache at every probe
-            _done = None
+    source = os.path.abspath(kernel.py_func.__code__.co_filename)
+    folder = os.path.dirname(source)
+    root = os.environ.get("NUMBA_CACHE_DIR")
+    if root:
+        where = os.path.join(root, f"{os.path.basename(folder)}_{hashlib.sha1(folder.encode()).hexdigest()}")
+    elif os.access(folder, os.W_OK):
+        where = os.path.join(folder, "__pycache__")
+    else:
+        return None
+    name = f"{os.path.splitext(os.path.basename(source))[0]}.{kernel.__qualname__}".replace("<", "").replace(">", "")
+    version = f"py{sys.version_info[0]}{sys.version_info[1]}{getattr(sys, 'abiflags', '')}"
+    return os.path.join(where, f"{name}-{kernel.py_func.__code__.co_firstlineno}.{version}.nbi")
+
+
+def start_early() -> None:
+    """Start the compiling process now, before any kernel is called, when numba's cache holds none
+    of the kernels recorded so far (after an install, or with a fresh ``NUMBA_CACHE_DIR``; a
+    cache that lacks only some, such as those a program has not called yet, waits for the first
+    request as before): it imports numba and does numba's own set-up (most of the first
+    compile's seconds) while the caller builds its world, so that the kernels land sooner.  Once
+    per process; nothing with a warm cache, with ``RLANG_JIT=sync``, or where the index cannot be
+    found."""
+    global _probed
+    if _probed or not _background:
+        return
+    _probed = True
+    paths = [_index_path(k) for k in (*_PENDING, *_KERNELS.values())
+             if k.options.get("cache") and k.options.get("inline", "never") == "never"]
+    if not paths or None in paths or any(os.path.exists(p) for p in paths):
+        return
+    with _lock:
+        if _compiler is None or _compiler_pid != os.getpid():
+            _start_compiler()
+
+
+def _start_compiler() -> bool:
+    """Start the compiling process (and ``notice``); whether it started."""
+    global _compiler, _compiler_pid, _done, _sent, _replies
+    notice()
+    code = ("import sys, json; sys.path[:0] = json.loads(sys.argv[1]); "
+            "from reactive_lang.jit import _serve; _serve(int(sys.argv[2]))")
+    env = {**os.environ, "RLANG_JIT": "sync"}
+    lock = _take_lock()  # handed to the compiling process: held from now until it ends
+    try:
+        import subprocess  # here: the language layer imports this module, not the compiler
+
+        _compiler = subprocess.Popen([sys.executable, "-c", code, _json_path(), str(lock)], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env,
+                                     pass_fds=() if lock < 0 else (lock,))
+    except OSError:
+        _compiler = None
+        return False
+    finally:
+        if lock >= 0:
+            os.close(lock)
+    _compiler_pid, _sent, _replies = os.getpid(), 0, b""
+    try:
+        os.set_blocking(_compiler.stdout.fileno(), False)
+        _done = set()
+    except OSError:  # a pipe that cannot be polled: look in the cache at every probe
+        _done = None
+    return True
+
+
+def _ask(kernel: LazyKernel, sig: tuple, cost: float) -> int | None:
+    """Send (kernel, sig) to the compiling process, started on the first request (or earlier,
+    `start_early`); the request's number, or None when it cannot take it (it could not start, or
+    has ended)."""
+    global _sent
+    if (_compiler is None or _compiler_pid != os.getpid()) and not _start_compiler():
+        return None
     try:
         _compiler.stdin.write(base64.b64encode(pickle.dumps((kernel.__module__, kernel.__name__, sig, cost))) + b"\n")
         _compiler.stdin.flush()
@@ -407,6 +457,11 @@ if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_forget_compiler)
 
 
+def _identity(x: float) -> float:
+    """What the compiling process compiles first (not cached): numba's set-up, on no kernel's time."""
+    return x
+
+
 def _serve(lock: int) -> None:
     """The compiling process: compile each (module, kernel, signature, cost) read from stdin into
     numba's cache, the dearest interpreted call among those waiting first, until stdin closes;
@@ -438,6 +493,9 @@ def _serve(lock: int) -> None:
             pass
 
     threading.Thread(target=read, daemon=True).start()
+    import numba
+
+    numba.njit(_identity)(0.0)  # numba's own set-up, while the requests arrive (the dearest goes first)
     while True:
         with arrived:
             arrived.wait_for(lambda: waiting or closed)

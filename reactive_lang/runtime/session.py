@@ -19,6 +19,7 @@ from typing import Callable
 
 import numpy as np
 
+from reactive_lang import jit
 from reactive_lang.control.constraints.obstacle import PAIR_PREFIX, Obstacles
 from reactive_lang.control.constraints.wall import Wall, Walls
 from reactive_lang.control.controller import Command, Controller, ControllerConfig, Measurement
@@ -111,6 +112,7 @@ class Session:
     """
 
     def __init__(self, scenario: Scenario | None = None, options: RunOptions | None = None):
+        jit.start_early()  # a cold numba cache: the background compiler sets up while the world is built
         self.scenario = scenario or Scenario()
         self.options = options or RunOptions()
         spec = self.options.robot
