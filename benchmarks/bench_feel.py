@@ -17,7 +17,7 @@ Rows (``--rows``, default all):
 - ``check``: ``rlang check programs/paper_grasp.rl`` against a bare ``python -c "import numpy,
   lark"``.  Target <= 2x.
 - ``imports``: which heavy modules ``import reactive_lang; reactive_lang.compile(...)`` loads
-  (mujoco, numba, cv2, pinocchio, scipy, viser): the language layer should need none of them.
+  (mujoco, numba, cv2, pinocchio, scipy, ruckig, viser): the language layer should need none of them.
 - ``sweep``: a robust campaign of 20 trials on 2 jobs against one warm run of the same program
   (``rl.run``, camera off, same scenario).  Target <= 4x.
 - ``cycle``: ``rlang bench --json`` (camera off): the total cycle's median against mink's IK step
@@ -46,7 +46,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 ROWS = ("cold", "check", "imports", "sweep", "cycle", "camera", "walls")
 SHORT = "MoveTo pose(0.45, 0.10, 0.35) with \\z-wall>=0.2 \\speed<=0.3;\nWait 0.2s;\n"
-HEAVY = ("mujoco", "numba", "cv2", "pinocchio", "scipy", "viser")
+HEAVY = ("mujoco", "numba", "cv2", "pinocchio", "scipy", "ruckig", "viser")
 #: Waits until a tree that compiles its kernels in the background has finished (``jit.wait_compiled``).
 WAIT = [sys.executable, "-c", "from reactive_lang import jit\nif hasattr(jit, 'wait_compiled'): jit.wait_compiled()"]
 
