@@ -27,10 +27,6 @@ if _sys.argv and _os.path.basename(_sys.argv[0]) == "rlang":  # the console scri
 
 __version__ = "0.1.0"
 
-from reactive_lang import dataclass_code as _dataclass_code  # noqa: E402 - before any dataclass is made
-
-_dataclass_code.install()  # the methods' compiled code from the disk cache: a third of `rlang check`
-
 # The public names, imported when first used (PEP 562): ``import reactive_lang`` loads neither the
 # simulator nor the kernels, so that the language layer (``rlang check``, ``rlang fmt``, the language
 # server) starts light.  Static tools (type checkers, the API reference) read the imports below.

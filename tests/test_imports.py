@@ -47,7 +47,7 @@ def warm_cache(tmp_path_factory) -> Path:
     """A disk cache after one compile: the cold compile read the arm with MuJoCo and kept it."""
     cache = tmp_path_factory.mktemp("rlang-cache")
     assert "mujoco" in _run(CASES["compile"], cache), "a cold cache must read the MJCF (else this test proves nothing)"
-    assert sorted(p.name.split("-")[0] for p in cache.iterdir()) == ["dataclass", "default", "lark"]
+    assert sorted(p.name.split("-")[0] for p in cache.iterdir()) == ["default", "lark"]
     return cache
 
 
@@ -62,50 +62,6 @@ def test_language_layer_loads_no_heavy_module(case: str, warm_cache: Path) -> No
     """
     loaded = _run(CASES[case], warm_cache)
     assert loaded == [], f"{case} loaded {loaded}"
-
-
-def test_a_warm_start_compiles_no_dataclass_method(warm_cache: Path) -> None:
-    """With the disk cache warm, the methods of every dataclass a compile defines come from the
-    table of compiled code (``reactive_lang/dataclass_code.py``): none is compiled again, and the
-    table is not written back."""
-    code = ("import reactive_lang as rl; from reactive_lang import dataclass_code as d; "
-            f"rl.compile(open({str(PAPER)!r}).read()); print(len(d._code), d._grew)")
-    out = _fresh(code, warm_cache)
-    assert out.returncode == 0, out.stderr
-    size, grew = out.stdout.split()
-    assert int(size) > 300 and grew == "False", out.stdout
-
-
-def test_dataclass_methods_from_the_table_are_those_dataclasses_compiles() -> None:
-    """A class made with the table's ``exec`` has the methods the standard ``exec`` gives it: the
-    same code, annotations, defaults and behaviour."""
-    import dataclasses
-
-    from reactive_lang import dataclass_code
-
-    def make():
-        @dataclasses.dataclass(frozen=True, order=True)
-        class Point:
-            x: float
-            tags: "tuple[str, ...]" = ()
-            note: list = dataclasses.field(default_factory=list, compare=False)
-        return Point
-
-    before = vars(dataclasses).pop("exec", None)  # the table's, where this process installed it
-    try:
-        stock = make()
-        dataclasses.exec = dataclass_code._exec
-        served = make()
-    finally:
-        del dataclasses.exec
-        if before is not None:
-            dataclasses.exec = before
-    for name in ("__init__", "__repr__", "__eq__", "__lt__", "__hash__", "__setattr__"):
-        a, b = getattr(served, name), getattr(stock, name)
-        assert a.__code__.co_code == b.__code__.co_code and a.__code__.co_consts == b.__code__.co_consts, name
-        assert a.__annotations__ == b.__annotations__ and a.__defaults__ == b.__defaults__, name
-    assert repr(served(1.0, ("a",))) == repr(stock(1.0, ("a",))).replace("stock", "served")
-    assert served(1.0) < served(2.0) and served(1.0, (), [1]) == served(1.0, (), [2])
 
 
 def test_the_disk_cache_keys_a_file_by_its_place_and_its_bytes(tmp_path):
