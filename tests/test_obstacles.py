@@ -134,6 +134,35 @@ def test_a_move_to_just_above_the_table_keeps_every_link_off_it():
     assert res.summary["statements"][-1]["status"] in ("blocked", "timeout")
 
 
+def test_a_move_to_an_object_on_the_table_lets_the_fingers_reach_round_it():
+    """``MoveTo object`` brings the TCP to the object's centre, so the fingers reach round it as
+    in a ``Grasp``: they get no table rows, every other link keeps the clearance.  Before, the
+    table rows held the fingers 2 cm off the table and the move ended blocked (the paper's robust
+    campaign: 13 of 200 trials failed so, its ball 2 cm above the table).  Checked with MuJoCo's
+    distance over the logged joints: no arm geom touches the table, every link but the fingers
+    keeps the clearance, and the TCP reaches the ball's true centre."""
+    sc = rl.parse_scenario("[ball]\npos = [0.45, 0.0, 0.03]\nradius = 0.03\n")
+    res = rl.run(rl.compile("MoveTo object with \\timeout=6s;", scenario=sc), scenario=sc, camera=False)
+    assert res.status == "completed", res.reason
+    assert np.linalg.norm(res.log["tcp_pos"][-1] - res.log["ball_pos"][-1]) <= 2e-3
+    m = plant_model(default_spec())
+    d = mujoco.MjData(m)
+    floor = m.geom("floor").id
+    arm = [g for g in range(m.ngeom) if m.geom_contype[g] != 0 and m.body_weldid[m.geom_bodyid[g]] != 0]
+    fingers = {g for g in arm if "finger" in (m.body(m.geom_bodyid[g]).name or "")}
+    assert fingers, "the default arm's finger geoms"
+    touch, links = np.inf, np.inf
+    for q in res.log["q"][::4]:
+        d.qpos[: len(q)] = q
+        mujoco.mj_kinematics(m, d)
+        gaps = {g: mujoco.mj_geomDistance(m, d, g, floor, 1.0, None) for g in arm}
+        touch = min(touch, min(gaps.values()))
+        links = min(links, min(v for g, v in gaps.items() if g not in fingers))
+    assert touch > 0.0, touch  # the fingers come near the table, never onto it
+    assert links >= 0.02 - 1e-3, links  # the rest keep the default clearance
+    assert np.abs(res.log["f_ext_true"][:, 2]).max() < 1.0  # no contact force
+
+
 def test_the_executor_keeps_the_links_off_the_table_and_the_obstacles_of_its_scenario():
     """``rl.Executor(prog, scenario=...)``: the same rows in a loop the caller owns (here an ideal
     plant, q = q_next): a move to 2 mm above the table stops with every arm geom the clearance

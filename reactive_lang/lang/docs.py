@@ -186,8 +186,9 @@ MODIFIER_HELP: dict[str, ModifierHelp] = {
         "table (always on; this sets the distance): one row per link capsule and obstacle that come near, "
         "robust (Section 5) like the walls; a move blocked by an obstacle slides along it where it can and "
         "otherwise ends `blocked`, naming it (`obstacle:<name>/<link>`); a guarded move (`\\until`) has none "
-        "unless it sets `\\clearance` (touching is its purpose); in a `Grasp`, a `Release` and every move "
-        "while an object is held the gripper's fingers have no row with the table (they reach around an "
+        "unless it sets `\\clearance` (touching is its purpose); in a `Grasp`, a `Release`, a `MoveTo` to an "
+        "object itself (`MoveTo ball`, no offset) and every move while an object is held the gripper's "
+        "fingers have no row with the table (they reach around an "
         "object resting on it, or put one down); a held object keeps the same distance from the obstacles, "
         "as the sphere about its centre that holds it (`obstacle:<name>/held/<object>`), and may touch the "
         "table", "2 cm",

@@ -44,3 +44,12 @@ class MoveToStatement(GoalStatement):
 
     kind: ClassVar[str] = "MoveTo"
     runner: ClassVar[type] = MoveRunner
+
+    @property
+    def fingers_to_table(self) -> bool:  # type: ignore[override]
+        """A move to an object itself (``MoveTo red_ball``, the paper's ``MoveTo object``) brings
+        the TCP to the object's centre, and an object rests on or above the table: the fingers
+        reach around it as in a ``Grasp`` and get no table rows (every other link keeps its
+        clearance).  A target offset from the object, or in its frame, keeps them all."""
+        t = self.goal
+        return t is not None and t.kind == "object" and t.frame_offset is None and not t.offset.any()
