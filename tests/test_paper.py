@@ -75,9 +75,9 @@ def test_randomised_campaign_shows_the_papers_contrast():
     margin is near zero; with them no trial breaks any constraint and the margin stays well inside.
 
     24 seeds, not 12: since moves approach in straight lines, the nominal silhouette crosses the
-    border in 37 of 200 trials (18.5 %), and only one of them (seed 10) among seeds 0-11: at that
-    rate 24 seeds are expected to hold 4.4, twice the bar of two (they hold three: 10, 15, 21; 16
-    seeds would hold exactly two).  The test takes 66 s in the full suite here (48 trials, 2
+    border in 32 of 200 trials (16 %; 37 before the admittance's hand-over of issue 23 item 3),
+    and only one of them (seed 10) among seeds 0-11: at that rate 24 seeds are expected to hold
+    3.8, and they hold two, the bar (10 and 17; the trials are functions of their seeds).  The test takes 66 s in the full suite here (48 trials, 2
     jobs), some 30 s more than with 12 seeds.
     """
     from reactive_lang.runtime.sweep import run_sweep
@@ -91,16 +91,16 @@ def test_randomised_campaign_shows_the_papers_contrast():
     # the robust promise: no constraint of any family broken, in any trial (measured: none of 24)
     assert robust["totals"]["violations"] == dict.fromkeys(robust["totals"]["violations"], 0)
     assert not any(t["status"] in ("violated", "crashed") for t in robust["trials"])
-    assert nominal["totals"]["violations"]["wall_tcp"] >= n // 2  # measured 24 / 24 (200 trials: 199)
+    assert nominal["totals"]["violations"]["wall_tcp"] >= n // 2  # measured 20 / 24 (200 trials: 163)
     median = lambda r: np.median([t["image_px"] for t in r["trials"]])
-    assert median(nominal) < median(robust) - 5.0  # measured 4.8 px vs 17.9 px
-    assert nominal["totals"]["visibility_lost"] >= robust["totals"]["visibility_lost"]  # measured 3 vs 0
+    assert median(nominal) < median(robust) - 5.0  # measured 3.4 px vs 17.2 px
+    assert nominal["totals"]["visibility_lost"] >= robust["totals"]["visibility_lost"]  # measured 0 vs 0 (200 trials: 19 vs 0)
     # the issue's robust-vs-nominal test: scenarios (pixel noise, latency) where the nominal constraint
-    # lets the ball's true silhouette cross the border and the robust one does not (measured: 3 of 24)
+    # lets the ball's true silhouette cross the border and the robust one does not (measured: 2 of 24, seeds 10 and 17)
     crossed = [r["seed"] for r, n in zip(robust["trials"], nominal["trials"]) if n["image_px"] < 0 <= r["image_px"]]
     assert len(crossed) >= 2
     # the joints' speed: the robust set keeps a margin the nominal one spends (measured: worst ratio
-    # 0.990 vs 0.9995 of the limit; the nominal crossed it in 3 of 24 before the fingers' mass and
+    # 0.991 vs 1.0002 of the limit; the nominal crossed it in 3 of 24 before the fingers' mass and
     # the table rows, docs/decisions.md)
     worst = lambda r: max(t["joint_velocity_ratio"] for t in r["trials"])
     assert robust["totals"]["violations"]["joint_velocity"] == 0 and worst(robust) < worst(nominal)
