@@ -69,6 +69,7 @@ def test_a_frame_beyond_its_wall_always_comes_back_however_fast_it_moves_along_i
 
         def __init__(self, p, v):
             self.pos, self.qd = np.array([p], float), np.array(v, float)
+            self.rot = np.eye(3)[None, :, :]  # (frames, 3, 3), as a Snapshot's
             self.jac = np.concatenate([np.eye(3), np.zeros((3, 3))])[None, :, :]
             self.jdot_qdot = np.zeros((1, 6))
 
