@@ -31,7 +31,7 @@ def test_the_paper_reproduction_quotes_the_reliability_campaign():
     repro = _doc("docs/paper-reproduction.md")
     robust_row = next(line for line in repro.splitlines() if line.startswith("| experiment 2 (robust)"))
     nominal_row = next(line for line in repro.splitlines() if line.startswith("| experiment 1 (nominal)"))
-    assert f"Over 200 trials: all {robust_completed} completed" in robust_row, robust_row
+    assert f"Over 200 trials: {robust_completed} completed" in robust_row, robust_row
     assert f"beyond the clear view in {beyond}," in nominal_row and f"leaves the clear view in {beyond};" in repro
     assert f"beyond it in {beyond} trials" in _doc("docs/reliability.md")
 
