@@ -41,6 +41,7 @@ import numpy as np
 
 from reactive_lang.control.bounds import Uncertainty, bound_kernel, effective_variant
 from reactive_lang.control.constraints import RowContext
+from reactive_lang.control.constraints.point import point_column, point_drift
 from reactive_lang.control.constraints.wall import WALL_UNCERTAINTY
 from reactive_lang.control.qp import Block
 from reactive_lang.jit import njit
@@ -193,23 +194,15 @@ def pair_row(pos, rot, jac, jdqd, qd, link, a, b, r_cap, kind, c, h, r_obs, E, w
     wx = wy = wz = 0.0
     vx = vy = vz = 0.0
     for j in range(qd.shape[0]):
-        jx, jy, jz = jac[link, 3, j], jac[link, 4, j], jac[link, 5, j]
-        cx = jac[link, 0, j] + jy * oz - jz * oy  # J_v + J_ω × o
-        cy = jac[link, 1, j] + jz * ox - jx * oz
-        cz = jac[link, 2, j] + jx * oy - jy * ox
+        cx, cy, cz = point_column(jac, link, j, ox, oy, oz)  # J_X = J_v + J_ω × o
         E[j] = nx * cx + ny * cy + nz * cz
         vx += cx * qd[j]
         vy += cy * qd[j]
         vz += cz * qd[j]
-        wx += jx * qd[j]
-        wy += jy * qd[j]
-        wz += jz * qd[j]
-    ax, ay, az = jdqd[link, 3], jdqd[link, 4], jdqd[link, 5]
-    # α × o + ω × (ω × o)
-    px, py, pz = wy * oz - wz * oy, wz * ox - wx * oz, wx * oy - wy * ox
-    accx = jdqd[link, 0] + ay * oz - az * oy + wy * pz - wz * py
-    accy = jdqd[link, 1] + az * ox - ax * oz + wz * px - wx * pz
-    accz = jdqd[link, 2] + ax * oy - ay * ox + wx * py - wy * px
+        wx += jac[link, 3, j] * qd[j]
+        wy += jac[link, 4, j] * qd[j]
+        wz += jac[link, 5, j] * qd[j]
+    accx, accy, accz = point_drift(jdqd, link, wx, wy, wz, ox, oy, oz)  # ẍ_X at u = 0
     rate = nx * vx + ny * vy + nz * vz
     curv = 0.0
     if kind != PLANE and rho > 1e-6:

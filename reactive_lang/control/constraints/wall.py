@@ -24,6 +24,7 @@ import numpy as np
 
 from reactive_lang.control.bounds import Uncertainty, bound_kernel, effective_variant
 from reactive_lang.control.constraints import GroundTruth, RowContext, Violation, first_breach
+from reactive_lang.control.constraints.point import point_column, point_drift
 from reactive_lang.control.qp import Block
 from reactive_lang.jit import njit
 
@@ -180,8 +181,8 @@ FRAME, AXIS, SPHERE = 0, 1, 2
 def _sphere_point(pos, rot, jac, jdqd, qd, k, params, i, X, JX, AX):
     """The world position X (3,), the Jacobian JX (3, n) and the drift AX (3,) (ẍ = JX u + AX)
     of wall ``i``'s sphere centre, at ``params[OX:OZ + 1, i]`` in frame row k: X = p + R o,
-    JX = J_v + J_ω × o_w, AX = J̇q̇_v + α × o_w + ω × (ω × o_w) with o_w = R o (the obstacle
-    rows' ``pair_row``)."""
+    JX = J_v + J_ω × o_w, AX = J̇q̇_v + α × o_w + ω × (ω × o_w) with o_w = R o
+    (``constraints.point``, as the obstacle rows' ``pair_row``)."""
     ox = oy = oz = 0.0
     for c, r in ((0, OX), (1, OY), (2, OZ)):
         o = params[r, i]
@@ -191,18 +192,11 @@ def _sphere_point(pos, rot, jac, jdqd, qd, k, params, i, X, JX, AX):
     X[0], X[1], X[2] = pos[k, 0] + ox, pos[k, 1] + oy, pos[k, 2] + oz
     wx = wy = wz = 0.0
     for j in range(qd.shape[0]):
-        jx, jy, jz = jac[k, 3, j], jac[k, 4, j], jac[k, 5, j]
-        JX[0, j] = jac[k, 0, j] + jy * oz - jz * oy
-        JX[1, j] = jac[k, 1, j] + jz * ox - jx * oz
-        JX[2, j] = jac[k, 2, j] + jx * oy - jy * ox
-        wx += jx * qd[j]
-        wy += jy * qd[j]
-        wz += jz * qd[j]
-    ax, ay, az = jdqd[k, 3], jdqd[k, 4], jdqd[k, 5]
-    px, py, pz = wy * oz - wz * oy, wz * ox - wx * oz, wx * oy - wy * ox
-    AX[0] = jdqd[k, 0] + ay * oz - az * oy + wy * pz - wz * py
-    AX[1] = jdqd[k, 1] + az * ox - ax * oz + wz * px - wx * pz
-    AX[2] = jdqd[k, 2] + ax * oy - ay * ox + wx * py - wy * px
+        JX[0, j], JX[1, j], JX[2, j] = point_column(jac, k, j, ox, oy, oz)
+        wx += jac[k, 3, j] * qd[j]
+        wy += jac[k, 4, j] * qd[j]
+        wz += jac[k, 5, j] * qd[j]
+    AX[0], AX[1], AX[2] = point_drift(jdqd, k, wx, wy, wz, ox, oy, oz)
 
 
 @njit(cache=True)
