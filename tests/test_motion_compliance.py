@@ -104,3 +104,17 @@ def test_the_compliant_return_after_a_push_against_a_wall_keeps_the_acceleration
     assert np.ptp(a["tcp_pos"][let_go, 1]) <= 1e-3
     # and the return does reach the hold pose
     assert np.linalg.norm(a["tcp_pos"][-1] - a["tcp_pos"][0]) <= 1e-3
+
+
+@pytest.mark.xfail(strict=True, reason="issue 23 item 3, the free push: the hand-over gentles the return "
+                                       "(5.34 -> 3.95 m/s²) but only a push a wall held is bounded "
+                                       "(docs/compliance.md)")
+def test_the_compliant_return_after_a_free_push_keeps_the_acceleration_limit():
+    """-15 N for 1 s on a compliant Wait with no wall: the arm yields, and once the push ends its
+    return keeps the 2 m/s² default from the let-go transient on (measured 3.95 m/s²)."""
+    push = Push(start=0.5, duration=1.0, force=(0.0, -15.0, 0.0))
+    result, a = run_log("Wait 4s with \\compliant-behaviour;", Scenario(pushes=(push,)))
+    assert result.status == "completed", result.reason
+    acc, t = filtered_acceleration(a["t"], a["tcp_pos"])
+    assert a["tcp_pos"][:, 1].min() < -0.1  # it yielded
+    assert acc[t >= push.start + push.duration + LET_GO_S].max() <= 1.05 * DEFAULT_ACCEL

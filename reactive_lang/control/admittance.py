@@ -94,8 +94,9 @@ def _hand_over(dv, dv_next, plan_vel, wound):
     smaller, until Δẋ has decayed to zero) ẋ_plan shrinks towards zero by as much as Δẋ decays,
     never past zero: ẋ_plan + Δẋ keeps what the arm does, and the generator plans the return from
     there within its limits.  A steady or growing push hands nothing over, and neither does an
-    axis that is not wound (a free push: the arm moves with ẋ_plan + Δẋ), so the yield under a
-    push is unchanged.
+    axis that is not wound, so the yield under a push is unchanged.  (A free push's axis is wound
+    from the moment its Δẋ passes −ẋ_plan at the push's onset: its return is gentled, not
+    bounded; docs/compliance.md.)
     """
     out = plan_vel.copy()
     for i in range(3):
