@@ -144,7 +144,7 @@ def test_after_a_push_towards_the_base_the_recovery_keeps_its_distance_and_compl
     from reactive_lang.runtime.sweep import perturb
 
     monkeypatch.setattr(controller.Controller, "_limits_bind", lambda self, active: False)
-    monkeypatch.setattr(admittance, "_hand_over", lambda dv, dv_next, plan_vel, wound: plan_vel)
+    monkeypatch.setattr(admittance, "_hand_over", lambda dv, dv_next, plan_vel, vel, handing: (plan_vel, dv))
     root = Path(__file__).resolve().parents[1]
     session = Session(perturb(load_scenario(root / "programs" / "scenarios" / "paper_push.toml"), 32), RunOptions())
     result = session.run_program(session.load((root / "programs" / "paper_grasp.rl").read_text(), "paper_grasp.rl"))

@@ -4,9 +4,12 @@ within the statement's speed limit."""
 import numpy as np
 import pytest
 
-from reactive_lang.control.plan import DEFAULT_ACCEL, DEFAULT_SPEED
+from reactive_lang.control.plan import DEFAULT_ACCEL, DEFAULT_SPEED, Compliance
 from reactive_lang.sim.scenario import Push, Scenario, load_scenario
 from test_motion_helpers import ROOT, rows, run_log
+
+#: The default admittance (eq. 13): M [kg] and D [N·s/m], the same on every axis.
+COMPLIANCE_M, COMPLIANCE_D = float(Compliance().mass[1]), float(Compliance().damping[1])
 
 
 def test_compliant_hold_returns_gently_after_a_side_push():
@@ -58,7 +61,7 @@ def test_a_hold_pushed_into_a_wall_yields_along_the_push_and_stays_at_the_wall(n
     assert np.linalg.norm(p[-1] - hold) <= 1e-3
     # issue 23 item 3: the return off the wall keeps the acceleration limit (y-walls: was 4.75 m/s²)
     acc, ta = filtered_acceleration(t, p)
-    assert acc[ta >= push.start + push.duration + LET_GO_S].max() <= 1.05 * DEFAULT_ACCEL
+    assert acc[ta >= push.start + push.duration].max() <= 1.05 * DEFAULT_ACCEL
 
 
 def filtered_acceleration(t: np.ndarray, p: np.ndarray, window_s: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
@@ -80,41 +83,63 @@ def filtered_acceleration(t: np.ndarray, p: np.ndarray, window_s: float = 0.02) 
     return np.linalg.norm(acc[inner], axis=1), t[inner]
 
 
-#: How long after a push held at a wall lets go the arm is in its let-go transient [s]: the
-#: tracking effort that held the push is in flight for a cycle, and the force estimate lags the
-#: push's end (the observer's K_O = 60/s: 17 ms; 40 ms is 2.4 of it, the estimate then under 10 %).
-LET_GO_S = 0.04
-
-
 def test_the_compliant_return_after_a_push_against_a_wall_keeps_the_acceleration_limit():
     """Issue 23 item 3: -25 N for 1.2 s on a compliant Wait with a y-wall; the return peaked at
-    4.70 m/s² against the 2 m/s² default (``DEFAULT_ACCEL``), 4.66 m/s² filtered (from 40 ms
-    after the push's end on: 3.87 m/s²).  Measured now: 2.00 m/s² from 40 ms on; the let-go
-    transient before it moves the TCP 0.6 mm away from the wall and back (filtered 2.25 m/s²),
-    docs/compliance.md."""
+    4.70 m/s² against the 2 m/s² default (``DEFAULT_ACCEL``), 4.66 m/s² filtered.  Measured now:
+    2.00 m/s² from the push's end on, the return starting off the wall at once (the hand-over at
+    a wall that session 10 kept left a 40 ms let-go transient, 0.6 mm off the wall and back)."""
     push = Push(start=0.5, duration=1.2, force=(0.0, -25.0, 0.0))
     result, a = run_log("Wait 4s with \\compliant-behaviour \\y-wall>=-0.08;", Scenario(pushes=(push,)))
     assert result.status == "completed", result.reason
     end = push.start + push.duration
     acc, t = filtered_acceleration(a["t"], a["tcp_pos"])
     assert a["tcp_pos"][:, 1].min() < -0.07  # it was held at the wall
-    assert acc[t >= end + LET_GO_S].max() <= 1.05 * DEFAULT_ACCEL, acc[t >= end + LET_GO_S].max()
-    # the let-go transient: under a millimetre of motion, then the return proper
-    let_go = (a["t"] >= end) & (a["t"] <= end + LET_GO_S)
-    assert np.ptp(a["tcp_pos"][let_go, 1]) <= 1e-3
+    assert acc[t >= end].max() <= 1.05 * DEFAULT_ACCEL, acc[t >= end].max()
+    # off the wall at once, never back towards it
+    after = a["t"] >= end
+    assert a["tcp_pos"][after, 1].min() >= a["tcp_pos"][np.searchsorted(a["t"], end), 1] - 1e-4
     # and the return does reach the hold pose
     assert np.linalg.norm(a["tcp_pos"][-1] - a["tcp_pos"][0]) <= 1e-3
 
 
-@pytest.mark.xfail(strict=True, reason="issue 23 item 3, the free push: the hand-over gentles the return "
-                                       "(5.34 -> 3.95 m/s²) but only a push a wall held is bounded "
-                                       "(docs/compliance.md)")
-def test_the_compliant_return_after_a_free_push_keeps_the_acceleration_limit():
-    """-15 N for 1 s on a compliant Wait with no wall: the arm yields, and once the push ends its
-    return keeps the 2 m/s² default from the let-go transient on (measured 3.95 m/s²)."""
-    push = Push(start=0.5, duration=1.0, force=(0.0, -15.0, 0.0))
-    result, a = run_log("Wait 4s with \\compliant-behaviour;", Scenario(pushes=(push,)))
+#: Issue 23 item 3, the unseen cases: pushes that no wall holds (the arm yields at F/D less the
+#: plan's return speed), a push into a wall then a pull away from it, and a 5 ms spike.  Measured
+#: from 40 ms after the push's end, before the hand-over covered every decay: 3.95 (5.34 with no
+#: hand-over), 5.82 and 2.82 m/s², the damper's stop and the return together.
+#: Each case: (program, pushes, whether the plan opposes the yield when the push ends).  After
+#: the pull away from the wall the plan itself heads the pull's way (it was returning from the
+#: wall), so the arm goes on by the plan's own braking distance too, within its limits.
+FREE_PUSHES = {
+    "-15 N for 1 s, no wall": ("Wait 4s with \\compliant-behaviour;", (Push(0.5, 1.0, (0.0, -15.0, 0.0)),), True),
+    "push into a wall, then a pull": ("Wait 4s with \\compliant-behaviour \\y-wall>=-0.08;",
+                                      (Push(0.5, 0.8, (0.0, -25.0, 0.0)), Push(1.3, 0.5, (0.0, 25.0, 0.0))), False),
+    "200 N for 5 ms": ("Wait 3s with \\compliant-behaviour;", (Push(0.5, 0.005, (0.0, -200.0, 0.0)),), True),
+}
+
+
+@pytest.mark.parametrize("name", list(FREE_PUSHES))
+def test_after_any_push_the_damper_stops_the_arm_and_the_return_keeps_the_acceleration_limit(name):
+    """Once the admittance's push is over (the force estimate under 1 N for good; the observer
+    lags a push's end by 1/K_O = 17 ms, a 200 N spike's estimate takes 40 ms to fall), the yield
+    stops as the damper prescribes, within the distance v M/D it would coast at the yield speed v
+    then (where the plan opposes the yield), and the return from where it stopped keeps the 2 m/s² default (measured: 2.04, 2.06 and
+    1.0 m/s², a half filter window after the stop)."""
+    source, pushes, opposed = FREE_PUSHES[name]
+    result, a = run_log(source, Scenario(pushes=pushes))
     assert result.status == "completed", result.reason
-    acc, t = filtered_acceleration(a["t"], a["tcp_pos"])
-    assert a["tcp_pos"][:, 1].min() < -0.1  # it yielded
-    assert acc[t >= push.start + push.duration + LET_GO_S].max() <= 1.05 * DEFAULT_ACCEL
+    t, p = a["t"], a["tcp_pos"]
+    u = np.asarray(pushes[-1].force) / np.linalg.norm(pushes[-1].force)
+    end = pushes[-1].start + pushes[-1].duration
+    pushed = np.linalg.norm(a["f_ext_est"][:, :3], axis=1) >= 1.0
+    over = t[pushed].max()  # the estimate's push is over
+    assert end <= over <= end + 0.06
+    along = p @ u
+    v = np.gradient(along, t)
+    k = np.searchsorted(t, over)
+    assert v[k] > 0.05  # it was yielding along the push
+    stop = np.flatnonzero((t >= over) & (v <= 0.0))[0]
+    coast = COMPLIANCE_M / COMPLIANCE_D * v[k]
+    if opposed:
+        assert along[k:].max() - along[k] <= 1.1 * coast + 1e-3, (along[k:].max() - along[k], coast)
+    acc, ta = filtered_acceleration(t, p)
+    assert acc[ta >= t[stop] + 0.01].max() <= 1.05 * DEFAULT_ACCEL, acc[ta >= t[stop] + 0.01].max()

@@ -40,7 +40,7 @@ def test_experiment_1_nominal_keeps_far_smaller_margins_than_robust(experiments)
     _, robust, b = experiments["robust"]
     margin_nominal = np.min(a["image_margin_true_px"][a["visibility_active"] == 1])
     margin_robust = np.min(b["image_margin_true_px"][b["visibility_active"] == 1])
-    assert margin_nominal < 0.5 * margin_robust  # measured 6.7 px vs 17.0 px (3.2 vs 16.9 px before issue 23 item 3)
+    assert margin_nominal < 0.5 * margin_robust  # measured 2.7 px vs 16.9 px (3.2 vs 16.9 before issue 23 item 3, 6.7 vs 17.0 with session 10's hand-over at a wall)
     # nominal walls ignore the uncertainty: under the 30 N push the TCP reaches the wall and crosses
     # it by a fraction of a millimetre (measured 0.089 mm at t = 1.416 s; the nominal campaign: more)
     assert np.min(a["tcp_pos"][:, 1]) < WALL_Y and np.min(a["elbow_pos"][:, 1]) >= WALL_Y

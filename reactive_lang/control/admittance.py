@@ -17,7 +17,13 @@ the reference ẋ_plan + Δẋ.  A shortfall first shrinks Δẋ towards zero (t
 followed: a wall, a limit), the rest goes to ẋ_plan within the plan's speed limit, so
 ẋ_plan + Δẋ tracks what the arm does and neither state winds up (docs/decisions.md, "control").
 The controller takes the admittance's own acceleration out of the trajectory generator's start
-acceleration, so the decay of Δẋ when a push ends is not mistaken for the plan's.
+acceleration, so the growth of Δẋ under a push is not mistaken for the plan's.
+
+Hand-over (issue 23 item 3): where Δẋ decays, because a push weakens or has ended, its decay
+(M/D = 50 ms, whatever the statement's limits) would be the return's acceleration.  It is handed
+over to ẋ_plan instead, so ẋ_plan + Δẋ keeps what the arm does and the generator, which plans
+from ẋ_plan, brakes the yield and starts the return within the statement's acceleration and jerk
+limits (``_hand_over``; docs/compliance.md).
 """
 
 from __future__ import annotations
@@ -48,20 +54,26 @@ class Admittance:
         self.dv = np.zeros(3)
         self.plan_vel = np.zeros(3) if plan_vel is None else np.asarray(plan_vel, float).copy()
         self.v_max = np.ascontiguousarray(np.broadcast_to(np.asarray(v_max, float), (3,)))
-        self.wound = np.zeros(3, dtype=np.bool_)
+        self.handing = np.zeros(3, dtype=np.bool_)
 
-    def step(self, force: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Advance with the estimated force μ [N]; returns (Δx, Δẋ) for the reference [m, m/s].
+    def step(self, force: np.ndarray, vel: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Advance with the estimated force μ [N] (3,); returns (Δx, Δẋ) for the reference [m, m/s].
 
-        On an axis where a push held by a wall or a limit has wound ẋ_plan and Δẋ up against each
-        other (``_hand_over``), the part of Δẋ that decays is handed over to ẋ_plan, so that the
-        plan starts its return from what the arm does instead of from its own wound-up speed.
+        ``vel`` is the compliant frame's measured linear velocity [m/s] (3,), which tells whether
+        the arm still yields (None: the filter's own ẋ_plan + Δẋ, which a wall holding the arm
+        leaves a little short of rest).
+
+        Where Δẋ decays (a push weakens or has ended), the decay is handed over to ẋ_plan at the
+        period's start (``_hand_over``), so Δẋ stays at its new value over the period and the
+        generator brakes the yield and plans the return within the statement's limits.
         """
         T = self.period
         acc = self.minv * (force - self.damping * self.dv)
-        dx = T * self.dv + 0.5 * T * T * acc
         dv = self.dv + T * acc
-        self.plan_vel = _hand_over(self.dv, dv, self.plan_vel, self.wound)
+        moving = self.plan_vel + self.dv if vel is None else np.asarray(vel, float)
+        self.plan_vel, start = _hand_over(self.dv, dv, self.plan_vel, moving, self.handing)
+        # Δẋ goes from ``start`` to ``dv`` over the period (``start`` is Δẋ_k where nothing was handed over)
+        dx = np.where(start == self.dv, T * self.dv + 0.5 * T * T * acc, 0.5 * T * (start + dv))
         self.dv = dv
         return dx, self.dv.copy()
 
@@ -75,44 +87,47 @@ class Admittance:
         self.dv, self.plan_vel = _reconcile(plan_vel_next, realised_vel, self.dv, self.v_max)
 
 
-#: An axis is wound when ẋ_plan and Δẋ oppose each other, each at least this fast [m/s] ...
-WOUND_SPEED = 0.05
-#: ... and cancel to within this fraction of the smaller of the two: the arm is held still.
-WOUND_NET = 0.2
+#: Δẋ at or above this speed [m/s] hands its decay over to ẋ_plan (``_hand_over``).  Under it
+#: stays the estimate's noise (±1 N across a push moves Δẋ by about ±0.01 m/s at D = 20 N·s/m),
+#: whose decays handed over would pump the plan, and whose own decay (at most D/M times this,
+#: 1 m/s² at M = 1 kg) the generator's braking does not need.
+HAND_OVER_SPEED = 0.05
 
 
 @njit(cache=True)
-def _hand_over(dv, dv_next, plan_vel, wound):
-    """ẋ_plan after Δẋ went from ``dv`` to ``dv_next`` [m/s] (3,); ``wound`` (3,) is updated in
-    place.
+def _hand_over(dv, dv_next, plan_vel, vel, handing):
+    """(ẋ_plan, Δẋ at the period's start) after Δẋ went from ``dv`` to ``dv_next``, with the arm
+    moving at ``vel`` [m/s] (3,) each; ``handing`` (3,) is updated in place.
 
-    A push that a wall (or a joint bound) stops leaves the arm at rest with ẋ_plan at the
-    statement's speed towards the hold pose and Δẋ equal and opposite.  When the push ends, Δẋ
-    decays in M/D, and a ẋ_plan kept at full speed would make the return jump to that speed in
-    those 50 ms, several times the statement's acceleration.  So on a wound axis (latched from
-    the moment both oppose, each at least ``WOUND_SPEED``, their sum at most ``WOUND_NET`` of the
-    smaller, until Δẋ has decayed to zero) ẋ_plan shrinks towards zero by as much as Δẋ decays,
-    never past zero: ẋ_plan + Δẋ keeps what the arm does, and the generator plans the return from
-    there within its limits.  A steady or growing push hands nothing over, and neither does an
-    axis that is not wound, so the yield under a push is unchanged.  (A free push's axis is wound
-    from the moment its Δẋ passes −ẋ_plan at the push's onset: its return is gentled, not
-    bounded; docs/compliance.md.)
+    When a push weakens or ends, Δẋ decays in M/D = 50 ms, whatever the statement's acceleration
+    limit.  Kept in the admittance, that decay was the return's acceleration: after a push a wall
+    held, from rest to the plan's full return speed (4.7 m/s²); after a free push, from the yield
+    to it (5.3 m/s²).  So the decay is split.  While the arm still moves along Δẋ, as much of it
+    as stops the arm stays in Δẋ: it is the damper stopping the yield, which the statement's
+    compliance (M, D) prescribes as it does the yield itself.  The rest, which would carry the
+    arm past rest into the return, is handed over to ẋ_plan: ẋ_plan + Δẋ keeps what the arm does,
+    and the generator, which plans from ẋ_plan, starts the return from rest within its limits.
+    An axis hands over from the moment Δẋ reaches ``HAND_OVER_SPEED`` until it has decayed
+    through zero (the part past zero is a new push's); a growth of Δẋ is the push's and stays.
     """
-    out = plan_vel.copy()
+    out, start = plan_vel.copy(), dv.copy()
     for i in range(3):
-        a, b = abs(plan_vel[i]), abs(dv[i])
-        if plan_vel[i] * dv[i] < 0.0 and a >= WOUND_SPEED and b >= WOUND_SPEED \
-                and abs(plan_vel[i] + dv[i]) <= WOUND_NET * min(a, b):
-            wound[i] = True
-        if not wound[i]:
+        before, after = dv[i], dv_next[i]
+        if abs(before) >= HAND_OVER_SPEED:
+            handing[i] = True
+        if not handing[i]:
             continue
-        if dv_next[i] * dv[i] <= 0.0:  # Δẋ has decayed through zero: the hold is over
-            wound[i] = False
-            continue
-        decay = abs(dv[i]) - abs(dv_next[i])
-        if decay > 0.0 and plan_vel[i] * dv[i] < 0.0:
-            out[i] = math.copysign(max(abs(plan_vel[i]) - decay, 0.0), plan_vel[i])
-    return out
+        kept = after if before * after > 0.0 else 0.0
+        decay = abs(before) - abs(kept)  # (a growth is the push's: it stays in Δẋ)
+        if vel[i] * before > 0.0:  # still yielding: the damper stops the yield
+            decay -= abs(vel[i])
+        if decay > 0.0:
+            handed = math.copysign(decay, before)
+            out[i] += handed
+            start[i] = before - handed
+        if kept == 0.0:
+            handing[i] = False
+    return out, start
 
 
 @njit(cache=True)

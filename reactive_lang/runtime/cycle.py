@@ -38,7 +38,9 @@ class ControlCycle:
         """The command for this cycle (``run``: the statement's latches, ``Runner.run_state``)."""
         admittance = None
         if adm is not None:
-            dx, dv_next = adm.step(sensed.force)
+            snap = sensed.snapshot
+            vel = snap.jac[snap.index(plan.frame), :3] @ snap.qd if plan.is_cartesian else None
+            dx, dv_next = adm.step(sensed.force, vel)
             plan_vel = adm.plan_vel.copy()
             admittance = (plan_vel, dx, dv_next)
         n_task = 6 if plan.is_cartesian else self.nq
