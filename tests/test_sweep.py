@@ -3,6 +3,7 @@
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import reactive_lang.runtime.sweep as sweep
@@ -108,3 +109,79 @@ def test_dask_executor_needs_a_scheduler(tmp_path, capsys):
     code = main(["sweep", str(prog), "--scenario", str(ROOT / "programs" / "scenarios" / "push_side.toml"),
                  "--trials", "1", "--out", str(tmp_path / "o"), "--executor", "dask"])
     assert code == 2 and "--scheduler" in capsys.readouterr().err
+
+
+#: ``perturb`` of the paper's scenario at seed 7, as main gave it before the objects were jittered
+#: (commit d678333): the ball's and every other draw of a ball-only scene must stay these bits.
+PAPER_SEED_7 = ((0.492006651396449, -0.13505786218414953, 0.05), 0.007897956848362087, 0.054636852551482984,
+                1.454476102951064, 0.5102742760980774, 1.7252071899905919, (3.2402891756395813, -37.008266150927966, 0.0))
+
+
+def test_a_ball_only_trial_draws_what_it_drew_before_objects_were_jittered():
+    s = sweep.perturb(load_scenario(ROOT / "programs" / "scenarios" / "paper_push.toml"), 7)
+    p = s.pushes[0]
+    assert (s.ball_pos, s.pixel_noise_px, s.camera_latency_s, s.friction_scale, p.start, p.duration, p.force) \
+        == PAPER_SEED_7 and s.objects == ()
+    # a scene with objects: its main stream's draws are the same as without them
+    stack = load_scenario(ROOT / "programs" / "scenarios" / "stack.toml")
+    a, b = sweep.perturb(stack, 7), sweep.perturb(stack.with_(objects=()), 7)
+    assert (a.ball_pos, a.pixel_noise_px, a.camera_latency_s, a.friction_scale) \
+        == (b.ball_pos, b.pixel_noise_px, b.camera_latency_s, b.friction_scale)
+
+
+#: Two boxes apart and a red ball resting on the blue one (a stack: it moves with it), a post nearby.
+TWO_BOXES = """
+[[object]]
+name = "blue_box"
+shape = "box"
+size = [0.04, 0.04, 0.02]
+pos = [0.50, -0.07, 0.02]
+color = "blue"
+[[object]]
+name = "green_box"
+shape = "box"
+size = [0.025, 0.02, 0.025]
+pos = [0.50, 0.08, 0.025]
+color = "green"
+yaw = 0.5
+[[object]]
+name = "red_ball"
+shape = "sphere"
+size = [0.02]
+pos = [0.50, -0.07, 0.06]
+color = "red"
+[[obstacle]]
+name = "post"
+shape = "capsule"
+size = [0.02, 0.1]
+pos = [0.56, 0.16, 0.1]
+[sim]
+max_time_s = 1.0
+"""
+
+
+def test_every_object_is_jittered_per_seed_the_same_for_the_same_seed(tmp_path):
+    """Each trial moves every object (the red ball with the blue box it rests on), differently per
+    seed and the same for the same seed, from the log's true positions at the start of the run;
+    heights kept, within the jitter's range, clear of each other and the post."""
+    from reactive_lang.runtime.jitter import OBJECT_GAP_M, POSITION_JITTER_M
+    from reactive_lang.sim.scenario import parse_scenario
+
+    scene = parse_scenario(TWO_BOXES, "two_boxes.toml")
+    out = sweep.run_sweep("Wait 20ms;\n", "w.rl", scene, 2, 3, 1, False, tmp_path, keep_logs=True)
+    assert [t["status"] for t in out["trials"]] == ["completed"] * 2, out["trials"]
+    again = sweep.run_trial(sweep.TrialSpec("Wait 20ms;\n", "w.rl", scene, 3, False, str(tmp_path / "again.npz")))
+    assert again["status"] == "completed"
+    first = {s: np.load(tmp_path / f"trial-{s}.npz")["object_pos"][0] for s in (3, 4)}
+    np.testing.assert_array_equal(np.load(tmp_path / "again.npz")["object_pos"][0], first[3])
+    base = np.array([o.pos for o in scene.objects])
+    blue, green, ball = range(3)
+    for s, pos in first.items():
+        moved = pos - base
+        assert np.all(np.abs(moved[:, :2]) <= POSITION_JITTER_M + 1e-4) and np.all(np.abs(moved[:, 2]) < 1e-4), s
+        assert np.all(np.linalg.norm(moved[:, :2], axis=1) > 1e-3), s  # every object moved
+        np.testing.assert_allclose(moved[ball], moved[blue], atol=1e-4)  # the stack as one
+        # clear by their upright cylinders: the boxes' half-diagonals, the post's radius
+        assert np.linalg.norm(pos[blue, :2] - pos[green, :2]) >= np.hypot(0.04, 0.04) + np.hypot(0.025, 0.02) + OBJECT_GAP_M
+        assert np.linalg.norm(pos[green, :2] - (0.56, 0.16)) >= np.hypot(0.025, 0.02) + 0.02 + OBJECT_GAP_M
+    assert np.all(np.abs(first[3] - first[4])[:, :2] > 1e-4)  # differently per seed

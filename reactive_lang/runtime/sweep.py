@@ -1,7 +1,8 @@
 """``rlang sweep``: a Monte Carlo robustness campaign over randomised scenarios.
 
 Each trial perturbs the scenario within the declared uncertainty (push magnitude, direction,
-start and duration; pixel noise and latency; plant friction; the ball's position), runs the
+start and duration; pixel noise and latency; plant friction; the ball's position and every
+object's, ``runtime/jitter.py``), runs the
 program headless in its own process, and reduces its log to the worst margin of every constraint,
 and to a task's outcomes: grasps that failed, objects dropped, and the least distance between the
 arm and the scene's obstacles, recomputed by MuJoCo from the logged joints.
@@ -25,6 +26,7 @@ from typing import Callable, Iterator
 
 import numpy as np
 
+from reactive_lang.runtime.jitter import POSITION_JITTER_M, jitter_objects
 from reactive_lang.runtime.recorder import limit_ratios, wall_margins
 from reactive_lang.sim.scenario import Push, Scenario
 
@@ -47,7 +49,9 @@ class TrialSpec:
 
 
 def perturb(base: Scenario, seed: int) -> Scenario:
-    """The base scenario with every random element drawn for this seed."""
+    """The base scenario with every random element drawn for this seed: the ball's and the pushes'
+    from ``default_rng(seed)``, the ``[[object]]`` entries' positions from a stream of their own
+    (`jitter_objects`: a scene with only the ball draws what it drew before objects were jittered)."""
     rng = np.random.default_rng(seed)
     pushes = []
     for p in base.pushes:
@@ -59,9 +63,9 @@ def perturb(base: Scenario, seed: int) -> Scenario:
         pushes.append(Push(start=max(0.0, p.start + rng.uniform(-0.1, 0.3)),
                            duration=max(0.1, p.duration * rng.uniform(0.75, 1.25)), force=force,
                            torque=p.torque, site=p.site, body=p.body))
-    ball = tuple(np.asarray(base.ball_pos) + np.append(rng.uniform(-0.02, 0.02, 2), 0.0))
+    ball = tuple(np.asarray(base.ball_pos) + np.append(rng.uniform(-POSITION_JITTER_M, POSITION_JITTER_M, 2), 0.0))
     return base.with_(
-        seed=seed, pushes=tuple(pushes), ball_pos=ball,
+        seed=seed, pushes=tuple(pushes), ball_pos=ball, objects=jitter_objects(base, ball, seed),
         pixel_noise_px=float(rng.uniform(0.0, 1.5)),
         camera_latency_s=float(rng.uniform(0.03, 0.06)),
         friction_scale=float(base.friction_scale * rng.uniform(0.8, 1.2)),
