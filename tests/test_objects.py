@@ -173,3 +173,53 @@ def test_the_session_gives_a_box_s_yaw_from_the_camera():
         assert np.isnan(session.object_yaw("red_ball"))  # a sphere
     finally:
         session.close()
+
+
+#: A green box let fall 3 cm onto a blue one: the scene put it in the air, so the height the camera
+#: would lay its top face back on is 3 cm too high (the box stacked by other means than the program).
+DROPPED = """
+seed = 3
+[[object]]
+name = "blue_box"
+shape = "box"
+size = [0.04, 0.04, 0.02]
+pos = [0.50, -0.07, 0.02]
+color = "blue"
+mass = 0.3
+[[object]]
+name = "green_box"
+shape = "box"
+size = [0.025, 0.02, 0.025]
+pos = [0.50, -0.07, 0.095]
+color = "green"
+yaw = 0.5
+mass = 0.05
+[sim]
+max_time_s = 0.45
+"""
+
+
+def test_a_box_on_a_box_is_located_at_its_height_from_its_apparent_size():
+    """The green box, fallen onto the blue one, is located within 5 mm of the log's true position
+    from the image alone (its top face's apparent size gives its height: 31.6 mm off before, laid
+    back on the height the scene gave it); the blue box under it, resting where the scene put it
+    and its top face mostly covered, keeps its resting height's estimate (within 2 mm)."""
+    from reactive_lang.sim.scenario import table_height
+
+    scene = parse_scenario(DROPPED, "dropped.toml")
+    session = Session(scene)
+    try:
+        result = session.run_program(session.load("Wait 300ms;\nMoveTo above green_box by 12cm;\n", "drop.rl"))
+        log = session.arrays()
+    finally:
+        session.close()
+    assert "maximum time" in result.reason  # (the run stops 0.15 s into the move)
+    blue, green = scene.objects
+    located = (log["statement"] == 1) & np.isfinite(log["object_pos_est"][:, 1, 0])
+    assert located.sum() > 20
+    true, est = log["object_pos"][located], log["object_pos_est"][located]
+    # the premise: it lies on the blue box, 3 cm under where the scene put it
+    np.testing.assert_allclose(true[:, 1, 2], table_height() + 2 * blue.size[2] + green.size[2], atol=1e-3)
+    assert green.pos[2] - true[0, 1, 2] > 0.029
+    assert np.linalg.norm(est[:, 1] - true[:, 1], axis=1).max() < 5e-3
+    assert np.linalg.norm(est[:, 0] - true[:, 0], axis=1).max() < 2e-3

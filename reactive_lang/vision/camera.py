@@ -3,11 +3,12 @@
 One pipeline follows one object (its ``ObjectLook``: colour, shape, size): the largest region of
 its colour (``HUE_RANGES``) is the object.  A sphere's centre comes from the region's centroid and
 area (``sphere_from_blob``).  A box's or an upright cylinder's from its top face, the brightest part
-of the region under the scene's overhead light: the ray through that face's centroid meets the
-plane of the top (the object's known height: where the scene put it) half its height above the
-centre (``solid_from_blob``); a box's yaw is the image direction of its top face's long side
-(``cv2.minAreaRect``) turned into the world through the camera's pose (``Detection.angle``,
-``CameraPipeline.yaw``).
+of the region under the scene's overhead light: its pixels are laid back on the plane of the top,
+half its height above the centre (``solid_from_blob``), at the height where it rests (where the
+scene put it, or let go), unless the face's apparent size against its known size puts it
+elsewhere (``seen_top_height``: a box on a box, or lifted, by other means); a box's yaw is the
+direction of its top face's long side there (``cv2.minAreaRect``; the same on any horizontal
+plane, ``world_yaw``, ``CameraPipeline.yaw``).
 
 Frames are taken at the scenario's rate (30 Hz) and their detections become available after its
 latency.  Between frames the features are extrapolated to the control rate, two ways:
@@ -220,10 +221,14 @@ def sphere_from_blob(cam: CameraModel, det: Detection, ball_radius: float) -> np
 def solid_from_blob(cam: CameraModel, det: Detection, look: ObjectLook, R: np.ndarray,
                     o: np.ndarray, center_z: float | None = None) -> np.ndarray | None:
     """A box's or upright cylinder's centre in the world [m] (3,): its top face's pixels laid back
-    on the plane of its top, z = ``center_z`` + its half-height, and the centre of the smallest
-    rectangle (box) or circle (cylinder) around them there is half its height above the centre
-    (the image centroid of a face seen at a slant is not its centre's image: 2 mm off at 17 cm);
-    None when the face was not seen or a ray does not go down to it.
+    on the plane of its top, and the centre of the smallest rectangle (box) or circle (cylinder)
+    around them there is half its height above the centre (the image centroid of a face seen at a
+    slant is not its centre's image: 2 mm off at 17 cm); None when the face was not seen or a ray
+    does not go down to it.
+
+    The plane is the top's where the object rests, ``center_z`` + its half-height, unless the
+    face's apparent size puts it elsewhere (``seen_top_height``: a box stacked on another, or
+    lifted, by other means than this pipeline knows of).
 
     Args:
         cam: the camera's intrinsics; det: the detection (``det.top``).
@@ -236,13 +241,105 @@ def solid_from_blob(cam: CameraModel, det: Detection, look: ObjectLook, R: np.nd
     if len(det.top_px) < 3:
         return None
     z = look.pos[2] if center_z is None else center_z
-    half = look.size[2] if look.shape == "box" else look.size[1]
+    half = _half_height(look)
     pts = _on_plane(cam, det.top_px, R, o, z + half)
     if pts is None:
         return None
+    top = seen_top_height(cam, det, look, R, o, z + half, pts)
+    if top is not None:
+        z, pts = top - half, _on_plane(cam, det.top_px, R, o, top)
+        if pts is None:
+            return None
     xy = pts[:, :2].astype(np.float32)
     center = cv2.minAreaRect(xy)[0] if look.shape == "box" else cv2.minEnclosingCircle(xy)[0]
     return np.array([center[0], center[1], z])
+
+
+def _half_height(look: ObjectLook) -> float:
+    """A box's or upright cylinder's half-height [m]."""
+    return float(look.size[2] if look.shape == "box" else look.size[1])
+
+
+#: The top face is laid back on its resting height unless its apparent size puts it further from
+#: that plane than ``height_tolerance`` of the camera's height above it (``seen_top_height``).
+#: Measured on the renderer from 0.5 to 0.85 m, the size's scale is within 0.6 % for boxes and
+#: 2.1 % for cylinders (whose top face's rim is shaded darker and partly missed) of the truth, with
+#: 68 to 560 pixels on the face; the pixel-count term follows the boundary's quantisation (its
+#: pixels' random half-pixel errors: 0.27 N^-0.75 of the scale, three of them), so that a face that
+#: rests where it is believed to keeps the plane's estimate, bit for bit.
+HEIGHT_SCALE_TOLERANCE = 0.02
+HEIGHT_SCALE_PER_PX = 0.8
+
+
+def height_tolerance(n_px: int) -> float:
+    """The fraction of the camera's height above the resting plane that a top face of ``n_px``
+    pixels must be seen off it to be laid back elsewhere; also how far the scales of its area and of
+    its outline, and a box's sides' ratio, may differ before the face counts as partly hidden."""
+    return HEIGHT_SCALE_TOLERANCE + HEIGHT_SCALE_PER_PX * n_px ** -0.75
+
+
+def seen_top_height(cam: CameraModel, det: Detection, look: ObjectLook, R: np.ndarray, o: np.ndarray,
+                    rest_top: float, pts: np.ndarray | None = None) -> float | None:
+    """The height of a box's or cylinder's top face from its apparent size [m], when that differs
+    from ``rest_top`` (where the face would be, resting) by more than ``height_tolerance``; None
+    when it does not, or when the face looks partly hidden: the scales of its area and of its
+    outline (its smallest rectangle or circle) differ, or a box's outline has not its sides' ratio,
+    by more than that tolerance (an object on the face, or in front of it, takes area and leaves
+    the outline, or shortens one side).
+
+    Laid back on a horizontal plane of height z, the face's pixels scale about the camera's foot
+    with the camera's height above it, o_z - z: a face of known area A whose laid-back area on
+    the resting plane is a is at o_z - z = s (o_z - rest_top) with s = √(A / a).  The area is the
+    sum of the pixels' footprints there (each pixel's parallelogram, by central differences), which
+    is unbiased to a fraction of a percent on MuJoCo's renders; the outline checks it.
+
+    Args:
+        cam: the camera's intrinsics; det: the detection (``det.top_px``).
+        look: the object (its ``size``: the face's known dimensions).
+        R, o: the camera's pose at capture, world_R_C (3, 3) and position [m] (3,).
+        rest_top: the height of its top face where it rests [m].
+        pts: the face's pixels laid back on that plane (N, 3) [m] (None: computed here).
+    """
+    import cv2
+
+    if pts is None:
+        pts = _on_plane(cam, det.top_px, R, o, rest_top)
+    if pts is None or len(det.top_px) < 3:
+        return None
+    area = _footprint_area(cam, det.top_px, R, o, rest_top)
+    if area is None or area <= 0:
+        return None
+    tolerance = height_tolerance(len(det.top_px))
+    xy = pts[:, :2].astype(np.float32)
+    # a whole face is convex, and the convex hull of its pixels' centres lies inside their squares
+    # (by 2-21 % of their area measured, from 560 to 49 pixels): a hull larger than the squares
+    # is a hole or a notch in the face, something on it or in front of it
+    if cv2.contourArea(cv2.convexHull(xy)) > area:
+        return None
+    if look.shape == "box":
+        known = 4.0 * look.size[0] * look.size[1]
+        (_, _), (w, h), _ = cv2.minAreaRect(xy)
+        sides = max(look.size[0], look.size[1]) / min(look.size[0], look.size[1])
+        # its sides rest on their extreme pixels: about one pixel of the √N across each uncertain
+        if min(w, h) <= 0 or abs(max(w, h) / min(w, h) / sides - 1.0) > tolerance + 2.0 / math.sqrt(len(det.top_px)):
+            return None  # a side cut short
+    else:
+        known = math.pi * look.size[0] ** 2
+    scale = math.sqrt(known / area)
+    if abs(scale - 1.0) <= tolerance:
+        return None
+    return float(o[2] - scale * (o[2] - rest_top))
+
+
+def _footprint_area(cam: CameraModel, px: np.ndarray, R: np.ndarray, o: np.ndarray, z: float) -> float | None:
+    """The area [m²] the pixels px (N, 2) [px] cover on the plane of height z [m]: the sum of each
+    pixel's parallelogram there, its sides by central differences; None when a ray does not go
+    down to the plane (camera pose as ``_on_plane``'s)."""
+    corners = [_on_plane(cam, px + step, R, o, z) for step in ((0.5, 0.0), (-0.5, 0.0), (0.0, 0.5), (0.0, -0.5))]
+    if any(c is None for c in corners):
+        return None
+    a, b = corners[0] - corners[1], corners[2] - corners[3]
+    return float(np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum())
 
 
 def _on_plane(cam: CameraModel, px: np.ndarray, R: np.ndarray, o: np.ndarray, z: float) -> np.ndarray | None:
