@@ -463,12 +463,12 @@ def sweep(program: Program, scenario: ScenarioLike, trials: int, seed: int = 0, 
 
     Trial ``i`` runs the program (with the camera) in the scenario perturbed by seed ``seed + i``
     (push magnitude, direction, start and duration; pixel noise and latency; plant friction; the
-    object's position) and reduces its log to the worst margin of every constraint.  Each trial
+    ball's and every object's position, ``runtime/jitter.py``) and reduces its log to the worst margin of every constraint.  Each trial
     depends on its seed alone: any ``jobs`` or executor gives the same rows.
 
     Args:
         program: from `compile`.
-        scenario: the base world (None, a path or a `Scenario`); its pushes are what is perturbed.
+        scenario: the base world (None, a path or a `Scenario`), which each trial perturbs.
         trials: how many trials (>= 1).
         seed: the first trial's seed.
         jobs: parallel worker processes (1: in this process).

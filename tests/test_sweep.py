@@ -114,7 +114,8 @@ def test_dask_executor_needs_a_scheduler(tmp_path, capsys):
 #: ``perturb`` of the paper's scenario at seed 7, as main gave it before the objects were jittered
 #: (commit d678333): the ball's and every other draw of a ball-only scene must stay these bits.
 PAPER_SEED_7 = ((0.492006651396449, -0.13505786218414953, 0.05), 0.007897956848362087, 0.054636852551482984,
-                1.454476102951064, 0.5102742760980774, 1.7252071899905919, (3.2402891756395813, -37.008266150927966, 0.0))
+                1.454476102951064, 0.5102742760980774, 1.7252071899905919,
+                (3.2402891756395813, -37.008266150927966, 0.0))
 
 
 def test_a_ball_only_trial_draws_what_it_drew_before_objects_were_jittered():
@@ -182,6 +183,7 @@ def test_every_object_is_jittered_per_seed_the_same_for_the_same_seed(tmp_path):
         assert np.all(np.linalg.norm(moved[:, :2], axis=1) > 1e-3), s  # every object moved
         np.testing.assert_allclose(moved[ball], moved[blue], atol=1e-4)  # the stack as one
         # clear by their upright cylinders: the boxes' half-diagonals, the post's radius
-        assert np.linalg.norm(pos[blue, :2] - pos[green, :2]) >= np.hypot(0.04, 0.04) + np.hypot(0.025, 0.02) + OBJECT_GAP_M
-        assert np.linalg.norm(pos[green, :2] - (0.56, 0.16)) >= np.hypot(0.025, 0.02) + 0.02 + OBJECT_GAP_M
+        green_r = np.hypot(0.025, 0.02)
+        assert np.linalg.norm(pos[blue, :2] - pos[green, :2]) >= np.hypot(0.04, 0.04) + green_r + OBJECT_GAP_M
+        assert np.linalg.norm(pos[green, :2] - (0.56, 0.16)) >= green_r + 0.02 + OBJECT_GAP_M
     assert np.all(np.abs(first[3] - first[4])[:, :2] > 1e-4)  # differently per seed
