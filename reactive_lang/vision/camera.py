@@ -273,8 +273,8 @@ HEIGHT_SCALE_PER_PX = 0.8
 
 def height_tolerance(n_px: int) -> float:
     """The fraction of the camera's height above the resting plane that a top face of ``n_px``
-    pixels must be seen off it to be laid back elsewhere; also how far the scales of its area and of
-    its outline, and a box's sides' ratio, may differ before the face counts as partly hidden."""
+    pixels must be seen off it to be laid back elsewhere (with 2/√N more, how far a box's sides'
+    ratio may be off its own before one side counts as cut short)."""
     return HEIGHT_SCALE_TOLERANCE + HEIGHT_SCALE_PER_PX * n_px ** -0.75
 
 
@@ -282,16 +282,16 @@ def seen_top_height(cam: CameraModel, det: Detection, look: ObjectLook, R: np.nd
                     rest_top: float, pts: np.ndarray | None = None) -> float | None:
     """The height of a box's or cylinder's top face from its apparent size [m], when that differs
     from ``rest_top`` (where the face would be, resting) by more than ``height_tolerance``; None
-    when it does not, or when the face looks partly hidden: the scales of its area and of its
-    outline (its smallest rectangle or circle) differ, or a box's outline has not its sides' ratio,
-    by more than that tolerance (an object on the face, or in front of it, takes area and leaves
-    the outline, or shortens one side).
+    when it does not, or when the face looks partly hidden: the convex hull of its pixels' centres
+    covers more than the pixels themselves (a hole or a notch: an object on the face, or in front
+    of it), or a box's smallest rectangle about them has not its sides' ratio (a side cut short).
 
     Laid back on a horizontal plane of height z, the face's pixels scale about the camera's foot
     with the camera's height above it, o_z - z: a face of known area A whose laid-back area on
     the resting plane is a is at o_z - z = s (o_z - rest_top) with s = √(A / a).  The area is the
     sum of the pixels' footprints there (each pixel's parallelogram, by central differences), which
-    is unbiased to a fraction of a percent on MuJoCo's renders; the outline checks it.
+    is unbiased to a fraction of a percent on MuJoCo's renders (the smallest rectangle, resting on
+    the extreme pixels, was off by up to 9 % for a small face).
 
     Args:
         cam: the camera's intrinsics; det: the detection (``det.top_px``).
@@ -321,7 +321,8 @@ def seen_top_height(cam: CameraModel, det: Detection, look: ObjectLook, R: np.nd
         (_, _), (w, h), _ = cv2.minAreaRect(xy)
         sides = max(look.size[0], look.size[1]) / min(look.size[0], look.size[1])
         # its sides rest on their extreme pixels: about one pixel of the √N across each uncertain
-        if min(w, h) <= 0 or abs(max(w, h) / min(w, h) / sides - 1.0) > tolerance + 2.0 / math.sqrt(len(det.top_px)):
+        loose = tolerance + 2.0 / math.sqrt(len(det.top_px))
+        if min(w, h) <= 0 or abs(max(w, h) / min(w, h) / sides - 1.0) > loose:
             return None  # a side cut short
     else:
         known = math.pi * look.size[0] ** 2
