@@ -344,3 +344,67 @@ def test_bench_with_a_scene_times_mink_with_its_collision_limit(capsys):
     assert 0 < out["peer_mink"]["collision_pairs"] <= arm * 11
     assert out["peer_mink"]["collision_pairs"] % 11 == 0  # ten obstacles and the table
     assert out["qp_size"]["constraints"] >= 7 + 12
+
+
+#: A knob (a sphere, 2 cm radius) 1.3 cm beside the fingers' straight path of a 20 cm move along y
+#: from the start: with the obstacle rows defeated the right finger runs into it.
+KNOB = "[[obstacle]]\nname = \"knob\"\nshape = \"sphere\"\nsize = [0.02]\npos = [0.32, 0.10, 0.47]\n"
+
+
+@pytest.fixture(scope="module")
+def knocked():
+    """The move past the knob with the obstacle rows made free each cycle (the family is in the
+    plan, its rows say nothing), so the arm hits it."""
+    from reactive_lang.control.constraints import free_rows
+
+    fill = Obstacles.fill
+
+    def defeated(self, ctx, block):
+        ok = fill(self, ctx, block)
+        free_rows(block)
+        return ok
+
+    sc = parse_scenario(KNOB, "knob.toml").with_(max_time_s=3.0)
+    prog = rl.compile("MoveTo here + (0, 0.20, 0) with \\speed<=0.5;", "knob.rl", scenario=sc)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(Obstacles, "fill", defeated)
+        return rl.run(prog, scenario=sc, camera=False, seed=0)
+
+
+def finger_distances(log, body):
+    """MuJoCo's distance [m] (K,) between the finger ``body``'s geoms and the knob at each logged
+    row: the logged joints, each finger at half the logged opening."""
+    sc = parse_scenario(KNOB, "knob.toml")
+    m = plant_model(default_spec(), obstacles=sc.obstacles)
+    d = mujoco.MjData(m)
+    knob = m.geom("obstacle:knob").id
+    geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == m.body(body).id and m.geom_contype[g] != 0]
+    fingers = [m.joint(j).qposadr[0] for j in default_spec().gripper.joints]
+    out = []
+    for q, width in zip(log["q"], log["gripper_width"]):
+        d.qpos[: len(q)] = q
+        d.qpos[fingers] = 0.5 * width
+        mujoco.mj_kinematics(m, d)
+        out.append(min(mujoco.mj_geomDistance(m, d, g, knob, 1.0, None) for g in geoms))
+    return np.array(out)
+
+
+def test_a_link_driven_into_an_obstacle_is_a_violation_naming_it(knocked):
+    """The obstacle family checks itself against the plant (``Obstacles.check``): the finger that
+    ran into the knob broke the clearance, reported by the depth and at the time MuJoCo's own
+    distance from the logged joints gives (a real contact, 1 cm deep), and the run that completed
+    its statement is ``violated`` with it as the reason; the other finger came inside the
+    clearance but not into contact, and is reported too."""
+    res = knocked
+    assert [s["status"] for s in res.summary["statements"]] == ["completed"]
+    hits = [e["detail"] for e in res.summary["events"] if e["kind"] == "violation"]
+    assert len(hits) == 2, hits
+    t = res.log["t"]
+    for body, hit in zip(("finger_right", "finger_left"), hits):
+        gap = finger_distances(res.log, body)
+        assert gap.min() < 0.02
+        first = t[np.argmax(gap < 0.02)]
+        assert hit == (f"{body} broke the clearance >= 2 cm from knob by {1e3 * (0.02 - gap.min()):.3g} mm "
+                       f"at t = {first:.3f} s"), hit
+    assert finger_distances(res.log, "finger_right").min() < -0.005  # a contact
+    assert res.status == "violated" and res.summary["reason"] == hits[0] + " (and 1 more violation)"

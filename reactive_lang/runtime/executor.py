@@ -384,7 +384,7 @@ class Executor:
             self._fail_missing(st, "camera features (\\visibility keeps the object in the image)", self._now)
 
     def statement_ended(self, st: CompiledStatement, result) -> None:
-        truth = LogTruth(self._rows.arrays().get, self.spec.joint_names, kinematics=self._frame_positions)
+        truth = LogTruth(self._rows.arrays().get, self.spec.joint_names, kinematics=self._frame_poses)
         found = statement_violations(truth, self._families.families, self.controller.joint_box)
         for v in found:
             self._event(v.t, "violation", v.text())
@@ -393,11 +393,15 @@ class Executor:
                                 "status": str(result.status), "reason": result.reason,
                                 "duration_s": round(result.duration_s, 4), "call": result.call})
 
-    def _frame_positions(self, q: np.ndarray, frame: str) -> np.ndarray:
-        """The world position [m] (K, 3) of a frame of the robot's model at each measured joint
-        row q (K, n): what a family checks of a frame the rows have no column of."""
+    def _frame_poses(self, q: np.ndarray, frames: tuple[str, ...], width=None) -> tuple[np.ndarray, np.ndarray]:
+        """The world poses of frames of the robot's model at each measured joint row q (K, n):
+        positions [m] (K, F, 3) and rotations (K, F, 3, 3), what a family checks of a frame the
+        rows have no column of (the fingers at the model's opening: the caller's rows have none)."""
         zero = np.zeros(self.n)
-        return np.array([self.robot.snapshot(row, zero, (frame,)).pos[0] for row in q]).reshape(-1, 3)
+        snaps = [self.robot.snapshot(row, zero, tuple(frames)) for row in q]
+        F = len(frames)
+        return (np.array([s.pos for s in snaps]).reshape(-1, F, 3),
+                np.array([s.rot for s in snaps]).reshape(-1, F, 3, 3))
 
     def _locate(self, st: CompiledStatement, snap, name: str) -> np.ndarray | None:
         """The object's world position from the caller's features at the statement's start."""

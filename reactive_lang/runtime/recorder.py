@@ -114,17 +114,25 @@ class LogTruth:
         column: a log column's rows by key, None for a key the log lacks (a dict's ``get``).
         joint_names: the robot's joints (the ``q`` columns' order).
         object_names: the scene's objects (``object_pos``'s order, the ``held`` column's indices).
-        kinematics: the plant's world position [m] (K, 3) of a frame (a site or body of its
-            model) at joints q (K, n) [rad]: the frames the log has no column of; None: none
-            but the logged ones (``KeyError``).
+        kinematics: the plant's world pose of a frame (a site or body of its model) at joints q
+            (K, n) [rad] and finger openings (K,) [m] (the log's ``gripper_width``, None without
+            that column): positions [m] (K, F, 3) and rotations (K, F, 3, 3) of frames (F,)
+            (``World.frame_poses``),
+            for the frames the log has no column of and every frame's rotation; None: only the
+            logged positions (``KeyError``).
+        geometry: the plant's own distance between a part of the robot (or a held object) and
+            an obstacle or the table at rows of the log (``World.geom_gaps``, given the rows'
+            ``q``, ``gripper_width``, ``object_pos`` and ``object_quat``, the part, the other and
+            the reach [m]); None: no geometry (``gaps`` is None).
     """
 
     def __init__(self, column: Callable[[str], np.ndarray | None], joint_names: tuple[str, ...],
                  object_names: tuple[str, ...] = (),
-                 kinematics: Callable[[np.ndarray, str], np.ndarray] | None = None):
+                 kinematics: Callable[[np.ndarray, tuple[str, ...], np.ndarray | None], tuple[np.ndarray, np.ndarray]] | None
+                 = None, geometry: Callable[..., np.ndarray] | None = None):
         self._column, self.joint_names, self.object_names = column, tuple(joint_names), tuple(object_names)
-        self._kinematics = kinematics
-        self._cache: dict[str, np.ndarray | None] = {}
+        self._kinematics, self._geometry = kinematics, geometry
+        self._cache: dict = {}  # columns by key, poses by ("<kinematics>", *frames)
         self.t = self.column("t")
 
     def column(self, key: str) -> np.ndarray | None:
@@ -136,12 +144,25 @@ class LogTruth:
         logged = self.column(f"{frame}_pos") if frame in LOGGED_FRAMES else None
         if logged is not None:
             return logged
+        return self.poses((frame,))[0][:, 0]
+
+    def poses(self, frames: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
         if self._kinematics is None:
-            raise KeyError(f"the log has no positions of frame {frame!r} and no kinematics to compute them")
-        key = f"<kinematics>{frame}"
+            raise KeyError(f"the log has no poses of frames {frames!r} and no kinematics to compute them")
+        key = ("<kinematics>",) + tuple(frames)
         if key not in self._cache:
-            self._cache[key] = self._kinematics(self.column("q"), frame)
+            self._cache[key] = self._kinematics(self.column("q"), tuple(frames), self.column("gripper_width"))
         return self._cache[key]
+
+    def gaps(self, part: str, other: str, rows: np.ndarray, reach: float) -> np.ndarray | None:
+        if self._geometry is None:
+            return None
+
+        def at(key):
+            col = self.column(key)
+            return None if col is None else col[rows]
+
+        return self._geometry(at("q"), at("gripper_width"), at("object_pos"), at("object_quat"), part, other, reach)
 
     def boxes(self, frame: str) -> tuple[np.ndarray, np.ndarray] | None:
         if frame not in LOGGED_FRAMES:
@@ -290,19 +311,22 @@ class Recorder:
         limits: the robot's joint limits (summary ratios).
         object_names: the scene's objects, in the order of ``WorldState.object_pos`` (the log's
             ``object_names``).
-        kinematics: the plant's world position [m] (K, 3) of any frame of the robot (a site or
-            body of the simulated model) at true joints q (K, n) (``World.frame_positions``): the
-            ground truth of a frame a family checks that the log has no column of
-            (``LogTruth``); None: only the logged frames.
+        kinematics: the plant's world pose of any frame of the robot (a site or body of the
+            simulated model) at true joints q (K, n) and finger openings (K,) or None
+            (``World.frame_poses``): the ground truth of a frame a family checks that the log has
+            no column of, or whose rotation it needs (``LogTruth``); None: only the logged frames.
+        geometry: the plant's own distances (``World.geom_gaps``) for the obstacle rows'
+            check (``LogTruth``); None: none.
         joint_names: the robot's joints, as violations name them (default ``joint1`` ...).
     """
 
     def __init__(self, cam: CameraModel | None, object_radius: float | tuple[float, ...], limits: JointLimits,
                  object_names: tuple[str, ...] = ("ball",),
-                 kinematics: Callable[[np.ndarray, str], np.ndarray] | None = None, joint_names: tuple[str, ...] = ()):
+                 kinematics: Callable[[np.ndarray, tuple[str, ...], np.ndarray | None], tuple[np.ndarray, np.ndarray]] | None = None,
+                 joint_names: tuple[str, ...] = (), geometry: Callable[..., np.ndarray] | None = None):
         self.cam, self.limits = cam, limits
         self.joint_names = tuple(joint_names) or tuple(f"joint{i + 1}" for i in range(len(limits.q_min)))
-        self.kinematics = kinematics
+        self.kinematics, self.geometry = kinematics, geometry
         #: the families of the running statement's plans (its violation check)
         self.families = FamiliesRun()
         self.object_names = tuple(object_names)
@@ -354,7 +378,7 @@ class Recorder:
         """The ground truth of the log's rows ``start``.. (``LogTruth``)."""
         schema = self.log.schema
         return LogTruth(lambda key: self.log.column(key, start) if key in schema else None,
-                        self.joint_names, self.object_names, self.kinematics)
+                        self.joint_names, self.object_names, self.kinematics, self.geometry)
 
     def statement_ended(self, joint_box: Checked | None = None) -> list[Violation]:
         """Check the statement's rows against the plant, family by family (``statement_violations``:

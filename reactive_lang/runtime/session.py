@@ -196,8 +196,8 @@ class Session:
                     occluder=partial(self._held_sphere, obj.name))
         self.camera = next(iter(self.cameras.values()), None)
         self.recorder = Recorder(self.cam, tuple(o.radius for o in self.scenario.scene_objects) or self.scenario.ball_radius,
-                                 self.spec.limits, self.scenario.object_names, self.world.frame_positions,
-                                 self.spec.joint_names)
+                                 self.spec.limits, self.scenario.object_names, self.world.frame_poses,
+                                 self.spec.joint_names, self.world.geom_gaps)
         self._seen: str | None = None  # the object the running statement keeps in view
         self._ws = self.world.state()
         self.sensing = Sensing(self.robot, self._frames, self.scenario.axis_mode, self.options.force, self.cameras or None,

@@ -152,6 +152,19 @@ class GroundTruth(Protocol):
         programs name them (the log's ``*_pos`` columns), or any frame or link of the robot's
         model (a site or body of its MJCF: the plant's kinematics at each row's true joints)."""
 
+    def poses(self, frames: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """The true world poses of frames or links (F,) of the robot's model at each row (the
+        plant's kinematics at the row's true joints, and in a simulated run its fingers at the
+        row's opening): positions [m] (K, F, 3) and rotation matrices (K, F, 3, 3), world from
+        frame."""
+
+    def gaps(self, part: str, other: str, rows: np.ndarray, reach: float) -> np.ndarray | None:
+        """The plant's own distance [m] between the surfaces of ``part`` (a body of the robot:
+        its geoms; ``held(<object>)``: the object) and ``other`` (an obstacle's name, or
+        ``table``) at the rows ``rows`` (R,) int (negative: they overlap; ``reach`` [m] where
+        farther), by its own geometry; None where the truth has none of them (``rl.Executor``:
+        the caller's world is not known to it)."""
+
     def boxes(self, frame: str) -> tuple[np.ndarray, np.ndarray] | None:
         """The lowest and highest world coordinates [m] (K, 3) each that ``frame`` took over the
         physics steps of each row's cycle (NaN: a row whose cycle was not stepped), or None where

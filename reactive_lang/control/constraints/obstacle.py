@@ -40,7 +40,7 @@ import math
 import numpy as np
 
 from reactive_lang.control.bounds import Uncertainty, bound_kernel, effective_variant
-from reactive_lang.control.constraints import RowContext
+from reactive_lang.control.constraints import GroundTruth, RowContext, Violation, first_breach
 from reactive_lang.control.constraints.point import point_column, point_drift
 from reactive_lang.control.constraints.wall import WALL_UNCERTAINTY
 from reactive_lang.control.qp import Block
@@ -56,6 +56,9 @@ DEFAULT_CLEARANCE_M = 0.02
 HORIZON_M = 0.15
 #: Rows a plan reserves for the nearest pairs (the QP's budget; ``Obstacles.max_rows``).
 MAX_ROWS = 12
+#: How much farther than twice the clearance the check asks the plant's distance (a part
+#: farther than that is reported at that distance: well clear) [m].
+GAP_REACH_M = 0.01
 #: Name of the table in rows, events and reasons.
 TABLE = "table"
 #: How a row's pair is named (``Obstacles.pair_name``, ``Command.active``): ``obstacle:<obstacle>/<capsule>``.
@@ -295,6 +298,38 @@ def _obstacle_rows(pos, rot, jac, jdqd, qd, e_q, link, a, b, r_cap, kind, c, h, 
     return ok, count
 
 
+@njit(cache=True)
+def _true_gaps(pos, rot, frame, a, b, r_cap, kind, c, h, r_obs, bound_r, table_ok, reach, out, work):
+    """Each pair's distance between surfaces [m] in each row, into ``out`` (K, k, m): capsule k's
+    axis ends a[k], b[k] (3,) in its frame ``frame[k]`` of the rows' poses pos (K, F, 3), rot
+    (K, F, 3, 3); +inf for a pair whose bounding volumes stay farther than ``reach`` [m] (it did
+    not come near: not measured) and for a capsule's table pair it has none of (``table_ok``);
+    NaN where its frame's pose is NaN (a held object in a row it was not held).  kind, c, h,
+    r_obs, bound_r: the obstacles' cores, radii and bounding radii (``_broad``); work: (4, 3)."""
+    A, B, X, Y = work[0], work[1], work[2], work[3]
+    for t in range(pos.shape[0]):
+        for k in range(a.shape[0]):
+            _ends(pos[t], rot[t], frame[k], a[k], b[k], A, B)
+            if not (math.isfinite(A[0]) and math.isfinite(B[0])):
+                for m in range(kind.shape[0]):
+                    out[t, k, m] = np.nan
+                continue
+            mx, my, mz = 0.5 * (A[0] + B[0]), 0.5 * (A[1] + B[1]), 0.5 * (A[2] + B[2])
+            lx, ly, lz = B[0] - A[0], B[1] - A[1], B[2] - A[2]
+            half = 0.5 * math.sqrt(lx * lx + ly * ly + lz * lz)
+            for m in range(kind.shape[0]):
+                if kind[m] == PLANE:
+                    near = table_ok[k] and min(A[2], B[2]) - c[m, 2] - r_cap[k] <= reach
+                else:
+                    dx, dy, dz = mx - c[m, 0], my - c[m, 1], mz - c[m, 2]
+                    near = math.sqrt(dx * dx + dy * dy + dz * dz) - half - r_cap[k] - bound_r[m] <= reach
+                if near:
+                    rho, _ = closest_pair(A, B, kind[m], c[m], h[m], X, Y)
+                    out[t, k, m] = rho - r_cap[k] - r_obs[m]
+                else:
+                    out[t, k, m] = np.inf
+
+
 class Obstacles:
     """Every link capsule against every obstacle and the table: one family, ``max_rows`` rows for
     the nearest pairs (module docstring).
@@ -326,6 +361,7 @@ class Obstacles:
                  table_spared: tuple[str, ...] = ()):
         caps = link_capsules(robot)
         self.obstacles = tuple(obstacles)
+        self.held = tuple(held)
         self.clearance = float(clearance)
         self.links = caps.links + ((robot.tcp,) if held and robot.tcp not in caps.links else ())
         #: the frames the rows read: the links with capsules (and the TCP, with a held object)
@@ -398,6 +434,69 @@ class Obstacles:
                 d, _ = closest_pair(ends[0], ends[1], kind, self._c[m], self._h[m], X, Y)
                 out.append((float(d - self._r[k] - self._ro[m]), self.pair_name(k, m)))
         return sorted(out)
+
+    def clearance_label(self, obstacle: int) -> str:
+        """The constraint in words for a violation of obstacle ``obstacle`` (an index into
+        ``obstacle_names``): ``clearance >= 2 cm from post``, ``... from the table``."""
+        name = "the table" if obstacle == len(self.obstacles) else self.obstacle_names[obstacle]
+        return f"clearance >= {1e2 * self.clearance:g} cm from {name}"
+
+    def check(self, truth: GroundTruth) -> list[Violation]:
+        """What the plant broke of the clearance over ``truth``'s rows: for each obstacle (the
+        table too) and each link (and each held object, ``held(<name>)``, over the rows it was
+        held), the breach of distance >= clearance: the first breach's time and the worst depth
+        (``first_breach``), the earliest first.
+
+        The distance is the plant's: between the surfaces of the link's own geoms (a held
+        object's own geom) and the obstacle's (``GroundTruth.gaps``: MuJoCo's ``mj_geomDistance``
+        in a simulated run), so that a breach is of the real part, as a wall's is of the real
+        frame at the wall's declared value, whatever margin the rows kept inside it; a contact
+        (distance < 0) is one, by the clearance and the depth.  It is measured only where the
+        family's own capsules, at the true poses (the plant's kinematics of each link at each
+        row's true joints and finger opening, ``GroundTruth.poses``; a held object's sphere about
+        its true centre, ``GroundTruth.object_pos``), came inside the clearance: they enclose
+        the geoms, so nowhere else can the part have (the fingers' boxes are up to 13 mm inside
+        their capsules at the tips).  Where the truth has no geometry (``rl.Executor``) the
+        capsules' distance stands, on the safe side.  Only the pairs whose bounding volumes came
+        within ``horizon_m`` of the clearance are measured (the rows' broad phase); checked per
+        row (cycle), not per physics step.
+        """
+        t, held = truth.t, len(self.held)
+        body = self._body[: len(self._body) - held]
+        links = tuple(dict.fromkeys(self.links[j] for j in body))
+        pos, rot = truth.poses(links)
+        frame = np.array([links.index(self.links[j]) for j in body] + [len(links) + i for i in range(held)], np.int64)
+        a, b = self._a.copy(), self._b.copy()
+        if held:  # a held object: its sphere about its true centre, where it was held (NaN elsewhere)
+            extra = np.full((len(t), held, 3), np.nan)
+            for i, h in enumerate(self.held):
+                centre = truth.object_pos(h.name)
+                if centre is not None:
+                    extra[:, i] = np.where(truth.held(h.name)[:, None], centre, np.nan)
+            pos = np.concatenate([pos, extra], axis=1)
+            rot = np.concatenate([rot, np.broadcast_to(np.eye(3), (len(t), held, 3, 3))], axis=1)
+            a[len(body):] = b[len(body):] = 0.0  # its centre is its frame's origin
+        gaps = np.empty((len(t), len(a), len(self._kind)))
+        _true_gaps(np.ascontiguousarray(pos), np.ascontiguousarray(rot), frame, a, b, self._r, self._kind, self._c,
+                   self._h, self._ro, self._bound, self._table_ok, self._params[False][HORIZON] + self.clearance,
+                   gaps, np.empty((4, 3)))
+        who = list(links) + [f"held({h.name})" for h in self.held]
+        found = []
+        for m in range(len(self._kind)):
+            for w, name in enumerate(who):
+                margin = np.fmin.reduce(gaps[:, frame == w, m], axis=1) - self.clearance  # (NaN: not held)
+                inside = np.flatnonzero(margin < 0)
+                if not len(inside):
+                    continue
+                # the capsules enclose the geoms: only where they came inside does the plant's own
+                # geometry have to say how near the real part came
+                real = truth.gaps(name, self.obstacle_names[m], inside, 2.0 * self.clearance + GAP_REACH_M)
+                if real is not None:
+                    margin[inside] = real - self.clearance
+                v = first_breach(self.clearance_label(m), name, margin, t)
+                if v is not None:
+                    found.append(v)
+        return sorted(found, key=lambda v: v.t)
 
     def link_rows(self, snapshot_frames: tuple[str, ...]) -> np.ndarray:
         """Each capsule's row in a snapshot with ``snapshot_frames`` (k,) int (``KeyError``: a link
