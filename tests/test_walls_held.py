@@ -52,6 +52,18 @@ def test_a_held_ball_keeps_the_wall_the_fingers_alone_would_pass(carried):
     assert (walls & 1).any() and not (walls & ~1).any()
 
 
+def test_the_summarys_wall_margin_counts_the_held_objects_surface(carried):
+    """``min_wall_margin_m`` is the worst of every row of the walls, the held object's included:
+    here the ball's true surface (the log's ``object_pos`` less its radius, over the rows it was
+    held), which came nearer the wall than the TCP by more than 2 cm."""
+    a = carried.log
+    rows = (a["statement"] == 1) & (a["held"] == 0)
+    surface = a["object_pos"][rows, 0, 0] - RADIUS - WALL_X
+    tcp = a["tcp_pos"][a["statement"] == 1, 0] - WALL_X
+    assert surface.min() < tcp.min() - 0.02
+    assert carried.summary["min_wall_margin_m"] == pytest.approx(float(surface.min()), abs=1e-12)
+
+
 def test_the_recorder_checks_a_held_object_from_its_true_position(carried):
     """The held row's check (``Wall.check``, as the recorder calls it) on the run's log: the
     ball's true surface against a wall 5 mm further in is a violation found at the row it first

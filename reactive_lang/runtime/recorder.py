@@ -229,9 +229,11 @@ def worst_image_margin(a: dict, cam: CameraModel | None) -> float | None:
     return min(worst, -float(cam.width + cam.height)) if len(finite) < len(margin) else worst
 
 
-def declared_wall_margins(a: dict, walls_by_statement) -> dict[str, float | None]:
+def declared_wall_margins(a: dict, walls_by_statement, radii=()) -> dict[str, float | None]:
     """Worst wall margin [m] per frame, each wall measured only over the rows of the statements
-    that declared it (``a["statement"]`` indexes ``walls_by_statement``)."""
+    that declared it (``a["statement"]`` indexes ``walls_by_statement``); with the objects' radii
+    [m] (``a["object_names"]`` order, as the log's ``held`` indexes them), also a held object's
+    surface against each wall on the hand (``wall_held_m``, ``held_wall_margins``)."""
     out: dict[str, float | None] = {}
     stmt = a["statement"]
     for i, walls in enumerate(walls_by_statement):
@@ -239,10 +241,29 @@ def declared_wall_margins(a: dict, walls_by_statement) -> dict[str, float | None
             continue
         rows = stmt == i
         part = {k: v[rows] for k, v in a.items() if k.startswith(("tcp_pos", "tool_pos", "elbow_pos"))}
-        for key, m in wall_margins(part, walls).items():
+        found = wall_margins(part, walls)
+        if len(radii) and "held" in a:
+            found |= held_wall_margins(a["held"][rows], a["object_pos"][rows], radii, walls)
+        for key, m in found.items():
             worst = [v for v in (out.get(key), m) if v is not None]
             out[key] = min(worst) if worst else None
     return out
+
+
+def held_wall_margins(held: np.ndarray, object_pos: np.ndarray, radii, walls) -> dict[str, float]:
+    """Worst margin [m] of a held object's surface (``wall_held_m``) to the walls on the hand
+    (those with the ``tcp`` or the ``tool`` among their frames: a held object keeps them, as its
+    row in the walls family does, ``Wall.held``) over the rows it was held: its true centre's
+    margin less its radius.  ``held`` (K,): the held object's index, -1 for none; ``object_pos``
+    (K, n, 3) [m]: the objects' true centres; ``radii`` (n,) [m].  {} when nothing was held or
+    no wall is on the hand."""
+    walls = [w for w in walls if set(w.frames) & {"tcp", TOOL_POINT}]
+    rows = np.flatnonzero(held >= 0)
+    if not walls or not len(rows):
+        return {}
+    centre = object_pos[rows, held[rows]]
+    radius = np.asarray(radii, float)[held[rows]]
+    return {"wall_held_m": min(float((w.margin(centre) - radius).min()) for w in walls)}
 
 
 def _wall_key(w: WallSpec) -> tuple:
@@ -485,7 +506,7 @@ class Recorder:
                 **fields) -> dict:
         """The run summary (DESIGN.md keys); ``fields`` are added as they are (scenario, nominal)."""
         a = self.log.arrays()
-        walls = [m for m in declared_wall_margins(a, self.walls_by_statement).values() if m is not None]
+        walls = [m for m in declared_wall_margins(a, self.walls_by_statement, self.radii).values() if m is not None]
         ratios = limit_ratios(a, self.limits)
         return {
             "status": str(result.status),
