@@ -86,3 +86,48 @@ def mujoco_heights(q, camera):
         mujoco.mj_forward(m, d)
         out.append(d.cam_xpos[m.camera(camera).id, 2])
     return np.array(out)
+
+
+def test_the_executor_carries_a_new_familys_frame_from_its_plans_first_cycle():
+    """``rl.Executor`` senses before it knows the plan: a statement whose family needs a frame no
+    snapshot carried yet (the hand's body: the default arm carries tcp, elbow, the eye and the
+    links up to link6) gets it in its first cycle too (before, the first cycle's snapshot lacked
+    it and the family's read failed), read at the measured joints as MuJoCo places the body, and
+    the family's check finds the floor broken by the depth MuJoCo gives.  The loop feeds the
+    executor its own command (an ideal position loop)."""
+    spec = default_spec()
+    m = plant_model(spec)
+    d = mujoco.MjData(m)
+    hand = m.body("hand").id
+
+    def hand_z(q):
+        d.qpos[: len(q)] = q
+        mujoco.mj_kinematics(m, d)
+        return float(d.xpos[hand, 2])
+
+    floor = hand_z(np.array(spec.home)) - 0.01
+    families = Settings.families
+    floors: list[Floor] = []
+
+    def with_floor(self, *args, **kwargs):
+        floors.append(Floor("hand", floor))
+        return families(self, *args, **kwargs) + (floors[-1],)
+
+    ex = rl.Executor(rl.compile("MoveTo here + (0, 0, -0.05) with \\speed<=0.5;"))
+    q, qd, fed = np.array(spec.home, float), np.zeros(7), []
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(Settings, "families", with_floor)
+        for k in range(400):
+            if ex.done:
+                break
+            fed.append(q.copy())
+            cmd = ex.step(q, qd, t=0.004 * k)
+            q, qd = cmd.q_next, cmd.qd_next
+    assert ex.done and ex.statements[0]["status"] == "completed", ex.reason
+    seen = np.array(floors[0].seen)
+    heights = np.array([hand_z(row) for row in fed[: len(seen)]])
+    assert len(seen) == len(fed) - 1  # every cycle (the last step found the program ended)
+    assert np.abs(seen - heights).max() < 1e-9
+    first = 0.004 * int(np.argmax(heights < floor))
+    assert ex.status == "violated" and ex.reason == (f"hand broke the floor z >= {floor:g} by "
+                                                     f"{1e3 * (floor - heights.min()):.3g} mm at t = {first:.3f} s")

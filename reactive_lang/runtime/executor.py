@@ -327,8 +327,8 @@ class Executor:
             return self._safe_stop(q_, qd_, now, implausible)
         if step.fresh:
             self.cycle.restart(step.plan)
+        sensed = self._sensing.carried(sensed, step.plan.constraints)  # (the frames its families read)
         cmd = self.cycle.step(sensed, step.plan, step.admittance, step.run_state)
-        self._sensing.carry(step.plan.constraints)  # (the frames its families read, from the next step)
         self._families.saw(step.plan.constraints)
         self._sensing.commanded(cmd.q_next, cmd.qd_next)
         self._last_cmd, self._last_tau = cmd, cmd.tau

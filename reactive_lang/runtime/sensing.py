@@ -8,7 +8,7 @@ external force estimate (momentum observer, or the ideal wrist sensor for compar
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable, Mapping
 
 import numpy as np
@@ -106,6 +106,25 @@ class Sensing:
         extra = [f for c in families for f in getattr(c, "needs", ()) if f not in self.frames]
         if extra:
             self.frames = self.frames + tuple(dict.fromkeys(extra))
+
+    def carried(self, sensed: Sensed, families: tuple) -> Sensed:
+        """``sensed`` with every frame ``families`` read (``carry``): itself where its snapshot
+        has them, else with the control snapshot taken again at the same joint state with the
+        frames added (their tracking error zero, as every frame's beyond the arm's).  For a loop
+        that senses before it knows the plan (``rl.Executor``): the plan's first cycle has its
+        families' frames."""
+        self.carry(families)
+        snap = sensed.snapshot
+        if snap.frame_names == self.frames:
+            return sensed
+        s0 = time.perf_counter()
+        again = self.robot.snapshot(snap.q, snap.qd, self.frames)
+        tracking = sensed.tracking
+        if tracking is not None:
+            tracking = np.zeros_like(again.pos)
+            tracking[: len(sensed.tracking)] = sensed.tracking
+        return replace(sensed, snapshot=again, tracking=tracking,
+                       snapshot_us=sensed.snapshot_us + (time.perf_counter() - s0) * 1e6)
 
     def control_state(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The joint state Algorithm 1 runs on.
