@@ -31,6 +31,10 @@ a base link over the table, turning about the vertical).  The QP's row count is 
 of what is near, not of the whole scene.  Each row's current pair is written into
 ``RunState.labels`` (row label -> ``obstacle:<name>/<link capsule>``), so that a blocked move's
 reason and the controller's active set name the obstacle, not a row number.
+
+The family checks itself (``Obstacles.check``): the real parts' distance below the clearance in
+the plant's ground truth is a violation, measured by the plant's own geometry where the capsules
+at the true poses say a part may have come that near.
 """
 
 from __future__ import annotations
