@@ -111,6 +111,8 @@ def test_a_held_ball_keeps_the_clearance_from_an_obstacle_as_the_links_do():
     assert ball[-1, 2] > 0.10  # still carried, at the block's height (its top at 0.12 m)
     gap = (ball[:, 0] - sc.ball_radius) - (0.37 + 0.03)  # the ball's surface to the block's face
     assert gap.min() >= 0.02 - 1e-3, f"the held ball came {1e3 * gap.min():.1f} mm from the block"
+    # and the family's own check against the plant (the ball's geom, every link's) found nothing broken
+    assert not [e for e in res.summary["events"] if e["kind"] == "violation"]
 
 
 def test_a_move_to_just_above_the_table_keeps_every_link_off_it():
@@ -408,3 +410,82 @@ def test_a_link_driven_into_an_obstacle_is_a_violation_naming_it(knocked):
                        f"at t = {first:.3f} s"), hit
     assert finger_distances(res.log, "finger_right").min() < -0.005  # a contact
     assert res.status == "violated" and res.summary["reason"] == hits[0] + " (and 1 more violation)"
+
+
+class _Truth:
+    """A ground truth of three rows for ``Obstacles.check``: the arm at rest at ``q``, the ball's
+    true centres, whether it was held, and the plant's distances (``gaps``; None: no geometry),
+    recording what it was asked."""
+
+    def __init__(self, q, ball, held, gaps=None):
+        self.t = 0.004 * np.arange(len(ball))
+        self.robot, self.q, self.ball, self._held, self._gaps = RobotModel(default_spec()), q, ball, held, gaps
+        self.asked = []
+
+    def poses(self, frames):
+        snap = self.robot.snapshot(self.q, np.zeros(7), tuple(frames))
+        return (np.broadcast_to(snap.pos, (len(self.t), *snap.pos.shape)),
+                np.broadcast_to(snap.rot, (len(self.t), *snap.rot.shape)))
+
+    def object_pos(self, name):
+        return self.ball if name == "ball" else None
+
+    def held(self, name):
+        return self._held
+
+    def gaps(self, part, other, rows, reach):
+        self.asked.append((part, other, rows.tolist()))
+        return None if self._gaps is None else self._gaps[rows]
+
+
+def test_a_held_objects_clearance_is_checked_from_its_true_centre_while_held():
+    """``Obstacles.check`` on a held ball (a 3 cm sphere) beside a block far from the arm: its
+    true centre 1 cm from the block's face (inside the 2 cm clearance) is a breach only in the rows
+    it was held; the plant's own distance is asked for those rows alone and, where it has one,
+    decides the depth; without one (``rl.Executor``) the sphere's closed form stands."""
+    from reactive_lang.robot.geometry import HeldObject
+
+    block = Obstacle("block", "box", (0.05, 0.05, 0.05), (-0.6, 0.0, 0.3))
+    fam = Obstacles((block,), default_spec(), None, held=(HeldObject("ball", np.zeros(3), 0.03),))
+    face = -0.6 + 0.05
+    ball = np.array([[face + 0.03 + 0.005, 0.0, 0.3], [face + 0.03 + 0.01, 0.0, 0.3], [face + 0.03 + 0.05, 0.0, 0.3]])
+    held = np.array([False, True, True])
+    q = np.array(default_spec().home, float)
+    truth = _Truth(q, ball, held)
+    (v,) = fam.check(truth)
+    assert (v.constraint, v.link, v.t) == ("clearance >= 2 cm from block", "held(ball)", 0.004)
+    assert v.amount == pytest.approx(10.0, abs=1e-9)
+    assert truth.asked == [("held(ball)", "block", [1])]
+    real = _Truth(q, ball, held, gaps=np.array([0.0, 0.015, 0.05]))
+    (v,) = fam.check(real)
+    assert v.amount == pytest.approx(5.0, abs=1e-9) and v.t == 0.004
+    assert fam.check(_Truth(q, ball, held, gaps=np.array([0.0, 0.025, 0.05]))) == []  # the real object kept it
+
+
+def test_the_plants_distance_of_a_held_object_is_its_geom_at_its_logged_pose():
+    """``World.geom_gaps`` (the simulated run's ``GroundTruth.gaps``) puts a free object where
+    the rows say it was: a ball (3 cm radius) beside a box's face is at its centre's distance
+    less the radius; a finger at the start pose is as far from the table as MuJoCo's own
+    distance with the fingers at half the opening."""
+    from reactive_lang.sim.world import World
+
+    text = (ROOT / "programs" / "scenarios" / "pick_place.toml").read_text()
+    sc = parse_scenario(text + '[[obstacle]]\nname = "block"\nshape = "box"\nsize = [0.05, 0.05, 0.05]\n'
+                        'pos = [-0.6, 0.0, 0.3]\n', "gaps.toml")
+    world = World(sc)
+    q = np.tile(np.array(default_spec().home, float), (2, 1))
+    centre = np.array([[[-0.55 + 0.03 + 0.007, 0.0, 0.3]], [[-0.55 + 0.03 + 0.02, 0.01, 0.31]]])
+    quat = np.tile([1.0, 0.0, 0.0, 0.0], (2, 1, 1))
+    gaps = world.geom_gaps(q, np.array([0.04, 0.08]), centre, quat, "held(ball)", "block", 1.0)
+    assert gaps == pytest.approx([0.007, 0.02], abs=1e-9)
+    table = world.geom_gaps(q, np.array([0.04, 0.08]), centre, quat, "finger_left", "table", 1.0)
+    m = plant_model(default_spec(), obstacles=sc.obstacles)
+    d = mujoco.MjData(m)
+    fingers = [m.joint(j).qposadr[0] for j in default_spec().gripper.joints]
+    finger = [g for g in range(m.ngeom) if m.geom_bodyid[g] == m.body("finger_left").id and m.geom_contype[g]]
+    for k, width in enumerate((0.04, 0.08)):
+        d.qpos[:7] = q[k]
+        d.qpos[fingers] = 0.5 * width
+        mujoco.mj_kinematics(m, d)
+        assert table[k] == pytest.approx(min(mujoco.mj_geomDistance(m, d, g, m.geom("floor").id, 1.0, None)
+                                             for g in finger), abs=1e-12)
