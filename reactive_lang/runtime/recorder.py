@@ -162,7 +162,11 @@ class LogTruth:
             col = self.column(key)
             return None if col is None else col[rows]
 
-        return self._geometry(at("q"), at("gripper_width"), at("object_pos"), at("object_quat"), part, other, reach)
+        try:
+            return self._geometry(at("q"), at("gripper_width"), at("object_pos"), at("object_quat"), part, other,
+                                  reach)
+        except KeyError:  # the plant has no such part (no geometry of it: the family's own stands)
+            return None
 
     def boxes(self, frame: str) -> tuple[np.ndarray, np.ndarray] | None:
         if frame not in LOGGED_FRAMES:

@@ -529,15 +529,37 @@ class World:
         return self.state()
 
     # ------------------------------------------------------------------ rendering
+    def _posed(self, q: np.ndarray, width: np.ndarray | None, object_pos: np.ndarray | None = None,
+               object_quat: np.ndarray | None = None):
+        """A copy of the plant's data at each row of the arm's joints ``q`` (K, n) [rad], its
+        kinematics computed (``mj_kinematics``), as ``(k, data)``: each finger joint at an equal
+        share of the row's opening ``width`` (K,) [m] (NaN rows, or None: as they are now), each
+        free object at its pose ``object_pos`` (K, n, 3) [m], ``object_quat`` (K, n, 4) where
+        given and finite; the plant's other joints as they are now (the data is reused)."""
+        m = self.model
+        data = mujoco.MjData(m)
+        data.qpos[:] = self.data.qpos
+        fingers = self._fingers if self.gripper is not None and width is not None else None
+        free = [int(m.jnt_qposadr[m.body_jntadr[b]]) if m.body_jntnum[b] and
+                m.jnt_type[m.body_jntadr[b]] == mujoco.mjtJoint.mjJNT_FREE else -1 for b in self._bodies]
+        posed = object_pos is not None and object_quat is not None
+        for k, row in enumerate(np.asarray(q, float).reshape(-1, self.nq)):
+            data.qpos[: self.nq] = row
+            if fingers is not None and np.isfinite(width[k]):
+                data.qpos[fingers] = np.clip(width[k] / len(fingers), self._finger_lo, self._finger_hi)
+            for i, adr in enumerate(free if posed else ()):
+                if adr >= 0 and np.all(np.isfinite(object_pos[k, i])):
+                    data.qpos[adr: adr + 3], data.qpos[adr + 3: adr + 7] = object_pos[k, i], object_quat[k, i]
+            mujoco.mj_kinematics(m, data)
+            yield k, data
+
     def frame_poses(self, q: np.ndarray, frames: tuple[str, ...],
                     width: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """MuJoCo's world poses of the plant's sites, bodies or cameras ``frames`` (each looked up
         in that order: ``tcp``, ``elbow``; any link; ``eye``) at each row of the arm's joints
-        ``q`` (K, n) [rad]: the ground truth of a frame the log has no column of
-        (``runtime.recorder.LogTruth``), from MuJoCo's own kinematics.  With ``width`` (K,) [m],
-        the opening between the finger pads in each row (the log's ``gripper_width``), each
-        finger joint is at an equal share of it (NaN rows: as they are now); the plant's other
-        joints are as they are now.
+        ``q`` (K, n) [rad], the fingers at the rows' opening ``width`` (K,) [m] (the log's
+        ``gripper_width``; ``_posed``): the ground truth of a frame the log has no column of, or
+        of its rotation (``runtime.recorder.LogTruth``), from MuJoCo's own kinematics.
 
         Returns:
             positions [m] (K, F, 3) and rotation matrices (K, F, 3, 3), world from frame.
@@ -555,21 +577,14 @@ class World:
                     continue
             else:
                 raise KeyError(f"the plant of {self.spec.name} has no site, body or camera {frame!r}")
-        data = mujoco.MjData(self.model)
-        data.qpos[:] = self.data.qpos
-        arrays = {"site": (data.site_xpos, data.site_xmat), "body": (data.xpos, data.xmat),
-                  "camera": (data.cam_xpos, data.cam_xmat)}
-        q = np.asarray(q, float).reshape(-1, self.nq)
-        fingers = self._fingers if self.gripper is not None and width is not None else None
         camera = any(kind == "camera" for kind, _ in where)
+        q = np.asarray(q, float).reshape(-1, self.nq)
         pos, rot = np.empty((len(q), len(where), 3)), np.empty((len(q), len(where), 3, 3))
-        for k, row in enumerate(q):
-            data.qpos[: self.nq] = row
-            if fingers is not None and np.isfinite(width[k]):
-                data.qpos[fingers] = np.clip(width[k] / len(fingers), self._finger_lo, self._finger_hi)
-            mujoco.mj_kinematics(self.model, data)
+        for k, data in self._posed(q, width):
             if camera:
                 mujoco.mj_camlight(self.model, data)
+            arrays = {"site": (data.site_xpos, data.site_xmat), "body": (data.xpos, data.xmat),
+                      "camera": (data.cam_xpos, data.cam_xmat)}
             for f, (kind, index) in enumerate(where):
                 p, r = arrays[kind]
                 pos[k, f], rot[k, f] = p[index], r[index].reshape(3, 3)
@@ -580,10 +595,10 @@ class World:
         """MuJoCo's own distance [m] (K,) between the surfaces of ``part`` and ``other`` at each
         row of the arm's joints ``q`` (K, n) [rad] (``mj_geomDistance``, the least over
         ``part``'s colliding geoms; negative: they overlap by that much; ``reach`` where they
-        are farther than ``reach`` [m] apart).  The fingers at the rows' opening ``width`` (K,)
-        [m] (``frame_poses``), the free objects at their true poses ``object_pos`` (K, n, 3)
-        [m] and ``object_quat`` (K, n, 4) where given (the log's columns); the plant's other
-        joints as they are now.  The ground truth of the obstacle rows (``runtime.recorder.LogTruth``).
+        are farther than ``reach`` [m] apart), the fingers at the rows' opening ``width`` (K,)
+        [m] and the free objects at their true poses ``object_pos`` (K, n, 3) [m],
+        ``object_quat`` (K, n, 4) (the log's columns; ``_posed``): the ground truth of the
+        obstacle rows (``runtime.recorder.LogTruth``).
 
         Args:
             part: a body of the robot (its geoms that collide), or ``held(<object>)``: the
@@ -591,7 +606,7 @@ class World:
             other: an obstacle's name (the geom ``obstacle:<name>``) or ``table`` (the ``floor``).
 
         Raises:
-            KeyError: the plant has no such body, object or obstacle.
+            KeyError: the plant has no such body (or none of its geoms collides), object or obstacle.
         """
         m = self.model
         if part.startswith("held(") and part.endswith(")"):
@@ -600,23 +615,11 @@ class World:
             body = m.body(part).id
             geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == body
                      and (m.geom_contype[g] != 0 or m.geom_conaffinity[g] != 0)]
+            if not geoms:
+                raise KeyError(f"no geom of the plant's body {part!r} collides")
         target = m.geom("floor" if other == "table" else f"obstacle:{other}").id
-        data = mujoco.MjData(m)
-        data.qpos[:] = self.data.qpos
-        q = np.asarray(q, float).reshape(-1, self.nq)
-        fingers = self._fingers if self.gripper is not None and width is not None else None
-        free = [int(m.jnt_qposadr[m.body_jntadr[b]]) if m.body_jntnum[b] and
-                m.jnt_type[m.body_jntadr[b]] == mujoco.mjtJoint.mjJNT_FREE else -1 for b in self._bodies]
-        out = np.empty(len(q))
-        for k, row in enumerate(q):
-            data.qpos[: self.nq] = row
-            if fingers is not None and np.isfinite(width[k]):
-                data.qpos[fingers] = np.clip(width[k] / len(fingers), self._finger_lo, self._finger_hi)
-            if object_pos is not None and object_quat is not None:
-                for i, adr in enumerate(free):
-                    if adr >= 0 and np.all(np.isfinite(object_pos[k, i])):
-                        data.qpos[adr: adr + 3], data.qpos[adr + 3: adr + 7] = object_pos[k, i], object_quat[k, i]
-            mujoco.mj_kinematics(m, data)
+        out = np.empty(len(np.asarray(q).reshape(-1, self.nq)))
+        for k, data in self._posed(q, width, object_pos, object_quat):
             out[k] = min(mujoco.mj_geomDistance(m, data, g, target, reach, None) for g in geoms)
         return out
 

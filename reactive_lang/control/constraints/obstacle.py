@@ -462,8 +462,8 @@ class Obstacles:
         the geoms, so nowhere else can the part have (the fingers' boxes are up to 13 mm inside
         their capsules at the tips).  Where the truth has no geometry (``rl.Executor``) the
         capsules' distance stands, on the safe side.  Only the pairs whose bounding volumes came
-        within ``horizon_m`` of the clearance are measured (the rows' broad phase); checked per
-        row (cycle), not per physics step.
+        within the clearance are measured (the rows' broad phase: the others cannot have);
+        checked per row (cycle), not per physics step.
         """
         t, held = truth.t, len(self.held)
         body = self._body[: len(self._body) - held]
@@ -482,8 +482,7 @@ class Obstacles:
             a[len(body):] = b[len(body):] = 0.0  # its centre is its frame's origin
         gaps = np.empty((len(t), len(a), len(self._kind)))
         _true_gaps(np.ascontiguousarray(pos), np.ascontiguousarray(rot), frame, a, b, self._r, self._kind, self._c,
-                   self._h, self._ro, self._bound, self._table_ok, self._params[False][HORIZON] + self.clearance,
-                   gaps, np.empty((4, 3)))
+                   self._h, self._ro, self._bound, self._table_ok, self.clearance, gaps, np.empty((4, 3)))
         who = list(links) + [f"held({h.name})" for h in self.held]
         found = []
         for m in range(len(self._kind)):
