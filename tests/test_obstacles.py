@@ -2,6 +2,7 @@
 (control/constraints/obstacle.py) checked against MuJoCo's own distance function, finite
 differences and a simulated worst case."""
 
+import functools
 from pathlib import Path
 
 from reactive_lang.mjgl import mujoco
@@ -412,6 +413,11 @@ def test_a_link_driven_into_an_obstacle_is_a_violation_naming_it(knocked):
     assert res.status == "violated" and res.summary["reason"] == hits[0] + " (and 1 more violation)"
 
 
+@functools.cache
+def _robot():
+    return RobotModel(default_spec())
+
+
 class _Truth:
     """A ground truth of three rows for ``Obstacles.check``: the arm at rest at ``q``, the ball's
     true centres, whether it was held, and the plant's distances (``gaps``; None: no geometry),
@@ -419,11 +425,11 @@ class _Truth:
 
     def __init__(self, q, ball, held, gaps=None):
         self.t = 0.004 * np.arange(len(ball))
-        self.robot, self.q, self.ball, self._held, self._gaps = RobotModel(default_spec()), q, ball, held, gaps
+        self.q, self.ball, self._held, self._gaps = q, ball, held, gaps
         self.asked = []
 
     def poses(self, frames):
-        snap = self.robot.snapshot(self.q, np.zeros(7), tuple(frames))
+        snap = _robot().snapshot(self.q, np.zeros(7), tuple(frames))
         return (np.broadcast_to(snap.pos, (len(self.t), *snap.pos.shape)),
                 np.broadcast_to(snap.rot, (len(self.t), *snap.rot.shape)))
 
