@@ -34,6 +34,9 @@ PLAN_SAMPLE_CYCLES = 50
 #: The frames the log keeps as ``<frame>_pos`` columns (programs' names: the TCP, the elbow, the
 #: active tool's point), which ``LogTruth.positions`` reads.
 LOGGED_FRAMES = ("tcp", "elbow", "tool")
+#: The plant's poses of frames at logged joints and finger openings (``World.frame_poses``):
+#: (q (K, n), frames (F,), width (K,) or None) -> (positions (K, F, 3), rotations (K, F, 3, 3)).
+Kinematics = Callable[[np.ndarray, tuple, "np.ndarray | None"], tuple]
 
 
 def _quat(rot: np.ndarray) -> np.ndarray:
@@ -117,9 +120,8 @@ class LogTruth:
         kinematics: the plant's world pose of a frame (a site or body of its model) at joints q
             (K, n) [rad] and finger openings (K,) [m] (the log's ``gripper_width``, None without
             that column): positions [m] (K, F, 3) and rotations (K, F, 3, 3) of frames (F,)
-            (``World.frame_poses``),
-            for the frames the log has no column of and every frame's rotation; None: only the
-            logged positions (``KeyError``).
+            (``World.frame_poses``), for the frames the log has no column of and every frame's
+            rotation; None: only the logged positions (``KeyError``).
         geometry: the plant's own distance between a part of the robot (or a held object) and
             an obstacle or the table at rows of the log (``World.geom_gaps``, given the rows'
             ``q``, ``gripper_width``, ``object_pos`` and ``object_quat``, the part, the other and
@@ -128,8 +130,7 @@ class LogTruth:
 
     def __init__(self, column: Callable[[str], np.ndarray | None], joint_names: tuple[str, ...],
                  object_names: tuple[str, ...] = (),
-                 kinematics: Callable[[np.ndarray, tuple[str, ...], np.ndarray | None], tuple[np.ndarray, np.ndarray]] | None
-                 = None, geometry: Callable[..., np.ndarray] | None = None):
+                 kinematics: Kinematics | None = None, geometry: Callable[..., np.ndarray] | None = None):
         self._column, self.joint_names, self.object_names = column, tuple(joint_names), tuple(object_names)
         self._kinematics, self._geometry = kinematics, geometry
         self._cache: dict = {}  # columns by key, poses by ("<kinematics>", *frames)
@@ -347,8 +348,8 @@ class Recorder:
 
     def __init__(self, cam: CameraModel | None, object_radius: float | tuple[float, ...], limits: JointLimits,
                  object_names: tuple[str, ...] = ("ball",),
-                 kinematics: Callable[[np.ndarray, tuple[str, ...], np.ndarray | None], tuple[np.ndarray, np.ndarray]] | None = None,
-                 joint_names: tuple[str, ...] = (), geometry: Callable[..., np.ndarray] | None = None):
+                 kinematics: Kinematics | None = None, joint_names: tuple[str, ...] = (),
+                 geometry: Callable[..., np.ndarray] | None = None):
         self.cam, self.limits = cam, limits
         self.joint_names = tuple(joint_names) or tuple(f"joint{i + 1}" for i in range(len(limits.q_min)))
         self.kinematics, self.geometry = kinematics, geometry
