@@ -495,3 +495,27 @@ def test_the_plants_distance_of_a_held_object_is_its_geom_at_its_logged_pose():
         mujoco.mj_kinematics(m, d)
         assert table[k] == pytest.approx(min(mujoco.mj_geomDistance(m, d, g, m.geom("floor").id, 1.0, None)
                                              for g in finger), abs=1e-12)
+
+
+def test_the_tables_clearance_is_checked_for_every_link_whose_height_a_joint_moves():
+    """The table in ``Obstacles.check``: with its surface 1 cm under the second link's capsules
+    at the start pose, that link broke the table's 2 cm clearance by 1 cm (the capsules' distance,
+    where the truth has no geometry), and the plant's distance was asked for it alone; the first
+    link, turning about the vertical only (``level_links``), has no pair with the table, though
+    the table is above its lowest point: its height is the robot's build, no row keeps it."""
+    q = np.array(default_spec().home, float)
+    caps = link_capsules(default_spec())
+    snap = _robot().snapshot(q, np.zeros(7), caps.links)
+    lowest = {}
+    for k in range(len(caps.names)):
+        link = caps.links[caps.body[k]]
+        i = snap.frame_names.index(link)
+        ends = snap.pos[i] + np.stack([caps.a[k], caps.b[k]]) @ snap.rot[i].T
+        lowest[link] = min(lowest.get(link, np.inf), ends[:, 2].min() - caps.radius[k])
+    table = lowest["link2"] - 0.01
+    assert lowest["link1"] < table and sorted(lowest.values())[2] > table + 0.2  # link1, link2, then far above
+    truth = _Truth(q, np.full((3, 3), np.nan), np.zeros(3, bool))
+    (v,) = Obstacles((), default_spec(), table).check(truth)
+    assert (v.constraint, v.link, v.t) == ("clearance >= 2 cm from the table", "link2", 0.0)
+    assert v.amount == pytest.approx(10.0, abs=1e-9)
+    assert [(part, other) for part, other, rows in truth.asked] == [("link2", "table")]

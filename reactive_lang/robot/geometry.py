@@ -240,3 +240,28 @@ def finger_links(spec: RobotSpec) -> tuple[str, ...]:
         return ()
     m = spec.mujoco_model()
     return tuple(m.body(int(m.joint(j).bodyid[0])).name for j in g.joints)
+
+
+def level_links(spec: RobotSpec) -> tuple[str, ...]:
+    """The moving bodies whose height no joint changes (every joint between them and the world a
+    hinge about the vertical, as the default arm's first link): their distance to a table is the
+    robot's build, which no row can keep and no motion break (``Obstacles``: no table pair).
+    Cached on the spec."""
+    from reactive_lang.mjgl import mujoco
+
+    cached = spec.cached("level_links")
+    if cached is not None:
+        return cached
+    model = _collision_model(spec)
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    out = []
+    for b in range(1, model.nbody):
+        chain, body = [], b
+        while body != 0:
+            chain += range(model.body_jntadr[body], model.body_jntadr[body] + model.body_jntnum[body])
+            body = model.body_parentid[body]
+        if chain and all(model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE and abs(data.xaxis[j, 2]) > 1 - 1e-9
+                         for j in chain):
+            out.append(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b))
+    return spec.keep("level_links", tuple(out))

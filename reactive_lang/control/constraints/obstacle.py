@@ -25,8 +25,9 @@ so d >= clearance holds for every admissible next state under the declared uncer
 
 Broad phase: only the pairs whose bounding spheres (the table: the capsule's lowest point) come
 within ``horizon_m`` of the clearance are measured, and the nearest ``max_rows`` of those get rows;
-the family's other rows are free (E = 0), and so is a pair whose distance no joint moves (E = 0:
-a base link over the table, turning about the vertical).  The QP's row count is fixed per plan (``QpLayout``), so
+the family's other rows are free (E = 0), and so is a pair whose distance no joint moves (E = 0).
+A link turning about the vertical only (``geometry.level_links``: the first link) has no pair with
+the table at all: its height is the robot's build.  The QP's row count is fixed per plan (``QpLayout``), so
 ``max_rows`` is its budget: the work per cycle is the broad phase (cheap, per pair) plus the rows
 of what is near, not of the whole scene.  Each row's current pair is written into
 ``RunState.labels`` (row label -> ``obstacle:<name>/<link capsule>``), so that a blocked move's
@@ -49,7 +50,7 @@ from reactive_lang.control.constraints.point import point_column, point_drift
 from reactive_lang.control.constraints.wall import WALL_UNCERTAINTY
 from reactive_lang.control.qp import Block
 from reactive_lang.jit import njit
-from reactive_lang.robot.geometry import HeldObject, Obstacle, link_capsules
+from reactive_lang.robot.geometry import HeldObject, Obstacle, level_links, link_capsules
 from reactive_lang.robot.spec import RobotSpec
 
 #: Default clearance between any link and any obstacle or the table [m] (``\clearance``).
@@ -403,7 +404,7 @@ class Obstacles:
             p[DP], p[DV], p[NU_P], p[NU_V], p[DA] = (0.0,) * 5 if nominal else (unc.dp, unc.dv, unc.nu_p, unc.nu_v,
                                                                                  unc.da)
             self._params[nominal] = p
-        spared = set(table_spared)
+        spared = set(table_spared) | set(level_links(robot))  # (a level link: no joint moves its height)
         self._table_ok = np.array([self.links[j] not in spared for j in caps.body] + [False] * len(held), np.bool_)
         pairs = len(self._r) * len(self._kind)
         self._cand = np.empty((3, max(pairs, 1)))
