@@ -34,6 +34,9 @@ PLAN_SAMPLE_CYCLES = 50
 #: The frames the log keeps as ``<frame>_pos`` columns (programs' names: the TCP, the elbow, the
 #: active tool's point), which ``LogTruth.positions`` reads.
 LOGGED_FRAMES = ("tcp", "elbow", "tool")
+#: The plant's poses of frames at logged joints and finger openings (``World.frame_poses``):
+#: (q (K, n), frames (F,), width (K,) or None) -> (positions (K, F, 3), rotations (K, F, 3, 3)).
+Kinematics = Callable[[np.ndarray, tuple, "np.ndarray | None"], tuple]
 
 
 def _quat(rot: np.ndarray) -> np.ndarray:
@@ -114,17 +117,23 @@ class LogTruth:
         column: a log column's rows by key, None for a key the log lacks (a dict's ``get``).
         joint_names: the robot's joints (the ``q`` columns' order).
         object_names: the scene's objects (``object_pos``'s order, the ``held`` column's indices).
-        kinematics: the plant's world position [m] (K, 3) of a frame (a site or body of its
-            model) at joints q (K, n) [rad]: the frames the log has no column of; None: none
-            but the logged ones (``KeyError``).
+        kinematics: the plant's world pose of a frame (a site or body of its model) at joints q
+            (K, n) [rad] and finger openings (K,) [m] (the log's ``gripper_width``, None without
+            that column): positions [m] (K, F, 3) and rotations (K, F, 3, 3) of frames (F,)
+            (``World.frame_poses``), for the frames the log has no column of and every frame's
+            rotation; None: only the logged positions (``KeyError``).
+        geometry: the plant's own distance between a part of the robot (or a held object) and
+            an obstacle or the table at rows of the log (``World.geom_gaps``, given the rows'
+            ``q``, ``gripper_width``, ``object_pos`` and ``object_quat``, the part, the other and
+            the reach [m]); None: no geometry (``gaps`` is None).
     """
 
     def __init__(self, column: Callable[[str], np.ndarray | None], joint_names: tuple[str, ...],
                  object_names: tuple[str, ...] = (),
-                 kinematics: Callable[[np.ndarray, str], np.ndarray] | None = None):
+                 kinematics: Kinematics | None = None, geometry: Callable[..., np.ndarray] | None = None):
         self._column, self.joint_names, self.object_names = column, tuple(joint_names), tuple(object_names)
-        self._kinematics = kinematics
-        self._cache: dict[str, np.ndarray | None] = {}
+        self._kinematics, self._geometry = kinematics, geometry
+        self._cache: dict = {}  # columns by key, poses by ("<kinematics>", *frames)
         self.t = self.column("t")
 
     def column(self, key: str) -> np.ndarray | None:
@@ -136,12 +145,29 @@ class LogTruth:
         logged = self.column(f"{frame}_pos") if frame in LOGGED_FRAMES else None
         if logged is not None:
             return logged
+        return self.poses((frame,))[0][:, 0]
+
+    def poses(self, frames: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
         if self._kinematics is None:
-            raise KeyError(f"the log has no positions of frame {frame!r} and no kinematics to compute them")
-        key = f"<kinematics>{frame}"
+            raise KeyError(f"the log has no poses of frames {frames!r} and no kinematics to compute them")
+        key = ("<kinematics>",) + tuple(frames)
         if key not in self._cache:
-            self._cache[key] = self._kinematics(self.column("q"), frame)
+            self._cache[key] = self._kinematics(self.column("q"), tuple(frames), self.column("gripper_width"))
         return self._cache[key]
+
+    def gaps(self, part: str, other: str, rows: np.ndarray, reach: float) -> np.ndarray | None:
+        if self._geometry is None:
+            return None
+
+        def at(key):
+            col = self.column(key)
+            return None if col is None else col[rows]
+
+        try:
+            return self._geometry(at("q"), at("gripper_width"), at("object_pos"), at("object_quat"), part, other,
+                                  reach)
+        except KeyError:  # the plant has no such part (no geometry of it: the family's own stands)
+            return None
 
     def boxes(self, frame: str) -> tuple[np.ndarray, np.ndarray] | None:
         if frame not in LOGGED_FRAMES:
@@ -208,9 +234,11 @@ def worst_image_margin(a: dict, cam: CameraModel | None) -> float | None:
     return min(worst, -float(cam.width + cam.height)) if len(finite) < len(margin) else worst
 
 
-def declared_wall_margins(a: dict, walls_by_statement) -> dict[str, float | None]:
+def declared_wall_margins(a: dict, walls_by_statement, radii=()) -> dict[str, float | None]:
     """Worst wall margin [m] per frame, each wall measured only over the rows of the statements
-    that declared it (``a["statement"]`` indexes ``walls_by_statement``)."""
+    that declared it (``a["statement"]`` indexes ``walls_by_statement``); with the objects' radii
+    [m] (``a["object_names"]`` order, as the log's ``held`` indexes them), also a held object's
+    surface against each wall on the hand (``wall_held_m``, ``held_wall_margins``)."""
     out: dict[str, float | None] = {}
     stmt = a["statement"]
     for i, walls in enumerate(walls_by_statement):
@@ -218,10 +246,29 @@ def declared_wall_margins(a: dict, walls_by_statement) -> dict[str, float | None
             continue
         rows = stmt == i
         part = {k: v[rows] for k, v in a.items() if k.startswith(("tcp_pos", "tool_pos", "elbow_pos"))}
-        for key, m in wall_margins(part, walls).items():
+        found = wall_margins(part, walls)
+        if len(radii) and "held" in a:
+            found |= held_wall_margins(a["held"][rows], a["object_pos"][rows], radii, walls)
+        for key, m in found.items():
             worst = [v for v in (out.get(key), m) if v is not None]
             out[key] = min(worst) if worst else None
     return out
+
+
+def held_wall_margins(held: np.ndarray, object_pos: np.ndarray, radii, walls) -> dict[str, float]:
+    """Worst margin [m] of a held object's surface (``wall_held_m``) to the walls on the hand
+    (those with the ``tcp`` or the ``tool`` among their frames: a held object keeps them, as its
+    row in the walls family does, ``Wall.held``) over the rows it was held: its true centre's
+    margin less its radius.  ``held`` (K,): the held object's index, -1 for none; ``object_pos``
+    (K, n, 3) [m]: the objects' true centres; ``radii`` (n,) [m].  {} when nothing was held or
+    no wall is on the hand."""
+    walls = [w for w in walls if set(w.frames) & {"tcp", TOOL_POINT}]
+    rows = np.flatnonzero(held >= 0)
+    if not walls or not len(rows):
+        return {}
+    centre = object_pos[rows, held[rows]]
+    radius = np.asarray(radii, float)[held[rows]]
+    return {"wall_held_m": min(float((w.margin(centre) - radius).min()) for w in walls)}
 
 
 def _wall_key(w: WallSpec) -> tuple:
@@ -290,19 +337,22 @@ class Recorder:
         limits: the robot's joint limits (summary ratios).
         object_names: the scene's objects, in the order of ``WorldState.object_pos`` (the log's
             ``object_names``).
-        kinematics: the plant's world position [m] (K, 3) of any frame of the robot (a site or
-            body of the simulated model) at true joints q (K, n) (``World.frame_positions``): the
-            ground truth of a frame a family checks that the log has no column of
-            (``LogTruth``); None: only the logged frames.
+        kinematics: the plant's world pose of any frame of the robot (a site or body of the
+            simulated model) at true joints q (K, n) and finger openings (K,) or None
+            (``World.frame_poses``): the ground truth of a frame a family checks that the log has
+            no column of, or whose rotation it needs (``LogTruth``); None: only the logged frames.
+        geometry: the plant's own distances (``World.geom_gaps``) for the obstacle rows'
+            check (``LogTruth``); None: none.
         joint_names: the robot's joints, as violations name them (default ``joint1`` ...).
     """
 
     def __init__(self, cam: CameraModel | None, object_radius: float | tuple[float, ...], limits: JointLimits,
                  object_names: tuple[str, ...] = ("ball",),
-                 kinematics: Callable[[np.ndarray, str], np.ndarray] | None = None, joint_names: tuple[str, ...] = ()):
+                 kinematics: Kinematics | None = None, joint_names: tuple[str, ...] = (),
+                 geometry: Callable[..., np.ndarray] | None = None):
         self.cam, self.limits = cam, limits
         self.joint_names = tuple(joint_names) or tuple(f"joint{i + 1}" for i in range(len(limits.q_min)))
-        self.kinematics = kinematics
+        self.kinematics, self.geometry = kinematics, geometry
         #: the families of the running statement's plans (its violation check)
         self.families = FamiliesRun()
         self.object_names = tuple(object_names)
@@ -354,7 +404,7 @@ class Recorder:
         """The ground truth of the log's rows ``start``.. (``LogTruth``)."""
         schema = self.log.schema
         return LogTruth(lambda key: self.log.column(key, start) if key in schema else None,
-                        self.joint_names, self.object_names, self.kinematics)
+                        self.joint_names, self.object_names, self.kinematics, self.geometry)
 
     def statement_ended(self, joint_box: Checked | None = None) -> list[Violation]:
         """Check the statement's rows against the plant, family by family (``statement_violations``:
@@ -461,7 +511,7 @@ class Recorder:
                 **fields) -> dict:
         """The run summary (DESIGN.md keys); ``fields`` are added as they are (scenario, nominal)."""
         a = self.log.arrays()
-        walls = [m for m in declared_wall_margins(a, self.walls_by_statement).values() if m is not None]
+        walls = [m for m in declared_wall_margins(a, self.walls_by_statement, self.radii).values() if m is not None]
         ratios = limit_ratios(a, self.limits)
         return {
             "status": str(result.status),
