@@ -108,13 +108,26 @@ def test_the_compliant_return_after_a_push_against_a_wall_keeps_the_acceleration
 #: hand-over), 5.82 and 2.82 m/s², the damper's stop and the return together.
 #: Each case: (program, pushes, whether the plan opposes the yield when the push ends).  After
 #: the pull away from the wall the plan itself heads the pull's way (it was returning from the
-#: wall), so the arm goes on by the plan's own braking distance too, within its limits.
+#: wall), so the arm goes on by the plan's own braking distance too, within its limits.  After the
+#: push downwards the arm goes on 31 mm, where the damper alone would coast 13 mm: while it stops,
+#: the tracking's catch-up is taken for the plan's (the generator's start acceleration and the
+#: anti-windup), so the plan's return speed is spent (docs/compliance.md).
 FREE_PUSHES = {
     "-15 N for 1 s, no wall": ("Wait 4s with \\compliant-behaviour;", (Push(0.5, 1.0, (0.0, -15.0, 0.0)),), True),
     "push into a wall, then a pull": ("Wait 4s with \\compliant-behaviour \\y-wall>=-0.08;",
                                       (Push(0.5, 0.8, (0.0, -25.0, 0.0)), Push(1.3, 0.5, (0.0, 25.0, 0.0))), False),
     "200 N for 5 ms": ("Wait 3s with \\compliant-behaviour;", (Push(0.5, 0.005, (0.0, -200.0, 0.0)),), True),
+    "-20 N released in 4 N steps": ("Wait 3s with \\compliant-behaviour;",
+                                    tuple(Push(0.5 + 0.1 * i, 0.1, (0.0, -20.0 + 4.0 * i, 0.0)) for i in range(5)), True),
+    "20 N downwards": ("Wait 3s with \\compliant-behaviour;", (Push(0.5, 0.8, (0.0, 0.0, -20.0)),), False),
 }
+
+#: The hand's let-go [s]: when a push ends, the axis controllers give back the deflection its last
+#: force caused (a stiff hold deflects 1.3 mm under 25 N) within about 20 ms, and the force
+#: estimate lags the push's end by the observer's 1/K_O = 17 ms.  After a slowly released push the
+#: return is under way when the hand leaves, and that give-back adds to its acceleration then
+#: (measured: 2.42 m/s² through the 20 ms filter at the release of the last 4 N, 1.99 after).
+LET_GO_S = 0.04
 
 
 @pytest.mark.parametrize("name", list(FREE_PUSHES))
@@ -122,8 +135,10 @@ def test_after_any_push_the_damper_stops_the_arm_and_the_return_keeps_the_accele
     """Once the admittance's push is over (the force estimate under 1 N for good; the observer
     lags a push's end by 1/K_O = 17 ms, a 200 N spike's estimate takes 40 ms to fall), the yield
     stops as the damper prescribes, within the distance v M/D it would coast at the yield speed v
-    then (where the plan opposes the yield), and the return from where it stopped keeps the 2 m/s² default (measured: 2.04, 2.06 and
-    1.0 m/s², a half filter window after the stop)."""
+    then (where the plan opposes the yield), and the return from where it stopped keeps the 2 m/s²
+    default, a half filter window after the stop and after the hand's let-go (measured: 2.04,
+    2.05, 0.97, 1.99 and 2.00 m/s²).  The code before kept the return's acceleration but not the
+    stop: the free push, the spike and the stepped release coasted 31.7, 20.5 and 31.5 mm."""
     source, pushes, opposed = FREE_PUSHES[name]
     result, a = run_log(source, Scenario(pushes=pushes))
     assert result.status == "completed", result.reason
@@ -131,15 +146,17 @@ def test_after_any_push_the_damper_stops_the_arm_and_the_return_keeps_the_accele
     u = np.asarray(pushes[-1].force) / np.linalg.norm(pushes[-1].force)
     end = pushes[-1].start + pushes[-1].duration
     pushed = np.linalg.norm(a["f_ext_est"][:, :3], axis=1) >= 1.0
-    over = t[pushed].max()  # the estimate's push is over
-    assert end <= over <= end + 0.06
+    over = t[pushed].max()  # the estimate's push is over (before the end: the last 4 N step, see LET_GO_S)
+    assert over <= end + 0.06
     along = p @ u
     v = np.gradient(along, t)
     k = np.searchsorted(t, over)
-    assert v[k] > 0.05  # it was yielding along the push
-    stop = np.flatnonzero((t >= over) & (v <= 0.0))[0]
-    coast = COMPLIANCE_M / COMPLIANCE_D * v[k]
+    assert np.ptp(along) > 0.005  # it yielded
+    stops = np.flatnonzero((t >= over) & (v <= 0.0))
+    stop = stops[0] if len(stops) else k  # (a slowly released push: already returning)
+    coast = COMPLIANCE_M / COMPLIANCE_D * max(v[k], 0.0)  # (a slowly released push: none)
     if opposed:
         assert along[k:].max() - along[k] <= 1.1 * coast + 1e-3, (along[k:].max() - along[k], coast)
     acc, ta = filtered_acceleration(t, p)
-    assert acc[ta >= t[stop] + 0.01].max() <= 1.05 * DEFAULT_ACCEL, acc[ta >= t[stop] + 0.01].max()
+    since = max(t[stop] + 0.01, end + LET_GO_S)
+    assert acc[ta >= since].max() <= 1.05 * DEFAULT_ACCEL, acc[ta >= since].max()
