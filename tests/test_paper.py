@@ -42,7 +42,7 @@ def test_experiment_1_nominal_keeps_far_smaller_margins_than_robust(experiments)
     margin_robust = np.min(b["image_margin_true_px"][b["visibility_active"] == 1])
     assert margin_nominal < 0.5 * margin_robust  # measured 2.7 px vs 16.9 px (3.2 vs 16.9 before issue 23 item 3, 6.7 vs 17.0 with session 10's hand-over at a wall)
     # nominal walls ignore the uncertainty: under the 30 N push the TCP reaches the wall and crosses
-    # it by a fraction of a millimetre (measured 0.089 mm at t = 1.416 s; the nominal campaign: more)
+    # it by a fraction of a millimetre (measured 0.070 mm at t = 1.436 s; the nominal campaign: more)
     assert np.min(a["tcp_pos"][:, 1]) < WALL_Y and np.min(a["elbow_pos"][:, 1]) >= WALL_Y
     assert np.min(a["tcp_pos"][:, 1]) >= WALL_Y - 1e-3
 
@@ -59,7 +59,7 @@ def test_experiment_1_nominal_fails_and_names_the_crossing(experiments):
     assert any(e["detail"].startswith("tcp broke the wall y >= -0.4") for e in violations), violations
     v = next(e for e in violations if e["detail"].startswith("tcp broke the wall"))
     amount_mm = float(v["detail"].split(" by ")[1].split(" mm")[0])
-    assert amount_mm == pytest.approx(1e3 * crossing, rel=1e-2)  # measured 0.089 mm
+    assert amount_mm == pytest.approx(1e3 * crossing, rel=1e-2)  # measured 0.070 mm
     assert v["t"] == pytest.approx(t_first)
     assert "tcp broke the wall" in nominal.reason
     # nothing else was broken: the elbow kept the wall and the ball stayed in the clear view
