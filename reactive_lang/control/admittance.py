@@ -19,11 +19,12 @@ followed: a wall, a limit), the rest goes to ẋ_plan within the plan's speed li
 The controller takes the admittance's own acceleration out of the trajectory generator's start
 acceleration, so the growth of Δẋ under a push is not mistaken for the plan's.
 
-Hand-over (issue 23 item 3): where Δẋ decays, because a push weakens or has ended, its decay
-(M/D = 50 ms, whatever the statement's limits) would be the return's acceleration.  It is handed
-over to ẋ_plan instead, so ẋ_plan + Δẋ keeps what the arm does and the generator, which plans
-from ẋ_plan, brakes the yield and starts the return within the statement's acceleration and jerk
-limits (``_hand_over``; docs/compliance.md).
+Hand-over (issue 23 item 3): where Δẋ decays, because a push weakens or has ended, the part of
+the decay that stops the arm's yield stays in Δẋ (the damper's stop, which the compliance (M, D)
+prescribes), and the rest, which would carry the arm past rest into the return in M/D = 50 ms
+whatever the statement's limits, is handed over to ẋ_plan, so ẋ_plan + Δẋ keeps what the arm
+does and the generator, which plans from ẋ_plan, starts the return within the statement's
+acceleration and jerk limits (``_hand_over``; docs/compliance.md).
 """
 
 from __future__ import annotations
