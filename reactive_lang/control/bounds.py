@@ -332,7 +332,19 @@ def torque_bounds(tau_max, tau_f_min, tau_f_max) -> tuple[np.ndarray, np.ndarray
         (tau_inf, tau_sup) [N·m].
     """
     tau_max = np.asarray(tau_max, float)
-    return -tau_max - tau_f_min, tau_max - tau_f_max
+    lo, hi = np.empty(len(tau_max)), np.empty(len(tau_max))
+    torque_bounds_into(tau_max, np.asarray(tau_f_min, float), np.asarray(tau_f_max, float), np.zeros(len(tau_max)),
+                       lo, hi)
+    return lo, hi
+
+
+@njit(cache=True)
+def torque_bounds_into(tau_max, tau_f_min, tau_f_max, bias, lo, hi):
+    """``torque_bounds`` less a bias torque (the rows' h), into lo, hi: lo = -tau_max - tau_f,min
+    - bias, hi = tau_max - tau_f,max - bias; every array (n,) [N·m]."""
+    for i in range(tau_max.shape[0]):
+        lo[i] = -tau_max[i] - tau_f_min[i] - bias[i]
+        hi[i] = tau_max[i] - tau_f_max[i] - bias[i]
 
 
 class JointBounds(NamedTuple):

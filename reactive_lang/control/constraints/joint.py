@@ -6,9 +6,10 @@ from typing import Callable
 
 import numpy as np
 
-from reactive_lang.control.bounds import NOMINAL, JointLimitBounds, Uncertainty, torque_bounds
+from reactive_lang.control.bounds import NOMINAL, JointLimitBounds, Uncertainty, torque_bounds_into
 from reactive_lang.control.constraints import GroundTruth, RowContext, Violation, first_breach
 from reactive_lang.control.qp import Block
+from reactive_lang.jit import njit
 from reactive_lang.robot.model import JointLimits
 
 
@@ -101,8 +102,13 @@ class TorqueRows:
     def fill(self, ctx: RowContext, block: Block) -> bool:
         s = ctx.snapshot
         lo_f, hi_f = (s.friction, s.friction) if ctx.nominal else (s.friction_min, s.friction_max)
-        inf, sup = torque_bounds(self.tau_max, lo_f, hi_f)
-        block.E[:] = s.mass
-        np.subtract(inf, ctx.bias, out=block.lo)
-        np.subtract(sup, ctx.bias, out=block.hi)
+        _torque_rows(s.mass, ctx.bias, self.tau_max, lo_f, hi_f, block.E, block.lo, block.hi)
         return True
+
+
+@njit(cache=True)
+def _torque_rows(mass, bias, tau_max, tau_f_min, tau_f_max, E, lo, hi):
+    """The torque rows in one call: E = B (n, n), lo, hi (n,) the torque bounds less the bias
+    (``bounds.torque_bounds_into``)."""
+    E[:, :] = mass
+    torque_bounds_into(tau_max, tau_f_min, tau_f_max, bias, lo, hi)
