@@ -64,7 +64,7 @@ def test_closest_points_of_segments_against_brute_force():
         if rng.random() < 0.2:
             q1 = q0 + 0.5 * (p1 - p0)  # parallel
         d, _, _, s = sight_kinematics(p0, np.zeros((6, n)), np.zeros(6), p1, pos, rot, jac, jdqd, qd, body,
-                                      q0[None], q1[None], 0, out_e)
+                                      q0[None], q1[None], 0, out_e, np.empty((2, 3)))
         assert 0.0 <= s <= 1.0
         X = p0 + grid[:, None] * (p1 - p0)
         Y = q0 + grid[:, None] * (q1 - q0)
@@ -91,7 +91,7 @@ def test_sight_row_rates_against_finite_differences(robot):
         e, rows = s.index("eye"), [s.index(f) for f in LINK_FRAMES]
         E = np.empty(7)
         out = sight_kinematics(s.pos[e], s.jac[e], s.jdot_qdot[e], ball, s.pos[rows], s.rot[rows], s.jac[rows],
-                               s.jdot_qdot[rows], s.qd, body, a, b, k, E)
+                               s.jdot_qdot[rows], s.qd, body, a, b, k, E, np.empty((2, 3)))
         return out, E
 
     errors = []

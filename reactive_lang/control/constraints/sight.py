@@ -23,6 +23,7 @@ import numpy as np
 
 from reactive_lang.control.bounds import Uncertainty, effective_variant, upper_kernel
 from reactive_lang.control.constraints import RowContext, free_rows
+from reactive_lang.control.constraints.point import point_column, point_drift
 from reactive_lang.control.qp import Block
 from reactive_lang.jit import njit
 from reactive_lang.robot.geometry import sight_capsules
@@ -35,18 +36,22 @@ MARGIN_M = 0.01
 
 @njit(cache=True)
 def _closest(p0, p1, q0, q1):
-    """Parameters (s, t) in [0, 1] of the closest points of segments p0-p1 and q0-q1 (Ericson,
-    Real-Time Collision Detection, 5.1.9)."""
-    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
-    a, e, f = d1 @ d1, d2 @ d2, d2 @ r
+    """Parameters (s, t) in [0, 1] of the closest points of segments p0-p1 and q0-q1 (3,) each
+    (Ericson, Real-Time Collision Detection, 5.1.9)."""
+    d1x, d1y, d1z = p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]
+    d2x, d2y, d2z = q1[0] - q0[0], q1[1] - q0[1], q1[2] - q0[2]
+    rx, ry, rz = p0[0] - q0[0], p0[1] - q0[1], p0[2] - q0[2]
+    a = d1x * d1x + d1y * d1y + d1z * d1z
+    e = d2x * d2x + d2y * d2y + d2z * d2z
+    f = d2x * rx + d2y * ry + d2z * rz
     if a <= 1e-12 and e <= 1e-12:
         return 0.0, 0.0
     if a <= 1e-12:
         return 0.0, min(max(f / e, 0.0), 1.0)
-    c = d1 @ r
+    c = d1x * rx + d1y * ry + d1z * rz
     if e <= 1e-12:
         return min(max(-c / a, 0.0), 1.0), 0.0
-    b = d1 @ d2
+    b = d1x * d2x + d1y * d2y + d1z * d2z
     denom = a * e - b * b
     s = min(max((b * f - c * e) / denom, 0.0), 1.0) if denom > 1e-12 else 0.0
     t = (b * s + f) / e
@@ -58,9 +63,10 @@ def _closest(p0, p1, q0, q1):
 
 
 @njit(cache=True)
-def sight_kinematics(eye_pos, eye_jac, eye_jdqd, point_w, pos, rot, jac, jdqd, qd, body, a, b, k, out_e):
+def sight_kinematics(eye_pos, eye_jac, eye_jdqd, point_w, pos, rot, jac, jdqd, qd, body, a, b, k, out_e, work):
     """Capsule k's row: (d [m], ḋ [m/s], d̈ at u = 0 [m/s²], s) and E (n,) into ``out_e`` with
-    d̈ = E u + d̈₀.
+    d̈ = E u + d̈₀.  Scalar arithmetic throughout (no temporary arrays: the call runs for every
+    capsule in every cycle); the link point's motion is ``constraints.point``'s.
 
     Args:
         eye_pos (3,), eye_jac (6, n), eye_jdqd (6,): the camera frame's; point_w: the object's
@@ -70,27 +76,47 @@ def sight_kinematics(eye_pos, eye_jac, eye_jdqd, point_w, pos, rot, jac, jdqd, q
         body: (K,) int, each capsule's link frame row in the frame arrays.
         a, b: (K, 3) each capsule's axis ends in its link frame [m].
         k: the capsule.
+        work: (2, 3) scratch (the capsule's axis ends in the world).
     """
     i = body[k]
-    A = pos[i] + rot[i] @ a[k]
-    B = pos[i] + rot[i] @ b[k]
+    A, B = work[0], work[1]
+    for r in range(3):
+        A[r] = pos[i, r] + (rot[i, r, 0] * a[k, 0] + rot[i, r, 1] * a[k, 1] + rot[i, r, 2] * a[k, 2])
+        B[r] = pos[i, r] + (rot[i, r, 0] * b[k, 0] + rot[i, r, 1] * b[k, 1] + rot[i, r, 2] * b[k, 2])
     s, t = _closest(eye_pos, point_w, A, B)
-    X = eye_pos + s * (point_w - eye_pos)
-    Y = A + t * (B - A)
-    diff = X - Y
-    d = math.sqrt(diff @ diff)
-    nrm = diff / max(d, 1e-12)
-    off = Y - pos[i]
-    w = jac[i, 3:] @ qd
-    acc_y = jdqd[i, :3] + np.cross(jdqd[i, 3:], off) + np.cross(w, np.cross(w, off))
-    rel = np.zeros(3)  # ẋ_X - ẋ_Y
+    dx, dy, dz = 0.0, 0.0, 0.0
+    ox, oy, oz = 0.0, 0.0, 0.0  # the link point Y's offset from its frame's origin
+    for r in range(3):
+        x = eye_pos[r] + s * (point_w[r] - eye_pos[r])
+        y = A[r] + t * (B[r] - A[r])
+        if r == 0:
+            dx, ox = x - y, y - pos[i, 0]
+        elif r == 1:
+            dy, oy = x - y, y - pos[i, 1]
+        else:
+            dz, oz = x - y, y - pos[i, 2]
+    d = math.sqrt(dx * dx + dy * dy + dz * dz)
+    inv = max(d, 1e-12)
+    nx, ny, nz = dx / inv, dy / inv, dz / inv
+    wx = wy = wz = 0.0
     for j in range(qd.shape[0]):
-        jrel = (1.0 - s) * eye_jac[:3, j] - (jac[i, :3, j] + np.cross(jac[i, 3:, j], off))
-        out_e[j] = nrm @ jrel
-        rel += jrel * qd[j]
-    rate = nrm @ rel
+        wx += jac[i, 3, j] * qd[j]
+        wy += jac[i, 4, j] * qd[j]
+        wz += jac[i, 5, j] * qd[j]
+    ax, ay, az = point_drift(jdqd, i, wx, wy, wz, ox, oy, oz)  # ẍ_Y at u = 0
+    cam = 1.0 - s
+    relx = rely = relz = 0.0  # ẋ_X - ẋ_Y
+    for j in range(qd.shape[0]):
+        cx, cy, cz = point_column(jac, i, j, ox, oy, oz)
+        jx, jy, jz = cam * eye_jac[0, j] - cx, cam * eye_jac[1, j] - cy, cam * eye_jac[2, j] - cz
+        out_e[j] = nx * jx + ny * jy + nz * jz
+        relx += jx * qd[j]
+        rely += jy * qd[j]
+        relz += jz * qd[j]
+    rate = nx * relx + ny * rely + nz * relz
     # d̈ of the two points' distance: the relative acceleration along n, plus the turning of n
-    drift = nrm @ ((1.0 - s) * eye_jdqd[:3] - acc_y) + (rel @ rel - rate * rate) / max(d, 1e-3)
+    drift = (nx * (cam * eye_jdqd[0] - ax) + ny * (cam * eye_jdqd[1] - ay) + nz * (cam * eye_jdqd[2] - az)
+             + (relx * relx + rely * rely + relz * relz - rate * rate) / max(d, 1e-3))
     return d, rate, drift, s
 
 
@@ -102,7 +128,7 @@ SIGHT_PARAMS = 7
 
 @njit(cache=True)
 def _sight_rows(eye_pos, eye_jac, eye_jdqd, point_w, ball_radius, pos, rot, jac, jdqd, qd, body, a, b, radius,
-                params, paper, T, E, lo, hi, margins):
+                params, paper, T, E, lo, hi, margins, work):
     """All capsules' rows (d ≥ r + s·R + clearance) into E (K, n), lo, hi (K,); each row's margin
     [m] into margins (K,).
 
@@ -113,21 +139,24 @@ def _sight_rows(eye_pos, eye_jac, eye_jdqd, point_w, ball_radius, pos, rot, jac,
             uncertainty ``DP`` .. ``DA``.
         paper: bool, the paper's set (eq. 22) instead of the tightened one.
         T: period [s].
+        work: (2, 3) scratch.
 
     Returns:
-        True when every row is robustly recoverable.
+        (True when every row is robustly recoverable, the least margin [m]).
     """
     ok = True
+    least = np.inf
     for k in range(body.shape[0]):
         d, v, drift, s = sight_kinematics(eye_pos, eye_jac, eye_jdqd, point_w, pos, rot, jac, jdqd, qd, body,
-                                          a, b, k, E[k])
+                                          a, b, k, E[k], work)
         d_min = radius[k] + s * ball_radius + params[CLEARANCE]
         val, _, _, rec = upper_kernel(-d, -v, -d_min, params[A_MAX], T, params[DP], params[DV], params[NU_P],
                                       params[NU_V], params[DA], paper)
         lo[k], hi[k] = -val - drift, np.inf
         margins[k] = d - d_min
+        least = min(least, margins[k])
         ok = ok and rec
-    return ok
+    return ok, least
 
 
 class Sight:
@@ -174,6 +203,7 @@ class Sight:
             self._params[nominal] = params
         self._rows: dict[tuple[str, ...], np.ndarray] = {}
         self._margins = np.empty(len(self.names))
+        self._work = np.empty((2, 3))
 
     @property
     def links(self) -> tuple[str, ...]:
@@ -203,12 +233,11 @@ class Sight:
         if rows is None:  # the snapshot row of each capsule's link frame
             links = np.array([snap.index(f) for f in self._links], np.int64)
             rows = self._rows[snap.frame_names] = links[self._body]
-        k = snap.index(self._eye)
         eye = snap.frame(self._eye)
         point_w = eye.pos + camera_rotation(eye) @ feats.point_c
-        ok = _sight_rows(snap.pos[k], snap.jac[k], snap.jdot_qdot[k], point_w, self.ball_radius, snap.pos, snap.rot,
-                         snap.jac, snap.jdot_qdot, snap.qd, rows, self._a, self._b, self._r,
-                         self._params[ctx.nominal], self.paper, ctx.period, block.E, block.lo, block.hi,
-                         self._margins)
-        ctx.margins["sight"] = float(self._margins.min())
+        ok, least = _sight_rows(eye.pos, eye.jac, eye.jdot_qdot, point_w, self.ball_radius, snap.pos, snap.rot,
+                                snap.jac, snap.jdot_qdot, snap.qd, rows, self._a, self._b, self._r,
+                                self._params[ctx.nominal], self.paper, ctx.period, block.E, block.lo, block.hi,
+                                self._margins, self._work)
+        ctx.margins["sight"] = least
         return ok
