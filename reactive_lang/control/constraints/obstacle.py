@@ -76,6 +76,9 @@ CLEARANCE, HORIZON, A_MAX, DP, DV, NU_P, NU_V, DA = range(8)
 PARAMS = 8
 #: Rows of the candidate array (CAND_ROWS, pairs): margin, capsule, obstacle.
 C_MARGIN, C_CAPSULE, C_OBSTACLE = range(3)
+#: Columns of a candidate's closest points (pairs, NEAR_COLS): X (3), Y (3), their distance, the mask.
+N_X, N_Y, N_RHO, N_MASK = 0, 3, 6, 7
+NEAR_COLS = 8
 
 
 @njit(cache=True, inline="always")
@@ -187,6 +190,13 @@ def pair_row(pos, rot, jac, jdqd, qd, link, a, b, r_cap, kind, c, h, r_obs, E, w
     A, B, X, Y = work[0], work[1], work[2], work[3]
     _ends(pos, rot, link, a, b, A, B)
     rho, mask = closest_pair(A, B, kind, c, h, X, Y)
+    return _row_at(pos, jac, jdqd, qd, link, X, Y, rho, mask, r_cap, kind, c, r_obs, E)
+
+
+@njit(cache=True)
+def _row_at(pos, jac, jdqd, qd, link, X, Y, rho, mask, r_cap, kind, c, r_obs, E):
+    """``pair_row`` from the pair's closest points X, Y (3,), their distance rho [m] and the
+    Hessian's mask (``closest_pair``'s results)."""
     if kind == PLANE:
         nx, ny, nz = 0.0, 0.0, 1.0
     elif rho < 1e-9:  # X on the core itself: away from the core's centre
@@ -255,12 +265,14 @@ def _broad(pos, rot, link, a, b, r_cap, kind, c, bound_r, horizon, clearance, ta
 
 @njit(cache=True)
 def _obstacle_rows(pos, rot, jac, jdqd, qd, e_q, link, a, b, r_cap, kind, c, h, r_obs, bound_r, table_ok, params,
-                   paper, v_return, T, cand, chosen, E, lo, hi, margins, work):
+                   paper, v_return, T, cand, near, chosen, E, lo, hi, margins, work):
     """The rows of the nearest pairs into E (R, n), lo, hi (R,), the rest free; ``chosen`` (2, R)
     gets each row's (capsule, obstacle), -1 for a free row, ``margins`` (R,) its margin d -
     clearance [m].  e_q: measured minus commanded joints (n,) [rad] (position mode; zeros
     otherwise): the real link is E·e_q farther.  table_ok: (k,) capsule k has a pair with the
-    table.  work: (4, 3) scratch.  Returns (every row recoverable, pairs measured)."""
+    table.  near: (pairs, NEAR_COLS) scratch, each candidate's closest points (``closest_pair``,
+    measured once for the ordering and the row).  work: (4, 3) scratch.  Returns (every row
+    recoverable, pairs measured)."""
     count = _broad(pos, rot, link, a, b, r_cap, kind, c, bound_r, params[HORIZON], params[CLEARANCE], table_ok,
                    cand, work)
     R = E.shape[0]
@@ -268,7 +280,8 @@ def _obstacle_rows(pos, rot, jac, jdqd, qd, e_q, link, a, b, r_cap, kind, c, h, 
     for p in range(count):
         k, m = int(cand[C_CAPSULE, p]), int(cand[C_OBSTACLE, p])
         _ends(pos, rot, link[k], a[k], b[k], work[0], work[1])
-        rho, _ = closest_pair(work[0], work[1], kind[m], c[m], h[m], work[2], work[3])
+        rho, mask = closest_pair(work[0], work[1], kind[m], c[m], h[m], near[p, N_X:N_X + 3], near[p, N_Y:N_Y + 3])
+        near[p, N_RHO], near[p, N_MASK] = rho, mask
         cand[C_MARGIN, p] = rho - r_cap[k] - r_obs[m] - params[CLEARANCE]
     order = np.argsort(cand[C_MARGIN, :count], kind="mergesort")  # stable: ties keep the pair order
     ok = True
@@ -277,8 +290,8 @@ def _obstacle_rows(pos, rot, jac, jdqd, qd, e_q, link, a, b, r_cap, kind, c, h, 
         if row >= R:
             break
         k, m = int(cand[C_CAPSULE, p]), int(cand[C_OBSTACLE, p])
-        d, v, drift = pair_row(pos, rot, jac, jdqd, qd, link[k], a[k], b[k], r_cap[k], kind[m], c[m], h[m],
-                               r_obs[m], E[row], work)
+        d, v, drift = _row_at(pos, jac, jdqd, qd, link[k], near[p, N_X:N_X + 3], near[p, N_Y:N_Y + 3],
+                              near[p, N_RHO], int(near[p, N_MASK]), r_cap[k], kind[m], c[m], r_obs[m], E[row])
         shift = 0.0
         norm2 = 0.0
         for j in range(E.shape[1]):
@@ -408,6 +421,7 @@ class Obstacles:
         self._table_ok = np.array([self.links[j] not in spared for j in caps.body] + [False] * len(held), np.bool_)
         pairs = len(self._r) * len(self._kind)
         self._cand = np.empty((3, max(pairs, 1)))
+        self._near = np.empty((max(pairs, 1), NEAR_COLS))
         self._chosen = np.full((2, self.max_rows), -1, np.int64)
         self._margins = np.empty(self.max_rows)
         self._rows: dict[tuple[str, ...], np.ndarray] = {}
@@ -526,7 +540,7 @@ class Obstacles:
         ok, _ = _obstacle_rows(snap.pos, snap.rot, snap.jac, snap.jdot_qdot, snap.qd, e_q, rows, self._a, self._b,
                                self._r, self._kind, self._c, self._h, self._ro, self._bound, self._table_ok,
                                self._params[ctx.nominal], self.paper, ctx.return_speed, ctx.period, self._cand,
-                               self._chosen, block.E, block.lo, block.hi, self._margins, self._work)
+                               self._near, self._chosen, block.E, block.lo, block.hi, self._margins, self._work)
         labels, names, pairs = ctx.run.labels, self.names, self._pair_names
         for row, (k, m) in enumerate(self._chosen.T.tolist()):
             if k < 0:
