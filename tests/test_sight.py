@@ -51,7 +51,7 @@ def test_a_point_behind_the_arm_is_hidden_and_the_world_agrees():
 def test_closest_points_of_segments_against_brute_force():
     """The sight segment's distance to a capsule axis (``sight_kinematics``'s d, from the closest
     points' parameters) against a brute-force minimum over both segments."""
-    from reactive_lang.control.constraints.sight import sight_kinematics
+    from reactive_lang.control.constraints.sight import SIGHT_WORK, sight_kinematics
 
     rng = np.random.default_rng(1)
     grid = np.linspace(0.0, 1.0, 401)
@@ -64,7 +64,7 @@ def test_closest_points_of_segments_against_brute_force():
         if rng.random() < 0.2:
             q1 = q0 + 0.5 * (p1 - p0)  # parallel
         d, _, _, s = sight_kinematics(p0, np.zeros((6, n)), np.zeros(6), p1, pos, rot, jac, jdqd, qd, body,
-                                      q0[None], q1[None], 0, out_e, np.empty((2, 3)))
+                                      q0[None], q1[None], 0, out_e, np.empty((SIGHT_WORK, 3)))
         assert 0.0 <= s <= 1.0
         X = p0 + grid[:, None] * (p1 - p0)
         Y = q0 + grid[:, None] * (q1 - q0)
@@ -75,7 +75,7 @@ def test_closest_points_of_segments_against_brute_force():
 def test_sight_row_rates_against_finite_differences(robot):
     """ḋ = E q̇ for every link capsule's distance to the sight segment, at random states, and d̈ at
     u = 0 close to the second difference (the closest points' sliding is neglected)."""
-    from reactive_lang.control.constraints.sight import sight_kinematics
+    from reactive_lang.control.constraints.sight import SIGHT_WORK, sight_kinematics
     from reactive_lang.robot.geometry import sight_capsules
     from reactive_lang.robot.model import DEFAULT_FRAMES
 
@@ -91,7 +91,7 @@ def test_sight_row_rates_against_finite_differences(robot):
         e, rows = s.index("eye"), [s.index(f) for f in LINK_FRAMES]
         E = np.empty(7)
         out = sight_kinematics(s.pos[e], s.jac[e], s.jdot_qdot[e], ball, s.pos[rows], s.rot[rows], s.jac[rows],
-                               s.jdot_qdot[rows], s.qd, body, a, b, k, E, np.empty((2, 3)))
+                               s.jdot_qdot[rows], s.qd, body, a, b, k, E, np.empty((SIGHT_WORK, 3)))
         return out, E
 
     errors = []

@@ -23,7 +23,6 @@ import numpy as np
 
 from reactive_lang.control.bounds import Uncertainty, effective_variant, upper_kernel
 from reactive_lang.control.constraints import RowContext, free_rows
-from reactive_lang.control.constraints.point import point_column, point_drift
 from reactive_lang.control.qp import Block
 from reactive_lang.jit import njit
 from reactive_lang.robot.geometry import sight_capsules
@@ -34,24 +33,35 @@ from reactive_lang.vision.interaction import camera_rotation
 MARGIN_M = 0.01
 
 
+#: Rows of the line-of-sight kernels' scratch (``SIGHT_WORK``, 3): each a 3-vector of one capsule's row.
+(W_A, W_B, W_TMP, W_D1, W_D2, W_R, W_X, W_Y, W_DIFF, W_N, W_OFF, W_OMEGA, W_CROSS, W_JREL, W_REL, W_ACC) = range(16)
+SIGHT_WORK = 16
+
+
+@njit(cache=True, inline="always")
+def _cross_into(a, b, out):
+    """out = a × b, (3,) each (``np.cross``'s arithmetic)."""
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+
+
 @njit(cache=True)
-def _closest(p0, p1, q0, q1):
-    """Parameters (s, t) in [0, 1] of the closest points of segments p0-p1 and q0-q1 (3,) each
-    (Ericson, Real-Time Collision Detection, 5.1.9)."""
-    d1x, d1y, d1z = p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]
-    d2x, d2y, d2z = q1[0] - q0[0], q1[1] - q0[1], q1[2] - q0[2]
-    rx, ry, rz = p0[0] - q0[0], p0[1] - q0[1], p0[2] - q0[2]
-    a = d1x * d1x + d1y * d1y + d1z * d1z
-    e = d2x * d2x + d2y * d2y + d2z * d2z
-    f = d2x * rx + d2y * ry + d2z * rz
+def _closest(p0, p1, q0, q1, work):
+    """Parameters (s, t) in [0, 1] of the closest points of segments p0-p1 and q0-q1 (Ericson,
+    Real-Time Collision Detection, 5.1.9); work: (``SIGHT_WORK``, 3) scratch."""
+    d1, d2, r = work[W_D1], work[W_D2], work[W_R]
+    for i in range(3):
+        d1[i], d2[i], r[i] = p1[i] - p0[i], q1[i] - q0[i], p0[i] - q0[i]
+    a, e, f = d1 @ d1, d2 @ d2, d2 @ r
     if a <= 1e-12 and e <= 1e-12:
         return 0.0, 0.0
     if a <= 1e-12:
         return 0.0, min(max(f / e, 0.0), 1.0)
-    c = d1x * rx + d1y * ry + d1z * rz
+    c = d1 @ r
     if e <= 1e-12:
         return min(max(-c / a, 0.0), 1.0), 0.0
-    b = d1x * d2x + d1y * d2y + d1z * d2z
+    b = d1 @ d2
     denom = a * e - b * b
     s = min(max((b * f - c * e) / denom, 0.0), 1.0) if denom > 1e-12 else 0.0
     t = (b * s + f) / e
@@ -65,8 +75,12 @@ def _closest(p0, p1, q0, q1):
 @njit(cache=True)
 def sight_kinematics(eye_pos, eye_jac, eye_jdqd, point_w, pos, rot, jac, jdqd, qd, body, a, b, k, out_e, work):
     """Capsule k's row: (d [m], ḋ [m/s], d̈ at u = 0 [m/s²], s) and E (n,) into ``out_e`` with
-    d̈ = E u + d̈₀.  Scalar arithmetic throughout (no temporary arrays: the call runs for every
-    capsule in every cycle); the link point's motion is ``constraints.point``'s.
+    d̈ = E u + d̈₀.
+
+    Every intermediate 3-vector is a row of ``work``, so that the call, made for every capsule
+    in every cycle, allocates nothing; the products are numpy's (``@``, ``np.dot``), the rest
+    the same arithmetic element by element, so the rows are those of the array expressions
+    X = p₀ + s (p₁ - p₀), ẍ_Y = J̇q̇_v + α×o + ω×(ω×o), ... to the bit.
 
     Args:
         eye_pos (3,), eye_jac (6, n), eye_jdqd (6,): the camera frame's; point_w: the object's
@@ -76,47 +90,45 @@ def sight_kinematics(eye_pos, eye_jac, eye_jdqd, point_w, pos, rot, jac, jdqd, q
         body: (K,) int, each capsule's link frame row in the frame arrays.
         a, b: (K, 3) each capsule's axis ends in its link frame [m].
         k: the capsule.
-        work: (2, 3) scratch (the capsule's axis ends in the world).
+        work: (``SIGHT_WORK``, 3) scratch.
     """
     i = body[k]
-    A, B = work[0], work[1]
+    A, B, tmp = work[W_A], work[W_B], work[W_TMP]
+    np.dot(rot[i], a[k], tmp)
     for r in range(3):
-        A[r] = pos[i, r] + (rot[i, r, 0] * a[k, 0] + rot[i, r, 1] * a[k, 1] + rot[i, r, 2] * a[k, 2])
-        B[r] = pos[i, r] + (rot[i, r, 0] * b[k, 0] + rot[i, r, 1] * b[k, 1] + rot[i, r, 2] * b[k, 2])
-    s, t = _closest(eye_pos, point_w, A, B)
-    dx, dy, dz = 0.0, 0.0, 0.0
-    ox, oy, oz = 0.0, 0.0, 0.0  # the link point Y's offset from its frame's origin
+        A[r] = pos[i, r] + tmp[r]
+    np.dot(rot[i], b[k], tmp)
     for r in range(3):
-        x = eye_pos[r] + s * (point_w[r] - eye_pos[r])
-        y = A[r] + t * (B[r] - A[r])
-        if r == 0:
-            dx, ox = x - y, y - pos[i, 0]
-        elif r == 1:
-            dy, oy = x - y, y - pos[i, 1]
-        else:
-            dz, oz = x - y, y - pos[i, 2]
-    d = math.sqrt(dx * dx + dy * dy + dz * dz)
-    inv = max(d, 1e-12)
-    nx, ny, nz = dx / inv, dy / inv, dz / inv
-    wx = wy = wz = 0.0
+        B[r] = pos[i, r] + tmp[r]
+    s, t = _closest(eye_pos, point_w, A, B, work)
+    X, Y, diff, nrm, off = work[W_X], work[W_Y], work[W_DIFF], work[W_N], work[W_OFF]
+    for r in range(3):
+        X[r] = eye_pos[r] + s * (point_w[r] - eye_pos[r])
+        Y[r] = A[r] + t * (B[r] - A[r])
+        diff[r] = X[r] - Y[r]
+    d = math.sqrt(diff @ diff)
+    for r in range(3):
+        nrm[r] = diff[r] / max(d, 1e-12)
+        off[r] = Y[r] - pos[i, r]
+    w, cross, acc = work[W_OMEGA], work[W_CROSS], work[W_ACC]
+    np.dot(jac[i, 3:], qd, w)
+    _cross_into(jdqd[i, 3:], off, tmp)  # α×o
+    _cross_into(w, off, cross)  # ω×o
+    _cross_into(w, cross, acc)  # ω×(ω×o)
+    for r in range(3):  # ẍ_X - ẍ_Y at u = 0
+        acc[r] = (1.0 - s) * eye_jdqd[r] - (jdqd[i, r] + tmp[r] + acc[r])
+    jrel, rel = work[W_JREL], work[W_REL]  # a column of J_X - J_Y; ẋ_X - ẋ_Y
+    rel[:] = 0.0
     for j in range(qd.shape[0]):
-        wx += jac[i, 3, j] * qd[j]
-        wy += jac[i, 4, j] * qd[j]
-        wz += jac[i, 5, j] * qd[j]
-    ax, ay, az = point_drift(jdqd, i, wx, wy, wz, ox, oy, oz)  # ẍ_Y at u = 0
-    cam = 1.0 - s
-    relx = rely = relz = 0.0  # ẋ_X - ẋ_Y
-    for j in range(qd.shape[0]):
-        cx, cy, cz = point_column(jac, i, j, ox, oy, oz)
-        jx, jy, jz = cam * eye_jac[0, j] - cx, cam * eye_jac[1, j] - cy, cam * eye_jac[2, j] - cz
-        out_e[j] = nx * jx + ny * jy + nz * jz
-        relx += jx * qd[j]
-        rely += jy * qd[j]
-        relz += jz * qd[j]
-    rate = nx * relx + ny * rely + nz * relz
+        _cross_into(jac[i, 3:, j], off, cross)
+        for r in range(3):
+            jrel[r] = (1.0 - s) * eye_jac[r, j] - (jac[i, r, j] + cross[r])
+        out_e[j] = nrm @ jrel
+        for r in range(3):
+            rel[r] += jrel[r] * qd[j]
+    rate = nrm @ rel
     # d̈ of the two points' distance: the relative acceleration along n, plus the turning of n
-    drift = (nx * (cam * eye_jdqd[0] - ax) + ny * (cam * eye_jdqd[1] - ay) + nz * (cam * eye_jdqd[2] - az)
-             + (relx * relx + rely * rely + relz * relz - rate * rate) / max(d, 1e-3))
+    drift = nrm @ acc + (rel @ rel - rate * rate) / max(d, 1e-3)
     return d, rate, drift, s
 
 
@@ -139,7 +151,7 @@ def _sight_rows(eye_pos, eye_jac, eye_jdqd, point_w, ball_radius, pos, rot, jac,
             uncertainty ``DP`` .. ``DA``.
         paper: bool, the paper's set (eq. 22) instead of the tightened one.
         T: period [s].
-        work: (2, 3) scratch.
+        work: (``SIGHT_WORK``, 3) scratch.
 
     Returns:
         (True when every row is robustly recoverable, the least margin [m]).
@@ -203,7 +215,7 @@ class Sight:
             self._params[nominal] = params
         self._rows: dict[tuple[str, ...], np.ndarray] = {}
         self._margins = np.empty(len(self.names))
-        self._work = np.empty((2, 3))
+        self._work = np.empty((SIGHT_WORK, 3))
 
     @property
     def links(self) -> tuple[str, ...]:

@@ -73,7 +73,7 @@ def _visibility_rows(rot, jac, jdqd, qd, point_c, ball_radius, params, paper, T,
         T: period [s].
 
     Returns:
-        True when every position bound is robustly recoverable.
+        (True when every position bound is robustly recoverable, the least of ``edges`` [px]).
     """
     s, sd, s0 = np.empty(4), np.empty(4), np.empty(4)
     edge_kinematics(rot, jac, jdqd, qd, point_c, ball_radius, params[FOCAL], params[WIDTH], params[HEIGHT], E, s,
@@ -100,7 +100,7 @@ def _visibility_rows(rot, jac, jdqd, qd, point_c, ball_radius, params, paper, T,
             edges[row] = border - s[row]
         lo[row], hi[row] = l - s0[row], h - s0[row]
         ok = ok and rec
-    return ok
+    return ok, min(min(edges[0], edges[1]), min(edges[2], edges[3]))
 
 
 class Visibility:
@@ -180,8 +180,8 @@ class Visibility:
             return True
         snap = ctx.snapshot
         k = snap.index(self.cam.frame)
-        ok = _visibility_rows(snap.rot[k], snap.jac[k], snap.jdot_qdot[k], snap.qd, feats.point_c, self.ball_radius,
-                              self._params[ctx.nominal], self.paper, ctx.period, block.E, block.lo, block.hi,
-                              self._edges)
-        ctx.margins["image"] = float(self._edges.min())  # distance of the nearest edge to its border
+        ok, least = _visibility_rows(snap.rot[k], snap.jac[k], snap.jdot_qdot[k], snap.qd, feats.point_c,
+                                     self.ball_radius, self._params[ctx.nominal], self.paper, ctx.period, block.E,
+                                     block.lo, block.hi, self._edges)
+        ctx.margins["image"] = least  # distance of the nearest edge to its border
         return ok
