@@ -272,12 +272,14 @@ class RobotModel:
         if ids is None:
             ids = self._ids[frames] = tuple(self.frame_id(name) for name in frames)
         count = len(ids)
+        poses, jac, jdqd = np.empty((count, 4, 4)), np.empty((count, 6, n)), np.empty((count, 6))
         world, update, jacobian, accel = pin.LOCAL_WORLD_ALIGNED, pin.updateFramePlacement, \
             pin.getFrameJacobian, pin.getFrameClassicalAcceleration
-        # stacked from lists: one copy per array instead of one per frame (7 µs of 33 for 14 frames)
-        poses = np.array([update(m, d, fid).homogeneous for fid in ids]).reshape(count, 4, 4)
-        jac = np.array([jacobian(m, d, fid, world) for fid in ids]).reshape(count, 6, n)
-        jdqd = np.array([accel(m, d, fid, world).vector for fid in ids]).reshape(count, 6)
+        for k in range(count):
+            fid = ids[k]
+            poses[k] = update(m, d, fid).homogeneous
+            jac[k] = jacobian(m, d, fid, world)
+            jdqd[k] = accel(m, d, fid, world).vector
         pos, rot, mass, friction = np.empty((count, 3)), np.empty((count, 3, 3)), np.empty((n, n)), np.empty((3, 1, n))
         fm = self.friction_model
         _finish(poses, d.M, qd, fm.viscous, fm.coulomb, fm.band_const, fm.band_visc, fm.v_eps, pos, rot, mass, friction)
