@@ -428,6 +428,8 @@ class Obstacles:
         self._zero: np.ndarray | None = None
         self._work = np.empty((4, 3))
         self._pair_names = [[self.pair_name(k, m) for m in range(len(self._kind))] for k in range(len(self._r))]
+        #: the labels last written (``RunState.labels``) and the rows' pairs they were written for
+        self._labelled: tuple[dict[str, str] | None, bytes] = (None, b"")
 
     def pair_name(self, capsule: int, obstacle: int) -> str:
         """``obstacle:<name>/<link capsule>`` of a pair (indices into ``capsule_names`` and
@@ -528,6 +530,16 @@ class Obstacles:
             rows = self._rows[snapshot_frames] = np.array([index[f] for f in self.links], np.int64)[self._body]
         return rows
 
+    def _label(self, labels: dict[str, str]) -> None:
+        """Each row's pair into ``labels`` (``RunState.labels``), the free rows' labels removed."""
+        names, pairs = self.names, self._pair_names
+        for row, (k, m) in enumerate(self._chosen.T.tolist()):
+            if k < 0:
+                for rest in names[row:]:
+                    labels.pop(rest, None)
+                break
+            labels[names[row]] = pairs[k][m]
+
     def fill(self, ctx: RowContext, block: Block) -> bool:
         snap = ctx.snapshot
         rows = self.link_rows(snap.frame_names)
@@ -541,13 +553,10 @@ class Obstacles:
                                self._r, self._kind, self._c, self._h, self._ro, self._bound, self._table_ok,
                                self._params[ctx.nominal], self.paper, ctx.return_speed, ctx.period, self._cand,
                                self._near, self._chosen, block.E, block.lo, block.hi, self._margins, self._work)
-        labels, names, pairs = ctx.run.labels, self.names, self._pair_names
-        for row, (k, m) in enumerate(self._chosen.T.tolist()):
-            if k < 0:
-                for rest in names[row:]:
-                    labels.pop(rest, None)
-                break
-            labels[names[row]] = pairs[k][m]
+        labels, chosen = ctx.run.labels, self._chosen.tobytes()
+        if labels is not self._labelled[0] or chosen != self._labelled[1]:  # (else the labels are this cycle's)
+            self._label(labels)
+            self._labelled = (labels, chosen)
         if self.max_rows and self._chosen[0, 0] >= 0:
             ctx.margins["obstacles"] = float(self._margins[0])
         return bool(ok)
