@@ -72,6 +72,20 @@ def test_frames_and_jacobians_match_mujoco(robot, mj):
             np.testing.assert_allclose(fs.jac[3:], jr[:, :7], atol=TOL)
 
 
+def test_frame_jacobians_are_pinocchios_to_the_bit(robot):
+    """The snapshot's frame Jacobians, made from the joints' (``model._finish``), are those of
+    pinocchio's ``getFrameJacobian`` exactly, for every link and frame the obstacle rows carry."""
+    import pinocchio as pin
+
+    frames = DEFAULT_FRAMES + tuple(f"link{i}" for i in range(8)) + ("hand", "finger_left", "finger_right")
+    m, d = robot.model, robot.data
+    for q, qd in random_states(robot, n=10, seed=3):
+        snap = robot.snapshot(q, qd, frames)
+        for k, name in enumerate(frames):
+            ref = pin.getFrameJacobian(m, d, robot.frame_id(name), pin.LOCAL_WORLD_ALIGNED)
+            assert np.array_equal(snap.jac[k], ref), name
+
+
 def test_mass_matrix_and_bias_match_mujoco(robot, mj):
     m, d = mj
     for q, qd in random_states(robot, seed=1):

@@ -88,17 +88,33 @@ class Snapshot:
 
 
 @njit(cache=True)
-def _finish(poses, upper, qd, viscous, coulomb, band_const, band_visc, v_eps, pos, rot, mass, friction):
+def _finish(poses, joint_jac, support, upper, qd, viscous, coulomb, band_const, band_visc, v_eps, pos, rot, jac, mass,
+            friction):
     """The snapshot's numerics in one call: frame positions pos (F, 3) and rotations rot
-    (F, 3, 3) from their homogeneous poses (F, 4, 4), the full symmetric B(q) mass (n, n) from
-    the upper triangle of ``upper`` (n, n) that pinocchio fills, and the friction bounds
-    (``FrictionModel.bounds``: qd (n,), the model's viscous .. band_visc (n,) and v_eps) into
-    friction (3, 1, n), rows ``friction.TAU_F``, ``TAU_F_MIN``, ``TAU_F_MAX``."""
+    (F, 3, 3) from their homogeneous poses (F, 4, 4); the frames' Jacobians jac (F, 6, n),
+    LOCAL_WORLD_ALIGNED, from the joints' world Jacobian ``joint_jac`` (6, n) (pinocchio's
+    ``data.J``): on each column of a joint that supports frame k (``support`` (F, n) bool),
+    [v - p × ω; ω] with p the frame's origin, zero elsewhere, the arithmetic of pinocchio's
+    ``getFrameJacobian`` (the same to the bit, tests/test_model.py); the full symmetric B(q) mass
+    (n, n) from the upper triangle of ``upper`` (n, n) that pinocchio fills; and the friction
+    bounds (``FrictionModel.bounds``: qd (n,), the model's viscous .. band_visc (n,) and v_eps)
+    into friction (3, 1, n), rows ``friction.TAU_F``, ``TAU_F_MIN``, ``TAU_F_MAX``."""
     for k in range(poses.shape[0]):
         for i in range(3):
             pos[k, i] = poses[k, i, 3]
             for j in range(3):
                 rot[k, i, j] = poses[k, i, j]
+        px, py, pz = poses[k, 0, 3], poses[k, 1, 3], poses[k, 2, 3]
+        for c in range(joint_jac.shape[1]):
+            if support[k, c]:
+                wx, wy, wz = joint_jac[3, c], joint_jac[4, c], joint_jac[5, c]
+                jac[k, 0, c] = joint_jac[0, c] - (py * wz - pz * wy)
+                jac[k, 1, c] = joint_jac[1, c] - (pz * wx - px * wz)
+                jac[k, 2, c] = joint_jac[2, c] - (px * wy - py * wx)
+                jac[k, 3, c], jac[k, 4, c], jac[k, 5, c] = wx, wy, wz
+            else:
+                for i in range(6):
+                    jac[k, i, c] = 0.0
     n = upper.shape[0]
     for i in range(n):
         for j in range(i, n):
@@ -179,7 +195,7 @@ class RobotModel:
         self.joint_names = tuple(self.model.names[i] for i in range(1, self.model.njoints))
         self.limits = self.spec.limits
         self._frame_ids = {f.name: i for i, f in enumerate(self.model.frames)}
-        self._ids: dict[tuple[str, ...], tuple[int, ...]] = {}
+        self._ids: dict[tuple[str, ...], tuple[tuple[int, ...], np.ndarray]] = {}  # (``_layout``)
         self._bare_inertia: pin.Inertia | None = None  # the TCP link's own, while a payload is set
         #: the payload carried now [kg] (``set_payload``)
         self.payload_kg = 0.0
@@ -247,6 +263,18 @@ class RobotModel:
         except KeyError:
             raise KeyError(f"robot has no frame {name!r}") from None
 
+    def _layout(self, frames: tuple[str, ...]) -> tuple[tuple[int, ...], np.ndarray]:
+        """The frames' pinocchio indices and which velocity coordinates move each of them: (F,)
+        and (F, nv) bool (a frame's parent joint and that joint's ancestors)."""
+        ids = tuple(self.frame_id(name) for name in frames)
+        support = np.zeros((len(ids), self.model.nv), np.bool_)
+        for k, fid in enumerate(ids):
+            for joint in self.model.supports[self.model.frames[fid].parentJoint]:
+                if joint > 0:
+                    jm = self.model.joints[joint]
+                    support[k, jm.idx_v:jm.idx_v + jm.nv] = True
+        return ids, support
+
     def snapshot(self, q: np.ndarray, qd: np.ndarray, frames: tuple[str, ...] | None = None) -> Snapshot:
         """Compute the cycle's kinematic and dynamic quantities at (q, qd).
 
@@ -268,21 +296,22 @@ class RobotModel:
         # values are J̇q̇, checked against finite differences in tests/test_model.py), the joint
         # Jacobians, M (upper triangle) and nle: cheaper than the four separate calls
         pin.computeAllTerms(m, d, q, qd)
-        ids = self._ids.get(frames)
-        if ids is None:
-            ids = self._ids[frames] = tuple(self.frame_id(name) for name in frames)
+        layout = self._ids.get(frames)
+        if layout is None:
+            layout = self._ids[frames] = self._layout(frames)
+        ids, support = layout
         count = len(ids)
-        poses, jac, jdqd = np.empty((count, 4, 4)), np.empty((count, 6, n)), np.empty((count, 6))
-        world, update, jacobian, accel = pin.LOCAL_WORLD_ALIGNED, pin.updateFramePlacement, \
-            pin.getFrameJacobian, pin.getFrameClassicalAcceleration
+        poses, jdqd = np.empty((count, 4, 4)), np.empty((count, 6))
+        world, update, accel = pin.LOCAL_WORLD_ALIGNED, pin.updateFramePlacement, pin.getFrameClassicalAcceleration
         for k in range(count):
             fid = ids[k]
             poses[k] = update(m, d, fid).homogeneous
-            jac[k] = jacobian(m, d, fid, world)
             jdqd[k] = accel(m, d, fid, world).vector
-        pos, rot, mass, friction = np.empty((count, 3)), np.empty((count, 3, 3)), np.empty((n, n)), np.empty((3, 1, n))
+        pos, rot, jac = np.empty((count, 3)), np.empty((count, 3, 3)), np.empty((count, 6, n))
+        mass, friction = np.empty((n, n)), np.empty((3, 1, n))
         fm = self.friction_model
-        _finish(poses, d.M, qd, fm.viscous, fm.coulomb, fm.band_const, fm.band_visc, fm.v_eps, pos, rot, mass, friction)
+        _finish(poses, d.J, support, d.M, qd, fm.viscous, fm.coulomb, fm.band_const, fm.band_visc, fm.v_eps, pos, rot,
+                jac, mass, friction)
         return Snapshot(q, qd, frames, pos, rot, jac, jdqd, mass, d.nle.copy(), friction[TAU_F, 0],
                         friction[TAU_F_MIN, 0], friction[TAU_F_MAX, 0])
 
