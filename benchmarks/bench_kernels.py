@@ -152,7 +152,8 @@ def np_finish(poses, joint_jac, support, upper, qd, viscous, coulomb, band_const
     pos[:] = poses[:, :3, 3]
     rot[:] = poses[:, :3, :3]
     lin = joint_jac[None, :3] - np.cross(pos[:, :, None], joint_jac[None, 3:], axis=1)
-    jac[:] = np.where(support[:, None, :], np.concatenate([lin, np.broadcast_to(joint_jac[3:], lin.shape)], axis=1), 0.0)
+    full = np.concatenate([lin, np.broadcast_to(joint_jac[3:], lin.shape)], axis=1)
+    jac[:] = np.where(support[:, None, :], full, 0.0)
     np.copyto(mass, np.triu(upper) + np.triu(upper, 1).T)
     tau = viscous * qd + coulomb * np.tanh(qd / v_eps)
     half = band_const + band_visc * np.abs(qd)
