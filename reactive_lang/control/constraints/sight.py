@@ -33,11 +33,26 @@ from reactive_lang.vision.interaction import camera_rotation
 MARGIN_M = 0.01
 
 
+#: Rows of the line-of-sight kernels' scratch (``SIGHT_WORK``, 3): each a 3-vector of one capsule's row.
+(W_A, W_B, W_TMP, W_D1, W_D2, W_R, W_X, W_Y, W_DIFF, W_N, W_OFF, W_OMEGA, W_CROSS, W_JREL, W_REL, W_ACC) = range(16)
+SIGHT_WORK = 16
+
+
+@njit(cache=True, inline="always")
+def _cross_into(a, b, out):
+    """out = a × b, (3,) each (``np.cross``'s arithmetic)."""
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+
+
 @njit(cache=True)
-def _closest(p0, p1, q0, q1):
+def _closest(p0, p1, q0, q1, work):
     """Parameters (s, t) in [0, 1] of the closest points of segments p0-p1 and q0-q1 (Ericson,
-    Real-Time Collision Detection, 5.1.9)."""
-    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
+    Real-Time Collision Detection, 5.1.9); work: (``SIGHT_WORK``, 3) scratch."""
+    d1, d2, r = work[W_D1], work[W_D2], work[W_R]
+    for i in range(3):
+        d1[i], d2[i], r[i] = p1[i] - p0[i], q1[i] - q0[i], p0[i] - q0[i]
     a, e, f = d1 @ d1, d2 @ d2, d2 @ r
     if a <= 1e-12 and e <= 1e-12:
         return 0.0, 0.0
@@ -58,9 +73,14 @@ def _closest(p0, p1, q0, q1):
 
 
 @njit(cache=True)
-def sight_kinematics(eye_pos, eye_jac, eye_jdqd, point_w, pos, rot, jac, jdqd, qd, body, a, b, k, out_e):
+def sight_kinematics(eye_pos, eye_jac, eye_jdqd, point_w, pos, rot, jac, jdqd, qd, body, a, b, k, out_e, work):
     """Capsule k's row: (d [m], ḋ [m/s], d̈ at u = 0 [m/s²], s) and E (n,) into ``out_e`` with
     d̈ = E u + d̈₀.
+
+    Every intermediate 3-vector is a row of ``work``, so that the call, made for every capsule
+    in every cycle, allocates nothing; the products are numpy's (``@``, ``np.dot``), the rest
+    the same arithmetic element by element, so the rows are those of the array expressions
+    X = p₀ + s (p₁ - p₀), ẍ_Y = J̇q̇_v + α×o + ω×(ω×o), ... to the bit.
 
     Args:
         eye_pos (3,), eye_jac (6, n), eye_jdqd (6,): the camera frame's; point_w: the object's
@@ -70,27 +90,45 @@ def sight_kinematics(eye_pos, eye_jac, eye_jdqd, point_w, pos, rot, jac, jdqd, q
         body: (K,) int, each capsule's link frame row in the frame arrays.
         a, b: (K, 3) each capsule's axis ends in its link frame [m].
         k: the capsule.
+        work: (``SIGHT_WORK``, 3) scratch.
     """
     i = body[k]
-    A = pos[i] + rot[i] @ a[k]
-    B = pos[i] + rot[i] @ b[k]
-    s, t = _closest(eye_pos, point_w, A, B)
-    X = eye_pos + s * (point_w - eye_pos)
-    Y = A + t * (B - A)
-    diff = X - Y
+    A, B, tmp = work[W_A], work[W_B], work[W_TMP]
+    np.dot(rot[i], a[k], tmp)
+    for r in range(3):
+        A[r] = pos[i, r] + tmp[r]
+    np.dot(rot[i], b[k], tmp)
+    for r in range(3):
+        B[r] = pos[i, r] + tmp[r]
+    s, t = _closest(eye_pos, point_w, A, B, work)
+    X, Y, diff, nrm, off = work[W_X], work[W_Y], work[W_DIFF], work[W_N], work[W_OFF]
+    for r in range(3):
+        X[r] = eye_pos[r] + s * (point_w[r] - eye_pos[r])
+        Y[r] = A[r] + t * (B[r] - A[r])
+        diff[r] = X[r] - Y[r]
     d = math.sqrt(diff @ diff)
-    nrm = diff / max(d, 1e-12)
-    off = Y - pos[i]
-    w = jac[i, 3:] @ qd
-    acc_y = jdqd[i, :3] + np.cross(jdqd[i, 3:], off) + np.cross(w, np.cross(w, off))
-    rel = np.zeros(3)  # ẋ_X - ẋ_Y
+    for r in range(3):
+        nrm[r] = diff[r] / max(d, 1e-12)
+        off[r] = Y[r] - pos[i, r]
+    w, cross, acc = work[W_OMEGA], work[W_CROSS], work[W_ACC]
+    np.dot(jac[i, 3:], qd, w)
+    _cross_into(jdqd[i, 3:], off, tmp)  # α×o
+    _cross_into(w, off, cross)  # ω×o
+    _cross_into(w, cross, acc)  # ω×(ω×o)
+    for r in range(3):  # ẍ_X - ẍ_Y at u = 0
+        acc[r] = (1.0 - s) * eye_jdqd[r] - (jdqd[i, r] + tmp[r] + acc[r])
+    jrel, rel = work[W_JREL], work[W_REL]  # a column of J_X - J_Y; ẋ_X - ẋ_Y
+    rel[:] = 0.0
     for j in range(qd.shape[0]):
-        jrel = (1.0 - s) * eye_jac[:3, j] - (jac[i, :3, j] + np.cross(jac[i, 3:, j], off))
+        _cross_into(jac[i, 3:, j], off, cross)
+        for r in range(3):
+            jrel[r] = (1.0 - s) * eye_jac[r, j] - (jac[i, r, j] + cross[r])
         out_e[j] = nrm @ jrel
-        rel += jrel * qd[j]
+        for r in range(3):
+            rel[r] += jrel[r] * qd[j]
     rate = nrm @ rel
     # d̈ of the two points' distance: the relative acceleration along n, plus the turning of n
-    drift = nrm @ ((1.0 - s) * eye_jdqd[:3] - acc_y) + (rel @ rel - rate * rate) / max(d, 1e-3)
+    drift = nrm @ acc + (rel @ rel - rate * rate) / max(d, 1e-3)
     return d, rate, drift, s
 
 
@@ -102,7 +140,7 @@ SIGHT_PARAMS = 7
 
 @njit(cache=True)
 def _sight_rows(eye_pos, eye_jac, eye_jdqd, point_w, ball_radius, pos, rot, jac, jdqd, qd, body, a, b, radius,
-                params, paper, T, E, lo, hi, margins):
+                params, paper, T, E, lo, hi, margins, work):
     """All capsules' rows (d ≥ r + s·R + clearance) into E (K, n), lo, hi (K,); each row's margin
     [m] into margins (K,).
 
@@ -113,21 +151,24 @@ def _sight_rows(eye_pos, eye_jac, eye_jdqd, point_w, ball_radius, pos, rot, jac,
             uncertainty ``DP`` .. ``DA``.
         paper: bool, the paper's set (eq. 22) instead of the tightened one.
         T: period [s].
+        work: (``SIGHT_WORK``, 3) scratch.
 
     Returns:
-        True when every row is robustly recoverable.
+        (True when every row is robustly recoverable, the least margin [m]).
     """
     ok = True
+    least = np.inf
     for k in range(body.shape[0]):
         d, v, drift, s = sight_kinematics(eye_pos, eye_jac, eye_jdqd, point_w, pos, rot, jac, jdqd, qd, body,
-                                          a, b, k, E[k])
+                                          a, b, k, E[k], work)
         d_min = radius[k] + s * ball_radius + params[CLEARANCE]
         val, _, _, rec = upper_kernel(-d, -v, -d_min, params[A_MAX], T, params[DP], params[DV], params[NU_P],
                                       params[NU_V], params[DA], paper)
         lo[k], hi[k] = -val - drift, np.inf
         margins[k] = d - d_min
+        least = min(least, margins[k])
         ok = ok and rec
-    return ok
+    return ok, least
 
 
 class Sight:
@@ -174,6 +215,7 @@ class Sight:
             self._params[nominal] = params
         self._rows: dict[tuple[str, ...], np.ndarray] = {}
         self._margins = np.empty(len(self.names))
+        self._work = np.empty((SIGHT_WORK, 3))
 
     @property
     def links(self) -> tuple[str, ...]:
@@ -203,12 +245,11 @@ class Sight:
         if rows is None:  # the snapshot row of each capsule's link frame
             links = np.array([snap.index(f) for f in self._links], np.int64)
             rows = self._rows[snap.frame_names] = links[self._body]
-        k = snap.index(self._eye)
         eye = snap.frame(self._eye)
         point_w = eye.pos + camera_rotation(eye) @ feats.point_c
-        ok = _sight_rows(snap.pos[k], snap.jac[k], snap.jdot_qdot[k], point_w, self.ball_radius, snap.pos, snap.rot,
-                         snap.jac, snap.jdot_qdot, snap.qd, rows, self._a, self._b, self._r,
-                         self._params[ctx.nominal], self.paper, ctx.period, block.E, block.lo, block.hi,
-                         self._margins)
-        ctx.margins["sight"] = float(self._margins.min())
+        ok, least = _sight_rows(eye.pos, eye.jac, eye.jdot_qdot, point_w, self.ball_radius, snap.pos, snap.rot,
+                                snap.jac, snap.jdot_qdot, snap.qd, rows, self._a, self._b, self._r,
+                                self._params[ctx.nominal], self.paper, ctx.period, block.E, block.lo, block.hi,
+                                self._margins, self._work)
+        ctx.margins["sight"] = least
         return ok
