@@ -173,6 +173,17 @@ def _collision_model(spec: RobotSpec) -> mujoco.MjModel:
     return _meshes_as_capsules(spec)
 
 
+def _posed_collision_model(spec: RobotSpec) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    """``_collision_model`` with its data posed at the model's reference configuration
+    (``mj_kinematics``), for reading the geoms' and bodies' frames."""
+    from reactive_lang.mjgl import mujoco
+
+    model = _collision_model(spec)
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    return model, data
+
+
 @dataclass(frozen=True)
 class HeldObject:
     """An object in the gripper, as the obstacle rows keep it clear: the sphere about its centre
@@ -201,9 +212,7 @@ def link_capsules(spec: RobotSpec) -> LinkCapsules:
     cached = spec.cached("link_capsules")
     if cached is not None:
         return cached
-    model = _collision_model(spec)
-    data = mujoco.MjData(model)
-    mujoco.mj_kinematics(model, data)
+    model, data = _posed_collision_model(spec)
     names, links, body, a, b, r = [], [], [], [], [], []
     for g in range(model.ngeom):
         bid = int(model.geom_bodyid[g])
@@ -252,9 +261,7 @@ def level_links(spec: RobotSpec) -> tuple[str, ...]:
     cached = spec.cached("level_links")
     if cached is not None:
         return cached
-    model = _collision_model(spec)
-    data = mujoco.MjData(model)
-    mujoco.mj_kinematics(model, data)
+    model, data = _posed_collision_model(spec)
     out = []
     for b in range(1, model.nbody):
         chain, body = [], b
